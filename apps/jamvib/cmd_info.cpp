@@ -1,0 +1,48 @@
+// jamvib info: what a packing file holds and how well it is balanced.
+#include <cstdio>
+
+#include "command.hpp"
+#include "jamvib/analysis.hpp"
+#include "jamvib/io.hpp"
+#include "summary_json.hpp"
+
+namespace jamvib::cli {
+namespace {
+
+struct InfoArgs {
+    std::string file;
+    bool json = false;
+};
+
+int run_info(const InfoArgs& a) {
+    const Packing p = read_packing(a.file);
+    const PackingSummary s = summarize(p, PairLaw{p.parameters.alpha, p.parameters.sides, 1.0});
+    if (a.json) {
+        auto j = summary_json(p, s);
+        j["file"] = a.file;
+        j["box"] = {p.box.edges[0], p.box.edges[1]};
+        j["periodic"] = p.box.periodic;
+        j["seconds"] = 0.0;
+        print_json(j);
+        return 0;
+    }
+    std::printf("%s\n  N = %zu (%zu rattlers), box %.10g x %.10g (%s)\n", a.file.c_str(), s.n, s.n_rattlers,
+                p.box.edges[0], p.box.edges[1], p.box.periodic ? "periodic" : "open");
+    std::printf("  phi = %.12f, phi_J = %.12f, delta_phi = %.4e, alpha = %g, sides = %s\n", s.phi, s.phi_j, s.delta_phi,
+                s.alpha, to_string(p.parameters.sides).c_str());
+    std::printf("  contacts %zu, isostatic 2N'-1 = %zu%s\n", s.n_contacts, s.isostatic_contacts,
+                s.n_contacts == s.isostatic_contacts ? " (isostatic)" : "");
+    std::printf("  energy %.6e, pressure %.6e, <|F|> %.6e, max|sum F|/<F> %.3e\n", s.energy, s.pressure,
+                s.mean_contact_force, s.max_force_residual);
+    return 0;
+}
+
+Registrar reg("info", "Summarize a packing file", [](CLI::App& app) -> std::function<int()> {
+    auto a = std::make_shared<InfoArgs>();
+    app.add_option("file", a->file, "packing file")->required();
+    app.add_flag("--json", a->json, "print a one-line JSON summary on stdout");
+    return [a] { return run_info(*a); };
+});
+
+}  // namespace
+}  // namespace jamvib::cli

@@ -1,0 +1,97 @@
+// jamvib pack: a mechanically stable packing at φ_J + Δφ, or an existing packing
+// re-minimized with another law at the same φ.
+#include <chrono>
+#include <cstdio>
+#include <optional>
+
+#include "command.hpp"
+#include "jamvib/analysis.hpp"
+#include "jamvib/error.hpp"
+#include "jamvib/io.hpp"
+#include "jamvib/jamming.hpp"
+#include "summary_json.hpp"
+
+namespace jamvib::cli {
+namespace {
+
+struct PackArgs {
+    std::size_t n = 0;
+    double delta_phi = 0;
+    double alpha = 1.0;
+    std::uint64_t seed = 1;
+    double ratio = 1.4;
+    double polydispersity = 0.0;
+    std::string from, output;
+    bool json = false;
+    bool alpha_given = false;
+};
+
+int run_pack(const PackArgs& a, CLI::App& app) {
+    const auto t0 = std::chrono::steady_clock::now();
+    Packing p;
+    std::optional<bool> network_identical;
+    Progress progress("pack");
+    JAMVIB_VERIFY(!a.output.empty(), "pack: --output FILE is required");
+    if (!a.from.empty()) {
+        JAMVIB_VERIFY(app.count("-n") == 0 && app.count("--delta-phi") == 0,
+                      "pack: --from re-minimizes an existing packing; -n and --delta-phi do not apply");
+        const Packing in = read_packing(a.from);
+        PairLaw law{a.alpha_given ? a.alpha : in.parameters.alpha, Sides::single, 1.0};
+        law.validate();
+        bool same = false;
+        progress.update("re-minimizing with alpha = " + std::to_string(law.alpha), 0.5);
+        p = reminimize_with_law(in, law, &same);
+        network_identical = same;
+    } else {
+        JAMVIB_VERIFY(app.count("-n") == 1, "pack: -n N is required (or --from FILE)");
+        JAMVIB_VERIFY(app.count("--delta-phi") == 1, "pack: --delta-phi D is required (or --from FILE)");
+        JammingOptions o;
+        o.n = a.n;
+        o.delta_phi = a.delta_phi;
+        o.alpha = a.alpha;
+        o.seed = a.seed;
+        o.diameter_ratio = a.ratio;
+        o.polydispersity = a.polydispersity;
+        o.progress = [&](const std::string& what, double f) { progress.update(what, f); };
+        p = make_jammed_packing(o);
+    }
+    progress.done();
+    write_packing(a.output, p);
+    const PackingSummary s = summarize(p, PairLaw{p.parameters.alpha, Sides::single, 1.0});
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (a.json) {
+        auto j = summary_json(p, s);
+        j["seconds"] = seconds;
+        j["output"] = a.output;
+        if (network_identical) j["network_identical"] = *network_identical;
+        print_json(j);
+    } else {
+        std::printf("wrote %s: N = %zu, phi = %.12f, phi_J = %.12f, delta_phi = %.4e, alpha = %g\n", a.output.c_str(),
+                    s.n, s.phi, s.phi_j, s.delta_phi, s.alpha);
+        std::printf("  contacts %zu (isostatic 2N'-1 = %zu), rattlers %zu, max|sum F|/<F> = %.3e, P = %.6e, %.3f s\n",
+                    s.n_contacts, s.isostatic_contacts, s.n_rattlers, s.max_force_residual, s.pressure, seconds);
+        if (network_identical)
+            std::printf("  non-rattler contact network %s\n", *network_identical ? "identical" : "CHANGED");
+    }
+    return 0;
+}
+
+Registrar reg("pack", "Make a mechanically stable packing at phi_J + delta_phi, or re-minimize one with another law",
+              [](CLI::App& app) -> std::function<int()> {
+                  auto a = std::make_shared<PackArgs>();
+                  app.add_option("-n", a->n, "number of disks (>= 4)");
+                  app.add_option("--delta-phi", a->delta_phi, "distance above jamming onset, 1e-10 .. 0.2");
+                  app.add_option("--alpha", a->alpha, "pair law exponent (1 linear, 1.5 Hertz)")
+                      ->each([a](const std::string&) { a->alpha_given = true; });
+                  app.add_option("--seed", a->seed, "seed of the random initial positions");
+                  app.add_option("--ratio", a->ratio, "large/small diameter ratio (50/50 mixture)");
+                  app.add_option("--polydispersity", a->polydispersity,
+                                 "if > 0: diameters uniform in [1, 1 + value] instead of bidisperse");
+                  app.add_option("--from", a->from, "re-minimize this packing file at the same phi");
+                  app.add_option("--output,-o", a->output, "output packing file (HDF5, H5MD)");
+                  app.add_flag("--json", a->json, "print a one-line JSON summary on stdout");
+                  return [a, &app] { return run_pack(*a, app); };
+              });
+
+}  // namespace
+}  // namespace jamvib::cli

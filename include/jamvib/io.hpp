@@ -1,0 +1,41 @@
+#pragma once
+/// \file io.hpp
+/// Packing files: HDF5 conforming to H5MD 1.1 (layout in data/README.md).
+#include <string>
+
+#include "jamvib/packing.hpp"
+
+namespace jamvib {
+
+/// Reads a packing. Accepts time-independent datasets or H5MD time-dependent groups
+/// (`value` with a leading time dimension; the last frame is used). Every array is
+/// validated; an input error names the file and dataset.
+Packing read_packing(const std::string& path);
+
+/// Writes a packing atomically: to a temporary file beside \p path, renamed on success,
+/// so a failed write leaves nothing behind and never truncates an existing file.
+void write_packing(const std::string& path, const Packing& packing);
+
+/// True if \p path exists and is an HDF5 file.
+bool is_hdf5_file(const std::string& path);
+
+/// Writes through a temporary file and renames on commit(); the temporary is removed
+/// if the object dies without commit (e.g. on an exception).
+class AtomicOutput {
+public:
+    explicit AtomicOutput(std::string path);
+    ~AtomicOutput();
+    AtomicOutput(const AtomicOutput&) = delete;
+    AtomicOutput& operator=(const AtomicOutput&) = delete;
+    /// The temporary path to write to.
+    [[nodiscard]] const std::string& temporary_path() const noexcept { return temporary_; }
+    [[nodiscard]] const std::string& path() const noexcept { return path_; }
+    /// Renames the temporary onto the final path.
+    void commit();
+
+private:
+    std::string path_, temporary_;
+    bool committed_ = false;
+};
+
+}  // namespace jamvib

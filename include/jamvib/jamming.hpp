@@ -1,0 +1,55 @@
+#pragma once
+/// \file jamming.hpp
+/// Mechanically stable packings at a target Δφ above jamming onset.
+///
+/// Protocol (after Gao, Blawzdziewicz & O'Hern, PRE 73, 061304, 2006): random initial
+/// positions, successive compression/decompression with a minimization after each step,
+/// bracketing φ_J; near onset the step is chosen from the pressure, which vanishes as
+/// p ∝ (φ − φ_J)^α on the packing's branch, so φ_J is located by extrapolating p^(1/α)
+/// to zero. The packing is then placed at φ_J + Δφ and minimized to the rounding floor.
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "jamvib/law.hpp"
+#include "jamvib/minimize.hpp"
+#include "jamvib/packing.hpp"
+
+namespace jamvib {
+
+struct JammingOptions {
+    std::size_t n = 128;              ///< number of disks, ≥ 4
+    double delta_phi = 1e-5;          ///< target φ − φ_J, in [1e-9, 0.2]
+    double alpha = 1.0;               ///< law exponent
+    double diameter_ratio = 1.4;      ///< large/small diameter, ≥ 1
+    double large_fraction = 0.5;      ///< fraction of large disks
+    double polydispersity = 0.0;      ///< if > 0: diameters uniform in [1, 1+polydispersity] instead
+    std::uint64_t seed = 1;
+    /// Relative tolerance on Δφ: the final |Δφ_measured/Δφ − 1| is below this.
+    double delta_phi_tolerance = 1e-3;
+    MinimizeOptions minimize;
+    /// Called with a short stage description and a fraction in [0, 1].
+    std::function<void(const std::string&, double)> progress;
+};
+
+struct JammingReport {
+    std::size_t minimizations = 0;
+    std::size_t fire_steps = 0;
+    std::size_t newton_steps = 0;
+    double seconds = 0;
+};
+
+/// Generates a mechanically stable packing at φ_J + Δφ. parameters.phi_j, delta_phi,
+/// seed, alpha are set; contacts and rattlers refreshed.
+Packing make_jammed_packing(const JammingOptions& options, JammingReport* report = nullptr);
+
+/// Re-minimizes a copy of \p packing with \p law at the same φ (the paper's linear and
+/// Hertz packings share their network). \p network_identical tells whether the contact
+/// network between non-rattlers is unchanged.
+Packing reminimize_with_law(const Packing& packing, const PairLaw& law, bool* network_identical,
+                            const MinimizeOptions& options = {});
+
+/// True if \p a and \p b have the same contacts between non-rattlers and the same rattlers.
+bool same_network(const Packing& a, const Packing& b);
+
+}  // namespace jamvib

@@ -1,0 +1,45 @@
+#pragma once
+/// \file minimize.hpp
+/// Energy minimization to the rounding floor: FIRE 2.0 (Guénolé et al. 2020) to reach the
+/// basin, then Newton steps with the analytic Hessian and a sparse LDLᵀ solve
+/// (rattlers and one reference disk removed, so the translations do not make it singular).
+#include <cstddef>
+#include <functional>
+
+#include "jamvib/law.hpp"
+#include "jamvib/packing.hpp"
+
+namespace jamvib {
+
+struct MinimizeOptions {
+    /// Converged when max_i |Σ_j F_ij| / ⟨|F_ij|⟩ over mobile non-rattlers is below this.
+    double relative_force_tolerance = 1e-13;
+    /// FIRE hands over to Newton when the relative residual is below this.
+    double newton_handover = 1e-4;
+    std::size_t max_fire_steps = 2'000'000;
+    std::size_t max_newton_steps = 60;
+    bool use_newton = true;
+    /// FIRE stops early, reporting `unjammed`, if the energy per particle drops below this
+    /// (the system is relaxing to zero energy, i.e. it is below jamming). 0 disables it.
+    double unjammed_energy_per_particle = 0.0;
+    /// FIRE time step in units of the shortest contact period √(m σ²/ε)·2π/√(2α)… (fraction).
+    double fire_dt = 0.1;
+    /// Called every few hundred FIRE steps with (step, energy, relative residual).
+    std::function<void(std::size_t, double, double)> progress;
+};
+
+struct MinimizeResult {
+    bool converged = false;
+    bool unjammed = false;        ///< energy went to ~0: no rigid network
+    std::size_t fire_steps = 0;
+    std::size_t newton_steps = 0;
+    double energy = 0;
+    double relative_residual = 0; ///< max |ΣF| / ⟨|F|⟩ at the end
+    double max_force = 0;
+};
+
+/// Minimizes the packing's positions in place for \p law; refreshes contacts and rattlers.
+/// Fixed disks do not move.
+MinimizeResult minimize(Packing& packing, const PairLaw& law, const MinimizeOptions& options = {});
+
+}  // namespace jamvib

@@ -1,0 +1,18 @@
+# libjamvib: one folder per module; each folder's .cpp files are part of the library.
+file(GLOB_RECURSE JAMVIB_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/*.cpp)
+add_library(jamvib SHARED ${JAMVIB_SOURCES})
+add_library(jamvib::jamvib ALIAS jamvib)
+configure_file(${PROJECT_SOURCE_DIR}/cmake/version_config.hpp.in
+               ${PROJECT_BINARY_DIR}/include/jamvib/version_config.hpp @ONLY)
+target_include_directories(jamvib
+  PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+         $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
+         $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_features(jamvib PUBLIC cxx_std_20)
+target_compile_options(jamvib PRIVATE -Wall -Wextra -Wno-unused-parameter)
+# PETSc/SLEPc/HDF5/FFTW/LAPACK stay private: the public headers use only the standard library.
+target_link_libraries(jamvib PRIVATE
+  PkgConfig::SLEPC PkgConfig::PETSC PkgConfig::HDF5 PkgConfig::FFTW
+  Eigen3::Eigen LAPACK::LAPACK MPI::MPI_CXX MPI::MPI_C Threads::Threads)
+set_target_properties(jamvib PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})

@@ -1,0 +1,149 @@
+#include "jamvib/neighbors.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace jamvib {
+
+namespace {
+
+double max_diameter(const Packing& p) {
+    double m = 0.0;
+    for (double d : p.diameter) m = std::max(m, d);
+    return m;
+}
+
+// Brute force over pairs and every periodic image within the cutoff: used for boxes too
+// small for a 3×3 cell stencil (then N is small, so O(N²) is cheap).
+void all_pairs(const Packing& p, const double* x, double extra, std::vector<Pair>& out) {
+    const std::size_t n = p.size();
+    const double lx = p.box.edges[0], ly = p.box.edges[1];
+    for (std::size_t i = 0; i < n; ++i)
+        for (std::size_t j = i + 1; j < n; ++j) {
+            const double cut = p.sigma(i, j) + extra;
+            const double dx = x[2 * i] - x[2 * j], dy = x[2 * i + 1] - x[2 * j + 1];
+            if (!p.box.periodic) {
+                if (dx * dx + dy * dy < cut * cut) out.push_back({std::uint32_t(i), std::uint32_t(j), 0, 0});
+                continue;
+            }
+            const int sx0 = int(std::ceil((-cut - dx) / lx)), sx1 = int(std::floor((cut - dx) / lx));
+            const int sy0 = int(std::ceil((-cut - dy) / ly)), sy1 = int(std::floor((cut - dy) / ly));
+            for (int sx = sx0; sx <= sx1; ++sx)
+                for (int sy = sy0; sy <= sy1; ++sy) {
+                    const double ex = dx + sx * lx, ey = dy + sy * ly;
+                    if (ex * ex + ey * ey < cut * cut)
+                        out.push_back({std::uint32_t(i), std::uint32_t(j), std::int16_t(sx), std::int16_t(sy)});
+                }
+        }
+}
+
+}  // namespace
+
+std::vector<Pair> find_pairs(const Packing& p, const double* x, double extra) {
+    std::vector<Pair> out;
+    const std::size_t n = p.size();
+    if (n < 2) return out;
+    const double cell_min = max_diameter(p) + extra;
+    double lo[2] = {0.0, 0.0}, len[2] = {p.box.edges[0], p.box.edges[1]};
+    if (!p.box.periodic) {
+        double hi[2] = {x[0], x[1]};
+        lo[0] = x[0];
+        lo[1] = x[1];
+        for (std::size_t i = 0; i < n; ++i)
+            for (int d = 0; d < 2; ++d) {
+                lo[d] = std::min(lo[d], x[2 * i + d]);
+                hi[d] = std::max(hi[d], x[2 * i + d]);
+            }
+        for (int d = 0; d < 2; ++d) len[d] = std::max(hi[d] - lo[d], cell_min) * (1 + 1e-12) + 1e-300;
+    }
+    int nc[2];
+    for (int d = 0; d < 2; ++d) nc[d] = std::max(1, int(std::floor(len[d] / cell_min)));
+    if (p.box.periodic ? (nc[0] < 3 || nc[1] < 3) : (n < 64)) {
+        all_pairs(p, x, extra, out);
+        return out;
+    }
+    if (p.box.periodic) {
+        // Cap cell counts so that 2D cell arrays stay O(N).
+        for (int d = 0; d < 2; ++d) nc[d] = std::min<long>(nc[d], std::max<long>(3, long(4 * std::sqrt(double(n)))));
+    }
+    const std::size_t ncell = std::size_t(nc[0]) * std::size_t(nc[1]);
+    std::vector<std::uint32_t> head(ncell + 1, 0), order(n), cell_of(n);
+    for (std::size_t i = 0; i < n; ++i) {
+        int c[2];
+        for (int d = 0; d < 2; ++d) {
+            double u = (x[2 * i + d] - lo[d]) / len[d];
+            if (p.box.periodic) u -= std::floor(u);
+            c[d] = std::clamp(int(u * nc[d]), 0, nc[d] - 1);
+        }
+        cell_of[i] = std::uint32_t(c[0] + nc[0] * c[1]);
+        ++head[cell_of[i] + 1];
+    }
+    for (std::size_t c = 0; c < ncell; ++c) head[c + 1] += head[c];
+    {
+        std::vector<std::uint32_t> fill(head.begin(), head.end() - 1);
+        for (std::size_t i = 0; i < n; ++i) order[fill[cell_of[i]]++] = std::uint32_t(i);
+    }
+    const double lx = p.box.edges[0], ly = p.box.edges[1];
+    out.reserve(4 * n);
+    for (int cy = 0; cy < nc[1]; ++cy)
+        for (int cx = 0; cx < nc[0]; ++cx) {
+            const std::size_t c = std::size_t(cx + nc[0] * cy);
+            // Half stencil: self, and 4 of the 8 neighbours, so each cell pair is visited once.
+            static constexpr int stencil[5][2] = {{0, 0}, {1, 0}, {-1, 1}, {0, 1}, {1, 1}};
+            for (const auto& s : stencil) {
+                int ox = cx + s[0], oy = cy + s[1];
+                if (p.box.periodic) {
+                    ox = (ox + nc[0]) % nc[0];
+                    oy = (oy + nc[1]) % nc[1];
+                } else if (ox < 0 || oy < 0 || ox >= nc[0] || oy >= nc[1]) {
+                    continue;
+                }
+                const std::size_t o = std::size_t(ox + nc[0] * oy);
+                const bool same = (o == c);
+                for (std::uint32_t a = head[c]; a < head[c + 1]; ++a) {
+                    const std::uint32_t i = order[a];
+                    for (std::uint32_t b = same ? a + 1 : head[o]; b < head[o + 1]; ++b) {
+                        const std::uint32_t j = order[b];
+                        double dx = x[2 * i] - x[2 * j], dy = x[2 * i + 1] - x[2 * j + 1];
+                        int sx = 0, sy = 0;
+                        if (p.box.periodic) {
+                            sx = -int(std::nearbyint(dx / lx));
+                            sy = -int(std::nearbyint(dy / ly));
+                            dx += sx * lx;
+                            dy += sy * ly;
+                        }
+                        const double cut = p.sigma(i, j) + extra;
+                        if (dx * dx + dy * dy < cut * cut) {
+                            if (i < j) out.push_back({i, j, std::int16_t(sx), std::int16_t(sy)});
+                            else out.push_back({j, i, std::int16_t(-sx), std::int16_t(-sy)});
+                        }
+                    }
+                }
+            }
+        }
+    return out;
+}
+
+void NeighborList::build(const Packing& packing, const double* position) {
+    pairs_ = find_pairs(packing, position, skin_);
+    reference_.assign(position, position + 2 * packing.size());
+    ++rebuilds_;
+}
+
+bool NeighborList::needs_rebuild(const Packing& packing, const double* position) const {
+    if (reference_.size() != 2 * packing.size()) return true;
+    const double limit = 0.25 * skin_ * skin_;  // (skin/2)²
+    for (std::size_t k = 0; k < packing.size(); ++k) {
+        const double dx = position[2 * k] - reference_[2 * k], dy = position[2 * k + 1] - reference_[2 * k + 1];
+        if (dx * dx + dy * dy > limit) return true;
+    }
+    return false;
+}
+
+bool NeighborList::update(const Packing& packing, const double* position) {
+    if (!needs_rebuild(packing, position)) return false;
+    build(packing, position);
+    return true;
+}
+
+}  // namespace jamvib

@@ -1,0 +1,93 @@
+#include "jamvib/packing.hpp"
+
+#include <cmath>
+#include <numbers>
+#include <sstream>
+
+#include "jamvib/error.hpp"
+
+namespace jamvib {
+
+double Packing::packing_fraction() const noexcept {
+    double covered = 0.0;
+    for (double d : diameter) covered += d * d;
+    return covered * std::numbers::pi / 4.0 / box.area();
+}
+
+std::size_t Packing::mobile_nonrattler_count() const noexcept {
+    std::size_t count = 0;
+    for (std::size_t i = 0; i < size(); ++i)
+        if (!(rattler.size() == size() && rattler[i]) && !(fixed.size() == size() && fixed[i])) ++count;
+    return count;
+}
+
+void Packing::wrap_positions() noexcept {
+    if (!box.periodic) return;
+    for (std::size_t i = 0; i < size(); ++i)
+        for (int d = 0; d < 2; ++d) {
+            double& x = position[2 * i + d];
+            x -= box.edges[d] * std::floor(x / box.edges[d]);
+            if (x >= box.edges[d]) x -= box.edges[d];  // rounding of floor at the upper edge
+        }
+}
+
+void Packing::scale(double factor) noexcept {
+    box.edges[0] *= factor;
+    box.edges[1] *= factor;
+    for (double& x : position) x *= factor;
+    position_low.clear();  // the low parts no longer describe the scaled positions
+}
+
+namespace {
+template <class T>
+void check_size(const std::vector<T>& v, std::size_t expected, const std::string& source, const char* name) {
+    if (v.size() != expected) {
+        std::ostringstream os;
+        os << source << ": " << name << " has " << v.size() << " entries, expected " << expected;
+        input_error(os.str());
+    }
+}
+}  // namespace
+
+void Packing::validate(const std::string& source) {
+    const std::size_t n = diameter.size();
+    JAMVIB_VERIFY(n >= 1, source + ": the packing has no particles");
+    for (int d = 0; d < 2; ++d)
+        JAMVIB_VERIFY(std::isfinite(box.edges[d]) && box.edges[d] > 0.0,
+                      source + ": box edge " + std::to_string(d) + " must be positive and finite, got "
+                          + std::to_string(box.edges[d]));
+    check_size(position, 2 * n, source, "/particles/all/position (flattened)");
+    if (!position_low.empty()) check_size(position_low, 2 * n, source, "/particles/all/position_low (flattened)");
+    if (mass.empty()) mass.assign(n, 1.0);
+    if (species.empty()) {
+        species.assign(n, 0);
+        for (std::size_t i = 0; i < n; ++i) species[i] = diameter[i] > 1.0 + 1e-12 ? 1 : 0;
+    }
+    if (fixed.empty()) fixed.assign(n, 0);
+    if (rattler.empty()) rattler.assign(n, 0);
+    check_size(mass, n, source, "/particles/all/mass");
+    check_size(species, n, source, "/particles/all/species");
+    check_size(fixed, n, source, "/particles/all/fixed");
+    check_size(rattler, n, source, "/particles/all/rattler");
+    for (std::size_t i = 0; i < n; ++i) {
+        JAMVIB_VERIFY(std::isfinite(diameter[i]) && diameter[i] > 0.0,
+                      source + ": diameter of particle " + std::to_string(i) + " must be positive and finite, got "
+                          + std::to_string(diameter[i]));
+        JAMVIB_VERIFY(std::isfinite(mass[i]) && mass[i] > 0.0,
+                      source + ": mass of particle " + std::to_string(i) + " must be positive and finite, got "
+                          + std::to_string(mass[i]));
+        JAMVIB_VERIFY(std::isfinite(position[2 * i]) && std::isfinite(position[2 * i + 1]),
+                      source + ": position of particle " + std::to_string(i) + " is NaN or infinite");
+    }
+    for (double v : position_low) JAMVIB_VERIFY(std::isfinite(v), source + ": position_low has NaN or infinite entries");
+    for (const Contact& c : contacts) {
+        JAMVIB_VERIFY(c[0] >= 0 && c[1] >= 0 && c[0] < std::int64_t(n) && c[1] < std::int64_t(n) && c[0] != c[1],
+                      source + ": /connectivity/contacts has an invalid pair (" + std::to_string(c[0]) + ", "
+                          + std::to_string(c[1]) + ") for " + std::to_string(n) + " particles");
+    }
+    const double alpha = parameters.alpha;
+    JAMVIB_VERIFY(std::isfinite(alpha) && alpha > 0.0,
+                  source + ": /parameters alpha must be positive and finite, got " + std::to_string(alpha));
+}
+
+}  // namespace jamvib

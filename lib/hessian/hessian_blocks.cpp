@@ -1,0 +1,56 @@
+#include <cmath>
+
+#include "../core/pair_kernel.hpp"
+#include "jamvib/hessian.hpp"
+#include "jamvib/neighbors.hpp"
+
+namespace jamvib {
+
+std::vector<PairBlock> hessian_pair_blocks(const Packing& packing, const PairLaw& law, const HessianOptions& options) {
+    law.validate();
+    const std::vector<Pair> pairs = law.sides == Sides::double_sided
+                                        ? detail::network_pairs(packing, packing.position.data())
+                                        : find_pairs(packing, packing.position.data(), 0.0);
+    const double lx = packing.box.edges[0], ly = packing.box.edges[1];
+    const bool has_rattlers = packing.rattler.size() == packing.size();
+    std::vector<PairBlock> blocks;
+    blocks.reserve(pairs.size());
+    for (const Pair& p : pairs) {
+        if (options.skip_rattlers && has_rattlers && (packing.rattler[p.i] || packing.rattler[p.j])) continue;
+        const double dx = packing.position[2 * p.i] - packing.position[2 * p.j] + p.sx * lx;
+        const double dy = packing.position[2 * p.i + 1] - packing.position[2 * p.j + 1] + p.sy * ly;
+        const double r = std::sqrt(dx * dx + dy * dy);
+        const PairTerms t = evaluate_pair(law, r, packing.sigma(p.i, p.j));
+        if (t.energy == 0.0 && t.stiffness == 0.0 && t.force == 0.0) continue;
+        const double nx = dx / r, ny = dy / r;
+        // V″ n̂n̂ᵀ + (V′/r)(I − n̂n̂ᵀ) with V′ = −force.
+        const double tension = options.stressed ? -t.force / r : 0.0;
+        blocks.push_back({p.i, p.j, t.stiffness * nx * nx + tension * (1.0 - nx * nx),
+                          (t.stiffness - tension) * nx * ny, t.stiffness * ny * ny + tension * (1.0 - ny * ny)});
+    }
+    return blocks;
+}
+
+std::vector<Triplet> hessian_triplets(const Packing& packing, const PairLaw& law, const HessianOptions& options) {
+    const auto blocks = hessian_pair_blocks(packing, law, options);
+    std::vector<Triplet> t;
+    t.reserve(16 * blocks.size());
+    const bool weighted = options.mass_weighted && packing.mass.size() == packing.size();
+    for (const PairBlock& b : blocks) {
+        const double k[2][2] = {{b.xx, b.xy}, {b.xy, b.yy}};
+        const double mi = weighted ? packing.mass[b.i] : 1.0, mj = weighted ? packing.mass[b.j] : 1.0;
+        const double wii = 1.0 / mi, wjj = 1.0 / mj, wij = 1.0 / std::sqrt(mi * mj);
+        for (int a = 0; a < 2; ++a)
+            for (int c = 0; c < 2; ++c) {
+                const std::int64_t ri = 2 * std::int64_t(b.i) + a, rj = 2 * std::int64_t(b.j) + a;
+                const std::int64_t ci = 2 * std::int64_t(b.i) + c, cj = 2 * std::int64_t(b.j) + c;
+                t.push_back({ri, ci, k[a][c] * wii});
+                t.push_back({rj, cj, k[a][c] * wjj});
+                t.push_back({ri, cj, -k[a][c] * wij});
+                t.push_back({rj, ci, -k[a][c] * wij});
+            }
+    }
+    return t;
+}
+
+}  // namespace jamvib

@@ -1,0 +1,352 @@
+#include "h5file.hpp"
+
+#include <filesystem>
+#include <sstream>
+
+namespace jamvib::h5 {
+
+namespace {
+
+struct Quiet {
+    Quiet() { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); }
+};
+void quiet() { static Quiet q; }
+
+std::string parent_of(const std::string& path) {
+    const auto pos = path.find_last_of('/');
+    if (pos == std::string::npos || pos == 0) return "/";
+    return path.substr(0, pos);
+}
+
+std::string dims_text(const std::vector<hsize_t>& d) {
+    std::ostringstream os;
+    os << "[";
+    for (std::size_t k = 0; k < d.size(); ++k) os << (k ? ", " : "") << d[k];
+    os << "]";
+    return os.str();
+}
+
+template <class T>
+hid_t native_type();
+template <>
+hid_t native_type<double>() { return H5T_NATIVE_DOUBLE; }
+template <>
+hid_t native_type<std::int64_t>() { return H5T_NATIVE_INT64; }
+template <>
+hid_t native_type<std::int32_t>() { return H5T_NATIVE_INT32; }
+template <>
+hid_t native_type<std::int8_t>() { return H5T_NATIVE_INT8; }
+
+}  // namespace
+
+void File::fail(const std::string& what) const {
+    if (for_read_) input_error(path_ + ": " + what);
+    throw Error(ErrorKind::external, path_ + ": " + what);
+}
+
+File File::open_read(const std::string& path) {
+    quiet();
+    File f;
+    f.path_ = path;
+    f.for_read_ = true;
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec)) input_error(path + ": no such file");
+    if (std::filesystem::is_directory(path, ec)) input_error(path + ": is a directory, not an HDF5 file");
+    if (H5Fis_hdf5(path.c_str()) <= 0) input_error(path + ": not an HDF5 file (or truncated)");
+    hid_t id = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    if (id < 0) input_error(path + ": cannot open as HDF5 (truncated or corrupt?)");
+    f.file_ = Handle(id, H5Fclose);
+    return f;
+}
+
+File File::create(const std::string& path) {
+    quiet();
+    File f;
+    f.path_ = path;
+    f.for_read_ = false;
+    hid_t id = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    if (id < 0) throw Error(ErrorKind::external, path + ": cannot create HDF5 file");
+    f.file_ = Handle(id, H5Fclose);
+    return f;
+}
+
+File File::open_write(const std::string& path) {
+    quiet();
+    File f;
+    f.path_ = path;
+    f.for_read_ = false;
+    hid_t id = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    if (id < 0) throw Error(ErrorKind::external, path + ": cannot open HDF5 file for writing");
+    f.file_ = Handle(id, H5Fclose);
+    return f;
+}
+
+void File::close() {
+    if (!file_.valid()) return;
+    if (H5Fflush(file_.get(), H5F_SCOPE_GLOBAL) < 0) fail("flush failed");
+    const hid_t id = file_.release();  // closed below with a checked call
+    if (H5Fclose(id) < 0) fail("close failed");
+}
+
+bool File::exists(const std::string& object) const {
+    // Check each component, since H5Lexists fails on a missing intermediate group.
+    std::string partial;
+    std::size_t start = 1;
+    while (start <= object.size()) {
+        const auto end = object.find('/', start);
+        partial = object.substr(0, end == std::string::npos ? object.size() : end);
+        if (partial.empty() || partial == "/") break;
+        if (H5Lexists(file_.get(), partial.c_str(), H5P_DEFAULT) <= 0) return false;
+        if (end == std::string::npos) break;
+        start = end + 1;
+    }
+    return H5Oexists_by_name(file_.get(), object.c_str(), H5P_DEFAULT) > 0;
+}
+
+bool File::is_group(const std::string& object) const {
+    if (!exists(object)) return false;
+    H5O_info_t info;
+    if (H5Oget_info_by_name2(file_.get(), object.c_str(), &info, H5O_INFO_BASIC, H5P_DEFAULT) < 0) return false;
+    return info.type == H5O_TYPE_GROUP;
+}
+
+void File::make_group(const std::string& group) {
+    if (group.empty() || group == "/" || exists(group)) return;
+    make_group(parent_of(group));
+    hid_t g = H5Gcreate2(file_.get(), group.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    if (g < 0) fail("cannot create group " + group);
+    H5Gclose(g);
+}
+
+std::vector<hsize_t> File::shape(const std::string& dataset) const {
+    if (!exists(dataset)) fail("missing dataset " + dataset);
+    Handle d(H5Dopen2(file_.get(), dataset.c_str(), H5P_DEFAULT), H5Dclose);
+    if (!d.valid()) fail(dataset + " is not a dataset");
+    Handle s(H5Dget_space(d.get()), H5Sclose);
+    const int rank = H5Sget_simple_extent_ndims(s.get());
+    if (rank < 0) fail("cannot read the shape of " + dataset);
+    std::vector<hsize_t> dims(static_cast<std::size_t>(rank));
+    H5Sget_simple_extent_dims(s.get(), dims.data(), nullptr);
+    return dims;
+}
+
+
+#define JAMVIB_H5_READ(T, NAME)                                                                    \
+    std::vector<T> File::NAME(const std::string& dataset, std::vector<hsize_t>* dims) const {      \
+        const auto sh = shape(dataset);                                                            \
+        hsize_t count = 1;                                                                         \
+        for (hsize_t v : sh) count *= v;                                                           \
+        Handle d(H5Dopen2(file_.get(), dataset.c_str(), H5P_DEFAULT), H5Dclose);                   \
+        Handle type(H5Dget_type(d.get()), H5Tclose);                                               \
+        const H5T_class_t cls = H5Tget_class(type.get());                                          \
+        if (cls != H5T_INTEGER && cls != H5T_FLOAT) fail(dataset + " is not numeric");             \
+        std::vector<T> out(count);                                                                 \
+        if (count && H5Dread(d.get(), native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) < 0) \
+            fail("cannot read " + dataset + " (truncated file?)");                                 \
+        if (dims) *dims = sh;                                                                      \
+        return out;                                                                                \
+    }
+JAMVIB_H5_READ(double, read_double)
+JAMVIB_H5_READ(std::int64_t, read_int64)
+#undef JAMVIB_H5_READ
+
+bool File::element_exists(const std::string& element) const {
+    if (!exists(element)) return false;
+    if (is_group(element)) return exists(element + "/value");
+    return true;
+}
+
+namespace {
+template <class T>
+std::vector<T> last_frame(std::vector<T> all, std::vector<hsize_t>& dims) {
+    if (dims.empty() || dims[0] == 0) return {};
+    hsize_t frame = 1;
+    for (std::size_t k = 1; k < dims.size(); ++k) frame *= dims[k];
+    std::vector<T> out(all.end() - std::ptrdiff_t(frame), all.end());
+    dims.erase(dims.begin());
+    return out;
+}
+}  // namespace
+
+std::vector<double> File::read_element_double(const std::string& element, std::vector<hsize_t>* dims) const {
+    std::vector<hsize_t> d;
+    if (is_group(element)) {
+        auto all = read_double(element + "/value", &d);
+        if (d.empty() || d[0] == 0) fail(element + "/value has no frames");
+        auto out = last_frame(std::move(all), d);
+        if (dims) *dims = d;
+        return out;
+    }
+    auto out = read_double(element, &d);
+    if (dims) *dims = d;
+    return out;
+}
+
+std::vector<std::int64_t> File::read_element_int64(const std::string& element, std::vector<hsize_t>* dims) const {
+    std::vector<hsize_t> d;
+    if (is_group(element)) {
+        auto all = read_int64(element + "/value", &d);
+        if (d.empty() || d[0] == 0) fail(element + "/value has no frames");
+        auto out = last_frame(std::move(all), d);
+        if (dims) *dims = d;
+        return out;
+    }
+    auto out = read_int64(element, &d);
+    if (dims) *dims = d;
+    return out;
+}
+
+namespace {
+template <class T>
+void write_impl(File& f, hid_t file, const std::string& dataset, const std::vector<T>& data,
+                const std::vector<hsize_t>& dims, const std::string& path) {
+    hsize_t count = 1;
+    for (hsize_t v : dims) count *= v;
+    if (count != data.size())
+        throw Error(ErrorKind::internal, path + ": " + dataset + " has " + std::to_string(data.size())
+                                             + " values for shape " + dims_text(dims));
+    f.make_group(parent_of(dataset));
+    Handle space(H5Screate_simple(int(dims.size()), dims.data(), nullptr), H5Sclose);
+    Handle dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
+    Handle d(H5Dcreate2(file, dataset.c_str(), native_type<T>(), space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
+             H5Dclose);
+    if (!d.valid()) throw Error(ErrorKind::external, path + ": cannot create dataset " + dataset);
+    if (count && H5Dwrite(d.get(), native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data()) < 0)
+        throw Error(ErrorKind::external, path + ": cannot write dataset " + dataset);
+}
+}  // namespace
+
+void File::write(const std::string& ds, const std::vector<double>& v, const std::vector<hsize_t>& d) {
+    write_impl(*this, file_.get(), ds, v, d, path_);
+}
+void File::write(const std::string& ds, const std::vector<std::int64_t>& v, const std::vector<hsize_t>& d) {
+    write_impl(*this, file_.get(), ds, v, d, path_);
+}
+void File::write(const std::string& ds, const std::vector<std::int32_t>& v, const std::vector<hsize_t>& d) {
+    write_impl(*this, file_.get(), ds, v, d, path_);
+}
+void File::write(const std::string& ds, const std::vector<std::int8_t>& v, const std::vector<hsize_t>& d) {
+    write_impl(*this, file_.get(), ds, v, d, path_);
+}
+
+bool File::has_attribute(const std::string& object, const std::string& name) const {
+    if (!exists(object)) return false;
+    return H5Aexists_by_name(file_.get(), object.c_str(), name.c_str(), H5P_DEFAULT) > 0;
+}
+
+namespace {
+Handle open_attribute(const File& f, hid_t file, const std::string& object, const std::string& name) {
+    if (!f.has_attribute(object, name)) input_error(f.path() + ": missing attribute " + object + "@" + name);
+    return Handle(H5Aopen_by_name(file, object.c_str(), name.c_str(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
+}
+}  // namespace
+
+double File::read_attribute_double(const std::string& object, const std::string& name) const {
+    Handle a = open_attribute(*this, file_.get(), object, name);
+    Handle space(H5Aget_space(a.get()), H5Sclose);
+    Handle type(H5Aget_type(a.get()), H5Tclose);
+    const H5T_class_t cls = H5Tget_class(type.get());
+    if ((cls != H5T_FLOAT && cls != H5T_INTEGER) || H5Sget_simple_extent_npoints(space.get()) != 1)
+        fail("attribute " + object + "@" + name + " is not a numeric scalar");
+    double v = 0;
+    if (H5Aread(a.get(), H5T_NATIVE_DOUBLE, &v) < 0) fail("cannot read attribute " + object + "@" + name);
+    return v;
+}
+
+std::int64_t File::read_attribute_int64(const std::string& object, const std::string& name) const {
+    Handle a = open_attribute(*this, file_.get(), object, name);
+    Handle space(H5Aget_space(a.get()), H5Sclose);
+    Handle type(H5Aget_type(a.get()), H5Tclose);
+    if (H5Tget_class(type.get()) != H5T_INTEGER || H5Sget_simple_extent_npoints(space.get()) != 1)
+        fail("attribute " + object + "@" + name + " is not an integer scalar");
+    std::int64_t v = 0;
+    if (H5Aread(a.get(), H5T_NATIVE_INT64, &v) < 0) fail("cannot read attribute " + object + "@" + name);
+    return v;
+}
+
+std::vector<std::string> File::read_attribute_strings(const std::string& object, const std::string& name) const {
+    Handle a = open_attribute(*this, file_.get(), object, name);
+    Handle space(H5Aget_space(a.get()), H5Sclose);
+    Handle type(H5Aget_type(a.get()), H5Tclose);
+    if (H5Tget_class(type.get()) != H5T_STRING) fail("attribute " + object + "@" + name + " is not a string");
+    const hssize_t count = H5Sget_simple_extent_npoints(space.get());
+    std::vector<std::string> out;
+    if (count <= 0) return out;
+    if (H5Tis_variable_str(type.get()) > 0) {
+        std::vector<char*> raw(std::size_t(count), nullptr);
+        Handle mem(H5Tcopy(H5T_C_S1), H5Tclose);
+        H5Tset_size(mem.get(), H5T_VARIABLE);
+        H5Tset_cset(mem.get(), H5Tget_cset(type.get()));
+        if (H5Aread(a.get(), mem.get(), raw.data()) < 0) fail("cannot read attribute " + object + "@" + name);
+        for (char* s : raw) out.emplace_back(s ? s : "");
+        H5Dvlen_reclaim(mem.get(), space.get(), H5P_DEFAULT, raw.data());
+    } else {
+        const std::size_t size = H5Tget_size(type.get());
+        std::vector<char> raw(size * std::size_t(count) + 1, '\0');
+        Handle mem(H5Tcopy(H5T_C_S1), H5Tclose);
+        H5Tset_size(mem.get(), size);
+        H5Tset_strpad(mem.get(), H5T_STR_NULLPAD);  // keep every character; trailing NULs stripped below
+        if (H5Aread(a.get(), mem.get(), raw.data()) < 0) fail("cannot read attribute " + object + "@" + name);
+        for (hssize_t k = 0; k < count; ++k) {
+            std::string s(raw.data() + std::size_t(k) * size, size);
+            s.erase(s.find_last_not_of(std::string("\0 ", 2)) + 1);
+            out.push_back(s);
+        }
+    }
+    return out;
+}
+
+std::string File::read_attribute_string(const std::string& object, const std::string& name) const {
+    const auto v = read_attribute_strings(object, name);
+    if (v.size() != 1) fail("attribute " + object + "@" + name + " is not a single string");
+    return v[0];
+}
+
+namespace {
+void put_attribute(File& f, hid_t file, const std::string& object, const std::string& name, hid_t type, hid_t space,
+                   const void* data, const std::string& path) {
+    if (!f.exists(object)) f.make_group(object);
+    if (H5Aexists_by_name(file, object.c_str(), name.c_str(), H5P_DEFAULT) > 0)
+        H5Adelete_by_name(file, object.c_str(), name.c_str(), H5P_DEFAULT);
+    Handle a(H5Acreate_by_name(file, object.c_str(), name.c_str(), type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+             H5Aclose);
+    if (!a.valid() || H5Awrite(a.get(), type, data) < 0)
+        throw Error(ErrorKind::external, path + ": cannot write attribute " + object + "@" + name);
+}
+}  // namespace
+
+void File::write_attribute(const std::string& object, const std::string& name, double value) {
+    Handle s(H5Screate(H5S_SCALAR), H5Sclose);
+    put_attribute(*this, file_.get(), object, name, H5T_NATIVE_DOUBLE, s.get(), &value, path_);
+}
+void File::write_attribute(const std::string& object, const std::string& name, std::int64_t value) {
+    Handle s(H5Screate(H5S_SCALAR), H5Sclose);
+    put_attribute(*this, file_.get(), object, name, H5T_NATIVE_INT64, s.get(), &value, path_);
+}
+void File::write_attribute(const std::string& object, const std::string& name, const std::string& value) {
+    Handle s(H5Screate(H5S_SCALAR), H5Sclose);
+    Handle t(H5Tcopy(H5T_C_S1), H5Tclose);
+    H5Tset_size(t.get(), std::max<std::size_t>(1, value.size()));
+    H5Tset_strpad(t.get(), H5T_STR_NULLPAD);
+    std::string padded = value.empty() ? std::string(1, '\0') : value;
+    put_attribute(*this, file_.get(), object, name, t.get(), s.get(), padded.data(), path_);
+}
+void File::write_attribute(const std::string& object, const std::string& name, const std::vector<std::string>& values) {
+    std::size_t width = 1;
+    for (const auto& v : values) width = std::max(width, v.size());
+    std::vector<char> raw(width * values.size(), '\0');
+    for (std::size_t k = 0; k < values.size(); ++k) std::copy(values[k].begin(), values[k].end(), raw.begin() + std::ptrdiff_t(k * width));
+    const hsize_t n = values.size();
+    Handle s(H5Screate_simple(1, &n, nullptr), H5Sclose);
+    Handle t(H5Tcopy(H5T_C_S1), H5Tclose);
+    H5Tset_size(t.get(), width);
+    H5Tset_strpad(t.get(), H5T_STR_NULLPAD);
+    put_attribute(*this, file_.get(), object, name, t.get(), s.get(), raw.data(), path_);
+}
+void File::write_attribute(const std::string& object, const std::string& name, const std::vector<std::int32_t>& values) {
+    const hsize_t n = values.size();
+    Handle s(H5Screate_simple(1, &n, nullptr), H5Sclose);
+    put_attribute(*this, file_.get(), object, name, H5T_NATIVE_INT32, s.get(), values.data(), path_);
+}
+
+}  // namespace jamvib::h5

@@ -1,0 +1,102 @@
+#pragma once
+// Internal: a small checked, RAII layer over the HDF5 C API used by every jamvib file
+// format. Every failing call throws jamvib::Error naming the file and object (STYLE rule 2);
+// HDF5's own error stack printing is switched off.
+#include <hdf5.h>
+
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "jamvib/error.hpp"
+
+namespace jamvib::h5 {
+
+/// Move-only owner of an hid_t with the matching close function.
+class Handle {
+public:
+    Handle() = default;
+    Handle(hid_t id, herr_t (*close)(hid_t)) : id_(id), close_(close) {}
+    ~Handle() { reset(); }
+    Handle(Handle&& o) noexcept : id_(std::exchange(o.id_, H5I_INVALID_HID)), close_(o.close_) {}
+    Handle& operator=(Handle&& o) noexcept {
+        if (this != &o) {
+            reset();
+            id_ = std::exchange(o.id_, H5I_INVALID_HID);
+            close_ = o.close_;
+        }
+        return *this;
+    }
+    Handle(const Handle&) = delete;
+    Handle& operator=(const Handle&) = delete;
+    [[nodiscard]] hid_t get() const noexcept { return id_; }
+    [[nodiscard]] bool valid() const noexcept { return id_ >= 0; }
+    /// Gives up ownership without closing.
+    hid_t release() noexcept { return std::exchange(id_, H5I_INVALID_HID); }
+    void reset() noexcept {
+        if (id_ >= 0 && close_) close_(id_);  // never throws
+        id_ = H5I_INVALID_HID;
+    }
+
+private:
+    hid_t id_ = H5I_INVALID_HID;
+    herr_t (*close_)(hid_t) = nullptr;
+};
+
+/// An open HDF5 file. Errors are input errors for readers (a bad file is bad input) and
+/// external errors for writers.
+class File {
+public:
+    /// Opens \p path read-only; throws an input error if it is missing or not HDF5.
+    static File open_read(const std::string& path);
+    /// Creates (truncates) \p path for writing.
+    static File create(const std::string& path);
+    /// Opens an existing file read-write.
+    static File open_write(const std::string& path);
+
+    [[nodiscard]] const std::string& path() const noexcept { return path_; }
+    [[nodiscard]] bool exists(const std::string& object) const;
+    [[nodiscard]] bool is_group(const std::string& object) const;
+    /// Creates the group and its parents if missing.
+    void make_group(const std::string& group);
+
+    /// Shape of a dataset; input error if missing.
+    [[nodiscard]] std::vector<hsize_t> shape(const std::string& dataset) const;
+    /// Reads a whole dataset converted to the requested type.
+    [[nodiscard]] std::vector<double> read_double(const std::string& dataset, std::vector<hsize_t>* dims = nullptr) const;
+    [[nodiscard]] std::vector<std::int64_t> read_int64(const std::string& dataset, std::vector<hsize_t>* dims = nullptr) const;
+    /// Reads the last frame of an H5MD time-dependent element (group with `value`) or a
+    /// plain dataset, so both layouts load.
+    [[nodiscard]] std::vector<double> read_element_double(const std::string& element, std::vector<hsize_t>* dims) const;
+    [[nodiscard]] std::vector<std::int64_t> read_element_int64(const std::string& element, std::vector<hsize_t>* dims) const;
+    [[nodiscard]] bool element_exists(const std::string& element) const;
+
+    void write(const std::string& dataset, const std::vector<double>& data, const std::vector<hsize_t>& dims);
+    void write(const std::string& dataset, const std::vector<std::int64_t>& data, const std::vector<hsize_t>& dims);
+    void write(const std::string& dataset, const std::vector<std::int32_t>& data, const std::vector<hsize_t>& dims);
+    void write(const std::string& dataset, const std::vector<std::int8_t>& data, const std::vector<hsize_t>& dims);
+
+    [[nodiscard]] bool has_attribute(const std::string& object, const std::string& name) const;
+    [[nodiscard]] double read_attribute_double(const std::string& object, const std::string& name) const;
+    [[nodiscard]] std::int64_t read_attribute_int64(const std::string& object, const std::string& name) const;
+    [[nodiscard]] std::string read_attribute_string(const std::string& object, const std::string& name) const;
+    /// A string attribute that is a scalar or a 1-D array of fixed or variable length strings.
+    [[nodiscard]] std::vector<std::string> read_attribute_strings(const std::string& object, const std::string& name) const;
+    void write_attribute(const std::string& object, const std::string& name, double value);
+    void write_attribute(const std::string& object, const std::string& name, std::int64_t value);
+    void write_attribute(const std::string& object, const std::string& name, const std::string& value);
+    void write_attribute(const std::string& object, const std::string& name, const std::vector<std::string>& values);
+    void write_attribute(const std::string& object, const std::string& name, const std::vector<std::int32_t>& values);
+
+    /// Flushes and closes; errors are reported (the destructor closes silently).
+    void close();
+
+private:
+    std::string path_;
+    Handle file_;
+    bool for_read_ = true;
+    [[noreturn]] void fail(const std::string& what) const;
+};
+
+}  // namespace jamvib::h5
