@@ -20,3 +20,43 @@ add_test(NAME consumer_find_package
          COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer
                  -DWORK_DIR=${PROJECT_BINARY_DIR}/consumer-test -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
 set_tests_properties(consumer_find_package PROPERTIES LABELS "consumer" TIMEOUT 300)
+
+# MPI tests: one executable per folder under tests/mpi/<module>, each run on 1 and on
+# 2 ranks (results must not depend on the number of ranks).
+find_program(MPIEXEC_PROGRAM NAMES mpirun mpiexec REQUIRED)
+file(GLOB JAMVIB_MPI_DIRS LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/mpi/*)
+foreach(dir ${JAMVIB_MPI_DIRS})
+  if(IS_DIRECTORY ${dir})
+    get_filename_component(module ${dir} NAME)
+    file(GLOB srcs CONFIGURE_DEPENDS ${dir}/*.cpp)
+    if(srcs)
+      add_executable(test_mpi_${module} ${srcs})
+      target_include_directories(test_mpi_${module} PRIVATE ${PROJECT_SOURCE_DIR}/lib ${CMAKE_CURRENT_SOURCE_DIR})
+      target_link_libraries(test_mpi_${module} PRIVATE jamvib GTest::gtest MPI::MPI_CXX)
+      foreach(np 1 2)
+        add_test(NAME mpi_${module}_np${np}
+                 COMMAND ${MPIEXEC_PROGRAM} -n ${np} --oversubscribe $<TARGET_FILE:test_mpi_${module}>)
+        set_tests_properties(mpi_${module}_np${np} PROPERTIES LABELS "mpi;${module}" PROCESSORS ${np} TIMEOUT 300
+          ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_btl_vader_single_copy_mechanism=none")
+      endforeach()
+    endif()
+  endif()
+endforeach()
+
+# Hard numerical cases (issue 5): tests/hard/*.cpp, label "hard".
+file(GLOB JAMVIB_HARD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/hard/*.cpp)
+if(JAMVIB_HARD_SOURCES)
+  add_executable(test_hard ${JAMVIB_HARD_SOURCES})
+  target_include_directories(test_hard PRIVATE ${PROJECT_SOURCE_DIR}/lib ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(test_hard PRIVATE jamvib GTest::gtest_main)
+  gtest_discover_tests(test_hard PROPERTIES LABELS "hard" DISCOVERY_TIMEOUT 60)
+endif()
+
+# CLI tests: tests/cli/*.sh, each run with the jamvib executable as $1, label "cli".
+file(GLOB JAMVIB_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.sh)
+foreach(script ${JAMVIB_CLI_TESTS})
+  get_filename_component(name ${script} NAME_WE)
+  add_test(NAME cli_${name} COMMAND bash ${script} $<TARGET_FILE:jamvib_cli> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(cli_${name} PROPERTIES LABELS "cli" TIMEOUT 300
+    ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+endforeach()

@@ -2,12 +2,15 @@
 // (file, value or flag), 1 any other failure. No stack traces reach the user.
 #include <unistd.h>
 
+#include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cstdio>
 #include <iostream>
 
 #include "command.hpp"
 #include "jamvib/error.hpp"
+#include "jamvib/parallel.hpp"
 #include "jamvib/version.hpp"
 
 namespace jamvib::cli {
@@ -57,8 +60,29 @@ std::pair<double, double> parse_range(const std::string& text, const std::string
 
 }  // namespace jamvib::cli
 
+namespace {
+// PETSc/SLEPc options are single-dash words with an underscore (-eps_nev 10, -st_type sinvert,
+// -mat_mumps_icntl_14 50, -log_view); they go to PETSc, the rest to CLI11.
+bool is_petsc_option(const std::string& a) {
+    return a.size() > 2 && a[0] == '-' && a[1] != '-' && std::isalpha(static_cast<unsigned char>(a[1]))
+           && a.find('_') != std::string::npos && a.find('=') == std::string::npos;
+}
+}  // namespace
+
 int main(int argc, char** argv) {
     using namespace jamvib;
+    std::vector<std::string> petsc_options, cli_args;
+    for (int k = 1; k < argc; ++k) {
+        const std::string a = argv[k];
+        if (is_petsc_option(a)) {
+            petsc_options.push_back(a);
+            if (k + 1 < argc && !(argv[k + 1][0] == '-' && std::isalpha(static_cast<unsigned char>(argv[k + 1][1]))))
+                petsc_options.push_back(argv[++k]);
+        } else {
+            cli_args.push_back(a);
+        }
+    }
+    std::reverse(cli_args.begin(), cli_args.end());  // CLI11 takes a reversed vector
     CLI::App app{"jamvib " + version() + ": vibrations of jammed disk packings"};
     app.set_version_flag("--version", version());
     app.require_subcommand(1);
@@ -68,7 +92,7 @@ int main(int argc, char** argv) {
         runners.emplace_back(sub, c.setup(*sub));
     }
     try {
-        app.parse(argc, argv);
+        app.parse(cli_args);
     } catch (const CLI::CallForHelp& e) {
         return app.exit(e);
     } catch (const CLI::CallForAllHelp& e) {
@@ -82,6 +106,7 @@ int main(int argc, char** argv) {
     for (auto& [sub, run] : runners) {
         if (!sub->parsed()) continue;
         try {
+            const Session session(petsc_options);
             return run();
         } catch (const Error& e) {
             std::cerr << "jamvib " << sub->get_name() << ": error: " << e.what() << "\n";

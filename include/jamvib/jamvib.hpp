@@ -11,4 +11,6 @@
 #include "jamvib/minimize.hpp"
 #include "jamvib/neighbors.hpp"
 #include "jamvib/packing.hpp"
+#include "jamvib/parallel.hpp"
 #include "jamvib/version.hpp"
+#include "jamvib/spectrum.hpp"
