@@ -1,0 +1,125 @@
+// The jamming protocol against the physics every packing near onset must show.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numeric>
+
+#include "jamvib/analysis.hpp"
+#include "jamvib/jamming.hpp"
+
+using namespace jamvib;
+
+namespace {
+Packing make(std::size_t n, double dphi, std::uint64_t seed, double alpha = 1.0) {
+    JammingOptions o;
+    o.n = n;
+    o.delta_phi = dphi;
+    o.seed = seed;
+    o.alpha = alpha;
+    return make_jammed_packing(o);
+}
+
+// Least-squares slope of log y against log x.
+double log_slope(const std::vector<double>& x, const std::vector<double>& y) {
+    double sx = 0, sy = 0, sxx = 0, sxy = 0;
+    const double n = double(x.size());
+    for (std::size_t k = 0; k < x.size(); ++k) {
+        const double a = std::log(x[k]), b = std::log(y[k]);
+        sx += a;
+        sy += b;
+        sxx += a * a;
+        sxy += a * b;
+    }
+    return (n * sxy - sx * sy) / (n * sxx - sx * sx);
+}
+}  // namespace
+
+TEST(Jamming, HitsTargetDeltaPhiWithForceBalance) {
+    for (double dphi : {1e-2, 1e-5, 1e-7}) {
+        const Packing p = make(32, dphi, 3);
+        const PackingSummary s = summarize(p, PairLaw{});
+        // Protocol tolerance on Δφ is 1e-3 relative (JammingOptions::delta_phi_tolerance).
+        EXPECT_NEAR(s.delta_phi / dphi, 1.0, 1e-3);
+        EXPECT_NEAR(s.phi - s.phi_j, s.delta_phi, 1e-12);
+        // Issue bound: max|ΣF|/⟨F⟩ ≤ 1e-14/Δφ, about ten times the floor set by rounding
+        // the positions to double (force errors ~ ulp(L) against ⟨F⟩ ~ Δφ).
+        EXPECT_LE(s.max_force_residual, 1e-14 / dphi) << "delta_phi " << dphi;
+        EXPECT_GE(s.n_contacts, s.isostatic_contacts);  // mechanically stable: at least isostatic
+    }
+}
+
+TEST(Jamming, PressureScalesAsDeltaPhiToTheAlpha) {
+    // Fit over Δφ = 1e-6 … 1e-2 on 3 seeds per point: the exponent is within 0.05 of α
+    // (issue bound; finite-size fluctuations of the prefactor are ~10 % at N = 32).
+    for (double alpha : {1.0, 1.5}) {
+        std::vector<double> x, y;
+        for (double dphi : {1e-6, 1e-5, 1e-4, 1e-3, 1e-2}) {
+            double mean = 0;
+            for (std::uint64_t seed : {1, 2, 3}) mean += summarize(make(32, dphi, seed, alpha), PairLaw{alpha}).pressure / 3;
+            x.push_back(dphi);
+            y.push_back(mean);
+        }
+        EXPECT_NEAR(log_slope(x, y), alpha, 0.05) << "alpha " << alpha;
+    }
+}
+
+TEST(Jamming, NearOnsetPackingsAreIsostatic) {
+    // Δφ ≤ 1e-5: N_c = 2N' − 1 for most seeds (the issue); we require 8 of 10.
+    int isostatic = 0;
+    for (std::uint64_t seed = 1; seed <= 10; ++seed) {
+        const PackingSummary s = summarize(make(32, 1e-6, seed), PairLaw{});
+        isostatic += s.n_contacts == s.isostatic_contacts ? 1 : 0;
+    }
+    EXPECT_GE(isostatic, 8);
+}
+
+TEST(Jamming, HertzAndLinearShareTheNetworkAndForcesScaleAsRootDeltaPhi) {
+    // Re-minimizing with α = 3/2 at the same φ keeps the network; then
+    // ⟨F⟩_Hertz/⟨F⟩_linear ∝ Δφ^0.5 (overlaps ∝ Δφ, F ∝ δ^α). Slope within 0.05.
+    std::vector<double> x, y;
+    for (double dphi : {1e-6, 1e-4, 1e-2}) {
+        double ratio = 0;
+        int count = 0;
+        for (std::uint64_t seed : {5, 6}) {
+            const Packing lin = make(32, dphi, seed);
+            bool same = false;
+            const Packing hz = reminimize_with_law(lin, PairLaw{1.5}, &same);
+            if (dphi <= 1e-4) EXPECT_TRUE(same) << "dphi " << dphi << " seed " << seed;
+            if (!same) continue;
+            ratio += summarize(hz, PairLaw{1.5}).mean_contact_force / summarize(lin, PairLaw{1.0}).mean_contact_force;
+            ++count;
+        }
+        ASSERT_GT(count, 0);
+        x.push_back(dphi);
+        y.push_back(ratio / count);
+    }
+    EXPECT_NEAR(log_slope(x, y), 0.5, 0.05);
+}
+
+TEST(Jamming, MeanOnsetOfN128IsNear084) {
+    // Bidisperse 1.4, N = 128: φ_J ≈ 0.84 (O'Hern et al. 2003; the paper's packings). The
+    // mean over 4 seeds has a spread of ~0.003; 0.835..0.85 separates it from crystals
+    // (0.9069) and from random loose states.
+    double mean = 0;
+    for (std::uint64_t seed : {11, 12, 13, 14}) mean += make(128, 1e-3, seed).parameters.phi_j / 4;
+    EXPECT_GT(mean, 0.835);
+    EXPECT_LT(mean, 0.85);
+}
+
+TEST(Jamming, ReproducibleForASeed) {
+    const Packing a = make(24, 1e-4, 42), b = make(24, 1e-4, 42);
+    EXPECT_EQ(a.position, b.position);
+    EXPECT_NE(make(24, 1e-4, 43).position, a.position);
+}
+
+TEST(Jamming, RejectsBadOptions) {
+    JammingOptions o;
+    o.n = 3;
+    EXPECT_THROW(make_jammed_packing(o), Error);
+    o.n = 16;
+    o.delta_phi = -1;
+    EXPECT_THROW(make_jammed_packing(o), Error);
+    o.delta_phi = 1e-3;
+    o.diameter_ratio = 0.5;
+    EXPECT_THROW(make_jammed_packing(o), Error);
+}
