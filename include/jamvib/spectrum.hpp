@@ -40,6 +40,12 @@ struct SpectrumRequest {
     HessianOptions hessian;            ///< stressed/unstressed, mass weighting
     double tolerance = 1e-12;          ///< relative tolerance for iterative solvers
     std::vector<std::string> solver_options;  ///< passed through to PETSc/SLEPc (e.g. "-eps_ncv", "64")
+    /// true: SLEPc solvers run on all ranks of MPI_COMM_WORLD (collective call, every rank
+    /// gets the whole result); false: this rank alone (MPI_COMM_SELF), for ensembles of
+    /// packings spread over ranks. The dense solver always runs on the calling rank.
+    bool distributed = true;
+    /// Spectrum slicing: eigenpairs sought per shift (SLEPc's nev of each sub-solve), ≥ 10.
+    std::size_t slice_block = 64;
 };
 
 /// The computed spectrum.
@@ -47,10 +53,14 @@ struct Spectrum {
     std::size_t n = 0;                  ///< particles in the packing
     std::size_t n_rattlers = 0;
     std::size_t n_zero_removed = 0;     ///< rigid translations deflated (2 for a periodic box)
-    std::size_t n_zero_unexpected = 0;  ///< further modes with |k| < zero_threshold, kept and reported
+    std::size_t n_zero_unexpected = 0;  ///< further modes with |k| < zero_threshold, reported (kept in the
+                                        ///< arrays whenever they fall in the requested set)
+    std::size_t n_negative = 0;         ///< modes with k < −zero_threshold (not a minimum), reported
+    std::size_t n_dof = 0;              ///< size of the reduced matrix: 2 × (N − rattlers − fixed)
     double zero_threshold = 0;          ///< |k| below this counts as zero (relative to k_max)
     double k_max = 0;                   ///< largest eigenvalue (or an upper bound) of K
-    std::string solver;                 ///< which solver ran
+    std::string solver;                 ///< which solver ran: "dense", "shift-invert" or "slicing"
+    double seconds = 0;                 ///< wall time of the solve (assembly included)
     std::vector<double> eigenvalues;    ///< [K] ascending, k = ω²
     std::vector<double> frequencies;    ///< [K] ω = √k (negative k gives −√|k|)
     std::vector<double> residuals;      ///< [K] ‖K v − k v‖₂ for unit v
@@ -63,9 +73,42 @@ struct Spectrum {
 };
 
 /// Computes the spectrum of the packing's dynamical matrix under \p law.
+///
+/// `automatic` picks: dense when the reduced matrix has at most 2000 rows, or when all modes
+/// are asked for (up to 40000 rows), or when the lowest K with K ≥ rows/4; SLEPc
+/// shift-and-invert for the lowest K otherwise; SLEPc slicing for a frequency range above
+/// 4000 rows. `shift_invert` with a range or all modes runs slicing (the only SLEPc route
+/// for an interval). SLEPc calls are collective over MPI_COMM_WORLD unless
+/// request.distributed is false. Zero modes beyond the deflated translations are counted in
+/// n_zero_unexpected, never silently dropped.
 Spectrum compute_spectrum(const Packing& packing, const PairLaw& law, const SpectrumRequest& request = {});
 
-/// Dense route (LAPACK dsyevd through OpenBLAS): all non-trivial modes.
+/// Dense route (LAPACK dsyevd through OpenBLAS): all non-trivial modes, filtered by the
+/// request (lowest K or frequency range). Runs on the calling rank only.
 Spectrum dense_spectrum(const Packing& packing, const PairLaw& law, const SpectrumRequest& request = {});
+
+/// SLEPc route (PETSc MATAIJ with block size 2 assembled by rows over the ranks, MUMPS
+/// Cholesky): `shift_invert` for the lowest request.count modes, `slicing` for every mode in
+/// [omega_min, omega_max] (or all modes for Which::all).
+Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const SpectrumRequest& request,
+                        SolverKind kind);
+
+/// What a mode file records besides the spectrum (attributes of /modes).
+struct ModeFileMetadata {
+    std::string packing;          ///< path of the packing file the modes belong to
+    double alpha = 1.0;           ///< law exponent used for K
+    Sides sides = Sides::single;  ///< sidedness used for K
+    bool stressed = true;         ///< false: --unstressed (tension term dropped)
+    bool mass_weighted = true;
+};
+
+/// Writes /modes/{eigenvalues, frequencies, residuals, participation[, eigenvectors]} with
+/// attributes (layout in data/README.md, "Mode files") atomically through AtomicOutput.
+void write_modes(const std::string& path, const Spectrum& spectrum, const ModeFileMetadata& metadata);
+
+/// Reads a mode file written by write_modes (or any file with that layout); every array is
+/// checked (shapes, finiteness, ascending eigenvalues); errors are input errors naming
+/// the file and dataset.
+Spectrum read_modes(const std::string& path, ModeFileMetadata* metadata = nullptr);
 
 }  // namespace jamvib

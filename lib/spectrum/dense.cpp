@@ -1,6 +1,8 @@
 // Dense eigen-decomposition of the dynamical matrix with LAPACK dsyevd (OpenBLAS).
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include "jamvib/error.hpp"
@@ -29,7 +31,45 @@ std::string to_string(SolverKind kind) {
     return "?";
 }
 
+namespace {
+
+/// The reduced K in compressed rows (duplicates summed), for residuals and bounds in O(nnz).
+struct Csr {
+    std::vector<int> start, col;
+    std::vector<double> value;
+    void multiply(const double* x, double* y) const {
+        const int m = int(start.size()) - 1;
+        for (int r = 0; r < m; ++r) {
+            double acc = 0.0;
+            for (int k = start[std::size_t(r)]; k < start[std::size_t(r) + 1]; ++k) acc += value[std::size_t(k)] * x[col[std::size_t(k)]];
+            y[r] = acc;
+        }
+    }
+};
+
+Csr to_csr(const std::vector<Triplet>& triplets, const std::vector<int>& dof, int m) {
+    Csr c;
+    c.start.assign(std::size_t(m) + 1, 0);
+    for (const Triplet& t : triplets)
+        if (dof[std::size_t(t.row)] >= 0 && dof[std::size_t(t.col)] >= 0) ++c.start[std::size_t(dof[std::size_t(t.row)]) + 1];
+    for (int r = 0; r < m; ++r) c.start[std::size_t(r) + 1] += c.start[std::size_t(r)];
+    std::vector<int> fill(c.start.begin(), c.start.end() - 1);
+    c.col.resize(std::size_t(c.start.back()));
+    c.value.resize(std::size_t(c.start.back()));
+    for (const Triplet& t : triplets) {
+        const int r = dof[std::size_t(t.row)], col = dof[std::size_t(t.col)];
+        if (r < 0 || col < 0) continue;
+        const int k = fill[std::size_t(r)]++;
+        c.col[std::size_t(k)] = col;
+        c.value[std::size_t(k)] = t.value;
+    }
+    return c;
+}
+
+}  // namespace
+
 Spectrum dense_spectrum(const Packing& packing, const PairLaw& law, const SpectrumRequest& request) {
+    const auto t0 = std::chrono::steady_clock::now();
     const std::size_t n = packing.size();
     // Degrees of freedom: mobile non-rattlers.
     std::vector<int> dof(2 * n, -1);
@@ -48,19 +88,21 @@ Spectrum dense_spectrum(const Packing& packing, const PairLaw& law, const Spectr
     Spectrum s;
     s.n = n;
     s.n_rattlers = n_rattlers;
+    s.n_dof = std::size_t(m);
     s.solver = "dense";
     if (m == 0) return s;
-    JAMVIB_VERIFY(m <= 40000, "modes: dense solver limited to 20000 mobile disks; use --solver slepc");
+    JAMVIB_VERIFY(m <= 40000, "modes: dense solver limited to 20000 mobile disks (got " + std::to_string(m / 2) +
+                                  "); use --solver slepc with --lowest K or --range W1:W2");
+    const Csr K = to_csr(hessian_triplets(packing, law, request.hessian), dof, m);
     std::vector<double> a(std::size_t(m) * std::size_t(m), 0.0);
-    for (const Triplet& t : hessian_triplets(packing, law, request.hessian)) {
-        const int r = dof[t.row], c = dof[t.col];
-        if (r >= 0 && c >= 0) a[std::size_t(c) * std::size_t(m) + std::size_t(r)] += t.value;
-    }
-    // Gershgorin bound on k_max, used to scale zero thresholds and the translation shift.
+    for (int r = 0; r < m; ++r)
+        for (int k = K.start[std::size_t(r)]; k < K.start[std::size_t(r) + 1]; ++k)
+            a[std::size_t(K.col[std::size_t(k)]) * std::size_t(m) + std::size_t(r)] += K.value[std::size_t(k)];
+    // Gershgorin bound on k_max, used to scale the translation shift.
     double bound = 0.0;
     for (int r = 0; r < m; ++r) {
         double row = 0.0;
-        for (int c = 0; c < m; ++c) row += std::abs(a[std::size_t(c) * std::size_t(m) + std::size_t(r)]);
+        for (int k = K.start[std::size_t(r)]; k < K.start[std::size_t(r) + 1]; ++k) row += std::abs(K.value[std::size_t(k)]);
         bound = std::max(bound, row);
     }
     // Rigid translations of a periodic box with no fixed disks: t_x ∝ √m_i x̂ over mobile
@@ -68,27 +110,29 @@ Spectrum dense_spectrum(const Packing& packing, const PairLaw& law, const Spectr
     // identified by construction instead of by a threshold.
     const bool translations = packing.box.periodic && !any_fixed;
     const double shift = 2.0 * bound + 1.0;
-    std::vector<std::vector<double>> trans;
     if (translations) {
+        const bool weighted = request.hessian.mass_weighted && packing.mass.size() == n;
         for (int d = 0; d < 2; ++d) {
             std::vector<double> t(std::size_t(m), 0.0);
             double norm = 0.0;
             for (std::size_t i = 0; i < n; ++i) {
                 if (dof[2 * i] < 0) continue;
-                const double w = request.hessian.mass_weighted ? std::sqrt(packing.mass[i]) : 1.0;
+                const double w = weighted ? std::sqrt(packing.mass[i]) : 1.0;
                 t[std::size_t(dof[2 * i + d])] = w;
                 norm += w * w;
             }
             for (double& v : t) v /= std::sqrt(norm);
-            trans.push_back(std::move(t));
+            // Only the lower triangle is read by dsyevd ('L').
+            for (int c = 0; c < m; ++c) {
+                if (t[std::size_t(c)] == 0.0) continue;
+                const double sc = shift * t[std::size_t(c)];
+                double* column = a.data() + std::size_t(c) * std::size_t(m);
+                for (int r = c; r < m; ++r) column[r] += sc * t[std::size_t(r)];
+            }
         }
-        for (const auto& t : trans)
-            for (int c = 0; c < m; ++c)
-                for (int r = 0; r < m; ++r)
-                    a[std::size_t(c) * std::size_t(m) + std::size_t(r)] += shift * t[std::size_t(r)] * t[std::size_t(c)];
     }
-    const std::vector<double> original = a;  // for residuals
     std::vector<double> w(static_cast<std::size_t>(m));
+    // Vectors are always computed: residuals and participation ratios need them.
     const char jobz = 'V', uplo = 'L';
     int info = 0, lwork = -1, liwork = -1, iwork_query = 0;
     double work_query = 0;
@@ -99,28 +143,31 @@ Spectrum dense_spectrum(const Packing& packing, const PairLaw& law, const Spectr
     std::vector<int> iwork(std::size_t(std::max(1, liwork)));
     dsyevd_(&jobz, &uplo, &m, a.data(), &m, w.data(), work.data(), &lwork, iwork.data(), &liwork, &info);
     if (info != 0) numerical_error("modes: LAPACK dsyevd failed with info = " + std::to_string(info));
+    work = {};
+    iwork = {};
 
     const int keep = translations ? m - 2 : m;
     s.n_zero_removed = translations ? 2 : 0;
     s.k_max = keep > 0 ? w[std::size_t(keep - 1)] : 0.0;
-    s.zero_threshold = 1e-10 * std::max(s.k_max, 1e-300);
-    int first = 0, last = keep;  // [first, last)
+    s.zero_threshold = 1e-10 * std::max(s.k_max, std::numeric_limits<double>::min());
+    // Zero and negative modes are counted over the whole spectrum, whatever was requested.
+    for (int k = 0; k < keep; ++k) {
+        s.n_zero_unexpected += std::abs(w[std::size_t(k)]) < s.zero_threshold ? 1 : 0;
+        s.n_negative += w[std::size_t(k)] <= -s.zero_threshold ? 1 : 0;
+    }
+    int last = keep;  // [0, last)
     if (request.which == SpectrumRequest::Which::lowest) last = std::min<int>(keep, int(request.count));
-    
-    for (int k = first; k < last; ++k) {
+    std::vector<double> kv(static_cast<std::size_t>(m));
+    for (int k = 0; k < last; ++k) {
         const double lambda = w[std::size_t(k)];
         const double omega = lambda >= 0 ? std::sqrt(lambda) : -std::sqrt(-lambda);
         if (request.which == SpectrumRequest::Which::range && (omega < request.omega_min || omega > request.omega_max))
             continue;
-        if (std::abs(lambda) < s.zero_threshold) ++s.n_zero_unexpected;
         const double* v = a.data() + std::size_t(k) * std::size_t(m);
-        // Residual with the undeflated operator K (translations are orthogonal to v).
+        // Residual with the sparse, undeflated K (translations are orthogonal to v): O(nnz).
+        K.multiply(v, kv.data());
         double res = 0.0;
-        for (int r = 0; r < m; ++r) {
-            double acc = 0.0;
-            for (int c = 0; c < m; ++c) acc += original[std::size_t(c) * std::size_t(m) + std::size_t(r)] * v[c];
-            res += (acc - lambda * v[r]) * (acc - lambda * v[r]);
-        }
+        for (int r = 0; r < m; ++r) res += (kv[std::size_t(r)] - lambda * v[r]) * (kv[std::size_t(r)] - lambda * v[r]);
         double p2 = 0.0, p4 = 0.0;
         for (std::size_t i = 0; i < n; ++i) {
             if (dof[2 * i] < 0) continue;
@@ -139,13 +186,8 @@ Spectrum dense_spectrum(const Packing& packing, const PairLaw& law, const Spectr
                 if (dof[q] >= 0) s.eigenvectors[base + q] = v[dof[q]];
         }
     }
+    s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return s;
-}
-
-Spectrum compute_spectrum(const Packing& packing, const PairLaw& law, const SpectrumRequest& request) {
-    // The SLEPc solvers register here as they are added; the dense route serves all sizes
-    // for which it fits in memory.
-    return dense_spectrum(packing, law, request);
 }
 
 }  // namespace jamvib

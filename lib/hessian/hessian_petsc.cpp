@@ -1,0 +1,189 @@
+// Distributed assembly of the dynamical matrix (issue 3, item 2).
+#include "hessian/hessian_petsc.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+namespace jamvib::detail {
+
+namespace {
+
+int comm_rank(MPI_Comm comm) {
+    int r = 0;
+    MPI_Comm_rank(comm, &r);
+    return r;
+}
+int comm_size(MPI_Comm comm) {
+    int s = 1;
+    MPI_Comm_size(comm, &s);
+    return s;
+}
+
+}  // namespace
+
+DofLayout make_dof_layout(const Packing& packing, MPI_Comm comm) {
+    DofLayout L;
+    const std::size_t n = packing.size();
+    L.n = n;
+    L.block_of_disk.assign(n, -1);
+    const bool has_fixed = packing.fixed.size() == n;
+    const bool has_rattler = packing.rattler.size() == n;
+    double dmax = 0.0;
+    std::vector<std::uint32_t> kept;
+    kept.reserve(n);
+    for (std::size_t i = 0; i < n; ++i) {
+        dmax = std::max(dmax, packing.diameter[i]);
+        const bool fixed = has_fixed && packing.fixed[i];
+        const bool rattler = has_rattler && packing.rattler[i];
+        L.n_fixed += fixed ? 1 : 0;
+        L.n_rattlers += rattler ? 1 : 0;
+        if (!fixed && !rattler) kept.push_back(std::uint32_t(i));
+    }
+    // Strips two diameters high, ordered by x inside a strip: contiguous row ranges are
+    // compact slabs, so few rows couple to another rank. Ties keep the disk order, so the
+    // layout is the same on every rank.
+    const double h = dmax > 0 ? 2.0 * dmax : 1.0;
+    auto strip = [&](std::uint32_t i) { return std::floor(packing.position[2 * i + 1] / h); };
+    std::stable_sort(kept.begin(), kept.end(), [&](std::uint32_t a, std::uint32_t b) {
+        const double sa = strip(a), sb = strip(b);
+        if (sa != sb) return sa < sb;
+        return packing.position[2 * a] < packing.position[2 * b];
+    });
+    L.disk_of_block = kept;
+    L.n_blocks = std::int64_t(kept.size());
+    for (std::int64_t b = 0; b < L.n_blocks; ++b) L.block_of_disk[kept[std::size_t(b)]] = b;
+    const std::int64_t size = comm_size(comm), rank = comm_rank(comm);
+    const std::int64_t base = L.n_blocks / size, extra = L.n_blocks % size;
+    L.first_block = rank * base + std::min(rank, extra);
+    L.end_block = L.first_block + base + (rank < extra ? 1 : 0);
+    L.translations = packing.box.periodic && L.n_fixed == 0;
+    return L;
+}
+
+DistributedHessian assemble_hessian(const Packing& packing, const PairLaw& law, const HessianOptions& options,
+                                    MPI_Comm comm) {
+    DistributedHessian H;
+    H.layout = make_dof_layout(packing, comm);
+    const DofLayout& L = H.layout;
+    const std::vector<PairBlock> blocks = hessian_pair_blocks(packing, law, options);
+    const bool weighted = options.mass_weighted && packing.mass.size() == packing.size();
+    const std::int64_t lo = L.first_block, hi = L.end_block, nloc = hi - lo;
+    auto owned = [&](std::int64_t b) { return b >= lo && b < hi; };
+
+    // Exact preallocation: distinct block columns of every owned block row (CSR, diagonal
+    // always present so that shifts K − σI have their diagonal allocated).
+    std::vector<std::int64_t> start(std::size_t(nloc) + 1, 0);
+    for (std::int64_t r = 0; r < nloc; ++r) start[std::size_t(r) + 1] = 1;
+    for (const PairBlock& b : blocks) {
+        const std::int64_t I = L.block_of_disk[b.i], J = L.block_of_disk[b.j];
+        if (I >= 0 && J >= 0) {
+            if (owned(I)) ++start[std::size_t(I - lo) + 1];
+            if (owned(J)) ++start[std::size_t(J - lo) + 1];
+        }
+    }
+    std::partial_sum(start.begin(), start.end(), start.begin());
+    std::vector<std::int64_t> cols(std::size_t(start.back()));
+    std::vector<std::int64_t> fill(start.begin(), start.end() - 1);
+    for (std::int64_t r = 0; r < nloc; ++r) cols[std::size_t(fill[std::size_t(r)]++)] = lo + r;
+    for (const PairBlock& b : blocks) {
+        const std::int64_t I = L.block_of_disk[b.i], J = L.block_of_disk[b.j];
+        if (I < 0 || J < 0) continue;
+        if (owned(I)) cols[std::size_t(fill[std::size_t(I - lo)]++)] = J;
+        if (owned(J)) cols[std::size_t(fill[std::size_t(J - lo)]++)] = I;
+    }
+    std::vector<PetscInt> dnnz(static_cast<std::size_t>(nloc)), onnz(static_cast<std::size_t>(nloc));
+    for (std::int64_t r = 0; r < nloc; ++r) {
+        auto first = cols.begin() + start[std::size_t(r)], last = cols.begin() + start[std::size_t(r) + 1];
+        std::sort(first, last);
+        last = std::unique(first, last);  // tiny boxes: two images of one pair share a block
+        PetscInt d = 0, o = 0;
+        for (auto it = first; it != last; ++it) (owned(*it) ? d : o) += 1;
+        dnnz[std::size_t(r)] = d;
+        onnz[std::size_t(r)] = o;
+    }
+
+    Mat A = nullptr;
+    JAMVIB_PETSC(MatCreate(comm, H.matrix.out()));
+    A = H.matrix.get();
+    JAMVIB_PETSC(MatSetSizes(A, PetscInt(2 * nloc), PetscInt(2 * nloc), PetscInt(2 * L.n_blocks),
+                             PetscInt(2 * L.n_blocks)));
+    JAMVIB_PETSC(MatSetBlockSize(A, 2));
+    JAMVIB_PETSC(MatSetType(A, MATAIJ));
+    JAMVIB_PETSC(MatXAIJSetPreallocation(A, 2, dnnz.data(), onnz.data(), nullptr, nullptr));
+    JAMVIB_PETSC(MatSetOption(A, MAT_NEW_NONZERO_ALLOCATION_ERR, PETSC_TRUE));
+
+    auto add = [&](std::int64_t row, std::int64_t col, const PetscScalar v[4]) {
+        const PetscInt r = PetscInt(row), c = PetscInt(col);
+        JAMVIB_PETSC(MatSetValuesBlocked(A, 1, &r, 1, &c, v, ADD_VALUES));
+    };
+    const PetscScalar zero[4] = {0, 0, 0, 0};
+    for (std::int64_t r = lo; r < hi; ++r) add(r, r, zero);
+    for (const PairBlock& b : blocks) {
+        const std::int64_t I = L.block_of_disk[b.i], J = L.block_of_disk[b.j];
+        const bool oi = I >= 0 && owned(I), oj = J >= 0 && owned(J);
+        if (!oi && !oj) continue;
+        const double mi = weighted ? packing.mass[b.i] : 1.0, mj = weighted ? packing.mass[b.j] : 1.0;
+        const double wij = -1.0 / std::sqrt(mi * mj);
+        const PetscScalar kii[4] = {b.xx / mi, b.xy / mi, b.xy / mi, b.yy / mi};
+        const PetscScalar kjj[4] = {b.xx / mj, b.xy / mj, b.xy / mj, b.yy / mj};
+        const PetscScalar kij[4] = {b.xx * wij, b.xy * wij, b.xy * wij, b.yy * wij};
+        // A fixed partner (J < 0) still stiffens i: its spring enters K_ii like a wall.
+        if (oi) {
+            add(I, I, kii);
+            if (J >= 0) add(I, J, kij);
+        }
+        if (oj) {
+            add(J, J, kjj);
+            if (I >= 0) add(J, I, kij);
+        }
+    }
+    JAMVIB_PETSC(MatAssemblyBegin(A, MAT_FINAL_ASSEMBLY));
+    JAMVIB_PETSC(MatAssemblyEnd(A, MAT_FINAL_ASSEMBLY));
+    JAMVIB_PETSC(MatSetOption(A, MAT_SYMMETRIC, PETSC_TRUE));
+    JAMVIB_PETSC(MatSetOption(A, MAT_SYMMETRY_ETERNAL, PETSC_TRUE));
+
+    double bound = 0.0;
+    PetscInt rstart = 0, rend = 0;
+    JAMVIB_PETSC(MatGetOwnershipRange(A, &rstart, &rend));
+    for (PetscInt r = rstart; r < rend; ++r) {
+        PetscInt ncols = 0;
+        const PetscScalar* vals = nullptr;
+        JAMVIB_PETSC(MatGetRow(A, r, &ncols, nullptr, &vals));
+        double s = 0.0;
+        for (PetscInt c = 0; c < ncols; ++c) s += std::abs(vals[c]);
+        JAMVIB_PETSC(MatRestoreRow(A, r, &ncols, nullptr, &vals));
+        bound = std::max(bound, s);
+    }
+    MPI_Allreduce(MPI_IN_PLACE, &bound, 1, MPI_DOUBLE, MPI_MAX, comm);
+    H.gershgorin_bound = bound;
+    MatInfo info;
+    JAMVIB_PETSC(MatGetInfo(A, MAT_GLOBAL_SUM, &info));
+    H.nonzeros = std::int64_t(info.nz_used);
+    return H;
+}
+
+std::vector<petsc::VecHandle> translation_vectors(const Packing& packing, const DistributedHessian& hessian,
+                                                  bool mass_weighted) {
+    std::vector<petsc::VecHandle> out;
+    const DofLayout& L = hessian.layout;
+    if (!L.translations || L.n_blocks == 0) return out;
+    const bool weighted = mass_weighted && packing.mass.size() == packing.size();
+    for (int d = 0; d < 2; ++d) {
+        petsc::VecHandle v;
+        JAMVIB_PETSC(MatCreateVecs(hessian.matrix.get(), v.out(), nullptr));
+        PetscScalar* a = nullptr;
+        JAMVIB_PETSC(VecGetArray(v.get(), &a));
+        for (std::int64_t b = 0; b < L.local_blocks(); ++b) {
+            const std::uint32_t disk = L.disk_of_block[std::size_t(L.first_block + b)];
+            a[2 * b + d] = weighted ? std::sqrt(packing.mass[disk]) : 1.0;
+            a[2 * b + 1 - d] = 0.0;
+        }
+        JAMVIB_PETSC(VecRestoreArray(v.get(), &a));
+        JAMVIB_PETSC(VecNormalize(v.get(), nullptr));
+        out.push_back(std::move(v));
+    }
+    return out;
+}
+
+}  // namespace jamvib::detail
