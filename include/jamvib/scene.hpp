@@ -1,0 +1,167 @@
+#pragma once
+/// \file scene.hpp
+/// Scenes: a small declarative TOML file naming a system, the effects it has (law,
+/// sidedness, fixed disks) and the observables wanted; the planner derives the least work
+/// that produces them and reuses every intermediate result already computed.
+///
+/// Schema: data/README.md, "Scene files". Every value is validated when the file is read:
+/// an unknown key, a wrong type or an out-of-range value is an input error whose message
+/// starts with "FILE:LINE:COLUMN:" and names the key.
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "jamvib/law.hpp"
+
+namespace jamvib {
+
+/// Which system a scene studies.
+enum class SystemKind { generate, files, three_disk };
+
+struct SceneSystem {
+    SystemKind kind = SystemKind::generate;
+    // generate
+    std::size_t n = 32;
+    std::vector<double> delta_phi{1e-4};
+    std::size_t count = 1;             ///< packings per Δφ
+    std::uint64_t first_seed = 1;      ///< seeds first_seed .. first_seed + count − 1
+    double diameter_ratio = 1.4;
+    // files (absolute paths after loading; relative entries are relative to the scene file)
+    std::vector<std::string> files;
+    // three-disk
+    std::array<double, 3> angles{108.0, 115.2, 136.8};
+    double compression = 1e-4;
+};
+
+/// The pair laws: every (alpha, sides) combination is one law. Packings are made for
+/// alpha[0] and re-minimized for the others at the same φ, so they share their network.
+struct SceneLaws {
+    std::vector<double> alpha{1.0};
+    std::vector<Sides> sides{Sides::single};
+};
+
+struct SceneDos {
+    std::size_t bins = 40;
+    bool scaled = true;  ///< also ω̄ = ω/(⟨ω⟩_α/⟨ω⟩_{α=1}) (paper Fig. 1 a)
+};
+struct SceneForceDistribution {
+    std::size_t bins = 40;
+    double max = 4.0;  ///< histogram of F/⟨F⟩ over [0, max]
+};
+
+/// One MD request: a list of energies (vibrate) or a log-spaced sweep.
+struct SceneMd {
+    std::string perturbation = "mode";  ///< "mode", "all" or "random"
+    std::size_t mode = 12;
+    std::vector<double> energies;       ///< E/N
+    std::vector<std::string> observe{"vacf", "contacts"};
+    double periods = 64;                ///< observation window in t₁ = 2π/ω₁
+    double segment_periods = 16;
+    std::uint64_t seed = 1;
+};
+
+struct SceneForceMap {
+    std::size_t grid = 201;
+    double half_width = 0;  ///< σ; 0 = 3Δσ
+};
+
+struct ScenePeaks {
+    double tolerance = 1.5;       ///< × resolution
+    int max_harmonic = 4;
+    int max_beat_order = 3;
+    double min_prominence = 1.0;  ///< decades
+};
+
+struct SceneOutput {
+    std::string figure = "auto";  ///< plot layout: fig1 .. fig6 or auto
+    bool figures = true;
+    std::vector<std::string> formats{"png", "pdf"};
+};
+
+/// A validated scene.
+struct Scene {
+    std::string path;          ///< the file it was read from
+    std::string directory;     ///< its directory (relative paths resolve against it)
+    std::string name, description;
+    bool full = false;         ///< the [full] overrides were applied
+    SceneSystem system;
+    SceneLaws laws;
+    bool modes_requested = false;  ///< [modes]: write the spectra
+    std::optional<SceneDos> dos;
+    std::optional<SceneForceDistribution> force_distribution;
+    bool gamma = false;
+    std::optional<SceneMd> vibrate, sweep;
+    std::optional<SceneForceMap> force_map;
+    std::optional<ScenePeaks> peaks;
+    SceneOutput output;
+
+    /// All (alpha, sides) pairs, alpha-major.
+    [[nodiscard]] std::vector<PairLaw> law_list() const;
+};
+
+/// Reads and validates a scene; with \p full the [full] table's values replace the
+/// defaults first (the paper's statistics). The [full] table is validated either way.
+Scene read_scene(const std::string& path, bool full = false);
+/// Parses scene text (\p source names it in messages; relative files resolve against
+/// \p directory).
+Scene parse_scene(const std::string& text, const std::string& source, const std::string& directory, bool full = false);
+
+/// One unit of work of a plan.
+struct Stage {
+    enum class Kind { packing, reminimize, three_disk, modes, md, force_map, assemble, figures };
+    Kind kind = Kind::packing;
+    std::string label;       ///< e.g. "packing n=32 dphi=1e-4 seed=1 alpha=1"
+    std::string reason;      ///< why it runs ("needed by dos, sweep")
+    std::string key;         ///< content hash of everything its result depends on (16 hex)
+    std::string cache_path;  ///< where its result lives
+    std::vector<std::size_t> inputs;  ///< indices of the stages it reads
+    bool cached = false;     ///< its result already exists with this key
+    // what the stage does (fields used by its kind)
+    std::size_t packing_index = 0;  ///< index into the packing list of the plan
+    PairLaw law;
+    double delta_phi = 0, energy = 0;
+    std::uint64_t seed = 0;
+    std::string source_file;        ///< files: the packing file read
+    bool vectors = false;           ///< modes: eigenvectors needed (MD)
+    bool is_sweep = false;          ///< md: part of the sweep (else vibrate)
+    bool covariance = false, vacf = false, contacts = false;  ///< md: observers
+};
+std::string to_string(Stage::Kind kind);
+
+/// The stages of a scene, in an order that runs every input before its users.
+struct Plan {
+    std::vector<Stage> stages;
+    std::string output_dir, cache_dir, result_path;
+    [[nodiscard]] std::size_t count(Stage::Kind kind) const;
+    [[nodiscard]] std::size_t cached_count() const;
+};
+
+/// Derives the stages for \p scene with results under \p output_dir (cache in
+/// output_dir/cache) and marks those already cached. Pure: computes no physics.
+Plan make_plan(const Scene& scene, const std::string& output_dir);
+
+struct RunOptions {
+    /// Directory holding the figure scripts (apps/plot); empty: figures are skipped.
+    std::string plot_dir;
+    std::string python = "/usr/bin/python3";
+    /// Called with (stage index, stage count, label) before each stage that runs.
+    std::function<void(std::size_t, std::size_t, const std::string&)> progress;
+};
+
+struct RunReport {
+    std::size_t stages_run = 0, stages_cached = 0;
+    double seconds = 0;
+    std::vector<std::string> outputs;  ///< result file and figures
+};
+
+/// Runs every stage that is not cached, in order, and rewrites nothing that is.
+RunReport run_plan(const Scene& scene, Plan& plan, const RunOptions& options = {});
+
+/// 64-bit FNV-1a of \p text as 16 hex digits (the cache key function).
+std::string content_hash(const std::string& text);
+
+}  // namespace jamvib

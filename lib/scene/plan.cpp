@@ -1,0 +1,364 @@
+// The planner: which stages a scene needs, why, and which are cached.
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include "io/h5file.hpp"
+#include "jamvib/error.hpp"
+#include "jamvib/io.hpp"
+#include "jamvib/scene.hpp"
+#include "jamvib/version.hpp"
+#include "scene/scene_internal.hpp"
+
+namespace jamvib {
+
+std::string content_hash(const std::string& text) {
+    std::uint64_t h = 1469598103934665603ULL;
+    for (unsigned char c : text) {
+        h ^= c;
+        h *= 1099511628211ULL;
+    }
+    char buf[17];
+    std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+    return buf;
+}
+
+std::string to_string(Stage::Kind kind) {
+    switch (kind) {
+        case Stage::Kind::packing: return "packing";
+        case Stage::Kind::reminimize: return "reminimize";
+        case Stage::Kind::three_disk: return "three-disk";
+        case Stage::Kind::modes: return "modes";
+        case Stage::Kind::md: return "md";
+        case Stage::Kind::force_map: return "force-map";
+        case Stage::Kind::assemble: return "assemble";
+        case Stage::Kind::figures: return "figures";
+    }
+    return "?";
+}
+
+std::size_t Plan::count(Stage::Kind kind) const {
+    std::size_t c = 0;
+    for (const auto& s : stages) c += s.kind == kind;
+    return c;
+}
+std::size_t Plan::cached_count() const {
+    std::size_t c = 0;
+    for (const auto& s : stages) c += s.cached;
+    return c;
+}
+
+namespace scene_detail {
+
+std::string num(double v) {
+    char b[40];
+    std::snprintf(b, sizeof b, "%.17g", v);
+    return b;
+}
+std::string short_num(double v) {
+    char b[40];
+    std::snprintf(b, sizeof b, "%g", v);
+    return b;
+}
+std::string law_tag(const PairLaw& law) { return "alpha" + short_num(law.alpha) + "_" + to_string(law.sides); }
+
+std::string file_hash(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    JAMVIB_VERIFY(in.good(), "scene: cannot read packing file '" + path + "'");
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return content_hash(ss.str());
+}
+
+bool stored_key_matches(const std::string& path, const std::string& key) {
+    if (!std::filesystem::exists(path)) return false;
+    try {
+        const h5::File f = h5::File::open_read(path);
+        return f.has_attribute("/", "jamvib_key") && f.read_attribute_string("/", "jamvib_key") == key;
+    } catch (const Error&) {
+        return false;
+    }
+}
+
+std::string figures_stamp(const Plan& plan, const Scene& scene) {
+    return (std::filesystem::path(plan.output_dir) / ("." + scene.name + "-figures.key")).string();
+}
+
+std::vector<std::string> figure_files(const Plan& plan, const Scene& scene) {
+    std::vector<std::string> out;
+    for (const auto& f : scene.output.formats)
+        out.push_back((std::filesystem::path(plan.output_dir) / (scene.name + "." + f)).string());
+    return out;
+}
+
+}  // namespace scene_detail
+
+using namespace scene_detail;
+
+Plan make_plan(const Scene& scene, const std::string& output_dir) {
+    Plan plan;
+    plan.output_dir = output_dir;
+    plan.cache_dir = (std::filesystem::path(output_dir) / "cache").string();
+    plan.result_path = (std::filesystem::path(output_dir) / (scene.name + ".h5")).string();
+    // Salt: a new library version invalidates every cached result.
+    const std::string salt = std::string("jamvib ") + version() + "|";
+    const std::vector<PairLaw> laws = scene.law_list();
+    const bool md = scene.vibrate || scene.sweep;
+    const bool need_modes = scene.dos || scene.gamma || scene.modes_requested || md;
+    auto add = [&](Stage s) {
+        plan.stages.push_back(std::move(s));
+        return plan.stages.size() - 1;
+    };
+    auto cache_file = [&](const std::string& sub, const std::string& key) {
+        return (std::filesystem::path(plan.cache_dir) / sub / (key + ".h5")).string();
+    };
+    std::string reasons;
+    {
+        std::vector<std::string> r;
+        if (scene.dos) r.push_back("dos");
+        if (scene.force_distribution) r.push_back("force_distribution");
+        if (scene.gamma) r.push_back("gamma");
+        if (scene.modes_requested) r.push_back("modes");
+        if (scene.vibrate) r.push_back("vibrate");
+        if (scene.sweep) r.push_back("sweep");
+        if (scene.force_map) r.push_back("force_map");
+        for (const auto& x : r) reasons += (reasons.empty() ? "" : ", ") + x;
+        if (reasons.empty()) reasons = "the system itself";
+    }
+
+    // 1. Packings: one per (system entry, law alpha); double-sided laws reuse the packing
+    // of their alpha and act on its reference network.
+    struct PackingRef {
+        std::size_t stage;
+        double alpha;
+        Sides sides;  // the three-disk model differs per sidedness
+        std::size_t entry;
+    };
+    std::vector<PackingRef> packings;
+    std::vector<double> alphas = scene.laws.alpha;
+    if (scene.system.kind == SystemKind::three_disk) {
+        for (const PairLaw& law : laws) {
+            Stage s;
+            s.kind = Stage::Kind::three_disk;
+            s.law = law;
+            s.key = content_hash(salt + "three-disk|" + num(scene.system.angles[0]) + "," + num(scene.system.angles[1]) +
+                                 "," + num(scene.system.angles[2]) + "|" + num(scene.system.compression) + "|" +
+                                 num(law.alpha) + "|" + to_string(law.sides));
+            s.label = "three-disk model Delta=" + short_num(scene.system.compression) + " " + law_tag(law);
+            s.reason = "the system of " + reasons;
+            s.cache_path = cache_file("packings", s.key);
+            s.delta_phi = scene.system.compression;
+            packings.push_back({add(s), law.alpha, law.sides, 0});
+        }
+    } else {
+        std::vector<Stage> bases;
+        if (scene.system.kind == SystemKind::generate) {
+            for (double dphi : scene.system.delta_phi)
+                for (std::size_t c = 0; c < scene.system.count; ++c) {
+                    Stage s;
+                    s.kind = Stage::Kind::packing;
+                    s.delta_phi = dphi;
+                    s.seed = scene.system.first_seed + c;
+                    s.law = PairLaw{alphas[0], Sides::single, 1.0};
+                    s.key = content_hash(salt + "generate|" + std::to_string(scene.system.n) + "|" + num(dphi) + "|" +
+                                         std::to_string(s.seed) + "|" + num(scene.system.diameter_ratio) + "|" +
+                                         num(alphas[0]));
+                    s.label = "packing N=" + std::to_string(scene.system.n) + " dphi=" + short_num(dphi) +
+                              " seed=" + std::to_string(s.seed) + " alpha=" + short_num(alphas[0]);
+                    s.cache_path = cache_file("packings", s.key);
+                    bases.push_back(s);
+                }
+        } else {
+            for (const std::string& f : scene.system.files) {
+                Stage s;
+                s.kind = Stage::Kind::packing;
+                s.source_file = f;
+                s.law = PairLaw{alphas[0], Sides::single, 1.0};
+                s.key = content_hash(salt + "file|" + file_hash(f) + "|" + num(alphas[0]));
+                s.label = "packing " + std::filesystem::path(f).filename().string() + " at alpha=" + short_num(alphas[0]);
+                s.cache_path = cache_file("packings", s.key);
+                bases.push_back(s);
+            }
+        }
+        for (std::size_t e = 0; e < bases.size(); ++e) {
+            Stage base = bases[e];
+            base.reason = "the system of " + reasons;
+            const std::size_t bi = add(base);
+            for (std::size_t a = 0; a < alphas.size(); ++a) {
+                if (a == 0) {
+                    packings.push_back({bi, alphas[0], Sides::single, e});
+                    continue;
+                }
+                Stage r;
+                r.kind = Stage::Kind::reminimize;
+                r.law = PairLaw{alphas[a], Sides::single, 1.0};
+                r.delta_phi = base.delta_phi;
+                r.seed = base.seed;
+                r.key = content_hash(salt + "reminimize|" + base.key + "|" + num(alphas[a]));
+                r.label = base.label + " -> re-minimized at alpha=" + short_num(alphas[a]);
+                r.reason = "alpha=" + short_num(alphas[a]) + " shares the contact network of alpha=" + short_num(alphas[0]);
+                r.cache_path = cache_file("packings", r.key);
+                r.inputs = {bi};
+                packings.push_back({add(r), alphas[a], Sides::single, e});
+            }
+        }
+    }
+    auto packing_for = [&](const PairLaw& law, std::size_t entry) -> std::size_t {
+        for (const auto& p : packings)
+            if (p.entry == entry && p.alpha == law.alpha &&
+                (scene.system.kind != SystemKind::three_disk || p.sides == law.sides))
+                return p.stage;
+        throw Error(ErrorKind::internal, "planner: no packing for law");
+    };
+    const std::size_t entries = scene.system.kind == SystemKind::three_disk ? 1
+                                : scene.system.kind == SystemKind::generate
+                                    ? scene.system.delta_phi.size() * scene.system.count
+                                    : scene.system.files.size();
+    std::vector<std::size_t> finals;
+    for (const auto& p : packings) finals.push_back(p.stage);
+
+    // 2. Modes per (packing, law), eigenvectors only when an MD perturbation needs them.
+    bool vectors = false;
+    for (const auto* m : {&scene.vibrate, &scene.sweep})
+        if (*m && (*m)->perturbation != "random") vectors = true;
+    std::vector<std::size_t> mode_stages;
+    for (const PairLaw& law : laws)
+        for (std::size_t e = 0; need_modes && e < entries; ++e) {
+            const std::size_t pi = packing_for(law, e);
+            Stage s;
+            s.kind = Stage::Kind::modes;
+            s.law = law;
+            s.vectors = vectors;
+            s.packing_index = e;
+            s.delta_phi = plan.stages[pi].delta_phi;
+            s.inputs = {pi};
+            s.key = content_hash(salt + "modes|" + plan.stages[pi].key + "|" + num(law.alpha) + "|" +
+                                 to_string(law.sides) + "|" + (vectors ? "vectors" : "values"));
+            s.label = "modes of " + plan.stages[pi].label + " under " + law_tag(law) + (vectors ? " (with vectors)" : "");
+            std::vector<std::string> users;
+            if (scene.dos) users.push_back("dos");
+            if (scene.gamma) users.push_back("gamma");
+            if (scene.modes_requested) users.push_back("modes");
+            if (md) users.push_back(vectors ? "MD perturbation along eigenvectors" : "MD time scale t1");
+            for (const auto& u : users) s.reason += (s.reason.empty() ? "needed by " : ", ") + u;
+            s.cache_path = cache_file("modes", s.key);
+            mode_stages.push_back(add(s));
+            finals.push_back(mode_stages.back());
+        }
+
+    // 3. MD runs: one per (packing, law, energy) of vibrate and sweep.
+    for (int which = 0; which < 2; ++which) {
+        const auto& req = which == 0 ? scene.vibrate : scene.sweep;
+        if (!req) continue;
+        std::set<std::string> obs(req->observe.begin(), req->observe.end());
+        std::size_t li = 0;
+        for (const PairLaw& law : laws) {
+            for (std::size_t e = 0; e < entries; ++e) {
+                const std::size_t mi = mode_stages[li * entries + e];
+                for (double energy : req->energies) {
+                    Stage s;
+                    s.kind = Stage::Kind::md;
+                    s.law = law;
+                    s.energy = energy;
+                    s.is_sweep = which == 1;
+                    s.packing_index = e;
+                    s.delta_phi = plan.stages[mi].delta_phi;
+                    s.vacf = obs.count("vacf") > 0;
+                    s.covariance = obs.count("covariance") > 0;
+                    s.contacts = obs.count("contacts") > 0;
+                    s.seed = req->seed;
+                    s.inputs = {plan.stages[mi].inputs[0], mi};
+                    s.key = content_hash(salt + "md|" + plan.stages[mi].key + "|" + req->perturbation + "|" +
+                                         std::to_string(req->mode) + "|" + num(energy) + "|" + std::to_string(req->seed) +
+                                         "|" + num(req->periods) + "|" + num(req->segment_periods) + "|" +
+                                         (s.vacf ? "v" : "") + (s.covariance ? "c" : "") + (s.contacts ? "n" : ""));
+                    s.label = std::string(which ? "sweep" : "vibrate") + " " + law_tag(law) + " packing " +
+                              std::to_string(e) + " " + req->perturbation +
+                              (req->perturbation == "mode" ? " " + std::to_string(req->mode) : "") +
+                              " E/N=" + short_num(energy);
+                    std::string o;
+                    if (s.vacf) o += "D(omega^v)";
+                    if (s.covariance) o += std::string(o.empty() ? "" : ", ") + "C_ij";
+                    if (s.contacts) o += std::string(o.empty() ? "" : ", ") + "N_c";
+                    s.reason = std::string(which ? "[sweep]" : "[vibrate]") + " observes " + o +
+                               (law.sides == Sides::double_sided ? "; double-sided: fixed network, no neighbour search"
+                                                                 : "");
+                    s.cache_path = cache_file("md", s.key);
+                    finals.push_back(add(s));
+                }
+            }
+            ++li;
+        }
+    }
+
+    // 4. The force-magnitude map of the three-disk model.
+    if (scene.force_map) {
+        for (const PairLaw& law : laws) {
+            const std::size_t pi = packing_for(law, 0);
+            Stage s;
+            s.kind = Stage::Kind::force_map;
+            s.law = law;
+            s.inputs = {pi};
+            s.key = content_hash(salt + "force-map|" + plan.stages[pi].key + "|" + std::to_string(scene.force_map->grid) +
+                                 "|" + num(scene.force_map->half_width));
+            s.label = "force map " + law_tag(law) + " " + std::to_string(scene.force_map->grid) + "^2";
+            s.reason = "[force_map]";
+            s.cache_path = cache_file("maps", s.key);
+            finals.push_back(add(s));
+        }
+    }
+
+    // 5. The result file, keyed by every input and the analysis parameters.
+    {
+        Stage s;
+        s.kind = Stage::Kind::assemble;
+        s.inputs = finals;
+        std::string k = salt + "assemble|" + scene.name + "|" + (scene.full ? "full" : "quick") + "|";
+        for (std::size_t i : finals) k += plan.stages[i].key + ",";
+        if (scene.dos) k += "dos" + std::to_string(scene.dos->bins) + (scene.dos->scaled ? "s" : "") + "|";
+        if (scene.force_distribution)
+            k += "pf" + std::to_string(scene.force_distribution->bins) + "," + num(scene.force_distribution->max) + "|";
+        if (scene.gamma) k += "gamma|";
+        if (scene.peaks)
+            k += "peaks" + num(scene.peaks->tolerance) + "," + std::to_string(scene.peaks->max_harmonic) + "," +
+                 std::to_string(scene.peaks->max_beat_order) + "," + num(scene.peaks->min_prominence) + "|";
+        for (const auto* m : {&scene.vibrate, &scene.sweep})
+            if (*m) k += (*m)->perturbation + std::to_string((*m)->mode) + "|";
+        s.key = content_hash(k);
+        s.label = "result file " + plan.result_path;
+        s.reason = "collects " + reasons;
+        s.cache_path = plan.result_path;
+        s.cached = stored_key_matches(plan.result_path, s.key);
+        add(s);
+    }
+    if (scene.output.figures) {
+        Stage s;
+        s.kind = Stage::Kind::figures;
+        s.inputs = {plan.stages.size() - 1};
+        std::string fmts;
+        for (const auto& f : scene.output.formats) fmts += f + ",";
+        s.key = content_hash(salt + "figures|" + plan.stages.back().key + "|" + scene.output.figure + "|" + fmts);
+        s.label = "figures " + scene.name + ".{" + fmts.substr(0, fmts.size() - 1) + "} (" + scene.output.figure + ")";
+        s.reason = "[output] figures = true";
+        s.cache_path = figures_stamp(plan, scene);
+        bool ok = std::filesystem::exists(s.cache_path);
+        if (ok) {
+            std::ifstream in(s.cache_path);
+            std::string stored;
+            in >> stored;
+            ok = stored == s.key;
+        }
+        for (const auto& f : figure_files(plan, scene)) ok = ok && std::filesystem::exists(f);
+        s.cached = ok;
+        add(s);
+    }
+    for (auto& s : plan.stages)
+        if (s.kind != Stage::Kind::assemble && s.kind != Stage::Kind::figures) {
+            s.cached = std::filesystem::exists(s.cache_path);
+        }
+    return plan;
+}
+
+}  // namespace jamvib

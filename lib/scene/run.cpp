@@ -1,0 +1,487 @@
+// The runner: executes the stages of a plan that are not cached and assembles the
+// scene's result file.
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <map>
+
+#include "io/h5file.hpp"
+#include "jamvib/analysis.hpp"
+#include "jamvib/error.hpp"
+#include "jamvib/io.hpp"
+#include "jamvib/jamming.hpp"
+#include "jamvib/md.hpp"
+#include "jamvib/models.hpp"
+#include "jamvib/peaks.hpp"
+#include "jamvib/scene.hpp"
+#include "jamvib/spectral_analysis.hpp"
+#include "jamvib/spectrum.hpp"
+#include "models/force_map_io.hpp"
+#include "scene/scene_internal.hpp"
+
+namespace jamvib {
+
+using namespace scene_detail;
+
+namespace {
+
+constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+
+PerturbationKind perturbation_kind(const std::string& s) {
+    if (s == "mode") return PerturbationKind::mode;
+    if (s == "all") return PerturbationKind::all_modes;
+    return PerturbationKind::random;
+}
+
+void write_md(const std::string& path, const std::string& key, const MdResult& r) {
+    AtomicOutput out(path);
+    {
+        h5::File f = h5::File::create(out.temporary_path());
+        f.write_attribute("/", "jamvib_key", key);
+        f.write_attribute("/", "energy_per_particle", r.perturbation.energy_per_particle);
+        f.write_attribute("/", "omega_1", r.omega_1);
+        f.write_attribute("/", "omega_max", r.omega_max);
+        f.write_attribute("/", "t1", r.t1);
+        f.write_attribute("/", "timestep", r.timestep);
+        f.write_attribute("/", "steps", std::int64_t(r.steps));
+        f.write_attribute("/", "seconds", r.seconds);
+        f.write_attribute("/", "energy_drift", r.energy.drift);
+        f.write_attribute("/", "energy_fluctuation", r.energy.fluctuation);
+        f.write_attribute("/", "kinetic_temperature", r.kinetic_temperature);
+        f.write_attribute("/", "contacts_initial", std::int64_t(r.contacts_initial));
+        f.write_attribute("/", "contacts_mean", r.contacts_mean);
+        f.write_attribute("/", "contacts_missing_mean", r.contacts_missing_mean);
+        f.write_attribute("/", "contact_broken", std::int64_t(r.contact_broken ? 1 : 0));
+        f.write_attribute("/", "vacf_resolution", r.vacf_resolution);
+        f.write_attribute("/", "vacf_segments", std::int64_t(r.vacf_segments));
+        f.write("/vacf_omega", r.vacf_omega, {hsize_t(r.vacf_omega.size())});
+        f.write("/vacf_density", r.vacf_density, {hsize_t(r.vacf_density.size())});
+        f.write("/covariance_frequencies", r.covariance_frequencies, {hsize_t(r.covariance_frequencies.size())});
+        f.close();
+    }
+    out.commit();
+}
+
+struct MdRecord {
+    double energy = 0, omega_1 = 0, t1 = 0, timestep = 0, seconds = 0, drift = 0, fluctuation = 0, temperature = 0;
+    double contacts_mean = 0, contacts_missing = 0, resolution = 0;
+    std::int64_t steps = 0, contacts_initial = 0, broken = 0;
+    std::vector<double> omega, density, covariance;
+};
+
+MdRecord read_md(const std::string& path) {
+    const h5::File f = h5::File::open_read(path);
+    MdRecord r;
+    r.energy = f.read_attribute_double("/", "energy_per_particle");
+    r.omega_1 = f.read_attribute_double("/", "omega_1");
+    r.t1 = f.read_attribute_double("/", "t1");
+    r.timestep = f.read_attribute_double("/", "timestep");
+    r.seconds = f.read_attribute_double("/", "seconds");
+    r.drift = f.read_attribute_double("/", "energy_drift");
+    r.fluctuation = f.read_attribute_double("/", "energy_fluctuation");
+    r.temperature = f.read_attribute_double("/", "kinetic_temperature");
+    r.contacts_mean = f.read_attribute_double("/", "contacts_mean");
+    r.contacts_missing = f.read_attribute_double("/", "contacts_missing_mean");
+    r.resolution = f.read_attribute_double("/", "vacf_resolution");
+    r.steps = f.read_attribute_int64("/", "steps");
+    r.contacts_initial = f.read_attribute_int64("/", "contacts_initial");
+    r.broken = f.read_attribute_int64("/", "contact_broken");
+    r.omega = f.read_double("/vacf_omega");
+    r.density = f.read_double("/vacf_density");
+    r.covariance = f.read_double("/covariance_frequencies");
+    return r;
+}
+
+std::vector<double> positive(const std::vector<double>& w) {
+    std::vector<double> out;
+    for (double x : w)
+        if (x > 0 && std::isfinite(x)) out.push_back(x);
+    return out;
+}
+
+// Writes one group of MD results (a sweep or a vibrate list) for one law and packing.
+void write_md_group(h5::File& f, const std::string& g, const std::vector<MdRecord>& runs, const Spectrum& modes,
+                    const SceneMd& req, const std::optional<ScenePeaks>& peaks) {
+    f.make_group(g);
+    const hsize_t ne = runs.size();
+    std::vector<double> energies, nc, missing, drift, seconds;
+    std::vector<std::int8_t> broken;
+    for (const auto& r : runs) {
+        energies.push_back(r.energy);
+        nc.push_back(r.contacts_mean);
+        missing.push_back(r.contacts_missing);
+        broken.push_back(std::int8_t(r.broken));
+        drift.push_back(r.drift);
+        seconds.push_back(r.seconds);
+    }
+    f.write(g + "/energy_per_particle", energies, {ne});
+    f.write(g + "/contacts_mean", nc, {ne});
+    f.write(g + "/contacts_missing_mean", missing, {ne});
+    f.write(g + "/contact_broken", broken, {ne});
+    f.write(g + "/energy_drift", drift, {ne});
+    f.write(g + "/seconds", seconds, {ne});
+    f.write(g + "/eigenfrequencies", modes.frequencies, {hsize_t(modes.frequencies.size())});
+    f.write_attribute(g, "perturbation", req.perturbation);
+    f.write_attribute(g, "mode", std::int64_t(req.mode));
+    const double driven = req.perturbation == "mode" && req.mode <= modes.frequencies.size() ? modes.frequencies[req.mode - 1] : nan;
+    f.write_attribute(g, "omega_driven", driven);
+    f.write_attribute(g, "omega_1", modes.frequencies.empty() ? nan : modes.frequencies[0]);
+    f.write_attribute(g, "contacts_initial", runs.empty() ? std::int64_t(0) : runs[0].contacts_initial);
+    // E_c: between the last energy with no broken contact and the first with one (geometric
+    // midpoint); E_1: where ⟨missing⟩ crosses 1, interpolated in log E.
+    double ec = nan, e1 = nan;
+    for (std::size_t k = 0; k < runs.size(); ++k)
+        if (runs[k].broken) {
+            ec = k == 0 ? runs[0].energy : std::sqrt(runs[k - 1].energy * runs[k].energy);
+            break;
+        }
+    for (std::size_t k = 1; k < runs.size(); ++k)
+        if (runs[k - 1].contacts_missing < 1.0 && runs[k].contacts_missing >= 1.0) {
+            const double a = runs[k - 1].contacts_missing, b = runs[k].contacts_missing;
+            const double t = (1.0 - a) / (b - a);
+            e1 = std::exp(std::log(runs[k - 1].energy) * (1 - t) + std::log(runs[k].energy) * t);
+            break;
+        }
+    f.write_attribute(g, "E_c", ec);
+    f.write_attribute(g, "E_1", e1);
+    if (!runs.empty() && !runs[0].omega.empty()) {
+        const hsize_t nw = runs[0].omega.size();
+        std::vector<double> d;
+        for (const auto& r : runs) {
+            JAMVIB_VERIFY(r.density.size() == nw, "scene: MD runs of one group have different frequency grids");
+            d.insert(d.end(), r.density.begin(), r.density.end());
+        }
+        f.write(g + "/vacf_omega", runs[0].omega, {nw});
+        f.write(g + "/vacf_density", d, {ne, nw});
+        f.write_attribute(g, "vacf_resolution", runs[0].resolution);
+    }
+    if (!runs.empty() && !runs[0].covariance.empty()) {
+        const hsize_t nk = runs[0].covariance.size();
+        std::vector<double> c;
+        for (const auto& r : runs) c.insert(c.end(), r.covariance.begin(), r.covariance.end());
+        if (c.size() == nk * ne) f.write(g + "/covariance_frequencies", c, {ne, nk});
+    }
+    if (peaks && !runs.empty() && !runs[0].omega.empty()) {
+        const std::vector<double> w = positive(modes.frequencies);
+        for (std::size_t k = 0; k < runs.size(); ++k) {
+            PeakOptions po;
+            po.min_prominence_decades = peaks->min_prominence;
+            po.min_separation = 8.0 * runs[k].resolution;  // window sidelobes (peaks.hpp), measured 3-6 bins apart
+            po.floor_relative = 1e-8;
+            LabelOptions lo;
+            lo.resolution = runs[k].resolution;
+            lo.tolerance_factor = peaks->tolerance;
+            lo.max_harmonic = peaks->max_harmonic;
+            lo.max_beat_order = peaks->max_beat_order;
+            if (req.perturbation == "mode" && req.mode <= w.size()) lo.base_modes = {req.mode};
+            else if (w.size() > 8) lo.base_modes = {1, 2};  // many modes: beats of all pairs match anything
+            const auto labelled = label_peaks(find_peaks(runs[k].omega, runs[k].density, po), w, lo);
+            const std::string pg = g + "/peaks/" + std::to_string(k);
+            f.make_group(pg);
+            std::vector<double> freq, pred, height;
+            std::vector<std::int32_t> kind;
+            std::vector<std::string> text;
+            for (const auto& p : labelled) {
+                freq.push_back(p.peak.frequency);
+                pred.push_back(p.label.predicted);
+                height.push_back(p.peak.height);
+                kind.push_back(std::int32_t(p.label.kind));
+                text.push_back(p.label.text());
+            }
+            f.write(pg + "/frequency", freq, {hsize_t(freq.size())});
+            f.write(pg + "/predicted", pred, {hsize_t(pred.size())});
+            f.write(pg + "/height", height, {hsize_t(height.size())});
+            f.write(pg + "/kind", kind, {hsize_t(kind.size())});
+            if (!text.empty()) f.write_attribute(pg, "labels", text);
+            f.write_attribute(pg, "energy_per_particle", runs[k].energy);
+        }
+    }
+}
+
+void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
+    const std::vector<PairLaw> laws = scene.law_list();
+    AtomicOutput out(plan.result_path);
+    h5::File f = h5::File::create(out.temporary_path());
+    f.write_attribute("/", "scene", scene.name);
+    f.write_attribute("/", "description", scene.description);
+    f.write_attribute("/", "figure", scene.output.figure);
+    f.write_attribute("/", "profile", std::string(scene.full ? "full" : "quick"));
+    f.write_attribute("/", "system", std::string(scene.system.kind == SystemKind::generate ? "generate"
+                                                 : scene.system.kind == SystemKind::files  ? "files"
+                                                                                           : "three-disk"));
+    if (scene.system.kind == SystemKind::generate) f.write_attribute("/", "n", std::int64_t(scene.system.n));
+    // Gather modes and packings per law, grouped by Δφ (in the order of first appearance).
+    std::vector<double> dphis;
+    std::map<std::string, std::map<std::size_t, std::vector<std::vector<double>>>> freq, force;  // tag -> dphi index -> sets
+    std::map<std::string, std::map<std::size_t, Spectrum>> modes_of;  // tag -> packing index
+    auto dphi_index = [&](double d) {
+        for (std::size_t i = 0; i < dphis.size(); ++i)
+            if (dphis[i] == d || (std::isnan(d) && std::isnan(dphis[i]))) return i;
+        dphis.push_back(d);
+        return dphis.size() - 1;
+    };
+    for (std::size_t i : st.inputs) {
+        const Stage& s = plan.stages[i];
+        if (s.kind != Stage::Kind::modes) continue;
+        Spectrum sp = read_modes(s.cache_path);
+        const std::size_t d = dphi_index(s.delta_phi);
+        freq[law_tag(s.law)][d].push_back(sp.frequencies);
+        if (scene.force_distribution || scene.gamma) {
+            const Packing p = read_packing(plan.stages[s.inputs[0]].cache_path);
+            force[law_tag(s.law)][d].push_back(contact_force_magnitudes(p, s.law));
+        }
+        if (scene.vibrate || scene.sweep) {
+            sp.eigenvectors.clear();
+            modes_of[law_tag(s.law)][s.packing_index] = std::move(sp);
+        }
+    }
+    if (scene.force_distribution && freq.empty()) {
+        for (std::size_t i : st.inputs) {
+            const Stage& s = plan.stages[i];
+            if (s.kind != Stage::Kind::packing && s.kind != Stage::Kind::reminimize) continue;
+            const Packing p = read_packing(s.cache_path);
+            for (const PairLaw& law : laws)
+                if (law.alpha == s.law.alpha) force[law_tag(law)][dphi_index(s.delta_phi)].push_back(contact_force_magnitudes(p, law));
+        }
+    }
+    // The reference law of γ and ω̄: α = 1 (same sidedness) if present, else the first.
+    auto reference_tag = [&](const PairLaw& law) {
+        for (const PairLaw& l : laws)
+            if (l.alpha == 1.0 && l.sides == law.sides) return law_tag(l);
+        return law_tag(PairLaw{laws[0].alpha, law.sides, 1.0});
+    };
+    f.write("/delta_phi", dphis, {hsize_t(dphis.size())});
+    for (const PairLaw& law : laws) {
+        const std::string tag = law_tag(law), g = "/laws/" + tag;
+        f.make_group(g);
+        f.write_attribute(g, "alpha", law.alpha);
+        f.write_attribute(g, "sides", to_string(law.sides));
+        for (std::size_t d = 0; d < dphis.size(); ++d) {
+            const std::string dg = g + "/dphi" + std::to_string(d);
+            f.make_group(dg);
+            f.write_attribute(dg, "delta_phi", dphis[d]);
+            const auto& sets = freq[tag][d];
+            if (!sets.empty()) {
+                std::vector<double> all;
+                for (const auto& s : sets) all.insert(all.end(), s.begin(), s.end());
+                f.write(dg + "/frequencies", all, {hsize_t(all.size())});
+                f.write_attribute(dg, "packings", std::int64_t(sets.size()));
+                f.write_attribute(dg, "mean_frequency", ensemble_mean(sets));
+                if (scene.dos) {
+                    double hi = 0;
+                    for (double w : all) hi = std::max(hi, w);
+                    const BinnedDensity b = ensemble_density(sets, scene.dos->bins, 0.0, hi * (1 + 1e-12));
+                    f.write(dg + "/dos_omega", b.centers(), {hsize_t(b.bins())});
+                    f.write(dg + "/dos_density", b.density, {hsize_t(b.bins())});
+                    const auto& ref = freq[reference_tag(law)][d];
+                    if (scene.dos->scaled && !ref.empty()) {
+                        const double gw = law_ratio(sets, ref);
+                        const auto sc = scaled(sets, gw);
+                        double shi = 0;
+                        for (const auto& s : sc)
+                            for (double w : s) shi = std::max(shi, w);
+                        const BinnedDensity bs = ensemble_density(sc, scene.dos->bins, 0.0, shi * (1 + 1e-12));
+                        f.write(dg + "/dos_scaled_omega", bs.centers(), {hsize_t(bs.bins())});
+                        f.write(dg + "/dos_scaled_density", bs.density, {hsize_t(bs.bins())});
+                        f.write_attribute(dg, "gamma_omega", gw);
+                    }
+                }
+            }
+            const auto& fs = force[tag][d];
+            if (!fs.empty()) {
+                f.write_attribute(dg, "mean_force", ensemble_mean(fs));
+                if (scene.force_distribution) {
+                    const BinnedDensity b =
+                        ensemble_density(normalized_by_set_mean(fs), scene.force_distribution->bins, 0.0,
+                                         scene.force_distribution->max);
+                    f.write(dg + "/force_x", b.centers(), {hsize_t(b.bins())});
+                    f.write(dg + "/force_density", b.density, {hsize_t(b.bins())});
+                }
+            }
+        }
+    }
+    if (scene.gamma) {
+        for (const PairLaw& law : laws) {
+            const std::string tag = law_tag(law), ref = reference_tag(law);
+            if (tag == ref) continue;
+            std::vector<double> go, gf;
+            for (std::size_t d = 0; d < dphis.size(); ++d) {
+                go.push_back(freq[tag][d].empty() || freq[ref][d].empty() ? nan : law_ratio(freq[tag][d], freq[ref][d]));
+                gf.push_back(force[tag][d].empty() || force[ref][d].empty() ? nan : law_ratio(force[tag][d], force[ref][d]));
+            }
+            const std::string g = "/gamma/" + tag;
+            f.make_group(g);
+            f.write_attribute(g, "reference", ref);
+            f.write(g + "/delta_phi", dphis, {hsize_t(dphis.size())});
+            f.write(g + "/gamma_omega", go, {hsize_t(go.size())});
+            f.write(g + "/gamma_force", gf, {hsize_t(gf.size())});
+        }
+    }
+    for (int which = 0; which < 2; ++which) {
+        const auto& req = which == 0 ? scene.vibrate : scene.sweep;
+        if (!req) continue;
+        std::map<std::string, std::vector<MdRecord>> groups;
+        std::map<std::string, const Spectrum*> group_modes;
+        for (std::size_t i : st.inputs) {
+            const Stage& s = plan.stages[i];
+            if (s.kind != Stage::Kind::md || s.is_sweep != (which == 1)) continue;
+            const std::string g = std::string(which ? "/sweep/" : "/vibrate/") + law_tag(s.law) + "/packing" +
+                                  std::to_string(s.packing_index);
+            groups[g].push_back(read_md(s.cache_path));
+            group_modes[g] = &modes_of[law_tag(s.law)][s.packing_index];
+        }
+        for (auto& [g, runs] : groups) write_md_group(f, g, runs, *group_modes[g], *req, scene.peaks);
+    }
+    for (std::size_t i : st.inputs) {
+        const Stage& s = plan.stages[i];
+        if (s.kind != Stage::Kind::force_map) continue;
+        const h5::File m = h5::File::open_read(s.cache_path);
+        ForceMap map;
+        map.x = m.read_double("/force_map/x");
+        map.y = m.read_double("/force_map/y");
+        map.force_magnitude = m.read_double("/force_map/force_magnitude");
+        for (std::int64_t c : m.read_int64("/force_map/contacts")) map.contacts.push_back(std::int8_t(c));
+        const auto eq = m.read_double("/force_map/equilibrium");
+        map.equilibrium = {eq[0], eq[1]};
+        map.fixed_position = m.read_double("/force_map/fixed_position");
+        map.contact_distance = m.read_attribute_double("/force_map", "contact_distance");
+        write_force_map(f, map, "/force_map/" + law_tag(s.law));
+        f.write_attribute("/force_map/" + law_tag(s.law), "compression", scene.system.compression);
+    }
+    f.write_attribute("/", "jamvib_key", st.key);
+    f.close();
+    out.commit();
+}
+
+}  // namespace
+
+RunReport run_plan(const Scene& scene, Plan& plan, const RunOptions& opt) {
+    const auto t0 = std::chrono::steady_clock::now();
+    RunReport report;
+    for (const char* sub : {"packings", "modes", "md", "maps"})
+        std::filesystem::create_directories(std::filesystem::path(plan.cache_dir) / sub);
+    const std::size_t total = plan.stages.size();
+    for (std::size_t i = 0; i < total; ++i) {
+        Stage& s = plan.stages[i];
+        if (s.cached) {
+            ++report.stages_cached;
+            continue;
+        }
+        if (opt.progress) opt.progress(i, total, s.label);
+        auto input_path = [&](std::size_t k) { return plan.stages[s.inputs[k]].cache_path; };
+        switch (s.kind) {
+            case Stage::Kind::packing: {
+                Packing p;
+                if (!s.source_file.empty()) {
+                    p = read_packing(s.source_file);
+                    if (p.parameters.alpha != s.law.alpha) {
+                        bool same = false;
+                        p = reminimize_with_law(p, s.law, &same);
+                    }
+                } else {
+                    JammingOptions o;
+                    o.n = scene.system.n;
+                    o.delta_phi = s.delta_phi;
+                    o.alpha = s.law.alpha;
+                    o.seed = s.seed;
+                    o.diameter_ratio = scene.system.diameter_ratio;
+                    p = make_jammed_packing(o);
+                }
+                s.delta_phi = p.parameters.delta_phi;
+                write_packing(s.cache_path, p);
+                break;
+            }
+            case Stage::Kind::reminimize: {
+                bool same = false;
+                const Packing p = reminimize_with_law(read_packing(input_path(0)), s.law, &same);
+                write_packing(s.cache_path, p);
+                break;
+            }
+            case Stage::Kind::three_disk: {
+                ThreeDiskOptions o;
+                o.bond_angles_deg = scene.system.angles;
+                o.compression = scene.system.compression;
+                o.alpha = s.law.alpha;
+                o.sides = s.law.sides;
+                write_packing(s.cache_path, make_three_disk(o));
+                break;
+            }
+            case Stage::Kind::modes: {
+                const Packing p = read_packing(input_path(0));
+                SpectrumRequest rq;
+                rq.vectors = s.vectors;
+                rq.solver = SolverKind::dense;
+                const Spectrum sp = dense_spectrum(p, s.law, rq);
+                ModeFileMetadata meta;
+                meta.packing = input_path(0);
+                meta.alpha = s.law.alpha;
+                meta.sides = s.law.sides;
+                write_modes(s.cache_path, sp, meta);
+                break;
+            }
+            case Stage::Kind::md: {
+                const Packing p = read_packing(input_path(0));
+                const Spectrum sp = read_modes(input_path(1));
+                const SceneMd& req = s.is_sweep ? *scene.sweep : *scene.vibrate;
+                Perturbation pert;
+                pert.kind = perturbation_kind(req.perturbation);
+                pert.mode = req.mode;
+                pert.energy_per_particle = s.energy;
+                pert.seed = req.seed;
+                if (pert.kind == PerturbationKind::mode)
+                    JAMVIB_VERIFY(req.mode <= sp.size(), scene.path + ": mode " + std::to_string(req.mode) +
+                                                             " does not exist (the packing has " +
+                                                             std::to_string(sp.size()) + " non-trivial modes)");
+                MdOptions mo;
+                mo.law = s.law;
+                mo.periods = req.periods;
+                mo.segment_periods = req.segment_periods;
+                mo.observe.vacf = s.vacf;
+                mo.observe.covariance = s.covariance;
+                mo.observe.contacts = s.contacts;
+                write_md(s.cache_path, s.key, run_vibration(p, sp, pert, mo));
+                break;
+            }
+            case Stage::Kind::force_map: {
+                const Packing p = read_packing(input_path(0));
+                const double hw = scene.force_map->half_width > 0 ? scene.force_map->half_width
+                                                                   : 3.0 * scene.system.compression;
+                write_force_map(s.cache_path,
+                                three_disk_force_map(p, s.law, scene.force_map->grid, scene.force_map->grid, hw));
+                break;
+            }
+            case Stage::Kind::assemble:
+                assemble(scene, plan, s);
+                report.outputs.push_back(plan.result_path);
+                break;
+            case Stage::Kind::figures: {
+                if (opt.plot_dir.empty()) {
+                    ++report.stages_cached;
+                    continue;  // no scripts found: the result file is still complete
+                }
+                std::string fmts;
+                for (const auto& x : scene.output.formats) fmts += (fmts.empty() ? "" : ",") + x;
+                const std::string prefix = (std::filesystem::path(plan.output_dir) / scene.name).string();
+                const std::string cmd = "'" + opt.python + "' '" + opt.plot_dir + "/jamvib_plot.py' '" +
+                                        plan.result_path + "' '" + prefix + "' --figure " + scene.output.figure +
+                                        " --formats " + fmts;
+                const int rc = std::system(cmd.c_str());
+                if (rc != 0)
+                    throw Error(ErrorKind::external, "figures: '" + cmd + "' failed with status " + std::to_string(rc));
+                std::ofstream(s.cache_path) << s.key << "\n";
+                for (const auto& x : figure_files(plan, scene)) report.outputs.push_back(x);
+                break;
+            }
+        }
+        s.cached = true;
+        ++report.stages_run;
+    }
+    if (report.outputs.empty()) report.outputs.push_back(plan.result_path);
+    report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return report;
+}
+
+}  // namespace jamvib
