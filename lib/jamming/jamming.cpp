@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <numbers>
 #include <random>
 
@@ -57,6 +59,145 @@ double linearized_pressure(const Packing& p, const PairLaw& law) {
 
 }  // namespace
 
+namespace {
+
+struct Protocol {
+    const JammingOptions& o;
+    PairLaw law;
+    JammingReport& rep;
+
+    MinimizeResult run(Packing& p, const MinimizeOptions& mo) {
+        const MinimizeResult r = minimize(p, law, mo);
+        ++rep.minimizations;
+        rep.fire_steps += r.fire_steps;
+        rep.newton_steps += r.newton_steps;
+        return r;
+    }
+    void say(const std::string& what, double fraction) const {
+        if (o.progress) o.progress(what, fraction);
+    }
+    static bool debug() { return std::getenv("JAMVIB_DEBUG_JAMMING") != nullptr; }
+
+    // Minimizes q at φ = phi_target; returns g = p^(1/α), or 0 if the state is unjammed
+    // (its energy per particle fell below 1e-6 d^(α+1), ~1e-5 of a state d above onset).
+    double relax(Packing& q, double phi_target, double floor_distance) {
+        set_phi(q, phi_target);
+        MinimizeOptions mo = o.minimize;
+        mo.unjammed_energy_per_particle = 1e-6 * std::pow(std::max(floor_distance, 1e-12), law.alpha + 1.0);
+        const MinimizeResult r = run(q, mo);
+        const double g = r.unjammed || q.mobile_nonrattler_count() == 0 ? 0.0 : linearized_pressure(q, law);
+        if (debug())
+            std::fprintf(stderr, "  relax to %.12f: unjammed %d energy %.3e g %.3e fire %zu newton %zu res %.2e\n",
+                         phi_target, int(r.unjammed), r.energy, g, r.fire_steps, r.newton_steps, r.relative_residual);
+        return g;
+    }
+
+    // Stage 1 (Gao, Blawzdziewicz & O'Hern 2006): compress while unjammed and decompress
+    // while jammed, from the current state each time, halving the step at every change of
+    // direction, until a jammed state lies within a step of max(Δφ/4, 1e-9) of its own
+    // onset. "Jammed": the minimized energy per particle exceeds 1e-4 step^(α+1), about
+    // 1e-3 of the energy a distance `step` above onset (V/N ≈ 0.15 d^(α+1)).
+    // Returns the jammed state; phi_lo receives the last unjammed φ.
+    Packing bracket(Packing p, double phi, double step, double& phi_lo) {
+        const double final_step = std::max(0.25 * o.delta_phi, 1e-9);
+        bool crossed = false, last_jammed = false;
+        Packing last_jammed_state;
+        for (int iteration = 0;; ++iteration) {
+            JAMVIB_VERIFY(iteration < 400 && phi < 0.99,
+                          "pack: no jammed state found below phi = 0.99 (N = " + std::to_string(o.n) + ")");
+            set_phi(p, phi);
+            MinimizeOptions coarse = o.minimize;
+            coarse.use_newton = false;
+            coarse.relative_force_tolerance = 1e-6;
+            coarse.unjammed_energy_per_particle = 1e-4 * std::pow(step, law.alpha + 1.0);
+            const MinimizeResult r = run(p, coarse);
+            const bool jammed_now = !r.unjammed && r.energy > coarse.unjammed_energy_per_particle * double(o.n);
+            say("bracketing onset, phi = " + std::to_string(phi),
+                0.5 * std::clamp(std::log(1e-2 / step) / std::log(1e-2 / final_step), 0.0, 1.0));
+            if (jammed_now) {
+                last_jammed_state = p;
+                if (crossed && step <= final_step) return last_jammed_state;
+            } else {
+                phi_lo = phi;
+            }
+            if (iteration > 0 && jammed_now != last_jammed) {
+                crossed = true;
+                step *= 0.5;
+            }
+            last_jammed = jammed_now;
+            phi = jammed_now ? phi - step : phi + step;
+        }
+    }
+
+    // Stage 2: on one contact network g = p^(1/α) ≈ s (φ − φ_J). Each iteration probes the
+    // jammed state A at φ_a − h (h = half the distance to onset known so far): an unjammed
+    // probe tightens the bracket; a jammed one gives the secant slope s and the branch's
+    // onset φ_J ≈ φ_a − g_a/s. The next state moves toward φ_J + Δφ, compressing by at most
+    // 4× the distance to onset per step so that the network follows. It stops when a probe
+    // at h ≤ Δφ confirms |Δφ_measured/Δφ − 1| below the tolerance. Returns false (with the
+    // state it reached in `a`) if a compression lost the network, so stage 1 can restart.
+    bool refine(Packing& a, double phi_lo, double& phi_j_out, double& measured_out) {
+        run(a, o.minimize);  // polish
+        double phi_a = a.packing_fraction(), g_a = linearized_pressure(a, law);
+        double distance = std::max(phi_a - phi_lo, 1e-12);  // upper bound on φ_a − φ_J
+        for (int iteration = 0; iteration < 200; ++iteration) {
+            say("refining onset, phi - phi_J < " + std::to_string(distance),
+                0.5 + 0.5 * std::clamp(std::log(0.02 / std::max(distance, o.delta_phi)) / std::log(0.02 / o.delta_phi), 0.0, 1.0));
+            const double h = 0.5 * distance;
+            Packing probe = a;
+            const double phi_b = phi_a - h;
+            const double g_b = relax(probe, phi_b, 0.5 * h);
+            if (g_b <= 0.0) {
+                phi_lo = std::max(phi_lo, phi_b);
+                distance = phi_a - phi_lo;
+                continue;
+            }
+            const double slope = (g_a - g_b) / h;
+            if (debug())
+                std::fprintf(stderr, "it %d phi_a %.12f g_a %.4e phi_b %.12f g_b %.4e slope %.4e lo %.12f\n", iteration,
+                             phi_a, g_a, phi_b, g_b, slope, phi_lo);
+            if (!(slope > 0.0)) {  // the probe left A's branch: continue from the probe
+                a = std::move(probe);
+                phi_a = phi_b;
+                g_a = g_b;
+                distance = std::max(phi_a - phi_lo, 1e-12);
+                continue;
+            }
+            const double phi_j = phi_a - g_a / slope;  // the branch's own onset
+            const double measured = phi_a - phi_j;
+            if (h <= o.delta_phi * (1 + 1e-9) && std::abs(measured / o.delta_phi - 1.0) < o.delta_phi_tolerance) {
+                phi_j_out = phi_j;
+                measured_out = measured;
+                return true;
+            }
+            const double below = std::max(phi_b - phi_j, 1e-10);
+            const double target = phi_j + std::min(std::max(o.delta_phi, below / 20.0), 4.0 * below);
+            Packing next = probe;
+            const double g_t = relax(next, target, 0.5 * (target - phi_j));
+            if (g_t <= 0.0) {
+                if (target > phi_b) {  // compression lost the network: back to stage 1
+                    a = std::move(next);
+                    return false;
+                }
+                phi_lo = std::max(phi_lo, target);
+                a = std::move(probe);
+                phi_a = phi_b;
+                g_a = g_b;
+                distance = std::max(phi_a - phi_lo, 1e-12);
+                continue;
+            }
+            a = std::move(next);
+            phi_a = target;
+            g_a = g_t;
+            distance = std::max(std::min(phi_a - phi_lo, std::max(phi_a - phi_j, 0.0) * 1.0000001), 1e-12);
+        }
+        numerical_error("pack: jamming protocol did not converge to delta_phi = " + std::to_string(o.delta_phi)
+                        + " (seed " + std::to_string(o.seed) + ")");
+    }
+};
+
+}  // namespace
+
 Packing make_jammed_packing(const JammingOptions& o, JammingReport* report) {
     const auto start = std::chrono::steady_clock::now();
     JAMVIB_VERIFY(o.n >= 4, "pack: N must be at least 4, got " + std::to_string(o.n));
@@ -69,95 +210,34 @@ Packing make_jammed_packing(const JammingOptions& o, JammingReport* report) {
     JAMVIB_VERIFY(o.polydispersity >= 0.0 && o.polydispersity <= 1.0, "pack: polydispersity must be in [0, 1]");
     const PairLaw law{o.alpha, Sides::single, 1.0};
     law.validate();
-
     JammingReport rep;
-    auto run = [&](Packing& p, const MinimizeOptions& mo) {
-        const MinimizeResult r = minimize(p, law, mo);
-        ++rep.minimizations;
-        rep.fire_steps += r.fire_steps;
-        rep.newton_steps += r.newton_steps;
-        return r;
-    };
-    auto say = [&](const std::string& what, double fraction) {
-        if (o.progress) o.progress(what, fraction);
-    };
+    Protocol protocol{o, law, rep};
 
-    // Stage 1: compress from a random, dilute state in steps of 0.01 until jammed.
-    double phi = 0.80;
-    Packing p = random_packing(o, phi);
-    MinimizeOptions coarse = o.minimize;
-    coarse.use_newton = false;
-    coarse.relative_force_tolerance = 1e-5;
-    coarse.unjammed_energy_per_particle = 1e-22;
-    double phi_unjammed = 0.0;
-    for (int step = 0;; ++step) {
-        JAMVIB_VERIFY(step < 200, "pack: no jammed state found below phi = 0.99 (N = " + std::to_string(o.n) + ")");
-        say("compressing, phi = " + std::to_string(phi), 0.1);
-        const MinimizeResult r = run(p, coarse);
-        if (!r.unjammed && r.energy > 1e-22 * double(o.n)) break;
-        phi_unjammed = phi;
-        phi = std::min(phi + 0.01, 0.99);
-        set_phi(p, phi);
-    }
-
-    // Stage 2: decompress toward φ_J + Δφ. On one branch g = p^(1/α) ≈ s (φ − φ_J), so a
-    // secant through the last two jammed states locates φ_J; the distance to onset is cut by
-    // at most 20× per step so that the network can follow, and unjammed states bracket φ_J.
-    MinimizeOptions fine = o.minimize;
-    Packing jammed = p;
-    run(jammed, fine);  // polish the first jammed state
-    double phi_a = jammed.packing_fraction(), g_a = linearized_pressure(jammed, law);
-    double phi_b = 0.0, g_b = 0.0;
-    bool have_b = false;
-    double phi_lo = phi_unjammed;
-    double phi_j_est = 0.5 * (phi_lo + phi_a);
-    double measured = phi_a - phi_j_est;
-    for (int iteration = 0;; ++iteration) {
-        if (iteration >= 200)
-            numerical_error("pack: jamming protocol did not converge to delta_phi = " + std::to_string(o.delta_phi)
-                            + " (seed " + std::to_string(o.seed) + ")");
-        if (have_b && phi_a != phi_b && g_a != g_b) {
-            const double s = (g_a - g_b) / (phi_a - phi_b);
-            if (s > 0) phi_j_est = std::max(phi_lo, phi_a - g_a / s);
+    double phi = 0.80, step = 1e-2;
+    Packing state = random_packing(o, phi);
+    for (int restart = 0; restart < 8; ++restart) {
+        double phi_lo = 0.0;
+        Packing jammed = protocol.bracket(std::move(state), phi, step, phi_lo);
+        double phi_j = 0, measured = 0;
+        if (protocol.refine(jammed, phi_lo, phi_j, measured)) {
+            jammed.parameters.phi_j = phi_j;
+            jammed.parameters.delta_phi = measured;
+            jammed.parameters.alpha = o.alpha;
+            jammed.parameters.sides = Sides::single;
+            jammed.parameters.seed = o.seed;
+            jammed.parameters.diameter_ratio = o.diameter_ratio;
+            protocol.say("done", 1.0);
+            rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+            if (report) *report = rep;
+            return jammed;
         }
-        measured = phi_a - phi_j_est;
-        if (have_b && std::abs(measured / o.delta_phi - 1.0) < o.delta_phi_tolerance) break;
-        const double distance = phi_a - phi_j_est;
-        double target = phi_j_est + std::max(o.delta_phi, distance / 20.0);
-        if (target <= phi_lo) target = 0.5 * (phi_lo + phi_a);
-        if (have_b && std::abs(target - phi_a) < 1e-15) target = phi_a * (1 - 1e-14);  // force a distinct point
-        say("decompressing, phi - phi_J ~ " + std::to_string(std::max(distance, 0.0)),
-            0.2 + 0.8 * std::clamp(std::log(0.02 / std::max(distance, o.delta_phi)) / std::log(0.02 / o.delta_phi), 0.0, 1.0));
-        Packing trial = jammed;
-        set_phi(trial, target);
-        MinimizeOptions mo = fine;
-        const double d = std::max(target - phi_lo, o.delta_phi);
-        mo.unjammed_energy_per_particle = 1e-8 * std::pow(std::min(d, target - phi_j_est > 0 ? target - phi_j_est : d),
-                                                          law.alpha + 1.0);
-        const MinimizeResult r = run(trial, mo);
-        const double g = r.unjammed ? 0.0 : linearized_pressure(trial, law);
-        if (r.unjammed || g <= 0.0 || trial.mobile_nonrattler_count() == 0) {
-            phi_lo = target;
-            phi_j_est = std::max(phi_j_est, phi_lo);
-            continue;
-        }
-        phi_b = phi_a;
-        g_b = g_a;
-        have_b = true;
-        phi_a = target;
-        g_a = g;
-        jammed = std::move(trial);
+        // Restart the bracketing from the state the failed compression reached.
+        state = std::move(jammed);
+        phi = state.packing_fraction();
+        step = std::max(1e-3, 4.0 * o.delta_phi);
     }
-    jammed.parameters.phi_j = phi_j_est;
-    jammed.parameters.delta_phi = measured;
-    jammed.parameters.alpha = o.alpha;
-    jammed.parameters.sides = Sides::single;
-    jammed.parameters.seed = o.seed;
-    jammed.parameters.diameter_ratio = o.diameter_ratio;
-    say("done", 1.0);
-    rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    if (report) *report = rep;
-    return jammed;
+    numerical_error("pack: jamming protocol did not converge to delta_phi = " + std::to_string(o.delta_phi)
+                    + " (seed " + std::to_string(o.seed) + ")");
 }
 
 bool same_network(const Packing& a, const Packing& b) {

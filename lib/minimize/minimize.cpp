@@ -4,12 +4,15 @@
 #include <Eigen/SparseCholesky>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <vector>
 
 #include "jamvib/analysis.hpp"
 #include "jamvib/error.hpp"
 #include "jamvib/forces.hpp"
 #include "jamvib/hessian.hpp"
+#include "jamvib/neighbors.hpp"
 
 namespace jamvib {
 
@@ -34,6 +37,24 @@ Residual residual_of(const Packing& p, const std::vector<double>& force, const F
     return r;
 }
 
+// The force level below which no double-precision position can go: each coordinate is
+// off the true minimum by up to ulp(L)/2, which a contact of stiffness k turns into a force
+// error k·ulp(L); the errors of a disk's few contacts partly cancel, and Newton reaches
+// about k_max ulp(L) in practice, which is the level used here (absolute).
+double rounding_floor(const Packing& p, const PairLaw& law) {
+    double k_max = 0.0;
+    const double lx = p.box.edges[0], ly = p.box.edges[1];
+    for (const Pair& q : find_pairs(p, p.position.data(), 0.0)) {
+        const double dx = p.position[2 * q.i] - p.position[2 * q.j] + q.sx * lx;
+        const double dy = p.position[2 * q.i + 1] - p.position[2 * q.j + 1] + q.sy * ly;
+        k_max = std::max(k_max, evaluate_pair(law, std::sqrt(dx * dx + dy * dy), p.sigma(q.i, q.j)).stiffness);
+    }
+    double extent = std::max(lx, ly);
+    for (double v : p.position) extent = std::max(extent, std::abs(v));
+    const double ulp = std::nextafter(extent, 2 * extent) - extent;
+    return k_max * ulp;
+}
+
 // FIRE 2.0 (Guénolé et al., Comput. Mater. Sci. 175, 109584, 2020) with semi-implicit Euler
 // and the half-step correction on uphill moves. \p movable selects particles that move.
 struct FireOutcome {
@@ -47,19 +68,32 @@ FireOutcome fire(Packing& p, ForceField& field, const std::vector<std::int8_t>& 
     const std::size_t n = p.size();
     std::vector<double>& x = p.position;
     std::vector<double> v(2 * n, 0.0), f(2 * n, 0.0);
-    double smallest = 1e300;
-    for (double d : p.diameter) smallest = std::min(smallest, d);
-    // Stiffest contact of a linear spring is ε/σ²·α; time unit √(m σ²/ε).
+    ForceEvaluation ev = field.compute(x.data(), f.data());
+    // Time step from the stiffest current contact, k = α ε/σ² |δ|^(α−1) (for α > 1 the
+    // contacts soften as δ → 0, so a fixed step would crawl near onset; for α < 1 they
+    // stiffen and a fixed step would be unstable). Without contacts, the linear stiffness.
     double lightest = 1e300;
     for (double m : p.mass) lightest = std::min(lightest, m);
-    const double dt0 = opt.fire_dt * smallest * std::sqrt(lightest / field.law().epsilon / std::max(1.0, field.law().alpha));
+    const PairLaw& law = field.law();
+    double k_max = 0.0;
+    for (const Pair& q : field.pairs()) {
+        const double dx = x[2 * q.i] - x[2 * q.j] + q.sx * p.box.edges[0];
+        const double dy = x[2 * q.i + 1] - x[2 * q.j + 1] + q.sy * p.box.edges[1];
+        const double sigma = p.sigma(q.i, q.j);
+        k_max = std::max(k_max, evaluate_pair(law, std::sqrt(dx * dx + dy * dy), sigma).stiffness);
+    }
+    double smallest = 1e300;
+    for (double d : p.diameter) smallest = std::min(smallest, d);
+    const double k_linear = law.epsilon * std::max(1.0, law.alpha) / (smallest * smallest);
+    if (!(k_max > 0.0) || !std::isfinite(k_max)) k_max = k_linear;
+    k_max = std::clamp(k_max, 1e-12 * k_linear, 1e6 * k_linear);
+    const double dt0 = opt.fire_dt * std::sqrt(lightest / k_max);
     const double dt_max = 10.0 * dt0, dt_min = 0.02 * dt0;
     const double f_inc = 1.1, f_dec = 0.5, a_start = 0.25, f_a = 0.99;
     const std::size_t n_delay = 20;
     double dt = dt0, a = a_start;
     std::size_t n_pos = 0;
     FireOutcome out;
-    ForceEvaluation ev = field.compute(x.data(), f.data());
     for (std::size_t step = 0; step < opt.max_fire_steps; ++step) {
         if (step % 16 == 0) {
             const Residual r = residual_of(p, f, ev, skip_rattlers_in_check, &movable);
@@ -118,7 +152,7 @@ struct NewtonOutcome {
     bool converged = false;
 };
 
-NewtonOutcome newton(Packing& p, const PairLaw& law, double target_relative, const MinimizeOptions& opt) {
+NewtonOutcome newton(Packing& p, const PairLaw& law, double target_relative, double floor, const MinimizeOptions& opt) {
     const std::size_t n = p.size();
     NewtonOutcome out;
     bool any_fixed = false;
@@ -146,7 +180,10 @@ NewtonOutcome newton(Packing& p, const PairLaw& law, double target_relative, con
         return s;
     };
     double merit = norm2(f);
-    double best_relative = residual_of(p, f, ev, true).relative();
+    Residual start = residual_of(p, f, ev, true);
+    double best_relative = start.relative();
+    // Relative target, or the absolute rounding floor expressed relative to ⟨|F|⟩.
+    if (start.mean_force > 0) target_relative = std::max(target_relative, floor / start.mean_force);
     int stalls = 0;
     double shift = 0.0;
     Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower, Eigen::AMDOrdering<int>> solver;
@@ -205,6 +242,9 @@ NewtonOutcome newton(Packing& p, const PairLaw& law, double target_relative, con
             lambda *= 0.25;
         }
         ++out.steps;
+        if (std::getenv("JAMVIB_DEBUG_NEWTON"))
+            std::fprintf(stderr, "newton it %zu accepted %d lambda %.3g shift %.3g merit %.3e best %.3e\n", it,
+                         int(accepted), lambda, shift, merit, best_relative);
         if (!accepted) break;  // at the rounding floor
         p.position.swap(trial);
         f.swap(ftrial);
@@ -213,7 +253,7 @@ NewtonOutcome newton(Packing& p, const PairLaw& law, double target_relative, con
         if (shift < 1e-14) shift = 0.0;
         const double rel = residual_of(p, f, ev, true).relative();
         if (rel < 0.5 * best_relative) stalls = 0;
-        else if (++stalls >= 3) {
+        else if (++stalls >= 8) {
             best_relative = std::min(best_relative, rel);
             break;
         }
@@ -248,38 +288,64 @@ MinimizeResult minimize(Packing& packing, const PairLaw& law, const MinimizeOpti
         }
     }
     if (law.sides == Sides::single) refresh_network(packing);
+    const double floor = rounding_floor(packing, law);
     if (opt.use_newton) {
-        for (int round = 0; round < 4; ++round) {
-            // Rattlers first: with fewer than 3 contacts they have no stable overlapped state,
-            // so relaxing them alone (everything else held) removes their overlaps.
+        // Rattlers are not part of the Newton system, so a Newton step can push a disk of the
+        // network into a rattler; relaxing the rattlers alone (everything else held) after
+        // every Newton solve removes such overlaps: with fewer than 3 contacts a rattler has
+        // no stable overlapped state. Repeat until the network and the rattlers are stable.
+        auto relax_rattlers = [&]() {
             std::vector<std::int8_t> rattlers_only(n);
             bool any = false;
             for (std::size_t i = 0; i < n; ++i) {
                 rattlers_only[i] = packing.rattler[i] && !packing.fixed[i];
                 any = any || rattlers_only[i];
             }
-            if (any) {
-                ForceField field(packing, law);
-                MinimizeOptions ro = opt;
-                ro.unjammed_energy_per_particle = 0;
-                ro.max_fire_steps = 20000;
-                // A rattler is done when its own force is at the rounding level of the packing's forces.
-                result.fire_steps += fire(packing, field, rattlers_only, 1e-3 * opt.relative_force_tolerance, false, ro).steps;
-            }
+            if (!any) return;
+            ForceField field(packing, law);
+            MinimizeOptions ro = opt;
+            ro.unjammed_energy_per_particle = 0;
+            ro.max_fire_steps = 20000;
+            // Done when the rattlers' forces vanish, or reach 1e-3 of the tolerance or the floor.
+            const PackingSummary now = summarize(packing, law);
+            const double at_floor = now.mean_contact_force > 0 ? floor / now.mean_contact_force : 0.0;
+            result.fire_steps +=
+                fire(packing, field, rattlers_only, std::max(1e-3 * opt.relative_force_tolerance, at_floor), false, ro).steps;
+        };
+        bool converged = false;
+        for (int round = 0; round < 8; ++round) {
+            relax_rattlers();
             const auto before_contacts = packing.contacts;
             const auto before_rattlers = packing.rattler;
-            const NewtonOutcome no = newton(packing, law, opt.relative_force_tolerance, opt);
+            const NewtonOutcome no = newton(packing, law, opt.relative_force_tolerance, floor, opt);
             result.newton_steps += no.steps;
             if (law.sides == Sides::single) refresh_network(packing);
-            if (packing.contacts == before_contacts && packing.rattler == before_rattlers) break;
+            converged = no.converged;
+            if (packing.contacts == before_contacts && packing.rattler == before_rattlers && no.converged) break;
+            if (!no.converged && round % 2 == 1) {
+                // Newton stalls where a contact is about to open or close (V'' jumps there for
+                // α ≤ 1, or vanishes for α > 1): let FIRE settle which contacts survive, 100×
+                // tighter than before, then polish again.
+                ForceField field(packing, law);
+                const PackingSummary now = summarize(packing, law);
+                const double at_floor = now.mean_contact_force > 0 ? floor / now.mean_contact_force : 0.0;
+                const double tighter = std::max({opt.relative_force_tolerance, 1e-2 * now.max_force_residual, at_floor});
+                MinimizeOptions fo = opt;
+                fo.max_fire_steps = std::min<std::size_t>(opt.max_fire_steps, 200000);
+                result.fire_steps += fire(packing, field, movable, tighter, false, fo).steps;
+                if (law.sides == Sides::single) refresh_network(packing);
+            }
         }
+        (void)converged;
+        relax_rattlers();
+        if (law.sides == Sides::single) refresh_network(packing);
     }
     packing.wrap_positions();
     const PackingSummary s = summarize(packing, law);
     result.energy = s.energy;
     result.relative_residual = s.max_force_residual;
     result.max_force = s.max_force;
-    result.converged = s.max_force_residual < opt.relative_force_tolerance;
+    result.converged = s.max_force_residual < opt.relative_force_tolerance || s.max_force <= floor;
     return result;
 }
 

@@ -170,7 +170,7 @@ void write_md_group(h5::File& f, const std::string& g, const std::vector<MdRecor
             PeakOptions po;
             po.min_prominence_decades = peaks->min_prominence;
             po.min_separation = 8.0 * runs[k].resolution;  // window sidelobes (peaks.hpp), measured 3-6 bins apart
-            po.floor_relative = 1e-8;
+            po.floor_relative = 1e-14;  // harmonics sit 8+ decades below the main line (Fig. 6 a)
             LabelOptions lo;
             lo.resolution = runs[k].resolution;
             lo.tolerance_factor = peaks->tolerance;

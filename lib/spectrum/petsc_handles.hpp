@@ -17,10 +17,12 @@ namespace jamvib::petsc {
 /// Throws jamvib::Error(external) naming the failed call and PETSc's own message.
 [[noreturn]] inline void fail(PetscErrorCode code, const char* call, const char* file, int line) {
     const char* text = nullptr;
-    PetscErrorMessage(code, &text, nullptr);
-    throw Error(ErrorKind::external, std::string("PETSc/SLEPc call failed: ") + call + " (" + (text ? text : "?")
-                                         + ", error " + std::to_string(int(code)) + ") at " + file + ":"
-                                         + std::to_string(line));
+    char* specific = nullptr;
+    PetscErrorMessage(code, &text, &specific);
+    std::string detail = text ? text : "?";
+    if (specific && *specific) detail += ": " + std::string(specific);
+    throw Error(ErrorKind::external, std::string("PETSc/SLEPc call failed: ") + call + " (" + detail + ", error "
+                                         + std::to_string(int(code)) + ") at " + file + ":" + std::to_string(line));
 }
 
 }  // namespace jamvib::petsc

@@ -77,9 +77,36 @@ std::int64_t count_below(Mat A, double sigma) {
     JAMVIB_PETSC(MatFactorInfoInitialize(&info));
     JAMVIB_PETSC(MatCholeskyFactorSymbolic(F.get(), B.get(), row.get(), &info));
     JAMVIB_PETSC(MatCholeskyFactorNumeric(F.get(), B.get(), &info));
-    PetscInt neg = 0, zero = 0, pos = 0;
-    JAMVIB_PETSC(MatGetInertia(F.get(), &neg, &zero, &pos));
-    return std::int64_t(neg) + std::int64_t(zero);
+    // Only the negative count: σ = ±threshold is never an eigenvalue to working precision
+    // (asking MUMPS for exact zero pivots would need ICNTL(24) null-pivot detection).
+    PetscInt neg = 0;
+    JAMVIB_PETSC(MatGetInertia(F.get(), &neg, nullptr, nullptr));
+    return std::int64_t(neg);
+}
+
+/// Configures and runs shift-and-invert Krylov–Schur for the \p want modes nearest a target
+/// just below 0, with \p deflation (the translations) kept out of the Krylov basis.
+/// Target just below 0: K − σI is positive definite even with the translations, and the
+/// lowest modes are the largest eigenvalues 1/(k − σ) of the inverted operator. Backward
+/// stability of the factorization makes the eigenvalue error ~ε‖K‖ whatever σ is.
+void run_shift_invert(EPS eps, double bound, std::size_t want, double tol, const std::vector<Vec>& deflation,
+                      bool from_options) {
+    configure_sinvert(eps);
+    JAMVIB_PETSC(EPSSetTarget(eps, -1e-9 * bound));
+    JAMVIB_PETSC(EPSSetWhichEigenpairs(eps, EPS_TARGET_MAGNITUDE));
+    JAMVIB_PETSC(EPSSetDimensions(eps, PetscInt(want), PETSC_DEFAULT, PETSC_DEFAULT));
+    JAMVIB_PETSC(EPSSetTolerances(eps, tol, 1000));
+    if (!deflation.empty()) {
+        std::vector<Vec> d = deflation;
+        JAMVIB_PETSC(EPSSetDeflationSpace(eps, PetscInt(d.size()), d.data()));
+    }
+    if (from_options) JAMVIB_PETSC(EPSSetFromOptions(eps));
+    JAMVIB_PETSC(EPSSolve(eps));
+    PetscInt nconv = 0;
+    JAMVIB_PETSC(EPSGetConverged(eps, &nconv));
+    if (std::size_t(nconv) < want)
+        numerical_error("modes: SLEPc shift-invert converged " + std::to_string(nconv) + " of " + std::to_string(want) +
+                        " requested modes (try -eps_ncv or -eps_max_it)");
 }
 
 struct Pair {
@@ -188,26 +215,9 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
         const std::size_t want = request.which == SpectrumRequest::Which::all ? nontrivial
                                                                               : std::min(request.count, nontrivial);
         if (want == 0) return s;
-        // Target just below 0: K − σI is positive definite even with the translations (which
-        // the deflation space keeps out of the Krylov basis), and the lowest modes are the
-        // largest eigenvalues 1/(k − σ) of the inverted operator. Backward stability of the
-        // factorization makes the eigenvalue error ~ε‖K‖ whatever σ is.
-        const double sigma = -1e-9 * H.gershgorin_bound;
-        JAMVIB_PETSC(EPSSetTarget(eps.get(), sigma));
-        JAMVIB_PETSC(EPSSetWhichEigenpairs(eps.get(), EPS_TARGET_MAGNITUDE));
-        JAMVIB_PETSC(EPSSetDimensions(eps.get(), PetscInt(want), PETSC_DEFAULT, PETSC_DEFAULT));
-        JAMVIB_PETSC(EPSSetTolerances(eps.get(), tol, 1000));
-        if (!translations.empty()) {
-            Vec t[2] = {translations[0].get(), translations[1].get()};
-            JAMVIB_PETSC(EPSSetDeflationSpace(eps.get(), 2, t));
-        }
-        JAMVIB_PETSC(EPSSetFromOptions(eps.get()));
-        JAMVIB_PETSC(EPSSolve(eps.get()));
-        PetscInt nconv = 0;
-        JAMVIB_PETSC(EPSGetConverged(eps.get(), &nconv));
-        if (std::size_t(nconv) < want)
-            numerical_error("modes: SLEPc shift-invert converged " + std::to_string(nconv) + " of " +
-                            std::to_string(want) + " requested modes (try -eps_ncv or -eps_max_it)");
+        std::vector<Vec> deflation;
+        for (const auto& t : translations) deflation.push_back(t.get());
+        run_shift_invert(eps.get(), H.gershgorin_bound, want, tol, deflation, true);
         collect(eps.get(), H, request, comm, s, [](double) { return true; }, want);
         for (double k : s.eigenvalues) {
             s.n_zero_unexpected += std::abs(k) < zero ? 1 : 0;
@@ -230,14 +240,56 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
         s.n_negative = std::size_t(below_minus);
         const std::int64_t zeros = below_plus - below_minus;
         s.n_zero_unexpected = std::size_t(std::max<std::int64_t>(0, zeros - std::int64_t(s.n_zero_removed)));
+        // Negative and unexpected zero modes sit at or below the interval's lower end, where
+        // they would stall the Lanczos runs of the slices (SLEPc then reports an inertia
+        // mismatch). Compute them first by shift-invert and deflate them with the translations;
+        // zero modes are returned too when the range starts at ω = 0.
+        std::vector<Vec> deflation;
+        for (const auto& t : translations) deflation.push_back(t.get());
+        const std::size_t soft = s.n_negative + s.n_zero_unexpected;
+        std::vector<petsc::VecHandle> soft_vectors;
+        if (soft > 0) {
+            petsc::EpsHandle low;
+            JAMVIB_PETSC(EPSCreate(comm, low.out()));
+            JAMVIB_PETSC(EPSSetOptionsPrefix(low.get(), "jamvib_soft_"));
+            JAMVIB_PETSC(EPSSetOperators(low.get(), A, nullptr));
+            JAMVIB_PETSC(EPSSetProblemType(low.get(), EPS_HEP));
+            JAMVIB_PETSC(EPSSetType(low.get(), EPSKRYLOVSCHUR));
+            run_shift_invert(low.get(), H.gershgorin_bound, soft, tol, deflation, false);
+            PetscInt nconv = 0;
+            JAMVIB_PETSC(EPSGetConverged(low.get(), &nconv));
+            std::vector<Pair> lowest;
+            for (PetscInt i = 0; i < nconv; ++i) {
+                PetscScalar k = 0;
+                JAMVIB_PETSC(EPSGetEigenvalue(low.get(), i, &k, nullptr));
+                lowest.push_back({double(k), i});
+            }
+            std::stable_sort(lowest.begin(), lowest.end(), [](const Pair& x, const Pair& y) { return x.k < y.k; });
+            for (std::size_t q = 0; q < soft && q < lowest.size(); ++q) {
+                petsc::VecHandle v;
+                JAMVIB_PETSC(MatCreateVecs(A, v.out(), nullptr));
+                JAMVIB_PETSC(EPSGetEigenvector(low.get(), lowest[q].index, v.get(), nullptr));
+                deflation.push_back(v.get());
+                soft_vectors.push_back(std::move(v));
+            }
+            const bool from_zero = request.which == SpectrumRequest::Which::all || request.omega_min <= 0.0;
+            if (from_zero) collect(low.get(), H, request, comm, s, [&](double k) { return std::abs(k) < zero; }, soft);
+        }
         if (k_hi > k_lo) {
             // Parallel inertia needs ICNTL(13) = 1 in the factorizations slicing makes.
             default_option("-st_mat_mumps_icntl_13", "1");
+            // Slicing re-creates its factorizations from the options database; without these
+            // it falls back to PETSc's own Cholesky, which has no pivoting and no inertia of
+            // indefinite shifted matrices.
+            default_option("-st_ksp_type", "preonly");
+            default_option("-st_pc_type", "cholesky");
+            default_option("-st_pc_factor_mat_solver_type", "mumps");
             JAMVIB_PETSC(EPSSetWhichEigenpairs(eps.get(), EPS_ALL));
             JAMVIB_PETSC(EPSSetInterval(eps.get(), k_lo, k_hi));
             JAMVIB_PETSC(EPSSetTolerances(eps.get(), tol, 1000));
             const PetscInt block = PetscInt(std::max<std::size_t>(10, request.slice_block));
             JAMVIB_PETSC(EPSKrylovSchurSetDimensions(eps.get(), block, PETSC_DEFAULT, PETSC_DEFAULT));
+            if (!deflation.empty()) JAMVIB_PETSC(EPSSetDeflationSpace(eps.get(), PetscInt(deflation.size()), deflation.data()));
             JAMVIB_PETSC(EPSSetFromOptions(eps.get()));
             JAMVIB_PETSC(EPSSolve(eps.get()));
             collect(eps.get(), H, request, comm, s, [&](double k) { return k >= k_lo && k <= k_hi; },

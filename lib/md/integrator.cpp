@@ -1,0 +1,373 @@
+// Velocity-Verlet NVE integration of displacements from an MS packing with a force kernel
+// specialised at compile time on exponent, sidedness and mass weighting (STYLE rule 4).
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "jamvib/error.hpp"
+#include "jamvib/md.hpp"
+#include "jamvib/neighbors.hpp"
+
+namespace jamvib {
+
+namespace {
+
+enum class Exponent { linear, hertz, general };
+
+/// One interacting pair as the hot loop sees it: the reference separation d⁰ = ξ⁰_i − ξ⁰_j
+/// (with its periodic image) and the law's constants; 40 bytes.
+struct MdPair {
+    std::uint32_t i, j;
+    double dx0, dy0;
+    double inv_sigma;  // 1/σ_ij
+    double coef;       // ε/σ_ij: |F| = coef · |δ|^α
+};
+
+/// Reference data of a pair used off the hot path (energies, contacts).
+struct PairReference {
+    double r0;      // |d⁰|
+    double delta0;  // 1 − r0/σ
+    bool nonrattler;
+};
+
+/// Force magnitude divided by r for one pair: the only place the law enters.
+template <Exponent E, Sides S>
+inline double force_over_r(double r2, const MdPair& p, double alpha) noexcept {
+    const double inv_r = 1.0 / std::sqrt(r2);
+    if constexpr (E == Exponent::linear) {
+        // F/r = coef (1 − r/σ)/r = coef (1/r − 1/σ): one division, no pow.
+        const double fr = p.coef * (inv_r - p.inv_sigma);
+        if constexpr (S == Sides::single) return std::max(fr, 0.0);
+        else return fr;
+    } else {
+        const double r = r2 * inv_r;
+        double delta = 1.0 - r * p.inv_sigma;
+        if constexpr (S == Sides::single) delta = std::max(delta, 0.0);
+        double mag;
+        if constexpr (E == Exponent::hertz) {
+            mag = delta * std::sqrt(std::abs(delta));
+        } else {
+            mag = std::copysign(std::pow(std::abs(delta), alpha), delta);
+        }
+        return p.coef * mag * inv_r;
+    }
+}
+
+/// Potential of one pair at overlap δ: ε/(α+1) |δ|^(α+1) (single-sided: 0 for δ ≤ 0).
+inline double pair_potential(double delta, Sides sides, double alpha, double epsilon) noexcept {
+    if (sides == Sides::single && !(delta > 0.0)) return 0.0;
+    const double a = std::abs(delta);
+    return epsilon / (alpha + 1.0) * (alpha == 1.0 ? a * a : std::pow(a, alpha + 1.0));
+}
+
+/// V(δ0 + Δ) − V(δ0) without cancellation when |Δ| ≪ |δ0|.
+inline double pair_potential_change(double delta0, double change, Sides sides, double alpha,
+                                    double epsilon) noexcept {
+    const double delta = delta0 + change;
+    const bool on0 = sides == Sides::double_sided || delta0 > 0.0;
+    const bool on = sides == Sides::double_sided || delta > 0.0;
+    if (on0 && on && alpha == 1.0) return epsilon * change * (delta0 + 0.5 * change);
+    if (on0 && on && delta0 != 0.0) {
+        const double x = change / delta0;
+        if (x > -0.5 && x < 0.5) {
+            // |δ|^(α+1) − |δ0|^(α+1) = |δ0|^(α+1) ((1+x)^(α+1) − 1)
+            return epsilon / (alpha + 1.0) * std::pow(std::abs(delta0), alpha + 1.0)
+                   * std::expm1((alpha + 1.0) * std::log1p(x));
+        }
+    }
+    return pair_potential(delta, sides, alpha, epsilon) - pair_potential(delta0, sides, alpha, epsilon);
+}
+
+}  // namespace
+
+struct NveIntegrator::Impl {
+    const Packing* packing;
+    PairLaw law;
+    double dt;
+    double skin;
+    std::size_t n;
+    bool weighted;  // fixed disks or masses ≠ 1
+    std::vector<double> x0;         // reference positions (high parts) for list rebuilds
+    std::vector<double> u, v, f;    // [2N]
+    std::vector<double> inv_mass;   // [2N], 0 for fixed disks (only used if weighted)
+    std::vector<double> mass;       // [N]
+    std::vector<std::int8_t> mobile;
+    std::vector<MdPair> pairs;      // list (single) or network (double)
+    std::vector<PairReference> pair_ref;
+    std::vector<MdPair> network;    // MS contacts between non-rattlers
+    std::vector<PairReference> network_ref;
+    std::vector<double> u_build;    // u at the last list build
+    double v0_total = 0;            // Σ V(δ0) over all pairs overlapping at u = 0
+    double v0_in_list = 0;          // the part of v0_total carried by the current list
+    std::size_t rebuilds = 0;
+    std::size_t steps = 0;
+    bool synchronous = true;
+    void (*advance_fn)(Impl&, std::size_t) = nullptr;
+
+    bool is_rattler(std::size_t i) const { return packing->rattler.size() == n && packing->rattler[i]; }
+    bool is_fixed(std::size_t i) const { return packing->fixed.size() == n && packing->fixed[i]; }
+
+    // Reference separation and constants of pair (i, j) seen through image shift (sx, sy),
+    // formed in extended precision from the double-double positions.
+    MdPair make_pair(std::uint32_t i, std::uint32_t j, int sx, int sy, PairReference& ref) const {
+        const Packing& p = *packing;
+        const bool low = p.position_low.size() == 2 * n;
+        long double d[2];
+        for (int c = 0; c < 2; ++c) {
+            long double a = (long double)p.position[2 * i + c] - (long double)p.position[2 * j + c];
+            if (low) a += (long double)p.position_low[2 * i + c] - (long double)p.position_low[2 * j + c];
+            a += (long double)(c == 0 ? sx : sy) * (long double)p.box.edges[c];
+            d[c] = a;
+        }
+        const long double sigma = 0.5L * ((long double)p.diameter[i] + (long double)p.diameter[j]);
+        const long double r0 = std::sqrt(d[0] * d[0] + d[1] * d[1]);
+        ref.r0 = double(r0);
+        ref.delta0 = double(1.0L - r0 / sigma);
+        ref.nonrattler = !is_rattler(i) && !is_rattler(j);
+        return {i, j, double(d[0]), double(d[1]), double(1.0L / sigma), double((long double)law.epsilon / sigma)};
+    }
+
+    void build_list() {
+        std::vector<double> pos(2 * n);
+        for (std::size_t k = 0; k < 2 * n; ++k) pos[k] = x0[k] + u[k];
+        const std::vector<Pair> found = find_pairs(*packing, pos.data(), skin);
+        pairs.clear();
+        pair_ref.clear();
+        pairs.reserve(found.size());
+        pair_ref.reserve(found.size());
+        v0_in_list = 0;
+        for (const Pair& q : found) {
+            if (is_fixed(q.i) && is_fixed(q.j)) continue;
+            PairReference ref{};
+            pairs.push_back(make_pair(q.i, q.j, q.sx, q.sy, ref));
+            pair_ref.push_back(ref);
+            v0_in_list += pair_potential(ref.delta0, law.sides, law.alpha, law.epsilon);
+        }
+        u_build = u;
+        ++rebuilds;
+    }
+
+    void build_network() {
+        const Packing& p = *packing;
+        network.clear();
+        network_ref.clear();
+        for (const Contact& c : p.contacts) {
+            const auto i = std::uint32_t(std::min(c[0], c[1])), j = std::uint32_t(std::max(c[0], c[1]));
+            if (is_rattler(i) || is_rattler(j) || (is_fixed(i) && is_fixed(j))) continue;
+            int sx = 0, sy = 0;
+            if (p.box.periodic) {
+                sx = -int(std::nearbyint((p.position[2 * i] - p.position[2 * j]) / p.box.edges[0]));
+                sy = -int(std::nearbyint((p.position[2 * i + 1] - p.position[2 * j + 1]) / p.box.edges[1]));
+            }
+            PairReference ref{};
+            network.push_back(make_pair(i, j, sx, sy, ref));
+            network_ref.push_back(ref);
+        }
+    }
+
+    // Forces at the current u into f (zeroed by the caller).
+    template <Exponent E, Sides S>
+    static void forces(Impl& s) noexcept {
+        const MdPair* pr = s.pairs.data();
+        const std::size_t np = s.pairs.size();
+        const double* u = s.u.data();
+        double* f = s.f.data();
+        const double alpha = s.law.alpha;
+        for (std::size_t k = 0; k < np; ++k) {
+            const MdPair& p = pr[k];
+            const double dx = p.dx0 + (u[2 * p.i] - u[2 * p.j]);
+            const double dy = p.dy0 + (u[2 * p.i + 1] - u[2 * p.j + 1]);
+            const double fr = force_over_r<E, S>(dx * dx + dy * dy, p, alpha);
+            f[2 * p.i] += fr * dx;
+            f[2 * p.i + 1] += fr * dy;
+            f[2 * p.j] -= fr * dx;
+            f[2 * p.j + 1] -= fr * dy;
+        }
+    }
+
+    // `steps` velocity-Verlet steps from a synchronous state (v, f at time t) back to one.
+    // The closing half kick of step k and the opening half kick of step k+1 are one full
+    // kick fused with the drift, so each step is one pass over the disks and one over pairs.
+    template <Exponent E, Sides S, bool Weighted>
+    static void advance_impl(Impl& s, std::size_t steps) {
+        const std::size_t m = 2 * s.n;
+        const double dt = s.dt, h = 0.5 * dt;
+        double* u = s.u.data();
+        double* v = s.v.data();
+        double* f = s.f.data();
+        const double* im = s.inv_mass.data();
+        const double half_skin2 = 0.25 * s.skin * s.skin;
+        for (std::size_t step = 0; step < steps; ++step) {
+            const double kick = step == 0 ? h : dt;
+            double moved2 = 0.0;
+            for (std::size_t k = 0; k < m; k += 2) {
+                if constexpr (Weighted) {
+                    v[k] += kick * f[k] * im[k];
+                    v[k + 1] += kick * f[k + 1] * im[k + 1];
+                } else {
+                    v[k] += kick * f[k];
+                    v[k + 1] += kick * f[k + 1];
+                }
+                u[k] += dt * v[k];
+                u[k + 1] += dt * v[k + 1];
+                f[k] = 0.0;
+                f[k + 1] = 0.0;
+                if constexpr (S == Sides::single) {
+                    const double ax = u[k] - s.u_build[k], ay = u[k + 1] - s.u_build[k + 1];
+                    moved2 = std::max(moved2, ax * ax + ay * ay);
+                }
+            }
+            if constexpr (S == Sides::single) {
+                if (moved2 > half_skin2) s.build_list();
+            }
+            forces<E, S>(s);
+        }
+        if (steps > 0) {
+            for (std::size_t k = 0; k < m; ++k) {
+                if constexpr (Weighted) v[k] += h * f[k] * im[k];
+                else v[k] += h * f[k];
+            }
+        }
+        s.steps += steps;
+    }
+
+    template <Exponent E>
+    void choose_sides(bool w) {
+        if (law.sides == Sides::single)
+            advance_fn = w ? &advance_impl<E, Sides::single, true> : &advance_impl<E, Sides::single, false>;
+        else
+            advance_fn = w ? &advance_impl<E, Sides::double_sided, true> : &advance_impl<E, Sides::double_sided, false>;
+    }
+};
+
+NveIntegrator::NveIntegrator(const Packing& packing, const PairLaw& law, double timestep, double skin)
+    : impl_(std::make_unique<Impl>()) {
+    law.validate();
+    JAMVIB_VERIFY(std::isfinite(timestep) && timestep > 0, "md: the timestep must be positive, got " + std::to_string(timestep));
+    JAMVIB_VERIFY(std::isfinite(skin) && skin >= 0, "md: the Verlet skin must be >= 0, got " + std::to_string(skin));
+    Impl& s = *impl_;
+    s.packing = &packing;
+    s.law = law;
+    s.dt = timestep;
+    s.n = packing.size();
+    JAMVIB_VERIFY(s.n >= 1 && packing.position.size() == 2 * s.n, "md: packing has inconsistent positions");
+    double dmin = std::numeric_limits<double>::infinity();
+    for (double d : packing.diameter) dmin = std::min(dmin, d);
+    s.skin = skin > 0 ? skin : 0.1 * dmin;
+    s.x0 = packing.position;
+    s.u.assign(2 * s.n, 0.0);
+    s.v.assign(2 * s.n, 0.0);
+    s.f.assign(2 * s.n, 0.0);
+    s.mass.assign(s.n, 1.0);
+    s.inv_mass.assign(2 * s.n, 1.0);
+    s.mobile.assign(s.n, 1);
+    s.weighted = false;
+    for (std::size_t i = 0; i < s.n; ++i) {
+        const double m = packing.mass.size() == s.n ? packing.mass[i] : 1.0;
+        s.mass[i] = m;
+        const bool fixed = s.is_fixed(i);
+        s.mobile[i] = fixed ? 0 : 1;
+        s.inv_mass[2 * i] = s.inv_mass[2 * i + 1] = fixed ? 0.0 : 1.0 / m;
+        if (fixed || m != 1.0) s.weighted = true;
+    }
+    s.build_network();
+    if (law.sides == Sides::single) {
+        s.build_list();
+        s.v0_total = s.v0_in_list;
+    } else {
+        s.pairs = s.network;
+        s.pair_ref = s.network_ref;
+    }
+    s.rebuilds = 0;
+    if (law.alpha == 1.0) s.choose_sides<Exponent::linear>(s.weighted);
+    else if (law.alpha == 1.5) s.choose_sides<Exponent::hertz>(s.weighted);
+    else s.choose_sides<Exponent::general>(s.weighted);
+    reset(s.v);
+}
+
+NveIntegrator::~NveIntegrator() = default;
+NveIntegrator::NveIntegrator(NveIntegrator&&) noexcept = default;
+NveIntegrator& NveIntegrator::operator=(NveIntegrator&&) noexcept = default;
+
+void NveIntegrator::reset(const std::vector<double>& velocity) {
+    Impl& s = *impl_;
+    JAMVIB_VERIFY(velocity.size() == 2 * s.n, "md: expected " + std::to_string(2 * s.n) + " velocity components, got "
+                                                  + std::to_string(velocity.size()));
+    const std::vector<double> v = velocity;  // velocity may alias s.v
+    std::fill(s.u.begin(), s.u.end(), 0.0);
+    if (s.law.sides == Sides::single && s.rebuilds > 0) {
+        s.build_list();
+        s.rebuilds = 0;
+    }
+    for (std::size_t i = 0; i < s.n; ++i)
+        for (int c = 0; c < 2; ++c) s.v[2 * i + c] = s.mobile[i] ? v[2 * i + c] : 0.0;
+    std::fill(s.f.begin(), s.f.end(), 0.0);
+    if (s.law.alpha == 1.0) {
+        if (s.law.sides == Sides::single) Impl::forces<Exponent::linear, Sides::single>(s);
+        else Impl::forces<Exponent::linear, Sides::double_sided>(s);
+    } else if (s.law.alpha == 1.5) {
+        if (s.law.sides == Sides::single) Impl::forces<Exponent::hertz, Sides::single>(s);
+        else Impl::forces<Exponent::hertz, Sides::double_sided>(s);
+    } else {
+        if (s.law.sides == Sides::single) Impl::forces<Exponent::general, Sides::single>(s);
+        else Impl::forces<Exponent::general, Sides::double_sided>(s);
+    }
+    s.steps = 0;
+}
+
+void NveIntegrator::advance(std::size_t steps) { impl_->advance_fn(*impl_, steps); }
+
+const std::vector<double>& NveIntegrator::displacement() const noexcept { return impl_->u; }
+const std::vector<double>& NveIntegrator::velocity() const noexcept { return impl_->v; }
+double NveIntegrator::time() const noexcept { return double(impl_->steps) * impl_->dt; }
+std::size_t NveIntegrator::steps_done() const noexcept { return impl_->steps; }
+double NveIntegrator::timestep() const noexcept { return impl_->dt; }
+std::size_t NveIntegrator::rebuild_count() const noexcept { return impl_->rebuilds; }
+std::size_t NveIntegrator::pair_count() const noexcept { return impl_->pairs.size(); }
+std::size_t NveIntegrator::reference_contacts() const noexcept { return impl_->network.size(); }
+
+double NveIntegrator::kinetic_energy() const {
+    const Impl& s = *impl_;
+    double k = 0.0;
+    for (std::size_t i = 0; i < s.n; ++i)
+        if (s.mobile[i]) k += 0.5 * s.mass[i] * (s.v[2 * i] * s.v[2 * i] + s.v[2 * i + 1] * s.v[2 * i + 1]);
+    return k;
+}
+
+double NveIntegrator::excess_potential_energy() const {
+    const Impl& s = *impl_;
+    const double* u = s.u.data();
+    double sum = 0.0;
+    for (std::size_t k = 0; k < s.pairs.size(); ++k) {
+        const MdPair& p = s.pairs[k];
+        const PairReference& ref = s.pair_ref[k];
+        const double ux = u[2 * p.i] - u[2 * p.j], uy = u[2 * p.i + 1] - u[2 * p.j + 1];
+        const double dx = p.dx0 + ux, dy = p.dy0 + uy;
+        const double r = std::sqrt(dx * dx + dy * dy);
+        // r − r0 = (r² − r0²)/(r + r0) with r² − r0² = 2 d⁰·Δu + Δu²: no cancellation.
+        const double dr = (2.0 * (p.dx0 * ux + p.dy0 * uy) + ux * ux + uy * uy) / (r + ref.r0);
+        sum += pair_potential_change(ref.delta0, -dr * p.inv_sigma, s.law.sides, s.law.alpha, s.law.epsilon);
+    }
+    if (s.law.sides == Sides::single) sum -= s.v0_total - s.v0_in_list;
+    return sum;
+}
+
+NveIntegrator::ContactCount NveIntegrator::count_contacts() const {
+    const Impl& s = *impl_;
+    const double* u = s.u.data();
+    auto touching = [u](const MdPair& p) {
+        const double dx = p.dx0 + (u[2 * p.i] - u[2 * p.j]), dy = p.dy0 + (u[2 * p.i + 1] - u[2 * p.j + 1]);
+        return (dx * dx + dy * dy) * (p.inv_sigma * p.inv_sigma) < 1.0;
+    };
+    ContactCount c;
+    for (const MdPair& p : s.network) c.of_reference += touching(p) ? 1 : 0;
+    if (s.law.sides == Sides::double_sided) {
+        c.total = c.of_reference;
+    } else {
+        for (std::size_t k = 0; k < s.pairs.size(); ++k)
+            if (s.pair_ref[k].nonrattler && touching(s.pairs[k])) ++c.total;
+    }
+    return c;
+}
+
+}  // namespace jamvib

@@ -1,0 +1,287 @@
+// Densities of states, force distributions and law ratios over ensembles (issue 3, item 5).
+#include "jamvib/spectral_analysis.hpp"
+
+#include <mpi.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <map>
+
+#include "io/h5file.hpp"
+#include "jamvib/analysis.hpp"
+#include "jamvib/error.hpp"
+#include "jamvib/io.hpp"
+#include "jamvib/parallel.hpp"
+
+namespace jamvib {
+
+std::vector<double> BinnedDensity::centers() const {
+    std::vector<double> c(density.size());
+    for (std::size_t b = 0; b < c.size(); ++b) c[b] = 0.5 * (edges[b] + edges[b + 1]);
+    return c;
+}
+
+double BinnedDensity::integral() const {
+    double s = 0.0;
+    for (std::size_t b = 0; b < density.size(); ++b) s += density[b] * (edges[b + 1] - edges[b]);
+    return s;
+}
+
+namespace {
+
+BinnedDensity empty_bins(std::size_t bins, double lo, double hi) {
+    JAMVIB_VERIFY(bins > 0, "--bins: need at least one bin");
+    JAMVIB_VERIFY(std::isfinite(lo) && std::isfinite(hi) && hi > lo,
+                  "binned density: need a finite range lo < hi, got [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    BinnedDensity d;
+    d.edges.resize(bins + 1);
+    for (std::size_t b = 0; b <= bins; ++b) d.edges[b] = lo + (hi - lo) * double(b) / double(bins);
+    d.edges[bins] = hi;
+    d.density.assign(bins, 0.0);
+    return d;
+}
+
+}  // namespace
+
+BinnedDensity binned_density(const std::vector<double>& values, std::size_t bins, double lo, double hi) {
+    BinnedDensity d = empty_bins(bins, lo, hi);
+    d.sets = 1;
+    d.samples = values.size();
+    if (values.empty()) return d;
+    const double width = (hi - lo) / double(bins);
+    for (double v : values) {
+        JAMVIB_VERIFY(std::isfinite(v), "binned density: value is NaN or Inf");
+        if (v < lo || v > hi) continue;
+        const std::size_t b = std::min(bins - 1, std::size_t((v - lo) / width));
+        d.density[b] += 1.0;
+    }
+    for (double& x : d.density) x /= double(values.size()) * width;
+    return d;
+}
+
+BinnedDensity ensemble_density(const std::vector<std::vector<double>>& sets, std::size_t bins, double lo, double hi) {
+    BinnedDensity avg = empty_bins(bins, lo, hi);
+    for (const auto& set : sets) {
+        if (set.empty()) continue;
+        const BinnedDensity one = binned_density(set, bins, lo, hi);
+        for (std::size_t b = 0; b < bins; ++b) avg.density[b] += one.density[b];
+        ++avg.sets;
+        avg.samples += set.size();
+    }
+    if (avg.sets > 0)
+        for (double& x : avg.density) x /= double(avg.sets);
+    return avg;
+}
+
+double ensemble_mean(const std::vector<std::vector<double>>& sets) {
+    double sum = 0.0;
+    std::size_t count = 0;
+    for (const auto& set : sets) {
+        for (double v : set) sum += v;
+        count += set.size();
+    }
+    return count ? sum / double(count) : std::numeric_limits<double>::quiet_NaN();
+}
+
+std::vector<std::vector<double>> normalized_by_set_mean(const std::vector<std::vector<double>>& sets) {
+    std::vector<std::vector<double>> out = sets;
+    for (auto& set : out) {
+        if (set.empty()) continue;
+        double mean = 0.0;
+        for (double v : set) mean += v;
+        mean /= double(set.size());
+        JAMVIB_VERIFY(mean != 0.0, "normalized distribution: a set has mean zero");
+        for (double& v : set) v /= mean;
+    }
+    return out;
+}
+
+double law_ratio(const std::vector<std::vector<double>>& test, const std::vector<std::vector<double>>& reference) {
+    const double a = ensemble_mean(test), b = ensemble_mean(reference);
+    JAMVIB_VERIFY(std::isfinite(a) && std::isfinite(b) && b != 0.0, "law ratio: an ensemble is empty or has mean zero");
+    return a / b;
+}
+
+std::vector<std::vector<double>> scaled(const std::vector<std::vector<double>>& sets, double gamma) {
+    JAMVIB_VERIFY(std::isfinite(gamma) && gamma > 0, "scaled frequencies: gamma must be positive");
+    std::vector<std::vector<double>> out = sets;
+    for (auto& set : out)
+        for (double& v : set) v /= gamma;
+    return out;
+}
+
+namespace {
+
+/// Gathers variable-length per-packing lists from all ranks: \p local holds the lists of the
+/// packings this rank computed (indices \p mine); returns all lists by packing index.
+std::vector<std::vector<double>> gather_lists(const std::vector<std::vector<double>>& local,
+                                              const std::vector<std::size_t>& mine, std::size_t total) {
+    std::vector<std::vector<double>> all(total);
+    for (std::size_t k = 0; k < mine.size(); ++k) all[mine[k]] = local[k];
+    if (world_size() <= 1) return all;
+    // Lengths first (one per packing, 0 where another rank owns it), then the values.
+    std::vector<double> lengths(total, 0.0);
+    for (std::size_t k = 0; k < mine.size(); ++k) lengths[mine[k]] = double(local[k].size());
+    allreduce_sum(lengths);
+    std::size_t count = 0;
+    std::vector<std::size_t> offset(total + 1, 0);
+    for (std::size_t p = 0; p < total; ++p) offset[p + 1] = offset[p] + std::size_t(lengths[p]);
+    count = offset[total];
+    std::vector<double> flat(count, 0.0);
+    for (std::size_t k = 0; k < mine.size(); ++k)
+        std::copy(local[k].begin(), local[k].end(), flat.begin() + std::ptrdiff_t(offset[mine[k]]));
+    allreduce_sum(flat);  // disjoint slots: the sum is a gather
+    for (std::size_t p = 0; p < total; ++p)
+        all[p].assign(flat.begin() + std::ptrdiff_t(offset[p]), flat.begin() + std::ptrdiff_t(offset[p + 1]));
+    return all;
+}
+
+}  // namespace
+
+EnsembleAnalysis analyze_ensemble(const std::vector<std::string>& files, const EnsembleOptions& options) {
+    const auto t0 = std::chrono::steady_clock::now();
+    JAMVIB_VERIFY(!files.empty(), "dos: no packing files given");
+    JAMVIB_VERIFY(options.bins > 0, "--bins: need at least one bin, got 0");
+    const std::size_t total = files.size();
+    const int rank = world_rank(), size = world_size();
+    std::vector<std::size_t> mine;
+    for (std::size_t p = std::size_t(rank); p < total; p += std::size_t(size)) mine.push_back(p);
+    std::vector<std::vector<double>> freq_local, force_local;
+    // Per packing: alpha, sides, zero modes, negative modes (summed over ranks below).
+    std::vector<double> info(4 * total, 0.0);
+    std::string failure;
+    for (std::size_t k = 0; k < mine.size(); ++k) {
+        const std::size_t p = mine[k];
+        std::vector<double> freq, force;
+        try {
+            const Packing packing = read_packing(files[p]);
+            const PairLaw law{packing.parameters.alpha, packing.parameters.sides, 1.0};
+            SpectrumRequest request;
+            request.which = SpectrumRequest::Which::all;
+            request.hessian = options.hessian;
+            request.solver = options.solver;
+            request.distributed = false;  // this packing belongs to this rank alone
+            const Spectrum s = compute_spectrum(packing, law, request);
+            freq = s.frequencies;
+            force = contact_force_magnitudes(packing, law);
+            info[4 * p] = law.alpha;
+            info[4 * p + 1] = double(int(law.sides));
+            info[4 * p + 2] = double(s.n_zero_unexpected);
+            info[4 * p + 3] = double(s.n_negative);
+        } catch (const Error& e) {
+            if (failure.empty()) failure = e.what();
+        }
+        freq_local.push_back(std::move(freq));
+        force_local.push_back(std::move(force));
+        if (rank == 0 && options.progress) options.progress(k + 1, mine.size());
+    }
+    // A bad file on any rank is an input error everywhere (no rank may hang in a collective).
+    const double failed = allreduce_sum(failure.empty() ? 0.0 : 1.0);
+    if (failed > 0) {
+        if (!failure.empty()) input_error(failure);
+        input_error("dos: a packing file on another rank could not be analyzed");
+    }
+    allreduce_sum(info);
+    const auto freqs = gather_lists(freq_local, mine, total);
+    const auto forces = gather_lists(force_local, mine, total);
+
+    EnsembleAnalysis out;
+    out.packings = total;
+    std::map<std::pair<double, int>, std::size_t> index;
+    for (std::size_t p = 0; p < total; ++p) {
+        const auto key = std::make_pair(info[4 * p], int(info[4 * p + 1]));
+        if (!index.count(key)) index.emplace(key, 0);
+    }
+    for (auto& [key, g] : index) {
+        g = out.groups.size();
+        EnsembleGroup group;
+        group.alpha = key.first;
+        group.sides = Sides(key.second);
+        out.groups.push_back(std::move(group));
+    }
+    for (std::size_t p = 0; p < total; ++p) {
+        EnsembleGroup& g = out.groups[index.at({info[4 * p], int(info[4 * p + 1])})];
+        g.files.push_back(files[p]);
+        g.frequencies.push_back(freqs[p]);
+        g.forces.push_back(forces[p]);
+        g.modes += freqs[p].size();
+        g.contacts += forces[p].size();
+        g.n_zero_unexpected += std::size_t(info[4 * p + 2]);
+        g.n_negative += std::size_t(info[4 * p + 3]);
+    }
+    out.reference = 0;
+    for (std::size_t g = 0; g < out.groups.size(); ++g)
+        if (out.groups[g].alpha == 1.0) {
+            out.reference = g;
+            break;
+        }
+    const EnsembleGroup& ref = out.groups[out.reference];
+    const double ref_omega = ensemble_mean(ref.frequencies), ref_force = ensemble_mean(ref.forces);
+    double w_lo = 0.0, w_hi = 0.0, s_hi = 0.0, f_hi = 0.0;
+    for (EnsembleGroup& g : out.groups) {
+        g.mean_frequency = ensemble_mean(g.frequencies);
+        g.mean_force = ensemble_mean(g.forces);
+        g.gamma_omega = g.mean_frequency / ref_omega;
+        g.gamma_f = g.mean_force / ref_force;
+        for (const auto& set : g.frequencies)
+            for (double w : set) {
+                w_lo = std::min(w_lo, w);
+                w_hi = std::max(w_hi, w);
+                s_hi = std::max(s_hi, w / g.gamma_omega);
+            }
+        for (const auto& set : normalized_by_set_mean(g.forces))
+            for (double f : set) f_hi = std::max(f_hi, f);
+    }
+    if (!(w_hi > w_lo)) w_hi = w_lo + 1.0;
+    if (!(s_hi > w_lo)) s_hi = w_lo + 1.0;
+    if (!(f_hi > 0)) f_hi = 1.0;
+    for (EnsembleGroup& g : out.groups) {
+        g.dos = ensemble_density(g.frequencies, options.bins, w_lo, w_hi);
+        g.scaled_dos = ensemble_density(scaled(g.frequencies, std::isfinite(g.gamma_omega) && g.gamma_omega > 0 ? g.gamma_omega : 1.0),
+                                        options.bins, w_lo, s_hi);
+        g.force_distribution = ensemble_density(normalized_by_set_mean(g.forces), options.bins, 0.0, f_hi);
+    }
+    out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return out;
+}
+
+void write_ensemble(const std::string& path, const EnsembleAnalysis& a) {
+    AtomicOutput out(path);
+    {
+        h5::File f = h5::File::create(out.temporary_path());
+        f.make_group("/dos");
+        f.write_attribute("/dos", "n_packings", std::int64_t(a.packings));
+        f.write_attribute("/dos", "n_groups", std::int64_t(a.groups.size()));
+        f.write_attribute("/dos", "reference_group", std::int64_t(a.reference));
+        for (std::size_t gi = 0; gi < a.groups.size(); ++gi) {
+            const EnsembleGroup& g = a.groups[gi];
+            const std::string base = "/dos/group_" + std::to_string(gi);
+            f.make_group(base);
+            f.write_attribute(base, "alpha", g.alpha);
+            f.write_attribute(base, "sides", to_string(g.sides));
+            f.write_attribute(base, "n_packings", std::int64_t(g.files.size()));
+            f.write_attribute(base, "n_modes", std::int64_t(g.modes));
+            f.write_attribute(base, "n_contacts", std::int64_t(g.contacts));
+            f.write_attribute(base, "n_zero_unexpected", std::int64_t(g.n_zero_unexpected));
+            f.write_attribute(base, "n_negative", std::int64_t(g.n_negative));
+            f.write_attribute(base, "mean_frequency", g.mean_frequency);
+            f.write_attribute(base, "mean_force", g.mean_force);
+            f.write_attribute(base, "gamma_omega", g.gamma_omega);
+            f.write_attribute(base, "gamma_f", g.gamma_f);
+            f.write_attribute(base, "files", g.files);
+            auto put = [&](const std::string& name, const BinnedDensity& d) {
+                f.write(base + "/" + name + "_edges", d.edges, {hsize_t(d.edges.size())});
+                f.write(base + "/" + name, d.density, {hsize_t(d.density.size())});
+            };
+            put("density", g.dos);
+            put("scaled_density", g.scaled_dos);
+            put("force_distribution", g.force_distribution);
+        }
+        f.close();
+    }
+    out.commit();
+}
+
+}  // namespace jamvib
