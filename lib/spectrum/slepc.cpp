@@ -240,40 +240,38 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
         s.n_negative = std::size_t(below_minus);
         const std::int64_t zeros = below_plus - below_minus;
         s.n_zero_unexpected = std::size_t(std::max<std::int64_t>(0, zeros - std::int64_t(s.n_zero_removed)));
-        // Negative and unexpected zero modes sit at or below the interval's lower end, where
-        // they would stall the Lanczos runs of the slices (SLEPc then reports an inertia
-        // mismatch). Compute them first by shift-invert and deflate them with the translations;
-        // zero modes are returned too when the range starts at ω = 0.
-        std::vector<Vec> deflation;
-        for (const auto& t : translations) deflation.push_back(t.get());
+        // SLEPc slicing takes no deflation space, and zero modes just below a lower end at
+        // ~0 stall its Lanczos runs (it reports an inertia mismatch). So when the range starts
+        // at ω = 0, the lowest modes up to the first nonzero one are computed by shift-invert
+        // (translations deflated) and the slicing interval starts halfway to that mode;
+        // unexpected zero modes are returned from that run, negative ones counted.
         const std::size_t soft = s.n_negative + s.n_zero_unexpected;
-        std::vector<petsc::VecHandle> soft_vectors;
-        if (soft > 0) {
+        if (k_lo <= zero && nontrivial > soft) {
             petsc::EpsHandle low;
             JAMVIB_PETSC(EPSCreate(comm, low.out()));
             JAMVIB_PETSC(EPSSetOptionsPrefix(low.get(), "jamvib_soft_"));
             JAMVIB_PETSC(EPSSetOperators(low.get(), A, nullptr));
             JAMVIB_PETSC(EPSSetProblemType(low.get(), EPS_HEP));
             JAMVIB_PETSC(EPSSetType(low.get(), EPSKRYLOVSCHUR));
-            run_shift_invert(low.get(), H.gershgorin_bound, soft, tol, deflation, false);
+            std::vector<Vec> deflation;
+            for (const auto& t : translations) deflation.push_back(t.get());
+            run_shift_invert(low.get(), H.gershgorin_bound, soft + 1, tol, deflation, false);
             PetscInt nconv = 0;
             JAMVIB_PETSC(EPSGetConverged(low.get(), &nconv));
-            std::vector<Pair> lowest;
+            std::vector<double> lowest;
             for (PetscInt i = 0; i < nconv; ++i) {
                 PetscScalar k = 0;
                 JAMVIB_PETSC(EPSGetEigenvalue(low.get(), i, &k, nullptr));
-                lowest.push_back({double(k), i});
+                lowest.push_back(double(k));
             }
-            std::stable_sort(lowest.begin(), lowest.end(), [](const Pair& x, const Pair& y) { return x.k < y.k; });
-            for (std::size_t q = 0; q < soft && q < lowest.size(); ++q) {
-                petsc::VecHandle v;
-                JAMVIB_PETSC(MatCreateVecs(A, v.out(), nullptr));
-                JAMVIB_PETSC(EPSGetEigenvector(low.get(), lowest[q].index, v.get(), nullptr));
-                deflation.push_back(v.get());
-                soft_vectors.push_back(std::move(v));
-            }
-            const bool from_zero = request.which == SpectrumRequest::Which::all || request.omega_min <= 0.0;
-            if (from_zero) collect(low.get(), H, request, comm, s, [&](double k) { return std::abs(k) < zero; }, soft);
+            std::sort(lowest.begin(), lowest.end());
+            const double first = lowest[soft];
+            if (first <= zero)
+                numerical_error("modes: shift-invert found more zero modes than the inertia count (" +
+                                std::to_string(soft) + ")");
+            if (s.n_zero_unexpected > 0)
+                collect(low.get(), H, request, comm, s, [&](double k) { return std::abs(k) < zero; }, soft);
+            k_lo = 0.5 * first;
         }
         if (k_hi > k_lo) {
             // Parallel inertia needs ICNTL(13) = 1 in the factorizations slicing makes.
@@ -289,7 +287,6 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
             JAMVIB_PETSC(EPSSetTolerances(eps.get(), tol, 1000));
             const PetscInt block = PetscInt(std::max<std::size_t>(10, request.slice_block));
             JAMVIB_PETSC(EPSKrylovSchurSetDimensions(eps.get(), block, PETSC_DEFAULT, PETSC_DEFAULT));
-            if (!deflation.empty()) JAMVIB_PETSC(EPSSetDeflationSpace(eps.get(), PetscInt(deflation.size()), deflation.data()));
             JAMVIB_PETSC(EPSSetFromOptions(eps.get()));
             JAMVIB_PETSC(EPSSolve(eps.get()));
             collect(eps.get(), H, request, comm, s, [&](double k) { return k >= k_lo && k <= k_hi; },
