@@ -107,11 +107,16 @@ struct Protocol {
                           "pack: no jammed state found below phi = 0.99 (N = " + std::to_string(o.n) + ")");
             set_phi(p, phi);
             MinimizeOptions coarse = o.minimize;
-            coarse.use_newton = false;
+            // FIRE to the basin, Newton to 1e-6: near onset (soft Hertz contacts) FIRE alone
+            // would need millions of steps to classify a state as jammed.
             coarse.relative_force_tolerance = 1e-6;
+            coarse.newton_handover = 1e-3;
             coarse.unjammed_energy_per_particle = 1e-4 * std::pow(step, law.alpha + 1.0);
             const MinimizeResult r = run(p, coarse);
             const bool jammed_now = !r.unjammed && r.energy > coarse.unjammed_energy_per_particle * double(o.n);
+            if (debug())
+                std::fprintf(stderr, "bracket %d phi %.12f step %.3e jammed %d fire %zu energy %.3e\n", iteration, phi, step,
+                             int(jammed_now), r.fire_steps, r.energy);
             say("bracketing onset, phi = " + std::to_string(phi),
                 0.5 * std::clamp(std::log(1e-2 / step) / std::log(1e-2 / final_step), 0.0, 1.0));
             if (jammed_now) {

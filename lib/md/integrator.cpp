@@ -53,6 +53,72 @@ inline double force_over_r(double r2, const MdPair& p, double alpha) noexcept {
     }
 }
 
+/// The hot loop's pairs as structure of arrays, so the arithmetic of a block vectorizes.
+struct PairArrays {
+    std::vector<std::uint32_t> i, j;
+    std::vector<double> dx0, dy0, inv_sigma, coef;
+    [[nodiscard]] std::size_t size() const noexcept { return i.size(); }
+    void clear() {
+        i.clear(), j.clear(), dx0.clear(), dy0.clear(), inv_sigma.clear(), coef.clear();
+    }
+    void push_back(const MdPair& p) {
+        i.push_back(p.i), j.push_back(p.j), dx0.push_back(p.dx0), dy0.push_back(p.dy0);
+        inv_sigma.push_back(p.inv_sigma), coef.push_back(p.coef);
+    }
+    [[nodiscard]] MdPair operator[](std::size_t k) const { return {i[k], j[k], dx0[k], dy0[k], inv_sigma[k], coef[k]}; }
+};
+
+constexpr std::size_t block_pairs = 256;
+
+/// Phase 1 of the force loop over one block: gather separations and evaluate F/r · d per
+/// pair into (fx, fy). No stores to shared data, so the compiler vectorizes it (with
+/// gathers on AVX2/AVX-512; one clone per instruction set, chosen at load time).
+template <Exponent E, Sides S>
+inline void block_forces_generic(const std::uint32_t* __restrict pi, const std::uint32_t* __restrict pj,
+                                 const double* __restrict dx0, const double* __restrict dy0,
+                                 const double* __restrict inv_sigma, const double* __restrict coef,
+                                 const double* __restrict u, std::size_t count, double alpha, double* __restrict fx,
+                                 double* __restrict fy) noexcept {
+    for (std::size_t k = 0; k < count; ++k) {
+        const std::size_t a = 2 * std::size_t(pi[k]), b = 2 * std::size_t(pj[k]);
+        const double dx = dx0[k] + (u[a] - u[b]);
+        const double dy = dy0[k] + (u[a + 1] - u[b + 1]);
+        const MdPair p{0, 0, 0.0, 0.0, inv_sigma[k], coef[k]};
+        const double fr = force_over_r<E, S>(dx * dx + dy * dy, p, alpha);
+        fx[k] = fr * dx;
+        fy[k] = fr * dy;
+    }
+}
+
+#define JAMVIB_MD_CLONES __attribute__((target_clones("arch=icelake-server", "avx2", "default")))
+#define JAMVIB_MD_BLOCK(NAME, E, S)                                                                                  \
+    JAMVIB_MD_CLONES void NAME(const std::uint32_t* pi, const std::uint32_t* pj, const double* dx0,                 \
+                               const double* dy0, const double* inv_sigma, const double* coef, const double* u,     \
+                               std::size_t count, double alpha, double* fx, double* fy) {                          \
+        block_forces_generic<E, S>(pi, pj, dx0, dy0, inv_sigma, coef, u, count, alpha, fx, fy);                     \
+    }
+JAMVIB_MD_BLOCK(block_linear_single, Exponent::linear, Sides::single)
+JAMVIB_MD_BLOCK(block_linear_double, Exponent::linear, Sides::double_sided)
+JAMVIB_MD_BLOCK(block_hertz_single, Exponent::hertz, Sides::single)
+JAMVIB_MD_BLOCK(block_hertz_double, Exponent::hertz, Sides::double_sided)
+#undef JAMVIB_MD_BLOCK
+
+template <Exponent E, Sides S>
+inline void block_forces(const std::uint32_t* pi, const std::uint32_t* pj, const double* dx0, const double* dy0,
+                         const double* inv_sigma, const double* coef, const double* u, std::size_t count,
+                         double alpha, double* fx, double* fy) {
+    if constexpr (E == Exponent::linear && S == Sides::single)
+        block_linear_single(pi, pj, dx0, dy0, inv_sigma, coef, u, count, alpha, fx, fy);
+    else if constexpr (E == Exponent::linear)
+        block_linear_double(pi, pj, dx0, dy0, inv_sigma, coef, u, count, alpha, fx, fy);
+    else if constexpr (E == Exponent::hertz && S == Sides::single)
+        block_hertz_single(pi, pj, dx0, dy0, inv_sigma, coef, u, count, alpha, fx, fy);
+    else if constexpr (E == Exponent::hertz)
+        block_hertz_double(pi, pj, dx0, dy0, inv_sigma, coef, u, count, alpha, fx, fy);
+    else
+        block_forces_generic<E, S>(pi, pj, dx0, dy0, inv_sigma, coef, u, count, alpha, fx, fy);
+}
+
 /// Potential of one pair at overlap δ: ε/(α+1) |δ|^(α+1) (single-sided: 0 for δ ≤ 0).
 inline double pair_potential(double delta, Sides sides, double alpha, double epsilon) noexcept {
     if (sides == Sides::single && !(delta > 0.0)) return 0.0;
@@ -92,9 +158,9 @@ struct NveIntegrator::Impl {
     std::vector<double> inv_mass;   // [2N], 0 for fixed disks (only used if weighted)
     std::vector<double> mass;       // [N]
     std::vector<std::int8_t> mobile;
-    std::vector<MdPair> pairs;      // list (single) or network (double)
+    PairArrays pairs;               // list (single) or network (double)
     std::vector<PairReference> pair_ref;
-    std::vector<MdPair> network;    // MS contacts between non-rattlers
+    PairArrays network;             // MS contacts between non-rattlers
     std::vector<PairReference> network_ref;
     std::vector<double> u_build;    // u at the last list build
     double v0_total = 0;            // Σ V(δ0) over all pairs overlapping at u = 0
@@ -133,7 +199,6 @@ struct NveIntegrator::Impl {
         const std::vector<Pair> found = find_pairs(*packing, pos.data(), skin);
         pairs.clear();
         pair_ref.clear();
-        pairs.reserve(found.size());
         pair_ref.reserve(found.size());
         v0_in_list = 0;
         for (const Pair& q : found) {
@@ -165,23 +230,27 @@ struct NveIntegrator::Impl {
         }
     }
 
-    // Forces at the current u into f (zeroed by the caller).
+    // Forces at the current u into f (zeroed by the caller): per block, vectorized pair
+    // arithmetic, then a scalar scatter.
     template <Exponent E, Sides S>
     static void forces(Impl& s) noexcept {
-        const MdPair* pr = s.pairs.data();
-        const std::size_t np = s.pairs.size();
+        const PairArrays& pr = s.pairs;
+        const std::size_t np = pr.size();
         const double* u = s.u.data();
         double* f = s.f.data();
-        const double alpha = s.law.alpha;
-        for (std::size_t k = 0; k < np; ++k) {
-            const MdPair& p = pr[k];
-            const double dx = p.dx0 + (u[2 * p.i] - u[2 * p.j]);
-            const double dy = p.dy0 + (u[2 * p.i + 1] - u[2 * p.j + 1]);
-            const double fr = force_over_r<E, S>(dx * dx + dy * dy, p, alpha);
-            f[2 * p.i] += fr * dx;
-            f[2 * p.i + 1] += fr * dy;
-            f[2 * p.j] -= fr * dx;
-            f[2 * p.j + 1] -= fr * dy;
+        alignas(64) double fx[block_pairs], fy[block_pairs];
+        for (std::size_t b = 0; b < np; b += block_pairs) {
+            const std::size_t count = std::min(block_pairs, np - b);
+            block_forces<E, S>(pr.i.data() + b, pr.j.data() + b, pr.dx0.data() + b, pr.dy0.data() + b,
+                               pr.inv_sigma.data() + b, pr.coef.data() + b, u, count, s.law.alpha, fx, fy);
+            const std::uint32_t* pi = pr.i.data() + b;
+            const std::uint32_t* pj = pr.j.data() + b;
+            for (std::size_t k = 0; k < count; ++k) {
+                f[2 * pi[k]] += fx[k];
+                f[2 * pi[k] + 1] += fy[k];
+                f[2 * pj[k]] -= fx[k];
+                f[2 * pj[k] + 1] -= fy[k];
+            }
         }
     }
 
@@ -339,7 +408,7 @@ double NveIntegrator::excess_potential_energy() const {
     const double* u = s.u.data();
     double sum = 0.0;
     for (std::size_t k = 0; k < s.pairs.size(); ++k) {
-        const MdPair& p = s.pairs[k];
+        const MdPair p = s.pairs[k];
         const PairReference& ref = s.pair_ref[k];
         const double ux = u[2 * p.i] - u[2 * p.j], uy = u[2 * p.i + 1] - u[2 * p.j + 1];
         const double dx = p.dx0 + ux, dy = p.dy0 + uy;
