@@ -5,6 +5,8 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <memory>
 #include <set>
 #include <sstream>
 
@@ -27,8 +29,9 @@ std::string format_number(double v) {
 // Reads one table; remembers which keys were read so that finish() can reject the rest.
 class TableReader {
 public:
-    TableReader(const toml::table& t, std::string source, std::string name)
-        : t_(t), source_(std::move(source)), name_(std::move(name)) {}
+    /// \p over: the matching [full.NAME] table whose keys take precedence (or null).
+    TableReader(const toml::table& t, std::string source, std::string name, const toml::table* over = nullptr)
+        : t_(t), over_(over), source_(std::move(source)), name_(std::move(name)) {}
 
     [[noreturn]] void fail(const toml::node& n, const std::string& key, const std::string& what) const {
         input_error(where(source_, n.source()) + "[" + name_ + "] " + key + ": " + what);
@@ -38,9 +41,10 @@ public:
     }
     const toml::node* node(const std::string& key) {
         allowed_.insert(key);
+        if (over_ && over_->get(key)) return over_->get(key);
         return t_.get(key);
     }
-    bool has(const std::string& key) const { return t_.contains(key); }
+    bool has(const std::string& key) const { return t_.contains(key) || (over_ && over_->contains(key)); }
 
     double number(const std::string& key, double def, double lo, double hi, bool lo_open = false) {
         const toml::node* n = node(key);
@@ -118,7 +122,11 @@ public:
         return v;
     }
     void finish() const {
-        for (const auto& [k, v] : t_) {
+        check_keys(t_);
+        if (over_) check_keys(*over_);
+    }
+    void check_keys(const toml::table& t) const {
+        for (const auto& [k, v] : t) {
             const std::string key(k.str());
             if (!allowed_.count(key)) {
                 std::string known;
@@ -141,19 +149,10 @@ public:
 
 private:
     const toml::table& t_;
+    const toml::table* over_;
     std::string source_, name_;
     std::set<std::string> allowed_;
 };
-
-// Copies every value of `from` into `into`, recursing into tables (the [full] overrides).
-void merge(toml::table& into, const toml::table& from) {
-    for (const auto& [k, v] : from) {
-        if (v.is_table() && into.contains(k) && into.get(k)->is_table())
-            merge(*into.get(k)->as_table(), *v.as_table());
-        else
-            into.insert_or_assign(k, v);
-    }
-}
 
 const std::vector<std::string> observers{"vacf", "covariance", "contacts"};
 
@@ -168,22 +167,34 @@ SceneMd read_md(TableReader& r) {
     return m;
 }
 
-Scene build(const toml::table& root, const std::string& source, const std::string& directory) {
+Scene build(const toml::table& root, const toml::table* full, const std::string& source, const std::string& directory) {
     Scene s;
     TableReader top(root, source, "top level");
+    // A table of the scene and its [full.NAME] overrides (kept apart so that every value keeps
+    // its own line for messages).
+    std::map<const toml::table*, const toml::table*> overrides;
     auto table = [&](const std::string& key) -> const toml::table* {
-        const toml::node* n = top.node(key);
-        if (!n) return nullptr;
-        if (!n->is_table()) top.fail(*n, key, std::string("expected a table, got ") + TableReader::type_name(*n));
+        const toml::node* n = root.get(key);
+        top.node(key);
+        const toml::node* o = full && key != "full" ? full->get(key) : nullptr;
+        if (o && !o->is_table()) top.fail(*o, "full." + key, std::string("expected a table, got ") + TableReader::type_name(*o));
+        if (n && !n->is_table()) top.fail(*n, key, std::string("expected a table, got ") + TableReader::type_name(*n));
+        if (!n && !o) return nullptr;
+        if (!n) return o->as_table();
+        if (o) overrides[n->as_table()] = o->as_table();
         return n->as_table();
+    };
+    auto over = [&](const toml::table* t) -> const toml::table* {
+        auto it = overrides.find(t);
+        return it == overrides.end() ? nullptr : it->second;
     };
     const toml::table* scene = table("scene");
     if (!scene) input_error(source + ":1:1: missing table [scene] (with name = \"...\")");
     {
-        TableReader r(*scene, source, "scene");
+        TableReader r(*scene, source, "scene", over(scene));
         if (!r.has("name")) r.fail_table("missing key 'name'");
         s.name = r.string("name", "");
-        const toml::node* n = scene->get("name");
+        const toml::node* n = over(scene) && over(scene)->get("name") ? over(scene)->get("name") : scene->get("name");
         if (s.name.empty() || s.name.size() > 64 ||
             s.name.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-.") != std::string::npos)
             r.fail(*n, "name", "'" + s.name + "' must be 1-64 characters of letters, digits, '_', '-', '.'");
@@ -193,7 +204,7 @@ Scene build(const toml::table& root, const std::string& source, const std::strin
     const toml::table* system = table("system");
     if (!system) input_error(source + ":1:1: missing table [system]");
     {
-        TableReader r(*system, source, "system");
+        TableReader r(*system, source, "system", over(system));
         if (!r.has("kind")) r.fail_table("missing key 'kind' (\"generate\", \"files\" or \"three-disk\")");
         const std::string kind = r.string("kind", "", {"generate", "files", "three-disk"});
         s.system.kind = kind == "generate" ? SystemKind::generate : kind == "files" ? SystemKind::files : SystemKind::three_disk;
@@ -210,34 +221,34 @@ Scene build(const toml::table& root, const std::string& source, const std::strin
                 if (p.is_relative()) p = std::filesystem::path(directory) / p;
                 p = p.lexically_normal();
                 if (!std::filesystem::exists(p))
-                    r.fail(*system->get("files"), "files", "packing file '" + p.string() + "' does not exist");
+                    r.fail(*r.node("files"), "files", "packing file '" + p.string() + "' does not exist");
                 s.system.files.push_back(p.string());
             }
         } else {
             const auto a = r.numbers("angles", {108.0, 115.2, 136.8}, 60.0, 180.0, 3, 3, true);
             s.system.angles = {a[0], a[1], a[2]};
             if (std::abs(a[0] + a[1] + a[2] - 360.0) > 1e-9 * 360.0)
-                r.fail(*system->get("angles"), "angles", "bond angles must sum to 360 degrees");
+                r.fail(*r.node("angles"), "angles", "bond angles must sum to 360 degrees");
             s.system.compression = r.number("compression", 1e-4, 0.0, 0.1, true);
         }
         r.finish();
     }
     if (const toml::table* law = table("law")) {
-        TableReader r(*law, source, "law");
+        TableReader r(*law, source, "law", over(law));
         s.laws.alpha = r.numbers("alpha", s.laws.alpha, 0.0, 10.0, 1, 8, true);
         s.laws.sides.clear();
         for (const std::string& side : r.strings("sides", {"single"}, {"single", "double"}, 1, 2))
             s.laws.sides.push_back(parse_sides(side, "sides"));
         r.finish();
     }
-    if (s.system.kind == SystemKind::three_disk && !table("law")) s.laws.alpha = {1.5};
+    if (s.system.kind == SystemKind::three_disk && !root.get("law") && !(full && full->get("law"))) s.laws.alpha = {1.5};
     if (const toml::table* t = table("modes")) {
-        TableReader r(*t, source, "modes");
+        TableReader r(*t, source, "modes", over(t));
         r.finish();
         s.modes_requested = true;
     }
     if (const toml::table* t = table("dos")) {
-        TableReader r(*t, source, "dos");
+        TableReader r(*t, source, "dos", over(t));
         SceneDos d;
         d.bins = std::size_t(r.integer("bins", 40, 2, 100'000));
         d.scaled = r.boolean("scaled", true);
@@ -245,7 +256,7 @@ Scene build(const toml::table& root, const std::string& source, const std::strin
         s.dos = d;
     }
     if (const toml::table* t = table("force_distribution")) {
-        TableReader r(*t, source, "force_distribution");
+        TableReader r(*t, source, "force_distribution", over(t));
         SceneForceDistribution d;
         d.bins = std::size_t(r.integer("bins", 40, 2, 100'000));
         d.max = r.number("max", 4.0, 0.0, 1e3, true);
@@ -253,12 +264,12 @@ Scene build(const toml::table& root, const std::string& source, const std::strin
         s.force_distribution = d;
     }
     if (const toml::table* t = table("gamma")) {
-        TableReader r(*t, source, "gamma");
+        TableReader r(*t, source, "gamma", over(t));
         r.finish();
         s.gamma = true;
     }
     if (const toml::table* t = table("vibrate")) {
-        TableReader r(*t, source, "vibrate");
+        TableReader r(*t, source, "vibrate", over(t));
         SceneMd m = read_md(r);
         if (!r.has("energies")) r.fail_table("missing key 'energies' (E/N values)");
         m.energies = r.numbers("energies", {}, 0.0, 1.0, 1, 1000, true);
@@ -266,19 +277,19 @@ Scene build(const toml::table& root, const std::string& source, const std::strin
         s.vibrate = m;
     }
     if (const toml::table* t = table("sweep")) {
-        TableReader r(*t, source, "sweep");
+        TableReader r(*t, source, "sweep", over(t));
         SceneMd m = read_md(r);
         const double lo = r.number("energy_min", 1e-14, 0.0, 1.0, true);
         const double hi = r.number("energy_max", 1e-6, 0.0, 1.0, true);
         const auto points = r.integer("points", 16, 2, 10'000);
-        if (!(hi > lo)) r.fail(*t->get("energy_max"), "energy_max", "must be larger than energy_min");
+        if (!(hi > lo)) r.fail(r.node("energy_max") ? *r.node("energy_max") : *t, "energy_max", "must be larger than energy_min");
         for (std::int64_t k = 0; k < points; ++k)
             m.energies.push_back(lo * std::pow(hi / lo, double(k) / double(points - 1)));
         r.finish();
         s.sweep = m;
     }
     if (const toml::table* t = table("force_map")) {
-        TableReader r(*t, source, "force_map");
+        TableReader r(*t, source, "force_map", over(t));
         SceneForceMap f;
         f.grid = std::size_t(r.integer("grid", 201, 2, 4000));
         f.half_width = r.number("half_width", 0.0, 0.0, 1.0);
@@ -288,7 +299,7 @@ Scene build(const toml::table& root, const std::string& source, const std::strin
         s.force_map = f;
     }
     if (const toml::table* t = table("peaks")) {
-        TableReader r(*t, source, "peaks");
+        TableReader r(*t, source, "peaks", over(t));
         ScenePeaks p;
         p.tolerance = r.number("tolerance", p.tolerance, 0.0, 100.0, true);
         p.max_harmonic = int(r.integer("max_harmonic", p.max_harmonic, 1, 32));
@@ -298,7 +309,7 @@ Scene build(const toml::table& root, const std::string& source, const std::strin
         s.peaks = p;
     }
     if (const toml::table* t = table("output")) {
-        TableReader r(*t, source, "output");
+        TableReader r(*t, source, "output", over(t));
         s.output.figure = r.string("figure", "auto", {"auto", "fig1", "fig2", "fig3", "fig4", "fig5", "fig6"});
         s.output.figures = r.boolean("figures", true);
         s.output.formats = r.strings("formats", s.output.formats, {"png", "pdf", "svg"}, 1, 3);
@@ -337,19 +348,13 @@ Scene parse_scene(const std::string& text, const std::string& source, const std:
         input_error(where(source, f->source()) + "[top level] full: expected a table of overrides");
     // The overrides are checked with the same rules whether or not they are used, so a
     // typo in [full] is found by the quick run.
-    toml::table merged = root;
-    if (const toml::table* f = root["full"].as_table()) merge(merged, *f);
-    Scene with_full = build(merged, source, directory);
-    if (full) {
-        with_full.full = true;
-        with_full.path = source;
-        with_full.directory = directory;
-        return with_full;
-    }
-    Scene s = build(root, source, directory);
-    s.path = source;
-    s.directory = directory;
-    return s;
+    const toml::table* f = root["full"].as_table();
+    Scene with_full = build(root, f, source, directory);
+    Scene out = full ? std::move(with_full) : build(root, nullptr, source, directory);
+    out.full = full;
+    out.path = source;
+    out.directory = directory;
+    return out;
 }
 
 Scene read_scene(const std::string& path, bool full) {
