@@ -34,14 +34,15 @@ void write_foreign(const std::string& path, const std::vector<double>& pos, cons
                    std::vector<double> edges = {3.0, 3.0}, bool time_dependent = false) {
     h5::File f = h5::File::create(path);
     const hsize_t n = dia.size();
+    const hsize_t cols = pos.size() % 2 == 0 ? 2 : 1, rows = pos.size() / cols;
     if (time_dependent) {
         std::vector<double> two = pos;  // frame 0 = garbage offsets, frame 1 = the real one
         for (double& v : two) v += 0.25;
         two.insert(two.end(), pos.begin(), pos.end());
-        f.write("/particles/all/position/value", two, {2, n, pos.size() / std::max<hsize_t>(n, 1)});
+        f.write("/particles/all/position/value", two, {2, rows, cols});
         f.write("/particles/all/position/step", std::vector<std::int64_t>{0, 10}, {2});
     } else {
-        f.write("/particles/all/position", pos, {n, pos.size() / std::max<hsize_t>(n, 1)});
+        f.write("/particles/all/position", pos, {rows, cols});
     }
     f.write("/particles/all/diameter", dia, {n});
     f.make_group("/particles/all/box");

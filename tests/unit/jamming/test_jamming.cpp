@@ -5,6 +5,7 @@
 #include <numeric>
 
 #include "jamvib/analysis.hpp"
+#include "jamvib/error.hpp"
 #include "jamvib/jamming.hpp"
 
 using namespace jamvib;
