@@ -61,6 +61,7 @@ struct Spectrum {
     double k_max = 0;                   ///< largest eigenvalue (or an upper bound) of K
     std::string solver;                 ///< which solver ran: "dense", "shift-invert" or "slicing"
     double seconds = 0;                 ///< wall time of the solve (assembly included)
+    std::size_t slices = 0;             ///< slicing: number of inertia-bounded slices solved
     std::vector<double> eigenvalues;    ///< [K] ascending, k = ω²
     std::vector<double> frequencies;    ///< [K] ω = √k (negative k gives −√|k|)
     std::vector<double> residuals;      ///< [K] ‖K v − k v‖₂ for unit v

@@ -20,14 +20,6 @@ namespace {
 
 using detail::DistributedHessian;
 
-/// Sets "-name value" in PETSc's options database unless the user already gave it, so that
-/// our defaults never override pass-through options.
-void default_option(const char* name, const char* value) {
-    PetscBool set = PETSC_FALSE;
-    JAMVIB_PETSC(PetscOptionsHasName(nullptr, nullptr, name, &set));
-    if (!set) JAMVIB_PETSC(PetscOptionsSetValue(nullptr, name, value));
-}
-
 /// Shift-and-invert with a MUMPS Cholesky factorization (KSP preonly: the factor is exact).
 void configure_sinvert(EPS eps) {
     ST st = nullptr;
@@ -274,23 +266,84 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
             k_lo = 0.5 * first;
         }
         if (k_hi > k_lo) {
-            // Parallel inertia needs ICNTL(13) = 1 in the factorizations slicing makes.
-            default_option("-st_mat_mumps_icntl_13", "1");
-            // Slicing re-creates its factorizations from the options database; without these
-            // it falls back to PETSc's own Cholesky, which has no pivoting and no inertia of
-            // indefinite shifted matrices.
-            default_option("-st_ksp_type", "preonly");
-            default_option("-st_pc_type", "cholesky");
-            default_option("-st_pc_factor_mat_solver_type", "mumps");
-            JAMVIB_PETSC(EPSSetWhichEigenpairs(eps.get(), EPS_ALL));
-            JAMVIB_PETSC(EPSSetInterval(eps.get(), k_lo, k_hi));
-            JAMVIB_PETSC(EPSSetTolerances(eps.get(), tol, 1000));
-            const PetscInt block = PetscInt(std::max<std::size_t>(10, request.slice_block));
-            JAMVIB_PETSC(EPSKrylovSchurSetDimensions(eps.get(), block, PETSC_DEFAULT, PETSC_DEFAULT));
-            JAMVIB_PETSC(EPSSetFromOptions(eps.get()));
-            JAMVIB_PETSC(EPSSolve(eps.get()));
-            collect(eps.get(), H, request, comm, s, [&](double k) { return k >= k_lo && k <= k_hi; },
-                    std::numeric_limits<std::size_t>::max());
+            // Spectrum slicing driven by MUMPS inertias: [k_lo, k_hi] is bisected until each
+            // slice holds at most `block` modes (counts from LDLᵀ inertias of K − σI); every
+            // slice is then solved by shift-invert Krylov–Schur at its centre, with the
+            // translations deflated, and must return exactly its inertia count. (SLEPc's
+            // built-in EPS_ALL slicing accepts no deflation space and, in SLEPc 3.18 on these
+            // matrices, returned unconverged pairs; this driver checks every count.)
+            const std::size_t block = std::max<std::size_t>(10, request.slice_block);
+            struct Slice {
+                double a, b;
+                std::int64_t below_a, below_b;
+            };
+            std::vector<Slice> todo{{k_lo, k_hi, count_below(A, k_lo), count_below(A, k_hi)}}, done;
+            while (!todo.empty()) {
+                Slice sl = todo.back();
+                todo.pop_back();
+                const std::int64_t count = sl.below_b - sl.below_a;
+                if (count <= 0) continue;
+                if (std::size_t(count) <= block || sl.b - sl.a < 1e-12 * sl.b) {
+                    done.push_back(sl);
+                    continue;
+                }
+                const double mid = 0.5 * (sl.a + sl.b);
+                const std::int64_t below_mid = count_below(A, mid);
+                todo.push_back({mid, sl.b, below_mid, sl.below_b});
+                todo.push_back({sl.a, mid, sl.below_a, below_mid});
+            }
+            std::sort(done.begin(), done.end(), [](const Slice& x, const Slice& y) { return x.a < y.a; });
+            std::vector<Vec> deflation;
+            for (const auto& t : translations) deflation.push_back(t.get());
+            for (const Slice& sl : done) {
+                const auto count = std::size_t(sl.below_b - sl.below_a);
+                const double centre = 0.5 * (sl.a + sl.b);
+                // The `count` modes of the slice are among the modes nearest its centre; ask
+                // for more until all of them are found.
+                std::size_t want = count + std::max<std::size_t>(4, count / 2);
+                for (int attempt = 0;; ++attempt) {
+                    petsc::EpsHandle slice;
+                    JAMVIB_PETSC(EPSCreate(comm, slice.out()));
+                    JAMVIB_PETSC(EPSSetOperators(slice.get(), A, nullptr));
+                    JAMVIB_PETSC(EPSSetProblemType(slice.get(), EPS_HEP));
+                    JAMVIB_PETSC(EPSSetType(slice.get(), EPSKRYLOVSCHUR));
+                    configure_sinvert(slice.get());
+                    JAMVIB_PETSC(EPSSetTarget(slice.get(), centre));
+                    JAMVIB_PETSC(EPSSetWhichEigenpairs(slice.get(), EPS_TARGET_MAGNITUDE));
+                    JAMVIB_PETSC(EPSSetDimensions(slice.get(), PetscInt(std::min(want, nontrivial)), PETSC_DEFAULT,
+                                                  PETSC_DEFAULT));
+                    JAMVIB_PETSC(EPSSetTolerances(slice.get(), tol, 1000));
+                    if (!deflation.empty())
+                        JAMVIB_PETSC(EPSSetDeflationSpace(slice.get(), PetscInt(deflation.size()), deflation.data()));
+                    JAMVIB_PETSC(EPSSetFromOptions(slice.get()));
+                    JAMVIB_PETSC(EPSSolve(slice.get()));
+                    PetscInt nconv = 0;
+                    JAMVIB_PETSC(EPSGetConverged(slice.get(), &nconv));
+                    std::size_t inside = 0, at_edge = 0;
+                    for (PetscInt i = 0; i < nconv; ++i) {
+                        PetscScalar k = 0;
+                        JAMVIB_PETSC(EPSGetEigenvalue(slice.get(), i, &k, nullptr));
+                        inside += (double(k) >= sl.a && double(k) < sl.b) ? 1 : 0;
+                        // A mode within rounding of a slice end may be counted on either side
+                        // by the inertia; [a, b) membership decides, so no mode is lost or
+                        // returned twice between neighbouring slices.
+                        const double edge = 1e-10 * s.k_max;
+                        at_edge += (std::abs(double(k) - sl.a) < edge || std::abs(double(k) - sl.b) < edge) ? 1 : 0;
+                    }
+                    const auto diff = inside > count ? inside - count : count - inside;
+                    if (diff <= at_edge && (inside >= count || attempt > 0)) {
+                        collect(slice.get(), H, request, comm, s,
+                                [&](double k) { return k >= sl.a && k < sl.b; }, inside);
+                        break;
+                    }
+                    if (inside > count || attempt >= 4 || want >= nontrivial)
+                        numerical_error("modes: slice [" + std::to_string(sl.a) + ", " + std::to_string(sl.b) +
+                                        ") holds " + std::to_string(count) + " modes by inertia, shift-invert found " +
+                                        std::to_string(inside));
+                    want *= 2;
+                }
+            }
+            s.slices = done.size();
         }
     }
     s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

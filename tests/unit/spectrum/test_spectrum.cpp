@@ -232,11 +232,12 @@ TEST(ZeroModes, RattlersAndUnexpectedZeroModes) {
     EXPECT_EQ(zs.n_zero_unexpected, 2u);
     SpectrumRequest range = request_for(SolverKind::slicing, SpectrumRequest::Which::range);
     range.omega_min = 0.0;
-    range.omega_max = z.frequencies[10];
+    range.omega_max = 0.5 * (z.frequencies[10] + z.frequencies[11]);
     const Spectrum zl = slepc_spectrum(p, law, range, SolverKind::slicing);
     EXPECT_EQ(zl.n_zero_unexpected, 2u);  // counted from inertias
     // A range from ω = 0 returns the two zero modes and then modes 3..11 of the dense list.
     ASSERT_EQ(zl.size(), 11u);
+    for (std::size_t k = 0; k < 11; ++k) EXPECT_LT(zl.residuals[k], 1e-8 * zl.k_max) << "residual " << k;
     for (std::size_t k = 0; k < 11; ++k) EXPECT_NEAR(zl.eigenvalues[k], z.eigenvalues[k], 1e-9 * z.k_max) << k;
 }
 

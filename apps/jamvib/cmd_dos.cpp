@@ -1,0 +1,79 @@
+// jamvib dos: density of states, force distribution and law ratios over an ensemble.
+#include <cstdio>
+
+#include "command.hpp"
+#include "jamvib/error.hpp"
+#include "jamvib/parallel.hpp"
+#include "jamvib/spectral_analysis.hpp"
+
+namespace jamvib::cli {
+namespace {
+
+struct DosArgs {
+    std::vector<std::string> files;
+    std::size_t bins = 100;
+    std::string output;
+    bool unstressed = false, json = false;
+};
+
+int run_dos(const DosArgs& a) {
+    JAMVIB_VERIFY(!a.output.empty(), "dos: --output FILE is required");
+    JAMVIB_VERIFY(a.bins > 0, "--bins: need at least 1 bin, got 0");
+    EnsembleOptions o;
+    o.bins = a.bins;
+    o.hessian.stressed = !a.unstressed;
+    Progress progress("dos");
+    o.progress = [&](std::size_t done, std::size_t total) {
+        progress.update(std::to_string(done) + "/" + std::to_string(total) + " packings (rank 0)",
+                        double(done) / double(std::max<std::size_t>(total, 1)));
+    };
+    const EnsembleAnalysis r = analyze_ensemble(a.files, o);
+    progress.done();
+    if (world_rank() != 0) return 0;
+    write_ensemble(a.output, r);
+    if (a.json) {
+        nlohmann::json groups = nlohmann::json::array();
+        for (const EnsembleGroup& g : r.groups)
+            groups.push_back({{"alpha", g.alpha},
+                              {"sides", to_string(g.sides)},
+                              {"packings", g.files.size()},
+                              {"modes", g.modes},
+                              {"contacts", g.contacts},
+                              {"mean_frequency", g.mean_frequency},
+                              {"mean_force", g.mean_force},
+                              {"gamma_omega", g.gamma_omega},
+                              {"gamma_f", g.gamma_f},
+                              {"n_zero_unexpected", g.n_zero_unexpected},
+                              {"n_negative", g.n_negative}});
+        print_json({{"output", a.output},
+                    {"packings", r.packings},
+                    {"bins", a.bins},
+                    {"reference_group", r.reference},
+                    {"groups", groups},
+                    {"ranks", world_size()},
+                    {"seconds", r.seconds}});
+        return 0;
+    }
+    std::printf("wrote %s: %zu packings, %zu law group(s), %.3f s on %d rank(s)\n", a.output.c_str(), r.packings,
+                r.groups.size(), r.seconds, world_size());
+    for (const EnsembleGroup& g : r.groups)
+        std::printf("  alpha = %g (%s): %zu packings, %zu modes, <omega> = %.6g, <F> = %.6g, gamma_omega = %.6g, "
+                    "gamma_F = %.6g%s\n",
+                    g.alpha, to_string(g.sides).c_str(), g.files.size(), g.modes, g.mean_frequency, g.mean_force,
+                    g.gamma_omega, g.gamma_f, g.n_zero_unexpected ? " (unexpected zero modes!)" : "");
+    return 0;
+}
+
+Registrar reg("dos", "Density of states, P(F/<F>) and law ratios over an ensemble of packings (MPI: packings spread over ranks)",
+              [](CLI::App& app) -> std::function<int()> {
+                  auto a = std::make_shared<DosArgs>();
+                  app.add_option("files", a->files, "packing files")->required();
+                  app.add_option("--bins", a->bins, "bins of each density (default 100)");
+                  app.add_flag("--unstressed", a->unstressed, "drop the tension term (V'/r)(I - nn)");
+                  app.add_option("--output,-o", a->output, "output file (HDF5)");
+                  app.add_flag("--json", a->json, "print a one-line JSON summary on stdout");
+                  return [a] { return run_dos(*a); };
+              });
+
+}  // namespace
+}  // namespace jamvib::cli
