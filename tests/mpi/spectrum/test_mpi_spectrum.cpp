@@ -1,0 +1,76 @@
+// The distributed Hessian and the SLEPc solvers on 1 and 2 ranks against the rank-independent
+// dense route (so the 1-rank and 2-rank runs agree with each other through the same reference).
+#include <gtest/gtest.h>
+#include <mpi.h>
+
+#include <cmath>
+
+#include "jamvib/jamming.hpp"
+#include "jamvib/parallel.hpp"
+#include "jamvib/spectrum.hpp"
+
+using namespace jamvib;
+
+namespace {
+const Packing& packing() {
+    static const Packing p = [] {
+        JammingOptions o;
+        o.n = 128;
+        o.delta_phi = 1e-2;
+        o.seed = 11;
+        return make_jammed_packing(o);  // deterministic: identical on every rank
+    }();
+    return p;
+}
+}  // namespace
+
+// Tolerance 1e-9·k_max: Krylov–Schur at tolerance 1e-12 on the inverted operator; the dense
+// values are backward stable to ~1e-13 k_max.
+TEST(MpiSpectrum, ShiftInvertMatchesDense) {
+    const PairLaw law{1.0, Sides::single, 1.0};
+    SpectrumRequest r;
+    r.vectors = true;
+    const Spectrum d = dense_spectrum(packing(), law, r);
+    r.which = SpectrumRequest::Which::lowest;
+    r.count = 20;
+    const Spectrum s = slepc_spectrum(packing(), law, r, SolverKind::shift_invert);
+    ASSERT_EQ(s.size(), 20u);
+    for (std::size_t k = 0; k < 20; ++k) {
+        EXPECT_NEAR(s.eigenvalues[k], d.eigenvalues[k], 1e-9 * d.k_max);
+        EXPECT_LT(s.residuals[k], 1e-8 * s.k_max);
+        EXPECT_NEAR(s.participation[k], d.participation[k], 1e-5);
+    }
+    // Gathered eigenvectors are complete on every rank: unit norm in the full 2N layout.
+    for (std::size_t k = 0; k < 20; ++k) {
+        double norm = 0;
+        for (std::size_t q = 0; q < 2 * s.n; ++q) norm += s.vector(k)[q] * s.vector(k)[q];
+        EXPECT_NEAR(norm, 1.0, 1e-12);
+    }
+}
+
+TEST(MpiSpectrum, SlicingMatchesDense) {
+    const PairLaw law{1.5, Sides::single, 1.0};
+    const Spectrum d = dense_spectrum(packing(), law, {});
+    SpectrumRequest r;
+    r.which = SpectrumRequest::Which::range;
+    r.omega_min = 0.5 * (d.frequencies[9] + d.frequencies[10]);
+    r.omega_max = 0.5 * (d.frequencies[89] + d.frequencies[90]);
+    r.slice_block = 25;  // several slices, split points between ranks' inertias
+    const Spectrum s = slepc_spectrum(packing(), law, r, SolverKind::slicing);
+    ASSERT_EQ(s.size(), 80u);
+    EXPECT_GT(s.slices, 1u);
+    for (std::size_t k = 0; k < 80; ++k) EXPECT_NEAR(s.eigenvalues[k], d.eigenvalues[k + 10], 1e-9 * d.k_max);
+    EXPECT_EQ(s.n_zero_unexpected, 0u);
+    EXPECT_EQ(s.n_rattlers, d.n_rattlers);
+}
+
+int main(int argc, char** argv) {
+    ::testing::InitGoogleTest(&argc, argv);
+    const Session session;
+    if (world_rank() != 0) delete ::testing::UnitTest::GetInstance()->listeners().Release(
+        ::testing::UnitTest::GetInstance()->listeners().default_result_printer());
+    const int result = RUN_ALL_TESTS();
+    int worst = result;
+    MPI_Allreduce(&result, &worst, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
+    return worst;
+}
