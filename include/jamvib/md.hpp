@@ -75,6 +75,10 @@ public:
     [[nodiscard]] double kinetic_energy() const;
     /// V(u) − V(0), computed pair by pair from the displacements without cancellation.
     [[nodiscard]] double excess_potential_energy() const;
+    /// Σ |F_i|²/m_i over mobile disks at the current (synchronous) state. Velocity Verlet
+    /// conserves H̃ = K + V − (dt²/8) Σ |F_i|²/m_i exactly for harmonic forces, so this
+    /// separates its bounded O(dt²) energy oscillation from secular drift.
+    [[nodiscard]] double force_norm2() const;
     /// Pairs with r < σ_ij between non-rattlers: all of them, and those of the MS network.
     struct ContactCount {
         std::size_t total = 0, of_reference = 0;

@@ -87,7 +87,9 @@ private:
 /// Least-squares energy trend over the run plus the largest excursion.
 struct EnergyStatistics {
     double reference = 0;      ///< the perturbation energy E = N·(E/N) (excess over the MS packing)
-    double drift = 0;          ///< secular change over the run (slope × duration) relative to reference
+    /// Secular change over the run relative to reference: least-squares slope × duration of
+    /// the Verlet shadow energy K + V − (dt²/8)Σ|F|²/m (removes the bounded oscillation).
+    double drift = 0;
     double fluctuation = 0;    ///< max |E(t) − E(0)| / reference (bounded oscillation of Verlet)
     double mean_kinetic = 0;   ///< time average of the kinetic energy over the observation window
     std::size_t samples = 0;

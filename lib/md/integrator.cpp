@@ -403,6 +403,14 @@ double NveIntegrator::kinetic_energy() const {
     return k;
 }
 
+double NveIntegrator::force_norm2() const {
+    const Impl& s = *impl_;
+    double sum = 0.0;
+    for (std::size_t i = 0; i < s.n; ++i)
+        if (s.mobile[i]) sum += (s.f[2 * i] * s.f[2 * i] + s.f[2 * i + 1] * s.f[2 * i + 1]) / s.mass[i];
+    return sum;
+}
+
 double NveIntegrator::excess_potential_energy() const {
     const Impl& s = *impl_;
     const double* u = s.u.data();
@@ -429,7 +437,7 @@ NveIntegrator::ContactCount NveIntegrator::count_contacts() const {
         return (dx * dx + dy * dy) * (p.inv_sigma * p.inv_sigma) < 1.0;
     };
     ContactCount c;
-    for (const MdPair& p : s.network) c.of_reference += touching(p) ? 1 : 0;
+    for (std::size_t k = 0; k < s.network.size(); ++k) c.of_reference += touching(s.network[k]) ? 1 : 0;
     if (s.law.sides == Sides::double_sided) {
         c.total = c.of_reference;
     } else {

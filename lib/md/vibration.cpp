@@ -188,7 +188,7 @@ MdResult run_vibration(const Packing& packing, const Spectrum& spectrum, const P
     const std::size_t chunks = total / stride;
     const std::size_t energy_every = std::max<std::size_t>(1, chunks / 4000);
     // Streaming least squares of E(t): sums of t, E, t², tE.
-    double st = 0, se = 0, stt = 0, ste = 0, e0 = 0, max_dev = 0;
+    double st = 0, se = 0, stt = 0, ste = 0, e0 = 0, es0 = 0, max_dev = 0;
     std::size_t ne = 0;
     double k_sum = 0;
     std::size_t k_count = 0;
@@ -197,10 +197,15 @@ MdResult run_vibration(const Packing& packing, const Spectrum& spectrum, const P
     res.contacts_initial = md.reference_contacts();
     res.contacts_min_reference = res.contacts_initial;
     auto sample_energy = [&]() {
-        const double e = md.kinetic_energy() + md.excess_potential_energy();
+        const double plain = md.kinetic_energy() + md.excess_potential_energy();
+        double e = plain - dt * dt / 8.0 * md.force_norm2();  // shadow energy
         const double t = md.time();
-        if (ne == 0) e0 = e;
-        max_dev = std::max(max_dev, std::abs(e - e0));
+        if (ne == 0) {
+            e0 = plain;
+            es0 = e;
+        }
+        max_dev = std::max(max_dev, std::abs(plain - e0));
+        e -= es0;  // regress the change, so the sums do not cancel
         st += t;
         se += e;
         stt += t * t;

@@ -1,0 +1,143 @@
+// jamvib vibrate: perturb an MS packing, integrate at constant energy, measure the response.
+#include <cstdio>
+
+#include "command.hpp"
+#include "io/h5file.hpp"
+#include "jamvib/io.hpp"
+#include "jamvib/md.hpp"
+#include "md_common.hpp"
+
+namespace jamvib::cli {
+namespace {
+
+struct VibrateArgs : MdArgs {
+    double energy = 0;
+    std::string observe = "vacf,covariance,contacts";
+    std::string output;
+};
+
+void write_vibration(const std::string& path, const std::string& source, const Spectrum& s, const MdResult& r) {
+    AtomicOutput out(path);
+    {
+        auto f = h5::File::create(out.temporary_path());
+        const auto vec = [](const std::vector<double>& v) { return std::vector<hsize_t>{hsize_t(v.size())}; };
+        f.make_group("/modes");
+        f.write("/modes/frequencies", s.frequencies, vec(s.frequencies));
+        if (r.observed.vacf) {
+            f.make_group("/vacf");
+            f.write("/vacf/omega", r.vacf_omega, vec(r.vacf_omega));
+            f.write("/vacf/density", r.vacf_density, vec(r.vacf_density));
+            f.write_attribute("/vacf", "segments", std::int64_t(r.vacf_segments));
+            f.write_attribute("/vacf", "resolution", r.vacf_resolution);
+        }
+        if (r.observed.covariance) {
+            f.make_group("/covariance");
+            f.write("/covariance/frequencies", r.covariance_frequencies, vec(r.covariance_frequencies));
+            f.write("/covariance/eigenvalues", r.covariance_eigenvalues, vec(r.covariance_eigenvalues));
+        }
+        if (r.observed.contacts) {
+            f.make_group("/contacts");
+            f.write("/contacts/mean", std::vector<double>{r.contacts_mean}, {1});
+            f.write("/contacts/initial", std::vector<std::int64_t>{std::int64_t(r.contacts_initial)}, {1});
+            f.write("/contacts/missing_mean", std::vector<double>{r.contacts_missing_mean}, {1});
+            f.write("/contacts/min_reference", std::vector<std::int64_t>{std::int64_t(r.contacts_min_reference)}, {1});
+        }
+        f.write_attribute("/", "source", source);
+        f.write_attribute("/", "perturbation", to_string(r.perturbation.kind));
+        f.write_attribute("/", "mode", std::int64_t(r.perturbation.kind == PerturbationKind::mode ? r.perturbation.mode : 0));
+        f.write_attribute("/", "seed", std::int64_t(r.perturbation.seed));
+        f.write_attribute("/", "energy_per_particle", r.perturbation.energy_per_particle);
+        f.write_attribute("/", "alpha", r.law.alpha);
+        f.write_attribute("/", "sides", to_string(r.law.sides));
+        f.write_attribute("/", "timestep", r.timestep);
+        f.write_attribute("/", "steps", std::int64_t(r.steps));
+        f.write_attribute("/", "observed_from_step", std::int64_t(r.observed_from_step));
+        f.write_attribute("/", "sample_interval_steps", std::int64_t(r.sample_interval_steps));
+        f.write_attribute("/", "omega_1", r.omega_1);
+        f.write_attribute("/", "omega_max", r.omega_max);
+        f.write_attribute("/", "energy_drift", r.energy.drift);
+        f.write_attribute("/", "energy_fluctuation", r.energy.fluctuation);
+        f.write_attribute("/", "kinetic_temperature", r.kinetic_temperature);
+        f.write_attribute("/", "ns_per_particle_step", r.ns_per_particle_step);
+        f.write_attribute("/", "observers", r.observed.to_string());
+        f.close();
+    }
+    out.commit();
+}
+
+int run_vibrate(const VibrateArgs& a) {
+    JAMVIB_VERIFY(!a.output.empty(), "vibrate: --output FILE is required");
+    const Packing p = read_packing(a.file);
+    Perturbation pert = md_perturbation(a, true, "vibrate");
+    pert.energy_per_particle = a.energy;
+    MdOptions o = md_options(p, a);
+    o.observe = ObserverSelection::parse(a.observe);
+    Progress progress("vibrate");
+    o.progress = [&](double f) { progress.update("integrating", f); };
+    const Spectrum s = vibration_spectrum(p, o.law);
+    const MdResult r = run_vibration(p, s, pert, o);
+    progress.done();
+    write_vibration(a.output, a.file, s, r);
+    if (a.json) {
+        nlohmann::json j{{"file", a.file},
+                         {"output", a.output},
+                         {"perturbation", to_string(pert.kind)},
+                         {"mode", pert.kind == PerturbationKind::mode ? pert.mode : 0},
+                         {"energy_per_particle", pert.energy_per_particle},
+                         {"alpha", r.law.alpha},
+                         {"sides", to_string(r.law.sides)},
+                         {"n", p.size()},
+                         {"timestep", r.timestep},
+                         {"steps", r.steps},
+                         {"omega_1", r.omega_1},
+                         {"omega_max", r.omega_max},
+                         {"energy_drift", r.energy.drift},
+                         {"energy_fluctuation", r.energy.fluctuation},
+                         {"kinetic_temperature", r.kinetic_temperature},
+                         {"rebuilds", r.rebuilds},
+                         {"seconds", r.seconds},
+                         {"ns_per_particle_step", r.ns_per_particle_step},
+                         {"observers", r.observed.to_string()}};
+        if (r.observed.contacts) {
+            j["contacts_initial"] = r.contacts_initial;
+            j["contacts_mean"] = r.contacts_mean;
+            j["contacts_missing_mean"] = r.contacts_missing_mean;
+            j["contact_broken"] = r.contact_broken;
+        }
+        if (r.observed.vacf) {
+            j["vacf_resolution"] = r.vacf_resolution;
+            j["vacf_segments"] = r.vacf_segments;
+            if (pert.kind == PerturbationKind::mode) {
+                const double w = s.frequencies[pert.mode - 1];
+                j["omega_mode"] = w;
+                j["weight_at_mode"] = spectral_weight(r.vacf_omega, r.vacf_density, w, 3 * r.vacf_resolution);
+            }
+        }
+        print_json(j);
+        return 0;
+    }
+    std::printf("wrote %s: %s perturbation, E/N = %.3e, alpha = %g, %s-sided\n", a.output.c_str(),
+                to_string(pert.kind).c_str(), pert.energy_per_particle, r.law.alpha, to_string(r.law.sides).c_str());
+    std::printf("  %zu steps of dt = %.4g (omega_1 = %.5g, omega_max = %.5g), %.3f s, %.2f ns/particle-step\n", r.steps,
+                r.timestep, r.omega_1, r.omega_max, r.seconds, r.ns_per_particle_step);
+    std::printf("  energy drift %.2e, fluctuation %.2e, T = %.3e\n", r.energy.drift, r.energy.fluctuation,
+                r.kinetic_temperature);
+    if (r.observed.contacts)
+        std::printf("  contacts: initial %zu, mean %.3f, missing %.3f%s\n", r.contacts_initial, r.contacts_mean,
+                    r.contacts_missing_mean, r.contact_broken ? " (a contact broke)" : "");
+    return 0;
+}
+
+Registrar reg("vibrate", "Perturb a packing and integrate at constant energy (VACF, covariance, contacts)",
+              [](CLI::App& app) -> std::function<int()> {
+                  auto a = std::make_shared<VibrateArgs>();
+                  add_perturbation_options(app, *a, true);
+                  app.add_option("--energy", a->energy, "perturbation energy per particle E/N")->required();
+                  add_run_options(app, *a);
+                  app.add_option("--observe", a->observe, "vacf,covariance,contacts (any subset) or none");
+                  app.add_option("--output,-o", a->output, "output file (HDF5, layout in data/README.md)");
+                  return [a] { return run_vibrate(*a); };
+              });
+
+}  // namespace
+}  // namespace jamvib::cli

@@ -1,0 +1,107 @@
+#pragma once
+// Options shared by `vibrate`, `sweep` and `validate`: the perturbation, the law and the run.
+#include <CLI/CLI.hpp>
+#include <memory>
+#include <string>
+
+#include "jamvib/error.hpp"
+#include "jamvib/md.hpp"
+#include "jamvib/packing.hpp"
+
+namespace jamvib::cli {
+
+struct MdArgs {
+    std::string file;
+    std::size_t mode = 0;
+    bool all_modes = false, random = false;
+    std::uint64_t seed = 1;
+    std::string sides;  // "" = the packing's
+    double alpha = 0;   // 0 = the packing's
+    double periods = 64;
+    std::size_t steps = 0;
+    double dt_fraction = MdOptions{}.dt_fraction;
+    double segment_periods = MdOptions{}.segment_periods;
+    double skin = 0;
+    bool json = false;
+};
+
+/// Registers the perturbation flags; \p allow_random adds --random.
+inline void add_perturbation_options(CLI::App& app, MdArgs& a, bool allow_random) {
+    app.add_option("file", a.file, "packing file (HDF5)")->required();
+    auto* m = app.add_option("--mode", a.mode, "perturb along eigenmode L (1 = lowest non-trivial mode)");
+    auto* all = app.add_flag("--all-modes", a.all_modes, "perturb along the equal superposition of all 2N'-2 modes");
+    if (allow_random) {
+        auto* r = app.add_flag("--random", a.random, "random velocities with zero total momentum");
+        m->excludes(all)->excludes(r);
+        all->excludes(r);
+        app.add_option("--seed", a.seed, "seed of --random (streams keyed by seed and particle)");
+    } else {
+        m->excludes(all);
+    }
+}
+
+/// Registers the law and run flags.
+inline void add_run_options(CLI::App& app, MdArgs& a) {
+    app.add_option("--sides", a.sides, "single (purely repulsive) or double (reference network springs)");
+    app.add_option("--alpha", a.alpha, "law exponent (default: the packing's)");
+    auto* p = app.add_option("--periods", a.periods, "observation window after t1, in units of t1 = 2 pi/omega_1");
+    auto* s = app.add_option("--steps", a.steps, "total steps (instead of --periods)");
+    p->excludes(s);
+    app.add_option("--dt-fraction", a.dt_fraction, "timestep as a fraction of the shortest harmonic period 2 pi/omega_max");
+    app.add_option("--segment-periods", a.segment_periods,
+                   "VACF segment length in units of t1 (frequency resolution omega_1/value)");
+    app.add_option("--skin", a.skin, "Verlet skin for single-sided runs (0 = 0.1 sigma_min)");
+    app.add_flag("--json", a.json, "print a one-line JSON summary on stdout");
+}
+
+inline PairLaw md_law(const Packing& p, const MdArgs& a) {
+    PairLaw law{a.alpha > 0 ? a.alpha : p.parameters.alpha, a.sides.empty() ? p.parameters.sides : parse_sides(a.sides), 1.0};
+    law.validate();
+    return law;
+}
+
+inline Perturbation md_perturbation(const MdArgs& a, bool allow_random, const std::string& command) {
+    Perturbation pert;
+    const int chosen = (a.mode > 0 ? 1 : 0) + (a.all_modes ? 1 : 0) + (a.random ? 1 : 0);
+    JAMVIB_VERIFY(chosen == 1, command + ": choose one of --mode L, --all-modes" + (allow_random ? ", --random" : ""));
+    pert.kind = a.mode > 0 ? PerturbationKind::mode : a.all_modes ? PerturbationKind::all_modes : PerturbationKind::random;
+    pert.mode = a.mode > 0 ? a.mode : 1;
+    pert.seed = a.seed;
+    return pert;
+}
+
+inline MdOptions md_options(const Packing& p, const MdArgs& a) {
+    MdOptions o;
+    o.law = md_law(p, a);
+    o.dt_fraction = a.dt_fraction;
+    o.periods = a.periods;
+    o.steps = a.steps;
+    o.segment_periods = a.segment_periods;
+    o.skin = a.skin;
+    return o;
+}
+
+/// Parses LO:HI:COUNT.
+inline void parse_energy_grid(const std::string& text, double& lo, double& hi, std::size_t& count) {
+    const auto c1 = text.find(':'), c2 = text.rfind(':');
+    JAMVIB_VERIFY(c1 != std::string::npos && c2 != c1, "--energies: expected LO:HI:COUNT, got '" + text + "'");
+    try {
+        std::size_t used = 0;
+        lo = std::stod(text.substr(0, c1), &used);
+        JAMVIB_VERIFY(used == c1, "--energies: bad LO in '" + text + "'");
+        const std::string mid = text.substr(c1 + 1, c2 - c1 - 1);
+        hi = std::stod(mid, &used);
+        JAMVIB_VERIFY(used == mid.size(), "--energies: bad HI in '" + text + "'");
+        const std::string last = text.substr(c2 + 1);
+        const long long n = std::stoll(last, &used);
+        JAMVIB_VERIFY(used == last.size() && n >= 1, "--energies: COUNT must be a positive integer in '" + text + "'");
+        count = std::size_t(n);
+    } catch (const Error&) {
+        throw;
+    } catch (const std::exception&) {
+        input_error("--energies: expected numbers LO:HI:COUNT, got '" + text + "'");
+    }
+    JAMVIB_VERIFY(lo > 0 && hi >= lo, "--energies: expected 0 < LO <= HI, got '" + text + "'");
+}
+
+}  // namespace jamvib::cli

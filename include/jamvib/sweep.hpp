@@ -1,0 +1,61 @@
+#pragma once
+/// \file sweep.hpp
+/// Energy sweeps: one perturbation applied at every E/N of a log grid, each point one
+/// NVE run (md.hpp), giving the paper's heat map log₁₀ D(ω^v) against E/N (Figs. 3–4),
+/// N_c(E), E_c (first contact breaks, by bisection) and E₁ (one contact missing on average).
+///
+/// Points are spread over MPI ranks (point k on rank k mod P) and every finished point is
+/// written to its own file in a checkpoint folder, so an interrupted sweep resumes where
+/// it stopped. Each point's run depends only on its energy, never on the rank layout, so
+/// results are identical on any number of ranks.
+#include <cstddef>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "jamvib/md.hpp"
+
+namespace jamvib {
+
+struct SweepOptions {
+    Perturbation perturbation;  ///< energy_per_particle is replaced by each grid energy
+    MdOptions md;               ///< observers vacf and contacts are always switched on
+    double energy_min = 1e-16, energy_max = 1e-6;  ///< E/N range, log-spaced
+    std::size_t count = 40;
+    /// Bisect E_c until E_hi/E_lo − 1 ≤ this (0 skips the bisection).
+    double bisection_tolerance = 0.01;
+    /// Folder for finished points ("" = no checkpoints). Each point is one HDF5 file.
+    std::string checkpoint_dir;
+    bool resume = false;          ///< reuse matching finished points in checkpoint_dir
+    std::size_t stop_after = 0;   ///< > 0: compute at most this many new points per rank, then stop (staged runs)
+    std::function<void(std::size_t done, std::size_t total)> progress;
+};
+
+struct SweepResult {
+    std::vector<double> energy_per_particle;  ///< [M]
+    std::vector<double> omega;                ///< [F] common frequency grid
+    std::vector<double> density;              ///< [M × F] row-major D(ω^v)
+    std::vector<double> contacts_mean;        ///< [M]
+    std::vector<double> contacts_missing;     ///< [M]
+    std::vector<double> energy_drift;         ///< [M]
+    std::vector<double> kinetic_temperature;  ///< [M]
+    std::vector<std::int8_t> contact_broken;  ///< [M]
+    std::size_t contacts_initial = 0;
+    double E_c = 0;   ///< per particle; NaN if no contact broke in the range (or all broke)
+    double E_1 = 0;   ///< per particle; NaN if ⟨missing⟩ never reaches 1 in the range
+    double timestep = 0, omega_1 = 0, omega_max = 0, vacf_resolution = 0;
+    std::size_t steps = 0;
+    std::size_t bisection_runs = 0;
+    std::size_t computed = 0, resumed = 0;  ///< points computed by this call / reused from disk (all ranks)
+    bool complete = false;                  ///< false if stop_after cut the sweep short
+    double seconds = 0, ns_per_particle_step = 0;
+};
+
+/// The log grid lo..hi with \p count points (count = 1 gives lo).
+std::vector<double> log_grid(double lo, double hi, std::size_t count);
+
+/// Runs the sweep on all ranks of MPI_COMM_WORLD (or serially without MPI); every rank
+/// returns the full result. \p spectrum must hold eigenvectors (vibration_spectrum).
+SweepResult run_sweep(const Packing& packing, const Spectrum& spectrum, const SweepOptions& options);
+
+}  // namespace jamvib

@@ -1,0 +1,256 @@
+// Energy sweeps over MPI ranks with per-point checkpoints, E_c by bisection and E_1.
+#include "jamvib/sweep.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <sstream>
+
+#include "io/h5file.hpp"
+#include "jamvib/error.hpp"
+#include "jamvib/io.hpp"
+#include "jamvib/parallel.hpp"
+
+namespace jamvib {
+
+std::vector<double> log_grid(double lo, double hi, std::size_t count) {
+    JAMVIB_VERIFY(lo > 0 && hi >= lo && std::isfinite(hi), "--energies: expected 0 < LO <= HI, got "
+                                                                + std::to_string(lo) + ":" + std::to_string(hi));
+    JAMVIB_VERIFY(count >= 1, "--energies: COUNT must be at least 1");
+    std::vector<double> g(count);
+    for (std::size_t k = 0; k < count; ++k)
+        g[k] = count == 1 ? lo : std::exp(std::log(lo) + (std::log(hi) - std::log(lo)) * double(k) / double(count - 1));
+    return g;
+}
+
+namespace {
+
+const double nan = std::numeric_limits<double>::quiet_NaN();
+
+/// What must match for a finished point on disk to be reused.
+std::string point_key(const Packing& p, const Spectrum& s, const SweepOptions& o) {
+    std::ostringstream k;
+    k.precision(17);
+    k << "n=" << p.size() << ";omega1=" << s.frequencies.front() << ";omegamax=" << s.frequencies.back()
+      << ";kind=" << to_string(o.perturbation.kind) << ";mode=" << o.perturbation.mode << ";seed=" << o.perturbation.seed
+      << ";alpha=" << o.md.law.alpha << ";sides=" << to_string(o.md.law.sides) << ";eps=" << o.md.law.epsilon
+      << ";dtf=" << o.md.dt_fraction << ";dt=" << o.md.timestep << ";periods=" << o.md.periods
+      << ";steps=" << o.md.steps << ";skin=" << o.md.skin << ";seg=" << o.md.segment_periods
+      << ";nyq=" << o.md.nyquist_factor;
+    return k.str();
+}
+
+struct Point {
+    std::vector<double> omega, density;
+    double contacts_mean = 0, missing = 0, drift = 0, temperature = 0, broken = 0;
+    double timestep = 0, steps = 0, resolution = 0, seconds = 0, particle_steps = 0;
+};
+
+std::string point_path(const std::string& dir, std::size_t k) { return dir + "/point_" + std::to_string(k) + ".h5"; }
+
+void save_point(const std::string& path, const std::string& key, double energy, const Point& pt) {
+    AtomicOutput out(path);
+    {
+        auto f = h5::File::create(out.temporary_path());
+        f.write("/omega", pt.omega, {hsize_t(pt.omega.size())});
+        f.write("/density", pt.density, {hsize_t(pt.density.size())});
+        f.write_attribute("/", "key", key);
+        f.write_attribute("/", "energy_per_particle", energy);
+        const std::pair<const char*, double> scalars[] = {
+            {"contacts_mean", pt.contacts_mean}, {"contacts_missing", pt.missing}, {"energy_drift", pt.drift},
+            {"kinetic_temperature", pt.temperature}, {"contact_broken", pt.broken}, {"timestep", pt.timestep},
+            {"steps", pt.steps}, {"vacf_resolution", pt.resolution}, {"seconds", pt.seconds},
+            {"particle_steps", pt.particle_steps}};
+        for (const auto& [name, value] : scalars) f.write_attribute("/", name, value);
+        f.close();
+    }
+    out.commit();
+}
+
+bool load_point(const std::string& path, const std::string& key, double energy, Point& pt) {
+    if (!std::filesystem::exists(path)) return false;
+    try {
+        auto f = h5::File::open_read(path);
+        if (f.read_attribute_string("/", "key") != key) return false;
+        if (f.read_attribute_double("/", "energy_per_particle") != energy) return false;
+        pt.omega = f.read_double("/omega");
+        pt.density = f.read_double("/density");
+        pt.contacts_mean = f.read_attribute_double("/", "contacts_mean");
+        pt.missing = f.read_attribute_double("/", "contacts_missing");
+        pt.drift = f.read_attribute_double("/", "energy_drift");
+        pt.temperature = f.read_attribute_double("/", "kinetic_temperature");
+        pt.broken = f.read_attribute_double("/", "contact_broken");
+        pt.timestep = f.read_attribute_double("/", "timestep");
+        pt.steps = f.read_attribute_double("/", "steps");
+        pt.resolution = f.read_attribute_double("/", "vacf_resolution");
+        pt.seconds = f.read_attribute_double("/", "seconds");
+        pt.particle_steps = f.read_attribute_double("/", "particle_steps");
+        return true;
+    } catch (const Error&) {
+        return false;  // a damaged checkpoint is recomputed
+    }
+}
+
+}  // namespace
+
+SweepResult run_sweep(const Packing& packing, const Spectrum& input_spectrum, const SweepOptions& o) {
+    const auto t0 = std::chrono::steady_clock::now();
+    // Every rank uses rank 0's modes: LAPACK results can differ in the last bit between
+    // processes (threaded BLAS), and chaotic runs above E_c would amplify that.
+    Spectrum spectrum = input_spectrum;
+    broadcast(spectrum.frequencies);
+    broadcast(spectrum.eigenvectors);
+    const std::vector<double> grid = log_grid(o.energy_min, o.energy_max, o.count);
+    const std::size_t m = grid.size();
+    const int rank = world_rank(), size = world_size();
+    MdOptions md = o.md;
+    md.observe.vacf = true;
+    md.observe.contacts = true;
+    md.progress = nullptr;
+    const std::string key = point_key(packing, spectrum, o);
+    if (!o.checkpoint_dir.empty() && rank == 0) std::filesystem::create_directories(o.checkpoint_dir);
+    allreduce_sum(0.0);  // the folder exists before anyone writes
+
+    std::vector<Point> mine(m);
+    std::vector<char> have(m, 0);
+    double computed = 0, resumed = 0, stopped = 0, seconds = 0, particle_steps = 0;
+    std::size_t new_points = 0;
+    for (std::size_t k = 0; k < m; ++k) {
+        if (int(k % std::size_t(size)) != rank) continue;
+        Point pt;
+        const std::string path = o.checkpoint_dir.empty() ? std::string() : point_path(o.checkpoint_dir, k);
+        if (o.resume && !path.empty() && load_point(path, key, grid[k], pt)) {
+            resumed += 1;
+        } else {
+            if (o.stop_after > 0 && new_points >= o.stop_after) {
+                stopped = 1;
+                continue;
+            }
+            Perturbation pert = o.perturbation;
+            pert.energy_per_particle = grid[k];
+            const MdResult r = run_vibration(packing, spectrum, pert, md);
+            pt.omega = r.vacf_omega;
+            pt.density = r.vacf_density;
+            pt.contacts_mean = r.contacts_mean;
+            pt.missing = r.contacts_missing_mean;
+            pt.drift = r.energy.drift;
+            pt.temperature = r.kinetic_temperature;
+            pt.broken = r.contact_broken ? 1.0 : 0.0;
+            pt.timestep = r.timestep;
+            pt.steps = double(r.steps);
+            pt.resolution = r.vacf_resolution;
+            pt.seconds = r.seconds;
+            pt.particle_steps = double(r.steps) * double(packing.size());
+            if (!path.empty()) save_point(path, key, grid[k], pt);
+            computed += 1;
+            ++new_points;
+        }
+        seconds += pt.seconds;
+        particle_steps += pt.particle_steps;
+        mine[k] = std::move(pt);
+        have[k] = 1;
+        if (o.progress && rank == 0) o.progress(k + 1, m);
+    }
+
+    // Gather: every point lives on exactly one rank, so a sum over ranks assembles it.
+    std::size_t f_len = 0;
+    for (std::size_t k = 0; k < m; ++k)
+        if (have[k]) f_len = mine[k].density.size();
+    std::vector<double> meta{double(f_len), computed, resumed, stopped, seconds, particle_steps};
+    allreduce_sum(meta);
+    SweepResult res;
+    res.computed = std::size_t(meta[1]);
+    res.resumed = std::size_t(meta[2]);
+    res.complete = meta[3] == 0;
+    res.energy_per_particle = grid;
+    const std::size_t ranks_with_points = std::min<std::size_t>(m, std::size_t(size));
+    const std::size_t f = std::size_t(std::llround(meta[0] / double(ranks_with_points)));
+    // per point: density [f], omega [f], 9 scalars
+    const std::size_t stride = 2 * f + 9;
+    std::vector<double> all(m * stride, 0.0);
+    for (std::size_t k = 0; k < m; ++k) {
+        if (!have[k]) continue;
+        const Point& pt = mine[k];
+        JAMVIB_ASSERT(pt.density.size() == f);
+        double* row = all.data() + k * stride;
+        std::copy(pt.density.begin(), pt.density.end(), row);
+        std::copy(pt.omega.begin(), pt.omega.end(), row + f);
+        const double s[] = {pt.contacts_mean, pt.missing, pt.drift, pt.temperature, pt.broken,
+                            pt.timestep, pt.steps, pt.resolution, 1.0};
+        std::copy(std::begin(s), std::end(s), row + 2 * f);
+    }
+    allreduce_sum(all);
+    res.density.assign(m * f, 0.0);
+    for (std::size_t k = 0; k < m; ++k) {
+        const double* row = all.data() + k * stride;
+        std::copy(row, row + f, res.density.begin() + std::ptrdiff_t(k * f));
+        if (res.omega.empty() && row[2 * f + 8] == 1.0) res.omega.assign(row + f, row + 2 * f);
+        res.contacts_mean.push_back(row[2 * f]);
+        res.contacts_missing.push_back(row[2 * f + 1]);
+        res.energy_drift.push_back(row[2 * f + 2]);
+        res.kinetic_temperature.push_back(row[2 * f + 3]);
+        res.contact_broken.push_back(std::int8_t(row[2 * f + 4] > 0.5));
+        if (row[2 * f + 8] == 1.0) {
+            res.timestep = row[2 * f + 5];
+            res.steps = std::size_t(row[2 * f + 6]);
+            res.vacf_resolution = row[2 * f + 7];
+        }
+    }
+    res.omega_1 = spectrum.frequencies.front();
+    res.omega_max = spectrum.frequencies.back();
+    {
+        NveIntegrator probe(packing, o.md.law, 1.0, o.md.skin);
+        res.contacts_initial = probe.reference_contacts();
+    }
+    res.E_c = nan;
+    res.E_1 = nan;
+    if (!res.complete) {
+        res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        return res;
+    }
+    // E_1: first crossing of ⟨missing⟩ = 1, linear in log E between grid points.
+    for (std::size_t k = 0; k < m; ++k) {
+        if (res.contacts_missing[k] >= 1.0) {
+            if (k == 0) break;
+            const double a = res.contacts_missing[k - 1], b = res.contacts_missing[k];
+            const double x = (1.0 - a) / (b - a);
+            res.E_1 = std::exp(std::log(grid[k - 1]) + x * (std::log(grid[k]) - std::log(grid[k - 1])));
+            break;
+        }
+    }
+    // E_c: bracket on the grid, then bisection in log E with contact-only runs on rank 0
+    // (a fixed sequence of energies, so the result does not depend on the rank count).
+    std::size_t first = m;
+    for (std::size_t k = 0; k < m; ++k)
+        if (res.contact_broken[k]) {
+            first = k;
+            break;
+        }
+    if (first > 0 && first < m) {
+        std::vector<double> bracket{grid[first - 1], grid[first], 0.0};
+        if (rank == 0 && o.bisection_tolerance > 0) {
+            MdOptions probe = o.md;
+            probe.observe = ObserverSelection{};
+            probe.observe.contacts = true;
+            probe.progress = nullptr;
+            while (bracket[1] / bracket[0] - 1.0 > o.bisection_tolerance) {
+                const double mid = std::sqrt(bracket[0] * bracket[1]);
+                Perturbation pert = o.perturbation;
+                pert.energy_per_particle = mid;
+                const bool broken = run_vibration(packing, spectrum, pert, probe).contact_broken;
+                (broken ? bracket[1] : bracket[0]) = mid;
+                bracket[2] += 1;
+            }
+        }
+        broadcast(bracket);
+        res.E_c = std::sqrt(bracket[0] * bracket[1]);
+        res.bisection_runs = std::size_t(bracket[2]);
+    }
+    res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    res.ns_per_particle_step = meta[5] > 0 ? 1e9 * meta[4] / meta[5] : 0.0;
+    return res;
+}
+
+}  // namespace jamvib
