@@ -83,9 +83,15 @@ struct Protocol {
     double relax(Packing& q, double phi_target, double floor_distance) {
         set_phi(q, phi_target);
         MinimizeOptions mo = o.minimize;
+        mo.newton_handover = 1e-1;  // the state starts next to its minimum: Newton early
         mo.unjammed_energy_per_particle = 1e-6 * std::pow(std::max(floor_distance, 1e-12), law.alpha + 1.0);
+        // Jammed means force balance reached with positive energy. A state that neither
+        // balances nor relaxes to zero within the step budget slides along floppy modes:
+        // it is not (yet) jammed and is treated as unjammed.
+        mo.max_fire_steps = 50000;
         const MinimizeResult r = run(q, mo);
-        const double g = r.unjammed || q.mobile_nonrattler_count() == 0 ? 0.0 : linearized_pressure(q, law);
+        const bool jammed = !r.unjammed && r.converged && q.mobile_nonrattler_count() > 0;
+        const double g = jammed ? linearized_pressure(q, law) : 0.0;
         if (debug())
             std::fprintf(stderr, "  relax to %.12f: unjammed %d energy %.3e g %.3e fire %zu newton %zu res %.2e\n",
                          phi_target, int(r.unjammed), r.energy, g, r.fire_steps, r.newton_steps, r.relative_residual);
@@ -111,6 +117,10 @@ struct Protocol {
             // would need millions of steps to classify a state as jammed.
             coarse.relative_force_tolerance = 1e-6;
             coarse.newton_handover = 1e-3;
+            // The bracket only tells jammed from unjammed by the energy: a state that has not
+            // relaxed below the floor within the budget is taken as jammed; stage 2 checks
+            // force balance and bisects further where that was wrong.
+            coarse.max_fire_steps = 200000;
             coarse.unjammed_energy_per_particle = 1e-4 * std::pow(step, law.alpha + 1.0);
             const MinimizeResult r = run(p, coarse);
             const bool jammed_now = !r.unjammed && r.energy > coarse.unjammed_energy_per_particle * double(o.n);

@@ -332,8 +332,16 @@ MinimizeResult minimize(Packing& packing, const PairLaw& law, const MinimizeOpti
                 const double tighter = std::max({opt.relative_force_tolerance, 1e-2 * now.max_force_residual, at_floor});
                 MinimizeOptions fo = opt;
                 fo.max_fire_steps = std::min<std::size_t>(opt.max_fire_steps, 200000);
-                result.fire_steps += fire(packing, field, movable, tighter, false, fo).steps;
+                const FireOutcome fallback = fire(packing, field, movable, tighter, false, fo);
+                result.fire_steps += fallback.steps;
                 if (law.sides == Sides::single) refresh_network(packing);
+                if (fallback.unjammed) {  // the state relaxes to zero energy: below jamming
+                    result.unjammed = true;
+                    const PackingSummary u = summarize(packing, law);
+                    result.energy = u.energy;
+                    result.relative_residual = u.max_force_residual;
+                    return result;
+                }
             }
         }
         (void)converged;
