@@ -7,6 +7,7 @@
 #include <map>
 #include <random>
 
+#include "jamvib/analysis.hpp"
 #include "jamvib/forces.hpp"
 #include "jamvib/hessian.hpp"
 #include "jamvib/jamming.hpp"
@@ -16,14 +17,23 @@ using namespace jamvib;
 namespace {
 
 Packing perturbed_packing(std::uint64_t seed) {
-    JammingOptions o;
-    o.n = 32;
-    o.delta_phi = 1e-2;
-    o.seed = seed;
-    Packing p = make_jammed_packing(o);
-    // Off equilibrium, so that double-sided springs are stretched (attractive) as well as
-    // compressed; the Hessian is exact everywhere, not only at minima.
+    // Random bidisperse disks at φ = 0.9 with the network refreshed: many overlaps, no
+    // minimization needed (the Hessian is exact everywhere, not only at minima). A small
+    // random displacement afterwards stretches some network springs, so double-sided pairs
+    // are attractive as well as compressed.
+    Packing p;
     std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    double area = 0;
+    for (int i = 0; i < 32; ++i) {
+        p.diameter.push_back(i % 2 ? 1.4 : 1.0);
+        area += M_PI * p.diameter.back() * p.diameter.back() / 4;
+    }
+    const double l = std::sqrt(area / 0.9);
+    p.box.edges = {l, l};
+    for (int i = 0; i < 64; ++i) p.position.push_back(l * u(rng));
+    p.validate("random packing");
+    refresh_network(p);
     std::normal_distribution<double> g(0.0, 2e-3);
     for (double& x : p.position) x += g(rng);
     return p;
@@ -43,8 +53,9 @@ std::vector<double> dense_hessian(const Packing& p, const PairLaw& law, bool str
 
 }  // namespace
 
-// Central differences of −F with step h: error ~ h² V‴ (≤ 1e-9 relative here, overlaps ≥ 1e-3
-// keep clear of the single-sided kink at δ = 0) plus rounding ε|F|/h ~ 1e-10. Tolerance
+// Central differences of −F with step h: error ~ h² V‴ plus rounding ε|F|/h ~ 1e-10; a pair
+// within h of the single-sided kink at δ = 0 would break this, so the check skips nothing but
+// relies on random overlaps being far from 1e-6 (probability ~1e-5 per pair). Tolerance
 // 1e-6 · max|K| leaves a wide margin while any wrong term (e.g. a sign of the tension
 // block, which is ~1e-2 of V″) would fail by orders of magnitude.
 TEST(HessianFiniteDifference, BothLawsBothSides) {

@@ -37,12 +37,17 @@ TEST(LawRatios, ScalingWithDeltaPhi) {
     std::vector<double> gw, gf;
     for (double dphi : dphis) {
         std::vector<std::vector<double>> wl, wh, fl, fh;
-        for (std::uint64_t seed = 1; seed <= 6 && wl.size() < 3; ++seed) {
+        for (std::uint64_t seed = 1; seed <= 12 && wl.size() < 3; ++seed) {
             JammingOptions o;
             o.n = 32;
             o.delta_phi = dphi;
             o.seed = seed;
-            const Packing lin = make_jammed_packing(o);
+            Packing lin;
+            try {
+                lin = make_jammed_packing(o);
+            } catch (const Error&) {
+                continue;  // the protocol may miss Δφ for a seed; another seed will do
+            }
             bool same = false;
             const PairLaw hertz{1.5, Sides::single, 1.0}, linear{1.0, Sides::single, 1.0};
             const Packing her = reminimize_with_law(lin, hertz, &same);
