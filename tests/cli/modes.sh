@@ -5,7 +5,7 @@ jamvib=$1
 dir=$(mktemp -d)
 trap 'rm -rf "$dir"' EXIT
 fail() { echo "FAIL: $*"; exit 1; }
-"$jamvib" pack -n 32 --delta-phi 1e-2 --seed 3 -o "$dir/p.h5" >/dev/null || fail "pack"
+"$jamvib" pack -n 32 --delta-phi 1e-3 --seed 3 -o "$dir/p.h5" >/dev/null || fail "pack"
 "$jamvib" pack --from "$dir/p.h5" --alpha 1.5 -o "$dir/h.h5" >/dev/null || fail "pack --from"
 out=$("$jamvib" modes "$dir/p.h5" --vectors --output "$dir/m.h5" --json) || fail "modes --all"
 echo "$out" | /usr/bin/python3 -c 'import json,sys; j=json.load(sys.stdin); assert j["solver"]=="dense" and j["n_zero_removed"]==2 and j["max_relative_residual"]<1e-10, j' || fail "json"
