@@ -1,0 +1,62 @@
+// jamvib-bench-pack: time the jamming protocol at the sizes of the packing issue and report
+// force balance. Usage: jamvib-bench-pack [--case N:DPHI:ALPHA:SEEDS]... [--json]
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "jamvib/jamvib.hpp"
+
+int main(int argc, char** argv) {
+    CLI::App app{"Benchmark of the jamming protocol (median time over seeds, force balance)"};
+    std::vector<std::string> cases{"128:1e-5:1:5", "128:1e-5:1.5:5", "1024:1e-6:1:1"};
+    bool json = false;
+    app.add_option("--case", cases, "N:DPHI:ALPHA:SEEDS (repeatable)");
+    app.add_flag("--json", json, "print one JSON object");
+    CLI11_PARSE(app, argc, argv);
+    nlohmann::json out = nlohmann::json::array();
+    for (const std::string& c : cases) {
+        std::stringstream ss(c);
+        std::string part;
+        std::vector<std::string> f;
+        while (std::getline(ss, part, ':')) f.push_back(part);
+        if (f.size() != 4) {
+            std::fprintf(stderr, "--case: expected N:DPHI:ALPHA:SEEDS, got '%s'\n", c.c_str());
+            return 2;
+        }
+        jamvib::JammingOptions o;
+        o.n = std::stoul(f[0]);
+        o.delta_phi = std::stod(f[1]);
+        o.alpha = std::stod(f[2]);
+        const int seeds = std::stoi(f[3]);
+        std::vector<double> seconds;
+        double worst_bound_ratio = 0, phi_j = 0;
+        int isostatic = 0;
+        for (int s = 1; s <= seeds; ++s) {
+            o.seed = std::uint64_t(s);
+            const auto t0 = std::chrono::steady_clock::now();
+            const jamvib::Packing p = jamvib::make_jammed_packing(o);
+            seconds.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+            const auto sum = jamvib::summarize(p, jamvib::PairLaw{o.alpha});
+            worst_bound_ratio = std::max(worst_bound_ratio, sum.max_force_residual * o.delta_phi / 1e-14);
+            isostatic += sum.n_contacts == sum.isostatic_contacts ? 1 : 0;
+            phi_j += sum.phi_j / seeds;
+        }
+        std::vector<double> sorted = seconds;
+        std::sort(sorted.begin(), sorted.end());
+        const double median = sorted[sorted.size() / 2];
+        out.push_back({{"n", o.n}, {"delta_phi", o.delta_phi}, {"alpha", o.alpha}, {"seeds", seeds},
+                       {"median_seconds", median}, {"max_seconds", sorted.back()}, {"mean_phi_j", phi_j},
+                       {"isostatic_fraction", double(isostatic) / seeds},
+                       {"worst_residual_over_bound", worst_bound_ratio}});
+        if (!json)
+            std::printf("N = %7zu  dphi = %.0e  alpha = %.1f  seeds %2d: median %8.3f s (max %8.3f), <phi_J> = %.4f, "
+                        "isostatic %d/%d, max residual / (1e-14/dphi) = %.2f\n",
+                        o.n, o.delta_phi, o.alpha, seeds, median, sorted.back(), phi_j, isostatic, seeds,
+                        worst_bound_ratio);
+    }
+    if (json) std::printf("%s\n", out.dump().c_str());
+    return 0;
+}

@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# The pack/info CLI: a packing round trip, --json fields, and bad input (exit status 2,
+# one message, no output file, input never destroyed).
+set -u
+jamvib=$1
+dir=$(mktemp -d)
+trap 'rm -rf "$dir"' EXIT
+fail() { echo "FAIL: $*"; exit 1; }
+expect_status() {  # expect_status CODE command...
+  local want=$1; shift
+  "$@" >"$dir/out" 2>"$dir/err"; local got=$?
+  [[ $got == "$want" ]] || fail "'$*' exited $got, expected $want: $(cat "$dir/err")"
+}
+
+expect_status 0 "$jamvib" pack -n 16 --delta-phi 1e-3 --seed 2 --output "$dir/p.h5" --json
+/usr/bin/python3 - "$dir/out" <<'PY' || fail "pack --json lacks fields"
+import json, sys
+j = json.load(open(sys.argv[1]))
+for k in ["n", "phi", "phi_j", "delta_phi", "alpha", "n_contacts", "n_rattlers", "max_force_residual",
+          "mean_contact_force", "energy", "pressure", "seconds"]:
+    assert k in j, k
+assert j["n"] == 16 and abs(j["delta_phi"] / 1e-3 - 1) < 1e-3
+PY
+expect_status 0 "$jamvib" info "$dir/p.h5" --json
+expect_status 0 "$jamvib" pack --from "$dir/p.h5" --alpha 1.5 --output "$dir/h.h5" --json
+grep -q '"network_identical"' "$dir/out" || fail "pack --from does not report network_identical"
+for sub in pack info; do expect_status 0 "$jamvib" $sub --help; done
+
+# Bad input: one message naming the problem, status 2, nothing left behind.
+expect_status 2 "$jamvib" pack -n 2 --delta-phi 1e-3 --output "$dir/x.h5"
+grep -q "N must be at least 4" "$dir/err" || fail "no message for N = 2"
+expect_status 2 "$jamvib" pack -n 16 --delta-phi 5 --output "$dir/x.h5"
+expect_status 2 "$jamvib" pack -n 16 --delta-phi nan --output "$dir/x.h5"
+expect_status 2 "$jamvib" pack -n 16 --delta-phi 1e-3 --output "$dir/no/such/dir/x.h5"
+expect_status 2 "$jamvib" pack -n 16 --delta-phi 1e-3 --bogus
+expect_status 2 "$jamvib" info "$dir/missing.h5"
+echo "not hdf5" > "$dir/text.h5"
+expect_status 2 "$jamvib" info "$dir/text.h5"
+grep -q "not an HDF5 file" "$dir/err" || fail "no message for a text file"
+head -c 2000 "$dir/p.h5" > "$dir/cut.h5"
+expect_status 2 "$jamvib" info "$dir/cut.h5"
+[[ $(wc -l < "$dir/err") -eq 1 ]] || fail "more than one line of error: $(cat "$dir/err")"
+[[ ! -e "$dir/x.h5" ]] || fail "a failed run left an output file"
+ls -a "$dir" | grep -q '\.tmp\.' && fail "a temporary file was left behind"
+
+# Input and output the same path: the input survives a failure and is replaced on success.
+cp "$dir/p.h5" "$dir/same.h5"
+before=$(md5sum < "$dir/same.h5")
+expect_status 2 "$jamvib" pack --from "$dir/same.h5" --alpha -1 --output "$dir/same.h5"
+[[ $(md5sum < "$dir/same.h5") == "$before" ]] || fail "a failed run changed its input"
+expect_status 0 "$jamvib" pack --from "$dir/same.h5" --alpha 1.5 --output "$dir/same.h5"
+expect_status 0 "$jamvib" info "$dir/same.h5"
+echo "pack_cli: all checks passed"
