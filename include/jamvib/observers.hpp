@@ -72,7 +72,10 @@ public:
     CovarianceAccumulator(const CovarianceAccumulator&) = delete;
     CovarianceAccumulator& operator=(const CovarianceAccumulator&) = delete;
 
-    void add(const double* displacement);
+    /// Adds a sample with time-window weight \p weight ≥ 0. A smooth window (the driver
+    /// uses Hann weights over the observation window) makes cross terms ⟨q_k q_l⟩ of
+    /// modes started in phase decay like 1/(Δω T)³ instead of 1/(Δω T).
+    void add(const double* displacement, double weight = 1.0);
     [[nodiscard]] std::size_t samples() const noexcept;
     /// Eigenvalues (descending) of P C P, where P projects out \p constraints (unit-norm
     /// orthogonal vectors of length dofs, e.g. the two rigid translations); the

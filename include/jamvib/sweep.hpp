@@ -28,6 +28,9 @@ struct SweepOptions {
     std::string checkpoint_dir;
     bool resume = false;          ///< reuse matching finished points in checkpoint_dir
     std::size_t stop_after = 0;   ///< > 0: compute at most this many new points per rank, then stop (staged runs)
+    /// false: this rank computes every point itself, without any communication (a serial
+    /// reference for tests; the spectrum is then used as given, not taken from rank 0).
+    bool distribute = true;
     std::function<void(std::size_t done, std::size_t total)> progress;
 };
 

@@ -163,6 +163,7 @@ std::vector<double> VacfAccumulator::density() const {
 
 struct CovarianceAccumulator::Impl {
     std::size_t dofs, samples = 0, block_fill = 0;
+    double weights = 0;
     static constexpr std::size_t block = 64;
     Eigen::MatrixXd sum;    // lower triangle accumulated
     Eigen::MatrixXd chunk;  // [dofs × block]
@@ -184,9 +185,11 @@ CovarianceAccumulator::~CovarianceAccumulator() = default;
 CovarianceAccumulator::CovarianceAccumulator(CovarianceAccumulator&&) noexcept = default;
 CovarianceAccumulator& CovarianceAccumulator::operator=(CovarianceAccumulator&&) noexcept = default;
 
-void CovarianceAccumulator::add(const double* x) {
+void CovarianceAccumulator::add(const double* x, double weight) {
     Impl& s = *impl_;
-    for (std::size_t d = 0; d < s.dofs; ++d) s.chunk(Eigen::Index(d), Eigen::Index(s.block_fill)) = x[d];
+    const double w = std::sqrt(std::max(weight, 0.0));
+    for (std::size_t d = 0; d < s.dofs; ++d) s.chunk(Eigen::Index(d), Eigen::Index(s.block_fill)) = w * x[d];
+    s.weights += std::max(weight, 0.0);
     ++s.samples;
     if (++s.block_fill == Impl::block) s.flush();
 }
@@ -198,9 +201,9 @@ std::vector<double> CovarianceAccumulator::eigenvalues(const std::vector<std::ve
     Impl s = *impl_;
     s.flush();
     const auto n = Eigen::Index(s.dofs);
-    if (n == 0 || s.samples == 0) return {};
+    if (n == 0 || s.samples == 0 || !(s.weights > 0)) return {};
     Eigen::MatrixXd c = s.sum.selfadjointView<Eigen::Lower>();
-    c /= double(s.samples);
+    c /= s.weights;
     // P C P with P = I − Σ t tᵀ; the constraint directions then have eigenvalue 0 and are
     // removed by pushing them to −1 (below every eigenvalue of a covariance, which is ≥ 0).
     Eigen::MatrixXd t(n, Eigen::Index(constraints.size()));

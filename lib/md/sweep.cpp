@@ -100,18 +100,23 @@ SweepResult run_sweep(const Packing& packing, const Spectrum& input_spectrum, co
     // Every rank uses rank 0's modes: LAPACK results can differ in the last bit between
     // processes (threaded BLAS), and chaotic runs above E_c would amplify that.
     Spectrum spectrum = input_spectrum;
-    broadcast(spectrum.frequencies);
-    broadcast(spectrum.eigenvectors);
+    if (o.distribute) {
+        broadcast(spectrum.frequencies);
+        broadcast(spectrum.eigenvectors);
+    }
+    auto sum = [&](std::vector<double>& v) {
+        if (o.distribute) allreduce_sum(v);
+    };
     const std::vector<double> grid = log_grid(o.energy_min, o.energy_max, o.count);
     const std::size_t m = grid.size();
-    const int rank = world_rank(), size = world_size();
+    const int rank = o.distribute ? world_rank() : 0, size = o.distribute ? world_size() : 1;
     MdOptions md = o.md;
     md.observe.vacf = true;
     md.observe.contacts = true;
     md.progress = nullptr;
     const std::string key = point_key(packing, spectrum, o);
     if (!o.checkpoint_dir.empty() && rank == 0) std::filesystem::create_directories(o.checkpoint_dir);
-    allreduce_sum(0.0);  // the folder exists before anyone writes
+    if (o.distribute) allreduce_sum(0.0);  // the folder exists before anyone writes
 
     std::vector<Point> mine(m);
     std::vector<char> have(m, 0);
@@ -159,7 +164,7 @@ SweepResult run_sweep(const Packing& packing, const Spectrum& input_spectrum, co
     for (std::size_t k = 0; k < m; ++k)
         if (have[k]) f_len = mine[k].density.size();
     std::vector<double> meta{double(f_len), computed, resumed, stopped, seconds, particle_steps};
-    allreduce_sum(meta);
+    sum(meta);
     SweepResult res;
     res.computed = std::size_t(meta[1]);
     res.resumed = std::size_t(meta[2]);
@@ -181,7 +186,7 @@ SweepResult run_sweep(const Packing& packing, const Spectrum& input_spectrum, co
                             pt.timestep, pt.steps, pt.resolution, 1.0};
         std::copy(std::begin(s), std::end(s), row + 2 * f);
     }
-    allreduce_sum(all);
+    sum(all);
     res.density.assign(m * f, 0.0);
     for (std::size_t k = 0; k < m; ++k) {
         const double* row = all.data() + k * stride;
@@ -244,7 +249,7 @@ SweepResult run_sweep(const Packing& packing, const Spectrum& input_spectrum, co
                 bracket[2] += 1;
             }
         }
-        broadcast(bracket);
+        if (o.distribute) broadcast(bracket);
         res.E_c = std::sqrt(bracket[0] * bracket[1]);
         res.bisection_runs = std::size_t(bracket[2]);
     }

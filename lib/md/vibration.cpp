@@ -190,7 +190,7 @@ MdResult run_vibration(const Packing& packing, const Spectrum& spectrum, const P
     // Streaming least squares of E(t): sums of t, E, t², tE.
     double st = 0, se = 0, stt = 0, ste = 0, e0 = 0, es0 = 0, max_dev = 0;
     std::size_t ne = 0;
-    double k_sum = 0;
+    double k_sum = 0, k_count_weight = 0;
     std::size_t k_count = 0;
     double nc_sum = 0, miss_sum = 0;
     std::size_t nc_count = 0;
@@ -233,13 +233,18 @@ MdResult run_vibration(const Packing& packing, const Spectrum& spectrum, const P
             for (std::size_t d = 0; d < dof.size(); ++d) sample[d] = v[dof[d]];
             vacf->add(sample.data());
         }
+        // Hann weight over the observation window for the time averages of C and K.
+        const double phase = (double((c + 1) * stride - observe_from) - 0.5 * double(stride))
+                             / double(total - observe_from);
+        const double weight = 0.5 - 0.5 * std::cos(2.0 * std::numbers::pi * phase);
         if (cov) {
             const auto& u = md.displacement();
             for (std::size_t d = 0; d < dof.size(); ++d) sample[d] = sqrt_mass[d] * u[dof[d]];
-            cov->add(sample.data());
+            cov->add(sample.data(), weight);
         }
         if (cov || (c + 1) % energy_every == 0) {
-            k_sum += md.kinetic_energy();
+            k_sum += weight * md.kinetic_energy();
+            k_count_weight += weight;
             ++k_count;
         }
         if (o.progress && c >= next_progress) {
@@ -259,7 +264,7 @@ MdResult run_vibration(const Packing& packing, const Spectrum& spectrum, const P
     res.energy.drift = slope * duration / e_ref;
     res.energy.fluctuation = max_dev / e_ref;
     res.energy.samples = ne;
-    res.energy.mean_kinetic = k_count ? k_sum / double(k_count) : 0.0;
+    res.energy.mean_kinetic = k_count && k_count_weight > 0 ? k_sum / k_count_weight : 0.0;
     const std::size_t nontrivial = dof.size() >= 2 ? dof.size() - ((packing.box.periodic && !any_fixed) ? 2 : 0) : 1;
     res.kinetic_temperature = 2.0 * res.energy.mean_kinetic / double(std::max<std::size_t>(1, nontrivial));
 
