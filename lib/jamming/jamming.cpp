@@ -90,7 +90,9 @@ struct Protocol {
         // it is not (yet) jammed and is treated as unjammed.
         mo.max_fire_steps = 50000;
         const MinimizeResult r = run(q, mo);
-        const bool jammed = !r.unjammed && r.converged && q.mobile_nonrattler_count() > 0;
+        // (balanced to 1e-6 of ⟨|F|⟩ is enough to tell; Newton may stall above the floor
+        // next to a contact that is about to open, and the final state is polished again)
+        const bool jammed = !r.unjammed && (r.converged || r.relative_residual < 1e-6) && q.mobile_nonrattler_count() > 0;
         const double g = jammed ? linearized_pressure(q, law) : 0.0;
         if (debug())
             std::fprintf(stderr, "  relax to %.12f: unjammed %d energy %.3e g %.3e fire %zu newton %zu res %.2e\n",
@@ -181,6 +183,7 @@ struct Protocol {
             const double phi_j = phi_a - g_a / slope;  // the branch's own onset
             const double measured = phi_a - phi_j;
             if (h <= o.delta_phi * (1 + 1e-9) && std::abs(measured / o.delta_phi - 1.0) < o.delta_phi_tolerance) {
+                run(a, o.minimize);  // final polish at fixed φ
                 phi_j_out = phi_j;
                 measured_out = measured;
                 return true;
@@ -230,7 +233,7 @@ Packing make_jammed_packing(const JammingOptions& o, JammingReport* report) {
 
     double phi = 0.80, step = 1e-2;
     Packing state = random_packing(o, phi);
-    for (int restart = 0; restart < 8; ++restart) {
+    for (int restart = 0; restart < 16; ++restart) {
         double phi_lo = 0.0;
         Packing jammed = protocol.bracket(std::move(state), phi, step, phi_lo);
         double phi_j = 0, measured = 0;
@@ -249,7 +252,9 @@ Packing make_jammed_packing(const JammingOptions& o, JammingReport* report) {
         // Restart the bracketing from the state the failed compression reached.
         state = std::move(jammed);
         phi = state.packing_fraction();
-        step = std::max(1e-3, 4.0 * o.delta_phi);
+        // The state the compression reached is unjammed with its onset above: bracket it
+        // again with steps small enough not to overshoot into a new rearrangement.
+        step = std::max(0.25 * o.delta_phi, 1e-4);
     }
     numerical_error("pack: jamming protocol did not converge to delta_phi = " + std::to_string(o.delta_phi)
                     + " (seed " + std::to_string(o.seed) + ")");
