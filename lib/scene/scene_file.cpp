@@ -131,7 +131,7 @@ public:
             if (!allowed_.count(key)) {
                 std::string known;
                 for (const auto& a : allowed_) known += (known.empty() ? "" : ", ") + a;
-                input_error(where(source_, v.source()) + "[" + name_ + "] unknown key '" + key + "' (known: " + known + ")");
+                input_error(where(source_, k.source()) + "[" + name_ + "] unknown key '" + key + "' (known: " + known + ")");
             }
         }
     }
