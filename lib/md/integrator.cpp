@@ -15,12 +15,14 @@ namespace {
 enum class Exponent { linear, hertz, general };
 
 /// One interacting pair as the hot loop sees it: the reference separation d⁰ = ξ⁰_i − ξ⁰_j
-/// (with its periodic image) and the law's constants; 40 bytes.
+/// (with its periodic image), its length r0 and overlap δ0 = 1 − r0/σ (both from the
+/// extended-precision positions), and the law's constants; 56 bytes.
 struct MdPair {
     std::uint32_t i, j;
     double dx0, dy0;
     double inv_sigma;  // 1/σ_ij
     double coef;       // ε/σ_ij: |F| = coef · |δ|^α
+    double r0, delta0;
 };
 
 /// Reference data of a pair used off the hot path (energies, contacts).
@@ -30,19 +32,22 @@ struct PairReference {
     bool nonrattler;
 };
 
-/// Force magnitude divided by r for one pair: the only place the law enters.
+/// Force magnitude divided by r for one pair: the only place the law enters. \p d⁰·Δu and
+/// |Δu|² give the overlap as δ = δ0 − (r − r0)/σ with r − r0 = (2 d⁰·Δu + |Δu|²)/(r + r0):
+/// no cancellation, so the perturbation force keeps its relative precision when
+/// |Δu| ≪ |d⁰| (forming 1 − r/σ from r = |d⁰ + Δu| would leave it only ~1e-16/|Δu|, and
+/// that non-conservative rounding showed as an energy drift of 3e-7 per 1e6 steps at E/N = 1e-16).
 template <Exponent E, Sides S>
-inline double force_over_r(double r2, const MdPair& p, double alpha) noexcept {
+inline double force_over_r(double r2, double d0_dot_u, double u2, const MdPair& p, double alpha) noexcept {
     const double inv_r = 1.0 / std::sqrt(r2);
+    const double r = r2 * inv_r;
+    const double dr = (2.0 * d0_dot_u + u2) / (r + p.r0);
+    double delta = p.delta0 - dr * p.inv_sigma;
+    if constexpr (S == Sides::single) delta = std::max(delta, 0.0);
     if constexpr (E == Exponent::linear) {
-        // F/r = coef (1 − r/σ)/r = coef (1/r − 1/σ): one division, no pow.
-        const double fr = p.coef * (inv_r - p.inv_sigma);
-        if constexpr (S == Sides::single) return std::max(fr, 0.0);
-        else return fr;
+        // F/r = coef δ/r: no pow.
+        return p.coef * delta * inv_r;
     } else {
-        const double r = r2 * inv_r;
-        double delta = 1.0 - r * p.inv_sigma;
-        if constexpr (S == Sides::single) delta = std::max(delta, 0.0);
         double mag;
         if constexpr (E == Exponent::hertz) {
             mag = delta * std::sqrt(std::abs(delta));
@@ -56,16 +61,18 @@ inline double force_over_r(double r2, const MdPair& p, double alpha) noexcept {
 /// The hot loop's pairs as structure of arrays, so the arithmetic of a block vectorizes.
 struct PairArrays {
     std::vector<std::uint32_t> i, j;
-    std::vector<double> dx0, dy0, inv_sigma, coef;
+    std::vector<double> dx0, dy0, inv_sigma, coef, r0, delta0;
     [[nodiscard]] std::size_t size() const noexcept { return i.size(); }
     void clear() {
-        i.clear(), j.clear(), dx0.clear(), dy0.clear(), inv_sigma.clear(), coef.clear();
+        i.clear(), j.clear(), dx0.clear(), dy0.clear(), inv_sigma.clear(), coef.clear(), r0.clear(), delta0.clear();
     }
     void push_back(const MdPair& p) {
         i.push_back(p.i), j.push_back(p.j), dx0.push_back(p.dx0), dy0.push_back(p.dy0);
-        inv_sigma.push_back(p.inv_sigma), coef.push_back(p.coef);
+        inv_sigma.push_back(p.inv_sigma), coef.push_back(p.coef), r0.push_back(p.r0), delta0.push_back(p.delta0);
     }
-    [[nodiscard]] MdPair operator[](std::size_t k) const { return {i[k], j[k], dx0[k], dy0[k], inv_sigma[k], coef[k]}; }
+    [[nodiscard]] MdPair operator[](std::size_t k) const {
+        return {i[k], j[k], dx0[k], dy0[k], inv_sigma[k], coef[k], r0[k], delta0[k]};
+    }
 };
 
 constexpr std::size_t block_pairs = 256;
@@ -77,14 +84,16 @@ template <Exponent E, Sides S>
 inline void block_forces_generic(const std::uint32_t* __restrict pi, const std::uint32_t* __restrict pj,
                                  const double* __restrict dx0, const double* __restrict dy0,
                                  const double* __restrict inv_sigma, const double* __restrict coef,
+                                 const double* __restrict r0, const double* __restrict delta0,
                                  const double* __restrict u, std::size_t count, double alpha, double* __restrict fx,
                                  double* __restrict fy) noexcept {
     for (std::size_t k = 0; k < count; ++k) {
         const std::size_t a = 2 * std::size_t(pi[k]), b = 2 * std::size_t(pj[k]);
-        const double dx = dx0[k] + (u[a] - u[b]);
-        const double dy = dy0[k] + (u[a + 1] - u[b + 1]);
-        const MdPair p{0, 0, 0.0, 0.0, inv_sigma[k], coef[k]};
-        const double fr = force_over_r<E, S>(dx * dx + dy * dy, p, alpha);
+        const double ux = u[a] - u[b], uy = u[a + 1] - u[b + 1];
+        const double dx = dx0[k] + ux;
+        const double dy = dy0[k] + uy;
+        const MdPair p{0, 0, 0.0, 0.0, inv_sigma[k], coef[k], r0[k], delta0[k]};
+        const double fr = force_over_r<E, S>(dx * dx + dy * dy, dx0[k] * ux + dy0[k] * uy, ux * ux + uy * uy, p, alpha);
         fx[k] = fr * dx;
         fy[k] = fr * dy;
     }
@@ -93,9 +102,10 @@ inline void block_forces_generic(const std::uint32_t* __restrict pi, const std::
 #define JAMVIB_MD_CLONES __attribute__((target_clones("arch=icelake-server", "avx2", "default")))
 #define JAMVIB_MD_BLOCK(NAME, E, S)                                                                                  \
     JAMVIB_MD_CLONES void NAME(const std::uint32_t* pi, const std::uint32_t* pj, const double* dx0,                 \
-                               const double* dy0, const double* inv_sigma, const double* coef, const double* u,     \
-                               std::size_t count, double alpha, double* fx, double* fy) {                          \
-        block_forces_generic<E, S>(pi, pj, dx0, dy0, inv_sigma, coef, u, count, alpha, fx, fy);                     \
+                               const double* dy0, const double* inv_sigma, const double* coef, const double* r0,    \
+                               const double* delta0, const double* u, std::size_t count, double alpha, double* fx,  \
+                               double* fy) {                                                                         \
+        block_forces_generic<E, S>(pi, pj, dx0, dy0, inv_sigma, coef, r0, delta0, u, count, alpha, fx, fy);         \
     }
 JAMVIB_MD_BLOCK(block_linear_single, Exponent::linear, Sides::single)
 JAMVIB_MD_BLOCK(block_linear_double, Exponent::linear, Sides::double_sided)
@@ -105,18 +115,18 @@ JAMVIB_MD_BLOCK(block_hertz_double, Exponent::hertz, Sides::double_sided)
 
 template <Exponent E, Sides S>
 inline void block_forces(const std::uint32_t* pi, const std::uint32_t* pj, const double* dx0, const double* dy0,
-                         const double* inv_sigma, const double* coef, const double* u, std::size_t count,
-                         double alpha, double* fx, double* fy) {
+                         const double* inv_sigma, const double* coef, const double* r0, const double* delta0,
+                         const double* u, std::size_t count, double alpha, double* fx, double* fy) {
     if constexpr (E == Exponent::linear && S == Sides::single)
-        block_linear_single(pi, pj, dx0, dy0, inv_sigma, coef, u, count, alpha, fx, fy);
+        block_linear_single(pi, pj, dx0, dy0, inv_sigma, coef, r0, delta0, u, count, alpha, fx, fy);
     else if constexpr (E == Exponent::linear)
-        block_linear_double(pi, pj, dx0, dy0, inv_sigma, coef, u, count, alpha, fx, fy);
+        block_linear_double(pi, pj, dx0, dy0, inv_sigma, coef, r0, delta0, u, count, alpha, fx, fy);
     else if constexpr (E == Exponent::hertz && S == Sides::single)
-        block_hertz_single(pi, pj, dx0, dy0, inv_sigma, coef, u, count, alpha, fx, fy);
+        block_hertz_single(pi, pj, dx0, dy0, inv_sigma, coef, r0, delta0, u, count, alpha, fx, fy);
     else if constexpr (E == Exponent::hertz)
-        block_hertz_double(pi, pj, dx0, dy0, inv_sigma, coef, u, count, alpha, fx, fy);
+        block_hertz_double(pi, pj, dx0, dy0, inv_sigma, coef, r0, delta0, u, count, alpha, fx, fy);
     else
-        block_forces_generic<E, S>(pi, pj, dx0, dy0, inv_sigma, coef, u, count, alpha, fx, fy);
+        block_forces_generic<E, S>(pi, pj, dx0, dy0, inv_sigma, coef, r0, delta0, u, count, alpha, fx, fy);
 }
 
 /// Potential of one pair at overlap δ: ε/(α+1) |δ|^(α+1) (single-sided: 0 for δ ≤ 0).
@@ -190,7 +200,8 @@ struct NveIntegrator::Impl {
         ref.r0 = double(r0);
         ref.delta0 = double(1.0L - r0 / sigma);
         ref.nonrattler = !is_rattler(i) && !is_rattler(j);
-        return {i, j, double(d[0]), double(d[1]), double(1.0L / sigma), double((long double)law.epsilon / sigma)};
+        return {i, j, double(d[0]), double(d[1]), double(1.0L / sigma), double((long double)law.epsilon / sigma),
+                ref.r0, ref.delta0};
     }
 
     void build_list() {
@@ -242,7 +253,8 @@ struct NveIntegrator::Impl {
         for (std::size_t b = 0; b < np; b += block_pairs) {
             const std::size_t count = std::min(block_pairs, np - b);
             block_forces<E, S>(pr.i.data() + b, pr.j.data() + b, pr.dx0.data() + b, pr.dy0.data() + b,
-                               pr.inv_sigma.data() + b, pr.coef.data() + b, u, count, s.law.alpha, fx, fy);
+                               pr.inv_sigma.data() + b, pr.coef.data() + b, pr.r0.data() + b, pr.delta0.data() + b, u,
+                               count, s.law.alpha, fx, fy);
             const std::uint32_t* pi = pr.i.data() + b;
             const std::uint32_t* pj = pr.j.data() + b;
             for (std::size_t k = 0; k < count; ++k) {

@@ -6,6 +6,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <sstream>
 #include <utility>
@@ -205,7 +206,10 @@ std::vector<double> CovarianceAccumulator::eigenvalues(const std::vector<std::ve
     Eigen::MatrixXd c = s.sum.selfadjointView<Eigen::Lower>();
     c /= s.weights;
     // P C P with P = I − Σ t tᵀ; the constraint directions then have eigenvalue 0 and are
-    // removed by pushing them to −1 (below every eigenvalue of a covariance, which is ≥ 0).
+    // removed by pushing them to −tr(C) (below every eigenvalue of a covariance, which is
+    // ≥ 0). The shift must be on the scale of C: a shift of −1 on a C of norm ~1e-15 would
+    // leave the eigen-solver an absolute accuracy of ~1e-16, destroying every c_k ≲ 1e-15
+    // (measured: ω^c of the stiffest modes off by up to 5× at E/N = 1e-16).
     Eigen::MatrixXd t(n, Eigen::Index(constraints.size()));
     for (std::size_t k = 0; k < constraints.size(); ++k) {
         JAMVIB_VERIFY(constraints[k].size() == s.dofs, "covariance: constraint of wrong length");
@@ -213,8 +217,9 @@ std::vector<double> CovarianceAccumulator::eigenvalues(const std::vector<std::ve
     }
     if (!constraints.empty()) {
         const Eigen::MatrixXd p = Eigen::MatrixXd::Identity(n, n) - t * t.transpose();
+        const double scale = std::max(c.trace(), std::numeric_limits<double>::min());
         c = p * c * p;
-        c -= t * t.transpose();
+        c -= scale * (t * t.transpose());
     }
     Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(c, Eigen::EigenvaluesOnly);
     if (es.info() != Eigen::Success) numerical_error("covariance: eigen-decomposition failed");

@@ -75,11 +75,12 @@ TEST(Vibrate, AllModesShowEveryFrequencyWithEqualWeight) {
 
 // ω^c_k = √(T/c_k) equals ω_k for an equal-amplitude superposition once cross terms
 // ⟨q_k q_l⟩ of the in-phase modes have averaged out; with the Hann-weighted time average
-// they decay like 1/(T_run Δω)³, so 300 periods of ω₁ bring them below the issue's 1%.
-// DISABLED: measured ω^c_k/ω_k between 0.86 and 0.99 at 300 t₁ (the diagonal ⟨q_k²⟩ in
-// the eigenbasis does match to 1e-3, so the off-diagonal ⟨q_k q_l⟩ of the in-phase start
-// do not average out as assumed); open item of issue 6.
-TEST(Vibrate, DISABLED_CovarianceFrequenciesMatchHarmonicToOnePercent) {
+// they decay like 1/(T_run Δω)³, so 300 periods of ω₁ (closest pair here Δω = 0.045 ω₁,
+// T_run Δω ≈ 85) bring them far below the issue's 1% (measured worst |ω^c/ω − 1| = 1.4e-3,
+// the O((ω dt)²) Verlet shift of the stiffest mode). This test once failed (0.86–0.99, up
+// to 5× for the stiffest modes) because the constraint shift in the eigen-solve was on
+// the wrong scale, not because of the cross terms (their measured correlation: 1.5e-5).
+TEST(Vibrate, CovarianceFrequenciesMatchHarmonicToOnePercent) {
     const Spectrum& s = spectrum(1.0);
     Perturbation p;
     p.kind = PerturbationKind::all_modes;
@@ -149,10 +150,11 @@ TEST(Vibrate, EnergyConservedOverMillionSteps) {
             MdOptions o = options(alpha, only(false, false, false), sides);
             o.steps = alpha == 1.0 ? 1000000 : 200000;
             const MdResult r = run_vibration(packing(alpha), spectrum(alpha), p, o);
-            // Linear springs: the issue's 1e-8. Hertz: the O(dt²) shadow correction is exact
-            // only for harmonic forces; the measured residual is ~1e-5 (reported as not met).
-            // Double-sided linear measured 3.6e-8 (bound 1e-7 here; the issue's 1e-8 is met single-sided).
-            const double bound = alpha != 1.0 ? 1e-4 : sides == Sides::single ? 1e-8 : 1e-7;
+            // Linear springs: the issue's 1e-8 (measured 4e-11 on both sides since the force
+            // kernel forms the overlap without cancellation; before, rounding of |d⁰ + Δu|
+            // gave 3e-7). Hertz: the O(dt²) shadow correction is exact only for harmonic
+            // forces, so its bounded residual leaks into the fitted slope (bound 1e-4).
+            const double bound = alpha != 1.0 ? 1e-4 : 1e-8;
             EXPECT_LT(std::abs(r.energy.drift), bound) << "alpha " << alpha << " sides " << to_string(sides);
             EXPECT_LT(r.energy.fluctuation, std::pow(2 * std::numbers::pi / 60, 2) / 4);
             EXPECT_EQ(r.rebuilds, 0u);
