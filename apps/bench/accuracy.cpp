@@ -1,0 +1,378 @@
+// jamvib-bench-accuracy: what accuracy costs in time (issue 5, item 1).
+// For each knob a user sets, the error against a converged reference and the wall time,
+// measured in the same run: MD timestep, record length and time origins, eigensolver
+// tolerance and method (with the dense / shift-invert / slicing crossover in N), minimizer
+// tolerance and precision (effect on ω_1 and the energy), covariance sampling length.
+// Writes accuracy.json and accuracy.md (table) into --output-dir; apps/bench/accuracy_plot.py
+// turns the JSON into Pareto plots. Every row says whether it is the library default and
+// whether it lies on the measured Pareto front (no other setting is both faster and more
+// accurate).
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "jamvib/analysis.hpp"
+#include "jamvib/error.hpp"
+#include "jamvib/jamming.hpp"
+#include "jamvib/md.hpp"
+#include "jamvib/minimize.hpp"
+#include "jamvib/parallel.hpp"
+#include "jamvib/precision.hpp"
+#include "jamvib/spectrum.hpp"
+
+using namespace jamvib;
+using clock_type = std::chrono::steady_clock;
+
+namespace {
+
+double since(clock_type::time_point t0) { return std::chrono::duration<double>(clock_type::now() - t0).count(); }
+
+struct Row {
+    std::string knob, setting, error_name;
+    double value = 0, error = 0, seconds = 0;
+    bool is_default = false, pareto = false;
+    nlohmann::json extra = nlohmann::json::object();
+};
+
+/// A packing from the library protocol; tries a few seeds (the protocol can miss a target).
+Packing jammed(std::size_t n, double delta_phi, double alpha, std::uint64_t seed = 1) {
+    for (std::uint64_t s = seed; s < seed + 12; ++s) {
+        JammingOptions o;
+        o.n = n;
+        o.delta_phi = delta_phi;
+        o.alpha = alpha;
+        o.seed = s;
+        try {
+            return make_jammed_packing(o);
+        } catch (const Error&) {
+        }
+    }
+    numerical_error("accuracy: no seed jammed for N = " + std::to_string(n));
+}
+
+/// Random disks at φ quenched by the minimizer: a mechanically stable state of any size
+/// quickly (used only for the solver-crossover timings, where Δφ does not matter).
+Packing quenched(std::size_t n, std::uint64_t seed, double phi) {
+    Packing p;
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    double area = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+        const double d = i % 2 ? 1.4 : 1.0;
+        p.diameter.push_back(d);
+        area += M_PI * d * d / 4;
+    }
+    const double l = std::sqrt(area / phi);
+    p.box.edges = {l, l};
+    for (std::size_t i = 0; i < 2 * n; ++i) p.position.push_back(l * u(rng));
+    p.validate("quenched packing");
+    MinimizeOptions o;
+    o.relative_force_tolerance = 1e-10;
+    minimize(p, PairLaw{1.0, Sides::single, 1.0}, o);
+    refresh_network(p);
+    return p;
+}
+
+/// Marks rows of each knob that no other row of that knob dominates beyond measurement
+/// noise: b dominates a if it is > 20% faster (and > 2 ms) at an error no more than 10%
+/// larger, or > 2× more accurate at a wall time no more than 20% longer. (Repeated runs on
+/// the shared 2-core machine vary by ~10–20% in time; errors below 1e-13 are rounding.)
+void mark_pareto(std::vector<Row>& rows) {
+    auto err = [](double e) { return std::max(e, 1e-13); };
+    for (Row& a : rows) {
+        a.pareto = true;
+        for (const Row& b : rows) {
+            if (&a == &b || a.knob != b.knob) continue;
+            const bool faster = b.seconds < 0.8 * a.seconds && a.seconds - b.seconds > 2e-3 && err(b.error) <= 1.1 * err(a.error);
+            const bool better = err(b.error) < 0.5 * err(a.error) && b.seconds <= 1.2 * a.seconds;
+            if (faster || better) a.pareto = false;
+        }
+    }
+}
+
+double peak_omega(const MdResult& r) {
+    const auto it = std::max_element(r.vacf_density.begin(), r.vacf_density.end());
+    return r.vacf_omega[std::size_t(it - r.vacf_density.begin())];
+}
+
+MdResult vibrate(const Packing& p, const Spectrum& s, PerturbationKind kind, std::size_t mode, double e, MdOptions o) {
+    Perturbation pert;
+    pert.kind = kind;
+    pert.mode = mode;
+    pert.energy_per_particle = e;
+    return run_vibration(p, s, pert, o);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    CLI::App app{"jamvib-bench-accuracy: error against a converged reference and wall time for each accuracy knob"};
+    bool quick = false;
+    std::string out_dir = ".";
+    app.add_flag("--quick", quick, "CI mode: smaller systems and fewer settings (< 1 min)");
+    app.add_option("--output-dir", out_dir, "where accuracy.json and accuracy.md are written");
+    CLI11_PARSE(app, argc, argv);
+    Session session;
+    const auto t_start = clock_type::now();
+    std::vector<Row> rows;
+    const std::size_t n_md = quick ? 16 : 32;
+    const PairLaw linear{1.0, Sides::single};
+
+    // --- 1. MD timestep: energy drift and the error of the D(ω^v) peak against ω^d. -------
+    {
+        const Packing p = jammed(n_md, 1e-5, 1.0);
+        const Spectrum s = vibration_spectrum(p, linear);
+        const std::size_t mode = s.size() / 2;
+        std::vector<double> fractions = quick ? std::vector<double>{1.0 / 15, 1.0 / 60, 1.0 / 240}
+                                              : std::vector<double>{1.0 / 10, 1.0 / 15, 1.0 / 30, 1.0 / 60, 1.0 / 120, 1.0 / 240};
+        for (double f : fractions) {
+            MdOptions o;
+            o.law = linear;
+            o.dt_fraction = f;
+            o.periods = 32;
+            o.observe.vacf = true;
+            const auto t0 = clock_type::now();
+            const MdResult r = vibrate(p, s, PerturbationKind::mode, mode, 1e-16, o);
+            Row row{"md_timestep", "dt = 2pi/omega_max / " + std::to_string(int(std::lround(1 / f))), "energy fluctuation"};
+            row.value = f;
+            row.seconds = since(t0);
+            row.error = r.energy.fluctuation;
+            row.is_default = std::abs(f - MdOptions{}.dt_fraction) < 1e-12;
+            row.extra = {{"drift", r.energy.drift},
+                         {"peak_error_relative", std::abs(peak_omega(r) - s.frequencies[mode - 1]) / s.frequencies[mode - 1]},
+                         {"resolution_relative", r.vacf_resolution / s.frequencies[mode - 1]},
+                         {"steps", r.steps}};
+            rows.push_back(row);
+        }
+    }
+    // --- 2. Record length and time origins (segments): resolution and peak error. --------
+    {
+        const Packing p = jammed(n_md, 1e-5, 1.0);
+        const Spectrum s = vibration_spectrum(p, linear);
+        const std::size_t mode = 2;
+        struct Setting {
+            double periods, segment;
+        };
+        std::vector<Setting> settings = quick ? std::vector<Setting>{{16, 16}, {64, 16}, {64, 4}}
+                                              : std::vector<Setting>{{16, 16}, {32, 16}, {64, 16}, {128, 16}, {64, 4}, {64, 8}, {64, 32}};
+        for (const Setting& st : settings) {
+            MdOptions o;
+            o.law = linear;
+            o.periods = st.periods;
+            o.segment_periods = st.segment;
+            o.observe.vacf = true;
+            const auto t0 = clock_type::now();
+            const MdResult r = vibrate(p, s, PerturbationKind::all_modes, 0, 1e-16, o);
+            // Error: the D(ω^v) weight missing within ±resolution of the harmonic lines,
+            // i.e. 1 − Σ_l weight near ω_l (leakage and noise of the estimate).
+            double captured = 0;
+            for (std::size_t l = 0; l < std::min<std::size_t>(s.size(), 6); ++l)
+                captured += spectral_weight(r.vacf_omega, r.vacf_density, s.frequencies[l], r.vacf_resolution);
+            const MdResult single = vibrate(p, s, PerturbationKind::mode, mode, 1e-16, o);
+            Row row{"record_length", "periods " + std::to_string(int(st.periods)) + ", segment " + std::to_string(int(st.segment)),
+                    "peak error / omega_l"};
+            row.value = st.periods;
+            row.seconds = since(t0);
+            row.error = std::abs(peak_omega(single) - s.frequencies[mode - 1]) / s.frequencies[mode - 1];
+            row.is_default = st.periods == MdOptions{}.periods && st.segment == MdOptions{}.segment_periods;
+            row.extra = {{"segments", r.vacf_segments},
+                         {"resolution_relative", r.vacf_resolution / s.frequencies[mode - 1]},
+                         {"low_mode_weight", captured}};
+            rows.push_back(row);
+        }
+    }
+    // --- 3. Covariance sampling length: error of ω^c against ω^d. ------------------------
+    {
+        const Packing p = jammed(n_md, 1e-5, 1.0);
+        const Spectrum s = vibration_spectrum(p, linear);
+        std::vector<double> lengths = quick ? std::vector<double>{16, 64} : std::vector<double>{16, 64, 256, 1024};
+        for (double periods : lengths) {
+            MdOptions o;
+            o.law = linear;
+            o.periods = periods;
+            o.observe.covariance = true;
+            const auto t0 = clock_type::now();
+            const MdResult r = vibrate(p, s, PerturbationKind::all_modes, 0, 1e-16, o);
+            std::vector<double> rel;
+            for (std::size_t k = 0; k < std::min(s.size(), r.covariance_frequencies.size()); ++k)
+                if (std::isfinite(r.covariance_frequencies[k]))
+                    rel.push_back(std::abs(r.covariance_frequencies[k] - s.frequencies[k]) / s.frequencies[k]);
+            std::sort(rel.begin(), rel.end());
+            Row row{"covariance_length", "periods " + std::to_string(int(periods)), "median |omega_c/omega_d - 1|"};
+            row.value = periods;
+            row.seconds = since(t0);
+            row.error = rel.empty() ? 1.0 : rel[rel.size() / 2];
+            row.is_default = periods == MdOptions{}.periods;
+            row.extra = {{"max_relative", rel.empty() ? 1.0 : rel.back()}};
+            rows.push_back(row);
+        }
+    }
+    // --- 4. Eigensolver tolerance (shift-invert, lowest 10) against dense LAPACK. --------
+    const std::size_t n_eig = quick ? 64 : 128;
+    {
+        const Packing p = jammed(n_eig, 1e-5, 1.0);
+        SpectrumRequest dense_request;
+        dense_request.solver = SolverKind::dense;
+        const Spectrum dense = compute_spectrum(p, linear, dense_request);
+        for (double tol : {1e-4, 1e-8, 1e-12}) {
+            SpectrumRequest r;
+            r.which = SpectrumRequest::Which::lowest;
+            r.count = 10;
+            r.solver = SolverKind::shift_invert;
+            r.tolerance = tol;
+            const auto t0 = clock_type::now();
+            const Spectrum si = compute_spectrum(p, linear, r);
+            double err = 0;
+            for (std::size_t k = 0; k < si.size(); ++k)
+                err = std::max(err, std::abs(si.eigenvalues[k] - dense.eigenvalues[k]) / dense.eigenvalues[k]);
+            double res = 0;
+            for (double x : si.residuals) res = std::max(res, x / dense.k_max);
+            char name[48];
+            std::snprintf(name, sizeof name, "shift-invert tol %.0e", tol);
+            Row row{"eigensolver_tolerance", name, "max |k/k_dense - 1|"};
+            row.value = tol;
+            row.seconds = since(t0);
+            row.error = err;
+            row.is_default = tol == SpectrumRequest{}.tolerance;
+            row.extra = {{"max_residual_over_kmax", res}, {"dense_seconds", dense.seconds}};
+            rows.push_back(row);
+        }
+    }
+    // --- 5. Eigensolver method crossover in N (lowest 20 modes and all modes). ------------
+    {
+        {  // warm-up: the first LAPACK/PETSc call pays one-time initialisation
+            SpectrumRequest w;
+            w.solver = SolverKind::dense;
+            (void)compute_spectrum(quenched(32, 1, 0.86), linear, w);
+        }
+        std::vector<std::size_t> sizes = quick ? std::vector<std::size_t>{64, 256} : std::vector<std::size_t>{64, 256, 1024, 2048};
+        for (std::size_t n : sizes) {
+            const Packing p = quenched(n, 7, 0.86);
+            for (SolverKind kind : {SolverKind::dense, SolverKind::shift_invert, SolverKind::slicing}) {
+                SpectrumRequest r;
+                r.solver = kind;
+                if (kind == SolverKind::slicing) {
+                    r.which = SpectrumRequest::Which::range;
+                    r.omega_min = 1e-6;
+                    r.omega_max = 0.25;  // the low band the paper's D(ω) resolves
+                } else {
+                    r.which = SpectrumRequest::Which::lowest;
+                    r.count = 20;
+                }
+                const auto t0 = clock_type::now();
+                const Spectrum s = compute_spectrum(p, linear, r);
+                const double seconds = since(t0);
+                double res = 0;
+                for (double x : s.residuals) res = std::max(res, x / std::max(s.k_max, 1e-300));
+                Row row{"solver_method_N" + std::to_string(n), to_string(kind), "max residual / k_max"};
+                row.value = double(n);
+                row.seconds = seconds;
+                row.error = res;
+                // The automatic choice is the default: what compute_spectrum picks for lowest 20.
+                SpectrumRequest automatic;
+                automatic.which = SpectrumRequest::Which::lowest;
+                automatic.count = 20;
+                const std::size_t rows_reduced = s.n_dof;
+                const bool auto_dense = rows_reduced <= 2000 || 20 * 4 >= rows_reduced;
+                row.is_default = kind == (auto_dense ? SolverKind::dense : SolverKind::shift_invert);
+                row.extra = {{"modes", s.size()}, {"rows", rows_reduced}};
+                rows.push_back(row);
+            }
+        }
+    }
+    // --- 6. Minimizer tolerance and precision: effect on ω_1 and the energy. --------------
+    {
+        const double delta_phi = 1e-7;
+        for (double alpha : {1.0, 1.5}) {
+            const PairLaw law{alpha, Sides::single};
+            // Reference: the library default, then extended precision.
+            Packing ref = jammed(32, delta_phi, alpha);
+            refine_extended(ref, law);
+            const double e_ref = extended_residual(ref, law).energy;
+            const double w1_ref = compute_spectrum(ref, law).frequencies.front();
+            // Start every setting from the same state: the reference perturbed by 1e-6.
+            Packing start = ref;
+            start.position_low.clear();
+            std::mt19937_64 rng(3);
+            std::normal_distribution<double> g(0.0, 1e-6);
+            for (double& x : start.position) x += g(rng);
+            struct Setting {
+                std::string name;
+                double tol;
+                bool newton, extended;
+            };
+            std::vector<Setting> settings = {{"FIRE only, tol 1e-4", 1e-4, false, false},
+                                             {"FIRE only, tol 1e-7", 1e-7, false, false},
+                                             {"Newton, tol 1e-10", 1e-10, true, false},
+                                             {"Newton, tol 1e-13 (default)", 1e-13, true, false},
+                                             {"Newton + extended precision", 1e-13, true, true}};
+            if (quick) settings.erase(settings.begin() + 1);
+            for (const Setting& st : settings) {
+                Packing q = start;
+                MinimizeOptions o;
+                o.relative_force_tolerance = st.tol;
+                o.use_newton = st.newton;
+                const auto t0 = clock_type::now();
+                minimize(q, law, o);
+                if (st.extended) refine_extended(q, law);
+                const double seconds = since(t0);
+                const ExtendedResidual res = extended_residual(q, law);
+                const Spectrum sp = compute_spectrum(q, law);
+                const double w1 = sp.frequencies.empty() ? 0.0 : sp.frequencies.front();
+                Row row{std::string("minimizer_alpha") + (alpha == 1.0 ? "1" : "1.5"), st.name, "|omega_1/omega_1_ref - 1|"};
+                row.value = st.tol;
+                row.seconds = seconds;
+                row.error = std::abs(w1 / w1_ref - 1.0);
+                row.is_default = st.newton && !st.extended && st.tol == MinimizeOptions{}.relative_force_tolerance;
+                row.extra = {{"force_residual_dd", res.relative},
+                             {"energy_error_relative", std::abs(res.energy - e_ref) / e_ref},
+                             {"zero_modes_unexpected", sp.n_zero_unexpected}};
+                rows.push_back(row);
+            }
+        }
+    }
+    mark_pareto(rows);
+
+    // --- Output: JSON and a Markdown table. ----------------------------------------------
+    nlohmann::json j;
+    j["quick"] = quick;
+    j["seconds_total"] = since(t_start);
+    j["rows"] = nlohmann::json::array();
+    for (const Row& r : rows)
+        j["rows"].push_back({{"knob", r.knob}, {"setting", r.setting}, {"value", r.value}, {"error_name", r.error_name},
+                             {"error", r.error}, {"seconds", r.seconds}, {"default", r.is_default}, {"pareto", r.pareto},
+                             {"extra", r.extra}});
+    {
+        std::ofstream f(out_dir + "/accuracy.json");
+        f << j.dump(2) << "\n";
+    }
+    std::ofstream md(out_dir + "/accuracy.md");
+    md << "| knob | setting | error measure | error | wall s | default | on Pareto front | details |\n";
+    md << "|---|---|---|---|---|---|---|---|\n";
+    for (const Row& r : rows) {
+        char err[32], sec[32];
+        std::snprintf(err, sizeof err, "%.3g", r.error);
+        std::snprintf(sec, sizeof sec, "%.3g", r.seconds);
+        std::string details;
+        for (auto it = r.extra.begin(); it != r.extra.end(); ++it) {
+            char buf[96];
+            if (it->is_number_float()) std::snprintf(buf, sizeof buf, "%s %.3g", it.key().c_str(), it->get<double>());
+            else std::snprintf(buf, sizeof buf, "%s %s", it.key().c_str(), it->dump().c_str());
+            details += (details.empty() ? "" : "; ") + std::string(buf);
+        }
+        md << "| " << r.knob << " | " << r.setting << " | " << r.error_name << " | " << err << " | " << sec << " | "
+           << (r.is_default ? "**yes**" : "") << " | " << (r.pareto ? "yes" : "no") << " | " << details << " |\n";
+    }
+    std::printf("%s\n", nlohmann::json{{"rows", rows.size()}, {"seconds_total", since(t_start)},
+                                       {"json", out_dir + "/accuracy.json"}, {"markdown", out_dir + "/accuracy.md"}}
+                            .dump()
+                            .c_str());
+    return 0;
+}

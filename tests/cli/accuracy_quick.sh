@@ -1,0 +1,34 @@
+#!/bin/bash
+# jamvib-bench-accuracy --quick (issue 5): runs in CI, writes a JSON report and a Markdown
+# table with every knob, marks defaults and Pareto points; the plot script reads the JSON.
+set -u
+jamvib=$1
+bench="$(dirname "$jamvib")/jamvib-bench-accuracy"
+[ -x "$bench" ] || { echo "FAIL: $bench not built"; exit 1; }
+dir=$(mktemp -d)
+trap 'rm -rf "$dir"' EXIT
+fail() { echo "FAIL: $*"; exit 1; }
+start=$(date +%s)
+"$bench" --quick --output-dir "$dir" >"$dir/stdout" || fail "bench exited with $?"
+[ $(( $(date +%s) - start )) -le 60 ] || fail "--quick took more than 60 s"
+/usr/bin/python3 - "$dir/accuracy.json" <<'PY' || fail "report content"
+import json, sys
+j = json.load(open(sys.argv[1]))
+rows = j["rows"]
+knobs = {r["knob"].split("_N")[0].rstrip("0123456789.").replace("_alpha", "") for r in rows}
+for k in ["md_timestep", "record_length", "covariance_length", "eigensolver_tolerance", "solver_method", "minimizer"]:
+    assert k in knobs, (k, knobs)
+for r in rows:
+    assert r["seconds"] > 0 and r["error"] >= 0, r
+# Every knob has exactly one default row (solver crossover: one per size).
+from collections import Counter
+c = Counter(r["knob"] for r in rows if r["default"])
+assert all(v == 1 for v in c.values()) and len(c) == len({r["knob"] for r in rows}), c
+# Extended precision reaches the 1e-12 target where double stalls (minimizer rows).
+ext = [r for r in rows if r["knob"].startswith("minimizer") and "extended" in r["setting"]]
+assert ext and all(r["extra"]["force_residual_dd"] <= 1e-12 for r in ext), ext
+PY
+grep -q "| knob | setting |" "$dir/accuracy.md" || fail "markdown table"
+/usr/bin/python3 "$2/apps/bench/accuracy_plot.py" "$dir/accuracy.json" "$dir/pareto.png" || fail "plot"
+[ -s "$dir/pareto.png" ] || fail "no png"
+echo OK
