@@ -18,3 +18,4 @@
 #include "jamvib/version.hpp"
 #include "jamvib/spectrum.hpp"
 #include "jamvib/spectral_analysis.hpp"
+#include "jamvib/precision.hpp"
