@@ -43,6 +43,11 @@ private:
     std::size_t rebuilds_ = 0;
 };
 
+/// The reference contact network (Packing::contacts) as pairs with periodic images: the
+/// minimum image, or, where a pair is listed k > 1 times (two images in contact in a box
+/// smaller than twice the contact distance, e.g. N = 4), its k nearest images.
+std::vector<Pair> network_pairs(const Packing& packing, const double* position);
+
 /// All pairs with r < σ_ij + extra for the packing's positions (cell list, O(N)).
 std::vector<Pair> find_pairs(const Packing& packing, const double* position, double extra);
 

@@ -10,19 +10,7 @@ namespace jamvib {
 
 namespace detail {
 std::vector<Pair> network_pairs(const Packing& packing, const double* position) {
-    std::vector<Pair> out;
-    out.reserve(packing.contacts.size());
-    const double lx = packing.box.edges[0], ly = packing.box.edges[1];
-    for (const Contact& c : packing.contacts) {
-        std::uint32_t i = std::uint32_t(std::min(c[0], c[1])), j = std::uint32_t(std::max(c[0], c[1]));
-        int sx = 0, sy = 0;
-        if (packing.box.periodic) {
-            sx = -int(std::nearbyint((position[2 * i] - position[2 * j]) / lx));
-            sy = -int(std::nearbyint((position[2 * i + 1] - position[2 * j + 1]) / ly));
-        }
-        out.push_back({i, j, std::int16_t(sx), std::int16_t(sy)});
-    }
-    return out;
+    return jamvib::network_pairs(packing, position);
 }
 }  // namespace detail
 

@@ -1,7 +1,9 @@
 #include "jamvib/neighbors.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <utility>
 
 namespace jamvib {
 
@@ -121,6 +123,41 @@ std::vector<Pair> find_pairs(const Packing& p, const double* x, double extra) {
                 }
             }
         }
+    return out;
+}
+
+std::vector<Pair> network_pairs(const Packing& p, const double* x) {
+    std::vector<Contact> sorted;
+    sorted.reserve(p.contacts.size());
+    for (const Contact& c : p.contacts) sorted.push_back({std::min(c[0], c[1]), std::max(c[0], c[1])});
+    std::sort(sorted.begin(), sorted.end());
+    const double lx = p.box.edges[0], ly = p.box.edges[1];
+    std::vector<Pair> out;
+    out.reserve(sorted.size());
+    for (std::size_t a = 0; a < sorted.size();) {
+        std::size_t b = a;
+        while (b < sorted.size() && sorted[b] == sorted[a]) ++b;
+        const auto i = std::uint32_t(sorted[a][0]), j = std::uint32_t(sorted[a][1]);
+        const double dx = x[2 * i] - x[2 * j], dy = x[2 * i + 1] - x[2 * j + 1];
+        if (!p.box.periodic) {
+            for (std::size_t k = a; k < b; ++k) out.push_back({i, j, 0, 0});
+        } else if (b - a == 1) {
+            out.push_back({i, j, std::int16_t(-int(std::nearbyint(dx / lx))), std::int16_t(-int(std::nearbyint(dy / ly)))});
+        } else {
+            // Several images of one pair in contact: take the b − a nearest images.
+            std::vector<std::pair<double, std::array<int, 2>>> images;
+            const int cx = -int(std::nearbyint(dx / lx)), cy = -int(std::nearbyint(dy / ly));
+            for (int sx = cx - 2; sx <= cx + 2; ++sx)
+                for (int sy = cy - 2; sy <= cy + 2; ++sy) {
+                    const double ex = dx + sx * lx, ey = dy + sy * ly;
+                    images.push_back({ex * ex + ey * ey, {sx, sy}});
+                }
+            std::sort(images.begin(), images.end());
+            for (std::size_t k = 0; k < b - a && k < images.size(); ++k)
+                out.push_back({i, j, std::int16_t(images[k].second[0]), std::int16_t(images[k].second[1])});
+        }
+        a = b;
+    }
     return out;
 }
 

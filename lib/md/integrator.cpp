@@ -227,14 +227,12 @@ struct NveIntegrator::Impl {
         const Packing& p = *packing;
         network.clear();
         network_ref.clear();
-        for (const Contact& c : p.contacts) {
-            const auto i = std::uint32_t(std::min(c[0], c[1])), j = std::uint32_t(std::max(c[0], c[1]));
+        // jamvib::network_pairs gives each listed contact its image (distinct images where a
+        // pair touches through two of them, as in N = 4 boxes).
+        for (const Pair& q : network_pairs(p, p.position.data())) {
+            const std::uint32_t i = q.i, j = q.j;
             if (is_rattler(i) || is_rattler(j) || (is_fixed(i) && is_fixed(j))) continue;
-            int sx = 0, sy = 0;
-            if (p.box.periodic) {
-                sx = -int(std::nearbyint((p.position[2 * i] - p.position[2 * j]) / p.box.edges[0]));
-                sy = -int(std::nearbyint((p.position[2 * i + 1] - p.position[2 * j + 1]) / p.box.edges[1]));
-            }
+            const int sx = q.sx, sy = q.sy;
             PairReference ref{};
             network.push_back(make_pair(i, j, sx, sy, ref));
             network_ref.push_back(ref);

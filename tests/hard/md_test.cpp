@@ -100,12 +100,11 @@ TEST(HardMd, DoubleSidedLawCrossesSigmaEveryPeriod) {
     EXPECT_LT(fine.energy.fluctuation, 0.5 * coarse.energy.fluctuation);
 }
 
-// Disabled: in boxes this small a pair touches through two periodic images, and
-// packing.contacts lists it twice, but the double-sided network (lib/core/forces.cpp,
-// detail::network_pairs) gives both entries the same minimum image, so the second image is
-// counted twice and the true one never: the jammed N = 4 state has max|ΣF|/⟨F⟩ = 3.5 and a
-// negative mode under the double-sided law (measured). Enable when network pairs keep images.
-TEST(HardMd, DISABLED_FourDisksDoubleSidedNetworkKeepsBothImages) {
+// In boxes this small a pair touches through two periodic images and packing.contacts lists
+// it twice; jamvib::network_pairs must give the two entries their two nearest images, or the
+// double-sided law sees a different network (before the fix: max|ΣF|/⟨F⟩ = 3.5 and a negative
+// mode at N = 4). The spectrum must be that of a stable packing.
+TEST(HardMd, FourDisksDoubleSidedNetworkKeepsBothImages) {
     const jamvib::Packing p = hard::jammed(4, 1e-6, 1.0, 1);
     hard::expect_stable_spectrum(hard::dense_all(p, {1.0, Sides::double_sided}), "N=4 double-sided");
 }
