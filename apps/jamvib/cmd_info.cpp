@@ -4,6 +4,7 @@
 #include "command.hpp"
 #include "jamvib/analysis.hpp"
 #include "jamvib/io.hpp"
+#include "jamvib/precision.hpp"
 #include "summary_json.hpp"
 
 namespace jamvib::cli {
@@ -23,6 +24,8 @@ int run_info(const InfoArgs& a) {
         j["box"] = {p.box.edges[0], p.box.edges[1]};
         j["periodic"] = p.box.periodic;
         j["seconds"] = 0.0;
+        if (!p.position_low.empty())
+            j["max_force_residual_extended"] = extended_residual(p, PairLaw{p.parameters.alpha, p.parameters.sides, 1.0}).relative;
         print_json(j);
         return 0;
     }
@@ -34,6 +37,9 @@ int run_info(const InfoArgs& a) {
                 s.n_contacts == s.isostatic_contacts ? " (isostatic)" : "");
     std::printf("  energy %.6e, pressure %.6e, <|F|> %.6e, max|sum F|/<F> %.3e\n", s.energy, s.pressure,
                 s.mean_contact_force, s.max_force_residual);
+    if (!p.position_low.empty())
+        std::printf("  extended-precision positions: max|sum F|/<F> %.3e (double-double)\n",
+                    extended_residual(p, PairLaw{p.parameters.alpha, p.parameters.sides, 1.0}).relative);
     return 0;
 }
 

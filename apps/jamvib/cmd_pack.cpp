@@ -9,6 +9,7 @@
 #include "jamvib/error.hpp"
 #include "jamvib/io.hpp"
 #include "jamvib/jamming.hpp"
+#include "jamvib/precision.hpp"
 #include "summary_json.hpp"
 
 namespace jamvib::cli {
@@ -24,6 +25,7 @@ struct PackArgs {
     std::string from, output;
     bool json = false;
     bool alpha_given = false;
+    bool extended = false;
 };
 
 int run_pack(const PackArgs& a, CLI::App& app) {
@@ -55,6 +57,13 @@ int run_pack(const PackArgs& a, CLI::App& app) {
         o.progress = [&](const std::string& what, double f) { progress.update(what, f); };
         p = make_jammed_packing(o);
     }
+    std::optional<ExtendedReport> extended;
+    if (a.extended) {
+        // Double-double positions (stored as /particles/all/position_low) and residuals,
+        // double solves: force balance below the double rounding floor.
+        progress.update("extended-precision refinement", 0.95);
+        extended = refine_extended(p, PairLaw{p.parameters.alpha, Sides::single, 1.0});
+    }
     progress.done();
     write_packing(a.output, p);
     const PackingSummary s = summarize(p, PairLaw{p.parameters.alpha, Sides::single, 1.0});
@@ -64,6 +73,12 @@ int run_pack(const PackArgs& a, CLI::App& app) {
         j["seconds"] = seconds;
         j["output"] = a.output;
         if (network_identical) j["network_identical"] = *network_identical;
+        if (extended)
+            j["extended_precision"] = {{"iterations", extended->iterations},
+                                       {"converged", extended->converged},
+                                       {"initial_relative_residual", extended->initial_relative},
+                                       {"max_force_residual", extended->final_relative},
+                                       {"seconds", extended->seconds}};
         print_json(j);
     } else {
         std::printf("wrote %s: N = %zu, phi = %.12f, phi_J = %.12f, delta_phi = %.4e, alpha = %g\n", a.output.c_str(),
@@ -72,6 +87,9 @@ int run_pack(const PackArgs& a, CLI::App& app) {
                     s.n_contacts, s.isostatic_contacts, s.n_rattlers, s.max_force_residual, s.pressure, seconds);
         if (network_identical)
             std::printf("  non-rattler contact network %s\n", *network_identical ? "identical" : "CHANGED");
+        if (extended)
+            std::printf("  extended precision: max|sum F|/<F> %.3e -> %.3e in %zu Newton steps (%.3f s)\n",
+                        extended->initial_relative, extended->final_relative, extended->iterations, extended->seconds);
     }
     return 0;
 }
@@ -89,6 +107,8 @@ Registrar reg("pack", "Make a mechanically stable packing at phi_J + delta_phi, 
                                  "if > 0: diameters uniform in [1, 1 + value] instead of bidisperse");
                   app.add_option("--from", a->from, "re-minimize this packing file at the same phi");
                   app.add_option("--output,-o", a->output, "output packing file (HDF5, H5MD)");
+                  app.add_flag("--extended-precision", a->extended,
+                               "refine with double-double positions and residuals (stored as position_low)");
                   app.add_flag("--json", a->json, "print a one-line JSON summary on stdout");
                   return [a, &app] { return run_pack(*a, app); };
               });

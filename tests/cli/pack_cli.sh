@@ -26,6 +26,16 @@ expect_status 0 "$jamvib" pack --from "$dir/p.h5" --alpha 1.5 --output "$dir/h.h
 grep -q '"network_identical"' "$dir/out" || fail "pack --from does not report network_identical"
 for sub in pack info; do expect_status 0 "$jamvib" $sub --help; done
 
+# Extended precision at Δφ = 1e-8: double-double positions survive the file, and the
+# double-double residual is ≤ 1e-12 (issue bound; double alone stalls near 1e-7 here).
+expect_status 0 "$jamvib" pack -n 16 --delta-phi 1e-8 --seed 3 --extended-precision --output "$dir/e.h5" --json
+expect_status 0 "$jamvib" info "$dir/e.h5" --json
+/usr/bin/python3 - "$dir/out" <<'PY' || fail "extended-precision residual above 1e-12"
+import json, sys
+j = json.load(open(sys.argv[1]))
+assert j["max_force_residual_extended"] <= 1e-12, j["max_force_residual_extended"]
+PY
+
 # Bad input: one message naming the problem, status 2, nothing left behind.
 expect_status 2 "$jamvib" pack -n 2 --delta-phi 1e-3 --output "$dir/x.h5"
 grep -q "N must be at least 4" "$dir/err" || fail "no message for N = 2"
