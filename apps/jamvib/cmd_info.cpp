@@ -33,7 +33,10 @@ int run_info(const InfoArgs& a) {
                 p.box.edges[0], p.box.edges[1], p.box.periodic ? "periodic" : "open");
     std::printf("  phi = %.12f, phi_J = %.12f, delta_phi = %.4e, alpha = %g, sides = %s\n", s.phi, s.phi_j, s.delta_phi,
                 s.alpha, to_string(p.parameters.sides).c_str());
-    std::printf("  contacts %zu, isostatic 2N'-1 = %zu%s\n", s.n_contacts, s.isostatic_contacts,
+    bool any_fixed = false;
+    for (auto f : p.fixed) any_fixed = any_fixed || f;
+    std::printf("  contacts %zu, isostatic %s = %zu%s\n", s.n_contacts,
+                (p.box.periodic && !any_fixed) ? "2N'-1" : "2N' (fixed walls)", s.isostatic_contacts,
                 s.n_contacts == s.isostatic_contacts ? " (isostatic)" : "");
     std::printf("  energy %.6e, pressure %.6e, <|F|> %.6e, max|sum F|/<F> %.3e\n", s.energy, s.pressure,
                 s.mean_contact_force, s.max_force_residual);

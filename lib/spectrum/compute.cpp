@@ -32,8 +32,8 @@ Spectrum compute_spectrum(const Packing& packing, const PairLaw& law, const Spec
     const std::size_t rows = reduced_rows(packing);
     if (kind == SolverKind::automatic) {
         // Measured on the 2-core reference machine (apps/bench/spectrum.cpp): dense all modes
-        // at 4096 rows takes a few seconds, while shift-invert for tens of modes at that size
-        // takes a fraction of a second; below ~2000 rows dense is faster for anything.
+        // at 4096 rows took 22 s while shared (numpy eigh the same), while shift-invert for
+        // tens of modes at that size takes ~2 s; below ~2000 rows dense is faster for anything.
         if (rows <= 2000) kind = SolverKind::dense;
         else if (request.which == Which::all) kind = SolverKind::dense;
         else if (request.which == Which::lowest) kind = request.count * 4 >= rows ? SolverKind::dense : SolverKind::shift_invert;
