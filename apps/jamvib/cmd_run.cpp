@@ -2,6 +2,7 @@
 #include <cstdio>
 
 #include "command.hpp"
+#include "jamvib/parallel.hpp"
 #include "jamvib/scene.hpp"
 #include "scene_cli.hpp"
 
@@ -23,8 +24,13 @@ int run_scene_command(const RunArgs& a) {
     o.progress = [&](std::size_t i, std::size_t n, const std::string& label) {
         progress.update("[" + std::to_string(i + 1) + "/" + std::to_string(n) + "] " + label, double(i) / double(n));
     };
-    const RunReport r = run_plan(scene, plan, o);
+    if (world_rank() != 0) o.progress = nullptr;
+    RunReport r = run_plan(scene, plan, o);
     progress.done();
+    // Stages ran on several ranks: count them all; only rank 0 reports.
+    r.stages_run = std::size_t(allreduce_sum(double(r.stages_run)) + 0.5);
+    r.stages_cached = plan.stages.size() > r.stages_run ? plan.stages.size() - r.stages_run : 0;
+    if (world_rank() != 0) return 0;
     if (a.json) {
         print_json({{"scene", scene.name}, {"profile", scene.full ? "full" : "quick"}, {"output_dir", plan.output_dir},
                     {"stages_run", r.stages_run}, {"stages_cached", r.stages_cached}, {"seconds", r.seconds},

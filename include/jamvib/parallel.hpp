@@ -30,6 +30,10 @@ int world_size();
 void allreduce_sum(std::vector<double>& values);
 /// Sums a scalar over all ranks.
 double allreduce_sum(double value);
+/// Waits for every rank (no-op on one rank or without MPI).
+void barrier();
+/// Logical OR of a flag over all ranks (a failure on one rank stops every rank).
+bool allreduce_or(bool flag);
 /// Broadcasts \p data from rank 0 (resized on the receivers).
 void broadcast(std::vector<double>& data);
 

@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <exception>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -16,6 +17,7 @@
 #include "jamvib/md.hpp"
 #include "jamvib/models.hpp"
 #include "jamvib/peaks.hpp"
+#include "jamvib/parallel.hpp"
 #include "jamvib/scene.hpp"
 #include "jamvib/spectral_analysis.hpp"
 #include "jamvib/spectrum.hpp"
@@ -363,14 +365,56 @@ RunReport run_plan(const Scene& scene, Plan& plan, const RunOptions& opt) {
     RunReport report;
     for (const char* sub : {"packings", "modes", "md", "maps"})
         std::filesystem::create_directories(std::filesystem::path(plan.cache_dir) / sub);
+    // Every rank has planned (and so read the cache state) before any rank writes to it.
+    barrier();
     const std::size_t total = plan.stages.size();
+    // Independent stages spread over MPI ranks: a stage's level is one more than the deepest
+    // of its inputs; the uncached stages of one level are dealt round-robin (the first of a
+    // level to rank 0, so single stages such as assemble and figures run there), every rank
+    // waits at the end of the level, and results pass between ranks through the cache files.
+    const int rank = world_rank(), ranks = world_size();
+    std::vector<std::size_t> level(total, 0);
+    std::size_t levels = 0;
     for (std::size_t i = 0; i < total; ++i) {
+        for (std::size_t k : plan.stages[i].inputs) level[i] = std::max(level[i], level[k] + 1);
+        levels = std::max(levels, level[i] + 1);
+    }
+    std::vector<int> owner(total, 0);
+    {
+        std::vector<std::size_t> dealt(levels, 0);
+        for (std::size_t i = 0; i < total; ++i)
+            if (!plan.stages[i].cached) owner[i] = int(dealt[level[i]]++ % std::size_t(ranks));
+    }
+    std::vector<std::size_t> order(total);
+    for (std::size_t i = 0; i < total; ++i) order[i] = i;
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return level[a] < level[b]; });
+    // A stage that fails on one rank must stop every rank at the next level boundary, not
+    // leave the others waiting there.
+    std::exception_ptr failure;
+    auto synchronize = [&]() {
+        if (ranks <= 1) {
+            if (failure) std::rethrow_exception(failure);
+            return;
+        }
+        if (allreduce_or(failure != nullptr)) {
+            if (failure) std::rethrow_exception(failure);
+            throw Error(ErrorKind::external, "scene run: a stage failed on another MPI rank");
+        }
+    };
+    for (std::size_t pos = 0; pos < total; ++pos) {
+        const std::size_t i = order[pos];
+        if (ranks > 1 && pos > 0 && level[i] != level[order[pos - 1]]) {
+            synchronize();
+            for (std::size_t k = 0; k < pos; ++k) plan.stages[order[k]].cached = true;  // done on some rank
+        }
         Stage& s = plan.stages[i];
         if (s.cached) {
             ++report.stages_cached;
             continue;
         }
+        if (owner[i] != rank || failure) continue;
         if (opt.progress) opt.progress(i, total, s.label);
+        try {
         auto input_path = [&](std::size_t k) { return plan.stages[s.inputs[k]].cache_path; };
         switch (s.kind) {
             case Stage::Kind::packing: {
@@ -478,7 +522,12 @@ RunReport run_plan(const Scene& scene, Plan& plan, const RunOptions& opt) {
         }
         s.cached = true;
         ++report.stages_run;
+        } catch (...) {
+            if (ranks <= 1) throw;
+            failure = std::current_exception();
+        }
     }
+    synchronize();
     if (report.outputs.empty()) report.outputs.push_back(plan.result_path);
     report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return report;

@@ -1,8 +1,11 @@
 // Dense eigen-decomposition of the dynamical matrix with LAPACK dsyevd (OpenBLAS).
+#include <dlfcn.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <vector>
 
 #include "jamvib/error.hpp"
@@ -12,6 +15,33 @@ extern "C" void dsyevd_(const char* jobz, const char* uplo, const int* n, double
                         double* work, const int* lwork, int* iwork, const int* liwork, int* info);
 
 namespace jamvib {
+
+namespace {
+// OpenBLAS's thread count for the scope of one solve, when OpenBLAS is the LAPACK in use
+// (looked up at run time so that any LAPACK links). Threaded blocked reductions sum in an
+// order that depends on the thread count, and under `mpirun -n P` OpenBLAS picks fewer
+// threads per rank; small problems therefore run on one thread, so that their eigenvalues
+// are bit-identical on any number of ranks (STYLE rule 8) — and they gain little from threads.
+class BlasThreads {
+public:
+    explicit BlasThreads(int threads) {
+        set_ = reinterpret_cast<void (*)(int)>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"));
+        auto get = reinterpret_cast<int (*)()>(dlsym(RTLD_DEFAULT, "openblas_get_num_threads"));
+        if (!set_ || !get) return;
+        previous_ = get();
+        set_(threads);
+    }
+    ~BlasThreads() {
+        if (set_ && previous_ > 0) set_(previous_);
+    }
+    BlasThreads(const BlasThreads&) = delete;
+    BlasThreads& operator=(const BlasThreads&) = delete;
+
+private:
+    void (*set_)(int) = nullptr;
+    int previous_ = 0;
+};
+}  // namespace
 
 SolverKind parse_solver(const std::string& text, const std::string& what) {
     if (text == "auto") return SolverKind::automatic;
@@ -136,6 +166,8 @@ Spectrum dense_spectrum(const Packing& packing, const PairLaw& law, const Spectr
     const char jobz = 'V', uplo = 'L';
     int info = 0, lwork = -1, liwork = -1, iwork_query = 0;
     double work_query = 0;
+    const std::optional<BlasThreads> single_thread =
+        m < 2048 ? std::optional<BlasThreads>(std::in_place, 1) : std::nullopt;
     dsyevd_(&jobz, &uplo, &m, a.data(), &m, w.data(), &work_query, &lwork, &iwork_query, &liwork, &info);
     lwork = int(work_query);
     liwork = iwork_query;

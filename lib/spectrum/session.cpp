@@ -86,6 +86,18 @@ double allreduce_sum(double value) {
     return value;
 }
 
+void barrier() {
+    if (world_size() <= 1) return;
+    MPI_Barrier(MPI_COMM_WORLD);
+}
+
+bool allreduce_or(bool flag) {
+    if (world_size() <= 1) return flag;
+    int v = flag ? 1 : 0;
+    MPI_Allreduce(MPI_IN_PLACE, &v, 1, MPI_INT, MPI_LOR, MPI_COMM_WORLD);
+    return v != 0;
+}
+
 void broadcast(std::vector<double>& data) {
     if (world_size() <= 1) return;
     long long count = static_cast<long long>(data.size());
