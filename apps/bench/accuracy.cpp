@@ -60,24 +60,12 @@ Packing jammed(std::size_t n, double delta_phi, double alpha, std::uint64_t seed
 /// Random disks at φ quenched by the minimizer: a mechanically stable state of any size
 /// quickly (used only for the solver-crossover timings, where Δφ does not matter).
 Packing quenched(std::size_t n, std::uint64_t seed, double phi) {
-    Packing p;
-    std::mt19937_64 rng(seed);
-    std::uniform_real_distribution<double> u(0.0, 1.0);
-    double area = 0;
-    for (std::size_t i = 0; i < n; ++i) {
-        const double d = i % 2 ? 1.4 : 1.0;
-        p.diameter.push_back(d);
-        area += M_PI * d * d / 4;
-    }
-    const double l = std::sqrt(area / phi);
-    p.box.edges = {l, l};
-    for (std::size_t i = 0; i < 2 * n; ++i) p.position.push_back(l * u(rng));
-    p.validate("quenched packing");
+    JammingOptions jo;
+    jo.n = n;
+    jo.seed = seed;
     MinimizeOptions o;
     o.relative_force_tolerance = 1e-10;
-    minimize(p, PairLaw{1.0, Sides::single, 1.0}, o);
-    refresh_network(p);
-    return p;
+    return quenched_packing(jo, phi, o);
 }
 
 /// Marks rows of each knob that no other row of that knob dominates beyond measurement

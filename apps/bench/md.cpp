@@ -37,32 +37,15 @@ Packing make_packing(std::size_t n) {
         o.seed = 1;
         return make_jammed_packing(o);
     }
-    // Random bidisperse disks (half 1.0, half 1.4) at φ = 0.86, quenched.
-    Packing p;
-    std::mt19937_64 g(12345);
-    std::uniform_real_distribution<double> u(0.0, 1.0);
-    double area = 0;
-    for (std::size_t i = 0; i < n; ++i) {
-        const double d = i < n / 2 ? 1.0 : 1.4;
-        p.diameter.push_back(d);
-        area += std::numbers::pi * d * d / 4;
-    }
-    const double edge = std::sqrt(area / 0.86);
-    p.box.edges = {edge, edge};
-    p.box.periodic = true;
-    for (std::size_t i = 0; i < 2 * n; ++i) p.position.push_back(edge * u(g));
-    p.mass.assign(n, 1.0);
-    p.species.assign(n, 0);
-    for (std::size_t i = n / 2; i < n; ++i) p.species[i] = 1;
-    p.fixed.assign(n, 0);
-    p.rattler.assign(n, 0);
-    p.validate("random packing");
+    // Random bidisperse disks (half 1.0, half 1.4) at φ = 0.86, quenched (FIRE only).
+    JammingOptions jo;
+    jo.n = n;
+    jo.seed = 12345;
     MinimizeOptions mo;
     mo.use_newton = false;
     mo.relative_force_tolerance = 1e-8;
     mo.max_fire_steps = 200000;
-    minimize(p, PairLaw{1.0, Sides::single, 1.0}, mo);
-    return p;
+    return quenched_packing(jo, 0.86, mo);
 }
 
 struct Timing {

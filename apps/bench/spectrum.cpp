@@ -13,6 +13,7 @@
 #include <random>
 
 #include "io/h5file.hpp"
+#include "jamvib/jamming.hpp"
 #include "jamvib/analysis.hpp"
 #include "jamvib/minimize.hpp"
 #include "jamvib/parallel.hpp"
@@ -26,27 +27,12 @@ namespace {
 double since(clock_type::time_point t0) { return std::chrono::duration<double>(clock_type::now() - t0).count(); }
 
 Packing quenched(std::size_t n, std::uint64_t seed, double phi) {
-    Packing p;
-    std::mt19937_64 rng(seed);
-    std::uniform_real_distribution<double> u(0.0, 1.0);
-    double area = 0;
-    for (std::size_t i = 0; i < n; ++i) {
-        const double d = i % 2 ? 1.4 : 1.0;
-        p.diameter.push_back(d);
-        area += M_PI * d * d / 4;
-    }
-    const double l = std::sqrt(area / phi);
-    p.box.edges = {l, l};
-    for (std::size_t i = 0; i < n; ++i) {
-        p.position.push_back(l * u(rng));
-        p.position.push_back(l * u(rng));
-    }
-    p.validate("quenched packing");
+    JammingOptions jo;
+    jo.n = n;
+    jo.seed = seed;
     MinimizeOptions o;
     o.relative_force_tolerance = 1e-10;
-    minimize(p, PairLaw{1.0, Sides::single, 1.0}, o);
-    refresh_network(p);
-    return p;
+    return quenched_packing(jo, phi, o);
 }
 
 /// Writes the reduced K (rows of non-rattlers) as COO for the scipy/numpy comparison.

@@ -43,6 +43,12 @@ struct JammingReport {
 /// seed, alpha are set; contacts and rattlers refreshed.
 Packing make_jammed_packing(const JammingOptions& options, JammingReport* report = nullptr);
 
+/// A mechanically stable packing by an infinite-rate quench: random positions (the same
+/// random state as make_jammed_packing for these options) at packing fraction \p phi,
+/// minimized once with \p minimize. Δφ is not controlled (phi_j and delta_phi are NaN); the
+/// quick way to a large MS packing for benchmarks and solver tests.
+Packing quenched_packing(const JammingOptions& options, double phi, const MinimizeOptions& minimize = {});
+
 /// Re-minimizes a copy of \p packing with \p law at the same φ (the paper's linear and
 /// Hertz packings share their network). \p network_identical tells whether the contact
 /// network between non-rattlers is unchanged.

@@ -260,6 +260,14 @@ Packing make_jammed_packing(const JammingOptions& o, JammingReport* report) {
                     + " (seed " + std::to_string(o.seed) + ")");
 }
 
+Packing quenched_packing(const JammingOptions& o, double phi, const MinimizeOptions& mo) {
+    JAMVIB_VERIFY(o.n >= 2, "quench: N must be at least 2, got " + std::to_string(o.n));
+    JAMVIB_VERIFY(std::isfinite(phi) && phi > 0.0 && phi < 1.0, "quench: phi must be in (0, 1), got " + std::to_string(phi));
+    Packing p = random_packing(o, phi);
+    minimize(p, PairLaw{o.alpha, Sides::single, 1.0}, mo);
+    return p;
+}
+
 bool same_network(const Packing& a, const Packing& b) {
     if (a.size() != b.size() || a.rattler != b.rattler) return false;
     auto core = [](const Packing& p) {

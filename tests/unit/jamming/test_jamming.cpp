@@ -124,3 +124,20 @@ TEST(Jamming, RejectsBadOptions) {
     o.diameter_ratio = 0.5;
     EXPECT_THROW(make_jammed_packing(o), Error);
 }
+
+TEST(Jamming, QuenchGivesABalancedPackingAtTheRequestedPhi) {
+    // An infinite-rate quench: φ is set exactly by the box (1e-14 relative: one square root),
+    // and the minimizer balances forces to its 1e-10 tolerance (well above the ~1e-15/Δφ floor
+    // at Δφ ≈ 0.02).
+    JammingOptions o;
+    o.n = 64;
+    o.seed = 7;
+    MinimizeOptions mo;
+    mo.relative_force_tolerance = 1e-10;
+    const Packing p = quenched_packing(o, 0.86, mo);
+    EXPECT_NEAR(p.packing_fraction(), 0.86, 1e-14);
+    const PackingSummary s = summarize(p, PairLaw{});
+    EXPECT_LT(s.max_force_residual, 1e-10);
+    EXPECT_GE(s.n_contacts, s.isostatic_contacts);
+    EXPECT_THROW(quenched_packing(o, 1.5, mo), Error);
+}
