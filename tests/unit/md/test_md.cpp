@@ -205,9 +205,14 @@ TEST(Vibrate, TrajectoryMatchesIndependentVerlet) {
 
 // A Verlet list is only an optimization: a tiny skin (many rebuilds) and a large one must
 // give the same trajectory up to rounding differences in the pair summation order.
+// E/N = 1e-9: contacts open and close (E_c/N ≈ 2e-13 here) and the tight list rebuilds ~220
+// times in 3000 steps, but the motion is not yet so chaotic that it amplifies last-bit
+// differences: at 1e-7, where nearly every contact is lost, rounding alone (e.g. a 1-ulp
+// change of the eigenvector) grows to ~1e-8 of the amplitude (measured), which would test
+// the chaos rather than the list. Measured here: 5e-12 of the amplitude.
 TEST(Vibrate, VerletListRebuildsOnlyWhenDisksMoveHalfTheSkin) {
     const Packing& pk = packing(1.0);
-    const std::vector<double> v0 = perturbation_velocities(pk, spectrum(1.0), mode(3, 1e-7));
+    const std::vector<double> v0 = perturbation_velocities(pk, spectrum(1.0), mode(3, 1e-9));
     const double dt = 0.02 * 2 * std::numbers::pi / spectrum(1.0).frequencies.back();
     NveIntegrator tight(pk, {1.0, Sides::single, 1.0}, dt, 1e-4), loose(pk, {1.0, Sides::single, 1.0}, dt, 0.4);
     const std::size_t loose_builds = loose.rebuild_count();
