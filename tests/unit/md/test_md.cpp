@@ -205,7 +205,7 @@ TEST(Vibrate, TrajectoryMatchesIndependentVerlet) {
 
 // A Verlet list is only an optimization: a tiny skin (many rebuilds) and a large one must
 // give the same trajectory up to rounding differences in the pair summation order.
-// E/N = 1e-9: contacts open and close (E_c/N ≈ 2e-13 here) and the tight list rebuilds ~220
+// E/N = 1e-9: contacts open and close (E_c/N ~ 2e-13 for N = 32 at Δφ = 1e-4) and the tight list rebuilds ~220
 // times in 3000 steps, but the motion is not yet so chaotic that it amplifies last-bit
 // differences: at 1e-7, where nearly every contact is lost, rounding alone (e.g. a 1-ulp
 // change of the eigenvector) grows to ~1e-8 of the amplitude (measured), which would test
