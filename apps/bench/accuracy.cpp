@@ -26,6 +26,7 @@
 #include "jamvib/parallel.hpp"
 #include "jamvib/precision.hpp"
 #include "jamvib/spectrum.hpp"
+#include "jamvib/sweep.hpp"
 
 using namespace jamvib;
 using clock_type = std::chrono::steady_clock;
@@ -285,6 +286,24 @@ int main(int argc, char** argv) {
             refine_extended(ref, law);
             const double e_ref = extended_residual(ref, law).energy;
             const double w1_ref = compute_spectrum(ref, law).frequencies.front();
+            // E_c (first contact breaks) for a mode-1 kick, by the sweep's bisection to 1 %, on
+            // a grid that brackets it at this Δφ (E_c/N ∝ Δφ²: ~1e-19 here); 16 t₁ per run.
+            auto critical_energy = [&](const Packing& p) {
+                SpectrumRequest rq;
+                rq.vectors = true;
+                const Spectrum sp = compute_spectrum(p, law, rq);
+                SweepOptions so;
+                so.perturbation.kind = PerturbationKind::mode;
+                so.perturbation.mode = 1;
+                so.md.law = law;
+                so.md.periods = 16;
+                so.energy_min = 1e-24;
+                so.energy_max = 1e-14;
+                so.count = 6;
+                so.distribute = false;
+                return run_sweep(p, sp, so).E_c;
+            };
+            const double ec_ref = critical_energy(ref);
             // Start every setting from the same state: the reference perturbed by 1e-6.
             Packing start = ref;
             start.position_low.clear();
@@ -319,9 +338,12 @@ int main(int argc, char** argv) {
                 row.seconds = seconds;
                 row.error = std::abs(w1 / w1_ref - 1.0);
                 row.is_default = st.newton && !st.extended && st.tol == MinimizeOptions{}.relative_force_tolerance;
+                const double ec = critical_energy(q);
                 row.extra = {{"force_residual_dd", res.relative},
                              {"energy_error_relative", std::abs(res.energy - e_ref) / e_ref},
-                             {"zero_modes_unexpected", sp.n_zero_unexpected}};
+                             {"zero_modes_unexpected", sp.n_zero_unexpected},
+                             {"E_c", ec},
+                             {"E_c_error_relative", std::abs(ec / ec_ref - 1.0)}};
                 rows.push_back(row);
             }
         }
