@@ -20,6 +20,7 @@
 
 #include "jamvib/analysis.hpp"
 #include "jamvib/error.hpp"
+#include "bench_common.hpp"
 #include "jamvib/jamming.hpp"
 #include "jamvib/md.hpp"
 #include "jamvib/minimize.hpp"
@@ -58,16 +59,7 @@ Packing jammed(std::size_t n, double delta_phi, double alpha, std::uint64_t seed
     numerical_error("accuracy: no seed jammed for N = " + std::to_string(n));
 }
 
-/// Random disks at φ quenched by the minimizer: a mechanically stable state of any size
-/// quickly (used only for the solver-crossover timings, where Δφ does not matter).
-Packing quenched(std::size_t n, std::uint64_t seed, double phi) {
-    JammingOptions jo;
-    jo.n = n;
-    jo.seed = seed;
-    MinimizeOptions o;
-    o.relative_force_tolerance = 1e-10;
-    return quenched_packing(jo, phi, o);
-}
+using bench::quenched;  // solver timings where Δφ does not matter
 
 /// Marks rows of each knob that no other row of that knob dominates beyond measurement
 /// noise: b dominates a if it is > 20% faster (and > 2 ms) at an error no more than 10%

@@ -13,6 +13,7 @@
 #include <random>
 
 #include "io/h5file.hpp"
+#include "bench_common.hpp"
 #include "jamvib/jamming.hpp"
 #include "jamvib/analysis.hpp"
 #include "jamvib/minimize.hpp"
@@ -26,14 +27,7 @@ namespace {
 
 double since(clock_type::time_point t0) { return std::chrono::duration<double>(clock_type::now() - t0).count(); }
 
-Packing quenched(std::size_t n, std::uint64_t seed, double phi) {
-    JammingOptions jo;
-    jo.n = n;
-    jo.seed = seed;
-    MinimizeOptions o;
-    o.relative_force_tolerance = 1e-10;
-    return quenched_packing(jo, phi, o);
-}
+using bench::quenched;  // solver timings where Δφ does not matter
 
 /// Writes the reduced K (rows of non-rattlers) as COO for the scipy/numpy comparison.
 void write_matrix(const std::string& path, const Packing& p, const PairLaw& law) {

@@ -11,18 +11,12 @@
 #include "jamvib/jamming.hpp"
 #include "jamvib/parallel.hpp"
 #include "jamvib/spectrum.hpp"
+#include "support/session_environment.hpp"
 
 namespace spectrum_test {
 
 /// Keeps one jamvib::Session alive for all tests of the binary (SLEPc routes need it).
-class SessionEnvironment : public ::testing::Environment {
-public:
-    void SetUp() override { session_ = std::make_unique<jamvib::Session>(); }
-    void TearDown() override { session_.reset(); }
-
-private:
-    std::unique_ptr<jamvib::Session> session_;
-};
+using jamvib_test::SessionEnvironment;
 
 /// A compressed triangular crystal of nx × ny equal disks (σ = 1), lattice spacing a < 1,
 /// in a periodic box nx·a × ny·a·√3/2 (ny even, so the lattice wraps without shear).
