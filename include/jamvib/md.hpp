@@ -54,7 +54,12 @@ std::vector<double> perturbation_velocities(const Packing& packing, const Spectr
 class NveIntegrator {
 public:
     /// \p timestep > 0; \p skin ≥ 0 is the Verlet skin (single-sided only; 0 picks 0.1 σ_min).
-    NveIntegrator(const Packing& packing, const PairLaw& law, double timestep, double skin = 0.0);
+    /// For α = 1 and α = 3/2 on a CPU with AVX-512 the pair loop is one hand-vectorized
+    /// pass (1/√ and 1/x from the hardware estimates refined by Newton steps to ~1 ulp);
+    /// \p portable_kernel forces the compiler-vectorized kernel everywhere (the tests
+    /// compare the two).
+    NveIntegrator(const Packing& packing, const PairLaw& law, double timestep, double skin = 0.0,
+                  bool portable_kernel = false);
     ~NveIntegrator();
     NveIntegrator(NveIntegrator&&) noexcept;
     NveIntegrator& operator=(NveIntegrator&&) noexcept;
@@ -75,10 +80,14 @@ public:
     [[nodiscard]] double kinetic_energy() const;
     /// V(u) − V(0), computed pair by pair from the displacements without cancellation.
     [[nodiscard]] double excess_potential_energy() const;
-    /// Σ |F_i|²/m_i over mobile disks at the current (synchronous) state. Velocity Verlet
-    /// conserves H̃ = K + V − (dt²/8) Σ |F_i|²/m_i exactly for harmonic forces, so this
-    /// separates its bounded O(dt²) energy oscillation from secular drift.
+    /// Σ |F_i|²/m_i over mobile disks at the current (synchronous) state.
     [[nodiscard]] double force_norm2() const;
+    /// vᵀ ∇²V(u) v, the Hessian's quadratic form in the current velocities. With
+    /// force_norm2 it gives velocity Verlet's modified (shadow) Hamiltonian
+    /// H̃ = K + V + (dt²/24) vᵀ∇²V v − (dt²/12) Σ|F_i|²/m_i, conserved to O(dt⁴) for any
+    /// smooth force (backward error analysis), which separates the bounded O(dt²)
+    /// oscillation of K + V from secular drift.
+    [[nodiscard]] double hessian_velocity_form() const;
     /// Pairs with r < σ_ij between non-rattlers: all of them, and those of the MS network.
     struct ContactCount {
         std::size_t total = 0, of_reference = 0;
@@ -89,6 +98,8 @@ public:
     [[nodiscard]] std::size_t rebuild_count() const noexcept;
     /// Pairs currently evaluated per step (Verlet list or network).
     [[nodiscard]] std::size_t pair_count() const noexcept;
+    /// True if the AVX-512 pair kernel runs.
+    [[nodiscard]] bool vector_kernel() const noexcept;
 
 private:
     struct Impl;

@@ -3,6 +3,12 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numeric>
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <immintrin.h>
+#define JAMVIB_MD_AVX512 1
+#endif
 
 #include "jamvib/error.hpp"
 #include "jamvib/md.hpp"
@@ -75,6 +81,30 @@ struct PairArrays {
     }
 };
 
+/// Reorders pairs round-robin over their first disk (every disk's first pair, then every
+/// disk's second, ...), so consecutive pairs rarely share a disk and the force scatter's
+/// read-modify-writes do not wait on each other through store forwarding.
+void interleave_pairs(PairArrays& pairs, std::vector<PairReference>& refs) {
+    const std::size_t np = pairs.size();
+    if (np < 2) return;
+    std::uint32_t max_i = 0;
+    for (std::uint32_t i : pairs.i) max_i = std::max(max_i, i);
+    std::vector<std::uint32_t> seen(std::size_t(max_i) + 1, 0), rank(np);
+    for (std::size_t k = 0; k < np; ++k) rank[k] = seen[pairs.i[k]]++;
+    std::vector<std::size_t> order(np);
+    std::iota(order.begin(), order.end(), std::size_t(0));
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return rank[a] < rank[b]; });
+    PairArrays sorted;
+    std::vector<PairReference> sorted_refs;
+    sorted_refs.reserve(np);
+    for (std::size_t k : order) {
+        sorted.push_back(pairs[k]);
+        sorted_refs.push_back(refs[k]);
+    }
+    pairs = std::move(sorted);
+    refs = std::move(sorted_refs);
+}
+
 constexpr std::size_t block_pairs = 256;
 
 /// Phase 1 of the force loop over one block: gather separations and evaluate F/r · d per
@@ -129,6 +159,91 @@ inline void block_forces(const std::uint32_t* pi, const std::uint32_t* pj, const
         block_forces_generic<E, S>(pi, pj, dx0, dy0, inv_sigma, coef, r0, delta0, u, count, alpha, fx, fy);
 }
 
+#if JAMVIB_MD_AVX512
+// GCC 12's avx512fintrin.h initializes masked intrinsics from _mm512_undefined_pd(), which
+// -Wmaybe-uninitialized reports at every inlined use; the values are never read.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+/// 1/√x to ~1 ulp: the 14-bit hardware estimate refined by two Newton steps
+/// (2⁻¹⁴ → 2⁻²⁸ → rounding), ~8 cheap µops instead of a 16-cycle vsqrtpd plus vdivpd.
+__attribute__((target("avx512f"))) inline __m512d rsqrt_refined(__m512d x) noexcept {
+    const __m512d three_halves = _mm512_set1_pd(1.5);
+    const __m512d hx = _mm512_mul_pd(_mm512_set1_pd(0.5), x);
+    __m512d y = _mm512_rsqrt14_pd(x);
+    y = _mm512_mul_pd(y, _mm512_fnmadd_pd(_mm512_mul_pd(hx, y), y, three_halves));
+    y = _mm512_mul_pd(y, _mm512_fnmadd_pd(_mm512_mul_pd(hx, y), y, three_halves));
+    return y;
+}
+/// 1/x to ~1 ulp: 14-bit estimate and two Newton steps.
+__attribute__((target("avx512f"))) inline __m512d rcp_refined(__m512d x) noexcept {
+    const __m512d one = _mm512_set1_pd(1.0);
+    __m512d y = _mm512_rcp14_pd(x);
+    y = _mm512_fmadd_pd(y, _mm512_fnmadd_pd(x, y, one), y);
+    y = _mm512_fmadd_pd(y, _mm512_fnmadd_pd(x, y, one), y);
+    return y;
+}
+
+/// The whole pair loop, 8 pairs per iteration: gathers of u_i, u_j, the same overlap
+/// formula as force_over_r (δ = δ0 − (2 d⁰·Δu + |Δu|²)/((r + r0) σ)), then a scatter of
+/// (F_x, F_y) as 128-bit read-modify-writes into the interleaved force array. The tail
+/// uses masked loads; its lanes are computed (from index 0) but never scattered.
+template <Exponent E, Sides S>
+__attribute__((target("avx512f"))) void pair_forces_avx512(const std::uint32_t* pi, const std::uint32_t* pj,
+                                                           const double* dx0, const double* dy0,
+                                                           const double* inv_sigma, const double* coef,
+                                                           const double* r0, const double* delta0, std::size_t np,
+                                                           const double* u, double* f) noexcept {
+    static_assert(E == Exponent::linear || E == Exponent::hertz);
+    alignas(64) double out[16];
+    const __m512d tiny = _mm512_set1_pd(1e-200);  // far from the subnormals (0.5·tiny stays normal)
+    for (std::size_t k = 0; k < np; k += 8) {
+        const std::size_t count = std::min<std::size_t>(8, np - k);
+        const __mmask8 m = __mmask8((1u << count) - 1u);
+        const __m256i vi = _mm256_slli_epi32(
+            _mm512_castsi512_si256(_mm512_maskz_loadu_epi32(__mmask16(m), pi + k)), 1);
+        const __m256i vj = _mm256_slli_epi32(
+            _mm512_castsi512_si256(_mm512_maskz_loadu_epi32(__mmask16(m), pj + k)), 1);
+        const __m512d ux = _mm512_sub_pd(_mm512_i32gather_pd(vi, u, 8), _mm512_i32gather_pd(vj, u, 8));
+        const __m512d uy = _mm512_sub_pd(_mm512_i32gather_pd(vi, u + 1, 8), _mm512_i32gather_pd(vj, u + 1, 8));
+        const __m512d ax = _mm512_maskz_loadu_pd(m, dx0 + k), ay = _mm512_maskz_loadu_pd(m, dy0 + k);
+        const __m512d dx = _mm512_add_pd(ax, ux), dy = _mm512_add_pd(ay, uy);
+        const __m512d r2 = _mm512_fmadd_pd(dx, dx, _mm512_mul_pd(dy, dy));
+        // r² − r0² = 2 d⁰·Δu + |Δu|² = Δu·(d + d⁰), formed without cancellation.
+        const __m512d w = _mm512_fmadd_pd(ux, _mm512_add_pd(dx, ax), _mm512_mul_pd(uy, _mm512_add_pd(dy, ay)));
+        const __m512d inv_r = rsqrt_refined(r2);
+        const __m512d r = _mm512_mul_pd(r2, inv_r);
+        const __m512d dr = _mm512_mul_pd(w, rcp_refined(_mm512_add_pd(r, _mm512_maskz_loadu_pd(m, r0 + k))));
+        __m512d delta = _mm512_fnmadd_pd(dr, _mm512_maskz_loadu_pd(m, inv_sigma + k), _mm512_maskz_loadu_pd(m, delta0 + k));
+        if constexpr (S == Sides::single) delta = _mm512_max_pd(delta, _mm512_setzero_pd());
+        __m512d mag = delta;
+        if constexpr (E == Exponent::hertz) {
+            // δ|δ|^½ = δ · |δ| · |δ|^(−½); |δ| clamped to 1e-200 so δ = 0 gives 0, not 0·∞
+            // (and the Newton steps stay clear of slow subnormal arithmetic).
+            const __m512d a = _mm512_abs_pd(delta);
+            mag = _mm512_mul_pd(delta, _mm512_mul_pd(a, rsqrt_refined(_mm512_max_pd(a, tiny))));
+        }
+        const __m512d fr = _mm512_mul_pd(_mm512_mul_pd(_mm512_maskz_loadu_pd(m, coef + k), mag), inv_r);
+        const __m512d fx = _mm512_mul_pd(fr, dx), fy = _mm512_mul_pd(fr, dy);
+        // out[0..7] = (fx, fy) of pairs 0,2,4,6; out[8..15] of pairs 1,3,5,7.
+        _mm512_store_pd(out, _mm512_unpacklo_pd(fx, fy));
+        _mm512_store_pd(out + 8, _mm512_unpackhi_pd(fx, fy));
+        for (std::size_t q = 0; q < count; ++q) {
+            const __m128d g = _mm_load_pd(out + (q & 1) * 8 + (q >> 1) * 2);
+            double* fi = f + 2 * std::size_t(pi[k + q]);
+            double* fj = f + 2 * std::size_t(pj[k + q]);
+            _mm_storeu_pd(fi, _mm_add_pd(_mm_loadu_pd(fi), g));
+            _mm_storeu_pd(fj, _mm_sub_pd(_mm_loadu_pd(fj), g));
+        }
+    }
+}
+
+bool cpu_has_avx512() noexcept {
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx512f");
+}
+#pragma GCC diagnostic pop
+#endif
+
 /// Potential of one pair at overlap δ: ε/(α+1) |δ|^(α+1) (single-sided: 0 for δ ≤ 0).
 inline double pair_potential(double delta, Sides sides, double alpha, double epsilon) noexcept {
     if (sides == Sides::single && !(delta > 0.0)) return 0.0;
@@ -178,6 +293,7 @@ struct NveIntegrator::Impl {
     std::size_t rebuilds = 0;
     std::size_t steps = 0;
     bool synchronous = true;
+    bool vector_kernel = false;  // AVX-512 pair kernel (linear and Hertz laws)
     void (*advance_fn)(Impl&, std::size_t) = nullptr;
 
     bool is_rattler(std::size_t i) const { return packing->rattler.size() == n && packing->rattler[i]; }
@@ -219,6 +335,7 @@ struct NveIntegrator::Impl {
             pair_ref.push_back(ref);
             v0_in_list += pair_potential(ref.delta0, law.sides, law.alpha, law.epsilon);
         }
+        interleave_pairs(pairs, pair_ref);
         u_build = u;
         ++rebuilds;
     }
@@ -237,9 +354,11 @@ struct NveIntegrator::Impl {
             network.push_back(make_pair(i, j, sx, sy, ref));
             network_ref.push_back(ref);
         }
+        interleave_pairs(network, network_ref);
     }
 
-    // Forces at the current u into f (zeroed by the caller): per block, vectorized pair
+    // Forces at the current u into f (zeroed by the caller). With AVX-512 (linear and
+    // Hertz laws) one fused vector pass; otherwise per block, auto-vectorized pair
     // arithmetic, then a scalar scatter.
     template <Exponent E, Sides S>
     static void forces(Impl& s) noexcept {
@@ -247,6 +366,15 @@ struct NveIntegrator::Impl {
         const std::size_t np = pr.size();
         const double* u = s.u.data();
         double* f = s.f.data();
+#if JAMVIB_MD_AVX512
+        if constexpr (E != Exponent::general) {
+            if (s.vector_kernel) {
+                pair_forces_avx512<E, S>(pr.i.data(), pr.j.data(), pr.dx0.data(), pr.dy0.data(), pr.inv_sigma.data(),
+                                         pr.coef.data(), pr.r0.data(), pr.delta0.data(), np, u, f);
+                return;
+            }
+        }
+#endif
         alignas(64) double fx[block_pairs], fy[block_pairs];
         for (std::size_t b = 0; b < np; b += block_pairs) {
             const std::size_t count = std::min(block_pairs, np - b);
@@ -276,9 +404,12 @@ struct NveIntegrator::Impl {
         double* f = s.f.data();
         const double* im = s.inv_mass.data();
         const double half_skin2 = 0.25 * s.skin * s.skin;
+        const double* ub = s.u_build.data();
         for (std::size_t step = 0; step < steps; ++step) {
             const double kick = step == 0 ? h : dt;
-            double moved2 = 0.0;
+            // Any disk beyond half the skin since the last build: an OR reduction, which
+            // vectorizes (a max reduction of doubles does not without -ffast-math).
+            int moved = 0;
             for (std::size_t k = 0; k < m; k += 2) {
                 if constexpr (Weighted) {
                     v[k] += kick * f[k] * im[k];
@@ -292,12 +423,15 @@ struct NveIntegrator::Impl {
                 f[k] = 0.0;
                 f[k + 1] = 0.0;
                 if constexpr (S == Sides::single) {
-                    const double ax = u[k] - s.u_build[k], ay = u[k + 1] - s.u_build[k + 1];
-                    moved2 = std::max(moved2, ax * ax + ay * ay);
+                    const double ax = u[k] - ub[k], ay = u[k + 1] - ub[k + 1];
+                    moved |= int(ax * ax + ay * ay > half_skin2);
                 }
             }
             if constexpr (S == Sides::single) {
-                if (moved2 > half_skin2) s.build_list();
+                if (moved) {
+                    s.build_list();
+                    ub = s.u_build.data();
+                }
             }
             forces<E, S>(s);
         }
@@ -319,7 +453,8 @@ struct NveIntegrator::Impl {
     }
 };
 
-NveIntegrator::NveIntegrator(const Packing& packing, const PairLaw& law, double timestep, double skin)
+NveIntegrator::NveIntegrator(const Packing& packing, const PairLaw& law, double timestep, double skin,
+                             bool portable_kernel)
     : impl_(std::make_unique<Impl>()) {
     law.validate();
     JAMVIB_VERIFY(std::isfinite(timestep) && timestep > 0, "md: the timestep must be positive, got " + std::to_string(timestep));
@@ -358,6 +493,11 @@ NveIntegrator::NveIntegrator(const Packing& packing, const PairLaw& law, double 
         s.pair_ref = s.network_ref;
     }
     s.rebuilds = 0;
+#if JAMVIB_MD_AVX512
+    s.vector_kernel = !portable_kernel && (law.alpha == 1.0 || law.alpha == 1.5) && cpu_has_avx512();
+#else
+    (void)portable_kernel;
+#endif
     if (law.alpha == 1.0) s.choose_sides<Exponent::linear>(s.weighted);
     else if (law.alpha == 1.5) s.choose_sides<Exponent::hertz>(s.weighted);
     else s.choose_sides<Exponent::general>(s.weighted);
@@ -404,6 +544,7 @@ double NveIntegrator::timestep() const noexcept { return impl_->dt; }
 std::size_t NveIntegrator::rebuild_count() const noexcept { return impl_->rebuilds; }
 std::size_t NveIntegrator::pair_count() const noexcept { return impl_->pairs.size(); }
 std::size_t NveIntegrator::reference_contacts() const noexcept { return impl_->network.size(); }
+bool NveIntegrator::vector_kernel() const noexcept { return impl_->vector_kernel; }
 
 double NveIntegrator::kinetic_energy() const {
     const Impl& s = *impl_;
@@ -436,6 +577,33 @@ double NveIntegrator::excess_potential_energy() const {
         sum += pair_potential_change(ref.delta0, -dr * p.inv_sigma, s.law.sides, s.law.alpha, s.law.epsilon);
     }
     if (s.law.sides == Sides::single) sum -= s.v0_total - s.v0_in_list;
+    return sum;
+}
+
+double NveIntegrator::hessian_velocity_form() const {
+    const Impl& s = *impl_;
+    const double* u = s.u.data();
+    const double* v = s.v.data();
+    const double alpha = s.law.alpha;
+    double sum = 0.0;
+    for (std::size_t k = 0; k < s.pairs.size(); ++k) {
+        const MdPair p = s.pairs[k];
+        const double ux = u[2 * p.i] - u[2 * p.j], uy = u[2 * p.i + 1] - u[2 * p.j + 1];
+        const double dx = p.dx0 + ux, dy = p.dy0 + uy;
+        const double r = std::sqrt(dx * dx + dy * dy);
+        const double dr = (2.0 * (p.dx0 * ux + p.dy0 * uy) + ux * ux + uy * uy) / (r + p.r0);
+        const double delta = p.delta0 - dr * p.inv_sigma;
+        if (s.law.sides == Sides::single && !(delta > 0.0)) continue;
+        const double a = std::abs(delta);
+        const double a_pow = alpha == 1.0 ? 1.0 : std::pow(a, alpha - 1.0);  // |δ|^(α−1)
+        // φ'' = (ε α/σ²)|δ|^(α−1) along the bond; φ'/r = −(ε/σ) δ|δ|^(α−1)/r across it.
+        const double stiff = p.coef * p.inv_sigma * alpha * a_pow;
+        const double tension_over_r = -p.coef * delta * a_pow / r;
+        const double wx = v[2 * p.i] - v[2 * p.j], wy = v[2 * p.i + 1] - v[2 * p.j + 1];
+        const double wn = (wx * dx + wy * dy) / r;
+        const double wt2 = std::max(0.0, wx * wx + wy * wy - wn * wn);
+        sum += stiff * wn * wn + tension_over_r * wt2;
+    }
     return sum;
 }
 

@@ -188,7 +188,7 @@ MdResult run_vibration(const Packing& packing, const Spectrum& spectrum, const P
     const std::size_t chunks = total / stride;
     const std::size_t energy_every = std::max<std::size_t>(1, chunks / 4000);
     // Streaming least squares of E(t): sums of t, E, t², tE.
-    double st = 0, se = 0, stt = 0, ste = 0, e0 = 0, es0 = 0, max_dev = 0;
+    double st = 0, se = 0, stt = 0, ste = 0, e0 = 0, es0 = 0, max_dev = 0, sp = 0, stp = 0;
     std::size_t ne = 0;
     double k_sum = 0, k_count_weight = 0;
     std::size_t k_count = 0;
@@ -198,7 +198,9 @@ MdResult run_vibration(const Packing& packing, const Spectrum& spectrum, const P
     res.contacts_min_reference = res.contacts_initial;
     auto sample_energy = [&]() {
         const double plain = md.kinetic_energy() + md.excess_potential_energy();
-        double e = plain - dt * dt / 8.0 * md.force_norm2();  // shadow energy
+        // Shadow Hamiltonian of kick-drift-kick Verlet to O(dt²) (Hairer, Lubich & Wanner,
+        // Geometric Numerical Integration, IX.3): H + dt²/24 V''(v,v) − dt²/12 ∇Vᵀ M⁻¹ ∇V.
+        double e = plain + dt * dt / 24.0 * md.hessian_velocity_form() - dt * dt / 12.0 * md.force_norm2();
         const double t = md.time();
         if (ne == 0) {
             e0 = plain;
@@ -210,6 +212,8 @@ MdResult run_vibration(const Packing& packing, const Spectrum& spectrum, const P
         se += e;
         stt += t * t;
         ste += t * e;
+        sp += plain - e0;
+        stp += t * (plain - e0);
         ++ne;
     };
     sample_energy();
@@ -262,6 +266,8 @@ MdResult run_vibration(const Packing& packing, const Spectrum& spectrum, const P
     const double denom = double(ne) * stt - st * st;
     const double slope = denom > 0 ? (double(ne) * ste - st * se) / denom : 0.0;
     res.energy.drift = slope * duration / e_ref;
+    const double plain_slope = denom > 0 ? (double(ne) * stp - st * sp) / denom : 0.0;
+    res.energy.plain_drift = plain_slope * duration / e_ref;
     res.energy.fluctuation = max_dev / e_ref;
     res.energy.samples = ne;
     res.energy.mean_kinetic = k_count && k_count_weight > 0 ? k_sum / k_count_weight : 0.0;

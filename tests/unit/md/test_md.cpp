@@ -150,10 +150,12 @@ TEST(Vibrate, EnergyConservedOverMillionSteps) {
             MdOptions o = options(alpha, only(false, false, false), sides);
             o.steps = alpha == 1.0 ? 1000000 : 200000;
             const MdResult r = run_vibration(packing(alpha), spectrum(alpha), p, o);
-            // Linear springs: the 1e-8 (measured 4e-11 on both sides since the force
+            // Linear springs: the 1e-8 (measured 7e-11 on both sides since the force
             // kernel forms the overlap without cancellation; before, rounding of |d⁰ + Δu|
-            // gave 3e-7). Hertz: the O(dt²) shadow correction is exact only for harmonic
-            // forces, so its bounded residual leaks into the fitted slope (bound 1e-4).
+            // gave 3e-7). Hertz: the fitted slope of the O(dt²) shadow Hamiltonian is
+            // 3e-6 at 2e5 steps and −4e-6 at 1e6 steps (measured; it changes sign and
+            // scales as dt², so it is a bounded O(dt²) residual leaking into a finite fit,
+            // not secular drift); bound 1e-4.
             const double bound = alpha != 1.0 ? 1e-4 : 1e-8;
             EXPECT_LT(std::abs(r.energy.drift), bound) << "alpha " << alpha << " sides " << to_string(sides);
             EXPECT_LT(r.energy.fluctuation, std::pow(2 * std::numbers::pi / 60, 2) / 4);
@@ -200,6 +202,37 @@ TEST(Vibrate, TrajectoryMatchesIndependentVerlet) {
         ForceField ff2(pk, law);
         const double dv = ff2.energy(xu.data()) - ff2.energy(pk.position.data());
         EXPECT_NEAR(md.excess_potential_energy(), dv, 1e-6 * std::abs(dv)) << "alpha " << alpha;
+    }
+}
+
+// The AVX-512 pair kernel (hardware 1/√ and 1/x estimates refined by Newton steps) against
+// the portable kernel (correctly rounded sqrt and division): every pair force agrees to a
+// few ulp, so 2000 steps later (E/N = 1e-12, harmonic regime, no chaos to amplify
+// last-bit differences) the displacements agree to 1e-9 of the amplitude and the energies
+// to 1e-9 of E; a wrong lane, mask or scatter would be off by O(1).
+TEST(Vibrate, VectorKernelMatchesPortableKernel) {
+    for (double alpha : {1.0, 1.5}) {
+        for (Sides sides : {Sides::single, Sides::double_sided}) {
+            const Packing& pk = packing(alpha);
+            const PairLaw law{alpha, sides, 1.0};
+            const std::vector<double> v0 = perturbation_velocities(pk, spectrum(alpha), mode(7, 1e-12));
+            const double dt = (1.0 / 60) * 2 * std::numbers::pi / spectrum(alpha).frequencies.back();
+            NveIntegrator fast(pk, law, dt), portable(pk, law, dt, 0.0, true);
+            EXPECT_FALSE(portable.vector_kernel());
+            fast.reset(v0);
+            portable.reset(v0);
+            fast.advance(2000);
+            portable.advance(2000);
+            double err = 0, umax = 0;
+            for (std::size_t k = 0; k < 2 * pk.size(); ++k) {
+                err = std::max(err, std::abs(fast.displacement()[k] - portable.displacement()[k]));
+                umax = std::max(umax, std::abs(portable.displacement()[k]));
+            }
+            EXPECT_GT(umax, 0.0);
+            EXPECT_LT(err, 1e-9 * umax) << "alpha " << alpha << " " << to_string(sides);
+            EXPECT_NEAR(fast.excess_potential_energy() + fast.kinetic_energy(),
+                        portable.excess_potential_energy() + portable.kinetic_energy(), 1e-9 * 32 * 1e-12);
+        }
     }
 }
 
