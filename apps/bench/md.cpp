@@ -5,7 +5,11 @@
 // φ = 0.86 quenched with jamvib::minimize (FIRE only, relative force residual 1e-8): an
 // over-compressed MS-like state with the same contact density, enough for timing.
 // Every timing uses random velocities (zero momentum) of E/N = 1e-12 and the timestep
-// dt = (1/60)·2π/ω_max of the N = 32 packing (the stiffness scale ε/σ² is the same for all N).
+// dt = (1/60)·2π/ω_max of the N = 32 packing (the stiffness scale ε/σ² is the same for all N),
+// and is the best of five repeats (the 2-core machine is shared).
+// Energy drift: least-squares slope × run length of velocity Verlet's O(dt²) shadow
+// Hamiltonian (MdResult::energy.drift) and of the plain K + V (energy.plain_drift), and the
+// largest excursion max |E(t) − E(0)|/E (energy.fluctuation).
 //
 // Usage: jamvib-bench-md [--sizes 32,128,1024,10000] [--drift-steps 1000000] [--no-lammps] [--json]
 #include <CLI/CLI.hpp>
@@ -51,6 +55,7 @@ Packing make_packing(std::size_t n) {
 struct Timing {
     double ns_per_particle_step = 0, steps_per_second = 0;
     std::size_t steps = 0, rebuilds = 0, pairs = 0;
+    bool vector_kernel = false;
 };
 
 Timing time_nve(const Packing& p, const PairLaw& law, double dt, double target_seconds) {
@@ -71,12 +76,21 @@ Timing time_nve(const Packing& p, const PairLaw& law, double dt, double target_s
         if (t > target_seconds || steps > 100000000) break;
         steps = std::size_t(double(steps) * std::min(10.0, 1.2 * target_seconds / std::max(t, 1e-6)));
     }
+    // The machine is shared: report the best of five repeats of the calibrated block, the
+    // cost of the kernel when it has the core to itself.
+    for (int rep = 0; rep < 5; ++rep) {
+        md.reset(v);
+        const double t0 = now();
+        md.advance(steps);
+        t = std::min(t, now() - t0);
+    }
     Timing r;
     r.steps = steps;
     r.ns_per_particle_step = 1e9 * t / (double(steps) * double(p.size()));
     r.steps_per_second = double(steps) / t;
     r.rebuilds = md.rebuild_count();
     r.pairs = md.pair_count();
+    r.vector_kernel = md.vector_kernel();
     return r;
 }
 
@@ -237,6 +251,8 @@ int main(int argc, char** argv) {
                                      {"steps", tm.steps},
                                      {"rebuilds", tm.rebuilds},
                                      {"pairs", tm.pairs},
+                                     {"ns_per_pair_step", tm.ns_per_particle_step * double(n) / double(std::max<std::size_t>(1, tm.pairs))},
+                                     {"avx512_kernel", tm.vector_kernel},
                                      {"packing_seconds", prep}};
                     if (lt.ran) {
                         j["lammps_ns_per_particle_step"] = lt.ns_per_particle_step;
@@ -281,38 +297,54 @@ int main(int argc, char** argv) {
                 o.steps = drift_steps;
                 const MdResult r = run_vibration(pa, sa, pert, o);
                 drifts.push_back({{"alpha", alpha}, {"sides", to_string(sides)}, {"steps", r.steps}, {"drift", r.energy.drift},
-                                  {"fluctuation", r.energy.fluctuation}, {"ns_per_particle_step", r.ns_per_particle_step}});
+                                  {"plain_drift", r.energy.plain_drift}, {"fluctuation", r.energy.fluctuation},
+                                  {"ns_per_particle_step", r.ns_per_particle_step}});
                 if (!json)
-                    std::printf("  alpha %.1f %-6s drift %10.2e  fluctuation %9.2e  (%.2f ns/particle-step incl. energy sampling)\n", alpha,
-                                to_string(sides).c_str(), r.energy.drift, r.energy.fluctuation, r.ns_per_particle_step);
+                    std::printf("  alpha %.1f %-6s shadow drift %10.2e  plain drift %10.2e  fluctuation %9.2e  (%.2f ns/particle-step incl. energy sampling)\n", alpha,
+                                to_string(sides).c_str(), r.energy.drift, r.energy.plain_drift, r.energy.fluctuation, r.ns_per_particle_step);
             }
         }
         out["drift"] = drifts;
 
-        // 3. Timestep sweep: accuracy against cost (linear law, single-sided, N = 32).
+        // 3. Timestep sweep: accuracy against cost (both laws, single-sided, N = 32).
         nlohmann::json sweep = nlohmann::json::array();
-        if (!json) std::printf("\nTimestep sweep (alpha 1, single-sided, N = 32, all-modes E/N = 1e-16, 200 periods of omega_1)\n"
-                               "  %9s %11s %11s %11s %12s\n", "dt_frac", "drift", "fluct", "omega_c err", "ns/(p*step)");
-        for (double frac : {1.0 / 10, 1.0 / 20, 1.0 / 30, 1.0 / 60, 1.0 / 120}) {
-            Perturbation pert;
-            pert.kind = PerturbationKind::all_modes;
-            pert.energy_per_particle = 1e-16;
-            MdOptions o;
-            o.law = PairLaw{1.0, Sides::single, 1.0};
-            o.dt_fraction = frac;
-            o.periods = 200;
-            o.observe.covariance = true;
-            const MdResult r = run_vibration(p32, s32, pert, o);
-            double cerr = 0;
-            for (std::size_t k = 0; k < s32.size() && k < r.covariance_frequencies.size(); ++k)
-                cerr = std::max(cerr, std::abs(r.covariance_frequencies[k] / s32.frequencies[k] - 1));
-            const Timing tm = time_nve(p32, o.law, frac * 2 * std::numbers::pi / s32.frequencies.back(), 0.2);
-            sweep.push_back({{"dt_fraction", frac}, {"drift", r.energy.drift}, {"fluctuation", r.energy.fluctuation},
-                             {"omega_c_max_error", cerr}, {"ns_per_particle_step", tm.ns_per_particle_step},
-                             {"ns_per_unit_time_per_particle", tm.ns_per_particle_step / (frac * 2 * std::numbers::pi / s32.frequencies.back())}});
-            if (!json)
-                std::printf("  1/%-7.0f %11.2e %11.2e %11.2e %12.2f\n", 1 / frac, r.energy.drift, r.energy.fluctuation, cerr,
-                            tm.ns_per_particle_step);
+        if (!json) std::printf("\nTimestep sweep (single-sided, N = 32, all-modes E/N = 1e-16, 200 periods of omega_1)\n"
+                               "  %5s %9s %11s %11s %11s %11s %12s\n", "alpha", "dt_frac", "drift", "plain", "fluct", "omega_c err", "ns/(p*step)");
+        const Packing p32h = [] {
+            JammingOptions o;
+            o.n = 32;
+            o.delta_phi = 1e-4;
+            o.alpha = 1.5;
+            o.seed = 1;
+            return make_jammed_packing(o);
+        }();
+        const Spectrum s32h = vibration_spectrum(p32h, PairLaw{1.5, Sides::single, 1.0});
+        for (double alpha : {1.0, 1.5}) {
+            const Packing& pk = alpha == 1.0 ? p32 : p32h;
+            const Spectrum& sk = alpha == 1.0 ? s32 : s32h;
+            for (double frac : {1.0 / 10, 1.0 / 20, 1.0 / 30, 1.0 / 60, 1.0 / 120, 1.0 / 240}) {
+                Perturbation pert;
+                pert.kind = PerturbationKind::all_modes;
+                pert.energy_per_particle = 1e-16;
+                MdOptions o;
+                o.law = PairLaw{alpha, Sides::single, 1.0};
+                o.dt_fraction = frac;
+                o.periods = 200;
+                o.observe.covariance = true;
+                const MdResult r = run_vibration(pk, sk, pert, o);
+                double cerr = 0;
+                for (std::size_t k = 0; k < sk.size() && k < r.covariance_frequencies.size(); ++k)
+                    cerr = std::max(cerr, std::abs(r.covariance_frequencies[k] / sk.frequencies[k] - 1));
+                const double dtk = frac * 2 * std::numbers::pi / sk.frequencies.back();
+                const Timing tm = time_nve(pk, o.law, dtk, 0.1);
+                sweep.push_back({{"alpha", alpha}, {"dt_fraction", frac}, {"steps", r.steps}, {"drift", r.energy.drift},
+                                 {"plain_drift", r.energy.plain_drift}, {"fluctuation", r.energy.fluctuation},
+                                 {"omega_c_max_error", cerr}, {"ns_per_particle_step", tm.ns_per_particle_step},
+                                 {"ns_per_unit_time_per_particle", tm.ns_per_particle_step / dtk}});
+                if (!json)
+                    std::printf("  %5.1f 1/%-7.0f %11.2e %11.2e %11.2e %11.2e %12.2f\n", alpha, 1 / frac, r.energy.drift,
+                                r.energy.plain_drift, r.energy.fluctuation, cerr, tm.ns_per_particle_step);
+            }
         }
         out["timestep_sweep"] = sweep;
         std::filesystem::remove_all(tmp);
