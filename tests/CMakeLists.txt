@@ -54,6 +54,7 @@ endif()
 
 # CLI tests: tests/cli/*.sh, each run with the jamvib executable as $1, label "cli".
 file(GLOB JAMVIB_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.sh)
+list(FILTER JAMVIB_CLI_TESTS EXCLUDE REGEX "/lib\\.sh$")  # shared helpers, sourced by the tests
 foreach(script ${JAMVIB_CLI_TESTS})
   get_filename_component(name ${script} NAME_WE)
   add_test(NAME cli_${name} COMMAND bash ${script} $<TARGET_FILE:jamvib_cli> ${PROJECT_SOURCE_DIR})

@@ -13,6 +13,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <string>
@@ -25,6 +26,7 @@
 #include "jamvib/md.hpp"
 #include "jamvib/minimize.hpp"
 #include "jamvib/parallel.hpp"
+#include "jamvib/peaks.hpp"
 #include "jamvib/precision.hpp"
 #include "jamvib/spectrum.hpp"
 #include "jamvib/sweep.hpp"
@@ -39,6 +41,11 @@ double since(clock_type::time_point t0) { return std::chrono::duration<double>(c
 struct Row {
     std::string knob, setting, error_name;
     double value = 0, error = 0, seconds = 0;
+    std::string error2_name;  ///< a second accuracy objective of the knob, if any
+    double error2 = std::numeric_limits<double>::quiet_NaN();
+    /// Errors below this are not resolved by the measurement (e.g. rounding of the inputs)
+    /// and count as equal to it when comparing rows; 1e-13 unless a knob measures its own.
+    double error_floor = 1e-13;
     bool is_default = false, pareto = false;
     nlohmann::json extra = nlohmann::json::object();
 };
@@ -62,25 +69,65 @@ Packing jammed(std::size_t n, double delta_phi, double alpha, std::uint64_t seed
 using bench::quenched;  // solver timings where Δφ does not matter
 
 /// Marks rows of each knob that no other row of that knob dominates beyond measurement
-/// noise: b dominates a if it is > 20% faster (and > 2 ms) at an error no more than 10%
-/// larger, or > 2× more accurate at a wall time no more than 20% longer. (Repeated runs on
-/// the shared 2-core machine vary by ~10–20% in time; errors below 1e-13 are rounding.)
+/// noise. b dominates a if b is no worse in any objective (wall time ≤ 1.2×, every error
+/// ≤ 1.1×) and clearly better in one: > 20% (and > 2 ms) faster, or an error > 2× smaller.
+/// The objectives are the wall time, the error and, where a knob measures a second one
+/// (record_length: resolution and noise of D(ω^v)), error2. (Repeated runs on the shared
+/// 2-core machine vary by ~10–20% in time; errors below 1e-13 are rounding.)
 void mark_pareto(std::vector<Row>& rows) {
-    auto err = [](double e) { return std::max(e, 1e-13); };
     for (Row& a : rows) {
         a.pareto = true;
         for (const Row& b : rows) {
             if (&a == &b || a.knob != b.knob) continue;
-            const bool faster = b.seconds < 0.8 * a.seconds && a.seconds - b.seconds > 2e-3 && err(b.error) <= 1.1 * err(a.error);
-            const bool better = err(b.error) < 0.5 * err(a.error) && b.seconds <= 1.2 * a.seconds;
-            if (faster || better) a.pareto = false;
+            const double floor = std::max(a.error_floor, b.error_floor);
+            auto err = [floor](double e) { return std::max(e, floor); };
+            const bool two = std::isfinite(a.error2) && std::isfinite(b.error2);
+            const bool no_worse = b.seconds <= 1.2 * a.seconds && err(b.error) <= 1.1 * err(a.error) &&
+                                  (!two || err(b.error2) <= 1.1 * err(a.error2));
+            const bool clearly = (b.seconds < 0.8 * a.seconds && a.seconds - b.seconds > 2e-3) ||
+                                 err(b.error) < 0.5 * err(a.error) || (two && err(b.error2) < 0.5 * err(a.error2));
+            if (no_worse && clearly) a.pareto = false;
         }
+    }
+}
+
+/// Runs \p f \p repeats times and returns the last result with the fastest wall time in
+/// \p seconds: runs of tens of ms vary up to 3× on the shared machine (measured), and
+/// one slow run must not decide the front.
+template <class F>
+auto best_of(int repeats, double& seconds, F&& f) {
+    seconds = std::numeric_limits<double>::infinity();
+    for (int k = 1;; ++k) {
+        const auto t0 = clock_type::now();
+        auto r = f();
+        seconds = std::min(seconds, since(t0));
+        if (k >= repeats) return r;
     }
 }
 
 double peak_omega(const MdResult& r) {
     const auto it = std::max_element(r.vacf_density.begin(), r.vacf_density.end());
     return r.vacf_omega[std::size_t(it - r.vacf_density.begin())];
+}
+
+/// Wasserstein-1 distance ∫|F_a − F_b| dω between the sampled density \p density on the
+/// grid \p omega (each point carries D·Δω, renormalized to 1) and equal point masses at
+/// \p lines: how far, on average, spectral weight sits from where it belongs.
+double wasserstein_to_lines(const std::vector<double>& omega, const std::vector<double>& density,
+                            const std::vector<double>& lines) {
+    std::vector<std::pair<double, double>> mass;  // (position, +a or −b)
+    double total = 0;
+    for (double d : density) total += d;
+    JAMVIB_VERIFY(total > 0 && !lines.empty(), "accuracy: empty spectrum");
+    for (std::size_t i = 0; i < omega.size(); ++i) mass.emplace_back(omega[i], density[i] / total);
+    for (double w : lines) mass.emplace_back(w, -1.0 / double(lines.size()));
+    std::sort(mass.begin(), mass.end());
+    double cdf = 0, w1 = 0;
+    for (std::size_t i = 0; i + 1 < mass.size(); ++i) {
+        cdf += mass[i].second;
+        w1 += std::abs(cdf) * (mass[i + 1].first - mass[i].first);
+    }
+    return w1;
 }
 
 MdResult vibrate(const Packing& p, const Spectrum& s, PerturbationKind kind, std::size_t mode, double e, MdOptions o) {
@@ -99,7 +146,13 @@ int main(int argc, char** argv) {
     std::string out_dir = ".";
     app.add_flag("--quick", quick, "CI mode: smaller systems and fewer settings (< 1 min)");
     app.add_option("--output-dir", out_dir, "where accuracy.json and accuracy.md are written");
+    std::vector<std::string> knobs;
+    const std::vector<std::string> all_knobs = {"md_timestep", "record_length", "covariance_length",
+                                                "eigensolver_tolerance", "solver_method", "minimizer"};
+    app.add_option("--knob", knobs, "measure only these knobs (repeatable; default all)")
+        ->check(CLI::IsMember(all_knobs));
     CLI11_PARSE(app, argc, argv);
+    auto want = [&](const std::string& k) { return knobs.empty() || std::find(knobs.begin(), knobs.end(), k) != knobs.end(); };
     Session session;
     const auto t_start = clock_type::now();
     std::vector<Row> rows;
@@ -107,7 +160,7 @@ int main(int argc, char** argv) {
     const PairLaw linear{1.0, Sides::single};
 
     // --- 1. MD timestep: energy drift and the error of the D(ω^v) peak against ω^d. -------
-    {
+    if (want("md_timestep")) {
         const Packing p = jammed(n_md, 1e-5, 1.0);
         const Spectrum s = vibration_spectrum(p, linear);
         const std::size_t mode = s.size() / 2;
@@ -119,11 +172,11 @@ int main(int argc, char** argv) {
             o.dt_fraction = f;
             o.periods = 32;
             o.observe.vacf = true;
-            const auto t0 = clock_type::now();
-            const MdResult r = vibrate(p, s, PerturbationKind::mode, mode, 1e-16, o);
+            double seconds = 0;
+            const MdResult r = best_of(2, seconds, [&] { return vibrate(p, s, PerturbationKind::mode, mode, 1e-16, o); });
             Row row{"md_timestep", "dt = 2pi/omega_max / " + std::to_string(int(std::lround(1 / f))), "energy fluctuation"};
             row.value = f;
-            row.seconds = since(t0);
+            row.seconds = seconds;
             row.error = r.energy.fluctuation;
             row.is_default = std::abs(f - MdOptions{}.dt_fraction) < 1e-12;
             row.extra = {{"drift", r.energy.drift},
@@ -133,44 +186,91 @@ int main(int argc, char** argv) {
             rows.push_back(row);
         }
     }
-    // --- 2. Record length and time origins (segments): resolution and peak error. --------
-    {
+    // --- 2. Record length and time origins (segments): resolution and noise of D(ω^v). --
+    // The reference is exact: an all-modes kick at E/N = 1e-16 is harmonic, every mode keeps
+    // the same energy, so the converged D(ω^v) is (1/K) Σ_k δ(ω − ω^d_k). The error is the
+    // Wasserstein-1 distance between the measured D(ω^v) and that line spectrum, over ω₁:
+    // the mean distance spectral weight sits from where it belongs. It grows with the window
+    // broadening (∝ resolution ω₁/segment_periods) and with the beat terms between modes
+    // closer than the resolution (measured: none at this N, the error is the window alone).
+    // The noise of D(ω^v), which averaging over time origins (segments) removes, is the
+    // second objective (error2, below); a row is on the front if no other is as fast, as
+    // well resolved and as quiet.
+    // (The previous measure, |argmax D − ω_l| of one mode, was the distance from ω_l to the
+    // nearest grid point: identical for every record length at one segment length, so it
+    // could not see time origins at all.) Cost: the MD run itself.
+    if (want("record_length")) {
         const Packing p = jammed(n_md, 1e-5, 1.0);
         const Spectrum s = vibration_spectrum(p, linear);
-        const std::size_t mode = 2;
         struct Setting {
             double periods, segment;
         };
-        std::vector<Setting> settings = quick ? std::vector<Setting>{{16, 16}, {64, 16}, {64, 4}}
-                                              : std::vector<Setting>{{16, 16}, {32, 16}, {64, 16}, {128, 16}, {64, 4}, {64, 8}, {64, 32}};
+        std::vector<Setting> settings;
+        if (quick) settings = {{16, 16}, {64, 16}, {64, 32}, {64, 64}, {128, 32}};
+        else
+            for (double rec : {16.0, 32.0, 64.0, 128.0, 256.0})
+                for (double seg : {4.0, 8.0, 16.0, 32.0, 64.0, 128.0})
+                    if (seg <= rec) settings.push_back({rec, seg});
+        const MdOptions defaults;
+        bool has_default = false;
+        for (const Setting& st : settings) has_default = has_default || (st.periods == defaults.periods && st.segment == defaults.segment_periods);
+        if (!has_default) settings.push_back({defaults.periods, defaults.segment_periods});
+        const double w1 = s.frequencies.front();
         for (const Setting& st : settings) {
             MdOptions o;
             o.law = linear;
             o.periods = st.periods;
             o.segment_periods = st.segment;
             o.observe.vacf = true;
-            const auto t0 = clock_type::now();
+            // The four runs below have the same length and cost; the row's time is the
+            // fastest of them (best of 4: at ~20 ms per run the shared machine's wall
+            // time otherwise varies 3x, measured, and would decide the front by luck).
+            auto t0 = clock_type::now();
             const MdResult r = vibrate(p, s, PerturbationKind::all_modes, 0, 1e-16, o);
-            // Error: the D(ω^v) weight missing within ±resolution of the harmonic lines,
-            // i.e. 1 − Σ_l weight near ω_l (leakage and noise of the estimate).
-            double captured = 0;
-            for (std::size_t l = 0; l < std::min<std::size_t>(s.size(), 6); ++l)
-                captured += spectral_weight(r.vacf_omega, r.vacf_density, s.frequencies[l], r.vacf_resolution);
-            const MdResult single = vibrate(p, s, PerturbationKind::mode, mode, 1e-16, o);
+            double seconds = since(t0);
+            const double w = wasserstein_to_lines(r.vacf_omega, r.vacf_density, s.frequencies);
             Row row{"record_length", "periods " + std::to_string(int(st.periods)) + ", segment " + std::to_string(int(st.segment)),
-                    "peak error / omega_l"};
+                    "W1(D_v, D_d) / omega_1"};
             row.value = st.periods;
-            row.seconds = since(t0);
-            row.error = std::abs(peak_omega(single) - s.frequencies[mode - 1]) / s.frequencies[mode - 1];
-            row.is_default = st.periods == MdOptions{}.periods && st.segment == MdOptions{}.segment_periods;
-            row.extra = {{"segments", r.vacf_segments},
-                         {"resolution_relative", r.vacf_resolution / s.frequencies[mode - 1]},
-                         {"low_mode_weight", captured}};
+            row.seconds = seconds;
+            row.error = w / w1;
+            row.is_default = st.periods == defaults.periods && st.segment == defaults.segment_periods;
+            row.extra = {{"segments", r.vacf_segments}, {"resolution_over_omega1", r.vacf_resolution / w1}};
+            // A single mode through the peak finder (parabola in log D): the line position error.
+            const std::size_t mode = 2;
+            t0 = clock_type::now();
+            const MdResult single = vibrate(p, s, PerturbationKind::mode, mode, 1e-16, o);
+            seconds = std::min(seconds, since(t0));
+            const auto pk = find_peaks(single.vacf_omega, single.vacf_density);
+            double best = std::numeric_limits<double>::infinity();
+            for (const Peak& q : pk) best = std::min(best, std::abs(q.frequency - s.frequencies[mode - 1]));
+            row.extra["mode2_peak_error_relative"] = best / s.frequencies[mode - 1];
+            // Noise (error2): half the L1 distance between the D(ω^v) of two random kicks
+            // (seeds 1, 2) at E/N = 1e-11, on the same grid (so no resolution bias): the
+            // fraction of spectral weight one run puts elsewhere than another. It falls
+            // as 1/√segments (measured), which is what time origins buy.
+            auto kicked = [&](std::uint64_t seed) {
+                Perturbation pert;
+                pert.kind = PerturbationKind::random;
+                pert.energy_per_particle = 1e-11;
+                pert.seed = seed;
+                const auto t1 = clock_type::now();
+                MdResult m = run_vibration(p, s, pert, o);
+                seconds = std::min(seconds, since(t1));
+                return m;
+            };
+            const MdResult a = kicked(1), b = kicked(2);
+            double tv = 0, ta = 0, tb = 0;
+            for (std::size_t i = 0; i < a.vacf_density.size(); ++i) ta += a.vacf_density[i], tb += b.vacf_density[i];
+            for (std::size_t i = 0; i < a.vacf_density.size(); ++i) tv += std::abs(a.vacf_density[i] / ta - b.vacf_density[i] / tb);
+            row.error2_name = "noise: TV(D_v seed 1, D_v seed 2)";
+            row.error2 = tv / 2;
+            row.seconds = seconds;
             rows.push_back(row);
         }
     }
     // --- 3. Covariance sampling length: error of ω^c against ω^d. ------------------------
-    {
+    if (want("covariance_length")) {
         const Packing p = jammed(n_md, 1e-5, 1.0);
         const Spectrum s = vibration_spectrum(p, linear);
         std::vector<double> lengths = quick ? std::vector<double>{16, 64} : std::vector<double>{16, 64, 256, 1024};
@@ -179,8 +279,9 @@ int main(int argc, char** argv) {
             o.law = linear;
             o.periods = periods;
             o.observe.covariance = true;
-            const auto t0 = clock_type::now();
-            const MdResult r = vibrate(p, s, PerturbationKind::all_modes, 0, 1e-16, o);
+            double seconds = 0;
+            const MdResult r = best_of(periods <= 64 ? 2 : 1, seconds,
+                                       [&] { return vibrate(p, s, PerturbationKind::all_modes, 0, 1e-16, o); });
             std::vector<double> rel;
             for (std::size_t k = 0; k < std::min(s.size(), r.covariance_frequencies.size()); ++k)
                 if (std::isfinite(r.covariance_frequencies[k]))
@@ -188,7 +289,7 @@ int main(int argc, char** argv) {
             std::sort(rel.begin(), rel.end());
             Row row{"covariance_length", "periods " + std::to_string(int(periods)), "median |omega_c/omega_d - 1|"};
             row.value = periods;
-            row.seconds = since(t0);
+            row.seconds = seconds;
             row.error = rel.empty() ? 1.0 : rel[rel.size() / 2];
             row.is_default = periods == MdOptions{}.periods;
             row.extra = {{"max_relative", rel.empty() ? 1.0 : rel.back()}};
@@ -197,7 +298,7 @@ int main(int argc, char** argv) {
     }
     // --- 4. Eigensolver tolerance (shift-invert, lowest 10) against dense LAPACK. --------
     const std::size_t n_eig = quick ? 64 : 128;
-    {
+    if (want("eigensolver_tolerance")) {
         const Packing p = jammed(n_eig, 1e-5, 1.0);
         SpectrumRequest dense_request;
         dense_request.solver = SolverKind::dense;
@@ -221,13 +322,17 @@ int main(int argc, char** argv) {
             row.value = tol;
             row.seconds = since(t0);
             row.error = err;
+            // What the tolerance controls is the residual; the eigenvalues converge past it.
+            row.error2_name = "max residual / k_max";
+            row.error2 = res;
+            row.error_floor = 1e-15;  // residuals and eigenvalue errors reach rounding here
             row.is_default = tol == SpectrumRequest{}.tolerance;
             row.extra = {{"max_residual_over_kmax", res}, {"dense_seconds", dense.seconds}};
             rows.push_back(row);
         }
     }
     // --- 5. Eigensolver method crossover in N (lowest 20 modes and all modes). ------------
-    {
+    if (want("solver_method")) {
         {  // warm-up: the first LAPACK/PETSc call pays one-time initialisation
             SpectrumRequest w;
             w.solver = SolverKind::dense;
@@ -256,6 +361,8 @@ int main(int argc, char** argv) {
                 row.value = double(n);
                 row.seconds = seconds;
                 row.error = res;
+                // Dense LAPACK reaches ~1e-15 k_max: differences below are rounding.
+                row.error_floor = 1e-15;
                 // The automatic choice is the default: what compute_spectrum picks for lowest 20.
                 SpectrumRequest automatic;
                 automatic.which = SpectrumRequest::Which::lowest;
@@ -269,7 +376,7 @@ int main(int argc, char** argv) {
         }
     }
     // --- 6. Minimizer tolerance and precision: effect on ω_1 and the energy. --------------
-    {
+    if (want("minimizer")) {
         const double delta_phi = 1e-7;
         for (double alpha : {1.0, 1.5}) {
             const PairLaw law{alpha, Sides::single};
@@ -278,6 +385,18 @@ int main(int argc, char** argv) {
             refine_extended(ref, law);
             const double e_ref = extended_residual(ref, law).energy;
             const double w1_ref = compute_spectrum(ref, law).frequencies.front();
+            // The floor of this comparison: ω₁ from the same minimum with its positions
+            // rounded differently (one ulp of random noise, the largest change of 3 draws).
+            // Any setting closer than that to the reference is as accurate as double allows.
+            double w1_floor = 0;
+            for (std::uint64_t draw = 0; draw < 3; ++draw) {
+                Packing r = ref;
+                r.position_low.clear();
+                std::mt19937_64 ulp_rng(100 + draw);
+                std::uniform_real_distribution<double> u(-1.0, 1.0);
+                for (double& x : r.position) x += u(ulp_rng) * std::abs(x) * std::numeric_limits<double>::epsilon();
+                w1_floor = std::max(w1_floor, std::abs(compute_spectrum(r, law).frequencies.front() / w1_ref - 1.0));
+            }
             // E_c (first contact breaks) for a mode-1 kick, by the sweep's bisection to 1 %, on
             // a grid that brackets it at this Δφ (E_c/N ∝ Δφ²: ~1e-19 here); 16 t₁ per run.
             auto critical_energy = [&](const Packing& p) {
@@ -318,10 +437,15 @@ int main(int argc, char** argv) {
                 MinimizeOptions o;
                 o.relative_force_tolerance = st.tol;
                 o.use_newton = st.newton;
-                const auto t0 = clock_type::now();
-                minimize(q, law, o);
-                if (st.extended) refine_extended(q, law);
-                const double seconds = since(t0);
+                // Sub-millisecond at N = 32: the fastest of 3 identical minimizations.
+                double seconds = std::numeric_limits<double>::infinity();
+                for (int rep = 0; rep < 3; ++rep) {
+                    q = start;
+                    const auto t0 = clock_type::now();
+                    minimize(q, law, o);
+                    if (st.extended) refine_extended(q, law);
+                    seconds = std::min(seconds, since(t0));
+                }
                 const ExtendedResidual res = extended_residual(q, law);
                 const Spectrum sp = compute_spectrum(q, law);
                 const double w1 = sp.frequencies.empty() ? 0.0 : sp.frequencies.front();
@@ -329,13 +453,15 @@ int main(int argc, char** argv) {
                 row.value = st.tol;
                 row.seconds = seconds;
                 row.error = std::abs(w1 / w1_ref - 1.0);
+                row.error_floor = w1_floor;
                 row.is_default = st.newton && !st.extended && st.tol == MinimizeOptions{}.relative_force_tolerance;
                 const double ec = critical_energy(q);
                 row.extra = {{"force_residual_dd", res.relative},
                              {"energy_error_relative", std::abs(res.energy - e_ref) / e_ref},
                              {"zero_modes_unexpected", sp.n_zero_unexpected},
                              {"E_c", ec},
-                             {"E_c_error_relative", std::abs(ec / ec_ref - 1.0)}};
+                             {"E_c_error_relative", std::abs(ec / ec_ref - 1.0)},
+                             {"omega_1_rounding_floor", w1_floor}};
                 rows.push_back(row);
             }
         }
@@ -349,7 +475,10 @@ int main(int argc, char** argv) {
     j["rows"] = nlohmann::json::array();
     for (const Row& r : rows)
         j["rows"].push_back({{"knob", r.knob}, {"setting", r.setting}, {"value", r.value}, {"error_name", r.error_name},
-                             {"error", r.error}, {"seconds", r.seconds}, {"default", r.is_default}, {"pareto", r.pareto},
+                             {"error", r.error}, {"seconds", r.seconds},
+                             {"error2_name", r.error2_name},
+                             {"error2", std::isfinite(r.error2) ? nlohmann::json(r.error2) : nlohmann::json(nullptr)},
+                             {"error_floor", r.error_floor}, {"default", r.is_default}, {"pareto", r.pareto},
                              {"extra", r.extra}});
     {
         std::ofstream f(out_dir + "/accuracy.json");
@@ -363,6 +492,11 @@ int main(int argc, char** argv) {
         std::snprintf(err, sizeof err, "%.3g", r.error);
         std::snprintf(sec, sizeof sec, "%.3g", r.seconds);
         std::string details;
+        if (std::isfinite(r.error2)) {
+            char buf[96];
+            std::snprintf(buf, sizeof buf, "%s %.3g", r.error2_name.c_str(), r.error2);
+            details = buf;
+        }
         for (auto it = r.extra.begin(); it != r.extra.end(); ++it) {
             char buf[96];
             if (it->is_number_float()) std::snprintf(buf, sizeof buf, "%s %.3g", it.key().c_str(), it->get<double>());

@@ -5,9 +5,7 @@ set -u
 jamvib=$1
 bench="$(dirname "$jamvib")/jamvib-bench-accuracy"
 [ -x "$bench" ] || { echo "FAIL: $bench not built"; exit 1; }
-dir=$(mktemp -d)
-trap 'rm -rf "$dir"' EXIT
-fail() { echo "FAIL: $*"; exit 1; }
+source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"  # $dir, fail, expect_status
 start=$(date +%s)
 "$bench" --quick --output-dir "$dir" >"$dir/stdout" || fail "bench exited with $?"
 [ $(( $(date +%s) - start )) -le 60 ] || fail "--quick took more than 60 s"
@@ -24,6 +22,13 @@ for r in rows:
 from collections import Counter
 c = Counter(r["knob"] for r in rows if r["default"])
 assert all(v == 1 for v in c.values()) and len(c) == len({r["knob"] for r in rows}), c
+# The issue's requirement: every default sits on the measured Pareto front (the timings
+# that decide it are best-of-2..4 where runs are short; see mark_pareto for the margins).
+off = [(r["knob"], r["setting"]) for r in rows if r["default"] and not r["pareto"]]
+assert not off, ("defaults off the front", off)
+# record_length measures resolution and noise; both must be there and finite.
+rl = [r for r in rows if r["knob"] == "record_length"]
+assert rl and all(r["error"] > 0 and r["error2"] is not None and r["error2"] > 0 for r in rl), rl
 # Extended precision reaches the 1e-12 target where double stalls (minimizer rows).
 ext = [r for r in rows if r["knob"].startswith("minimizer") and "extended" in r["setting"]]
 assert ext and all(r["extra"]["force_residual_dd"] <= 1e-12 for r in ext), ext

@@ -2,9 +2,7 @@
 # jamvib modes / dos: outputs, JSON, and bad input (exit status 2 naming the flag or file).
 set -u
 jamvib=$1
-dir=$(mktemp -d)
-trap 'rm -rf "$dir"' EXIT
-fail() { echo "FAIL: $*"; exit 1; }
+source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"  # $dir, fail, expect_status
 "$jamvib" pack -n 32 --delta-phi 1e-3 --seed 3 -o "$dir/p.h5" >/dev/null || fail "pack"
 "$jamvib" pack --from "$dir/p.h5" --alpha 1.5 -o "$dir/h.h5" >/dev/null || fail "pack --from"
 out=$("$jamvib" modes "$dir/p.h5" --vectors --output "$dir/m.h5" --json) || fail "modes --all"

@@ -3,14 +3,7 @@
 # one message, no output file, input never destroyed).
 set -u
 jamvib=$1
-dir=$(mktemp -d)
-trap 'rm -rf "$dir"' EXIT
-fail() { echo "FAIL: $*"; exit 1; }
-expect_status() {  # expect_status CODE command...
-  local want=$1; shift
-  "$@" >"$dir/out" 2>"$dir/err"; local got=$?
-  [[ $got == "$want" ]] || fail "'$*' exited $got, expected $want: $(cat "$dir/err")"
-}
+source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"  # $dir, fail, expect_status
 
 expect_status 0 "$jamvib" pack -n 16 --delta-phi 1e-3 --seed 2 --output "$dir/p.h5" --json
 /usr/bin/python3 - "$dir/out" <<'PY' || fail "pack --json lacks fields"
