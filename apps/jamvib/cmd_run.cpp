@@ -1,8 +1,11 @@
 // jamvib run SCENE: runs every stage of the scene's plan that is not cached.
+#include <cmath>
 #include <cstdio>
 
 #include "command.hpp"
+#include "io/h5file.hpp"
 #include "jamvib/parallel.hpp"
+#include "jamvib/peaks.hpp"
 #include "jamvib/scene.hpp"
 #include "scene_cli.hpp"
 
@@ -13,6 +16,58 @@ struct RunArgs {
     std::string scene, output_dir;
     bool full = false, json = false, no_figures = false;
 };
+
+/// The labelled peaks of every MD run in the result file (groups listed in its
+/// `peak_groups` attribute): one entry per run with at least one peak, each peak with its
+/// label kind, the integers of n1·ω_mode1 + sign·n2·ω_mode2 and the ω_l they refer to.
+nlohmann::json peaks_json(const std::string& result_path) {
+    nlohmann::json out = nlohmann::json::array();
+    const h5::File f = h5::File::open_read(result_path);
+    if (!f.has_attribute("/", "peak_groups")) return out;
+    auto number = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+    for (const std::string& pg : f.read_attribute_strings("/", "peak_groups")) {
+        const auto freq = f.read_double(pg + "/frequency");
+        if (freq.empty()) continue;
+        // pg = <md group>/peaks/<run index>; the eigenfrequencies live in the md group.
+        const std::string group = pg.substr(0, pg.rfind("/peaks/"));
+        const auto omega = f.read_double(group + "/eigenfrequencies");
+        const auto height = f.read_double(pg + "/height"), predicted = f.read_double(pg + "/predicted"),
+                   error = f.read_double(pg + "/error");
+        const auto kind = f.read_int64(pg + "/kind"), n1 = f.read_int64(pg + "/n1"), mode1 = f.read_int64(pg + "/mode1"),
+                   sign = f.read_int64(pg + "/sign"), n2 = f.read_int64(pg + "/n2"), mode2 = f.read_int64(pg + "/mode2");
+        const auto text = f.read_attribute_strings(pg, "labels");
+        auto omega_of = [&](std::int64_t mode) {
+            return mode >= 1 && std::size_t(mode) <= omega.size() ? nlohmann::json(omega[std::size_t(mode - 1)])
+                                                                  : nlohmann::json(nullptr);
+        };
+        nlohmann::json list = nlohmann::json::array();
+        for (std::size_t i = 0; i < freq.size(); ++i) {
+            const auto k = static_cast<PeakKind>(kind[i]);
+            nlohmann::json p = {{"frequency", freq[i]}, {"height", height[i]}, {"kind", to_string(k)},
+                                {"label", i < text.size() ? text[i] : "?"}};
+            if (k != PeakKind::unidentified) {
+                p["n1"] = n1[i];
+                p["mode1"] = mode1[i];
+                p["omega_mode1"] = omega_of(mode1[i]);
+                if (k == PeakKind::beat) {
+                    p["sign"] = sign[i];
+                    p["n2"] = n2[i];
+                    p["mode2"] = mode2[i];
+                    p["omega_mode2"] = omega_of(mode2[i]);
+                }
+                p["predicted"] = number(predicted[i]);
+                p["error"] = number(error[i]);
+            }
+            list.push_back(p);
+        }
+        out.push_back({{"group", group},
+                       {"run", std::stoul(pg.substr(pg.rfind('/') + 1))},
+                       {"energy_per_particle", f.read_attribute_double(pg, "energy_per_particle")},
+                       {"resolution", f.read_attribute_double(pg, "vacf_resolution")},
+                       {"peaks", list}});
+    }
+    return out;
+}
 
 int run_scene_command(const RunArgs& a) {
     Scene scene = read_scene(a.scene, a.full);
@@ -34,7 +89,8 @@ int run_scene_command(const RunArgs& a) {
     if (a.json) {
         print_json({{"scene", scene.name}, {"profile", scene.full ? "full" : "quick"}, {"output_dir", plan.output_dir},
                     {"stages_run", r.stages_run}, {"stages_cached", r.stages_cached}, {"seconds", r.seconds},
-                    {"outputs", r.outputs}, {"figures", !o.plot_dir.empty() && scene.output.figures}});
+                    {"outputs", r.outputs}, {"figures", !o.plot_dir.empty() && scene.output.figures},
+                    {"peaks", scene.peaks ? peaks_json(plan.result_path) : nlohmann::json::array()}});
     } else {
         std::printf("scene %s: %zu stages run, %zu cached, %.2f s\n", scene.name.c_str(), r.stages_run, r.stages_cached,
                     r.seconds);

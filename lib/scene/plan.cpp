@@ -321,8 +321,8 @@ Plan make_plan(const Scene& scene, const std::string& output_dir) {
         if (scene.force_distribution)
             k += "pf" + std::to_string(scene.force_distribution->bins) + "," + num(scene.force_distribution->max) + "|";
         if (scene.gamma) k += "gamma|";
-        if (scene.peaks)
-            k += "peaks" + num(scene.peaks->tolerance) + "," + std::to_string(scene.peaks->max_harmonic) + "," +
+        if (scene.peaks)  // "peaks2": result files that also hold each label's integers
+            k += "peaks2," + num(scene.peaks->tolerance) + "," + std::to_string(scene.peaks->max_harmonic) + "," +
                  std::to_string(scene.peaks->max_beat_order) + "," + num(scene.peaks->min_prominence) + "|";
         for (const auto* m : {&scene.vibrate, &scene.sweep})
             if (*m) k += (*m)->perturbation + std::to_string((*m)->mode) + "|";

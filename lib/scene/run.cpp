@@ -106,7 +106,7 @@ std::vector<double> positive(const std::vector<double>& w) {
 
 // Writes one group of MD results (a sweep or a vibrate list) for one law and packing.
 void write_md_group(h5::File& f, const std::string& g, const std::vector<MdRecord>& runs, const Spectrum& modes,
-                    const SceneMd& req, const std::optional<ScenePeaks>& peaks) {
+                    const SceneMd& req, const std::optional<ScenePeaks>& peaks, std::vector<std::string>& peak_groups) {
     f.make_group(g);
     const hsize_t ne = runs.size();
     std::vector<double> energies, nc, missing, drift, seconds;
@@ -183,16 +183,32 @@ void write_md_group(h5::File& f, const std::string& g, const std::vector<MdRecor
             const auto labelled = label_peaks(find_peaks(runs[k].omega, runs[k].density, po), w, lo);
             const std::string pg = g + "/peaks/" + std::to_string(k);
             f.make_group(pg);
-            std::vector<double> freq, pred, height;
-            std::vector<std::int32_t> kind;
+            std::vector<double> freq, pred, height, err;
+            std::vector<std::int32_t> kind, n1, mode1, sign, n2, mode2;
             std::vector<std::string> text;
             for (const auto& p : labelled) {
                 freq.push_back(p.peak.frequency);
                 pred.push_back(p.label.predicted);
                 height.push_back(p.peak.height);
+                err.push_back(p.label.error);
                 kind.push_back(std::int32_t(p.label.kind));
+                n1.push_back(p.label.n1);
+                mode1.push_back(std::int32_t(p.label.mode1));
+                sign.push_back(p.label.sign);
+                n2.push_back(p.label.n2);
+                mode2.push_back(std::int32_t(p.label.mode2));
                 text.push_back(p.label.text());
             }
+            // The label's integers: predicted = n1·ω_mode1 + sign·n2·ω_mode2 (modes 1-based
+            // into eigenfrequencies; 0 where unused), so readers need not parse the text.
+            f.write(pg + "/n1", n1, {hsize_t(n1.size())});
+            f.write(pg + "/mode1", mode1, {hsize_t(mode1.size())});
+            f.write(pg + "/sign", sign, {hsize_t(sign.size())});
+            f.write(pg + "/n2", n2, {hsize_t(n2.size())});
+            f.write(pg + "/mode2", mode2, {hsize_t(mode2.size())});
+            f.write(pg + "/error", err, {hsize_t(err.size())});
+            f.write_attribute(pg, "vacf_resolution", runs[k].resolution);
+            peak_groups.push_back(pg);
             f.write(pg + "/frequency", freq, {hsize_t(freq.size())});
             f.write(pg + "/predicted", pred, {hsize_t(pred.size())});
             f.write(pg + "/height", height, {hsize_t(height.size())});
@@ -322,6 +338,7 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
             f.write(g + "/gamma_force", gf, {hsize_t(gf.size())});
         }
     }
+    std::vector<std::string> peak_groups;  // every /.../peaks/<run> written, for readers (jamvib run --json)
     for (int which = 0; which < 2; ++which) {
         const auto& req = which == 0 ? scene.vibrate : scene.sweep;
         if (!req) continue;
@@ -335,7 +352,7 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
             groups[g].push_back(read_md(s.cache_path));
             group_modes[g] = &modes_of[law_tag(s.law)][s.packing_index];
         }
-        for (auto& [g, runs] : groups) write_md_group(f, g, runs, *group_modes[g], *req, scene.peaks);
+        for (auto& [g, runs] : groups) write_md_group(f, g, runs, *group_modes[g], *req, scene.peaks, peak_groups);
     }
     for (std::size_t i : st.inputs) {
         const Stage& s = plan.stages[i];
@@ -353,6 +370,7 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
         write_force_map(f, map, "/force_map/" + law_tag(s.law));
         f.write_attribute("/force_map/" + law_tag(s.law), "compression", scene.system.compression);
     }
+    if (!peak_groups.empty()) f.write_attribute("/", "peak_groups", peak_groups);
     f.write_attribute("/", "jamvib_key", st.key);
     f.close();
     out.commit();

@@ -13,10 +13,76 @@ for s in fig5-6-three-disk fig3-mode12-sweep; do
   test -s "$out/$s/$s.h5"
   test -s "$out/$s/$s.png"
   test -s "$out/$s/$s.pdf"
-  # Rerun: every stage cached.
-  "$jamvib" run "$root/data/scenes/$s.toml" --output-dir "$out/$s" --json | grep -q '"stages_run":0'
+  # Rerun: every stage cached, and the same peak labels reported (read from the result file).
+  "$jamvib" run "$root/data/scenes/$s.toml" --output-dir "$out/$s" --json > "$out/$s.rerun.json"
+  grep -q '"stages_run":0' "$out/$s.rerun.json"
   "$jamvib" plan "$root/data/scenes/$s.toml" --output-dir "$out/$s" --json | grep -q '"to_run":0'
 done
+# Peak labels in `run --json` (data/README.md): every label is consistent with the result
+# file, and in the harmonic regime (E/N = 1e-16) the lines are the eigenfrequencies an
+# independent route finds (argmax of D(omega^v), the dense eigenfrequencies).
+/usr/bin/python3 - "$out" <<'PY'
+import json, sys, h5py, numpy as np
+out = sys.argv[1]
+tolerance = 2.0  # [peaks] tolerance of both scenes, in resolutions
+def check(name, max_beat):
+    j = json.load(open(f"{out}/{name}.json"))
+    again = json.load(open(f"{out}/{name}.rerun.json"))
+    assert j["peaks"] and j["peaks"] == again["peaks"], "peaks missing or differ on the cached rerun"
+    with h5py.File(f"{out}/{name}/{name}.h5", "r") as f:
+        for e in j["peaks"]:
+            g = f[e["group"]]
+            w = g["eigenfrequencies"][()]
+            stored = g[f"peaks/{e['run']}/frequency"][()]
+            assert len(stored) == len(e["peaks"]) and np.array_equal(stored, [p["frequency"] for p in e["peaks"]])
+            assert e["energy_per_particle"] == g["energy_per_particle"][e["run"]]
+            for p in e["peaks"]:
+                k = p["kind"]
+                assert k in ("eigenfrequency", "harmonic", "beat", "unidentified"), p
+                if k == "unidentified":
+                    assert p["label"] == "?" and "n1" not in p, p
+                    continue
+                assert p["omega_mode1"] == w[p["mode1"] - 1], p
+                pred = p["n1"] * p["omega_mode1"]
+                if k == "beat":
+                    assert p["omega_mode2"] == w[p["mode2"] - 1] and p["sign"] in (1, -1), p
+                    assert p["n1"] >= 1 and p["n2"] >= 1 and p["n1"] + p["n2"] <= max_beat, p
+                    pred += p["sign"] * p["n2"] * p["omega_mode2"]
+                else:
+                    assert "n2" not in p and (p["n1"] == 1) == (k == "eigenfrequency") and p["n1"] >= 1, p
+                # predicted = n1 w_a + sign n2 w_b to rounding; the match within the tolerance
+                assert abs(p["predicted"] - pred) <= 1e-12 * abs(pred), (p, pred)
+                assert abs(abs(p["frequency"] - p["predicted"]) - p["error"]) <= 1e-12 * p["frequency"], p
+                assert p["error"] <= tolerance * e["resolution"] * (1 + 1e-9), p
+    return j
+# Three-disk model, random kicks: at 1e-16 the two strongest peaks are w1 and w2, each
+# within one resolution of the dense eigenfrequencies (harmonic: no shift, no mixing).
+j = check("fig5-6-three-disk", 3)
+low = [e for e in j["peaks"] if e["energy_per_particle"] == 1e-16]
+assert {e["group"] for e in low} == {"/vibrate/alpha1.5_single/packing0", "/vibrate/alpha1.5_double/packing0"}, low
+with h5py.File(f"{out}/fig5-6-three-disk/fig5-6-three-disk.h5", "r") as f:
+    for e in low:
+        w = f[e["group"]]["eigenfrequencies"][()]
+        top = sorted(e["peaks"], key=lambda p: -p["height"])[:2]
+        assert sorted(p["label"] for p in top) == ["w1", "w2"], top
+        for p in top:
+            assert abs(p["frequency"] - w[p["mode1"] - 1]) <= e["resolution"], p
+# Fig. 3, mode-12 kick: at 1e-16 the strongest peak is w12 for both laws, at the argmax of
+# the stored D(omega^v) to one grid step and within one resolution of the dense w12.
+j = check("fig3-mode12-sweep", 2)
+with h5py.File(f"{out}/fig3-mode12-sweep/fig3-mode12-sweep.h5", "r") as f:
+    for law in ("alpha1_single", "alpha1.5_single"):
+        grp = f"/sweep/{law}/packing0"
+        e = [e for e in j["peaks"] if e["group"] == grp and e["run"] == 0]
+        assert e and e[0]["energy_per_particle"] == 1e-16, grp
+        top = max(e[0]["peaks"], key=lambda p: p["height"])
+        om, d = f[grp]["vacf_omega"][()], f[grp]["vacf_density"][0]
+        w12 = f[grp]["eigenfrequencies"][11]
+        assert top["label"] == "w12" and top["mode1"] == 12 and top["omega_mode1"] == w12, top
+        assert abs(top["frequency"] - om[np.argmax(d)]) <= om[1] - om[0], (top, om[np.argmax(d)])
+        assert abs(top["frequency"] - w12) <= e[0]["resolution"], (top, w12)
+print("peak labels in run --json: ok")
+PY
 for s in fig2-dos-three-ways fig4-all-modes-sweep; do
   "$jamvib" run "$root/data/scenes/$s.toml" --output-dir "$out/$s" --no-figures --json > /dev/null
   test -s "$out/$s/$s.h5"

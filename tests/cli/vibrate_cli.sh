@@ -5,14 +5,7 @@
 # 2 bad input) and bad input (exit 2, no output file left).
 set -u
 jamvib=$1
-dir=$(mktemp -d)
-trap 'rm -rf "$dir"' EXIT
-fail() { echo "FAIL: $*"; exit 1; }
-expect_status() {  # expect_status CODE command...
-  local want=$1; shift
-  "$@" >"$dir/out" 2>"$dir/err"; local got=$?
-  [[ $got == "$want" ]] || fail "'$*' exited $got, expected $want: $(cat "$dir/err")"
-}
+source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"  # $dir, fail, expect_status
 py=/usr/bin/python3
 
 expect_status 0 "$jamvib" pack -n 32 --delta-phi 1e-4 --seed 1 --output "$dir/p.h5"
