@@ -503,8 +503,12 @@ int main(int argc, char** argv) {
             else std::snprintf(buf, sizeof buf, "%s %s", it.key().c_str(), it->dump().c_str());
             details += (details.empty() ? "" : "; ") + std::string(buf);
         }
-        md << "| " << r.knob << " | " << r.setting << " | " << r.error_name << " | " << err << " | " << sec << " | "
-           << (r.is_default ? "**yes**" : "") << " | " << (r.pareto ? "yes" : "no") << " | " << details << " |\n";
+        auto cell = [](std::string text) {  // a literal | would split the Markdown cell
+            for (std::size_t i = text.find('|'); i != std::string::npos; i = text.find('|', i + 2)) text.insert(i, "\\");
+            return text;
+        };
+        md << "| " << r.knob << " | " << cell(r.setting) << " | " << cell(r.error_name) << " | " << err << " | " << sec << " | "
+           << (r.is_default ? "**yes**" : "") << " | " << (r.pareto ? "yes" : "no") << " | " << cell(details) << " |\n";
     }
     std::printf("%s\n", nlohmann::json{{"rows", rows.size()}, {"seconds_total", since(t_start)},
                                        {"json", out_dir + "/accuracy.json"}, {"markdown", out_dir + "/accuracy.md"}}
