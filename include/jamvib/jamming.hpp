@@ -25,6 +25,8 @@ struct JammingOptions {
     double large_fraction = 0.5;      ///< fraction of large disks
     double polydispersity = 0.0;      ///< if > 0: diameters uniform in [1, 1+polydispersity] instead
     std::uint64_t seed = 1;
+    /// Packing fraction of the random initial state (compressed by 0.01 until jammed).
+    double initial_phi = 0.86;
     /// Relative tolerance on Δφ: the final |Δφ_measured/Δφ − 1| is below this.
     double delta_phi_tolerance = 1e-3;
     MinimizeOptions minimize;

@@ -18,7 +18,14 @@ struct MinimizeOptions {
     double newton_handover = 1e-4;
     std::size_t max_fire_steps = 2'000'000;
     std::size_t max_newton_steps = 60;
+    /// Near the rounding floor Newton keeps its best iterate and stops after this many steps
+    /// that do not halve the force residual (more attempts: a luckier rounding, more solves).
+    std::size_t floor_attempts = 8;
     bool use_newton = true;
+    /// Skip FIRE: Newton from the given positions (states next to their minimum, e.g. a
+    /// continuation step). A core that Newton cannot balance is reported as not converged
+    /// (and one without any rigid disk as unjammed) instead of being relaxed by FIRE.
+    bool newton_only = false;
     /// FIRE stops early, reporting `unjammed`, if the energy per particle drops below this
     /// (the system is relaxing to zero energy, i.e. it is below jamming). 0 disables it.
     double unjammed_energy_per_particle = 0.0;
@@ -31,6 +38,7 @@ struct MinimizeOptions {
 struct MinimizeResult {
     bool converged = false;
     bool unjammed = false;        ///< energy went to ~0: no rigid network
+    bool rigid = false;           ///< Newton's last Hessian of the core was positive definite
     std::size_t fire_steps = 0;
     std::size_t newton_steps = 0;
     double energy = 0;

@@ -5,11 +5,13 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <numbers>
 #include <random>
 
 #include "jamvib/analysis.hpp"
 #include "jamvib/error.hpp"
+#include "minimize/newton.hpp"
 
 namespace jamvib {
 
@@ -78,136 +80,224 @@ struct Protocol {
     }
     static bool debug() { return std::getenv("JAMVIB_DEBUG_JAMMING") != nullptr; }
 
-    // Minimizes q at φ = phi_target; returns g = p^(1/α), or 0 if the state is unjammed
-    // (its energy per particle fell below 1e-6 d^(α+1), ~1e-5 of a state d above onset).
-    double relax(Packing& q, double phi_target, double floor_distance) {
-        set_phi(q, phi_target);
-        MinimizeOptions mo = o.minimize;
-        mo.newton_handover = 1e-1;  // the state starts next to its minimum: Newton early
-        mo.unjammed_energy_per_particle = 1e-6 * std::pow(std::max(floor_distance, 1e-12), law.alpha + 1.0);
-        // Jammed means force balance reached with positive energy. A state that neither
-        // balances nor relaxes to zero within the step budget slides along floppy modes:
-        // it is not (yet) jammed and is treated as unjammed.
-        mo.max_fire_steps = 50000;
-        const MinimizeResult r = run(q, mo);
-        // (balanced to 1e-6 of ⟨|F|⟩ is enough to tell; Newton may stall above the floor
-        // next to a contact that is about to open, and the final state is polished again)
-        const bool jammed = !r.unjammed && (r.converged || r.relative_residual < 1e-6) && q.mobile_nonrattler_count() > 0;
-        const double g = jammed ? linearized_pressure(q, law) : 0.0;
-        if (debug())
-            std::fprintf(stderr, "  relax to %.12f: unjammed %d energy %.3e g %.3e fire %zu newton %zu res %.2e\n",
-                         phi_target, int(r.unjammed), r.energy, g, r.fire_steps, r.newton_steps, r.relative_residual);
-        return g;
+    // Jammed: a rigid core (positive definite Hessian), balanced to 1e-9 of ⟨|F|⟩ or to
+    // within 100× the rounding floor (near onset ⟨|F|⟩ ∝ Δφ^α is so small that 1e-9 of it
+    // lies below what double positions resolve). Newton converges quadratically, so a
+    // balanced state is at the floor in practice.
+    bool is_jammed(const Packing& q, const MinimizeResult& m) const {
+        if (m.unjammed || !m.rigid || q.mobile_nonrattler_count() == 0 || !(m.relative_residual > 0)) return !m.unjammed && m.rigid && m.relative_residual == 0 && q.mobile_nonrattler_count() > 0;
+        const double mean_force = m.max_force / m.relative_residual;
+        return m.max_force <= std::max(1e-9 * mean_force, 100.0 * detail::rounding_floor(q, law));
     }
 
-    // Stage 1 (Gao, Blawzdziewicz & O'Hern 2006): compress while unjammed and decompress
-    // while jammed, from the current state each time, halving the step at every change of
-    // direction, until a jammed state lies within a step of max(Δφ/4, 1e-9) of its own
-    // onset. "Jammed": the minimized energy per particle exceeds 1e-4 step^(α+1), about
-    // 1e-3 of the energy a distance `step` above onset (V/N ≈ 0.15 d^(α+1)).
-    // Returns the jammed state; phi_lo receives the last unjammed φ.
-    Packing bracket(Packing p, double phi, double step, double& phi_lo) {
-        const double final_step = std::max(0.25 * o.delta_phi, 1e-9);
-        bool crossed = false, last_jammed = false;
-        Packing last_jammed_state;
-        for (int iteration = 0;; ++iteration) {
-            JAMVIB_VERIFY(iteration < 400 && phi < 0.99,
-                          "pack: no jammed state found below phi = 0.99 (N = " + std::to_string(o.n) + ")");
+    // Stage 1: random positions at φ = initial_phi, minimized (FIRE to the basin, Newton to
+    // the floor); while the state relaxes to zero energy (unjammed) or has no rigid core,
+    // compress by 0.01 from the current state and minimize again. Returns the first jammed
+    // state; phi_lo receives the last unjammed φ (or NaN if the first state was jammed).
+    Packing first_jammed(double& phi_lo) {
+        double phi = o.initial_phi;
+        Packing p = random_packing(o, phi);
+        phi_lo = std::numeric_limits<double>::quiet_NaN();
+        for (int attempt = 0;; ++attempt) {
+            JAMVIB_VERIFY(phi < 0.99, "pack: no jammed state found below phi = 0.99 (N = " + std::to_string(o.n) + ")");
             set_phi(p, phi);
-            MinimizeOptions coarse = o.minimize;
-            // FIRE to the basin, Newton to 1e-6: near onset (soft Hertz contacts) FIRE alone
-            // would need millions of steps to classify a state as jammed.
-            coarse.relative_force_tolerance = 1e-6;
-            coarse.newton_handover = 1e-3;
-            // The bracket only tells jammed from unjammed by the energy: a state that has not
-            // relaxed below the floor within the budget is taken as jammed; stage 2 checks
-            // force balance and bisects further where that was wrong.
-            coarse.max_fire_steps = 200000;
-            coarse.unjammed_energy_per_particle = 1e-4 * std::pow(step, law.alpha + 1.0);
-            const MinimizeResult r = run(p, coarse);
-            const bool jammed_now = !r.unjammed && r.energy > coarse.unjammed_energy_per_particle * double(o.n);
+            MinimizeOptions mo = o.minimize;
+            // Energy per particle of a state 1e-4 above onset is ~1e-9 (linear law): below
+            // 1e-14 the state is relaxing to zero, i.e. unjammed.
+            mo.unjammed_energy_per_particle = 1e-14;
+            const MinimizeResult r = run(p, mo);
+            const bool jammed = is_jammed(p, r);
             if (debug())
-                std::fprintf(stderr, "bracket %d phi %.12f step %.3e jammed %d fire %zu energy %.3e\n", iteration, phi, step,
-                             int(jammed_now), r.fire_steps, r.energy);
-            say("bracketing onset, phi = " + std::to_string(phi),
-                0.5 * std::clamp(std::log(1e-2 / step) / std::log(1e-2 / final_step), 0.0, 1.0));
-            if (jammed_now) {
-                last_jammed_state = p;
-                if (crossed && step <= final_step) return last_jammed_state;
-            } else {
-                phi_lo = phi;
-            }
-            if (iteration > 0 && jammed_now != last_jammed) {
-                crossed = true;
-                step *= 0.5;
-            }
-            last_jammed = jammed_now;
-            phi = jammed_now ? phi - step : phi + step;
+                std::fprintf(stderr, "compress phi %.6f jammed %d fire %zu newton %zu energy %.3e\n", phi, int(jammed),
+                             r.fire_steps, r.newton_steps, r.energy);
+            say("compressing, phi = " + std::to_string(phi), 0.1);
+            if (jammed) return p;
+            phi_lo = phi;
+            phi += 0.01;
         }
     }
 
-    // Stage 2: on one contact network g = p^(1/α) ≈ s (φ − φ_J). Each iteration probes the
-    // jammed state A at φ_a − h (h = half the distance to onset known so far): an unjammed
-    // probe tightens the bracket; a jammed one gives the secant slope s and the branch's
-    // onset φ_J ≈ φ_a − g_a/s. The next state moves toward φ_J + Δφ, compressing by at most
-    // 4× the distance to onset per step so that the network follows. It stops when a probe
-    // at h ≤ Δφ confirms |Δφ_measured/Δφ − 1| below the tolerance. Returns false (with the
-    // state it reached in `a`) if a compression lost the network, so stage 1 can restart.
-    bool refine(Packing& a, double phi_lo, double& phi_j_out, double& measured_out) {
-        run(a, o.minimize);  // polish
-        double phi_a = a.packing_fraction(), g_a = linearized_pressure(a, law);
-        double distance = std::max(phi_a - phi_lo, 1e-12);  // upper bound on φ_a − φ_J
-        for (int iteration = 0; iteration < 200; ++iteration) {
-            say("refining onset, phi - phi_J < " + std::to_string(distance),
-                0.5 + 0.5 * std::clamp(std::log(0.02 / std::max(distance, o.delta_phi)) / std::log(0.02 / o.delta_phi), 0.0, 1.0));
-            const double h = 0.5 * distance;
-            Packing probe = a;
-            const double phi_b = phi_a - h;
-            const double g_b = relax(probe, phi_b, 0.5 * h);
-            if (g_b <= 0.0) {
-                phi_lo = std::max(phi_lo, phi_b);
-                distance = phi_a - phi_lo;
-                continue;
+    // One decompression (or compression) step of the continuation: the state is scaled
+    // affinely to phi_target and relaxed by Newton alone (it starts next to its minimum).
+    // Returns g = p^(1/α) if it is jammed there (balanced, rigid core, positive pressure),
+    // else 0 (the step crossed the branch's onset or was too long for Newton).
+    double step_to(Packing& q, double phi_target, bool allow_fire) {
+        const Packing start = q;
+        set_phi(q, phi_target);
+        // Predictor: the equilibrium of the state's own contact network at the new φ (the
+        // double-sided law on that network: contacts that the affine scaling opened still
+        // pull, so Newton follows the branch smoothly); then single-sided Newton lets the
+        // contacts left in tension open. Where too many open at once for Newton (far from
+        // onset, where many contacts break per step), FIRE settles the contacts first.
+        PairLaw network_law = law;
+        network_law.sides = Sides::double_sided;
+        rep.newton_steps += detail::newton_core(q, network_law, o.minimize.relative_force_tolerance,
+                                                detail::rounding_floor(q, law), o.minimize.max_newton_steps)
+                                .iterations;
+        MinimizeOptions mo = o.minimize;
+        mo.newton_only = true;
+        mo.floor_attempts = 1;  // intermediate states: the kept one is polished at the end
+        MinimizeResult r = run(q, mo);
+        auto jammed = [&](const MinimizeResult& m) { return is_jammed(q, m); };
+        bool ok = jammed(r);
+        bool fire_used = false;
+        if (!ok && allow_fire) {
+            q = start;
+            set_phi(q, phi_target);
+            MinimizeOptions full = o.minimize;
+            full.newton_handover = 1e-2;
+            full.max_fire_steps = 20000;  // to the basin only: Newton does the rest
+            full.unjammed_energy_per_particle = 1e-6 * std::pow(std::abs(start.packing_fraction() - phi_target), law.alpha + 1.0);
+            r = run(q, full);
+            ok = jammed(r);
+            fire_used = true;
+        }
+        const double g = ok ? linearized_pressure(q, law) : 0.0;
+        if (debug())
+            std::fprintf(stderr, "  step to %.15f: jammed %d g %.6e newton %zu fire %zu res %.2e%s\n", phi_target, int(ok),
+                         g, r.newton_steps, r.fire_steps, r.relative_residual, fire_used ? " (FIRE)" : "");
+        return g;
+    }
+
+    // Stage 3: along the branch to φ_J + Δφ, each step at most 8× farther from (or closer
+    // to) onset, the ratio halved on failure.
+    void move_along(Packing& a, double phi_j, double phi_target) {
+        double ratio = 8.0;
+        const double want = phi_target - phi_j;
+        for (int failures = 0, steps = 0; failures < 40 && steps < 200; ++steps) {
+            const double phi_a = a.packing_fraction(), have = phi_a - phi_j;
+            // (φ is set through the box edge: exact to a few ulp)
+            if (std::abs(phi_a - phi_target) <= std::max(1e-3 * o.delta_phi_tolerance * want, 1e-15)) return;
+            const double next = phi_j + std::clamp(want, have / ratio, have * ratio);
+            say("moving to phi_J + delta_phi", 0.95);
+            Packing c = a;
+            if (step_to(c, next, failures >= 3) > 0.0) {
+                a = std::move(c);
+                ratio = std::min(2.0 * ratio, 8.0);
+            } else {
+                ratio = 1.0 + 0.5 * (ratio - 1.0);
+                ++failures;
             }
-            const double slope = (g_a - g_b) / h;
+        }
+        numerical_error("pack: the move to phi_J + delta_phi failed (seed " + std::to_string(o.seed) + ")");
+    }
+
+    // A branch ended at the state a: a full minimization (FIRE + Newton) at phi_below lets
+    // it rearrange; while the result is unjammed, it is compressed by steps that double from
+    // (φ_a − phi_below) and minimized again. Leaves a jammed, balanced state in a.
+    void rearrange(Packing& a, double phi_below) {
+        const double phi_a = a.packing_fraction();
+        double phi = phi_below, step = std::max(phi_a - phi_below, 1e-12);
+        Packing q = a;
+        for (int attempt = 0; attempt < 60; ++attempt) {
+            set_phi(q, phi);
+            MinimizeOptions mo = o.minimize;
+            mo.unjammed_energy_per_particle = 1e-6 * std::pow(step, law.alpha + 1.0);
+            const MinimizeResult r = run(q, mo);
+            const bool jammed = is_jammed(q, r);
             if (debug())
-                std::fprintf(stderr, "it %d phi_a %.12f g_a %.4e phi_b %.12f g_b %.4e slope %.4e lo %.12f\n", iteration,
-                             phi_a, g_a, phi_b, g_b, slope, phi_lo);
-            if (!(slope > 0.0)) {  // the probe left A's branch: continue from the probe
-                a = std::move(probe);
-                phi_a = phi_b;
-                g_a = g_b;
-                distance = std::max(phi_a - phi_lo, 1e-12);
-                continue;
+                std::fprintf(stderr, "  rearrange at %.15f: jammed %d fire %zu newton %zu\n", phi, int(jammed), r.fire_steps,
+                             r.newton_steps);
+            if (jammed) {
+                a = std::move(q);
+                return;
             }
-            const double phi_j = phi_a - g_a / slope;  // the branch's own onset
-            const double measured = phi_a - phi_j;
-            if (h <= o.delta_phi * (1 + 1e-9) && std::abs(measured / o.delta_phi - 1.0) < o.delta_phi_tolerance) {
-                run(a, o.minimize);  // final polish at fixed φ
-                phi_j_out = phi_j;
-                measured_out = measured;
-                return true;
-            }
-            const double below = std::max(phi_b - phi_j, 1e-10);
-            const double target = phi_j + std::min(std::max(o.delta_phi, below / 20.0), 4.0 * below);
-            Packing next = probe;
-            const double g_t = relax(next, target, 0.5 * (target - phi_j));
-            if (g_t <= 0.0) {
-                if (target > phi_b) {  // compression lost the network: back to stage 1
-                    a = std::move(next);
-                    return false;
+            phi += step;
+            step *= 2.0;
+        }
+        numerical_error("pack: no jammed state after a rearrangement (seed " + std::to_string(o.seed) + ")");
+    }
+
+    // Stage 2: quasi-static decompression along the packing's own branch. On one contact
+    // network g = p^(1/α) is linear in φ − φ_J, so a secant through two states on the branch
+    // gives its onset φ_J; each step moves toward φ_J + Δφ, at most 8× closer to onset at a
+    // time so that Newton starts in its basin and contacts open one few at a time. As
+    // contacts open the network softens and the secant's φ_J lies above the true one, so the
+    // steps stay on the jammed side. A step that fails is halved. It stops when the state is
+    // within the tolerance of φ_J + Δφ by the secant through it and a state Δφ/2 below it on
+    // the same network.
+    void continuation(Packing& a, double phi_lo, double aim, double aim_tolerance, double& phi_j_out, double& measured_out) {
+        double phi_a = a.packing_fraction(), g_a = linearized_pressure(a, law);
+        double slope = 0.0;  // dg/dφ of the last secant (0: unknown)
+        bool pair_valid = false;  // the last secant pairs A with a state ≤ Δφ below it, same network
+        double probe_h = std::isnan(phi_lo) ? 0.25 * std::max(phi_a - 0.8, 1e-3) : 0.5 * (phi_a - phi_lo);
+        int failures = 0, rearrangements = 0;
+        double ratio = 8.0;
+        for (int iteration = 0; iteration < 400; ++iteration) {
+            if (!(slope > 0.0)) {  // probe below A for a secant
+                Packing b = a;
+                const double g_b = step_to(b, phi_a - probe_h, true);
+                if (!(g_b > 0.0) || !(g_b < g_a)) {
+                    probe_h *= 0.25;
+                    JAMVIB_VERIFY(probe_h > 1e-14 * phi_a, "pack: the jammed state has no branch to decompress along (seed "
+                                                              + std::to_string(o.seed) + ")");
+                    continue;
                 }
-                phi_lo = std::max(phi_lo, target);
-                a = std::move(probe);
-                phi_a = phi_b;
-                g_a = g_b;
-                distance = std::max(phi_a - phi_lo, 1e-12);
+                slope = (g_a - g_b) / probe_h;
+                pair_valid = probe_h <= aim * (1 + 1e-9) && same_network(a, b);
+                if (!pair_valid) {  // B is closer to onset (or on the network A ends with): go on from it
+                    a = std::move(b);
+                    phi_a -= probe_h;
+                    g_a = g_b;
+                }
+            }
+            const double distance = g_a / slope;  // φ_a − φ_J by the secant
+            const double phi_j = phi_a - distance;
+            say("decompressing, phi - phi_J = " + std::to_string(distance),
+                0.2 + 0.8 * std::clamp(std::log(0.02 / std::max(distance, aim)) / std::log(0.02 / aim), 0.0, 1.0));
+            if (debug())
+                std::fprintf(stderr, "it %d phi_a %.15f g_a %.6e slope %.6e distance %.6e pair %d\n", iteration, phi_a, g_a,
+                             slope, distance, int(pair_valid));
+            if (distance <= (1.0 + aim_tolerance) * aim) {
+                if (pair_valid) {
+                    phi_j_out = phi_j;
+                    measured_out = distance;
+                    return;
+                }
+                slope = 0.0;  // verify with a probe halfway to onset
+                probe_h = 0.5 * std::min(distance, aim);
                 continue;
             }
-            a = std::move(next);
+            // Next state: toward φ_J + Δφ, at most `ratio` times closer to onset per step. The
+            // ratio adapts like an ODE step size: halved (in log distance) when Newton fails, grown
+            // after a success, up to 8; far from onset many contacts open per step and short
+            // steps are needed, near it (fewer than ~1/N² above onset no contact opens) one
+            // step reaches the target.
+            double target = phi_j + std::max(aim, distance / ratio);
+            if (target > phi_a) target = phi_j + aim;  // A is too close: compress
+            Packing c = a;
+            // Newton alone first, halving the step; FIRE only where even short steps fail.
+            const double g_c = step_to(c, target, failures >= 3);
+            const bool ok = g_c > 0.0 && (target < phi_a ? g_c < g_a : g_c > g_a);
+            if (!ok) {
+                ratio = std::max(1.0 + 0.5 * (ratio - 1.0), 1.0 + 1e-3);
+                if (target > phi_a) ratio = 1.0 + 1e-3;  // (a failed compression: retry from closer)
+                if (++failures >= 8) {
+                    // Even short steps fail: the branch ends at A (a contact opens and leaves the
+                    // network floppy at finite pressure). As in Gao et al.'s protocol the packing
+                    // rearranges: minimize fully just below A; a jammed result is the new branch,
+                    // an unjammed one is compressed again in short steps until it jams.
+                    rearrange(a, phi_a - std::min(0.5 * distance, std::max(aim, 1e-3 * distance)));
+                    phi_a = a.packing_fraction();
+                    g_a = linearized_pressure(a, law);
+                    slope = 0.0;
+                    pair_valid = false;
+                    probe_h = 0.25 * std::max(aim, 1e-2 * phi_a * 1e-3);
+                    failures = 0;
+                    ratio = 8.0;
+                    JAMVIB_VERIFY(++rearrangements < 50, "pack: decompression toward delta_phi = " + std::to_string(o.delta_phi)
+                                                            + " rearranged too often (seed " + std::to_string(o.seed) + ")");
+                }
+                continue;
+            }
+            if (failures == 0) ratio = std::min(2.0 * ratio, 8.0);
+            failures = 0;
+            const double h = std::abs(phi_a - target);
+            slope = std::abs(g_a - g_c) / h;
+            pair_valid = h <= aim * (1 + 1e-9) && same_network(a, c);
+            a = std::move(c);
             phi_a = target;
-            g_a = g_t;
-            distance = std::max(std::min(phi_a - phi_lo, std::max(phi_a - phi_j, 0.0) * 1.0000001), 1e-12);
+            g_a = g_c;
         }
         numerical_error("pack: jamming protocol did not converge to delta_phi = " + std::to_string(o.delta_phi)
                         + " (seed " + std::to_string(o.seed) + ")");
@@ -226,38 +316,41 @@ Packing make_jammed_packing(const JammingOptions& o, JammingReport* report) {
                   "pack: --ratio must be in [1, 10], got " + std::to_string(o.diameter_ratio));
     JAMVIB_VERIFY(o.large_fraction >= 0.0 && o.large_fraction <= 1.0, "pack: large fraction must be in [0, 1]");
     JAMVIB_VERIFY(o.polydispersity >= 0.0 && o.polydispersity <= 1.0, "pack: polydispersity must be in [0, 1]");
+    JAMVIB_VERIFY(std::isfinite(o.initial_phi) && o.initial_phi >= 0.1 && o.initial_phi < 0.99,
+                  "pack: initial phi must be in [0.1, 0.99), got " + std::to_string(o.initial_phi));
     const PairLaw law{o.alpha, Sides::single, 1.0};
     law.validate();
     JammingReport rep;
     Protocol protocol{o, law, rep};
 
-    double phi = 0.80, step = 1e-2;
-    Packing state = random_packing(o, phi);
-    for (int restart = 0; restart < 16; ++restart) {
-        double phi_lo = 0.0;
-        Packing jammed = protocol.bracket(std::move(state), phi, step, phi_lo);
-        double phi_j = 0, measured = 0;
-        if (protocol.refine(jammed, phi_lo, phi_j, measured)) {
-            jammed.parameters.phi_j = phi_j;
-            jammed.parameters.delta_phi = measured;
-            jammed.parameters.alpha = o.alpha;
-            jammed.parameters.sides = Sides::single;
-            jammed.parameters.seed = o.seed;
-            jammed.parameters.diameter_ratio = o.diameter_ratio;
-            protocol.say("done", 1.0);
-            rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-            if (report) *report = rep;
-            return jammed;
-        }
-        // Restart the bracketing from the state the failed compression reached.
-        state = std::move(jammed);
-        phi = state.packing_fraction();
-        // The state the compression reached is unjammed with its onset above: bracket it
-        // again with steps small enough not to overshoot into a new rearrangement.
-        step = std::max(0.25 * o.delta_phi, 1e-4);
+    double phi_lo = 0.0;
+    Packing jammed = protocol.first_jammed(phi_lo);
+    // φ_J from a secant within `aim` of onset: Δφ itself up to 1e-5; for larger Δφ a tenth
+    // of it (at least 1e-5), so that φ_J is located on the network the branch ends with
+    // (contacts keep opening along the branch); the move along the branch then fixes Δφ.
+    const double aim = o.delta_phi <= 1e-5 ? o.delta_phi : std::max(0.1 * o.delta_phi, 1e-5);
+    double phi_j = 0, measured = 0;
+    protocol.continuation(jammed, phi_lo, aim, 0.5, phi_j, measured);
+    if (std::abs(measured / o.delta_phi - 1.0) >= o.delta_phi_tolerance) {
+        protocol.move_along(jammed, phi_j, phi_j + o.delta_phi);
+        measured = jammed.packing_fraction() - phi_j;
     }
-    numerical_error("pack: jamming protocol did not converge to delta_phi = " + std::to_string(o.delta_phi)
-                    + " (seed " + std::to_string(o.seed) + ")");
+    {  // final polish: the best rounding Newton finds at the floor
+        MinimizeOptions polish = o.minimize;
+        polish.newton_only = true;
+        protocol.run(jammed, polish);
+    }
+    jammed.parameters.phi_j = phi_j;
+    jammed.parameters.delta_phi = measured;
+    jammed.parameters.alpha = o.alpha;
+    jammed.parameters.sides = Sides::single;
+    jammed.parameters.seed = o.seed;
+    jammed.parameters.diameter_ratio = o.diameter_ratio;
+    jammed.wrap_positions();
+    protocol.say("done", 1.0);
+    rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (report) *report = rep;
+    return jammed;
 }
 
 Packing quenched_packing(const JammingOptions& o, double phi, const MinimizeOptions& mo) {

@@ -1,7 +1,5 @@
 #include "jamvib/minimize.hpp"
 
-#include <Eigen/Sparse>
-#include <Eigen/SparseCholesky>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -13,6 +11,7 @@
 #include "jamvib/forces.hpp"
 #include "jamvib/hessian.hpp"
 #include "jamvib/neighbors.hpp"
+#include "minimize/newton.hpp"
 
 namespace jamvib {
 
@@ -35,24 +34,6 @@ Residual residual_of(const Packing& p, const std::vector<double>& force, const F
     }
     r.mean_force = ev.interacting ? ev.force_sum / double(ev.interacting) : 0.0;
     return r;
-}
-
-// The force level below which no double-precision position can go: each coordinate is
-// off the true minimum by up to ulp(L)/2, which a contact of stiffness k turns into a force
-// error k·ulp(L); the errors of a disk's few contacts partly cancel, and Newton reaches
-// about k_max ulp(L) in practice, which is the level used here (absolute).
-double rounding_floor(const Packing& p, const PairLaw& law) {
-    double k_max = 0.0;
-    const double lx = p.box.edges[0], ly = p.box.edges[1];
-    for (const Pair& q : find_pairs(p, p.position.data(), 0.0)) {
-        const double dx = p.position[2 * q.i] - p.position[2 * q.j] + q.sx * lx;
-        const double dy = p.position[2 * q.i + 1] - p.position[2 * q.j + 1] + q.sy * ly;
-        k_max = std::max(k_max, evaluate_pair(law, std::sqrt(dx * dx + dy * dy), p.sigma(q.i, q.j)).stiffness);
-    }
-    double extent = std::max(lx, ly);
-    for (double v : p.position) extent = std::max(extent, std::abs(v));
-    const double ulp = std::nextafter(extent, 2 * extent) - extent;
-    return k_max * ulp;
 }
 
 // FIRE 2.0 (Guénolé et al., Comput. Mater. Sci. 175, 109584, 2020) with semi-implicit Euler
@@ -145,124 +126,6 @@ FireOutcome fire(Packing& p, ForceField& field, const std::vector<std::int8_t>& 
     return out;
 }
 
-// One Newton solve over the mobile non-rattlers. The translations of a periodic box are
-// removed by holding one reference disk: Σ_i F_i = 0 exactly, so its balance follows.
-struct NewtonOutcome {
-    std::size_t steps = 0;
-    bool converged = false;
-};
-
-NewtonOutcome newton(Packing& p, const PairLaw& law, double target_relative, double floor, const MinimizeOptions& opt) {
-    const std::size_t n = p.size();
-    NewtonOutcome out;
-    bool any_fixed = false;
-    for (std::int8_t f : p.fixed) any_fixed = any_fixed || f;
-    std::vector<std::int64_t> dof(2 * n, -1);
-    std::int64_t ndof = 0;
-    bool reference_dropped = !p.box.periodic || any_fixed;
-    for (std::size_t i = 0; i < n; ++i) {
-        if (p.fixed[i] || p.rattler[i]) continue;
-        if (!reference_dropped) {
-            reference_dropped = true;
-            continue;
-        }
-        dof[2 * i] = ndof++;
-        dof[2 * i + 1] = ndof++;
-    }
-    if (ndof == 0) return out;
-    ForceField field(p, law, 0.2);
-    std::vector<double> f(2 * n), trial(2 * n), ftrial(2 * n);
-    ForceEvaluation ev = field.compute(p.position.data(), f.data());
-    auto norm2 = [&](const std::vector<double>& force) {
-        double s = 0.0;
-        for (std::size_t k = 0; k < 2 * n; ++k)
-            if (!p.fixed[k / 2] && !p.rattler[k / 2]) s += force[k] * force[k];
-        return s;
-    };
-    double merit = norm2(f);
-    Residual start = residual_of(p, f, ev, true);
-    double best_relative = start.relative();
-    // Relative target, or the absolute rounding floor expressed relative to ⟨|F|⟩.
-    if (start.mean_force > 0) target_relative = std::max(target_relative, floor / start.mean_force);
-    int stalls = 0;
-    double shift = 0.0;
-    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower, Eigen::AMDOrdering<int>> solver;
-    for (std::size_t it = 0; it < opt.max_newton_steps; ++it) {
-        if (best_relative < target_relative) {
-            out.converged = true;
-            break;
-        }
-        HessianOptions ho;
-        ho.mass_weighted = false;
-        ho.skip_rattlers = true;
-        std::vector<Eigen::Triplet<double>> t;
-        for (const Triplet& e : hessian_triplets(p, law, ho)) {
-            const std::int64_t r = dof[e.row], c = dof[e.col];
-            if (r >= 0 && c >= 0 && r >= c) t.emplace_back(int(r), int(c), e.value);
-        }
-        Eigen::SparseMatrix<double> h(static_cast<Eigen::Index>(ndof), static_cast<Eigen::Index>(ndof));
-        h.setFromTriplets(t.begin(), t.end());
-        double diag_max = 0.0;
-        for (int k = 0; k < h.outerSize(); ++k) diag_max = std::max(diag_max, h.coeff(k, k));
-        Eigen::VectorXd rhs(ndof);
-        for (std::size_t k = 0; k < 2 * n; ++k)
-            if (dof[k] >= 0) rhs[dof[k]] = f[k];
-        // Levenberg–Marquardt safeguard: shift the spectrum if the factorization is not
-        // positive definite (saddle, floppy mode, contact change); shift decays on success.
-        Eigen::VectorXd step;
-        bool solved = false;
-        for (int attempt = 0; attempt < 12 && !solved; ++attempt) {
-            Eigen::SparseMatrix<double> hs = h;
-            if (shift > 0) {
-                for (int k = 0; k < hs.outerSize(); ++k) hs.coeffRef(k, k) += shift * diag_max;
-            }
-            solver.compute(hs);
-            if (solver.info() == Eigen::Success && (solver.vectorD().array() > 0).all()) {
-                step = solver.solve(rhs);
-                solved = step.allFinite();
-            }
-            if (!solved) shift = shift == 0.0 ? 1e-12 : shift * 100.0;
-        }
-        if (!solved) break;
-        // Line search on ‖F‖²: near the rounding floor energy differences carry no information.
-        double lambda = 1.0;
-        bool accepted = false;
-        ForceEvaluation evt;
-        for (int ls = 0; ls < 8; ++ls) {
-            trial = p.position;
-            for (std::size_t k = 0; k < 2 * n; ++k)
-                if (dof[k] >= 0) trial[k] += lambda * step[dof[k]];
-            evt = field.compute(trial.data(), ftrial.data());
-            const double m = norm2(ftrial);
-            if (m < merit) {
-                accepted = true;
-                merit = m;
-                break;
-            }
-            lambda *= 0.25;
-        }
-        ++out.steps;
-        if (std::getenv("JAMVIB_DEBUG_NEWTON"))
-            std::fprintf(stderr, "newton it %zu accepted %d lambda %.3g shift %.3g merit %.3e best %.3e\n", it,
-                         int(accepted), lambda, shift, merit, best_relative);
-        if (!accepted) break;  // at the rounding floor
-        p.position.swap(trial);
-        f.swap(ftrial);
-        ev = evt;
-        shift = shift > 0 ? shift * 0.01 : 0.0;
-        if (shift < 1e-14) shift = 0.0;
-        const double rel = residual_of(p, f, ev, true).relative();
-        if (rel < 0.5 * best_relative) stalls = 0;
-        else if (++stalls >= 8) {
-            best_relative = std::min(best_relative, rel);
-            break;
-        }
-        best_relative = std::min(best_relative, rel);
-    }
-    out.converged = out.converged || best_relative < target_relative;
-    return out;
-}
-
 }  // namespace
 
 MinimizeResult minimize(Packing& packing, const PairLaw& law, const MinimizeOptions& opt) {
@@ -272,28 +135,31 @@ MinimizeResult minimize(Packing& packing, const PairLaw& law, const MinimizeOpti
     MinimizeResult result;
     std::vector<std::int8_t> movable(n);
     for (std::size_t i = 0; i < n; ++i) movable[i] = packing.fixed[i] ? 0 : 1;
-    {
+    auto finish_unjammed = [&]() {
+        result.unjammed = true;
+        if (law.sides == Sides::single) refresh_network(packing);
+        const PackingSummary s = summarize(packing, law);
+        result.energy = s.energy;
+        result.relative_residual = s.max_force_residual;
+        result.max_force = s.max_force;
+        return result;
+    };
+    if (!(opt.use_newton && opt.newton_only)) {
         ForceField field(packing, law);
         const double first_target = opt.use_newton ? std::max(opt.newton_handover, opt.relative_force_tolerance)
                                                    : opt.relative_force_tolerance;
         const FireOutcome fo = fire(packing, field, movable, first_target, false, opt);
         result.fire_steps += fo.steps;
-        if (fo.unjammed) {
-            result.unjammed = true;
-            refresh_network(packing);
-            const PackingSummary s = summarize(packing, law);
-            result.energy = s.energy;
-            result.relative_residual = s.max_force_residual;
-            return result;
-        }
+        if (fo.unjammed) return finish_unjammed();
     }
     if (law.sides == Sides::single) refresh_network(packing);
-    const double floor = rounding_floor(packing, law);
+    const double floor = detail::rounding_floor(packing, law);
     if (opt.use_newton) {
-        // Rattlers are not part of the Newton system, so a Newton step can push a disk of the
-        // network into a rattler; relaxing the rattlers alone (everything else held) after
-        // every Newton solve removes such overlaps: with fewer than 3 contacts a rattler has
-        // no stable overlapped state. Repeat until the network and the rattlers are stable.
+        // Newton works on the rigid core with the rattlers held; the rattlers are then relaxed
+        // alone (the core held): with fewer than 3 contacts a rattler has no stable overlapped
+        // state, so this removes every force it exerts on the core. A rattler that cannot get
+        // free has 3 contacts and joins the core at the next round. Repeat until the network
+        // and the rattlers are stable.
         auto relax_rattlers = [&]() {
             std::vector<std::int8_t> rattlers_only(n);
             bool any = false;
@@ -301,31 +167,40 @@ MinimizeResult minimize(Packing& packing, const PairLaw& law, const MinimizeOpti
                 rattlers_only[i] = packing.rattler[i] && !packing.fixed[i];
                 any = any || rattlers_only[i];
             }
-            if (!any) return;
+            // Without a core there is nothing to relax the rattlers against (unjammed).
+            if (!any || packing.mobile_nonrattler_count() == 0) return;
             ForceField field(packing, law);
             MinimizeOptions ro = opt;
             ro.unjammed_energy_per_particle = 0;
             ro.max_fire_steps = 20000;
-            // Done when the rattlers' forces vanish, or reach 1e-3 of the tolerance or the floor.
+            // Done when the rattlers' forces vanish, or reach 1e-3 of the tolerance or 10× the floor
+            // (a rattler pinched between two contacts balances only to the floor).
             const PackingSummary now = summarize(packing, law);
             const double at_floor = now.mean_contact_force > 0 ? floor / now.mean_contact_force : 0.0;
             result.fire_steps +=
-                fire(packing, field, rattlers_only, std::max(1e-3 * opt.relative_force_tolerance, at_floor), false, ro).steps;
+                fire(packing, field, rattlers_only, std::max(1e-3 * opt.relative_force_tolerance, 10 * at_floor), false, ro).steps;
+            if (law.sides == Sides::single) refresh_network(packing);
         };
-        bool converged = false;
         for (int round = 0; round < 8; ++round) {
-            relax_rattlers();
+            // (a continuation step starts balanced but for the step itself: Newton first)
+            if (round > 0 || !opt.newton_only) relax_rattlers();
             const auto before_contacts = packing.contacts;
             const auto before_rattlers = packing.rattler;
-            const NewtonOutcome no = newton(packing, law, opt.relative_force_tolerance, floor, opt);
-            result.newton_steps += no.steps;
-            if (law.sides == Sides::single) refresh_network(packing);
-            converged = no.converged;
-            if (packing.contacts == before_contacts && packing.rattler == before_rattlers && no.converged) break;
-            if (!no.converged && round % 2 == 1) {
-                // Newton stalls where a contact is about to open or close (V'' jumps there for
-                // α ≤ 1, or vanishes for α > 1): let FIRE settle which contacts survive, 100×
-                // tighter than before, then polish again.
+            const detail::CoreNewtonResult nr =
+                detail::newton_core(packing, law, opt.relative_force_tolerance, floor, opt.max_newton_steps,
+                                    opt.floor_attempts);
+            result.newton_steps += nr.iterations;
+            result.rigid = nr.rigid;
+            if (nr.empty_core) {
+                if (opt.newton_only) return finish_unjammed();
+                result.rigid = false;
+            }
+            if (packing.contacts == before_contacts && packing.rattler == before_rattlers && nr.converged) break;
+            if (!nr.converged && opt.newton_only) break;  // the caller decides (continuation step too long)
+            if (!nr.converged && round % 2 == 1) {
+                // Newton stalls where the core is floppy or a contact keeps opening and
+                // closing: let FIRE settle which contacts survive, 100× tighter than before,
+                // then polish again.
                 ForceField field(packing, law);
                 const PackingSummary now = summarize(packing, law);
                 const double at_floor = now.mean_contact_force > 0 ? floor / now.mean_contact_force : 0.0;
@@ -335,18 +210,10 @@ MinimizeResult minimize(Packing& packing, const PairLaw& law, const MinimizeOpti
                 const FireOutcome fallback = fire(packing, field, movable, tighter, false, fo);
                 result.fire_steps += fallback.steps;
                 if (law.sides == Sides::single) refresh_network(packing);
-                if (fallback.unjammed) {  // the state relaxes to zero energy: below jamming
-                    result.unjammed = true;
-                    const PackingSummary u = summarize(packing, law);
-                    result.energy = u.energy;
-                    result.relative_residual = u.max_force_residual;
-                    return result;
-                }
+                if (fallback.unjammed) return finish_unjammed();  // relaxes to zero energy: below jamming
             }
         }
-        (void)converged;
         relax_rattlers();
-        if (law.sides == Sides::single) refresh_network(packing);
     }
     packing.wrap_positions();
     const PackingSummary s = summarize(packing, law);

@@ -1,0 +1,278 @@
+#include "minimize/newton.hpp"
+
+#include <Eigen/Sparse>
+#include <Eigen/SparseCholesky>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <vector>
+
+#include "jamvib/analysis.hpp"
+#include "jamvib/hessian.hpp"
+#include "jamvib/neighbors.hpp"
+
+namespace jamvib::detail {
+
+namespace {
+
+struct CoreEvaluation {
+    double energy = 0;
+    double force_sum = 0;      // Σ |F_ij| over interacting core pairs
+    std::size_t interacting = 0;
+};
+
+// Energy and forces from the pairs between core disks (neither a rattler): the core's own
+// problem, which the rattlers do not enter while they are held.
+class CoreForces {
+public:
+    CoreForces(const Packing& p, const PairLaw& law) : p_(p), law_(law), list_(0.2) {
+        if (law.sides == Sides::double_sided) network_ = network_pairs(p, p.position.data());
+    }
+    CoreEvaluation operator()(const std::vector<double>& x, std::vector<double>& f) {
+        const std::vector<Pair>* pairs = &network_;
+        if (law_.sides == Sides::single) {
+            list_.update(p_, x.data());
+            pairs = &list_.pairs();
+        }
+        std::fill(f.begin(), f.end(), 0.0);
+        CoreEvaluation e;
+        const double lx = p_.box.edges[0], ly = p_.box.edges[1];
+        for (const Pair& q : *pairs) {
+            if (p_.rattler[q.i] || p_.rattler[q.j]) continue;
+            const double dx = x[2 * q.i] - x[2 * q.j] + q.sx * lx;
+            const double dy = x[2 * q.i + 1] - x[2 * q.j + 1] + q.sy * ly;
+            const double r = std::sqrt(dx * dx + dy * dy);
+            const PairTerms t = evaluate_pair(law_, r, p_.sigma(q.i, q.j));
+            if (t.force == 0.0 && t.energy == 0.0) continue;
+            e.energy += t.energy;
+            e.force_sum += std::abs(t.force);
+            ++e.interacting;
+            const double fx = t.force * dx / r, fy = t.force * dy / r;
+            f[2 * q.i] += fx;
+            f[2 * q.i + 1] += fy;
+            f[2 * q.j] -= fx;
+            f[2 * q.j + 1] -= fy;
+        }
+        return e;
+    }
+
+private:
+    const Packing& p_;
+    PairLaw law_;
+    NeighborList list_;
+    std::vector<Pair> network_;
+};
+
+bool debug() {
+    static const bool on = std::getenv("JAMVIB_DEBUG_NEWTON") != nullptr;
+    return on;
+}
+
+}  // namespace
+
+// The force level below which no double-precision position can go: each coordinate is
+// off the true minimum by up to ulp(L)/2, which a contact of stiffness k turns into a force
+// error k·ulp(L); the errors of a disk's few contacts partly cancel, and Newton reaches
+// about k_max ulp(L) in practice, which is the level used here (absolute).
+double rounding_floor(const Packing& p, const PairLaw& law) {
+    double k_max = 0.0;
+    const double lx = p.box.edges[0], ly = p.box.edges[1];
+    for (const Pair& q : find_pairs(p, p.position.data(), 0.0)) {
+        const double dx = p.position[2 * q.i] - p.position[2 * q.j] + q.sx * lx;
+        const double dy = p.position[2 * q.i + 1] - p.position[2 * q.j + 1] + q.sy * ly;
+        k_max = std::max(k_max, evaluate_pair(law, std::sqrt(dx * dx + dy * dy), p.sigma(q.i, q.j)).stiffness);
+    }
+    double extent = std::max(lx, ly);
+    for (double v : p.position) extent = std::max(extent, std::abs(v));
+    const double ulp = std::nextafter(extent, 2 * extent) - extent;
+    return k_max * ulp;
+}
+
+CoreNewtonResult newton_core(Packing& p, const PairLaw& law, double target_relative, double floor_force,
+                             std::size_t max_iterations, std::size_t floor_attempts) {
+    const std::size_t n = p.size();
+    CoreNewtonResult out;
+    bool any_fixed = false;
+    for (std::int8_t v : p.fixed) any_fixed = any_fixed || v;
+    using Matrix = Eigen::SparseMatrix<double>;
+    Eigen::SimplicialLDLT<Matrix, Eigen::Lower, Eigen::AMDOrdering<int>> solver;
+    std::vector<int> pattern_outer, pattern_inner;  // symbolic analysis is reused while the pattern holds
+    std::vector<double> f(2 * n), trial(2 * n), ftrial(2 * n);
+    std::vector<std::int64_t> dof(2 * n);
+    double shift = 0.0, best_progress = 1e300;
+    double best_max = 1e300, best_relative = 0.0, best_energy = 0.0;  // best iterate near the floor
+    std::vector<double> best_position;
+    std::size_t attempts = 0;
+    int stalls = 0;
+    for (std::size_t it = 0;; ++it) {
+        if (law.sides == Sides::single) refresh_network(p);
+        // Degrees of freedom: mobile non-rattlers, one reference disk held in a periodic box
+        // without fixed disks (Σ_i F_i = 0 exactly, so its balance follows from the others').
+        std::fill(dof.begin(), dof.end(), -1);
+        std::int64_t ndof = 0;
+        bool reference_held = !p.box.periodic || any_fixed;
+        std::size_t core = 0;
+        for (std::size_t i = 0; i < n; ++i) {
+            if (p.fixed[i] || p.rattler[i]) continue;
+            ++core;
+            if (!reference_held) {
+                reference_held = true;
+                continue;
+            }
+            dof[2 * i] = ndof++;
+            dof[2 * i + 1] = ndof++;
+        }
+        if (ndof == 0) {
+            out.empty_core = core == 0;
+            out.converged = !out.empty_core;
+            return out;
+        }
+        CoreForces forces(p, law);
+        CoreEvaluation ev = forces(p.position, f);
+        auto max_core_force = [&](const std::vector<double>& force) {
+            double m = 0.0;
+            for (std::size_t i = 0; i < n; ++i)
+                if (!p.fixed[i] && !p.rattler[i]) m = std::max(m, std::hypot(force[2 * i], force[2 * i + 1]));
+            return m;
+        };
+        auto norm2 = [&](const std::vector<double>& force) {
+            double s = 0.0;
+            for (std::size_t k = 0; k < 2 * n; ++k)
+                if (!p.fixed[k / 2] && !p.rattler[k / 2]) s += force[k] * force[k];
+            return s;
+        };
+        const double max_force = max_core_force(f);
+        const double mean_force = ev.interacting ? ev.force_sum / double(ev.interacting) : 0.0;
+        out.relative_residual = mean_force > 0 ? max_force / mean_force : 0.0;
+        out.energy = ev.energy;
+        // At the rounding floor: each coordinate is off by up to ulp/2, so a disk's few contacts
+        // leave a residual of a few k·ulp that no double-precision step can remove; further
+        // steps only pick another rounding. Within 100× of the floor estimate the best iterate
+        // is kept, and after `floor_attempts` steps that do not halve it, it is the result.
+        if (max_force <= 100 * floor_force) {
+            if (max_force < 0.5 * best_max) attempts = 0;
+            else ++attempts;
+            if (max_force < best_max) {
+                best_max = max_force;
+                best_position = p.position;
+                best_relative = out.relative_residual;
+                best_energy = ev.energy;
+            }
+        }
+        auto restore_best = [&]() {
+            if (best_position.empty()) return;
+            p.position = best_position;
+            out.relative_residual = best_relative;
+            out.energy = best_energy;
+            if (law.sides == Sides::single) refresh_network(p);
+        };
+        const bool at_floor = max_force <= floor_force || (!best_position.empty() && attempts >= floor_attempts);
+        const bool converged = at_floor || out.relative_residual < target_relative;
+        if (converged && at_floor && max_force > floor_force) restore_best();
+        if (converged && out.iterations > 0) {  // rigidity from the factorization one step back
+            out.converged = true;
+            return out;
+        }
+        if (!converged && it >= max_iterations) return out;
+        if (!converged) {
+            if (out.relative_residual < 0.5 * best_progress) stalls = 0;
+            else if (++stalls >= 10) return out;  // no progress: a contact keeps opening and closing
+            best_progress = std::min(best_progress, out.relative_residual);
+        }
+
+        // The core Hessian (tension term included: the exact second derivative).
+        HessianOptions ho;
+        ho.mass_weighted = false;
+        ho.skip_rattlers = true;
+        std::vector<Eigen::Triplet<double>> t;
+        const std::vector<PairBlock> blocks = hessian_pair_blocks(p, law, ho);
+        t.reserve(12 * blocks.size() + std::size_t(ndof));
+        for (const PairBlock& b : blocks) {
+            const double k[2][2] = {{b.xx, b.xy}, {b.xy, b.yy}};
+            for (int a = 0; a < 2; ++a)
+                for (int c = 0; c < 2; ++c) {
+                    const std::int64_t ia = dof[2 * b.i + a], ic = dof[2 * b.i + c];
+                    const std::int64_t ja = dof[2 * b.j + a], jc = dof[2 * b.j + c];
+                    if (ia >= 0 && ic >= 0 && ia >= ic) t.emplace_back(int(ia), int(ic), k[a][c]);
+                    if (ja >= 0 && jc >= 0 && ja >= jc) t.emplace_back(int(ja), int(jc), k[a][c]);
+                    if (ia >= 0 && jc >= 0 && ia >= jc) t.emplace_back(int(ia), int(jc), -k[a][c]);
+                    if (ja >= 0 && ic >= 0 && ja >= ic) t.emplace_back(int(ja), int(ic), -k[a][c]);
+                }
+        }
+        // Explicit zero diagonal so that shifting never changes the pattern.
+        for (std::int64_t k = 0; k < ndof; ++k) t.emplace_back(int(k), int(k), 0.0);
+        Matrix h(static_cast<Eigen::Index>(ndof), static_cast<Eigen::Index>(ndof));
+        h.setFromTriplets(t.begin(), t.end());
+        h.makeCompressed();
+        const bool same_pattern =
+            std::equal(pattern_outer.begin(), pattern_outer.end(), h.outerIndexPtr(), h.outerIndexPtr() + h.outerSize() + 1)
+            && pattern_outer.size() == std::size_t(h.outerSize() + 1) && pattern_inner.size() == std::size_t(h.nonZeros())
+            && std::equal(pattern_inner.begin(), pattern_inner.end(), h.innerIndexPtr());
+        if (!same_pattern) {
+            solver.analyzePattern(h);
+            pattern_outer.assign(h.outerIndexPtr(), h.outerIndexPtr() + h.outerSize() + 1);
+            pattern_inner.assign(h.innerIndexPtr(), h.innerIndexPtr() + h.nonZeros());
+        }
+        double diag_max = 0.0;
+        for (Eigen::Index k = 0; k < h.outerSize(); ++k) diag_max = std::max(diag_max, h.coeff(k, k));
+        Eigen::VectorXd rhs(ndof);
+        for (std::size_t k = 0; k < 2 * n; ++k)
+            if (dof[k] >= 0) rhs[dof[k]] = f[k];
+        // Levenberg–Marquardt: shift the spectrum when the factorization is not positive
+        // definite (a floppy core, a saddle, or a contact about to change); it decays on success.
+        Eigen::VectorXd step;
+        bool solved = false;
+        out.rigid = false;
+        for (int attempt = 0; attempt < 14 && !solved; ++attempt) {
+            Matrix hs = h;
+            if (shift > 0)
+                for (Eigen::Index k = 0; k < hs.outerSize(); ++k) hs.coeffRef(k, k) += shift * diag_max;
+            solver.factorize(hs);
+            if (solver.info() == Eigen::Success && (solver.vectorD().array() > 0).all()) {
+                step = solver.solve(rhs);
+                solved = step.allFinite();
+                out.rigid = solved && shift == 0.0;
+            }
+            if (!solved) shift = shift == 0.0 ? 1e-12 : shift * 100.0;
+        }
+        if (!solved) return out;
+        if (converged) {  // balanced on entry: factorized only to tell whether the core is rigid
+            out.converged = true;
+            return out;
+        }
+        double slope = 0.0;  // dV/dλ at λ = 0 along the step: −Fᵀd < 0 for a positive definite system
+        for (std::size_t k = 0; k < 2 * n; ++k)
+            if (dof[k] >= 0) slope -= f[k] * step[dof[k]];
+        const double merit = norm2(f);
+        const bool energy_resolves = -slope > 1e-10 * std::abs(ev.energy);
+        double lambda = 1.0;
+        bool accepted = false;
+        CoreEvaluation evt;
+        for (int ls = 0; ls < 30 && !accepted; ++ls, lambda *= 0.5) {
+            trial = p.position;
+            for (std::size_t k = 0; k < 2 * n; ++k)
+                if (dof[k] >= 0) trial[k] += lambda * step[dof[k]];
+            evt = forces(trial, ftrial);
+            // Armijo on the energy while the predicted decrease −Fᵀd is resolved by the energy's
+            // rounding (~1e-16 |V| per pair sum); below that |F|² decides (near the floor
+            // energy differences carry no information).
+            accepted = energy_resolves ? evt.energy <= ev.energy + 1e-4 * lambda * slope : norm2(ftrial) < merit;
+        }
+        ++out.iterations;
+        if (debug())
+            std::fprintf(stderr, "core newton %zu: dof %lld rel %.3e lambda %.3g shift %.2g accepted %d\n", it,
+                         static_cast<long long>(ndof), out.relative_residual, lambda * 2, shift, int(accepted));
+        if (!accepted) {  // at the rounding floor, or no descent
+            if (!best_position.empty()) {
+                restore_best();
+                out.converged = true;
+            }
+            return out;
+        }
+        p.position.swap(trial);
+        shift = shift > 1e-12 ? shift * 0.01 : 0.0;
+    }
+}
+
+}  // namespace jamvib::detail
