@@ -46,6 +46,9 @@ struct Row {
     /// Errors below this are not resolved by the measurement (e.g. rounding of the inputs)
     /// and count as equal to it when comparing rows; 1e-13 unless a knob measures its own.
     double error_floor = 1e-13;
+    /// Wall-time differences below this are not resolved (single timings of a few ms on the
+    /// shared machine); rows timed over k repeats in one block resolve 2 ms / k.
+    double time_resolution = 2e-3;
     bool is_default = false, pareto = false;
     nlohmann::json extra = nlohmann::json::object();
 };
@@ -70,7 +73,8 @@ using bench::quenched;  // solver timings where Δφ does not matter
 
 /// Marks rows of each knob that no other row of that knob dominates beyond measurement
 /// noise. b dominates a if b is no worse in any objective (wall time ≤ 1.2×, every error
-/// ≤ 1.1×) and clearly better in one: > 20% (and > 2 ms) faster, or an error > 2× smaller.
+/// ≤ 1.1×) and clearly better in one: > 20% (and > time_resolution, 2 ms unless the rows
+/// were timed in blocks of repeats) faster, or an error > 2× smaller.
 /// The objectives are the wall time, the error and, where a knob measures a second one
 /// (record_length: resolution and noise of D(ω^v)), error2. (Repeated runs on the shared
 /// 2-core machine vary by ~10–20% in time; errors below 1e-13 are rounding.)
@@ -80,11 +84,12 @@ void mark_pareto(std::vector<Row>& rows) {
         for (const Row& b : rows) {
             if (&a == &b || a.knob != b.knob) continue;
             const double floor = std::max(a.error_floor, b.error_floor);
+            const double resolution = std::max(a.time_resolution, b.time_resolution);
             auto err = [floor](double e) { return std::max(e, floor); };
             const bool two = std::isfinite(a.error2) && std::isfinite(b.error2);
             const bool no_worse = b.seconds <= 1.2 * a.seconds && err(b.error) <= 1.1 * err(a.error) &&
                                   (!two || err(b.error2) <= 1.1 * err(a.error2));
-            const bool clearly = (b.seconds < 0.8 * a.seconds && a.seconds - b.seconds > 2e-3) ||
+            const bool clearly = (b.seconds < 0.8 * a.seconds && a.seconds - b.seconds > resolution) ||
                                  err(b.error) < 0.5 * err(a.error) || (two && err(b.error2) < 0.5 * err(a.error2));
             if (no_worse && clearly) a.pareto = false;
         }
@@ -385,18 +390,48 @@ int main(int argc, char** argv) {
             refine_extended(ref, law);
             const double e_ref = extended_residual(ref, law).energy;
             const double w1_ref = compute_spectrum(ref, law).frequencies.front();
-            // The floor of this comparison: ω₁ from the same minimum with its positions
-            // rounded differently (one ulp of random noise, the largest change of 3 draws).
-            // Any setting closer than that to the reference is as accurate as double allows.
-            double w1_floor = 0;
-            for (std::uint64_t draw = 0; draw < 3; ++draw) {
+            // The floor of this comparison: how close to the exact minimum's ω₁ double precision
+            // can get, measured independently of the settings below. A double-precision
+            // minimizer stops where the force evaluated in double is rounding noise, ~k·ulp per
+            // contact; a Newton step there moves the positions by H⁻¹ times that noise, which
+            // along the soft modes (λ₁ ≪ λ_max) is far more than one ulp, and ω₁ moves with it
+            // (one ulp of position noise alone underestimates the spread: 3 such draws gave
+            // 6e-14 at α = 1 while the default landed at 1.6e-13). So each draw starts from the
+            // exact (extended-precision) minimum rounded to double and perturbed by one ulp of
+            // random noise, and lets the library's Newton iterate at the floor (newton_only:
+            // no FIRE, already in the basin; it keeps its best iterate there). Every result is a
+            // point that double precision cannot tell from the minimum, so the largest
+            // |ω₁/ω₁_ref − 1| over the draws is what double can be expected to reach; rows
+            // closer than that count as equal (mark_pareto). The row of a setting is one sample
+            // of the same spread, and mark_pareto calls one error better than another only
+            // below half of it, so the floor is the maximum of kFloorDraws = 48 draws (≈ the
+            // 98th percentile), not a typical value. Measured (N = 32, Δφ = 1e-7): 8 disjoint
+            // sets of 48 draws gave floors 1.2-1.7e-13 (α = 1) and 2.5-4.3e-9 (α = 1.5), pooled
+            // median 4.9e-14 / 1.1e-9; the default minimizer from 96 starts perturbed by 1e-6
+            // has median 5e-14, max 1.5e-13 at α = 1, i.e. the same distribution. The maxima
+            // of the two halves of the draws are reported to show the floor's stability.
+            constexpr int kFloorDraws = 48;
+            std::vector<double> floor_draws;
+            for (int draw = 0; draw < kFloorDraws; ++draw) {
                 Packing r = ref;
                 r.position_low.clear();
-                std::mt19937_64 ulp_rng(100 + draw);
+                std::mt19937_64 ulp_rng(100 + std::uint64_t(draw));
                 std::uniform_real_distribution<double> u(-1.0, 1.0);
                 for (double& x : r.position) x += u(ulp_rng) * std::abs(x) * std::numeric_limits<double>::epsilon();
-                w1_floor = std::max(w1_floor, std::abs(compute_spectrum(r, law).frequencies.front() / w1_ref - 1.0));
+                MinimizeOptions fo;
+                fo.newton_only = true;
+                minimize(r, law, fo);
+                const Spectrum fs = compute_spectrum(r, law);
+                if (fs.frequencies.empty() || fs.n_zero_unexpected != 0)
+                    numerical_error("accuracy: Newton at the floor left the reference minimum (alpha " + std::to_string(alpha) + ")");
+                floor_draws.push_back(std::abs(fs.frequencies.front() / w1_ref - 1.0));
             }
+            const double w1_floor = *std::max_element(floor_draws.begin(), floor_draws.end());
+            const double w1_floor_half1 = *std::max_element(floor_draws.begin(), floor_draws.begin() + kFloorDraws / 2);
+            const double w1_floor_half2 = *std::max_element(floor_draws.begin() + kFloorDraws / 2, floor_draws.end());
+            std::vector<double> sorted_draws = floor_draws;
+            std::sort(sorted_draws.begin(), sorted_draws.end());
+            const double w1_floor_median = sorted_draws[sorted_draws.size() / 2];
             // E_c (first contact breaks) for a mode-1 kick, by the sweep's bisection to 1 %, on
             // a grid that brackets it at this Δφ (E_c/N ∝ Δφ²: ~1e-19 here); 16 t₁ per run.
             auto critical_energy = [&](const Packing& p) {
@@ -432,20 +467,47 @@ int main(int argc, char** argv) {
                                              {"Newton, tol 1e-13 (default)", 1e-13, true, false},
                                              {"Newton + extended precision", 1e-13, true, true}};
             if (quick) settings.erase(settings.begin() + 1);
-            for (const Setting& st : settings) {
-                Packing q = start;
+            // Timing: one minimization at N = 32 takes ~0.5-2 ms, where single timings jitter
+            // by 2× on the shared machine and a setting doing strictly more work (extended =
+            // the default + refine_extended) was measured faster. So each timing is a block of
+            // k identical minimizations lasting ≥ 20 ms (k calibrated per setting), the blocks
+            // of all settings are taken in turn, round-robin, so that a load change on the
+            // machine hits every setting alike, and each setting keeps the fastest of
+            // kRounds blocks divided by k. Block-to-block jitter is then a few %, well inside
+            // mark_pareto's 20 %; its absolute margin (2 ms per timing) shrinks to 2 ms / k.
+            auto minimize_setting = [&](const Setting& st, Packing& q) {
                 MinimizeOptions o;
                 o.relative_force_tolerance = st.tol;
                 o.use_newton = st.newton;
-                // Sub-millisecond at N = 32: the fastest of 3 identical minimizations.
-                double seconds = std::numeric_limits<double>::infinity();
-                for (int rep = 0; rep < 3; ++rep) {
-                    q = start;
+                minimize(q, law, o);
+                if (st.extended) refine_extended(q, law);
+            };
+            constexpr int kRounds = 5;
+            constexpr double kBlockSeconds = 0.02;
+            std::vector<std::size_t> repeats(settings.size());
+            std::vector<double> per_run(settings.size(), std::numeric_limits<double>::infinity());
+            std::vector<Packing> results(settings.size());
+            for (std::size_t i = 0; i < settings.size(); ++i) {  // calibration (also warms up)
+                Packing q = start;
+                const auto t0 = clock_type::now();
+                minimize_setting(settings[i], q);
+                repeats[i] = std::size_t(std::ceil(kBlockSeconds / std::max(since(t0), 1e-6)));
+            }
+            for (int round = 0; round < kRounds; ++round) {
+                for (std::size_t i = 0; i < settings.size(); ++i) {
+                    std::vector<Packing> block(repeats[i], start);  // copies made outside the timing
                     const auto t0 = clock_type::now();
-                    minimize(q, law, o);
-                    if (st.extended) refine_extended(q, law);
-                    seconds = std::min(seconds, since(t0));
+                    for (Packing& q : block) minimize_setting(settings[i], q);
+                    const double seconds = since(t0);
+                    if (seconds < kBlockSeconds / 2) repeats[i] *= 2;  // calibration run was slow
+                    per_run[i] = std::min(per_run[i], seconds / double(block.size()));
+                    results[i] = std::move(block.back());
                 }
+            }
+            for (std::size_t i = 0; i < settings.size(); ++i) {
+                const Setting& st = settings[i];
+                const Packing& q = results[i];
+                const double seconds = per_run[i];
                 const ExtendedResidual res = extended_residual(q, law);
                 const Spectrum sp = compute_spectrum(q, law);
                 const double w1 = sp.frequencies.empty() ? 0.0 : sp.frequencies.front();
@@ -454,6 +516,7 @@ int main(int argc, char** argv) {
                 row.seconds = seconds;
                 row.error = std::abs(w1 / w1_ref - 1.0);
                 row.error_floor = w1_floor;
+                row.time_resolution = 2e-3 / double(repeats[i]);
                 row.is_default = st.newton && !st.extended && st.tol == MinimizeOptions{}.relative_force_tolerance;
                 const double ec = critical_energy(q);
                 row.extra = {{"force_residual_dd", res.relative},
@@ -461,7 +524,10 @@ int main(int argc, char** argv) {
                              {"zero_modes_unexpected", sp.n_zero_unexpected},
                              {"E_c", ec},
                              {"E_c_error_relative", std::abs(ec / ec_ref - 1.0)},
-                             {"omega_1_rounding_floor", w1_floor}};
+                             {"omega_1_double_floor", w1_floor},
+                             {"omega_1_floor_median", w1_floor_median},
+                             {"omega_1_floor_halves", {w1_floor_half1, w1_floor_half2}},
+                             {"timing_repeats", repeats[i]}};
                 rows.push_back(row);
             }
         }
