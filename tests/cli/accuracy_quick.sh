@@ -23,9 +23,20 @@ from collections import Counter
 c = Counter(r["knob"] for r in rows if r["default"])
 assert all(v == 1 for v in c.values()) and len(c) == len({r["knob"] for r in rows}), c
 # The requirement: every default sits on the measured Pareto front (the timings
-# that decide it are best-of-2..4 where runs are short; see mark_pareto for the margins).
+# that decide it are best-of-2..4 where runs are short, and for the sub-ms minimizer runs
+# the best of 5 round-robin blocks of >= 20 ms; see mark_pareto for the margins).
 off = [(r["knob"], r["setting"]) for r in rows if r["default"] and not r["pareto"]]
 assert not off, ("defaults off the front", off)
+# Minimizer: the omega_1 floor is the max over 48 Newton-at-the-floor draws; the maxima of
+# its two halves of 24 agreed within 1.6x in every run measured (and 8 disjoint sets of 48
+# within 1.4x / 1.7x), so halves more than 3x apart mean the floor is no stable measure.
+# Extended precision is the default plus refine_extended, i.e. strictly more work (+15 %
+# measured): the timing must show it slower, or it cannot tell settings apart.
+for a in ["minimizer_alpha1", "minimizer_alpha1.5"]:
+    m = {r["setting"]: r for r in rows if r["knob"] == a}
+    h = m["Newton, tol 1e-13 (default)"]["extra"]["omega_1_floor_halves"]
+    assert max(h) <= 3 * min(h), (a, "floor unstable across draws", h)
+    assert m["Newton + extended precision"]["seconds"] > m["Newton, tol 1e-13 (default)"]["seconds"], (a, "timing", m)
 # record_length measures resolution and noise; both must be there and finite.
 rl = [r for r in rows if r["knob"] == "record_length"]
 assert rl and all(r["error"] > 0 and r["error2"] is not None and r["error2"] > 0 for r in rl), rl
