@@ -493,15 +493,23 @@ int main(int argc, char** argv) {
                 minimize_setting(settings[i], q);
                 repeats[i] = std::size_t(std::ceil(kBlockSeconds / std::max(since(t0), 1e-6)));
             }
-            for (int round = 0; round < kRounds; ++round) {
+            // Only blocks of ≥ kBlockSeconds count; a shorter one (the calibration run was slow)
+            // re-calibrates k. Rounds go on until every setting has kRounds such blocks.
+            std::vector<int> accepted(settings.size(), 0);
+            for (int round = 0; *std::min_element(accepted.begin(), accepted.end()) < kRounds; ++round) {
+                if (round >= 4 * kRounds) numerical_error("accuracy: minimizer timings never reached 20 ms blocks");
                 for (std::size_t i = 0; i < settings.size(); ++i) {
                     std::vector<Packing> block(repeats[i], start);  // copies made outside the timing
                     const auto t0 = clock_type::now();
                     for (Packing& q : block) minimize_setting(settings[i], q);
                     const double seconds = since(t0);
-                    if (seconds < kBlockSeconds / 2) repeats[i] *= 2;  // calibration run was slow
-                    per_run[i] = std::min(per_run[i], seconds / double(block.size()));
                     results[i] = std::move(block.back());
+                    if (seconds < kBlockSeconds) {
+                        repeats[i] = std::size_t(std::ceil(double(repeats[i]) * 1.2 * kBlockSeconds / seconds));
+                        continue;
+                    }
+                    ++accepted[i];
+                    per_run[i] = std::min(per_run[i], seconds / double(block.size()));
                 }
             }
             for (std::size_t i = 0; i < settings.size(); ++i) {
@@ -516,7 +524,7 @@ int main(int argc, char** argv) {
                 row.seconds = seconds;
                 row.error = std::abs(w1 / w1_ref - 1.0);
                 row.error_floor = w1_floor;
-                row.time_resolution = 2e-3 / double(repeats[i]);
+                row.time_resolution = 2e-3 / double(repeats[i]);  // k of the last block (≥ 20 ms)
                 row.is_default = st.newton && !st.extended && st.tol == MinimizeOptions{}.relative_force_tolerance;
                 const double ec = critical_energy(q);
                 row.extra = {{"force_residual_dd", res.relative},
@@ -566,7 +574,15 @@ int main(int argc, char** argv) {
         for (auto it = r.extra.begin(); it != r.extra.end(); ++it) {
             char buf[96];
             if (it->is_number_float()) std::snprintf(buf, sizeof buf, "%s %.3g", it.key().c_str(), it->get<double>());
-            else std::snprintf(buf, sizeof buf, "%s %s", it.key().c_str(), it->dump().c_str());
+            else if (it->is_array() && !it->empty() && it->front().is_number_float()) {
+                std::string list;
+                for (const auto& v : *it) {
+                    char num[32];
+                    std::snprintf(num, sizeof num, "%.3g", v.get<double>());
+                    list += (list.empty() ? "" : ", ") + std::string(num);
+                }
+                std::snprintf(buf, sizeof buf, "%s [%s]", it.key().c_str(), list.c_str());
+            } else std::snprintf(buf, sizeof buf, "%s %s", it.key().c_str(), it->dump().c_str());
             details += (details.empty() ? "" : "; ") + std::string(buf);
         }
         auto cell = [](std::string text) {  // a literal | would split the Markdown cell
