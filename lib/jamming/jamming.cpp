@@ -161,13 +161,13 @@ struct Protocol {
 
     // Stage 3: along the branch to φ_J + Δφ, each step at most 8× farther from (or closer
     // to) onset, the ratio halved on failure.
-    void move_along(Packing& a, double phi_j, double phi_target) {
+    bool move_along(Packing& a, double phi_j, double phi_target) {
         double ratio = 8.0;
         const double want = phi_target - phi_j;
         for (int failures = 0, steps = 0; failures < 40 && steps < 200; ++steps) {
             const double phi_a = a.packing_fraction(), have = phi_a - phi_j;
             // (φ is set through the box edge: exact to a few ulp)
-            if (std::abs(phi_a - phi_target) <= std::max(1e-3 * o.delta_phi_tolerance * want, 1e-15)) return;
+            if (std::abs(phi_a - phi_target) <= std::max(1e-3 * o.delta_phi_tolerance * want, 1e-15)) return true;
             const double next = phi_j + std::clamp(want, have / ratio, have * ratio);
             say("moving to phi_J + delta_phi", 0.95);
             Packing c = a;
@@ -179,7 +179,7 @@ struct Protocol {
                 ++failures;
             }
         }
-        numerical_error("pack: the move to phi_J + delta_phi failed (seed " + std::to_string(o.seed) + ")");
+        return false;  // the branch ends (rearranges) before φ_J + Δφ
     }
 
     // A branch ended at the state a: a full minimization (FIRE + Newton) at phi_below lets
@@ -220,19 +220,25 @@ struct Protocol {
         double phi_a = a.packing_fraction(), g_a = linearized_pressure(a, law);
         double slope = 0.0;  // dg/dφ of the last secant (0: unknown)
         bool pair_valid = false;  // the last secant pairs A with a state ≤ Δφ below it, same network
-        double probe_h = std::isnan(phi_lo) ? 0.25 * std::max(phi_a - 0.8, 1e-3) : 0.5 * (phi_a - phi_lo);
+        // First probe: halfway to onset by a typical slope dg/dφ ≈ 0.3 (measured 0.26–0.40 for
+        // N = 32…1024, both laws), or by the last unjammed φ of stage 1 if that is closer.
+        double probe_h = 0.5 * g_a / 0.3;
+        if (!std::isnan(phi_lo)) probe_h = std::min(probe_h, 0.5 * (phi_a - phi_lo));
+        int probe_failures = 0;
         int failures = 0, rearrangements = 0;
         double ratio = 8.0;
         for (int iteration = 0; iteration < 400; ++iteration) {
             if (!(slope > 0.0)) {  // probe below A for a secant
                 Packing b = a;
-                const double g_b = step_to(b, phi_a - probe_h, true);
+                const double g_b = step_to(b, phi_a - probe_h, probe_failures >= 2);
                 if (!(g_b > 0.0) || !(g_b < g_a)) {
+                    ++probe_failures;
                     probe_h *= 0.25;
                     JAMVIB_VERIFY(probe_h > 1e-14 * phi_a, "pack: the jammed state has no branch to decompress along (seed "
                                                               + std::to_string(o.seed) + ")");
                     continue;
                 }
+                probe_failures = 0;
                 slope = (g_a - g_b) / probe_h;
                 pair_valid = probe_h <= aim * (1 + 1e-9) && same_network(a, b);
                 if (!pair_valid) {  // B is closer to onset (or on the network A ends with): go on from it
@@ -330,10 +336,19 @@ Packing make_jammed_packing(const JammingOptions& o, JammingReport* report) {
     // (contacts keep opening along the branch); the move along the branch then fixes Δφ.
     const double aim = o.delta_phi <= 1e-5 ? o.delta_phi : std::max(0.1 * o.delta_phi, 1e-5);
     double phi_j = 0, measured = 0;
-    protocol.continuation(jammed, phi_lo, aim, 0.5, phi_j, measured);
-    if (std::abs(measured / o.delta_phi - 1.0) >= o.delta_phi_tolerance) {
-        protocol.move_along(jammed, phi_j, phi_j + o.delta_phi);
-        measured = jammed.packing_fraction() - phi_j;
+    for (int branch = 0;; ++branch) {
+        protocol.continuation(jammed, phi_lo, aim, 0.5, phi_j, measured);
+        if (std::abs(measured / o.delta_phi - 1.0) < o.delta_phi_tolerance) break;
+        if (protocol.move_along(jammed, phi_j, phi_j + o.delta_phi)) {
+            measured = jammed.packing_fraction() - phi_j;
+            break;
+        }
+        // The branch rearranged before reaching φ_J + Δφ (it ends at finite pressure, so its
+        // extrapolated onset was not its own): rearrange and locate the new branch's onset.
+        JAMVIB_VERIFY(branch < 20, "pack: jamming protocol did not converge to delta_phi = " + std::to_string(o.delta_phi)
+                                       + " (seed " + std::to_string(o.seed) + ")");
+        protocol.rearrange(jammed, jammed.packing_fraction() - 0.5 * std::max(measured, o.delta_phi));
+        phi_lo = std::numeric_limits<double>::quiet_NaN();
     }
     {  // final polish: the best rounding Newton finds at the floor
         MinimizeOptions polish = o.minimize;

@@ -1,5 +1,6 @@
 #include "minimize/newton.hpp"
 
+#include <Eigen/CholmodSupport>
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
 #include <algorithm>
@@ -64,6 +65,42 @@ private:
     std::vector<Pair> network_;
 };
 
+// Sparse Cholesky of the core Hessian; factorize() fails exactly when the matrix is not
+// positive definite, which is the rigidity test. Small systems: Eigen's simplicial LDLᵀ
+// (no setup cost); large ones: CHOLMOD's supernodal LLᵀ (BLAS-3, METIS or AMD ordering).
+// Measured here (quenched packings, one factorization): N = 1024 simplicial 1.6 ms vs
+// supernodal 19 ms; N = 4096 11 ms vs 96 ms; N = 1e4 83 ms vs 69 ms: the crossover is near
+// 2e4 unknowns.
+class SparseCholesky {
+public:
+    using Matrix = Eigen::SparseMatrix<double>;
+    static constexpr Eigen::Index supernodal_from = 20000;
+    SparseCholesky() {
+        supernodal_.cholmod().print = 0;  // failures are expected (rigidity test): no warnings
+    }
+    void analyze(const Matrix& h) {
+        supernodal_used_ = h.rows() >= supernodal_from;
+        if (supernodal_used_) supernodal_.analyzePattern(h);
+        else simplicial_.analyzePattern(h);
+    }
+    bool factorize(const Matrix& h) {
+        if (supernodal_used_) {
+            supernodal_.factorize(h);
+            return supernodal_.info() == Eigen::Success;
+        }
+        simplicial_.factorize(h);
+        return simplicial_.info() == Eigen::Success && (simplicial_.vectorD().array() > 0).all();
+    }
+    Eigen::VectorXd solve(const Eigen::VectorXd& rhs) {
+        return supernodal_used_ ? Eigen::VectorXd(supernodal_.solve(rhs)) : Eigen::VectorXd(simplicial_.solve(rhs));
+    }
+
+private:
+    bool supernodal_used_ = false;
+    Eigen::SimplicialLDLT<Matrix, Eigen::Lower, Eigen::AMDOrdering<int>> simplicial_;
+    Eigen::CholmodSupernodalLLT<Matrix, Eigen::Lower> supernodal_;
+};
+
 bool debug() {
     static const bool on = std::getenv("JAMVIB_DEBUG_NEWTON") != nullptr;
     return on;
@@ -96,7 +133,7 @@ CoreNewtonResult newton_core(Packing& p, const PairLaw& law, double target_relat
     bool any_fixed = false;
     for (std::int8_t v : p.fixed) any_fixed = any_fixed || v;
     using Matrix = Eigen::SparseMatrix<double>;
-    Eigen::SimplicialLDLT<Matrix, Eigen::Lower, Eigen::AMDOrdering<int>> solver;
+    SparseCholesky solver;
     std::vector<int> pattern_outer, pattern_inner;  // symbolic analysis is reused while the pattern holds
     std::vector<double> f(2 * n), trial(2 * n), ftrial(2 * n);
     std::vector<std::int64_t> dof(2 * n);
@@ -210,7 +247,7 @@ CoreNewtonResult newton_core(Packing& p, const PairLaw& law, double target_relat
             && pattern_outer.size() == std::size_t(h.outerSize() + 1) && pattern_inner.size() == std::size_t(h.nonZeros())
             && std::equal(pattern_inner.begin(), pattern_inner.end(), h.innerIndexPtr());
         if (!same_pattern) {
-            solver.analyzePattern(h);
+            solver.analyze(h);
             pattern_outer.assign(h.outerIndexPtr(), h.outerIndexPtr() + h.outerSize() + 1);
             pattern_inner.assign(h.innerIndexPtr(), h.innerIndexPtr() + h.nonZeros());
         }
@@ -228,8 +265,7 @@ CoreNewtonResult newton_core(Packing& p, const PairLaw& law, double target_relat
             Matrix hs = h;
             if (shift > 0)
                 for (Eigen::Index k = 0; k < hs.outerSize(); ++k) hs.coeffRef(k, k) += shift * diag_max;
-            solver.factorize(hs);
-            if (solver.info() == Eigen::Success && (solver.vectorD().array() > 0).all()) {
+            if (solver.factorize(hs)) {
                 step = solver.solve(rhs);
                 solved = step.allFinite();
                 out.rigid = solved && shift == 0.0;
