@@ -2,11 +2,22 @@
 /// \file jamming.hpp
 /// Mechanically stable packings at a target Δφ above jamming onset.
 ///
-/// Protocol (after Gao, Blawzdziewicz & O'Hern, PRE 73, 061304, 2006): random initial
-/// positions, successive compression/decompression with a minimization after each step,
-/// bracketing φ_J; near onset the step is chosen from the pressure, which vanishes as
-/// p ∝ (φ − φ_J)^α on the packing's branch, so φ_J is located by extrapolating p^(1/α)
-/// to zero. The packing is then placed at φ_J + Δφ and minimized to the rounding floor.
+/// Protocol (the compression/decompression idea of Gao, Blawzdziewicz & O'Hern, PRE 73,
+/// 061304, 2006, run as a quasi-static continuation):
+///  1. random positions at φ = initial_phi (0.86), minimized by FIRE + Newton; compressed by
+///     0.01 and minimized again while the state is unjammed (relaxes to zero energy or has
+///     no rigid core);
+///  2. decompression along the packing's branch with a minimization after every step:
+///     Newton alone (a predictor on the state's own network, then the single-sided law on
+///     the rigid core), steps at most 8× closer to onset and shortened where Newton fails.
+///     On one network p^(1/α) is linear in φ − φ_J, so the secant through two states on the
+///     same network gives the branch's onset φ_J. Where the branch ends at finite pressure
+///     (a contact opens and leaves the network floppy), the packing rearranges by a full
+///     FIRE + Newton minimization just below, compressed again in doubling steps while
+///     unjammed, and the decompression continues on the new branch;
+///  3. φ_J is taken from a secant within min(Δφ, max(Δφ/10, 1e-5)) of onset, and the packing
+///     is moved along its branch to φ_J + Δφ and polished to the rounding floor.
+/// Debug trace of every step: environment variable JAMVIB_DEBUG_JAMMING=1.
 #include <cstdint>
 #include <functional>
 #include <string>
