@@ -182,17 +182,20 @@ struct Protocol {
         return false;  // the branch ends (rearranges) before φ_J + Δφ
     }
 
-    // A branch ended at the state a: a full minimization (FIRE + Newton) at phi_below lets
-    // it rearrange; while the result is unjammed, it is compressed by steps that double from
-    // (φ_a − phi_below) and minimized again. Leaves a jammed, balanced state in a.
-    void rearrange(Packing& a, double phi_below) {
+    // A branch ended at the state a (\p distance from its onset by the secant): a full
+    // minimization (FIRE + Newton) at phi_below lets it rearrange; while the result is
+    // unjammed, it is compressed by steps that double from |φ_a − phi_below| and minimized
+    // again. Leaves a jammed, balanced state in a.
+    void rearrange(Packing& a, double phi_below, double distance) {
         const double phi_a = a.packing_fraction();
-        double phi = phi_below, step = std::max(phi_a - phi_below, 1e-12);
+        double phi = phi_below, step = std::max(std::abs(phi_a - phi_below), 1e-12);
         Packing q = a;
         for (int attempt = 0; attempt < 60; ++attempt) {
             set_phi(q, phi);
             MinimizeOptions mo = o.minimize;
-            mo.unjammed_energy_per_particle = 1e-6 * std::pow(step, law.alpha + 1.0);
+            // Unjammed below 1e-6 of the energy per particle at the distance A had from onset
+            // (~0.1 d^(α+1)): a rearranged jammed state lies well above that.
+            mo.unjammed_energy_per_particle = 1e-6 * std::pow(std::max(distance, step), law.alpha + 1.0);
             const MinimizeResult r = run(q, mo);
             const bool jammed = is_jammed(q, r);
             if (debug())
@@ -232,10 +235,17 @@ struct Protocol {
                 Packing b = a;
                 const double g_b = step_to(b, phi_a - probe_h, probe_failures >= 2);
                 if (!(g_b > 0.0) || !(g_b < g_a)) {
-                    ++probe_failures;
                     probe_h *= 0.25;
-                    JAMVIB_VERIFY(probe_h > 1e-14 * phi_a, "pack: the jammed state has no branch to decompress along (seed "
-                                                              + std::to_string(o.seed) + ")");
+                    if (++probe_failures >= 6) {  // A sits at the end of its branch: rearrange
+                        JAMVIB_VERIFY(++rearrangements < 50, "pack: decompression toward delta_phi = "
+                                                                 + std::to_string(o.delta_phi) + " rearranged too often (seed "
+                                                                 + std::to_string(o.seed) + ")");
+                        rearrange(a, phi_a - probe_h, g_a / 0.3);
+                        phi_a = a.packing_fraction();
+                        g_a = linearized_pressure(a, law);
+                        probe_h = 0.5 * g_a / 0.3;
+                        probe_failures = 0;
+                    }
                     continue;
                 }
                 probe_failures = 0;
@@ -272,23 +282,25 @@ struct Protocol {
             double target = phi_j + std::max(aim, distance / ratio);
             if (target > phi_a) target = phi_j + aim;  // A is too close: compress
             Packing c = a;
-            // Newton alone first, halving the step; FIRE only where even short steps fail.
-            const double g_c = step_to(c, target, failures >= 3);
+            // Newton alone, the step shortened where it fails (measured at N = 1024: where four
+            // shortened Newton steps fail, FIRE at the same targets succeeded in 17 of 93 tries
+            // for 3.2e6 FIRE steps; the branch ends there, and one rearrangement is cheaper).
+            const double g_c = step_to(c, target, false);
             const bool ok = g_c > 0.0 && (target < phi_a ? g_c < g_a : g_c > g_a);
             if (!ok) {
                 ratio = std::max(1.0 + 0.5 * (ratio - 1.0), 1.0 + 1e-3);
                 if (target > phi_a) ratio = 1.0 + 1e-3;  // (a failed compression: retry from closer)
-                if (++failures >= 8) {
+                if (++failures >= 4) {
                     // Even short steps fail: the branch ends at A (a contact opens and leaves the
                     // network floppy at finite pressure). As in Gao et al.'s protocol the packing
-                    // rearranges: minimize fully just below A; a jammed result is the new branch,
-                    // an unjammed one is compressed again in short steps until it jams.
-                    rearrange(a, phi_a - std::min(0.5 * distance, std::max(aim, 1e-3 * distance)));
+                    // rearranges: minimize fully at the last target; a jammed result is the new
+                    // branch, an unjammed one is compressed again in short steps until it jams.
+                    rearrange(a, target, distance);
                     phi_a = a.packing_fraction();
                     g_a = linearized_pressure(a, law);
                     slope = 0.0;
                     pair_valid = false;
-                    probe_h = 0.25 * std::max(aim, 1e-2 * phi_a * 1e-3);
+                    probe_h = 0.5 * g_a / 0.3;
                     failures = 0;
                     ratio = 8.0;
                     JAMVIB_VERIFY(++rearrangements < 50, "pack: decompression toward delta_phi = " + std::to_string(o.delta_phi)
@@ -347,7 +359,7 @@ Packing make_jammed_packing(const JammingOptions& o, JammingReport* report) {
         // extrapolated onset was not its own): rearrange and locate the new branch's onset.
         JAMVIB_VERIFY(branch < 20, "pack: jamming protocol did not converge to delta_phi = " + std::to_string(o.delta_phi)
                                        + " (seed " + std::to_string(o.seed) + ")");
-        protocol.rearrange(jammed, jammed.packing_fraction() - 0.5 * std::max(measured, o.delta_phi));
+        protocol.rearrange(jammed, jammed.packing_fraction() - 0.5 * std::max(measured, o.delta_phi), measured);
         phi_lo = std::numeric_limits<double>::quiet_NaN();
     }
     {  // final polish: the best rounding Newton finds at the floor

@@ -172,13 +172,13 @@ MinimizeResult minimize(Packing& packing, const PairLaw& law, const MinimizeOpti
             ForceField field(packing, law);
             MinimizeOptions ro = opt;
             ro.unjammed_energy_per_particle = 0;
-            ro.max_fire_steps = 20000;
-            // Done when the rattlers' forces vanish, or reach 1e-3 of the tolerance or 10× the floor
-            // (a rattler pinched between two contacts balances only to the floor).
+            ro.max_fire_steps = 5000;  // (a rattler pinched at the floor would use any budget)
+            // Done when the rattlers' forces vanish, or reach 1e-3 of the tolerance or the floor:
+            // their contact forces act on the core, whose balance must reach the floor too.
             const PackingSummary now = summarize(packing, law);
             const double at_floor = now.mean_contact_force > 0 ? floor / now.mean_contact_force : 0.0;
             result.fire_steps +=
-                fire(packing, field, rattlers_only, std::max(1e-3 * opt.relative_force_tolerance, 10 * at_floor), false, ro).steps;
+                fire(packing, field, rattlers_only, std::max(1e-3 * opt.relative_force_tolerance, at_floor), false, ro).steps;
             if (law.sides == Sides::single) refresh_network(packing);
         };
         for (int round = 0; round < 8; ++round) {
