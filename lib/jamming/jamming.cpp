@@ -121,7 +121,7 @@ struct Protocol {
     // affinely to phi_target and relaxed by Newton alone (it starts next to its minimum).
     // Returns g = p^(1/α) if it is jammed there (balanced, rigid core, positive pressure),
     // else 0 (the step crossed the branch's onset or was too long for Newton).
-    double step_to(Packing& q, double phi_target, bool allow_fire) {
+    double step_to(Packing& q, double phi_target, bool allow_fire, std::size_t fire_budget = 20000) {
         const Packing start = q;
         set_phi(q, phi_target);
         // Predictor: the equilibrium of the state's own contact network at the new φ (the
@@ -146,7 +146,7 @@ struct Protocol {
             set_phi(q, phi_target);
             MinimizeOptions full = o.minimize;
             full.newton_handover = 1e-2;
-            full.max_fire_steps = 20000;  // to the basin only: Newton does the rest
+            full.max_fire_steps = fire_budget;  // to the basin only: Newton does the rest
             full.unjammed_energy_per_particle = 1e-6 * std::pow(std::abs(start.packing_fraction() - phi_target), law.alpha + 1.0);
             r = run(q, full);
             ok = jammed(r);
@@ -171,12 +171,28 @@ struct Protocol {
             const double next = phi_j + std::clamp(want, have / ratio, have * ratio);
             say("moving to phi_J + delta_phi", 0.95);
             Packing c = a;
-            if (step_to(c, next, failures >= 3) > 0.0) {
+            // A compression that Newton cannot follow (contacts close and the network
+            // rearranges) is minimized fully, as the protocol's final compression would be.
+            const std::size_t budget = next > phi_a ? o.minimize.max_fire_steps : 20000;
+            if (step_to(c, next, failures >= 3, budget) > 0.0) {
                 a = std::move(c);
                 ratio = std::min(2.0 * ratio, 8.0);
             } else {
                 ratio = 1.0 + 0.5 * (ratio - 1.0);
-                ++failures;
+                if (++failures >= 6 && next > phi_a) {
+                    // Short compressions keep failing (a rattler joins the core, or contacts
+                    // close faster than Newton follows): place the packing at φ_J + Δφ in one
+                    // compression and minimize fully, as the protocol of Gao et al. does.
+                    Packing d = a;
+                    set_phi(d, phi_target);
+                    const MinimizeResult r = run(d, o.minimize);
+                    if (debug())
+                        std::fprintf(stderr, "  direct compression to %.15f: jammed %d fire %zu\n", phi_target,
+                                     int(is_jammed(d, r)), r.fire_steps);
+                    if (!is_jammed(d, r)) return false;
+                    a = std::move(d);
+                    return true;
+                }
             }
         }
         return false;  // the branch ends (rearranges) before φ_J + Δφ
