@@ -127,8 +127,8 @@ struct Protocol {
         // Predictor: the equilibrium of the state's own contact network at the new φ (the
         // double-sided law on that network: contacts that the affine scaling opened still
         // pull, so Newton follows the branch smoothly); then single-sided Newton lets the
-        // contacts left in tension open. Where too many open at once for Newton (far from
-        // onset, where many contacts break per step), FIRE settles the contacts first.
+        // contacts left in tension open. Where the caller allows it (probes, compressions),
+        // a state Newton cannot balance is minimized again from the start by FIRE + Newton.
         PairLaw network_law = law;
         network_law.sides = Sides::double_sided;
         rep.newton_steps += detail::newton_core(q, network_law, o.minimize.relative_force_tolerance,
