@@ -56,6 +56,7 @@ void write_vibration(const std::string& path, const std::string& source, const S
         f.write_attribute("/", "omega_1", r.omega_1);
         f.write_attribute("/", "omega_max", r.omega_max);
         f.write_attribute("/", "energy_drift", r.energy.drift);
+        f.write_attribute("/", "energy_plain_drift", r.energy.plain_drift);
         f.write_attribute("/", "energy_fluctuation", r.energy.fluctuation);
         f.write_attribute("/", "kinetic_temperature", r.kinetic_temperature);
         f.write_attribute("/", "ns_per_particle_step", r.ns_per_particle_step);
@@ -92,6 +93,7 @@ int run_vibrate(const VibrateArgs& a) {
                          {"omega_1", r.omega_1},
                          {"omega_max", r.omega_max},
                          {"energy_drift", r.energy.drift},
+                         {"energy_plain_drift", r.energy.plain_drift},
                          {"energy_fluctuation", r.energy.fluctuation},
                          {"kinetic_temperature", r.kinetic_temperature},
                          {"rebuilds", r.rebuilds},

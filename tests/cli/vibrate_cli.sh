@@ -15,7 +15,7 @@ expect_status 0 "$jamvib" vibrate "$dir/p.h5" --mode 12 --energy 1e-16 --periods
 $py - "$dir/out" "$dir/v.h5" <<'PY' || fail "vibrate output"
 import json, sys, h5py, numpy as np
 j = json.load(open(sys.argv[1]))
-for k in ("ns_per_particle_step", "energy_drift", "timestep", "steps", "omega_1", "omega_max",
+for k in ("ns_per_particle_step", "energy_drift", "energy_plain_drift", "timestep", "steps", "omega_1", "omega_max",
           "contacts_initial", "contacts_mean", "weight_at_mode", "kinetic_temperature"):
     assert k in j, k
 assert j["ns_per_particle_step"] > 0 and j["steps"] > 0
@@ -36,6 +36,7 @@ with h5py.File(sys.argv[2], "r") as f:
     assert abs(a["energy_per_particle"] - 1e-16) < 1e-30 and a["mode"] == 12
     assert a["timestep"] == j["timestep"] and a["steps"] == j["steps"]
     assert a["energy_drift"] == j["energy_drift"]
+    assert a["energy_plain_drift"] == j["energy_plain_drift"]
 PY
 expect_status 0 "$jamvib" vibrate "$dir/p.h5" --random --energy 1e-14 --steps 2000 --observe none --output "$dir/r.h5"
 expect_status 0 "$jamvib" vibrate --help
