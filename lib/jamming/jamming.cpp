@@ -212,6 +212,11 @@ struct Protocol {
             // Unjammed below 1e-6 of the energy per particle at the distance A had from onset
             // (~0.1 d^(α+1)): a rearranged jammed state lies well above that.
             mo.unjammed_energy_per_particle = 1e-6 * std::pow(std::max(distance, step), law.alpha + 1.0);
+            // FIRE only into the new basin, then Newton (with FIRE fallbacks). Measured at
+            // N = 1024, Δφ = 1e-6, seeds 1–3: handover at 1e-3 took 24/37/28 s against
+            // 40/91/76 s at the minimizer's default 1e-4 (same number of rearrangements);
+            // 1e-2 took 116 s for seed 1 (Newton from outside the basin: 50 rearrangements).
+            mo.newton_handover = 1e-3;
             const MinimizeResult r = run(q, mo);
             const bool jammed = is_jammed(q, r);
             if (debug())
