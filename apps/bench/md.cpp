@@ -221,6 +221,16 @@ int main(int argc, char** argv) {
         nlohmann::json out;
         const Packing p32 = make_packing(32);
         const Spectrum s32 = vibration_spectrum(p32, PairLaw{1.0, Sides::single, 1.0});
+        // The Hertz packing of the drift and timestep sections (built once, used by both).
+        const Packing p32h = [] {
+            JammingOptions o;
+            o.n = 32;
+            o.delta_phi = 1e-4;
+            o.alpha = 1.5;
+            o.seed = 1;
+            return make_jammed_packing(o);
+        }();
+        const Spectrum s32h = vibration_spectrum(p32h, PairLaw{1.5, Sides::single, 1.0});
         const double dt_default = MdOptions{}.dt_fraction * 2 * std::numbers::pi / s32.frequencies.back();
         const std::string tmp = (std::filesystem::temp_directory_path() / ("jamvib-bench-md-" + std::to_string(getpid()))).string();
 
@@ -279,15 +289,8 @@ int main(int argc, char** argv) {
         nlohmann::json drifts = nlohmann::json::array();
         if (!json) std::printf("\nRelative energy drift over %zu steps at the default dt (all-modes kick, E/N = 1e-16, N = 32)\n", drift_steps);
         for (double alpha : {1.0, 1.5}) {
-            const Packing pa = alpha == 1.0 ? p32 : [] {
-                JammingOptions o;
-                o.n = 32;
-                o.delta_phi = 1e-4;
-                o.alpha = 1.5;
-                o.seed = 1;
-                return make_jammed_packing(o);
-            }();
-            const Spectrum sa = alpha == 1.0 ? s32 : vibration_spectrum(pa, PairLaw{alpha, Sides::single, 1.0});
+            const Packing& pa = alpha == 1.0 ? p32 : p32h;
+            const Spectrum& sa = alpha == 1.0 ? s32 : s32h;
             for (Sides sides : {Sides::single, Sides::double_sided}) {
                 Perturbation pert;
                 pert.kind = PerturbationKind::all_modes;
@@ -310,15 +313,6 @@ int main(int argc, char** argv) {
         nlohmann::json sweep = nlohmann::json::array();
         if (!json) std::printf("\nTimestep sweep (single-sided, N = 32, all-modes E/N = 1e-16, 200 periods of omega_1)\n"
                                "  %5s %9s %11s %11s %11s %11s %12s\n", "alpha", "dt_frac", "drift", "plain", "fluct", "omega_c err", "ns/(p*step)");
-        const Packing p32h = [] {
-            JammingOptions o;
-            o.n = 32;
-            o.delta_phi = 1e-4;
-            o.alpha = 1.5;
-            o.seed = 1;
-            return make_jammed_packing(o);
-        }();
-        const Spectrum s32h = vibration_spectrum(p32h, PairLaw{1.5, Sides::single, 1.0});
         for (double alpha : {1.0, 1.5}) {
             const Packing& pk = alpha == 1.0 ? p32 : p32h;
             const Spectrum& sk = alpha == 1.0 ? s32 : s32h;

@@ -246,11 +246,22 @@ struct Protocol {
         bool pair_valid = false;  // the last secant pairs A with a state ≤ Δφ below it, same network
         // First probe: halfway to onset by a typical slope dg/dφ ≈ 0.3 (measured 0.26–0.40 for
         // N = 32…1024, both laws), or by the last unjammed φ of stage 1 if that is closer.
-        double probe_h = 0.5 * g_a / 0.3;
+        constexpr double typical_slope = 0.3;
+        double probe_h = 0.5 * g_a / typical_slope;
         if (!std::isnan(phi_lo)) probe_h = std::min(probe_h, 0.5 * (phi_a - phi_lo));
         int probe_failures = 0;
         int failures = 0, rearrangements = 0;
         double ratio = 8.0;
+        // The branch ends at A: rearrange at phi_below and start over on the new branch from a
+        // probe by the typical slope.
+        auto rearrange_from = [&](double phi_below, double distance) {
+            JAMVIB_VERIFY(++rearrangements < 50, "pack: decompression toward delta_phi = " + std::to_string(o.delta_phi)
+                                                     + " rearranged too often (seed " + std::to_string(o.seed) + ")");
+            rearrange(a, phi_below, distance);
+            phi_a = a.packing_fraction();
+            g_a = linearized_pressure(a, law);
+            probe_h = 0.5 * g_a / typical_slope;
+        };
         for (int iteration = 0; iteration < 400; ++iteration) {
             if (!(slope > 0.0)) {  // probe below A for a secant
                 Packing b = a;
@@ -258,13 +269,7 @@ struct Protocol {
                 if (!(g_b > 0.0) || !(g_b < g_a)) {
                     probe_h *= 0.25;
                     if (++probe_failures >= 6) {  // A sits at the end of its branch: rearrange
-                        JAMVIB_VERIFY(++rearrangements < 50, "pack: decompression toward delta_phi = "
-                                                                 + std::to_string(o.delta_phi) + " rearranged too often (seed "
-                                                                 + std::to_string(o.seed) + ")");
-                        rearrange(a, phi_a - probe_h, g_a / 0.3);
-                        phi_a = a.packing_fraction();
-                        g_a = linearized_pressure(a, law);
-                        probe_h = 0.5 * g_a / 0.3;
+                        rearrange_from(phi_a - probe_h, g_a / typical_slope);
                         probe_failures = 0;
                     }
                     continue;
@@ -316,16 +321,11 @@ struct Protocol {
                     // network floppy at finite pressure). As in Gao et al.'s protocol the packing
                     // rearranges: minimize fully at the last target; a jammed result is the new
                     // branch, an unjammed one is compressed again in short steps until it jams.
-                    rearrange(a, target, distance);
-                    phi_a = a.packing_fraction();
-                    g_a = linearized_pressure(a, law);
+                    rearrange_from(target, distance);
                     slope = 0.0;
                     pair_valid = false;
-                    probe_h = 0.5 * g_a / 0.3;
                     failures = 0;
                     ratio = 8.0;
-                    JAMVIB_VERIFY(++rearrangements < 50, "pack: decompression toward delta_phi = " + std::to_string(o.delta_phi)
-                                                            + " rearranged too often (seed " + std::to_string(o.seed) + ")");
                 }
                 continue;
             }

@@ -9,7 +9,6 @@
 #include "jamvib/analysis.hpp"
 #include "jamvib/error.hpp"
 #include "jamvib/forces.hpp"
-#include "jamvib/hessian.hpp"
 #include "jamvib/neighbors.hpp"
 #include "minimize/newton.hpp"
 
