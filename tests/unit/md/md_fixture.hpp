@@ -7,22 +7,16 @@
 namespace md_test {
 
 inline const jamvib::Packing& packing(double alpha) {
-    static const jamvib::Packing linear = [] {
+    auto make = [](double law_alpha) {
         jamvib::JammingOptions o;
         o.n = 32;
         o.delta_phi = 1e-4;
-        o.alpha = 1.0;
+        o.alpha = law_alpha;
         o.seed = 1;
         return jamvib::make_jammed_packing(o);
-    }();
-    static const jamvib::Packing hertz = [] {
-        jamvib::JammingOptions o;
-        o.n = 32;
-        o.delta_phi = 1e-4;
-        o.alpha = 1.5;
-        o.seed = 1;
-        return jamvib::make_jammed_packing(o);
-    }();
+    };
+    static const jamvib::Packing linear = make(1.0);
+    static const jamvib::Packing hertz = make(1.5);
     return alpha == 1.0 ? linear : hertz;
 }
 
