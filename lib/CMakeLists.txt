@@ -10,7 +10,10 @@ target_include_directories(jamvib
          $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_features(jamvib PUBLIC cxx_std_20)
-target_compile_options(jamvib PRIVATE -Wall -Wextra -Wno-unused-parameter)
+target_compile_options(jamvib PRIVATE -Wall -Wextra -Wno-unused-parameter
+  # `#pragma omp simd` reductions in the hot loops (no OpenMP runtime), and sqrt() without
+  # errno so that pair loops vectorize (the library never reads errno from libm).
+  -fopenmp-simd -fno-math-errno)
 # PETSc/SLEPc/HDF5/FFTW/LAPACK stay private: the public headers use only the standard library.
 target_link_libraries(jamvib PRIVATE
   PkgConfig::SLEPC PkgConfig::PETSC PkgConfig::HDF5 PkgConfig::FFTW

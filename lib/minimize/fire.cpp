@@ -1,0 +1,368 @@
+#include "minimize/fire.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "jamvib/error.hpp"
+#include "jamvib/forces.hpp"
+#include "jamvib/neighbors.hpp"
+
+namespace jamvib::detail {
+
+namespace {
+
+enum class Exponent { linear, hertz, general };
+
+/// Verlet skin of the FIRE list (length units): rebuilt when a disk moved half of it.
+constexpr double fire_skin = 0.1;
+/// Pairs per block of the force loop: the block's (F_x, F_y) stay in L1 between the two phases.
+constexpr std::size_t block_pairs = 256;
+/// Convergence, energy and progress are checked every this many steps.
+constexpr std::size_t check_interval = 16;
+
+/// New index → old index: the disks in row-major order of cells about one large diameter
+/// wide (a counting sort, O(N)).
+std::vector<std::uint32_t> spatial_order(const Packing& p) {
+    const std::size_t n = p.size();
+    double lo[2] = {0.0, 0.0}, len[2] = {p.box.edges[0], p.box.edges[1]};
+    if (!p.box.periodic && n > 0) {
+        double hi[2] = {p.position[0], p.position[1]};
+        lo[0] = hi[0];
+        lo[1] = hi[1];
+        for (std::size_t i = 0; i < n; ++i)
+            for (int d = 0; d < 2; ++d) {
+                lo[d] = std::min(lo[d], p.position[2 * i + d]);
+                hi[d] = std::max(hi[d], p.position[2 * i + d]);
+            }
+        for (int d = 0; d < 2; ++d) len[d] = std::max(hi[d] - lo[d], 1e-300);
+    }
+    const double width = *std::max_element(p.diameter.begin(), p.diameter.end());
+    // At most ~√N cells per side, so the cell array stays O(N) for sparse open systems.
+    const double side_cap = std::sqrt(double(n)) + 1.0;
+    std::size_t nc[2];
+    for (int d = 0; d < 2; ++d) nc[d] = std::size_t(std::clamp(std::floor(len[d] / width), 1.0, side_cap));
+    std::vector<std::uint32_t> key(n), start(nc[0] * nc[1] + 1, 0), order(n);
+    for (std::size_t i = 0; i < n; ++i) {
+        std::size_t c[2];
+        for (int d = 0; d < 2; ++d) {
+            double s = (p.position[2 * i + d] - lo[d]) / len[d];
+            if (p.box.periodic) s -= std::floor(s);
+            c[d] = std::min(nc[d] - 1, std::size_t(std::max(0.0, s * double(nc[d]))));
+        }
+        key[i] = std::uint32_t(c[1] * nc[0] + c[0]);
+        ++start[key[i] + 1];
+    }
+    for (std::size_t c = 1; c < start.size(); ++c) start[c] += start[c - 1];
+    for (std::size_t i = 0; i < n; ++i) order[start[key[i]]++] = std::uint32_t(i);
+    return order;
+}
+
+/// Per-pair force of one block into (fx, fy), and with Stats its energy, virial F·r and
+/// force magnitude: no stores to shared data, so the loop vectorizes (gathers on AVX2 and
+/// AVX-512). The single-sided cut is a max(δ, 0), not a branch.
+template <Exponent E, Sides S, bool Stats>
+[[gnu::always_inline]] inline void pair_block(const std::uint32_t* __restrict pi, const std::uint32_t* __restrict pj,
+                       const std::int16_t* __restrict sx, const std::int16_t* __restrict sy,
+                       const double* __restrict x, const double* __restrict diameter, double lx, double ly,
+                       double alpha, double epsilon, std::size_t count, double* __restrict fx,
+                       double* __restrict fy, double* __restrict energy, double* __restrict virial,
+                       double* __restrict magnitude) noexcept {
+    for (std::size_t k = 0; k < count; ++k) {
+        // (signed 32-bit indices: the form GCC turns into vgatherdpd)
+        const std::int32_t a = std::int32_t(pi[k]), b = std::int32_t(pj[k]);
+        const double dx = x[2 * a] - x[2 * b] + double(sx[k]) * lx;
+        const double dy = x[2 * a + 1] - x[2 * b + 1] + double(sy[k]) * ly;
+        const double inv_sigma = 2.0 / (diameter[a] + diameter[b]);
+        const double r = std::sqrt(dx * dx + dy * dy);
+        double delta = 1.0 - r * inv_sigma;
+        if constexpr (S == Sides::single) delta = delta > 0.0 ? delta : 0.0;
+        double m;  // |δ|^α with the sign of δ
+        if constexpr (E == Exponent::linear) {
+            m = delta;
+        } else if constexpr (E == Exponent::hertz) {
+            m = delta * std::sqrt(std::abs(delta));
+        } else {
+            m = std::copysign(std::pow(std::abs(delta), alpha), delta);
+        }
+        const double f = epsilon * inv_sigma * m;  // −dV/dr
+        const double fr = f / r;
+        fx[k] = fr * dx;
+        fy[k] = fr * dy;
+        if constexpr (Stats) {
+            energy[k] = epsilon / (alpha + 1.0) * m * delta;
+            virial[k] = f * r;
+            magnitude[k] = std::abs(f);
+        }
+    }
+}
+
+struct PairArrays {
+    std::vector<std::uint32_t> i, j;
+    std::vector<std::int16_t> sx, sy;
+};
+
+/// The whole force evaluation: blocks of pair_block, each followed by its scatter.
+// (always inlined: the clones of the wrappers below must contain the loops themselves)
+template <Exponent E, Sides S, bool Stats>
+[[gnu::always_inline]] inline ForceEvaluation evaluate(const PairArrays& pairs, const double* x, const double* diameter, double lx,
+                                double ly, double alpha, double epsilon, double* f) noexcept {
+    alignas(64) double fx[block_pairs], fy[block_pairs], en[block_pairs], w[block_pairs], mag[block_pairs];
+    ForceEvaluation ev;
+    const std::size_t np = pairs.i.size();
+    for (std::size_t k0 = 0; k0 < np; k0 += block_pairs) {
+        const std::size_t count = std::min(block_pairs, np - k0);
+        const std::uint32_t* pi = pairs.i.data() + k0;
+        const std::uint32_t* pj = pairs.j.data() + k0;
+        pair_block<E, S, Stats>(pi, pj, pairs.sx.data() + k0, pairs.sy.data() + k0, x, diameter, lx, ly, alpha,
+                                epsilon, count, fx, fy, en, w, mag);
+        for (std::size_t k = 0; k < count; ++k) {
+            const std::size_t a = 2 * std::size_t(pi[k]), b = 2 * std::size_t(pj[k]);
+            f[a] += fx[k];
+            f[a + 1] += fy[k];
+            f[b] -= fx[k];
+            f[b + 1] -= fy[k];
+        }
+        if constexpr (Stats) {
+            for (std::size_t k = 0; k < count; ++k) {
+                ev.energy += en[k];
+                ev.virial += w[k];
+                ev.force_sum += mag[k];
+                ev.interacting += mag[k] != 0.0 ? 1u : 0u;
+            }
+        }
+    }
+    return ev;
+}
+
+// One clone per instruction set, chosen when the library is loaded.
+#define JAMVIB_FIRE_CLONES __attribute__((target_clones("arch=icelake-server", "avx2", "default")))
+#define JAMVIB_FIRE_EVALUATE(NAME, E, S, STATS)                                                                   \
+    JAMVIB_FIRE_CLONES ForceEvaluation NAME(const PairArrays& pairs, const double* x, const double* diameter,     \
+                                            double lx, double ly, double alpha, double epsilon, double* f) {     \
+        return evaluate<E, S, STATS>(pairs, x, diameter, lx, ly, alpha, epsilon, f);                              \
+    }
+JAMVIB_FIRE_EVALUATE(linear_single, Exponent::linear, Sides::single, false)
+JAMVIB_FIRE_EVALUATE(linear_single_stats, Exponent::linear, Sides::single, true)
+JAMVIB_FIRE_EVALUATE(linear_double, Exponent::linear, Sides::double_sided, false)
+JAMVIB_FIRE_EVALUATE(linear_double_stats, Exponent::linear, Sides::double_sided, true)
+JAMVIB_FIRE_EVALUATE(hertz_single, Exponent::hertz, Sides::single, false)
+JAMVIB_FIRE_EVALUATE(hertz_single_stats, Exponent::hertz, Sides::single, true)
+JAMVIB_FIRE_EVALUATE(hertz_double, Exponent::hertz, Sides::double_sided, false)
+JAMVIB_FIRE_EVALUATE(hertz_double_stats, Exponent::hertz, Sides::double_sided, true)
+#undef JAMVIB_FIRE_EVALUATE
+#undef JAMVIB_FIRE_CLONES
+
+/// Forces of the renumbered packing \p q with its own Verlet list (single-sided) or its
+/// reference network (double-sided).
+class FireForces {
+public:
+    FireForces(const Packing& q, const PairLaw& law) : q_(q), law_(law) {}
+
+    void build(const double* x) {
+        const std::vector<Pair> pairs =
+            law_.sides == Sides::single ? find_pairs(q_, x, fire_skin) : network_pairs(q_, x);
+        pairs_.i.resize(pairs.size());
+        pairs_.j.resize(pairs.size());
+        pairs_.sx.resize(pairs.size());
+        pairs_.sy.resize(pairs.size());
+        for (std::size_t k = 0; k < pairs.size(); ++k) {
+            pairs_.i[k] = pairs[k].i;
+            pairs_.j[k] = pairs[k].j;
+            pairs_.sx[k] = pairs[k].sx;
+            pairs_.sy[k] = pairs[k].sy;
+        }
+        reference_.assign(x, x + 2 * q_.size());
+        moved_bound_ = 0.0;
+    }
+
+    /// The positions changed by at most \p step_bound per disk since the last call: rebuild
+    /// the list once the accumulated bound, and then the true largest displacement since the
+    /// build, exceed half the skin. O(1) per step until the bound is reached.
+    void moved(double step_bound, const double* x) {
+        if (law_.sides != Sides::single) return;
+        moved_bound_ += step_bound;
+        if (moved_bound_ <= 0.5 * fire_skin) return;
+        double largest = 0.0;
+        for (std::size_t i = 0; i < q_.size(); ++i) {
+            const double dx = x[2 * i] - reference_[2 * i], dy = x[2 * i + 1] - reference_[2 * i + 1];
+            largest = std::max(largest, dx * dx + dy * dy);
+        }
+        largest = std::sqrt(largest);
+        if (largest > 0.5 * fire_skin) {
+            build(x);
+        } else {
+            moved_bound_ = largest;
+        }
+    }
+
+    /// Overwrites f[2N] with the forces at x; energy, virial and pair statistics only if \p stats.
+    ForceEvaluation compute(const double* x, double* f, bool stats) const {
+        std::fill(f, f + 2 * q_.size(), 0.0);
+        const double* d = q_.diameter.data();
+        const double lx = q_.box.edges[0], ly = q_.box.edges[1], a = law_.alpha, e = law_.epsilon;
+        const bool single = law_.sides == Sides::single;
+        if (a == 1.0) {
+            if (single) return stats ? linear_single_stats(pairs_, x, d, lx, ly, a, e, f) : linear_single(pairs_, x, d, lx, ly, a, e, f);
+            return stats ? linear_double_stats(pairs_, x, d, lx, ly, a, e, f) : linear_double(pairs_, x, d, lx, ly, a, e, f);
+        }
+        if (a == 1.5) {
+            if (single) return stats ? hertz_single_stats(pairs_, x, d, lx, ly, a, e, f) : hertz_single(pairs_, x, d, lx, ly, a, e, f);
+            return stats ? hertz_double_stats(pairs_, x, d, lx, ly, a, e, f) : hertz_double(pairs_, x, d, lx, ly, a, e, f);
+        }
+        // General α: pow() per pair, statistics always (they cost little next to it).
+        if (single) return evaluate<Exponent::general, Sides::single, true>(pairs_, x, d, lx, ly, a, e, f);
+        return evaluate<Exponent::general, Sides::double_sided, true>(pairs_, x, d, lx, ly, a, e, f);
+    }
+
+    /// Largest contact stiffness α ε/σ² |δ|^(α−1) at x (0 without contacts).
+    [[nodiscard]] double largest_stiffness(const double* x) const {
+        double k_max = 0.0;
+        for (std::size_t k = 0; k < pairs_.i.size(); ++k) {
+            const std::size_t a = pairs_.i[k], b = pairs_.j[k];
+            const double dx = x[2 * a] - x[2 * b] + pairs_.sx[k] * q_.box.edges[0];
+            const double dy = x[2 * a + 1] - x[2 * b + 1] + pairs_.sy[k] * q_.box.edges[1];
+            k_max = std::max(k_max, evaluate_pair(law_, std::sqrt(dx * dx + dy * dy), q_.sigma(a, b)).stiffness);
+        }
+        return k_max;
+    }
+
+private:
+    const Packing& q_;
+    PairLaw law_;
+    PairArrays pairs_;
+    std::vector<double> reference_;
+    double moved_bound_ = 0.0;
+};
+
+}  // namespace
+
+FireOutcome fire(Packing& p, const PairLaw& law, const std::vector<std::int8_t>& movable, double target_relative,
+                 bool skip_rattlers_in_check, const MinimizeOptions& opt) {
+    const std::size_t n = p.size();
+    FireOutcome out;
+    if (n == 0) return out;
+    JAMVIB_ASSERT(movable.size() == n);
+    const std::vector<std::uint32_t> order = spatial_order(p);
+    std::vector<std::uint32_t> rank(n);
+    for (std::size_t k = 0; k < n; ++k) rank[order[k]] = std::uint32_t(k);
+
+    // The renumbered packing: what the pair search and the network need.
+    Packing q;
+    q.box = p.box;
+    q.diameter.resize(n);
+    q.position.resize(2 * n);
+    q.contacts.reserve(p.contacts.size());
+    for (const Contact& c : p.contacts) {
+        const std::int64_t a = rank[std::size_t(c[0])], b = rank[std::size_t(c[1])];
+        q.contacts.push_back({std::min(a, b), std::max(a, b)});
+    }
+    // Per degree of freedom: 1/m and a 0/1 mask of the movable ones (so the updates below
+    // have no branch); per disk: 1 where the convergence check looks.
+    std::vector<double> x(2 * n), v(2 * n, 0.0), f(2 * n), inverse_mass(2 * n), mask(2 * n), checked(n);
+    for (std::size_t k = 0; k < n; ++k) {
+        const std::size_t old = order[k];
+        q.diameter[k] = p.diameter[old];
+        const bool moves = movable[old] != 0;
+        const bool looked_at = moves && !(skip_rattlers_in_check && p.rattler[old]);
+        checked[k] = looked_at ? 1.0 : 0.0;
+        for (int d = 0; d < 2; ++d) {
+            x[2 * k + d] = p.position[2 * old + d];
+            mask[2 * k + d] = moves ? 1.0 : 0.0;
+            inverse_mass[2 * k + d] = moves ? 1.0 / p.mass[old] : 0.0;
+        }
+    }
+    q.position = x;
+
+    FireForces forces(q, law);
+    forces.build(x.data());
+    ForceEvaluation ev = forces.compute(x.data(), f.data(), true);
+    for (std::size_t k = 0; k < 2 * n; ++k) f[k] *= mask[k];
+
+    // Time step from the stiffest current contact, k = α ε/σ² |δ|^(α−1) (for α > 1 the
+    // contacts soften as δ → 0, so a fixed step would crawl near onset; for α < 1 they
+    // stiffen and a fixed step would be unstable). Without contacts, the linear stiffness.
+    double lightest = 1e300, smallest = 1e300;
+    for (double m : p.mass) lightest = std::min(lightest, m);
+    for (double d : p.diameter) smallest = std::min(smallest, d);
+    const double k_linear = law.epsilon * std::max(1.0, law.alpha) / (smallest * smallest);
+    double k_max = forces.largest_stiffness(x.data());
+    if (!(k_max > 0.0) || !std::isfinite(k_max)) k_max = k_linear;
+    k_max = std::clamp(k_max, 1e-12 * k_linear, 1e6 * k_linear);
+    const double dt0 = opt.fire_dt * std::sqrt(lightest / k_max);
+    const double dt_max = 10.0 * dt0, dt_min = 0.02 * dt0;
+    const double f_inc = 1.1, f_dec = 0.5, a_start = 0.25, f_a = 0.99;
+    const std::size_t n_delay = 20;
+    double dt = dt0, a = a_start;
+    std::size_t n_pos = 0;
+    const std::size_t dofs = 2 * n;
+    for (std::size_t step = 0; step < opt.max_fire_steps; ++step) {
+        if (step % check_interval == 0) {
+            double largest2 = 0.0;
+            for (std::size_t k = 0; k < n; ++k)
+                largest2 = std::max(largest2, checked[k] * (f[2 * k] * f[2 * k] + f[2 * k + 1] * f[2 * k + 1]));
+            const double largest = std::sqrt(largest2);
+            const double mean = ev.interacting ? ev.force_sum / double(ev.interacting) : 0.0;
+            const double relative = mean > 0.0 ? largest / mean : 0.0;
+            if (relative < target_relative || largest == 0.0) {
+                out.converged = true;
+                break;
+            }
+            if (opt.unjammed_energy_per_particle > 0 && ev.energy < opt.unjammed_energy_per_particle * double(n)) {
+                out.unjammed = true;
+                break;
+            }
+            if (opt.progress && step % 4096 == 0) opt.progress(step, ev.energy, relative);
+        }
+        double power = 0.0;
+#pragma omp simd reduction(+ : power)
+        for (std::size_t k = 0; k < dofs; ++k) power += f[k] * v[k];
+        double step_bound = 0.0;  // bound on any disk's displacement in this step
+        if (power > 0.0) {
+            if (++n_pos > n_delay) {
+                dt = std::min(dt * f_inc, dt_max);
+                a *= f_a;
+            }
+        } else {
+            n_pos = 0;
+            if (step > n_delay) dt = std::max(dt * f_dec, dt_min);
+            a = a_start;
+            double vmax = 0.0;
+#pragma omp simd reduction(max : vmax)
+            for (std::size_t k = 0; k < dofs; ++k) {
+                x[k] -= 0.5 * dt * v[k];
+                vmax = std::max(vmax, std::abs(v[k]));
+                v[k] = 0.0;
+            }
+            step_bound += std::sqrt(2.0) * 0.5 * dt * vmax;
+        }
+        double vv = 0.0, ff = 0.0;
+#pragma omp simd reduction(+ : vv, ff)
+        for (std::size_t k = 0; k < dofs; ++k) {
+            v[k] += dt * f[k] * inverse_mass[k];
+            vv += v[k] * v[k];
+            ff += f[k] * f[k];
+        }
+        const double mix = ff > 0 ? a * std::sqrt(vv / ff) : 0.0;
+        double vmax = 0.0;
+#pragma omp simd reduction(max : vmax)
+        for (std::size_t k = 0; k < dofs; ++k) {
+            v[k] = (1.0 - a) * v[k] + mix * f[k];
+            x[k] += dt * v[k];
+            vmax = std::max(vmax, std::abs(v[k]));
+        }
+        step_bound += std::sqrt(2.0) * dt * vmax;
+        forces.moved(step_bound, x.data());
+        ev = forces.compute(x.data(), f.data(), (step + 1) % check_interval == 0);
+#pragma omp simd
+        for (std::size_t k = 0; k < dofs; ++k) f[k] *= mask[k];
+        out.steps = step + 1;
+    }
+    for (std::size_t k = 0; k < n; ++k) {
+        p.position[2 * std::size_t(order[k])] = x[2 * k];
+        p.position[2 * std::size_t(order[k]) + 1] = x[2 * k + 1];
+    }
+    return out;
+}
+
+}  // namespace jamvib::detail
