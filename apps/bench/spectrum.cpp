@@ -2,7 +2,13 @@
 //   dense N (all modes + vectors), lowest K at large N (SLEPc shift-invert, run under mpirun),
 //   slicing throughput, and scipy eigsh (shift-invert) / numpy eigh on the same matrices.
 // Large packings: random positions at φ ≈ 0.86 quenched with jamvib::minimize (a mechanically
-// stable packing, not at a controlled Δφ), because `jamvib pack` is slow at N = 1e5.
+// stable packing, not at a controlled Δφ), because `jamvib pack` is slow at N = 1e5. A quench
+// at N = 1e5..1e6 takes minutes to an hour, so --save-packing keeps it and --packing reuses it.
+// Peak memory is getrusage's ru_maxrss of each rank (monotone: "peak so far" after each
+// stage), summed over the ranks; the python side's peak is reported separately.
+// Arguments the benchmark does not know (-eps_ncv 160, -mat_mumps_icntl_7 5, ...) go to PETSc.
+#include <sys/resource.h>
+
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cmath>
@@ -11,11 +17,13 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <random>
+#include <unistd.h>
 
-#include "io/h5file.hpp"
 #include "bench_common.hpp"
-#include "jamvib/jamming.hpp"
+#include "io/h5file.hpp"
 #include "jamvib/analysis.hpp"
+#include "jamvib/io.hpp"
+#include "jamvib/jamming.hpp"
 #include "jamvib/minimize.hpp"
 #include "jamvib/parallel.hpp"
 #include "jamvib/spectrum.hpp"
@@ -28,6 +36,40 @@ namespace {
 double since(clock_type::time_point t0) { return std::chrono::duration<double>(clock_type::now() - t0).count(); }
 
 using bench::quenched;  // solver timings where Δφ does not matter
+
+/// Peak resident memory so far, in GB: {sum over ranks, largest rank}.
+nlohmann::json peak_memory() {
+    rusage u{};
+    getrusage(RUSAGE_SELF, &u);
+    const double gb = double(u.ru_maxrss) / (1024.0 * 1024.0);  // ru_maxrss is in kB on Linux
+    std::vector<double> per_rank(std::size_t(world_size()), 0.0);
+    per_rank[std::size_t(world_rank())] = gb;
+    allreduce_sum(per_rank);
+    double sum = 0, max = 0;
+    for (double x : per_rank) {
+        sum += x;
+        max = std::max(max, x);
+    }
+    return {{"sum_gb", sum}, {"max_rank_gb", max}, {"per_rank_gb", per_rank}};
+}
+
+double children_peak_gb() {
+    rusage u{};
+    getrusage(RUSAGE_CHILDREN, &u);
+    return double(u.ru_maxrss) / (1024.0 * 1024.0);
+}
+
+nlohmann::json stages(const Spectrum& s) {
+    nlohmann::json j = nlohmann::json::object();
+    for (const auto& [name, sec] : s.stage_seconds) j[name] = sec;
+    return j;
+}
+
+double max_residual(const Spectrum& s) {
+    double res = 0;
+    for (double x : s.residuals) res = std::max(res, x);
+    return res;
+}
 
 /// Writes the reduced K (rows of non-rattlers) as COO for the scipy/numpy comparison.
 void write_matrix(const std::string& path, const Packing& p, const PairLaw& law) {
@@ -54,31 +96,67 @@ void write_matrix(const std::string& path, const Packing& p, const PairLaw& law)
 }
 
 nlohmann::json run_python(const std::string& script, const std::string& args) {
-    const std::string out = "/tmp/jamvib_bench_spectrum_py.json";
+    const std::string out = "/tmp/jamvib_bench_spectrum_py_" + std::to_string(getpid()) + ".json";
     const std::string cmd = "/usr/bin/python3 " + script + " " + args + " > " + out;
     if (std::system(cmd.c_str()) != 0) return {{"error", "python failed: " + cmd}};
     std::ifstream in(out);
-    return nlohmann::json::parse(in);
+    nlohmann::json j = nlohmann::json::parse(in);
+    std::remove(out.c_str());
+    j["peak_memory_gb"] = children_peak_gb();  // largest child so far (ru_maxrss of children)
+    return j;
+}
+
+/// The large packing: read from \p path, or quenched (rank 0 only, then shared through a file
+/// so that P ranks do not quench P times) and optionally kept at \p save.
+Packing large_packing(const std::string& path, const std::string& save, std::size_t n, double& seconds) {
+    const auto t0 = clock_type::now();
+    if (!path.empty()) {
+        Packing p = read_packing(path);
+        seconds = since(t0);
+        return p;
+    }
+    const std::string file = !save.empty() ? save : "/tmp/jamvib_bench_spectrum_packing_" + std::to_string(getppid()) + ".h5";
+    if (world_rank() == 0) write_packing(file, quenched(n, 2, 0.86));
+    barrier();
+    Packing p = read_packing(file);  // every rank, rank 0 included: one packing everywhere
+    barrier();
+    if (save.empty() && world_rank() == 0) std::remove(file.c_str());
+    seconds = since(t0);
+    return p;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-    CLI::App app{"jamvib spectrum benchmark (issue 3)"};
-    std::size_t dense_n = 2048, large_n = 100000, lowest = 100, slice_modes = 1000;
+    CLI::App app{"jamvib spectrum benchmark (issue 3); unknown -options go to PETSc/SLEPc"};
+    std::size_t dense_n = 2048, large_n = 100000, lowest = 100, slice_modes = 1000, scipy_max_n = 300000;
     // The comparison script sits beside this source file.
     std::string script = std::string(__FILE__).substr(0, std::string(__FILE__).rfind('/')) + "/spectrum_scipy.py";
+    std::string packing_path, save_path, output;
     bool skip_python = false;
     app.add_option("--dense-n", dense_n, "disks for the dense benchmark (0 skips)");
-    app.add_option("--large-n", large_n, "disks for shift-invert and slicing (0 skips)");
-    app.add_option("--lowest", lowest, "modes for shift-invert");
-    app.add_option("--slice-modes", slice_modes, "modes for the slicing throughput");
+    app.add_option("--large-n", large_n, "disks for shift-invert and slicing when quenched here (0 skips)");
+    app.add_option("--packing", packing_path, "large packing to load instead of quenching one")->check(CLI::ExistingFile);
+    app.add_option("--save-packing", save_path, "keep the quenched large packing in this file");
+    app.add_option("--lowest", lowest, "modes for shift-invert (0 skips)");
+    app.add_option("--slice-modes", slice_modes, "modes for the slicing throughput (0 skips)");
+    app.add_option("--scipy-max-n", scipy_max_n, "largest N for the scipy eigsh comparison");
     app.add_option("--scipy-script", script, "the comparison script");
+    app.add_option("--output", output, "also write the JSON report to this file");
     app.add_flag("--no-python", skip_python, "skip the scipy/numpy comparison");
+    app.allow_extras();
     CLI11_PARSE(app, argc, argv);
-    const Session session;
+    const Session session(app.remaining());
     const bool root = world_rank() == 0;
-    nlohmann::json report = {{"ranks", world_size()}};
+    nlohmann::json report = {{"ranks", world_size()}, {"petsc_options", app.remaining()}};
+    {
+        char host[256] = {0};
+        gethostname(host, sizeof host - 1);
+        double load[3] = {0, 0, 0};
+        getloadavg(load, 3);
+        report["host"] = host;
+        report["load_average_at_start"] = {load[0], load[1], load[2]};
+    }
     const PairLaw law{1.0, Sides::single, 1.0};
     if (dense_n > 0) {
         auto t0 = clock_type::now();
@@ -89,10 +167,8 @@ int main(int argc, char** argv) {
         t0 = clock_type::now();
         const Spectrum s = dense_spectrum(p, law, r);
         const double seconds = since(t0);
-        double res = 0;
-        for (double x : s.residuals) res = std::max(res, x);
         nlohmann::json j = {{"n", dense_n}, {"rows", s.n_dof}, {"modes", s.size()}, {"seconds", seconds},
-                            {"packing_seconds", make}, {"max_residual_over_kmax", res / s.k_max},
+                            {"packing_seconds", make}, {"max_residual_over_kmax", max_residual(s) / s.k_max},
                             {"n_zero_unexpected", s.n_zero_unexpected}};
         if (root && !skip_python) {
             write_matrix("/tmp/jamvib_bench_dense.h5", p, law);
@@ -103,45 +179,77 @@ int main(int argc, char** argv) {
         report["dense"] = j;
         if (root) std::printf("dense N=%zu: %zu modes with vectors in %.2f s\n", dense_n, s.size(), seconds);
     }
-    if (large_n > 0) {
-        auto t0 = clock_type::now();
-        const Packing p = quenched(large_n, 2, 0.86);
-        const double make = since(t0);
-        SpectrumRequest r;
-        r.which = SpectrumRequest::Which::lowest;
-        r.count = lowest;
-        t0 = clock_type::now();
-        const Spectrum s = slepc_spectrum(p, law, r, SolverKind::shift_invert);
-        const double seconds = since(t0);
-        double res = 0;
-        for (double x : s.residuals) res = std::max(res, x);
-        nlohmann::json j = {{"n", large_n}, {"rows", s.n_dof}, {"modes", s.size()}, {"seconds", seconds},
-                            {"packing_seconds", make}, {"max_residual_over_kmax", res / s.k_max},
-                            {"n_rattlers", s.n_rattlers}, {"n_zero_unexpected", s.n_zero_unexpected}};
-        if (root && !skip_python) {
-            write_matrix("/tmp/jamvib_bench_large.h5", p, law);
-            const auto py = run_python(script, "eigsh /tmp/jamvib_bench_large.h5 " + std::to_string(lowest));
-            j["scipy"] = py;
-            if (py.contains("seconds")) j["scipy_over_jamvib"] = py["seconds"].get<double>() / seconds;
+    if (large_n > 0 || !packing_path.empty()) {
+        double make = 0;
+        const Packing p = large_packing(packing_path, save_path, large_n, make);
+        const std::size_t n = p.size();
+        report["packing"] = {{"n", n}, {"file", packing_path.empty() ? save_path : packing_path},
+                             {"seconds", make}, {"loaded", !packing_path.empty()}, {"peak_memory", peak_memory()}};
+        if (root) std::printf("packing N=%zu ready in %.1f s\n", n, make);
+        Spectrum s;
+        if (lowest > 0) {
+            SpectrumRequest r;
+            r.which = SpectrumRequest::Which::lowest;
+            r.count = lowest;
+            barrier();
+            const auto t0 = clock_type::now();
+            s = slepc_spectrum(p, law, r, SolverKind::shift_invert);
+            const double seconds = since(t0);
+            nlohmann::json j = {{"n", n}, {"rows", s.n_dof}, {"modes", s.size()}, {"seconds", seconds},
+                                {"stages", stages(s)}, {"max_residual_over_kmax", max_residual(s) / s.k_max},
+                                {"k_max", s.k_max}, {"lowest_k", s.eigenvalues.front()},
+                                {"highest_k", s.eigenvalues.back()}, {"n_rattlers", s.n_rattlers},
+                                {"n_zero_unexpected", s.n_zero_unexpected}, {"peak_memory", peak_memory()}};
+            if (root) std::printf("shift-invert N=%zu: lowest %zu in %.2f s, max residual %.1e k_max, peak %.2f GB\n", n,
+                                  s.size(), seconds, max_residual(s) / s.k_max, j["peak_memory"]["sum_gb"].get<double>());
+            if (root && !skip_python && n <= scipy_max_n) {
+                const std::string mat = "/tmp/jamvib_bench_large_" + std::to_string(getpid()) + ".h5";
+                write_matrix(mat, p, law);
+                const auto py = run_python(script, "eigsh " + mat + " " + std::to_string(lowest));
+                std::remove(mat.c_str());
+                j["scipy"] = py;
+                if (py.contains("seconds")) {
+                    j["scipy_over_jamvib"] = py["seconds"].get<double>() / seconds;
+                    std::printf("  scipy eigsh(sigma): %.2f s (ratio scipy/jamvib %.2f)\n", py["seconds"].get<double>(),
+                                py["seconds"].get<double>() / seconds);
+                }
+            } else if (root && !skip_python) {
+                j["scipy"] = {{"skipped", "N above --scipy-max-n"}};
+            }
+            report["shift_invert"] = j;
         }
-        report["shift_invert"] = j;
-        if (root) std::printf("shift-invert N=%zu: lowest %zu in %.2f s\n", large_n, s.size(), seconds);
-        if (slice_modes > 0 && s.size() > 0) {
-            // The interval holding (about) the lowest slice_modes modes, from a first estimate
-            // that ω grows like the lowest modes do (bisected by inertia inside the solver).
+        if (slice_modes > 0) {
             SpectrumRequest q;
             q.which = SpectrumRequest::Which::range;
-            q.omega_min = 0.5 * s.frequencies.front();
-            q.omega_max = s.frequencies.back() * std::sqrt(double(slice_modes) / double(s.size()));
-            q.slice_block = 100;
-            t0 = clock_type::now();
+            if (s.size() > 1) {
+                // An interval holding about the lowest slice_modes modes, from the 2D Debye
+                // estimate that the mode count grows like ω² (inertia decides inside the solver).
+                q.omega_min = 0.5 * s.frequencies.front();
+                q.omega_max = s.frequencies.back() * std::sqrt(double(slice_modes) / double(s.size()));
+            } else {
+                JAMVIB_VERIFY(false, "--slice-modes needs --lowest > 1 for its interval estimate");
+            }
+            barrier();
+            const auto t0 = clock_type::now();
             const Spectrum sl = slepc_spectrum(p, law, q, SolverKind::slicing);
             const double sec = since(t0);
-            report["slicing"] = {{"n", large_n}, {"modes", sl.size()}, {"seconds", sec}, {"slices", sl.slices},
-                                 {"pairs_per_second", double(sl.size()) / sec}};
-            if (root) std::printf("slicing N=%zu: %zu modes in %.2f s (%.1f pairs/s)\n", large_n, sl.size(), sec, double(sl.size()) / sec);
+            double res = max_residual(sl);
+            report["slicing"] = {{"n", n}, {"modes", sl.size()}, {"seconds", sec}, {"slices", sl.slices},
+                                 {"omega_range", {q.omega_min, q.omega_max}}, {"stages", stages(sl)},
+                                 {"max_residual_over_kmax", res / sl.k_max},
+                                 {"pairs_per_second", double(sl.size()) / sec}, {"peak_memory", peak_memory()}};
+            if (root)
+                std::printf("slicing N=%zu: %zu modes in %.2f s (%.1f pairs/s), %zu slices, max residual %.1e k_max\n", n,
+                            sl.size(), sec, double(sl.size()) / sec, sl.slices, res / sl.k_max);
         }
     }
-    if (root) std::printf("%s\n", report.dump().c_str());
+    if (root) {
+        std::printf("%s\n", report.dump().c_str());
+        if (!output.empty()) {
+            AtomicOutput out(output);
+            std::ofstream(out.temporary_path()) << report.dump(2) << "\n";
+            out.commit();
+        }
+    }
     return 0;
 }

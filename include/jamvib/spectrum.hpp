@@ -11,6 +11,7 @@
 /// (deflated exactly). Eigenvalues are of the mass-weighted Hessian, k = ω².
 #include <cstddef>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "jamvib/hessian.hpp"
@@ -46,6 +47,11 @@ struct SpectrumRequest {
     bool distributed = true;
     /// Spectrum slicing: eigenpairs sought per shift (SLEPc's nev of each sub-solve), ≥ 10.
     std::size_t slice_block = 64;
+    /// SLEPc routes on several ranks (distributed = true): true — every rank factors its own
+    /// copy of K and solves its own slices of the spectrum (slicing: its share of the slices;
+    /// lowest K: one slice of about K/P modes per rank), P × the memory of one factor, no
+    /// communication inside the solves; false — one factorization distributed over the ranks.
+    bool rank_slices = true;
 };
 
 /// The computed spectrum.
@@ -62,6 +68,9 @@ struct Spectrum {
     std::string solver;                 ///< which solver ran: "dense", "shift-invert" or "slicing"
     double seconds = 0;                 ///< wall time of the solve (assembly included)
     std::size_t slices = 0;             ///< slicing: number of inertia-bounded slices solved
+    /// Wall seconds of the solver's stages in the order they ran (SLEPc routes: "assembly",
+    /// "k_max", "solve", "residuals", ...); rank-local clocks.
+    std::vector<std::pair<std::string, double>> stage_seconds;
     std::vector<double> eigenvalues;    ///< [K] ascending, k = ω²
     std::vector<double> frequencies;    ///< [K] ω = √k (negative k gives −√|k|)
     std::vector<double> residuals;      ///< [K] ‖K v − k v‖₂ for unit v

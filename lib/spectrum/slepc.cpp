@@ -101,6 +101,22 @@ void run_shift_invert(EPS eps, double bound, std::size_t want, double tol, const
                         " requested modes (try -eps_ncv or -eps_max_it)");
 }
 
+/// Splits a solve into named stages (Spectrum::stage_seconds).
+class StageClock {
+public:
+    explicit StageClock(std::vector<std::pair<std::string, double>>& out) : out_(out) {}
+    /// Records the time since the previous mark (or construction) under \p name.
+    void mark(const std::string& name) {
+        const auto now = std::chrono::steady_clock::now();
+        out_.emplace_back(name, std::chrono::duration<double>(now - last_).count());
+        last_ = now;
+    }
+
+private:
+    std::vector<std::pair<std::string, double>>& out_;
+    std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();
+};
+
 struct Pair {
     double k;
     PetscInt index;
@@ -166,6 +182,265 @@ void collect(EPS eps, const DistributedHessian& H, const SpectrumRequest& reques
     }
 }
 
+/// The ranks that share the independent work of spectrum slicing (inertia counts and
+/// slices), each with its own sequential copy of K: MPI_COMM_WORLD when the request is
+/// distributed, MPI_COMM_SELF otherwise (a team of one).
+struct Team {
+    MPI_Comm comm = MPI_COMM_SELF;
+    int rank = 0, size = 1;
+};
+
+/// Collective over the team: if any rank caught an error (\p failure non-empty), every rank
+/// throws, with the message of the lowest failing rank, so that no rank waits forever.
+void agree_on_failure(const std::string& failure, const Team& team) {
+    if (team.size == 1) {
+        if (!failure.empty()) throw Error(ErrorKind::numerical, failure);
+        return;
+    }
+    int first = failure.empty() ? team.size : team.rank;
+    MPI_Allreduce(MPI_IN_PLACE, &first, 1, MPI_INT, MPI_MIN, team.comm);
+    if (first == team.size) return;
+    int length = first == team.rank ? int(failure.size()) : 0;
+    MPI_Bcast(&length, 1, MPI_INT, first, team.comm);
+    std::string message = first == team.rank ? failure : std::string(std::size_t(length), ' ');
+    MPI_Bcast(message.data(), length, MPI_CHAR, first, team.comm);
+    throw Error(ErrorKind::numerical, first == team.rank ? message : message + " (on rank " + std::to_string(first) + ")");
+}
+
+/// ν(σ) for every σ of \p sigmas, the counts spread over the team's ranks (round robin).
+std::vector<std::int64_t> counts_below(Mat A, const std::vector<double>& sigmas, const Team& team) {
+    std::vector<std::int64_t> out(sigmas.size(), 0);
+    std::string failure;
+    try {
+        for (std::size_t i = 0; i < sigmas.size(); ++i)
+            if (int(i % std::size_t(team.size)) == team.rank) out[i] = count_below(A, sigmas[i]);
+    } catch (const std::exception& e) {
+        failure = e.what();
+    }
+    agree_on_failure(failure, team);
+    if (team.size > 1) MPI_Allreduce(MPI_IN_PLACE, out.data(), int(out.size()), MPI_INT64_T, MPI_SUM, team.comm);
+    return out;
+}
+
+/// A slice [a, b) of the k axis with the inertia counts ν(a), ν(b) (eigenvalues below).
+struct Slice {
+    double a, b;
+    std::int64_t below_a, below_b;
+    [[nodiscard]] std::int64_t count() const { return below_b - below_a; }
+};
+
+/// Cuts [k_lo, k_hi) into slices of at most \p block modes by MUMPS inertias. First cut:
+/// uniform in k with as many slices as ν(k_hi) − ν(k_lo) needs (in 2D the low-frequency mode
+/// count grows ~linearly in k = ω², so the slices come out nearly even); then every slice
+/// that still holds more than \p block modes is halved, all halvings of a round counted at
+/// once over the team.
+std::vector<Slice> make_slices(Mat A, double k_lo, double k_hi, std::size_t block, const Team& team) {
+    const auto ends = counts_below(A, {k_lo, k_hi}, team);
+    const std::int64_t total = ends[1] - ends[0];
+    if (total <= 0) return {};
+    // Aim at 3/4 of the block so that an uneven density rarely forces a halving round.
+    const std::size_t pieces = std::max<std::size_t>(1, (4 * std::size_t(total) + 3 * block - 1) / (3 * block));
+    std::vector<double> cuts;
+    for (std::size_t j = 1; j < pieces; ++j) cuts.push_back(k_lo + (k_hi - k_lo) * double(j) / double(pieces));
+    const auto inner = counts_below(A, cuts, team);
+    std::vector<Slice> todo, done;
+    for (std::size_t j = 0; j < pieces; ++j) {
+        const double a = j == 0 ? k_lo : cuts[j - 1], b = j + 1 == pieces ? k_hi : cuts[j];
+        const std::int64_t na = j == 0 ? ends[0] : inner[j - 1], nb = j + 1 == pieces ? ends[1] : inner[j];
+        todo.push_back({a, b, na, nb});
+    }
+    while (!todo.empty()) {
+        std::vector<Slice> split;
+        for (const Slice& sl : todo) {
+            if (sl.count() <= 0) continue;
+            if (std::size_t(sl.count()) <= block || sl.b - sl.a < 1e-12 * sl.b) done.push_back(sl);
+            else split.push_back(sl);
+        }
+        todo.clear();
+        if (split.empty()) break;
+        std::vector<double> mids;
+        for (const Slice& sl : split) mids.push_back(0.5 * (sl.a + sl.b));
+        const auto below_mid = counts_below(A, mids, team);
+        for (std::size_t j = 0; j < split.size(); ++j) {
+            todo.push_back({split[j].a, mids[j], split[j].below_a, below_mid[j]});
+            todo.push_back({mids[j], split[j].b, below_mid[j], split[j].below_b});
+        }
+    }
+    std::sort(done.begin(), done.end(), [](const Slice& x, const Slice& y) { return x.a < y.a; });
+    return done;
+}
+
+/// Which team rank solves each slice: largest first onto the least loaded rank (the cost of a
+/// slice grows with its mode count), deterministic so every rank computes the same table.
+std::vector<int> assign_slices(const std::vector<Slice>& slices, int ranks) {
+    std::vector<std::size_t> order(slices.size());
+    std::iota(order.begin(), order.end(), std::size_t(0));
+    std::stable_sort(order.begin(), order.end(),
+                     [&](std::size_t x, std::size_t y) { return slices[x].count() > slices[y].count(); });
+    std::vector<std::int64_t> load(std::size_t(ranks), 0);
+    std::vector<int> owner(slices.size(), 0);
+    for (std::size_t j : order) {
+        const auto r = std::size_t(std::min_element(load.begin(), load.end()) - load.begin());
+        owner[j] = int(r);
+        load[r] += slices[j].count() + 8;  // + a factorization's worth of fixed cost
+    }
+    return owner;
+}
+
+/// Solves one slice by shift-invert Krylov–Schur at its centre, translations deflated: the
+/// count = ν(b) − ν(a) modes of [a, b) are exactly the `count` eigenvalues nearest the
+/// centre, so `count` plus a margin is asked for (more if some are missed), and the slice
+/// must return exactly its inertia count. Appends the pairs to \p s.
+void solve_slice(Mat A, const DistributedHessian& H, const SpectrumRequest& request, MPI_Comm comm,
+                 const Slice& sl, double tol, std::size_t nontrivial, std::vector<Vec>& deflation, Spectrum& s) {
+    const auto count = std::size_t(sl.count());
+    // The lowest slice (a = −∞, from 0 up) is solved at a target just below 0, where K − σI
+    // is positive definite even with the translations (which are deflated).
+    const double centre = std::isinf(sl.a) ? -1e-9 * H.gershgorin_bound : 0.5 * (sl.a + sl.b);
+    std::size_t want = count + std::max<std::size_t>(4, count / 4);
+    for (int attempt = 0;; ++attempt) {
+        petsc::EpsHandle slice;
+        JAMVIB_PETSC(EPSCreate(comm, slice.out()));
+        JAMVIB_PETSC(EPSSetOperators(slice.get(), A, nullptr));
+        JAMVIB_PETSC(EPSSetProblemType(slice.get(), EPS_HEP));
+        JAMVIB_PETSC(EPSSetType(slice.get(), EPSKRYLOVSCHUR));
+        configure_sinvert(slice.get());
+        JAMVIB_PETSC(EPSSetTarget(slice.get(), centre));
+        JAMVIB_PETSC(EPSSetWhichEigenpairs(slice.get(), EPS_TARGET_MAGNITUDE));
+        JAMVIB_PETSC(EPSSetDimensions(slice.get(), PetscInt(std::min(want, nontrivial)), PETSC_DEFAULT, PETSC_DEFAULT));
+        JAMVIB_PETSC(EPSSetTolerances(slice.get(), tol, 1000));
+        if (!deflation.empty())
+            JAMVIB_PETSC(EPSSetDeflationSpace(slice.get(), PetscInt(deflation.size()), deflation.data()));
+        JAMVIB_PETSC(EPSSetFromOptions(slice.get()));
+        JAMVIB_PETSC(EPSSolve(slice.get()));
+        PetscInt nconv = 0;
+        JAMVIB_PETSC(EPSGetConverged(slice.get(), &nconv));
+        std::size_t inside = 0, at_edge = 0;
+        for (PetscInt i = 0; i < nconv; ++i) {
+            PetscScalar k = 0;
+            JAMVIB_PETSC(EPSGetEigenvalue(slice.get(), i, &k, nullptr));
+            inside += (double(k) >= sl.a && double(k) < sl.b) ? 1 : 0;
+            // A mode within rounding of a slice end may be counted on either side by the
+            // inertia; [a, b) membership decides, so no mode is lost or returned twice
+            // between neighbouring slices.
+            const double edge = 1e-10 * s.k_max;
+            at_edge += (std::abs(double(k) - sl.a) < edge || std::abs(double(k) - sl.b) < edge) ? 1 : 0;
+        }
+        const auto diff = inside > count ? inside - count : count - inside;
+        if (diff <= at_edge && (inside >= count || attempt > 0)) {
+            collect(slice.get(), H, request, comm, s, [&](double k) { return k >= sl.a && k < sl.b; }, inside);
+            return;
+        }
+        if (inside > count || attempt >= 4 || want >= nontrivial)
+            numerical_error("modes: slice [" + std::to_string(sl.a) + ", " + std::to_string(sl.b) + ") holds " +
+                            std::to_string(count) + " modes by inertia, shift-invert found " + std::to_string(inside));
+        want *= 2;
+    }
+}
+
+void merge_over_team(Spectrum& s, const Team& team, bool vectors);
+
+/// The lowest \p want modes on a team of P ranks: [0, σ_top) is cut into P slices of about
+/// want/P modes, found from MUMPS inertias around a first guess, and each rank solves one slice
+/// (the lowest one by shift-invert at 0 with the translations deflated) on its own copy of K.
+/// First guess, measured on quenched packings at N = 1e4 and 1e5 (k_K/k_max = 0.105 and
+/// 0.122 × K/rows): in 2D the mode count grows ~linearly in k at low k; the guess is then
+/// corrected by linear extrapolation from the counts until ν(σ_top) holds all wanted modes
+/// and every slice holds between a quarter and twice its share.
+void lowest_by_team(Mat A, const DistributedHessian& H, const SpectrumRequest& request, MPI_Comm comm, const Team& team,
+                    std::size_t want, double tol, std::size_t nontrivial, std::vector<Vec>& deflation, Spectrum& s,
+                    StageClock& clock) {
+    const auto P = std::size_t(team.size);
+    const auto removed = std::int64_t(s.n_zero_removed);
+    const double rows = double(s.n_dof);
+    double top = 0.11 * double(want) / rows * s.k_max;  // guess for k_want
+    std::vector<double> sigmas;
+    std::vector<std::int64_t> counts;
+    for (int round = 0;; ++round) {
+        // P points: the slice ends j·top/P for j = 1..P (linear mode count).
+        sigmas.clear();
+        for (std::size_t j = 1; j <= P; ++j) sigmas.push_back(top * double(j) / double(P));
+        counts = counts_below(A, sigmas, team);
+        for (auto& c : counts) c -= removed;  // non-trivial modes below each σ
+        const double share = double(want) / double(P);
+        bool even = counts.back() >= std::int64_t(want);
+        const bool bracketed = even;
+        for (std::size_t j = 0; j < P && even; ++j) {
+            const double in_slice = double(counts[j] - (j == 0 ? 0 : counts[j - 1]));
+            even = in_slice >= 0.25 * share && in_slice <= 2.0 * share;
+        }
+        // Evenness only balances the work; after two re-aims any bracket of all wanted modes does.
+        if (even || (round >= 2 && bracketed)) break;
+        if (round >= 8)
+            numerical_error("modes: could not bracket the lowest " + std::to_string(want) +
+                            " modes by inertia (last: " + std::to_string(counts.back()) + " below " +
+                            std::to_string(top) + ")");
+        // Re-aim at k_want by the measured slope, 10 % above it; if nothing is below yet, ×4.
+        const std::int64_t c = counts.back();
+        top = c > 0 ? 1.1 * top * double(want) / double(c) : 4.0 * top;
+        if (counts.back() >= std::int64_t(nontrivial)) top = std::min(top, sigmas.back());
+    }
+    clock.mark("inertia");
+    std::vector<Slice> slices;
+    for (std::size_t j = 0; j < P; ++j) {
+        const double a = j == 0 ? -std::numeric_limits<double>::infinity() : sigmas[j - 1];
+        slices.push_back({a, sigmas[j], j == 0 ? removed : counts[j - 1] + removed, counts[j] + removed});
+    }
+    std::string failure;
+    try {
+        const std::vector<int> owner = assign_slices(slices, team.size);
+        for (std::size_t j = 0; j < slices.size(); ++j)
+            if (owner[j] == team.rank) solve_slice(A, H, request, comm, slices[j], tol, nontrivial, deflation, s);
+    } catch (const std::exception& e) {
+        failure = e.what();
+    }
+    agree_on_failure(failure, team);
+    clock.mark("solve");
+    merge_over_team(s, team, request.vectors);
+    // The slices hold every mode below σ_top (≥ want of them): keep the lowest want.
+    if (s.size() > want) {
+        s.eigenvalues.resize(want);
+        s.frequencies.resize(want);
+        s.residuals.resize(want);
+        s.participation.resize(want);
+        if (request.vectors) s.eigenvectors.resize(want * 2 * s.n);
+    }
+    s.slices = slices.size();
+    clock.mark("merge");
+}
+
+/// Gathers the pairs every team rank found into \p s on every rank, ascending in k.
+void merge_over_team(Spectrum& s, const Team& team, bool vectors) {
+    auto gather = [&](const std::vector<double>& mine) {
+        const int n_mine = int(mine.size());
+        std::vector<int> sizes(std::size_t(team.size)), offsets(std::size_t(team.size), 0);
+        MPI_Allgather(&n_mine, 1, MPI_INT, sizes.data(), 1, MPI_INT, team.comm);
+        std::partial_sum(sizes.begin(), sizes.end() - 1, offsets.begin() + 1);
+        std::vector<double> all(std::size_t(offsets.back() + sizes.back()));
+        MPI_Allgatherv(mine.data(), n_mine, MPI_DOUBLE, all.data(), sizes.data(), offsets.data(), MPI_DOUBLE,
+                       team.comm);
+        return all;
+    };
+    const auto k = gather(s.eigenvalues), res = gather(s.residuals), part = gather(s.participation);
+    const std::vector<double> vec = vectors ? gather(s.eigenvectors) : std::vector<double>{};
+    std::vector<std::size_t> order(k.size());
+    std::iota(order.begin(), order.end(), std::size_t(0));
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) { return k[x] < k[y]; });
+    s.eigenvalues.clear();
+    s.frequencies.clear();
+    s.residuals.clear();
+    s.participation.clear();
+    s.eigenvectors.clear();
+    for (std::size_t i : order) {
+        s.eigenvalues.push_back(k[i]);
+        s.frequencies.push_back(k[i] >= 0 ? std::sqrt(k[i]) : -std::sqrt(-k[i]));
+        s.residuals.push_back(res[i]);
+        s.participation.push_back(part[i]);
+        if (vectors) s.eigenvectors.insert(s.eigenvectors.end(), vec.begin() + std::ptrdiff_t(i * 2 * s.n),
+                                           vec.begin() + std::ptrdiff_t((i + 1) * 2 * s.n));
+    }
+}
+
 }  // namespace
 
 Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const SpectrumRequest& request,
@@ -174,10 +449,25 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
     JAMVIB_VERIFY(kind == SolverKind::shift_invert || kind == SolverKind::slicing,
                   "modes: slepc_spectrum runs shift-invert or slicing, not " + to_string(kind));
     const auto t0 = std::chrono::steady_clock::now();
-    const MPI_Comm comm = request.distributed ? PETSC_COMM_WORLD : PETSC_COMM_SELF;
+    Spectrum s;
+    StageClock clock(s.stage_seconds);
+    // Slicing over several ranks: the slices (and inertia counts) are independent, so each
+    // rank factors its own sequential copy of K and solves its share of them (SLEPc's
+    // "partitions" idea); sequential MUMPS on each rank beats one distributed factorization
+    // shared by both, whose solves scale poorly. Shift-invert distributes K over the ranks.
+    Team team;
+    const bool lowest_in_slices = kind == SolverKind::shift_invert && request.which == SpectrumRequest::Which::lowest &&
+                                  request.count >= 16 * std::size_t(world_size());
+    if (request.distributed && request.rank_slices && world_size() > 1 &&
+        (kind == SolverKind::slicing || lowest_in_slices)) {
+        team.comm = PETSC_COMM_WORLD;
+        MPI_Comm_rank(team.comm, &team.rank);
+        MPI_Comm_size(team.comm, &team.size);
+    }
+    const MPI_Comm comm = request.distributed && team.size == 1 ? PETSC_COMM_WORLD : PETSC_COMM_SELF;
     const DistributedHessian H = detail::assemble_hessian(packing, law, request.hessian, comm);
     const detail::DofLayout& L = H.layout;
-    Spectrum s;
+    clock.mark("assembly");
     s.n = L.n;
     s.n_rattlers = L.n_rattlers;
     s.n_dof = std::size_t(2 * L.n_blocks);
@@ -188,6 +478,8 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
     const std::size_t nontrivial = s.n_dof - s.n_zero_removed;
     Mat A = H.matrix.get();
     s.k_max = largest_eigenvalue(A, comm);
+    MPI_Bcast(&s.k_max, 1, MPI_DOUBLE, 0, team.comm);  // one value on every rank of the team
+    clock.mark("k_max");
     // Same relative threshold as the dense route: rounding puts true zero modes at
     // ~1e-15 k_max, the softest physical modes of the packings we make are far above 1e-10 k_max.
     s.zero_threshold = 1e-10 * std::max(s.k_max, std::numeric_limits<double>::min());
@@ -209,8 +501,14 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
         if (want == 0) return s;
         std::vector<Vec> deflation;
         for (const auto& t : translations) deflation.push_back(t.get());
-        run_shift_invert(eps.get(), H.gershgorin_bound, want, tol, deflation, true);
-        collect(eps.get(), H, request, comm, s, [](double) { return true; }, want);
+        if (team.size > 1) {
+            lowest_by_team(A, H, request, comm, team, want, tol, nontrivial, deflation, s, clock);
+        } else {
+            run_shift_invert(eps.get(), H.gershgorin_bound, want, tol, deflation, true);
+            clock.mark("solve");
+            collect(eps.get(), H, request, comm, s, [](double) { return true; }, want);
+            clock.mark("residuals");
+        }
         for (double k : s.eigenvalues) {
             s.n_zero_unexpected += std::abs(k) < zero ? 1 : 0;
             s.n_negative += k <= -zero ? 1 : 0;
@@ -228,122 +526,74 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
             JAMVIB_VERIFY(request.which == SpectrumRequest::Which::all,
                           "modes: slicing computes a frequency range (--range) or all modes, not the lowest K");
         }
-        const std::int64_t below_minus = count_below(A, -zero), below_plus = count_below(A, zero);
-        s.n_negative = std::size_t(below_minus);
-        const std::int64_t zeros = below_plus - below_minus;
-        s.n_zero_unexpected = std::size_t(std::max<std::int64_t>(0, zeros - std::int64_t(s.n_zero_removed)));
-        // SLEPc slicing takes no deflation space, and zero modes just below a lower end at
-        // ~0 stall its Lanczos runs (it reports an inertia mismatch). So when the range starts
-        // at ω = 0, the lowest modes up to the first nonzero one are computed by shift-invert
-        // (translations deflated) and the slicing interval starts halfway to that mode;
-        // unexpected zero modes are returned from that run, negative ones counted.
+        {
+            const auto c = counts_below(A, {-zero, zero}, team);
+            s.n_negative = std::size_t(c[0]);
+            s.n_zero_unexpected = std::size_t(std::max<std::int64_t>(0, c[1] - c[0] - std::int64_t(s.n_zero_removed)));
+        }
+        // Zero modes just below a lower end at ~0 stall the slice solves (they are the
+        // dominant modes of the inverted operator at a shift next to 0). So when the range
+        // starts at ω = 0, the lowest modes up to the first nonzero one are computed by
+        // shift-invert (translations deflated) and the slicing interval starts halfway to that
+        // mode; unexpected zero modes are returned from that run, negative ones counted.
         const std::size_t soft = s.n_negative + s.n_zero_unexpected;
         if (k_lo <= zero && nontrivial > soft) {
-            petsc::EpsHandle low;
-            JAMVIB_PETSC(EPSCreate(comm, low.out()));
-            JAMVIB_PETSC(EPSSetOptionsPrefix(low.get(), "jamvib_soft_"));
-            JAMVIB_PETSC(EPSSetOperators(low.get(), A, nullptr));
-            JAMVIB_PETSC(EPSSetProblemType(low.get(), EPS_HEP));
-            JAMVIB_PETSC(EPSSetType(low.get(), EPSKRYLOVSCHUR));
-            std::vector<Vec> deflation;
-            for (const auto& t : translations) deflation.push_back(t.get());
-            run_shift_invert(low.get(), H.gershgorin_bound, soft + 1, tol, deflation, false);
-            PetscInt nconv = 0;
-            JAMVIB_PETSC(EPSGetConverged(low.get(), &nconv));
-            std::vector<double> lowest;
-            for (PetscInt i = 0; i < nconv; ++i) {
-                PetscScalar k = 0;
-                JAMVIB_PETSC(EPSGetEigenvalue(low.get(), i, &k, nullptr));
-                lowest.push_back(double(k));
+            // Every team rank runs this small solve on its own copy (the slices need k_lo on
+            // all of them); rank 0's values are the ones used and returned.
+            double first = 0;
+            std::string failure;
+            try {
+                petsc::EpsHandle low;
+                JAMVIB_PETSC(EPSCreate(comm, low.out()));
+                JAMVIB_PETSC(EPSSetOptionsPrefix(low.get(), "jamvib_soft_"));
+                JAMVIB_PETSC(EPSSetOperators(low.get(), A, nullptr));
+                JAMVIB_PETSC(EPSSetProblemType(low.get(), EPS_HEP));
+                JAMVIB_PETSC(EPSSetType(low.get(), EPSKRYLOVSCHUR));
+                std::vector<Vec> deflation;
+                for (const auto& t : translations) deflation.push_back(t.get());
+                run_shift_invert(low.get(), H.gershgorin_bound, soft + 1, tol, deflation, false);
+                PetscInt nconv = 0;
+                JAMVIB_PETSC(EPSGetConverged(low.get(), &nconv));
+                std::vector<double> lowest;
+                for (PetscInt i = 0; i < nconv; ++i) {
+                    PetscScalar k = 0;
+                    JAMVIB_PETSC(EPSGetEigenvalue(low.get(), i, &k, nullptr));
+                    lowest.push_back(double(k));
+                }
+                std::sort(lowest.begin(), lowest.end());
+                first = lowest[soft];
+                if (first <= zero)
+                    numerical_error("modes: shift-invert found more zero modes than the inertia count (" +
+                                    std::to_string(soft) + ")");
+                if (s.n_zero_unexpected > 0 && team.rank == 0)
+                    collect(low.get(), H, request, comm, s, [&](double k) { return std::abs(k) < zero; }, soft);
+            } catch (const std::exception& e) {
+                failure = e.what();
             }
-            std::sort(lowest.begin(), lowest.end());
-            const double first = lowest[soft];
-            if (first <= zero)
-                numerical_error("modes: shift-invert found more zero modes than the inertia count (" +
-                                std::to_string(soft) + ")");
-            if (s.n_zero_unexpected > 0)
-                collect(low.get(), H, request, comm, s, [&](double k) { return std::abs(k) < zero; }, soft);
+            agree_on_failure(failure, team);
+            MPI_Bcast(&first, 1, MPI_DOUBLE, 0, team.comm);
             k_lo = 0.5 * first;
         }
+        clock.mark("zero_count");
         if (k_hi > k_lo) {
-            // Spectrum slicing driven by MUMPS inertias: [k_lo, k_hi] is bisected until each
-            // slice holds at most `block` modes (counts from LDLᵀ inertias of K − σI); every
-            // slice is then solved by shift-invert Krylov–Schur at its centre, with the
-            // translations deflated, and must return exactly its inertia count. (SLEPc's
-            // built-in EPS_ALL slicing accepts no deflation space and, in SLEPc 3.18 on these
-            // matrices, returned unconverged pairs; this driver checks every count.)
             const std::size_t block = std::max<std::size_t>(10, request.slice_block);
-            struct Slice {
-                double a, b;
-                std::int64_t below_a, below_b;
-            };
-            std::vector<Slice> todo{{k_lo, k_hi, count_below(A, k_lo), count_below(A, k_hi)}}, done;
-            while (!todo.empty()) {
-                Slice sl = todo.back();
-                todo.pop_back();
-                const std::int64_t count = sl.below_b - sl.below_a;
-                if (count <= 0) continue;
-                if (std::size_t(count) <= block || sl.b - sl.a < 1e-12 * sl.b) {
-                    done.push_back(sl);
-                    continue;
-                }
-                const double mid = 0.5 * (sl.a + sl.b);
-                const std::int64_t below_mid = count_below(A, mid);
-                todo.push_back({mid, sl.b, below_mid, sl.below_b});
-                todo.push_back({sl.a, mid, sl.below_a, below_mid});
-            }
-            std::sort(done.begin(), done.end(), [](const Slice& x, const Slice& y) { return x.a < y.a; });
+            const std::vector<Slice> slices = make_slices(A, k_lo, k_hi, block, team);
+            clock.mark("inertia");
             std::vector<Vec> deflation;
             for (const auto& t : translations) deflation.push_back(t.get());
-            for (const Slice& sl : done) {
-                const auto count = std::size_t(sl.below_b - sl.below_a);
-                const double centre = 0.5 * (sl.a + sl.b);
-                // The `count` modes of the slice are among the modes nearest its centre; ask
-                // for more until all of them are found.
-                std::size_t want = count + std::max<std::size_t>(4, count / 2);
-                for (int attempt = 0;; ++attempt) {
-                    petsc::EpsHandle slice;
-                    JAMVIB_PETSC(EPSCreate(comm, slice.out()));
-                    JAMVIB_PETSC(EPSSetOperators(slice.get(), A, nullptr));
-                    JAMVIB_PETSC(EPSSetProblemType(slice.get(), EPS_HEP));
-                    JAMVIB_PETSC(EPSSetType(slice.get(), EPSKRYLOVSCHUR));
-                    configure_sinvert(slice.get());
-                    JAMVIB_PETSC(EPSSetTarget(slice.get(), centre));
-                    JAMVIB_PETSC(EPSSetWhichEigenpairs(slice.get(), EPS_TARGET_MAGNITUDE));
-                    JAMVIB_PETSC(EPSSetDimensions(slice.get(), PetscInt(std::min(want, nontrivial)), PETSC_DEFAULT,
-                                                  PETSC_DEFAULT));
-                    JAMVIB_PETSC(EPSSetTolerances(slice.get(), tol, 1000));
-                    if (!deflation.empty())
-                        JAMVIB_PETSC(EPSSetDeflationSpace(slice.get(), PetscInt(deflation.size()), deflation.data()));
-                    JAMVIB_PETSC(EPSSetFromOptions(slice.get()));
-                    JAMVIB_PETSC(EPSSolve(slice.get()));
-                    PetscInt nconv = 0;
-                    JAMVIB_PETSC(EPSGetConverged(slice.get(), &nconv));
-                    std::size_t inside = 0, at_edge = 0;
-                    for (PetscInt i = 0; i < nconv; ++i) {
-                        PetscScalar k = 0;
-                        JAMVIB_PETSC(EPSGetEigenvalue(slice.get(), i, &k, nullptr));
-                        inside += (double(k) >= sl.a && double(k) < sl.b) ? 1 : 0;
-                        // A mode within rounding of a slice end may be counted on either side
-                        // by the inertia; [a, b) membership decides, so no mode is lost or
-                        // returned twice between neighbouring slices.
-                        const double edge = 1e-10 * s.k_max;
-                        at_edge += (std::abs(double(k) - sl.a) < edge || std::abs(double(k) - sl.b) < edge) ? 1 : 0;
-                    }
-                    const auto diff = inside > count ? inside - count : count - inside;
-                    if (diff <= at_edge && (inside >= count || attempt > 0)) {
-                        collect(slice.get(), H, request, comm, s,
-                                [&](double k) { return k >= sl.a && k < sl.b; }, inside);
-                        break;
-                    }
-                    if (inside > count || attempt >= 4 || want >= nontrivial)
-                        numerical_error("modes: slice [" + std::to_string(sl.a) + ", " + std::to_string(sl.b) +
-                                        ") holds " + std::to_string(count) + " modes by inertia, shift-invert found " +
-                                        std::to_string(inside));
-                    want *= 2;
-                }
+            std::string failure;
+            try {
+                const std::vector<int> owner = assign_slices(slices, team.size);
+                for (std::size_t j = 0; j < slices.size(); ++j)
+                    if (owner[j] == team.rank) solve_slice(A, H, request, comm, slices[j], tol, nontrivial, deflation, s);
+            } catch (const std::exception& e) {
+                failure = e.what();
             }
-            s.slices = done.size();
+            agree_on_failure(failure, team);
+            clock.mark("slices");
+            if (team.size > 1) merge_over_team(s, team, request.vectors);
+            clock.mark("merge");
+            s.slices = slices.size();
         }
     }
     s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

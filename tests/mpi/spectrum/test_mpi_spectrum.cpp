@@ -79,6 +79,49 @@ TEST(MpiSpectrum, SlicingMatchesDense) {
     EXPECT_EQ(s.n_rattlers, d.n_rattlers);
 }
 
+// Lowest K with K ≥ 16 per rank: on 2 ranks each rank solves one inertia-bounded slice on its
+// own copy of K (rank_slices), on 1 rank the plain shift-invert runs; both against dense, and
+// on 2 ranks also against one distributed factorization (rank_slices = false). Tolerances as
+// above (Krylov–Schur at 1e-12 on the inverted operator).
+TEST(MpiSpectrum, LowestInRankSlicesMatchesDense) {
+    const PairLaw law{1.0, Sides::single, 1.0};
+    const Spectrum d = dense_spectrum(packing(), law, {});
+    SpectrumRequest r;
+    r.which = SpectrumRequest::Which::lowest;
+    r.count = 40;
+    r.vectors = true;
+    const Spectrum s = slepc_spectrum(packing(), law, r, SolverKind::shift_invert);
+    r.rank_slices = false;
+    const Spectrum one = slepc_spectrum(packing(), law, r, SolverKind::shift_invert);
+    ASSERT_EQ(s.size(), 40u);
+    ASSERT_EQ(one.size(), 40u);
+    if (world_size() > 1) EXPECT_EQ(s.slices, std::size_t(world_size()));
+    for (std::size_t k = 0; k < 40; ++k) {
+        EXPECT_NEAR(s.eigenvalues[k], d.eigenvalues[k], 1e-9 * d.k_max);
+        EXPECT_NEAR(s.eigenvalues[k], one.eigenvalues[k], 1e-9 * d.k_max);
+        EXPECT_LT(s.residuals[k], 1e-8 * s.k_max);
+        EXPECT_NEAR(s.participation[k], d.participation[k], 1e-5);
+        double norm = 0;
+        for (std::size_t q = 0; q < 2 * s.n; ++q) norm += s.vector(k)[q] * s.vector(k)[q];
+        EXPECT_NEAR(norm, 1.0, 1e-12);
+    }
+}
+
+// Slicing with one factorization shared by the ranks (rank_slices = false) finds the same modes.
+TEST(MpiSpectrum, SlicingWithDistributedFactorMatchesDense) {
+    const PairLaw law{1.0, Sides::single, 1.0};
+    const Spectrum d = dense_spectrum(packing(), law, {});
+    SpectrumRequest r;
+    r.which = SpectrumRequest::Which::range;
+    r.omega_min = 0.0;
+    r.omega_max = 0.5 * (d.frequencies[49] + d.frequencies[50]);
+    r.slice_block = 20;
+    r.rank_slices = false;
+    const Spectrum s = slepc_spectrum(packing(), law, r, SolverKind::slicing);
+    ASSERT_EQ(s.size(), 50u);
+    for (std::size_t k = 0; k < 50; ++k) EXPECT_NEAR(s.eigenvalues[k], d.eigenvalues[k], 1e-9 * d.k_max);
+}
+
 int main(int argc, char** argv) {
     ::testing::InitGoogleTest(&argc, argv);
     const Session session;
