@@ -129,7 +129,8 @@ Packing large_packing(const std::string& path, const std::string& save, std::siz
 
 int main(int argc, char** argv) {
     CLI::App app{"jamvib spectrum benchmark (issue 3); unknown -options go to PETSc/SLEPc"};
-    std::size_t dense_n = 2048, large_n = 100000, lowest = 100, slice_modes = 1000, scipy_max_n = 300000;
+    std::size_t dense_n = 2048, large_n = 100000, lowest = 100, slice_modes = 1000, scipy_max_n = 300000, slice_block = 50;
+    bool one_factor = false;
     // The comparison script sits beside this source file.
     std::string script = std::string(__FILE__).substr(0, std::string(__FILE__).rfind('/')) + "/spectrum_scipy.py";
     std::string packing_path, save_path, output;
@@ -140,6 +141,8 @@ int main(int argc, char** argv) {
     app.add_option("--save-packing", save_path, "keep the quenched large packing in this file");
     app.add_option("--lowest", lowest, "modes for shift-invert (0 skips)");
     app.add_option("--slice-modes", slice_modes, "modes for the slicing throughput (0 skips)");
+    app.add_option("--slice-block", slice_block, "slicing: modes per slice (SpectrumRequest::slice_block)");
+    app.add_flag("--one-factor", one_factor, "several ranks: one distributed factorization (rank_slices = false)");
     app.add_option("--scipy-max-n", scipy_max_n, "largest N for the scipy eigsh comparison");
     app.add_option("--scipy-script", script, "the comparison script");
     app.add_option("--output", output, "also write the JSON report to this file");
@@ -148,7 +151,8 @@ int main(int argc, char** argv) {
     CLI11_PARSE(app, argc, argv);
     const Session session(app.remaining());
     const bool root = world_rank() == 0;
-    nlohmann::json report = {{"ranks", world_size()}, {"petsc_options", app.remaining()}};
+    nlohmann::json report = {{"ranks", world_size()}, {"petsc_options", app.remaining()}, {"one_factor", one_factor}};
+    if (const char* t = std::getenv("OPENBLAS_NUM_THREADS")) report["openblas_num_threads"] = t;
     {
         char host[256] = {0};
         gethostname(host, sizeof host - 1);
@@ -191,6 +195,7 @@ int main(int argc, char** argv) {
             SpectrumRequest r;
             r.which = SpectrumRequest::Which::lowest;
             r.count = lowest;
+            r.rank_slices = !one_factor;
             barrier();
             const auto t0 = clock_type::now();
             s = slepc_spectrum(p, law, r, SolverKind::shift_invert);
@@ -229,6 +234,8 @@ int main(int argc, char** argv) {
             } else {
                 JAMVIB_VERIFY(false, "--slice-modes needs --lowest > 1 for its interval estimate");
             }
+            q.slice_block = slice_block;
+            q.rank_slices = !one_factor;
             barrier();
             const auto t0 = clock_type::now();
             const Spectrum sl = slepc_spectrum(p, law, q, SolverKind::slicing);

@@ -20,8 +20,9 @@ namespace {
 
 using detail::DistributedHessian;
 
-/// Shift-and-invert with a MUMPS Cholesky factorization (KSP preonly: the factor is exact).
-void configure_sinvert(EPS eps) {
+/// Shift-and-invert with a Cholesky factorization (KSP preonly: the factor is exact), by
+/// \p solver (MATSOLVERMUMPS or MATSOLVERCHOLMOD).
+void configure_sinvert(EPS eps, MatSolverType solver = MATSOLVERMUMPS) {
     ST st = nullptr;
     KSP ksp = nullptr;
     PC pc = nullptr;
@@ -31,7 +32,63 @@ void configure_sinvert(EPS eps) {
     JAMVIB_PETSC(KSPSetType(ksp, KSPPREONLY));
     JAMVIB_PETSC(KSPGetPC(ksp, &pc));
     JAMVIB_PETSC(PCSetType(pc, PCCHOLESKY));
-    JAMVIB_PETSC(PCFactorSetMatSolverType(pc, MATSOLVERMUMPS));
+    JAMVIB_PETSC(PCFactorSetMatSolverType(pc, solver));
+}
+
+bool factor_failed(EPS eps) {
+    ST st = nullptr;
+    KSP ksp = nullptr;
+    PC pc = nullptr;
+    JAMVIB_PETSC(EPSGetST(eps, &st));
+    JAMVIB_PETSC(STGetKSP(st, &ksp));
+    JAMVIB_PETSC(KSPGetPC(ksp, &pc));
+    PCFailedReason reason = PC_NOERROR;
+    JAMVIB_PETSC(PCGetFailedReason(pc, &reason));
+    return reason != PC_NOERROR;
+}
+
+/// A Krylov–Schur shift-and-invert EPS on \p A for the \p want eigenvalues nearest \p target,
+/// set up (K − σI factored), \p deflation kept out of the Krylov basis. When K − σI is
+/// known positive definite (\p positive_definite: σ below 0 and K a minimum) and the
+/// communicator has one rank, CHOLMOD's supernodal Cholesky factors it: its solves took 39 ms
+/// against MUMPS's 82 ms on the same N = 1e5 matrix (12.7 M factor entries, 69 solves each),
+/// and shift-invert time is mostly solves. If CHOLMOD fails (K not positive definite after
+/// all), MUMPS's LDLᵀ is used. Otherwise MUMPS, which also runs distributed.
+petsc::EpsHandle setup_sinvert(Mat A, MPI_Comm comm, const char* prefix, double target, std::size_t want, double tol,
+                               const std::vector<Vec>& deflation, bool positive_definite, bool from_options) {
+    int ranks = 1;
+    MPI_Comm_size(comm, &ranks);
+    const bool try_cholmod = positive_definite && ranks == 1;
+    for (const bool cholmod : {true, false}) {
+        if (cholmod && !try_cholmod) continue;
+        petsc::EpsHandle eps;
+        JAMVIB_PETSC(EPSCreate(comm, eps.out()));
+        if (prefix) JAMVIB_PETSC(EPSSetOptionsPrefix(eps.get(), prefix));
+        JAMVIB_PETSC(EPSSetOperators(eps.get(), A, nullptr));
+        JAMVIB_PETSC(EPSSetProblemType(eps.get(), EPS_HEP));
+        JAMVIB_PETSC(EPSSetType(eps.get(), EPSKRYLOVSCHUR));
+        configure_sinvert(eps.get(), cholmod ? MATSOLVERCHOLMOD : MATSOLVERMUMPS);
+        JAMVIB_PETSC(EPSSetTarget(eps.get(), target));
+        JAMVIB_PETSC(EPSSetWhichEigenpairs(eps.get(), EPS_TARGET_MAGNITUDE));
+        JAMVIB_PETSC(EPSSetDimensions(eps.get(), PetscInt(want), PETSC_DEFAULT, PETSC_DEFAULT));
+        JAMVIB_PETSC(EPSSetTolerances(eps.get(), tol, 1000));
+        if (!deflation.empty()) {
+            std::vector<Vec> d = deflation;
+            JAMVIB_PETSC(EPSSetDeflationSpace(eps.get(), PetscInt(d.size()), d.data()));
+        }
+        if (from_options) JAMVIB_PETSC(EPSSetFromOptions(eps.get()));
+        if (!cholmod) {
+            JAMVIB_PETSC(EPSSetUp(eps.get()));
+            return eps;
+        }
+        try {
+            JAMVIB_PETSC(EPSSetUp(eps.get()));
+            if (!factor_failed(eps.get())) return eps;
+        } catch (const Error&) {
+            // CHOLMOD reports a matrix that is not positive definite as an error: use MUMPS.
+        }
+    }
+    return {};  // not reached: the MUMPS pass returns or throws
 }
 
 /// Largest eigenvalue of K by Lanczos (matrix-vector products only; own option prefix so
@@ -55,47 +112,59 @@ double largest_eigenvalue(Mat A, MPI_Comm comm) {
     return double(k);
 }
 
-/// Number of eigenvalues of K below sigma, from the inertia of a MUMPS LDLᵀ of K − σI.
-std::int64_t count_below(Mat A, double sigma) {
-    petsc::MatHandle B, F;
-    JAMVIB_PETSC(MatDuplicate(A, MAT_COPY_VALUES, B.out()));
-    JAMVIB_PETSC(MatShift(B.get(), -sigma));
-    JAMVIB_PETSC(MatGetFactor(B.get(), MATSOLVERMUMPS, MAT_FACTOR_CHOLESKY, F.out()));
-    // The global inertia needs the root node factored by MUMPS itself, not ScaLAPACK.
-    JAMVIB_PETSC(MatMumpsSetIcntl(F.get(), 13, 1));
-    petsc::IsHandle row, col;
-    JAMVIB_PETSC(MatGetOrdering(B.get(), MATORDERINGNATURAL, row.out(), col.out()));
-    MatFactorInfo info;
-    JAMVIB_PETSC(MatFactorInfoInitialize(&info));
-    JAMVIB_PETSC(MatCholeskyFactorSymbolic(F.get(), B.get(), row.get(), &info));
-    JAMVIB_PETSC(MatCholeskyFactorNumeric(F.get(), B.get(), &info));
-    // Only the negative count: σ = ±threshold is never an eigenvalue to working precision
-    // (asking MUMPS for exact zero pivots would need ICNTL(24) null-pivot detection).
-    PetscInt neg = 0;
-    JAMVIB_PETSC(MatGetInertia(F.get(), &neg, nullptr, nullptr));
-    return std::int64_t(neg);
-}
+/// Numbers of eigenvalues of K below σ, from the inertia of a MUMPS LDLᵀ of K − σI. One
+/// MUMPS analysis (ordering, symbolic factorization) serves every σ: K − σI keeps K's
+/// pattern, so each further count is a numeric factorization only (at N = 1e5: 0.6 s of the
+/// 1.4 s a fresh factorization takes).
+class InertiaCounter {
+public:
+    explicit InertiaCounter(Mat A) : A_(A) {}
+    std::int64_t operator()(double sigma) {
+        if (!B_) {
+            JAMVIB_PETSC(MatDuplicate(A_, MAT_COPY_VALUES, B_.out()));
+        } else {
+            JAMVIB_PETSC(MatCopy(A_, B_.get(), SAME_NONZERO_PATTERN));
+        }
+        JAMVIB_PETSC(MatShift(B_.get(), -sigma));
+        MatFactorInfo info;
+        JAMVIB_PETSC(MatFactorInfoInitialize(&info));
+        if (!F_) {
+            JAMVIB_PETSC(MatGetFactor(B_.get(), MATSOLVERMUMPS, MAT_FACTOR_CHOLESKY, F_.out()));
+            // The global inertia needs the root node factored by MUMPS itself, not ScaLAPACK.
+            JAMVIB_PETSC(MatMumpsSetIcntl(F_.get(), 13, 1));
+            petsc::IsHandle row, col;
+            JAMVIB_PETSC(MatGetOrdering(B_.get(), MATORDERINGNATURAL, row.out(), col.out()));
+            JAMVIB_PETSC(MatCholeskyFactorSymbolic(F_.get(), B_.get(), row.get(), &info));
+        }
+        JAMVIB_PETSC(MatCholeskyFactorNumeric(F_.get(), B_.get(), &info));
+        // Only the negative count: σ = ±threshold is never an eigenvalue to working precision
+        // (asking MUMPS for exact zero pivots would need ICNTL(24) null-pivot detection).
+        PetscInt neg = 0;
+        JAMVIB_PETSC(MatGetInertia(F_.get(), &neg, nullptr, nullptr));
+        return std::int64_t(neg);
+    }
+    /// Frees the factor (before the solves need the memory).
+    void release() {
+        F_.reset();
+        B_.reset();
+    }
 
-/// Configures and runs shift-and-invert Krylov–Schur for the \p want modes nearest a target
-/// just below 0, with \p deflation (the translations) kept out of the Krylov basis.
+private:
+    Mat A_;
+    petsc::MatHandle B_, F_;
+};
+
+/// Runs shift-and-invert Krylov–Schur for the \p want modes nearest a target just below 0,
+/// with \p deflation (the translations) kept out of the Krylov basis, into \p eps.
 /// Target just below 0: K − σI is positive definite even with the translations, and the
 /// lowest modes are the largest eigenvalues 1/(k − σ) of the inverted operator. Backward
 /// stability of the factorization makes the eigenvalue error ~ε‖K‖ whatever σ is.
-void run_shift_invert(EPS eps, double bound, std::size_t want, double tol, const std::vector<Vec>& deflation,
-                      bool from_options) {
-    configure_sinvert(eps);
-    JAMVIB_PETSC(EPSSetTarget(eps, -1e-9 * bound));
-    JAMVIB_PETSC(EPSSetWhichEigenpairs(eps, EPS_TARGET_MAGNITUDE));
-    JAMVIB_PETSC(EPSSetDimensions(eps, PetscInt(want), PETSC_DEFAULT, PETSC_DEFAULT));
-    JAMVIB_PETSC(EPSSetTolerances(eps, tol, 1000));
-    if (!deflation.empty()) {
-        std::vector<Vec> d = deflation;
-        JAMVIB_PETSC(EPSSetDeflationSpace(eps, PetscInt(d.size()), d.data()));
-    }
-    if (from_options) JAMVIB_PETSC(EPSSetFromOptions(eps));
-    JAMVIB_PETSC(EPSSolve(eps));
+void run_shift_invert(petsc::EpsHandle& eps, Mat A, MPI_Comm comm, const char* prefix, double bound, std::size_t want,
+                      double tol, const std::vector<Vec>& deflation, bool from_options) {
+    eps = setup_sinvert(A, comm, prefix, -1e-9 * bound, want, tol, deflation, true, from_options);
+    JAMVIB_PETSC(EPSSolve(eps.get()));
     PetscInt nconv = 0;
-    JAMVIB_PETSC(EPSGetConverged(eps, &nconv));
+    JAMVIB_PETSC(EPSGetConverged(eps.get(), &nconv));
     if (std::size_t(nconv) < want)
         numerical_error("modes: SLEPc shift-invert converged " + std::to_string(nconv) + " of " + std::to_string(want) +
                         " requested modes (try -eps_ncv or -eps_max_it)");
@@ -208,12 +277,13 @@ void agree_on_failure(const std::string& failure, const Team& team) {
 }
 
 /// ν(σ) for every σ of \p sigmas, the counts spread over the team's ranks (round robin).
-std::vector<std::int64_t> counts_below(Mat A, const std::vector<double>& sigmas, const Team& team) {
+std::vector<std::int64_t> counts_below(InertiaCounter& count_below, const std::vector<double>& sigmas,
+                                       const Team& team) {
     std::vector<std::int64_t> out(sigmas.size(), 0);
     std::string failure;
     try {
         for (std::size_t i = 0; i < sigmas.size(); ++i)
-            if (int(i % std::size_t(team.size)) == team.rank) out[i] = count_below(A, sigmas[i]);
+            if (int(i % std::size_t(team.size)) == team.rank) out[i] = count_below(sigmas[i]);
     } catch (const std::exception& e) {
         failure = e.what();
     }
@@ -234,7 +304,7 @@ struct Slice {
 /// count grows ~linearly in k = ω², so the slices come out nearly even); then every slice
 /// that still holds more than \p block modes is halved, all halvings of a round counted at
 /// once over the team.
-std::vector<Slice> make_slices(Mat A, double k_lo, double k_hi, std::size_t block, const Team& team) {
+std::vector<Slice> make_slices(InertiaCounter& A, double k_lo, double k_hi, std::size_t block, const Team& team) {
     const auto ends = counts_below(A, {k_lo, k_hi}, team);
     const std::int64_t total = ends[1] - ends[0];
     if (total <= 0) return {};
@@ -299,19 +369,8 @@ void solve_slice(Mat A, const DistributedHessian& H, const SpectrumRequest& requ
     const double centre = std::isinf(sl.a) ? -1e-9 * H.gershgorin_bound : 0.5 * (sl.a + sl.b);
     std::size_t want = count + std::max<std::size_t>(4, count / 4);
     for (int attempt = 0;; ++attempt) {
-        petsc::EpsHandle slice;
-        JAMVIB_PETSC(EPSCreate(comm, slice.out()));
-        JAMVIB_PETSC(EPSSetOperators(slice.get(), A, nullptr));
-        JAMVIB_PETSC(EPSSetProblemType(slice.get(), EPS_HEP));
-        JAMVIB_PETSC(EPSSetType(slice.get(), EPSKRYLOVSCHUR));
-        configure_sinvert(slice.get());
-        JAMVIB_PETSC(EPSSetTarget(slice.get(), centre));
-        JAMVIB_PETSC(EPSSetWhichEigenpairs(slice.get(), EPS_TARGET_MAGNITUDE));
-        JAMVIB_PETSC(EPSSetDimensions(slice.get(), PetscInt(std::min(want, nontrivial)), PETSC_DEFAULT, PETSC_DEFAULT));
-        JAMVIB_PETSC(EPSSetTolerances(slice.get(), tol, 1000));
-        if (!deflation.empty())
-            JAMVIB_PETSC(EPSSetDeflationSpace(slice.get(), PetscInt(deflation.size()), deflation.data()));
-        JAMVIB_PETSC(EPSSetFromOptions(slice.get()));
+        petsc::EpsHandle slice = setup_sinvert(A, comm, nullptr, centre, std::min(want, nontrivial), tol, deflation,
+                                               std::isinf(sl.a), true);
         JAMVIB_PETSC(EPSSolve(slice.get()));
         PetscInt nconv = 0;
         JAMVIB_PETSC(EPSGetConverged(slice.get(), &nconv));
@@ -354,18 +413,27 @@ void lowest_by_team(Mat A, const DistributedHessian& H, const SpectrumRequest& r
     const auto removed = std::int64_t(s.n_zero_removed);
     const double rows = double(s.n_dof);
     double top = 0.11 * double(want) / rows * s.k_max;  // guess for k_want
+    // Equal shares of the modes per rank. (The lowest slice is positive definite and factored
+    // by CHOLMOD, whose solves are ~2× cheaper, but at N = 1e5 a 2:1 split made the lowest
+    // slice the slower one — 69 modes in 38 s against 42 in 24 s — as orthogonalization, which
+    // grows like the square of the slice's modes, is half the cost.)
+    std::vector<double> weight(P, 1.0), ends(P, 0.0);
+    const double total_weight = std::accumulate(weight.begin(), weight.end(), 0.0);
+    std::partial_sum(weight.begin(), weight.end(), ends.begin());
+    for (double& e : ends) e /= total_weight;
     std::vector<double> sigmas;
     std::vector<std::int64_t> counts;
+    InertiaCounter counter(A);
     for (int round = 0;; ++round) {
-        // P points: the slice ends j·top/P for j = 1..P (linear mode count).
+        // P points: the slice ends at top times the cumulative shares (linear mode count).
         sigmas.clear();
-        for (std::size_t j = 1; j <= P; ++j) sigmas.push_back(top * double(j) / double(P));
-        counts = counts_below(A, sigmas, team);
+        for (std::size_t j = 0; j < P; ++j) sigmas.push_back(top * ends[j]);
+        counts = counts_below(counter, sigmas, team);
         for (auto& c : counts) c -= removed;  // non-trivial modes below each σ
-        const double share = double(want) / double(P);
         bool even = counts.back() >= std::int64_t(want);
         const bool bracketed = even;
         for (std::size_t j = 0; j < P && even; ++j) {
+            const double share = double(want) * weight[j] / total_weight;
             const double in_slice = double(counts[j] - (j == 0 ? 0 : counts[j - 1]));
             even = in_slice >= 0.25 * share && in_slice <= 2.0 * share;
         }
@@ -375,11 +443,13 @@ void lowest_by_team(Mat A, const DistributedHessian& H, const SpectrumRequest& r
             numerical_error("modes: could not bracket the lowest " + std::to_string(want) +
                             " modes by inertia (last: " + std::to_string(counts.back()) + " below " +
                             std::to_string(top) + ")");
-        // Re-aim at k_want by the measured slope, 10 % above it; if nothing is below yet, ×4.
+        // Re-aim at k_want by the measured slope, 4 % above it (modes found above the wanted
+        // ones are wasted work); if nothing is below yet, ×4.
         const std::int64_t c = counts.back();
-        top = c > 0 ? 1.1 * top * double(want) / double(c) : 4.0 * top;
+        top = c > 0 ? 1.04 * top * double(want) / double(c) : 4.0 * top;
         if (counts.back() >= std::int64_t(nontrivial)) top = std::min(top, sigmas.back());
     }
+    counter.release();
     clock.mark("inertia");
     std::vector<Slice> slices;
     for (std::size_t j = 0; j < P; ++j) {
@@ -387,15 +457,22 @@ void lowest_by_team(Mat A, const DistributedHessian& H, const SpectrumRequest& r
         slices.push_back({a, sigmas[j], j == 0 ? removed : counts[j - 1] + removed, counts[j] + removed});
     }
     std::string failure;
+    const auto t_solve = std::chrono::steady_clock::now();
     try {
-        const std::vector<int> owner = assign_slices(slices, team.size);
+        // Slice j on rank j: the weights above already balance the ranks.
         for (std::size_t j = 0; j < slices.size(); ++j)
-            if (owner[j] == team.rank) solve_slice(A, H, request, comm, slices[j], tol, nontrivial, deflation, s);
+            if (int(j) == team.rank) solve_slice(A, H, request, comm, slices[j], tol, nontrivial, deflation, s);
     } catch (const std::exception& e) {
         failure = e.what();
     }
+    std::vector<double> own(P, 0.0);
+    own[std::size_t(team.rank)] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_solve).count();
     agree_on_failure(failure, team);
     clock.mark("solve");
+    MPI_Allreduce(MPI_IN_PLACE, own.data(), int(P), MPI_DOUBLE, MPI_SUM, team.comm);
+    for (std::size_t r = 0; r < P; ++r)
+        s.stage_seconds.emplace_back("solve_rank_" + std::to_string(r) + "_" + std::to_string(slices[r].count()) + "_modes",
+                                     own[r]);
     merge_over_team(s, team, request.vectors);
     // The slices hold every mode below σ_top (≥ want of them): keep the lowest want.
     if (s.size() > want) {
@@ -486,11 +563,6 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
     const double zero = s.zero_threshold;
 
     petsc::EpsHandle eps;
-    JAMVIB_PETSC(EPSCreate(comm, eps.out()));
-    JAMVIB_PETSC(EPSSetOperators(eps.get(), A, nullptr));
-    JAMVIB_PETSC(EPSSetProblemType(eps.get(), EPS_HEP));
-    JAMVIB_PETSC(EPSSetType(eps.get(), EPSKRYLOVSCHUR));
-    configure_sinvert(eps.get());
     const double tol = std::max(request.tolerance, 1e-14);
 
     if (kind == SolverKind::shift_invert) {
@@ -504,7 +576,7 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
         if (team.size > 1) {
             lowest_by_team(A, H, request, comm, team, want, tol, nontrivial, deflation, s, clock);
         } else {
-            run_shift_invert(eps.get(), H.gershgorin_bound, want, tol, deflation, true);
+            run_shift_invert(eps, A, comm, nullptr, H.gershgorin_bound, want, tol, deflation, true);
             clock.mark("solve");
             collect(eps.get(), H, request, comm, s, [](double) { return true; }, want);
             clock.mark("residuals");
@@ -526,8 +598,9 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
             JAMVIB_VERIFY(request.which == SpectrumRequest::Which::all,
                           "modes: slicing computes a frequency range (--range) or all modes, not the lowest K");
         }
+        InertiaCounter counter(A);
         {
-            const auto c = counts_below(A, {-zero, zero}, team);
+            const auto c = counts_below(counter, {-zero, zero}, team);
             s.n_negative = std::size_t(c[0]);
             s.n_zero_unexpected = std::size_t(std::max<std::int64_t>(0, c[1] - c[0] - std::int64_t(s.n_zero_removed)));
         }
@@ -544,14 +617,9 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
             std::string failure;
             try {
                 petsc::EpsHandle low;
-                JAMVIB_PETSC(EPSCreate(comm, low.out()));
-                JAMVIB_PETSC(EPSSetOptionsPrefix(low.get(), "jamvib_soft_"));
-                JAMVIB_PETSC(EPSSetOperators(low.get(), A, nullptr));
-                JAMVIB_PETSC(EPSSetProblemType(low.get(), EPS_HEP));
-                JAMVIB_PETSC(EPSSetType(low.get(), EPSKRYLOVSCHUR));
                 std::vector<Vec> deflation;
                 for (const auto& t : translations) deflation.push_back(t.get());
-                run_shift_invert(low.get(), H.gershgorin_bound, soft + 1, tol, deflation, false);
+                run_shift_invert(low, A, comm, "jamvib_soft_", H.gershgorin_bound, soft + 1, tol, deflation, false);
                 PetscInt nconv = 0;
                 JAMVIB_PETSC(EPSGetConverged(low.get(), &nconv));
                 std::vector<double> lowest;
@@ -577,7 +645,8 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
         clock.mark("zero_count");
         if (k_hi > k_lo) {
             const std::size_t block = std::max<std::size_t>(10, request.slice_block);
-            const std::vector<Slice> slices = make_slices(A, k_lo, k_hi, block, team);
+            const std::vector<Slice> slices = make_slices(counter, k_lo, k_hi, block, team);
+            counter.release();
             clock.mark("inertia");
             std::vector<Vec> deflation;
             for (const auto& t : translations) deflation.push_back(t.get());
