@@ -108,6 +108,14 @@ TEST(KnownSpectra, TwoDiskChain) {
         const double mu = 3.0 / 4.0;
         EXPECT_NEAR(w.eigenvalues[1], 2 * t.stiffness / mu, 1e-12);
         EXPECT_NEAR(w.eigenvalues[0], 2 * (-t.force / r) / mu, 1e-12);
+        // Shift-invert at a target just below 0 factors K − σI by CHOLMOD when it is positive
+        // definite; here it is not (the buckling mode), so CHOLMOD fails and MUMPS LDLᵀ takes
+        // over: the same negative mode as the dense route (1e-12: both exact to rounding).
+        const Spectrum q = slepc_spectrum(p, law, request_for(SolverKind::shift_invert, SpectrumRequest::Which::lowest, 1),
+                                          SolverKind::shift_invert);
+        ASSERT_EQ(q.size(), 1u);
+        EXPECT_NEAR(q.eigenvalues[0], w.eigenvalues[0], 1e-12);
+        EXPECT_EQ(q.n_negative, 1u);
     }
 }
 
