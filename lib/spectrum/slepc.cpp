@@ -413,10 +413,11 @@ void lowest_by_team(Mat A, const DistributedHessian& H, const SpectrumRequest& r
     const auto removed = std::int64_t(s.n_zero_removed);
     const double rows = double(s.n_dof);
     double top = 0.11 * double(want) / rows * s.k_max;  // guess for k_want
-    // Equal shares of the modes per rank. (The lowest slice is positive definite and factored
-    // by CHOLMOD, whose solves are ~2× cheaper, but at N = 1e5 a 2:1 split made the lowest
-    // slice the slower one — 69 modes in 38 s against 42 in 24 s — as orthogonalization, which
-    // grows like the square of the slice's modes, is half the cost.)
+    // Equal shares of the modes per rank. The lowest slice is positive definite and factored
+    // by CHOLMOD (solves ~2× cheaper than MUMPS's LDLᵀ alone), but on the shared 2-core
+    // machine per-mode costs of the two slices came out anywhere from 0.6 to 1.1 of each
+    // other at N = 1e5 (47 vs 58 modes: 16.6 vs 32.3 s; 69 vs 42: 38 vs 24 s; 56 vs 49: 31 vs
+    // 25 s), so no other split is supported by the measurements.
     std::vector<double> weight(P, 1.0), ends(P, 0.0);
     const double total_weight = std::accumulate(weight.begin(), weight.end(), 0.0);
     std::partial_sum(weight.begin(), weight.end(), ends.begin());
