@@ -2,11 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 
 #include "jamvib/error.hpp"
 #include "jamvib/forces.hpp"
 #include "jamvib/neighbors.hpp"
+#include "core/thread_pair.hpp"
 
 namespace jamvib::detail {
 
@@ -154,23 +156,24 @@ JAMVIB_FIRE_EVALUATE(hertz_double_stats, Exponent::hertz, Sides::double_sided, t
 #undef JAMVIB_FIRE_CLONES
 
 /// Forces of the renumbered packing \p q with its own Verlet list (single-sided) or its
-/// reference network (double-sided).
+/// reference network (double-sided). With a split point s < N the pairs are kept in three
+/// sets: both disks below s (part 0), both at or above s (part 1), and the few that cross
+/// (the disks are in row-major cell order, so only two rows of cells cross); parts 0 and 1
+/// write disjoint force ranges and run on two threads, the crossing pairs after them.
 class FireForces {
 public:
-    FireForces(const Packing& q, const PairLaw& law) : q_(q), law_(law) {}
+    FireForces(const Packing& q, const PairLaw& law, std::size_t split) : q_(q), law_(law), split_(split) {}
 
     void build(const double* x) {
         const std::vector<Pair> pairs =
             law_.sides == Sides::single ? find_pairs(q_, x, fire_skin) : network_pairs(q_, x);
-        pairs_.i.resize(pairs.size());
-        pairs_.j.resize(pairs.size());
-        pairs_.sx.resize(pairs.size());
-        pairs_.sy.resize(pairs.size());
-        for (std::size_t k = 0; k < pairs.size(); ++k) {
-            pairs_.i[k] = pairs[k].i;
-            pairs_.j[k] = pairs[k].j;
-            pairs_.sx[k] = pairs[k].sx;
-            pairs_.sy[k] = pairs[k].sy;
+        for (PairArrays& set : sets_) set = {};
+        for (const Pair& pr : pairs) {
+            const int set = (pr.i < split_ && pr.j < split_) ? 0 : (pr.i >= split_ && pr.j >= split_) ? 1 : 2;
+            sets_[set].i.push_back(pr.i);
+            sets_[set].j.push_back(pr.j);
+            sets_[set].sx.push_back(pr.sx);
+            sets_[set].sy.push_back(pr.sy);
         }
         reference_.assign(x, x + 2 * q_.size());
         moved_bound_ = 0.0;
@@ -196,44 +199,52 @@ public:
         }
     }
 
-    /// Overwrites f[2N] with the forces at x; energy, virial and pair statistics only if \p stats.
-    ForceEvaluation compute(const double* x, double* f, bool stats) const {
-        std::fill(f, f + 2 * q_.size(), 0.0);
+    /// Adds the forces of pair set \p set at x to f; energy, virial and pair statistics
+    /// only if \p stats.
+    ForceEvaluation add(int set, const double* x, double* f, bool stats) const {
+        const PairArrays& pr = sets_[set];
         const double* d = q_.diameter.data();
         const double lx = q_.box.edges[0], ly = q_.box.edges[1], a = law_.alpha, e = law_.epsilon;
         const bool single = law_.sides == Sides::single;
         if (a == 1.0) {
-            if (single) return stats ? linear_single_stats(pairs_, x, d, lx, ly, a, e, f) : linear_single(pairs_, x, d, lx, ly, a, e, f);
-            return stats ? linear_double_stats(pairs_, x, d, lx, ly, a, e, f) : linear_double(pairs_, x, d, lx, ly, a, e, f);
+            if (single) return stats ? linear_single_stats(pr, x, d, lx, ly, a, e, f) : linear_single(pr, x, d, lx, ly, a, e, f);
+            return stats ? linear_double_stats(pr, x, d, lx, ly, a, e, f) : linear_double(pr, x, d, lx, ly, a, e, f);
         }
         if (a == 1.5) {
-            if (single) return stats ? hertz_single_stats(pairs_, x, d, lx, ly, a, e, f) : hertz_single(pairs_, x, d, lx, ly, a, e, f);
-            return stats ? hertz_double_stats(pairs_, x, d, lx, ly, a, e, f) : hertz_double(pairs_, x, d, lx, ly, a, e, f);
+            if (single) return stats ? hertz_single_stats(pr, x, d, lx, ly, a, e, f) : hertz_single(pr, x, d, lx, ly, a, e, f);
+            return stats ? hertz_double_stats(pr, x, d, lx, ly, a, e, f) : hertz_double(pr, x, d, lx, ly, a, e, f);
         }
         // General α: pow() per pair, statistics always (they cost little next to it).
-        if (single) return evaluate<Exponent::general, Sides::single, true>(pairs_, x, d, lx, ly, a, e, f);
-        return evaluate<Exponent::general, Sides::double_sided, true>(pairs_, x, d, lx, ly, a, e, f);
+        if (single) return evaluate<Exponent::general, Sides::single, true>(pr, x, d, lx, ly, a, e, f);
+        return evaluate<Exponent::general, Sides::double_sided, true>(pr, x, d, lx, ly, a, e, f);
     }
 
     /// Largest contact stiffness α ε/σ² |δ|^(α−1) at x (0 without contacts).
     [[nodiscard]] double largest_stiffness(const double* x) const {
         double k_max = 0.0;
-        for (std::size_t k = 0; k < pairs_.i.size(); ++k) {
-            const std::size_t a = pairs_.i[k], b = pairs_.j[k];
-            const double dx = x[2 * a] - x[2 * b] + pairs_.sx[k] * q_.box.edges[0];
-            const double dy = x[2 * a + 1] - x[2 * b + 1] + pairs_.sy[k] * q_.box.edges[1];
-            k_max = std::max(k_max, evaluate_pair(law_, std::sqrt(dx * dx + dy * dy), q_.sigma(a, b)).stiffness);
-        }
+        for (const PairArrays& pr : sets_)
+            for (std::size_t k = 0; k < pr.i.size(); ++k) {
+                const std::size_t a = pr.i[k], b = pr.j[k];
+                const double dx = x[2 * a] - x[2 * b] + pr.sx[k] * q_.box.edges[0];
+                const double dy = x[2 * a + 1] - x[2 * b + 1] + pr.sy[k] * q_.box.edges[1];
+                k_max = std::max(k_max, evaluate_pair(law_, std::sqrt(dx * dx + dy * dy), q_.sigma(a, b)).stiffness);
+            }
         return k_max;
     }
 
 private:
     const Packing& q_;
     PairLaw law_;
-    PairArrays pairs_;
+    std::size_t split_;
+    PairArrays sets_[3];
     std::vector<double> reference_;
     double moved_bound_ = 0.0;
 };
+
+/// Disks from which FIRE uses a second thread. Measured on the 2-core machine, N = 1e5
+/// quench: 25 ns per particle-step on one thread, 17 on two; below ~1e4 disks a step
+/// takes < 100 µs and the four hand-offs per step (~1 µs each) start to count.
+constexpr std::size_t threaded_from_n = 20000;
 
 }  // namespace
 
@@ -274,10 +285,36 @@ FireOutcome fire(Packing& p, const PairLaw& law, const std::vector<std::int8_t>&
     }
     q.position = x;
 
-    FireForces forces(q, law);
+    // Two parts: disks [0, split) and [split, N), each with its degrees of freedom
+    // [begin[t], begin[t + 1]); one part only below threaded_from_n.
+    // ($JAMVIB_THREADS=2 forces the second thread at any N, e.g. for tests.)
+    const char* forced = std::getenv("JAMVIB_THREADS");
+    ThreadPair threads(n >= 4 && hot_loop_threads() >= 2 && (n >= threaded_from_n || forced != nullptr));
+    const std::size_t split = threads.threaded() ? n / 2 : n;
+    const std::size_t begin[3] = {0, 2 * split, 2 * n};
+    FireForces forces(q, law, split);
     forces.build(x.data());
-    ForceEvaluation ev = forces.compute(x.data(), f.data(), true);
-    for (std::size_t k = 0; k < 2 * n; ++k) f[k] *= mask[k];
+    ForceEvaluation part_ev[2];
+    bool want_stats = true;
+    // Forces at x into f (masked by the next power phase), statistics if want_stats: parts 0 and 1 on their threads,
+    // then the crossing pairs.
+    auto force_phase = [&](int t) {
+        std::fill(f.begin() + std::ptrdiff_t(begin[t]), f.begin() + std::ptrdiff_t(begin[t + 1]), 0.0);
+        part_ev[t] = forces.add(t, x.data(), f.data(), want_stats);
+    };
+    auto compute = [&](bool stats) {
+        want_stats = stats;
+        threads.run(force_phase);
+        ForceEvaluation ev = forces.add(2, x.data(), f.data(), stats);
+        for (const ForceEvaluation& e : part_ev) {
+            ev.energy += e.energy;
+            ev.virial += e.virial;
+            ev.force_sum += e.force_sum;
+            ev.interacting += e.interacting;
+        }
+        return ev;
+    };
+    ForceEvaluation ev = compute(true);
 
     // Time step from the stiffest current contact, k = α ε/σ² |δ|^(α−1) (for α > 1 the
     // contacts soften as δ → 0, so a fixed step would crawl near onset; for α < 1 they
@@ -295,7 +332,51 @@ FireOutcome fire(Packing& p, const PairLaw& law, const std::vector<std::int8_t>&
     const std::size_t n_delay = 20;
     double dt = dt0, a = a_start;
     std::size_t n_pos = 0;
-    const std::size_t dofs = 2 * n;
+
+    // The vector updates of one FIRE step, each split over the two parts; partial sums per part.
+    double power_part[2], vv_part[2], ff_part[2], vmax_part[2];
+    auto power_phase = [&](int t) {  // (and the forces on fixed disks zeroed)
+        double power = 0.0;
+#pragma omp simd reduction(+ : power)
+        for (std::size_t k = begin[t]; k < begin[t + 1]; ++k) {
+            f[k] *= mask[k];
+            power += f[k] * v[k];
+        }
+        power_part[t] = power;
+    };
+    auto uphill_phase = [&](int t) {  // half-step back and stop
+        double vmax = 0.0;
+#pragma omp simd reduction(max : vmax)
+        for (std::size_t k = begin[t]; k < begin[t + 1]; ++k) {
+            x[k] -= 0.5 * dt * v[k];
+            vmax = std::max(vmax, std::abs(v[k]));
+            v[k] = 0.0;
+        }
+        vmax_part[t] = vmax;
+    };
+    auto kick_phase = [&](int t) {
+        double vv = 0.0, ff = 0.0;
+#pragma omp simd reduction(+ : vv, ff)
+        for (std::size_t k = begin[t]; k < begin[t + 1]; ++k) {
+            v[k] += dt * f[k] * inverse_mass[k];
+            vv += v[k] * v[k];
+            ff += f[k] * f[k];
+        }
+        vv_part[t] = vv;
+        ff_part[t] = ff;
+    };
+    double mix = 0.0;
+    auto drift_phase = [&](int t) {
+        double vmax = 0.0;
+#pragma omp simd reduction(max : vmax)
+        for (std::size_t k = begin[t]; k < begin[t + 1]; ++k) {
+            v[k] = (1.0 - a) * v[k] + mix * f[k];
+            x[k] += dt * v[k];
+            vmax = std::max(vmax, std::abs(v[k]));
+        }
+        vmax_part[t] = vmax;
+    };
+
     for (std::size_t step = 0; step < opt.max_fire_steps; ++step) {
         if (step % check_interval == 0) {
             double largest2 = 0.0;
@@ -314,11 +395,9 @@ FireOutcome fire(Packing& p, const PairLaw& law, const std::vector<std::int8_t>&
             }
             if (opt.progress && step % 4096 == 0) opt.progress(step, ev.energy, relative);
         }
-        double power = 0.0;
-#pragma omp simd reduction(+ : power)
-        for (std::size_t k = 0; k < dofs; ++k) power += f[k] * v[k];
+        threads.run(power_phase);
         double step_bound = 0.0;  // bound on any disk's displacement in this step
-        if (power > 0.0) {
+        if (power_part[0] + power_part[1] > 0.0) {
             if (++n_pos > n_delay) {
                 dt = std::min(dt * f_inc, dt_max);
                 a *= f_a;
@@ -327,35 +406,16 @@ FireOutcome fire(Packing& p, const PairLaw& law, const std::vector<std::int8_t>&
             n_pos = 0;
             if (step > n_delay) dt = std::max(dt * f_dec, dt_min);
             a = a_start;
-            double vmax = 0.0;
-#pragma omp simd reduction(max : vmax)
-            for (std::size_t k = 0; k < dofs; ++k) {
-                x[k] -= 0.5 * dt * v[k];
-                vmax = std::max(vmax, std::abs(v[k]));
-                v[k] = 0.0;
-            }
-            step_bound += std::sqrt(2.0) * 0.5 * dt * vmax;
+            threads.run(uphill_phase);
+            step_bound += std::sqrt(2.0) * 0.5 * dt * std::max(vmax_part[0], vmax_part[1]);
         }
-        double vv = 0.0, ff = 0.0;
-#pragma omp simd reduction(+ : vv, ff)
-        for (std::size_t k = 0; k < dofs; ++k) {
-            v[k] += dt * f[k] * inverse_mass[k];
-            vv += v[k] * v[k];
-            ff += f[k] * f[k];
-        }
-        const double mix = ff > 0 ? a * std::sqrt(vv / ff) : 0.0;
-        double vmax = 0.0;
-#pragma omp simd reduction(max : vmax)
-        for (std::size_t k = 0; k < dofs; ++k) {
-            v[k] = (1.0 - a) * v[k] + mix * f[k];
-            x[k] += dt * v[k];
-            vmax = std::max(vmax, std::abs(v[k]));
-        }
-        step_bound += std::sqrt(2.0) * dt * vmax;
+        threads.run(kick_phase);
+        const double vv = vv_part[0] + vv_part[1], ff = ff_part[0] + ff_part[1];
+        mix = ff > 0 ? a * std::sqrt(vv / ff) : 0.0;
+        threads.run(drift_phase);
+        step_bound += std::sqrt(2.0) * dt * std::max(vmax_part[0], vmax_part[1]);
         forces.moved(step_bound, x.data());
-        ev = forces.compute(x.data(), f.data(), (step + 1) % check_interval == 0);
-#pragma omp simd
-        for (std::size_t k = 0; k < dofs; ++k) f[k] *= mask[k];
+        ev = compute((step + 1) % check_interval == 0);
         out.steps = step + 1;
     }
     for (std::size_t k = 0; k < n; ++k) {

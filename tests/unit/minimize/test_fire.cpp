@@ -1,0 +1,115 @@
+// FIRE (lib/minimize/fire.cpp): its own force loop and the two-thread split must reach the
+// same minimum as an independent route, and fixed disks must not move.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <random>
+
+#include "jamvib/analysis.hpp"
+#include "jamvib/forces.hpp"
+#include "jamvib/jamming.hpp"
+#include "jamvib/minimize.hpp"
+
+using namespace jamvib;
+
+namespace {
+
+// A deep minimum (φ = 0.90, far above onset, so the minimum is strict and isolated) with
+// every disk displaced by up to 1e-3: any descent method returns to the same minimum.
+Packing perturbed_minimum(std::size_t n, double alpha, Packing* minimum) {
+    JammingOptions o;
+    o.n = n;
+    o.alpha = alpha;
+    o.seed = 3;
+    MinimizeOptions mo;
+    mo.relative_force_tolerance = 1e-12;
+    *minimum = quenched_packing(o, 0.90, mo);
+    Packing p = *minimum;
+    std::mt19937_64 rng(11);
+    std::uniform_real_distribution<double> u(-1e-3, 1e-3);
+    for (double& x : p.position) x += u(rng);
+    return p;
+}
+
+MinimizeOptions fire_only(double tolerance) {
+    MinimizeOptions mo;
+    mo.use_newton = false;
+    mo.relative_force_tolerance = tolerance;
+    return mo;
+}
+
+// Largest displacement between a and b over the non-rattlers of b, after removing the mean
+// displacement (a uniform translation is a zero mode: the random perturbation shifts the
+// centre of mass, and rattlers sit anywhere in their cages).
+double max_separation(const Packing& a, const Packing& b) {
+    const std::size_t n = a.size();
+    std::vector<double> d(2 * n);
+    double mean[2] = {0, 0};
+    std::size_t count = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+        double dx = a.position[2 * i] - b.position[2 * i], dy = a.position[2 * i + 1] - b.position[2 * i + 1];
+        a.box.minimum_image(dx, dy);
+        d[2 * i] = dx;
+        d[2 * i + 1] = dy;
+        if (b.rattler[i]) continue;
+        mean[0] += dx;
+        mean[1] += dy;
+        ++count;
+    }
+    mean[0] /= double(count);
+    mean[1] /= double(count);
+    double m = 0;
+    for (std::size_t i = 0; i < n; ++i)
+        if (!b.rattler[i]) m = std::max(m, std::hypot(d[2 * i] - mean[0], d[2 * i + 1] - mean[1]));
+    return m;
+}
+
+struct ThreadsEnv {
+    explicit ThreadsEnv(const char* value) { setenv("JAMVIB_THREADS", value, 1); }
+    ~ThreadsEnv() { unsetenv("JAMVIB_THREADS"); }
+};
+
+}  // namespace
+
+TEST(Fire, OneAndTwoThreadsReachTheMinimumNewtonFinds) {
+    for (double alpha : {1.0, 1.5}) {
+        Packing minimum;
+        const Packing start = perturbed_minimum(600, alpha, &minimum);
+        const PairLaw law{alpha, Sides::single, 1.0};
+        Packing one = start, two = start;
+        {
+            ThreadsEnv env("1");
+            EXPECT_TRUE(minimize(one, law, fire_only(1e-10)).converged);
+        }
+        {
+            ThreadsEnv env("2");
+            EXPECT_TRUE(minimize(two, law, fire_only(1e-10)).converged);
+        }
+        // The independent route is the Newton-polished minimum the perturbation started from.
+        // A relative residual of 1e-10 (⟨F⟩ ~ 0.05 at φ = 0.9) against the softest stiffness of
+        // a 600-disk packing (ω₁² ≳ 1e-3) leaves positions off by ≲ 5e-9; 1e-7 allows 20×.
+        EXPECT_LT(max_separation(one, minimum), 1e-7) << "alpha " << alpha;
+        EXPECT_LT(max_separation(two, minimum), 1e-7) << "alpha " << alpha;
+        // Independent force evaluation (ForceField, the library's reference loop).
+        for (const Packing* p : {&one, &two}) {
+            const PackingSummary s = summarize(*p, law);
+            EXPECT_LT(s.max_force_residual, 1e-9) << "alpha " << alpha;
+        }
+    }
+}
+
+TEST(Fire, FixedDisksDoNotMove) {
+    Packing minimum;
+    Packing p = perturbed_minimum(300, 1.0, &minimum);
+    for (std::size_t i = 0; i < p.size(); i += 7) p.fixed[i] = 1;
+    const Packing before = p;
+    ThreadsEnv env("2");
+    minimize(p, PairLaw{1.0, Sides::single, 1.0}, fire_only(1e-8));
+    for (std::size_t i = 0; i < p.size(); i += 7) {
+        EXPECT_EQ(p.position[2 * i], before.position[2 * i]);
+        EXPECT_EQ(p.position[2 * i + 1], before.position[2 * i + 1]);
+    }
+    EXPECT_GT(max_separation(p, before), 1e-6);  // the others did move
+    (void)minimum;
+}
