@@ -17,6 +17,15 @@
 ///     unjammed, and the decompression continues on the new branch;
 ///  3. φ_J is taken from a secant within min(Δφ, max(Δφ/10, 1e-5)) of onset, and the packing
 ///     is moved along its branch to φ_J + Δφ and polished to the rounding floor.
+/// From N = large_n (5000) on, steps 2–3 are replaced: a branch of ~1e4 disks rearranges
+/// every few contact openings, and each rearrangement near onset is a full minimization.
+/// There φ_J is extrapolated from the tangent of p^(1/α) on the state's own contact network
+/// at the target (linear response of that network, one Newton solve): the packing is
+/// minimized at φ_J + Δφ by the current estimate (FIRE + Newton) and the tangent taken again,
+/// until the tangent's φ − φ_J is Δφ within delta_phi_tolerance (at most 12 moves, or until
+/// the moves alternate between two networks on either side of the target; the best state
+/// is kept, and delta_phi records what it has). φ_J is then that of the final branch extrapolated over Δφ, not the end
+/// of a branch followed to zero pressure.
 /// Debug trace of every step: environment variable JAMVIB_DEBUG_JAMMING=1.
 #include <cstdint>
 #include <functional>
@@ -40,6 +49,8 @@ struct JammingOptions {
     double initial_phi = 0.86;
     /// Relative tolerance on Δφ: the final |Δφ_measured/Δφ − 1| is below this.
     double delta_phi_tolerance = 1e-3;
+    /// From this N on, φ_J is extrapolated from the branch's tangent at the target (above).
+    std::size_t large_n = 5000;
     MinimizeOptions minimize;
     /// Called with a short stage description and a fraction in [0, 1].
     std::function<void(const std::string&, double)> progress;

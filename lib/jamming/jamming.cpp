@@ -79,6 +79,8 @@ struct Protocol {
         if (o.progress) o.progress(what, fraction);
     }
     static bool debug() { return std::getenv("JAMVIB_DEBUG_JAMMING") != nullptr; }
+    /// A typical slope dg/dφ of g = p^(1/α) (measured 0.26–0.40 for N = 32…1e4, both laws).
+    static constexpr double typical_slope = 0.3;
 
     // Jammed: a rigid core (positive definite Hessian), balanced to 1e-9 of ⟨|F|⟩ or to
     // within 100× the rounding floor (near onset ⟨|F|⟩ ∝ Δφ^α is so small that 1e-9 of it
@@ -232,6 +234,81 @@ struct Protocol {
         numerical_error("pack: no jammed state after a rearrangement (seed " + std::to_string(o.seed) + ")");
     }
 
+    // φ − φ_J of state a by the tangent of g = p^(1/α) on its own contact network: the
+    // same network (double-sided law on a's contacts, so none opens) equilibrated at
+    // φ − h, h = 1 % of the distance by a typical slope; linear response, no rearrangement.
+    // Returns 0 where the network cannot be balanced there (or has no pressure).
+    double tangent_distance(const Packing& a) const {
+        const double g_a = linearized_pressure(a, law);
+        if (!(g_a > 0.0)) return 0.0;
+        const double h = 1e-2 * g_a / typical_slope;
+        Packing b = a;
+        set_phi(b, a.packing_fraction() - h);
+        PairLaw network_law = law;
+        network_law.sides = Sides::double_sided;
+        const detail::CoreNewtonResult nr = detail::newton_core(
+            b, network_law, o.minimize.relative_force_tolerance, detail::rounding_floor(b, law), o.minimize.max_newton_steps);
+        rep.newton_steps += nr.iterations;
+        if (!nr.converged) return 0.0;
+        const double p_b = summarize(b, network_law).pressure;
+        const double g_b = p_b > 0.0 ? std::pow(p_b, 1.0 / law.alpha) : 0.0;
+        const double slope = (g_a - g_b) / h;
+        return slope > 0.0 ? g_a / slope : 0.0;
+    }
+
+    // The large-N route (N ≥ JammingOptions::large_n): a branch of 10⁴ disks rearranges
+    // every few contact openings, so following it to onset costs a full FIRE minimization
+    // near onset per rearrangement (N = 1e4, Δφ = 1e-3 had not arrived after 12 min and
+    // 13 rearrangements). Instead φ_J is extrapolated from the tangent of the state's own
+    // branch at the target: minimize at φ_J + Δφ by the current estimate, take the tangent
+    // there, repeat until the tangent's
+    // distance is Δφ within the tolerance. The extrapolation spans only Δφ, so its error is
+    // the branch's curvature over Δφ (measured at N = 1e4: the tangent at Δφ = 1e-3 puts φ_J
+    // within 7e-6 of the continuation's secant near onset; at Δφ = 1e-2 within ~1e-3).
+    void tangent_route(Packing& a, double& phi_j_out, double& measured_out) {
+        Packing best = a;
+        double best_error = std::numeric_limits<double>::infinity(), best_phi_j = 0, best_distance = 0;
+        std::vector<double> signed_errors;
+        for (int move = 0; move < 12; ++move) {
+            const double distance = tangent_distance(a);
+            const double phi_a = a.packing_fraction();
+            const double error = distance > 0.0 ? std::abs(distance / o.delta_phi - 1.0) : best_error;
+            if (debug())
+                std::fprintf(stderr, "tangent %d phi %.15f distance %.6e phi_j %.15f\n", move, phi_a, distance, phi_a - distance);
+            say("extrapolating phi_J, phi - phi_J = " + std::to_string(distance), 0.3 + 0.05 * move);
+            if (distance > 0.0 && error < best_error) {
+                best = a;
+                best_error = error;
+                best_phi_j = phi_a - distance;
+                best_distance = distance;
+            }
+            if (best_error < o.delta_phi_tolerance) break;
+            // Two networks that a contact tells apart, each with its own tangent, on either side
+            // of the target: the moves alternate between them (measured at N = 1e4, Δφ = 1e-2:
+            // errors +1.1e-3 / −1.1e-3 forever). Three alternations: keep the best of them.
+            signed_errors.push_back(distance / o.delta_phi - 1.0);
+            const std::size_t m = signed_errors.size();
+            if (m >= 4 && signed_errors[m - 1] * signed_errors[m - 2] < 0 && signed_errors[m - 2] * signed_errors[m - 3] < 0
+                && signed_errors[m - 3] * signed_errors[m - 4] < 0)
+                break;
+            JAMVIB_VERIFY(distance > 0.0 || move > 0, "pack: no tangent of the pressure at phi = " + std::to_string(phi_a)
+                                                          + " (seed " + std::to_string(o.seed) + ")");
+            if (!(distance > 0.0)) break;
+            // A full minimization (FIRE + Newton) at the target: at N = 1e4 Newton-only steps
+            // along the branch fail even 1e-4 below φ = 0.86 (measured: a contact somewhere
+            // opens or closes at every iteration), so continuation steps do not pay here.
+            Packing c = a;
+            set_phi(c, phi_a - distance + o.delta_phi);
+            MinimizeResult r = run(c, o.minimize);
+            if (!is_jammed(c, r)) r = run(c, o.minimize);  // (Newton gave up: FIRE settles it first)
+            if (!is_jammed(c, r)) break;                    // keep the best state so far
+            a = std::move(c);
+        }
+        a = std::move(best);
+        phi_j_out = best_phi_j;
+        measured_out = best_distance;
+    }
+
     // Stage 2: quasi-static decompression along the packing's own branch. On one contact
     // network g = p^(1/α) is linear in φ − φ_J, so a secant through two states on the branch
     // gives its onset φ_J; each step moves toward φ_J + Δφ, at most 8× closer to onset at a
@@ -244,9 +321,8 @@ struct Protocol {
         double phi_a = a.packing_fraction(), g_a = linearized_pressure(a, law);
         double slope = 0.0;  // dg/dφ of the last secant (0: unknown)
         bool pair_valid = false;  // the last secant pairs A with a state ≤ Δφ below it, same network
-        // First probe: halfway to onset by a typical slope dg/dφ ≈ 0.3 (measured 0.26–0.40 for
-        // N = 32…1024, both laws), or by the last unjammed φ of stage 1 if that is closer.
-        constexpr double typical_slope = 0.3;
+        // First probe: halfway to onset by the typical slope, or by the last unjammed φ of
+        // stage 1 if that is closer.
         double probe_h = 0.5 * g_a / typical_slope;
         if (!std::isnan(phi_lo)) probe_h = std::min(probe_h, 0.5 * (phi_a - phi_lo));
         int probe_failures = 0;
@@ -369,7 +445,8 @@ Packing make_jammed_packing(const JammingOptions& o, JammingReport* report) {
     // (contacts keep opening along the branch); the move along the branch then fixes Δφ.
     const double aim = o.delta_phi <= 1e-5 ? o.delta_phi : std::max(0.1 * o.delta_phi, 1e-5);
     double phi_j = 0, measured = 0;
-    for (int branch = 0;; ++branch) {
+    if (o.n >= o.large_n) protocol.tangent_route(jammed, phi_j, measured);
+    for (int branch = 0; o.n < o.large_n; ++branch) {
         protocol.continuation(jammed, phi_lo, aim, 0.5, phi_j, measured);
         if (std::abs(measured / o.delta_phi - 1.0) < o.delta_phi_tolerance) break;
         if (protocol.move_along(jammed, phi_j, phi_j + o.delta_phi)) {
