@@ -235,24 +235,30 @@ struct Protocol {
     }
 
     // φ − φ_J of state a by the tangent of g = p^(1/α) on its own contact network: the
-    // same network (double-sided law on a's contacts, so none opens) equilibrated at
-    // φ − h, h = 1 % of the distance by a typical slope; linear response, no rearrangement.
-    // Returns 0 where the network cannot be balanced there (or has no pressure).
+    // same network (double-sided law on a's contacts, so none opens) equilibrated at φ ± h,
+    // h = 1 % of the distance by a typical slope, and the centred difference (on one network
+    // g is smooth but, for α ≠ 1, not linear: a one-sided difference over 1 % was off by
+    // 3e-3 at α = 1.5). Linear response, no rearrangement. Returns 0 where the network cannot
+    // be balanced (or has no pressure).
     double tangent_distance(const Packing& a) const {
         const double g_a = linearized_pressure(a, law);
         if (!(g_a > 0.0)) return 0.0;
         const double h = 1e-2 * g_a / typical_slope;
-        Packing b = a;
-        set_phi(b, a.packing_fraction() - h);
         PairLaw network_law = law;
         network_law.sides = Sides::double_sided;
-        const detail::CoreNewtonResult nr = detail::newton_core(
-            b, network_law, o.minimize.relative_force_tolerance, detail::rounding_floor(b, law), o.minimize.max_newton_steps);
-        rep.newton_steps += nr.iterations;
-        if (!nr.converged) return 0.0;
-        const double p_b = summarize(b, network_law).pressure;
-        const double g_b = p_b > 0.0 ? std::pow(p_b, 1.0 / law.alpha) : 0.0;
-        const double slope = (g_a - g_b) / h;
+        double g[2];
+        for (int side = 0; side < 2; ++side) {
+            Packing b = a;
+            set_phi(b, a.packing_fraction() + (side == 0 ? -h : h));
+            const detail::CoreNewtonResult nr = detail::newton_core(b, network_law, o.minimize.relative_force_tolerance,
+                                                                    detail::rounding_floor(b, law),
+                                                                    o.minimize.max_newton_steps);
+            rep.newton_steps += nr.iterations;
+            if (!nr.converged) return 0.0;
+            const double p_b = summarize(b, network_law).pressure;
+            g[side] = p_b > 0.0 ? std::pow(p_b, 1.0 / law.alpha) : 0.0;
+        }
+        const double slope = (g[1] - g[0]) / (2.0 * h);
         return slope > 0.0 ? g_a / slope : 0.0;
     }
 

@@ -7,6 +7,7 @@
 #include "jamvib/analysis.hpp"
 #include "jamvib/error.hpp"
 #include "jamvib/jamming.hpp"
+#include "jamvib/minimize.hpp"
 
 using namespace jamvib;
 
@@ -140,4 +141,51 @@ TEST(Jamming, QuenchGivesABalancedPackingAtTheRequestedPhi) {
     EXPECT_LT(s.max_force_residual, 1e-10);
     EXPECT_GE(s.n_contacts, s.isostatic_contacts);
     EXPECT_THROW(quenched_packing(o, 1.5, mo), Error);
+}
+
+// The large-N route (JammingOptions::large_n), run at N = 256 by lowering the threshold: the
+// recorded Δφ must be what an independent tangent measurement gives for the final packing
+// (its own network held double-sided, 1e-3 Δφ below, via the public minimize()), and that
+// must be the target within the route's stated limit.
+TEST(Jamming, TangentRouteRecordsTheTangentOnsetOfItsPacking) {
+    for (double alpha : {1.0, 1.5}) {
+        JammingOptions o;
+        o.n = 256;
+        o.delta_phi = 1e-2;
+        o.alpha = alpha;
+        o.seed = 2;
+        o.large_n = 100;
+        const Packing p = make_jammed_packing(o);
+        const PairLaw law{alpha, Sides::single, 1.0};
+        const PackingSummary s = summarize(p, law);
+        // Balanced to the rounding floor: forces k·ulp(L) per contact (k ≤ 1 for both laws
+        // at δ < 1), a few contacts per disk; 20 ulp allows Newton's usual excess. (The
+        // issue's 1e-14/Δφ lies below this floor here: ~27 ulp(1)/Δφ at L = 15.)
+        const double ulp_l = std::nextafter(p.box.edges[0], 2 * p.box.edges[0]) - p.box.edges[0];
+        EXPECT_LE(s.max_force, 20 * ulp_l) << "alpha " << alpha;
+        EXPECT_GE(s.n_contacts, s.isostatic_contacts);
+        // Independent tangent: g = p^(1/α) on the packing's own network (public minimize()
+        // with the double-sided law), centred difference over ±1e-3 Δφ (the library uses ±1e-2).
+        const double h = 1e-3 * o.delta_phi;
+        const PairLaw network{alpha, Sides::double_sided, 1.0};
+        double g[2];
+        for (int side = 0; side < 2; ++side) {
+            Packing b = p;
+            b.scale(std::sqrt(p.packing_fraction() / (p.packing_fraction() + (side == 0 ? -h : h))));
+            MinimizeOptions mo;
+            mo.newton_only = true;
+            minimize(b, network, mo);
+            g[side] = std::pow(summarize(b, network).pressure, 1.0 / alpha);
+        }
+        const double distance = std::pow(s.pressure, 1.0 / alpha) / ((g[1] - g[0]) / (2 * h));
+        // Centred differences over 1e-2 and 1e-3 of Δφ differ by g‴h²/6 relative to g′. For
+        // Hertz, contacts with overlaps δ ≪ Δφ make g curve on their own scale (measured here:
+        // 2.2e-4 for α = 1.5, < 1e-4 for α = 1), so the tangent onset is defined only to that;
+        // the route's own tolerance on Δφ, 1e-3, is the bound that matters to a user.
+        EXPECT_NEAR(distance / p.parameters.delta_phi, 1.0, 1e-3) << "alpha " << alpha;
+        // The route stops within delta_phi_tolerance (1e-3) or, where one contact flips the
+        // tangent between two networks on either side of the target, at the better of them;
+        // at N = 256 one contact moves φ_J by ~1/N of the distance, so 2 % bounds it.
+        EXPECT_NEAR(p.parameters.delta_phi / o.delta_phi, 1.0, 2e-2) << "alpha " << alpha;
+    }
 }
