@@ -304,15 +304,15 @@ struct Slice {
 /// count grows ~linearly in k = ω², so the slices come out nearly even); then every slice
 /// that still holds more than \p block modes is halved, all halvings of a round counted at
 /// once over the team.
-std::vector<Slice> make_slices(InertiaCounter& A, double k_lo, double k_hi, std::size_t block, const Team& team) {
-    const auto ends = counts_below(A, {k_lo, k_hi}, team);
+std::vector<Slice> make_slices(InertiaCounter& count, double k_lo, double k_hi, std::size_t block, const Team& team) {
+    const auto ends = counts_below(count, {k_lo, k_hi}, team);
     const std::int64_t total = ends[1] - ends[0];
     if (total <= 0) return {};
     // Aim at 3/4 of the block so that an uneven density rarely forces a halving round.
     const std::size_t pieces = std::max<std::size_t>(1, (4 * std::size_t(total) + 3 * block - 1) / (3 * block));
     std::vector<double> cuts;
     for (std::size_t j = 1; j < pieces; ++j) cuts.push_back(k_lo + (k_hi - k_lo) * double(j) / double(pieces));
-    const auto inner = counts_below(A, cuts, team);
+    const auto inner = counts_below(count, cuts, team);
     std::vector<Slice> todo, done;
     for (std::size_t j = 0; j < pieces; ++j) {
         const double a = j == 0 ? k_lo : cuts[j - 1], b = j + 1 == pieces ? k_hi : cuts[j];
@@ -330,7 +330,7 @@ std::vector<Slice> make_slices(InertiaCounter& A, double k_lo, double k_hi, std:
         if (split.empty()) break;
         std::vector<double> mids;
         for (const Slice& sl : split) mids.push_back(0.5 * (sl.a + sl.b));
-        const auto below_mid = counts_below(A, mids, team);
+        const auto below_mid = counts_below(count, mids, team);
         for (std::size_t j = 0; j < split.size(); ++j) {
             todo.push_back({split[j].a, mids[j], split[j].below_a, below_mid[j]});
             todo.push_back({mids[j], split[j].b, below_mid[j], split[j].below_b});
@@ -645,6 +645,12 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
         }
         clock.mark("zero_count");
         if (k_hi > k_lo) {
+            // Spectrum slicing driven by MUMPS inertias: slices of at most `block` modes, each
+            // solved by shift-invert Krylov–Schur at its centre with the translations deflated
+            // and checked against its inertia count. (SLEPc's built-in EPS_ALL slicing, with
+            // EPSKrylovSchurSetPartitions for the ranks, accepts no deflation space and, in
+            // SLEPc 3.18 on these matrices, returned unconverged pairs; this driver checks
+            // every count.)
             const std::size_t block = std::max<std::size_t>(10, request.slice_block);
             const std::vector<Slice> slices = make_slices(counter, k_lo, k_hi, block, team);
             counter.release();
