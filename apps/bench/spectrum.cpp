@@ -115,7 +115,10 @@ Packing large_packing(const std::string& path, const std::string& save, std::siz
         seconds = since(t0);
         return p;
     }
-    const std::string file = !save.empty() ? save : "/tmp/jamvib_bench_spectrum_packing_" + std::to_string(getppid()) + ".h5";
+    std::vector<double> pid{double(getpid())};
+    broadcast(pid);  // rank 0's pid names the shared temporary file on every rank
+    const std::string file =
+        !save.empty() ? save : "/tmp/jamvib_bench_spectrum_packing_" + std::to_string(std::int64_t(pid[0])) + ".h5";
     if (world_rank() == 0) write_packing(file, quenched(n, 2, 0.86));
     barrier();
     Packing p = read_packing(file);  // every rank, rank 0 included: one packing everywhere
