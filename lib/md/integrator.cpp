@@ -183,10 +183,10 @@ __attribute__((target("avx512f"))) inline __m512d rcp_refined(__m512d x) noexcep
     return y;
 }
 
-/// The whole pair loop, 8 pairs per iteration: gathers of u_i, u_j, the same overlap
-/// formula as force_over_r (δ = δ0 − (2 d⁰·Δu + |Δu|²)/((r + r0) σ)), then a scatter of
-/// (F_x, F_y) as 128-bit read-modify-writes into the interleaved force array. The tail
-/// uses masked loads; its lanes are computed (from index 0) but never scattered.
+/// The whole pair loop, 8 pairs per iteration: Δu of each pair from two 128-bit loads,
+/// the same overlap formula as force_over_r (δ = δ0 − (2 d⁰·Δu + |Δu|²)/((r + r0) σ)),
+/// then a scatter of (F_x, F_y) as 128-bit read-modify-writes into the interleaved force
+/// array. The tail uses masked loads and Δu = 0; its lanes are computed but never scattered.
 template <Exponent E, Sides S>
 __attribute__((target("avx512f"))) void pair_forces_avx512(const std::uint32_t* pi, const std::uint32_t* pj,
                                                            const double* dx0, const double* dy0,
@@ -199,12 +199,24 @@ __attribute__((target("avx512f"))) void pair_forces_avx512(const std::uint32_t* 
     for (std::size_t k = 0; k < np; k += 8) {
         const std::size_t count = std::min<std::size_t>(8, np - k);
         const __mmask8 m = __mmask8((1u << count) - 1u);
-        const __m256i vi = _mm256_slli_epi32(
-            _mm512_castsi512_si256(_mm512_maskz_loadu_epi32(__mmask16(m), pi + k)), 1);
-        const __m256i vj = _mm256_slli_epi32(
-            _mm512_castsi512_si256(_mm512_maskz_loadu_epi32(__mmask16(m), pj + k)), 1);
-        const __m512d ux = _mm512_sub_pd(_mm512_i32gather_pd(vi, u, 8), _mm512_i32gather_pd(vj, u, 8));
-        const __m512d uy = _mm512_sub_pd(_mm512_i32gather_pd(vi, u + 1, 8), _mm512_i32gather_pd(vj, u + 1, 8));
+        // Δu = u_i − u_j of the 8 pairs: one 128-bit (x, y) load per disk instead of four
+        // 8-lane gathers, then one transpose into x and y lanes (6 inserts, 2 permutes).
+        __m128d d[8];
+        for (std::size_t q = 0; q < 8; ++q) {
+            d[q] = q < count ? _mm_sub_pd(_mm_loadu_pd(u + 2 * std::size_t(pi[k + q])),
+                                          _mm_loadu_pd(u + 2 * std::size_t(pj[k + q])))
+                             : _mm_setzero_pd();
+        }
+        const __m512d lo = _mm512_insertf64x4(
+            _mm512_castpd256_pd512(_mm256_insertf128_pd(_mm256_castpd128_pd256(d[0]), d[1], 1)),
+            _mm256_insertf128_pd(_mm256_castpd128_pd256(d[2]), d[3], 1), 1);
+        const __m512d hi = _mm512_insertf64x4(
+            _mm512_castpd256_pd512(_mm256_insertf128_pd(_mm256_castpd128_pd256(d[4]), d[5], 1)),
+            _mm256_insertf128_pd(_mm256_castpd128_pd256(d[6]), d[7], 1), 1);
+        const __m512i even = _mm512_set_epi64(14, 12, 10, 8, 6, 4, 2, 0);
+        const __m512i odd = _mm512_set_epi64(15, 13, 11, 9, 7, 5, 3, 1);
+        const __m512d ux = _mm512_permutex2var_pd(lo, even, hi);
+        const __m512d uy = _mm512_permutex2var_pd(lo, odd, hi);
         const __m512d ax = _mm512_maskz_loadu_pd(m, dx0 + k), ay = _mm512_maskz_loadu_pd(m, dy0 + k);
         const __m512d dx = _mm512_add_pd(ax, ux), dy = _mm512_add_pd(ay, uy);
         const __m512d r2 = _mm512_fmadd_pd(dx, dx, _mm512_mul_pd(dy, dy));
