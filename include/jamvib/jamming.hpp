@@ -60,6 +60,12 @@ struct JammingReport {
     std::size_t minimizations = 0;
     std::size_t fire_steps = 0;
     std::size_t newton_steps = 0;
+    /// Rearrangements: full minimizations where the followed branch ended at finite pressure
+    /// (the compression/decompression steps of Gao et al.).
+    std::size_t rearrangements = 0;
+    /// Rearrangements that fell back into the basin they left and were kicked out of it by
+    /// a random displacement (keyed by the seed, so the packing stays reproducible).
+    std::size_t kicks = 0;
     double seconds = 0;
 };
 

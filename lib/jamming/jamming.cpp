@@ -67,6 +67,8 @@ struct Protocol {
     const JammingOptions& o;
     PairLaw law;
     JammingReport& rep;
+    std::uint64_t kicks_ = 0;  ///< random kicks so far (keys the next kick's stream)
+    int returns_in_a_row_ = 0;  ///< consecutive rearrangements back into the network they left
 
     MinimizeResult run(Packing& p, const MinimizeOptions& mo) {
         const MinimizeResult r = minimize(p, law, mo);
@@ -202,11 +204,21 @@ struct Protocol {
 
     // A branch ended at the state a (\p distance from its onset by the secant): a full
     // minimization (FIRE + Newton) at phi_below lets it rearrange; while the result is
-    // unjammed, it is compressed by steps that double from |φ_a − phi_below| and minimized
-    // again. Leaves a jammed, balanced state in a.
+    // unjammed, it is compressed by steps that double from 1/8 of |φ_a − phi_below| and
+    // minimized again. A first step all the way back to φ_a tended to land in a's own basin,
+    // and the continuation then repeated the same rearrangement (N = 128, Δφ = 1e-5, seed
+    // 127 cycled 50 times through one state). A jammed result with a's contact network is
+    // still accepted twice in a row (the continuation often moves on from it: N = 32,
+    // Δφ = 1e-7, seed 43, where no other jammed state lies near); the third such return in a
+    // row is a cycle, and the state is kicked by a random displacement (keyed by seed and
+    // kick) and minimized at phi_below again, at most twice per rearrangement.
+    // Leaves a jammed, balanced state in a.
     void rearrange(Packing& a, double phi_below, double distance) {
+        ++rep.rearrangements;
         const double phi_a = a.packing_fraction();
-        double phi = phi_below, step = std::max(std::abs(phi_a - phi_below), 1e-12);
+        const double first_step = std::max(0.125 * std::abs(phi_a - phi_below), 1e-12);
+        double phi = phi_below, step = first_step;
+        int kicked = 0;
         Packing q = a;
         for (int attempt = 0; attempt < 60; ++attempt) {
             set_phi(q, phi);
@@ -221,17 +233,44 @@ struct Protocol {
             mo.newton_handover = 1e-3;
             const MinimizeResult r = run(q, mo);
             const bool jammed = is_jammed(q, r);
+            const bool returned = jammed && same_network(a, q);
             if (debug())
-                std::fprintf(stderr, "  rearrange at %.15f: jammed %d fire %zu newton %zu\n", phi, int(jammed), r.fire_steps,
-                             r.newton_steps);
+                std::fprintf(stderr, "  rearrange at %.15f: jammed %d returned %d fire %zu newton %zu\n", phi,
+                             int(jammed), int(returned), r.fire_steps, r.newton_steps);
             if (jammed) {
-                a = std::move(q);
-                return;
+                if (!returned) returns_in_a_row_ = 0;
+                if (!returned || ++returns_in_a_row_ < 3 || kicked >= 2) {
+                    a = std::move(q);
+                    return;
+                }
+                q = a;
+                kick(q, 0.05, ++kicks_);
+                ++kicked;
+                ++rep.kicks;
+                phi = phi_below;
+                step = first_step;
+                continue;
             }
             phi += step;
             step *= 2.0;
         }
         numerical_error("pack: no jammed state after a rearrangement (seed " + std::to_string(o.seed) + ")");
+    }
+
+    // Displaces every disk by a uniform random vector in the square ±amplitude·(small
+    // diameter), from a stream keyed by the seed and the kick number (so a packing does not
+    // depend on where it ran).
+    void kick(Packing& q, double amplitude, std::uint64_t number) const {
+        std::mt19937_64 rng(o.seed ^ (0x9e3779b97f4a7c15ULL * (number + 1)));
+        std::uniform_real_distribution<double> uni(-amplitude, amplitude);
+        const double small = *std::min_element(q.diameter.begin(), q.diameter.end());
+        for (std::size_t i = 0; i < q.size(); ++i) {
+            if (!q.fixed.empty() && q.fixed[i]) continue;
+            q.position[2 * i] += small * uni(rng);
+            q.position[2 * i + 1] += small * uni(rng);
+        }
+        q.position_low.clear();
+        q.wrap_positions();
     }
 
     // φ − φ_J of state a by the tangent of g = p^(1/α) on its own contact network: the

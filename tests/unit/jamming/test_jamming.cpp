@@ -114,6 +114,30 @@ TEST(Jamming, ReproducibleForASeed) {
     EXPECT_NE(make(24, 1e-4, 43).position, a.position);
 }
 
+// Rearrangements that land back in the basin they left: on the Skylake-SP VM (FIRE's avx2
+// clone) seed 127 compressed straight back to its old state 50 times and gave up, and seed
+// 43 at N = 32 needs such a return to be accepted (no other jammed state lies near). Which
+// seeds do this depends on rounding, so elsewhere this checks that both still pack.
+TEST(Jamming, RearrangementsDoNotCycleThroughOneBasin) {
+    struct Case {
+        std::size_t n;
+        double delta_phi;
+        std::uint64_t seed;
+    };
+    for (const Case c : {Case{128, 1e-5, 127}, Case{32, 1e-7, 43}}) {
+        JammingOptions o;
+        o.n = c.n;
+        o.delta_phi = c.delta_phi;
+        o.seed = c.seed;
+        JammingReport report;
+        const Packing p = make_jammed_packing(o, &report);
+        // The protocol's own tolerance on Δφ (JammingOptions::delta_phi_tolerance).
+        EXPECT_NEAR(p.parameters.delta_phi / c.delta_phi, 1.0, o.delta_phi_tolerance) << "seed " << c.seed;
+        // The cycle ran into the limit of 50 rearrangements; these seeds need fewer than 20.
+        EXPECT_LT(report.rearrangements, 20u) << "seed " << c.seed;
+    }
+}
+
 TEST(Jamming, RejectsBadOptions) {
     JammingOptions o;
     o.n = 3;
