@@ -34,11 +34,23 @@ int main(int argc, char** argv) {
         std::vector<double> seconds;
         double worst_bound_ratio = 0, phi_j = 0;
         int isostatic = 0;
+        std::size_t rearrangements = 0, kicks = 0;
+        std::vector<int> failed;  // seeds whose protocol gave up (counted, not fatal: a benchmark over seeds)
         for (int s = 1; s <= seeds; ++s) {
             o.seed = std::uint64_t(s);
             const auto t0 = std::chrono::steady_clock::now();
-            const jamvib::Packing p = jamvib::make_jammed_packing(o);
+            jamvib::JammingReport report;
+            jamvib::Packing p;
+            try {
+                p = jamvib::make_jammed_packing(o, &report);
+            } catch (const jamvib::Error& e) {
+                failed.push_back(s);
+                std::fprintf(stderr, "seed %d: %s\n", s, e.what());
+                continue;
+            }
             seconds.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+            rearrangements += report.rearrangements;
+            kicks += report.kicks;
             const auto sum = jamvib::summarize(p, jamvib::PairLaw{o.alpha});
             worst_bound_ratio = std::max(worst_bound_ratio, sum.max_force_residual * o.delta_phi / 1e-14);
             isostatic += sum.n_contacts == sum.isostatic_contacts ? 1 : 0;
@@ -46,17 +58,24 @@ int main(int argc, char** argv) {
         }
         std::vector<double> sorted = seconds;
         std::sort(sorted.begin(), sorted.end());
-        const double median = sorted[sorted.size() / 2];
+        const int done = int(sorted.size());
+        const double median = done > 0 ? sorted[sorted.size() / 2] : 0.0;
+        const double slowest = done > 0 ? sorted.back() : 0.0;
+        if (done > 0) phi_j *= double(seeds) / done;  // the mean over the seeds that finished
         out.push_back({{"n", o.n}, {"delta_phi", o.delta_phi}, {"alpha", o.alpha}, {"seeds", seeds},
-                       {"median_seconds", median}, {"max_seconds", sorted.back()}, {"mean_phi_j", phi_j},
+                       {"median_seconds", median}, {"max_seconds", slowest}, {"mean_phi_j", phi_j},
                        {"isostatic_fraction", double(isostatic) / seeds},
-                       {"worst_residual_over_bound", worst_bound_ratio}});
+                       {"worst_residual_over_bound", worst_bound_ratio}, {"failed_seeds", failed},
+                       {"mean_rearrangements", done > 0 ? double(rearrangements) / done : 0.0}, {"kicks", kicks}});
         if (!json)
             std::printf("N = %7zu  dphi = %.0e  alpha = %.1f  seeds %2d: median %8.3f s (max %8.3f), <phi_J> = %.4f, "
-                        "isostatic %d/%d, max residual / (1e-14/dphi) = %.2f\n",
-                        o.n, o.delta_phi, o.alpha, seeds, median, sorted.back(), phi_j, isostatic, seeds,
-                        worst_bound_ratio);
+                        "isostatic %d/%d, max residual / (1e-14/dphi) = %.2f, rearrangements %.1f per packing, "
+                        "%zu kicks, %zu failed\n",
+                        o.n, o.delta_phi, o.alpha, seeds, median, slowest, phi_j, isostatic, seeds, worst_bound_ratio,
+                        done > 0 ? double(rearrangements) / done : 0.0, kicks, failed.size());
     }
     if (json) std::printf("%s\n", out.dump().c_str());
+    for (const auto& c : out)
+        if (!c["failed_seeds"].empty()) return 1;  // every seed reported, then the failure shows in the status
     return 0;
 }
