@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
     app.add_flag("--json", json, "print one JSON object");
     CLI11_PARSE(app, argc, argv);
     nlohmann::json out = nlohmann::json::array();
+    bool any_failed = false;
     for (const std::string& c : cases) {
         std::stringstream ss(c);
         std::string part;
@@ -32,7 +33,7 @@ int main(int argc, char** argv) {
         o.alpha = std::stod(f[2]);
         const int seeds = std::stoi(f[3]);
         std::vector<double> seconds;
-        double worst_bound_ratio = 0, phi_j = 0;
+        double worst_bound_ratio = 0, phi_j_sum = 0;
         int isostatic = 0;
         std::size_t rearrangements = 0, kicks = 0;
         std::vector<int> failed;  // seeds whose protocol gave up (counted, not fatal: a benchmark over seeds)
@@ -54,28 +55,28 @@ int main(int argc, char** argv) {
             const auto sum = jamvib::summarize(p, jamvib::PairLaw{o.alpha});
             worst_bound_ratio = std::max(worst_bound_ratio, sum.max_force_residual * o.delta_phi / 1e-14);
             isostatic += sum.n_contacts == sum.isostatic_contacts ? 1 : 0;
-            phi_j += sum.phi_j / seeds;
+            phi_j_sum += sum.phi_j;
         }
         std::vector<double> sorted = seconds;
         std::sort(sorted.begin(), sorted.end());
         const int done = int(sorted.size());
         const double median = done > 0 ? sorted[sorted.size() / 2] : 0.0;
         const double slowest = done > 0 ? sorted.back() : 0.0;
-        if (done > 0) phi_j *= double(seeds) / done;  // the mean over the seeds that finished
+        const double phi_j = done > 0 ? phi_j_sum / done : 0.0;  // the mean over the seeds that finished
+        const double mean_rearrangements = done > 0 ? double(rearrangements) / done : 0.0;
+        any_failed = any_failed || !failed.empty();
         out.push_back({{"n", o.n}, {"delta_phi", o.delta_phi}, {"alpha", o.alpha}, {"seeds", seeds},
                        {"median_seconds", median}, {"max_seconds", slowest}, {"mean_phi_j", phi_j},
                        {"isostatic_fraction", double(isostatic) / seeds},
                        {"worst_residual_over_bound", worst_bound_ratio}, {"failed_seeds", failed},
-                       {"mean_rearrangements", done > 0 ? double(rearrangements) / done : 0.0}, {"kicks", kicks}});
+                       {"mean_rearrangements", mean_rearrangements}, {"kicks", kicks}});
         if (!json)
             std::printf("N = %7zu  dphi = %.0e  alpha = %.1f  seeds %2d: median %8.3f s (max %8.3f), <phi_J> = %.4f, "
                         "isostatic %d/%d, max residual / (1e-14/dphi) = %.2f, rearrangements %.1f per packing, "
                         "%zu kicks, %zu failed\n",
                         o.n, o.delta_phi, o.alpha, seeds, median, slowest, phi_j, isostatic, seeds, worst_bound_ratio,
-                        done > 0 ? double(rearrangements) / done : 0.0, kicks, failed.size());
+                        mean_rearrangements, kicks, failed.size());
     }
     if (json) std::printf("%s\n", out.dump().c_str());
-    for (const auto& c : out)
-        if (!c["failed_seeds"].empty()) return 1;  // every seed reported, then the failure shows in the status
-    return 0;
+    return any_failed ? 1 : 0;  // every seed reported, then the failure shows in the status
 }
