@@ -29,8 +29,14 @@ struct MinimizeOptions {
     /// FIRE stops early, reporting `unjammed`, if the energy per particle drops below this
     /// (the system is relaxing to zero energy, i.e. it is below jamming). 0 disables it.
     double unjammed_energy_per_particle = 0.0;
-    /// FIRE time step in units of the shortest contact period √(m σ²/ε)·2π/√(2α)… (fraction).
-    double fire_dt = 0.1;
+    /// Largest FIRE time step as a fraction of the stability limit 2/√λ_max of its
+    /// semi-implicit Euler step, where λ_max is bounded above by Gershgorin's theorem on the
+    /// mass-weighted Hessian of the current pairs (refreshed at every neighbour-list rebuild);
+    /// FIRE starts at a tenth of it. Beyond the limit the stiffest modes grow, every few steps
+    /// go uphill and FIRE restarts: measured at N = 1e4, φ = 0.86, a step of 1.9× the bound's
+    /// limit (the previous rule, √(m/k_max)) took 1.5e5 steps to a relative residual of 1e-4,
+    /// 0.8× took 4e3–1.6e4 (see README, Benchmarks).
+    double fire_dt = 0.8;
     /// Called every few hundred FIRE steps with (step, energy, relative residual).
     std::function<void(std::size_t, double, double)> progress;
 };

@@ -177,6 +177,7 @@ public:
         }
         reference_.assign(x, x + 2 * q_.size());
         moved_bound_ = 0.0;
+        ++builds_;
     }
 
     /// The positions changed by at most \p step_bound per disk since the last call: rebuild
@@ -219,18 +220,29 @@ public:
         return evaluate<Exponent::general, Sides::double_sided, true>(pr, x, d, lx, ly, a, e, f);
     }
 
-    /// Largest contact stiffness α ε/σ² |δ|^(α−1) at x (0 without contacts).
-    [[nodiscard]] double largest_stiffness(const double* x) const {
-        double k_max = 0.0;
+    /// An upper bound on the largest eigenvalue of the mass-weighted Hessian M^(-1/2) H M^(-1/2)
+    /// at x, by Gershgorin's theorem on its 2 × 2 blocks: every pair block V″ n̂n̂ᵀ + (V′/r)(I − n̂n̂ᵀ)
+    /// has 2-norm b = max(|V″|, |V′/r|), and it enters row i once off the diagonal (b/√(m_i m_j))
+    /// and once in the diagonal block (b/m_i). 0 without interacting pairs.
+    [[nodiscard]] double curvature_bound(const double* x, const std::vector<double>& inverse_mass) const {
+        std::vector<double> row(q_.size(), 0.0);
         for (const PairArrays& pr : sets_)
             for (std::size_t k = 0; k < pr.i.size(); ++k) {
                 const std::size_t a = pr.i[k], b = pr.j[k];
                 const double dx = x[2 * a] - x[2 * b] + pr.sx[k] * q_.box.edges[0];
                 const double dy = x[2 * a + 1] - x[2 * b + 1] + pr.sy[k] * q_.box.edges[1];
-                k_max = std::max(k_max, evaluate_pair(law_, std::sqrt(dx * dx + dy * dy), q_.sigma(a, b)).stiffness);
+                const double r = std::sqrt(dx * dx + dy * dy);
+                const PairTerms t = evaluate_pair(law_, r, q_.sigma(a, b));
+                const double norm = std::max(std::abs(t.stiffness), r > 0.0 ? std::abs(t.force) / r : 0.0);
+                if (!(norm > 0.0)) continue;
+                const double ia = inverse_mass[2 * a], ib = inverse_mass[2 * b], cross = std::sqrt(ia * ib);
+                row[a] += norm * (ia + cross);
+                row[b] += norm * (ib + cross);
             }
-        return k_max;
+        return *std::max_element(row.begin(), row.end());
     }
+    /// Number of list builds so far (the first included).
+    [[nodiscard]] std::size_t builds() const noexcept { return builds_; }
 
 private:
     const Packing& q_;
@@ -239,6 +251,7 @@ private:
     PairArrays sets_[3];
     std::vector<double> reference_;
     double moved_bound_ = 0.0;
+    std::size_t builds_ = 0;
 };
 
 /// Disks from which FIRE uses a second thread. Measured on the 2-core machine, N = 1e5
@@ -316,18 +329,23 @@ FireOutcome fire(Packing& p, const PairLaw& law, const std::vector<std::int8_t>&
     };
     ForceEvaluation ev = compute(true);
 
-    // Time step from the stiffest current contact, k = α ε/σ² |δ|^(α−1) (for α > 1 the
-    // contacts soften as δ → 0, so a fixed step would crawl near onset; for α < 1 they
-    // stiffen and a fixed step would be unstable). Without contacts, the linear stiffness.
+    // Time step: a fraction of the stability limit 2/√λ_max (λ_max bounded from the current
+    // pairs), refreshed when the list is rebuilt, since contacts close and open and α ≠ 1
+    // stiffnesses change with the overlaps. Without contacts: six linear contacts on the
+    // lightest, smallest disk. (FIRE 2.0's dt_max = 10 dt0 ratio.)
     double lightest = 1e300, smallest = 1e300;
     for (double m : p.mass) lightest = std::min(lightest, m);
     for (double d : p.diameter) smallest = std::min(smallest, d);
-    const double k_linear = law.epsilon * std::max(1.0, law.alpha) / (smallest * smallest);
-    double k_max = forces.largest_stiffness(x.data());
-    if (!(k_max > 0.0) || !std::isfinite(k_max)) k_max = k_linear;
-    k_max = std::clamp(k_max, 1e-12 * k_linear, 1e6 * k_linear);
-    const double dt0 = opt.fire_dt * std::sqrt(lightest / k_max);
-    const double dt_max = 10.0 * dt0, dt_min = 0.02 * dt0;
+    const double lambda_free = 12.0 * law.epsilon * std::max(1.0, law.alpha) / (smallest * smallest * lightest);
+    auto stable_step = [&]() {
+        double lambda = forces.curvature_bound(x.data(), inverse_mass);
+        if (!(lambda > 0.0) || !std::isfinite(lambda)) lambda = lambda_free;
+        lambda = std::clamp(lambda, 1e-12 * lambda_free, 1e6 * lambda_free);
+        return opt.fire_dt * 2.0 / std::sqrt(lambda);
+    };
+    double dt_max = stable_step();
+    const double dt0 = 0.1 * dt_max, dt_min = 0.02 * dt0;
+    std::size_t builds_seen = forces.builds();
     const double f_inc = 1.1, f_dec = 0.5, a_start = 0.25, f_a = 0.99;
     const std::size_t n_delay = 20;
     double dt = dt0, a = a_start;
@@ -415,6 +433,11 @@ FireOutcome fire(Packing& p, const PairLaw& law, const std::vector<std::int8_t>&
         threads.run(drift_phase);
         step_bound += std::sqrt(2.0) * dt * std::max(vmax_part[0], vmax_part[1]);
         forces.moved(step_bound, x.data());
+        if (forces.builds() != builds_seen) {
+            builds_seen = forces.builds();
+            dt_max = stable_step();
+            dt = std::min(dt, dt_max);
+        }
         ev = compute((step + 1) % check_interval == 0);
         out.steps = step + 1;
     }

@@ -20,7 +20,7 @@ struct FireOutcome {
 /// FIRE 2.0 (Guénolé et al., Comput. Mater. Sci. 175, 109584, 2020; semi-implicit Euler,
 /// half-step correction on uphill moves) on the disks with movable[i] != 0. Converged when
 /// max |Σ_j F_ij| over the movable disks (non-rattlers only if \p skip_rattlers_in_check)
-/// divided by ⟨|F_ij|⟩ is below \p target_relative. Uses options.max_fire_steps, fire_dt,
+/// divided by ⟨|F_ij|⟩ is below \p target_relative. Uses options.max_fire_steps, fire_dt (fraction of the stability limit),
 /// unjammed_energy_per_particle and progress. Positions are updated in place (not wrapped).
 ///
 /// The disks are renumbered internally in row-major cell order, so that neighbours in space
