@@ -8,6 +8,7 @@
 /// written to its own file in a checkpoint folder, so an interrupted sweep resumes where
 /// it stopped. Each point's run depends only on its energy, never on the rank layout, so
 /// results are identical on any number of ranks.
+#include <array>
 #include <cstddef>
 #include <functional>
 #include <string>
@@ -44,7 +45,16 @@ struct SweepResult {
     std::vector<double> kinetic_temperature;  ///< [M]
     std::vector<std::int8_t> contact_broken;  ///< [M]
     std::size_t contacts_initial = 0;
-    double E_c = 0;   ///< per particle; NaN if no contact broke in the range (or all broke)
+    /// Per particle; NaN if no contact broke in the range (or all broke). The geometric
+    /// midpoint of E_c_bracket. Within a finite run a contact whose closest approach is
+    /// marginal can break at one energy and not at a slightly higher one (measured: N = 32,
+    /// Δφ = 1e-4, mode 12, 16 periods: breaks flicker over an 8 % window below E_c), so E_c
+    /// is the first break that bisection between the grid points finds, not necessarily the
+    /// lowest energy at which some run breaks a contact.
+    double E_c = 0;
+    /// {E_lo, E_hi}: runs at E_lo kept every contact, at E_hi one broke; E_hi/E_lo − 1 ≤
+    /// bisection_tolerance (the grid points around the first break if the bisection is off).
+    std::array<double, 2> E_c_bracket{0, 0};
     double E_1 = 0;   ///< per particle; NaN if ⟨missing⟩ never reaches 1 in the range
     double timestep = 0, omega_1 = 0, omega_max = 0, vacf_resolution = 0;
     std::size_t steps = 0;

@@ -210,6 +210,7 @@ SweepResult run_sweep(const Packing& packing, const Spectrum& input_spectrum, co
         res.contacts_initial = probe.reference_contacts();
     }
     res.E_c = nan;
+    res.E_c_bracket = {nan, nan};
     res.E_1 = nan;
     if (!res.complete) {
         res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -251,6 +252,7 @@ SweepResult run_sweep(const Packing& packing, const Spectrum& input_spectrum, co
         }
         if (o.distribute) broadcast(bracket);
         res.E_c = std::sqrt(bracket[0] * bracket[1]);
+        res.E_c_bracket = {bracket[0], bracket[1]};
         res.bisection_runs = std::size_t(bracket[2]);
     }
     res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
