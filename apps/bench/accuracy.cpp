@@ -46,6 +46,8 @@ struct Row {
     /// Errors below this are not resolved by the measurement (e.g. rounding of the inputs)
     /// and count as equal to it when comparing rows; 1e-13 unless a knob measures its own.
     double error_floor = 1e-13;
+    /// The same for error2; NaN: error_floor.
+    double error2_floor = std::numeric_limits<double>::quiet_NaN();
     /// Wall-time differences below this are not resolved (single timings of a few ms on the
     /// shared machine); rows timed over k repeats in one block resolve 2 ms / k.
     double time_resolution = 2e-3;
@@ -84,13 +86,16 @@ void mark_pareto(std::vector<Row>& rows) {
         for (const Row& b : rows) {
             if (&a == &b || a.knob != b.knob) continue;
             const double floor = std::max(a.error_floor, b.error_floor);
+            auto floor2_of = [](const Row& r) { return std::isfinite(r.error2_floor) ? r.error2_floor : r.error_floor; };
+            const double floor2 = std::max(floor2_of(a), floor2_of(b));
             const double resolution = std::max(a.time_resolution, b.time_resolution);
             auto err = [floor](double e) { return std::max(e, floor); };
+            auto err2 = [floor2](double e) { return std::max(e, floor2); };
             const bool two = std::isfinite(a.error2) && std::isfinite(b.error2);
             const bool no_worse = b.seconds <= 1.2 * a.seconds && err(b.error) <= 1.1 * err(a.error) &&
-                                  (!two || err(b.error2) <= 1.1 * err(a.error2));
+                                  (!two || err2(b.error2) <= 1.1 * err2(a.error2));
             const bool clearly = (b.seconds < 0.8 * a.seconds && a.seconds - b.seconds > resolution) ||
-                                 err(b.error) < 0.5 * err(a.error) || (two && err(b.error2) < 0.5 * err(a.error2));
+                                 err(b.error) < 0.5 * err(a.error) || (two && err2(b.error2) < 0.5 * err2(a.error2));
             if (no_worse && clearly) a.pareto = false;
         }
     }
@@ -411,7 +416,7 @@ int main(int argc, char** argv) {
             // has median 5e-14, max 1.5e-13 at α = 1, i.e. the same distribution. The maxima
             // of the two halves of the draws are reported to show the floor's stability.
             constexpr int kFloorDraws = 48;
-            std::vector<double> floor_draws;
+            std::vector<double> floor_draws, residual_draws;
             for (int draw = 0; draw < kFloorDraws; ++draw) {
                 Packing r = ref;
                 r.position_low.clear();
@@ -425,8 +430,12 @@ int main(int argc, char** argv) {
                 if (fs.frequencies.empty() || fs.n_zero_unexpected != 0)
                     numerical_error("accuracy: Newton at the floor left the reference minimum (alpha " + std::to_string(alpha) + ")");
                 floor_draws.push_back(std::abs(fs.frequencies.front() / w1_ref - 1.0));
+                residual_draws.push_back(extended_residual(r, law).relative);
             }
             const double w1_floor = *std::max_element(floor_draws.begin(), floor_draws.end());
+            // The force-balance floor (error2), from the same draws: the largest residual,
+            // evaluated in double-double, of a double-precision minimum at the floor.
+            const double residual_floor = *std::max_element(residual_draws.begin(), residual_draws.end());
             const double w1_floor_half1 = *std::max_element(floor_draws.begin(), floor_draws.begin() + kFloorDraws / 2);
             const double w1_floor_half2 = *std::max_element(floor_draws.begin() + kFloorDraws / 2, floor_draws.end());
             std::vector<double> sorted_draws = floor_draws;
@@ -526,6 +535,14 @@ int main(int argc, char** argv) {
                 row.error_floor = w1_floor;
                 row.time_resolution = 2e-3 / double(repeats[i]);  // k of the last block (≥ 20 ms)
                 row.is_default = st.newton && !st.extended && st.tol == MinimizeOptions{}.relative_force_tolerance;
+                // The second objective is what a minimizer is for: force balance, evaluated in
+                // double-double so that it is not itself rounding noise. ω₁ alone cannot tell a
+                // balanced packing from one that is not: since FIRE's step respects the
+                // stability limit (session 5), FIRE to 1e-4 from a 1e-6 start lands within the
+                // ω₁ floor at α = 1 with a force residual 100× the default's.
+                row.error2_name = "max |sum F| / <|F|> (double-double)";
+                row.error2 = res.relative;
+                row.error2_floor = residual_floor;
                 const double ec = critical_energy(q);
                 row.extra = {{"force_residual_dd", res.relative},
                              {"energy_error_relative", std::abs(res.energy - e_ref) / e_ref},
@@ -533,6 +550,7 @@ int main(int argc, char** argv) {
                              {"E_c", ec},
                              {"E_c_error_relative", std::abs(ec / ec_ref - 1.0)},
                              {"omega_1_double_floor", w1_floor},
+                             {"force_residual_double_floor", residual_floor},
                              {"omega_1_floor_median", w1_floor_median},
                              {"omega_1_floor_halves", {w1_floor_half1, w1_floor_half2}},
                              {"timing_repeats", repeats[i]}};
@@ -552,7 +570,9 @@ int main(int argc, char** argv) {
                              {"error", r.error}, {"seconds", r.seconds},
                              {"error2_name", r.error2_name},
                              {"error2", std::isfinite(r.error2) ? nlohmann::json(r.error2) : nlohmann::json(nullptr)},
-                             {"error_floor", r.error_floor}, {"default", r.is_default}, {"pareto", r.pareto},
+                             {"error_floor", r.error_floor},
+                             {"error2_floor", std::isfinite(r.error2_floor) ? nlohmann::json(r.error2_floor) : nlohmann::json(nullptr)},
+                             {"default", r.is_default}, {"pareto", r.pareto},
                              {"extra", r.extra}});
     {
         std::ofstream f(out_dir + "/accuracy.json");
