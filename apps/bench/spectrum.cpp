@@ -133,6 +133,7 @@ Packing large_packing(const std::string& path, const std::string& save, std::siz
 int main(int argc, char** argv) {
     CLI::App app{"jamvib spectrum benchmark (issue 3); unknown -options go to PETSc/SLEPc"};
     std::size_t dense_n = 2048, large_n = 100000, lowest = 100, slice_modes = 1000, scipy_max_n = 300000, slice_block = 50;
+    std::size_t tile = 1;
     bool one_factor = false;
     // The comparison script sits beside this source file.
     std::string script = std::string(__FILE__).substr(0, std::string(__FILE__).rfind('/')) + "/spectrum_scipy.py";
@@ -142,6 +143,8 @@ int main(int argc, char** argv) {
     app.add_option("--large-n", large_n, "disks for shift-invert and slicing when quenched here (0 skips)");
     app.add_option("--packing", packing_path, "large packing to load instead of quenching one")->check(CLI::ExistingFile);
     app.add_option("--save-packing", save_path, "keep the quenched large packing in this file");
+    app.add_option("--tile", tile, "repeat the large packing K x K times (K^2 N disks) before the solves")
+        ->check(CLI::Range(1, 64));
     app.add_option("--lowest", lowest, "modes for shift-invert (0 skips)");
     app.add_option("--slice-modes", slice_modes, "modes for the slicing throughput (0 skips)");
     app.add_option("--slice-block", slice_block, "slicing: modes per slice (SpectrumRequest::slice_block)");
@@ -188,9 +191,9 @@ int main(int argc, char** argv) {
     }
     if (large_n > 0 || !packing_path.empty()) {
         double make = 0;
-        const Packing p = large_packing(packing_path, save_path, large_n, make);
+        const Packing p = bench::tiled(large_packing(packing_path, save_path, large_n, make), tile);
         const std::size_t n = p.size();
-        report["packing"] = {{"n", n}, {"file", packing_path.empty() ? save_path : packing_path},
+        report["packing"] = {{"n", n}, {"tile", tile}, {"file", packing_path.empty() ? save_path : packing_path},
                              {"seconds", make}, {"loaded", !packing_path.empty()}, {"peak_memory", peak_memory()}};
         if (root) std::printf("packing N=%zu ready in %.1f s\n", n, make);
         Spectrum s;
