@@ -277,27 +277,41 @@ struct Protocol {
     // same network (double-sided law on a's contacts, so none opens) equilibrated at φ ± h,
     // h = 1 % of the distance by a typical slope, and the centred difference (on one network
     // g is smooth but, for α ≠ 1, not linear: a one-sided difference over 1 % was off by
-    // 3e-3 at α = 1.5). Linear response, no rearrangement. Returns 0 where the network cannot
-    // be balanced (or has no pressure).
+    // 3e-3 at α = 1.5). Where the network buckles under the compression to φ + h (a quench
+    // of 1e5 disks at φ = 0.86 did: Newton slid down a negative curvature of the stressed
+    // Hessian), the decompressed side alone gives the slope to the same order,
+    // (3 g(φ) − 4 g(φ − h) + g(φ − 2h)) / 2h. Linear response, no rearrangement. Returns 0
+    // where the network cannot be balanced (or has no pressure).
     double tangent_distance(const Packing& a) const {
         const double g_a = linearized_pressure(a, law);
         if (!(g_a > 0.0)) return 0.0;
         const double h = 1e-2 * g_a / typical_slope;
         PairLaw network_law = law;
         network_law.sides = Sides::double_sided;
-        double g[2];
-        for (int side = 0; side < 2; ++side) {
+        // g on a's network balanced at φ_a + dphi, or NaN where Newton cannot balance it.
+        auto g_at = [&](double dphi) {
             Packing b = a;
-            set_phi(b, a.packing_fraction() + (side == 0 ? -h : h));
+            set_phi(b, a.packing_fraction() + dphi);
             const detail::CoreNewtonResult nr = detail::newton_core(b, network_law, o.minimize.relative_force_tolerance,
                                                                     detail::rounding_floor(b, law),
                                                                     o.minimize.max_newton_steps);
             rep.newton_steps += nr.iterations;
-            if (!nr.converged) return 0.0;
+            if (!nr.converged) return std::numeric_limits<double>::quiet_NaN();
             const double p_b = summarize(b, network_law).pressure;
-            g[side] = p_b > 0.0 ? std::pow(p_b, 1.0 / law.alpha) : 0.0;
+            return p_b > 0.0 ? std::pow(p_b, 1.0 / law.alpha) : 0.0;
+        };
+        const double g_below = g_at(-h);
+        if (std::isnan(g_below)) return 0.0;
+        const double g_above = g_at(h);
+        double slope = 0.0;
+        if (!std::isnan(g_above)) {
+            slope = (g_above - g_below) / (2.0 * h);
+        } else {
+            const double g_below2 = g_at(-2.0 * h);
+            if (std::isnan(g_below2)) return 0.0;
+            slope = (3.0 * g_a - 4.0 * g_below + g_below2) / (2.0 * h);
+            if (debug()) std::fprintf(stderr, "tangent: compressed side buckled, one-sided slope %.6e\n", slope);
         }
-        const double slope = (g[1] - g[0]) / (2.0 * h);
         return slope > 0.0 ? g_a / slope : 0.0;
     }
 
