@@ -177,16 +177,16 @@ public:
         }
         reference_.assign(x, x + 2 * q_.size());
         moved_bound_ = 0.0;
-        ++builds_;
     }
 
     /// The positions changed by at most \p step_bound per disk since the last call: rebuild
     /// the list once the accumulated bound, and then the true largest displacement since the
-    /// build, exceed half the skin. O(1) per step until the bound is reached.
-    void moved(double step_bound, const double* x) {
-        if (law_.sides != Sides::single) return;
+    /// build, exceed half the skin. O(1) per step until the bound is reached. Returns whether
+    /// the list was rebuilt.
+    bool moved(double step_bound, const double* x) {
+        if (law_.sides != Sides::single) return false;
         moved_bound_ += step_bound;
-        if (moved_bound_ <= 0.5 * fire_skin) return;
+        if (moved_bound_ <= 0.5 * fire_skin) return false;
         double largest = 0.0;
         for (std::size_t i = 0; i < q_.size(); ++i) {
             const double dx = x[2 * i] - reference_[2 * i], dy = x[2 * i + 1] - reference_[2 * i + 1];
@@ -195,9 +195,10 @@ public:
         largest = std::sqrt(largest);
         if (largest > 0.5 * fire_skin) {
             build(x);
-        } else {
-            moved_bound_ = largest;
+            return true;
         }
+        moved_bound_ = largest;
+        return false;
     }
 
     /// Adds the forces of pair set \p set at x to f; energy, virial and pair statistics
@@ -241,8 +242,6 @@ public:
             }
         return *std::max_element(row.begin(), row.end());
     }
-    /// Number of list builds so far (the first included).
-    [[nodiscard]] std::size_t builds() const noexcept { return builds_; }
 
 private:
     const Packing& q_;
@@ -251,7 +250,6 @@ private:
     PairArrays sets_[3];
     std::vector<double> reference_;
     double moved_bound_ = 0.0;
-    std::size_t builds_ = 0;
 };
 
 /// Disks from which FIRE uses a second thread. Measured on the 2-core machine, N = 1e5
@@ -345,7 +343,6 @@ FireOutcome fire(Packing& p, const PairLaw& law, const std::vector<std::int8_t>&
     };
     double dt_max = stable_step();
     const double dt0 = 0.1 * dt_max, dt_min = 0.02 * dt0;
-    std::size_t builds_seen = forces.builds();
     const double f_inc = 1.1, f_dec = 0.5, a_start = 0.25, f_a = 0.99;
     const std::size_t n_delay = 20;
     double dt = dt0, a = a_start;
@@ -432,9 +429,7 @@ FireOutcome fire(Packing& p, const PairLaw& law, const std::vector<std::int8_t>&
         mix = ff > 0 ? a * std::sqrt(vv / ff) : 0.0;
         threads.run(drift_phase);
         step_bound += std::sqrt(2.0) * dt * std::max(vmax_part[0], vmax_part[1]);
-        forces.moved(step_bound, x.data());
-        if (forces.builds() != builds_seen) {
-            builds_seen = forces.builds();
+        if (forces.moved(step_bound, x.data())) {
             dt_max = stable_step();
             dt = std::min(dt, dt_max);
         }
