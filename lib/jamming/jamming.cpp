@@ -70,8 +70,17 @@ struct Protocol {
     std::uint64_t kicks_ = 0;  ///< random kicks so far (keys the next kick's stream)
     int returns_in_a_row_ = 0;  ///< consecutive rearrangements back into the network they left
 
-    MinimizeResult run(Packing& p, const MinimizeOptions& mo) {
+    // Every state but the last is intermediate: Newton stops at the first step that does
+    // not halve a residual at the rounding floor (each further step only picks another
+    // rounding; measured at N = 1e4, Δφ = 1e-3: 8 attempts in each of two rounds were ~1/3
+    // of the run's 0.2 s Newton steps). The final polish (\p last) searches the floor.
+    MinimizeResult run(Packing& p, MinimizeOptions mo, bool last = false) {
+        if (!last) mo.floor_attempts = 1;
+        const auto start = std::chrono::steady_clock::now();
         const MinimizeResult r = minimize(p, law, mo);
+        if (debug())
+            std::fprintf(stderr, "  minimize: fire %zu newton %zu in %.2f s\n", r.fire_steps, r.newton_steps,
+                         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
         ++rep.minimizations;
         rep.fire_steps += r.fire_steps;
         rep.newton_steps += r.newton_steps;
@@ -140,7 +149,6 @@ struct Protocol {
                                 .iterations;
         MinimizeOptions mo = o.minimize;
         mo.newton_only = true;
-        mo.floor_attempts = 1;  // intermediate states: the kept one is polished at the end
         MinimizeResult r = run(q, mo);
         auto jammed = [&](const MinimizeResult& m) { return is_jammed(q, m); };
         bool ok = jammed(r);
@@ -353,11 +361,20 @@ struct Protocol {
             JAMVIB_VERIFY(distance > 0.0 || move > 0, "pack: no tangent of the pressure at phi = " + std::to_string(phi_a)
                                                           + " (seed " + std::to_string(o.seed) + ")");
             if (!(distance > 0.0)) break;
-            // A full minimization (FIRE + Newton) at the target: at N = 1e4 Newton-only steps
-            // along the branch fail even 1e-4 below φ = 0.86 (measured: a contact somewhere
-            // opens or closes at every iteration), so continuation steps do not pay here.
+            // A short move (within 10 % of the distance, the corrections after the first
+            // moves) is a continuation step: Newton alone along a's branch, so the network and
+            // its onset stay and the next tangent is off only by the branch's curvature.
+            // Longer moves, and short ones that Newton cannot follow, are full minimizations
+            // (FIRE + Newton): at N = 1e4 Newton-only steps along the branch fail even 1e-4
+            // below φ = 0.86 (a contact somewhere opens or closes at every iteration).
+            const double phi_target = phi_a - distance + o.delta_phi;
             Packing c = a;
-            set_phi(c, phi_a - distance + o.delta_phi);
+            if (std::abs(phi_target - phi_a) <= 0.1 * distance && step_to(c, phi_target, false) > 0.0) {
+                a = std::move(c);
+                continue;
+            }
+            c = a;
+            set_phi(c, phi_target);
             MinimizeResult r = run(c, o.minimize);
             if (!is_jammed(c, r)) r = run(c, o.minimize);  // (Newton gave up: FIRE settles it first)
             if (!is_jammed(c, r)) break;                    // keep the best state so far
@@ -522,7 +539,7 @@ Packing make_jammed_packing(const JammingOptions& o, JammingReport* report) {
     {  // final polish: the best rounding Newton finds at the floor
         MinimizeOptions polish = o.minimize;
         polish.newton_only = true;
-        protocol.run(jammed, polish);
+        protocol.run(jammed, polish, true);
     }
     jammed.parameters.phi_j = phi_j;
     jammed.parameters.delta_phi = measured;
