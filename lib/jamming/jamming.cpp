@@ -281,7 +281,10 @@ struct Protocol {
         q.wrap_positions();
     }
 
-    // φ − φ_J of state a by the tangent of g = p^(1/α) on its own contact network: the
+    // φ − φ_J of state a by the tangent of g = p^(1/α) on its own contact network: by linear
+    // response (detail::network_pressure_slope: the core relaxed under an affine compression,
+    // one factorization of its Hessian; at N = 1e5 the differences below took 67 s of Newton
+    // steps against ~2 s). Where the core Hessian does not factorize, by differences: the
     // same network (double-sided law on a's contacts, so none opens) equilibrated at φ ± h,
     // h = 1 % of the distance by a typical slope, and the centred difference (on one network
     // g is smooth but, for α ≠ 1, not linear: a one-sided difference over 1 % was off by
@@ -293,9 +296,14 @@ struct Protocol {
     double tangent_distance(const Packing& a) const {
         const double g_a = linearized_pressure(a, law);
         if (!(g_a > 0.0)) return 0.0;
-        const double h = 1e-2 * g_a / typical_slope;
         PairLaw network_law = law;
         network_law.sides = Sides::double_sided;
+        // The tangent itself, by linear response (one factorization; the differences below
+        // cost ~20 Newton steps): g/g' = α P / (dP/dφ).
+        const double response = detail::network_pressure_slope(a, network_law);
+        if (std::isfinite(response) && response > 0.0) return law.alpha * std::pow(g_a, law.alpha) / response;
+        // Not rigid by the factorization (a floppy mode at the floor's level): differences.
+        const double h = 1e-2 * g_a / typical_slope;
         // g on a's network balanced at φ_a + dphi, or NaN where Newton cannot balance it.
         auto g_at = [&](double dphi) {
             Packing b = a;

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <vector>
 
 #include "jamvib/analysis.hpp"
@@ -106,6 +107,59 @@ bool debug() {
     return on;
 }
 
+// Degrees of freedom of the core: mobile non-rattlers, one reference disk held in a periodic
+// box without fixed disks (Σ_i F_i = 0 exactly, so its balance follows from the others').
+// dof[2i + d] is the unknown of disk i's coordinate d, or −1; returns the count and the
+// number of core disks.
+std::int64_t core_dofs(const Packing& p, std::vector<std::int64_t>& dof, std::size_t& core) {
+    bool any_fixed = false;
+    for (std::int8_t v : p.fixed) any_fixed = any_fixed || v;
+    dof.assign(2 * p.size(), -1);
+    std::int64_t ndof = 0;
+    bool reference_held = !p.box.periodic || any_fixed;
+    core = 0;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        if (p.fixed[i] || p.rattler[i]) continue;
+        ++core;
+        if (!reference_held) {
+            reference_held = true;
+            continue;
+        }
+        dof[2 * i] = ndof++;
+        dof[2 * i + 1] = ndof++;
+    }
+    return ndof;
+}
+
+// The lower triangle of the core Hessian (tension term included: the exact second
+// derivative), with an explicit diagonal so that a shift never changes the pattern.
+Eigen::SparseMatrix<double> core_hessian(const Packing& p, const PairLaw& law, const std::vector<std::int64_t>& dof,
+                                         std::int64_t ndof) {
+    HessianOptions ho;
+    ho.mass_weighted = false;
+    ho.skip_rattlers = true;
+    std::vector<Eigen::Triplet<double>> t;
+    const std::vector<PairBlock> blocks = hessian_pair_blocks(p, law, ho);
+    t.reserve(12 * blocks.size() + std::size_t(ndof));
+    for (const PairBlock& b : blocks) {
+        const double k[2][2] = {{b.xx, b.xy}, {b.xy, b.yy}};
+        for (int a = 0; a < 2; ++a)
+            for (int c = 0; c < 2; ++c) {
+                const std::int64_t ia = dof[2 * b.i + a], ic = dof[2 * b.i + c];
+                const std::int64_t ja = dof[2 * b.j + a], jc = dof[2 * b.j + c];
+                if (ia >= 0 && ic >= 0 && ia >= ic) t.emplace_back(int(ia), int(ic), k[a][c]);
+                if (ja >= 0 && jc >= 0 && ja >= jc) t.emplace_back(int(ja), int(jc), k[a][c]);
+                if (ia >= 0 && jc >= 0 && ia >= jc) t.emplace_back(int(ia), int(jc), -k[a][c]);
+                if (ja >= 0 && ic >= 0 && ja >= ic) t.emplace_back(int(ja), int(ic), -k[a][c]);
+            }
+    }
+    for (std::int64_t k = 0; k < ndof; ++k) t.emplace_back(int(k), int(k), 0.0);
+    Eigen::SparseMatrix<double> h(static_cast<Eigen::Index>(ndof), static_cast<Eigen::Index>(ndof));
+    h.setFromTriplets(t.begin(), t.end());
+    h.makeCompressed();
+    return h;
+}
+
 }  // namespace
 
 // The force level below which no double-precision position can go: each coordinate is
@@ -130,13 +184,11 @@ CoreNewtonResult newton_core(Packing& p, const PairLaw& law, double target_relat
                              std::size_t max_iterations, std::size_t floor_attempts) {
     const std::size_t n = p.size();
     CoreNewtonResult out;
-    bool any_fixed = false;
-    for (std::int8_t v : p.fixed) any_fixed = any_fixed || v;
     using Matrix = Eigen::SparseMatrix<double>;
     SparseCholesky solver;
     std::vector<int> pattern_outer, pattern_inner;  // symbolic analysis is reused while the pattern holds
     std::vector<double> f(2 * n), trial(2 * n), ftrial(2 * n);
-    std::vector<std::int64_t> dof(2 * n);
+    std::vector<std::int64_t> dof;
     double shift = 0.0, best_progress = 1e300;
     double best_max = 1e300, best_relative = 0.0, best_energy = 0.0;  // best iterate near the floor
     std::vector<double> best_position;
@@ -144,22 +196,8 @@ CoreNewtonResult newton_core(Packing& p, const PairLaw& law, double target_relat
     int stalls = 0;
     for (std::size_t it = 0;; ++it) {
         if (law.sides == Sides::single) refresh_network(p);
-        // Degrees of freedom: mobile non-rattlers, one reference disk held in a periodic box
-        // without fixed disks (Σ_i F_i = 0 exactly, so its balance follows from the others').
-        std::fill(dof.begin(), dof.end(), -1);
-        std::int64_t ndof = 0;
-        bool reference_held = !p.box.periodic || any_fixed;
         std::size_t core = 0;
-        for (std::size_t i = 0; i < n; ++i) {
-            if (p.fixed[i] || p.rattler[i]) continue;
-            ++core;
-            if (!reference_held) {
-                reference_held = true;
-                continue;
-            }
-            dof[2 * i] = ndof++;
-            dof[2 * i + 1] = ndof++;
-        }
+        const std::int64_t ndof = core_dofs(p, dof, core);
         if (ndof == 0) {
             out.empty_core = core == 0;
             out.converged = !out.empty_core;
@@ -218,30 +256,7 @@ CoreNewtonResult newton_core(Packing& p, const PairLaw& law, double target_relat
             best_progress = std::min(best_progress, out.relative_residual);
         }
 
-        // The core Hessian (tension term included: the exact second derivative).
-        HessianOptions ho;
-        ho.mass_weighted = false;
-        ho.skip_rattlers = true;
-        std::vector<Eigen::Triplet<double>> t;
-        const std::vector<PairBlock> blocks = hessian_pair_blocks(p, law, ho);
-        t.reserve(12 * blocks.size() + std::size_t(ndof));
-        for (const PairBlock& b : blocks) {
-            const double k[2][2] = {{b.xx, b.xy}, {b.xy, b.yy}};
-            for (int a = 0; a < 2; ++a)
-                for (int c = 0; c < 2; ++c) {
-                    const std::int64_t ia = dof[2 * b.i + a], ic = dof[2 * b.i + c];
-                    const std::int64_t ja = dof[2 * b.j + a], jc = dof[2 * b.j + c];
-                    if (ia >= 0 && ic >= 0 && ia >= ic) t.emplace_back(int(ia), int(ic), k[a][c]);
-                    if (ja >= 0 && jc >= 0 && ja >= jc) t.emplace_back(int(ja), int(jc), k[a][c]);
-                    if (ia >= 0 && jc >= 0 && ia >= jc) t.emplace_back(int(ia), int(jc), -k[a][c]);
-                    if (ja >= 0 && ic >= 0 && ja >= ic) t.emplace_back(int(ja), int(ic), -k[a][c]);
-                }
-        }
-        // Explicit zero diagonal so that shifting never changes the pattern.
-        for (std::int64_t k = 0; k < ndof; ++k) t.emplace_back(int(k), int(k), 0.0);
-        Matrix h(static_cast<Eigen::Index>(ndof), static_cast<Eigen::Index>(ndof));
-        h.setFromTriplets(t.begin(), t.end());
-        h.makeCompressed();
+        const Matrix h = core_hessian(p, law, dof, ndof);
         const bool same_pattern =
             std::equal(pattern_outer.begin(), pattern_outer.end(), h.outerIndexPtr(), h.outerIndexPtr() + h.outerSize() + 1)
             && pattern_outer.size() == std::size_t(h.outerSize() + 1) && pattern_inner.size() == std::size_t(h.nonZeros())
@@ -309,6 +324,55 @@ CoreNewtonResult newton_core(Packing& p, const PairLaw& law, double target_relat
         p.position.swap(trial);
         shift = shift > 1e-12 ? shift * 0.01 : 0.0;
     }
+}
+
+// Linear response of the pressure to an affine compression on the packing's own network
+// (at λ = 1, with every position and the box scaled by λ and the core relaxed by δu):
+//   equilibrium:  H δu' = −Σ_j V″(r_ij) d_ij   (the pair block K_ij maps d_ij to V″ r n̂),
+//   the virial:   dW/dλ = Σ_pairs (f − r V″)(r + n̂_ij · (δu'_i − δu'_j)),  W = Σ r f, f = −V′,
+//   P = W/(2A), A ∝ λ², φ ∝ λ⁻²:  dP/dφ = −(dW/dλ / (2A) − 2P) / (2φ).
+double network_pressure_slope(const Packing& p, const PairLaw& law) {
+    std::vector<std::int64_t> dof;
+    std::size_t core = 0;
+    const std::int64_t ndof = core_dofs(p, dof, core);
+    if (ndof == 0 || !p.box.periodic) return std::numeric_limits<double>::quiet_NaN();
+    const std::vector<Pair> pairs = law.sides == Sides::double_sided ? network_pairs(p, p.position.data())
+                                                                     : find_pairs(p, p.position.data(), 0.0);
+    const double lx = p.box.edges[0], ly = p.box.edges[1];
+    struct Term {
+        std::uint32_t i, j;
+        double nx, ny, r, force, stiffness;
+    };
+    std::vector<Term> terms;
+    terms.reserve(pairs.size());
+    Eigen::VectorXd rhs = Eigen::VectorXd::Zero(ndof);
+    for (const Pair& q : pairs) {
+        if (p.rattler[q.i] || p.rattler[q.j]) continue;
+        const double dx = p.position[2 * q.i] - p.position[2 * q.j] + q.sx * lx;
+        const double dy = p.position[2 * q.i + 1] - p.position[2 * q.j + 1] + q.sy * ly;
+        const double r = std::sqrt(dx * dx + dy * dy);
+        const PairTerms t = evaluate_pair(law, r, p.sigma(q.i, q.j));
+        if (t.force == 0.0 && t.stiffness == 0.0) continue;
+        terms.push_back({q.i, q.j, dx / r, dy / r, r, t.force, t.stiffness});
+        const double bx = -t.stiffness * dx, by = -t.stiffness * dy;
+        if (dof[2 * q.i] >= 0) rhs[dof[2 * q.i]] += bx, rhs[dof[2 * q.i + 1]] += by;
+        if (dof[2 * q.j] >= 0) rhs[dof[2 * q.j]] -= bx, rhs[dof[2 * q.j + 1]] -= by;
+    }
+    SparseCholesky solver;
+    const Eigen::SparseMatrix<double> h = core_hessian(p, law, dof, ndof);
+    solver.analyze(h);
+    if (!solver.factorize(h)) return std::numeric_limits<double>::quiet_NaN();  // not rigid
+    const Eigen::VectorXd du = solver.solve(rhs);
+    if (!du.allFinite()) return std::numeric_limits<double>::quiet_NaN();
+    auto shift = [&](std::uint32_t i, int d) { return dof[2 * i + d] >= 0 ? du[dof[2 * i + d]] : 0.0; };
+    double virial = 0.0, virial_rate = 0.0;
+    for (const Term& t : terms) {
+        const double relative = t.nx * (shift(t.i, 0) - shift(t.j, 0)) + t.ny * (shift(t.i, 1) - shift(t.j, 1));
+        virial += t.r * t.force;
+        virial_rate += (t.force - t.r * t.stiffness) * (t.r + relative);
+    }
+    const double area = p.box.area(), pressure = virial / (2.0 * area);
+    return -(virial_rate / (2.0 * area) - 2.0 * pressure) / (2.0 * p.packing_fraction());
 }
 
 }  // namespace jamvib::detail

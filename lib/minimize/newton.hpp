@@ -36,4 +36,12 @@ struct CoreNewtonResult {
 CoreNewtonResult newton_core(Packing& packing, const PairLaw& law, double target_relative, double floor_force,
                              std::size_t max_iterations, std::size_t floor_attempts = 1);
 
+/// dP/dφ of the packing's own contact network under an affine compression with the core
+/// relaxed (linear response: one factorization of the core Hessian), where P is the virial
+/// pressure Σ r f / (2A) of the pairs between core disks. For a packing in force balance this
+/// is the tangent of its branch P(φ) while no contact opens or closes. \p law's sidedness picks
+/// the pairs (double-sided: the stored contacts). NaN if the core Hessian is not positive
+/// definite (no rigid network) or the box is not periodic.
+double network_pressure_slope(const Packing& packing, const PairLaw& law);
+
 }  // namespace jamvib::detail

@@ -190,7 +190,8 @@ TEST(Jamming, TangentRouteRecordsTheTangentOnsetOfItsPacking) {
         EXPECT_LE(s.max_force, 20 * ulp_l) << "alpha " << alpha;
         EXPECT_GE(s.n_contacts, s.isostatic_contacts);
         // Independent tangent: g = p^(1/α) on the packing's own network (public minimize()
-        // with the double-sided law), centred difference over ±1e-3 Δφ (the library uses ±1e-2).
+        // with the double-sided law), centred difference over ±1e-3 Δφ (the library uses linear response, one solve
+        // with the core Hessian, and differences over ±1e-2 only where that fails).
         const double h = 1e-3 * o.delta_phi;
         const PairLaw network{alpha, Sides::double_sided, 1.0};
         double g[2];
@@ -203,9 +204,9 @@ TEST(Jamming, TangentRouteRecordsTheTangentOnsetOfItsPacking) {
             g[side] = std::pow(summarize(b, network).pressure, 1.0 / alpha);
         }
         const double distance = std::pow(s.pressure, 1.0 / alpha) / ((g[1] - g[0]) / (2 * h));
-        // Centred differences over 1e-2 and 1e-3 of Δφ differ by g‴h²/6 relative to g′. For
-        // Hertz, contacts with overlaps δ ≪ Δφ make g curve on their own scale (measured here:
-        // 2.2e-4 for α = 1.5, < 1e-4 for α = 1), so the tangent onset is defined only to that;
+        // A centred difference over 1e-3 of Δφ is off the tangent by g‴h²/6 relative to g′. For
+        // Hertz, contacts with overlaps δ ≪ Δφ make g curve on their own scale (measured with
+        // the library's former ±1e-2 differences: 2.2e-4 for α = 1.5, < 1e-4 for α = 1);
         // the route's own tolerance on Δφ, 1e-3, is the bound that matters to a user.
         EXPECT_NEAR(distance / p.parameters.delta_phi, 1.0, 1e-3) << "alpha " << alpha;
         // The route stops within delta_phi_tolerance (1e-3) or, where one contact flips the

@@ -10,6 +10,7 @@
 #include "jamvib/jamming.hpp"
 #include "jamvib/minimize.hpp"
 #include "jamvib/spectrum.hpp"
+#include "minimize/newton.hpp"
 
 using namespace jamvib;
 
@@ -105,5 +106,40 @@ TEST(Newton, RigidVerdictAgreesWithTheDenseSpectrum) {
         EXPECT_TRUE(r.rigid) << alpha;
         EXPECT_EQ(sp.n_zero_unexpected, 0u) << alpha;
         EXPECT_GT(sp.frequencies.front(), 0.0) << alpha;
+    }
+}
+
+// The tangent of the pressure on a packing's own network by linear response (one solve with
+// the core Hessian) against the same network (double-sided law, so no contact opens)
+// re-balanced by Newton at φ ± h and differenced. h = 1e-3 Δφ: the centred difference's
+// error is ~(h/Δφ)² times the branch's relative curvature (P ∝ Δφ^α: O(1)), ~1e-6, and the
+// floor's rounding of P (~1e-13 relative) divided by h/Δφ adds ~1e-10; hence 1e-5. The
+// affine part alone (no relaxation) is checked to be far off, so the relaxation is what
+// is being tested.
+TEST(Newton, PressureSlopeOfTheNetworkMatchesCentredDifferences) {
+    for (double alpha : {1.0, 1.5}) {
+        const Packing a = jammed(alpha, 1e-3);
+        const PairLaw network{alpha, Sides::double_sided, 1.0};
+        const double slope = detail::network_pressure_slope(a, network);
+        ASSERT_TRUE(std::isfinite(slope)) << alpha;
+        const double phi = a.packing_fraction(), h = 1e-3 * a.parameters.delta_phi;
+        auto pressure_at = [&](double target) {
+            Packing b = a;
+            b.scale(std::sqrt(phi / target));
+            MinimizeOptions mo;
+            mo.newton_only = true;
+            minimize(b, network, mo);
+            return summarize(b, network).pressure;
+        };
+        const double difference = (pressure_at(phi + h) - pressure_at(phi - h)) / (2.0 * h);
+        EXPECT_NEAR(slope / difference, 1.0, 1e-5) << alpha;
+        // Affine only (no relaxation): the state scaled by φ ± h without Newton.
+        auto affine_at = [&](double target) {
+            Packing b = a;
+            b.scale(std::sqrt(phi / target));
+            return summarize(b, network).pressure;
+        };
+        const double affine = (affine_at(phi + h) - affine_at(phi - h)) / (2.0 * h);
+        EXPECT_GT(std::abs(affine / difference - 1.0), 0.1) << alpha;
     }
 }
