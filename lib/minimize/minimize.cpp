@@ -15,6 +15,79 @@
 
 namespace jamvib {
 
+namespace {
+
+/// Reach of the local rattler relaxation beyond contact, in small diameters: a rattler sits in
+/// a cage of the core and moves by less than the cage's gap; one that moves farther than
+/// this is relaxed again with the whole packing.
+constexpr double rattler_reach = 0.5;
+
+// FIRE on the rattlers (movable) with the core held, on the sub-packing of the rattlers and
+// the disks within rattler_reach of contact with one: the pair loop is that of the
+// sub-packing, not the packing's (at N = 1e5 the whole packing's loop made each relaxation
+// ~20 s for ~4 % rattlers, several per minimization). If a rattler moves farther than the
+// reach (a disk outside the sub-packing might have come into contact), the relaxation is
+// repeated from the start on the whole packing. Returns FIRE's steps.
+std::size_t relax_rattlers_locally(Packing& packing, const PairLaw& law, const std::vector<std::int8_t>& rattlers,
+                                   double target, const MinimizeOptions& options) {
+    const std::size_t n = packing.size();
+    const double small = *std::min_element(packing.diameter.begin(), packing.diameter.end());
+    const double reach = rattler_reach * small;
+    std::vector<std::int64_t> local(n, -1);
+    std::vector<std::uint32_t> members;
+    auto add = [&](std::uint32_t i) {
+        if (local[i] < 0) {
+            local[i] = std::int64_t(members.size());
+            members.push_back(i);
+        }
+    };
+    for (std::size_t i = 0; i < n; ++i)
+        if (rattlers[i]) add(std::uint32_t(i));
+    for (const Pair& q : find_pairs(packing, packing.position.data(), reach)) {
+        if (rattlers[q.i]) add(q.j);
+        if (rattlers[q.j]) add(q.i);
+    }
+    auto whole = [&]() { return detail::fire(packing, law, rattlers, target, false, options).steps; };
+    if (2 * members.size() > n) return whole();  // (no gain: most disks are within reach)
+    const std::size_t m = members.size();
+    Packing sub;
+    sub.box = packing.box;
+    sub.position.resize(2 * m);
+    sub.diameter.resize(m);
+    sub.mass.resize(m);
+    sub.species.resize(m);
+    sub.fixed.assign(m, 0);
+    sub.rattler.resize(m);
+    std::vector<std::int8_t> movable(m);
+    for (std::size_t k = 0; k < m; ++k) {
+        const std::size_t i = members[k];
+        sub.position[2 * k] = packing.position[2 * i];
+        sub.position[2 * k + 1] = packing.position[2 * i + 1];
+        sub.diameter[k] = packing.diameter[i];
+        sub.mass[k] = packing.mass[i];
+        sub.species[k] = packing.species[i];
+        sub.rattler[k] = packing.rattler[i];
+        movable[k] = rattlers[i];
+    }
+    for (const Contact& c : packing.contacts)
+        if (local[std::size_t(c[0])] >= 0 && local[std::size_t(c[1])] >= 0)
+            sub.contacts.push_back({local[std::size_t(c[0])], local[std::size_t(c[1])]});
+    const std::size_t steps = detail::fire(sub, law, movable, target, false, options).steps;
+    double moved = 0.0;
+    for (std::size_t k = 0; k < m; ++k)
+        moved = std::max(moved, std::hypot(sub.position[2 * k] - packing.position[2 * members[k]],
+                                           sub.position[2 * k + 1] - packing.position[2 * members[k] + 1]));
+    if (!(moved < reach)) return steps + whole();
+    for (std::size_t k = 0; k < m; ++k)
+        if (movable[k]) {
+            packing.position[2 * members[k]] = sub.position[2 * k];
+            packing.position[2 * members[k] + 1] = sub.position[2 * k + 1];
+        }
+    return steps;
+}
+
+}  // namespace
+
 MinimizeResult minimize(Packing& packing, const PairLaw& law, const MinimizeOptions& opt) {
     law.validate();
     packing.validate("minimize");
@@ -62,8 +135,8 @@ MinimizeResult minimize(Packing& packing, const PairLaw& law, const MinimizeOpti
             // their contact forces act on the core, whose balance must reach the floor too.
             const PackingSummary now = summarize(packing, law);
             const double at_floor = now.mean_contact_force > 0 ? floor / now.mean_contact_force : 0.0;
-            result.fire_steps +=
-                detail::fire(packing, law, rattlers_only, std::max(1e-3 * opt.relative_force_tolerance, at_floor), false, ro).steps;
+            result.fire_steps += relax_rattlers_locally(packing, law, rattlers_only,
+                                                        std::max(1e-3 * opt.relative_force_tolerance, at_floor), ro);
             if (law.sides == Sides::single) refresh_network(packing);
         };
         for (int round = 0; round < 8; ++round) {
