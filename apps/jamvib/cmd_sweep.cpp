@@ -44,6 +44,7 @@ void write_sweep(const std::string& path, const std::string& source, const Spect
             f.write_attribute(obj, "E_c", r.E_c);
             f.write_attribute(obj, "E_1", r.E_1);
         }
+        f.write("/sweep/E_c_bracket", std::vector<double>(r.E_c_bracket.begin(), r.E_c_bracket.end()), {2});
         f.write_attribute("/sweep", "contacts_initial", std::int64_t(r.contacts_initial));
         f.write_attribute("/", "source", source);
         f.write_attribute("/", "perturbation", to_string(o.perturbation.kind));
@@ -100,6 +101,7 @@ int run_sweep_command(const SweepArgs& a) {
                     {"resumed", r.resumed},
                     {"ranks", world_size()},
                     {"E_c", finite_or_null(r.E_c)},
+                    {"E_c_bracket", {finite_or_null(r.E_c_bracket[0]), finite_or_null(r.E_c_bracket[1])}},
                     {"E_1", finite_or_null(r.E_1)},
                     {"bisection_runs", r.bisection_runs},
                     {"contacts_initial", r.contacts_initial},

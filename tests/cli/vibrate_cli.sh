@@ -59,6 +59,14 @@ with h5py.File(sys.argv[1], "r") as a, h5py.File(sys.argv[2], "r") as b:
     for k in ("E_c", "E_1"):
         x, y = a["/sweep"].attrs[k], b["/sweep"].attrs[k]
         assert (np.isnan(x) and np.isnan(y)) or x == y, k
+    lo, hi = a["/sweep/E_c_bracket"][()]
+    ec = a["/sweep"].attrs["E_c"]
+    if np.isnan(ec):
+        assert np.isnan(lo) and np.isnan(hi)
+    else:   # E_c is the bracket's geometric midpoint (to rounding), inside the grid
+        assert 0 < lo < hi and abs(ec / np.sqrt(lo * hi) - 1) < 1e-12, (lo, hi, ec)
+        e = a["/sweep/energy_per_particle"][()]
+        assert e[0] <= lo and hi <= e[-1] * (1 + 1e-12), (lo, hi, e)
 PY
 
 # validate: harmonic at 1e-16 (exit 0), not at 1e-8 where contacts open (exit 1).
