@@ -20,8 +20,10 @@
 /// From N = large_n (5000) on, steps 2–3 are replaced: a branch of ~1e4 disks rearranges
 /// every few contact openings, and each rearrangement near onset is a full minimization.
 /// There φ_J is extrapolated from the tangent of p^(1/α) on the state's own contact network
-/// at the target (linear response of that network, one Newton solve): the packing is
-/// minimized at φ_J + Δφ by the current estimate (FIRE + Newton) and the tangent taken again,
+/// at the target (linear response of that network: one factorization of its Hessian): the
+/// packing is moved to φ_J + Δφ by the current estimate, by a full minimization (FIRE +
+/// Newton) or, for moves within 10 % of the distance, by a Newton continuation step along its
+/// branch (a full minimization where that fails), and the tangent taken again,
 /// until the tangent's φ − φ_J is Δφ within delta_phi_tolerance (at most 12 moves, or until
 /// the moves alternate between two networks on either side of the target; the best state
 /// is kept, and delta_phi records what it has). φ_J is then that of the final branch extrapolated over Δφ, not the end
