@@ -284,7 +284,7 @@ struct Protocol {
     // φ − φ_J of state a by the tangent of g = p^(1/α) on its own contact network: by linear
     // response (detail::network_pressure_slope: the core relaxed under an affine compression,
     // one factorization of its Hessian; at N = 1e5 the differences below took 67 s of Newton
-    // steps against ~2 s). Where the core Hessian does not factorize, by differences: the
+    // steps against 4 s). Where the core Hessian does not factorize, by differences: the
     // same network (double-sided law on a's contacts, so none opens) equilibrated at φ ± h,
     // h = 1 % of the distance by a typical slope, and the centred difference (on one network
     // g is smooth but, for α ≠ 1, not linear: a one-sided difference over 1 % was off by
