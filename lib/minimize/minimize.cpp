@@ -144,6 +144,7 @@ MinimizeResult minimize(Packing& packing, const PairLaw& law, const MinimizeOpti
             if (round > 0 || !opt.newton_only) relax_rattlers();
             const auto before_contacts = packing.contacts;
             const auto before_rattlers = packing.rattler;
+            const double entering_residual = summarize(packing, law).max_force_residual;
             const detail::CoreNewtonResult nr =
                 detail::newton_core(packing, law, opt.relative_force_tolerance, floor, opt.max_newton_steps,
                                     opt.floor_attempts);
@@ -157,11 +158,15 @@ MinimizeResult minimize(Packing& packing, const PairLaw& law, const MinimizeOpti
             if (!nr.converged && opt.newton_only) break;  // the caller decides (continuation step too long)
             if (!nr.converged && round % 2 == 1) {
                 // Newton stalls where the core is floppy or a contact keeps opening and
-                // closing: let FIRE settle which contacts survive, 100× tighter than before,
-                // then polish again.
+                // closing: let FIRE settle which contacts survive, 100× tighter than before
+                // Newton or after it, whichever was better (a stalled Newton can leave the
+                // residual far above where it started: measured at N = 1e5 near onset, 6e-4
+                // on entry and 1e-2…40 after, so a target relative to the end let FIRE stop
+                // at once and Newton stall again, eight rounds of ~40 s), then polish again.
                 const PackingSummary now = summarize(packing, law);
                 const double at_floor = now.mean_contact_force > 0 ? floor / now.mean_contact_force : 0.0;
-                const double tighter = std::max({opt.relative_force_tolerance, 1e-2 * now.max_force_residual, at_floor});
+                const double before = std::min(entering_residual, now.max_force_residual);
+                const double tighter = std::max({opt.relative_force_tolerance, 1e-2 * before, at_floor});
                 MinimizeOptions fo = opt;
                 fo.max_fire_steps = std::min<std::size_t>(opt.max_fire_steps, 200000);
                 const detail::FireOutcome fallback = detail::fire(packing, law, movable, tighter, false, fo);

@@ -251,8 +251,14 @@ CoreNewtonResult newton_core(Packing& p, const PairLaw& law, double target_relat
         }
         if (!converged && it >= max_iterations) return out;
         if (!converged) {
+            // No progress: a contact keeps opening and closing (10 tries), or, where the last
+            // Hessian needed a shift (not positive definite: the state sits on an unstable
+            // direction and is rearranging), 3 tries: there the shifted steps slide down the
+            // unstable mode, the energy falls and the residual grows ~10 % per step (measured
+            // at N = 1e4 near onset: 3.5e-4 → 6.8e-3 over 10 steps, 8 such runs per
+            // minimization), which FIRE, the caller's fallback, follows far more cheaply.
             if (out.relative_residual < 0.5 * best_progress) stalls = 0;
-            else if (++stalls >= 10) return out;  // no progress: a contact keeps opening and closing
+            else if (++stalls >= (shift > 0.0 ? 3 : 10)) return out;
             best_progress = std::min(best_progress, out.relative_residual);
         }
 
