@@ -316,6 +316,17 @@ CoreNewtonResult newton_core(Packing& p, const PairLaw& law, double target_relat
             // energy differences carry no information).
             accepted = energy_resolves ? evt.energy <= ev.energy + 1e-4 * lambda * slope : norm2(ftrial) < merit;
         }
+        if (!accepted && max_force <= 100 * floor_force) {
+            // Near the floor no step length decreases |F|² reliably: each only picks another
+            // rounding. The full step is taken as one more attempt (the best iterate is kept
+            // and the attempts are counted above), so the floor is searched instead of left
+            // at the first failed line search (measured at N = 128, Δφ = 1e-5, Hertz: the
+            // final polish stopped after 2 steps at 1.11 × the 1e-14/Δφ bound).
+            trial = p.position;
+            for (std::size_t k = 0; k < 2 * n; ++k)
+                if (dof[k] >= 0) trial[k] += step[dof[k]];
+            accepted = true;
+        }
         ++out.iterations;
         if (debug())
             std::fprintf(stderr, "core newton %zu: dof %lld rel %.3e lambda %.3g shift %.2g accepted %d\n", it,
