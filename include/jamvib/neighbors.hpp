@@ -51,4 +51,9 @@ std::vector<Pair> network_pairs(const Packing& packing, const double* position);
 /// All pairs with r < σ_ij + extra for the packing's positions (cell list, O(N)).
 std::vector<Pair> find_pairs(const Packing& packing, const double* position, double extra);
 
+/// The pairs a law of sidedness \p sides acts on at the packing's positions: the reference
+/// network (network_pairs) for a double-sided law, every pair within contact (find_pairs with
+/// no extra) for a single-sided one.
+std::vector<Pair> law_pairs(const Packing& packing, Sides sides);
+
 }  // namespace jamvib

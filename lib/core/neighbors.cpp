@@ -183,4 +183,8 @@ bool NeighborList::update(const Packing& packing, const double* position) {
     return true;
 }
 
+std::vector<Pair> law_pairs(const Packing& p, Sides sides) {
+    return sides == Sides::double_sided ? network_pairs(p, p.position.data()) : find_pairs(p, p.position.data(), 0.0);
+}
+
 }  // namespace jamvib

@@ -8,9 +8,7 @@ namespace jamvib {
 
 std::vector<PairBlock> hessian_pair_blocks(const Packing& packing, const PairLaw& law, const HessianOptions& options) {
     law.validate();
-    const std::vector<Pair> pairs = law.sides == Sides::double_sided
-                                        ? detail::network_pairs(packing, packing.position.data())
-                                        : find_pairs(packing, packing.position.data(), 0.0);
+    const std::vector<Pair> pairs = law_pairs(packing, law.sides);
     const double lx = packing.box.edges[0], ly = packing.box.edges[1];
     const bool has_rattlers = packing.rattler.size() == packing.size();
     std::vector<PairBlock> blocks;

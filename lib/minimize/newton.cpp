@@ -353,8 +353,7 @@ double network_pressure_slope(const Packing& p, const PairLaw& law) {
     std::size_t core = 0;
     const std::int64_t ndof = core_dofs(p, dof, core);
     if (ndof == 0 || !p.box.periodic) return std::numeric_limits<double>::quiet_NaN();
-    const std::vector<Pair> pairs = law.sides == Sides::double_sided ? network_pairs(p, p.position.data())
-                                                                     : find_pairs(p, p.position.data(), 0.0);
+    const std::vector<Pair> pairs = law_pairs(p, law.sides);
     const double lx = p.box.edges[0], ly = p.box.edges[1];
     struct Term {
         std::uint32_t i, j;
