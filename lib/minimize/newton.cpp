@@ -1,9 +1,9 @@
 #include "minimize/newton.hpp"
 
-#include <Eigen/CholmodSupport>
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -13,6 +13,7 @@
 #include "jamvib/analysis.hpp"
 #include "jamvib/hessian.hpp"
 #include "jamvib/neighbors.hpp"
+#include "minimize/sparse_cholesky.hpp"
 
 namespace jamvib::detail {
 
@@ -64,42 +65,6 @@ private:
     PairLaw law_;
     NeighborList list_;
     std::vector<Pair> network_;
-};
-
-// Sparse Cholesky of the core Hessian; factorize() fails exactly when the matrix is not
-// positive definite, which is the rigidity test. Small systems: Eigen's simplicial LDLᵀ
-// (no setup cost); large ones: CHOLMOD's supernodal LLᵀ (BLAS-3, METIS or AMD ordering).
-// Measured here (quenched packings, one factorization): N = 1024 simplicial 1.6 ms vs
-// supernodal 19 ms; N = 4096 11 ms vs 96 ms; N = 1e4 83 ms vs 69 ms: the crossover is near
-// 2e4 unknowns.
-class SparseCholesky {
-public:
-    using Matrix = Eigen::SparseMatrix<double>;
-    static constexpr Eigen::Index supernodal_from = 20000;
-    SparseCholesky() {
-        supernodal_.cholmod().print = 0;  // failures are expected (rigidity test): no warnings
-    }
-    void analyze(const Matrix& h) {
-        supernodal_used_ = h.rows() >= supernodal_from;
-        if (supernodal_used_) supernodal_.analyzePattern(h);
-        else simplicial_.analyzePattern(h);
-    }
-    bool factorize(const Matrix& h) {
-        if (supernodal_used_) {
-            supernodal_.factorize(h);
-            return supernodal_.info() == Eigen::Success;
-        }
-        simplicial_.factorize(h);
-        return simplicial_.info() == Eigen::Success && (simplicial_.vectorD().array() > 0).all();
-    }
-    Eigen::VectorXd solve(const Eigen::VectorXd& rhs) {
-        return supernodal_used_ ? Eigen::VectorXd(supernodal_.solve(rhs)) : Eigen::VectorXd(simplicial_.solve(rhs));
-    }
-
-private:
-    bool supernodal_used_ = false;
-    Eigen::SimplicialLDLT<Matrix, Eigen::Lower, Eigen::AMDOrdering<int>> simplicial_;
-    Eigen::CholmodSupernodalLLT<Matrix, Eigen::Lower> supernodal_;
 };
 
 bool debug() {
@@ -188,13 +153,18 @@ CoreNewtonResult newton_core(Packing& p, const PairLaw& law, double target_relat
     SparseCholesky solver;
     std::vector<int> pattern_outer, pattern_inner;  // symbolic analysis is reused while the pattern holds
     std::vector<double> f(2 * n), trial(2 * n), ftrial(2 * n);
-    std::vector<std::int64_t> dof;
+    std::vector<std::int64_t> dof, keys;
     double shift = 0.0, best_progress = 1e300;
     double best_max = 1e300, best_relative = 0.0, best_energy = 0.0;  // best iterate near the floor
     std::vector<double> best_position;
     std::size_t attempts = 0;
     int stalls = 0;
+    // Seconds per stage of the last step, for the debug line.
+    using Clock = std::chrono::steady_clock;
+    auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
+    double t_forces = 0, t_hessian = 0, t_analyze = 0, t_factor = 0, t_search = 0;
     for (std::size_t it = 0;; ++it) {
+        auto t0 = Clock::now();
         if (law.sides == Sides::single) refresh_network(p);
         std::size_t core = 0;
         const std::int64_t ndof = core_dofs(p, dof, core);
@@ -218,6 +188,7 @@ CoreNewtonResult newton_core(Packing& p, const PairLaw& law, double target_relat
             return s;
         };
         const double max_force = max_core_force(f);
+        t_forces = since(t0);
         const double mean_force = ev.interacting ? ev.force_sum / double(ev.interacting) : 0.0;
         out.relative_residual = mean_force > 0 ? max_force / mean_force : 0.0;
         out.energy = ev.energy;
@@ -262,16 +233,25 @@ CoreNewtonResult newton_core(Packing& p, const PairLaw& law, double target_relat
             best_progress = std::min(best_progress, out.relative_residual);
         }
 
+        t0 = Clock::now();
         const Matrix h = core_hessian(p, law, dof, ndof);
+        t_hessian = since(t0);
+        t0 = Clock::now();
         const bool same_pattern =
             std::equal(pattern_outer.begin(), pattern_outer.end(), h.outerIndexPtr(), h.outerIndexPtr() + h.outerSize() + 1)
             && pattern_outer.size() == std::size_t(h.outerSize() + 1) && pattern_inner.size() == std::size_t(h.nonZeros())
             && std::equal(pattern_inner.begin(), pattern_inner.end(), h.innerIndexPtr());
         if (!same_pattern) {
-            solver.analyze(h);
+            // (each unknown named by its coordinate, so that the ordering carries over)
+            keys.resize(std::size_t(ndof));
+            for (std::size_t k = 0; k < 2 * n; ++k)
+                if (dof[k] >= 0) keys[std::size_t(dof[k])] = std::int64_t(k);
+            solver.analyze(h, keys);
             pattern_outer.assign(h.outerIndexPtr(), h.outerIndexPtr() + h.outerSize() + 1);
             pattern_inner.assign(h.innerIndexPtr(), h.innerIndexPtr() + h.nonZeros());
         }
+        t_analyze = since(t0);
+        t0 = Clock::now();
         double diag_max = 0.0;
         for (Eigen::Index k = 0; k < h.outerSize(); ++k) diag_max = std::max(diag_max, h.coeff(k, k));
         Eigen::VectorXd rhs(ndof);
@@ -293,6 +273,8 @@ CoreNewtonResult newton_core(Packing& p, const PairLaw& law, double target_relat
             }
             if (!solved) shift = shift == 0.0 ? 1e-12 : shift * 100.0;
         }
+        t_factor = since(t0);
+        t0 = Clock::now();
         if (!solved) return out;
         if (converged) {  // balanced on entry: factorized only to tell whether the core is rigid
             out.converged = true;
@@ -328,9 +310,14 @@ CoreNewtonResult newton_core(Packing& p, const PairLaw& law, double target_relat
             accepted = true;
         }
         ++out.iterations;
+        t_search = since(t0);
         if (debug())
-            std::fprintf(stderr, "core newton %zu: dof %lld rel %.3e lambda %.3g shift %.2g accepted %d\n", it,
-                         static_cast<long long>(ndof), out.relative_residual, lambda * 2, shift, int(accepted));
+            std::fprintf(stderr,
+                         "core newton %zu: dof %lld rel %.3e lambda %.3g shift %.2g accepted %d"
+                         " (s: forces %.2f hessian %.2f analysis %.2f%s factor %.2f search %.2f)\n",
+                         it, static_cast<long long>(ndof), out.relative_residual, lambda * 2, shift, int(accepted),
+                         t_forces, t_hessian, t_analyze, same_pattern ? "" : solver.ordering_reused() ? " reused" : " fresh",
+                         t_factor, t_search);
         if (!accepted) {  // at the rounding floor, or no descent
             if (!best_position.empty()) {
                 restore_best();

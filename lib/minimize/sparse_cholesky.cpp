@@ -1,0 +1,197 @@
+#include "minimize/sparse_cholesky.hpp"
+
+#include <cholmod.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+#include "jamvib/error.hpp"
+
+namespace jamvib::detail {
+
+namespace {
+
+// A CHOLMOD view (no copy) of the lower triangle held by an Eigen compressed matrix.
+cholmod_sparse view(const SparseCholesky::Matrix& lower) {
+    cholmod_sparse a{};
+    a.nrow = std::size_t(lower.rows());
+    a.ncol = std::size_t(lower.cols());
+    a.nzmax = std::size_t(lower.nonZeros());
+    a.p = const_cast<int*>(lower.outerIndexPtr());
+    a.i = const_cast<int*>(lower.innerIndexPtr());
+    a.x = const_cast<double*>(lower.valuePtr());
+    a.stype = -1;
+    a.itype = CHOLMOD_INT;
+    a.xtype = CHOLMOD_REAL;
+    a.dtype = CHOLMOD_DOUBLE;
+    a.sorted = 1;
+    a.packed = 1;
+    return a;
+}
+
+}  // namespace
+
+struct SparseCholesky::Cholmod {
+    cholmod_common common;
+    cholmod_factor* factor = nullptr;
+    /// keys of the unknowns in the elimination order of the current factor
+    std::vector<std::int64_t> order_keys;
+    /// nonzeros of L that the last fresh ordering gave
+    double fresh_lnz = 0.0;
+
+    Cholmod() {
+        cholmod_start(&common);
+        common.print = 0;  // failures are expected (rigidity test): no warnings
+        common.supernodal = CHOLMOD_SUPERNODAL;
+        common.nmethods = 1;
+        common.method[0].ordering = CHOLMOD_GIVEN;
+        common.postorder = 1;
+    }
+    ~Cholmod() {
+        free_factor();
+        cholmod_finish(&common);
+    }
+    Cholmod(const Cholmod&) = delete;
+    Cholmod& operator=(const Cholmod&) = delete;
+    void free_factor() {
+        if (factor) cholmod_free_factor(&factor, &common);
+        factor = nullptr;
+    }
+
+    // Symbolic analysis with the given permutation of the unknowns (null: CHOLMOD's own
+    // choice of AMD and METIS). Returns whether it succeeded.
+    bool analyze_with(cholmod_sparse& a, int* permutation) {
+        free_factor();
+        if (permutation) {
+            factor = cholmod_analyze_p(&a, permutation, nullptr, 0, &common);
+        } else {
+            common.nmethods = 0;
+            factor = cholmod_analyze(&a, &common);
+            common.nmethods = 1;
+        }
+        return factor != nullptr;
+    }
+
+    // METIS nested dissection of the disk graph (block b = unknowns 2b, 2b + 1), expanded
+    // to the unknowns; empty if METIS fails.
+    std::vector<int> block_ordering(const SparseCholesky::Matrix& lower) {
+        const int blocks = int(lower.rows() / 2);
+        std::vector<int> start(std::size_t(blocks) + 1, 0), rows;
+        rows.reserve(std::size_t(lower.nonZeros() / 3));
+        std::vector<int> seen(std::size_t(blocks), -1);
+        for (int b = 0; b < blocks; ++b) {
+            for (int column = 2 * b; column < 2 * b + 2; ++column)
+                for (int k = lower.outerIndexPtr()[column]; k < lower.outerIndexPtr()[column + 1]; ++k) {
+                    const int row_block = lower.innerIndexPtr()[k] / 2;
+                    if (seen[std::size_t(row_block)] == b) continue;
+                    seen[std::size_t(row_block)] = b;
+                    rows.push_back(row_block);
+                }
+            std::sort(rows.begin() + start[std::size_t(b)], rows.end());
+            start[std::size_t(b) + 1] = int(rows.size());
+        }
+        cholmod_sparse g{};
+        g.nrow = g.ncol = std::size_t(blocks);
+        g.nzmax = rows.size();
+        g.p = start.data();
+        g.i = rows.data();
+        g.stype = -1;
+        g.itype = CHOLMOD_INT;
+        g.xtype = CHOLMOD_PATTERN;
+        g.dtype = CHOLMOD_DOUBLE;
+        g.sorted = 1;
+        g.packed = 1;
+        std::vector<int> block_order(static_cast<std::size_t>(blocks));
+        if (!cholmod_metis(&g, nullptr, 0, 1, block_order.data(), &common)) return {};
+        std::vector<int> order(2 * std::size_t(blocks));
+        for (std::size_t k = 0; k < block_order.size(); ++k) {
+            order[2 * k] = 2 * block_order[k];
+            order[2 * k + 1] = 2 * block_order[k] + 1;
+        }
+        return order;
+    }
+};
+
+SparseCholesky::SparseCholesky() = default;
+SparseCholesky::~SparseCholesky() = default;
+
+void SparseCholesky::analyze(const Matrix& lower, const std::vector<std::int64_t>& keys) {
+    JAMVIB_ASSERT(lower.isCompressed());
+    JAMVIB_ASSERT(keys.empty() || keys.size() == std::size_t(lower.rows()));
+    const std::size_t n = std::size_t(lower.rows());
+    supernodal_used_ = lower.rows() >= supernodal_from && n % 2 == 0;
+    reused_ = false;
+    if (!supernodal_used_) {
+        simplicial_.analyzePattern(lower);
+        return;
+    }
+    if (!cholmod_) cholmod_ = std::make_unique<Cholmod>();
+    Cholmod& c = *cholmod_;
+    cholmod_sparse a = view(lower);
+    if (!keys.empty() && !c.order_keys.empty()) {
+        // The previous elimination order, restricted to the unknowns still present; the new
+        // ones last. Worth it only while few are new.
+        const std::int64_t largest = std::max(*std::max_element(keys.begin(), keys.end()),
+                                              *std::max_element(c.order_keys.begin(), c.order_keys.end()));
+        std::vector<std::int64_t> position(std::size_t(largest) + 1, -1);
+        for (std::size_t k = 0; k < c.order_keys.size(); ++k) position[std::size_t(c.order_keys[k])] = std::int64_t(k);
+        std::vector<std::int64_t> rank(n);
+        std::size_t fresh = 0;
+        for (std::size_t k = 0; k < n; ++k) {
+            const std::int64_t p = position[std::size_t(keys[k])];
+            rank[k] = p >= 0 ? p : std::int64_t(c.order_keys.size() + k);
+            fresh += p < 0 ? 1 : 0;
+        }
+        if (fresh <= n / 100) {
+            std::vector<int> order(n);
+            std::iota(order.begin(), order.end(), 0);
+            std::sort(order.begin(), order.end(), [&](int x, int y) { return rank[std::size_t(x)] < rank[std::size_t(y)]; });
+            reused_ = c.analyze_with(a, order.data()) && c.common.lnz <= 1.1 * c.fresh_lnz;
+        }
+    }
+    if (!reused_) {
+        std::vector<int> order = c.block_ordering(lower);
+        const bool ok = c.analyze_with(a, order.empty() ? nullptr : order.data()) || c.analyze_with(a, nullptr);
+        if (!ok) numerical_error("Newton: CHOLMOD could not analyze the core Hessian (status " + std::to_string(c.common.status) + ")");
+        c.fresh_lnz = c.common.lnz;
+    }
+    const int* perm = static_cast<const int*>(c.factor->Perm);
+    c.order_keys.resize(n);
+    for (std::size_t k = 0; k < n; ++k) c.order_keys[k] = keys.empty() ? std::int64_t(perm[k]) : keys[std::size_t(perm[k])];
+}
+
+bool SparseCholesky::factorize(const Matrix& lower) {
+    if (!supernodal_used_) {
+        simplicial_.factorize(lower);
+        return simplicial_.info() == Eigen::Success && (simplicial_.vectorD().array() > 0).all();
+    }
+    JAMVIB_ASSERT(cholmod_ && cholmod_->factor && lower.isCompressed());
+    Cholmod& c = *cholmod_;
+    cholmod_sparse a = view(lower);
+    c.common.status = CHOLMOD_OK;
+    const int ok = cholmod_factorize(&a, c.factor, &c.common);
+    return ok && c.common.status == CHOLMOD_OK && c.factor->minor == c.factor->n;
+}
+
+Eigen::VectorXd SparseCholesky::solve(const Eigen::VectorXd& rhs) {
+    if (!supernodal_used_) return simplicial_.solve(rhs);
+    Cholmod& c = *cholmod_;
+    cholmod_dense b{};
+    b.nrow = std::size_t(rhs.size());
+    b.ncol = 1;
+    b.nzmax = b.d = std::size_t(rhs.size());
+    b.x = const_cast<double*>(rhs.data());
+    b.xtype = CHOLMOD_REAL;
+    b.dtype = CHOLMOD_DOUBLE;
+    cholmod_dense* x = cholmod_solve(CHOLMOD_A, c.factor, &b, &c.common);
+    Eigen::VectorXd out = Eigen::VectorXd::Constant(rhs.size(), std::numeric_limits<double>::quiet_NaN());
+    if (x) {
+        std::copy_n(static_cast<const double*>(x->x), rhs.size(), out.data());
+        cholmod_free_dense(&x, &c.common);
+    }
+    return out;
+}
+
+}  // namespace jamvib::detail

@@ -1,0 +1,56 @@
+#pragma once
+// Internal: the sparse Cholesky factorization behind Newton's steps on the core and the
+// pressure's linear response. factorize() fails exactly when the matrix is not positive
+// definite, which is the rigidity test.
+#include <Eigen/Sparse>
+#include <Eigen/SparseCholesky>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+namespace jamvib::detail {
+
+/// LLᵀ (or LDLᵀ) of a symmetric matrix given by its lower triangle. Small systems: Eigen's
+/// simplicial LDLᵀ (no setup cost). From `supernodal_from` unknowns: CHOLMOD's supernodal
+/// LLᵀ (BLAS-3) with a fill-reducing ordering that is kept from one pattern to the next.
+///
+/// Newton's Hessians change pattern at almost every step near onset (a contact opens or
+/// closes), and a fresh nested-dissection ordering of the whole matrix (CHOLMOD's default,
+/// AMD and METIS both tried) cost 2.0 s of a 3.5 s step at N = 1e5. Here the ordering is
+/// METIS on the graph of the disks (one node per pair of unknowns, a quarter of the
+/// matrix's entries), and a later pattern reuses it: unknowns keep their order by `keys`
+/// (a stable name per unknown, e.g. the coordinate index 2i + d), new ones go last, and
+/// only the symbolic analysis is redone. Where that ordering has drifted (the factor grew
+/// by more than 10 % over the one its fresh ordering gave) it is ordered afresh.
+///
+/// Owns its CHOLMOD workspace and factor (not copyable, not movable: it lives in one solve).
+class SparseCholesky {
+public:
+    using Matrix = Eigen::SparseMatrix<double>;
+    static constexpr Eigen::Index supernodal_from = 20000;
+
+    SparseCholesky();
+    ~SparseCholesky();
+    SparseCholesky(const SparseCholesky&) = delete;
+    SparseCholesky& operator=(const SparseCholesky&) = delete;
+
+    /// Symbolic analysis of the pattern of \p lower (lower triangle, compressed). keys[k]
+    /// names unknown k; unknowns 2b and 2b + 1 form one disk's block (the layout of the
+    /// core's degrees of freedom), so rows must be even. Empty keys: no reuse.
+    void analyze(const Matrix& lower, const std::vector<std::int64_t>& keys = {});
+    /// Numeric factorization of a matrix with the analyzed pattern; false if it is not
+    /// positive definite.
+    bool factorize(const Matrix& lower);
+    [[nodiscard]] Eigen::VectorXd solve(const Eigen::VectorXd& rhs);
+    /// Whether the last analysis reused an earlier ordering (for tests and diagnostics).
+    [[nodiscard]] bool ordering_reused() const noexcept { return reused_; }
+
+private:
+    struct Cholmod;
+    bool supernodal_used_ = false;
+    bool reused_ = false;
+    Eigen::SimplicialLDLT<Matrix, Eigen::Lower, Eigen::AMDOrdering<int>> simplicial_;
+    std::unique_ptr<Cholmod> cholmod_;
+};
+
+}  // namespace jamvib::detail
