@@ -153,6 +153,59 @@ JAMVIB_FIRE_EVALUATE(hertz_single_stats, Exponent::hertz, Sides::single, true)
 JAMVIB_FIRE_EVALUATE(hertz_double, Exponent::hertz, Sides::double_sided, false)
 JAMVIB_FIRE_EVALUATE(hertz_double_stats, Exponent::hertz, Sides::double_sided, true)
 #undef JAMVIB_FIRE_EVALUATE
+
+// The vector updates of one FIRE step over the degrees of freedom [b, e) of one thread's
+// part, with partial sums. Free functions on restrict pointers, cloned per instruction set:
+// as lambdas over the std::vectors in fire() they compiled to scalar SSE2 loops (the data
+// pointers reloaded at every element), ~30 % of an N = 1e5 step near onset.
+/// Zeroes the forces on fixed degrees of freedom; returns the power F·v.
+JAMVIB_FIRE_CLONES double mask_and_power(double* __restrict f, const double* __restrict v,
+                                         const double* __restrict mask, std::size_t b, std::size_t e) noexcept {
+    double power = 0.0;
+#pragma omp simd reduction(+ : power)
+    for (std::size_t k = b; k < e; ++k) {
+        f[k] *= mask[k];
+        power += f[k] * v[k];
+    }
+    return power;
+}
+/// The uphill correction: half a step back, and stop. Returns max |v| before the stop.
+JAMVIB_FIRE_CLONES double step_back(double* __restrict x, double* __restrict v, double half_dt, std::size_t b,
+                                    std::size_t e) noexcept {
+    double vmax = 0.0;
+#pragma omp simd reduction(max : vmax)
+    for (std::size_t k = b; k < e; ++k) {
+        x[k] -= half_dt * v[k];
+        vmax = std::max(vmax, std::abs(v[k]));
+        v[k] = 0.0;
+    }
+    return vmax;
+}
+/// v += dt F/m; returns (|v|², |F|²) through vv and ff.
+JAMVIB_FIRE_CLONES void kick(double* __restrict v, const double* __restrict f, const double* __restrict inverse_mass,
+                             double dt, std::size_t b, std::size_t e, double& vv, double& ff) noexcept {
+    double vv_sum = 0.0, ff_sum = 0.0;
+#pragma omp simd reduction(+ : vv_sum, ff_sum)
+    for (std::size_t k = b; k < e; ++k) {
+        v[k] += dt * f[k] * inverse_mass[k];
+        vv_sum += v[k] * v[k];
+        ff_sum += f[k] * f[k];
+    }
+    vv = vv_sum;
+    ff = ff_sum;
+}
+/// FIRE's mixing v = (1 − a) v + mix F, then x += dt v. Returns max |v|.
+JAMVIB_FIRE_CLONES double drift(double* __restrict x, double* __restrict v, const double* __restrict f, double keep,
+                                double mix, double dt, std::size_t b, std::size_t e) noexcept {
+    double vmax = 0.0;
+#pragma omp simd reduction(max : vmax)
+    for (std::size_t k = b; k < e; ++k) {
+        v[k] = keep * v[k] + mix * f[k];
+        x[k] += dt * v[k];
+        vmax = std::max(vmax, std::abs(v[k]));
+    }
+    return vmax;
+}
 #undef JAMVIB_FIRE_CLONES
 
 /// Forces of the renumbered packing \p q with its own Verlet list (single-sided) or its
@@ -350,47 +403,14 @@ FireOutcome fire(Packing& p, const PairLaw& law, const std::vector<std::int8_t>&
 
     // The vector updates of one FIRE step, each split over the two parts; partial sums per part.
     double power_part[2], vv_part[2], ff_part[2], vmax_part[2];
-    auto power_phase = [&](int t) {  // (and the forces on fixed disks zeroed)
-        double power = 0.0;
-#pragma omp simd reduction(+ : power)
-        for (std::size_t k = begin[t]; k < begin[t + 1]; ++k) {
-            f[k] *= mask[k];
-            power += f[k] * v[k];
-        }
-        power_part[t] = power;
-    };
-    auto uphill_phase = [&](int t) {  // half-step back and stop
-        double vmax = 0.0;
-#pragma omp simd reduction(max : vmax)
-        for (std::size_t k = begin[t]; k < begin[t + 1]; ++k) {
-            x[k] -= 0.5 * dt * v[k];
-            vmax = std::max(vmax, std::abs(v[k]));
-            v[k] = 0.0;
-        }
-        vmax_part[t] = vmax;
-    };
-    auto kick_phase = [&](int t) {
-        double vv = 0.0, ff = 0.0;
-#pragma omp simd reduction(+ : vv, ff)
-        for (std::size_t k = begin[t]; k < begin[t + 1]; ++k) {
-            v[k] += dt * f[k] * inverse_mass[k];
-            vv += v[k] * v[k];
-            ff += f[k] * f[k];
-        }
-        vv_part[t] = vv;
-        ff_part[t] = ff;
-    };
     double mix = 0.0;
-    auto drift_phase = [&](int t) {
-        double vmax = 0.0;
-#pragma omp simd reduction(max : vmax)
-        for (std::size_t k = begin[t]; k < begin[t + 1]; ++k) {
-            v[k] = (1.0 - a) * v[k] + mix * f[k];
-            x[k] += dt * v[k];
-            vmax = std::max(vmax, std::abs(v[k]));
-        }
-        vmax_part[t] = vmax;
-    };
+    double* const xs = x.data();
+    double* const vs = v.data();
+    double* const fs = f.data();
+    auto power_phase = [&](int t) { power_part[t] = mask_and_power(fs, vs, mask.data(), begin[t], begin[t + 1]); };
+    auto uphill_phase = [&](int t) { vmax_part[t] = step_back(xs, vs, 0.5 * dt, begin[t], begin[t + 1]); };
+    auto kick_phase = [&](int t) { kick(vs, fs, inverse_mass.data(), dt, begin[t], begin[t + 1], vv_part[t], ff_part[t]); };
+    auto drift_phase = [&](int t) { vmax_part[t] = drift(xs, vs, fs, 1.0 - a, mix, dt, begin[t], begin[t + 1]); };
 
     for (std::size_t step = 0; step < opt.max_fire_steps; ++step) {
         if (step % check_interval == 0) {
