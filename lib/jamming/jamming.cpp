@@ -136,17 +136,29 @@ struct Protocol {
     // else 0 (the step crossed the branch's onset or was too long for Newton).
     double step_to(Packing& q, double phi_target, bool allow_fire, std::size_t fire_budget = 20000) {
         const Packing start = q;
+        predict(q, phi_target);
+        return correct(q, start, phi_target, allow_fire, fire_budget);
+    }
+
+    // Predictor of a move to phi_target: the equilibrium of the state's own contact network
+    // at the new φ (the double-sided law on that network: contacts that the affine scaling
+    // opened still pull, so Newton follows the branch smoothly). Returns whether Newton
+    // balanced the network; q holds its last iterate either way.
+    bool predict(Packing& q, double phi_target) {
         set_phi(q, phi_target);
-        // Predictor: the equilibrium of the state's own contact network at the new φ (the
-        // double-sided law on that network: contacts that the affine scaling opened still
-        // pull, so Newton follows the branch smoothly); then single-sided Newton lets the
-        // contacts left in tension open. Where the caller allows it (probes, compressions),
-        // a state Newton cannot balance is minimized again from the start by FIRE + Newton.
         PairLaw network_law = law;
         network_law.sides = Sides::double_sided;
-        rep.newton_steps += detail::newton_core(q, network_law, o.minimize.relative_force_tolerance,
-                                                detail::rounding_floor(q, law), o.minimize.max_newton_steps)
-                                .iterations;
+        const detail::CoreNewtonResult nr = detail::newton_core(
+            q, network_law, o.minimize.relative_force_tolerance, detail::rounding_floor(q, law), o.minimize.max_newton_steps);
+        rep.newton_steps += nr.iterations;
+        return nr.converged;
+    }
+
+    // Corrector after predict(): single-sided Newton lets the contacts left in tension open.
+    // Where the caller allows it (probes, compressions), a state Newton cannot balance is
+    // minimized again from \p start (scaled to phi_target) by FIRE + Newton. Returns g as
+    // step_to().
+    double correct(Packing& q, const Packing& start, double phi_target, bool allow_fire, std::size_t fire_budget) {
         MinimizeOptions mo = o.minimize;
         mo.newton_only = true;
         MinimizeResult r = run(q, mo);
@@ -375,14 +387,31 @@ struct Protocol {
             // Longer moves, and short ones that Newton cannot follow, are full minimizations
             // (FIRE + Newton): at N = 1e4 Newton-only steps along the branch fail even 1e-4
             // below φ = 0.86 (a contact somewhere opens or closes at every iteration).
+            //
+            //
+            // After a short move that Newton cannot follow the full minimization starts from
+            // the network's predictor where Newton balanced it, not from the affinely scaled
+            // state: the network's own non-affine relaxation is most of the way (N = 1e5,
+            // Δφ = 1e-3 decompressed by 8e-5: 75 s and 16 304 FIRE steps to the floor, against
+            // 184 s and 26 528 steps from the affine state, which still had not converged).
+            // Long moves start from the affine state (from the predictor, the first move of an
+            // N = 1e5 run, 1.5e-2 → 1e-3, had not converged after 10 min of FIRE and Newton
+            // rounds; from the affine state it took 5.3 min in session 6).
             const double phi_target = phi_a - distance + o.delta_phi;
             Packing c = a;
-            if (std::abs(phi_target - phi_a) <= 0.1 * distance && step_to(c, phi_target, false) > 0.0) {
-                a = std::move(c);
-                continue;
+            bool predicted = false;
+            if (std::abs(phi_target - phi_a) <= 0.1 * distance) {
+                predicted = predict(c, phi_target);
+                Packing d = c;
+                if (correct(d, a, phi_target, false, 0) > 0.0) {
+                    a = std::move(d);
+                    continue;
+                }
             }
-            c = a;
-            set_phi(c, phi_target);
+            if (!predicted) {
+                c = a;
+                set_phi(c, phi_target);
+            }
             MinimizeResult r = run(c, o.minimize);
             if (!is_jammed(c, r)) r = run(c, o.minimize);  // (Newton gave up: FIRE settles it first)
             if (!is_jammed(c, r)) break;                    // keep the best state so far
