@@ -147,7 +147,7 @@ MinimizeResult minimize(Packing& packing, const PairLaw& law, const MinimizeOpti
             const double entering_residual = summarize(packing, law).max_force_residual;
             const detail::CoreNewtonResult nr =
                 detail::newton_core(packing, law, opt.relative_force_tolerance, floor, opt.max_newton_steps,
-                                    opt.floor_attempts, !opt.newton_only);
+                                    opt.floor_attempts);
             result.newton_steps += nr.iterations;
             result.rigid = nr.rigid;
             if (nr.empty_core) {
@@ -156,9 +156,7 @@ MinimizeResult minimize(Packing& packing, const PairLaw& law, const MinimizeOpti
             }
             if (packing.contacts == before_contacts && packing.rattler == before_rattlers && nr.converged) break;
             if (!nr.converged && opt.newton_only) break;  // the caller decides (continuation step too long)
-            // (a large core handed back at an indefinite Hessian goes to FIRE at once: a second
-            // Newton round from the same state only repeats the failed factorization)
-            if (!nr.converged && (round % 2 == 1 || nr.indefinite)) {
+            if (!nr.converged && round % 2 == 1) {
                 // Newton stalls where the core is floppy or a contact keeps opening and
                 // closing: let FIRE settle which contacts survive, 100× tighter than before
                 // Newton or after it, whichever was better (a stalled Newton can leave the

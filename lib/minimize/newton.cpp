@@ -146,7 +146,7 @@ double rounding_floor(const Packing& p, const PairLaw& law) {
 }
 
 CoreNewtonResult newton_core(Packing& p, const PairLaw& law, double target_relative, double floor_force,
-                             std::size_t max_iterations, std::size_t floor_attempts, bool hand_back_indefinite) {
+                             std::size_t max_iterations, std::size_t floor_attempts) {
     const std::size_t n = p.size();
     CoreNewtonResult out;
     using Matrix = Eigen::SparseMatrix<double>;
@@ -270,10 +270,6 @@ CoreNewtonResult newton_core(Packing& p, const PairLaw& law, double target_relat
                 step = solver.solve(rhs);
                 solved = step.allFinite();
                 out.rigid = solved && shift == 0.0;
-            }
-            if (!solved && shift == 0.0 && hand_back_indefinite && ndof >= SparseCholesky::supernodal_from && !converged) {
-                out.indefinite = true;
-                return out;
             }
             if (!solved) shift = shift == 0.0 ? 1e-12 : shift * 100.0;
         }

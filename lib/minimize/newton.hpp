@@ -18,7 +18,6 @@ struct CoreNewtonResult {
     bool converged = false;   ///< core force residual below the target or at the rounding floor
     bool rigid = false;       ///< the core Hessian was positive definite without a shift at the end
     bool empty_core = false;  ///< every mobile disk is a rattler: there is no rigid network
-    bool indefinite = false;  ///< stopped at a Hessian that was not positive definite (hand_back_indefinite)
     double relative_residual = 0;  ///< max core |Σ_j F_ij| / ⟨|F_ij|⟩ (core pairs) at the end
     double energy = 0;             ///< core energy (pairs between non-rattlers) at the end
 };
@@ -34,13 +33,8 @@ struct CoreNewtonResult {
 /// \p floor_force is the absolute force level that double-precision positions can reach;
 /// within 100× of it the best iterate is kept and returned after \p floor_attempts steps
 /// that do not halve its residual (each step there only picks another rounding).
-/// With \p hand_back_indefinite, a core of at least SparseCholesky::supernodal_from unknowns
-/// whose Hessian is not positive definite is returned at once (`indefinite`) instead of
-/// shifted, for a caller that relaxes it by FIRE: there each shifted solve costs ~300 FIRE
-/// steps (N = 1e5) and the shifted steps near onset slide down the unstable mode.
 CoreNewtonResult newton_core(Packing& packing, const PairLaw& law, double target_relative, double floor_force,
-                             std::size_t max_iterations, std::size_t floor_attempts = 1,
-                             bool hand_back_indefinite = false);
+                             std::size_t max_iterations, std::size_t floor_attempts = 1);
 
 /// dP/dφ of the packing's own contact network under an affine compression with the core
 /// relaxed (linear response: one factorization of the core Hessian), where P is the virial
