@@ -388,12 +388,14 @@ struct Protocol {
             // (FIRE + Newton): at N = 1e4 Newton-only steps along the branch fail even 1e-4
             // below φ = 0.86 (a contact somewhere opens or closes at every iteration).
             //
-            //
             // After a short move that Newton cannot follow the full minimization starts from
             // the network's predictor where Newton balanced it, not from the affinely scaled
             // state: the network's own non-affine relaxation is most of the way (N = 1e5,
-            // Δφ = 1e-3 decompressed by 8e-5: 75 s and 16 304 FIRE steps to the floor, against
-            // 184 s and 26 528 steps from the affine state, which still had not converged).
+            // Δφ = 1e-3 decompressed by 8e-5, both from the same state: 75 s and 16 304 FIRE
+            // steps to the floor, against 184 s and 26 528 steps from the affine state, which
+            // still had not converged; inside a full run, from another state, it took 516 s and
+            // 92 128 steps, where session 6 took 319 s from the affine state of its own run:
+            // FIRE's step counts near onset vary that much between trajectories).
             // Long moves start from the affine state (from the predictor, the first move of an
             // N = 1e5 run, 1.5e-2 → 1e-3, had not converged after 10 min of FIRE and Newton
             // rounds; from the affine state it took 5.3 min in session 6).
