@@ -13,22 +13,28 @@ namespace jamvib::detail {
 
 namespace {
 
-// A CHOLMOD view (no copy) of the lower triangle held by an Eigen compressed matrix.
-cholmod_sparse view(const SparseCholesky::Matrix& lower) {
+// A CHOLMOD header (no copy) over a compressed lower triangle: column starts, row indices
+// and values (null: the pattern only).
+cholmod_sparse lower_triangle(std::size_t n, std::size_t entries, int* starts, int* rows, double* values) {
     cholmod_sparse a{};
-    a.nrow = std::size_t(lower.rows());
-    a.ncol = std::size_t(lower.cols());
-    a.nzmax = std::size_t(lower.nonZeros());
-    a.p = const_cast<int*>(lower.outerIndexPtr());
-    a.i = const_cast<int*>(lower.innerIndexPtr());
-    a.x = const_cast<double*>(lower.valuePtr());
+    a.nrow = a.ncol = n;
+    a.nzmax = entries;
+    a.p = starts;
+    a.i = rows;
+    a.x = values;
     a.stype = -1;
     a.itype = CHOLMOD_INT;
-    a.xtype = CHOLMOD_REAL;
+    a.xtype = values ? CHOLMOD_REAL : CHOLMOD_PATTERN;
     a.dtype = CHOLMOD_DOUBLE;
     a.sorted = 1;
     a.packed = 1;
     return a;
+}
+
+// The lower triangle held by an Eigen compressed matrix.
+cholmod_sparse view(const SparseCholesky::Matrix& lower) {
+    return lower_triangle(std::size_t(lower.rows()), std::size_t(lower.nonZeros()), const_cast<int*>(lower.outerIndexPtr()),
+                          const_cast<int*>(lower.innerIndexPtr()), const_cast<double*>(lower.valuePtr()));
 }
 
 }  // namespace
@@ -92,17 +98,7 @@ struct SparseCholesky::Cholmod {
             std::sort(rows.begin() + start[std::size_t(b)], rows.end());
             start[std::size_t(b) + 1] = int(rows.size());
         }
-        cholmod_sparse g{};
-        g.nrow = g.ncol = std::size_t(blocks);
-        g.nzmax = rows.size();
-        g.p = start.data();
-        g.i = rows.data();
-        g.stype = -1;
-        g.itype = CHOLMOD_INT;
-        g.xtype = CHOLMOD_PATTERN;
-        g.dtype = CHOLMOD_DOUBLE;
-        g.sorted = 1;
-        g.packed = 1;
+        cholmod_sparse g = lower_triangle(std::size_t(blocks), rows.size(), start.data(), rows.data(), nullptr);
         std::vector<int> block_order(static_cast<std::size_t>(blocks));
         if (!cholmod_metis(&g, nullptr, 0, 1, block_order.data(), &common)) return {};
         std::vector<int> order(2 * std::size_t(blocks));
