@@ -1,7 +1,6 @@
 #include "minimize/newton.hpp"
 
 #include <Eigen/Sparse>
-#include <Eigen/SparseCholesky>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
