@@ -45,6 +45,9 @@ public:
     /// positive definite.
     bool factorize(const Matrix& lower);
     [[nodiscard]] Eigen::VectorXd solve(const Eigen::VectorXd& rhs);
+    /// Solves for \p cols right-hand sides at once (column-major, rows × cols; out must not
+    /// overlap rhs). A failed solve leaves NaN.
+    void solve(const double* rhs, double* out, std::size_t cols);
     /// Whether the last analysis reused an earlier ordering (for tests and diagnostics).
     [[nodiscard]] bool ordering_reused() const noexcept { return reused_; }
 
@@ -52,6 +55,7 @@ private:
     struct Cholmod;
     bool supernodal_used_ = false;
     bool reused_ = false;
+    Eigen::Index rows_ = 0;
     Eigen::SimplicialLDLT<Matrix, Eigen::Lower, Eigen::AMDOrdering<int>> simplicial_;
     std::unique_ptr<Cholmod> cholmod_;
 };

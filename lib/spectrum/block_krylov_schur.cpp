@@ -1,0 +1,236 @@
+#include "spectrum/block_krylov_schur.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <numeric>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "jamvib/error.hpp"
+
+extern "C" void dgemm_(const char* transa, const char* transb, const int* m, const int* n, const int* k,
+                       const double* alpha, const double* a, const int* lda, const double* b, const int* ldb,
+                       const double* beta, double* c, const int* ldc);
+
+namespace jamvib::detail {
+
+namespace {
+
+/// C = α op(A) op(B) + β C (column-major) through BLAS: OpenBLAS's dgemm ran 11–24 GF/s on
+/// the basis shapes here (192 078 × 200 against × 16), Eigen's own product 8.7 GF/s.
+void gemm(bool trans_a, bool trans_b, std::size_t m, std::size_t n, std::size_t k, double alpha, const double* a,
+          std::size_t lda, const double* b, std::size_t ldb, double beta, double* c, std::size_t ldc) {
+    if (m == 0 || n == 0) return;
+    if (k == 0) {
+        for (std::size_t j = 0; j < n; ++j)
+            for (std::size_t i = 0; i < m; ++i) c[i + j * ldc] = beta == 0.0 ? 0.0 : beta * c[i + j * ldc];
+        return;
+    }
+    const char ta = trans_a ? 'T' : 'N', tb = trans_b ? 'T' : 'N';
+    const int im = int(m), in = int(n), ik = int(k), ia = int(lda), ib = int(ldb), ic = int(ldc);
+    dgemm_(&ta, &tb, &im, &in, &ik, &alpha, a, &ia, b, &ib, &beta, c, &ic);
+}
+
+class Solver {
+public:
+    Solver(BlockOperator& op, const Eigen::MatrixXd& deflation, const BlockKrylovSchurOptions& o)
+        : op_(op), d_(deflation), o_(o), n_(op.rows()), b_(o.block), m_(block_krylov_schur_basis(o)) {
+        JAMVIB_VERIFY(o.want >= 1 && o.block >= 1, "block Krylov–Schur: want and block must be >= 1");
+        JAMVIB_VERIFY(o.basis == 0 || o.basis >= o.want + 2 * o.block,
+                      "block Krylov–Schur: the basis (" + std::to_string(o.basis) + ") must hold want + 2 blocks (" +
+                          std::to_string(o.want + 2 * o.block) + ")");
+        JAMVIB_VERIFY(std::size_t(d_.rows()) == n_ || d_.cols() == 0,
+                      "block Krylov–Schur: deflation vectors have " + std::to_string(d_.rows()) + " rows, the operator " +
+                          std::to_string(n_));
+        JAMVIB_VERIFY(n_ >= std::size_t(d_.cols()) + m_ + b_,
+                      "block Krylov–Schur: " + std::to_string(n_) + " rows are too few for a basis of " +
+                          std::to_string(m_) + " columns and a block of " + std::to_string(b_));
+        V_.resize(Eigen::Index(n_), Eigen::Index(m_));
+        W_.resize(Eigen::Index(n_), Eigen::Index(b_));
+        H_ = Eigen::MatrixXd::Zero(Eigen::Index(m_), Eigen::Index(m_));
+    }
+
+    BlockKrylovSchurResult run() {
+        BlockKrylovSchurResult out;
+        start_block();
+        std::size_t j = 0;  // processed columns; the current block is [j, j + b)
+        for (;;) {
+            while (j + 2 * b_ <= m_) {
+                op_.apply(V_.col(Eigen::Index(j)).data(), W_.data(), b_);
+                out.applications += b_;
+                orthonormalize_into(j + b_, j);
+                j += b_;
+            }
+            const auto J = Eigen::Index(j), B = Eigen::Index(b_);
+            // S = Vᵀ T V on the processed columns: every entry on or above the diagonal was set
+            // by a column's orthogonalization (or by the restart); symmetric by construction.
+            const Eigen::MatrixXd S = H_.topLeftCorner(J, J).selfadjointView<Eigen::Upper>();
+            const Eigen::MatrixXd E = H_.block(J, 0, B, J);  // T V = V S + V_current E
+            Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(S);
+            if (eig.info() != Eigen::Success) numerical_error("block Krylov–Schur: the projected eigenproblem failed");
+            std::vector<Eigen::Index> order{};
+            order.resize(std::size_t(J));
+            std::iota(order.begin(), order.end(), Eigen::Index(0));
+            const Eigen::VectorXd& theta = eig.eigenvalues();
+            std::stable_sort(order.begin(), order.end(),
+                             [&](Eigen::Index x, Eigen::Index y) { return std::abs(theta[x]) > std::abs(theta[y]); });
+            Eigen::MatrixXd Y(J, J);
+            Eigen::VectorXd values(J), residual(J);
+            for (Eigen::Index c = 0; c < J; ++c) {
+                Y.col(c) = eig.eigenvectors().col(order[std::size_t(c)]);
+                values[c] = theta[order[std::size_t(c)]];
+            }
+            residual = (E * Y).colwise().norm().transpose();
+            std::size_t converged = 0;
+            while (converged < o_.want &&
+                   residual[Eigen::Index(converged)] <= o_.tolerance * std::abs(values[Eigen::Index(converged)]))
+                ++converged;
+            const auto want = Eigen::Index(o_.want);
+            if (converged >= o_.want) {
+                out.values = values.head(want);
+                out.residual_estimates = residual.head(want);
+                out.vectors.resize(Eigen::Index(n_), want);
+                gemm(false, false, n_, o_.want, j, 1.0, V_.data(), n_, Y.data(), std::size_t(J), 0.0,
+                     out.vectors.data(), n_);
+                return out;
+            }
+            if (out.restarts++ >= o_.max_restarts)
+                numerical_error("block Krylov–Schur: " + std::to_string(converged) + " of " + std::to_string(o_.want) +
+                                " eigenpairs converged after " + std::to_string(o_.max_restarts) +
+                                " restarts (tolerance " + std::to_string(o_.tolerance) + ")");
+            // Thick restart on the k Ritz vectors nearest the wanted end: half of the unwanted
+            // ones are kept, as SLEPc's Krylov–Schur keeps half of its basis.
+            const std::size_t k = std::min(o_.want + (j - o_.want) / 2, m_ - 2 * b_);
+            rotate_basis(Y, j, k);
+            const Eigen::MatrixXd coupling = E * Y.leftCols(Eigen::Index(k));
+            H_.setZero();
+            for (std::size_t c = 0; c < k; ++c) H_(Eigen::Index(c), Eigen::Index(c)) = values[Eigen::Index(c)];
+            H_.block(Eigen::Index(k), 0, B, Eigen::Index(k)) = coupling;
+            j = k;
+        }
+    }
+
+private:
+    /// w (n × cols) −= D Dᵀ w.
+    void deflate(double* w, std::size_t cols) {
+        const auto d = std::size_t(d_.cols());
+        if (d == 0) return;
+        Eigen::MatrixXd g{Eigen::Index(d), Eigen::Index(cols)};
+        gemm(true, false, d, cols, n_, 1.0, d_.data(), n_, w, n_, 0.0, g.data(), d);
+        gemm(false, false, n_, cols, d, -1.0, d_.data(), n_, g.data(), d, 1.0, w, n_);
+    }
+
+    /// One classical Gram–Schmidt pass of w (n × cols) against the first p basis columns and
+    /// the deflation; adds the coefficients to c (p × cols).
+    void gram_schmidt_pass(double* w, std::size_t cols, std::size_t p, Eigen::MatrixXd& c) {
+        deflate(w, cols);
+        if (p == 0) return;
+        Eigen::MatrixXd g{Eigen::Index(p), Eigen::Index(cols)};
+        gemm(true, false, p, cols, n_, 1.0, V_.data(), n_, w, n_, 0.0, g.data(), p);
+        gemm(false, false, n_, cols, p, -1.0, V_.data(), n_, g.data(), p, 1.0, w, n_);
+        c += g;
+    }
+
+    /// Orthonormalizes W against basis columns [0, p) (and the deflation) into columns
+    /// [p, p + b); stores the coefficients in H's columns [col, col + b): rows [0, p) from
+    /// Gram–Schmidt, rows [p, p + b) the triangular factor R.
+    void orthonormalize_into(std::size_t p, std::size_t col) {
+        const auto P = Eigen::Index(p), B = Eigen::Index(b_);
+        Eigen::MatrixXd c = Eigen::MatrixXd::Zero(P, B);
+        const Eigen::VectorXd norm0 = W_.colwise().norm();
+        gram_schmidt_pass(W_.data(), b_, p, c);
+        const Eigen::VectorXd norm1 = W_.colwise().norm();
+        gram_schmidt_pass(W_.data(), b_, p, c);
+        // "Twice is enough" unless the second pass cancelled much again (a column that is
+        // numerically in the span): then a third pass.
+        const Eigen::VectorXd norm2 = W_.colwise().norm();
+        if ((norm2.array() < 0.5 * norm1.array()).any()) gram_schmidt_pass(W_.data(), b_, p, c);
+        Eigen::MatrixXd R;
+        qr_into(W_, p, R, norm0);
+        H_.block(0, Eigen::Index(col), P, B) = c;
+        H_.block(P, Eigen::Index(col), B, B) = R;
+    }
+
+    /// Householder QR of w (already orthogonal to columns [0, p)) into basis columns
+    /// [p, p + b). A column that was numerically dependent (|R_ii| ≤ 1e-12 of its norm
+    /// before orthogonalization: the Krylov space holds an invariant subspace) is replaced
+    /// by a random vector orthogonal to everything, with a zero row in R (no coupling).
+    void qr_into(const Eigen::MatrixXd& w, std::size_t p, Eigen::MatrixXd& R, const Eigen::VectorXd& norm0) {
+        const auto N = Eigen::Index(n_), B = Eigen::Index(b_), P = Eigen::Index(p);
+        Eigen::HouseholderQR<Eigen::MatrixXd> qr(w);
+        R = qr.matrixQR().topRows(B).triangularView<Eigen::Upper>();
+        V_.middleCols(P, B) = qr.householderQ() * Eigen::MatrixXd::Identity(N, B);
+        for (Eigen::Index i = 0; i < B; ++i) {
+            if (std::abs(R(i, i)) > 1e-12 * std::max(norm0[i], std::numeric_limits<double>::min())) continue;
+            R.row(i).setZero();
+            Eigen::VectorXd z = random_block(1);
+            Eigen::MatrixXd unused = Eigen::MatrixXd::Zero(P + B, 1);
+            for (int pass = 0; pass < 2; ++pass) {
+                // Against the basis and the other new columns (column i itself is replaced).
+                V_.col(P + i).setZero();
+                unused.setZero();
+                gram_schmidt_pass(z.data(), 1, p + b_, unused);
+            }
+            V_.col(P + i) = z.normalized();
+        }
+    }
+
+    /// cols columns of independent standard normal entries from the seeded stream.
+    Eigen::MatrixXd random_block(std::size_t cols) {
+        std::normal_distribution<double> normal;
+        Eigen::MatrixXd z{Eigen::Index(n_), Eigen::Index(cols)};
+        for (Eigen::Index c = 0; c < z.cols(); ++c)
+            for (Eigen::Index r = 0; r < z.rows(); ++r) z(r, c) = normal(rng_);
+        return z;
+    }
+
+    void start_block() {
+        W_ = random_block(b_);
+        Eigen::MatrixXd unused(0, Eigen::Index(b_));
+        gram_schmidt_pass(W_.data(), b_, 0, unused);
+        gram_schmidt_pass(W_.data(), b_, 0, unused);
+        Eigen::MatrixXd R;
+        qr_into(W_, 0, R, W_.colwise().norm());
+    }
+
+    /// Basis columns [0, k) ← V[:, 0:j] Y[:, 0:k] (row chunks, so no second basis is held),
+    /// and the current block [j, j + b) moved to [k, k + b).
+    void rotate_basis(const Eigen::MatrixXd& Y, std::size_t j, std::size_t k) {
+        constexpr std::size_t chunk = 4096;
+        Eigen::MatrixXd tmp{Eigen::Index(chunk), Eigen::Index(k)};
+        for (std::size_t r0 = 0; r0 < n_; r0 += chunk) {
+            const std::size_t rows = std::min(chunk, n_ - r0);
+            gemm(false, false, rows, k, j, 1.0, V_.data() + r0, n_, Y.data(), std::size_t(Y.rows()), 0.0, tmp.data(),
+                 chunk);
+            for (std::size_t c = 0; c < k; ++c)
+                std::memcpy(V_.data() + r0 + c * n_, tmp.data() + c * chunk, rows * sizeof(double));
+        }
+        // k ≤ j, so copying in increasing column order never overwrites a column still to be read.
+        for (std::size_t c = 0; c < b_; ++c)
+            if (k != j) std::memmove(V_.col(Eigen::Index(k + c)).data(), V_.col(Eigen::Index(j + c)).data(), n_ * sizeof(double));
+    }
+
+    BlockOperator& op_;
+    const Eigen::MatrixXd& d_;
+    BlockKrylovSchurOptions o_;
+    std::size_t n_, b_, m_;
+    Eigen::MatrixXd V_, W_, H_;
+    std::mt19937_64 rng_{o_.seed};
+};
+
+}  // namespace
+
+std::size_t block_krylov_schur_basis(const BlockKrylovSchurOptions& options) {
+    return options.basis ? options.basis : 2 * options.want + 2 * options.block;
+}
+
+BlockKrylovSchurResult block_krylov_schur(BlockOperator& op, const Eigen::MatrixXd& deflation,
+                                          const BlockKrylovSchurOptions& options) {
+    Solver solver(op, deflation, options);
+    return solver.run();
+}
+
+}  // namespace jamvib::detail

@@ -1,0 +1,57 @@
+#pragma once
+// Internal: block Krylov–Schur for the eigenvalues of largest magnitude of a symmetric
+// operator, here the shift-and-invert operator (K − σI)⁻¹ applied to blocks of vectors.
+//
+// Why a block method beside SLEPc's Krylov–Schur: at N = 1e5 (192 078 rows, lowest 100
+// modes) about half of SLEPc's time was classical Gram–Schmidt done one vector at a time
+// (dgemv over a basis of up to 200 vectors: 118 ms per vector and pass, memory bound) and
+// most of the rest single-vector triangular solves (72 ms each through CHOLMOD). On blocks
+// of 16 vectors the same Gram–Schmidt is dgemm (11.6 ms per vector and pass) and the
+// supernodal solves cost 27 ms per vector (perf and timings on the 2-core VM, session 8).
+#include <Eigen/Dense>
+#include <cstddef>
+#include <cstdint>
+
+namespace jamvib::detail {
+
+/// A symmetric linear operator applied to blocks of column vectors.
+class BlockOperator {
+public:
+    virtual ~BlockOperator() = default;
+    [[nodiscard]] virtual std::size_t rows() const = 0;
+    /// y = A x for \p cols columns, column-major with leading dimension rows(); x and y do
+    /// not overlap.
+    virtual void apply(const double* x, double* y, std::size_t cols) = 0;
+};
+
+struct BlockKrylovSchurOptions {
+    std::size_t want = 1;          ///< eigenpairs of largest |θ| to converge
+    std::size_t block = 16;        ///< columns per application of the operator
+    std::size_t basis = 0;         ///< largest basis (0: 2·want + 2·block, SLEPc's ncv ≈ 2·nev)
+    double tolerance = 1e-12;      ///< converged when ‖A y − θ y‖ ≤ tolerance · |θ|
+    std::size_t max_restarts = 500;
+    std::uint64_t seed = 1;        ///< of the random start block
+};
+
+struct BlockKrylovSchurResult {
+    Eigen::VectorXd values;               ///< [want] θ, by descending |θ|
+    Eigen::MatrixXd vectors;              ///< rows × want, orthonormal, orthogonal to the deflation
+    Eigen::VectorXd residual_estimates;   ///< [want] ‖A y − θ y‖ from the Krylov relation
+    std::size_t applications = 0;         ///< columns the operator was applied to
+    std::size_t restarts = 0;
+};
+
+/// The basis (columns) block_krylov_schur uses for \p options; it needs rows − d ≥ basis +
+/// block, so callers with smaller problems use another solver.
+[[nodiscard]] std::size_t block_krylov_schur_basis(const BlockKrylovSchurOptions& options);
+
+/// The options.want eigenpairs of \p op of largest |θ|, with the orthonormal columns of
+/// \p deflation (rows × d, may be empty) kept out of the basis. Thick-restart block Lanczos
+/// with full reorthogonalization (two classical Gram–Schmidt passes on blocks, Householder
+/// QR within a block): T V = V S + V_b E with S the projected matrix, restarted on the
+/// Ritz vectors of largest |θ|. Needs rows − d ≥ basis + block. Throws jamvib::Error
+/// (numerical) when max_restarts pass without convergence.
+BlockKrylovSchurResult block_krylov_schur(BlockOperator& op, const Eigen::MatrixXd& deflation,
+                                          const BlockKrylovSchurOptions& options);
+
+}  // namespace jamvib::detail
