@@ -52,6 +52,12 @@ struct SpectrumRequest {
     /// lowest K: one slice of about K/P modes per rank), P × the memory of one factor, no
     /// communication inside the solves; false — one factorization distributed over the ranks.
     bool rank_slices = true;
+    /// Shift-invert solves where one rank holds K whole (a one-rank run, or each rank's slice
+    /// with rank_slices): vectors per block of jamvib's block Krylov–Schur, whose
+    /// orthogonalization and triangular solves work on blocks (BLAS-3); 0 — SLEPc's
+    /// Krylov–Schur, one vector at a time, as on distributed factors. PETSc option
+    /// `-jamvib_block B` overrides it; `-eps_*` / `-st_*` options apply to SLEPc's route only.
+    std::size_t block = 8;
 };
 
 /// The computed spectrum.

@@ -1,6 +1,9 @@
 #include "spectrum/block_krylov_schur.hpp"
 
 #include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -59,9 +62,13 @@ public:
         std::size_t j = 0;  // processed columns; the current block is [j, j + b)
         for (;;) {
             while (j + 2 * b_ <= m_) {
+                const auto t0 = std::chrono::steady_clock::now();
                 op_.apply(V_.col(Eigen::Index(j)).data(), W_.data(), b_);
+                const auto t1 = std::chrono::steady_clock::now();
                 out.applications += b_;
                 orthonormalize_into(j + b_, j);
+                apply_s_ += std::chrono::duration<double>(t1 - t0).count();
+                orth_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
                 j += b_;
             }
             const auto J = Eigen::Index(j), B = Eigen::Index(b_);
@@ -89,6 +96,9 @@ public:
                    residual[Eigen::Index(converged)] <= o_.tolerance * std::abs(values[Eigen::Index(converged)]))
                 ++converged;
             const auto want = Eigen::Index(o_.want);
+            if (std::getenv("JAMVIB_DEBUG_BLOCK"))
+                std::fprintf(stderr, "block KS: restart %zu basis %zu converged %zu/%zu applications %zu apply %.2f s orth %.2f s\n",
+                             out.restarts, j, converged, o_.want, out.applications, apply_s_, orth_s_);
             if (converged >= o_.want) {
                 out.values = values.head(want);
                 out.residual_estimates = residual.head(want);
@@ -154,15 +164,22 @@ private:
         H_.block(P, Eigen::Index(col), B, B) = R;
     }
 
-    /// Householder QR of w (already orthogonal to columns [0, p)) into basis columns
-    /// [p, p + b). A column that was numerically dependent (|R_ii| ≤ 1e-12 of its norm
-    /// before orthogonalization: the Krylov space holds an invariant subspace) is replaced
-    /// by a random vector orthogonal to everything, with a zero row in R (no coupling).
+    /// QR of w (already orthogonal to columns [0, p)) into basis columns [p, p + b).
+    /// Cholesky QR twice (Gram matrix, Cholesky, triangular solve: BLAS-3, a few ms here)
+    /// when the block is well conditioned, which is the rule after Gram–Schmidt; Householder
+    /// QR when the Gram matrix is not numerically positive definite. A column that was
+    /// numerically dependent (|R_ii| ≤ 1e-12 of its norm before orthogonalization: the
+    /// Krylov space holds an invariant subspace) is replaced by a random vector orthogonal to
+    /// everything, with a zero row in R (no coupling).
     void qr_into(const Eigen::MatrixXd& w, std::size_t p, Eigen::MatrixXd& R, const Eigen::VectorXd& norm0) {
-        const auto N = Eigen::Index(n_), B = Eigen::Index(b_), P = Eigen::Index(p);
-        Eigen::HouseholderQR<Eigen::MatrixXd> qr(w);
-        R = qr.matrixQR().topRows(B).triangularView<Eigen::Upper>();
-        V_.middleCols(P, B) = qr.householderQ() * Eigen::MatrixXd::Identity(N, B);
+        const auto B = Eigen::Index(b_), P = Eigen::Index(p);
+        auto q = V_.middleCols(P, B);
+        q = w;
+        if (!cholesky_qr(q.data(), R) || !cholesky_qr(q.data(), R, true)) {
+            Eigen::HouseholderQR<Eigen::MatrixXd> qr(w);
+            R = qr.matrixQR().topRows(B).triangularView<Eigen::Upper>();
+            q = qr.householderQ() * Eigen::MatrixXd::Identity(Eigen::Index(n_), B);
+        }
         for (Eigen::Index i = 0; i < B; ++i) {
             if (std::abs(R(i, i)) > 1e-12 * std::max(norm0[i], std::numeric_limits<double>::min())) continue;
             R.row(i).setZero();
@@ -176,6 +193,25 @@ private:
             }
             V_.col(P + i) = z.normalized();
         }
+    }
+
+    /// One Cholesky QR step in place on the n × b block at q: G = qᵀq = RᵀR, q ← q R⁻¹.
+    /// \p again: the second step, whose R multiplies the first (R ← R₂ R₁). False if G is
+    /// not safely positive definite (condition of the block beyond ~1e6, where one step
+    /// loses more than half the digits): the caller falls back to Householder.
+    bool cholesky_qr(double* q, Eigen::MatrixXd& R, bool again = false) {
+        const auto B = Eigen::Index(b_);
+        Eigen::MatrixXd g(B, B);
+        gemm(true, false, b_, b_, n_, 1.0, q, n_, q, n_, 0.0, g.data(), b_);
+        Eigen::LLT<Eigen::MatrixXd> llt(g);
+        if (llt.info() != Eigen::Success) return false;
+        const Eigen::MatrixXd r = llt.matrixU();
+        const Eigen::VectorXd diag = r.diagonal().cwiseAbs();
+        if (diag.minCoeff() <= 1e-6 * diag.maxCoeff()) return false;
+        Eigen::Map<Eigen::MatrixXd> Q(q, Eigen::Index(n_), B);
+        Q = r.triangularView<Eigen::Upper>().solve<Eigen::OnTheRight>(Q);
+        R = again ? Eigen::MatrixXd(r * R) : r;
+        return true;
     }
 
     /// cols columns of independent standard normal entries from the seeded stream.
@@ -219,12 +255,16 @@ private:
     std::size_t n_, b_, m_;
     Eigen::MatrixXd V_, W_, H_;
     std::mt19937_64 rng_{o_.seed};
+    double apply_s_ = 0, orth_s_ = 0;
 };
 
 }  // namespace
 
 std::size_t block_krylov_schur_basis(const BlockKrylovSchurOptions& options) {
-    return options.basis ? options.basis : 2 * options.want + 2 * options.block;
+    // SLEPc's ncv = max(2 nev, nev + 15) in blocks. For few wanted pairs the floor of six
+    // blocks beyond them matters: the lowest 14 at N = 1e5 (block 8) took 344 applications
+    // and 39 restarts with a basis of 44, 208 and 10 with 60, 168 and 2 with 100.
+    return options.basis ? options.basis : std::max(2 * options.want + 2 * options.block, options.want + 6 * options.block);
 }
 
 BlockKrylovSchurResult block_krylov_schur(BlockOperator& op, const Eigen::MatrixXd& deflation,

@@ -13,6 +13,7 @@
 #include "jamvib/parallel.hpp"
 #include "jamvib/spectrum.hpp"
 #include "spectrum/petsc_handles.hpp"
+#include "spectrum/shift_inverse.hpp"
 
 namespace jamvib {
 
@@ -191,8 +192,50 @@ struct Pair {
     PetscInt index;
 };
 
-/// Reads the converged pairs of \p eps, computes ‖Kv − kv‖, participation and (optionally)
-/// the full-layout vectors, keeping pairs accepted by \p keep, ascending.
+/// Appends one eigenpair to \p s: \p v (normalized here) with eigenvalue \p k, its residual
+/// ‖Kv − kv‖ (r is workspace), participation and (optionally) the full-layout vector.
+void record_pair(const DistributedHessian& H, const SpectrumRequest& request, MPI_Comm comm, Vec v, Vec r, double k,
+                 Spectrum& s) {
+    Mat A = H.matrix.get();
+    const detail::DofLayout& L = H.layout;
+    const std::size_t n = L.n;
+    JAMVIB_PETSC(VecNormalize(v, nullptr));
+    JAMVIB_PETSC(MatMult(A, v, r));
+    JAMVIB_PETSC(VecAXPY(r, -k, v));
+    PetscReal res = 0;
+    JAMVIB_PETSC(VecNorm(r, NORM_2, &res));
+    const PetscScalar* a = nullptr;
+    JAMVIB_PETSC(VecGetArrayRead(v, &a));
+    double sums[2] = {0.0, 0.0};
+    for (std::int64_t b = 0; b < L.local_blocks(); ++b) {
+        const double e2 = a[2 * b] * a[2 * b] + a[2 * b + 1] * a[2 * b + 1];
+        sums[0] += e2;
+        sums[1] += e2 * e2;
+    }
+    std::vector<double> full;
+    if (request.vectors) {
+        full.assign(2 * n, 0.0);
+        for (std::int64_t b = 0; b < L.local_blocks(); ++b) {
+            const std::uint32_t disk = L.disk_of_block[std::size_t(L.first_block + b)];
+            full[2 * disk] = a[2 * b];
+            full[2 * disk + 1] = a[2 * b + 1];
+        }
+    }
+    JAMVIB_PETSC(VecRestoreArrayRead(v, &a));
+    MPI_Allreduce(MPI_IN_PLACE, sums, 2, MPI_DOUBLE, MPI_SUM, comm);
+    if (request.vectors) {
+        // Entries are disjoint between ranks, so a sum assembles the vector everywhere.
+        MPI_Allreduce(MPI_IN_PLACE, full.data(), int(full.size()), MPI_DOUBLE, MPI_SUM, comm);
+        s.eigenvectors.insert(s.eigenvectors.end(), full.begin(), full.end());
+    }
+    s.eigenvalues.push_back(k);
+    s.frequencies.push_back(k >= 0 ? std::sqrt(k) : -std::sqrt(-k));
+    s.residuals.push_back(double(res));
+    s.participation.push_back(sums[1] > 0 ? sums[0] * sums[0] / (double(n) * sums[1]) : 0.0);
+}
+
+/// Reads the converged pairs of \p eps and records those accepted by \p keep, ascending,
+/// at most \p max_pairs.
 template <typename Keep>
 void collect(EPS eps, const DistributedHessian& H, const SpectrumRequest& request, MPI_Comm comm, Spectrum& s,
              Keep keep, std::size_t max_pairs) {
@@ -206,48 +249,83 @@ void collect(EPS eps, const DistributedHessian& H, const SpectrumRequest& reques
     }
     std::stable_sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) { return a.k < b.k; });
     if (pairs.size() > max_pairs) pairs.resize(max_pairs);
-    Mat A = H.matrix.get();
     petsc::VecHandle v, r;
-    JAMVIB_PETSC(MatCreateVecs(A, v.out(), r.out()));
-    const detail::DofLayout& L = H.layout;
-    const std::size_t n = L.n;
-    std::vector<double> full;
+    JAMVIB_PETSC(MatCreateVecs(H.matrix.get(), v.out(), r.out()));
     for (const Pair& p : pairs) {
         PetscScalar k = 0;
         JAMVIB_PETSC(EPSGetEigenpair(eps, p.index, &k, nullptr, v.get(), nullptr));
-        JAMVIB_PETSC(VecNormalize(v.get(), nullptr));
-        JAMVIB_PETSC(MatMult(A, v.get(), r.get()));
-        JAMVIB_PETSC(VecAXPY(r.get(), -k, v.get()));
-        PetscReal res = 0;
-        JAMVIB_PETSC(VecNorm(r.get(), NORM_2, &res));
+        record_pair(H, request, comm, v.get(), r.get(), double(k), s);
+    }
+}
+
+/// Eigenpairs of K from the block route, ascending in k, vectors as columns in that order.
+struct BlockPairs {
+    std::vector<double> k;
+    Eigen::MatrixXd vectors;
+};
+
+/// Options of the block route for \p want pairs (block size from the request).
+detail::BlockKrylovSchurOptions block_options(const SpectrumRequest& request, std::size_t want, double tol) {
+    detail::BlockKrylovSchurOptions o;
+    o.want = want;
+    o.block = request.block;
+    o.tolerance = tol;
+    return o;
+}
+
+/// Whether the block route serves \p want pairs: block > 0, K whole on this one rank, and
+/// the basis at most half the space (smaller problems are SLEPc's, where single vectors
+/// cost little and a block basis would nearly exhaust the space).
+bool block_route(const SpectrumRequest& request, MPI_Comm comm, std::size_t rows, std::size_t deflated,
+                 std::size_t want) {
+    int ranks = 1;
+    MPI_Comm_size(comm, &ranks);
+    if (request.block == 0 || ranks != 1 || want == 0) return false;
+    const auto o = block_options(request, want, 1e-12);
+    return 2 * (detail::block_krylov_schur_basis(o) + o.block + deflated) <= rows;
+}
+
+/// The deflation vectors (one rank: every entry local) as the columns of a matrix.
+Eigen::MatrixXd deflation_matrix(const std::vector<Vec>& deflation, std::size_t rows) {
+    Eigen::MatrixXd d(Eigen::Index(rows), Eigen::Index(deflation.size()));
+    for (std::size_t c = 0; c < deflation.size(); ++c) {
         const PetscScalar* a = nullptr;
-        JAMVIB_PETSC(VecGetArrayRead(v.get(), &a));
-        double sums[2] = {0.0, 0.0};
-        for (std::int64_t b = 0; b < L.local_blocks(); ++b) {
-            const double e2 = a[2 * b] * a[2 * b] + a[2 * b + 1] * a[2 * b + 1];
-            sums[0] += e2;
-            sums[1] += e2 * e2;
-        }
-        if (request.vectors) {
-            full.assign(2 * n, 0.0);
-            for (std::int64_t b = 0; b < L.local_blocks(); ++b) {
-                const std::uint32_t disk = L.disk_of_block[std::size_t(L.first_block + b)];
-                full[2 * disk] = a[2 * b];
-                full[2 * disk + 1] = a[2 * b + 1];
-            }
-        }
-        JAMVIB_PETSC(VecRestoreArrayRead(v.get(), &a));
-        MPI_Allreduce(MPI_IN_PLACE, sums, 2, MPI_DOUBLE, MPI_SUM, comm);
-        if (request.vectors) {
-            // Entries are disjoint between ranks, so a sum assembles the vector everywhere.
-            MPI_Allreduce(MPI_IN_PLACE, full.data(), int(full.size()), MPI_DOUBLE, MPI_SUM, comm);
-            s.eigenvectors.insert(s.eigenvectors.end(), full.begin(), full.end());
-        }
-        const double kk = double(k);
-        s.eigenvalues.push_back(kk);
-        s.frequencies.push_back(kk >= 0 ? std::sqrt(kk) : -std::sqrt(-kk));
-        s.residuals.push_back(double(res));
-        s.participation.push_back(sums[1] > 0 ? sums[0] * sums[0] / (double(n) * sums[1]) : 0.0);
+        JAMVIB_PETSC(VecGetArrayRead(deflation[c], &a));
+        std::copy_n(a, rows, d.col(Eigen::Index(c)).data());
+        JAMVIB_PETSC(VecRestoreArrayRead(deflation[c], &a));
+    }
+    return d;
+}
+
+/// The \p want eigenpairs of K nearest σ by block Krylov–Schur on \p op = (K − σI)⁻¹.
+BlockPairs block_pairs(detail::ShiftInverse& op, const Eigen::MatrixXd& deflation, double sigma,
+                       const detail::BlockKrylovSchurOptions& o) {
+    const auto r = detail::block_krylov_schur(op, deflation, o);
+    std::vector<std::pair<double, Eigen::Index>> order;
+    for (Eigen::Index i = 0; i < r.values.size(); ++i) order.emplace_back(sigma + 1.0 / r.values[i], i);
+    std::stable_sort(order.begin(), order.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+    BlockPairs out;
+    out.vectors.resize(r.vectors.rows(), Eigen::Index(order.size()));
+    for (std::size_t c = 0; c < order.size(); ++c) {
+        out.k.push_back(order[c].first);
+        out.vectors.col(Eigen::Index(c)) = r.vectors.col(order[c].second);
+    }
+    return out;
+}
+
+/// Records the block pairs accepted by \p keep (ascending).
+template <typename Keep>
+void record_block_pairs(const BlockPairs& pairs, const DistributedHessian& H, const SpectrumRequest& request,
+                        MPI_Comm comm, Spectrum& s, Keep keep) {
+    petsc::VecHandle v, r;
+    JAMVIB_PETSC(MatCreateVecs(H.matrix.get(), v.out(), r.out()));
+    for (std::size_t c = 0; c < pairs.k.size(); ++c) {
+        if (!keep(pairs.k[c])) continue;
+        PetscScalar* a = nullptr;
+        JAMVIB_PETSC(VecGetArray(v.get(), &a));
+        std::copy_n(pairs.vectors.col(Eigen::Index(c)).data(), pairs.vectors.rows(), a);
+        JAMVIB_PETSC(VecRestoreArray(v.get(), &a));
+        record_pair(H, request, comm, v.get(), r.get(), pairs.k[c], s);
     }
 }
 
@@ -357,37 +435,60 @@ std::vector<int> assign_slices(const std::vector<Slice>& slices, int ranks) {
     return owner;
 }
 
-/// Solves one slice by shift-invert Krylov–Schur at its centre, translations deflated: the
-/// count = ν(b) − ν(a) modes of [a, b) are exactly the `count` eigenvalues nearest the
-/// centre, so `count` plus a margin is asked for (more if some are missed), and the slice
-/// must return exactly its inertia count. Appends the pairs to \p s.
+/// Solves one slice by shift-invert at its centre, translations deflated: the count =
+/// ν(b) − ν(a) modes of [a, b) are exactly the `count` eigenvalues nearest the centre, so
+/// `count` plus a margin is asked for (more if some are missed), and the slice must return
+/// exactly its inertia count. Block Krylov–Schur on this rank's factor where block_route
+/// allows (the factor then serves every attempt), SLEPc's Krylov–Schur otherwise. Appends
+/// the pairs to \p s.
 void solve_slice(Mat A, const DistributedHessian& H, const SpectrumRequest& request, MPI_Comm comm,
                  const Slice& sl, double tol, std::size_t nontrivial, std::vector<Vec>& deflation, Spectrum& s) {
     const auto count = std::size_t(sl.count());
     // The lowest slice (a = −∞, from 0 up) is solved at a target just below 0, where K − σI
     // is positive definite even with the translations (which are deflated).
-    const double centre = std::isinf(sl.a) ? -1e-9 * H.gershgorin_bound : 0.5 * (sl.a + sl.b);
+    const bool lowest = std::isinf(sl.a);
+    const double centre = lowest ? -1e-9 * H.gershgorin_bound : 0.5 * (sl.a + sl.b);
+    const auto inside_slice = [&](double k) { return k >= sl.a && k < sl.b; };
     std::size_t want = count + std::max<std::size_t>(4, count / 4);
+    std::unique_ptr<detail::ShiftInverse> op;
+    Eigen::MatrixXd deflation_columns;
     for (int attempt = 0;; ++attempt) {
-        petsc::EpsHandle slice = setup_sinvert(A, comm, nullptr, centre, std::min(want, nontrivial), tol, deflation,
-                                               std::isinf(sl.a), true);
-        JAMVIB_PETSC(EPSSolve(slice.get()));
-        PetscInt nconv = 0;
-        JAMVIB_PETSC(EPSGetConverged(slice.get(), &nconv));
+        const std::size_t ask = std::min(want, nontrivial);
+        const bool block = block_route(request, comm, s.n_dof, deflation.size(), ask);
+        petsc::EpsHandle slice;
+        BlockPairs pairs;
+        std::vector<double> found;
+        if (block) {
+            if (!op) {
+                op = std::make_unique<detail::ShiftInverse>(A, centre, lowest);
+                deflation_columns = deflation_matrix(deflation, s.n_dof);
+            }
+            pairs = block_pairs(*op, deflation_columns, centre, block_options(request, ask, tol));
+            found = pairs.k;
+        } else {
+            slice = setup_sinvert(A, comm, nullptr, centre, ask, tol, deflation, lowest, true);
+            JAMVIB_PETSC(EPSSolve(slice.get()));
+            PetscInt nconv = 0;
+            JAMVIB_PETSC(EPSGetConverged(slice.get(), &nconv));
+            for (PetscInt i = 0; i < nconv; ++i) {
+                PetscScalar k = 0;
+                JAMVIB_PETSC(EPSGetEigenvalue(slice.get(), i, &k, nullptr));
+                found.push_back(double(k));
+            }
+        }
         std::size_t inside = 0, at_edge = 0;
-        for (PetscInt i = 0; i < nconv; ++i) {
-            PetscScalar k = 0;
-            JAMVIB_PETSC(EPSGetEigenvalue(slice.get(), i, &k, nullptr));
-            inside += (double(k) >= sl.a && double(k) < sl.b) ? 1 : 0;
+        for (const double k : found) {
+            inside += inside_slice(k) ? 1 : 0;
             // A mode within rounding of a slice end may be counted on either side by the
             // inertia; [a, b) membership decides, so no mode is lost or returned twice
             // between neighbouring slices.
             const double edge = 1e-10 * s.k_max;
-            at_edge += (std::abs(double(k) - sl.a) < edge || std::abs(double(k) - sl.b) < edge) ? 1 : 0;
+            at_edge += (std::abs(k - sl.a) < edge || std::abs(k - sl.b) < edge) ? 1 : 0;
         }
         const auto diff = inside > count ? inside - count : count - inside;
         if (diff <= at_edge && (inside >= count || attempt > 0)) {
-            collect(slice.get(), H, request, comm, s, [&](double k) { return k >= sl.a && k < sl.b; }, inside);
+            if (block) record_block_pairs(pairs, H, request, comm, s, inside_slice);
+            else collect(slice.get(), H, request, comm, s, inside_slice, inside);
             return;
         }
         if (inside > count || attempt >= 4 || want >= nontrivial)
@@ -521,9 +622,19 @@ void merge_over_team(Spectrum& s, const Team& team, bool vectors) {
 
 }  // namespace
 
-Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const SpectrumRequest& request,
+Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const SpectrumRequest& user_request,
                         SolverKind kind) {
     JAMVIB_VERIFY(Session::active(), "modes: the SLEPc solvers need a jamvib::Session (PETSc is not initialized)");
+    SpectrumRequest request = user_request;
+    {
+        PetscInt block = 0;
+        PetscBool set = PETSC_FALSE;
+        JAMVIB_PETSC(PetscOptionsGetInt(nullptr, nullptr, "-jamvib_block", &block, &set));
+        if (set) {
+            JAMVIB_VERIFY(block >= 0, "modes: -jamvib_block must be >= 0, got " + std::to_string(block));
+            request.block = std::size_t(block);
+        }
+    }
     JAMVIB_VERIFY(kind == SolverKind::shift_invert || kind == SolverKind::slicing,
                   "modes: slepc_spectrum runs shift-invert or slicing, not " + to_string(kind));
     const auto t0 = std::chrono::steady_clock::now();
@@ -576,6 +687,17 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
         for (const auto& t : translations) deflation.push_back(t.get());
         if (team.size > 1) {
             lowest_by_team(A, H, request, comm, team, want, tol, nontrivial, deflation, s, clock);
+        } else if (block_route(request, comm, s.n_dof, deflation.size(), want)) {
+            // One rank holds K: block Krylov–Schur on (K − σI)⁻¹ at σ just below 0 (as in
+            // run_shift_invert), CHOLMOD's factor if K − σI is positive definite.
+            const double sigma = -1e-9 * H.gershgorin_bound;
+            detail::ShiftInverse op(A, sigma, true);
+            clock.mark("factor");
+            const BlockPairs pairs = block_pairs(op, deflation_matrix(deflation, s.n_dof), sigma,
+                                                 block_options(request, want, tol));
+            clock.mark("solve");
+            record_block_pairs(pairs, H, request, comm, s, [](double) { return true; });
+            clock.mark("residuals");
         } else {
             run_shift_invert(eps, A, comm, nullptr, H.gershgorin_bound, want, tol, deflation, true);
             clock.mark("solve");

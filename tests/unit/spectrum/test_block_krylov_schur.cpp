@@ -162,7 +162,7 @@ TEST(BlockKrylovSchur, RejectsABasisTooLargeForTheSpace) {
     Diagonal op(Eigen::VectorXd::LinSpaced(40, 1.0, 2.0));
     BlockKrylovSchurOptions o;
     o.want = 10;
-    o.block = 8;  // basis 2·10 + 16 = 36, plus a block: more than 40 rows − 1 deflated
+    o.block = 8;  // basis max(2·10 + 16, 10 + 48) = 58: more than 40 rows − 1 deflated
     EXPECT_THROW(block_krylov_schur(op, constant_vector(40), o), jamvib::Error);
     o.basis = 20;  // fewer than want + 2 blocks
     EXPECT_THROW(block_krylov_schur(op, constant_vector(40), o), jamvib::Error);

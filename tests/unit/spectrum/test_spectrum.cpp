@@ -4,7 +4,9 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <numbers>
 #include <numeric>
+#include <random>
 
 #include "jamvib/analysis.hpp"
 #include "jamvib/error.hpp"
@@ -60,14 +62,21 @@ TEST(KnownSpectra, TriangularCrystalDense) {
 // The same crystal with SLEPc: shift-invert for the lowest modes (degenerate clusters must
 // come out with full multiplicity) and slicing over an interval. Tolerance 1e-9·k_max:
 // the Krylov–Schur tolerance 1e-12 bounds the relative residual of the inverted problem.
+// Both shift-invert routes: jamvib's block Krylov–Schur (block 8, which this 240-row matrix
+// admits for 20 modes) and SLEPc's (block 0).
 TEST(KnownSpectra, TriangularCrystalSlepc) {
     const Packing p = spectrum_test::triangular_crystal(12, 10, 0.99);
     const PairLaw law{1.5, Sides::single, 1.0};
     const auto expect = spectrum_test::triangular_crystal_spectrum(12, 10, 0.99, law, true);
-    const Spectrum low = slepc_spectrum(p, law, request_for(SolverKind::shift_invert, SpectrumRequest::Which::lowest, 20),
-                                        SolverKind::shift_invert);
-    ASSERT_EQ(low.size(), 20u);
-    for (std::size_t k = 0; k < 20; ++k) EXPECT_NEAR(low.eigenvalues[k], expect[k], 1e-9 * low.k_max) << k;
+    for (const std::size_t block : {std::size_t(8), std::size_t(0)}) {
+        SpectrumRequest r = request_for(SolverKind::shift_invert, SpectrumRequest::Which::lowest, 20);
+        r.block = block;
+        const Spectrum low = slepc_spectrum(p, law, r, SolverKind::shift_invert);
+        ASSERT_EQ(low.size(), 20u);
+        for (std::size_t k = 0; k < 20; ++k)
+            EXPECT_NEAR(low.eigenvalues[k], expect[k], 1e-9 * low.k_max) << "block " << block << " mode " << k;
+        for (double res : low.residuals) EXPECT_LT(res, 1e-8 * low.k_max) << "block " << block;
+    }
     SpectrumRequest range = request_for(SolverKind::slicing, SpectrumRequest::Which::range);
     range.omega_min = std::sqrt(expect[30]) * 0.999;
     range.omega_max = std::sqrt(expect[90]) * 1.001;
@@ -190,6 +199,59 @@ TEST(DenseVsSlepc, JammedPacking) {
     // The dense range filter agrees as well.
     const Spectrum dr = dense_spectrum(p, law, range);
     ASSERT_EQ(dr.size(), 36u);
+}
+
+// The block route against dense on a mechanically stable packing large enough for it
+// (N = 256 quenched from random positions at φ = 0.86, ~490 rows; the protocol's packing at a
+// set Δφ takes seconds at this N): the lowest 40 on the CHOLMOD factor, and slicing in
+// slices of ≤ 10 modes, whose interior slices use MUMPS's LDLᵀ. Tolerances as above (1e-12
+// on the inverted operator).
+TEST(DenseVsSlepc, BlockRouteOnAJammedPacking) {
+    Packing p;
+    std::mt19937_64 rng(5);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    double area = 0;
+    for (int i = 0; i < 256; ++i) {
+        p.diameter.push_back(i % 2 ? 1.4 : 1.0);
+        area += std::numbers::pi * p.diameter.back() * p.diameter.back() / 4;
+    }
+    const double l = std::sqrt(area / 0.86);
+    p.box.edges = {l, l};
+    for (int i = 0; i < 512; ++i) p.position.push_back(l * u(rng));
+    p.validate("quenched packing");
+    minimize(p, PairLaw{1.0, Sides::single, 1.0});
+    refresh_network(p);
+    const PairLaw law{1.5, Sides::single, 1.0};
+    SpectrumRequest r = request_for(SolverKind::dense, SpectrumRequest::Which::all);
+    r.vectors = true;
+    const Spectrum d = dense_spectrum(p, law, r);
+    r.which = SpectrumRequest::Which::lowest;
+    r.count = 40;
+    const Spectrum s = slepc_spectrum(p, law, r, SolverKind::shift_invert);
+    ASSERT_EQ(s.size(), 40u);
+    ASSERT_EQ(s.stage_seconds.size() > 2 ? s.stage_seconds[2].first : "", "factor");  // the block route ran
+    for (std::size_t k = 0; k < 40; ++k) {
+        EXPECT_NEAR(s.eigenvalues[k], d.eigenvalues[k], 1e-9 * d.k_max) << k;
+        EXPECT_LT(s.residuals[k], 1e-8 * s.k_max);
+        EXPECT_NEAR(s.participation[k], d.participation[k], 1e-5);
+        const double gap = std::min(k > 0 ? d.eigenvalues[k] - d.eigenvalues[k - 1] : 1e300,
+                                    d.eigenvalues[k + 1] - d.eigenvalues[k]);
+        if (gap < 1e-3 * d.eigenvalues[k]) continue;
+        double dot = 0;
+        for (std::size_t q = 0; q < 2 * p.size(); ++q) dot += d.vector(k)[q] * s.vector(k)[q];
+        EXPECT_GT(std::abs(dot), 1 - 1e-6) << k;
+    }
+    SpectrumRequest range = request_for(SolverKind::slicing, SpectrumRequest::Which::range);
+    range.omega_min = 0.5 * (d.frequencies[19] + d.frequencies[20]);
+    range.omega_max = 0.5 * (d.frequencies[79] + d.frequencies[80]);
+    range.slice_block = 10;
+    const Spectrum sl = slepc_spectrum(p, law, range, SolverKind::slicing);
+    ASSERT_EQ(sl.size(), 60u);
+    EXPECT_GE(sl.slices, 6u);
+    for (std::size_t k = 0; k < 60; ++k) {
+        EXPECT_NEAR(sl.eigenvalues[k], d.eigenvalues[k + 20], 1e-9 * d.k_max) << k;
+        EXPECT_LT(sl.residuals[k], 1e-8 * sl.k_max);
+    }
 }
 
 // Rattlers: jammed packings near onset have them (fewer than 3 contacts). Their rows are

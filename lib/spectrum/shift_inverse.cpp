@@ -1,0 +1,93 @@
+#include "spectrum/shift_inverse.hpp"
+
+#include <Eigen/Sparse>
+#include <vector>
+
+#include "jamvib/error.hpp"
+#include "minimize/sparse_cholesky.hpp"
+
+namespace jamvib::detail {
+
+struct ShiftInverse::Cholmod {
+    SparseCholesky factor;
+};
+
+namespace {
+
+/// The lower triangle of A − σI (A on one rank, every row local), compressed by columns:
+/// the layout SparseCholesky factors.
+Eigen::SparseMatrix<double> shifted_lower_triangle(Mat A, double sigma) {
+    PetscInt rows = 0, cols = 0;
+    JAMVIB_PETSC(MatGetSize(A, &rows, &cols));
+    std::vector<Eigen::Triplet<double>> entries;
+    for (PetscInt r = 0; r < rows; ++r) {
+        PetscInt count = 0;
+        const PetscInt* col = nullptr;
+        const PetscScalar* value = nullptr;
+        JAMVIB_PETSC(MatGetRow(A, r, &count, &col, &value));
+        bool diagonal = false;
+        for (PetscInt e = 0; e < count; ++e) {
+            if (col[e] > r) continue;
+            diagonal = diagonal || col[e] == r;
+            entries.emplace_back(int(r), int(col[e]), double(value[e]) - (col[e] == r ? sigma : 0.0));
+        }
+        if (!diagonal) entries.emplace_back(int(r), int(r), -sigma);
+        JAMVIB_PETSC(MatRestoreRow(A, r, &count, &col, &value));
+    }
+    Eigen::SparseMatrix<double> lower{Eigen::Index(rows), Eigen::Index(cols)};
+    lower.setFromTriplets(entries.begin(), entries.end());
+    lower.makeCompressed();
+    return lower;
+}
+
+}  // namespace
+
+ShiftInverse::ShiftInverse(Mat A, double sigma, bool positive_definite) {
+    PetscInt rows = 0, cols = 0;
+    JAMVIB_PETSC(MatGetSize(A, &rows, &cols));
+    rows_ = std::size_t(rows);
+    if (positive_definite) {
+        const auto lower = shifted_lower_triangle(A, sigma);
+        cholmod_ = std::make_unique<Cholmod>();
+        cholmod_->factor.analyze(lower);
+        if (cholmod_->factor.factorize(lower)) {
+            factor_ = ShiftFactor::cholmod;
+            return;
+        }
+        cholmod_.reset();  // not positive definite after all: LDLᵀ below
+    }
+    factor_ = ShiftFactor::mumps;
+    JAMVIB_PETSC(MatDuplicate(A, MAT_COPY_VALUES, shifted_.out()));
+    JAMVIB_PETSC(MatShift(shifted_.get(), -sigma));
+    JAMVIB_PETSC(MatGetFactor(shifted_.get(), MATSOLVERMUMPS, MAT_FACTOR_CHOLESKY, mumps_.out()));
+    MatFactorInfo info;
+    JAMVIB_PETSC(MatFactorInfoInitialize(&info));
+    petsc::IsHandle row, col;
+    JAMVIB_PETSC(MatGetOrdering(shifted_.get(), MATORDERINGNATURAL, row.out(), col.out()));
+    JAMVIB_PETSC(MatCholeskyFactorSymbolic(mumps_.get(), shifted_.get(), row.get(), &info));
+    JAMVIB_PETSC(MatCholeskyFactorNumeric(mumps_.get(), shifted_.get(), &info));
+    MatFactorError error = MAT_FACTOR_NOERROR;
+    JAMVIB_PETSC(MatFactorGetError(mumps_.get(), &error));
+    if (error != MAT_FACTOR_NOERROR)
+        numerical_error("modes: MUMPS could not factor K - sigma I at sigma = " + std::to_string(sigma) +
+                        " (PETSc MatFactorError " + std::to_string(int(error)) + ")");
+}
+
+ShiftInverse::~ShiftInverse() = default;
+
+void ShiftInverse::apply(const double* x, double* y, std::size_t cols) {
+    if (factor_ == ShiftFactor::cholmod) {
+        cholmod_->factor.solve(x, y, cols);
+        return;
+    }
+    // MUMPS solves all columns in one call (its own blocking of the right-hand sides).
+    petsc::MatHandle b, out;
+    const auto n = PetscInt(rows_), c = PetscInt(cols);
+    JAMVIB_PETSC(MatCreateSeqDense(PETSC_COMM_SELF, n, c, const_cast<double*>(x), b.out()));
+    JAMVIB_PETSC(MatCreateSeqDense(PETSC_COMM_SELF, n, c, y, out.out()));
+    JAMVIB_PETSC(MatMatSolve(mumps_.get(), b.get(), out.get()));
+}
+
+std::string to_string(ShiftFactor factor) { return factor == ShiftFactor::cholmod ? "cholmod" : "mumps"; }
+
+}  // namespace jamvib::detail
