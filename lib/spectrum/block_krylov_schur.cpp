@@ -102,9 +102,11 @@ public:
             if (converged >= o_.want) {
                 out.values = values.head(want);
                 out.residual_estimates = residual.head(want);
-                out.vectors.resize(Eigen::Index(n_), want);
-                gemm(false, false, n_, o_.want, j, 1.0, V_.data(), n_, Y.data(), std::size_t(J), 0.0,
-                     out.vectors.data(), n_);
+                // The Ritz vectors overwrite the basis's first columns and the rest is cut
+                // off (realloc in place), so no second n × want block is held at the end.
+                rotate_basis(Y, j, o_.want);
+                V_.conservativeResize(Eigen::Index(n_), want);
+                out.vectors = std::move(V_);
                 return out;
             }
             if (out.restarts++ >= o_.max_restarts)

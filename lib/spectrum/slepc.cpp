@@ -103,7 +103,11 @@ double largest_eigenvalue(Mat A, MPI_Comm comm) {
     JAMVIB_PETSC(EPSSetType(eps.get(), EPSKRYLOVSCHUR));
     JAMVIB_PETSC(EPSSetWhichEigenpairs(eps.get(), EPS_LARGEST_REAL));
     JAMVIB_PETSC(EPSSetDimensions(eps.get(), 1, PETSC_DEFAULT, PETSC_DEFAULT));
-    JAMVIB_PETSC(EPSSetTolerances(eps.get(), 1e-8, 2000));
+    // k_max sets the zero threshold (1e-10 k_max) and scales residuals, so a few digits
+    // would do; Lanczos converges slowly at the dense top of the spectrum (N = 1e5: tolerance
+    // 1e-8 2.7–3.1 s, 1e-5 2.5 s with k_max 6.8e-11 below the 1e-8 value, 1e-4 1.5 s but
+    // 3.3e-6 below). Ritz values approach k_max from below.
+    JAMVIB_PETSC(EPSSetTolerances(eps.get(), 1e-5, 2000));
     JAMVIB_PETSC(EPSSolve(eps.get()));
     PetscInt nconv = 0;
     JAMVIB_PETSC(EPSGetConverged(eps.get(), &nconv));
@@ -258,10 +262,12 @@ void collect(EPS eps, const DistributedHessian& H, const SpectrumRequest& reques
     }
 }
 
-/// Eigenpairs of K from the block route, ascending in k, vectors as columns in that order.
+/// Eigenpairs of K from the block route: k ascending, and for each the column of the
+/// solver's vectors (kept in place: at N = 1e6 one copy of 60 vectors is 1 GB).
 struct BlockPairs {
     std::vector<double> k;
-    Eigen::MatrixXd vectors;
+    std::vector<Eigen::Index> column;
+    detail::BlockKrylovSchurResult result;
 };
 
 /// Options of the block route for \p want pairs (block size from the request).
@@ -300,16 +306,14 @@ Eigen::MatrixXd deflation_matrix(const std::vector<Vec>& deflation, std::size_t 
 /// The \p want eigenpairs of K nearest σ by block Krylov–Schur on \p op = (K − σI)⁻¹.
 BlockPairs block_pairs(detail::ShiftInverse& op, const Eigen::MatrixXd& deflation, double sigma,
                        const detail::BlockKrylovSchurOptions& o) {
-    const auto r = detail::block_krylov_schur(op, deflation, o);
-    std::vector<std::pair<double, Eigen::Index>> order;
-    for (Eigen::Index i = 0; i < r.values.size(); ++i) order.emplace_back(sigma + 1.0 / r.values[i], i);
-    std::stable_sort(order.begin(), order.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
     BlockPairs out;
-    out.vectors.resize(r.vectors.rows(), Eigen::Index(order.size()));
-    for (std::size_t c = 0; c < order.size(); ++c) {
-        out.k.push_back(order[c].first);
-        out.vectors.col(Eigen::Index(c)) = r.vectors.col(order[c].second);
-    }
+    out.result = detail::block_krylov_schur(op, deflation, o);
+    const Eigen::VectorXd& theta = out.result.values;
+    out.column.resize(std::size_t(theta.size()));
+    std::iota(out.column.begin(), out.column.end(), Eigen::Index(0));
+    std::stable_sort(out.column.begin(), out.column.end(),
+                     [&](Eigen::Index x, Eigen::Index y) { return sigma + 1.0 / theta[x] < sigma + 1.0 / theta[y]; });
+    for (const Eigen::Index c : out.column) out.k.push_back(sigma + 1.0 / theta[c]);
     return out;
 }
 
@@ -323,7 +327,8 @@ void record_block_pairs(const BlockPairs& pairs, const DistributedHessian& H, co
         if (!keep(pairs.k[c])) continue;
         PetscScalar* a = nullptr;
         JAMVIB_PETSC(VecGetArray(v.get(), &a));
-        std::copy_n(pairs.vectors.col(Eigen::Index(c)).data(), pairs.vectors.rows(), a);
+        const Eigen::MatrixXd& vectors = pairs.result.vectors;
+        std::copy_n(vectors.col(pairs.column[c]).data(), vectors.rows(), a);
         JAMVIB_PETSC(VecRestoreArray(v.get(), &a));
         record_pair(H, request, comm, v.get(), r.get(), pairs.k[c], s);
     }
@@ -514,12 +519,16 @@ void lowest_by_team(Mat A, const DistributedHessian& H, const SpectrumRequest& r
     const auto removed = std::int64_t(s.n_zero_removed);
     const double rows = double(s.n_dof);
     double top = 0.11 * double(want) / rows * s.k_max;  // guess for k_want
-    // Equal shares of the modes per rank. The lowest slice is positive definite and factored
-    // by CHOLMOD (solves ~2× cheaper than MUMPS's LDLᵀ alone), but on the shared 2-core
-    // machine per-mode costs of the two slices came out anywhere from 0.6 to 1.1 of each
-    // other at N = 1e5 (47 vs 58 modes: 16.6 vs 32.3 s; 69 vs 42: 38 vs 24 s; 56 vs 49: 31 vs
-    // 25 s), so no other split is supported by the measurements.
+    // Shares of the modes per rank. The lowest slice is positive definite and factored by
+    // CHOLMOD (solves ~2× cheaper than MUMPS's LDLᵀ alone). With SLEPc's single-vector
+    // Krylov–Schur the per-mode costs of the two slices came out anywhere from 0.6 to 1.1 of
+    // each other at N = 1e5 on the shared 2-core machine (47 vs 58 modes: 16.6 vs 32.3 s; 69
+    // vs 42: 38 vs 24 s; 56 vs 49: 31 vs 25 s): equal shares. With the block route, whose
+    // solves are blocks, the MUMPS slice cost 1.25× (N = 1e5: 45 modes 19.6 s, 55 modes 29.7
+    // s) and 1.9× (N = 1e6: 51 modes 300 s, 49 modes 537 s) per mode: the lowest slice takes
+    // 1.4 shares there.
     std::vector<double> weight(P, 1.0), ends(P, 0.0);
+    if (request.block > 0) weight[0] = 1.4;
     const double total_weight = std::accumulate(weight.begin(), weight.end(), 0.0);
     std::partial_sum(weight.begin(), weight.end(), ends.begin());
     for (double& e : ends) e /= total_weight;

@@ -1,0 +1,80 @@
+// detail::ShiftInverse (lib/spectrum/shift_inverse.cpp): (K − σI)⁻¹ on blocks, checked by the
+// residual of the solved systems, and its choice of factorization: CHOLMOD when K − σI is
+// positive definite as promised, MUMPS's LDLᵀ when it is not (the buckling case) or when no
+// promise is made.
+#include <gtest/gtest.h>
+#include <petscmat.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <numbers>
+
+#include "spectrum/petsc_handles.hpp"
+#include "spectrum/shift_inverse.hpp"
+#include "spectrum_fixtures.hpp"
+
+using jamvib::detail::ShiftFactor;
+using jamvib::detail::ShiftInverse;
+
+namespace {
+
+// The binary's PETSc session is registered once, in test_spectrum.cpp.
+
+/// The ring Laplacian (2 on the diagonal, −1 to both neighbours, periodic) as a sequential
+/// PETSc AIJ matrix; eigenvalues 2 − 2 cos(2πq/n), q = 0 … n − 1.
+jamvib::petsc::MatHandle ring(int n) {
+    jamvib::petsc::MatHandle a;
+    JAMVIB_PETSC(MatCreateSeqAIJ(PETSC_COMM_SELF, n, n, 3, nullptr, a.out()));
+    for (PetscInt i = 0; i < n; ++i) {
+        const PetscInt cols[3] = {(i + n - 1) % n, i, (i + 1) % n};
+        const PetscScalar values[3] = {-1.0, 2.0, -1.0};
+        JAMVIB_PETSC(MatSetValues(a.get(), 1, &i, 3, cols, values, INSERT_VALUES));
+    }
+    JAMVIB_PETSC(MatAssemblyBegin(a.get(), MAT_FINAL_ASSEMBLY));
+    JAMVIB_PETSC(MatAssemblyEnd(a.get(), MAT_FINAL_ASSEMBLY));
+    return a;
+}
+
+/// max over columns of ‖(L − σI) y − x‖ / ‖x‖ for y = op(x), x random (4 columns).
+double relative_residual(ShiftInverse& op, int n, double sigma) {
+    const Eigen::MatrixXd x = Eigen::MatrixXd::Random(n, 4);
+    Eigen::MatrixXd y(n, 4);
+    op.apply(x.data(), y.data(), 4);
+    double worst = 0;
+    for (int c = 0; c < 4; ++c) {
+        Eigen::VectorXd r(n);
+        for (int i = 0; i < n; ++i)
+            r[i] = (2.0 - sigma) * y(i, c) - y((i + n - 1) % n, c) - y((i + 1) % n, c) - x(i, c);
+        worst = std::max(worst, r.norm() / x.col(c).norm());
+    }
+    return worst;
+}
+
+}  // namespace
+
+// Tolerance 1e-10: a backward-stable factorization solves to ~ε κ(L − σI); κ = 4/|σ − λ_near|
+// is below 1e4 for these shifts, so the residual of the solution is ~1e-12 at worst.
+TEST(ShiftInverse, FactorChoiceAndSolves) {
+    const int n = 400;
+    const auto a = ring(n);
+    const double lambda1 = 2.0 - 2.0 * std::cos(2.0 * std::numbers::pi / n);  // lowest nonzero
+    {
+        ShiftInverse op(a.get(), -1e-3, true);  // below the spectrum: positive definite
+        EXPECT_EQ(op.factor(), ShiftFactor::cholmod);
+        EXPECT_EQ(op.rows(), std::size_t(n));
+        EXPECT_LT(relative_residual(op, n, -1e-3), 1e-10);
+    }
+    {
+        // Between λ = 0 and λ₁: promised positive definite, but it is not (one negative
+        // pivot, like a buckling mode below a shift near 0): CHOLMOD refuses, MUMPS solves.
+        const double sigma = 0.5 * lambda1;
+        ShiftInverse op(a.get(), sigma, true);
+        EXPECT_EQ(op.factor(), ShiftFactor::mumps);
+        EXPECT_LT(relative_residual(op, n, sigma), 1e-10);
+    }
+    {
+        ShiftInverse op(a.get(), 1.3, false);  // interior shift, no promise
+        EXPECT_EQ(op.factor(), ShiftFactor::mumps);
+        EXPECT_LT(relative_residual(op, n, 1.3), 1e-10);
+    }
+}
