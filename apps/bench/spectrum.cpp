@@ -130,6 +130,10 @@ Packing large_packing(const std::string& path, const std::string& save, std::siz
 
 }  // namespace
 
+int run(const CLI::App& app, std::size_t dense_n, std::size_t large_n, std::size_t lowest, std::size_t slice_modes,
+        std::size_t scipy_max_n, std::size_t slice_block, std::size_t tile, bool one_factor, const std::string& script,
+        const std::string& packing_path, const std::string& save_path, const std::string& output, bool skip_python);
+
 int main(int argc, char** argv) {
     CLI::App app{"jamvib spectrum benchmark (issue 3); unknown -options go to PETSc/SLEPc"};
     std::size_t dense_n = 2048, large_n = 100000, lowest = 100, slice_modes = 1000, scipy_max_n = 300000, slice_block = 50;
@@ -155,6 +159,23 @@ int main(int argc, char** argv) {
     app.add_flag("--no-python", skip_python, "skip the scipy/numpy comparison");
     app.allow_extras();
     CLI11_PARSE(app, argc, argv);
+    if (slice_modes > 0 && lowest <= 1) {
+        // The slicing interval is estimated from the shift-invert run's modes.
+        std::fprintf(stderr, "jamvib-bench-spectrum: --slice-modes needs --lowest > 1 for its interval estimate\n");
+        return 2;
+    }
+    try {
+        return run(app, dense_n, large_n, lowest, slice_modes, scipy_max_n, slice_block, tile, one_factor, script,
+                   packing_path, save_path, output, skip_python);
+    } catch (const Error& e) {
+        std::fprintf(stderr, "jamvib-bench-spectrum: %s\n", e.what());
+        return e.kind() == ErrorKind::input ? 2 : 1;
+    }
+}
+
+int run(const CLI::App& app, std::size_t dense_n, std::size_t large_n, std::size_t lowest, std::size_t slice_modes,
+        std::size_t scipy_max_n, std::size_t slice_block, std::size_t tile, bool one_factor, const std::string& script,
+        const std::string& packing_path, const std::string& save_path, const std::string& output, bool skip_python) {
     const Session session(app.remaining());
     const bool root = world_rank() == 0;
     nlohmann::json report = {{"ranks", world_size()}, {"petsc_options", app.remaining()}, {"one_factor", one_factor}};
@@ -238,7 +259,8 @@ int main(int argc, char** argv) {
                 q.omega_min = 0.5 * s.frequencies.front();
                 q.omega_max = s.frequencies.back() * std::sqrt(double(slice_modes) / double(s.size()));
             } else {
-                JAMVIB_VERIFY(false, "--slice-modes needs --lowest > 1 for its interval estimate");
+                numerical_error("slicing: the shift-invert run returned " + std::to_string(s.size()) +
+                                " modes, too few for the interval estimate");
             }
             q.slice_block = slice_block;
             q.rank_slices = !one_factor;

@@ -30,6 +30,7 @@ PY
 "$jamvib" modes "$dir/p.h5" --range 2:1 --output "$dir/x.h5" 2>"$dir/err"; [ $? -eq 2 ] && grep -q -- "--range" "$dir/err" || fail "--range 2:1"
 "$jamvib" modes "$dir/p.h5" --solver lapack --output "$dir/x.h5" 2>"$dir/err"; [ $? -eq 2 ] && grep -q -- "--solver" "$dir/err" || fail "--solver"
 "$jamvib" modes "$dir/missing.h5" --output "$dir/x.h5" 2>"$dir/err"; [ $? -eq 2 ] && grep -q "missing.h5" "$dir/err" || fail "missing file"
+"$jamvib" modes "$dir/p.h5" --lowest 5 --solver slepc -jamvib_block -1 --output "$dir/x.h5" 2>"$dir/err"; [ $? -eq 2 ] && grep -q -- "-jamvib_block" "$dir/err" || fail "-jamvib_block -1"
 "$jamvib" dos "$dir/p.h5" --bins 0 --output "$dir/x.h5" 2>"$dir/err"; [ $? -eq 2 ] && grep -q -- "--bins" "$dir/err" || fail "--bins 0"
 [ -e "$dir/x.h5" ] && fail "bad input left an output file"
 "$jamvib" modes --help >/dev/null || fail "--help"
