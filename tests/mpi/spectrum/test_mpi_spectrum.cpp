@@ -5,12 +5,10 @@
 
 #include <cmath>
 
-#include <random>
-
 #include "jamvib/analysis.hpp"
-#include "jamvib/minimize.hpp"
 #include "jamvib/parallel.hpp"
 #include "jamvib/spectrum.hpp"
+#include "unit/spectrum/spectrum_fixtures.hpp"
 
 using namespace jamvib;
 
@@ -18,23 +16,7 @@ namespace {
 const Packing& packing() {
     // Random bidisperse positions at φ = 0.86 quenched by the minimizer: a mechanically stable
     // packing, deterministic, so identical on every rank.
-    static const Packing p = [] {
-        Packing q;
-        std::mt19937_64 rng(11);
-        std::uniform_real_distribution<double> u(0.0, 1.0);
-        double area = 0;
-        for (int i = 0; i < 128; ++i) {
-            q.diameter.push_back(i % 2 ? 1.4 : 1.0);
-            area += M_PI * q.diameter.back() * q.diameter.back() / 4;
-        }
-        const double l = std::sqrt(area / 0.86);
-        q.box.edges = {l, l};
-        for (int i = 0; i < 256; ++i) q.position.push_back(l * u(rng));
-        q.validate("quenched packing");
-        minimize(q, PairLaw{1.0, Sides::single, 1.0});
-        refresh_network(q);
-        return q;
-    }();
+    static const Packing p = spectrum_test::quenched(128, 11);
     return p;
 }
 }  // namespace

@@ -5,10 +5,13 @@
 
 #include <cmath>
 #include <memory>
+#include <numbers>
+#include <random>
 #include <vector>
 
 #include "jamvib/analysis.hpp"
 #include "jamvib/jamming.hpp"
+#include "jamvib/minimize.hpp"
 #include "jamvib/parallel.hpp"
 #include "jamvib/spectrum.hpp"
 #include "support/session_environment.hpp"
@@ -76,6 +79,27 @@ inline jamvib::Packing jammed(std::size_t n, double delta_phi, std::uint64_t see
     o.seed = seed;
     o.alpha = alpha;
     return jamvib::make_jammed_packing(o);
+}
+
+/// \p n bidisperse disks (1 and 1.4, alternating) at random positions at φ = 0.86,
+/// quenched by the minimizer: mechanically stable, deterministic (identical on every rank),
+/// in a fraction of the time the jamming protocol takes at a set Δφ.
+inline jamvib::Packing quenched(std::size_t n, std::uint64_t seed) {
+    jamvib::Packing p;
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    double area = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+        p.diameter.push_back(i % 2 ? 1.4 : 1.0);
+        area += std::numbers::pi * p.diameter.back() * p.diameter.back() / 4;
+    }
+    const double l = std::sqrt(area / 0.86);
+    p.box.edges = {l, l};
+    for (std::size_t i = 0; i < 2 * n; ++i) p.position.push_back(l * u(rng));
+    p.validate("quenched packing");
+    jamvib::minimize(p, jamvib::PairLaw{1.0, jamvib::Sides::single, 1.0});
+    jamvib::refresh_network(p);
+    return p;
 }
 
 }  // namespace spectrum_test

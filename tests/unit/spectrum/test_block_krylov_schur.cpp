@@ -75,6 +75,14 @@ private:
 
 Eigen::MatrixXd constant_vector(int n) { return Eigen::MatrixXd::Constant(n, 1, 1.0 / std::sqrt(double(n))); }
 
+/// The eigenvalues k = σ + 1/θ of L behind the solver's θ, ascending.
+std::vector<double> shifted_back(const Eigen::VectorXd& theta, double sigma) {
+    std::vector<double> k;
+    for (Eigen::Index i = 0; i < theta.size(); ++i) k.push_back(sigma + 1.0 / theta[i]);
+    std::sort(k.begin(), k.end());
+    return k;
+}
+
 }  // namespace
 
 // Lowest modes of the ring at σ < 0 with the zero mode deflated: all of them come in
@@ -90,9 +98,7 @@ TEST(BlockKrylovSchur, RingLowestModesInDegeneratePairs) {
     o.tolerance = 1e-10;
     const auto r = block_krylov_schur(op, constant_vector(n), o);
     ASSERT_EQ(r.values.size(), 30);
-    std::vector<double> k;
-    for (Eigen::Index i = 0; i < r.values.size(); ++i) k.push_back(sigma + 1.0 / r.values[i]);
-    std::sort(k.begin(), k.end());
+    const std::vector<double> k = shifted_back(r.values, sigma);
     const auto exact = ring_eigenvalues(n);  // exact[0] = 0 is the deflated constant mode
     for (std::size_t i = 0; i < k.size(); ++i) {
         // A Ritz value is within ‖r‖ ≤ tol·|θ| of an eigenvalue of T, so k within tol·|k − σ|;
@@ -124,9 +130,7 @@ TEST(BlockKrylovSchur, InteriorShiftFindsTheModesNearestSigma) {
     o.block = 6;
     o.tolerance = 1e-11;
     const auto r = block_krylov_schur(op, constant_vector(n), o);
-    std::vector<double> k;
-    for (Eigen::Index i = 0; i < r.values.size(); ++i) k.push_back(sigma + 1.0 / r.values[i]);
-    std::sort(k.begin(), k.end());
+    const std::vector<double> k = shifted_back(r.values, sigma);
     auto exact = ring_eigenvalues(n);
     exact.erase(exact.begin());  // deflated zero mode
     std::stable_sort(exact.begin(), exact.end(),

@@ -4,9 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <numbers>
 #include <numeric>
-#include <random>
 
 #include "jamvib/analysis.hpp"
 #include "jamvib/error.hpp"
@@ -28,6 +26,23 @@ SpectrumRequest request_for(SolverKind solver, SpectrumRequest::Which which = Sp
     r.which = which;
     r.count = count;
     return r;
+}
+
+/// The first \p count modes of \p s (with vectors) against the dense \p d: eigenvalues to
+/// 1e-9·k_max, residuals below 1e-8·k_max, participation to 1e-5, and eigenvectors up to sign
+/// (|⟨v_d, v_s⟩| > 1 − 1e-6 for modes separated from their neighbours by > 1e-3 k).
+void expect_lowest_match_dense(const Spectrum& s, const Spectrum& d, std::size_t count) {
+    for (std::size_t k = 0; k < count; ++k) {
+        EXPECT_NEAR(s.eigenvalues[k], d.eigenvalues[k], 1e-9 * d.k_max) << k;
+        EXPECT_LT(s.residuals[k], 1e-8 * s.k_max);
+        EXPECT_NEAR(s.participation[k], d.participation[k], 1e-5);
+        const double gap = std::min(k > 0 ? d.eigenvalues[k] - d.eigenvalues[k - 1] : 1e300,
+                                    d.eigenvalues[k + 1] - d.eigenvalues[k]);
+        if (gap < 1e-3 * d.eigenvalues[k]) continue;
+        double dot = 0;
+        for (std::size_t q = 0; q < 2 * d.n; ++q) dot += d.vector(k)[q] * s.vector(k)[q];
+        EXPECT_GT(std::abs(dot), 1 - 1e-6) << k;
+    }
 }
 }  // namespace
 
@@ -178,17 +193,7 @@ TEST(DenseVsSlepc, JammedPacking) {
     ASSERT_EQ(s.size(), 12u);
     EXPECT_EQ(s.n_rattlers, d.n_rattlers);
     EXPECT_NEAR(s.k_max, d.k_max, 1e-6 * d.k_max);
-    for (std::size_t k = 0; k < 12; ++k) {
-        EXPECT_NEAR(s.eigenvalues[k], d.eigenvalues[k], 1e-9 * d.k_max) << k;
-        EXPECT_LT(s.residuals[k], 1e-8 * s.k_max);
-        EXPECT_NEAR(s.participation[k], d.participation[k], 1e-5);
-        const double gap = std::min(k > 0 ? d.eigenvalues[k] - d.eigenvalues[k - 1] : 1e300,
-                                    d.eigenvalues[k + 1] - d.eigenvalues[k]);
-        if (gap < 1e-3 * d.eigenvalues[k]) continue;
-        double dot = 0;
-        for (std::size_t q = 0; q < 2 * p.size(); ++q) dot += d.vector(k)[q] * s.vector(k)[q];
-        EXPECT_GT(std::abs(dot), 1 - 1e-6) << k;
-    }
+    expect_lowest_match_dense(s, d, 12);
     // Slicing over [ω_5, ω_40] returns exactly the dense modes inside.
     SpectrumRequest range = request_for(SolverKind::slicing, SpectrumRequest::Which::range);
     range.omega_min = 0.5 * (d.frequencies[4] + d.frequencies[5]);
@@ -207,20 +212,7 @@ TEST(DenseVsSlepc, JammedPacking) {
 // slices of ≤ 10 modes, whose interior slices use MUMPS's LDLᵀ. Tolerances as above (1e-12
 // on the inverted operator).
 TEST(DenseVsSlepc, BlockRouteOnAJammedPacking) {
-    Packing p;
-    std::mt19937_64 rng(5);
-    std::uniform_real_distribution<double> u(0.0, 1.0);
-    double area = 0;
-    for (int i = 0; i < 256; ++i) {
-        p.diameter.push_back(i % 2 ? 1.4 : 1.0);
-        area += std::numbers::pi * p.diameter.back() * p.diameter.back() / 4;
-    }
-    const double l = std::sqrt(area / 0.86);
-    p.box.edges = {l, l};
-    for (int i = 0; i < 512; ++i) p.position.push_back(l * u(rng));
-    p.validate("quenched packing");
-    minimize(p, PairLaw{1.0, Sides::single, 1.0});
-    refresh_network(p);
+    const Packing p = spectrum_test::quenched(256, 5);
     const PairLaw law{1.5, Sides::single, 1.0};
     SpectrumRequest r = request_for(SolverKind::dense, SpectrumRequest::Which::all);
     r.vectors = true;
@@ -230,17 +222,7 @@ TEST(DenseVsSlepc, BlockRouteOnAJammedPacking) {
     const Spectrum s = slepc_spectrum(p, law, r, SolverKind::shift_invert);
     ASSERT_EQ(s.size(), 40u);
     ASSERT_EQ(s.stage_seconds.size() > 2 ? s.stage_seconds[2].first : "", "factor");  // the block route ran
-    for (std::size_t k = 0; k < 40; ++k) {
-        EXPECT_NEAR(s.eigenvalues[k], d.eigenvalues[k], 1e-9 * d.k_max) << k;
-        EXPECT_LT(s.residuals[k], 1e-8 * s.k_max);
-        EXPECT_NEAR(s.participation[k], d.participation[k], 1e-5);
-        const double gap = std::min(k > 0 ? d.eigenvalues[k] - d.eigenvalues[k - 1] : 1e300,
-                                    d.eigenvalues[k + 1] - d.eigenvalues[k]);
-        if (gap < 1e-3 * d.eigenvalues[k]) continue;
-        double dot = 0;
-        for (std::size_t q = 0; q < 2 * p.size(); ++q) dot += d.vector(k)[q] * s.vector(k)[q];
-        EXPECT_GT(std::abs(dot), 1 - 1e-6) << k;
-    }
+    expect_lowest_match_dense(s, d, 40);
     SpectrumRequest range = request_for(SolverKind::slicing, SpectrumRequest::Which::range);
     range.omega_min = 0.5 * (d.frequencies[19] + d.frequencies[20]);
     range.omega_max = 0.5 * (d.frequencies[79] + d.frequencies[80]);
