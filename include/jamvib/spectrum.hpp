@@ -24,7 +24,7 @@ namespace jamvib {
 enum class SolverKind {
     automatic,       ///< dense for small systems or all modes, SLEPc otherwise
     dense,           ///< LAPACK dsyevd on the full matrix (all modes)
-    shift_invert,    ///< SLEPc Krylov–Schur with shift-and-invert (MUMPS Cholesky): lowest K
+    shift_invert,    ///< Krylov–Schur with shift-and-invert (SLEPc's, or jamvib's block one): lowest K
     slicing,         ///< SLEPc spectrum slicing (MUMPS inertia): every mode in [ω₁, ω₂]
 };
 SolverKind parse_solver(const std::string& text, const std::string& what = "--solver");
@@ -105,7 +105,9 @@ Spectrum dense_spectrum(const Packing& packing, const PairLaw& law, const Spectr
 
 /// SLEPc route (PETSc MATAIJ with block size 2 assembled by rows over the ranks, MUMPS
 /// Cholesky): `shift_invert` for the lowest request.count modes, `slicing` for every mode in
-/// [omega_min, omega_max] (or all modes for Which::all).
+/// [omega_min, omega_max] (or all modes for Which::all). Each shift-and-invert solve where
+/// one rank holds K whole runs jamvib's block Krylov–Schur on a CHOLMOD (positive definite
+/// K − σI) or MUMPS LDLᵀ factor (request.block > 0), SLEPc's Krylov–Schur otherwise.
 Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const SpectrumRequest& request,
                         SolverKind kind);
 

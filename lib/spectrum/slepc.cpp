@@ -1,7 +1,8 @@
 // SLEPc eigensolvers for the dynamical matrix: Krylov–Schur with shift-and-invert (lowest K)
 // and Krylov–Schur spectrum slicing (every mode in an interval), both with MUMPS Cholesky.
 // The EPS is owned here; the two methods differ only in how it is configured (the deal.II
-// slepc_solver.h split).
+// slepc_solver.h split). Where one rank holds K whole, each shift-and-invert solve runs the
+// block Krylov–Schur of block_krylov_schur.hpp on a ShiftInverse instead (block_route).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
