@@ -4,13 +4,36 @@
 // detail::block_krylov_schur can drive it.
 #include <petscmat.h>
 
+#include <cstdint>
 #include <memory>
-#include <string>
 
 #include "spectrum/block_krylov_schur.hpp"
 #include "spectrum/petsc_handles.hpp"
 
 namespace jamvib::detail {
+
+/// MUMPS's LDLᵀ of A − σI (symmetric, with pivoting: any σ) for a sequence of shifts. The
+/// first factor() runs MUMPS's analysis; later ones copy A's values and refactor numerically
+/// on the same pattern (K − σI keeps K's pattern: at N = 1e5 0.6 s of the 1.4 s a fresh
+/// factorization takes). Serves the inertia counts (on A's communicator, one rank or several)
+/// and ShiftInverse's solves (one rank).
+class MumpsShiftedFactor {
+public:
+    explicit MumpsShiftedFactor(Mat A) : A_(A) {}
+    /// Factors A − σI; error() tells whether MUMPS succeeded.
+    void factor(double sigma);
+    [[nodiscard]] MatFactorError error() const;
+    /// Eigenvalues of A below the last σ (the negative pivots of its LDLᵀ).
+    [[nodiscard]] std::int64_t negative_count() const;
+    /// y = (A − σI)⁻¹ x for \p cols columns (one rank; column-major, leading dimension the rows).
+    void solve(const double* x, double* y, std::size_t cols) const;
+    /// Frees the factor and the shifted copy.
+    void release();
+
+private:
+    Mat A_;
+    petsc::MatHandle shifted_, factor_;
+};
 
 /// The factorization behind a ShiftInverse.
 enum class ShiftFactor {
@@ -39,10 +62,7 @@ private:
     std::size_t rows_ = 0;
     ShiftFactor factor_ = ShiftFactor::mumps;
     std::unique_ptr<Cholmod> cholmod_;
-    petsc::MatHandle shifted_, mumps_;
+    std::unique_ptr<MumpsShiftedFactor> mumps_;
 };
-
-/// "cholmod" or "mumps".
-[[nodiscard]] std::string to_string(ShiftFactor factor);
 
 }  // namespace jamvib::detail

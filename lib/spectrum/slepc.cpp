@@ -118,46 +118,20 @@ double largest_eigenvalue(Mat A, MPI_Comm comm) {
     return double(k);
 }
 
-/// Numbers of eigenvalues of K below σ, from the inertia of a MUMPS LDLᵀ of K − σI. One
-/// MUMPS analysis (ordering, symbolic factorization) serves every σ: K − σI keeps K's
-/// pattern, so each further count is a numeric factorization only (at N = 1e5: 0.6 s of the
-/// 1.4 s a fresh factorization takes).
+/// Numbers of eigenvalues of K below σ, from the inertia of a MUMPS LDLᵀ of K − σI; one
+/// MUMPS analysis serves every σ (detail::MumpsShiftedFactor).
 class InertiaCounter {
 public:
-    explicit InertiaCounter(Mat A) : A_(A) {}
+    explicit InertiaCounter(Mat A) : factor_(A) {}
     std::int64_t operator()(double sigma) {
-        if (!B_) {
-            JAMVIB_PETSC(MatDuplicate(A_, MAT_COPY_VALUES, B_.out()));
-        } else {
-            JAMVIB_PETSC(MatCopy(A_, B_.get(), SAME_NONZERO_PATTERN));
-        }
-        JAMVIB_PETSC(MatShift(B_.get(), -sigma));
-        MatFactorInfo info;
-        JAMVIB_PETSC(MatFactorInfoInitialize(&info));
-        if (!F_) {
-            JAMVIB_PETSC(MatGetFactor(B_.get(), MATSOLVERMUMPS, MAT_FACTOR_CHOLESKY, F_.out()));
-            // The global inertia needs the root node factored by MUMPS itself, not ScaLAPACK.
-            JAMVIB_PETSC(MatMumpsSetIcntl(F_.get(), 13, 1));
-            petsc::IsHandle row, col;
-            JAMVIB_PETSC(MatGetOrdering(B_.get(), MATORDERINGNATURAL, row.out(), col.out()));
-            JAMVIB_PETSC(MatCholeskyFactorSymbolic(F_.get(), B_.get(), row.get(), &info));
-        }
-        JAMVIB_PETSC(MatCholeskyFactorNumeric(F_.get(), B_.get(), &info));
-        // Only the negative count: σ = ±threshold is never an eigenvalue to working precision
-        // (asking MUMPS for exact zero pivots would need ICNTL(24) null-pivot detection).
-        PetscInt neg = 0;
-        JAMVIB_PETSC(MatGetInertia(F_.get(), &neg, nullptr, nullptr));
-        return std::int64_t(neg);
+        factor_.factor(sigma);
+        return factor_.negative_count();
     }
     /// Frees the factor (before the solves need the memory).
-    void release() {
-        F_.reset();
-        B_.reset();
-    }
+    void release() { factor_.release(); }
 
 private:
-    Mat A_;
-    petsc::MatHandle B_, F_;
+    detail::MumpsShiftedFactor factor_;
 };
 
 /// Runs shift-and-invert Krylov–Schur for the \p want modes nearest a target just below 0,
