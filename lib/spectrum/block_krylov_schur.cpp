@@ -97,8 +97,9 @@ public:
                 ++converged;
             const auto want = Eigen::Index(o_.want);
             if (std::getenv("JAMVIB_DEBUG_BLOCK"))
-                std::fprintf(stderr, "block KS: restart %zu basis %zu converged %zu/%zu applications %zu apply %.2f s orth %.2f s\n",
-                             out.restarts, j, converged, o_.want, out.applications, apply_s_, orth_s_);
+                std::fprintf(stderr, "block KS: restart %zu basis %zu converged %zu/%zu applications %zu apply %.2f s orth %.2f s "
+                             "(%zu third passes)\n",
+                             out.restarts, j, converged, o_.want, out.applications, apply_s_, orth_s_, extra_passes_);
             if (converged >= o_.want) {
                 out.values = values.head(want);
                 out.residual_estimates = residual.head(want);
@@ -122,6 +123,7 @@ public:
             for (std::size_t c = 0; c < k; ++c) H_(Eigen::Index(c), Eigen::Index(c)) = values[Eigen::Index(c)];
             H_.block(Eigen::Index(k), 0, B, Eigen::Index(k)) = coupling;
             j = k;
+            restart_col_ = k;
         }
     }
 
@@ -135,31 +137,46 @@ private:
         gemm(false, false, n_, cols, d, -1.0, d_.data(), n_, g.data(), d, 1.0, w, n_);
     }
 
-    /// One classical Gram–Schmidt pass of w (n × cols) against the first p basis columns and
-    /// the deflation; adds the coefficients to c (p × cols).
-    void gram_schmidt_pass(double* w, std::size_t cols, std::size_t p, Eigen::MatrixXd& c) {
+    /// One classical Gram–Schmidt pass of w (n × cols) against basis columns [lo, p) and the
+    /// deflation; adds the coefficients to rows [lo, p) of c (p × cols).
+    void gram_schmidt_pass(double* w, std::size_t cols, std::size_t p, Eigen::MatrixXd& c, std::size_t lo = 0) {
         deflate(w, cols);
-        if (p == 0) return;
-        Eigen::MatrixXd g{Eigen::Index(p), Eigen::Index(cols)};
-        gemm(true, false, p, cols, n_, 1.0, V_.data(), n_, w, n_, 0.0, g.data(), p);
-        gemm(false, false, n_, cols, p, -1.0, V_.data(), n_, g.data(), p, 1.0, w, n_);
-        c += g;
+        if (p == lo) return;
+        const std::size_t q = p - lo;
+        Eigen::MatrixXd g{Eigen::Index(q), Eigen::Index(cols)};
+        const double* v = V_.data() + lo * n_;
+        gemm(true, false, q, cols, n_, 1.0, v, n_, w, n_, 0.0, g.data(), q);
+        gemm(false, false, n_, cols, q, -1.0, v, n_, g.data(), q, 1.0, w, n_);
+        c.middleRows(Eigen::Index(lo), Eigen::Index(q)) += g;
     }
 
-    /// Orthonormalizes W against basis columns [0, p) (and the deflation) into columns
-    /// [p, p + b); stores the coefficients in H's columns [col, col + b): rows [0, p) from
-    /// Gram–Schmidt, rows [p, p + b) the triangular factor R.
+    /// Orthonormalizes W = T V[:, col : col + b) against basis columns [0, p) (and the
+    /// deflation) into columns [p, p + b); stores the coefficients in H's columns
+    /// [col, col + b): rows [0, p) from Gram–Schmidt, rows [p, p + b) the triangular factor R.
+    ///
+    /// Two passes, as classical Gram–Schmidt needs ("twice is enough"), but the first is
+    /// local when the Lanczos recurrence allows it: T is symmetric, so T V_col is orthogonal
+    /// in exact arithmetic to every basis block but the current and the previous one, except
+    /// for the first block after a (re)start, which couples to all kept Ritz vectors (the
+    /// arrow of a thick restart). What the local pass leaves along the older blocks is the
+    /// rounding of the basis and of the operator's application, which the full second pass
+    /// removes as CGS2's second pass does; a third, full pass follows when the full pass
+    /// cancelled more than half a column (that column is numerically in the span). The full
+    /// passes read the n × p basis twice each, the local pass 2 blocks: at N = 1e5 (basis of
+    /// ~200) this halves the Gram–Schmidt time, which was half the solve.
     void orthonormalize_into(std::size_t p, std::size_t col) {
         const auto P = Eigen::Index(p), B = Eigen::Index(b_);
         Eigen::MatrixXd c = Eigen::MatrixXd::Zero(P, B);
         const Eigen::VectorXd norm0 = W_.colwise().norm();
-        gram_schmidt_pass(W_.data(), b_, p, c);
+        const bool arrow = col == restart_col_;
+        gram_schmidt_pass(W_.data(), b_, p, c, arrow ? 0 : col - b_);
         const Eigen::VectorXd norm1 = W_.colwise().norm();
         gram_schmidt_pass(W_.data(), b_, p, c);
-        // "Twice is enough" unless the second pass cancelled much again (a column that is
-        // numerically in the span): then a third pass.
         const Eigen::VectorXd norm2 = W_.colwise().norm();
-        if ((norm2.array() < 0.5 * norm1.array()).any()) gram_schmidt_pass(W_.data(), b_, p, c);
+        if ((norm2.array() < 0.5 * norm1.array()).any()) {
+            gram_schmidt_pass(W_.data(), b_, p, c);
+            ++extra_passes_;
+        }
         Eigen::MatrixXd R;
         qr_into(W_, p, R, norm0);
         H_.block(0, Eigen::Index(col), P, B) = c;
@@ -257,6 +274,8 @@ private:
     std::size_t n_, b_, m_;
     Eigen::MatrixXd V_, W_, H_;
     std::mt19937_64 rng_{o_.seed};
+    std::size_t restart_col_ = 0;  ///< the block applied first after the last (re)start
+    std::size_t extra_passes_ = 0;  ///< third Gram–Schmidt passes (debug output)
     double apply_s_ = 0, orth_s_ = 0;
 };
 

@@ -47,7 +47,7 @@ struct BlockKrylovSchurResult {
 
 /// The options.want eigenpairs of \p op of largest |θ|, with the orthonormal columns of
 /// \p deflation (rows × d, may be empty) kept out of the basis. Thick-restart block Lanczos
-/// with full reorthogonalization (two classical Gram–Schmidt passes on blocks, Householder
+/// with full reorthogonalization (a local and a full classical Gram–Schmidt pass on blocks, Householder
 /// QR within a block): T V = V S + V_b E with S the projected matrix, restarted on the
 /// Ritz vectors of largest |θ|. Needs rows − d ≥ basis + block. Throws jamvib::Error
 /// (numerical) when max_restarts pass without convergence.
