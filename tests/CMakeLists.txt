@@ -36,7 +36,7 @@ foreach(dir ${JAMVIB_MPI_DIRS})
     if(srcs)
       add_executable(test_mpi_${module} ${srcs})
       target_include_directories(test_mpi_${module} PRIVATE ${PROJECT_SOURCE_DIR}/lib ${CMAKE_CURRENT_SOURCE_DIR})
-      target_link_libraries(test_mpi_${module} PRIVATE jamvib GTest::gtest PkgConfig::HDF5 MPI::MPI_CXX)
+      target_link_libraries(test_mpi_${module} PRIVATE jamvib GTest::gtest PkgConfig::HDF5 MPI::MPI_CXX Eigen3::Eigen)
       foreach(np 1 2)
         add_test(NAME mpi_${module}_np${np}
                  COMMAND ${MPIEXEC_PROGRAM} -n ${np} --oversubscribe $<TARGET_FILE:test_mpi_${module}>)

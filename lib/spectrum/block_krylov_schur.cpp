@@ -42,14 +42,24 @@ public:
     Solver(BlockOperator& op, const Eigen::MatrixXd& deflation, const BlockKrylovSchurOptions& o)
         : op_(op), d_(deflation), o_(o), n_(op.rows()), b_(o.block), m_(block_krylov_schur_basis(o)) {
         JAMVIB_VERIFY(o.want >= 1 && o.block >= 1, "block Krylov–Schur: want and block must be >= 1");
+        int rank = 0, ranks = 1;
+        MPI_Comm_rank(o.comm, &rank);
+        MPI_Comm_size(o.comm, &ranks);
+        rank_ = std::size_t(rank);
+        row_offsets_.assign(std::size_t(ranks) + 1, 0);
+        unsigned long local = n_;
+        std::vector<unsigned long> all(std::size_t(ranks), 0);
+        MPI_Allgather(&local, 1, MPI_UNSIGNED_LONG, all.data(), 1, MPI_UNSIGNED_LONG, o.comm);
+        for (std::size_t r = 0; r < all.size(); ++r) row_offsets_[r + 1] = row_offsets_[r] + all[r];
+        global_n_ = row_offsets_.back();
         JAMVIB_VERIFY(o.basis == 0 || o.basis >= o.want + 2 * o.block,
                       "block Krylov–Schur: the basis (" + std::to_string(o.basis) + ") must hold want + 2 blocks (" +
                           std::to_string(o.want + 2 * o.block) + ")");
         JAMVIB_VERIFY(std::size_t(d_.rows()) == n_ || d_.cols() == 0,
                       "block Krylov–Schur: deflation vectors have " + std::to_string(d_.rows()) + " rows, the operator " +
                           std::to_string(n_));
-        JAMVIB_VERIFY(n_ >= std::size_t(d_.cols()) + m_ + b_,
-                      "block Krylov–Schur: " + std::to_string(n_) + " rows are too few for a basis of " +
+        JAMVIB_VERIFY(global_n_ >= std::size_t(d_.cols()) + m_ + b_,
+                      "block Krylov–Schur: " + std::to_string(global_n_) + " rows are too few for a basis of " +
                           std::to_string(m_) + " columns and a block of " + std::to_string(b_));
         V_.resize(Eigen::Index(n_), Eigen::Index(m_));
         W_.resize(Eigen::Index(n_), Eigen::Index(b_));
@@ -96,7 +106,7 @@ public:
                    residual[Eigen::Index(converged)] <= o_.tolerance * std::abs(values[Eigen::Index(converged)]))
                 ++converged;
             const auto want = Eigen::Index(o_.want);
-            if (std::getenv("JAMVIB_DEBUG_BLOCK"))
+            if (rank_ == 0 && std::getenv("JAMVIB_DEBUG_BLOCK"))
                 std::fprintf(stderr, "block KS: restart %zu basis %zu converged %zu/%zu applications %zu apply %.2f s orth %.2f s "
                              "(%zu third passes)\n",
                              out.restarts, j, converged, o_.want, out.applications, apply_s_, orth_s_, extra_passes_);
@@ -128,12 +138,47 @@ public:
     }
 
 private:
+    /// Sums \p count values over the ranks holding the basis's rows (in place).
+    void sum(double* data, std::size_t count) const {
+        if (row_offsets_.size() > 2 && count > 0)
+            MPI_Allreduce(MPI_IN_PLACE, data, int(count), MPI_DOUBLE, MPI_SUM, o_.comm);
+    }
+
+    /// The 2-norms of w's columns over all rows.
+    Eigen::VectorXd column_norms(const Eigen::MatrixXd& w) const {
+        Eigen::VectorXd squares = w.colwise().squaredNorm().transpose();
+        sum(squares.data(), std::size_t(squares.size()));
+        return squares.cwiseSqrt();
+    }
+
+    /// All rows of w (this rank's rows × cols) on every rank, in global row order.
+    Eigen::MatrixXd gather_rows(const Eigen::MatrixXd& w) const {
+        const std::size_t ranks = row_offsets_.size() - 1, cols = std::size_t(w.cols());
+        if (ranks == 1) return w;
+        std::vector<int> counts(ranks), displs(ranks);
+        for (std::size_t r = 0; r < ranks; ++r) {
+            counts[r] = int((row_offsets_[r + 1] - row_offsets_[r]) * cols);
+            displs[r] = int(row_offsets_[r] * cols);
+        }
+        std::vector<double> buffer(global_n_ * cols);
+        MPI_Allgatherv(w.data(), counts[rank_], MPI_DOUBLE, buffer.data(), counts.data(), displs.data(), MPI_DOUBLE,
+                       o_.comm);
+        Eigen::MatrixXd whole{Eigen::Index(global_n_), Eigen::Index(cols)};
+        for (std::size_t r = 0; r < ranks; ++r) {
+            const std::size_t rows = row_offsets_[r + 1] - row_offsets_[r];
+            for (std::size_t c = 0; c < cols; ++c)
+                std::copy_n(buffer.data() + displs[r] + c * rows, rows, whole.col(Eigen::Index(c)).data() + row_offsets_[r]);
+        }
+        return whole;
+    }
+
     /// w (n × cols) −= D Dᵀ w.
     void deflate(double* w, std::size_t cols) {
         const auto d = std::size_t(d_.cols());
         if (d == 0) return;
         Eigen::MatrixXd g{Eigen::Index(d), Eigen::Index(cols)};
         gemm(true, false, d, cols, n_, 1.0, d_.data(), n_, w, n_, 0.0, g.data(), d);
+        sum(g.data(), d * cols);
         gemm(false, false, n_, cols, d, -1.0, d_.data(), n_, g.data(), d, 1.0, w, n_);
     }
 
@@ -146,6 +191,7 @@ private:
         Eigen::MatrixXd g{Eigen::Index(q), Eigen::Index(cols)};
         const double* v = V_.data() + lo * n_;
         gemm(true, false, q, cols, n_, 1.0, v, n_, w, n_, 0.0, g.data(), q);
+        sum(g.data(), q * cols);
         gemm(false, false, n_, cols, q, -1.0, v, n_, g.data(), q, 1.0, w, n_);
         c.middleRows(Eigen::Index(lo), Eigen::Index(q)) += g;
     }
@@ -167,12 +213,12 @@ private:
     void orthonormalize_into(std::size_t p, std::size_t col) {
         const auto P = Eigen::Index(p), B = Eigen::Index(b_);
         Eigen::MatrixXd c = Eigen::MatrixXd::Zero(P, B);
-        const Eigen::VectorXd norm0 = W_.colwise().norm();
+        const Eigen::VectorXd norm0 = column_norms(W_);
         const bool arrow = col == restart_col_;
         gram_schmidt_pass(W_.data(), b_, p, c, arrow ? 0 : col - b_);
-        const Eigen::VectorXd norm1 = W_.colwise().norm();
+        const Eigen::VectorXd norm1 = column_norms(W_);
         gram_schmidt_pass(W_.data(), b_, p, c);
-        const Eigen::VectorXd norm2 = W_.colwise().norm();
+        const Eigen::VectorXd norm2 = column_norms(W_);
         if ((norm2.array() < 0.5 * norm1.array()).any()) {
             gram_schmidt_pass(W_.data(), b_, p, c);
             ++extra_passes_;
@@ -195,9 +241,12 @@ private:
         auto q = V_.middleCols(P, B);
         q = w;
         if (!cholesky_qr(q.data(), R) || !cholesky_qr(q.data(), R, true)) {
-            Eigen::HouseholderQR<Eigen::MatrixXd> qr(w);
+            // Rare (an ill-conditioned block): every rank factors the whole block alike.
+            const Eigen::MatrixXd whole = gather_rows(w);
+            Eigen::HouseholderQR<Eigen::MatrixXd> qr(whole);
             R = qr.matrixQR().topRows(B).triangularView<Eigen::Upper>();
-            q = qr.householderQ() * Eigen::MatrixXd::Identity(Eigen::Index(n_), B);
+            const Eigen::MatrixXd Q = qr.householderQ() * Eigen::MatrixXd::Identity(Eigen::Index(global_n_), B);
+            q = Q.middleRows(Eigen::Index(row_offsets_[rank_]), Eigen::Index(n_));
         }
         for (Eigen::Index i = 0; i < B; ++i) {
             if (std::abs(R(i, i)) > 1e-12 * std::max(norm0[i], std::numeric_limits<double>::min())) continue;
@@ -210,7 +259,7 @@ private:
                 unused.setZero();
                 gram_schmidt_pass(z.data(), 1, p + b_, unused);
             }
-            V_.col(P + i) = z.normalized();
+            V_.col(P + i) = z / column_norms(z)[0];
         }
     }
 
@@ -222,6 +271,7 @@ private:
         const auto B = Eigen::Index(b_);
         Eigen::MatrixXd g(B, B);
         gemm(true, false, b_, b_, n_, 1.0, q, n_, q, n_, 0.0, g.data(), b_);
+        sum(g.data(), b_ * b_);
         Eigen::LLT<Eigen::MatrixXd> llt(g);
         if (llt.info() != Eigen::Success) return false;
         const Eigen::MatrixXd r = llt.matrixU();
@@ -233,12 +283,17 @@ private:
         return true;
     }
 
-    /// cols columns of independent standard normal entries from the seeded stream.
+    /// This rank's rows of cols columns of independent standard normal entries from the
+    /// seeded stream, drawn in global row order: the same vectors on any number of ranks.
     Eigen::MatrixXd random_block(std::size_t cols) {
         std::normal_distribution<double> normal;
         Eigen::MatrixXd z{Eigen::Index(n_), Eigen::Index(cols)};
+        const std::size_t first = row_offsets_[rank_];
         for (Eigen::Index c = 0; c < z.cols(); ++c)
-            for (Eigen::Index r = 0; r < z.rows(); ++r) z(r, c) = normal(rng_);
+            for (std::size_t r = 0; r < global_n_; ++r) {
+                const double x = normal(rng_);
+                if (r >= first && r < first + n_) z(Eigen::Index(r - first), c) = x;
+            }
         return z;
     }
 
@@ -248,7 +303,7 @@ private:
         gram_schmidt_pass(W_.data(), b_, 0, unused);
         gram_schmidt_pass(W_.data(), b_, 0, unused);
         Eigen::MatrixXd R;
-        qr_into(W_, 0, R, W_.colwise().norm());
+        qr_into(W_, 0, R, column_norms(W_));
     }
 
     /// Basis columns [0, k) ← V[:, 0:j] Y[:, 0:k] (row chunks, so no second basis is held),
@@ -271,7 +326,9 @@ private:
     BlockOperator& op_;
     const Eigen::MatrixXd& d_;
     BlockKrylovSchurOptions o_;
-    std::size_t n_, b_, m_;
+    std::size_t n_, b_, m_;  ///< this rank's rows, block, basis
+    std::size_t rank_ = 0, global_n_ = 0;
+    std::vector<std::size_t> row_offsets_;  ///< [ranks + 1] first basis row of each rank
     Eigen::MatrixXd V_, W_, H_;
     std::mt19937_64 rng_{o_.seed};
     std::size_t restart_col_ = 0;  ///< the block applied first after the last (re)start
@@ -280,6 +337,53 @@ private:
 };
 
 }  // namespace
+
+RowSplitOperator::RowSplitOperator(BlockOperator& whole, MPI_Comm comm) : whole_(whole), comm_(comm) {
+    int rank = 0, ranks = 1;
+    MPI_Comm_rank(comm, &rank);
+    MPI_Comm_size(comm, &ranks);
+    rank_ = std::size_t(rank);
+    ranks_ = std::size_t(ranks);
+    const std::size_t n = whole.rows();
+    offsets_.resize(ranks_ + 1);
+    for (std::size_t r = 0; r <= ranks_; ++r) offsets_[r] = n * r / ranks_;
+}
+
+void RowSplitOperator::apply(const double* x, double* y, std::size_t cols) {
+    if (ranks_ == 1) {
+        whole_.apply(x, y, cols);
+        return;
+    }
+    const std::size_t n = whole_.rows();
+    JAMVIB_VERIFY(n * cols <= std::size_t(std::numeric_limits<int>::max()),
+                  "block Krylov–Schur: a block of " + std::to_string(cols) + " columns of " + std::to_string(n) +
+                      " rows exceeds MPI's int counts; use a smaller block");
+    x_.resize(n * cols);
+    y_.resize(n * cols);
+    buffer_.resize(n * cols);
+    std::vector<int> counts(ranks_), displs(ranks_);
+    for (std::size_t r = 0; r < ranks_; ++r) {
+        counts[r] = int((offsets_[r + 1] - offsets_[r]) * cols);
+        displs[r] = int(offsets_[r] * cols);
+    }
+    MPI_Allgatherv(x, counts[rank_], MPI_DOUBLE, buffer_.data(), counts.data(), displs.data(), MPI_DOUBLE, comm_);
+    for (std::size_t r = 0; r < ranks_; ++r) {
+        const std::size_t rows = offsets_[r + 1] - offsets_[r];
+        for (std::size_t c = 0; c < cols; ++c)
+            std::copy_n(buffer_.data() + displs[r] + c * rows, rows, x_.data() + c * n + offsets_[r]);
+    }
+    // Columns [cols r / P, cols (r + 1) / P) are rank r's to apply.
+    auto first_col = [&](std::size_t r) { return cols * r / ranks_; };
+    const std::size_t c0 = first_col(rank_), c1 = first_col(rank_ + 1);
+    if (c1 > c0) whole_.apply(x_.data() + c0 * n, y_.data() + c0 * n, c1 - c0);
+    for (std::size_t r = 0; r < ranks_; ++r) {
+        counts[r] = int((first_col(r + 1) - first_col(r)) * n);
+        displs[r] = int(first_col(r) * n);
+    }
+    MPI_Allgatherv(MPI_IN_PLACE, 0, MPI_DATATYPE_NULL, y_.data(), counts.data(), displs.data(), MPI_DOUBLE, comm_);
+    const std::size_t mine = rows(), first = first_row();
+    for (std::size_t c = 0; c < cols; ++c) std::copy_n(y_.data() + c * n + first, mine, y + c * mine);
+}
 
 std::size_t block_krylov_schur_basis(const BlockKrylovSchurOptions& options) {
     // SLEPc's ncv = max(2 nev, nev + 15) in blocks. For few wanted pairs the floor of six

@@ -8,9 +8,12 @@
 // most of the rest single-vector triangular solves (72 ms each through CHOLMOD). On blocks
 // of 16 vectors the same Gram–Schmidt is dgemm (11.6 ms per vector and pass) and the
 // supernodal solves cost 27 ms per vector (perf and timings on the 2-core VM, session 8).
+#include <mpi.h>
+
 #include <Eigen/Dense>
 #include <cstddef>
 #include <cstdint>
+#include <vector>
 
 namespace jamvib::detail {
 
@@ -31,6 +34,11 @@ struct BlockKrylovSchurOptions {
     double tolerance = 1e-12;      ///< converged when ‖A y − θ y‖ ≤ tolerance · |θ|
     std::size_t max_restarts = 500;
     std::uint64_t seed = 1;        ///< of the random start block
+    /// The ranks that each hold a contiguous block of the basis's rows, in rank order (the
+    /// operator's rows() and the deflation's rows are this rank's share; every projection is
+    /// summed over comm, the small projected problem is solved identically on every rank).
+    /// MPI_COMM_SELF: all rows here.
+    MPI_Comm comm = MPI_COMM_SELF;
 };
 
 struct BlockKrylovSchurResult {
@@ -41,6 +49,26 @@ struct BlockKrylovSchurResult {
     std::size_t restarts = 0;
 };
 
+/// An operator that one rank can apply whole (\p whole, on every rank of \p comm: a
+/// replicated sparse factor) presented row-split for a basis distributed over \p comm: rank
+/// r holds rows [first_row(), first_row() + rows()), as even as possible. An application
+/// gathers the block's full columns on every rank, each rank applies \p whole to its share
+/// of the columns, and the results are gathered back: two all-gathers of rows × cols values.
+class RowSplitOperator final : public BlockOperator {
+public:
+    RowSplitOperator(BlockOperator& whole, MPI_Comm comm);
+    [[nodiscard]] std::size_t rows() const override { return offsets_[rank_ + 1] - offsets_[rank_]; }
+    [[nodiscard]] std::size_t first_row() const { return offsets_[rank_]; }
+    void apply(const double* x, double* y, std::size_t cols) override;
+
+private:
+    BlockOperator& whole_;
+    MPI_Comm comm_;
+    std::size_t rank_ = 0, ranks_ = 1;
+    std::vector<std::size_t> offsets_;  ///< [ranks + 1] first row of each rank
+    std::vector<double> x_, y_, buffer_;  ///< full columns, and the rank-ordered gather
+};
+
 /// The basis (columns) block_krylov_schur uses for \p options; it needs rows − d ≥ basis +
 /// block, so callers with smaller problems use another solver.
 [[nodiscard]] std::size_t block_krylov_schur_basis(const BlockKrylovSchurOptions& options);
@@ -49,8 +77,9 @@ struct BlockKrylovSchurResult {
 /// \p deflation (rows × d, may be empty) kept out of the basis. Thick-restart block Lanczos
 /// with full reorthogonalization (a local and a full classical Gram–Schmidt pass on blocks, Householder
 /// QR within a block): T V = V S + V_b E with S the projected matrix, restarted on the
-/// Ritz vectors of largest |θ|. Needs rows − d ≥ basis + block. Throws jamvib::Error
-/// (numerical) when max_restarts pass without convergence.
+/// Ritz vectors of largest |θ|. Needs rows − d ≥ basis + block (rows summed over
+/// options.comm). Collective over options.comm; the vectors returned are this rank's rows.
+/// Throws jamvib::Error (numerical) on every rank when max_restarts pass without convergence.
 BlockKrylovSchurResult block_krylov_schur(BlockOperator& op, const Eigen::MatrixXd& deflation,
                                           const BlockKrylovSchurOptions& options);
 

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <optional>
 
 #include "hessian/hessian_petsc.hpp"
 #include "jamvib/error.hpp"
@@ -279,7 +280,7 @@ Eigen::MatrixXd deflation_matrix(const std::vector<Vec>& deflation, std::size_t 
 }
 
 /// The \p want eigenpairs of K nearest σ by block Krylov–Schur on \p op = (K − σI)⁻¹.
-BlockPairs block_pairs(detail::ShiftInverse& op, const Eigen::MatrixXd& deflation, double sigma,
+BlockPairs block_pairs(detail::BlockOperator& op, const Eigen::MatrixXd& deflation, double sigma,
                        const detail::BlockKrylovSchurOptions& o) {
     BlockPairs out;
     out.result = detail::block_krylov_schur(op, deflation, o);
@@ -480,6 +481,58 @@ void solve_slice(Mat A, const DistributedHessian& H, const SpectrumRequest& requ
 
 void merge_over_team(Spectrum& s, const Team& team, bool vectors);
 
+/// The lowest \p want modes on a team of P ranks that each hold K (the block route's size
+/// condition met): each rank factors K − σI at σ just below 0 (CHOLMOD, as on one rank), the
+/// block Krylov–Schur basis is split by rows over the team, and each block's solves by
+/// columns (detail::RowSplitOperator). The Krylov process is the one-rank one (the same
+/// applications, the same eigenpairs to rounding), its Gram–Schmidt and solves shared; no
+/// inertia counts and no indefinite factorization are needed. N = 1e5, lowest 100, 2 ranks:
+/// 30.7 s by rank slices (the interior slice's MUMPS LDLᵀ solves cost 2× CHOLMOD's).
+/// Each pair is then gathered whole on one rank (round robin), which records it on its copy
+/// of K (residual, participation), and the pairs are merged over the team.
+void lowest_by_row_split(Mat A, const DistributedHessian& H, const SpectrumRequest& request, const Team& team,
+                         std::size_t want, double tol, const std::vector<Vec>& deflation, Spectrum& s,
+                         StageClock& clock) {
+    const double sigma = -1e-9 * H.gershgorin_bound;
+    std::string failure;
+    std::optional<detail::ShiftInverse> whole;
+    try {
+        whole.emplace(A, sigma, true);
+    } catch (const std::exception& e) {
+        failure = e.what();
+    }
+    agree_on_failure(failure, team);
+    clock.mark("factor");
+    detail::RowSplitOperator op(*whole, team.comm);
+    const Eigen::MatrixXd d =
+        deflation_matrix(deflation, s.n_dof).middleRows(Eigen::Index(op.first_row()), Eigen::Index(op.rows()));
+    auto options = block_options(request, want, tol);
+    options.comm = team.comm;
+    const BlockPairs pairs = block_pairs(op, d, sigma, options);
+    clock.mark("solve");
+    const auto P = std::size_t(team.size);
+    std::vector<int> counts(P), displs(P);
+    for (std::size_t r = 0; r < P; ++r) {
+        const std::size_t first = s.n_dof * r / P;  // RowSplitOperator's even split
+        counts[r] = int(s.n_dof * (r + 1) / P - first);
+        displs[r] = int(first);
+    }
+    petsc::VecHandle v, res;
+    JAMVIB_PETSC(MatCreateVecs(A, v.out(), res.out()));
+    const Eigen::MatrixXd& vectors = pairs.result.vectors;
+    for (std::size_t i = 0; i < pairs.k.size(); ++i) {
+        const int owner = int(i % P);
+        PetscScalar* a = nullptr;
+        JAMVIB_PETSC(VecGetArray(v.get(), &a));
+        MPI_Gatherv(vectors.col(pairs.column[i]).data(), counts[std::size_t(team.rank)], MPI_DOUBLE, a, counts.data(),
+                    displs.data(), MPI_DOUBLE, owner, team.comm);
+        JAMVIB_PETSC(VecRestoreArray(v.get(), &a));
+        if (owner == team.rank) record_pair(H, request, PETSC_COMM_SELF, v.get(), res.get(), pairs.k[i], s);
+    }
+    merge_over_team(s, team, request.vectors);
+    clock.mark("residuals");
+}
+
 /// The lowest \p want modes on a team of P ranks: [0, σ_top) is cut into P slices of about
 /// want/P modes, found from MUMPS inertias around a first guess, and each rank solves one slice
 /// (the lowest one by shift-invert at 0 with the translations deflated) on its own copy of K.
@@ -669,7 +722,9 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
         if (want == 0) return s;
         std::vector<Vec> deflation;
         for (const auto& t : translations) deflation.push_back(t.get());
-        if (team.size > 1) {
+        if (team.size > 1 && block_route(request, comm, s.n_dof, deflation.size(), want)) {
+            lowest_by_row_split(A, H, request, team, want, tol, deflation, s, clock);
+        } else if (team.size > 1) {
             lowest_by_team(A, H, request, comm, team, want, tol, nontrivial, deflation, s, clock);
         } else if (block_route(request, comm, s.n_dof, deflation.size(), want)) {
             // One rank holds K: block Krylov–Schur on (K − σI)⁻¹ at σ just below 0 (as in

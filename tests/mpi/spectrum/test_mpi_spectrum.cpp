@@ -4,6 +4,7 @@
 #include <mpi.h>
 
 #include <cmath>
+#include <string>
 
 #include "jamvib/analysis.hpp"
 #include "jamvib/parallel.hpp"
@@ -61,10 +62,30 @@ TEST(MpiSpectrum, SlicingMatchesDense) {
     EXPECT_EQ(s.n_rattlers, d.n_rattlers);
 }
 
-// Lowest K with K ≥ 16 per rank: on 2 ranks each rank solves one inertia-bounded slice on its
-// own copy of K (rank_slices), on 1 rank the plain shift-invert runs; both against dense, and
-// on 2 ranks also against one distributed factorization (rank_slices = false). Tolerances as
-// above (Krylov–Schur at 1e-12 on the inverted operator).
+/// The lowest 40 modes of \p s against dense \p d: eigenvalues, residuals, participation
+/// and normalized vectors (tolerances as above: Krylov–Schur at 1e-12 on the inverted operator).
+void expect_lowest_40(const Spectrum& s, const Spectrum& d) {
+    ASSERT_EQ(s.size(), 40u);
+    for (std::size_t k = 0; k < 40; ++k) {
+        EXPECT_NEAR(s.eigenvalues[k], d.eigenvalues[k], 1e-9 * d.k_max);
+        EXPECT_LT(s.residuals[k], 1e-8 * s.k_max);
+        EXPECT_NEAR(s.participation[k], d.participation[k], 1e-5);
+        double norm = 0;
+        for (std::size_t q = 0; q < 2 * s.n; ++q) norm += s.vector(k)[q] * s.vector(k)[q];
+        EXPECT_NEAR(norm, 1.0, 1e-12);
+    }
+}
+
+bool has_stage(const Spectrum& s, const std::string& name) {
+    for (const auto& [stage, seconds] : s.stage_seconds)
+        if (stage == name) return true;
+    return false;
+}
+
+// Lowest K with K ≥ 16 per rank on SLEPc's single-vector route (block = 0): on 2 ranks each
+// rank solves one inertia-bounded slice on its own copy of K (rank_slices), on 1 rank the
+// plain shift-invert runs; both against dense, and on 2 ranks also against one distributed
+// factorization (rank_slices = false).
 TEST(MpiSpectrum, LowestInRankSlicesMatchesDense) {
     const PairLaw law{1.0, Sides::single, 1.0};
     const Spectrum d = dense_spectrum(packing(), law, {});
@@ -72,21 +93,33 @@ TEST(MpiSpectrum, LowestInRankSlicesMatchesDense) {
     r.which = SpectrumRequest::Which::lowest;
     r.count = 40;
     r.vectors = true;
+    r.block = 0;
     const Spectrum s = slepc_spectrum(packing(), law, r, SolverKind::shift_invert);
     r.rank_slices = false;
     const Spectrum one = slepc_spectrum(packing(), law, r, SolverKind::shift_invert);
-    ASSERT_EQ(s.size(), 40u);
+    expect_lowest_40(s, d);
     ASSERT_EQ(one.size(), 40u);
     if (world_size() > 1) EXPECT_EQ(s.slices, std::size_t(world_size()));
-    for (std::size_t k = 0; k < 40; ++k) {
-        EXPECT_NEAR(s.eigenvalues[k], d.eigenvalues[k], 1e-9 * d.k_max);
-        EXPECT_NEAR(s.eigenvalues[k], one.eigenvalues[k], 1e-9 * d.k_max);
-        EXPECT_LT(s.residuals[k], 1e-8 * s.k_max);
-        EXPECT_NEAR(s.participation[k], d.participation[k], 1e-5);
-        double norm = 0;
-        for (std::size_t q = 0; q < 2 * s.n; ++q) norm += s.vector(k)[q] * s.vector(k)[q];
-        EXPECT_NEAR(norm, 1.0, 1e-12);
-    }
+    for (std::size_t k = 0; k < 40; ++k) EXPECT_NEAR(s.eigenvalues[k], one.eigenvalues[k], 1e-9 * d.k_max);
+}
+
+// The default block route: on 2 ranks the basis is split by rows and every rank holds its own
+// CHOLMOD factor (lowest_by_row_split: a "factor" stage, no inertia counts); on 1 rank the
+// one-rank block route. Both against dense, on an N = 256 packing whose 494 rows hold the
+// basis of 96 columns twice over.
+TEST(MpiSpectrum, LowestByRowSplitBasisMatchesDense) {
+    const Packing& p = spectrum_test::quenched(256, 5);
+    const PairLaw law{1.0, Sides::single, 1.0};
+    const Spectrum d = dense_spectrum(p, law, {});
+    SpectrumRequest r;
+    r.which = SpectrumRequest::Which::lowest;
+    r.count = 40;
+    r.vectors = true;
+    const Spectrum s = slepc_spectrum(p, law, r, SolverKind::shift_invert);
+    expect_lowest_40(s, d);
+    EXPECT_TRUE(has_stage(s, "factor"));
+    EXPECT_FALSE(has_stage(s, "inertia"));
+    EXPECT_EQ(s.n_zero_unexpected, 0u);
 }
 
 // Slicing with one factorization shared by the ranks (rank_slices = false) finds the same modes.
