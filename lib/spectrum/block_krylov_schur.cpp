@@ -358,31 +358,33 @@ void RowSplitOperator::apply(const double* x, double* y, std::size_t cols) {
     JAMVIB_VERIFY(n * cols <= std::size_t(std::numeric_limits<int>::max()),
                   "block Krylov–Schur: a block of " + std::to_string(cols) + " columns of " + std::to_string(n) +
                       " rows exceeds MPI's int counts; use a smaller block");
-    x_.resize(n * cols);
-    y_.resize(n * cols);
-    buffer_.resize(n * cols);
-    std::vector<int> counts(ranks_), displs(ranks_);
-    for (std::size_t r = 0; r < ranks_; ++r) {
-        counts[r] = int((offsets_[r + 1] - offsets_[r]) * cols);
-        displs[r] = int(offsets_[r] * cols);
-    }
-    MPI_Allgatherv(x, counts[rank_], MPI_DOUBLE, buffer_.data(), counts.data(), displs.data(), MPI_DOUBLE, comm_);
-    for (std::size_t r = 0; r < ranks_; ++r) {
-        const std::size_t rows = offsets_[r + 1] - offsets_[r];
-        for (std::size_t c = 0; c < cols; ++c)
-            std::copy_n(buffer_.data() + displs[r] + c * rows, rows, x_.data() + c * n + offsets_[r]);
-    }
-    // Columns [cols r / P, cols (r + 1) / P) are rank r's to apply.
+    // Columns [cols r / P, cols (r + 1) / P) are rank r's to apply; each rank receives only
+    // the rows of its own columns (all-to-all), not the whole block.
     auto first_col = [&](std::size_t r) { return cols * r / ranks_; };
-    const std::size_t c0 = first_col(rank_), c1 = first_col(rank_ + 1);
-    if (c1 > c0) whole_.apply(x_.data() + c0 * n, y_.data() + c0 * n, c1 - c0);
+    auto rows_of = [&](std::size_t r) { return offsets_[r + 1] - offsets_[r]; };
+    const std::size_t c0 = first_col(rank_), mine = first_col(rank_ + 1) - c0, local = rows();
+    x_.resize(n * mine);
+    y_.resize(n * mine);
+    buffer_.resize(n * mine);
+    std::vector<int> send(ranks_), send_at(ranks_), receive(ranks_), receive_at(ranks_);
     for (std::size_t r = 0; r < ranks_; ++r) {
-        counts[r] = int((first_col(r + 1) - first_col(r)) * n);
-        displs[r] = int(first_col(r) * n);
+        send[r] = int(local * (first_col(r + 1) - first_col(r)));  // my rows of r's columns
+        send_at[r] = int(local * first_col(r));
+        receive[r] = int(rows_of(r) * mine);  // r's rows of my columns
+        receive_at[r] = int(offsets_[r] * mine);
     }
-    MPI_Allgatherv(MPI_IN_PLACE, 0, MPI_DATATYPE_NULL, y_.data(), counts.data(), displs.data(), MPI_DOUBLE, comm_);
-    const std::size_t mine = rows(), first = first_row();
-    for (std::size_t c = 0; c < cols; ++c) std::copy_n(y_.data() + c * n + first, mine, y + c * mine);
+    MPI_Alltoallv(x, send.data(), send_at.data(), MPI_DOUBLE, buffer_.data(), receive.data(), receive_at.data(),
+                  MPI_DOUBLE, comm_);
+    for (std::size_t r = 0; r < ranks_; ++r)
+        for (std::size_t c = 0; c < mine; ++c)
+            std::copy_n(buffer_.data() + receive_at[r] + c * rows_of(r), rows_of(r), x_.data() + c * n + offsets_[r]);
+    if (mine > 0) whole_.apply(x_.data(), y_.data(), mine);
+    // Back: r's rows of my columns to r, my rows of every column from its owner.
+    for (std::size_t r = 0; r < ranks_; ++r)
+        for (std::size_t c = 0; c < mine; ++c)
+            std::copy_n(y_.data() + c * n + offsets_[r], rows_of(r), buffer_.data() + receive_at[r] + c * rows_of(r));
+    MPI_Alltoallv(buffer_.data(), receive.data(), receive_at.data(), MPI_DOUBLE, y, send.data(), send_at.data(),
+                  MPI_DOUBLE, comm_);
 }
 
 std::size_t block_krylov_schur_basis(const BlockKrylovSchurOptions& options) {

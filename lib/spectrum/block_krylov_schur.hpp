@@ -51,9 +51,10 @@ struct BlockKrylovSchurResult {
 
 /// An operator that one rank can apply whole (\p whole, on every rank of \p comm: a
 /// replicated sparse factor) presented row-split for a basis distributed over \p comm: rank
-/// r holds rows [first_row(), first_row() + rows()), as even as possible. An application
-/// gathers the block's full columns on every rank, each rank applies \p whole to its share
-/// of the columns, and the results are gathered back: two all-gathers of rows × cols values.
+/// r holds rows [first_row(), first_row() + rows()), as even as possible. In an application
+/// each rank receives the full rows of its share of the block's columns, applies \p whole
+/// to them and sends every rank its rows of the results: two all-to-alls of rows × cols
+/// values in all, rows × cols / P of workspace per rank.
 class RowSplitOperator final : public BlockOperator {
 public:
     RowSplitOperator(BlockOperator& whole, MPI_Comm comm);
@@ -66,7 +67,7 @@ private:
     MPI_Comm comm_;
     std::size_t rank_ = 0, ranks_ = 1;
     std::vector<std::size_t> offsets_;  ///< [ranks + 1] first row of each rank
-    std::vector<double> x_, y_, buffer_;  ///< full columns, and the rank-ordered gather
+    std::vector<double> x_, y_, buffer_;  ///< this rank's full columns, and the rank-ordered exchange
 };
 
 /// The basis (columns) block_krylov_schur uses for \p options; it needs rows − d ≥ basis +

@@ -36,7 +36,7 @@ Eigen::MatrixXd gather(const Eigen::MatrixXd& local, const RowSplitOperator& op,
 }  // namespace
 
 // The ring's lowest modes (degenerate pairs) at σ < 0 with the zero mode deflated, each block
-// of 8 split 4 + 4 over 2 ranks for the solves; bounds as in the unit test (tolerance·|k − σ|
+// of 7 split 3 + 4 over 2 ranks for the solves (an uneven share); bounds as in the unit test (tolerance·|k − σ|
 // plus 100 ε‖L − σI‖ of factorization backward error).
 TEST(MpiBlockKrylovSchur, RowSplitRingLowestModes) {
     const int n = 3000;
@@ -45,7 +45,7 @@ TEST(MpiBlockKrylovSchur, RowSplitRingLowestModes) {
     RowSplitOperator op(whole, MPI_COMM_WORLD);
     BlockKrylovSchurOptions o;
     o.want = 30;
-    o.block = 8;
+    o.block = 7;
     o.tolerance = 1e-10;
     o.comm = MPI_COMM_WORLD;
     const Eigen::MatrixXd deflation =
