@@ -338,7 +338,8 @@ private:
 
 }  // namespace
 
-RowSplitOperator::RowSplitOperator(BlockOperator& whole, MPI_Comm comm) : whole_(whole), comm_(comm) {
+RowSplitOperator::RowSplitOperator(BlockOperator& whole, MPI_Comm comm, std::size_t granule)
+    : whole_(whole), comm_(comm) {
     int rank = 0, ranks = 1;
     MPI_Comm_rank(comm, &rank);
     MPI_Comm_size(comm, &ranks);
@@ -346,7 +347,9 @@ RowSplitOperator::RowSplitOperator(BlockOperator& whole, MPI_Comm comm) : whole_
     ranks_ = std::size_t(ranks);
     const std::size_t n = whole.rows();
     offsets_.resize(ranks_ + 1);
-    for (std::size_t r = 0; r <= ranks_; ++r) offsets_[r] = n * r / ranks_;
+    const std::size_t g = std::max<std::size_t>(granule, 1);
+    for (std::size_t r = 0; r < ranks_; ++r) offsets_[r] = g * ((n / g) * r / ranks_);
+    offsets_[ranks_] = n;
 }
 
 void RowSplitOperator::apply(const double* x, double* y, std::size_t cols) {

@@ -57,7 +57,8 @@ struct BlockKrylovSchurResult {
 /// values in all, rows × cols / P of workspace per rank.
 class RowSplitOperator final : public BlockOperator {
 public:
-    RowSplitOperator(BlockOperator& whole, MPI_Comm comm);
+    /// \p granule: rows that stay together on one rank (2: a disk's two coordinates).
+    RowSplitOperator(BlockOperator& whole, MPI_Comm comm, std::size_t granule = 1);
     [[nodiscard]] std::size_t rows() const override { return offsets_[rank_ + 1] - offsets_[rank_]; }
     [[nodiscard]] std::size_t first_row() const { return offsets_[rank_]; }
     void apply(const double* x, double* y, std::size_t cols) override;

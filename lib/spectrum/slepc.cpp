@@ -119,6 +119,32 @@ double largest_eigenvalue(Mat A, MPI_Comm comm) {
     return double(k);
 }
 
+/// K (sequential, every row on this rank) applied to blocks of vectors, for the row-split routes.
+class MatrixOperator final : public detail::BlockOperator {
+public:
+    explicit MatrixOperator(Mat A) : A_(A) {
+        PetscInt rows = 0, cols = 0;
+        JAMVIB_PETSC(MatGetSize(A, &rows, &cols));
+        rows_ = std::size_t(rows);
+        JAMVIB_PETSC(MatCreateVecs(A, x_.out(), y_.out()));
+    }
+    [[nodiscard]] std::size_t rows() const override { return rows_; }
+    void apply(const double* x, double* y, std::size_t cols) override {
+        for (std::size_t c = 0; c < cols; ++c) {
+            JAMVIB_PETSC(VecPlaceArray(x_.get(), const_cast<double*>(x) + c * rows_));
+            JAMVIB_PETSC(VecPlaceArray(y_.get(), y + c * rows_));
+            JAMVIB_PETSC(MatMult(A_, x_.get(), y_.get()));
+            JAMVIB_PETSC(VecResetArray(x_.get()));
+            JAMVIB_PETSC(VecResetArray(y_.get()));
+        }
+    }
+
+private:
+    Mat A_;
+    std::size_t rows_ = 0;
+    petsc::VecHandle x_, y_;
+};
+
 /// Numbers of eigenvalues of K below σ, from the inertia of a MUMPS LDLᵀ of K − σI; one
 /// MUMPS analysis serves every σ (detail::MumpsShiftedFactor).
 class InertiaCounter {
@@ -335,6 +361,23 @@ void agree_on_failure(const std::string& failure, const Team& team) {
     throw Error(ErrorKind::numerical, first == team.rank ? message : message + " (on rank " + std::to_string(first) + ")");
 }
 
+/// k_max on a team whose ranks each hold K: block Lanczos on K with the basis split by rows
+/// and each block's products split by columns (one column per rank), to the tolerance of
+/// largest_eigenvalue; one rank: largest_eigenvalue. (Before: every rank ran the same
+/// single-vector Lanczos and rank 0's value was broadcast.)
+double team_largest_eigenvalue(Mat A, MPI_Comm comm, const Team& team) {
+    if (team.size == 1) return largest_eigenvalue(A, comm);
+    MatrixOperator whole(A);
+    detail::RowSplitOperator op(whole, team.comm);
+    detail::BlockKrylovSchurOptions o;
+    o.want = 1;
+    o.block = std::size_t(team.size);
+    o.tolerance = 1e-5;
+    o.comm = team.comm;
+    const auto r = detail::block_krylov_schur(op, Eigen::MatrixXd(Eigen::Index(op.rows()), 0), o);
+    return r.values[0];
+}
+
 /// ν(σ) for every σ of \p sigmas, the counts spread over the team's ranks (round robin).
 std::vector<std::int64_t> counts_below(InertiaCounter& count_below, const std::vector<double>& sigmas,
                                        const Team& team) {
@@ -503,33 +546,66 @@ void lowest_by_row_split(Mat A, const DistributedHessian& H, const SpectrumReque
     }
     agree_on_failure(failure, team);
     clock.mark("factor");
-    detail::RowSplitOperator op(*whole, team.comm);
+    detail::RowSplitOperator op(*whole, team.comm, 2);
     const Eigen::MatrixXd d =
         deflation_matrix(deflation, s.n_dof).middleRows(Eigen::Index(op.first_row()), Eigen::Index(op.rows()));
     auto options = block_options(request, want, tol);
     options.comm = team.comm;
     const BlockPairs pairs = block_pairs(op, d, sigma, options);
     clock.mark("solve");
+    // Residuals ‖Kv − kv‖ and participation from each rank's rows (K applied through the same
+    // split, whose disks are never cut: granule 2), summed over the team; no vector is
+    // gathered unless the vectors are wanted.
+    MatrixOperator K(A);
+    detail::RowSplitOperator product(K, team.comm, 2);
+    const Eigen::MatrixXd& V = pairs.result.vectors;
+    const auto local = Eigen::Index(op.rows()), count = Eigen::Index(pairs.k.size());
+    const auto block = Eigen::Index(std::max<std::size_t>(request.block, 1));
+    std::vector<double> sums(4 * std::size_t(count), 0.0);  // ‖v‖², ‖Kv − kv‖², Σ e², Σ e⁴
+    for (Eigen::Index c0 = 0; c0 < count; c0 += block) {
+        const Eigen::Index cols = std::min(block, count - c0);
+        Eigen::MatrixXd X(local, cols), KX(local, cols);
+        for (Eigen::Index j = 0; j < cols; ++j) X.col(j) = V.col(pairs.column[std::size_t(c0 + j)]);
+        product.apply(X.data(), KX.data(), std::size_t(cols));
+        for (Eigen::Index j = 0; j < cols; ++j) {
+            double* out = sums.data() + 4 * (c0 + j);
+            out[0] = X.col(j).squaredNorm();
+            out[1] = (KX.col(j) - pairs.k[std::size_t(c0 + j)] * X.col(j)).squaredNorm();
+            for (Eigen::Index b = 0; b + 1 < local; b += 2) {
+                const double e2 = X(b, j) * X(b, j) + X(b + 1, j) * X(b + 1, j);
+                out[2] += e2;
+                out[3] += e2 * e2;
+            }
+        }
+    }
+    MPI_Allreduce(MPI_IN_PLACE, sums.data(), int(sums.size()), MPI_DOUBLE, MPI_SUM, team.comm);
     const auto P = std::size_t(team.size);
-    std::vector<int> counts(P), displs(P);
-    for (std::size_t r = 0; r < P; ++r) {
-        const std::size_t first = s.n_dof * r / P;  // RowSplitOperator's even split
-        counts[r] = int(s.n_dof * (r + 1) / P - first);
-        displs[r] = int(first);
+    std::vector<int> counts(P), displs(P);  // the split's rows per rank, for gathering vectors
+    const int mine = int(local), first = int(op.first_row());
+    MPI_Allgather(&mine, 1, MPI_INT, counts.data(), 1, MPI_INT, team.comm);
+    MPI_Allgather(&first, 1, MPI_INT, displs.data(), 1, MPI_INT, team.comm);
+    const detail::DofLayout& L = H.layout;
+    std::vector<double> rows(request.vectors ? s.n_dof : 0);
+    for (Eigen::Index i = 0; i < count; ++i) {
+        const double* v = sums.data() + 4 * i;
+        const double k = pairs.k[std::size_t(i)], norm2 = v[0];
+        s.eigenvalues.push_back(k);
+        s.frequencies.push_back(k >= 0 ? std::sqrt(k) : -std::sqrt(-k));
+        s.residuals.push_back(std::sqrt(v[1] / norm2));
+        // (e² scales with ‖v‖², which the ratio cancels)
+        s.participation.push_back(v[3] > 0 ? v[2] * v[2] / (double(L.n) * v[3]) : 0.0);
+        if (!request.vectors) continue;
+        MPI_Allgatherv(V.col(pairs.column[std::size_t(i)]).data(), int(local), MPI_DOUBLE, rows.data(), counts.data(),
+                       displs.data(), MPI_DOUBLE, team.comm);
+        const double scale = 1.0 / std::sqrt(norm2);
+        std::vector<double> full(2 * L.n, 0.0);
+        for (std::int64_t b = 0; b < L.local_blocks(); ++b) {
+            const std::uint32_t disk = L.disk_of_block[std::size_t(L.first_block + b)];
+            full[2 * disk] = scale * rows[std::size_t(2 * b)];
+            full[2 * disk + 1] = scale * rows[std::size_t(2 * b + 1)];
+        }
+        s.eigenvectors.insert(s.eigenvectors.end(), full.begin(), full.end());
     }
-    petsc::VecHandle v, res;
-    JAMVIB_PETSC(MatCreateVecs(A, v.out(), res.out()));
-    const Eigen::MatrixXd& vectors = pairs.result.vectors;
-    for (std::size_t i = 0; i < pairs.k.size(); ++i) {
-        const int owner = int(i % P);
-        PetscScalar* a = nullptr;
-        JAMVIB_PETSC(VecGetArray(v.get(), &a));
-        MPI_Gatherv(vectors.col(pairs.column[i]).data(), counts[std::size_t(team.rank)], MPI_DOUBLE, a, counts.data(),
-                    displs.data(), MPI_DOUBLE, owner, team.comm);
-        JAMVIB_PETSC(VecRestoreArray(v.get(), &a));
-        if (owner == team.rank) record_pair(H, request, PETSC_COMM_SELF, v.get(), res.get(), pairs.k[i], s);
-    }
-    merge_over_team(s, team, request.vectors);
     clock.mark("residuals");
 }
 
@@ -703,8 +779,7 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
     s.n_zero_removed = translations.size();
     const std::size_t nontrivial = s.n_dof - s.n_zero_removed;
     Mat A = H.matrix.get();
-    s.k_max = largest_eigenvalue(A, comm);
-    MPI_Bcast(&s.k_max, 1, MPI_DOUBLE, 0, team.comm);  // one value on every rank of the team
+    s.k_max = team_largest_eigenvalue(A, comm, team);
     clock.mark("k_max");
     // Same relative threshold as the dense route: rounding puts true zero modes at
     // ~1e-15 k_max, the softest physical modes of the packings we make are far above 1e-10 k_max.
