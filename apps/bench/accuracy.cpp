@@ -161,7 +161,7 @@ int main(int argc, char** argv) {
                                                 "eigensolver_tolerance", "solver_method", "minimizer"};
     app.add_option("--knob", knobs, "measure only these knobs (repeatable; default all)")
         ->check(CLI::IsMember(all_knobs));
-    CLI11_PARSE(app, argc, argv);
+    if (const auto status = jamvib::bench::parse_command_line(app, argc, argv)) return *status;
     auto want = [&](const std::string& k) { return knobs.empty() || std::find(knobs.begin(), knobs.end(), k) != knobs.end(); };
     Session session;
     const auto t_start = clock_type::now();

@@ -1,10 +1,31 @@
 #pragma once
 // Shared by the benchmark executables in apps/bench.
+#include <CLI/CLI.hpp>
+#include <iostream>
+#include <optional>
+#include <string>
+
 #include "jamvib/analysis.hpp"
 #include "jamvib/jamming.hpp"
 #include "jamvib/minimize.hpp"
 
 namespace jamvib::bench {
+
+/// Parses the command line. Returns the exit status when the program should stop at once:
+/// 0 after --help, 2 with one message on stderr for a bad flag or value (CLI11_PARSE would
+/// exit with CLI11's own codes, e.g. 105, where every jamvib executable uses 2).
+inline std::optional<int> parse_command_line(CLI::App& app, int argc, char** argv) {
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::Success& e) {
+        return app.exit(e);
+    } catch (const CLI::ParseError& e) {
+        const std::string name = argc > 0 ? argv[0] : "jamvib-bench";
+        std::cerr << name.substr(name.find_last_of('/') + 1) << ": error: " << e.what() << "\n";
+        return 2;
+    }
+    return std::nullopt;
+}
 
 /// A mechanically stable packing of any size, quickly: random bidisperse disks at φ quenched
 /// to a relative force residual of 1e-10 (Δφ is not controlled; used where it does not matter,

@@ -26,6 +26,7 @@
 #include <unistd.h>
 
 #include "jamvib/jamvib.hpp"
+#include "bench_common.hpp"
 
 using namespace jamvib;
 
@@ -216,7 +217,7 @@ int main(int argc, char** argv) {
     app.add_option("--seconds", seconds_per_timing, "target duration of one timing");
     app.add_flag("--no-lammps", no_lammps, "skip the LAMMPS comparison");
     app.add_flag("--json", json, "print one JSON object");
-    CLI11_PARSE(app, argc, argv);
+    if (const auto status = jamvib::bench::parse_command_line(app, argc, argv)) return *status;
     try {
         nlohmann::json out;
         const Packing p32 = make_packing(32);

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "jamvib/jamvib.hpp"
+#include "bench_common.hpp"
 
 int main(int argc, char** argv) {
     CLI::App app{"Benchmark of the jamming protocol (median time over seeds, force balance)"};
@@ -15,7 +16,7 @@ int main(int argc, char** argv) {
     bool json = false;
     app.add_option("--case", cases, "N:DPHI:ALPHA:SEEDS (repeatable)");
     app.add_flag("--json", json, "print one JSON object");
-    CLI11_PARSE(app, argc, argv);
+    if (const auto status = jamvib::bench::parse_command_line(app, argc, argv)) return *status;
     nlohmann::json out = nlohmann::json::array();
     bool any_failed = false;
     for (const std::string& c : cases) {

@@ -158,7 +158,7 @@ int main(int argc, char** argv) {
     app.add_option("--output", output, "also write the JSON report to this file");
     app.add_flag("--no-python", skip_python, "skip the scipy/numpy comparison");
     app.allow_extras();
-    CLI11_PARSE(app, argc, argv);
+    if (const auto status = jamvib::bench::parse_command_line(app, argc, argv)) return *status;
     if (slice_modes > 0 && lowest <= 1) {
         // The slicing interval is estimated from the shift-invert run's modes.
         std::fprintf(stderr, "jamvib-bench-spectrum: --slice-modes needs --lowest > 1 for its interval estimate\n");

@@ -57,6 +57,7 @@ struct SparseCholesky::Cholmod {
     }
     ~Cholmod() {
         free_factor();
+        free_solve_workspace();
         cholmod_finish(&common);
     }
     Cholmod(const Cholmod&) = delete;
@@ -64,6 +65,15 @@ struct SparseCholesky::Cholmod {
     void free_factor() {
         if (factor) cholmod_free_factor(&factor, &common);
         factor = nullptr;
+    }
+    /// The solve's result and workspace, kept between solves of the same shape
+    /// (cholmod_solve2): fresh ones cost page faults on n × cols values every solve.
+    cholmod_dense* x = nullptr;
+    cholmod_dense* y = nullptr;
+    cholmod_dense* e = nullptr;
+    void free_solve_workspace() {
+        for (cholmod_dense** d : {&x, &y, &e})
+            if (*d) cholmod_free_dense(d, &common);
     }
 
     // Symbolic analysis with the given permutation of the unknowns (null: CHOLMOD's own
@@ -196,13 +206,11 @@ void SparseCholesky::solve(const double* rhs, double* out, std::size_t cols) {
     b.dtype = CHOLMOD_DOUBLE;
     // Several right-hand sides are solved together: CHOLMOD's supernodal solve then works on
     // blocks (BLAS-3), 27 ms per column on 16 columns against 72 ms for one (N = 1e5 Hessian).
-    cholmod_dense* x = cholmod_solve(CHOLMOD_A, c.factor, &b, &c.common);
-    if (!x) {
+    if (!cholmod_solve2(CHOLMOD_A, c.factor, &b, nullptr, &c.x, nullptr, &c.y, &c.e, &c.common)) {
         std::fill_n(out, std::size_t(rows_) * cols, std::numeric_limits<double>::quiet_NaN());
         return;
     }
-    std::copy_n(static_cast<const double*>(x->x), std::size_t(rows_) * cols, out);
-    cholmod_free_dense(&x, &c.common);
+    std::copy_n(static_cast<const double*>(c.x->x), std::size_t(rows_) * cols, out);
 }
 
 }  // namespace jamvib::detail

@@ -368,7 +368,6 @@ void RowSplitOperator::apply(const double* x, double* y, std::size_t cols) {
     const std::size_t c0 = first_col(rank_), mine = first_col(rank_ + 1) - c0, local = rows();
     x_.resize(n * mine);
     y_.resize(n * mine);
-    buffer_.resize(n * mine);
     std::vector<int> send(ranks_), send_at(ranks_), receive(ranks_), receive_at(ranks_);
     for (std::size_t r = 0; r < ranks_; ++r) {
         send[r] = int(local * (first_col(r + 1) - first_col(r)));  // my rows of r's columns
@@ -376,17 +375,19 @@ void RowSplitOperator::apply(const double* x, double* y, std::size_t cols) {
         receive[r] = int(rows_of(r) * mine);  // r's rows of my columns
         receive_at[r] = int(offsets_[r] * mine);
     }
-    MPI_Alltoallv(x, send.data(), send_at.data(), MPI_DOUBLE, buffer_.data(), receive.data(), receive_at.data(),
+    // y_ is the rank-ordered receive buffer before the application, x_ the send buffer after
+    // it (two n × mine buffers rather than three: at N = 1e6, 63 MB a rank).
+    MPI_Alltoallv(x, send.data(), send_at.data(), MPI_DOUBLE, y_.data(), receive.data(), receive_at.data(),
                   MPI_DOUBLE, comm_);
     for (std::size_t r = 0; r < ranks_; ++r)
         for (std::size_t c = 0; c < mine; ++c)
-            std::copy_n(buffer_.data() + receive_at[r] + c * rows_of(r), rows_of(r), x_.data() + c * n + offsets_[r]);
+            std::copy_n(y_.data() + receive_at[r] + c * rows_of(r), rows_of(r), x_.data() + c * n + offsets_[r]);
     if (mine > 0) whole_.apply(x_.data(), y_.data(), mine);
     // Back: r's rows of my columns to r, my rows of every column from its owner.
     for (std::size_t r = 0; r < ranks_; ++r)
         for (std::size_t c = 0; c < mine; ++c)
-            std::copy_n(y_.data() + c * n + offsets_[r], rows_of(r), buffer_.data() + receive_at[r] + c * rows_of(r));
-    MPI_Alltoallv(buffer_.data(), receive.data(), receive_at.data(), MPI_DOUBLE, y, send.data(), send_at.data(),
+            std::copy_n(y_.data() + c * n + offsets_[r], rows_of(r), x_.data() + receive_at[r] + c * rows_of(r));
+    MPI_Alltoallv(x_.data(), receive.data(), receive_at.data(), MPI_DOUBLE, y, send.data(), send_at.data(),
                   MPI_DOUBLE, comm_);
 }
 

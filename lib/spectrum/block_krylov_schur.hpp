@@ -54,7 +54,7 @@ struct BlockKrylovSchurResult {
 /// r holds rows [first_row(), first_row() + rows()), as even as possible. In an application
 /// each rank receives the full rows of its share of the block's columns, applies \p whole
 /// to them and sends every rank its rows of the results: two all-to-alls of rows × cols
-/// values in all, rows × cols / P of workspace per rank.
+/// values in all, 2 rows × cols / P of workspace per rank.
 class RowSplitOperator final : public BlockOperator {
 public:
     /// \p granule: rows that stay together on one rank (2: a disk's two coordinates).
@@ -68,7 +68,7 @@ private:
     MPI_Comm comm_;
     std::size_t rank_ = 0, ranks_ = 1;
     std::vector<std::size_t> offsets_;  ///< [ranks + 1] first row of each rank
-    std::vector<double> x_, y_, buffer_;  ///< this rank's full columns, and the rank-ordered exchange
+    std::vector<double> x_, y_;  ///< this rank's full columns (and the exchange buffers)
 };
 
 /// The basis (columns) block_krylov_schur uses for \p options; it needs rows − d ≥ basis +

@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# The benchmark executables (apps/bench) take bad flags and values as every jamvib executable
+# does: one message naming the problem, exit status 2, nothing left behind; --help exits 0.
+source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
+bin="$(dirname "$1")"
+for name in pack md spectrum accuracy; do
+  bench="$bin/jamvib-bench-$name"
+  [ -x "$bench" ] || fail "$bench not built"
+  expect_status 0 "$bench" --help
+  grep -q -- "--help" "$dir/out" || fail "$name --help printed no usage"
+  expect_status 2 "$bench" --no-such-flag
+  [[ $(wc -l <"$dir/err") == 1 ]] || fail "$name: expected one line on stderr, got: $(cat "$dir/err")"
+  grep -q "no-such-flag" "$dir/err" || fail "$name: the message does not name the flag: $(cat "$dir/err")"
+done
+# A bad value: a packing file that does not exist, with the report's output path untouched.
+expect_status 2 "$bin/jamvib-bench-spectrum" --packing "$dir/missing.h5" --output "$dir/report.json"
+grep -q "missing.h5" "$dir/err" || fail "spectrum: the message does not name the file: $(cat "$dir/err")"
+[ ! -e "$dir/report.json" ] || fail "spectrum: a failed run left a report behind"
+echo PASS
