@@ -394,8 +394,10 @@ void RowSplitOperator::apply(const double* x, double* y, std::size_t cols) {
 std::size_t block_krylov_schur_basis(const BlockKrylovSchurOptions& options) {
     // SLEPc's ncv = max(2 nev, nev + 15) in blocks. For few wanted pairs the floor of six
     // blocks beyond them matters: the lowest 14 at N = 1e5 (block 8) took 344 applications
-    // and 39 restarts with a basis of 44, 208 and 10 with 60, 168 and 2 with 100.
-    return options.basis ? options.basis : std::max(2 * options.want + 2 * options.block, options.want + 6 * options.block);
+    // and 39 restarts with a basis of 44, 208 and 10 with 60, 168 and 2 with 100. For many,
+    // 2 want: the lowest 100 took 456 applications with 200 columns, 464 with 216 (the
+    // earlier 2 want + 2 block), and 8 % less memory (at N = 1e6, 0.25 GB on 2 ranks).
+    return options.basis ? options.basis : std::max(2 * options.want, options.want + 6 * options.block);
 }
 
 BlockKrylovSchurResult block_krylov_schur(BlockOperator& op, const Eigen::MatrixXd& deflation,

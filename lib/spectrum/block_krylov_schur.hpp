@@ -30,7 +30,7 @@ public:
 struct BlockKrylovSchurOptions {
     std::size_t want = 1;          ///< eigenpairs of largest |θ| to converge
     std::size_t block = 16;        ///< columns per application of the operator
-    std::size_t basis = 0;         ///< largest basis (0: max(2·want + 2·block, want + 6·block))
+    std::size_t basis = 0;         ///< largest basis (0: max(2·want, want + 6·block))
     double tolerance = 1e-12;      ///< converged when ‖A y − θ y‖ ≤ tolerance · |θ|
     std::size_t max_restarts = 500;
     std::uint64_t seed = 1;        ///< of the random start block
