@@ -48,14 +48,15 @@ struct SpectrumRequest {
     /// Spectrum slicing: eigenpairs sought per shift (SLEPc's nev of each sub-solve), ≥ 10.
     std::size_t slice_block = 64;
     /// SLEPc routes on several ranks (distributed = true): true — every rank factors its own
-    /// copy of K and solves its own slices of the spectrum (slicing: its share of the slices;
-    /// lowest K: one slice of about K/P modes per rank), P × the memory of one factor, no
-    /// communication inside the solves; false — one factorization distributed over the ranks.
+    /// copy of K (P × the memory of one factor): slicing solves each rank's share of the
+    /// slices; the lowest K runs one block Krylov–Schur whose basis is split by rows over the
+    /// ranks (each block's solves split by columns), or with block = 0 one inertia-bounded
+    /// slice of about K/P modes per rank; false — one factorization distributed over the ranks.
     bool rank_slices = true;
-    /// Shift-invert solves where one rank holds K whole (a one-rank run, or each rank's slice
-    /// with rank_slices): vectors per block of jamvib's block Krylov–Schur, whose
-    /// orthogonalization and triangular solves work on blocks (BLAS-3); 0 — SLEPc's
-    /// Krylov–Schur, one vector at a time, as on distributed factors. PETSc option
+    /// Shift-invert solves where each rank holds K whole (a one-rank run; with rank_slices
+    /// the lowest K and each rank's slices): vectors per block of jamvib's block
+    /// Krylov–Schur, whose orthogonalization and triangular solves work on blocks (BLAS-3);
+    /// 0 — SLEPc's Krylov–Schur, one vector at a time, as on distributed factors. PETSc option
     /// `-jamvib_block B` overrides it; `-eps_*` / `-st_*` options apply to SLEPc's route only.
     std::size_t block = 8;
 };

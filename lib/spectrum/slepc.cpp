@@ -2,7 +2,9 @@
 // and Krylov–Schur spectrum slicing (every mode in an interval), both with MUMPS Cholesky.
 // The EPS is owned here; the two methods differ only in how it is configured (the deal.II
 // slepc_solver.h split). Where one rank holds K whole, each shift-and-invert solve runs the
-// block Krylov–Schur of block_krylov_schur.hpp on a ShiftInverse instead (block_route).
+// block Krylov–Schur of block_krylov_schur.hpp on a ShiftInverse instead (block_route); on a
+// team of ranks that each hold K, the lowest K runs it once with the basis split by rows
+// (lowest_by_row_split).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
