@@ -200,6 +200,15 @@ struct Pair {
     PetscInt index;
 };
 
+/// ω = √k, negative for a negative k (an unstable mode keeps its sign).
+double signed_frequency(double k) { return k >= 0 ? std::sqrt(k) : -std::sqrt(-k); }
+
+/// Participation ratio (Σ_i e_i²)² / (N Σ_i e_i⁴) of a mode from its per-disk sums of
+/// e_i² = |u_i|² and e_i⁴ over N disks (rattlers count, with e_i = 0); scale invariant.
+double participation_ratio(double sum_e2, double sum_e4, std::size_t n) {
+    return sum_e4 > 0 ? sum_e2 * sum_e2 / (double(n) * sum_e4) : 0.0;
+}
+
 /// Appends one eigenpair to \p s: \p v (normalized here) with eigenvalue \p k, its residual
 /// ‖Kv − kv‖ (r is workspace), participation and (optionally) the full-layout vector.
 void record_pair(const DistributedHessian& H, const SpectrumRequest& request, MPI_Comm comm, Vec v, Vec r, double k,
@@ -237,9 +246,9 @@ void record_pair(const DistributedHessian& H, const SpectrumRequest& request, MP
         s.eigenvectors.insert(s.eigenvectors.end(), full.begin(), full.end());
     }
     s.eigenvalues.push_back(k);
-    s.frequencies.push_back(k >= 0 ? std::sqrt(k) : -std::sqrt(-k));
+    s.frequencies.push_back(signed_frequency(k));
     s.residuals.push_back(double(res));
-    s.participation.push_back(sums[1] > 0 ? sums[0] * sums[0] / (double(n) * sums[1]) : 0.0);
+    s.participation.push_back(participation_ratio(sums[0], sums[1], n));
 }
 
 /// Reads the converged pairs of \p eps and records those accepted by \p keep, ascending,
@@ -532,9 +541,9 @@ void merge_over_team(Spectrum& s, const Team& team, bool vectors);
 /// columns (detail::RowSplitOperator). The Krylov process is the one-rank one (the same
 /// applications, the same eigenpairs to rounding), its Gram–Schmidt and solves shared; no
 /// inertia counts and no indefinite factorization are needed. N = 1e5, lowest 100, 2 ranks:
-/// 30.7 s by rank slices (the interior slice's MUMPS LDLᵀ solves cost 2× CHOLMOD's).
-/// Each pair is then gathered whole on one rank (round robin), which records it on its copy
-/// of K (residual, participation), and the pairs are merged over the team.
+/// 21.9 s against 30.7 s by rank slices (lowest_by_team, whose interior slice's MUMPS LDLᵀ
+/// solves cost 2× CHOLMOD's). Residuals and participation are then summed from each rank's
+/// rows, so no vector is gathered unless the vectors are wanted.
 void lowest_by_row_split(Mat A, const DistributedHessian& H, const SpectrumRequest& request, const Team& team,
                          std::size_t want, double tol, const std::vector<Vec>& deflation, Spectrum& s,
                          StageClock& clock) {
@@ -592,10 +601,9 @@ void lowest_by_row_split(Mat A, const DistributedHessian& H, const SpectrumReque
         const double* v = sums.data() + 4 * i;
         const double k = pairs.k[std::size_t(i)], norm2 = v[0];
         s.eigenvalues.push_back(k);
-        s.frequencies.push_back(k >= 0 ? std::sqrt(k) : -std::sqrt(-k));
+        s.frequencies.push_back(signed_frequency(k));
         s.residuals.push_back(std::sqrt(v[1] / norm2));
-        // (e² scales with ‖v‖², which the ratio cancels)
-        s.participation.push_back(v[3] > 0 ? v[2] * v[2] / (double(L.n) * v[3]) : 0.0);
+        s.participation.push_back(participation_ratio(v[2], v[3], L.n));
         if (!request.vectors) continue;
         MPI_Allgatherv(V.col(pairs.column[std::size_t(i)]).data(), int(local), MPI_DOUBLE, rows.data(), counts.data(),
                        displs.data(), MPI_DOUBLE, team.comm);
@@ -727,7 +735,7 @@ void merge_over_team(Spectrum& s, const Team& team, bool vectors) {
     s.eigenvectors.clear();
     for (std::size_t i : order) {
         s.eigenvalues.push_back(k[i]);
-        s.frequencies.push_back(k[i] >= 0 ? std::sqrt(k[i]) : -std::sqrt(-k[i]));
+        s.frequencies.push_back(signed_frequency(k[i]));
         s.residuals.push_back(res[i]);
         s.participation.push_back(part[i]);
         if (vectors) s.eigenvectors.insert(s.eigenvectors.end(), vec.begin() + std::ptrdiff_t(i * 2 * s.n),
