@@ -159,6 +159,13 @@ int main(int argc, char** argv) {
     app.add_flag("--no-python", skip_python, "skip the scipy/numpy comparison");
     app.allow_extras();
     if (const auto status = jamvib::bench::parse_command_line(app, argc, argv)) return *status;
+    // Extras are PETSc/SLEPc options and their values (one dash); a '--' word is a typo.
+    for (const std::string& extra : app.remaining())
+        if (extra.rfind("--", 0) == 0) {
+            std::fprintf(stderr, "jamvib-bench-spectrum: error: unknown option '%s' (PETSc/SLEPc options take one dash)\n",
+                         extra.c_str());
+            return 2;
+        }
     if (slice_modes > 0 && lowest <= 1) {
         // The slicing interval is estimated from the shift-invert run's modes.
         std::fprintf(stderr, "jamvib-bench-spectrum: --slice-modes needs --lowest > 1 for its interval estimate\n");
