@@ -5,7 +5,6 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
-#include <optional>
 #include <vector>
 
 #include "jamvib/error.hpp"
@@ -24,7 +23,9 @@ namespace {
 // are bit-identical on any number of ranks (STYLE rule 8) — and they gain little from threads.
 class BlasThreads {
 public:
+    /// \p threads ≤ 0: leave OpenBLAS's own count.
     explicit BlasThreads(int threads) {
+        if (threads <= 0) return;
         set_ = reinterpret_cast<void (*)(int)>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"));
         auto get = reinterpret_cast<int (*)()>(dlsym(RTLD_DEFAULT, "openblas_get_num_threads"));
         if (!set_ || !get) return;
@@ -166,8 +167,7 @@ Spectrum dense_spectrum(const Packing& packing, const PairLaw& law, const Spectr
     const char jobz = 'V', uplo = 'L';
     int info = 0, lwork = -1, liwork = -1, iwork_query = 0;
     double work_query = 0;
-    const std::optional<BlasThreads> single_thread =
-        m < 2048 ? std::optional<BlasThreads>(std::in_place, 1) : std::nullopt;
+    const BlasThreads threads(m < 2048 ? 1 : 0);
     dsyevd_(&jobz, &uplo, &m, a.data(), &m, w.data(), &work_query, &lwork, &iwork_query, &liwork, &info);
     lwork = int(work_query);
     liwork = iwork_query;
