@@ -209,6 +209,26 @@ double participation_ratio(double sum_e2, double sum_e4, std::size_t n) {
     return sum_e4 > 0 ? sum_e2 * sum_e2 / (double(n) * sum_e4) : 0.0;
 }
 
+/// Adds Σ e² and Σ e⁴ (e² = |u_b|² per disk block) of the \p blocks disk blocks at \p a
+/// (x, y interleaved) to sums[0] and sums[1].
+void add_block_sums(const double* a, std::int64_t blocks, double sums[2]) {
+    for (std::int64_t b = 0; b < blocks; ++b) {
+        const double e2 = a[2 * b] * a[2 * b] + a[2 * b + 1] * a[2 * b + 1];
+        sums[0] += e2;
+        sums[1] += e2 * e2;
+    }
+}
+
+/// Writes this rank's blocks at \p a (its local_blocks() of the layout), times \p scale,
+/// into the full-layout vector \p full ([2N], disk-indexed; rattlers untouched).
+void scatter_to_disks(const detail::DofLayout& L, const double* a, double scale, std::vector<double>& full) {
+    for (std::int64_t b = 0; b < L.local_blocks(); ++b) {
+        const std::uint32_t disk = L.disk_of_block[std::size_t(L.first_block + b)];
+        full[2 * disk] = scale * a[2 * b];
+        full[2 * disk + 1] = scale * a[2 * b + 1];
+    }
+}
+
 /// Appends one eigenpair to \p s: \p v (normalized here) with eigenvalue \p k, its residual
 /// ‖Kv − kv‖ (r is workspace), participation and (optionally) the full-layout vector.
 void record_pair(const DistributedHessian& H, const SpectrumRequest& request, MPI_Comm comm, Vec v, Vec r, double k,
@@ -224,19 +244,11 @@ void record_pair(const DistributedHessian& H, const SpectrumRequest& request, MP
     const PetscScalar* a = nullptr;
     JAMVIB_PETSC(VecGetArrayRead(v, &a));
     double sums[2] = {0.0, 0.0};
-    for (std::int64_t b = 0; b < L.local_blocks(); ++b) {
-        const double e2 = a[2 * b] * a[2 * b] + a[2 * b + 1] * a[2 * b + 1];
-        sums[0] += e2;
-        sums[1] += e2 * e2;
-    }
+    add_block_sums(a, L.local_blocks(), sums);
     std::vector<double> full;
     if (request.vectors) {
         full.assign(2 * n, 0.0);
-        for (std::int64_t b = 0; b < L.local_blocks(); ++b) {
-            const std::uint32_t disk = L.disk_of_block[std::size_t(L.first_block + b)];
-            full[2 * disk] = a[2 * b];
-            full[2 * disk + 1] = a[2 * b + 1];
-        }
+        scatter_to_disks(L, a, 1.0, full);
     }
     JAMVIB_PETSC(VecRestoreArrayRead(v, &a));
     MPI_Allreduce(MPI_IN_PLACE, sums, 2, MPI_DOUBLE, MPI_SUM, comm);
@@ -535,8 +547,8 @@ void solve_slice(Mat A, const DistributedHessian& H, const SpectrumRequest& requ
 
 void merge_over_team(Spectrum& s, const Team& team, bool vectors);
 
-/// The lowest \p want modes on a team of P ranks that each hold K (the block route's size
-/// condition met): each rank factors K − σI at σ just below 0 (CHOLMOD, as on one rank), the
+/// The lowest \p want modes on a team of P ≥ 1 ranks that each hold K (the block route's
+/// size condition met; on one rank the split is the whole and every exchange a copy): each rank factors K − σI at σ just below 0 (CHOLMOD, as on one rank), the
 /// block Krylov–Schur basis is split by rows over the team, and each block's solves by
 /// columns (detail::RowSplitOperator). The Krylov process is the one-rank one (the same
 /// applications, the same eigenpairs to rounding), its Gram–Schmidt and solves shared; no
@@ -582,11 +594,7 @@ void lowest_by_row_split(Mat A, const DistributedHessian& H, const SpectrumReque
             double* out = sums.data() + 4 * (c0 + j);
             out[0] = X.col(j).squaredNorm();
             out[1] = (KX.col(j) - pairs.k[std::size_t(c0 + j)] * X.col(j)).squaredNorm();
-            for (Eigen::Index b = 0; b + 1 < local; b += 2) {
-                const double e2 = X(b, j) * X(b, j) + X(b + 1, j) * X(b + 1, j);
-                out[2] += e2;
-                out[3] += e2 * e2;
-            }
+            add_block_sums(X.col(j).data(), local / 2, out + 2);
         }
     }
     MPI_Allreduce(MPI_IN_PLACE, sums.data(), int(sums.size()), MPI_DOUBLE, MPI_SUM, team.comm);
@@ -607,13 +615,8 @@ void lowest_by_row_split(Mat A, const DistributedHessian& H, const SpectrumReque
         if (!request.vectors) continue;
         MPI_Allgatherv(V.col(pairs.column[std::size_t(i)]).data(), int(local), MPI_DOUBLE, rows.data(), counts.data(),
                        displs.data(), MPI_DOUBLE, team.comm);
-        const double scale = 1.0 / std::sqrt(norm2);
         std::vector<double> full(2 * L.n, 0.0);
-        for (std::int64_t b = 0; b < L.local_blocks(); ++b) {
-            const std::uint32_t disk = L.disk_of_block[std::size_t(L.first_block + b)];
-            full[2 * disk] = scale * rows[std::size_t(2 * b)];
-            full[2 * disk + 1] = scale * rows[std::size_t(2 * b + 1)];
-        }
+        scatter_to_disks(L, rows.data(), 1.0 / std::sqrt(norm2), full);  // (every block is on this rank)
         s.eigenvectors.insert(s.eigenvectors.end(), full.begin(), full.end());
     }
     clock.mark("residuals");
@@ -807,21 +810,12 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
         if (want == 0) return s;
         std::vector<Vec> deflation;
         for (const auto& t : translations) deflation.push_back(t.get());
-        if (team.size > 1 && block_route(request, comm, s.n_dof, deflation.size(), want)) {
+        if (block_route(request, comm, s.n_dof, deflation.size(), want)) {
+            // Every rank of the team (one rank: the whole "split") holds K: block Krylov–Schur
+            // on (K − σI)⁻¹ at σ just below 0, the basis split by rows over the team.
             lowest_by_row_split(A, H, request, team, want, tol, deflation, s, clock);
         } else if (team.size > 1) {
             lowest_by_team(A, H, request, comm, team, want, tol, nontrivial, deflation, s, clock);
-        } else if (block_route(request, comm, s.n_dof, deflation.size(), want)) {
-            // One rank holds K: block Krylov–Schur on (K − σI)⁻¹ at σ just below 0 (as in
-            // run_shift_invert), CHOLMOD's factor if K − σI is positive definite.
-            const double sigma = -1e-9 * H.gershgorin_bound;
-            detail::ShiftInverse op(A, sigma, true);
-            clock.mark("factor");
-            const BlockPairs pairs = block_pairs(op, deflation_matrix(deflation, s.n_dof), sigma,
-                                                 block_options(request, want, tol));
-            clock.mark("solve");
-            record_block_pairs(pairs, H, request, comm, s, [](double) { return true; });
-            clock.mark("residuals");
         } else {
             run_shift_invert(eps, A, comm, nullptr, H.gershgorin_bound, want, tol, deflation, true);
             clock.mark("solve");
