@@ -8,6 +8,7 @@
 #include <numeric>
 
 #include "jamvib/error.hpp"
+#include "minimize/supernodal_solve.hpp"
 
 namespace jamvib::detail {
 
@@ -57,7 +58,6 @@ struct SparseCholesky::Cholmod {
     }
     ~Cholmod() {
         free_factor();
-        free_solve_workspace();
         cholmod_finish(&common);
     }
     Cholmod(const Cholmod&) = delete;
@@ -66,15 +66,9 @@ struct SparseCholesky::Cholmod {
         if (factor) cholmod_free_factor(&factor, &common);
         factor = nullptr;
     }
-    /// The solve's result and workspace, kept between solves of the same shape
-    /// (cholmod_solve2): fresh ones cost page faults on n × cols values every solve.
-    cholmod_dense* x = nullptr;
-    cholmod_dense* y = nullptr;
-    cholmod_dense* e = nullptr;
-    void free_solve_workspace() {
-        for (cholmod_dense** d : {&x, &y, &e})
-            if (*d) cholmod_free_dense(d, &common);
-    }
+    /// The interleaved right-hand sides of supernodal_solve, kept between solves (fresh
+    /// ones cost page faults on n × 8 values every solve).
+    std::vector<double> solve_workspace;
 
     // Symbolic analysis with the given permutation of the unknowns (null: CHOLMOD's own
     // choice of AMD and METIS). Returns whether it succeeded.
@@ -196,21 +190,7 @@ void SparseCholesky::solve(const double* rhs, double* out, std::size_t cols) {
         return;
     }
     Cholmod& c = *cholmod_;
-    cholmod_dense b{};
-    b.nrow = std::size_t(rows_);
-    b.ncol = cols;
-    b.nzmax = std::size_t(rows_) * cols;
-    b.d = std::size_t(rows_);
-    b.x = const_cast<double*>(rhs);
-    b.xtype = CHOLMOD_REAL;
-    b.dtype = CHOLMOD_DOUBLE;
-    // Several right-hand sides are solved together: CHOLMOD's supernodal solve then works on
-    // blocks (BLAS-3), 27 ms per column on 16 columns against 72 ms for one (N = 1e5 Hessian).
-    if (!cholmod_solve2(CHOLMOD_A, c.factor, &b, nullptr, &c.x, nullptr, &c.y, &c.e, &c.common)) {
-        std::fill_n(out, std::size_t(rows_) * cols, std::numeric_limits<double>::quiet_NaN());
-        return;
-    }
-    std::copy_n(static_cast<const double*>(c.x->x), std::size_t(rows_) * cols, out);
+    supernodal_solve(*c.factor, rhs, out, cols, c.solve_workspace);
 }
 
 }  // namespace jamvib::detail

@@ -46,7 +46,7 @@ public:
     bool factorize(const Matrix& lower);
     [[nodiscard]] Eigen::VectorXd solve(const Eigen::VectorXd& rhs);
     /// Solves for \p cols right-hand sides at once (column-major, rows × cols; out must not
-    /// overlap rhs). A failed solve leaves NaN.
+    /// overlap rhs). Only after a factorize() that succeeded.
     void solve(const double* rhs, double* out, std::size_t cols);
     /// Whether the last analysis reused an earlier ordering (for tests and diagnostics).
     [[nodiscard]] bool ordering_reused() const noexcept { return reused_; }

@@ -96,6 +96,32 @@ TEST(SparseCholesky, SupernodalSolveMatchesSimplicial) {
     EXPECT_LT(against_simplicial(m.lower, rhs, solver.solve(rhs)), agreement);
 }
 
+TEST(SparseCholesky, SeveralRightHandSidesMatchSimplicial) {
+    // The supernodal solve takes columns in groups of 8 and a rest of up to 4, padding each
+    // group with zeros: 1, 3, 4, 5, 8, 13 columns cover a lone padded group of 4, a full group
+    // of 4, a padded group of 8, a full one and 8 + 5. Every column is checked against its
+    // own simplicial solve (an independent factorization), to the same `agreement`.
+    const Lattice m = lattice(101, 0.01, 2);
+    SparseCholesky solver;
+    solver.analyze(m.lower, m.keys);
+    ASSERT_TRUE(solver.factorize(m.lower));
+    Eigen::SimplicialLDLT<Matrix, Eigen::Lower> reference(m.lower);
+    ASSERT_EQ(reference.info(), Eigen::Success);
+    std::mt19937_64 rng(7);
+    std::normal_distribution<double> normal;
+    for (const Eigen::Index cols : {1, 3, 4, 5, 8, 13}) {
+        Eigen::MatrixXd rhs(m.lower.rows(), cols);
+        for (Eigen::Index k = 0; k < rhs.size(); ++k) rhs.data()[k] = normal(rng);
+        Eigen::MatrixXd x(m.lower.rows(), cols);
+        solver.solve(rhs.data(), x.data(), std::size_t(cols));
+        const Eigen::MatrixXd expected = reference.solve(rhs);
+        for (Eigen::Index c = 0; c < cols; ++c)
+            EXPECT_LT((x.col(c) - expected.col(c)).lpNorm<Eigen::Infinity>() / expected.col(c).lpNorm<Eigen::Infinity>(),
+                      agreement)
+                << cols << " columns, column " << c;
+    }
+}
+
 TEST(SparseCholesky, OrderingCarriesOverToAChangedPattern) {
     SparseCholesky solver;
     const Lattice first = lattice(101, 0.01, 2);
