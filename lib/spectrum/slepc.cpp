@@ -96,6 +96,14 @@ petsc::EpsHandle setup_sinvert(Mat A, MPI_Comm comm, const char* prefix, double 
     return {};  // not reached: the MUMPS pass returns or throws
 }
 
+/// Lanczos tolerance for k_max. k_max sets the zero threshold (1e-10 k_max) and scales the
+/// residuals, so a few digits do; Lanczos converges slowly at the dense top of the spectrum
+/// (N = 1e5: tolerance 1e-8 2.7–3.1 s, 1e-5 2.5 s with k_max 6.8e-11 below the 1e-8 value,
+/// 1e-4 1.5 s and 3.3e-6 below; N = 1e6 on 2 ranks, team route: 1e-5 25.7 s). Ritz values
+/// approach k_max from below, so the estimate errs on the side of stricter residual ratios
+/// and a lower zero threshold.
+constexpr double kmax_tolerance = 1e-4;
+
 /// Largest eigenvalue of K by Lanczos (matrix-vector products only; own option prefix so
 /// that -eps_* options meant for the main solve do not apply).
 double largest_eigenvalue(Mat A, MPI_Comm comm) {
@@ -107,11 +115,7 @@ double largest_eigenvalue(Mat A, MPI_Comm comm) {
     JAMVIB_PETSC(EPSSetType(eps.get(), EPSKRYLOVSCHUR));
     JAMVIB_PETSC(EPSSetWhichEigenpairs(eps.get(), EPS_LARGEST_REAL));
     JAMVIB_PETSC(EPSSetDimensions(eps.get(), 1, PETSC_DEFAULT, PETSC_DEFAULT));
-    // k_max sets the zero threshold (1e-10 k_max) and scales residuals, so a few digits
-    // would do; Lanczos converges slowly at the dense top of the spectrum (N = 1e5: tolerance
-    // 1e-8 2.7–3.1 s, 1e-5 2.5 s with k_max 6.8e-11 below the 1e-8 value, 1e-4 1.5 s but
-    // 3.3e-6 below). Ritz values approach k_max from below.
-    JAMVIB_PETSC(EPSSetTolerances(eps.get(), 1e-5, 2000));
+    JAMVIB_PETSC(EPSSetTolerances(eps.get(), kmax_tolerance, 2000));
     JAMVIB_PETSC(EPSSolve(eps.get()));
     PetscInt nconv = 0;
     JAMVIB_PETSC(EPSGetConverged(eps.get(), &nconv));
@@ -395,7 +399,7 @@ double team_largest_eigenvalue(Mat A, MPI_Comm comm, const Team& team) {
     detail::BlockKrylovSchurOptions o;
     o.want = 1;
     o.block = std::size_t(team.size);
-    o.tolerance = 1e-5;
+    o.tolerance = kmax_tolerance;
     o.comm = team.comm;
     const auto r = detail::block_krylov_schur(op, Eigen::MatrixXd(Eigen::Index(op.rows()), 0), o);
     return r.values[0];
