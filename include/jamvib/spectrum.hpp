@@ -23,7 +23,7 @@ namespace jamvib {
 /// Which eigensolver to use.
 enum class SolverKind {
     automatic,       ///< dense for small systems or all modes, SLEPc otherwise
-    dense,           ///< LAPACK dsyevd on the full matrix (all modes)
+    dense,           ///< LAPACK on the full matrix (dsytrd, dstedc, blocked back-transform; all modes)
     shift_invert,    ///< Krylov–Schur with shift-and-invert (SLEPc's, or jamvib's block one): lowest K
     slicing,         ///< SLEPc spectrum slicing (MUMPS inertia): every mode in [ω₁, ω₂]
 };
@@ -100,8 +100,8 @@ struct Spectrum {
 /// n_zero_unexpected, never silently dropped.
 Spectrum compute_spectrum(const Packing& packing, const PairLaw& law, const SpectrumRequest& request = {});
 
-/// Dense route (LAPACK dsyevd through OpenBLAS): all non-trivial modes, filtered by the
-/// request (lowest K or frequency range). Runs on the calling rank only.
+/// Dense route (LAPACK through OpenBLAS: dsytrd, dstedc and a blocked back-transform): all
+/// non-trivial modes, filtered by the request (lowest K or frequency range). Runs on the calling rank only.
 Spectrum dense_spectrum(const Packing& packing, const PairLaw& law, const SpectrumRequest& request = {});
 
 /// SLEPc route (PETSc MATAIJ with block size 2 assembled by rows over the ranks, MUMPS

@@ -1,4 +1,5 @@
-// Dense eigen-decomposition of the dynamical matrix with LAPACK dsyevd (OpenBLAS).
+// Dense eigen-decomposition of the dynamical matrix with LAPACK (OpenBLAS): dsyevd's three
+// phases, the last one blocked wider than LAPACK's dormtr.
 #include <dlfcn.h>
 
 #include <algorithm>
@@ -10,8 +11,17 @@
 #include "jamvib/error.hpp"
 #include "jamvib/spectrum.hpp"
 
-extern "C" void dsyevd_(const char* jobz, const char* uplo, const int* n, double* a, const int* lda, double* w,
-                        double* work, const int* lwork, int* iwork, const int* liwork, int* info);
+extern "C" {
+void dsytrd_(const char* uplo, const int* n, double* a, const int* lda, double* d, double* e, double* tau, double* work,
+             const int* lwork, int* info);
+void dstedc_(const char* compz, const int* n, double* d, double* e, double* z, const int* ldz, double* work,
+             const int* lwork, int* iwork, const int* liwork, int* info);
+void dlarft_(const char* direct, const char* storev, const int* n, const int* k, double* v, const int* ldv,
+             const double* tau, double* t, const int* ldt);
+void dlarfb_(const char* side, const char* trans, const char* direct, const char* storev, const int* m, const int* n,
+             const int* k, const double* v, const int* ldv, const double* t, const int* ldt, double* c, const int* ldc,
+             double* work, const int* ldwork);
+}
 
 namespace jamvib {
 
@@ -43,6 +53,30 @@ private:
     int previous_ = 0;
 };
 }  // namespace
+
+/// Z ← Q Z for the Q = H(1) ⋯ H(n−1) that dsytrd('L') left in \p a and \p tau (what
+/// dormtr('L', 'L', 'N') does), with the reflectors applied in blocks of 128 through
+/// dlarft/dlarfb. dormtr blocks them by ilaenv's 32 (at most 64), so its dgemm calls have an
+/// inner dimension of 32: on the 4042 × 4042 problem of N = 2048, 2 OpenBLAS threads, dormtr
+/// took 5.49 s and this 3.62 s (blocks of 64: 4.16 s, of 256: 3.76 s); the results agree to
+/// 4e-16.
+void apply_tridiagonal_q(int n, double* a, const double* tau, double* z, int ncols) {
+    constexpr int block = 128;
+    const int reflectors = n - 1;
+    if (reflectors <= 0 || ncols <= 0) return;
+    std::vector<double> t(std::size_t(block) * block), work(std::size_t(ncols) * block);
+    // Reflector i lives in a(i+1 :, i) with its unit entry at row i + 1: the QR-shaped
+    // (n − 1) × (n − 1) block a(1 :, 0 :) acting on rows 1 … n − 1 of z; last block first.
+    double* v = a + 1;
+    double* c = z + 1;
+    const int ld = n;
+    for (int i = ((reflectors - 1) / block) * block; i >= 0; i -= block) {
+        const int count = std::min(block, reflectors - i), rows = reflectors - i;
+        double* vi = v + i + std::size_t(i) * std::size_t(ld);
+        dlarft_("F", "C", &rows, &count, vi, &ld, tau + i, t.data(), &block);
+        dlarfb_("L", "N", "F", "C", &rows, &ncols, &count, vi, &ld, t.data(), &block, c + i, &ld, work.data(), &ncols);
+    }
+}
 
 SolverKind parse_solver(const std::string& text, const std::string& what) {
     if (text == "auto") return SolverKind::automatic;
@@ -153,7 +187,7 @@ Spectrum dense_spectrum(const Packing& packing, const PairLaw& law, const Spectr
                 norm += w * w;
             }
             for (double& v : t) v /= std::sqrt(norm);
-            // Only the lower triangle is read by dsyevd ('L').
+            // Only the lower triangle is read by dsytrd ('L').
             for (int c = 0; c < m; ++c) {
                 if (t[std::size_t(c)] == 0.0) continue;
                 const double sc = shift * t[std::size_t(c)];
@@ -162,21 +196,33 @@ Spectrum dense_spectrum(const Packing& packing, const PairLaw& law, const Spectr
             }
         }
     }
+    // Vectors are always computed: residuals and participation ratios need them. dsyevd's
+    // phases: tridiagonal reduction, divide and conquer on the tridiagonal, back-transform.
     std::vector<double> w(static_cast<std::size_t>(m));
-    // Vectors are always computed: residuals and participation ratios need them.
-    const char jobz = 'V', uplo = 'L';
-    int info = 0, lwork = -1, liwork = -1, iwork_query = 0;
-    double work_query = 0;
-    const BlasThreads threads(m < 2048 ? 1 : 0);
-    dsyevd_(&jobz, &uplo, &m, a.data(), &m, w.data(), &work_query, &lwork, &iwork_query, &liwork, &info);
-    lwork = int(work_query);
-    liwork = iwork_query;
-    std::vector<double> work(std::size_t(std::max(1, lwork)));
-    std::vector<int> iwork(std::size_t(std::max(1, liwork)));
-    dsyevd_(&jobz, &uplo, &m, a.data(), &m, w.data(), work.data(), &lwork, iwork.data(), &liwork, &info);
-    if (info != 0) numerical_error("modes: LAPACK dsyevd failed with info = " + std::to_string(info));
-    work = {};
-    iwork = {};
+    {
+        const BlasThreads threads(m < 2048 ? 1 : 0);
+        std::vector<double> off(static_cast<std::size_t>(m)), tau(static_cast<std::size_t>(m));
+        int info = 0, lwork = -1, liwork = -1, iwork_query = 0;
+        double work_query = 0;
+        dsytrd_("L", &m, a.data(), &m, w.data(), off.data(), tau.data(), &work_query, &lwork, &info);
+        lwork = std::max(1, int(work_query));
+        std::vector<double> work(static_cast<std::size_t>(lwork));
+        dsytrd_("L", &m, a.data(), &m, w.data(), off.data(), tau.data(), work.data(), &lwork, &info);
+        if (info != 0) numerical_error("modes: LAPACK dsytrd failed with info = " + std::to_string(info));
+        std::vector<double> z(std::size_t(m) * std::size_t(m));
+        lwork = -1;
+        dstedc_("I", &m, w.data(), off.data(), z.data(), &m, &work_query, &lwork, &iwork_query, &liwork, &info);
+        lwork = std::max(1, int(work_query));
+        liwork = std::max(1, iwork_query);
+        work.assign(std::size_t(lwork), 0.0);
+        std::vector<int> iwork(static_cast<std::size_t>(liwork));
+        dstedc_("I", &m, w.data(), off.data(), z.data(), &m, work.data(), &lwork, iwork.data(), &liwork, &info);
+        if (info != 0) numerical_error("modes: LAPACK dstedc failed with info = " + std::to_string(info));
+        work = {};
+        iwork = {};
+        apply_tridiagonal_q(m, a.data(), tau.data(), z.data(), m);
+        a = std::move(z);  // the eigenvectors, column k for w[k] (ascending)
+    }
 
     const int keep = translations ? m - 2 : m;
     s.n_zero_removed = translations ? 2 : 0;

@@ -98,7 +98,7 @@ TEST_P(Crystal, DegenerateEigenvaluesMatchPhononsWithOrthonormalVectors) {
     hard::expect_stable_spectrum(s, "crystal");
     const std::vector<double> ref = analytic(nx, ny, a, alpha);
     ASSERT_EQ(ref.size(), s.size());
-    // Tolerance 1e-12 k_max: dsyevd is backward stable (error ~ m ε k_max ≈ 1e-14 k_max for
+    // Tolerance 1e-12 k_max: LAPACK (dsytrd, dstedc) is backward stable (error ~ m ε k_max ≈ 1e-14 k_max for
     // m = 72) and the analytic D(q) is exact up to rounding.
     std::size_t degenerate = 0;
     for (std::size_t k = 0; k < ref.size(); ++k) {

@@ -47,7 +47,7 @@ void expect_lowest_match_dense(const Spectrum& s, const Spectrum& d, std::size_t
 }  // namespace
 
 // The compressed triangular crystal: every eigenvalue, including the degenerate ones that
-// the lattice symmetry forces, against the analytic D(q). Tolerance 1e-11·k_max: dsyevd is
+// the lattice symmetry forces, against the analytic D(q). Tolerance 1e-11·k_max: LAPACK (dsytrd, dstedc) is
 // backward stable (errors ~ m·ε·‖K‖ ≈ 1e-13‖K‖ at m = 48), the analytic values are exact.
 TEST(KnownSpectra, TriangularCrystalDense) {
     for (double alpha : {1.0, 1.5})
