@@ -42,8 +42,9 @@ enum class ShiftFactor {
 };
 
 /// (K − σI)⁻¹ for a PETSc matrix \p A on a one-rank communicator. With
-/// \p positive_definite (σ below the spectrum, K a minimum) CHOLMOD factors it: its solves on
-/// 16 columns take 27 ms per column at N = 1e5, and it needs no pivoting. If CHOLMOD finds
+/// \p positive_definite (σ below the spectrum, K a minimum) CHOLMOD factors it, with no
+/// pivoting, and SparseCholesky's own supernodal substitution solves (10 ms per column on 8
+/// columns at N = 1e5, against CHOLMOD's solve 27 ms per column on 16). If CHOLMOD finds
 /// K − σI not positive definite after all (a buckling mode), or without that promise, MUMPS's
 /// LDLᵀ is used. Throws jamvib::Error (numerical) if neither factors.
 class ShiftInverse final : public BlockOperator {
