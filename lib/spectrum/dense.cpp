@@ -52,7 +52,6 @@ private:
     void (*set_)(int) = nullptr;
     int previous_ = 0;
 };
-}  // namespace
 
 /// Z ← Q Z for the Q = H(1) ⋯ H(n−1) that dsytrd('L') left in \p a and \p tau (what
 /// dormtr('L', 'L', 'N') does), with the reflectors applied in blocks of 128 through
@@ -77,6 +76,7 @@ void apply_tridiagonal_q(int n, double* a, const double* tau, double* z, int nco
         dlarfb_("L", "N", "F", "C", &rows, &ncols, &count, vi, &ld, t.data(), &block, c + i, &ld, work.data(), &ncols);
     }
 }
+}  // namespace
 
 SolverKind parse_solver(const std::string& text, const std::string& what) {
     if (text == "auto") return SolverKind::automatic;
