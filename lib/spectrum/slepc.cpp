@@ -552,7 +552,8 @@ void solve_slice(Mat A, const DistributedHessian& H, const SpectrumRequest& requ
 void merge_over_team(Spectrum& s, const Team& team, bool vectors);
 
 /// The lowest \p want modes on a team of P ≥ 1 ranks that each hold K (the block route's
-/// size condition met; on one rank the split is the whole and every exchange a copy): each rank factors K − σI at σ just below 0 (CHOLMOD, as on one rank), the
+/// size condition met; on one rank the split is the whole and every exchange a copy): each
+/// rank factors K − σI at σ just below 0 (CHOLMOD, as on one rank), the
 /// block Krylov–Schur basis is split by rows over the team, and each block's solves by
 /// columns (detail::RowSplitOperator). The Krylov process is the one-rank one (the same
 /// applications, the same eigenpairs to rounding), its Gram–Schmidt and solves shared; no

@@ -105,7 +105,7 @@ TEST(MpiSpectrum, LowestInRankSlicesMatchesDense) {
 
 // The default block route: on 2 ranks the basis is split by rows and every rank holds its own
 // CHOLMOD factor (lowest_by_row_split: a "factor" stage, no inertia counts); on 1 rank the
-// one-rank block route. Both against dense, on an N = 256 packing whose 494 rows hold the
+// same function on a team of one. Both against dense, on an N = 256 packing whose 494 rows hold the
 // basis of 88 columns (and a block) twice over.
 TEST(MpiSpectrum, LowestByRowSplitBasisMatchesDense) {
     const Packing& p = spectrum_test::quenched(256, 5);
