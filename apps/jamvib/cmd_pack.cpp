@@ -1,5 +1,5 @@
-// jamvib pack: a mechanically stable packing at φ_J + Δφ, or an existing packing
-// re-minimized with another law at the same φ.
+// jamvib pack: a mechanically stable packing at φ_J + Δφ or at a pressure, or an existing
+// packing re-minimized with another law at the same φ.
 #include <chrono>
 #include <cstdio>
 #include <optional>
@@ -18,6 +18,7 @@ namespace {
 struct PackArgs {
     std::size_t n = 0;
     double delta_phi = 0;
+    double pressure = 0;
     double alpha = 1.0;
     std::uint64_t seed = 1;
     double ratio = 1.4;
@@ -35,8 +36,8 @@ int run_pack(const PackArgs& a, CLI::App& app) {
     Progress progress("pack");
     JAMVIB_VERIFY(!a.output.empty(), "pack: --output FILE is required");
     if (!a.from.empty()) {
-        JAMVIB_VERIFY(app.count("-n") == 0 && app.count("--delta-phi") == 0,
-                      "pack: --from re-minimizes an existing packing; -n and --delta-phi do not apply");
+        JAMVIB_VERIFY(app.count("-n") == 0 && app.count("--delta-phi") == 0 && app.count("--pressure") == 0,
+                      "pack: --from re-minimizes an existing packing; -n, --delta-phi and --pressure do not apply");
         const Packing in = read_packing(a.from);
         PairLaw law{a.alpha_given ? a.alpha : in.parameters.alpha, Sides::single, 1.0};
         law.validate();
@@ -46,7 +47,11 @@ int run_pack(const PackArgs& a, CLI::App& app) {
         network_identical = same;
     } else {
         JAMVIB_VERIFY(app.count("-n") == 1, "pack: -n N is required (or --from FILE)");
-        JAMVIB_VERIFY(app.count("--delta-phi") == 1, "pack: --delta-phi D is required (or --from FILE)");
+        const bool at_pressure = app.count("--pressure") == 1;
+        JAMVIB_VERIFY(!at_pressure || app.count("--delta-phi") == 0,
+                      "pack: give --delta-phi D or --pressure P, not both");
+        JAMVIB_VERIFY(at_pressure || app.count("--delta-phi") == 1,
+                      "pack: --delta-phi D or --pressure P is required (or --from FILE)");
         JammingOptions o;
         o.n = a.n;
         o.delta_phi = a.delta_phi;
@@ -55,7 +60,7 @@ int run_pack(const PackArgs& a, CLI::App& app) {
         o.diameter_ratio = a.ratio;
         o.polydispersity = a.polydispersity;
         o.progress = [&](const std::string& what, double f) { progress.update(what, f); };
-        p = make_jammed_packing(o);
+        p = at_pressure ? make_packing_at_pressure(o, a.pressure) : make_jammed_packing(o);
     }
     std::optional<ExtendedReport> extended;
     if (a.extended) {
@@ -94,11 +99,16 @@ int run_pack(const PackArgs& a, CLI::App& app) {
     return 0;
 }
 
-Registrar reg("pack", "Make a mechanically stable packing at phi_J + delta_phi, or re-minimize one with another law",
+Registrar reg("pack",
+              "Make a mechanically stable packing at phi_J + delta_phi or at a pressure, or re-minimize one with "
+              "another law",
               [](CLI::App& app) -> std::function<int()> {
                   auto a = std::make_shared<PackArgs>();
                   app.add_option("-n", a->n, "number of disks (>= 4)");
                   app.add_option("--delta-phi", a->delta_phi, "distance above jamming onset, 1e-10 .. 0.2");
+                  app.add_option("--pressure", a->pressure,
+                                 "instead of --delta-phi: the virial pressure P (0 < P <= 1, units eps/sigma_s^2);"
+                                 " the box relaxes to it and phi_J, delta_phi are measured");
                   app.add_option("--alpha", a->alpha, "pair law exponent (1 linear, 1.5 Hertz)")
                       ->each([a](const std::string&) { a->alpha_given = true; });
                   app.add_option("--seed", a->seed, "seed of the random initial positions");

@@ -37,6 +37,11 @@ struct MinimizeOptions {
     /// limit (the previous rule, √(m/k_max)) took 1.5e5 steps to a relative residual of 1e-4,
     /// 0.8× took 4e3–1.6e4 (see README, Benchmarks).
     double fire_dt = 0.8;
+    /// If > 0 (periodic box, no fixed disks): FIRE relaxes the box edge too, isotropically,
+    /// to this virial pressure (units ε/σ_s², as PackingSummary::pressure), by minimizing the
+    /// enthalpy U + P·A; Newton then balances the forces at the box FIRE reached, so the final
+    /// pressure is P within FIRE's hand-over tolerance. φ is an outcome, not an input.
+    double target_pressure = 0.0;
     /// Called every few hundred FIRE steps with (step, energy, relative residual).
     std::function<void(std::size_t, double, double)> progress;
 };

@@ -51,6 +51,21 @@ Packing random_packing(const JammingOptions& o, double phi) {
     return p;
 }
 
+// The options both protocols share, validated; returns their single-sided law.
+PairLaw validated_law(const JammingOptions& o) {
+    JAMVIB_VERIFY(o.n >= 4, "pack: N must be at least 4, got " + std::to_string(o.n));
+    JAMVIB_VERIFY(o.n <= 50'000'000, "pack: N must be at most 5e7, got " + std::to_string(o.n));
+    JAMVIB_VERIFY(std::isfinite(o.diameter_ratio) && o.diameter_ratio >= 1.0 && o.diameter_ratio <= 10.0,
+                  "pack: --ratio must be in [1, 10], got " + std::to_string(o.diameter_ratio));
+    JAMVIB_VERIFY(o.large_fraction >= 0.0 && o.large_fraction <= 1.0, "pack: large fraction must be in [0, 1]");
+    JAMVIB_VERIFY(o.polydispersity >= 0.0 && o.polydispersity <= 1.0, "pack: polydispersity must be in [0, 1]");
+    JAMVIB_VERIFY(std::isfinite(o.initial_phi) && o.initial_phi >= 0.1 && o.initial_phi < 0.99,
+                  "pack: initial phi must be in [0.1, 0.99), got " + std::to_string(o.initial_phi));
+    const PairLaw law{o.alpha, Sides::single, 1.0};
+    law.validate();
+    return law;
+}
+
 void set_phi(Packing& p, double phi) { p.scale(std::sqrt(p.packing_fraction() / phi)); }
 
 // p^(1/α): linear in φ − φ_J on one contact network near onset.
@@ -343,6 +358,46 @@ struct Protocol {
         return slope > 0.0 ? g_a / slope : 0.0;
     }
 
+    // make_packing_at_pressure(): a quench at fixed box to FIRE's hand-over residual (from
+    // random positions the barostat alone took 135 040 FIRE steps at N = 1e4 to p = 3e-4,
+    // after this quench's 12 400 it took 31 536), then the barostat, then Newton steps in φ
+    // to the pressure. Returns the packing, balanced.
+    Packing at_pressure(double pressure) {
+        Packing p = random_packing(o, o.initial_phi);
+        MinimizeOptions quench = o.minimize;
+        quench.use_newton = false;
+        quench.relative_force_tolerance = o.minimize.newton_handover;
+        say("quenching at phi = " + std::to_string(o.initial_phi), 0.1);
+        run(p, quench);
+        MinimizeOptions mo = o.minimize;
+        mo.target_pressure = pressure;
+        say("relaxing the box to the pressure", 0.4);
+        MinimizeResult r = run(p, mo);
+        if (!is_jammed(p, r)) r = run(p, o.minimize);  // (Newton gave up: FIRE settles it at this box)
+        if (!is_jammed(p, r))
+            numerical_error("pack: no jammed state at pressure " + std::to_string(pressure) + " (seed "
+                            + std::to_string(o.seed) + ")");
+        PairLaw network_law = law;
+        network_law.sides = Sides::double_sided;
+        // Newton along the branch: δφ = (P* − P) / (dP/dφ), the slope by linear response. The
+        // error after a step is the branch's curvature over δφ (FIRE leaves |δP/P| ≲ 1e-4, so
+        // ~1e-8 after one step); a step Newton cannot follow (a contact opens) ends the loop
+        // at the state before it.
+        for (int step = 0; step < 4; ++step) {
+            const double now = summarize(p, law).pressure;
+            if (std::abs(now / pressure - 1.0) <= 1e-9) break;
+            const double slope = detail::network_pressure_slope(p, network_law);
+            if (!(std::isfinite(slope) && slope > 0.0)) break;
+            Packing c = p;
+            if (!(step_to(c, p.packing_fraction() + (pressure - now) / slope, false) > 0.0)) break;
+            p = std::move(c);
+        }
+        if (debug())
+            std::fprintf(stderr, "at pressure: |P/P* - 1| = %.2e\n",
+                         std::abs(summarize(p, law).pressure / pressure - 1.0));
+        return p;
+    }
+
     // The large-N route (N ≥ JammingOptions::large_n): a branch of 10⁴ disks rearranges
     // every few contact openings, so following it to onset costs a full FIRE minimization
     // near onset per rearrangement (N = 1e4, Δφ = 1e-3 had not arrived after 12 min and
@@ -538,18 +593,9 @@ struct Protocol {
 
 Packing make_jammed_packing(const JammingOptions& o, JammingReport* report) {
     const auto start = std::chrono::steady_clock::now();
-    JAMVIB_VERIFY(o.n >= 4, "pack: N must be at least 4, got " + std::to_string(o.n));
-    JAMVIB_VERIFY(o.n <= 50'000'000, "pack: N must be at most 5e7, got " + std::to_string(o.n));
     JAMVIB_VERIFY(std::isfinite(o.delta_phi) && o.delta_phi >= 1e-10 && o.delta_phi <= 0.2,
                   "pack: --delta-phi must be in [1e-10, 0.2], got " + std::to_string(o.delta_phi));
-    JAMVIB_VERIFY(std::isfinite(o.diameter_ratio) && o.diameter_ratio >= 1.0 && o.diameter_ratio <= 10.0,
-                  "pack: --ratio must be in [1, 10], got " + std::to_string(o.diameter_ratio));
-    JAMVIB_VERIFY(o.large_fraction >= 0.0 && o.large_fraction <= 1.0, "pack: large fraction must be in [0, 1]");
-    JAMVIB_VERIFY(o.polydispersity >= 0.0 && o.polydispersity <= 1.0, "pack: polydispersity must be in [0, 1]");
-    JAMVIB_VERIFY(std::isfinite(o.initial_phi) && o.initial_phi >= 0.1 && o.initial_phi < 0.99,
-                  "pack: initial phi must be in [0.1, 0.99), got " + std::to_string(o.initial_phi));
-    const PairLaw law{o.alpha, Sides::single, 1.0};
-    law.validate();
+    const PairLaw law = validated_law(o);
     JammingReport rep;
     Protocol protocol{o, law, rep};
 
@@ -591,6 +637,34 @@ Packing make_jammed_packing(const JammingOptions& o, JammingReport* report) {
     rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (report) *report = rep;
     return jammed;
+}
+
+Packing make_packing_at_pressure(const JammingOptions& o, double pressure, JammingReport* report) {
+    const auto start = std::chrono::steady_clock::now();
+    JAMVIB_VERIFY(std::isfinite(pressure) && pressure > 0.0 && pressure <= 1.0,
+                  "pack: --pressure must be in (0, 1], got " + std::to_string(pressure));
+    const PairLaw law = validated_law(o);
+    JammingReport rep;
+    Protocol protocol{o, law, rep};
+    Packing p = protocol.at_pressure(pressure);
+    protocol.say("extrapolating phi_J", 0.9);
+    const double distance = protocol.tangent_distance(p);
+    {  // final polish, as make_jammed_packing's
+        MinimizeOptions polish = o.minimize;
+        polish.newton_only = true;
+        protocol.run(p, polish, true);
+    }
+    p.parameters.phi_j = distance > 0.0 ? p.packing_fraction() - distance : std::numeric_limits<double>::quiet_NaN();
+    p.parameters.delta_phi = distance > 0.0 ? distance : std::numeric_limits<double>::quiet_NaN();
+    p.parameters.alpha = o.alpha;
+    p.parameters.sides = Sides::single;
+    p.parameters.seed = o.seed;
+    p.parameters.diameter_ratio = o.diameter_ratio;
+    p.wrap_positions();
+    protocol.say("done", 1.0);
+    rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (report) *report = rep;
+    return p;
 }
 
 Packing quenched_packing(const JammingOptions& o, double phi, const MinimizeOptions& mo) {

@@ -206,6 +206,11 @@ JAMVIB_FIRE_CLONES double drift(double* __restrict x, double* __restrict v, cons
     }
     return vmax;
 }
+/// The box's affine step: x *= s over [b, e).
+JAMVIB_FIRE_CLONES void scale_positions(double* __restrict x, double s, std::size_t b, std::size_t e) noexcept {
+#pragma omp simd
+    for (std::size_t k = b; k < e; ++k) x[k] *= s;
+}
 #undef JAMVIB_FIRE_CLONES
 
 /// Forces of the renumbered packing \p q with its own Verlet list (single-sided) or its
@@ -215,7 +220,9 @@ JAMVIB_FIRE_CLONES double drift(double* __restrict x, double* __restrict v, cons
 /// write disjoint force ranges and run on two threads, the crossing pairs after them.
 class FireForces {
 public:
-    FireForces(const Packing& q, const PairLaw& law, std::size_t split) : q_(q), law_(law), split_(split) {}
+    FireForces(const Packing& q, const PairLaw& law, std::size_t split)
+        : q_(q), law_(law), split_(split),
+          sigma_max_(q.diameter.empty() ? 0.0 : *std::max_element(q.diameter.begin(), q.diameter.end())) {}
 
     void build(const double* x) {
         const std::vector<Pair> pairs =
@@ -230,23 +237,37 @@ public:
         }
         reference_.assign(x, x + 2 * q_.size());
         moved_bound_ = 0.0;
+        scale_ = 1.0;
+        scale_step_ = 1.0;
     }
 
-    /// The positions changed by at most \p step_bound per disk since the last call: rebuild
-    /// the list once the accumulated bound, and then the true largest displacement since the
-    /// build, exceed half the skin. O(1) per step until the bound is reached. Returns whether
-    /// the list was rebuilt.
+    /// The box and every position were scaled by \p s (the barostat's affine step).
+    void scaled(double s) {
+        scale_ *= s;
+        scale_step_ *= s;
+    }
+
+    /// The positions changed by at most \p step_bound per disk since the last call, besides
+    /// the affine scalings reported by scaled(): rebuild the list once the accumulated bound,
+    /// and then the true largest displacement from the scaled build positions, exceed what
+    /// the skin allows. With x = S·X + u (X at the build, S the scaling since), a pair outside
+    /// the list was farther than σ + skin at the build and is still beyond σ while
+    /// 2 max|u| < S·skin − (1 − S)⁺σ_max. O(1) per step until the bound is reached. Returns
+    /// whether the list was rebuilt.
     bool moved(double step_bound, const double* x) {
         if (law_.sides != Sides::single) return false;
-        moved_bound_ += step_bound;
-        if (moved_bound_ <= 0.5 * fire_skin) return false;
+        moved_bound_ = moved_bound_ * std::max(scale_step_, 1.0) + step_bound;
+        scale_step_ = 1.0;
+        const double allowance =
+            0.5 * (std::min(scale_, 1.0) * fire_skin - std::max(0.0, 1.0 - scale_) * sigma_max_);
+        if (moved_bound_ <= allowance) return false;
         double largest = 0.0;
         for (std::size_t i = 0; i < q_.size(); ++i) {
-            const double dx = x[2 * i] - reference_[2 * i], dy = x[2 * i + 1] - reference_[2 * i + 1];
+            const double dx = x[2 * i] - scale_ * reference_[2 * i], dy = x[2 * i + 1] - scale_ * reference_[2 * i + 1];
             largest = std::max(largest, dx * dx + dy * dy);
         }
         largest = std::sqrt(largest);
-        if (largest > 0.5 * fire_skin) {
+        if (largest > allowance) {
             build(x);
             return true;
         }
@@ -301,8 +322,11 @@ private:
     PairLaw law_;
     std::size_t split_;
     PairArrays sets_[3];
+    double sigma_max_;
     std::vector<double> reference_;
     double moved_bound_ = 0.0;
+    double scale_ = 1.0;       ///< affine scaling since the build
+    double scale_step_ = 1.0;  ///< affine scaling since the last moved()
 };
 
 /// Disks from which FIRE uses a second thread. Measured on the 2-core machine, N = 1e5
@@ -313,11 +337,17 @@ constexpr std::size_t threaded_from_n = 20000;
 }  // namespace
 
 FireOutcome fire(Packing& p, const PairLaw& law, const std::vector<std::int8_t>& movable, double target_relative,
-                 bool skip_rattlers_in_check, const MinimizeOptions& opt) {
+                 bool skip_rattlers_in_check, const MinimizeOptions& opt, double target_pressure) {
     const std::size_t n = p.size();
     FireOutcome out;
     if (n == 0) return out;
     JAMVIB_ASSERT(movable.size() == n);
+    const bool barostat = target_pressure > 0.0;
+    if (barostat) {
+        JAMVIB_VERIFY(p.box.periodic, "minimize: a target pressure needs a periodic box");
+        JAMVIB_VERIFY(std::all_of(movable.begin(), movable.end(), [](std::int8_t m) { return m != 0; }),
+                      "minimize: a target pressure needs every disk movable (no fixed disks)");
+    }
     const std::vector<std::uint32_t> order = spatial_order(p);
     std::vector<std::uint32_t> rank(n);
     for (std::size_t k = 0; k < n; ++k) rank[order[k]] = std::uint32_t(k);
@@ -401,6 +431,33 @@ FireOutcome fire(Packing& p, const PairLaw& law, const std::vector<std::int8_t>&
     double dt = dt0, a = a_start;
     std::size_t n_pos = 0;
 
+    // The barostat (target_pressure > 0): the box edge is one more degree of freedom, its
+    // log-strain ε = ln(L/L₀) with mass M = Σ m_i σ_i² (each disk's affine displacement of the
+    // order of its diameter, so the box mode has a frequency of the order of the disks'),
+    // and FIRE minimizes the enthalpy U + P*·A. Its generalized force is
+    // −dH/dε = Σ F_ij r_ij − 2 A P* = 2A (P − P*) (the virial pressure of summarize()).
+    // In mass-weighted form (w = √M ε̇, g = −dH/dε / √M) it enters FIRE's power and mixing like
+    // one more unit-mass coordinate.
+    double box_mass = 0.0;
+    for (std::size_t i = 0; i < n; ++i) box_mass += p.mass[i] * p.diameter[i] * p.diameter[i];
+    const double box_root_mass = std::sqrt(box_mass);
+    double box_w = 0.0;  // √M ε̇
+
+    auto box_force = [&](const ForceEvaluation& e) {
+        return barostat ? (e.virial - 2.0 * q.box.area() * target_pressure) / box_root_mass : 0.0;
+    };
+    double box_g = box_force(ev);
+    // Scales every position and the box by s (both parts), and tells the pair list.
+    double box_scale = 1.0;
+    auto scale_phase = [&](int t) { scale_positions(x.data(), box_scale, begin[t], begin[t + 1]); };
+    auto scale_box = [&](double s) {
+        box_scale = s;
+        threads.run(scale_phase);
+        q.box.edges[0] *= s;
+        q.box.edges[1] *= s;
+        forces.scaled(s);
+    };
+
     // The vector updates of one FIRE step, each split over the two parts; partial sums per part.
     double power_part[2], vv_part[2], ff_part[2], vmax_part[2];
     double mix = 0.0;
@@ -420,7 +477,10 @@ FireOutcome fire(Packing& p, const PairLaw& law, const std::vector<std::int8_t>&
             const double largest = std::sqrt(largest2);
             const double mean = ev.interacting ? ev.force_sum / double(ev.interacting) : 0.0;
             const double relative = mean > 0.0 ? largest / mean : 0.0;
-            if (relative < target_relative || largest == 0.0) {
+            const double pressure = barostat ? ev.virial / (2.0 * q.box.area()) : 0.0;
+            const bool pressure_met =
+                !barostat || std::abs(pressure - target_pressure) <= target_relative * target_pressure;
+            if ((relative < target_relative || largest == 0.0) && pressure_met) {
                 out.converged = true;
                 break;
             }
@@ -432,7 +492,7 @@ FireOutcome fire(Packing& p, const PairLaw& law, const std::vector<std::int8_t>&
         }
         threads.run(power_phase);
         double step_bound = 0.0;  // bound on any disk's displacement in this step
-        if (power_part[0] + power_part[1] > 0.0) {
+        if (power_part[0] + power_part[1] + box_g * box_w > 0.0) {
             if (++n_pos > n_delay) {
                 dt = std::min(dt * f_inc, dt_max);
                 a *= f_a;
@@ -443,19 +503,30 @@ FireOutcome fire(Packing& p, const PairLaw& law, const std::vector<std::int8_t>&
             a = a_start;
             threads.run(uphill_phase);
             step_bound += std::sqrt(2.0) * 0.5 * dt * std::max(vmax_part[0], vmax_part[1]);
+            if (barostat) {
+                scale_box(std::exp(-0.5 * dt * box_w / box_root_mass));
+                box_w = 0.0;
+            }
         }
         threads.run(kick_phase);
-        const double vv = vv_part[0] + vv_part[1], ff = ff_part[0] + ff_part[1];
+        box_w += dt * box_g;
+        const double vv = vv_part[0] + vv_part[1] + box_w * box_w, ff = ff_part[0] + ff_part[1] + box_g * box_g;
         mix = ff > 0 ? a * std::sqrt(vv / ff) : 0.0;
         threads.run(drift_phase);
         step_bound += std::sqrt(2.0) * dt * std::max(vmax_part[0], vmax_part[1]);
+        if (barostat) {
+            box_w = (1.0 - a) * box_w + mix * box_g;
+            scale_box(std::exp(dt * box_w / box_root_mass));
+        }
         if (forces.moved(step_bound, x.data())) {
             dt_max = stable_step();
             dt = std::min(dt, dt_max);
         }
-        ev = compute((step + 1) % check_interval == 0);
+        ev = compute(barostat || (step + 1) % check_interval == 0);
+        box_g = box_force(ev);
         out.steps = step + 1;
     }
+    p.box.edges = q.box.edges;
     for (std::size_t k = 0; k < n; ++k) {
         p.position[2 * std::size_t(order[k])] = x[2 * k];
         p.position[2 * std::size_t(order[k]) + 1] = x[2 * k + 1];

@@ -27,8 +27,14 @@ struct FireOutcome {
 /// are neighbours in memory (at N = 1e5 the unsorted pair loop misses cache on most pairs),
 /// and the pair loop runs in blocks: the force of every pair of a block in a loop the
 /// compiler vectorizes, then the scatter. Energies and pair statistics are only formed on
-/// the steps that check convergence.
+/// the steps that check convergence (on every step with a barostat).
+///
+/// With \p target_pressure > 0 (periodic box, every disk movable) the box edge is relaxed
+/// too, isotropically: FIRE minimizes the enthalpy U + P*·A and converges when, besides the
+/// forces, the virial pressure is within target_relative of P*; packing.box holds the new
+/// edges on return.
 FireOutcome fire(Packing& packing, const PairLaw& law, const std::vector<std::int8_t>& movable,
-                 double target_relative, bool skip_rattlers_in_check, const MinimizeOptions& options);
+                 double target_relative, bool skip_rattlers_in_check, const MinimizeOptions& options,
+                 double target_pressure = 0.0);
 
 }  // namespace jamvib::detail

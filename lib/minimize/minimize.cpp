@@ -91,6 +91,8 @@ std::size_t relax_rattlers_locally(Packing& packing, const PairLaw& law, const s
 MinimizeResult minimize(Packing& packing, const PairLaw& law, const MinimizeOptions& opt) {
     law.validate();
     packing.validate("minimize");
+    JAMVIB_VERIFY(std::isfinite(opt.target_pressure) && opt.target_pressure >= 0.0,
+                  "minimize: target pressure must be finite and >= 0, got " + std::to_string(opt.target_pressure));
     const std::size_t n = packing.size();
     MinimizeResult result;
     std::vector<std::int8_t> movable(n);
@@ -107,7 +109,9 @@ MinimizeResult minimize(Packing& packing, const PairLaw& law, const MinimizeOpti
     if (!(opt.use_newton && opt.newton_only)) {
         const double first_target = opt.use_newton ? std::max(opt.newton_handover, opt.relative_force_tolerance)
                                                    : opt.relative_force_tolerance;
-        const detail::FireOutcome fo = detail::fire(packing, law, movable, first_target, false, opt);
+        if (opt.target_pressure > 0.0) packing.position_low.clear();  // (the box moves: low parts stale)
+        const detail::FireOutcome fo =
+            detail::fire(packing, law, movable, first_target, false, opt, opt.target_pressure);
         result.fire_steps += fo.steps;
         if (fo.unjammed) return finish_unjammed();
     }

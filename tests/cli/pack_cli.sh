@@ -19,6 +19,20 @@ expect_status 0 "$jamvib" pack --from "$dir/p.h5" --alpha 1.5 --output "$dir/h.h
 grep -q '"network_identical"' "$dir/out" || fail "pack --from does not report network_identical"
 for sub in pack info; do expect_status 0 "$jamvib" $sub --help; done
 
+# At a pressure instead of a Δφ: the summary's virial pressure is the target (to 1e-8, the
+# library's continuation stops at 1e-9) and Δφ, φ_J are measured.
+expect_status 0 "$jamvib" pack -n 32 --pressure 1e-4 --seed 2 --output "$dir/pp.h5" --json
+/usr/bin/python3 - "$dir/out" <<'PY' || fail "pack --pressure: pressure or delta_phi wrong"
+import json, sys
+j = json.load(open(sys.argv[1]))
+assert abs(j["pressure"] / 1e-4 - 1) < 1e-8, j["pressure"]
+assert j["delta_phi"] > 0 and abs(j["phi"] - j["phi_j"] - j["delta_phi"]) < 1e-12, j
+PY
+expect_status 2 "$jamvib" pack -n 32 --pressure 1e-4 --delta-phi 1e-3 --output "$dir/x.h5"
+grep -q "not both" "$dir/err" || fail "no message for --pressure with --delta-phi"
+expect_status 2 "$jamvib" pack -n 32 --pressure 0 --output "$dir/x.h5"
+grep -q "pressure must be in" "$dir/err" || fail "no message for --pressure 0"
+
 # Extended precision at Δφ = 1e-8: double-double positions survive the file, and the
 # double-double residual is ≤ 1e-12 (issue bound; double alone stalls near 1e-7 here).
 expect_status 0 "$jamvib" pack -n 16 --delta-phi 1e-8 --seed 3 --extended-precision --output "$dir/e.h5" --json

@@ -215,3 +215,56 @@ TEST(Jamming, TangentRouteRecordsTheTangentOnsetOfItsPacking) {
         EXPECT_NEAR(p.parameters.delta_phi / o.delta_phi, 1.0, 2e-2) << "alpha " << alpha;
     }
 }
+
+// make_packing_at_pressure(): the virial pressure (summarize()'s own pair sum) is the target
+// to 1e-8 relative (the continuation stops at 1e-9; the final polish moves positions at the
+// rounding floor only), the packing is balanced as the Δφ packings are, and the Δφ it
+// records is its own tangent's (as the large-N route records).
+TEST(Jamming, PackingAtPressureHasThatPressureAndBalance) {
+    for (double alpha : {1.0, 1.5}) {
+        for (double pressure : {1e-5, 1e-3}) {
+            JammingOptions o;
+            o.n = 128;
+            o.alpha = alpha;
+            o.seed = 4;
+            const Packing p = make_packing_at_pressure(o, pressure);
+            const PairLaw law{alpha, Sides::single, 1.0};
+            const PackingSummary s = summarize(p, law);
+            EXPECT_NEAR(s.pressure / pressure, 1.0, 1e-8) << "alpha " << alpha << " P " << pressure;
+            ASSERT_GT(s.delta_phi, 0.0);
+            EXPECT_NEAR(s.phi - s.phi_j, s.delta_phi, 1e-12);
+            EXPECT_LE(s.max_force_residual, 1e-14 / s.delta_phi) << "alpha " << alpha << " P " << pressure;
+            EXPECT_GE(s.n_contacts, s.isostatic_contacts);
+        }
+    }
+}
+
+// The physics that links the two routes: Δφ ∝ P^(1/α) over P = 1e-6 … 1e-2 (linear) and
+// the same Δφ range for Hertz, exponent within 0.05 (the bound for P ∝ Δφ^α,
+// ensemble of 3 seeds per point at N = 64: prefactor fluctuations ~10 %).
+TEST(Jamming, PackingAtPressureDeltaPhiScalesAsPressureToOneOverAlpha) {
+    for (double alpha : {1.0, 1.5}) {
+        std::vector<double> x, y;
+        for (double g : {1e-6, 1e-5, 1e-4, 1e-3, 1e-2}) {  // g = P^(1/α), ~0.3 Δφ
+            const double pressure = std::pow(g, alpha);
+            double mean = 0;
+            for (std::uint64_t seed : {1, 2, 3}) {
+                JammingOptions o;
+                o.n = 64;
+                o.alpha = alpha;
+                o.seed = seed;
+                mean += make_packing_at_pressure(o, pressure).parameters.delta_phi / 3;
+            }
+            x.push_back(pressure);
+            y.push_back(mean);
+        }
+        EXPECT_NEAR(log_slope(x, y), 1.0 / alpha, 0.05 / alpha) << "alpha " << alpha;
+    }
+}
+
+TEST(Jamming, PackingAtPressureRejectsBadPressure) {
+    JammingOptions o;
+    o.n = 32;
+    for (double pressure : {0.0, -1e-3, 2.0, std::nan(""), double(INFINITY)})
+        EXPECT_THROW(make_packing_at_pressure(o, pressure), Error) << pressure;
+}

@@ -7,6 +7,7 @@
 #include <random>
 
 #include "jamvib/analysis.hpp"
+#include "jamvib/error.hpp"
 #include "jamvib/forces.hpp"
 #include "jamvib/jamming.hpp"
 #include "jamvib/minimize.hpp"
@@ -112,4 +113,75 @@ TEST(Fire, FixedDisksDoNotMove) {
     }
     EXPECT_GT(max_separation(p, before), 1e-6);  // the others did move
     (void)minimum;
+}
+
+// The barostat (MinimizeOptions::target_pressure): a perturbed deep minimum given its own
+// pressure P₀ must return to that minimum and box, since the stationary point of
+// U + P₀·A at the box edge L₀ is the minimum the perturbation left (a strict minimum,
+// φ = 0.9). One and two threads (the affine step runs on both parts).
+TEST(Fire, BarostatAtTheMinimumsOwnPressureReturnsToIt) {
+    for (const char* threads : {"1", "2"}) {
+        Packing minimum;
+        Packing p = perturbed_minimum(600, 1.0, &minimum);
+        const PairLaw law{1.0, Sides::single, 1.0};
+        const double p0 = summarize(minimum, law).pressure;
+        MinimizeOptions mo = fire_only(1e-10);
+        mo.target_pressure = p0;
+        ThreadsEnv env(threads);
+        EXPECT_TRUE(minimize(p, law, mo).converged);
+        const PackingSummary s = summarize(p, law);
+        // FIRE stops when |P − P*| ≤ 1e-10 P*; summarize() sums the same virial with its own
+        // pair search, in another order (rounding ~1e-15): 1e-9 leaves a 10× margin.
+        EXPECT_NEAR(s.pressure / p0, 1.0, 1e-9) << threads;
+        EXPECT_LT(s.max_force_residual, 1e-9) << threads;
+        // The box: δL/L = δP / (2B) with the bulk modulus B ~ 0.5 of a φ = 0.9 linear packing,
+        // so ≲ 1e-11 here; positions as in OneAndTwoThreadsReachTheMinimumNewtonFinds.
+        EXPECT_NEAR(p.box.edges[0] / minimum.box.edges[0], 1.0, 1e-9) << threads;
+        EXPECT_NEAR(p.box.edges[1] / minimum.box.edges[1], 1.0, 1e-9) << threads;
+        EXPECT_LT(max_separation(p, minimum), 1e-7) << threads;
+    }
+}
+
+// From a dilute random state (φ = 0.70, unjammed) the box must shrink by ~10 % in edge to
+// jam at the target pressure: the pair list is rebuilt under compression, where the affine
+// step brings pairs from beyond the skin into contact. An independent pair search
+// (summarize()) must find the state balanced and at P*, for both laws.
+TEST(Fire, BarostatCompressesARandomStateToTheTargetPressure) {
+    for (double alpha : {1.0, 1.5}) {
+        JammingOptions o;
+        o.n = 400;
+        o.alpha = alpha;
+        o.seed = 5;
+        MinimizeOptions none;
+        none.max_fire_steps = 0;
+        none.use_newton = false;
+        Packing p = quenched_packing(o, 0.70, none);  // the random positions
+        const PairLaw law{alpha, Sides::single, 1.0};
+        // p = (0.3 (φ − φ_J))^α (g = p^(1/α) has a slope ~0.3): about 0.03 above onset.
+        const double target = std::pow(0.3 * 0.03, alpha);
+        MinimizeOptions mo = fire_only(1e-10);
+        mo.target_pressure = target;
+        ThreadsEnv env("2");
+        EXPECT_TRUE(minimize(p, law, mo).converged) << "alpha " << alpha;
+        const PackingSummary s = summarize(p, law);
+        EXPECT_NEAR(s.pressure / target, 1.0, 1e-9) << "alpha " << alpha;  // (as above)
+        EXPECT_LT(s.max_force_residual, 1e-9) << "alpha " << alpha;
+        // Jammed about 0.03 above φ_J ≈ 0.84 (the spread of φ_J at N = 400 is ~0.01).
+        EXPECT_GT(p.packing_fraction(), 0.85) << "alpha " << alpha;
+        EXPECT_LT(p.packing_fraction(), 0.92) << "alpha " << alpha;
+    }
+}
+
+TEST(Fire, BarostatRejectsBadInput) {
+    Packing minimum;
+    Packing p = perturbed_minimum(100, 1.0, &minimum);
+    const PairLaw law{1.0, Sides::single, 1.0};
+    MinimizeOptions mo = fire_only(1e-8);
+    mo.target_pressure = -1.0;
+    EXPECT_THROW(minimize(p, law, mo), Error);
+    mo.target_pressure = std::nan("");
+    EXPECT_THROW(minimize(p, law, mo), Error);
+    mo.target_pressure = 1e-2;
+    p.fixed[3] = 1;
+    EXPECT_THROW(minimize(p, law, mo), Error);
 }
