@@ -358,6 +358,25 @@ struct Protocol {
         return slope > 0.0 ? g_a / slope : 0.0;
     }
 
+    // The end of both protocols: the final polish (the best rounding Newton finds at the
+    // floor), the packing's parameters, and the report (seconds since \p start).
+    void finish(Packing& p, double phi_j, double delta_phi, std::chrono::steady_clock::time_point start,
+                JammingReport* report) {
+        MinimizeOptions polish = o.minimize;
+        polish.newton_only = true;
+        run(p, polish, true);
+        p.parameters.phi_j = phi_j;
+        p.parameters.delta_phi = delta_phi;
+        p.parameters.alpha = o.alpha;
+        p.parameters.sides = Sides::single;
+        p.parameters.seed = o.seed;
+        p.parameters.diameter_ratio = o.diameter_ratio;
+        p.wrap_positions();
+        say("done", 1.0);
+        rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        if (report) *report = rep;
+    }
+
     // make_packing_at_pressure(): a quench at fixed box to FIRE's hand-over residual (from
     // random positions the barostat alone took 135 040 FIRE steps at N = 1e4 to p = 3e-4,
     // after this quench's 12 400 it took 31 536), then the barostat, then Newton steps in φ
@@ -621,21 +640,7 @@ Packing make_jammed_packing(const JammingOptions& o, JammingReport* report) {
         protocol.rearrange(jammed, jammed.packing_fraction() - 0.5 * std::max(measured, o.delta_phi), measured);
         phi_lo = std::numeric_limits<double>::quiet_NaN();
     }
-    {  // final polish: the best rounding Newton finds at the floor
-        MinimizeOptions polish = o.minimize;
-        polish.newton_only = true;
-        protocol.run(jammed, polish, true);
-    }
-    jammed.parameters.phi_j = phi_j;
-    jammed.parameters.delta_phi = measured;
-    jammed.parameters.alpha = o.alpha;
-    jammed.parameters.sides = Sides::single;
-    jammed.parameters.seed = o.seed;
-    jammed.parameters.diameter_ratio = o.diameter_ratio;
-    jammed.wrap_positions();
-    protocol.say("done", 1.0);
-    rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    if (report) *report = rep;
+    protocol.finish(jammed, phi_j, measured, start, report);
     return jammed;
 }
 
@@ -649,21 +654,9 @@ Packing make_packing_at_pressure(const JammingOptions& o, double pressure, Jammi
     Packing p = protocol.at_pressure(pressure);
     protocol.say("extrapolating phi_J", 0.9);
     const double distance = protocol.tangent_distance(p);
-    {  // final polish, as make_jammed_packing's
-        MinimizeOptions polish = o.minimize;
-        polish.newton_only = true;
-        protocol.run(p, polish, true);
-    }
-    p.parameters.phi_j = distance > 0.0 ? p.packing_fraction() - distance : std::numeric_limits<double>::quiet_NaN();
-    p.parameters.delta_phi = distance > 0.0 ? distance : std::numeric_limits<double>::quiet_NaN();
-    p.parameters.alpha = o.alpha;
-    p.parameters.sides = Sides::single;
-    p.parameters.seed = o.seed;
-    p.parameters.diameter_ratio = o.diameter_ratio;
-    p.wrap_positions();
-    protocol.say("done", 1.0);
-    rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    if (report) *report = rep;
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    protocol.finish(p, distance > 0.0 ? p.packing_fraction() - distance : nan, distance > 0.0 ? distance : nan, start,
+                    report);
     return p;
 }
 
