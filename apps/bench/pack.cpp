@@ -1,5 +1,6 @@
 // jamvib-bench-pack: time the jamming protocol at the sizes of the packing issue and report
-// force balance. Usage: jamvib-bench-pack [--case N:DPHI:ALPHA:SEEDS]... [--json]
+// force balance. Usage: jamvib-bench-pack [--case N:DPHI:ALPHA:SEEDS]...
+// [--pressure-case N:P:ALPHA:SEEDS]... [--json] (pressure cases: make_packing_at_pressure, whose Δφ is measured)
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
@@ -12,27 +13,35 @@
 
 int main(int argc, char** argv) {
     CLI::App app{"Benchmark of the jamming protocol (median time over seeds, force balance)"};
-    std::vector<std::string> cases{"128:1e-5:1:5", "128:1e-5:1.5:5", "1024:1e-6:1:1"};
+    std::vector<std::string> cases{"128:1e-5:1:5", "128:1e-5:1.5:5", "1024:1e-6:1:1"}, pressure_cases;
     bool json = false;
     app.add_option("--case", cases, "N:DPHI:ALPHA:SEEDS (repeatable)");
+    app.add_option("--pressure-case", pressure_cases, "N:P:ALPHA:SEEDS, a packing at pressure P (repeatable)");
     app.add_flag("--json", json, "print one JSON object");
     if (const auto status = jamvib::bench::parse_command_line(app, argc, argv)) return *status;
     nlohmann::json out = nlohmann::json::array();
     bool any_failed = false;
-    for (const std::string& c : cases) {
+    if (app.count("--case") == 0 && !pressure_cases.empty()) cases.clear();  // (the defaults only alone)
+    std::vector<std::pair<std::string, bool>> all;  // (case, at pressure)
+    for (const std::string& c : cases) all.emplace_back(c, false);
+    for (const std::string& c : pressure_cases) all.emplace_back(c, true);
+    for (const auto& [c, at_pressure] : all) {
         std::stringstream ss(c);
         std::string part;
         std::vector<std::string> f;
         while (std::getline(ss, part, ':')) f.push_back(part);
         if (f.size() != 4) {
-            std::fprintf(stderr, "--case: expected N:DPHI:ALPHA:SEEDS, got '%s'\n", c.c_str());
+            std::fprintf(stderr, "%s: expected N:%s:ALPHA:SEEDS, got '%s'\n", at_pressure ? "--pressure-case" : "--case",
+                         at_pressure ? "P" : "DPHI", c.c_str());
             return 2;
         }
         jamvib::JammingOptions o;
         o.n = std::stoul(f[0]);
-        o.delta_phi = std::stod(f[1]);
+        const double value = std::stod(f[1]);  // Δφ or P
+        if (!at_pressure) o.delta_phi = value;
         o.alpha = std::stod(f[2]);
         const int seeds = std::stoi(f[3]);
+        double delta_phi_sum = 0;
         std::vector<double> seconds;
         double worst_bound_ratio = 0, phi_j_sum = 0;
         int isostatic = 0;
@@ -44,7 +53,8 @@ int main(int argc, char** argv) {
             jamvib::JammingReport report;
             jamvib::Packing p;
             try {
-                p = jamvib::make_jammed_packing(o, &report);
+                p = at_pressure ? jamvib::make_packing_at_pressure(o, value, &report)
+                                : jamvib::make_jammed_packing(o, &report);
             } catch (const jamvib::Error& e) {
                 failed.push_back(s);
                 std::fprintf(stderr, "seed %d: %s\n", s, e.what());
@@ -54,7 +64,8 @@ int main(int argc, char** argv) {
             rearrangements += report.rearrangements;
             kicks += report.kicks;
             const auto sum = jamvib::summarize(p, jamvib::PairLaw{o.alpha});
-            worst_bound_ratio = std::max(worst_bound_ratio, sum.max_force_residual * o.delta_phi / 1e-14);
+            worst_bound_ratio = std::max(worst_bound_ratio, sum.max_force_residual * sum.delta_phi / 1e-14);
+            delta_phi_sum += sum.delta_phi;
             isostatic += sum.n_contacts == sum.isostatic_contacts ? 1 : 0;
             phi_j_sum += sum.phi_j;
         }
@@ -66,17 +77,19 @@ int main(int argc, char** argv) {
         const double phi_j = done > 0 ? phi_j_sum / done : 0.0;  // the mean over the seeds that finished
         const double mean_rearrangements = done > 0 ? double(rearrangements) / done : 0.0;
         any_failed = any_failed || !failed.empty();
-        out.push_back({{"n", o.n}, {"delta_phi", o.delta_phi}, {"alpha", o.alpha}, {"seeds", seeds},
+        const double mean_delta_phi = done > 0 ? delta_phi_sum / done : 0.0;
+        out.push_back({{"n", o.n}, {"delta_phi", mean_delta_phi}, {"pressure", at_pressure ? value : 0.0},
+                       {"alpha", o.alpha}, {"seeds", seeds},
                        {"median_seconds", median}, {"max_seconds", slowest}, {"mean_phi_j", phi_j},
                        {"isostatic_fraction", double(isostatic) / seeds},
                        {"worst_residual_over_bound", worst_bound_ratio}, {"failed_seeds", failed},
                        {"mean_rearrangements", mean_rearrangements}, {"kicks", kicks}});
         if (!json)
-            std::printf("N = %7zu  dphi = %.0e  alpha = %.1f  seeds %2d: median %8.3f s (max %8.3f), <phi_J> = %.4f, "
-                        "isostatic %d/%d, max residual / (1e-14/dphi) = %.2f, rearrangements %.1f per packing, "
-                        "%zu kicks, %zu failed\n",
-                        o.n, o.delta_phi, o.alpha, seeds, median, slowest, phi_j, isostatic, seeds, worst_bound_ratio,
-                        mean_rearrangements, kicks, failed.size());
+            std::printf("N = %7zu  %s = %.0e  alpha = %.1f  seeds %2d: median %8.3f s (max %8.3f), <phi_J> = %.4f, "
+                        "<dphi> = %.3e, isostatic %d/%d, max residual / (1e-14/dphi) = %.2f, rearrangements %.1f per "
+                        "packing, %zu kicks, %zu failed\n",
+                        o.n, at_pressure ? "P" : "dphi", value, o.alpha, seeds, median, slowest, phi_j, mean_delta_phi,
+                        isostatic, seeds, worst_bound_ratio, mean_rearrangements, kicks, failed.size());
     }
     if (json) std::printf("%s\n", out.dump().c_str());
     return any_failed ? 1 : 0;  // every seed reported, then the failure shows in the status

@@ -78,12 +78,14 @@ Packing make_jammed_packing(const JammingOptions& options, JammingReport* report
 /// A mechanically stable packing at the virial pressure \p pressure (units ε/σ_s², as
 /// PackingSummary::pressure) instead of at a Δφ: random positions at options.initial_phi
 /// quenched by FIRE at fixed box, then relaxed with the box free (FIRE on the enthalpy
-/// U + P·A, MinimizeOptions::target_pressure) and balanced by Newton at the box it reached;
-/// Newton continuation steps in φ along the packing's branch (dP/dφ by linear response on its
-/// network) then put the pressure at P to 1e-9 relative where the branch allows it.
-/// parameters.phi_j and delta_phi come from the tangent of p^(1/α) on the final network, as
-/// in make_jammed_packing's large-N route. options.delta_phi and delta_phi_tolerance are not
-/// used. Throws jamvib::Error (input) for a pressure that is not positive and finite.
+/// U + P·A, MinimizeOptions::target_pressure; 4e5 steps at most) and balanced by Newton at
+/// the box it reached. Near onset, where FIRE under the barostat may not settle, the Δφ
+/// protocol (make_jammed_packing) runs instead at the Δφ a typical slope of p^(1/α) gives.
+/// Either way continuation moves along the packing's branch (dP/dφ by linear response on its
+/// network) then put the pressure at P to 1e-8 relative. parameters.phi_j and delta_phi come
+/// from the tangent of p^(1/α) on the final network, as in make_jammed_packing's large-N
+/// route; options.delta_phi is not used. Throws jamvib::Error (input) for a pressure outside
+/// (0, 1], and (numerical) where the branch cannot be brought to P.
 Packing make_packing_at_pressure(const JammingOptions& options, double pressure, JammingReport* report = nullptr);
 
 /// A mechanically stable packing by an infinite-rate quench: random positions (the same

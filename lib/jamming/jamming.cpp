@@ -51,6 +51,13 @@ Packing random_packing(const JammingOptions& o, double phi) {
     return p;
 }
 
+// A value for a message, to 6 significant digits (std::to_string prints 3e-7 as 0.000000).
+std::string number(double v) {
+    char buffer[32];
+    std::snprintf(buffer, sizeof buffer, "%.6g", v);
+    return buffer;
+}
+
 // The options both protocols share, validated; returns their single-sided law.
 PairLaw validated_law(const JammingOptions& o) {
     JAMVIB_VERIFY(o.n >= 4, "pack: N must be at least 4, got " + std::to_string(o.n));
@@ -377,12 +384,15 @@ struct Protocol {
         if (report) *report = rep;
     }
 
-    // make_packing_at_pressure(): a quench at fixed box to FIRE's hand-over residual (from
-    // random positions the barostat alone took 135 040 FIRE steps at N = 1e4 to p = 3e-4,
-    // after this quench's 12 400 it took 31 536), then the barostat, then Newton steps in φ
-    // to the pressure. Returns the packing, balanced.
-    Packing at_pressure(double pressure) {
-        Packing p = random_packing(o, o.initial_phi);
+    // make_packing_at_pressure(), first route: a quench at fixed box to FIRE's hand-over
+    // residual (from random positions the barostat alone took 135 040 FIRE steps at N = 1e4
+    // to p = 3e-4, after this quench's 12 400 it took 31 536), then the barostat. Near onset
+    // FIRE under the barostat can wander without settling (N = 1024, p = 3e-7, seed 5: 2e6
+    // steps), so it has a budget of fire_budget_at_pressure steps; returns false where the
+    // result is not jammed, and the caller takes the Δφ protocol instead.
+    static constexpr std::size_t fire_budget_at_pressure = 400000;
+    bool relax_to_pressure(double pressure, Packing& p) {
+        p = random_packing(o, o.initial_phi);
         MinimizeOptions quench = o.minimize;
         quench.use_newton = false;
         quench.relative_force_tolerance = o.minimize.newton_handover;
@@ -390,31 +400,43 @@ struct Protocol {
         run(p, quench);
         MinimizeOptions mo = o.minimize;
         mo.target_pressure = pressure;
+        mo.max_fire_steps = std::min(mo.max_fire_steps, fire_budget_at_pressure);
         say("relaxing the box to the pressure", 0.4);
         MinimizeResult r = run(p, mo);
-        if (!is_jammed(p, r)) r = run(p, o.minimize);  // (Newton gave up: FIRE settles it at this box)
-        if (!is_jammed(p, r))
-            numerical_error("pack: no jammed state at pressure " + std::to_string(pressure) + " (seed "
-                            + std::to_string(o.seed) + ")");
+        mo.target_pressure = 0.0;  // (Newton gave up: FIRE settles it at this box)
+        if (!is_jammed(p, r)) r = run(p, mo);
+        return is_jammed(p, r);
+    }
+
+    // Moves the jammed packing p along its branch to the pressure: δφ = (P* − P) / (dP/dφ),
+    // the slope by linear response on its network, each move one continuation step (Newton)
+    // or, where Newton cannot follow, a continuation along the branch (move_along: steps
+    // shortened where they fail, a full minimization where the branch rearranges). After a move the error is the branch's curvature over δφ (FIRE
+    // leaves |δP/P| ≲ 1e-4, so ~1e-8 after one move). Returns whether |P/P* − 1| ≤ 1e-8.
+    bool match_pressure(Packing& p, double pressure) {
         PairLaw network_law = law;
         network_law.sides = Sides::double_sided;
-        // Newton along the branch: δφ = (P* − P) / (dP/dφ), the slope by linear response. The
-        // error after a step is the branch's curvature over δφ (FIRE leaves |δP/P| ≲ 1e-4, so
-        // ~1e-8 after one step); a step Newton cannot follow (a contact opens) ends the loop
-        // at the state before it.
-        for (int step = 0; step < 4; ++step) {
+        for (int move = 0; move < 6; ++move) {
             const double now = summarize(p, law).pressure;
             if (std::abs(now / pressure - 1.0) <= 1e-9) break;
             const double slope = detail::network_pressure_slope(p, network_law);
+            if (debug()) std::fprintf(stderr, "match pressure: P %.9e slope %.6e\n", now, slope);
             if (!(std::isfinite(slope) && slope > 0.0)) break;
+            const double phi = p.packing_fraction();
+            const double phi_j = phi - law.alpha * now / slope;  // the tangent's onset, g/g′ = αP/P′
+            const double target = phi + (pressure - now) / slope;
+            say("moving to the pressure", 0.8);
             Packing c = p;
-            if (!(step_to(c, p.packing_fraction() + (pressure - now) / slope, false) > 0.0)) break;
-            p = std::move(c);
+            // (a Newton step first: move_along stops within 1e-6 of the distance, not of P)
+            if (step_to(c, target, false) > 0.0) {
+                p = std::move(c);
+                continue;
+            }
+            if (!move_along(p, phi_j, target)) break;
         }
-        if (debug())
-            std::fprintf(stderr, "at pressure: |P/P* - 1| = %.2e\n",
-                         std::abs(summarize(p, law).pressure / pressure - 1.0));
-        return p;
+        const double error = std::abs(summarize(p, law).pressure / pressure - 1.0);
+        if (debug()) std::fprintf(stderr, "at pressure: |P/P* - 1| = %.2e\n", error);
+        return error <= 1e-8;
     }
 
     // The large-N route (N ≥ JammingOptions::large_n): a branch of 10⁴ disks rearranges
@@ -613,7 +635,7 @@ struct Protocol {
 Packing make_jammed_packing(const JammingOptions& o, JammingReport* report) {
     const auto start = std::chrono::steady_clock::now();
     JAMVIB_VERIFY(std::isfinite(o.delta_phi) && o.delta_phi >= 1e-10 && o.delta_phi <= 0.2,
-                  "pack: --delta-phi must be in [1e-10, 0.2], got " + std::to_string(o.delta_phi));
+                  "pack: --delta-phi must be in [1e-10, 0.2], got " + number(o.delta_phi));
     const PairLaw law = validated_law(o);
     JammingReport rep;
     Protocol protocol{o, law, rep};
@@ -647,11 +669,27 @@ Packing make_jammed_packing(const JammingOptions& o, JammingReport* report) {
 Packing make_packing_at_pressure(const JammingOptions& o, double pressure, JammingReport* report) {
     const auto start = std::chrono::steady_clock::now();
     JAMVIB_VERIFY(std::isfinite(pressure) && pressure > 0.0 && pressure <= 1.0,
-                  "pack: --pressure must be in (0, 1], got " + std::to_string(pressure));
+                  "pack: --pressure must be in (0, 1], got " + number(pressure));
     const PairLaw law = validated_law(o);
     JammingReport rep;
     Protocol protocol{o, law, rep};
-    Packing p = protocol.at_pressure(pressure);
+    Packing p;
+    if (!protocol.relax_to_pressure(pressure, p) || !protocol.match_pressure(p, pressure)) {
+        // The Δφ protocol at the Δφ that a typical slope of g = p^(1/α) gives, then along the
+        // packing's branch to the pressure.
+        JammingOptions d = o;
+        d.delta_phi = std::clamp(std::pow(pressure, 1.0 / o.alpha) / Protocol::typical_slope, 1e-10, 0.2);
+        JammingReport first;
+        p = make_jammed_packing(d, &first);
+        rep.minimizations += first.minimizations;
+        rep.fire_steps += first.fire_steps;
+        rep.newton_steps += first.newton_steps;
+        rep.rearrangements += first.rearrangements;
+        rep.kicks += first.kicks;
+        if (!protocol.match_pressure(p, pressure))
+            numerical_error("pack: could not bring the packing to pressure " + number(pressure) + " (seed "
+                            + std::to_string(o.seed) + ")");
+    }
     protocol.say("extrapolating phi_J", 0.9);
     const double distance = protocol.tangent_distance(p);
     const double nan = std::numeric_limits<double>::quiet_NaN();
