@@ -56,9 +56,14 @@ struct SpectrumRequest {
     /// Shift-invert solves where each rank holds K whole (a one-rank run; with rank_slices
     /// the lowest K and each rank's slices): vectors per block of jamvib's block
     /// Krylov–Schur, whose orthogonalization and triangular solves work on blocks (BLAS-3);
-    /// 0 — SLEPc's Krylov–Schur, one vector at a time, as on distributed factors. PETSc option
-    /// `-jamvib_block B` overrides it; `-eps_*` / `-st_*` options apply to SLEPc's route only.
-    std::size_t block = 8;
+    /// 0 — SLEPc's Krylov–Schur, one vector at a time, as on distributed factors. The default,
+    /// automatic_block, takes 8, or 16 from 500 wanted pairs on: the Gram–Schmidt over a large
+    /// basis reads it once per block (N = 1e5, 2 ranks: the lowest 100 took 18.8 s with 8
+    /// against 21.1 s with 16; the lowest 1000 took 180.9 s with 16 against 255.7 s with 8 in
+    /// the same hour, its Gram–Schmidt 102 s against 161 s). `-jamvib_block B` overrides it;
+    /// `-eps_*` / `-st_*` options apply to SLEPc's route only.
+    static constexpr std::size_t automatic_block = std::size_t(-1);
+    std::size_t block = automatic_block;
 };
 
 /// The computed spectrum.

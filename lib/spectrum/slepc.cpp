@@ -299,11 +299,18 @@ struct BlockPairs {
     detail::BlockKrylovSchurResult result;
 };
 
+/// The block size for \p want pairs: the request's, or with SpectrumRequest::automatic_block
+/// 8, and 16 from 500 pairs on (the measurements at SpectrumRequest::block).
+std::size_t block_size(const SpectrumRequest& request, std::size_t want) {
+    if (request.block != SpectrumRequest::automatic_block) return request.block;
+    return want >= 500 ? 16 : 8;
+}
+
 /// Options of the block route for \p want pairs (block size from the request).
 detail::BlockKrylovSchurOptions block_options(const SpectrumRequest& request, std::size_t want, double tol) {
     detail::BlockKrylovSchurOptions o;
     o.want = want;
-    o.block = request.block;
+    o.block = block_size(request, want);
     o.tolerance = tol;
     return o;
 }
@@ -588,7 +595,7 @@ void lowest_by_row_split(Mat A, const DistributedHessian& H, const SpectrumReque
     detail::RowSplitOperator product(K, team.comm, 2);
     const Eigen::MatrixXd& V = pairs.result.vectors;
     const auto local = Eigen::Index(op.rows()), count = Eigen::Index(pairs.k.size());
-    const auto block = Eigen::Index(std::max<std::size_t>(request.block, 1));
+    const auto block = Eigen::Index(std::max<std::size_t>(options.block, 1));
     std::vector<double> sums(4 * std::size_t(count), 0.0);  // ‖v‖², ‖Kv − kv‖², Σ e², Σ e⁴
     for (Eigen::Index c0 = 0; c0 < count; c0 += block) {
         const Eigen::Index cols = std::min(block, count - c0);
