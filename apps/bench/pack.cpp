@@ -31,16 +31,23 @@ int main(int argc, char** argv) {
         std::vector<std::string> f;
         while (std::getline(ss, part, ':')) f.push_back(part);
         if (f.size() != 4) {
-            std::fprintf(stderr, "%s: expected N:%s:ALPHA:SEEDS, got '%s'\n", at_pressure ? "--pressure-case" : "--case",
-                         at_pressure ? "P" : "DPHI", c.c_str());
+            std::fprintf(stderr, "%s: expected N:%s:ALPHA:SEEDS, got '%s'\n",
+                         at_pressure ? "--pressure-case" : "--case", at_pressure ? "P" : "DPHI", c.c_str());
             return 2;
         }
         jamvib::JammingOptions o;
-        o.n = std::stoul(f[0]);
-        const double value = std::stod(f[1]);  // Δφ or P
+        double value = 0.0;  // Δφ or P
+        int seeds = 0;
+        try {
+            o.n = std::stoul(f[0]);
+            value = std::stod(f[1]);
+            o.alpha = std::stod(f[2]);
+            seeds = std::stoi(f[3]);
+        } catch (const std::exception&) {  // (std::stoul/stod/stoi: not a number)
+            std::fprintf(stderr, "%s: not a number in '%s'\n", at_pressure ? "--pressure-case" : "--case", c.c_str());
+            return 2;
+        }
         if (!at_pressure) o.delta_phi = value;
-        o.alpha = std::stod(f[2]);
-        const int seeds = std::stoi(f[3]);
         double delta_phi_sum = 0;
         std::vector<double> seconds;
         double worst_bound_ratio = 0, phi_j_sum = 0;

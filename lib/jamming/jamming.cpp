@@ -403,16 +403,19 @@ struct Protocol {
         mo.max_fire_steps = std::min(mo.max_fire_steps, fire_budget_at_pressure);
         say("relaxing the box to the pressure", 0.4);
         MinimizeResult r = run(p, mo);
-        mo.target_pressure = 0.0;  // (Newton gave up: FIRE settles it at this box)
-        if (!is_jammed(p, r)) r = run(p, mo);
+        if (!is_jammed(p, r)) {  // (Newton gave up: FIRE settles it at the box it reached)
+            mo.target_pressure = 0.0;
+            r = run(p, mo);
+        }
         return is_jammed(p, r);
     }
 
     // Moves the jammed packing p along its branch to the pressure: δφ = (P* − P) / (dP/dφ),
     // the slope by linear response on its network, each move one continuation step (Newton)
     // or, where Newton cannot follow, a continuation along the branch (move_along: steps
-    // shortened where they fail, a full minimization where the branch rearranges). After a move the error is the branch's curvature over δφ (FIRE
-    // leaves |δP/P| ≲ 1e-4, so ~1e-8 after one move). Returns whether |P/P* − 1| ≤ 1e-8.
+    // shortened where they fail, a full minimization where the branch rearranges). After a
+    // move the error is the branch's curvature over δφ (FIRE leaves |δP/P| ≲ 1e-4, so ~1e-8
+    // after one move). Returns whether |P/P* − 1| ≤ 1e-8.
     bool match_pressure(Packing& p, double pressure) {
         PairLaw network_law = law;
         network_law.sides = Sides::double_sided;

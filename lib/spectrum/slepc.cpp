@@ -852,10 +852,36 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
                           "modes: slicing computes a frequency range (--range) or all modes, not the lowest K");
         }
         InertiaCounter counter(A);
+        std::int64_t below_zero = 0;  // ν(zero threshold): negative, zero and translation modes
         {
             const auto c = counts_below(counter, {-zero, zero}, team);
             s.n_negative = std::size_t(c[0]);
             s.n_zero_unexpected = std::size_t(std::max<std::int64_t>(0, c[1] - c[0] - std::int64_t(s.n_zero_removed)));
+            below_zero = c[1];
+        }
+        // A range from ω = 0 without soft modes (negative or unexpected zero ones) holds the
+        // lowest ν(k_hi) − ν(0) modes: one positive-definite shift serves all of them (block
+        // Krylov–Schur on the CHOLMOD factor, as --lowest), with no interior slice and no
+        // indefinite factorization. N = 1e5, 2 ranks: the lowest 1000 that way in 180.9 s
+        // (session 11) against 415.6 s for 943 modes by slicing (session 9).
+        if (k_lo <= zero && s.n_negative + s.n_zero_unexpected == 0) {
+            const std::int64_t below_hi = counts_below(counter, {k_hi}, team)[0];
+            const auto want = std::size_t(std::max<std::int64_t>(0, below_hi - below_zero));
+            std::vector<Vec> deflation;
+            for (const auto& t : translations) deflation.push_back(t.get());
+            if (want > 0 && block_route(request, comm, s.n_dof, deflation.size(), want)) {
+                counter.release();
+                clock.mark("zero_count");
+                lowest_by_row_split(A, H, request, team, want, tol, deflation, s, clock);
+                // The count says all of them lie below k_hi; a pair at or above it would mean
+                // a missed one below.
+                if (s.size() != want || (want > 0 && !(s.eigenvalues.back() < k_hi)))
+                    numerical_error("modes: the lowest " + std::to_string(want) +
+                                    " modes by inertia do not all lie in the range (shift-invert found " +
+                                    std::to_string(s.size()) + ")");
+                s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+                return s;
+            }
         }
         // Zero modes just below a lower end at ~0 stall the slice solves (they are the
         // dominant modes of the inverted operator at a shift next to 0). So when the range

@@ -16,4 +16,8 @@ done
 expect_status 2 "$bin/jamvib-bench-spectrum" --packing "$dir/missing.h5" --output "$dir/report.json"
 grep -q "missing.h5" "$dir/err" || fail "spectrum: the message does not name the file: $(cat "$dir/err")"
 [ ! -e "$dir/report.json" ] || fail "spectrum: a failed run left a report behind"
+# A case that is not a number: one message naming it (not an uncaught std::invalid_argument).
+expect_status 2 "$bin/jamvib-bench-pack" --pressure-case abc:1e-4:1:1
+grep -q "abc:1e-4:1:1" "$dir/err" || fail "pack: the message does not name the case: $(cat "$dir/err")"
+expect_status 2 "$bin/jamvib-bench-pack" --case 16:x:1:1
 echo PASS
