@@ -25,7 +25,10 @@ enum class SolverKind {
     automatic,       ///< dense for small systems or all modes, SLEPc otherwise
     dense,           ///< LAPACK on the full matrix (dsytrd, dstedc, blocked back-transform; all modes)
     shift_invert,    ///< Krylov–Schur with shift-and-invert (SLEPc's, or jamvib's block one): lowest K
-    slicing,         ///< SLEPc spectrum slicing (MUMPS inertia): every mode in [ω₁, ω₂]
+    /// Every mode in [ω₁, ω₂]: slices cut by MUMPS inertias, each solved by shift-and-invert;
+    /// a range from ω₁ = 0 without soft modes is counted by one inertia and solved as the
+    /// lowest K on one positive-definite shift (no slice) where the block route serves it.
+    slicing,
 };
 SolverKind parse_solver(const std::string& text, const std::string& what = "--solver");
 std::string to_string(SolverKind kind);

@@ -182,6 +182,11 @@ TEST(Fire, BarostatRejectsBadInput) {
     mo.target_pressure = std::nan("");
     EXPECT_THROW(minimize(p, law, mo), Error);
     mo.target_pressure = 1e-2;
+    mo.use_newton = true;
+    mo.newton_only = true;  // (no FIRE, so no box to relax)
+    EXPECT_THROW(minimize(p, law, mo), Error);
+    mo.newton_only = false;
+    mo.use_newton = false;
     p.fixed[3] = 1;
     EXPECT_THROW(minimize(p, law, mo), Error);
 }
