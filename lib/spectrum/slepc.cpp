@@ -500,7 +500,7 @@ std::vector<int> assign_slices(const std::vector<Slice>& slices, int ranks) {
 /// allows (the factor then serves every attempt), SLEPc's Krylov–Schur otherwise. Appends
 /// the pairs to \p s.
 void solve_slice(Mat A, const DistributedHessian& H, const SpectrumRequest& request, MPI_Comm comm,
-                 const Slice& sl, double tol, std::size_t nontrivial, std::vector<Vec>& deflation, Spectrum& s) {
+                 const Slice& sl, double tol, std::size_t nontrivial, const std::vector<Vec>& deflation, Spectrum& s) {
     const auto count = std::size_t(sl.count());
     // The lowest slice (a = −∞, from 0 up) is solved at a target just below 0, where K − σI
     // is positive definite even with the translations (which are deflated).
@@ -642,7 +642,7 @@ void lowest_by_row_split(Mat A, const DistributedHessian& H, const SpectrumReque
 /// corrected by linear extrapolation from the counts until ν(σ_top) holds all wanted modes
 /// and every slice holds between a quarter and twice its share.
 void lowest_by_team(Mat A, const DistributedHessian& H, const SpectrumRequest& request, MPI_Comm comm, const Team& team,
-                    std::size_t want, double tol, std::size_t nontrivial, std::vector<Vec>& deflation, Spectrum& s,
+                    std::size_t want, double tol, std::size_t nontrivial, const std::vector<Vec>& deflation, Spectrum& s,
                     StageClock& clock) {
     const auto P = std::size_t(team.size);
     const auto removed = std::int64_t(s.n_zero_removed);
@@ -801,6 +801,11 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
     s.solver = to_string(kind);
     if (L.n_blocks == 0) return s;
     const auto translations = detail::translation_vectors(packing, H, request.hessian.mass_weighted);
+    const std::vector<Vec> deflation = [&] {  // the translations' handles, for every solve below
+        std::vector<Vec> d;
+        for (const auto& t : translations) d.push_back(t.get());
+        return d;
+    }();
     s.n_zero_removed = translations.size();
     const std::size_t nontrivial = s.n_dof - s.n_zero_removed;
     Mat A = H.matrix.get();
@@ -820,8 +825,6 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
         const std::size_t want = request.which == SpectrumRequest::Which::all ? nontrivial
                                                                               : std::min(request.count, nontrivial);
         if (want == 0) return s;
-        std::vector<Vec> deflation;
-        for (const auto& t : translations) deflation.push_back(t.get());
         if (block_route(request, comm, s.n_dof, deflation.size(), want)) {
             // Every rank of the team (one rank: the whole "split") holds K: block Krylov–Schur
             // on (K − σI)⁻¹ at σ just below 0, the basis split by rows over the team.
@@ -867,8 +870,6 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
         if (k_lo <= zero && s.n_negative + s.n_zero_unexpected == 0) {
             const std::int64_t below_hi = counts_below(counter, {k_hi}, team)[0];
             const auto want = std::size_t(std::max<std::int64_t>(0, below_hi - below_zero));
-            std::vector<Vec> deflation;
-            for (const auto& t : translations) deflation.push_back(t.get());
             if (want > 0 && block_route(request, comm, s.n_dof, deflation.size(), want)) {
                 counter.release();
                 clock.mark("zero_count");
@@ -896,8 +897,6 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
             std::string failure;
             try {
                 petsc::EpsHandle low;
-                std::vector<Vec> deflation;
-                for (const auto& t : translations) deflation.push_back(t.get());
                 run_shift_invert(low, A, comm, "jamvib_soft_", H.gershgorin_bound, soft + 1, tol, deflation, false);
                 PetscInt nconv = 0;
                 JAMVIB_PETSC(EPSGetConverged(low.get(), &nconv));
@@ -933,8 +932,6 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
             const std::vector<Slice> slices = make_slices(counter, k_lo, k_hi, block, team);
             counter.release();
             clock.mark("inertia");
-            std::vector<Vec> deflation;
-            for (const auto& t : translations) deflation.push_back(t.get());
             std::string failure;
             try {
                 const std::vector<int> owner = assign_slices(slices, team.size);
