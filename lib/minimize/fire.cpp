@@ -439,8 +439,9 @@ FireOutcome fire(Packing& p, const PairLaw& law, const std::vector<std::int8_t>&
     // In mass-weighted form (w = √M ε̇, g = −dH/dε / √M) it enters FIRE's power and mixing like
     // one more unit-mass coordinate.
     double box_mass = 0.0;
-    for (std::size_t i = 0; i < n; ++i) box_mass += p.mass[i] * p.diameter[i] * p.diameter[i];
-    const double box_root_mass = std::sqrt(box_mass);
+    if (barostat)
+        for (std::size_t i = 0; i < n; ++i) box_mass += p.mass[i] * p.diameter[i] * p.diameter[i];
+    const double box_root_mass = std::sqrt(box_mass);  // (used only with the barostat)
     double box_w = 0.0;  // √M ε̇
 
     auto box_force = [&](const ForceEvaluation& e) {
