@@ -62,24 +62,6 @@ TEST(MpiSpectrum, SlicingMatchesDense) {
     EXPECT_EQ(s.n_rattlers, d.n_rattlers);
 }
 
-// A range from ω = 0 on a team of ranks (each with its own copy of K): the lowest ν(k_hi) −
-// ν(0) modes from the one positive-definite shift, the basis split by rows, no slice.
-TEST(MpiSpectrum, RangeFromZeroMatchesDenseWithoutSlices) {
-    const PairLaw law{1.0, Sides::single, 1.0};
-    const Spectrum d = dense_spectrum(packing(), law, {});
-    SpectrumRequest r;
-    r.which = SpectrumRequest::Which::range;
-    r.omega_min = 0.0;
-    r.omega_max = 0.5 * (d.frequencies[49] + d.frequencies[50]);
-    const Spectrum s = slepc_spectrum(packing(), law, r, SolverKind::slicing);
-    ASSERT_EQ(s.size(), 50u);
-    EXPECT_EQ(s.slices, 0u);
-    for (std::size_t k = 0; k < 50; ++k) {
-        EXPECT_NEAR(s.eigenvalues[k], d.eigenvalues[k], 1e-9 * d.k_max);  // (tolerances as above)
-        EXPECT_LT(s.residuals[k], 1e-8 * s.k_max);
-    }
-}
-
 /// The lowest 40 modes of \p s against dense \p d: eigenvalues, residuals, participation
 /// and normalized vectors (tolerances as above: Krylov–Schur at 1e-12 on the inverted operator).
 void expect_lowest_40(const Spectrum& s, const Spectrum& d) {
@@ -140,8 +122,11 @@ TEST(MpiSpectrum, LowestByRowSplitBasisMatchesDense) {
     EXPECT_EQ(s.n_zero_unexpected, 0u);
 }
 
-// Slicing with one factorization shared by the ranks (rank_slices = false) finds the same modes.
-TEST(MpiSpectrum, SlicingWithDistributedFactorMatchesDense) {
+// A range from ω = 0 on both layouts. Each rank with its own copy of K (rank_slices, the
+// default): the lowest ν(k_hi) − ν(0) modes from the one positive-definite shift, the basis
+// split by rows, no slice. One factorization shared by the ranks (rank_slices = false):
+// slicing on the distributed factor. Both find the dense modes (tolerances as above).
+TEST(MpiSpectrum, RangeFromZeroMatchesDenseOnBothLayouts) {
     const PairLaw law{1.0, Sides::single, 1.0};
     const Spectrum d = dense_spectrum(packing(), law, {});
     SpectrumRequest r;
@@ -149,10 +134,16 @@ TEST(MpiSpectrum, SlicingWithDistributedFactorMatchesDense) {
     r.omega_min = 0.0;
     r.omega_max = 0.5 * (d.frequencies[49] + d.frequencies[50]);
     r.slice_block = 20;
-    r.rank_slices = false;
-    const Spectrum s = slepc_spectrum(packing(), law, r, SolverKind::slicing);
-    ASSERT_EQ(s.size(), 50u);
-    for (std::size_t k = 0; k < 50; ++k) EXPECT_NEAR(s.eigenvalues[k], d.eigenvalues[k], 1e-9 * d.k_max);
+    for (bool rank_slices : {true, false}) {
+        r.rank_slices = rank_slices;
+        const Spectrum s = slepc_spectrum(packing(), law, r, SolverKind::slicing);
+        ASSERT_EQ(s.size(), 50u) << "rank_slices " << rank_slices;
+        if (rank_slices) EXPECT_EQ(s.slices, 0u);
+        for (std::size_t k = 0; k < 50; ++k) {
+            EXPECT_NEAR(s.eigenvalues[k], d.eigenvalues[k], 1e-9 * d.k_max) << "rank_slices " << rank_slices;
+            if (rank_slices) EXPECT_LT(s.residuals[k], 1e-8 * s.k_max);
+        }
+    }
 }
 
 int main(int argc, char** argv) {
