@@ -233,7 +233,8 @@ TEST(DenseVsSlepc, BlockRouteOnAJammedPacking) {
     for (std::size_t k = 0; k < 60; ++k) {
         EXPECT_NEAR(sl.eigenvalues[k], d.eigenvalues[k + 20], 1e-9 * d.k_max) << k;
         EXPECT_LT(sl.residuals[k], 1e-8 * sl.k_max);
-    }    // A range from ω = 0 (no soft mode here) is the lowest ν(k_hi) − ν(0) modes, served by the
+    }
+    // A range from ω = 0 (no soft mode here) is the lowest ν(k_hi) − ν(0) modes, served by the
     // one positive-definite shift instead of slices: the same 80 dense modes, no slice.
     range.omega_min = 0.0;
     const Spectrum low = slepc_spectrum(p, law, range, SolverKind::slicing);
