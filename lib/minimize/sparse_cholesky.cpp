@@ -8,6 +8,7 @@
 #include <numeric>
 
 #include "jamvib/error.hpp"
+#include "minimize/signed_supernodal.hpp"
 #include "minimize/supernodal_solve.hpp"
 
 namespace jamvib::detail {
@@ -69,6 +70,10 @@ struct SparseCholesky::Cholmod {
     /// The interleaved right-hand sides of supernodal_solve, kept between solves (fresh
     /// ones cost page faults on n × 8 values every solve).
     std::vector<double> solve_workspace;
+    /// The values and signs of factorize_indefinite's L S Lᵀ (on `factor`'s symbolic
+    /// analysis), used by solves while `signed_used`.
+    SignedFactor signed_factor;
+    bool signed_used = false;
 
     // Symbolic analysis with the given permutation of the unknowns (null: CHOLMOD's own
     // choice of AMD and METIS). Returns whether it succeeded.
@@ -170,10 +175,36 @@ bool SparseCholesky::factorize(const Matrix& lower) {
     }
     JAMVIB_ASSERT(cholmod_ && cholmod_->factor && lower.isCompressed());
     Cholmod& c = *cholmod_;
+    c.signed_used = false;
     cholmod_sparse a = view(lower);
     c.common.status = CHOLMOD_OK;
     const int ok = cholmod_factorize(&a, c.factor, &c.common);
     return ok && c.common.status == CHOLMOD_OK && c.factor->minor == c.factor->n;
+}
+
+bool SparseCholesky::factorize_indefinite(const Matrix& lower) {
+    negative_pivots_ = 0;
+    if (!supernodal_used_) {
+        simplicial_.factorize(lower);
+        if (simplicial_.info() != Eigen::Success) return false;
+        const Eigen::VectorXd& d = simplicial_.vectorD();
+        const double largest = lower.diagonal().cwiseAbs().maxCoeff();
+        if (!((d.array().abs() > 1e-14 * largest).all())) return false;
+        negative_pivots_ = (d.array() < 0).count();
+        return true;
+    }
+    JAMVIB_ASSERT(cholmod_ && cholmod_->factor && lower.isCompressed());
+    Cholmod& c = *cholmod_;
+    c.signed_used = false;
+    const PermutedLower permuted = permuted_lower(std::size_t(lower.rows()), lower.outerIndexPtr(), lower.innerIndexPtr(),
+                                                  lower.valuePtr(), static_cast<const int*>(c.factor->Perm));
+    // The factor analyzed by cholmod_analyze is symbolic until cholmod_factorize; a numeric
+    // one from an earlier factorize() has the same supernodes.
+    const SignedFactorization result = signed_supernodal_factorize(*c.factor, permuted, c.signed_factor);
+    if (!result.ok) return false;
+    c.signed_used = true;
+    negative_pivots_ = result.negative;
+    return true;
 }
 
 Eigen::VectorXd SparseCholesky::solve(const Eigen::VectorXd& rhs) {
@@ -190,6 +221,17 @@ void SparseCholesky::solve(const double* rhs, double* out, std::size_t cols) {
         return;
     }
     Cholmod& c = *cholmod_;
+    if (c.signed_used) {
+        // The symbolic analysis's supernodes with the signed factor's values, order and rows.
+        cholmod_factor values = *c.factor;
+        values.x = c.signed_factor.values.data();
+        values.Perm = c.signed_factor.perm.data();
+        values.s = c.signed_factor.rows.data();
+        values.xtype = CHOLMOD_REAL;
+        values.is_ll = 1;
+        supernodal_solve(values, rhs, out, cols, c.solve_workspace, c.signed_factor.signs.data());
+        return;
+    }
     supernodal_solve(*c.factor, rhs, out, cols, c.solve_workspace);
 }
 

@@ -44,6 +44,14 @@ public:
     /// Numeric factorization of a matrix with the analyzed pattern; false if it is not
     /// positive definite.
     bool factorize(const Matrix& lower);
+    /// Numeric LDLᵀ without pivoting of a symmetric, possibly indefinite matrix with the
+    /// analyzed pattern (A = L S Lᵀ, S = diag(±1); signed_supernodal.hpp says why no pivoting
+    /// serves K − σI); false if a pivot cancelled to within 1e-14 of the largest diagonal
+    /// entry. Callers check a solve's backward error: without pivoting it is not guaranteed.
+    bool factorize_indefinite(const Matrix& lower);
+    /// The negative pivots of the last factorize_indefinite() that succeeded: the number of
+    /// eigenvalues of the matrix below 0 (Sylvester's law of inertia).
+    [[nodiscard]] std::int64_t negative_pivots() const noexcept { return negative_pivots_; }
     [[nodiscard]] Eigen::VectorXd solve(const Eigen::VectorXd& rhs);
     /// Solves for \p cols right-hand sides at once (column-major, rows × cols; out must not
     /// overlap rhs). Only after a factorize() that succeeded.
@@ -55,6 +63,7 @@ private:
     struct Cholmod;
     bool supernodal_used_ = false;
     bool reused_ = false;
+    std::int64_t negative_pivots_ = 0;
     Eigen::Index rows_ = 0;
     Eigen::SimplicialLDLT<Matrix, Eigen::Lower, Eigen::AMDOrdering<int>> simplicial_;
     std::unique_ptr<Cholmod> cholmod_;

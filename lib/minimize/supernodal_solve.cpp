@@ -125,13 +125,16 @@ template <int V>
 // One group of at most 4·V right-hand sides: permute into the interleaved X (padding with
 // zeros), substitute, permute back.
 template <int V>
-[[gnu::always_inline]] inline void solve_group(const Supernodes& f, const int* perm, std::size_t n, const double* rhs,
-                                               double* out, std::size_t cols, Quad* X) {
+[[gnu::always_inline]] inline void solve_group(const Supernodes& f, const int* perm, const double* signs, std::size_t n,
+                                               const double* rhs, double* out, std::size_t cols, Quad* X) {
     constexpr std::size_t width = 4 * V;
     double* x = reinterpret_cast<double*>(X);
     for (std::size_t k = 0; k < n; ++k)
         for (std::size_t c = 0; c < width; ++c) x[width * k + c] = c < cols ? rhs[c * n + std::size_t(perm[k])] : 0.0;
     forward<V>(f, X);
+    if (signs)
+        for (std::size_t k = 0; k < n; ++k)
+            for (int v = 0; v < V; ++v) X[k * V + std::size_t(v)] *= signs[k];
     backward<V>(f, X);
     for (std::size_t k = 0; k < n; ++k)
         for (std::size_t c = 0; c < cols; ++c) out[c * n + std::size_t(perm[k])] = x[width * k + c];
@@ -140,16 +143,18 @@ template <int V>
 // An AVX2 + FMA build of the loops and a baseline one, chosen at run time. (Not
 // target_clones("arch=haswell"): that clone is taken only on a CPU that *is* Haswell, so this
 // Skylake-SP VM ran the SSE2 build, 3-5× slower.)
-using GroupSolve = void (*)(const Supernodes&, const int*, std::size_t, const double*, double*, std::size_t, Quad*);
+using GroupSolve = void (*)(const Supernodes&, const int*, const double*, std::size_t, const double*, double*,
+                            std::size_t, Quad*);
 template <int V>
-__attribute__((target("avx2,fma"))) void solve_group_avx2(const Supernodes& f, const int* perm, std::size_t n,
-                                                           const double* rhs, double* out, std::size_t cols, Quad* X) {
-    solve_group<V>(f, perm, n, rhs, out, cols, X);
+__attribute__((target("avx2,fma"))) void solve_group_avx2(const Supernodes& f, const int* perm, const double* signs,
+                                                           std::size_t n, const double* rhs, double* out,
+                                                           std::size_t cols, Quad* X) {
+    solve_group<V>(f, perm, signs, n, rhs, out, cols, X);
 }
 template <int V>
-void solve_group_baseline(const Supernodes& f, const int* perm, std::size_t n, const double* rhs, double* out,
-                          std::size_t cols, Quad* X) {
-    solve_group<V>(f, perm, n, rhs, out, cols, X);
+void solve_group_baseline(const Supernodes& f, const int* perm, const double* signs, std::size_t n, const double* rhs,
+                          double* out, std::size_t cols, Quad* X) {
+    solve_group<V>(f, perm, signs, n, rhs, out, cols, X);
 }
 template <int V>
 GroupSolve group_solver() {
@@ -160,7 +165,7 @@ GroupSolve group_solver() {
 }  // namespace
 
 void supernodal_solve(const cholmod_factor& factor, const double* rhs, double* out, std::size_t cols,
-                      std::vector<double>& workspace) {
+                      std::vector<double>& workspace, const double* signs) {
     JAMVIB_ASSERT(factor.is_super && factor.is_ll && factor.itype == CHOLMOD_INT && factor.xtype == CHOLMOD_REAL);
     const Supernodes f{factor.nsuper, static_cast<const int*>(factor.super), static_cast<const int*>(factor.pi),
                        static_cast<const int*>(factor.px), static_cast<const int*>(factor.s),
@@ -177,10 +182,10 @@ void supernodal_solve(const cholmod_factor& factor, const double* rhs, double* o
         const std::size_t left = cols - c;
         if (left > 4) {
             const std::size_t take = std::min<std::size_t>(left, 8);
-            group_solver<2>()(f, perm, n, rhs + c * n, out + c * n, take, X);
+            group_solver<2>()(f, perm, signs, n, rhs + c * n, out + c * n, take, X);
             c += take;
         } else {
-            group_solver<1>()(f, perm, n, rhs + c * n, out + c * n, left, X);
+            group_solver<1>()(f, perm, signs, n, rhs + c * n, out + c * n, left, X);
             c += left;
         }
     }

@@ -1,6 +1,11 @@
 #include "spectrum/shift_inverse.hpp"
 
 #include <Eigen/Sparse>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -11,6 +16,10 @@ namespace jamvib::detail {
 
 struct ShiftInverse::Cholmod {
     SparseCholesky factor;
+    /// K − σI whole (both triangles), for the refinement step of an unpivoted factor.
+    Eigen::SparseMatrix<double> shifted;
+    bool refine = false;
+    Eigen::MatrixXd residual, correction;
 };
 
 namespace {
@@ -41,22 +50,63 @@ Eigen::SparseMatrix<double> shifted_lower_triangle(Mat A, double sigma) {
     return lower;
 }
 
+/// ‖A x − b‖∞ / (‖A‖∞ ‖x‖∞ + ‖b‖∞) for x = solve(b), b of random signs: the backward error
+/// of a factor of A (whole, both triangles), a few ulps for a stable one.
+template <class Solve>
+double backward_error(const Eigen::SparseMatrix<double>& full, Solve&& solve) {
+    const Eigen::Index n = full.rows();
+    Eigen::VectorXd b(n), x(n);
+    std::uint64_t state = 0x9e3779b97f4a7c15ULL;
+    for (Eigen::Index i = 0; i < n; ++i) {
+        state ^= state << 13, state ^= state >> 7, state ^= state << 17;
+        b[i] = (state & 1) ? 1.0 : -1.0;
+    }
+    solve(b.data(), x.data());
+    Eigen::VectorXd row_sums = Eigen::VectorXd::Zero(n);
+    for (Eigen::Index c = 0; c < full.outerSize(); ++c)
+        for (Eigen::SparseMatrix<double>::InnerIterator it(full, c); it; ++it) row_sums[it.row()] += std::abs(it.value());
+    const double residual = (full * x - b).lpNorm<Eigen::Infinity>();
+    return residual / (row_sums.maxCoeff() * x.lpNorm<Eigen::Infinity>() + 1.0);
+}
+
 }  // namespace
 
 ShiftInverse::ShiftInverse(Mat A, double sigma, bool positive_definite) {
     PetscInt rows = 0, cols = 0;
     JAMVIB_PETSC(MatGetSize(A, &rows, &cols));
     rows_ = std::size_t(rows);
-    if (positive_definite) {
-        const auto lower = shifted_lower_triangle(A, sigma);
-        cholmod_ = std::make_unique<Cholmod>();
-        cholmod_->factor.analyze(lower);
-        if (cholmod_->factor.factorize(lower)) {
-            factor_ = ShiftFactor::cholmod;
+    const auto start = std::chrono::steady_clock::now();
+    const auto lower = shifted_lower_triangle(A, sigma);
+    cholmod_ = std::make_unique<Cholmod>();
+    cholmod_->factor.analyze(lower);
+    if (positive_definite && cholmod_->factor.factorize(lower)) {
+        factor_ = ShiftFactor::cholmod;
+        negative_ = 0;
+        return;
+    }
+    // σ inside the spectrum: the unpivoted LDLᵀ on the same supernodes. Its pivots can cancel
+    // (N = 1e5, σ ≈ 4e-4: smallest |d_j| 3e-7…6e-6 of the largest diagonal entry), which
+    // left a backward error of 2e-13…3e-13 and block Krylov–Schur stalled at ~1e-12 (94
+    // restarts where MUMPS's factor needed 5). One step of iterative refinement against
+    // K − σI itself brings it to rounding (the error contracts by ~backward error × condition
+    // per step, ≪ 1 here); it is applied where the plain solve is not already at 1e-15.
+    if (cholmod_->factor.factorize_indefinite(lower)) {
+        Cholmod& c = *cholmod_;
+        c.shifted = lower.selfadjointView<Eigen::Lower>();
+        const double plain = backward_error(c.shifted, [&](const double* b, double* x) { c.factor.solve(b, x, 1); });
+        c.refine = plain > 1e-15;
+        const double refined = c.refine ? backward_error(c.shifted, [&](const double* b, double* x) { apply(b, x, 1); }) : plain;
+        if (std::getenv("JAMVIB_DEBUG_BLOCK"))
+            std::fprintf(stderr, "shift-invert: sigma %.6g LDLT %.2f s, backward error %.3g, refined %.3g, negative pivots %lld\n",
+                         sigma, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), plain, refined,
+                         (long long)c.factor.negative_pivots());
+        if (refined <= 1e-14) {
+            factor_ = ShiftFactor::signed_ldlt;
+            negative_ = c.factor.negative_pivots();
             return;
         }
-        cholmod_.reset();  // not positive definite after all: LDLᵀ below
     }
+    cholmod_.reset();
     factor_ = ShiftFactor::mumps;
     mumps_ = std::make_unique<MumpsShiftedFactor>(A);
     mumps_->factor(sigma);
@@ -68,8 +118,17 @@ ShiftInverse::ShiftInverse(Mat A, double sigma, bool positive_definite) {
 ShiftInverse::~ShiftInverse() = default;
 
 void ShiftInverse::apply(const double* x, double* y, std::size_t cols) {
-    if (factor_ == ShiftFactor::cholmod) {
-        cholmod_->factor.solve(x, y, cols);
+    if (cholmod_) {
+        Cholmod& c = *cholmod_;
+        c.factor.solve(x, y, cols);
+        if (!c.refine) return;
+        const auto n = Eigen::Index(rows_), k = Eigen::Index(cols);
+        const Eigen::Map<const Eigen::MatrixXd> X(x, n, k);
+        Eigen::Map<Eigen::MatrixXd> Y(y, n, k);
+        c.residual.noalias() = X - c.shifted * Y;
+        c.correction.resize(n, k);
+        c.factor.solve(c.residual.data(), c.correction.data(), cols);
+        Y += c.correction;
         return;
     }
     mumps_->solve(x, y, cols);

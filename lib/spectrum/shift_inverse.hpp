@@ -38,15 +38,18 @@ private:
 /// The factorization behind a ShiftInverse.
 enum class ShiftFactor {
     cholmod,  ///< CHOLMOD supernodal LLᵀ (K − σI positive definite)
-    mumps,    ///< MUMPS LDLᵀ (any symmetric K − σI, e.g. σ inside the spectrum)
+    signed_ldlt,  ///< LDLᵀ without pivoting on CHOLMOD's supernodes (σ inside the spectrum)
+    mumps,    ///< MUMPS LDLᵀ with pivoting (where the unpivoted one was not accurate)
 };
 
 /// (K − σI)⁻¹ for a PETSc matrix \p A on a one-rank communicator. With
 /// \p positive_definite (σ below the spectrum, K a minimum) CHOLMOD factors it, with no
 /// pivoting, and SparseCholesky's own supernodal substitution solves (10 ms per column on 8
-/// columns at N = 1e5, against CHOLMOD's solve 27 ms per column on 16). If CHOLMOD finds
-/// K − σI not positive definite after all (a buckling mode), or without that promise, MUMPS's
-/// LDLᵀ is used. Throws jamvib::Error (numerical) if neither factors.
+/// columns at N = 1e5, against CHOLMOD's solve 27 ms per column on 16). Otherwise (σ inside
+/// the spectrum, or CHOLMOD found a buckling mode) the same supernodes carry an LDLᵀ without
+/// pivoting, kept if a solve of a random right-hand side has a backward error within 1e-12
+/// (signed_supernodal.hpp says why it usually is); failing that, MUMPS's pivoted LDLᵀ (~7×
+/// slower solves at N = 1e5). Throws jamvib::Error (numerical) if none factors.
 class ShiftInverse final : public BlockOperator {
 public:
     ShiftInverse(Mat A, double sigma, bool positive_definite);
@@ -57,11 +60,14 @@ public:
     [[nodiscard]] std::size_t rows() const override { return rows_; }
     void apply(const double* x, double* y, std::size_t cols) override;
     [[nodiscard]] ShiftFactor factor() const noexcept { return factor_; }
+    /// Eigenvalues of K below σ where the factor knows them (signed_ldlt, cholmod: 0), else −1.
+    [[nodiscard]] std::int64_t negative_count() const noexcept { return negative_; }
 
 private:
     struct Cholmod;
     std::size_t rows_ = 0;
     ShiftFactor factor_ = ShiftFactor::mumps;
+    std::int64_t negative_ = -1;
     std::unique_ptr<Cholmod> cholmod_;
     std::unique_ptr<MumpsShiftedFactor> mumps_;
 };

@@ -7,6 +7,8 @@
 #include <cmath>
 #include <random>
 
+#include <Eigen/Eigenvalues>
+
 #include "minimize/sparse_cholesky.hpp"
 
 using jamvib::detail::SparseCholesky;
@@ -157,5 +159,71 @@ TEST(SparseCholesky, ReportsMatricesThatAreNotPositiveDefinite) {
         const Lattice ok = lattice(large ? 101 : 20, 1e-3, 3);
         solver.analyze(ok.lower, ok.keys);
         EXPECT_TRUE(solver.factorize(ok.lower)) << (large ? "supernodal" : "simplicial");
+    }
+}
+
+namespace {
+
+// ‖A x − b‖∞ / (‖A‖∞ ‖x‖∞ + ‖b‖∞) for A given by its lower triangle: the backward error,
+// which a stable factorization keeps at a small multiple of 1e-16 however ill-conditioned A
+// is (an interior shift makes K − σI as ill-conditioned as σ is close to an eigenvalue).
+double backward_error(const Matrix& lower, const Eigen::VectorXd& x, const Eigen::VectorXd& b) {
+    const Matrix full = lower.selfadjointView<Eigen::Lower>();
+    const Eigen::VectorXd r = full * x - b;
+    double norm = 0.0;
+    for (Eigen::Index c = 0; c < full.outerSize(); ++c) {
+        double column = 0.0;
+        for (Matrix::InnerIterator it(full, c); it; ++it) column += std::abs(it.value());
+        norm = std::max(norm, column);
+    }
+    return r.lpNorm<Eigen::Infinity>() / (norm * x.lpNorm<Eigen::Infinity>() + b.lpNorm<Eigen::Infinity>());
+}
+
+// Backward error allowed for the signed (unpivoted) LDLᵀ: its growth is bounded only by how
+// close the leading blocks come to singular; 1e-12 is 1e4 ulps, far above what a healthy
+// factor gives (~1e-16 measured) and far below what a wrong sign or a lost update gives (O(1)).
+constexpr double signed_backward = 1e-12;
+
+}  // namespace
+
+TEST(SparseCholesky, IndefiniteFactorCountsInertiaAndSolves) {
+    // K − σI with σ inside the lattice's spectrum: some hundreds of eigenvalues below σ. The
+    // inertia is checked against Eigen's simplicial LDLᵀ (its own AMD ordering, so other
+    // pivots) on the supernodal route and against dense eigenvalues on the simplicial one;
+    // solves by their backward error, for 1, 5 and 13 columns (the sign step in every group
+    // layout of the supernodal solve).
+    for (const int side : {101, 20}) {
+        // (σ = 0.05 puts ~100 of the 20 402 eigenvalues below it; the 800 of the small
+        // lattice are sparser at the bottom, so σ = 1 there.)
+        const Lattice m = lattice(side, side == 101 ? -0.05 : -1.0, 4);
+        SparseCholesky solver;
+        solver.analyze(m.lower, m.keys);
+        EXPECT_FALSE(solver.factorize(m.lower));
+        ASSERT_TRUE(solver.factorize_indefinite(m.lower)) << side;
+        std::int64_t expected = 0;
+        if (side == 101) {
+            Eigen::SimplicialLDLT<Matrix, Eigen::Lower> reference(m.lower);
+            ASSERT_EQ(reference.info(), Eigen::Success);
+            expected = (reference.vectorD().array() < 0).count();
+        } else {
+            const Eigen::MatrixXd dense = Matrix(m.lower.selfadjointView<Eigen::Lower>()).toDense();
+            expected = (Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(dense).eigenvalues().array() < 0).count();
+        }
+        EXPECT_GT(expected, 10) << side;
+        EXPECT_EQ(solver.negative_pivots(), expected) << side;
+        std::mt19937_64 rng(11);
+        std::normal_distribution<double> normal;
+        for (const Eigen::Index cols : {1, 5, 13}) {
+            Eigen::MatrixXd rhs(m.lower.rows(), cols), x(m.lower.rows(), cols);
+            for (Eigen::Index k = 0; k < rhs.size(); ++k) rhs.data()[k] = normal(rng);
+            solver.solve(rhs.data(), x.data(), std::size_t(cols));
+            for (Eigen::Index c = 0; c < cols; ++c)
+                EXPECT_LT(backward_error(m.lower, x.col(c), rhs.col(c)), signed_backward) << side << ", column " << c;
+        }
+        // A positive definite factorization afterwards solves with its own factor again.
+        const Lattice ok = lattice(side, 0.01, 4);
+        ASSERT_TRUE(solver.factorize(ok.lower));
+        const Eigen::VectorXd rhs = Eigen::VectorXd::Ones(ok.lower.rows());
+        EXPECT_LT(against_simplicial(ok.lower, rhs, solver.solve(rhs)), agreement) << side;
     }
 }

@@ -1,12 +1,14 @@
 // detail::ShiftInverse (lib/spectrum/shift_inverse.cpp): (K − σI)⁻¹ on blocks, checked by the
 // residual of the solved systems, and its choice of factorization: CHOLMOD when K − σI is
-// positive definite as promised, MUMPS's LDLᵀ when it is not (the buckling case) or when no
-// promise is made.
+// positive definite as promised, the unpivoted LDLᵀ when it is not (the buckling case) or when
+// no promise is made, with its inertia against the ring's analytic spectrum, and MUMPS's
+// pivoted LDLᵀ where the unpivoted one cannot factor (a zero diagonal).
 #include <gtest/gtest.h>
 #include <petscmat.h>
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <cstdint>
 #include <numbers>
 
 #include "spectrum/petsc_handles.hpp"
@@ -50,6 +52,13 @@ double relative_residual(ShiftInverse& op, int n, double sigma) {
     return worst;
 }
 
+/// Eigenvalues 2 − 2 cos(2πq/n) of the ring below σ.
+std::int64_t ring_count_below(int n, double sigma) {
+    std::int64_t count = 0;
+    for (int q = 0; q < n; ++q) count += 2.0 - 2.0 * std::cos(2.0 * std::numbers::pi * q / n) < sigma ? 1 : 0;
+    return count;
+}
+
 }  // namespace
 
 // Tolerance 1e-10: a backward-stable factorization solves to ~ε κ(L − σI); κ = 4/|σ − λ_near|
@@ -66,15 +75,37 @@ TEST(ShiftInverse, FactorChoiceAndSolves) {
     }
     {
         // Between λ = 0 and λ₁: promised positive definite, but it is not (one negative
-        // pivot, like a buckling mode below a shift near 0): CHOLMOD refuses, MUMPS solves.
+        // pivot, like a buckling mode below a shift near 0): CHOLMOD refuses, LDLᵀ solves.
         const double sigma = 0.5 * lambda1;
         ShiftInverse op(a.get(), sigma, true);
-        EXPECT_EQ(op.factor(), ShiftFactor::mumps);
+        EXPECT_EQ(op.factor(), ShiftFactor::signed_ldlt);
+        EXPECT_EQ(op.negative_count(), 1);
         EXPECT_LT(relative_residual(op, n, sigma), 1e-10);
     }
     {
         ShiftInverse op(a.get(), 1.3, false);  // interior shift, no promise
-        EXPECT_EQ(op.factor(), ShiftFactor::mumps);
+        EXPECT_EQ(op.factor(), ShiftFactor::signed_ldlt);
+        EXPECT_EQ(op.negative_count(), ring_count_below(n, 1.3));
         EXPECT_LT(relative_residual(op, n, 1.3), 1e-10);
+    }
+    {
+        // From 2e4 rows the LDLᵀ is the supernodal one (signed_supernodal.cpp). Here σ's
+        // nearest eigenvalue is ~3e-4 away, κ ≈ 1e4: still within the tolerance's reasoning.
+        const int large = 20002;
+        const auto b = ring(large);
+        ShiftInverse op(b.get(), 1.3, false);
+        EXPECT_EQ(op.factor(), ShiftFactor::signed_ldlt);
+        EXPECT_EQ(op.negative_count(), ring_count_below(large, 1.3));
+        EXPECT_LT(relative_residual(op, large, 1.3), 1e-10);
+    }
+    {
+        // σ = 2 zeroes the whole diagonal (odd n: 2 is no eigenvalue, the matrix is
+        // regular): every pivot candidate is 0, so only MUMPS's 2 × 2 pivots factor it.
+        const int odd = 401;
+        const auto c = ring(odd);
+        ShiftInverse op(c.get(), 2.0, false);
+        EXPECT_EQ(op.factor(), ShiftFactor::mumps);
+        EXPECT_EQ(op.negative_count(), -1);
+        EXPECT_LT(relative_residual(op, odd, 2.0), 1e-10);
     }
 }

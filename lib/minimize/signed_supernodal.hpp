@@ -1,0 +1,57 @@
+#pragma once
+// Internal: a supernodal LDLᵀ without pivoting, A = L S Lᵀ with S = diag(±1), for the
+// symmetric indefinite K − σI of an interior spectrum slice, stored in CHOLMOD's supernodal
+// layout so that supernodal_solve serves it.
+//
+// Why not MUMPS (whose LDLᵀ pivots and is what slices used before): its solves cost ~73 ms
+// per column on the N = 1e5 Hessian (192 078 unknowns) against 10 ms for supernodal_solve on
+// blocks of 8, and a slice spends most of its time in solves. Why no pivoting is acceptable
+// here: in a nested-dissection order the leading blocks are the Hessians of clamped patches,
+// positive definite below their lowest mode, so negative pivots arise only as the patches grow
+// past σ; a pivot that cancels to near zero is caught (ok = false, or the caller's backward-
+// error check of a solve), and the caller then moves σ within its slice or uses MUMPS.
+#include <cholmod.h>
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+namespace jamvib::detail {
+
+/// The permuted lower triangle P A Pᵀ (column k holds the rows ≥ k of the unknowns in
+/// elimination order), compressed by columns; rows within a column in any order.
+struct PermutedLower {
+    std::vector<int> starts, rows;
+    std::vector<double> values;
+};
+
+/// P A Pᵀ from the lower triangle of A (compressed by columns: starts[n + 1], rows, values)
+/// and CHOLMOD's permutation (perm[k] = the original index of the k-th unknown eliminated).
+PermutedLower permuted_lower(std::size_t n, const int* starts, const int* rows, const double* values, const int* perm);
+
+struct SignedFactorization {
+    bool ok = false;                ///< every pivot nonzero and above the cancellation floor
+    std::int64_t negative = 0;      ///< pivots below zero: eigenvalues of A below 0 (Sylvester)
+    double smallest_pivot = 0.0;    ///< min |d_j| / max_j |a_jj|, the worst cancellation
+};
+
+/// The numeric factor L S Lᵀ = Q A Qᵀ on a supernodal symbolic analysis: Q is the analysis's
+/// permutation with each supernode's columns reordered by its pivots, so `perm` and the row
+/// indices `rows` (CHOLMOD's `s`) are the factor's own; `values` (xsize) is L in the
+/// supernodal layout, column j scaled by √|d_j|, and `signs` (n) the diagonal of S in
+/// elimination order.
+struct SignedFactor {
+    std::vector<double> values, signs;
+    std::vector<int> perm, rows;
+};
+
+/// Factors the permuted matrix \p a (permuted_lower with symbolic.Perm) on the supernodal
+/// \p symbolic analysis (cholmod_analyze with CHOLMOD_SUPERNODAL: super, pi, px, s, Perm,
+/// xsize) into \p factor. Within a supernode the column of largest remaining |diagonal| is
+/// eliminated next (1 × 1 pivots; N = 1e5, σ ≈ 4e-4 without it: smallest pivots 8e-7 of the
+/// largest diagonal entry, all in supernodes of 50–1254 columns). A pivot |d_j| ≤ \p floor ·
+/// max |a_jj| stops it with ok = false.
+SignedFactorization signed_supernodal_factorize(const cholmod_factor& symbolic, const PermutedLower& a,
+                                                SignedFactor& factor, double floor = 1e-14);
+
+}  // namespace jamvib::detail
