@@ -71,44 +71,58 @@ double backward_error(const Eigen::SparseMatrix<double>& full, Solve&& solve) {
 
 }  // namespace
 
-ShiftInverse::ShiftInverse(Mat A, double sigma, bool positive_definite) {
+ShiftInverse::ShiftInverse(Mat A, double sigma, bool positive_definite) : A_(A) {
     PetscInt rows = 0, cols = 0;
     JAMVIB_PETSC(MatGetSize(A, &rows, &cols));
     rows_ = std::size_t(rows);
+    shift_to(sigma, positive_definite);
+}
+
+void ShiftInverse::shift_to(double sigma, bool positive_definite) {
     const auto start = std::chrono::steady_clock::now();
-    const auto lower = shifted_lower_triangle(A, sigma);
-    cholmod_ = std::make_unique<Cholmod>();
-    cholmod_->factor.analyze(lower);
-    if (positive_definite && cholmod_->factor.factorize(lower)) {
+    const auto lower = shifted_lower_triangle(A_, sigma);
+    // K − σI keeps K's pattern for every σ: one symbolic analysis serves all shifts.
+    if (!cholmod_) {
+        cholmod_ = std::make_unique<Cholmod>();
+        cholmod_->factor.analyze(lower);
+    }
+    const auto analyzed = std::chrono::steady_clock::now();
+    Cholmod& c = *cholmod_;
+    c.refine = false;
+    if (positive_definite && c.factor.factorize(lower)) {
         factor_ = ShiftFactor::cholmod;
         negative_ = 0;
         return;
     }
-    // σ inside the spectrum: the unpivoted LDLᵀ on the same supernodes. Its pivots can cancel
-    // (N = 1e5, σ ≈ 4e-4: smallest |d_j| 3e-7…6e-6 of the largest diagonal entry), which
-    // left a backward error of 2e-13…3e-13 and block Krylov–Schur stalled at ~1e-12 (94
-    // restarts where MUMPS's factor needed 5). One step of iterative refinement against
-    // K − σI itself brings it to rounding (the error contracts by ~backward error × condition
-    // per step, ≪ 1 here); it is applied where the plain solve is not already at 1e-15.
-    if (cholmod_->factor.factorize_indefinite(lower)) {
-        Cholmod& c = *cholmod_;
+    // σ inside the spectrum: the LDLᵀ with pivoting within supernodes. Without that pivoting
+    // the pivots cancelled (N = 1e5, σ ≈ 4e-4: smallest |d_j| 3e-7…6e-6 of the largest
+    // diagonal entry), the backward error was 2e-13…3e-13 and block Krylov–Schur stalled near
+    // 1e-12 (94 restarts where MUMPS's factor needed 5); with it, 1e-16 on the same slices.
+    // Where it still exceeds 1e-15, one step of iterative refinement against K − σI itself
+    // brings it to rounding (the error contracts by ~backward error × condition per step).
+    if (c.factor.factorize_indefinite(lower)) {
+        const auto factored = std::chrono::steady_clock::now();
         c.shifted = lower.selfadjointView<Eigen::Lower>();
         const double plain = backward_error(c.shifted, [&](const double* b, double* x) { c.factor.solve(b, x, 1); });
         c.refine = plain > 1e-15;
+        factor_ = ShiftFactor::signed_ldlt;
         const double refined = c.refine ? backward_error(c.shifted, [&](const double* b, double* x) { apply(b, x, 1); }) : plain;
         if (std::getenv("JAMVIB_DEBUG_BLOCK"))
-            std::fprintf(stderr, "shift-invert: sigma %.6g LDLT %.2f s, backward error %.3g, refined %.3g, negative pivots %lld\n",
-                         sigma, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), plain, refined,
+            std::fprintf(stderr,
+                         "shift-invert: sigma %.6g LDLT %.2f s (analysis %.2f, factor %.2f), backward error %.3g, "
+                         "refined %.3g, negative pivots %lld\n",
+                         sigma, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
+                         std::chrono::duration<double>(analyzed - start).count(),
+                         std::chrono::duration<double>(factored - analyzed).count(), plain, refined,
                          (long long)c.factor.negative_pivots());
         if (refined <= 1e-14) {
-            factor_ = ShiftFactor::signed_ldlt;
             negative_ = c.factor.negative_pivots();
             return;
         }
     }
-    cholmod_.reset();
     factor_ = ShiftFactor::mumps;
-    mumps_ = std::make_unique<MumpsShiftedFactor>(A);
+    negative_ = -1;
+    if (!mumps_) mumps_ = std::make_unique<MumpsShiftedFactor>(A_);
     mumps_->factor(sigma);
     if (const MatFactorError error = mumps_->error(); error != MAT_FACTOR_NOERROR)
         numerical_error("modes: MUMPS could not factor K - sigma I at sigma = " + std::to_string(sigma) +
@@ -118,7 +132,7 @@ ShiftInverse::ShiftInverse(Mat A, double sigma, bool positive_definite) {
 ShiftInverse::~ShiftInverse() = default;
 
 void ShiftInverse::apply(const double* x, double* y, std::size_t cols) {
-    if (cholmod_) {
+    if (factor_ != ShiftFactor::mumps) {
         Cholmod& c = *cholmod_;
         c.factor.solve(x, y, cols);
         if (!c.refine) return;

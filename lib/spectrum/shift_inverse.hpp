@@ -57,6 +57,10 @@ public:
     ShiftInverse(const ShiftInverse&) = delete;
     ShiftInverse& operator=(const ShiftInverse&) = delete;
 
+    /// Refactors for another shift (the same matrix): the symbolic analysis is kept, only the
+    /// numeric factorization is redone, with the same choice of factor as the constructor's.
+    void shift_to(double sigma, bool positive_definite);
+
     [[nodiscard]] std::size_t rows() const override { return rows_; }
     void apply(const double* x, double* y, std::size_t cols) override;
     [[nodiscard]] ShiftFactor factor() const noexcept { return factor_; }
@@ -65,6 +69,7 @@ public:
 
 private:
     struct Cholmod;
+    Mat A_;
     std::size_t rows_ = 0;
     ShiftFactor factor_ = ShiftFactor::mumps;
     std::int64_t negative_ = -1;

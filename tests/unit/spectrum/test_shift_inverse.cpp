@@ -97,6 +97,14 @@ TEST(ShiftInverse, FactorChoiceAndSolves) {
         EXPECT_EQ(op.factor(), ShiftFactor::signed_ldlt);
         EXPECT_EQ(op.negative_count(), ring_count_below(large, 1.3));
         EXPECT_LT(relative_residual(op, large, 1.3), 1e-10);
+        // Another shift on the same analysis (the next slice), then one below the spectrum.
+        op.shift_to(0.7, false);
+        EXPECT_EQ(op.factor(), ShiftFactor::signed_ldlt);
+        EXPECT_EQ(op.negative_count(), ring_count_below(large, 0.7));
+        EXPECT_LT(relative_residual(op, large, 0.7), 1e-10);
+        op.shift_to(-1e-3, true);
+        EXPECT_EQ(op.factor(), ShiftFactor::cholmod);
+        EXPECT_LT(relative_residual(op, large, -1e-3), 1e-10);
     }
     {
         // σ = 2 zeroes the whole diagonal (odd n: 2 is no eigenvalue, the matrix is
