@@ -136,7 +136,7 @@ int run(const CLI::App& app, std::size_t dense_n, std::size_t large_n, std::size
 
 int main(int argc, char** argv) {
     CLI::App app{"jamvib spectrum benchmark (issue 3); unknown -options go to PETSc/SLEPc"};
-    std::size_t dense_n = 2048, large_n = 100000, lowest = 100, slice_modes = 1000, scipy_max_n = 300000, slice_block = 50;
+    std::size_t dense_n = 2048, large_n = 100000, lowest = 100, slice_modes = 1000, scipy_max_n = 300000, slice_block = 100;
     std::size_t tile = 1;
     bool one_factor = false;
     // The comparison script sits beside this source file.

@@ -48,8 +48,10 @@ struct SpectrumRequest {
     /// gets the whole result); false: this rank alone (MPI_COMM_SELF), for ensembles of
     /// packings spread over ranks. The dense solver always runs on the calling rank.
     bool distributed = true;
-    /// Spectrum slicing: eigenpairs sought per shift (SLEPc's nev of each sub-solve), ≥ 10.
-    std::size_t slice_block = 64;
+    /// Spectrum slicing: at most this many modes per slice (each its own shift and
+    /// factorization), ≥ 10. N = 1e5, the 943 lowest modes on 2 ranks (session 12): 197 s
+    /// with 50 (26 slices), 144 s with 100 (13), 159 s with 200 (7).
+    std::size_t slice_block = 100;
     /// SLEPc routes on several ranks (distributed = true): true — every rank factors its own
     /// copy of K (P × the memory of one factor): slicing solves each rank's share of the
     /// slices; the lowest K runs one block Krylov–Schur whose basis is split by rows over the

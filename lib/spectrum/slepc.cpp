@@ -869,14 +869,16 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
             below_zero = c[1];
         }
         // A range from ω = 0 without soft modes (negative or unexpected zero ones) holds the
-        // lowest ν(k_hi) − ν(0) modes: one positive-definite shift serves all of them (block
-        // Krylov–Schur on the CHOLMOD factor, as --lowest), with no interior slice and no
-        // indefinite factorization. N = 1e5, 2 ranks: the lowest 1000 that way in 180.9 s
-        // (session 11) against 415.6 s for 943 modes by slicing (session 9).
+        // lowest ν(k_hi) − ν(0) modes: up to a slice's worth, one positive-definite shift
+        // serves all of them (block Krylov–Schur on the CHOLMOD factor, as --lowest), with no
+        // interior slice. More are sliced: N = 1e5, 2 ranks, the lowest 1000 from one shift
+        // took 187.5 s (session 11), slicing 943 of them 144 s once interior slices had the
+        // supernodal LDLᵀ (session 12; 415.6 s with MUMPS's, session 9).
+        const std::size_t slice_block = std::max<std::size_t>(10, request.slice_block);
         if (k_lo <= zero && s.n_negative + s.n_zero_unexpected == 0) {
             const std::int64_t below_hi = counts_below(counter, {k_hi}, team)[0];
             const auto want = std::size_t(std::max<std::int64_t>(0, below_hi - below_zero));
-            if (want > 0 && block_route(request, comm, s.n_dof, deflation.size(), want)) {
+            if (want > 0 && want <= slice_block && block_route(request, comm, s.n_dof, deflation.size(), want)) {
                 counter.release();
                 clock.mark("zero_count");
                 lowest_by_row_split(A, H, request, team, want, tol, deflation, s, clock);
@@ -934,8 +936,7 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
             // EPSKrylovSchurSetPartitions for the ranks, accepts no deflation space and, in
             // SLEPc 3.18 on these matrices, returned unconverged pairs; this driver checks
             // every count.)
-            const std::size_t block = std::max<std::size_t>(10, request.slice_block);
-            const std::vector<Slice> slices = make_slices(counter, k_lo, k_hi, block, team);
+            const std::vector<Slice> slices = make_slices(counter, k_lo, k_hi, slice_block, team);
             counter.release();
             clock.mark("inertia");
             std::string failure;

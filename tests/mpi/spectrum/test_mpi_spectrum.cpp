@@ -123,9 +123,11 @@ TEST(MpiSpectrum, LowestByRowSplitBasisMatchesDense) {
 }
 
 // A range from ω = 0 on both layouts. Each rank with its own copy of K (rank_slices, the
-// default): the lowest ν(k_hi) − ν(0) modes from the one positive-definite shift, the basis
-// split by rows, no slice. One factorization shared by the ranks (rank_slices = false):
-// slicing on the distributed factor. Both find the dense modes (tolerances as above).
+// default): up to a slice's worth (slice_block 50 here), the lowest ν(k_hi) − ν(0) modes from
+// the one positive-definite shift, the basis split by rows, no slice; with slice_block 20,
+// slices spread over the ranks (interior ones on the supernodal LDLᵀ). One factorization
+// shared by the ranks (rank_slices = false): slicing on the distributed factor. All find the
+// dense modes (tolerances as above).
 TEST(MpiSpectrum, RangeFromZeroMatchesDenseOnBothLayouts) {
     const PairLaw law{1.0, Sides::single, 1.0};
     const Spectrum d = dense_spectrum(packing(), law, {});
@@ -133,12 +135,13 @@ TEST(MpiSpectrum, RangeFromZeroMatchesDenseOnBothLayouts) {
     r.which = SpectrumRequest::Which::range;
     r.omega_min = 0.0;
     r.omega_max = 0.5 * (d.frequencies[49] + d.frequencies[50]);
-    r.slice_block = 20;
-    for (bool rank_slices : {true, false}) {
+    for (const auto [rank_slices, block] : {std::pair{true, 50}, std::pair{true, 20}, std::pair{false, 20}}) {
         r.rank_slices = rank_slices;
+        r.slice_block = std::size_t(block);
         const Spectrum s = slepc_spectrum(packing(), law, r, SolverKind::slicing);
-        ASSERT_EQ(s.size(), 50u) << "rank_slices " << rank_slices;
-        if (rank_slices) EXPECT_EQ(s.slices, 0u);
+        ASSERT_EQ(s.size(), 50u) << "rank_slices " << rank_slices << ", block " << block;
+        if (rank_slices && block == 50) EXPECT_EQ(s.slices, 0u);
+        else EXPECT_GE(s.slices, 3u);
         for (std::size_t k = 0; k < 50; ++k) {
             EXPECT_NEAR(s.eigenvalues[k], d.eigenvalues[k], 1e-9 * d.k_max) << "rank_slices " << rank_slices;
             if (rank_slices) EXPECT_LT(s.residuals[k], 1e-8 * s.k_max);

@@ -234,15 +234,20 @@ TEST(DenseVsSlepc, BlockRouteOnAJammedPacking) {
         EXPECT_NEAR(sl.eigenvalues[k], d.eigenvalues[k + 20], 1e-9 * d.k_max) << k;
         EXPECT_LT(sl.residuals[k], 1e-8 * sl.k_max);
     }
-    // A range from ω = 0 (no soft mode here) is the lowest ν(k_hi) − ν(0) modes, served by the
-    // one positive-definite shift instead of slices: the same 80 dense modes, no slice.
+    // A range from ω = 0 (no soft mode here) is the lowest ν(k_hi) − ν(0) modes: up to a
+    // slice's worth they come from the one positive-definite shift (no slice), more are sliced
+    // (the first slice on that shift, the rest interior). The same 80 dense modes either way.
     range.omega_min = 0.0;
-    const Spectrum low = slepc_spectrum(p, law, range, SolverKind::slicing);
-    ASSERT_EQ(low.size(), 80u);
-    EXPECT_EQ(low.slices, 0u);
-    for (std::size_t k = 0; k < 80; ++k) {
-        EXPECT_NEAR(low.eigenvalues[k], d.eigenvalues[k], 1e-9 * d.k_max) << k;
-        EXPECT_LT(low.residuals[k], 1e-8 * low.k_max);
+    for (const std::size_t block : {100, 30}) {
+        range.slice_block = block;
+        const Spectrum low = slepc_spectrum(p, law, range, SolverKind::slicing);
+        ASSERT_EQ(low.size(), 80u) << block;
+        if (block >= 80) EXPECT_EQ(low.slices, 0u);
+        else EXPECT_GE(low.slices, 3u);
+        for (std::size_t k = 0; k < 80; ++k) {
+            EXPECT_NEAR(low.eigenvalues[k], d.eigenvalues[k], 1e-9 * d.k_max) << k << ", block " << block;
+            EXPECT_LT(low.residuals[k], 1e-8 * low.k_max);
+        }
     }
 }
 
