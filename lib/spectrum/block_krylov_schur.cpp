@@ -102,6 +102,7 @@ public:
             }
             residual = (E * Y).colwise().norm().transpose();
             std::size_t converged = 0;
+            const std::size_t needed = o_.converge > 0 ? std::min(o_.converge, o_.want) : o_.want;
             while (converged < o_.want &&
                    residual[Eigen::Index(converged)] <= o_.tolerance * std::abs(values[Eigen::Index(converged)]))
                 ++converged;
@@ -110,7 +111,7 @@ public:
                 std::fprintf(stderr, "block KS: restart %zu basis %zu converged %zu/%zu applications %zu apply %.2f s orth %.2f s "
                              "(%zu third passes)\n",
                              out.restarts, j, converged, o_.want, out.applications, apply_s_, orth_s_, extra_passes_);
-            if (converged >= o_.want) {
+            if (converged >= needed) {
                 out.values = values.head(want);
                 out.residual_estimates = residual.head(want);
                 // The Ritz vectors overwrite the basis's first columns and the rest is cut

@@ -28,7 +28,10 @@ public:
 };
 
 struct BlockKrylovSchurOptions {
-    std::size_t want = 1;          ///< eigenpairs of largest |θ| to converge
+    std::size_t want = 1;          ///< eigenpairs of largest |θ| to return
+    /// Of those, how many (the largest |θ|) must converge; 0: all `want`. The rest are kept in
+    /// the basis as a margin (a slice's neighbours) and returned unconverged.
+    std::size_t converge = 0;
     std::size_t block = 16;        ///< columns per application of the operator
     std::size_t basis = 0;         ///< largest basis (0: max(2·want, want + 6·block))
     double tolerance = 1e-12;      ///< converged when ‖A y − θ y‖ ≤ tolerance · |θ|

@@ -526,7 +526,11 @@ void solve_slice(Mat A, const DistributedHessian& H, const SpectrumRequest& requ
                 deflation_columns = deflation_matrix(deflation, s.n_dof);
                 factored = true;
             }
-            pairs = block_pairs(*op, deflation_columns, centre, block_options(request, ask, tol));
+            // Only the slice's own modes must converge; the extra ones asked for are its
+            // neighbours' and serve as a margin in the basis.
+            detail::BlockKrylovSchurOptions o = block_options(request, ask, tol);
+            o.converge = std::min(count, ask);
+            pairs = block_pairs(*op, deflation_columns, centre, o);
             found = pairs.k;
         } else {
             slice = setup_sinvert(A, comm, nullptr, centre, ask, tol, deflation, lowest, true);
