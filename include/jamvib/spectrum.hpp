@@ -25,9 +25,10 @@ enum class SolverKind {
     automatic,       ///< dense for small systems or all modes, SLEPc otherwise
     dense,           ///< LAPACK on the full matrix (dsytrd, dstedc, blocked back-transform; all modes)
     shift_invert,    ///< Krylov–Schur with shift-and-invert (SLEPc's, or jamvib's block one): lowest K
-    /// Every mode in [ω₁, ω₂]: slices cut by MUMPS inertias, each solved by shift-and-invert;
-    /// a range from ω₁ = 0 without soft modes is counted by one inertia and solved as the
-    /// lowest K on one positive-definite shift (no slice) where the block route serves it.
+    /// Every mode in [ω₁, ω₂]: slices of at most SpectrumRequest::slice_block modes cut by
+    /// MUMPS inertias, each solved by shift-and-invert; a range from ω₁ = 0 without soft modes
+    /// and with at most a slice's worth is counted by one inertia and solved as the lowest K
+    /// on one positive-definite shift (no slice) where the block route serves it.
     slicing,
 };
 SolverKind parse_solver(const std::string& text, const std::string& what = "--solver");
@@ -117,8 +118,9 @@ Spectrum dense_spectrum(const Packing& packing, const PairLaw& law, const Spectr
 /// SLEPc route (PETSc MATAIJ with block size 2 assembled by rows over the ranks, MUMPS
 /// Cholesky): `shift_invert` for the lowest request.count modes, `slicing` for every mode in
 /// [omega_min, omega_max] (or all modes for Which::all). Each shift-and-invert solve where
-/// one rank holds K whole runs jamvib's block Krylov–Schur on a CHOLMOD (positive definite
-/// K − σI) or MUMPS LDLᵀ factor (request.block > 0), SLEPc's Krylov–Schur otherwise.
+/// one rank holds K whole runs jamvib's block Krylov–Schur (request.block > 0) on a CHOLMOD
+/// LLᵀ (positive definite K − σI), an LDLᵀ on CHOLMOD's supernodes (interior σ) or, where that
+/// is not accurate, MUMPS's pivoted LDLᵀ; SLEPc's Krylov–Schur otherwise.
 Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const SpectrumRequest& request,
                         SolverKind kind);
 

@@ -1,8 +1,10 @@
 // SLEPc eigensolvers for the dynamical matrix: Krylov–Schur with shift-and-invert (lowest K)
-// and Krylov–Schur spectrum slicing (every mode in an interval), both with MUMPS Cholesky.
+// and Krylov–Schur spectrum slicing (every mode in an interval); MUMPS for the inertia counts
+// and distributed factors.
 // The EPS is owned here; the two methods differ only in how it is configured (the deal.II
 // slepc_solver.h split). Where one rank holds K whole, each shift-and-invert solve runs the
-// block Krylov–Schur of block_krylov_schur.hpp on a ShiftInverse instead (block_route); on a
+// block Krylov–Schur of block_krylov_schur.hpp on a ShiftInverse instead (block_route: CHOLMOD
+// LLᵀ, or for interior slices the supernodal LDLᵀ of signed_supernodal.hpp); on a
 // team of ranks that each hold K, the lowest K runs it once with the basis split by rows
 // (lowest_by_row_split).
 #include <algorithm>
@@ -770,6 +772,116 @@ void merge_over_team(Spectrum& s, const Team& team, bool vectors) {
     }
 }
 
+/// Every mode in [k_lo, k_hi) by slicing on \p team (each rank its share of the slices on its
+/// own copy of K), with s.n_negative and s.n_zero_unexpected already counted by \p counter
+/// (which this releases). A lower end at the zero threshold starts halfway to the first
+/// nonzero mode (see inside). Appends the pairs to \p s, ascending.
+void slice_range(Mat A, const DistributedHessian& H, const SpectrumRequest& request, MPI_Comm comm, const Team& team,
+                 InertiaCounter& counter, double k_lo, double k_hi, double zero, double tol, std::size_t nontrivial,
+                 std::size_t slice_block, const std::vector<Vec>& deflation, Spectrum& s, StageClock& clock) {
+    // Zero modes just below a lower end at ~0 stall the slice solves (they are the
+    // dominant modes of the inverted operator at a shift next to 0). So when the range
+    // starts at ω = 0, the lowest modes up to the first nonzero one are computed by
+    // shift-invert (translations deflated) and the slicing interval starts halfway to that
+    // mode; unexpected zero modes are returned from that run, negative ones counted.
+    const std::size_t soft = s.n_negative + s.n_zero_unexpected;
+    if (k_lo <= zero && nontrivial > soft) {
+        // Every team rank runs this small solve on its own copy (the slices need k_lo on
+        // all of them); rank 0's values are the ones used and returned.
+        double first = 0;
+        std::string failure;
+        try {
+            petsc::EpsHandle low;
+            run_shift_invert(low, A, comm, "jamvib_soft_", H.gershgorin_bound, soft + 1, tol, deflation, false);
+            PetscInt nconv = 0;
+            JAMVIB_PETSC(EPSGetConverged(low.get(), &nconv));
+            std::vector<double> lowest;
+            for (PetscInt i = 0; i < nconv; ++i) {
+                PetscScalar k = 0;
+                JAMVIB_PETSC(EPSGetEigenvalue(low.get(), i, &k, nullptr));
+                lowest.push_back(double(k));
+            }
+            std::sort(lowest.begin(), lowest.end());
+            first = lowest[soft];
+            if (first <= zero)
+                numerical_error("modes: shift-invert found more zero modes than the inertia count (" +
+                                std::to_string(soft) + ")");
+            if (s.n_zero_unexpected > 0 && team.rank == 0)
+                collect(low.get(), H, request, comm, s, [&](double k) { return std::abs(k) < zero; }, soft);
+        } catch (const std::exception& e) {
+            failure = e.what();
+        }
+        agree_on_failure(failure, team);
+        MPI_Bcast(&first, 1, MPI_DOUBLE, 0, team.comm);
+        k_lo = 0.5 * first;
+    }
+    clock.mark("zero_count");
+    if (k_hi > k_lo) {
+        // Spectrum slicing driven by MUMPS inertias: slices of at most `block` modes, each
+        // solved by shift-invert Krylov–Schur at its centre with the translations deflated
+        // and checked against its inertia count. (SLEPc's built-in EPS_ALL slicing, with
+        // EPSKrylovSchurSetPartitions for the ranks, accepts no deflation space and, in
+        // SLEPc 3.18 on these matrices, returned unconverged pairs; this driver checks
+        // every count.)
+        const std::vector<Slice> slices = make_slices(counter, k_lo, k_hi, slice_block, team);
+        counter.release();
+        clock.mark("inertia");
+        std::string failure;
+        try {
+            const std::vector<int> owner = assign_slices(slices, team.size);
+            std::unique_ptr<detail::ShiftInverse> op;
+            for (std::size_t j = 0; j < slices.size(); ++j)
+                if (owner[j] == team.rank)
+                    solve_slice(A, H, request, comm, slices[j], tol, nontrivial, deflation, s, op);
+        } catch (const std::exception& e) {
+            failure = e.what();
+        }
+        agree_on_failure(failure, team);
+        clock.mark("slices");
+        if (team.size > 1) merge_over_team(s, team, request.vectors);
+        clock.mark("merge");
+        s.slices = slices.size();
+    }
+}
+
+/// The lowest \p want modes by slicing [0, k_top) where ν(k_top) holds them, on the team, and
+/// true; false (nothing done) where K has soft modes (negative or unexpected zero ones),
+/// which the one-shift route reports. k_top: the first guess of lowest_by_team, re-aimed by
+/// the measured counts until ν(k_top) − ν(0) is between want and 1.1 want + 8 (modes above
+/// the wanted ones are wasted work; after three re-aims any bracket does). The pairs above
+/// the lowest `want` are dropped.
+bool lowest_by_slices(Mat A, const DistributedHessian& H, const SpectrumRequest& request, MPI_Comm comm,
+                      const Team& team, std::size_t want, double zero, double tol, std::size_t nontrivial,
+                      std::size_t slice_block, const std::vector<Vec>& deflation, Spectrum& s, StageClock& clock) {
+    InertiaCounter counter(A);
+    const auto c = counts_below(counter, {-zero, zero}, team);
+    if (c[0] != 0 || c[1] - c[0] != std::int64_t(s.n_zero_removed)) {
+        counter.release();
+        return false;
+    }
+    const std::int64_t below_zero = c[1];
+    double top = 0.11 * double(want) / double(s.n_dof) * s.k_max;
+    for (int round = 0;; ++round) {
+        const std::int64_t found = counts_below(counter, {top}, team)[0] - below_zero;
+        const auto w = std::int64_t(want);
+        if (found >= w && (found <= w + w / 10 + 8 || round >= 3)) break;
+        if (round >= 8)
+            numerical_error("modes: could not bracket the lowest " + std::to_string(want) + " modes by inertia (last: " +
+                            std::to_string(found) + " below " + std::to_string(top) + ")");
+        top = found > 0 ? top * double(want) / double(found) * 1.04 : 4.0 * top;
+    }
+    slice_range(A, H, request, comm, team, counter, zero, top, zero, tol, nontrivial, slice_block, deflation, s, clock);
+    if (s.size() < want)
+        numerical_error("modes: slicing returned " + std::to_string(s.size()) + " of the lowest " + std::to_string(want) +
+                        " modes");
+    s.eigenvalues.resize(want);
+    s.frequencies.resize(want);
+    s.residuals.resize(want);
+    s.participation.resize(want);
+    if (request.vectors) s.eigenvectors.resize(want * 2 * s.n);
+    return true;
+}
+
 }  // namespace
 
 Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const SpectrumRequest& user_request,
@@ -837,10 +949,16 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
         const std::size_t want = request.which == SpectrumRequest::Which::all ? nontrivial
                                                                               : std::min(request.count, nontrivial);
         if (want == 0) return s;
+        const std::size_t slice_block = std::max<std::size_t>(10, request.slice_block);
         if (block_route(request, comm, s.n_dof, deflation.size(), want)) {
-            // Every rank of the team (one rank: the whole "split") holds K: block Krylov–Schur
-            // on (K − σI)⁻¹ at σ just below 0, the basis split by rows over the team.
-            lowest_by_row_split(A, H, request, team, want, tol, deflation, s, clock);
+            // Every rank of the team (one rank: the whole "split") holds K. Up to a slice's
+            // worth: block Krylov–Schur on (K − σI)⁻¹ at σ just below 0, the basis split by
+            // rows over the team. More: slices, each with a basis of twice its own modes
+            // rather than one basis of twice all of them (N = 1e5, 2 ranks: the lowest 1000
+            // in 180.9 s from one shift, session 11; sliced, session 12: see the README).
+            if (want <= slice_block ||
+                !lowest_by_slices(A, H, request, comm, team, want, zero, tol, nontrivial, slice_block, deflation, s, clock))
+                lowest_by_row_split(A, H, request, team, want, tol, deflation, s, clock);
         } else if (team.size > 1) {
             lowest_by_team(A, H, request, comm, team, want, tol, nontrivial, deflation, s, clock);
         } else {
@@ -898,69 +1016,8 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
                 return s;
             }
         }
-        // Zero modes just below a lower end at ~0 stall the slice solves (they are the
-        // dominant modes of the inverted operator at a shift next to 0). So when the range
-        // starts at ω = 0, the lowest modes up to the first nonzero one are computed by
-        // shift-invert (translations deflated) and the slicing interval starts halfway to that
-        // mode; unexpected zero modes are returned from that run, negative ones counted.
-        const std::size_t soft = s.n_negative + s.n_zero_unexpected;
-        if (k_lo <= zero && nontrivial > soft) {
-            // Every team rank runs this small solve on its own copy (the slices need k_lo on
-            // all of them); rank 0's values are the ones used and returned.
-            double first = 0;
-            std::string failure;
-            try {
-                petsc::EpsHandle low;
-                run_shift_invert(low, A, comm, "jamvib_soft_", H.gershgorin_bound, soft + 1, tol, deflation, false);
-                PetscInt nconv = 0;
-                JAMVIB_PETSC(EPSGetConverged(low.get(), &nconv));
-                std::vector<double> lowest;
-                for (PetscInt i = 0; i < nconv; ++i) {
-                    PetscScalar k = 0;
-                    JAMVIB_PETSC(EPSGetEigenvalue(low.get(), i, &k, nullptr));
-                    lowest.push_back(double(k));
-                }
-                std::sort(lowest.begin(), lowest.end());
-                first = lowest[soft];
-                if (first <= zero)
-                    numerical_error("modes: shift-invert found more zero modes than the inertia count (" +
-                                    std::to_string(soft) + ")");
-                if (s.n_zero_unexpected > 0 && team.rank == 0)
-                    collect(low.get(), H, request, comm, s, [&](double k) { return std::abs(k) < zero; }, soft);
-            } catch (const std::exception& e) {
-                failure = e.what();
-            }
-            agree_on_failure(failure, team);
-            MPI_Bcast(&first, 1, MPI_DOUBLE, 0, team.comm);
-            k_lo = 0.5 * first;
-        }
-        clock.mark("zero_count");
-        if (k_hi > k_lo) {
-            // Spectrum slicing driven by MUMPS inertias: slices of at most `block` modes, each
-            // solved by shift-invert Krylov–Schur at its centre with the translations deflated
-            // and checked against its inertia count. (SLEPc's built-in EPS_ALL slicing, with
-            // EPSKrylovSchurSetPartitions for the ranks, accepts no deflation space and, in
-            // SLEPc 3.18 on these matrices, returned unconverged pairs; this driver checks
-            // every count.)
-            const std::vector<Slice> slices = make_slices(counter, k_lo, k_hi, slice_block, team);
-            counter.release();
-            clock.mark("inertia");
-            std::string failure;
-            try {
-                const std::vector<int> owner = assign_slices(slices, team.size);
-                std::unique_ptr<detail::ShiftInverse> op;
-                for (std::size_t j = 0; j < slices.size(); ++j)
-                    if (owner[j] == team.rank)
-                        solve_slice(A, H, request, comm, slices[j], tol, nontrivial, deflation, s, op);
-            } catch (const std::exception& e) {
-                failure = e.what();
-            }
-            agree_on_failure(failure, team);
-            clock.mark("slices");
-            if (team.size > 1) merge_over_team(s, team, request.vectors);
-            clock.mark("merge");
-            s.slices = slices.size();
-        }
+        slice_range(A, H, request, comm, team, counter, k_lo, k_hi, zero, tol, nontrivial, slice_block, deflation, s,
+                    clock);
     }
     s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return s;

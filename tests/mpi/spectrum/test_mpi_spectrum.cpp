@@ -105,7 +105,7 @@ TEST(MpiSpectrum, LowestInRankSlicesMatchesDense) {
 
 // The default block route: on 2 ranks the basis is split by rows and every rank holds its own
 // CHOLMOD factor (lowest_by_row_split: a "factor" stage, no inertia counts); on 1 rank the
-// same function on a team of one. Both against dense, on an N = 256 packing whose 494 rows hold the
+// same function on a team of one. Beyond a slice's worth, slices (lowest_by_slices). Both against dense, on an N = 256 packing whose 494 rows hold the
 // basis of 88 columns (and a block) twice over.
 TEST(MpiSpectrum, LowestByRowSplitBasisMatchesDense) {
     const Packing& p = spectrum_test::quenched(256, 5);
@@ -120,6 +120,15 @@ TEST(MpiSpectrum, LowestByRowSplitBasisMatchesDense) {
     EXPECT_TRUE(has_stage(s, "factor"));
     EXPECT_FALSE(has_stage(s, "inertia"));
     EXPECT_EQ(s.n_zero_unexpected, 0u);
+    // More than a slice's worth (slice_block 15): [0, k_top) bracketed by inertia and sliced
+    // over the ranks (the interior slices on the supernodal LDLᵀ), the pairs above the lowest
+    // 40 dropped, vectors included.
+    r.slice_block = 15;
+    const Spectrum sliced = slepc_spectrum(p, law, r, SolverKind::shift_invert);
+    expect_lowest_40(sliced, d);
+    EXPECT_TRUE(has_stage(sliced, "inertia"));
+    EXPECT_GE(sliced.slices, 3u);
+    EXPECT_EQ(sliced.eigenvectors.size(), 40 * 2 * sliced.n);
 }
 
 // A range from ω = 0 on both layouts. Each rank with its own copy of K (rank_slices, the
