@@ -1,15 +1,17 @@
 #pragma once
-// Internal: a supernodal LDLᵀ without pivoting, A = L S Lᵀ with S = diag(±1), for the
-// symmetric indefinite K − σI of an interior spectrum slice, stored in CHOLMOD's supernodal
-// layout so that supernodal_solve serves it.
+// Internal: a supernodal LDLᵀ, A = L S Lᵀ with S = diag(±1), whose pivoting stays inside
+// each supernode (1 × 1 pivots only), for the symmetric indefinite K − σI of an interior
+// spectrum slice, stored in CHOLMOD's supernodal layout so that supernodal_solve serves it.
 //
-// Why not MUMPS (whose LDLᵀ pivots and is what slices used before): its solves cost ~73 ms
-// per column on the N = 1e5 Hessian (192 078 unknowns) against 10 ms for supernodal_solve on
-// blocks of 8, and a slice spends most of its time in solves. Why no pivoting is acceptable
-// here: in a nested-dissection order the leading blocks are the Hessians of clamped patches,
-// positive definite below their lowest mode, so negative pivots arise only as the patches grow
-// past σ; a pivot that cancels to near zero is caught (ok = false, or the caller's backward-
-// error check of a solve), and the caller then moves σ within its slice or uses MUMPS.
+// Why not MUMPS (whose LDLᵀ pivots freely and is what slices used before): its solves cost
+// ~73 ms per column on the N = 1e5 Hessian (192 078 unknowns) against 10 ms for
+// supernodal_solve on blocks of 8, and a slice spends most of its time in solves. Why so
+// little pivoting serves here: in a nested-dissection order the leading blocks are the
+// Hessians of clamped patches, positive definite below their lowest mode, so negative pivots
+// arise only as the patches grow past σ, in the separators (wide supernodes), where the
+// pivoting inside the supernode has room to avoid the cancelling columns. It guarantees
+// nothing: a pivot that cancels to near zero stops it (ok = false), and the caller checks the
+// backward error of a solve and falls back to refinement or to MUMPS.
 #include <cholmod.h>
 
 #include <cstddef>

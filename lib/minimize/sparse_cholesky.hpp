@@ -44,10 +44,12 @@ public:
     /// Numeric factorization of a matrix with the analyzed pattern; false if it is not
     /// positive definite.
     bool factorize(const Matrix& lower);
-    /// Numeric LDLᵀ without pivoting of a symmetric, possibly indefinite matrix with the
-    /// analyzed pattern (A = L S Lᵀ, S = diag(±1); signed_supernodal.hpp says why no pivoting
-    /// serves K − σI); false if a pivot cancelled to within 1e-14 of the largest diagonal
-    /// entry. Callers check a solve's backward error: without pivoting it is not guaranteed.
+    /// Numeric LDLᵀ of a symmetric, possibly indefinite matrix with the analyzed pattern:
+    /// small systems Eigen's simplicial LDLᵀ (no pivoting), from `supernodal_from` unknowns
+    /// A = L S Lᵀ, S = diag(±1), on CHOLMOD's supernodes with pivoting inside each supernode
+    /// (signed_supernodal.hpp says why that serves K − σI). False if a pivot cancelled to
+    /// within 1e-14 of the largest diagonal entry. Callers check a solve's backward error:
+    /// with so little pivoting it is not guaranteed.
     bool factorize_indefinite(const Matrix& lower);
     /// The negative pivots of the last factorize_indefinite() that succeeded: the number of
     /// eigenvalues of the matrix below 0 (Sylvester's law of inertia).

@@ -38,17 +38,18 @@ private:
 /// The factorization behind a ShiftInverse.
 enum class ShiftFactor {
     cholmod,  ///< CHOLMOD supernodal LLᵀ (K − σI positive definite)
-    signed_ldlt,  ///< LDLᵀ without pivoting on CHOLMOD's supernodes (σ inside the spectrum)
-    mumps,    ///< MUMPS LDLᵀ with pivoting (where the unpivoted one was not accurate)
+    signed_ldlt,  ///< LDLᵀ on CHOLMOD's supernodes, pivoting inside each (σ inside the spectrum)
+    mumps,    ///< MUMPS LDLᵀ with full pivoting (where signed_ldlt was not accurate)
 };
 
 /// (K − σI)⁻¹ for a PETSc matrix \p A on a one-rank communicator. With
 /// \p positive_definite (σ below the spectrum, K a minimum) CHOLMOD factors it, with no
 /// pivoting, and SparseCholesky's own supernodal substitution solves (10 ms per column on 8
 /// columns at N = 1e5, against CHOLMOD's solve 27 ms per column on 16). Otherwise (σ inside
-/// the spectrum, or CHOLMOD found a buckling mode) the same supernodes carry an LDLᵀ without
-/// pivoting, kept if a solve of a random right-hand side has a backward error within 1e-12
-/// (signed_supernodal.hpp says why it usually is); failing that, MUMPS's pivoted LDLᵀ (~7×
+/// the spectrum, or CHOLMOD found a buckling mode) the same supernodes carry an LDLᵀ with
+/// pivoting inside each supernode (signed_supernodal.hpp), kept if a solve of a random
+/// right-hand side has a backward error within 1e-15, or within 1e-14 with one step of
+/// iterative refinement added to every application; failing that, MUMPS's pivoted LDLᵀ (~7×
 /// slower solves at N = 1e5). Throws jamvib::Error (numerical) if none factors.
 class ShiftInverse final : public BlockOperator {
 public:

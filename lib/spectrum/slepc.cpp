@@ -647,6 +647,10 @@ void lowest_by_row_split(Mat A, const DistributedHessian& H, const SpectrumReque
     clock.mark("residuals");
 }
 
+/// A first guess for k_want, the eigenvalue below which the lowest \p want modes lie:
+/// measured on quenched packings at N = 1e4 and 1e5, k_K/k_max = 0.105 and 0.122 × K/rows.
+double first_guess_k(std::size_t want, const Spectrum& s) { return 0.11 * double(want) / double(s.n_dof) * s.k_max; }
+
 /// The lowest \p want modes on a team of P ranks: [0, σ_top) is cut into P slices of about
 /// want/P modes, found from MUMPS inertias around a first guess, and each rank solves one slice
 /// (the lowest one by shift-invert at 0 with the translations deflated) on its own copy of K.
@@ -659,8 +663,7 @@ void lowest_by_team(Mat A, const DistributedHessian& H, const SpectrumRequest& r
                     StageClock& clock) {
     const auto P = std::size_t(team.size);
     const auto removed = std::int64_t(s.n_zero_removed);
-    const double rows = double(s.n_dof);
-    double top = 0.11 * double(want) / rows * s.k_max;  // guess for k_want
+    double top = first_guess_k(want, s);  // guess for k_want
     // Shares of the modes per rank. The lowest slice is positive definite and factored by
     // CHOLMOD (solves ~2× cheaper than MUMPS's LDLᵀ alone). With SLEPc's single-vector
     // Krylov–Schur the per-mode costs of the two slices came out anywhere from 0.6 to 1.1 of
@@ -860,7 +863,7 @@ bool lowest_by_slices(Mat A, const DistributedHessian& H, const SpectrumRequest&
         return false;
     }
     const std::int64_t below_zero = c[1];
-    double top = 0.11 * double(want) / double(s.n_dof) * s.k_max;
+    double top = first_guess_k(want, s);
     for (int round = 0;; ++round) {
         const std::int64_t found = counts_below(counter, {top}, team)[0] - below_zero;
         const auto w = std::int64_t(want);
