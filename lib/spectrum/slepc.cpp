@@ -882,6 +882,7 @@ bool lowest_by_slices(Mat A, const DistributedHessian& H, const SpectrumRequest&
     s.residuals.resize(want);
     s.participation.resize(want);
     if (request.vectors) s.eigenvectors.resize(want * 2 * s.n);
+    s.solver = to_string(SolverKind::slicing);  // what ran (the request was shift-invert)
     return true;
 }
 

@@ -128,6 +128,8 @@ TEST(MpiSpectrum, LowestByRowSplitBasisMatchesDense) {
     expect_lowest_40(sliced, d);
     EXPECT_TRUE(has_stage(sliced, "inertia"));
     EXPECT_GE(sliced.slices, 3u);
+    EXPECT_EQ(sliced.solver, "slicing");
+    EXPECT_EQ(s.solver, "shift-invert");
     EXPECT_EQ(sliced.eigenvectors.size(), 40 * 2 * sliced.n);
 }
 
