@@ -50,10 +50,18 @@ Eigen::SparseMatrix<double> shifted_lower_triangle(Mat A, double sigma) {
     return lower;
 }
 
+/// ‖A‖∞ of A given whole (both triangles): the largest row sum of |a_ij|.
+double infinity_norm(const Eigen::SparseMatrix<double>& full) {
+    Eigen::VectorXd row_sums = Eigen::VectorXd::Zero(full.rows());
+    for (Eigen::Index c = 0; c < full.outerSize(); ++c)
+        for (Eigen::SparseMatrix<double>::InnerIterator it(full, c); it; ++it) row_sums[it.row()] += std::abs(it.value());
+    return row_sums.maxCoeff();
+}
+
 /// ‖A x − b‖∞ / (‖A‖∞ ‖x‖∞ + ‖b‖∞) for x = solve(b), b of random signs: the backward error
-/// of a factor of A (whole, both triangles), a few ulps for a stable one.
+/// of a factor of A (whole, both triangles; \p norm its ‖A‖∞), a few ulps for a stable one.
 template <class Solve>
-double backward_error(const Eigen::SparseMatrix<double>& full, Solve&& solve) {
+double backward_error(const Eigen::SparseMatrix<double>& full, double norm, Solve&& solve) {
     const Eigen::Index n = full.rows();
     Eigen::VectorXd b(n), x(n);
     std::uint64_t state = 0x9e3779b97f4a7c15ULL;
@@ -62,11 +70,8 @@ double backward_error(const Eigen::SparseMatrix<double>& full, Solve&& solve) {
         b[i] = (state & 1) ? 1.0 : -1.0;
     }
     solve(b.data(), x.data());
-    Eigen::VectorXd row_sums = Eigen::VectorXd::Zero(n);
-    for (Eigen::Index c = 0; c < full.outerSize(); ++c)
-        for (Eigen::SparseMatrix<double>::InnerIterator it(full, c); it; ++it) row_sums[it.row()] += std::abs(it.value());
     const double residual = (full * x - b).lpNorm<Eigen::Infinity>();
-    return residual / (row_sums.maxCoeff() * x.lpNorm<Eigen::Infinity>() + 1.0);
+    return residual / (norm * x.lpNorm<Eigen::Infinity>() + 1.0);
 }
 
 }  // namespace
@@ -103,10 +108,12 @@ void ShiftInverse::shift_to(double sigma, bool positive_definite) {
     if (c.factor.factorize_indefinite(lower)) {
         const auto factored = std::chrono::steady_clock::now();
         c.shifted = lower.selfadjointView<Eigen::Lower>();
-        const double plain = backward_error(c.shifted, [&](const double* b, double* x) { c.factor.solve(b, x, 1); });
+        const double norm = infinity_norm(c.shifted);
+        const double plain = backward_error(c.shifted, norm, [&](const double* b, double* x) { c.factor.solve(b, x, 1); });
         c.refine = plain > 1e-15;
         factor_ = ShiftFactor::signed_ldlt;
-        const double refined = c.refine ? backward_error(c.shifted, [&](const double* b, double* x) { apply(b, x, 1); }) : plain;
+        const double refined =
+            c.refine ? backward_error(c.shifted, norm, [&](const double* b, double* x) { apply(b, x, 1); }) : plain;
         if (std::getenv("JAMVIB_DEBUG_BLOCK"))
             std::fprintf(stderr,
                          "shift-invert: sigma %.6g LDLT %.2f s (analysis %.2f, factor %.2f), backward error %.3g, "

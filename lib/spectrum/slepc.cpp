@@ -654,9 +654,8 @@ double first_guess_k(std::size_t want, const Spectrum& s) { return 0.11 * double
 /// The lowest \p want modes on a team of P ranks: [0, σ_top) is cut into P slices of about
 /// want/P modes, found from MUMPS inertias around a first guess, and each rank solves one slice
 /// (the lowest one by shift-invert at 0 with the translations deflated) on its own copy of K.
-/// First guess, measured on quenched packings at N = 1e4 and 1e5 (k_K/k_max = 0.105 and
-/// 0.122 × K/rows): in 2D the mode count grows ~linearly in k at low k; the guess is then
-/// corrected by linear extrapolation from the counts until ν(σ_top) holds all wanted modes
+/// First guess first_guess_k: in 2D the mode count grows ~linearly in k at low k; the guess is
+/// then corrected by linear extrapolation from the counts until ν(σ_top) holds all wanted modes
 /// and every slice holds between a quarter and twice its share.
 void lowest_by_team(Mat A, const DistributedHessian& H, const SpectrumRequest& request, MPI_Comm comm, const Team& team,
                     std::size_t want, double tol, std::size_t nontrivial, const std::vector<Vec>& deflation, Spectrum& s,
