@@ -27,7 +27,7 @@ int run_modes(const ModesArgs& a, CLI::App& app) {
     const Packing packing = read_packing(a.file);
     PairLaw law{a.alpha_given ? a.alpha : packing.parameters.alpha,
                 a.sides.empty() ? packing.parameters.sides : parse_sides(a.sides, "--sides"), 1.0};
-    JAMVIB_VERIFY(std::isfinite(law.alpha) && law.alpha > 0, "--alpha: expected a positive exponent, got " + std::to_string(law.alpha));
+    JAMVIB_VERIFY(std::isfinite(law.alpha) && law.alpha > 0, "--alpha: expected a positive exponent, got " + format_number(law.alpha));
     SpectrumRequest request;
     request.solver = parse_solver(a.solver, "--solver");
     request.vectors = a.vectors;

@@ -42,7 +42,7 @@ int run_pack(const PackArgs& a, CLI::App& app) {
         PairLaw law{a.alpha_given ? a.alpha : in.parameters.alpha, Sides::single, 1.0};
         law.validate();
         bool same = false;
-        progress.update("re-minimizing with alpha = " + std::to_string(law.alpha), 0.5);
+        progress.update("re-minimizing with alpha = " + format_number(law.alpha), 0.5);
         p = reminimize_with_law(in, law, &same);
         network_identical = same;
     } else {

@@ -30,6 +30,11 @@ private:
 /// Throws an ErrorKind::numerical error with \p message (e.g. a minimizer that did not converge).
 [[noreturn]] void numerical_error(const std::string& message);
 
+/// \p value for a message, to 6 significant digits ("3e-07", "1.5", "-inf"): std::to_string
+/// prints doubles in fixed point, so the energies, Δφ and tolerances of this field (1e-16,
+/// 1e-8) would all read "0.000000".
+std::string format_number(double value);
+
 }  // namespace jamvib
 
 /// Always-on check of user input: throws jamvib::Error(ErrorKind::input, msg).

@@ -16,9 +16,9 @@ Sides parse_sides(const std::string& text, const std::string& what) {
 
 void PairLaw::validate() const {
     JAMVIB_VERIFY(std::isfinite(alpha) && alpha > 0.0,
-                  "pair law: alpha must be a positive finite number, got " + std::to_string(alpha));
+                  "pair law: alpha must be a positive finite number, got " + format_number(alpha));
     JAMVIB_VERIFY(std::isfinite(epsilon) && epsilon > 0.0,
-                  "pair law: epsilon must be a positive finite number, got " + std::to_string(epsilon));
+                  "pair law: epsilon must be a positive finite number, got " + format_number(epsilon));
 }
 
 }  // namespace jamvib

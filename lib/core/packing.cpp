@@ -55,7 +55,7 @@ void Packing::validate(const std::string& source) {
     for (int d = 0; d < 2; ++d)
         JAMVIB_VERIFY(std::isfinite(box.edges[d]) && box.edges[d] > 0.0,
                       source + ": box edge " + std::to_string(d) + " must be positive and finite, got "
-                          + std::to_string(box.edges[d]));
+                          + format_number(box.edges[d]));
     check_size(position, 2 * n, source, "/particles/all/position (flattened)");
     if (!position_low.empty()) check_size(position_low, 2 * n, source, "/particles/all/position_low (flattened)");
     if (mass.empty()) mass.assign(n, 1.0);
@@ -72,10 +72,10 @@ void Packing::validate(const std::string& source) {
     for (std::size_t i = 0; i < n; ++i) {
         JAMVIB_VERIFY(std::isfinite(diameter[i]) && diameter[i] > 0.0,
                       source + ": diameter of particle " + std::to_string(i) + " must be positive and finite, got "
-                          + std::to_string(diameter[i]));
+                          + format_number(diameter[i]));
         JAMVIB_VERIFY(std::isfinite(mass[i]) && mass[i] > 0.0,
                       source + ": mass of particle " + std::to_string(i) + " must be positive and finite, got "
-                          + std::to_string(mass[i]));
+                          + format_number(mass[i]));
         JAMVIB_VERIFY(std::isfinite(position[2 * i]) && std::isfinite(position[2 * i + 1]),
                       source + ": position of particle " + std::to_string(i) + " is NaN or infinite");
     }
@@ -87,7 +87,7 @@ void Packing::validate(const std::string& source) {
     }
     const double alpha = parameters.alpha;
     JAMVIB_VERIFY(std::isfinite(alpha) && alpha > 0.0,
-                  source + ": /parameters alpha must be positive and finite, got " + std::to_string(alpha));
+                  source + ": /parameters alpha must be positive and finite, got " + format_number(alpha));
 }
 
 }  // namespace jamvib

@@ -51,23 +51,16 @@ Packing random_packing(const JammingOptions& o, double phi) {
     return p;
 }
 
-// A value for a message, to 6 significant digits (std::to_string prints 3e-7 as 0.000000).
-std::string number(double v) {
-    char buffer[32];
-    std::snprintf(buffer, sizeof buffer, "%.6g", v);
-    return buffer;
-}
-
 // The options both protocols share, validated; returns their single-sided law.
 PairLaw validated_law(const JammingOptions& o) {
     JAMVIB_VERIFY(o.n >= 4, "pack: N must be at least 4, got " + std::to_string(o.n));
     JAMVIB_VERIFY(o.n <= 50'000'000, "pack: N must be at most 5e7, got " + std::to_string(o.n));
     JAMVIB_VERIFY(std::isfinite(o.diameter_ratio) && o.diameter_ratio >= 1.0 && o.diameter_ratio <= 10.0,
-                  "pack: --ratio must be in [1, 10], got " + std::to_string(o.diameter_ratio));
+                  "pack: --ratio must be in [1, 10], got " + format_number(o.diameter_ratio));
     JAMVIB_VERIFY(o.large_fraction >= 0.0 && o.large_fraction <= 1.0, "pack: large fraction must be in [0, 1]");
     JAMVIB_VERIFY(o.polydispersity >= 0.0 && o.polydispersity <= 1.0, "pack: polydispersity must be in [0, 1]");
     JAMVIB_VERIFY(std::isfinite(o.initial_phi) && o.initial_phi >= 0.1 && o.initial_phi < 0.99,
-                  "pack: initial phi must be in [0.1, 0.99), got " + std::to_string(o.initial_phi));
+                  "pack: initial phi must be in [0.1, 0.99), got " + format_number(o.initial_phi));
     const PairLaw law{o.alpha, Sides::single, 1.0};
     law.validate();
     return law;
@@ -145,7 +138,7 @@ struct Protocol {
             if (debug())
                 std::fprintf(stderr, "compress phi %.6f jammed %d fire %zu newton %zu energy %.3e\n", phi, int(jammed),
                              r.fire_steps, r.newton_steps, r.energy);
-            say("compressing, phi = " + std::to_string(phi), 0.1);
+            say("compressing, phi = " + format_number(phi), 0.1);
             if (jammed) return p;
             phi_lo = phi;
             phi += 0.01;
@@ -396,7 +389,7 @@ struct Protocol {
         MinimizeOptions quench = o.minimize;
         quench.use_newton = false;
         quench.relative_force_tolerance = o.minimize.newton_handover;
-        say("quenching at phi = " + std::to_string(o.initial_phi), 0.1);
+        say("quenching at phi = " + format_number(o.initial_phi), 0.1);
         run(p, quench);
         MinimizeOptions mo = o.minimize;
         mo.target_pressure = pressure;
@@ -461,7 +454,7 @@ struct Protocol {
             const double error = distance > 0.0 ? std::abs(distance / o.delta_phi - 1.0) : best_error;
             if (debug())
                 std::fprintf(stderr, "tangent %d phi %.15f distance %.6e phi_j %.15f\n", move, phi_a, distance, phi_a - distance);
-            say("extrapolating phi_J, phi - phi_J = " + std::to_string(distance), 0.3 + 0.05 * move);
+            say("extrapolating phi_J, phi - phi_J = " + format_number(distance), 0.3 + 0.05 * move);
             if (distance > 0.0 && error < best_error) {
                 best = a;
                 best_error = error;
@@ -477,7 +470,7 @@ struct Protocol {
             if (m >= 4 && signed_errors[m - 1] * signed_errors[m - 2] < 0 && signed_errors[m - 2] * signed_errors[m - 3] < 0
                 && signed_errors[m - 3] * signed_errors[m - 4] < 0)
                 break;
-            JAMVIB_VERIFY(distance > 0.0 || move > 0, "pack: no tangent of the pressure at phi = " + std::to_string(phi_a)
+            JAMVIB_VERIFY(distance > 0.0 || move > 0, "pack: no tangent of the pressure at phi = " + format_number(phi_a)
                                                           + " (seed " + std::to_string(o.seed) + ")");
             if (!(distance > 0.0)) break;
             // A short move (within 10 % of the distance, the corrections after the first
@@ -545,7 +538,7 @@ struct Protocol {
         // The branch ends at A: rearrange at phi_below and start over on the new branch from a
         // probe by the typical slope.
         auto rearrange_from = [&](double phi_below, double distance) {
-            JAMVIB_VERIFY(++rearrangements < 50, "pack: decompression toward delta_phi = " + std::to_string(o.delta_phi)
+            JAMVIB_VERIFY(++rearrangements < 50, "pack: decompression toward delta_phi = " + format_number(o.delta_phi)
                                                      + " rearranged too often (seed " + std::to_string(o.seed) + ")");
             rearrange(a, phi_below, distance);
             phi_a = a.packing_fraction();
@@ -575,7 +568,7 @@ struct Protocol {
             }
             const double distance = g_a / slope;  // φ_a − φ_J by the secant
             const double phi_j = phi_a - distance;
-            say("decompressing, phi - phi_J = " + std::to_string(distance),
+            say("decompressing, phi - phi_J = " + format_number(distance),
                 0.2 + 0.8 * std::clamp(std::log(0.02 / std::max(distance, aim)) / std::log(0.02 / aim), 0.0, 1.0));
             if (debug())
                 std::fprintf(stderr, "it %d phi_a %.15f g_a %.6e slope %.6e distance %.6e pair %d\n", iteration, phi_a, g_a,
@@ -628,7 +621,7 @@ struct Protocol {
             phi_a = target;
             g_a = g_c;
         }
-        numerical_error("pack: jamming protocol did not converge to delta_phi = " + std::to_string(o.delta_phi)
+        numerical_error("pack: jamming protocol did not converge to delta_phi = " + format_number(o.delta_phi)
                         + " (seed " + std::to_string(o.seed) + ")");
     }
 };
@@ -638,7 +631,7 @@ struct Protocol {
 Packing make_jammed_packing(const JammingOptions& o, JammingReport* report) {
     const auto start = std::chrono::steady_clock::now();
     JAMVIB_VERIFY(std::isfinite(o.delta_phi) && o.delta_phi >= 1e-10 && o.delta_phi <= 0.2,
-                  "pack: --delta-phi must be in [1e-10, 0.2], got " + number(o.delta_phi));
+                  "pack: --delta-phi must be in [1e-10, 0.2], got " + format_number(o.delta_phi));
     const PairLaw law = validated_law(o);
     JammingReport rep;
     Protocol protocol{o, law, rep};
@@ -660,7 +653,7 @@ Packing make_jammed_packing(const JammingOptions& o, JammingReport* report) {
         }
         // The branch rearranged before reaching φ_J + Δφ (it ends at finite pressure, so its
         // extrapolated onset was not its own): rearrange and locate the new branch's onset.
-        JAMVIB_VERIFY(branch < 20, "pack: jamming protocol did not converge to delta_phi = " + std::to_string(o.delta_phi)
+        JAMVIB_VERIFY(branch < 20, "pack: jamming protocol did not converge to delta_phi = " + format_number(o.delta_phi)
                                        + " (seed " + std::to_string(o.seed) + ")");
         protocol.rearrange(jammed, jammed.packing_fraction() - 0.5 * std::max(measured, o.delta_phi), measured);
         phi_lo = std::numeric_limits<double>::quiet_NaN();
@@ -672,7 +665,7 @@ Packing make_jammed_packing(const JammingOptions& o, JammingReport* report) {
 Packing make_packing_at_pressure(const JammingOptions& o, double pressure, JammingReport* report) {
     const auto start = std::chrono::steady_clock::now();
     JAMVIB_VERIFY(std::isfinite(pressure) && pressure > 0.0 && pressure <= 1.0,
-                  "pack: --pressure must be in (0, 1], got " + number(pressure));
+                  "pack: --pressure must be in (0, 1], got " + format_number(pressure));
     const PairLaw law = validated_law(o);
     JammingReport rep;
     Protocol protocol{o, law, rep};
@@ -690,7 +683,7 @@ Packing make_packing_at_pressure(const JammingOptions& o, double pressure, Jammi
         rep.rearrangements += first.rearrangements;
         rep.kicks += first.kicks;
         if (!protocol.match_pressure(p, pressure))
-            numerical_error("pack: could not bring the packing to pressure " + number(pressure) + " (seed "
+            numerical_error("pack: could not bring the packing to pressure " + format_number(pressure) + " (seed "
                             + std::to_string(o.seed) + ")");
     }
     protocol.say("extrapolating phi_J", 0.9);
@@ -703,7 +696,7 @@ Packing make_packing_at_pressure(const JammingOptions& o, double pressure, Jammi
 
 Packing quenched_packing(const JammingOptions& o, double phi, const MinimizeOptions& mo) {
     JAMVIB_VERIFY(o.n >= 2, "quench: N must be at least 2, got " + std::to_string(o.n));
-    JAMVIB_VERIFY(std::isfinite(phi) && phi > 0.0 && phi < 1.0, "quench: phi must be in (0, 1), got " + std::to_string(phi));
+    JAMVIB_VERIFY(std::isfinite(phi) && phi > 0.0 && phi < 1.0, "quench: phi must be in (0, 1), got " + format_number(phi));
     Packing p = random_packing(o, phi);
     minimize(p, PairLaw{o.alpha, Sides::single, 1.0}, mo);
     return p;

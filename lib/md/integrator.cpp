@@ -469,8 +469,8 @@ NveIntegrator::NveIntegrator(const Packing& packing, const PairLaw& law, double 
                              bool portable_kernel)
     : impl_(std::make_unique<Impl>()) {
     law.validate();
-    JAMVIB_VERIFY(std::isfinite(timestep) && timestep > 0, "md: the timestep must be positive, got " + std::to_string(timestep));
-    JAMVIB_VERIFY(std::isfinite(skin) && skin >= 0, "md: the Verlet skin must be >= 0, got " + std::to_string(skin));
+    JAMVIB_VERIFY(std::isfinite(timestep) && timestep > 0, "md: the timestep must be positive, got " + format_number(timestep));
+    JAMVIB_VERIFY(std::isfinite(skin) && skin >= 0, "md: the Verlet skin must be >= 0, got " + format_number(skin));
     Impl& s = *impl_;
     s.packing = &packing;
     s.law = law;

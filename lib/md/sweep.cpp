@@ -17,7 +17,7 @@ namespace jamvib {
 
 std::vector<double> log_grid(double lo, double hi, std::size_t count) {
     JAMVIB_VERIFY(lo > 0 && hi >= lo && std::isfinite(hi), "--energies: expected 0 < LO <= HI, got "
-                                                                + std::to_string(lo) + ":" + std::to_string(hi));
+                                                                + format_number(lo) + ":" + format_number(hi));
     JAMVIB_VERIFY(count >= 1, "--energies: COUNT must be at least 1");
     std::vector<double> g(count);
     for (std::size_t k = 0; k < count; ++k)

@@ -42,7 +42,7 @@ std::vector<double> perturbation_velocities(const Packing& packing, const Spectr
     const std::size_t n = packing.size();
     JAMVIB_VERIFY(std::isfinite(pert.energy_per_particle) && pert.energy_per_particle > 0,
                   "perturbation: --energy must be a positive energy per particle, got "
-                      + std::to_string(pert.energy_per_particle));
+                      + format_number(pert.energy_per_particle));
     const double energy = double(n) * pert.energy_per_particle;
     const double delta = std::sqrt(2.0 * energy);  // δ(E) = √(2E/m) for unit-norm mass-weighted e
     std::vector<double> e(2 * n, 0.0);             // mass-weighted direction, unit norm
@@ -128,7 +128,7 @@ MdResult run_vibration(const Packing& packing, const Spectrum& spectrum, const P
     const std::size_t n = packing.size();
     JAMVIB_VERIFY(spectrum.size() > 0 && spectrum.n == n, "vibrate: the packing has no non-trivial modes");
     JAMVIB_VERIFY(o.dt_fraction > 0 && o.dt_fraction <= 0.5,
-                  "vibrate: --dt-fraction must be in (0, 0.5], got " + std::to_string(o.dt_fraction));
+                  "vibrate: --dt-fraction must be in (0, 0.5], got " + format_number(o.dt_fraction));
     JAMVIB_VERIFY(o.periods > 0 || o.steps > 0, "vibrate: --periods must be positive");
     JAMVIB_VERIFY(o.segment_periods > 0 && o.nyquist_factor >= 1, "vibrate: bad VACF segment or Nyquist factor");
     MdResult res;
@@ -138,7 +138,7 @@ MdResult run_vibration(const Packing& packing, const Spectrum& spectrum, const P
     res.omega_1 = spectrum.frequencies.front();
     res.omega_max = spectrum.frequencies.back();
     JAMVIB_VERIFY(res.omega_1 > 0 && std::isfinite(res.omega_max),
-                  "vibrate: the lowest mode frequency is " + std::to_string(res.omega_1)
+                  "vibrate: the lowest mode frequency is " + format_number(res.omega_1)
                       + " (unstable or zero mode left); the packing is not mechanically stable under this law");
     res.t1 = 2.0 * std::numbers::pi / res.omega_1;
     const double dt = o.timestep > 0 ? o.timestep : o.dt_fraction * 2.0 * std::numbers::pi / res.omega_max;

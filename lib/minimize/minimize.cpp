@@ -92,7 +92,7 @@ MinimizeResult minimize(Packing& packing, const PairLaw& law, const MinimizeOpti
     law.validate();
     packing.validate("minimize");
     JAMVIB_VERIFY(std::isfinite(opt.target_pressure) && opt.target_pressure >= 0.0,
-                  "minimize: target pressure must be finite and >= 0, got " + std::to_string(opt.target_pressure));
+                  "minimize: target pressure must be finite and >= 0, got " + format_number(opt.target_pressure));
     JAMVIB_VERIFY(opt.target_pressure == 0.0 || !(opt.use_newton && opt.newton_only),
                   "minimize: a target pressure relaxes the box by FIRE, which newton_only skips");
     const std::size_t n = packing.size();

@@ -15,13 +15,13 @@ void ThreeDiskOptions::validate() const {
     double sum = 0.0;
     for (double a : bond_angles_deg) {
         JAMVIB_VERIFY(std::isfinite(a) && a > 60.0 && a < 180.0,
-                      "three-disk: every bond angle must be in (60, 180) degrees, got " + std::to_string(a));
+                      "three-disk: every bond angle must be in (60, 180) degrees, got " + format_number(a));
         sum += a;
     }
     JAMVIB_VERIFY(std::abs(sum - 360.0) < 1e-9 * 360.0,
-                  "three-disk: bond angles must sum to 360 degrees, got " + std::to_string(sum));
+                  "three-disk: bond angles must sum to 360 degrees, got " + format_number(sum));
     JAMVIB_VERIFY(std::isfinite(compression) && compression > 0.0 && compression <= 0.1,
-                  "three-disk: --compression must be in (0, 0.1], got " + std::to_string(compression));
+                  "three-disk: --compression must be in (0, 0.1], got " + format_number(compression));
     JAMVIB_VERIFY(std::isfinite(diameter) && diameter > 0.0, "three-disk: diameter must be > 0");
     PairLaw{alpha, sides, 1.0}.validate();
 }

@@ -223,7 +223,7 @@ ExtendedReport refine_extended(Packing& packing, const PairLaw& law, const Exten
     packing.validate("refine_extended");
     JAMVIB_VERIFY(options.relative_force_tolerance > 0 && std::isfinite(options.relative_force_tolerance),
                   "refine_extended: relative_force_tolerance must be positive, got "
-                      + std::to_string(options.relative_force_tolerance));
+                      + format_number(options.relative_force_tolerance));
     const std::size_t n = packing.size();
     if (packing.position_low.size() != 2 * n) packing.position_low.assign(2 * n, 0.0);
     ExtendedReport report;

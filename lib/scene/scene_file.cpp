@@ -20,12 +20,6 @@ std::string where(const std::string& source, const toml::source_region& r) {
     return source + ":" + std::to_string(r.begin.line) + ":" + std::to_string(r.begin.column) + ": ";
 }
 
-std::string format_number(double v) {
-    std::ostringstream s;
-    s << v;
-    return s.str();
-}
-
 // Reads one table; remembers which keys were read so that finish() can reject the rest.
 class TableReader {
 public:

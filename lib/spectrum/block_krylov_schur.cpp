@@ -124,7 +124,7 @@ public:
             if (out.restarts++ >= o_.max_restarts)
                 numerical_error("block Krylov–Schur: " + std::to_string(converged) + " of " + std::to_string(o_.want) +
                                 " eigenpairs converged after " + std::to_string(o_.max_restarts) +
-                                " restarts (tolerance " + std::to_string(o_.tolerance) + ")");
+                                " restarts (tolerance " + format_number(o_.tolerance) + ")");
             // Thick restart on the k Ritz vectors nearest the wanted end: half of the unwanted
             // ones are kept, as SLEPc's Krylov–Schur keeps half of its basis.
             const std::size_t k = std::min(o_.want + (j - o_.want) / 2, m_ - 2 * b_);

@@ -26,8 +26,8 @@ Spectrum compute_spectrum(const Packing& packing, const PairLaw& law, const Spec
     if (request.which == Which::lowest) JAMVIB_VERIFY(request.count > 0, "modes: --lowest K needs K >= 1");
     if (request.which == Which::range)
         JAMVIB_VERIFY(request.omega_max > request.omega_min && request.omega_min >= 0,
-                      "modes: --range W1:W2 needs 0 <= W1 < W2, got " + std::to_string(request.omega_min) + ":" +
-                          std::to_string(request.omega_max));
+                      "modes: --range W1:W2 needs 0 <= W1 < W2, got " + format_number(request.omega_min) + ":" +
+                          format_number(request.omega_max));
     SolverKind kind = request.solver;
     const std::size_t rows = reduced_rows(packing);
     if (kind == SolverKind::automatic) {

@@ -132,7 +132,7 @@ void ShiftInverse::shift_to(double sigma, bool positive_definite) {
     if (!mumps_) mumps_ = std::make_unique<MumpsShiftedFactor>(A_);
     mumps_->factor(sigma);
     if (const MatFactorError error = mumps_->error(); error != MAT_FACTOR_NOERROR)
-        numerical_error("modes: MUMPS could not factor K - sigma I at sigma = " + std::to_string(sigma) +
+        numerical_error("modes: MUMPS could not factor K - sigma I at sigma = " + format_number(sigma) +
                         " (PETSc MatFactorError " + std::to_string(int(error)) + ")");
 }
 

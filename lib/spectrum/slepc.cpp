@@ -563,7 +563,7 @@ void solve_slice(Mat A, const DistributedHessian& H, const SpectrumRequest& requ
             return;
         }
         if (inside > count || attempt >= 4 || want >= nontrivial)
-            numerical_error("modes: slice [" + std::to_string(sl.a) + ", " + std::to_string(sl.b) + ") holds " +
+            numerical_error("modes: slice [" + format_number(sl.a) + ", " + format_number(sl.b) + ") holds " +
                             std::to_string(count) + " modes by inertia, shift-invert found " + std::to_string(inside));
         want *= 2;
     }
@@ -697,7 +697,7 @@ void lowest_by_team(Mat A, const DistributedHessian& H, const SpectrumRequest& r
         if (round >= 8)
             numerical_error("modes: could not bracket the lowest " + std::to_string(want) +
                             " modes by inertia (last: " + std::to_string(counts.back()) + " below " +
-                            std::to_string(top) + ")");
+                            format_number(top) + ")");
         // Re-aim at k_want by the measured slope, 4 % above it (modes found above the wanted
         // ones are wasted work); if nothing is below yet, ×4.
         const std::int64_t c = counts.back();
@@ -869,7 +869,7 @@ bool lowest_by_slices(Mat A, const DistributedHessian& H, const SpectrumRequest&
         if (found >= w && (found <= w + w / 10 + 8 || round >= 3)) break;
         if (round >= 8)
             numerical_error("modes: could not bracket the lowest " + std::to_string(want) + " modes by inertia (last: " +
-                            std::to_string(found) + " below " + std::to_string(top) + ")");
+                            std::to_string(found) + " below " + format_number(top) + ")");
         top = found > 0 ? top * double(want) / double(found) * 1.04 : 4.0 * top;
     }
     slice_range(A, H, request, comm, team, counter, zero, top, zero, tol, nontrivial, slice_block, deflation, s, clock);

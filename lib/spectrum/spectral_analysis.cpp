@@ -34,7 +34,7 @@ namespace {
 BinnedDensity empty_bins(std::size_t bins, double lo, double hi) {
     JAMVIB_VERIFY(bins > 0, "--bins: need at least one bin");
     JAMVIB_VERIFY(std::isfinite(lo) && std::isfinite(hi) && hi > lo,
-                  "binned density: need a finite range lo < hi, got [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+                  "binned density: need a finite range lo < hi, got [" + format_number(lo) + ", " + format_number(hi) + "]");
     BinnedDensity d;
     d.edges.resize(bins + 1);
     for (std::size_t b = 0; b <= bins; ++b) d.edges[b] = lo + (hi - lo) * double(b) / double(bins);

@@ -2,7 +2,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <string>
 
+#include "jamvib/error.hpp"
 #include "jamvib/law.hpp"
 
 using namespace jamvib;
@@ -60,4 +62,19 @@ TEST(PairLaw, ValidateRejectsBadAlpha) {
     EXPECT_THROW((PairLaw{0.0}.validate()), std::exception);
     EXPECT_THROW((PairLaw{std::nan("")}.validate()), std::exception);
     EXPECT_NO_THROW((PairLaw{1.5}.validate()));
+}
+
+// Messages carry the offending value legibly: std::to_string printed 1e-9 as "-0.000000".
+TEST(PairLaw, ValidationMessageNamesTheValue) {
+    EXPECT_EQ(format_number(1e-16), "1e-16");
+    EXPECT_EQ(format_number(3e-7), "3e-07");
+    EXPECT_EQ(format_number(1.5), "1.5");
+    EXPECT_EQ(format_number(-INFINITY), "-inf");
+    try {
+        PairLaw{-1e-9, Sides::single, 1.0}.validate();
+        FAIL() << "a negative alpha was accepted";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.kind(), ErrorKind::input);
+        EXPECT_NE(std::string(e.what()).find("got -1e-09"), std::string::npos) << e.what();
+    }
 }
