@@ -3,11 +3,18 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <exception>
+#include <thread>
 #include <utility>
+
+#include "core/thread_pair.hpp"
 
 namespace jamvib {
 
 namespace {
+
+/// Disks from which find_pairs scans on two threads (as FIRE's threaded_from_n).
+constexpr std::size_t threaded_from_n = 20000;
 
 double max_diameter(const Packing& p) {
     double m = 0.0;
@@ -86,43 +93,72 @@ std::vector<Pair> find_pairs(const Packing& p, const double* x, double extra) {
         for (std::size_t i = 0; i < n; ++i) order[fill[cell_of[i]]++] = std::uint32_t(i);
     }
     const double lx = p.box.edges[0], ly = p.box.edges[1];
-    out.reserve(4 * n);
-    for (int cy = 0; cy < nc[1]; ++cy)
-        for (int cx = 0; cx < nc[0]; ++cx) {
-            const std::size_t c = std::size_t(cx + nc[0] * cy);
-            // Half stencil: self, and 4 of the 8 neighbours, so each cell pair is visited once.
-            static constexpr int stencil[5][2] = {{0, 0}, {1, 0}, {-1, 1}, {0, 1}, {1, 1}};
-            for (const auto& s : stencil) {
-                int ox = cx + s[0], oy = cy + s[1];
-                if (p.box.periodic) {
-                    ox = (ox + nc[0]) % nc[0];
-                    oy = (oy + nc[1]) % nc[1];
-                } else if (ox < 0 || oy < 0 || ox >= nc[0] || oy >= nc[1]) {
-                    continue;
-                }
-                const std::size_t o = std::size_t(ox + nc[0] * oy);
-                const bool same = (o == c);
-                for (std::uint32_t a = head[c]; a < head[c + 1]; ++a) {
-                    const std::uint32_t i = order[a];
-                    for (std::uint32_t b = same ? a + 1 : head[o]; b < head[o + 1]; ++b) {
-                        const std::uint32_t j = order[b];
-                        double dx = x[2 * i] - x[2 * j], dy = x[2 * i + 1] - x[2 * j + 1];
-                        int sx = 0, sy = 0;
-                        if (p.box.periodic) {
-                            sx = -int(std::nearbyint(dx / lx));
-                            sy = -int(std::nearbyint(dy / ly));
-                            dx += sx * lx;
-                            dy += sy * ly;
-                        }
-                        const double cut = p.sigma(i, j) + extra;
-                        if (dx * dx + dy * dy < cut * cut) {
-                            if (i < j) out.push_back({i, j, std::int16_t(sx), std::int16_t(sy)});
-                            else out.push_back({j, i, std::int16_t(-sx), std::int16_t(-sy)});
+    // The pairs of the cells in rows [y0, y1), in row-major cell order.
+    auto scan_rows = [&](int y0, int y1, std::vector<Pair>& dst) {
+        for (int cy = y0; cy < y1; ++cy)
+            for (int cx = 0; cx < nc[0]; ++cx) {
+                const std::size_t c = std::size_t(cx + nc[0] * cy);
+                // Half stencil: self, and 4 of the 8 neighbours, so each cell pair is visited once.
+                static constexpr int stencil[5][2] = {{0, 0}, {1, 0}, {-1, 1}, {0, 1}, {1, 1}};
+                for (const auto& s : stencil) {
+                    int ox = cx + s[0], oy = cy + s[1];
+                    if (p.box.periodic) {
+                        ox = (ox + nc[0]) % nc[0];
+                        oy = (oy + nc[1]) % nc[1];
+                    } else if (ox < 0 || oy < 0 || ox >= nc[0] || oy >= nc[1]) {
+                        continue;
+                    }
+                    const std::size_t o = std::size_t(ox + nc[0] * oy);
+                    const bool same = (o == c);
+                    for (std::uint32_t a = head[c]; a < head[c + 1]; ++a) {
+                        const std::uint32_t i = order[a];
+                        for (std::uint32_t b = same ? a + 1 : head[o]; b < head[o + 1]; ++b) {
+                            const std::uint32_t j = order[b];
+                            double dx = x[2 * i] - x[2 * j], dy = x[2 * i + 1] - x[2 * j + 1];
+                            int sx = 0, sy = 0;
+                            if (p.box.periodic) {
+                                sx = -int(std::nearbyint(dx / lx));
+                                sy = -int(std::nearbyint(dy / ly));
+                                dx += sx * lx;
+                                dy += sy * ly;
+                            }
+                            const double cut = p.sigma(i, j) + extra;
+                            if (dx * dx + dy * dy < cut * cut) {
+                                if (i < j) dst.push_back({i, j, std::int16_t(sx), std::int16_t(sy)});
+                                else dst.push_back({j, i, std::int16_t(-sx), std::int16_t(-sy)});
+                            }
                         }
                     }
                 }
             }
-        }
+    };
+    // Large packings: the upper half of the cell rows on a second thread, appended after the
+    // lower half, so the list is the same, in the same order, as from one thread. (In FIRE
+    // quenches the rebuilds were 17 % of an N = 1e6 run, on one core of two.)
+    const bool two_threads = n >= threaded_from_n && nc[1] >= 2 && detail::hot_loop_threads() >= 2;
+    const int split = two_threads ? nc[1] / 2 : nc[1];
+    std::vector<Pair> upper;
+    std::exception_ptr failure;
+    std::thread worker;
+    if (two_threads)
+        worker = std::thread([&] {
+            try {
+                upper.reserve(2 * n);
+                scan_rows(split, nc[1], upper);
+            } catch (...) {
+                failure = std::current_exception();
+            }
+        });
+    try {
+        out.reserve(4 * n);
+        scan_rows(0, split, out);
+    } catch (...) {
+        if (worker.joinable()) worker.join();
+        throw;
+    }
+    if (worker.joinable()) worker.join();
+    if (failure) std::rethrow_exception(failure);
+    out.insert(out.end(), upper.begin(), upper.end());
     return out;
 }
 

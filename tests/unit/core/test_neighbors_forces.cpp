@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <random>
 #include <set>
 #include <tuple>
@@ -58,6 +59,25 @@ TEST(Neighbors, CellListMatchesBruteForce) {
         EXPECT_EQ(as_set(find_pairs(big, big.position.data(), 0.3)), brute(big, 0.3));
         const Packing open = random_packing(300, 18.0, seed, false);
         EXPECT_EQ(as_set(find_pairs(open, open.position.data(), 0.2)), brute(open, 0.2));
+    }
+}
+
+TEST(Neighbors, TwoThreadScanGivesTheSameListInOrder) {
+    // From 2e4 disks the cell rows are scanned on two threads; the list must be the
+    // one-thread list, element for element (FIRE's trajectories depend on the order).
+    const Packing big = random_packing(30000, 173.0, 5);
+    ::setenv("JAMVIB_THREADS", "1", 1);
+    const std::vector<Pair> one = find_pairs(big, big.position.data(), 0.3);
+    ::setenv("JAMVIB_THREADS", "2", 1);
+    const std::vector<Pair> two = find_pairs(big, big.position.data(), 0.3);
+    ::unsetenv("JAMVIB_THREADS");
+    ASSERT_EQ(one.size(), two.size());
+    ASSERT_GT(one.size(), 30000u);
+    for (std::size_t k = 0; k < one.size(); ++k) {
+        ASSERT_EQ(one[k].i, two[k].i) << k;
+        ASSERT_EQ(one[k].j, two[k].j) << k;
+        ASSERT_EQ(one[k].sx, two[k].sx) << k;
+        ASSERT_EQ(one[k].sy, two[k].sy) << k;
     }
 }
 
