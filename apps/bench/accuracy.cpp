@@ -428,7 +428,7 @@ int main(int argc, char** argv) {
                 minimize(r, law, fo);
                 const Spectrum fs = compute_spectrum(r, law);
                 if (fs.frequencies.empty() || fs.n_zero_unexpected != 0)
-                    numerical_error("accuracy: Newton at the floor left the reference minimum (alpha " + std::to_string(alpha) + ")");
+                    numerical_error("accuracy: Newton at the floor left the reference minimum (alpha " + format_number(alpha) + ")");
                 floor_draws.push_back(std::abs(fs.frequencies.front() / w1_ref - 1.0));
                 residual_draws.push_back(extended_residual(r, law).relative);
             }
