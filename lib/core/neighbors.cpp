@@ -93,8 +93,13 @@ std::vector<Pair> find_pairs(const Packing& p, const double* x, double extra) {
         for (std::size_t i = 0; i < n; ++i) order[fill[cell_of[i]]++] = std::uint32_t(i);
     }
     const double lx = p.box.edges[0], ly = p.box.edges[1];
-    // The pairs of the cells in rows [y0, y1), in row-major cell order.
-    auto scan_rows = [&](int y0, int y1, std::vector<Pair>& dst) {
+    // The pairs of the cells in rows [y0, y1), in row-major cell order, into a vector of the
+    // calling thread's own frame: two vectors side by side on one stack put both threads'
+    // end pointers in one cache line, and every push_back bounced it between the cores (the
+    // two-thread scan then took as long as one).
+    auto scan_rows = [&](int y0, int y1, std::size_t expected) {
+        std::vector<Pair> dst;
+        dst.reserve(expected);
         for (int cy = y0; cy < y1; ++cy)
             for (int cx = 0; cx < nc[0]; ++cx) {
                 const std::size_t c = std::size_t(cx + nc[0] * cy);
@@ -131,6 +136,7 @@ std::vector<Pair> find_pairs(const Packing& p, const double* x, double extra) {
                     }
                 }
             }
+        return dst;
     };
     // Large packings: the upper half of the cell rows on a second thread, appended after the
     // lower half, so the list is the same, in the same order, as from one thread. (In FIRE
@@ -143,22 +149,20 @@ std::vector<Pair> find_pairs(const Packing& p, const double* x, double extra) {
     if (two_threads)
         worker = std::thread([&] {
             try {
-                upper.reserve(2 * n);
-                scan_rows(split, nc[1], upper);
+                upper = scan_rows(split, nc[1], 2 * n);
             } catch (...) {
                 failure = std::current_exception();
             }
         });
     try {
-        out.reserve(4 * n);
-        scan_rows(0, split, out);
+        out = scan_rows(0, split, 4 * n);  // room for the upper half too
     } catch (...) {
         if (worker.joinable()) worker.join();
         throw;
     }
     if (worker.joinable()) worker.join();
     if (failure) std::rethrow_exception(failure);
-    out.insert(out.end(), upper.begin(), upper.end());
+    if (two_threads) out.insert(out.end(), upper.begin(), upper.end());
     return out;
 }
 
