@@ -10,9 +10,13 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 #include <numeric>
 #include <optional>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 #include "hessian/hessian_petsc.hpp"
 #include "jamvib/error.hpp"
@@ -581,6 +585,16 @@ void merge_over_team(Spectrum& s, const Team& team, bool vectors);
 /// 21.9 s against 30.7 s by rank slices (lowest_by_team, whose interior slice's MUMPS LDLᵀ
 /// solves cost 2× CHOLMOD's). Residuals and participation are then summed from each rank's
 /// rows, so no vector is gathered unless the vectors are wanted.
+/// Returns the heap's freed memory to the system: glibc keeps freed blocks resident, and
+/// what the assembly, k_max's Lanczos and the factorization (CHOLMOD's analysis, the shifted
+/// triangle's triplets) had freed was 0.55 GB of a rank's 2.55 GB before the Krylov basis at
+/// N = 1e6, the basis then coming on top of it.
+void release_free_heap() {
+#if defined(__GLIBC__)
+    malloc_trim(0);
+#endif
+}
+
 void lowest_by_row_split(Mat A, const DistributedHessian& H, const SpectrumRequest& request, const Team& team,
                          std::size_t want, double tol, const std::vector<Vec>& deflation, Spectrum& s,
                          StageClock& clock) {
@@ -593,6 +607,7 @@ void lowest_by_row_split(Mat A, const DistributedHessian& H, const SpectrumReque
         failure = e.what();
     }
     agree_on_failure(failure, team);
+    release_free_heap();
     clock.mark("factor");
     detail::RowSplitOperator op(*whole, team.comm, 2);
     const Eigen::MatrixXd d =
@@ -600,6 +615,10 @@ void lowest_by_row_split(Mat A, const DistributedHessian& H, const SpectrumReque
     auto options = block_options(request, want, tol);
     options.comm = team.comm;
     const BlockPairs pairs = block_pairs(op, d, sigma, options);
+    // The factor (1.3 GB a rank at N = 1e6) and the solves' buffers are done with; the
+    // residual products below would otherwise add to them (op is not used again).
+    whole.reset();
+    release_free_heap();
     clock.mark("solve");
     // Residuals ‖Kv − kv‖ and participation from each rank's rows (K applied through the same
     // split, whose disks are never cut: granule 2), summed over the team; no vector is
