@@ -575,16 +575,6 @@ void solve_slice(Mat A, const DistributedHessian& H, const SpectrumRequest& requ
 
 void merge_over_team(Spectrum& s, const Team& team, bool vectors);
 
-/// The lowest \p want modes on a team of P ≥ 1 ranks that each hold K (the block route's
-/// size condition met; on one rank the split is the whole and every exchange a copy): each
-/// rank factors K − σI at σ just below 0 (CHOLMOD, as on one rank), the
-/// block Krylov–Schur basis is split by rows over the team, and each block's solves by
-/// columns (detail::RowSplitOperator). The Krylov process is the one-rank one (the same
-/// applications, the same eigenpairs to rounding), its Gram–Schmidt and solves shared; no
-/// inertia counts and no indefinite factorization are needed. N = 1e5, lowest 100, 2 ranks:
-/// 21.9 s against 30.7 s by rank slices (lowest_by_team, whose interior slice's MUMPS LDLᵀ
-/// solves cost 2× CHOLMOD's). Residuals and participation are then summed from each rank's
-/// rows, so no vector is gathered unless the vectors are wanted.
 /// Returns the heap's freed memory to the system: glibc keeps freed blocks resident, and
 /// what the assembly, k_max's Lanczos and the factorization (CHOLMOD's analysis, the shifted
 /// triangle's triplets) had freed was 0.55 GB of a rank's 2.55 GB before the Krylov basis at
@@ -595,6 +585,16 @@ void release_free_heap() {
 #endif
 }
 
+/// The lowest \p want modes on a team of P ≥ 1 ranks that each hold K (the block route's
+/// size condition met; on one rank the split is the whole and every exchange a copy): each
+/// rank factors K − σI at σ just below 0 (CHOLMOD, as on one rank), the
+/// block Krylov–Schur basis is split by rows over the team, and each block's solves by
+/// columns (detail::RowSplitOperator). The Krylov process is the one-rank one (the same
+/// applications, the same eigenpairs to rounding), its Gram–Schmidt and solves shared; no
+/// inertia counts and no indefinite factorization are needed. N = 1e5, lowest 100, 2 ranks:
+/// 21.9 s against 30.7 s by rank slices (lowest_by_team, whose interior slice's MUMPS LDLᵀ
+/// solves cost 2× CHOLMOD's). Residuals and participation are then summed from each rank's
+/// rows, so no vector is gathered unless the vectors are wanted.
 void lowest_by_row_split(Mat A, const DistributedHessian& H, const SpectrumRequest& request, const Team& team,
                          std::size_t want, double tol, const std::vector<Vec>& deflation, Spectrum& s,
                          StageClock& clock) {
