@@ -8,7 +8,6 @@
 #include <map>
 #include <memory>
 #include <set>
-#include <sstream>
 
 #include "jamvib/error.hpp"
 #include "jamvib/scene.hpp"
