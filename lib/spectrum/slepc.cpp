@@ -964,6 +964,7 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
 
     petsc::EpsHandle eps;
     const double tol = std::max(request.tolerance, 1e-14);
+    const std::size_t slice_block = std::max<std::size_t>(10, request.slice_block);  // modes per slice
 
     if (kind == SolverKind::shift_invert) {
         JAMVIB_VERIFY(request.which == SpectrumRequest::Which::lowest || request.which == SpectrumRequest::Which::all,
@@ -971,7 +972,6 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
         const std::size_t want = request.which == SpectrumRequest::Which::all ? nontrivial
                                                                               : std::min(request.count, nontrivial);
         if (want == 0) return s;
-        const std::size_t slice_block = std::max<std::size_t>(10, request.slice_block);
         if (block_route(request, comm, s.n_dof, deflation.size(), want)) {
             // Every rank of the team (one rank: the whole "split") holds K. Up to a slice's
             // worth: block Krylov–Schur on (K − σI)⁻¹ at σ just below 0, the basis split by
@@ -1020,7 +1020,6 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
         // interior slice. More are sliced: N = 1e5, 2 ranks, the lowest 1000 from one shift
         // took 187.5 s (session 11), slicing 943 of them 144 s once interior slices had the
         // supernodal LDLᵀ (session 12; 415.6 s with MUMPS's, session 9).
-        const std::size_t slice_block = std::max<std::size_t>(10, request.slice_block);
         if (k_lo <= zero && s.n_negative + s.n_zero_unexpected == 0) {
             const std::int64_t below_hi = counts_below(counter, {k_hi}, team)[0];
             const auto want = std::size_t(std::max<std::int64_t>(0, below_hi - below_zero));
