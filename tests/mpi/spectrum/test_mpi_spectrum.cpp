@@ -105,8 +105,9 @@ TEST(MpiSpectrum, LowestInRankSlicesMatchesDense) {
 
 // The default block route: on 2 ranks the basis is split by rows and every rank holds its own
 // CHOLMOD factor (lowest_by_row_split: a "factor" stage, no inertia counts); on 1 rank the
-// same function on a team of one. Beyond a slice's worth, slices (lowest_by_slices). Both against dense, on an N = 256 packing whose 494 rows hold the
-// basis of 88 columns (and a block) twice over.
+// same function on a team of one. Beyond a slice's worth, slices (lowest_by_slices). Both
+// against dense, on an N = 256 packing whose 494 rows hold the basis of 88 columns (and a
+// block) twice over.
 TEST(MpiSpectrum, LowestByRowSplitBasisMatchesDense) {
     const Packing& p = spectrum_test::quenched(256, 5);
     const PairLaw law{1.0, Sides::single, 1.0};

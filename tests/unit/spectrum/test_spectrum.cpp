@@ -236,7 +236,8 @@ TEST(DenseVsSlepc, BlockRouteOnAJammedPacking) {
     }
     // A range from ω = 0 (no soft mode here) is the lowest ν(k_hi) − ν(0) modes: up to a
     // slice's worth they come from the one positive-definite shift (no slice), more are sliced
-    // (the first slice on that shift, the rest interior). The same 80 dense modes either way.
+    // from halfway to the first nonzero mode (interior slices). The same 80 dense modes either
+    // way.
     range.omega_min = 0.0;
     for (const std::size_t block : {100, 30}) {
         range.slice_block = block;
