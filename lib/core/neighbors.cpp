@@ -93,21 +93,47 @@ std::vector<Pair> find_pairs(const Packing& p, const double* x, double extra) {
         for (std::size_t i = 0; i < n; ++i) order[fill[cell_of[i]]++] = std::uint32_t(i);
     }
     const double lx = p.box.edges[0], ly = p.box.edges[1];
+    // Positions and diameters in cell order, so that the scan below reads each cell's disks
+    // contiguously (the disks' own order may be anything) and its inner loop streams.
+    std::vector<double> cx(n), cy(n), cd(n);
+    for (std::size_t a = 0; a < n; ++a) {
+        const std::uint32_t i = order[a];
+        cx[a] = x[2 * i];
+        cy[a] = x[2 * i + 1];
+        cd[a] = p.diameter[i];
+    }
+    const double inv_lx = 1.0 / lx, inv_ly = 1.0 / ly;
+    // The nearest periodic image: the shift s with |d + s·L| ≤ L/2, without a branch (a
+    // product, a copysign and a truncation; the former division and nearbyint call per
+    // candidate). Wherever the result matters, |d + s·L| < σ + extra ≤ L/3 (at least three
+    // cells per side), so the image is unique.
+    auto image = [](double d, double inv) {
+        const double t = d * inv;
+        return -int(t + std::copysign(0.5, t));
+    };
+    const double* const px = cx.data();
+    const double* const py = cy.data();
+    const double* const pd = cd.data();
+    const std::uint32_t* const po = order.data();
+    const std::uint32_t* const ph = head.data();
+    const bool periodic = p.box.periodic;
     // The pairs of the cells in rows [y0, y1), in row-major cell order, into a vector of the
     // calling thread's own frame: two vectors side by side on one stack put both threads'
     // end pointers in one cache line, and every push_back bounced it between the cores (the
-    // two-thread scan then took as long as one).
-    auto scan_rows = [&](int y0, int y1, std::size_t expected) {
-        std::vector<Pair> dst;
-        dst.reserve(expected);
-        for (int cy = y0; cy < y1; ++cy)
-            for (int cx = 0; cx < nc[0]; ++cx) {
-                const std::size_t c = std::size_t(cx + nc[0] * cy);
+    // two-thread scan then took as long as one). Every candidate is written and the count
+    // advanced only for a pair within the cutoff: about half the candidates are, so a branch
+    // there was mispredicted at every other candidate.
+    auto scan_rows = [&, px, py, pd, po, ph, periodic, lx, ly, inv_lx, inv_ly, extra](int y0, int y1, std::size_t expected) {
+        std::vector<Pair> dst(expected);
+        std::size_t count = 0;
+        for (int cyi = y0; cyi < y1; ++cyi)
+            for (int cxi = 0; cxi < nc[0]; ++cxi) {
+                const std::size_t c = std::size_t(cxi + nc[0] * cyi);
                 // Half stencil: self, and 4 of the 8 neighbours, so each cell pair is visited once.
                 static constexpr int stencil[5][2] = {{0, 0}, {1, 0}, {-1, 1}, {0, 1}, {1, 1}};
-                for (const auto& s : stencil) {
-                    int ox = cx + s[0], oy = cy + s[1];
-                    if (p.box.periodic) {
+                for (const auto& st : stencil) {
+                    int ox = cxi + st[0], oy = cyi + st[1];
+                    if (periodic) {
                         ox = (ox + nc[0]) % nc[0];
                         oy = (oy + nc[1]) % nc[1];
                     } else if (ox < 0 || oy < 0 || ox >= nc[0] || oy >= nc[1]) {
@@ -115,27 +141,32 @@ std::vector<Pair> find_pairs(const Packing& p, const double* x, double extra) {
                     }
                     const std::size_t o = std::size_t(ox + nc[0] * oy);
                     const bool same = (o == c);
-                    for (std::uint32_t a = head[c]; a < head[c + 1]; ++a) {
-                        const std::uint32_t i = order[a];
-                        for (std::uint32_t b = same ? a + 1 : head[o]; b < head[o + 1]; ++b) {
-                            const std::uint32_t j = order[b];
-                            double dx = x[2 * i] - x[2 * j], dy = x[2 * i + 1] - x[2 * j + 1];
+                    const std::size_t room = std::size_t(ph[c + 1] - ph[c]) * std::size_t(ph[o + 1] - ph[o]);
+                    if (count + room > dst.size()) dst.resize(std::max(2 * dst.size(), count + room));
+                    Pair* const out = dst.data();
+                    for (std::uint32_t a = ph[c]; a < ph[c + 1]; ++a) {
+                        const double xa = px[a], ya = py[a], da = pd[a];
+                        const std::uint32_t ia = po[a];
+                        for (std::uint32_t b = same ? a + 1 : ph[o]; b < ph[o + 1]; ++b) {
+                            double dx = xa - px[b], dy = ya - py[b];
                             int sx = 0, sy = 0;
-                            if (p.box.periodic) {
-                                sx = -int(std::nearbyint(dx / lx));
-                                sy = -int(std::nearbyint(dy / ly));
+                            if (periodic) {
+                                sx = image(dx, inv_lx);
+                                sy = image(dy, inv_ly);
                                 dx += sx * lx;
                                 dy += sy * ly;
                             }
-                            const double cut = p.sigma(i, j) + extra;
-                            if (dx * dx + dy * dy < cut * cut) {
-                                if (i < j) dst.push_back({i, j, std::int16_t(sx), std::int16_t(sy)});
-                                else dst.push_back({j, i, std::int16_t(-sx), std::int16_t(-sy)});
-                            }
+                            const double cut = 0.5 * (da + pd[b]) + extra;
+                            const std::uint32_t ib = po[b];
+                            const bool ordered = ia < ib;
+                            const int sign = ordered ? 1 : -1;
+                            out[count] = {ordered ? ia : ib, ordered ? ib : ia, std::int16_t(sign * sx), std::int16_t(sign * sy)};
+                            count += dx * dx + dy * dy < cut * cut ? 1 : 0;
                         }
                     }
                 }
             }
+        dst.resize(count);
         return dst;
     };
     // Large packings: the upper half of the cell rows on a second thread, appended after the
@@ -149,13 +180,13 @@ std::vector<Pair> find_pairs(const Packing& p, const double* x, double extra) {
     if (two_threads)
         worker = std::thread([&] {
             try {
-                upper = scan_rows(split, nc[1], 2 * n);
+                upper = scan_rows(split, nc[1], n + 64);
             } catch (...) {
                 failure = std::current_exception();
             }
         });
     try {
-        out = scan_rows(0, split, 4 * n);  // room for the upper half too
+        out = scan_rows(0, split, 3 * n + 64);  // room for the upper half too (~1.2 N pairs per half at a skin of 0.1)
     } catch (...) {
         if (worker.joinable()) worker.join();
         throw;
