@@ -1,7 +1,9 @@
 #include "minimize/fire.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <limits>
 
@@ -16,8 +18,9 @@ namespace {
 
 enum class Exponent { linear, hertz, general };
 
-/// Verlet skin of the FIRE list (length units): rebuilt when a disk moved half of it.
-constexpr double fire_skin = 0.1;
+/// Verlet skin of the FIRE list (length units): rebuilt when a disk moved half of it. The
+/// skin adapts between these bounds to the steps between rebuilds (FireForces::moved).
+constexpr double fire_skin = 0.1, max_fire_skin = 0.4;
 /// Pairs per block of the force loop: the block's (F_x, F_y) stay in L1 between the two phases.
 constexpr std::size_t block_pairs = 256;
 /// Convergence, energy and progress are checked every this many steps.
@@ -154,62 +157,97 @@ JAMVIB_FIRE_EVALUATE(hertz_double, Exponent::hertz, Sides::double_sided, false)
 JAMVIB_FIRE_EVALUATE(hertz_double_stats, Exponent::hertz, Sides::double_sided, true)
 #undef JAMVIB_FIRE_EVALUATE
 
-// The vector updates of one FIRE step over the degrees of freedom [b, e) of one thread's
-// part, with partial sums. Free functions on restrict pointers, cloned per instruction set:
-// as lambdas over the std::vectors in fire() they compiled to scalar SSE2 loops (the data
-// pointers reloaded at every element), ~30 % of an N = 1e5 step near onset.
-/// Zeroes the forces on fixed degrees of freedom; returns the power F·v.
-JAMVIB_FIRE_CLONES double mask_and_power(double* __restrict f, const double* __restrict v,
-                                         const double* __restrict mask, std::size_t b, std::size_t e) noexcept {
-    double power = 0.0;
-#pragma omp simd reduction(+ : power)
-    for (std::size_t k = b; k < e; ++k) {
-        f[k] *= mask[k];
-        power += f[k] * v[k];
+// The vector work of one FIRE step over the disks [b, e) of one thread's part, in two passes
+// (at N = 1e6 a step is bound by memory traffic: the former four passes, power, kick, drift
+// and the zeroing of F, read or wrote ~330 MB per step, these two and the force loop ~220 MB).
+// Free functions on restrict pointers, cloned per instruction set: as lambdas over the
+// std::vectors in fire() they compiled to scalar SSE2 loops (the data pointers reloaded at
+// every element). General: fixed disks, masses other than 1 or disks left out of the
+// convergence check; otherwise none of the mask, 1/m and check arrays is read.
+
+/// What one step needs from the forces of the last evaluation: F·v, |v|², Σ F·v/m, Σ |F/m|²,
+/// |F|², max |v_k| over components and the largest squared force of a checked disk.
+struct StepSums {
+    double power = 0, vv = 0, fv_m = 0, ff_m2 = 0, ff = 0, v_max = 0, f2_max = 0;
+};
+
+/// The sums of StepSums over [b, e); with General, the forces on fixed degrees of freedom
+/// are zeroed first (mask).
+template <bool General>
+[[gnu::always_inline]] inline StepSums step_sums(double* __restrict f, const double* __restrict v,
+                                                 const double* __restrict mask, const double* __restrict inverse_mass,
+                                                 const double* __restrict checked, std::size_t b, std::size_t e) noexcept {
+    double power = 0, vv = 0, fv_m = 0, ff_m2 = 0, ff = 0, v_max = 0, f2_max = 0;
+#pragma omp simd reduction(+ : power, vv, fv_m, ff_m2, ff) reduction(max : v_max, f2_max)
+    for (std::size_t i = b; i < e; ++i) {
+        double fx = f[2 * i], fy = f[2 * i + 1];
+        if constexpr (General) {
+            fx *= mask[2 * i];
+            fy *= mask[2 * i + 1];
+            f[2 * i] = fx;
+            f[2 * i + 1] = fy;
+        }
+        const double vx = v[2 * i], vy = v[2 * i + 1];
+        const double fv = fx * vx + fy * vy, f2 = fx * fx + fy * fy;
+        power += fv;
+        vv += vx * vx + vy * vy;
+        ff += f2;
+        v_max = std::max(v_max, std::max(std::abs(vx), std::abs(vy)));
+        if constexpr (General) {
+            const double mx = inverse_mass[2 * i], my = inverse_mass[2 * i + 1];
+            fv_m += fx * vx * mx + fy * vy * my;
+            ff_m2 += fx * fx * mx * mx + fy * fy * my * my;
+            f2_max = std::max(f2_max, checked[i] * f2);
+        } else {
+            fv_m += fv;
+            ff_m2 += f2;
+            f2_max = std::max(f2_max, f2);
+        }
     }
-    return power;
+    return {power, vv, fv_m, ff_m2, ff, v_max, f2_max};
 }
-/// The uphill correction: half a step back, and stop. Returns max |v| before the stop.
-JAMVIB_FIRE_CLONES double step_back(double* __restrict x, double* __restrict v, double half_dt, std::size_t b,
-                                    std::size_t e) noexcept {
-    double vmax = 0.0;
-#pragma omp simd reduction(max : vmax)
-    for (std::size_t k = b; k < e; ++k) {
-        x[k] -= half_dt * v[k];
-        vmax = std::max(vmax, std::abs(v[k]));
-        v[k] = 0.0;
+
+/// The update of one step over [b, e): the kick v' = carry·v + dt F/m (carry 0 after an uphill
+/// step, whose velocities are dropped), FIRE's mixing v'' = keep·v' + mix F, and the drift
+/// x ← s_after (s_before (x − back·v) + dt v'') (back = dt/2: the uphill half step back; s: the
+/// barostat's affine scalings before and after the drift, 1 without it); F is zeroed for the
+/// next evaluation. Returns max |v''_k| over components.
+template <bool General>
+[[gnu::always_inline]] inline double step_update(double* __restrict x, double* __restrict v, double* __restrict f,
+                                                 const double* __restrict inverse_mass, double carry, double keep,
+                                                 double mix, double dt, double back, double s_before, double s_after,
+                                                 std::size_t b, std::size_t e) noexcept {
+    double v_max = 0.0;
+#pragma omp simd reduction(max : v_max)
+    for (std::size_t k = 2 * b; k < 2 * e; ++k) {
+        const double im = General ? inverse_mass[k] : 1.0;
+        const double kicked = carry * v[k] + dt * f[k] * im;
+        const double mixed = keep * kicked + mix * f[k];
+        x[k] = s_after * (s_before * (x[k] - back * v[k]) + dt * mixed);
+        v[k] = mixed;
+        f[k] = 0.0;
+        v_max = std::max(v_max, std::abs(mixed));
     }
-    return vmax;
+    return v_max;
 }
-/// v += dt F/m; returns (|v|², |F|²) through vv and ff.
-JAMVIB_FIRE_CLONES void kick(double* __restrict v, const double* __restrict f, const double* __restrict inverse_mass,
-                             double dt, std::size_t b, std::size_t e, double& vv, double& ff) noexcept {
-    double vv_sum = 0.0, ff_sum = 0.0;
-#pragma omp simd reduction(+ : vv_sum, ff_sum)
-    for (std::size_t k = b; k < e; ++k) {
-        v[k] += dt * f[k] * inverse_mass[k];
-        vv_sum += v[k] * v[k];
-        ff_sum += f[k] * f[k];
-    }
-    vv = vv_sum;
-    ff = ff_sum;
+
+JAMVIB_FIRE_CLONES StepSums step_sums_uniform(double* f, const double* v, std::size_t b, std::size_t e) noexcept {
+    return step_sums<false>(f, v, nullptr, nullptr, nullptr, b, e);
 }
-/// FIRE's mixing v = (1 − a) v + mix F, then x += dt v. Returns max |v|.
-JAMVIB_FIRE_CLONES double drift(double* __restrict x, double* __restrict v, const double* __restrict f, double keep,
-                                double mix, double dt, std::size_t b, std::size_t e) noexcept {
-    double vmax = 0.0;
-#pragma omp simd reduction(max : vmax)
-    for (std::size_t k = b; k < e; ++k) {
-        v[k] = keep * v[k] + mix * f[k];
-        x[k] += dt * v[k];
-        vmax = std::max(vmax, std::abs(v[k]));
-    }
-    return vmax;
+JAMVIB_FIRE_CLONES StepSums step_sums_general(double* f, const double* v, const double* mask,
+                                              const double* inverse_mass, const double* checked, std::size_t b,
+                                              std::size_t e) noexcept {
+    return step_sums<true>(f, v, mask, inverse_mass, checked, b, e);
 }
-/// The box's affine step: x *= s over [b, e).
-JAMVIB_FIRE_CLONES void scale_positions(double* __restrict x, double s, std::size_t b, std::size_t e) noexcept {
-#pragma omp simd
-    for (std::size_t k = b; k < e; ++k) x[k] *= s;
+JAMVIB_FIRE_CLONES double step_update_uniform(double* x, double* v, double* f, double carry, double keep, double mix,
+                                              double dt, double back, double s_before, double s_after, std::size_t b,
+                                              std::size_t e) noexcept {
+    return step_update<false>(x, v, f, nullptr, carry, keep, mix, dt, back, s_before, s_after, b, e);
+}
+JAMVIB_FIRE_CLONES double step_update_general(double* x, double* v, double* f, const double* inverse_mass,
+                                              double carry, double keep, double mix, double dt, double back,
+                                              double s_before, double s_after, std::size_t b, std::size_t e) noexcept {
+    return step_update<true>(x, v, f, inverse_mass, carry, keep, mix, dt, back, s_before, s_after, b, e);
 }
 #undef JAMVIB_FIRE_CLONES
 
@@ -226,8 +264,13 @@ public:
 
     void build(const double* x) {
         const std::vector<Pair> pairs =
-            law_.sides == Sides::single ? find_pairs(q_, x, fire_skin) : network_pairs(q_, x);
-        for (PairArrays& set : sets_) set = {};
+            law_.sides == Sides::single ? find_pairs(q_, x, skin_) : network_pairs(q_, x);
+        for (PairArrays& set : sets_) {  // (capacity kept: a rebuild reuses the last one's memory)
+            set.i.clear();
+            set.j.clear();
+            set.sx.clear();
+            set.sy.clear();
+        }
         for (const Pair& pr : pairs) {
             const int set = (pr.i < split_ && pr.j < split_) ? 0 : (pr.i >= split_ && pr.j >= split_) ? 1 : 2;
             sets_[set].i.push_back(pr.i);
@@ -236,10 +279,13 @@ public:
             sets_[set].sy.push_back(pr.sy);
         }
         reference_.assign(x, x + 2 * q_.size());
+        steps_since_build_ = 0;
         moved_bound_ = 0.0;
         scale_ = 1.0;
         scale_step_ = 1.0;
     }
+
+    [[nodiscard]] double skin() const noexcept { return skin_; }
 
     /// The box and every position were scaled by \p s (the barostat's affine step).
     void scaled(double s) {
@@ -254,12 +300,19 @@ public:
     /// the list was farther than σ + skin at the build and is still beyond σ while
     /// 2 max|u| < S·skin − (1 − S)⁺σ_max. O(1) per step until the bound is reached. Returns
     /// whether the list was rebuilt.
+    ///
+    /// A rebuild costs as much as ~10 force evaluations (N = 1e6: ~0.15 s against 12 ms), so
+    /// where the list lasts fewer than 20 steps (the first thousands of steps of a quench from
+    /// random positions: every ~5 steps at the minimum skin) the next one gets a 1.5× larger
+    /// skin, up to max_fire_skin, and where it lasts more than 200, a 1.5× smaller one, down
+    /// to fire_skin. The pairs, and so the forces, do not depend on the skin.
     bool moved(double step_bound, const double* x) {
         if (law_.sides != Sides::single) return false;
+        ++steps_since_build_;
         moved_bound_ = moved_bound_ * std::max(scale_step_, 1.0) + step_bound;
         scale_step_ = 1.0;
         const double allowance =
-            0.5 * (std::min(scale_, 1.0) * fire_skin - std::max(0.0, 1.0 - scale_) * sigma_max_);
+            0.5 * (std::min(scale_, 1.0) * skin_ - std::max(0.0, 1.0 - scale_) * sigma_max_);
         if (moved_bound_ <= allowance) return false;
         double largest = 0.0;
         for (std::size_t i = 0; i < q_.size(); ++i) {
@@ -268,6 +321,8 @@ public:
         }
         largest = std::sqrt(largest);
         if (largest > allowance) {
+            if (steps_since_build_ < 20) skin_ = std::min(1.5 * skin_, max_fire_skin);
+            else if (steps_since_build_ > 200) skin_ = std::max(skin_ / 1.5, fire_skin);
             build(x);
             return true;
         }
@@ -299,22 +354,37 @@ public:
     /// at x, by Gershgorin's theorem on its 2 × 2 blocks: every pair block V″ n̂n̂ᵀ + (V′/r)(I − n̂n̂ᵀ)
     /// has 2-norm b = max(|V″|, |V′/r|), and it enters row i once off the diagonal (b/√(m_i m_j))
     /// and once in the diagonal block (b/m_i). 0 without interacting pairs.
-    [[nodiscard]] double curvature_bound(const double* x, const std::vector<double>& inverse_mass) const {
-        std::vector<double> row(q_.size(), 0.0);
-        for (const PairArrays& pr : sets_)
-            for (std::size_t k = 0; k < pr.i.size(); ++k) {
-                const std::size_t a = pr.i[k], b = pr.j[k];
-                const double dx = x[2 * a] - x[2 * b] + pr.sx[k] * q_.box.edges[0];
-                const double dy = x[2 * a + 1] - x[2 * b + 1] + pr.sy[k] * q_.box.edges[1];
-                const double r = std::sqrt(dx * dx + dy * dy);
-                const PairTerms t = evaluate_pair(law_, r, q_.sigma(a, b));
-                const double norm = std::max(std::abs(t.stiffness), r > 0.0 ? std::abs(t.force) / r : 0.0);
-                if (!(norm > 0.0)) continue;
-                const double ia = inverse_mass[2 * a], ib = inverse_mass[2 * b], cross = std::sqrt(ia * ib);
-                row[a] += norm * (ia + cross);
-                row[b] += norm * (ib + cross);
-            }
-        return *std::max_element(row.begin(), row.end());
+    /// Pair set \p set's part of curvature_bound(): adds each pair's b/√(m_i m_j) + b/m_i to
+    /// the rows of its two disks in \p row ([N], which sets 0 and 1 touch in disjoint halves).
+    void add_curvature_rows(int set, const double* x, const double* inverse_mass, double* row) const {
+        const PairArrays& pr = sets_[set];
+        for (std::size_t k = 0; k < pr.i.size(); ++k) {
+            const std::size_t a = pr.i[k], b = pr.j[k];
+            const double dx = x[2 * a] - x[2 * b] + pr.sx[k] * q_.box.edges[0];
+            const double dy = x[2 * a + 1] - x[2 * b + 1] + pr.sy[k] * q_.box.edges[1];
+            const double r = std::sqrt(dx * dx + dy * dy);
+            if (!(r < q_.sigma(a, b)) && law_.sides == Sides::single) continue;  // (no force, no stiffness)
+            const PairTerms t = evaluate_pair(law_, r, q_.sigma(a, b));
+            const double norm = std::max(std::abs(t.stiffness), r > 0.0 ? std::abs(t.force) / r : 0.0);
+            if (!(norm > 0.0)) continue;
+            const double ia = inverse_mass[2 * a], ib = inverse_mass[2 * b], cross = std::sqrt(ia * ib);
+            row[a] += norm * (ia + cross);
+            row[b] += norm * (ib + cross);
+        }
+    }
+
+    /// An upper bound on the largest eigenvalue of the mass-weighted Hessian M^(-1/2) H M^(-1/2)
+    /// at x, by Gershgorin's theorem on its 2 × 2 blocks: every pair block V″ n̂n̂ᵀ + (V′/r)(I − n̂n̂ᵀ)
+    /// has 2-norm b = max(|V″|, |V′/r|), and it enters row i once off the diagonal (b/√(m_i m_j))
+    /// and once in the diagonal block (b/m_i). 0 without interacting pairs. Sets 0 and 1 on the
+    /// two threads (at every rebuild: ~1/6 of an N = 1e6 quench's first thousands of steps on
+    /// one thread), the crossing pairs after them.
+    [[nodiscard]] double curvature_bound(const double* x, const std::vector<double>& inverse_mass, ThreadPair& threads) {
+        row_.assign(q_.size(), 0.0);
+        auto part = [&](int t) { add_curvature_rows(t, x, inverse_mass.data(), row_.data()); };
+        threads.run(part);
+        add_curvature_rows(2, x, inverse_mass.data(), row_.data());
+        return *std::max_element(row_.begin(), row_.end());
     }
 
 private:
@@ -324,6 +394,9 @@ private:
     PairArrays sets_[3];
     double sigma_max_;
     std::vector<double> reference_;
+    std::vector<double> row_;  ///< curvature_bound()'s Gershgorin row sums
+    double skin_ = fire_skin;
+    std::size_t steps_since_build_ = 0;
     double moved_bound_ = 0.0;
     double scale_ = 1.0;       ///< affine scaling since the build
     double scale_step_ = 1.0;  ///< affine scaling since the last moved()
@@ -390,12 +463,9 @@ FireOutcome fire(Packing& p, const PairLaw& law, const std::vector<std::int8_t>&
     forces.build(x.data());
     ForceEvaluation part_ev[2];
     bool want_stats = true;
-    // Forces at x into f (masked by the next power phase), statistics if want_stats: parts 0 and 1 on their threads,
-    // then the crossing pairs.
-    auto force_phase = [&](int t) {
-        std::fill(f.begin() + std::ptrdiff_t(begin[t]), f.begin() + std::ptrdiff_t(begin[t + 1]), 0.0);
-        part_ev[t] = forces.add(t, x.data(), f.data(), want_stats);
-    };
+    // Forces at x added to f (zero: as constructed, then zeroed by each step's update pass),
+    // statistics if want_stats: parts 0 and 1 on their threads, then the crossing pairs.
+    auto force_phase = [&](int t) { part_ev[t] = forces.add(t, x.data(), f.data(), want_stats); };
     auto compute = [&](bool stats) {
         want_stats = stats;
         threads.run(force_phase);
@@ -419,7 +489,7 @@ FireOutcome fire(Packing& p, const PairLaw& law, const std::vector<std::int8_t>&
     for (double d : p.diameter) smallest = std::min(smallest, d);
     const double lambda_free = 12.0 * law.epsilon * std::max(1.0, law.alpha) / (smallest * smallest * lightest);
     auto stable_step = [&]() {
-        double lambda = forces.curvature_bound(x.data(), inverse_mass);
+        double lambda = forces.curvature_bound(x.data(), inverse_mass, threads);
         if (!(lambda > 0.0) || !std::isfinite(lambda)) lambda = lambda_free;
         lambda = std::clamp(lambda, 1e-12 * lambda_free, 1e6 * lambda_free);
         return opt.fire_dt * 2.0 / std::sqrt(lambda);
@@ -448,36 +518,59 @@ FireOutcome fire(Packing& p, const PairLaw& law, const std::vector<std::int8_t>&
         return barostat ? (e.virial - 2.0 * q.box.area() * target_pressure) / box_root_mass : 0.0;
     };
     double box_g = box_force(ev);
-    // Scales every position and the box by s (both parts), and tells the pair list.
-    double box_scale = 1.0;
-    auto scale_phase = [&](int t) { scale_positions(x.data(), box_scale, begin[t], begin[t + 1]); };
-    auto scale_box = [&](double s) {
-        box_scale = s;
-        threads.run(scale_phase);
-        q.box.edges[0] *= s;
-        q.box.edges[1] *= s;
-        forces.scaled(s);
-    };
 
-    // The vector updates of one FIRE step, each split over the two parts; partial sums per part.
-    double power_part[2], vv_part[2], ff_part[2], vmax_part[2];
-    double mix = 0.0;
+    // The two passes of one step (step_sums, step_update) split over the two parts, partial
+    // results per part. Uniform: every disk movable, of mass 1 and checked.
+    bool uniform = !skip_rattlers_in_check;
+    for (std::size_t i = 0; i < n && uniform; ++i) uniform = movable[i] && p.mass[i] == 1.0;
+    StepSums sums_part[2];
+    double v_max_part[2];
+    double carry = 1.0, keep = 1.0, mix = 0.0, back = 0.0, s_before = 1.0, s_after = 1.0;
     double* const xs = x.data();
     double* const vs = v.data();
     double* const fs = f.data();
-    auto power_phase = [&](int t) { power_part[t] = mask_and_power(fs, vs, mask.data(), begin[t], begin[t + 1]); };
-    auto uphill_phase = [&](int t) { vmax_part[t] = step_back(xs, vs, 0.5 * dt, begin[t], begin[t + 1]); };
-    auto kick_phase = [&](int t) { kick(vs, fs, inverse_mass.data(), dt, begin[t], begin[t + 1], vv_part[t], ff_part[t]); };
-    auto drift_phase = [&](int t) { vmax_part[t] = drift(xs, vs, fs, 1.0 - a, mix, dt, begin[t], begin[t + 1]); };
+    auto sums_phase = [&](int t) {
+        const std::size_t b = begin[t] / 2, e = begin[t + 1] / 2;
+        sums_part[t] = uniform ? step_sums_uniform(fs, vs, b, e)
+                               : step_sums_general(fs, vs, mask.data(), inverse_mass.data(), checked.data(), b, e);
+    };
+    auto update_phase = [&](int t) {
+        const std::size_t b = begin[t] / 2, e = begin[t + 1] / 2;
+        v_max_part[t] = uniform ? step_update_uniform(xs, vs, fs, carry, keep, mix, dt, back, s_before, s_after, b, e)
+                                : step_update_general(xs, vs, fs, inverse_mass.data(), carry, keep, mix, dt, back,
+                                                      s_before, s_after, b, e);
+    };
 
+    // $JAMVIB_DEBUG_FIRE: every 4096 steps and at the end, the residual, the time step and
+    // the seconds spent in neighbour-list rebuilds (with the time-step bound) against all.
+    static const bool debug = std::getenv("JAMVIB_DEBUG_FIRE") != nullptr;
+    using Clock = std::chrono::steady_clock;
+    const Clock::time_point started = Clock::now();
+    double rebuild_seconds = 0.0;
+    std::size_t rebuilds = 0, restarts = 0;
+    auto trace = [&](std::size_t step, double relative) {
+        std::fprintf(stderr, "fire %zu: N %zu rel %.3e E/N %.9e dt/dt_max %.3f restarts %zu rebuilds %zu (%.2f s, skin %.3f) of %.2f s\n",
+                     step, n, relative, ev.energy / double(n), dt / dt_max, restarts, rebuilds, rebuild_seconds,
+                     forces.skin(),
+                     std::chrono::duration<double>(Clock::now() - started).count());
+    };
+    double last_relative = 0.0;
     for (std::size_t step = 0; step < opt.max_fire_steps; ++step) {
+        threads.run(sums_phase);
+        StepSums sums = sums_part[0];
+        sums.power += sums_part[1].power;
+        sums.vv += sums_part[1].vv;
+        sums.fv_m += sums_part[1].fv_m;
+        sums.ff_m2 += sums_part[1].ff_m2;
+        sums.ff += sums_part[1].ff;
+        sums.v_max = std::max(sums.v_max, sums_part[1].v_max);
+        sums.f2_max = std::max(sums.f2_max, sums_part[1].f2_max);
         if (step % check_interval == 0) {
-            double largest2 = 0.0;
-            for (std::size_t k = 0; k < n; ++k)
-                largest2 = std::max(largest2, checked[k] * (f[2 * k] * f[2 * k] + f[2 * k + 1] * f[2 * k + 1]));
-            const double largest = std::sqrt(largest2);
+            const double largest = std::sqrt(sums.f2_max);
             const double mean = ev.interacting ? ev.force_sum / double(ev.interacting) : 0.0;
             const double relative = mean > 0.0 ? largest / mean : 0.0;
+            last_relative = relative;
+            if (debug && step % 4096 == 0) trace(step, relative);
             const double pressure = barostat ? ev.virial / (2.0 * q.box.area()) : 0.0;
             const bool pressure_met =
                 !barostat || std::abs(pressure - target_pressure) <= target_relative * target_pressure;
@@ -491,42 +584,60 @@ FireOutcome fire(Packing& p, const PairLaw& law, const std::vector<std::int8_t>&
             }
             if (opt.progress && step % 4096 == 0) opt.progress(step, ev.energy, relative);
         }
-        threads.run(power_phase);
         double step_bound = 0.0;  // bound on any disk's displacement in this step
-        if (power_part[0] + power_part[1] + box_g * box_w > 0.0) {
+        const bool uphill = !(sums.power + box_g * box_w > 0.0);
+        s_before = 1.0;
+        if (!uphill) {
             if (++n_pos > n_delay) {
                 dt = std::min(dt * f_inc, dt_max);
                 a *= f_a;
             }
         } else {
+            // Uphill: half a step back, the velocities dropped (FIRE 2.0's correction).
             n_pos = 0;
+            ++restarts;
             if (step > n_delay) dt = std::max(dt * f_dec, dt_min);
             a = a_start;
-            threads.run(uphill_phase);
-            step_bound += std::sqrt(2.0) * 0.5 * dt * std::max(vmax_part[0], vmax_part[1]);
+            step_bound += std::sqrt(2.0) * 0.5 * dt * sums.v_max;
             if (barostat) {
-                scale_box(std::exp(-0.5 * dt * box_w / box_root_mass));
+                s_before = std::exp(-0.5 * dt * box_w / box_root_mass);
                 box_w = 0.0;
             }
         }
-        threads.run(kick_phase);
+        carry = uphill ? 0.0 : 1.0;
+        back = uphill ? 0.5 * dt : 0.0;
+        // |v'|² of the kicked velocities v' = carry·v + dt F/m, from the sums (no pass of its own).
+        const double kicked_vv = std::max(0.0, carry * (sums.vv + 2.0 * dt * sums.fv_m) + dt * dt * sums.ff_m2);
         box_w += dt * box_g;
-        const double vv = vv_part[0] + vv_part[1] + box_w * box_w, ff = ff_part[0] + ff_part[1] + box_g * box_g;
+        const double vv = kicked_vv + box_w * box_w, ff = sums.ff + box_g * box_g;
         mix = ff > 0 ? a * std::sqrt(vv / ff) : 0.0;
-        threads.run(drift_phase);
-        step_bound += std::sqrt(2.0) * dt * std::max(vmax_part[0], vmax_part[1]);
+        keep = 1.0 - a;
+        s_after = 1.0;
         if (barostat) {
             box_w = (1.0 - a) * box_w + mix * box_g;
-            scale_box(std::exp(dt * box_w / box_root_mass));
+            s_after = std::exp(dt * box_w / box_root_mass);
         }
+        threads.run(update_phase);
+        step_bound += std::sqrt(2.0) * dt * std::max(v_max_part[0], v_max_part[1]);
+        if (barostat) {
+            for (const double scaling : {s_before, s_after}) {
+                q.box.edges[0] *= scaling;
+                q.box.edges[1] *= scaling;
+                forces.scaled(scaling);
+            }
+        }
+        const Clock::time_point before_move = debug ? Clock::now() : Clock::time_point{};
         if (forces.moved(step_bound, x.data())) {
             dt_max = stable_step();
             dt = std::min(dt, dt_max);
+            ++rebuilds;
         }
+        if (debug) rebuild_seconds += std::chrono::duration<double>(Clock::now() - before_move).count();
         ev = compute(barostat || (step + 1) % check_interval == 0);
         box_g = box_force(ev);
         out.steps = step + 1;
     }
+    if (debug) trace(out.steps, last_relative);
     p.box.edges = q.box.edges;
     for (std::size_t k = 0; k < n; ++k) {
         p.position[2 * std::size_t(order[k])] = x[2 * k];
