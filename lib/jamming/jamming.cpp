@@ -126,20 +126,34 @@ struct Protocol {
         double phi = o.initial_phi;
         Packing p = random_packing(o, phi);
         phi_lo = std::numeric_limits<double>::quiet_NaN();
-        for (int attempt = 0;; ++attempt) {
+        double handover = o.minimize.newton_handover;
+        for (int attempt = 0, retries = 0;; ++attempt) {
             JAMVIB_VERIFY(phi < 0.99, "pack: no jammed state found below phi = 0.99 (N = " + std::to_string(o.n) + ")");
             set_phi(p, phi);
             MinimizeOptions mo = o.minimize;
             // Energy per particle of a state 1e-4 above onset is ~1e-9 (linear law): below
             // 1e-14 the state is relaxing to zero, i.e. unjammed.
             mo.unjammed_energy_per_particle = 1e-14;
+            mo.newton_handover = handover;
             const MinimizeResult r = run(p, mo);
             const bool jammed = is_jammed(p, r);
             if (debug())
-                std::fprintf(stderr, "compress phi %.6f jammed %d fire %zu newton %zu energy %.3e\n", phi, int(jammed),
-                             r.fire_steps, r.newton_steps, r.energy);
+                std::fprintf(stderr, "compress phi %.6f jammed %d fire %zu newton %zu energy %.3e residual %.3e rigid %d\n",
+                             phi, int(jammed), r.fire_steps, r.newton_steps, r.energy, r.relative_residual, int(r.rigid));
             say("compressing, phi = " + format_number(phi), 0.1);
             if (jammed) return p;
+            // Well above zero energy (1e-10 per disk is ~1e-5 above onset) but not balanced:
+            // Newton stopped while the state was still rearranging (an N = 1e6 quench at
+            // φ = 0.86 ended so at E/N = 6.5e-5, and compressing meant a second full quench).
+            // Minimize again where it stands, FIRE first to 1/100 of the residual it reached
+            // (the large-N route only: small packings keep Gao et al.'s compression).
+            if (o.n >= o.large_n && !r.unjammed && r.energy > 1e-10 * double(o.n) && retries < 2) {
+                ++retries;
+                handover = std::clamp(1e-2 * r.relative_residual, o.minimize.relative_force_tolerance, handover);
+                continue;
+            }
+            retries = 0;
+            handover = o.minimize.newton_handover;
             phi_lo = phi;
             phi += 0.01;
         }
