@@ -21,6 +21,10 @@ struct MinimizeOptions {
     /// Near the rounding floor Newton keeps its best iterate and stops after this many steps
     /// that do not halve the force residual (more attempts: a luckier rounding, more solves).
     std::size_t floor_attempts = 8;
+    /// At the end of a Newton polish that reached the rounding floor (within 100× of it), at
+    /// most this many one-ulp moves of single disks, each lowering the largest net force
+    /// (a greedy search over the roundings of the minimum to doubles; 0: none).
+    std::size_t rounding_search_moves = 20000;
     bool use_newton = true;
     /// Skip FIRE: Newton from the given positions (states next to their minimum, e.g. a
     /// continuation step). A core that Newton cannot balance is reported as not converged

@@ -88,9 +88,13 @@ struct Protocol {
     // Every state but the last is intermediate: Newton stops at the first step that does
     // not halve a residual at the rounding floor (each further step only picks another
     // rounding; measured at N = 1e4, Δφ = 1e-3: 8 attempts in each of two rounds were ~1/3
-    // of the run's 0.2 s Newton steps). The final polish (\p last) searches the floor.
+    // of the run's 0.2 s Newton steps), nor does the search over the roundings at the floor
+    // run. The final polish (\p last) searches the floor.
     MinimizeResult run(Packing& p, MinimizeOptions mo, bool last = false) {
-        if (!last) mo.floor_attempts = 1;
+        if (!last) {
+            mo.floor_attempts = 1;
+            mo.rounding_search_moves = 0;
+        }
         const auto start = std::chrono::steady_clock::now();
         const MinimizeResult r = minimize(p, law, mo);
         if (debug())

@@ -12,6 +12,7 @@
 #include "jamvib/neighbors.hpp"
 #include "minimize/fire.hpp"
 #include "minimize/newton.hpp"
+#include "minimize/rounding_search.hpp"
 
 namespace jamvib {
 
@@ -182,6 +183,15 @@ MinimizeResult minimize(Packing& packing, const PairLaw& law, const MinimizeOpti
             }
         }
         relax_rattlers();
+        if (opt.rounding_search_moves > 0 && packing.position_low.empty()) {
+            const PackingSummary before = summarize(packing, law);
+            if (before.max_force > 0.0 && before.max_force <= 100.0 * floor) {
+                const std::vector<double> kept = packing.position;
+                detail::search_rounding(packing, law, opt.rounding_search_moves);
+                // (the search's own sums against summarize()'s pair loop: equal to rounding)
+                if (!(summarize(packing, law).max_force <= before.max_force)) packing.position = kept;
+            }
+        }
     }
     packing.wrap_positions();
     const PackingSummary s = summarize(packing, law);
