@@ -140,7 +140,10 @@ template <Exponent E, Sides S, bool Stats>
     return ev;
 }
 
-// One clone per instruction set, chosen when the library is loaded.
+// One clone per instruction set, chosen when the library is loaded. (An "arch=x86-64-v4"
+// clone, which unlike icelake-server is taken on any AVX-512 CPU, ran slower on the Zen 5 VM
+// of session 14: 11.2–11.4 s of user time against 8.7–10.2 s for the avx2 clone, 3000 steps
+// of an N = 1e5 quench on one thread.)
 #define JAMVIB_FIRE_CLONES __attribute__((target_clones("arch=icelake-server", "avx2", "default")))
 #define JAMVIB_FIRE_EVALUATE(NAME, E, S, STATS)                                                                   \
     JAMVIB_FIRE_CLONES ForceEvaluation NAME(const PairArrays& pairs, const double* x, const double* diameter,     \
@@ -350,10 +353,6 @@ public:
         return evaluate<Exponent::general, Sides::double_sided, true>(pr, x, d, lx, ly, a, e, f);
     }
 
-    /// An upper bound on the largest eigenvalue of the mass-weighted Hessian M^(-1/2) H M^(-1/2)
-    /// at x, by Gershgorin's theorem on its 2 × 2 blocks: every pair block V″ n̂n̂ᵀ + (V′/r)(I − n̂n̂ᵀ)
-    /// has 2-norm b = max(|V″|, |V′/r|), and it enters row i once off the diagonal (b/√(m_i m_j))
-    /// and once in the diagonal block (b/m_i). 0 without interacting pairs.
     /// Pair set \p set's part of curvature_bound(): adds each pair's b/√(m_i m_j) + b/m_i to
     /// the rows of its two disks in \p row ([N], which sets 0 and 1 touch in disjoint halves).
     void add_curvature_rows(int set, const double* x, const double* inverse_mass, double* row) const {
@@ -483,7 +482,13 @@ FireOutcome fire(Packing& p, const PairLaw& law, const std::vector<std::int8_t>&
     // Time step: a fraction of the stability limit 2/√λ_max (λ_max bounded from the current
     // pairs), refreshed when the list is rebuilt, since contacts close and open and α ≠ 1
     // stiffnesses change with the overlaps. Without contacts: six linear contacts on the
-    // lightest, smallest disk. (FIRE 2.0's dt_max = 10 dt0 ratio.)
+    // lightest, smallest disk. (FIRE 2.0's dt_max = 10 dt0 ratio.) The bound is loose: 12.0
+    // against λ_max = 5.11 (3000 power iterations) for an N = 4096 quench at φ = 0.86, so dt_max
+    // is ~0.52 of the true limit. Tried in session 14: λ_max from 30 Lanczos steps (×1.1), i.e.
+    // dt_max ~0.76 of the limit: an N = 1e5 quench went uphill 40× as often (5262 restarts in
+    // 106 496 steps, dt mostly at 0.24–0.5 of dt_max) and had not converged where this rule
+    // converges in 40 784 steps with 121 restarts; FIRE's uphill test reacts to the stiffest
+    // modes' oscillation well below the linear stability limit.
     double lightest = 1e300, smallest = 1e300;
     for (double m : p.mass) lightest = std::min(lightest, m);
     for (double d : p.diameter) smallest = std::min(smallest, d);
