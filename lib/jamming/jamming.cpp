@@ -153,7 +153,7 @@ struct Protocol {
             // (the large-N route only: small packings keep Gao et al.'s compression).
             if (o.n >= o.large_n && !r.unjammed && r.energy > 1e-10 * double(o.n) && retries < 2) {
                 ++retries;
-                handover = std::clamp(1e-2 * r.relative_residual, o.minimize.relative_force_tolerance, handover);
+                handover = std::max(o.minimize.relative_force_tolerance, std::min(1e-2 * r.relative_residual, handover));
                 continue;
             }
             retries = 0;

@@ -161,8 +161,9 @@ JAMVIB_FIRE_EVALUATE(hertz_double_stats, Exponent::hertz, Sides::double_sided, t
 #undef JAMVIB_FIRE_EVALUATE
 
 // The vector work of one FIRE step over the disks [b, e) of one thread's part, in two passes
-// (at N = 1e6 a step is bound by memory traffic: the former four passes, power, kick, drift
-// and the zeroing of F, read or wrote ~330 MB per step, these two and the force loop ~220 MB).
+// (at N = 1e6 the former four passes, power, kick, drift and the zeroing of F, with the force
+// loop read or wrote ~330 MB per step by count, these two and the force loop ~220 MB; the
+// first 4096 steps of an N = 1e6 quench, rebuilds excluded, 14.3 → 12.2 ms per step).
 // Free functions on restrict pointers, cloned per instruction set: as lambdas over the
 // std::vectors in fire() they compiled to scalar SSE2 loops (the data pointers reloaded at
 // every element). General: fixed disks, masses other than 1 or disks left out of the
