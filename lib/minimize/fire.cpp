@@ -142,9 +142,9 @@ template <Exponent E, Sides S, bool Stats>
 
 // One clone per instruction set, chosen when the library is loaded. (An "arch=x86-64-v4"
 // clone, which unlike icelake-server is taken on any AVX-512 CPU, was not faster on the Zen 5
-// VM of session 14: 11.2–11.4 s of user time against 8.7–10.2 s for the avx2 clone in one
-// series, 10.1–10.9 s in another, 3000 steps of an N = 1e5 quench on one thread beside other
-// work; worth a quiet measurement.)
+// VM of session 14: 3000 steps of an N = 1e5 quench on one thread, quiet, 6.05–6.50 s of
+// user time against 5.90–6.10 s for the avx2 clone; beside other work 10.1–11.4 s against
+// 8.7–10.2 s.)
 #define JAMVIB_FIRE_CLONES __attribute__((target_clones("arch=icelake-server", "avx2", "default")))
 #define JAMVIB_FIRE_EVALUATE(NAME, E, S, STATS)                                                                   \
     JAMVIB_FIRE_CLONES ForceEvaluation NAME(const PairArrays& pairs, const double* x, const double* diameter,     \
