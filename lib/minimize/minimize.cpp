@@ -183,18 +183,20 @@ MinimizeResult minimize(Packing& packing, const PairLaw& law, const MinimizeOpti
             }
         }
         relax_rattlers();
-        if (opt.rounding_search_moves > 0 && packing.position_low.empty()) {
-            const PackingSummary before = summarize(packing, law);
-            if (before.max_force > 0.0 && before.max_force <= 100.0 * floor) {
-                const std::vector<double> kept = packing.position;
-                detail::search_rounding(packing, law, opt.rounding_search_moves);
-                // (the search's own sums against summarize()'s pair loop: equal to rounding)
-                if (!(summarize(packing, law).max_force <= before.max_force)) packing.position = kept;
-            }
-        }
     }
     packing.wrap_positions();
-    const PackingSummary s = summarize(packing, law);
+    PackingSummary s = summarize(packing, law);
+    // The search over roundings runs on the wrapped positions (wrapping after it would round
+    // the shifted coordinates anew and could undo its moves), and is kept only where
+    // summarize()'s own pair loop agrees that it lowered the largest net force.
+    if (opt.use_newton && opt.rounding_search_moves > 0 && packing.position_low.empty() && s.max_force > 0.0
+        && s.max_force <= 100.0 * floor) {
+        const std::vector<double> kept = packing.position;
+        detail::search_rounding(packing, law, opt.rounding_search_moves);
+        const PackingSummary searched = summarize(packing, law);
+        if (searched.max_force <= s.max_force) s = searched;
+        else packing.position = kept;
+    }
     result.energy = s.energy;
     result.relative_residual = s.max_force_residual;
     result.max_force = s.max_force;
