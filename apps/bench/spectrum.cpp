@@ -209,8 +209,11 @@ int run(const CLI::App& app, std::size_t dense_n, std::size_t large_n, std::size
                             {"packing_seconds", make}, {"max_residual_over_kmax", max_residual(s) / s.k_max},
                             {"n_zero_unexpected", s.n_zero_unexpected}};
         if (root && !skip_python) {
-            write_matrix("/tmp/jamvib_bench_dense.h5", p, law);
-            const auto py = run_python(script, "eigh /tmp/jamvib_bench_dense.h5");
+            // (one file per process, removed after use, as for the large matrix below)
+            const std::string mat = "/tmp/jamvib_bench_dense_" + std::to_string(getpid()) + ".h5";
+            write_matrix(mat, p, law);
+            const auto py = run_python(script, "eigh " + mat);
+            std::remove(mat.c_str());
             j["numpy"] = py;
             if (py.contains("seconds")) j["numpy_over_jamvib"] = py["seconds"].get<double>() / seconds;
         }

@@ -15,10 +15,20 @@ using namespace jamvib;
 namespace fs = std::filesystem;
 
 namespace {
+// This process's scratch directory, removed when the test process exits (ctest runs each
+// test in a process of its own, so each leaves nothing behind in the temp directory).
+struct ScratchDirectory {
+    fs::path path = fs::temp_directory_path() / ("jamvib-io-test-" + std::to_string(::getpid()));
+    ~ScratchDirectory() {
+        std::error_code ignored;
+        fs::remove_all(path, ignored);
+    }
+};
+
 std::string scratch(const std::string& name) {
-    const fs::path dir = fs::temp_directory_path() / ("jamvib-io-test-" + std::to_string(::getpid()));
-    fs::create_directories(dir);
-    return (dir / name).string();
+    static const ScratchDirectory dir;
+    fs::create_directories(dir.path);
+    return (dir.path / name).string();
 }
 
 Packing small_packing() {

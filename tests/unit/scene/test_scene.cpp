@@ -72,10 +72,22 @@ TEST(SceneValidation, FullProfileOverridesDefaults) {
     EXPECT_EQ(parse_scene(text, "t.toml", ".", true).system.count, 800u);
 }
 
+// The directories made by tmpdir() in this process, removed when it exits (ctest runs each
+// test in a process of its own, so each leaves nothing behind in the temp directory).
+struct ScratchDirectories {
+    std::vector<std::filesystem::path> made;
+    ~ScratchDirectories() {
+        std::error_code ignored;
+        for (const auto& p : made) std::filesystem::remove_all(p, ignored);
+    }
+};
+
 std::string tmpdir(const std::string& name) {
+    static ScratchDirectories directories;
     const auto p = std::filesystem::temp_directory_path() / ("jamvib-scene-test-" + name + "-" + std::to_string(::getpid()));
     std::filesystem::remove_all(p);
     std::filesystem::create_directories(p);
+    directories.made.push_back(p);
     return p.string();
 }
 
