@@ -78,6 +78,11 @@ double linearized_pressure(const Packing& p, const PairLaw& law) {
 
 namespace {
 
+/// From this many disks on, the protocol's minimizations hand over from FIRE to Newton at
+/// large_core_handover (Protocol::run says why).
+constexpr std::size_t large_core_n = 50000;
+constexpr double large_core_handover = 1e-6;
+
 struct Protocol {
     const JammingOptions& o;
     PairLaw law;
@@ -95,6 +100,15 @@ struct Protocol {
             mo.floor_attempts = 1;
             mo.rounding_search_moves = 0;
         }
+        // Large packings hand over to Newton from FIRE at 1e-6 instead of the minimizer's 1e-4:
+        // at 1e-4 some region of a large packing is still rearranging, its Hessian is not
+        // positive definite and the shifted Newton steps make no progress before FIRE takes
+        // over again (N = 1e6: four shifted steps of 20–60 s, then 30 760 more FIRE steps).
+        // Measured on the N = 1e5, Δφ = 1e-2 protocol, seeds 1/2/3 (one thread each, two at a
+        // time): 382/>660/397 s at 1e-4 (seed 2 stopped after 660 s and five tangent moves,
+        // |Δφ/Δφ* − 1| still 2e-3) against 319/257/307 s at 1e-6; the quench reached the same
+        // minimum (φ_J equal to 15 digits for seed 1).
+        if (o.n >= large_core_n) mo.newton_handover = std::min(mo.newton_handover, large_core_handover);
         const auto start = std::chrono::steady_clock::now();
         const MinimizeResult r = minimize(p, law, mo);
         if (debug())
