@@ -75,6 +75,13 @@ struct Packing {
     /// and checks every array: sizes, finiteness, positive diameters, masses and edges,
     /// contact indices in range. Throws an input error that names \p source.
     void validate(const std::string& source = "packing");
+    /// Whether disk i is marked a rattler (false while the rattler array is empty).
+    [[nodiscard]] bool is_rattler(std::size_t i) const noexcept { return rattler.size() == size() && rattler[i]; }
+    /// Whether disk i is held fixed (false while the fixed array is empty).
+    [[nodiscard]] bool is_fixed(std::size_t i) const noexcept { return fixed.size() == size() && fixed[i]; }
+    /// Neither a rattler nor fixed: one of the disks whose force balance a packing's residual
+    /// and isostatic count are taken over.
+    [[nodiscard]] bool is_mobile_nonrattler(std::size_t i) const noexcept { return !is_rattler(i) && !is_fixed(i); }
     /// Number of particles that are neither rattlers nor fixed.
     [[nodiscard]] std::size_t mobile_nonrattler_count() const noexcept;
     /// Wraps positions into [0, L) for periodic boxes.

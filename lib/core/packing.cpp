@@ -17,7 +17,7 @@ double Packing::packing_fraction() const noexcept {
 std::size_t Packing::mobile_nonrattler_count() const noexcept {
     std::size_t count = 0;
     for (std::size_t i = 0; i < size(); ++i)
-        if (!(rattler.size() == size() && rattler[i]) && !(fixed.size() == size() && fixed[i])) ++count;
+        if (is_mobile_nonrattler(i)) ++count;
     return count;
 }
 

@@ -308,8 +308,8 @@ struct NveIntegrator::Impl {
     bool vector_kernel = false;  // AVX-512 pair kernel (linear and Hertz laws)
     void (*advance_fn)(Impl&, std::size_t) = nullptr;
 
-    bool is_rattler(std::size_t i) const { return packing->rattler.size() == n && packing->rattler[i]; }
-    bool is_fixed(std::size_t i) const { return packing->fixed.size() == n && packing->fixed[i]; }
+    bool is_rattler(std::size_t i) const { return packing->is_rattler(i); }
+    bool is_fixed(std::size_t i) const { return packing->is_fixed(i); }
 
     // Reference separation and constants of pair (i, j) seen through image shift (sx, sy),
     // formed in extended precision from the double-double positions.

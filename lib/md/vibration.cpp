@@ -162,9 +162,8 @@ MdResult run_vibration(const Packing& packing, const Spectrum& spectrum, const P
     std::vector<double> sqrt_mass;
     bool any_fixed = false;
     for (std::size_t i = 0; i < n; ++i) {
-        const bool fixed = packing.fixed.size() == n && packing.fixed[i];
-        any_fixed = any_fixed || fixed;
-        if (fixed || (packing.rattler.size() == n && packing.rattler[i])) continue;
+        any_fixed = any_fixed || packing.is_fixed(i);
+        if (!packing.is_mobile_nonrattler(i)) continue;
         const double sm = std::sqrt(packing.mass.size() == n ? packing.mass[i] : 1.0);
         for (int c = 0; c < 2; ++c) {
             dof.push_back(2 * i + std::size_t(c));

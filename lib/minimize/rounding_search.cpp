@@ -32,9 +32,7 @@ public:
         }
     }
 
-    [[nodiscard]] bool counted(std::size_t i) const {
-        return !(p_.rattler.size() == p_.size() && p_.rattler[i]) && !(p_.fixed.size() == p_.size() && p_.fixed[i]);
-    }
+    [[nodiscard]] bool counted(std::size_t i) const { return p_.is_mobile_nonrattler(i); }
     [[nodiscard]] double net(std::size_t i) const { return std::hypot(net_[2 * i], net_[2 * i + 1]); }
     [[nodiscard]] const std::vector<std::size_t>& incident(std::size_t i) const { return incident_[i]; }
     [[nodiscard]] std::size_t other(std::size_t k, std::size_t i) const {
@@ -132,7 +130,6 @@ RoundingSearchResult search_rounding(Packing& packing, const PairLaw& law, std::
         return heap.empty() ? std::pair<double, std::size_t>{0.0, 0} : heap.top();
     };
     out.max_force_before = top().first;
-    const bool fixed_known = packing.fixed.size() == n;
     for (; out.moves < max_moves;) {
         const auto [largest, worst] = top();
         if (!(largest > 0.0)) break;
@@ -143,7 +140,7 @@ RoundingSearchResult search_rounding(Packing& packing, const PairLaw& law, std::
         std::size_t best_disk = n;
         double best_x = 0, best_y = 0;
         for (std::size_t d : movers) {
-            if (fixed_known && packing.fixed[d]) continue;
+            if (packing.is_fixed(d)) continue;
             const double x = packing.position[2 * d], y = packing.position[2 * d + 1];
             const double xs[3] = {std::nextafter(x, -std::numeric_limits<double>::infinity()), x,
                                   std::nextafter(x, std::numeric_limits<double>::infinity())};

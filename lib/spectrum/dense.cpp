@@ -142,8 +142,8 @@ Spectrum dense_spectrum(const Packing& packing, const PairLaw& law, const Spectr
     bool any_fixed = false;
     std::size_t n_rattlers = 0;
     for (std::size_t i = 0; i < n; ++i) {
-        const bool fixed = packing.fixed.size() == n && packing.fixed[i];
-        const bool rattler = packing.rattler.size() == n && packing.rattler[i];
+        const bool fixed = packing.is_fixed(i);
+        const bool rattler = packing.is_rattler(i);
         any_fixed = any_fixed || fixed;
         n_rattlers += rattler ? 1 : 0;
         if (fixed || rattler) continue;
