@@ -28,6 +28,9 @@
 /// the moves alternate between two networks on either side of the target; the best state
 /// is kept, and delta_phi records what it has). φ_J is then that of the final branch extrapolated over Δφ, not the end
 /// of a branch followed to zero pressure.
+/// From N = 5e4 on, every minimization of the protocol hands over from FIRE to Newton at
+/// min(minimize.newton_handover, 1e-6) instead of the minimizer's 1e-4: at 1e-4 a large
+/// packing is still rearranging somewhere and Newton's shifted steps stall.
 /// Debug trace of every step: environment variable JAMVIB_DEBUG_JAMMING=1.
 #include <cstdint>
 #include <functional>

@@ -137,7 +137,14 @@ MinimizeResult minimize(Packing& packing, const PairLaw& law, const MinimizeOpti
             if (!any || packing.mobile_nonrattler_count() == 0) return;
             MinimizeOptions ro = opt;
             ro.unjammed_energy_per_particle = 0;
-            ro.max_fire_steps = 5000;  // (a rattler pinched at the floor would use any budget)
+            // (a rattler pinched at the floor would use any budget). Large packings get 20×
+            // more: among ~8e4 rattlers some escape their squeeze between core disks slowly,
+            // and until they do their contact forces stay on the core (N = 1e6 at φ = 0.86:
+            // after 5000 steps the core's residual was 2.8e-5, above the jammed test's 1e-9,
+            // and fell only ~3.5× per 1e4 further steps, so the quench was rejected and the
+            // protocol compressed and quenched again). On the rattlers' sub-packing a step
+            // costs ~0.5 ms there, and FIRE stops at the target.
+            ro.max_fire_steps = n >= 50000 ? 100000 : 5000;
             // Done when the rattlers' forces vanish, or reach 1e-3 of the tolerance or the floor:
             // their contact forces act on the core, whose balance must reach the floor too.
             const PackingSummary now = summarize(packing, law);
