@@ -22,6 +22,9 @@ namespace {
 /// a cage of the core and moves by less than the cage's gap; one that moves farther than
 /// this is relaxed again with the whole packing.
 constexpr double rattler_reach = 0.5;
+/// From this many disks on, the rattlers' relaxation has a larger FIRE budget (minimize()
+/// says why).
+constexpr std::size_t many_rattlers_from = 50000;
 
 // FIRE on the rattlers (movable) with the core held, on the sub-packing of the rattlers and
 // the disks within rattler_reach of contact with one: the pair loop is that of the
@@ -143,8 +146,9 @@ MinimizeResult minimize(Packing& packing, const PairLaw& law, const MinimizeOpti
             // after 5000 steps the core's residual was 2.8e-5, above the jammed test's 1e-9,
             // and fell only ~3.5× per 1e4 further steps, so the quench was rejected and the
             // protocol compressed and quenched again). On the rattlers' sub-packing a step
-            // costs ~0.5 ms there, and FIRE stops at the target.
-            ro.max_fire_steps = n >= 50000 ? 100000 : 5000;
+            // costs ~0.5 ms there, and FIRE stops at the target (with this budget the same
+            // quench's rattlers needed 76 224 steps, 37 s, once, and it was accepted).
+            ro.max_fire_steps = n >= many_rattlers_from ? 100000 : 5000;
             // Done when the rattlers' forces vanish, or reach 1e-3 of the tolerance or the floor:
             // their contact forces act on the core, whose balance must reach the floor too.
             const PackingSummary now = summarize(packing, law);
