@@ -308,8 +308,6 @@ struct NveIntegrator::Impl {
     bool vector_kernel = false;  // AVX-512 pair kernel (linear and Hertz laws)
     void (*advance_fn)(Impl&, std::size_t) = nullptr;
 
-    bool is_rattler(std::size_t i) const { return packing->is_rattler(i); }
-    bool is_fixed(std::size_t i) const { return packing->is_fixed(i); }
 
     // Reference separation and constants of pair (i, j) seen through image shift (sx, sy),
     // formed in extended precision from the double-double positions.
@@ -327,7 +325,7 @@ struct NveIntegrator::Impl {
         const long double r0 = std::sqrt(d[0] * d[0] + d[1] * d[1]);
         ref.r0 = double(r0);
         ref.delta0 = double(1.0L - r0 / sigma);
-        ref.nonrattler = !is_rattler(i) && !is_rattler(j);
+        ref.nonrattler = !packing->is_rattler(i) && !packing->is_rattler(j);
         return {i, j, double(d[0]), double(d[1]), double(1.0L / sigma), double((long double)law.epsilon / sigma),
                 ref.r0, ref.delta0};
     }
@@ -341,7 +339,7 @@ struct NveIntegrator::Impl {
         pair_ref.reserve(found.size());
         v0_in_list = 0;
         for (const Pair& q : found) {
-            if (is_fixed(q.i) && is_fixed(q.j)) continue;
+            if (packing->is_fixed(q.i) && packing->is_fixed(q.j)) continue;
             PairReference ref{};
             pairs.push_back(make_pair(q.i, q.j, q.sx, q.sy, ref));
             pair_ref.push_back(ref);
@@ -360,7 +358,7 @@ struct NveIntegrator::Impl {
         // pair touches through two of them, as in N = 4 boxes).
         for (const Pair& q : network_pairs(p, p.position.data())) {
             const std::uint32_t i = q.i, j = q.j;
-            if (is_rattler(i) || is_rattler(j) || (is_fixed(i) && is_fixed(j))) continue;
+            if (packing->is_rattler(i) || packing->is_rattler(j) || (packing->is_fixed(i) && packing->is_fixed(j))) continue;
             const int sx = q.sx, sy = q.sy;
             PairReference ref{};
             network.push_back(make_pair(i, j, sx, sy, ref));
@@ -491,7 +489,7 @@ NveIntegrator::NveIntegrator(const Packing& packing, const PairLaw& law, double 
     for (std::size_t i = 0; i < s.n; ++i) {
         const double m = packing.mass.size() == s.n ? packing.mass[i] : 1.0;
         s.mass[i] = m;
-        const bool fixed = s.is_fixed(i);
+        const bool fixed = s.packing->is_fixed(i);
         s.mobile[i] = fixed ? 0 : 1;
         s.inv_mass[2 * i] = s.inv_mass[2 * i + 1] = fixed ? 0.0 : 1.0 / m;
         if (fixed || m != 1.0) s.weighted = true;
