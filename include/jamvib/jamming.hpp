@@ -28,6 +28,16 @@
 /// the moves alternate between two networks on either side of the target; the best state
 /// is kept, and delta_phi records what it has). φ_J is then that of the final branch extrapolated over Δφ, not the end
 /// of a branch followed to zero pressure.
+/// From N = aimed_start_n (5e4) on, for Δφ of at least a quarter of the quench's distance
+/// from onset, the route starts aimed instead of from a quench to the floor: a pilot
+/// packing of pilot_n (1e4) disks with the same options, quenched at initial_phi and moved
+/// once to its φ_J + Δφ, gives the tangent's slope dg/dφ of g = p^(1/α) (an intensive
+/// number: within 0.5 % of the large packing's own) and how far the tangent's onset moves
+/// along such a move; the large packing is quenched by 8192 FIRE steps only, its distance
+/// from onset estimated from its pressure with the pilot's slope, moved to the aimed φ and
+/// minimized fully there, and the tangent moves above correct the rest. (Most of a quench's
+/// FIRE steps are its slow tail, and the first move's minimization relaxes it anyway.)
+/// Where the pilot or the aimed state is not jammed, the quench route runs instead.
 /// From N = 5e4 on, every minimization of the protocol hands over from FIRE to Newton at
 /// min(minimize.newton_handover, 1e-6) instead of the minimizer's 1e-4: at 1e-4 a large
 /// packing is still rearranging somewhere and Newton's shifted steps stall.
@@ -56,6 +66,10 @@ struct JammingOptions {
     double delta_phi_tolerance = 1e-3;
     /// From this N on, φ_J is extrapolated from the branch's tangent at the target (above).
     std::size_t large_n = 5000;
+    /// From this N on (and N ≥ large_n), the route starts aimed (above): a pilot packing of
+    /// pilot_n disks, then a partial quench moved to the aimed φ.
+    std::size_t aimed_start_n = 50000;
+    std::size_t pilot_n = 10000;
     MinimizeOptions minimize;
     /// Called with a short stage description and a fraction in [0, 1].
     std::function<void(const std::string&, double)> progress;
@@ -71,6 +85,8 @@ struct JammingReport {
     /// Rearrangements that fell back into the basin they left and were kicked out of it by
     /// a random displacement (keyed by the seed, so the packing stays reproducible).
     std::size_t kicks = 0;
+    /// Whether the large-N route started aimed (a pilot and a partial quench, see above).
+    bool aimed_start = false;
     double seconds = 0;
 };
 

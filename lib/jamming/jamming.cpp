@@ -55,6 +55,7 @@ Packing random_packing(const JammingOptions& o, double phi) {
 PairLaw validated_law(const JammingOptions& o) {
     JAMVIB_VERIFY(o.n >= 4, "pack: N must be at least 4, got " + std::to_string(o.n));
     JAMVIB_VERIFY(o.n <= 50'000'000, "pack: N must be at most 5e7, got " + std::to_string(o.n));
+    JAMVIB_VERIFY(o.pilot_n >= 4, "pack: the pilot packing needs at least 4 disks, got " + std::to_string(o.pilot_n));
     JAMVIB_VERIFY(std::isfinite(o.diameter_ratio) && o.diameter_ratio >= 1.0 && o.diameter_ratio <= 10.0,
                   "pack: --ratio must be in [1, 10], got " + format_number(o.diameter_ratio));
     JAMVIB_VERIFY(o.large_fraction >= 0.0 && o.large_fraction <= 1.0, "pack: large fraction must be in [0, 1]");
@@ -82,6 +83,10 @@ namespace {
 /// large_core_handover (Protocol::run says why).
 constexpr std::size_t large_core_n = 50000;
 constexpr double large_core_handover = 1e-6;
+/// FIRE steps of the aimed start's partial quench at initial_phi (Protocol::aimed_start).
+constexpr std::size_t partial_quench_steps = 8192;
+/// The aimed start runs only for Δφ at least this fraction of the pilot's distance at the quench.
+constexpr double aimed_start_fraction = 0.25;
 
 struct Protocol {
     const JammingOptions& o;
@@ -175,6 +180,107 @@ struct Protocol {
             phi_lo = phi;
             phi += 0.01;
         }
+    }
+
+    // What a pilot packing tells the aimed start: the tangent's slope dg/dφ of g = p^(1/α) at
+    // the quench, and κ, how far the tangent's onset moves per unit of φ when the state is
+    // moved to φ_J + Δφ by a full minimization (the branch's curvature over the move).
+    struct PilotAim {
+        double slope = 0.0;
+        double kappa = 0.0;
+        double distance = 0.0;  ///< the pilot's tangent φ − φ_J at the quench
+    };
+
+    // A pilot packing of o.pilot_n disks with the same options (its own random state), quenched
+    // at initial_phi to the floor, its tangent taken, moved once to φ_J + Δφ by a full
+    // minimization and its tangent taken again. Both numbers are intensive: at N = 1e5 (seeds
+    // 1–3) the quench's own slope was 0.3460 / 0.3471 / 0.3467 against the pilots' 0.3478 /
+    // 0.3475 / 0.3467. Returns false where the pilot is not jammed at either φ.
+    bool pilot(PilotAim& aim) {
+        JammingOptions po = o;
+        po.n = o.pilot_n;
+        po.progress = nullptr;
+        JammingReport pilot_report;
+        Protocol pp{po, law, pilot_report};
+        auto count = [&]() {
+            rep.minimizations += pilot_report.minimizations;
+            rep.fire_steps += pilot_report.fire_steps;
+            rep.newton_steps += pilot_report.newton_steps;
+        };
+        // (energy per particle below 1e-14: relaxing to zero, i.e. unjammed, as first_jammed)
+        MinimizeOptions mo = po.minimize;
+        mo.unjammed_energy_per_particle = 1e-14;
+        Packing q = random_packing(po, po.initial_phi);
+        MinimizeResult r = pp.run(q, mo);
+        const double d0 = pp.is_jammed(q, r) ? pp.tangent_distance(q) : 0.0;
+        if (!(d0 > 0.0)) {
+            count();
+            return false;
+        }
+        aim.distance = d0;
+        aim.slope = linearized_pressure(q, law) / d0;
+        // Too near the quench's distance for κ to be measured (or a target the aim cannot
+        // reach safely, see aimed_start): the caller keeps the quench route.
+        if (std::abs(d0 - o.delta_phi) < 0.1 * d0 || o.delta_phi < aimed_start_fraction * d0) {
+            count();
+            return true;
+        }
+        set_phi(q, q.packing_fraction() - d0 + o.delta_phi);
+        r = pp.run(q, mo);
+        const double d1 = pp.is_jammed(q, r) ? pp.tangent_distance(q) : 0.0;
+        count();
+        if (!(d1 > 0.0)) return false;
+        aim.kappa = std::clamp((d1 - o.delta_phi) / (d0 - o.delta_phi), 0.0, 0.5);
+        if (debug())
+            std::fprintf(stderr, "pilot N %zu: distance %.6e then %.6e, slope %.6e kappa %.4f\n", o.pilot_n, d0, d1,
+                         aim.slope, aim.kappa);
+        return true;
+    }
+
+    // The start of the large-N route (N ≥ aimed_start_n and large_n): instead of a quench at
+    // initial_phi to the floor (most of whose FIRE steps are its slow tail: at N = 1e6 E/N is
+    // within 4 % of its end after 8192 of 123 136 steps) followed by a full minimization at
+    // the tangent's φ_J + Δφ, the quench stops after partial_quench_steps FIRE steps and its
+    // pressure, with the pilot's slope, estimates φ − φ_J; the state is moved to
+    // φ = initial_phi − (distance − Δφ) / (1 − κ) (the tangent's onset moves by κ per unit of
+    // φ along the move, as the pilot's did) and minimized fully there; tangent_route() then
+    // corrects the rest. Measured at N = 1e5, Δφ = 1e-2, seeds 1/2/3 (scratch driver, the
+    // stage after the first move): 63 / 64 / 73 s with |tangent/Δφ − 1| = 0.9 / 0.9 / 3.3 %
+    // against 83 / 81 / 118 s and 5.3 / 5.2 / 4.8 % by the quench route. Returns false
+    // (nothing but the pilot spent, or the partial quench too) where the pilot or the aimed
+    // state is not jammed, or Δφ is below aimed_start_fraction of the pilot's distance
+    // (the aim's error, ~3 % of that distance, must stay well below Δφ so that the aimed
+    // state is jammed): the caller takes first_jammed().
+    bool aimed_start(Packing& p) {
+        say("pilot packing, N = " + std::to_string(o.pilot_n), 0.05);
+        PilotAim aim;
+        if (!pilot(aim) || o.delta_phi < aimed_start_fraction * aim.distance
+            || std::abs(aim.distance - o.delta_phi) < 0.1 * aim.distance)
+            return false;
+        say("quenching at phi = " + format_number(o.initial_phi), 0.1);
+        p = random_packing(o, o.initial_phi);
+        MinimizeOptions partial = o.minimize;
+        partial.use_newton = false;
+        partial.max_fire_steps = std::min(partial.max_fire_steps, partial_quench_steps);
+        partial.relative_force_tolerance = std::max(partial.relative_force_tolerance, partial.newton_handover);
+        partial.unjammed_energy_per_particle = 1e-14;  // (as first_jammed's quench)
+        const MinimizeResult r = run(p, partial);
+        const double g = r.unjammed ? 0.0 : linearized_pressure(p, law);
+        if (!(g > 0.0)) return false;
+        const double distance = g / aim.slope;
+        const double phi = o.initial_phi - (distance - o.delta_phi) / (1.0 - aim.kappa);
+        if (debug())
+            std::fprintf(stderr, "aimed start: partial quench fire %zu, distance %.6e, to phi %.15f\n", r.fire_steps,
+                         distance, phi);
+        if (!(phi > 0.1 && phi < 0.99)) return false;
+        set_phi(p, phi);
+        say("minimizing at phi = " + format_number(phi), 0.2);
+        MinimizeOptions mo = o.minimize;
+        mo.unjammed_energy_per_particle = 1e-14;
+        MinimizeResult m = run(p, mo);
+        if (!is_jammed(p, m) && !m.unjammed) m = run(p, mo);  // (Newton gave up: FIRE settles it first)
+        rep.aimed_start = is_jammed(p, m);
+        return rep.aimed_start;
     }
 
     // One decompression (or compression) step of the continuation: the state is scaled
@@ -669,7 +775,8 @@ Packing make_jammed_packing(const JammingOptions& o, JammingReport* report) {
     Protocol protocol{o, law, rep};
 
     double phi_lo = 0.0;
-    Packing jammed = protocol.first_jammed(phi_lo);
+    Packing jammed;
+    if (!(o.n >= o.aimed_start_n && o.n >= o.large_n && protocol.aimed_start(jammed))) jammed = protocol.first_jammed(phi_lo);
     // φ_J from a secant within `aim` of onset: Δφ itself up to 1e-5; for larger Δφ a tenth
     // of it (at least 1e-5), so that φ_J is located on the network the branch ends with
     // (contacts keep opening along the branch); the move along the branch then fixes Δφ.

@@ -34,6 +34,25 @@ double log_slope(const std::vector<double>& x, const std::vector<double>& y) {
     }
     return (n * sxy - sx * sy) / (n * sxx - sx * sx);
 }
+
+// φ − φ_J of a balanced packing by an independent tangent: g = p^(1/α) on the packing's own
+// network (public minimize() with the double-sided law), centred difference over ±h (the
+// library uses linear response, one solve with the core Hessian, and differences over ±1e-2
+// of the distance only where that fails).
+double independent_distance(const Packing& p, double alpha, double h) {
+    const PairLaw network{alpha, Sides::double_sided, 1.0};
+    double g[2];
+    for (int side = 0; side < 2; ++side) {
+        Packing b = p;
+        b.scale(std::sqrt(p.packing_fraction() / (p.packing_fraction() + (side == 0 ? -h : h))));
+        MinimizeOptions mo;
+        mo.newton_only = true;
+        minimize(b, network, mo);
+        g[side] = std::pow(summarize(b, network).pressure, 1.0 / alpha);
+    }
+    const double pressure = summarize(p, PairLaw{alpha, Sides::single, 1.0}).pressure;
+    return std::pow(pressure, 1.0 / alpha) / ((g[1] - g[0]) / (2 * h));
+}
 }  // namespace
 
 TEST(Jamming, HitsTargetDeltaPhiWithForceBalance) {
@@ -189,21 +208,7 @@ TEST(Jamming, TangentRouteRecordsTheTangentOnsetOfItsPacking) {
         const double ulp_l = std::nextafter(p.box.edges[0], 2 * p.box.edges[0]) - p.box.edges[0];
         EXPECT_LE(s.max_force, 20 * ulp_l) << "alpha " << alpha;
         EXPECT_GE(s.n_contacts, s.isostatic_contacts);
-        // Independent tangent: g = p^(1/α) on the packing's own network (public minimize()
-        // with the double-sided law), centred difference over ±1e-3 Δφ (the library uses linear response, one solve
-        // with the core Hessian, and differences over ±1e-2 only where that fails).
-        const double h = 1e-3 * o.delta_phi;
-        const PairLaw network{alpha, Sides::double_sided, 1.0};
-        double g[2];
-        for (int side = 0; side < 2; ++side) {
-            Packing b = p;
-            b.scale(std::sqrt(p.packing_fraction() / (p.packing_fraction() + (side == 0 ? -h : h))));
-            MinimizeOptions mo;
-            mo.newton_only = true;
-            minimize(b, network, mo);
-            g[side] = std::pow(summarize(b, network).pressure, 1.0 / alpha);
-        }
-        const double distance = std::pow(s.pressure, 1.0 / alpha) / ((g[1] - g[0]) / (2 * h));
+        const double distance = independent_distance(p, alpha, 1e-3 * o.delta_phi);
         // A centred difference over 1e-3 of Δφ is off the tangent by g‴h²/6 relative to g′. For
         // Hertz, contacts with overlaps δ ≪ Δφ make g curve on their own scale (measured with
         // the library's former ±1e-2 differences: 2.2e-4 for α = 1.5, < 1e-4 for α = 1);
@@ -213,6 +218,42 @@ TEST(Jamming, TangentRouteRecordsTheTangentOnsetOfItsPacking) {
         // tangent between two networks on either side of the target, at the better of them;
         // at N = 256 one contact moves φ_J by ~1/N of the distance, so 2 % bounds it.
         EXPECT_NEAR(p.parameters.delta_phi / o.delta_phi, 1.0, 2e-2) << "alpha " << alpha;
+    }
+}
+
+// The aimed start of the large-N route (JammingOptions::aimed_start_n: a pilot packing, a
+// partial quench, a move to the aimed φ), run at N = 2000 with a pilot of 500 disks by
+// lowering the thresholds. It must run at Δφ = 1e-2 and not at Δφ = 2e-3 (below a quarter of
+// the quench's distance from onset, ~1.5e-2 at φ = 0.86), and what it ends with must pass
+// the checks of the quench route's packings: balance at the floor, the recorded Δφ that of
+// an independent tangent of the final packing, and that Δφ the target.
+TEST(Jamming, AimedStartReachesTheTargetAndRecordsItsTangent) {
+    for (double alpha : {1.0, 1.5}) {
+        for (double dphi : {1e-2, 2e-3}) {
+            JammingOptions o;
+            o.n = 2000;
+            o.delta_phi = dphi;
+            o.alpha = alpha;
+            o.seed = 3;
+            o.large_n = 100;
+            o.aimed_start_n = 1000;
+            o.pilot_n = 500;
+            JammingReport report;
+            const Packing p = make_jammed_packing(o, &report);
+            EXPECT_EQ(report.aimed_start, dphi == 1e-2) << "alpha " << alpha << " dphi " << dphi;
+            const PairLaw law{alpha, Sides::single, 1.0};
+            const PackingSummary s = summarize(p, law);
+            // The floor as in the test above (k ≤ 1, a few contacts per disk, Newton's excess).
+            const double ulp_l = std::nextafter(p.box.edges[0], 2 * p.box.edges[0]) - p.box.edges[0];
+            EXPECT_LE(s.max_force, 20 * ulp_l) << "alpha " << alpha << " dphi " << dphi;
+            EXPECT_GE(s.n_contacts, s.isostatic_contacts);
+            // Tolerances and their reasons as in the test above; at N = 2000 one contact moves
+            // φ_J by ~1/N of the distance, so the best of two alternating networks is within
+            // 5e-3 of the target.
+            const double distance = independent_distance(p, alpha, 1e-3 * dphi);
+            EXPECT_NEAR(distance / p.parameters.delta_phi, 1.0, 1e-3) << "alpha " << alpha << " dphi " << dphi;
+            EXPECT_NEAR(p.parameters.delta_phi / dphi, 1.0, 5e-3) << "alpha " << alpha << " dphi " << dphi;
+        }
     }
 }
 
