@@ -484,6 +484,10 @@ int main(int argc, char** argv) {
             // machine hits every setting alike, and each setting keeps the fastest of
             // kRounds blocks divided by k. Block-to-block jitter is then a few %, well inside
             // mark_pareto's 20 %; its absolute margin (2 ms per timing) shrinks to 2 ms / k.
+            // (With 5 rounds the fastest block still flipped the extended setting, +15 % of
+            // work, below the default once in 11 CI runs on the session-13 VM, whose single
+            // runs vary by up to 30 %: 0.561 against 0.606 ms, the 1e-10 setting at 0.660 ms.
+            // 15 rounds cost ~1.6 s more in --quick.)
             auto minimize_setting = [&](const Setting& st, Packing& q) {
                 MinimizeOptions o;
                 o.relative_force_tolerance = st.tol;
@@ -491,7 +495,7 @@ int main(int argc, char** argv) {
                 minimize(q, law, o);
                 if (st.extended) refine_extended(q, law);
             };
-            constexpr int kRounds = 5;
+            constexpr int kRounds = 15;
             constexpr double kBlockSeconds = 0.02;
             std::vector<std::size_t> repeats(settings.size());
             std::vector<double> per_run(settings.size(), std::numeric_limits<double>::infinity());
