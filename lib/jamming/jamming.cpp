@@ -188,14 +188,14 @@ struct Protocol {
     struct PilotAim {
         double slope = 0.0;
         double kappa = 0.0;
-        double distance = 0.0;  ///< the pilot's tangent φ − φ_J at the quench
     };
 
     // A pilot packing of o.pilot_n disks with the same options (its own random state), quenched
     // at initial_phi to the floor, its tangent taken, moved once to φ_J + Δφ by a full
     // minimization and its tangent taken again. Both numbers are intensive: at N = 1e5 (seeds
     // 1–3) the quench's own slope was 0.3460 / 0.3471 / 0.3467 against the pilots' 0.3478 /
-    // 0.3475 / 0.3467. Returns false where the pilot is not jammed at either φ.
+    // 0.3475 / 0.3467. Returns false where the pilot is not jammed at either φ, or where Δφ
+    // is within 10 % of the pilot's distance or below aimed_start_fraction of it.
     bool pilot(PilotAim& aim) {
         JammingOptions po = o;
         po.n = o.pilot_n;
@@ -217,13 +217,12 @@ struct Protocol {
             count();
             return false;
         }
-        aim.distance = d0;
         aim.slope = linearized_pressure(q, law) / d0;
-        // Too near the quench's distance for κ to be measured (or a target the aim cannot
-        // reach safely, see aimed_start): the caller keeps the quench route.
+        // A target too near the quench's distance for κ to be measured, or nearer onset than
+        // the aim can safely reach (see aimed_start): the caller keeps the quench route.
         if (std::abs(d0 - o.delta_phi) < 0.1 * d0 || o.delta_phi < aimed_start_fraction * d0) {
             count();
-            return true;
+            return false;
         }
         set_phi(q, q.packing_fraction() - d0 + o.delta_phi);
         r = pp.run(q, mo);
@@ -244,19 +243,17 @@ struct Protocol {
     // pressure, with the pilot's slope, estimates φ − φ_J; the state is moved to
     // φ = initial_phi − (distance − Δφ) / (1 − κ) (the tangent's onset moves by κ per unit of
     // φ along the move, as the pilot's did) and minimized fully there; tangent_route() then
-    // corrects the rest. Measured at N = 1e5, Δφ = 1e-2, seeds 1/2/3 (scratch driver, the
-    // stage after the first move): 63 / 64 / 73 s with |tangent/Δφ − 1| = 0.9 / 0.9 / 3.3 %
-    // against 83 / 81 / 118 s and 5.3 / 5.2 / 4.8 % by the quench route. Returns false
-    // (nothing but the pilot spent, or the partial quench too) where the pilot or the aimed
-    // state is not jammed, or Δφ is below aimed_start_fraction of the pilot's distance
-    // (the aim's error, ~3 % of that distance, must stay well below Δφ so that the aimed
-    // state is jammed): the caller takes first_jammed().
+    // corrects the rest. Measured on the whole protocol at N = 1e5, Δφ = 1e-2, seeds 1/2/3
+    // (two FIRE threads, quiet): 108 / 108 / 152 s against 120 / 177 / 168 s by the quench
+    // route; the first aimed minimization lands 0.65 / 1.1 / 2.5 % from Δφ, the quench route's
+    // first move 5.3 / 5.2 / 4.8 %. Returns false (nothing but the pilot spent, or the
+    // partial quench too) where pilot() does, or the aimed state is not jammed: the caller
+    // takes first_jammed(). (Δφ must be well above the aim's error, ~3 % of the distance
+    // from onset at the quench, for the aimed state to be jammed: aimed_start_fraction.)
     bool aimed_start(Packing& p) {
         say("pilot packing, N = " + std::to_string(o.pilot_n), 0.05);
         PilotAim aim;
-        if (!pilot(aim) || o.delta_phi < aimed_start_fraction * aim.distance
-            || std::abs(aim.distance - o.delta_phi) < 0.1 * aim.distance)
-            return false;
+        if (!pilot(aim)) return false;
         say("quenching at phi = " + format_number(o.initial_phi), 0.1);
         p = random_packing(o, o.initial_phi);
         MinimizeOptions partial = o.minimize;
@@ -776,7 +773,8 @@ Packing make_jammed_packing(const JammingOptions& o, JammingReport* report) {
 
     double phi_lo = 0.0;
     Packing jammed;
-    if (!(o.n >= o.aimed_start_n && o.n >= o.large_n && protocol.aimed_start(jammed))) jammed = protocol.first_jammed(phi_lo);
+    const bool aimed = o.n >= o.aimed_start_n && o.n >= o.large_n && protocol.aimed_start(jammed);
+    if (!aimed) jammed = protocol.first_jammed(phi_lo);
     // φ_J from a secant within `aim` of onset: Δφ itself up to 1e-5; for larger Δφ a tenth
     // of it (at least 1e-5), so that φ_J is located on the network the branch ends with
     // (contacts keep opening along the branch); the move along the branch then fixes Δφ.
