@@ -53,6 +53,9 @@ double independent_distance(const Packing& p, double alpha, double h) {
     const double pressure = summarize(p, PairLaw{alpha, Sides::single, 1.0}).pressure;
     return std::pow(pressure, 1.0 / alpha) / ((g[1] - g[0]) / (2 * h));
 }
+
+// One ulp of the box edge: the rounding floor's unit for forces k·ulp(L).
+double ulp_of_edge(const Packing& p) { return std::nextafter(p.box.edges[0], 2 * p.box.edges[0]) - p.box.edges[0]; }
 }  // namespace
 
 TEST(Jamming, HitsTargetDeltaPhiWithForceBalance) {
@@ -205,8 +208,7 @@ TEST(Jamming, TangentRouteRecordsTheTangentOnsetOfItsPacking) {
         // Balanced to the rounding floor: forces k·ulp(L) per contact (k ≤ 1 for both laws
         // at δ < 1), a few contacts per disk; 20 ulp allows Newton's usual excess. (The
         // issue's 1e-14/Δφ lies below this floor here: ~27 ulp(1)/Δφ at L = 15.)
-        const double ulp_l = std::nextafter(p.box.edges[0], 2 * p.box.edges[0]) - p.box.edges[0];
-        EXPECT_LE(s.max_force, 20 * ulp_l) << "alpha " << alpha;
+        EXPECT_LE(s.max_force, 20 * ulp_of_edge(p)) << "alpha " << alpha;
         EXPECT_GE(s.n_contacts, s.isostatic_contacts);
         const double distance = independent_distance(p, alpha, 1e-3 * o.delta_phi);
         // A centred difference over 1e-3 of Δφ is off the tangent by g‴h²/6 relative to g′. For
@@ -244,8 +246,7 @@ TEST(Jamming, AimedStartReachesTheTargetAndRecordsItsTangent) {
             const PairLaw law{alpha, Sides::single, 1.0};
             const PackingSummary s = summarize(p, law);
             // The floor as in the test above (k ≤ 1, a few contacts per disk, Newton's excess).
-            const double ulp_l = std::nextafter(p.box.edges[0], 2 * p.box.edges[0]) - p.box.edges[0];
-            EXPECT_LE(s.max_force, 20 * ulp_l) << "alpha " << alpha << " dphi " << dphi;
+            EXPECT_LE(s.max_force, 20 * ulp_of_edge(p)) << "alpha " << alpha << " dphi " << dphi;
             EXPECT_GE(s.n_contacts, s.isostatic_contacts);
             // Tolerances and their reasons as in the test above; at N = 2000 one contact moves
             // φ_J by ~1/N of the distance, so the best of two alternating networks is within
