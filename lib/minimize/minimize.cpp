@@ -165,7 +165,7 @@ MinimizeResult minimize(Packing& packing, const PairLaw& law, const MinimizeOpti
             const double entering_residual = summarize(packing, law).max_force_residual;
             const detail::CoreNewtonResult nr =
                 detail::newton_core(packing, law, opt.relative_force_tolerance, floor, opt.max_newton_steps,
-                                    opt.floor_attempts);
+                                    opt.floor_attempts, opt.newton_only && law.sides == Sides::single);
             result.newton_steps += nr.iterations;
             result.rigid = nr.rigid;
             if (nr.empty_core) {

@@ -145,7 +145,7 @@ double rounding_floor(const Packing& p, const PairLaw& law) {
 }
 
 CoreNewtonResult newton_core(Packing& p, const PairLaw& law, double target_relative, double floor_force,
-                             std::size_t max_iterations, std::size_t floor_attempts) {
+                             std::size_t max_iterations, std::size_t floor_attempts, bool stop_when_unstable) {
     const std::size_t n = p.size();
     CoreNewtonResult out;
     using Matrix = Eigen::SparseMatrix<double>;
@@ -158,6 +158,7 @@ CoreNewtonResult newton_core(Packing& p, const PairLaw& law, double target_relat
     std::vector<double> best_position;
     std::size_t attempts = 0;
     int stalls = 0;
+    double last_lambda = 1.0;  // length of the last accepted step, as a fraction of Newton's
     // Seconds per stage of the last step, for the debug line.
     using Clock = std::chrono::steady_clock;
     auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
@@ -227,8 +228,14 @@ CoreNewtonResult newton_core(Packing& p, const PairLaw& law, double target_relat
             // unstable mode, the energy falls and the residual grows ~10 % per step (measured
             // at N = 1e4 near onset: 3.5e-4 → 6.8e-3 over 10 steps, 8 such runs per
             // minimization), which FIRE, the caller's fallback, follows far more cheaply.
+            // The same 3 tries where the line search accepted only a sliver of the step (λ <
+            // 1e-3) away from the floor: the quadratic model does not describe the state, and
+            // the residual does not move (measured at N = 1e6 after FIRE's hand-over at 1e-6:
+            // nine steps of ~16 s at λ 4e-9 left 3.997e-7 unchanged; FIRE then took 8976
+            // steps to 3.9e-9 and Newton converged).
+            const bool sliver = last_lambda < 1e-3 && max_force > 100 * floor_force;
             if (out.relative_residual < 0.5 * best_progress) stalls = 0;
-            else if (++stalls >= (shift > 0.0 ? 3 : 10)) return out;
+            else if (++stalls >= (shift > 0.0 || sliver ? 3 : 10)) return out;
             best_progress = std::min(best_progress, out.relative_residual);
         }
 
@@ -275,6 +282,12 @@ CoreNewtonResult newton_core(Packing& p, const PairLaw& law, double target_relat
         t_factor = since(t0);
         t0 = Clock::now();
         if (!solved) return out;
+        // A continuation step whose Hessian has a real negative direction (a shift far above
+        // rounding) is past the end of its branch: the shifted steps slide down that direction
+        // (measured at N = 1e6 on the short moves after the aimed start: shifts of 1e-2 at every
+        // step, residuals 1.7 → 2.5 → 12 and 10 → 0.85 → 2.7 → 2.0, ~17–25 s a step, before the
+        // caller's FIRE minimization that follows in any case).
+        if (stop_when_unstable && shift >= 1e-4 && !converged) return out;
         if (converged) {  // balanced on entry: factorized only to tell whether the core is rigid
             out.converged = true;
             return out;
@@ -307,6 +320,7 @@ CoreNewtonResult newton_core(Packing& p, const PairLaw& law, double target_relat
             for (std::size_t k = 0; k < 2 * n; ++k)
                 if (dof[k] >= 0) trial[k] += step[dof[k]];
             accepted = true;
+            lambda = 0.5;  // (the full step: λ = 2·lambda below)
         }
         ++out.iterations;
         t_search = since(t0);
@@ -325,6 +339,7 @@ CoreNewtonResult newton_core(Packing& p, const PairLaw& law, double target_relat
             return out;
         }
         p.position.swap(trial);
+        last_lambda = 2.0 * lambda;  // (the loop halved it once more after accepting)
         shift = shift > 1e-12 ? shift * 0.01 : 0.0;
     }
 }

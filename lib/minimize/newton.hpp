@@ -33,8 +33,11 @@ struct CoreNewtonResult {
 /// \p floor_force is the absolute force level that double-precision positions can reach;
 /// within 100× of it the best iterate is kept and returned after \p floor_attempts steps
 /// that do not halve its residual (each step there only picks another rounding).
+/// With \p stop_when_unstable (continuation steps) it returns, not converged, at the first
+/// Hessian that needs a shift of 1e-4 or more: the state is on an unstable direction.
 CoreNewtonResult newton_core(Packing& packing, const PairLaw& law, double target_relative, double floor_force,
-                             std::size_t max_iterations, std::size_t floor_attempts = 1);
+                             std::size_t max_iterations, std::size_t floor_attempts = 1,
+                             bool stop_when_unstable = false);
 
 /// dP/dφ of the packing's own contact network under an affine compression with the core
 /// relaxed (linear response: one factorization of the core Hessian), where P is the virial
