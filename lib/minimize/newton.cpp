@@ -231,8 +231,8 @@ CoreNewtonResult newton_core(Packing& p, const PairLaw& law, double target_relat
             // The same 3 tries where the line search accepted only a sliver of the step (λ <
             // 1e-3) away from the floor: the quadratic model does not describe the state, and
             // the residual does not move (measured at N = 1e6 after FIRE's hand-over at 1e-6:
-            // nine steps of ~16 s at λ 4e-9 left 3.997e-7 unchanged; FIRE then took 8976
-            // steps to 3.9e-9 and Newton converged).
+            // two rounds of 10 steps of ~16 s, λ down to 4e-9, left 3.997e-7 unchanged before
+            // FIRE's fallback took 8976 steps to 3.9e-9 and Newton converged; now 7 and 3 steps).
             const bool sliver = last_lambda < 1e-3 && max_force > 100 * floor_force;
             if (out.relative_residual < 0.5 * best_progress) stalls = 0;
             else if (++stalls >= (shift > 0.0 || sliver ? 3 : 10)) return out;

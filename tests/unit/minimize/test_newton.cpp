@@ -6,7 +6,10 @@
 #include <cmath>
 #include <random>
 
+#include <Eigen/Eigenvalues>
+
 #include "jamvib/analysis.hpp"
+#include "jamvib/hessian.hpp"
 #include "jamvib/jamming.hpp"
 #include "jamvib/minimize.hpp"
 #include "jamvib/spectrum.hpp"
@@ -93,6 +96,56 @@ TEST(Newton, ReportsACoreThatCannotHoldBelowOnset) {
     // (FIRE stops either at the energy threshold or when no contact is left: zero force)
     EXPECT_TRUE(fr.unjammed || fr.energy < 1e-20 * double(fire_state.size()))
         << "the reference route must agree that the state is unjammed, energy " << fr.energy;
+}
+
+// A continuation step (newton_only, single-sided) from a state whose Hessian has a real
+// negative direction returns before its first step, not converged, where plain Newton would
+// take Levenberg–Marquardt-shifted steps. The state: random positions at φ = 0.86, every
+// compressed pair contributing its negative tangential stiffness −f/r. Independent route: the
+// dense Hessian of the pairs between non-rattlers, assembled here from the pair blocks. The
+// core Hessian Newton factorizes is that matrix without the held reference disk's two rows,
+// so by Cauchy interlacing its lowest eigenvalue lies at or below this one's third; that one
+// below −1e-3 of the largest diagonal entry means no shift under 1e-3 can make the core
+// positive definite, so the rule's 1e-4 must trip.
+TEST(Newton, AContinuationStepStopsAtAHessianWithANegativeDirection) {
+    JammingOptions o;
+    o.n = 64;
+    o.seed = 3;
+    MinimizeOptions none;
+    none.max_fire_steps = 0;
+    none.use_newton = false;
+    Packing start = quenched_packing(o, 0.86, none);
+    refresh_network(start);  // (the contacts and rattlers Newton starts from)
+    const PairLaw law{};
+    const Eigen::Index dim = Eigen::Index(2 * start.size());
+    Eigen::MatrixXd h = Eigen::MatrixXd::Zero(dim, dim);
+    for (const PairBlock& b : hessian_pair_blocks(start, law)) {
+        if (start.rattler[b.i] || start.rattler[b.j]) continue;
+        const Eigen::Matrix2d k{{b.xx, b.xy}, {b.xy, b.yy}};
+        h.block<2, 2>(2 * b.i, 2 * b.i) += k;
+        h.block<2, 2>(2 * b.j, 2 * b.j) += k;
+        h.block<2, 2>(2 * b.i, 2 * b.j) -= k;
+        h.block<2, 2>(2 * b.j, 2 * b.i) -= k;
+    }
+    const Eigen::VectorXd lambda = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(h).eigenvalues();
+    ASSERT_LT(lambda[2], -1e-3 * h.diagonal().maxCoeff()) << "the test state must be unstable";
+
+    const double floor = detail::rounding_floor(start, law);
+    Packing stopped = start;
+    const detail::CoreNewtonResult a = detail::newton_core(stopped, law, 1e-13, floor, 60, 1, true);
+    EXPECT_FALSE(a.converged);
+    EXPECT_EQ(a.iterations, 0u);
+    EXPECT_EQ(stopped.position, start.position) << "no step may be taken";
+    Packing shifted = start;
+    const detail::CoreNewtonResult b = detail::newton_core(shifted, law, 1e-13, floor, 60, 1, false);
+    EXPECT_GT(b.iterations, 0u) << "without the rule Newton takes shifted steps";
+    // The public route: a Newton-only minimization is such a continuation step.
+    Packing via_minimize = start;
+    MinimizeOptions mo;
+    mo.newton_only = true;
+    const MinimizeResult r = minimize(via_minimize, law, mo);
+    EXPECT_FALSE(r.converged);
+    EXPECT_EQ(r.newton_steps, 0u);
 }
 
 TEST(Newton, RigidVerdictAgreesWithTheDenseSpectrum) {
