@@ -300,7 +300,8 @@ CoreNewtonResult newton_core(Packing& p, const PairLaw& law, double target_relat
         double lambda = 1.0;
         bool accepted = false;
         CoreEvaluation evt;
-        for (int ls = 0; ls < 30 && !accepted; ++ls, lambda *= 0.5) {
+        for (int ls = 0; ls < 30 && !accepted; ++ls) {
+            if (ls > 0) lambda *= 0.5;
             trial = p.position;
             for (std::size_t k = 0; k < 2 * n; ++k)
                 if (dof[k] >= 0) trial[k] += lambda * step[dof[k]];
@@ -320,7 +321,7 @@ CoreNewtonResult newton_core(Packing& p, const PairLaw& law, double target_relat
             for (std::size_t k = 0; k < 2 * n; ++k)
                 if (dof[k] >= 0) trial[k] += step[dof[k]];
             accepted = true;
-            lambda = 0.5;  // (the full step: λ = 2·lambda below)
+            lambda = 1.0;
         }
         ++out.iterations;
         t_search = since(t0);
@@ -328,7 +329,7 @@ CoreNewtonResult newton_core(Packing& p, const PairLaw& law, double target_relat
             std::fprintf(stderr,
                          "core newton %zu: dof %lld rel %.3e lambda %.3g shift %.2g accepted %d"
                          " (s: forces %.2f hessian %.2f analysis %.2f%s factor %.2f search %.2f)\n",
-                         it, static_cast<long long>(ndof), out.relative_residual, lambda * 2, shift, int(accepted),
+                         it, static_cast<long long>(ndof), out.relative_residual, lambda, shift, int(accepted),
                          t_forces, t_hessian, t_analyze, same_pattern ? "" : solver.ordering_reused() ? " reused" : " fresh",
                          t_factor, t_search);
         if (!accepted) {  // at the rounding floor, or no descent
@@ -339,7 +340,7 @@ CoreNewtonResult newton_core(Packing& p, const PairLaw& law, double target_relat
             return out;
         }
         p.position.swap(trial);
-        last_lambda = 2.0 * lambda;  // (the loop halved it once more after accepting)
+        last_lambda = lambda;
         shift = shift > 1e-12 ? shift * 0.01 : 0.0;
     }
 }
