@@ -102,11 +102,12 @@ TEST(Newton, ReportsACoreThatCannotHoldBelowOnset) {
 // negative direction returns before its first step, not converged, where plain Newton would
 // take Levenberg–Marquardt-shifted steps. The state: random positions at φ = 0.86, every
 // compressed pair contributing its negative tangential stiffness −f/r. Independent route: the
-// dense Hessian of the pairs between non-rattlers, assembled here from the pair blocks. The
-// core Hessian Newton factorizes is that matrix without the held reference disk's two rows,
-// so by Cauchy interlacing its lowest eigenvalue lies at or below this one's third; that one
-// below −1e-3 of the largest diagonal entry means no shift under 1e-3 can make the core
-// positive definite, so the rule's 1e-4 must trip.
+// dense Hessian of the pairs between non-rattlers (rattler rows zero: they only add zero
+// eigenvalues). The core Hessian Newton factorizes is that matrix without the rattlers' and
+// the held reference disk's rows, so by Cauchy interlacing, once this one's third eigenvalue
+// is negative, the core's lowest lies at or below it; that one below −1e-3 of the largest
+// diagonal entry means no shift under 1e-3 can make the core positive definite, so the rule's
+// 1e-4 must trip.
 TEST(Newton, AContinuationStepStopsAtAHessianWithANegativeDirection) {
     JammingOptions o;
     o.n = 64;
@@ -117,16 +118,12 @@ TEST(Newton, AContinuationStepStopsAtAHessianWithANegativeDirection) {
     Packing start = quenched_packing(o, 0.86, none);
     refresh_network(start);  // (the contacts and rattlers Newton starts from)
     const PairLaw law{};
+    HessianOptions ho;
+    ho.mass_weighted = false;
+    ho.skip_rattlers = true;  // (pairs between non-rattlers only; a rattler's rows stay zero)
     const Eigen::Index dim = Eigen::Index(2 * start.size());
     Eigen::MatrixXd h = Eigen::MatrixXd::Zero(dim, dim);
-    for (const PairBlock& b : hessian_pair_blocks(start, law)) {
-        if (start.rattler[b.i] || start.rattler[b.j]) continue;
-        const Eigen::Matrix2d k{{b.xx, b.xy}, {b.xy, b.yy}};
-        h.block<2, 2>(2 * b.i, 2 * b.i) += k;
-        h.block<2, 2>(2 * b.j, 2 * b.j) += k;
-        h.block<2, 2>(2 * b.i, 2 * b.j) -= k;
-        h.block<2, 2>(2 * b.j, 2 * b.i) -= k;
-    }
+    for (const Triplet& t : hessian_triplets(start, law, ho)) h(t.row, t.col) += t.value;
     const Eigen::VectorXd lambda = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(h).eigenvalues();
     ASSERT_LT(lambda[2], -1e-3 * h.diagonal().maxCoeff()) << "the test state must be unstable";
 
