@@ -19,6 +19,33 @@ include(GNUInstallDirs)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(JamvibDependencies)
 
+# Installed binaries find libjamvib relative to themselves, and keep the paths of the
+# libraries they were linked with (PETSc, SLEPc, HDF5 outside the default search path).
+set(JAMVIB_INSTALL_DATADIR ${CMAKE_INSTALL_DATADIR}/jamvib)
+file(RELATIVE_PATH JAMVIB_BIN_TO_LIB /${CMAKE_INSTALL_BINDIR} /${CMAKE_INSTALL_LIBDIR})
+file(RELATIVE_PATH JAMVIB_BIN_TO_DATA /${CMAKE_INSTALL_BINDIR} /${JAMVIB_INSTALL_DATADIR})
+set(CMAKE_INSTALL_RPATH "$ORIGIN/${JAMVIB_BIN_TO_LIB}")
+set(CMAKE_INSTALL_RPATH_USE_LINK_PATH TRUE)
+
+# The interpreter that runs the figure script: the first candidate that imports numpy,
+# h5py and matplotlib. JAMVIB_PYTHON in the environment overrides it at run time.
+set(JAMVIB_PYTHON "" CACHE FILEPATH "Python interpreter for figures (needs numpy, h5py, matplotlib)")
+if(NOT JAMVIB_PYTHON)
+  find_package(Python3 COMPONENTS Interpreter QUIET)
+  foreach(candidate ${Python3_EXECUTABLE} /usr/bin/python3)
+    execute_process(COMMAND ${candidate} -c "import numpy, h5py, matplotlib"
+                    RESULT_VARIABLE rc OUTPUT_QUIET ERROR_QUIET)
+    if(rc EQUAL 0)
+      set(JAMVIB_PYTHON ${candidate} CACHE FILEPATH "Python interpreter for figures (needs numpy, h5py, matplotlib)" FORCE)
+      break()
+    endif()
+  endforeach()
+  if(NOT JAMVIB_PYTHON)
+    message(WARNING "no Python with numpy, h5py and matplotlib: `jamvib run` will write results without figures "
+                    "unless JAMVIB_PYTHON names one at run time")
+  endif()
+endif()
+
 if(JAMVIB_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)

@@ -71,3 +71,9 @@ endforeach()
 # good in noise and better in resolution). Another test on the second core skews such
 # timings, so it runs alone.
 set_tests_properties(cli_accuracy_quick PROPERTIES RUN_SERIAL TRUE)
+
+# The installed tree works for a user: CLI, data, plot script (tests/install/run.sh).
+add_test(NAME install_prefix
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/run.sh ${PROJECT_BINARY_DIR} ${PROJECT_BINARY_DIR}/install-test)
+set_tests_properties(install_prefix PROPERTIES LABELS "consumer" TIMEOUT 300
+  ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")

@@ -75,6 +75,8 @@ int run_scene_command(const RunArgs& a) {
     Plan plan = make_plan(scene, scene_output_dir(scene, a.output_dir));
     RunOptions o;
     o.plot_dir = find_plot_dir(scene);
+    o.python = find_plot_python();
+    if (o.python.empty()) o.plot_dir.clear();  // no interpreter: the result file only
     Progress progress("run " + scene.name);
     o.progress = [&](std::size_t i, std::size_t n, const std::string& label) {
         progress.update("[" + std::to_string(i + 1) + "/" + std::to_string(n) + "] " + label, double(i) / double(n));
@@ -96,7 +98,8 @@ int run_scene_command(const RunArgs& a) {
                     r.seconds);
         for (const auto& out : r.outputs) std::printf("  %s\n", out.c_str());
         if (o.plot_dir.empty() && scene.output.figures)
-            std::printf("  (figure scripts not found: set JAMVIB_PLOT_DIR to apps/plot)\n");
+            std::printf(o.python.empty() ? "  (no figures: no Python with numpy, h5py, matplotlib; set JAMVIB_PYTHON)\n"
+                                         : "  (no figures: plot script not found; set JAMVIB_PLOT_DIR)\n");
     }
     return 0;
 }

@@ -147,7 +147,8 @@ Plan make_plan(const Scene& scene, const std::string& output_dir);
 struct RunOptions {
     /// Directory holding the figure scripts (apps/plot); empty: figures are skipped.
     std::string plot_dir;
-    std::string python = "/usr/bin/python3";
+    /// Interpreter that runs plot_dir/jamvib_plot.py (needs numpy, h5py, matplotlib).
+    std::string python = "python3";
     /// Called with (stage index, stage count, label) before each stage that runs.
     std::function<void(std::size_t, std::size_t, const std::string&)> progress;
 };

@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# Installs jamvib into a scratch prefix and uses it as a user would: the installed CLI
+# starts from another directory without LD_LIBRARY_PATH, finds its scenes, packings, format
+# document and plot script, and the installed Fig. 3 scene writes its figures.
+# usage: run.sh BUILD_DIR WORK_DIR
+set -euo pipefail
+build=$1 work=$2
+rm -rf "$work"; mkdir -p "$work"
+prefix="$work/prefix with space"
+cmake --install "$build" --prefix "$prefix" >/dev/null
+fail() { echo "FAIL: $*"; exit 1; }
+cd "$work"  # neither the source nor the build tree
+unset LD_LIBRARY_PATH JAMVIB_PLOT_DIR
+jamvib="$prefix/bin/jamvib"
+"$jamvib" --help >/dev/null || fail "installed jamvib does not start"
+share="$prefix/share/jamvib"
+for f in README.md plot/jamvib_plot.py scenes/fig3-mode12-sweep.toml; do
+  [[ -f "$share/$f" ]] || fail "not installed: share/jamvib/$f"
+done
+ls "$share"/packings/*.h5 >/dev/null || fail "no packing installed in share/jamvib/packings"
+"$jamvib" run "$share/scenes/fig3-mode12-sweep.toml" --output-dir out >run.log 2>&1 ||
+  fail "installed scene failed: $(cat run.log)"
+ls out/*.png >/dev/null 2>&1 || fail "installed scene wrote no PNG: $(cat run.log)"
+# The installed tree, not the source checkout, served the plot script: move it away and
+# the run must say so instead of finding one elsewhere.
+mv "$share/plot" "$share/plot.away"
+"$jamvib" run "$share/scenes/fig3-mode12-sweep.toml" --output-dir out2 >run2.log 2>&1 || fail "$(cat run2.log)"
+grep -q "plot script not found" run2.log || fail "the plot script was found outside the prefix: $(cat run2.log)"
+echo "install: OK"
