@@ -4,6 +4,16 @@ add_library(jamvib SHARED ${JAMVIB_SOURCES})
 add_library(jamvib::jamvib ALIAS jamvib)
 configure_file(${PROJECT_SOURCE_DIR}/cmake/version_config.hpp.in
                ${PROJECT_BINARY_DIR}/include/jamvib/version_config.hpp @ONLY)
+# The commit is read at every build (not only at configure time), so --version and the
+# files' creator attribute name the code that was compiled.
+add_custom_target(jamvib_git_commit
+  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${PROJECT_BINARY_DIR}/lib/git_commit.hpp
+          -P ${PROJECT_SOURCE_DIR}/cmake/JamvibGitCommit.cmake
+  BYPRODUCTS ${PROJECT_BINARY_DIR}/lib/git_commit.hpp)
+add_dependencies(jamvib jamvib_git_commit)
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/core/version.cpp PROPERTIES
+  INCLUDE_DIRECTORIES ${PROJECT_BINARY_DIR}/lib
+  COMPILE_DEFINITIONS "JAMVIB_BUILD_TYPE=\"$<IF:$<BOOL:${CMAKE_BUILD_TYPE}>,${CMAKE_BUILD_TYPE},unspecified>\"")
 target_include_directories(jamvib
   PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
          $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>

@@ -84,7 +84,7 @@ int main(int argc, char** argv) {
     }
     std::reverse(cli_args.begin(), cli_args.end());  // CLI11 takes a reversed vector
     CLI::App app{"jamvib " + version() + ": vibrations of jammed disk packings"};
-    app.set_version_flag("--version", version());
+    app.set_version_flag("--version", "jamvib " + version_long());
     app.require_subcommand(1);
     std::vector<std::pair<CLI::App*, std::function<int()>>> runners;
     for (auto& c : cli::registry()) {

@@ -13,6 +13,8 @@ cd "$work"  # neither the source nor the build tree
 unset LD_LIBRARY_PATH JAMVIB_PLOT_DIR
 jamvib="$prefix/bin/jamvib"
 "$jamvib" --help >/dev/null || fail "installed jamvib does not start"
+"$jamvib" --version | grep -Eq '^jamvib [0-9]+[.][0-9]+[.][0-9]+ [(]commit ([0-9a-f]{12}([+]dirty)?|unknown), [A-Za-z]+ build[)]$' ||
+  fail "--version does not name the version, commit and build type: $("$jamvib" --version)"
 share="$prefix/share/jamvib"
 for f in README.md plot/jamvib_plot.py scenes/fig3-mode12-sweep.toml; do
   [[ -f "$share/$f" ]] || fail "not installed: share/jamvib/$f"
