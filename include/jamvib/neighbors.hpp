@@ -51,6 +51,12 @@ std::vector<Pair> network_pairs(const Packing& packing, const double* position);
 /// All pairs with r < σ_ij + extra for the packing's positions (cell list, O(N)).
 std::vector<Pair> find_pairs(const Packing& packing, const double* position, double extra);
 
+/// The number of candidate pairs find_pairs(packing, position, extra) examines, counted in
+/// O(N) time and memory without building any list: an upper bound on the pairs it returns
+/// (and on its time and memory). Readers of untrusted packings compare it with what a packing
+/// of that size can hold before searching: disks piled on top of each other make it grow as N².
+double pair_candidates(const Packing& packing, const double* position, double extra);
+
 /// The pairs a law of sidedness \p sides acts on at the packing's positions: the reference
 /// network (network_pairs) for a double-sided law, every pair within contact (find_pairs with
 /// no extra) for a single-sided one.

@@ -46,35 +46,96 @@ void all_pairs(const Packing& p, const double* x, double extra, std::vector<Pair
         }
 }
 
+// How find_pairs searches: by brute force over pairs (boxes too small for a 3×3 stencil, few
+// open-box disks) or with nc[0] × nc[1] cells of size len/nc from the corner lo.
+struct CellGrid {
+    bool brute = false;
+    double lo[2] = {0.0, 0.0}, len[2] = {1.0, 1.0};
+    int nc[2] = {1, 1};
+};
+
+CellGrid plan_grid(const Packing& p, const double* x, double extra) {
+    CellGrid g;
+    const std::size_t n = p.size();
+    const double cell_min = max_diameter(p) + extra;
+    g.len[0] = p.box.edges[0];
+    g.len[1] = p.box.edges[1];
+    if (!p.box.periodic) {
+        double hi[2] = {x[0], x[1]};
+        g.lo[0] = x[0];
+        g.lo[1] = x[1];
+        for (std::size_t i = 0; i < n; ++i)
+            for (int d = 0; d < 2; ++d) {
+                g.lo[d] = std::min(g.lo[d], x[2 * i + d]);
+                hi[d] = std::max(hi[d], x[2 * i + d]);
+            }
+        for (int d = 0; d < 2; ++d) g.len[d] = std::max(hi[d] - g.lo[d], cell_min) * (1 + 1e-12) + 1e-300;
+    }
+    // Cap cell counts so that 2D cell arrays stay O(N), for periodic and open boxes alike
+    // (an open box's extent is that of its disks, which can be far apart). The cap is applied
+    // in floating point, before the conversion to int, so that any extent converts safely.
+    const double cap = std::max(3.0, std::floor(4.0 * std::sqrt(double(n))));
+    for (int d = 0; d < 2; ++d) g.nc[d] = int(std::clamp(std::floor(g.len[d] / cell_min), 1.0, cap));
+    g.brute = p.box.periodic ? (g.nc[0] < 3 || g.nc[1] < 3) : (n < 64);
+    return g;
+}
+
+// Periodic images of one pair that a cutoff \p cut can reach in a box of edges lx × ly.
+double images_within(double cut, double lx, double ly) {
+    return (std::floor(2.0 * cut / lx) + 1.0) * (std::floor(2.0 * cut / ly) + 1.0);
+}
+
 }  // namespace
+
+double pair_candidates(const Packing& p, const double* x, double extra) {
+    const std::size_t n = p.size();
+    if (n < 2) return 0.0;
+    const CellGrid g = plan_grid(p, x, extra);
+    const double all = 0.5 * double(n) * double(n - 1);
+    if (g.brute)
+        return p.box.periodic ? all * images_within(max_diameter(p) + extra, p.box.edges[0], p.box.edges[1]) : all;
+    std::vector<std::uint32_t> count(std::size_t(g.nc[0]) * std::size_t(g.nc[1]), 0);
+    for (std::size_t i = 0; i < n; ++i) {
+        int c[2];
+        for (int d = 0; d < 2; ++d) {
+            double u = (x[2 * i + d] - g.lo[d]) / g.len[d];
+            if (p.box.periodic) u -= std::floor(u);
+            c[d] = int(std::clamp(u * g.nc[d], 0.0, double(g.nc[d] - 1)));
+        }
+        ++count[std::size_t(c[0] + g.nc[0] * c[1])];
+    }
+    // The same half stencil as the scan of find_pairs: a cell with itself and 4 neighbours.
+    static constexpr int stencil[4][2] = {{1, 0}, {-1, 1}, {0, 1}, {1, 1}};
+    double total = 0.0;
+    for (int cy = 0; cy < g.nc[1]; ++cy)
+        for (int cx = 0; cx < g.nc[0]; ++cx) {
+            const double here = count[std::size_t(cx + g.nc[0] * cy)];
+            total += 0.5 * here * (here - 1.0);
+            for (const auto& st : stencil) {
+                int ox = cx + st[0], oy = cy + st[1];
+                if (p.box.periodic) {
+                    ox = (ox + g.nc[0]) % g.nc[0];
+                    oy = (oy + g.nc[1]) % g.nc[1];
+                } else if (ox < 0 || oy < 0 || ox >= g.nc[0] || oy >= g.nc[1]) {
+                    continue;
+                }
+                total += here * double(count[std::size_t(ox + g.nc[0] * oy)]);
+            }
+        }
+    return total;
+}
 
 std::vector<Pair> find_pairs(const Packing& p, const double* x, double extra) {
     std::vector<Pair> out;
     const std::size_t n = p.size();
     if (n < 2) return out;
-    const double cell_min = max_diameter(p) + extra;
-    double lo[2] = {0.0, 0.0}, len[2] = {p.box.edges[0], p.box.edges[1]};
-    if (!p.box.periodic) {
-        double hi[2] = {x[0], x[1]};
-        lo[0] = x[0];
-        lo[1] = x[1];
-        for (std::size_t i = 0; i < n; ++i)
-            for (int d = 0; d < 2; ++d) {
-                lo[d] = std::min(lo[d], x[2 * i + d]);
-                hi[d] = std::max(hi[d], x[2 * i + d]);
-            }
-        for (int d = 0; d < 2; ++d) len[d] = std::max(hi[d] - lo[d], cell_min) * (1 + 1e-12) + 1e-300;
-    }
-    int nc[2];
-    for (int d = 0; d < 2; ++d) nc[d] = std::max(1, int(std::floor(len[d] / cell_min)));
-    if (p.box.periodic ? (nc[0] < 3 || nc[1] < 3) : (n < 64)) {
+    const CellGrid g = plan_grid(p, x, extra);
+    if (g.brute) {
         all_pairs(p, x, extra, out);
         return out;
     }
-    if (p.box.periodic) {
-        // Cap cell counts so that 2D cell arrays stay O(N).
-        for (int d = 0; d < 2; ++d) nc[d] = std::min<long>(nc[d], std::max<long>(3, long(4 * std::sqrt(double(n)))));
-    }
+    const int nc[2] = {g.nc[0], g.nc[1]};
+    const double lo[2] = {g.lo[0], g.lo[1]}, len[2] = {g.len[0], g.len[1]};
     const std::size_t ncell = std::size_t(nc[0]) * std::size_t(nc[1]);
     std::vector<std::uint32_t> head(ncell + 1, 0), order(n), cell_of(n);
     for (std::size_t i = 0; i < n; ++i) {
@@ -82,7 +143,7 @@ std::vector<Pair> find_pairs(const Packing& p, const double* x, double extra) {
         for (int d = 0; d < 2; ++d) {
             double u = (x[2 * i + d] - lo[d]) / len[d];
             if (p.box.periodic) u -= std::floor(u);
-            c[d] = std::clamp(int(u * nc[d]), 0, nc[d] - 1);
+            c[d] = int(std::clamp(u * nc[d], 0.0, double(nc[d] - 1)));
         }
         cell_of[i] = std::uint32_t(c[0] + nc[0] * c[1]);
         ++head[cell_of[i] + 1];

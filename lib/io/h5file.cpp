@@ -1,6 +1,13 @@
 #include "h5file.hpp"
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 #include <filesystem>
+#include <limits>
 #include <sstream>
 
 namespace jamvib::h5 {
@@ -49,9 +56,27 @@ File File::open_read(const std::string& path) {
     File f;
     f.path_ = path;
     f.for_read_ = true;
-    std::error_code ec;
-    if (!std::filesystem::exists(path, ec)) input_error(path + ": no such file");
-    if (std::filesystem::is_directory(path, ec)) input_error(path + ": is a directory, not an HDF5 file");
+    // Look before HDF5 opens anything: a FIFO or a device would block or stream forever,
+    // and HDF5 reports every failure, a permission denied included, as "not HDF5".
+    struct stat st {};
+    if (::stat(path.c_str(), &st) != 0) {
+        const int err = errno;
+        if (err == ENOENT) input_error(path + ": no such file");
+        input_error(path + ": cannot read: " + std::strerror(err));
+    }
+    if (S_ISDIR(st.st_mode)) input_error(path + ": is a directory, not an HDF5 file");
+    if (!S_ISREG(st.st_mode))
+        input_error(path + ": is a " + (S_ISFIFO(st.st_mode) ? "FIFO" : S_ISSOCK(st.st_mode) ? "socket" : "device")
+                    + ", not a regular file");
+    {
+        const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+        if (fd < 0) {
+            const int err = errno;
+            input_error(path + ": cannot open: " + std::strerror(err));
+        }
+        ::close(fd);
+    }
+    f.file_size_ = hsize_t(st.st_size);
     if (H5Fis_hdf5(path.c_str()) <= 0) input_error(path + ": not an HDF5 file (or truncated)");
     hid_t id = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
     if (id < 0) input_error(path + ": cannot open as HDF5 (truncated or corrupt?)");
@@ -64,7 +89,11 @@ File File::create(const std::string& path) {
     File f;
     f.path_ = path;
     f.for_read_ = false;
-    hid_t id = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    // No object timestamps (the root group's come from the file creation list), so that
+    // identical data gives byte-identical files.
+    Handle fcpl(H5Pcreate(H5P_FILE_CREATE), H5Pclose);
+    H5Pset_obj_track_times(fcpl.get(), false);
+    hid_t id = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, fcpl.get(), H5P_DEFAULT);
     if (id < 0) throw Error(ErrorKind::external, path + ": cannot create HDF5 file");
     f.file_ = Handle(id, H5Fclose);
     return f;
@@ -97,6 +126,10 @@ bool File::exists(const std::string& object) const {
         partial = object.substr(0, end == std::string::npos ? object.size() : end);
         if (partial.empty() || partial == "/") break;
         if (H5Lexists(file_.get(), partial.c_str(), H5P_DEFAULT) <= 0) return false;
+        // An external or user-defined link would open another file (any path) on read.
+        H5L_info_t link{};
+        if (H5Lget_info(file_.get(), partial.c_str(), &link, H5P_DEFAULT) < 0 || (link.type != H5L_TYPE_HARD && link.type != H5L_TYPE_SOFT))
+            fail(partial + " is a link to another file: not supported");
         if (end == std::string::npos) break;
         start = end + 1;
     }
@@ -113,87 +146,139 @@ bool File::is_group(const std::string& object) const {
 void File::make_group(const std::string& group) {
     if (group.empty() || group == "/" || exists(group)) return;
     make_group(parent_of(group));
-    hid_t g = H5Gcreate2(file_.get(), group.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    Handle gcpl(H5Pcreate(H5P_GROUP_CREATE), H5Pclose);
+    H5Pset_obj_track_times(gcpl.get(), false);  // byte-identical files for identical data
+    hid_t g = H5Gcreate2(file_.get(), group.c_str(), H5P_DEFAULT, gcpl.get(), H5P_DEFAULT);
     if (g < 0) fail("cannot create group " + group);
     H5Gclose(g);
 }
 
-std::vector<hsize_t> File::shape(const std::string& dataset) const {
+namespace {
+
+// Deflate, the strongest filter HDF5 ships, expands a stored byte into at most 1032: a
+// filtered dataset that claims more is a decompression bomb, not data.
+constexpr hsize_t kMaxFilterExpansion = 1032;
+
+// The product of \p dims, or false if it overflows.
+bool element_count(const std::vector<hsize_t>& dims, hsize_t& count) {
+    count = 1;
+    for (hsize_t v : dims) {
+        if (v != 0 && count > std::numeric_limits<hsize_t>::max() / v) return false;
+        count *= v;
+    }
+    return true;
+}
+
+}  // namespace
+
+Handle File::open_numeric(const std::string& dataset, std::vector<hsize_t>& dims) const {
     if (!exists(dataset)) fail("missing dataset " + dataset);
     Handle d(H5Dopen2(file_.get(), dataset.c_str(), H5P_DEFAULT), H5Dclose);
     if (!d.valid()) fail(dataset + " is not a dataset");
     Handle s(H5Dget_space(d.get()), H5Sclose);
     const int rank = H5Sget_simple_extent_ndims(s.get());
-    if (rank < 0) fail("cannot read the shape of " + dataset);
-    std::vector<hsize_t> dims(static_cast<std::size_t>(rank));
-    H5Sget_simple_extent_dims(s.get(), dims.data(), nullptr);
+    if (!s.valid() || rank < 0) fail("cannot read the shape of " + dataset);
+    dims.assign(std::size_t(rank), 0);
+    if (rank > 0) H5Sget_simple_extent_dims(s.get(), dims.data(), nullptr);
+    hsize_t count = 0;
+    if (H5Sget_simple_extent_type(s.get()) == H5S_NULL) dims = {0};
+    if (!element_count(dims, count)) fail(dataset + " has an impossible shape " + dims_text(dims));
+    Handle type(H5Dget_type(d.get()), H5Tclose);
+    const H5T_class_t cls = H5Tget_class(type.get());
+    if (cls != H5T_INTEGER && cls != H5T_FLOAT) fail(dataset + " is not numeric");
+    const hsize_t size = H5Tget_size(type.get());
+    if (size == 0 || count > std::numeric_limits<hsize_t>::max() / size)
+        fail(dataset + " has an impossible shape " + dims_text(dims));
+    const hsize_t bytes = count * size;
+    // Check that the values the dataspace declares are stored in this file before anything
+    // of that size is allocated: unallocated chunks read as a fill value, so a few bytes can
+    // claim any shape, and external or virtual storage reads other files.
+    Handle dcpl(H5Dget_create_plist(d.get()), H5Pclose);
+    if (!dcpl.valid()) fail("cannot read the storage of " + dataset);
+    if (H5Pget_layout(dcpl.get()) == H5D_VIRTUAL) fail(dataset + " is a virtual dataset (data in other files): not supported");
+    if (H5Pget_external_count(dcpl.get()) > 0) fail(dataset + " is stored in external files: not supported");
+    const hsize_t stored = H5Dget_storage_size(d.get());
+    const bool filtered = H5Pget_nfilters(dcpl.get()) > 0;
+    const bool too_large = filtered ? bytes / kMaxFilterExpansion > stored : bytes > stored;
+    if (count > 0 && (too_large || stored > file_size_))
+        fail(dataset + " declares shape " + dims_text(dims) + " (" + std::to_string(bytes) + " bytes) but the file stores "
+             + std::to_string(stored) + " bytes of it" + (filtered ? " (compressed)" : ""));
+    return d;
+}
+
+std::vector<hsize_t> File::shape(const std::string& dataset) const {
+    std::vector<hsize_t> dims;
+    (void)open_numeric(dataset, dims);
     return dims;
 }
 
-
-#define JAMVIB_H5_READ(T, NAME)                                                                    \
-    std::vector<T> File::NAME(const std::string& dataset, std::vector<hsize_t>* dims) const {      \
-        const auto sh = shape(dataset);                                                            \
-        hsize_t count = 1;                                                                         \
-        for (hsize_t v : sh) count *= v;                                                           \
-        Handle d(H5Dopen2(file_.get(), dataset.c_str(), H5P_DEFAULT), H5Dclose);                   \
-        Handle type(H5Dget_type(d.get()), H5Tclose);                                               \
-        const H5T_class_t cls = H5Tget_class(type.get());                                          \
-        if (cls != H5T_INTEGER && cls != H5T_FLOAT) fail(dataset + " is not numeric");             \
-        std::vector<T> out(count);                                                                 \
-        if (count && H5Dread(d.get(), native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) < 0) \
-            fail("cannot read " + dataset + " (truncated file?)");                                 \
-        if (dims) *dims = sh;                                                                      \
-        return out;                                                                                \
+namespace {
+// Reads a numeric dataset opened by File::open_numeric; with \p last_frame only the last
+// index of its first dimension (an H5MD time-dependent element), so memory scales with one
+// frame. Returns false if HDF5 fails.
+template <class T>
+bool read_values(hid_t d, std::vector<hsize_t>& dims, bool last_frame, std::vector<T>& out) {
+    if (!last_frame) {
+        hsize_t count = 1;
+        for (hsize_t v : dims) count *= v;
+        out.assign(std::size_t(count), T{});
+        return count == 0 || H5Dread(d, native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) >= 0;
     }
-JAMVIB_H5_READ(double, read_double)
-JAMVIB_H5_READ(std::int64_t, read_int64)
+    std::vector<hsize_t> start(dims.size(), 0), frame = dims;
+    start[0] = dims[0] - 1;
+    frame[0] = 1;
+    hsize_t count = 1;
+    for (hsize_t v : frame) count *= v;
+    dims.erase(dims.begin());
+    out.assign(std::size_t(count), T{});
+    if (count == 0) return true;
+    Handle file_space(H5Dget_space(d), H5Sclose);
+    if (H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(), nullptr, frame.data(), nullptr) < 0)
+        return false;
+    Handle memory(H5Screate_simple(int(frame.size()), frame.data(), nullptr), H5Sclose);
+    return H5Dread(d, native_type<T>(), memory.get(), file_space.get(), H5P_DEFAULT, out.data()) >= 0;
+}
+}  // namespace
+
+#define JAMVIB_H5_READ(T, NAME, ELEMENT)                                                                  \
+    std::vector<T> File::NAME(const std::string& dataset, std::vector<hsize_t>* dims) const {             \
+        std::vector<hsize_t> sh;                                                                          \
+        Handle d = open_numeric(dataset, sh);                                                             \
+        std::vector<T> out;                                                                               \
+        if (!read_values(d.get(), sh, false, out)) fail("cannot read " + dataset + " (truncated file?)"); \
+        if (dims) *dims = sh;                                                                             \
+        return out;                                                                                       \
+    }                                                                                                     \
+    std::vector<T> File::ELEMENT(const std::string& element, std::vector<hsize_t>* dims) const {          \
+        const bool time_dependent = is_group(element);                                                    \
+        const std::string dataset = time_dependent ? element + "/value" : element;                        \
+        std::vector<hsize_t> sh;                                                                          \
+        Handle d = open_numeric(dataset, sh);                                                             \
+        if (time_dependent && (sh.empty() || sh[0] == 0)) fail(dataset + " has no frames");               \
+        std::vector<T> out;                                                                               \
+        if (!read_values(d.get(), sh, time_dependent, out))                                               \
+            fail("cannot read " + dataset + " (truncated file?)");                                        \
+        if (dims) *dims = sh;                                                                             \
+        return out;                                                                                       \
+    }
+JAMVIB_H5_READ(double, read_double, read_element_double)
+JAMVIB_H5_READ(std::int64_t, read_int64, read_element_int64)
 #undef JAMVIB_H5_READ
+
+std::vector<hsize_t> File::element_shape(const std::string& element) const {
+    const bool time_dependent = is_group(element);
+    auto dims = shape(time_dependent ? element + "/value" : element);
+    if (time_dependent) {
+        if (dims.empty() || dims[0] == 0) fail(element + "/value has no frames");
+        dims.erase(dims.begin());
+    }
+    return dims;
+}
 
 bool File::element_exists(const std::string& element) const {
     if (!exists(element)) return false;
     if (is_group(element)) return exists(element + "/value");
     return true;
-}
-
-namespace {
-template <class T>
-std::vector<T> last_frame(std::vector<T> all, std::vector<hsize_t>& dims) {
-    if (dims.empty() || dims[0] == 0) return {};
-    hsize_t frame = 1;
-    for (std::size_t k = 1; k < dims.size(); ++k) frame *= dims[k];
-    std::vector<T> out(all.end() - std::ptrdiff_t(frame), all.end());
-    dims.erase(dims.begin());
-    return out;
-}
-}  // namespace
-
-std::vector<double> File::read_element_double(const std::string& element, std::vector<hsize_t>* dims) const {
-    std::vector<hsize_t> d;
-    if (is_group(element)) {
-        auto all = read_double(element + "/value", &d);
-        if (d.empty() || d[0] == 0) fail(element + "/value has no frames");
-        auto out = last_frame(std::move(all), d);
-        if (dims) *dims = d;
-        return out;
-    }
-    auto out = read_double(element, &d);
-    if (dims) *dims = d;
-    return out;
-}
-
-std::vector<std::int64_t> File::read_element_int64(const std::string& element, std::vector<hsize_t>* dims) const {
-    std::vector<hsize_t> d;
-    if (is_group(element)) {
-        auto all = read_int64(element + "/value", &d);
-        if (d.empty() || d[0] == 0) fail(element + "/value has no frames");
-        auto out = last_frame(std::move(all), d);
-        if (dims) *dims = d;
-        return out;
-    }
-    auto out = read_int64(element, &d);
-    if (dims) *dims = d;
-    return out;
 }
 
 namespace {
@@ -208,6 +293,7 @@ void write_impl(File& f, hid_t file, const std::string& dataset, const std::vect
     f.make_group(parent_of(dataset));
     Handle space(H5Screate_simple(int(dims.size()), dims.data(), nullptr), H5Sclose);
     Handle dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
+    H5Pset_obj_track_times(dcpl.get(), false);  // byte-identical files for identical data
     Handle d(H5Dcreate2(file, dataset.c_str(), native_type<T>(), space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
              H5Dclose);
     if (!d.valid()) throw Error(ErrorKind::external, path + ": cannot create dataset " + dataset);
@@ -240,6 +326,12 @@ Handle open_attribute(const File& f, hid_t file, const std::string& object, cons
     return Handle(H5Aopen_by_name(file, object.c_str(), name.c_str(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
 }
 }  // namespace
+
+bool File::attribute_is_integer(const std::string& object, const std::string& name) const {
+    Handle a = open_attribute(*this, file_.get(), object, name);
+    Handle type(H5Aget_type(a.get()), H5Tclose);
+    return H5Tget_class(type.get()) == H5T_INTEGER;
+}
 
 double File::read_attribute_double(const std::string& object, const std::string& name) const {
     Handle a = open_attribute(*this, file_.get(), object, name);

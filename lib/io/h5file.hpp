@@ -5,6 +5,7 @@
 #include <hdf5.h>
 
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <utility>
 #include <vector>
@@ -61,13 +62,16 @@ public:
     /// Creates the group and its parents if missing.
     void make_group(const std::string& group);
 
-    /// Shape of a dataset; input error if missing.
+    /// Shape of a numeric dataset; input error if it is missing, not numeric, or declares
+    /// more values than the file stores (see open_numeric).
     [[nodiscard]] std::vector<hsize_t> shape(const std::string& dataset) const;
+    /// Shape of one frame of an element (read_element_*) without reading it.
+    [[nodiscard]] std::vector<hsize_t> element_shape(const std::string& element) const;
     /// Reads a whole dataset converted to the requested type.
     [[nodiscard]] std::vector<double> read_double(const std::string& dataset, std::vector<hsize_t>* dims = nullptr) const;
     [[nodiscard]] std::vector<std::int64_t> read_int64(const std::string& dataset, std::vector<hsize_t>* dims = nullptr) const;
     /// Reads the last frame of an H5MD time-dependent element (group with `value`) or a
-    /// plain dataset, so both layouts load.
+    /// plain dataset, so both layouts load. Only that frame is read.
     [[nodiscard]] std::vector<double> read_element_double(const std::string& element, std::vector<hsize_t>* dims) const;
     [[nodiscard]] std::vector<std::int64_t> read_element_int64(const std::string& element, std::vector<hsize_t>* dims) const;
     [[nodiscard]] bool element_exists(const std::string& element) const;
@@ -78,6 +82,8 @@ public:
     void write(const std::string& dataset, const std::vector<std::int8_t>& data, const std::vector<hsize_t>& dims);
 
     [[nodiscard]] bool has_attribute(const std::string& object, const std::string& name) const;
+    /// Whether the attribute is stored with an integer type.
+    [[nodiscard]] bool attribute_is_integer(const std::string& object, const std::string& name) const;
     [[nodiscard]] double read_attribute_double(const std::string& object, const std::string& name) const;
     [[nodiscard]] std::int64_t read_attribute_int64(const std::string& object, const std::string& name) const;
     [[nodiscard]] std::string read_attribute_string(const std::string& object, const std::string& name) const;
@@ -96,7 +102,14 @@ private:
     std::string path_;
     Handle file_;
     bool for_read_ = true;
+    /// Bytes of the file on disk when opened for reading (no bound for files being written).
+    hsize_t file_size_ = std::numeric_limits<hsize_t>::max();
     [[noreturn]] void fail(const std::string& what) const;
+    /// Opens a numeric dataset and its shape, and checks before anything is allocated that
+    /// the file really stores the values its dataspace declares: unfiltered storage covering
+    /// every byte, filtered storage at most deflate's maximum expansion, and no external,
+    /// virtual or fill-only data.
+    Handle open_numeric(const std::string& dataset, std::vector<hsize_t>& dims) const;
 };
 
 }  // namespace jamvib::h5

@@ -1,8 +1,11 @@
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <random>
+#include <type_traits>
 
 #include "h5file.hpp"
 #include "jamvib/analysis.hpp"
@@ -50,57 +53,269 @@ bool is_hdf5_file(const std::string& path) {
 namespace {
 constexpr const char* kAll = "/particles/all";
 
+// Geometry a packing file may describe (data/README.md, "What a packing file may claim").
+constexpr double kMaxPackingFraction = 10.0;      // `pack --pressure 1` reaches φ ≈ 2.8
+constexpr double kMinDiameter = 1e-3, kMaxDiameter = 1e3;  // in σ_s; forces ~ ε/σ, stiffness ~ ε/σ²
+constexpr double kMaxDiameterRatio = 10.0;        // cells are σ_max wide: the search stays O(N)
+constexpr double kMaxBoxEdge = 1e6;               // ulp(2e6 σ_s) = 4.7e-10 σ_s still resolves overlaps
+constexpr double kCandidatesPerDisk = 1024.0;     // a bidisperse packing needs about 10
+// Pairs this close to touching may be listed as contacts or not: r is known only to a few
+// ulp of σ_ij and of the coordinates (|x| ≤ L; wrapping into the box after the network was
+// found rounds them), and a writer may have decided at double-double positions.
+constexpr double kTouchingUlps = 64.0;
+// A double-sided network may hold stretched bonds, but not pairs this far apart.
+constexpr double kMaxBondStretch = 0.5;
+// /parameters@phi and the φ of the geometry come from the same sum; other writers may
+// round differently by a few ulp.
+constexpr double kParameterTolerance = 1e-12;
+
+std::string dims_text(const std::vector<hsize_t>& dims) {
+    std::string s;
+    for (auto d : dims) s += (s.empty() ? "" : ", ") + std::to_string(d);
+    return "[" + s + "]";
+}
+
 void expect_shape(const std::string& file, const std::string& what, const std::vector<hsize_t>& dims,
-                  std::vector<hsize_t> expected) {
-    if (dims != expected) {
-        std::string got, want;
-        for (auto d : dims) got += (got.empty() ? "" : ", ") + std::to_string(d);
-        for (auto d : expected) want += (want.empty() ? "" : ", ") + std::to_string(d);
-        input_error(file + ": " + what + " has shape [" + got + "], expected [" + want + "]");
+                  const std::vector<hsize_t>& expected) {
+    if (dims != expected)
+        input_error(file + ": " + what + " has shape " + dims_text(dims) + ", expected " + dims_text(expected));
+}
+
+std::string pair_text(std::size_t i, std::size_t j) { return "(" + std::to_string(i) + ", " + std::to_string(j) + ")"; }
+
+// Box, diameters and positions within the ranges above (after Packing::validate has checked
+// sizes and finiteness), before any pair search.
+void check_geometry(const std::string& path, const Packing& p) {
+    const std::string dia = std::string(kAll) + "/diameter", pos = std::string(kAll) + "/position";
+    const auto [lo, hi] = std::minmax_element(p.diameter.begin(), p.diameter.end());
+    for (std::size_t i = 0; i < p.size(); ++i)
+        if (!(p.diameter[i] >= kMinDiameter && p.diameter[i] <= kMaxDiameter))
+            input_error(path + ": " + dia + " of particle " + std::to_string(i) + " is " + format_number(p.diameter[i])
+                        + ", outside [" + format_number(kMinDiameter) + ", " + format_number(kMaxDiameter)
+                        + "] (lengths are in units of the small-disk diameter)");
+    if (*hi > kMaxDiameterRatio * *lo)
+        input_error(path + ": " + dia + " ranges from " + format_number(*lo) + " to " + format_number(*hi)
+                    + ", a ratio above " + format_number(kMaxDiameterRatio));
+    for (int d = 0; d < 2; ++d) {
+        const double edge = p.box.edges[std::size_t(d)];
+        if (edge > kMaxBoxEdge)
+            input_error(path + ": " + kAll + "/box/edges[" + std::to_string(d) + "] is " + format_number(edge)
+                        + ", above " + format_number(kMaxBoxEdge));
+        // A periodic edge below σ_max/2 puts a disk in contact with more than two of its own
+        // images per axis: no packing, and an unbounded image search.
+        if (p.box.periodic && edge < 0.5 * *hi)
+            input_error(path + ": " + kAll + "/box/edges[" + std::to_string(d) + "] is " + format_number(edge)
+                        + ", below half the largest diameter " + format_number(*hi));
+        for (std::size_t i = 0; i < p.size(); ++i) {
+            const double x = p.position[2 * i + std::size_t(d)];
+            if (!(x >= -edge && x <= 2.0 * edge))
+                input_error(path + ": " + pos + " of particle " + std::to_string(i) + " has coordinate " + std::to_string(d)
+                            + " = " + format_number(x) + ", outside the box [0, " + format_number(edge)
+                            + "] by more than one box length");
+        }
+    }
+    const double phi = p.packing_fraction();
+    if (!(phi <= kMaxPackingFraction))
+        input_error(path + ": the disks cover phi = " + format_number(phi) + " of the box (" + dia + " and " + kAll
+                    + "/box/edges), above " + format_number(kMaxPackingFraction));
+    const double candidates = pair_candidates(p, p.position.data(), 0.0);
+    if (candidates > kCandidatesPerDisk * double(p.size()) + 65536.0)
+        input_error(path + ": " + pos + " piles disks on top of each other: the pair search would examine "
+                    + format_number(candidates) + " candidate pairs for " + std::to_string(p.size())
+                    + " disks (at most " + format_number(kCandidatesPerDisk) + " per disk)");
+}
+
+// The contact network against the geometry: a single-sided packing lists exactly the
+// pairs (with periodic images) at r < σ_ij, up to kTouchingBand; a double-sided one may
+// hold stretched bonds, but each listed image must exist and be near.
+void check_contacts(const std::string& path, const Packing& p) {
+    const std::string con = "/connectivity/contacts";
+    const double lx = p.box.edges[0], ly = p.box.edges[1];
+    auto distance = [&](const Pair& q) {
+        const double dx = p.position[2 * q.i] - p.position[2 * q.j] + q.sx * lx;
+        const double dy = p.position[2 * q.i + 1] - p.position[2 * q.j + 1] + q.sy * ly;
+        return std::sqrt(dx * dx + dy * dy);
+    };
+    std::vector<Contact> listed = p.contacts;
+    std::sort(listed.begin(), listed.end());
+    if (p.parameters.sides == Sides::double_sided) {
+        for (const Pair& q : network_pairs(p, p.position.data())) {
+            const double r = distance(q), sigma = p.sigma(q.i, q.j);
+            if (!(r < (1.0 + kMaxBondStretch) * sigma))
+                input_error(path + ": " + con + " lists " + pair_text(q.i, q.j) + " at r = " + format_number(r)
+                            + ", more than " + format_number(kMaxBondStretch) + " sigma_ij = " + format_number(sigma)
+                            + " beyond touching");
+        }
+        // More listings of a pair than it has images within reach.
+        for (std::size_t a = 0; a < listed.size();) {
+            std::size_t b = a;
+            while (b < listed.size() && listed[b] == listed[a]) ++b;
+            const double reach = (1.0 + kMaxBondStretch) * p.sigma(std::size_t(listed[a][0]), std::size_t(listed[a][1]));
+            const double images =
+                p.box.periodic ? (std::floor(2.0 * reach / lx) + 1.0) * (std::floor(2.0 * reach / ly) + 1.0) : 1.0;
+            if (double(b - a) > images)
+                input_error(path + ": " + con + " lists " + pair_text(std::size_t(listed[a][0]), std::size_t(listed[a][1]))
+                            + " " + std::to_string(b - a) + " times");
+            a = b;
+        }
+        return;
+    }
+    // Pairs within the band are decided by the file; everything else must agree.
+    const double eps = std::numeric_limits<double>::epsilon();
+    const double coordinate_band = kTouchingUlps * eps * std::max(lx, ly);
+    auto band = [&](double sigma) { return kTouchingUlps * eps * sigma + coordinate_band; };
+    const double sigma_max = *std::max_element(p.diameter.begin(), p.diameter.end());
+    std::vector<Contact> sure, maybe;
+    for (const Pair& q : find_pairs(p, p.position.data(), 2.0 * band(sigma_max))) {
+        const double r = distance(q), sigma = p.sigma(q.i, q.j);
+        if (r < sigma - band(sigma)) sure.push_back({std::int64_t(q.i), std::int64_t(q.j)});
+        else if (r < sigma + band(sigma)) maybe.push_back({std::int64_t(q.i), std::int64_t(q.j)});
+    }
+    std::sort(sure.begin(), sure.end());
+    std::sort(maybe.begin(), maybe.end());
+    auto describe = [&](const Contact& c) {
+        double dx, dy;
+        p.separation(std::size_t(c[0]), std::size_t(c[1]), dx, dy);
+        return pair_text(std::size_t(c[0]), std::size_t(c[1])) + " (r = " + format_number(std::hypot(dx, dy))
+               + ", sigma_ij = " + format_number(p.sigma(std::size_t(c[0]), std::size_t(c[1]))) + ")";
+    };
+    // Walk the sorted lists: each sure contact is listed once per image in contact, and each
+    // further listing is a pair (image) within the band.
+    std::size_t s = 0, m = 0;
+    for (std::size_t a = 0; a < listed.size(); ++a) {
+        if (s < sure.size() && sure[s] < listed[a])
+            input_error(path + ": " + con + " misses the contact " + describe(sure[s])
+                        + " (every pair with r < sigma_ij is listed in a single-sided packing)");
+        if (s < sure.size() && sure[s] == listed[a]) {
+            ++s;
+            continue;
+        }
+        while (m < maybe.size() && maybe[m] < listed[a]) ++m;
+        if (m < maybe.size() && maybe[m] == listed[a]) {
+            ++m;
+            continue;
+        }
+        const bool repeated = a > 0 && listed[a - 1] == listed[a];
+        input_error(path + ": " + con + " lists " + describe(listed[a])
+                    + (repeated ? " more times than it has images in contact" : ", which do not touch"));
+    }
+    if (s < sure.size())
+        input_error(path + ": " + con + " misses the contact " + describe(sure[s])
+                    + " (every pair with r < sigma_ij is listed in a single-sided packing)");
+}
+
+// Rattler and fixed flags are 0 or 1.
+void check_flag_values(const std::string& path, const Packing& p) {
+    const std::string fix = std::string(kAll) + "/fixed", rat = std::string(kAll) + "/rattler";
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        if (p.fixed[i] != 0 && p.fixed[i] != 1)
+            input_error(path + ": " + fix + " of particle " + std::to_string(i) + " is " + std::to_string(p.fixed[i]) + ", not 0 or 1");
+        if (p.rattler[i] != 0 && p.rattler[i] != 1)
+            input_error(path + ": " + rat + " of particle " + std::to_string(i) + " is " + std::to_string(p.rattler[i]) + ", not 0 or 1");
     }
 }
+
+// The rattlers a file flags are those of its contact network.
+void check_rattlers(const std::string& path, const Packing& p) {
+    const auto expected = find_rattlers(p, p.contacts);
+    for (std::size_t i = 0; i < p.size(); ++i)
+        if (p.rattler[i] != expected[i])
+            input_error(path + ": " + kAll + "/rattler of particle " + std::to_string(i) + " is " + std::to_string(p.rattler[i])
+                        + " but the contact network makes it " + (expected[i] ? "a rattler" : "no rattler")
+                        + " (fewer than 3 contacts to non-rattlers, iteratively; fixed disks never)");
+}
+
+// The /parameters attributes that describe the geometry agree with it.
+void check_parameters(const std::string& path, const Packing& p, const h5::File& f) {
+    const std::string par = "/parameters";
+    const double phi = p.packing_fraction();
+    const double tol = kParameterTolerance * std::max(1.0, phi);
+    if (f.has_attribute(par, "phi")) {
+        const double claimed = f.read_attribute_double(par, "phi");
+        if (!(std::abs(claimed - phi) <= tol))
+            input_error(path + ": " + par + "@phi is " + format_number(claimed) + " but the disks cover phi = "
+                        + format_number(phi) + " of the box");
+    }
+    const double phi_j = p.parameters.phi_j, delta_phi = p.parameters.delta_phi;
+    if (f.has_attribute(par, "phi_j") && !std::isnan(phi_j) && !(phi_j > 0.0 && phi_j <= kMaxPackingFraction))
+        input_error(path + ": " + par + "@phi_j is " + format_number(phi_j) + ", outside (0, " + format_number(kMaxPackingFraction) + "]");
+    if (f.has_attribute(par, "delta_phi") && !std::isnan(delta_phi) && !std::isfinite(delta_phi))
+        input_error(path + ": " + par + "@delta_phi is " + format_number(delta_phi));
+    if (std::isfinite(phi_j) && std::isfinite(delta_phi) && !(std::abs(delta_phi - (phi - phi_j)) <= tol))
+        input_error(path + ": " + par + "@delta_phi is " + format_number(delta_phi) + " but phi - phi_j = "
+                    + format_number(phi) + " - " + format_number(phi_j) + " = " + format_number(phi - phi_j));
+    if (f.has_attribute(par, "diameter_ratio")) {
+        const double ratio = p.parameters.diameter_ratio;
+        const auto [lo, hi] = std::minmax_element(p.diameter.begin(), p.diameter.end());
+        // Only a bidisperse or monodisperse packing has one ratio (polydisperse ones keep the default).
+        bool two_values = true;
+        for (double d : p.diameter) two_values = two_values && (d == *lo || d == *hi);
+        if (two_values && *hi > *lo && !(std::abs(ratio - *hi / *lo) <= kParameterTolerance * ratio))
+            input_error(path + ": " + par + "@diameter_ratio is " + format_number(ratio) + " but the diameters are "
+                        + format_number(*lo) + " and " + format_number(*hi) + " (ratio " + format_number(*hi / *lo) + ")");
+    }
+}
+
 }  // namespace
 
 Packing read_packing(const std::string& path) {
     h5::File f = h5::File::open_read(path);
     Packing p;
-    const std::string pos = std::string(kAll) + "/position";
+    const std::string all = kAll;
+    const std::string pos = all + "/position", dia = all + "/diameter", low = all + "/position_low";
+    const std::string box = all + "/box", con = "/connectivity/contacts", par = "/parameters";
+
+    // Every shape first, from the dataspaces (h5::File checks that the file stores what they
+    // declare), so that nothing is allocated for an array that contradicts another.
     if (!f.element_exists(pos)) input_error(path + ": missing dataset " + pos);
-    std::vector<hsize_t> d;
-    p.position = f.read_element_double(pos, &d);
-    if (d.size() != 2 || d[1] != 2)
-        input_error(path + ": " + pos + " must have shape [N, 2]" + (d.size() == 2 ? ", got [" + std::to_string(d[0]) + ", " + std::to_string(d[1]) + "]" : ""));
+    std::vector<hsize_t> d = f.element_shape(pos);
+    if (d.size() != 2 || d[1] != 2) input_error(path + ": " + pos + " must have shape [N, 2], got " + dims_text(d));
     const hsize_t n = d[0];
     if (n == 0) input_error(path + ": " + pos + " holds no particles");
-    const std::string dia = std::string(kAll) + "/diameter";
+    // Pair indices are 32-bit.
+    if (n > std::numeric_limits<std::uint32_t>::max() / 2)
+        input_error(path + ": " + pos + " holds " + std::to_string(n) + " particles, more than supported");
     if (!f.element_exists(dia)) input_error(path + ": missing dataset " + dia);
-    p.diameter = f.read_element_double(dia, &d);
-    expect_shape(path, dia, d, {n});
-    auto optional_double = [&](const std::string& name, std::vector<double>& out) {
-        const std::string e = std::string(kAll) + "/" + name;
-        if (!f.element_exists(e)) return;
-        out = f.read_element_double(e, &d);
-        expect_shape(path, e, d, {n});
-    };
-    auto optional_int = [&](const std::string& name, auto& out) {
-        const std::string e = std::string(kAll) + "/" + name;
-        if (!f.element_exists(e)) return;
-        const auto v = f.read_element_int64(e, &d);
-        expect_shape(path, e, d, {n});
-        out.assign(v.begin(), v.end());
-    };
-    optional_double("mass", p.mass);
-    optional_int("species", p.species);
-    optional_int("fixed", p.fixed);
-    optional_int("rattler", p.rattler);
-    const std::string low = std::string(kAll) + "/position_low";
-    if (f.element_exists(low)) {
-        p.position_low = f.read_element_double(low, &d);
-        expect_shape(path, low, d, {n, 2});
+    expect_shape(path, dia, f.element_shape(dia), {n});
+    const char* per_particle[] = {"mass", "species", "fixed", "rattler"};
+    for (const char* name : per_particle)
+        if (f.element_exists(all + "/" + name)) expect_shape(path, all + "/" + name, f.element_shape(all + "/" + name), {n});
+    if (f.element_exists(low)) expect_shape(path, low, f.element_shape(low), {n, 2});
+    if (!f.is_group(box)) input_error(path + ": missing group " + box);
+    const bool have_edges = f.element_exists(box + "/edges");
+    if (have_edges) {
+        d = f.element_shape(box + "/edges");
+        if (d != std::vector<hsize_t>{2} && d != std::vector<hsize_t>{2, 2})
+            input_error(path + ": " + box + "/edges must have shape [2] or [2, 2], got " + dims_text(d));
+    }
+    const bool have_contacts = f.element_exists(con);
+    if (have_contacts) {
+        d = f.element_shape(con);
+        if (!(d.size() == 2 && d[1] == 2) && d != std::vector<hsize_t>{0})
+            input_error(path + ": " + con + " must have shape [Nc, 2], got " + dims_text(d));
     }
 
-    const std::string box = std::string(kAll) + "/box";
-    if (!f.is_group(box)) input_error(path + ": missing group " + box);
+    p.position = f.read_element_double(pos, &d);
+    p.diameter = f.read_element_double(dia, &d);
+    if (f.element_exists(all + "/mass")) p.mass = f.read_element_double(all + "/mass", &d);
+    auto read_int = [&](const std::string& name, auto& out) {
+        const std::string e = all + "/" + name;
+        if (!f.element_exists(e)) return;
+        const auto v = f.read_element_int64(e, &d);
+        using T = typename std::decay_t<decltype(out)>::value_type;
+        out.resize(v.size());
+        for (std::size_t i = 0; i < v.size(); ++i) {
+            // Out-of-range values must not wrap into valid-looking flags (256 → 0).
+            if (v[i] < std::numeric_limits<T>::min() || v[i] > std::numeric_limits<T>::max())
+                input_error(path + ": " + e + " of particle " + std::to_string(i) + " is " + std::to_string(v[i]));
+            out[i] = T(v[i]);
+        }
+    };
+    read_int("species", p.species);
+    read_int("fixed", p.fixed);
+    read_int("rattler", p.rattler);
+    if (f.element_exists(low)) p.position_low = f.read_element_double(low, &d);
+
     if (f.has_attribute(box, "dimension")) {
         const auto dim = f.read_attribute_int64(box, "dimension");
         if (dim != 2) input_error(path + ": " + box + "@dimension is " + std::to_string(dim) + ", only 2 is supported");
@@ -111,11 +326,16 @@ Packing read_packing(const std::string& path) {
     if (boundary.size() != 2 || boundary[0] != boundary[1] || (boundary[0] != "periodic" && boundary[0] != "none"))
         input_error(path + ": " + box + "@boundary must be two equal entries, 'periodic' or 'none'");
     p.box.periodic = boundary[0] == "periodic";
-    if (f.element_exists(box + "/edges")) {
+    if (have_edges) {
         const auto e = f.read_element_double(box + "/edges", &d);
-        if (d.size() == 1 && d[0] == 2) p.box.edges = {e[0], e[1]};
-        else if (d.size() == 2 && d[0] == 2 && d[1] == 2) p.box.edges = {e[0], e[3]};  // H5MD edge vectors
-        else input_error(path + ": " + box + "/edges must have shape [2] or [2, 2]");
+        if (d.size() == 1) {
+            p.box.edges = {e[0], e[1]};
+        } else {  // H5MD edge vectors, one per row: only a rectangular box is supported
+            if (e[1] != 0.0 || e[2] != 0.0)
+                input_error(path + ": " + box + "/edges has off-diagonal entries " + format_number(e[1]) + ", "
+                            + format_number(e[2]) + ": a sheared box is not supported");
+            p.box.edges = {e[0], e[3]};
+        }
     } else if (p.box.periodic) {
         input_error(path + ": missing dataset " + box + "/edges (required for periodic boxes)");
     } else {
@@ -125,18 +345,12 @@ Packing read_packing(const std::string& path) {
         p.box.edges = {hi[0], hi[1]};
     }
 
-    bool have_contacts = false;
-    const std::string con = "/connectivity/contacts";
-    if (f.element_exists(con)) {
+    if (have_contacts) {
         const auto c = f.read_element_int64(con, &d);
-        if (!(d.size() == 2 && d[1] == 2) && !(d.size() == 1 && d[0] == 0))
-            input_error(path + ": " + con + " must have shape [Nc, 2]");
         p.contacts.resize(c.size() / 2);
         for (std::size_t k = 0; k < p.contacts.size(); ++k)
             p.contacts[k] = {std::min(c[2 * k], c[2 * k + 1]), std::max(c[2 * k], c[2 * k + 1])};
-        have_contacts = true;
     }
-    const std::string par = "/parameters";
     if (f.exists(par)) {
         auto num = [&](const char* name, double& out) {
             if (f.has_attribute(par, name)) out = f.read_attribute_double(par, name);
@@ -145,12 +359,25 @@ Packing read_packing(const std::string& path) {
         num("phi_j", p.parameters.phi_j);
         num("delta_phi", p.parameters.delta_phi);
         num("diameter_ratio", p.parameters.diameter_ratio);
-        if (f.has_attribute(par, "seed")) p.parameters.seed = std::uint64_t(f.read_attribute_double(par, "seed"));
+        if (f.has_attribute(par, "seed")) {
+            if (f.attribute_is_integer(par, "seed")) {
+                // Seeds above 2^63 are stored as negative int64 (the writer's two's complement).
+                p.parameters.seed = std::uint64_t(f.read_attribute_int64(par, "seed"));
+            } else {
+                const double seed = f.read_attribute_double(par, "seed");
+                if (!(seed >= 0.0 && seed < 18446744073709551616.0 && seed == std::floor(seed)))
+                    input_error(path + ": " + par + "@seed is " + format_number(seed) + ", not a non-negative integer");
+                p.parameters.seed = std::uint64_t(seed);
+            }
+        }
         if (f.has_attribute(par, "sides"))
             p.parameters.sides = parse_sides(f.read_attribute_string(par, "sides"), path + ": /parameters@sides");
     }
+    const bool rattler_given = !p.rattler.empty();
     p.validate(path);
-    const auto rattler_given = f.element_exists(std::string(kAll) + "/rattler");
+    check_flag_values(path, p);
+    check_geometry(path, p);
+    check_parameters(path, p, f);
     f.close();
 
     // Coincident disks make every pair law singular (no direction): reject them.
@@ -160,8 +387,10 @@ Packing read_packing(const std::string& path) {
         if (dx * dx + dy * dy <= 1e-24 * p.sigma(q.i, q.j) * p.sigma(q.i, q.j))
             input_error(path + ": particles " + std::to_string(q.i) + " and " + std::to_string(q.j) + " coincide");
     }
-    if (!have_contacts) p.contacts = find_contacts(p);
-    if (!rattler_given) p.rattler = find_rattlers(p, p.contacts);
+    if (have_contacts) check_contacts(path, p);
+    else p.contacts = find_contacts(p);
+    if (rattler_given) check_rattlers(path, p);
+    else p.rattler = find_rattlers(p, p.contacts);
     return p;
 }
 
