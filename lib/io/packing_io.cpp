@@ -96,11 +96,16 @@ void check_geometry(const std::string& path, const Packing& p) {
     if (*hi > kMaxDiameterRatio * *lo)
         input_error(path + ": " + dia + " ranges from " + format_number(*lo) + " to " + format_number(*hi)
                     + ", a ratio above " + format_number(kMaxDiameterRatio));
+    for (int d = 0; d < 2; ++d)
+        if (p.box.edges[std::size_t(d)] > kMaxBoxEdge)
+            input_error(path + ": " + kAll + "/box/edges[" + std::to_string(d) + "] is "
+                        + format_number(p.box.edges[std::size_t(d)]) + ", above " + format_number(kMaxBoxEdge));
+    const double phi = p.packing_fraction();
+    if (!(phi <= kMaxPackingFraction))
+        input_error(path + ": the disks cover phi = " + format_number(phi) + " of the box (" + dia + " and " + kAll
+                    + "/box/edges), above " + format_number(kMaxPackingFraction));
     for (int d = 0; d < 2; ++d) {
         const double edge = p.box.edges[std::size_t(d)];
-        if (edge > kMaxBoxEdge)
-            input_error(path + ": " + kAll + "/box/edges[" + std::to_string(d) + "] is " + format_number(edge)
-                        + ", above " + format_number(kMaxBoxEdge));
         // A periodic edge below σ_max/2 puts a disk in contact with more than two of its own
         // images per axis: no packing, and an unbounded image search.
         if (p.box.periodic && edge < 0.5 * *hi)
@@ -114,10 +119,6 @@ void check_geometry(const std::string& path, const Packing& p) {
                             + "] by more than one box length");
         }
     }
-    const double phi = p.packing_fraction();
-    if (!(phi <= kMaxPackingFraction))
-        input_error(path + ": the disks cover phi = " + format_number(phi) + " of the box (" + dia + " and " + kAll
-                    + "/box/edges), above " + format_number(kMaxPackingFraction));
     const double candidates = pair_candidates(p, p.position.data(), 0.0);
     if (candidates > kCandidatesPerDisk * double(p.size()) + 65536.0)
         input_error(path + ": " + pos + " piles disks on top of each other: the pair search would examine "
@@ -126,7 +127,7 @@ void check_geometry(const std::string& path, const Packing& p) {
 }
 
 // The contact network against the geometry: a single-sided packing lists exactly the
-// pairs (with periodic images) at r < σ_ij, up to kTouchingBand; a double-sided one may
+// pairs (with periodic images) at r < σ_ij, up to a rounding band; a double-sided one may
 // hold stretched bonds, but each listed image must exist and be near.
 void check_contacts(const std::string& path, const Packing& p) {
     const std::string con = "/connectivity/contacts";

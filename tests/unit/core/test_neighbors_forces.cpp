@@ -101,6 +101,49 @@ TEST(Neighbors, UnwrappedPositionsGiveTheSamePairs) {
     EXPECT_EQ(strip(as_set(find_pairs(p, p.position.data(), 0.1))), strip(wrapped));
 }
 
+TEST(Neighbors, PairCandidatesBoundTheListAndCountPiles) {
+    // pair_candidates is what the scan examines: never fewer than the pairs it finds.
+    for (std::uint64_t seed : {1, 2}) {
+        for (const Packing& p : {random_packing(400, 20.0, seed), random_packing(300, 18.0, seed, false),
+                                 random_packing(4, 2.2, seed)}) {
+            const double bound = pair_candidates(p, p.position.data(), 0.3);
+            EXPECT_GE(bound, double(find_pairs(p, p.position.data(), 0.3).size()));
+            EXPECT_LE(bound, 0.5 * double(p.size()) * double(p.size() - 1) * 25.0);
+        }
+    }
+    // Analytic counts. A tiny periodic box (brute force): every pair times the images a
+    // cutoff 1.4 + 0.3 reaches in a 2.2 × 2.42 box, (floor(3.4/2.2)+1)(floor(3.4/2.42)+1) = 4.
+    const Packing tiny = random_packing(4, 2.2, 3);
+    EXPECT_EQ(pair_candidates(tiny, tiny.position.data(), 0.3), 6.0 * 4.0);
+    // n disks piled into one cell of a large box: all n(n−1)/2 pairs are candidates, and
+    // all are found (each within 0.01 of the others).
+    Packing pile = random_packing(1000, 100.0, 4);
+    for (std::size_t i = 0; i < pile.size(); ++i) {
+        pile.position[2 * i] = 50.0 + 1e-5 * double(i);
+        pile.position[2 * i + 1] = 50.0;
+    }
+    EXPECT_EQ(pair_candidates(pile, pile.position.data(), 0.0), 1000.0 * 999.0 / 2.0);
+    EXPECT_EQ(find_pairs(pile, pile.position.data(), 0.0).size(), 1000u * 999u / 2u);
+}
+
+TEST(Neighbors, OpenBoxOfFarApartDisksKeepsCellsLinear) {
+    // 64 touching pairs spread over 1e6 σ: the cells of an open box used to cover the disks'
+    // extent at σ_max per cell (4e11 cells here); capped, the search stays O(N) and exact.
+    Packing p;
+    p.box.periodic = false;
+    for (int k = 0; k < 64; ++k) {
+        const double x = 1e6 * double(k % 8) / 7.0, y = 1e6 * double(k / 8) / 7.0;
+        p.position.insert(p.position.end(), {x, y, x + 0.9, y});
+        p.diameter.insert(p.diameter.end(), {1.0, 1.0});
+    }
+    p.box.edges = {1e6 + 2.0, 1e6 + 2.0};
+    p.validate("test");
+    const auto pairs = find_pairs(p, p.position.data(), 0.0);
+    ASSERT_EQ(pairs.size(), 64u);
+    for (const Pair& q : pairs) EXPECT_EQ(q.j, q.i + 1);
+    EXPECT_LE(pair_candidates(p, p.position.data(), 0.0), 4.5 * 128.0 * 128.0 / 1024.0 + 128.0);
+}
+
 TEST(Neighbors, VerletListRebuildsOnlyAfterHalfSkin) {
     Packing p = random_packing(200, 15.0, 9);
     NeighborList list(0.4);
