@@ -77,3 +77,11 @@ add_test(NAME install_prefix
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/run.sh ${PROJECT_BINARY_DIR} ${PROJECT_BINARY_DIR}/install-test)
 set_tests_properties(install_prefix PROPERTIES LABELS "consumer" TIMEOUT 300
   ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+
+# Fuzzing of the packing reader (issue 25): a deterministic mutation driver over
+# tests/fuzz/corpus, bounded in time (iterations) and memory (setrlimit in the driver).
+add_executable(fuzz_packing_reader fuzz/fuzz_packing_reader.cpp fuzz/packing_harness.cpp)
+target_include_directories(fuzz_packing_reader PRIVATE ${PROJECT_SOURCE_DIR}/lib ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(fuzz_packing_reader PRIVATE jamvib PkgConfig::HDF5)
+add_test(NAME fuzz_packing_reader COMMAND fuzz_packing_reader ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus 2000)
+set_tests_properties(fuzz_packing_reader PROPERTIES LABELS "fuzz" TIMEOUT 120)
