@@ -2,7 +2,7 @@
 //
 //   fuzz_packing_reader CORPUS_DIR ITERATIONS [SEED]
 //
-// Each iteration takes a corpus file (tests/fuzz/corpus), applies one to three mutations,
+// Each iteration takes a corpus file (tests/fuzz/corpus), applies up to four mutations,
 // byte-level (truncate, flip bits, overwrite or duplicate a range, splice in another seed)
 // or structural through HDF5 (resize or delete a dataset, set an element or an attribute to
 // a hostile value, declare huge extents that are not stored), and checks with the shared
@@ -340,21 +340,15 @@ int main(int argc, char** argv) {
     for (long it = 0; it < iterations; ++it) {
         const std::size_t pick =
             !valid_seeds.empty() && below(rng, 5) < 3 ? valid_seeds[below(rng, valid_seeds.size())] : below(rng, corpus.size());
-        Bytes bytes = corpus[pick];
-        const std::size_t mutations = 1 + below(rng, 3);
-        bool bytes_changed = false;
-        save(input, bytes);
-        for (std::size_t m = 0; m < mutations; ++m) {
-            if (below(rng, 2) == 0) {
-                if (bytes_changed || m == 0) {
-                    bytes = load(input);
-                    mutate_bytes(rng, bytes, corpus);
-                    save(input, bytes);
-                    bytes_changed = true;
-                }
-            } else {
-                mutate_structure(rng, input);
-            }
+        // Structural mutations first, on an intact file: HDF5 itself may crash when asked to
+        // modify a file whose bytes are damaged (the reader only reads).
+        const std::size_t structural = below(rng, 3), byte_level = structural == 0 ? 1 + below(rng, 2) : below(rng, 3);
+        save(input, corpus[pick]);
+        for (std::size_t m = 0; m < structural; ++m) mutate_structure(rng, input);
+        if (byte_level > 0) {
+            Bytes bytes = load(input);
+            for (std::size_t m = 0; m < byte_level; ++m) mutate_bytes(rng, bytes, corpus);
+            save(input, bytes);
         }
         ::alarm(kSecondsPerRead);
         const auto outcome = jamvib::fuzz::read_and_check(input);
