@@ -82,8 +82,13 @@ broken("rattler-all-ones.h5", lambda f: replace(f, R, np.ones(16, dtype=np.int8)
 broken("rattler-256.h5", lambda f: replace(f, R, np.where(np.arange(16) == 3, 256, 0).astype(np.int64)))
 broken("fixed-2.h5", lambda f: f.create_dataset("/particles/all/fixed", data=np.full(16, 2, dtype=np.int8)))
 # Geometry.
-broken("phi-178.h5", lambda f: replace(f, E, f[E][()] / np.sqrt(178 / 0.85)))
+def phi(f):
+    return np.pi / 4 * np.sum(f[D][()] ** 2) / np.prod(f[E][()])
+
+
+broken("phi-178.h5", lambda f: replace(f, E, f[E][()] * np.sqrt(phi(f) / 178)))
 broken("box-tiny.h5", lambda f: replace(f, E, np.array([1e-3, 1e-3])))
+broken("box-thin.h5", lambda f: replace(f, E, np.array([0.3, 200.0])))
 broken("box-sheared.h5", lambda f: replace(f, E, np.array([[f[E][0], 0.5], [0.0, f[E][1]]])))
 broken("diameter-1e-300.h5", lambda f: replace(f, D, np.where(np.arange(16) == 2, 1e-300, f[D][()])))
 broken("position-1e300.h5", lambda f: replace(f, P, np.where(np.arange(32).reshape(16, 2) == 5, 1e300, f[P][()])))
