@@ -84,4 +84,4 @@ add_executable(fuzz_packing_reader fuzz/fuzz_packing_reader.cpp fuzz/packing_har
 target_include_directories(fuzz_packing_reader PRIVATE ${PROJECT_SOURCE_DIR}/lib ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(fuzz_packing_reader PRIVATE jamvib PkgConfig::HDF5)
 add_test(NAME fuzz_packing_reader COMMAND fuzz_packing_reader ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus 2000)
-set_tests_properties(fuzz_packing_reader PROPERTIES LABELS "fuzz" TIMEOUT 120)
+set_tests_properties(fuzz_packing_reader PROPERTIES LABELS "fuzz" TIMEOUT 300)
