@@ -50,6 +50,16 @@ if(JAMVIB_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
+# The libFuzzer target tests/fuzz_packing_libfuzzer (clang only): the library is built with
+# coverage instrumentation and AddressSanitizer so that the fuzzer sees its branches.
+option(JAMVIB_LIBFUZZER "Build the libFuzzer packing-reader target (needs clang)" OFF)
+if(JAMVIB_LIBFUZZER)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "JAMVIB_LIBFUZZER needs clang (CXX=clang++), not ${CMAKE_CXX_COMPILER_ID}")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address)
+endif()
 
 add_subdirectory(lib)
 if(JAMVIB_BUILD_APPS)
