@@ -32,7 +32,9 @@ nlohmann::json peaks_json(const std::string& result_path) {
         const std::string group = pg.substr(0, pg.rfind("/peaks/"));
         const auto omega = f.read_double(group + "/eigenfrequencies");
         const auto height = f.read_double(pg + "/height"), predicted = f.read_double(pg + "/predicted"),
-                   error = f.read_double(pg + "/error");
+                   error = f.read_double(pg + "/error"), width = f.read_double(pg + "/width"),
+                   tolerance = f.read_double(pg + "/tolerance"), measured = f.read_double(pg + "/fundamental_frequency");
+        const auto order = f.read_int64(pg + "/order");
         const auto kind = f.read_int64(pg + "/kind"), n1 = f.read_int64(pg + "/n1"), mode1 = f.read_int64(pg + "/mode1"),
                    sign = f.read_int64(pg + "/sign"), n2 = f.read_int64(pg + "/n2"), mode2 = f.read_int64(pg + "/mode2");
         const auto text = f.read_attribute_strings(pg, "labels");
@@ -40,23 +42,32 @@ nlohmann::json peaks_json(const std::string& result_path) {
             return mode >= 1 && std::size_t(mode) <= omega.size() ? nlohmann::json(omega[std::size_t(mode - 1)])
                                                                   : nlohmann::json(nullptr);
         };
+        // The measured line Ω a harmonic or beat was predicted from (null: none measured).
+        auto measured_of = [&](std::int64_t mode) {
+            return mode >= 1 && std::size_t(mode) <= measured.size() ? number(measured[std::size_t(mode - 1)])
+                                                                     : nlohmann::json(nullptr);
+        };
         nlohmann::json list = nlohmann::json::array();
         for (std::size_t i = 0; i < freq.size(); ++i) {
             const auto k = static_cast<PeakKind>(kind[i]);
-            nlohmann::json p = {{"frequency", freq[i]}, {"height", height[i]}, {"kind", to_string(k)},
-                                {"label", i < text.size() ? text[i] : "?"}};
+            nlohmann::json p = {{"frequency", freq[i]}, {"width", width[i]}, {"height", height[i]},
+                                {"kind", to_string(k)}, {"label", i < text.size() ? text[i] : "?"}};
             if (k != PeakKind::unidentified) {
+                p["order"] = order[i];
                 p["n1"] = n1[i];
                 p["mode1"] = mode1[i];
                 p["omega_mode1"] = omega_of(mode1[i]);
+                p["measured_mode1"] = measured_of(mode1[i]);
                 if (k == PeakKind::beat) {
                     p["sign"] = sign[i];
                     p["n2"] = n2[i];
                     p["mode2"] = mode2[i];
                     p["omega_mode2"] = omega_of(mode2[i]);
+                    p["measured_mode2"] = measured_of(mode2[i]);
                 }
                 p["predicted"] = number(predicted[i]);
                 p["error"] = number(error[i]);
+                p["tolerance"] = number(tolerance[i]);
             }
             list.push_back(p);
         }

@@ -70,7 +70,8 @@ struct SceneForceMap {
 };
 
 struct ScenePeaks {
-    double tolerance = 1.5;       ///< × resolution
+    double tolerance = 1.5;       ///< × combined half widths of the lines (LabelOptions)
+    double max_shift = 0.05;      ///< relative shift of a fundamental line from its ω_l
     int max_harmonic = 4;
     int max_beat_order = 3;
     double min_prominence = 1.0;  ///< decades

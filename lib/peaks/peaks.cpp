@@ -7,6 +7,50 @@
 
 namespace jamvib {
 
+namespace {
+
+// FWHM of the maximum at grid index i (centre c): on each side the half-height crossing by
+// linear interpolation, unless D rises again (a valley) or the grid ends first. A side
+// without a crossing borrows the other side's half width; with neither, the nearer
+// valley's distance bounds the half width from below. At least one grid step.
+double full_width_at_half_maximum(const std::vector<double>& omega, const std::vector<double>& d, std::size_t i,
+                                  double c) {
+    const double half = 0.5 * d[i];
+    const std::size_t n = d.size();
+    double left = -1, right = -1, left_valley = c - omega[0], right_valley = omega[n - 1] - c;
+    for (std::size_t k = i; k-- > 0;) {
+        if (d[k] <= half) {
+            const double x = omega[k] + (half - d[k]) / (d[k + 1] - d[k]) * (omega[k + 1] - omega[k]);
+            left = c - x;
+            break;
+        }
+        if (d[k] > d[k + 1]) {
+            left_valley = c - omega[k + 1];
+            break;
+        }
+    }
+    for (std::size_t k = i + 1; k < n; ++k) {
+        if (d[k] <= half) {
+            const double x = omega[k - 1] + (d[k - 1] - half) / (d[k - 1] - d[k]) * (omega[k] - omega[k - 1]);
+            right = x - c;
+            break;
+        }
+        if (d[k] > d[k - 1]) {
+            right_valley = omega[k - 1] - c;
+            break;
+        }
+    }
+    double w;
+    if (left > 0 && right > 0) w = left + right;
+    else if (left > 0) w = 2 * left;
+    else if (right > 0) w = 2 * right;
+    else w = 2 * std::min(left_valley, right_valley);
+    const double step = (omega[n - 1] - omega[0]) / double(n - 1);
+    return std::max(w, step);
+}
+
+}  // namespace
+
 std::vector<Peak> find_peaks(const std::vector<double>& omega, const std::vector<double>& density,
                              const PeakOptions& o) {
     const std::size_t n = density.size();
@@ -52,6 +96,7 @@ std::vector<Peak> find_peaks(const std::vector<double>& omega, const std::vector
             const double shift = 0.5 * (h[i - 1] - h[i + 1]) / denom;
             p.frequency = omega[i] + std::clamp(shift, -0.5, 0.5) * (omega[i + 1] - omega[i - 1]) / 2.0;
         }
+        p.width = full_width_at_half_maximum(omega, density, i, p.frequency);
         out.push_back(p);
     }
     if (o.min_separation > 0.0 && out.size() > 1) {
@@ -97,82 +142,113 @@ std::string PeakLabel::text() const {
     return "?";
 }
 
-namespace {
-
-struct Candidate {
-    PeakLabel label;
-    int order = 0;
-    int rank = 0;  // eigenfrequency 0, harmonic 1, beat 2
-};
-
-bool better(const Candidate& a, const Candidate& b) {
-    if (a.order != b.order) return a.order < b.order;
-    if (a.rank != b.rank) return a.rank < b.rank;
-    return a.label.error < b.label.error;
-}
-
-}  // namespace
-
-std::vector<LabeledPeak> label_peaks(const std::vector<Peak>& peaks, const std::vector<double>& w,
-                                     const LabelOptions& o) {
-    JAMVIB_VERIFY(std::isfinite(o.resolution) && o.resolution > 0.0, "peaks: resolution must be > 0");
+PeakAssignment label_peaks(const std::vector<Peak>& peaks, const std::vector<double>& w, const LabelOptions& o) {
     JAMVIB_VERIFY(std::isfinite(o.tolerance_factor) && o.tolerance_factor > 0.0, "peaks: tolerance factor must be > 0");
+    JAMVIB_VERIFY(std::isfinite(o.max_shift_relative) && o.max_shift_relative > 0.0 && o.max_shift_relative < 1.0,
+                  "peaks: max_shift_relative must be in (0, 1)");
     JAMVIB_VERIFY(o.max_harmonic >= 1 && o.max_harmonic <= 32, "peaks: max harmonic must be in 1..32");
     JAMVIB_VERIFY(o.max_beat_order >= 0 && o.max_beat_order <= 32, "peaks: max beat order must be in 0..32");
     for (std::size_t l = 0; l < w.size(); ++l)
         JAMVIB_VERIFY(std::isfinite(w[l]) && w[l] > 0.0, "peaks: eigenfrequencies must be positive (mode " +
                                                              std::to_string(l + 1) + ")");
+    for (const Peak& p : peaks)
+        JAMVIB_VERIFY(std::isfinite(p.frequency) && std::isfinite(p.width) && p.width > 0.0,
+                      "peaks: every peak needs a finite frequency and a width > 0 (find_peaks measures it)");
     std::vector<std::size_t> base = o.base_modes;
     if (base.empty())
         for (std::size_t l = 1; l <= w.size(); ++l) base.push_back(l);
     for (std::size_t m : base)
         JAMVIB_VERIFY(m >= 1 && m <= w.size(), "peaks: base mode " + std::to_string(m) + " out of range 1.." +
                                                    std::to_string(w.size()));
-    const double tol = o.tolerance_factor * o.resolution;
-    std::vector<LabeledPeak> out;
-    for (const Peak& p : peaks) {
-        Candidate best;
-        bool found = false;
-        auto consider = [&](Candidate c) {
-            c.label.error = std::abs(p.frequency - c.label.predicted);
-            if (c.label.error > tol) return;
-            if (!found || better(c, best)) best = c, found = true;
-        };
-        for (std::size_t l = 0; l < w.size(); ++l) {
-            Candidate c;
-            c.label = {PeakKind::eigenfrequency, 1, l + 1, 1, 0, 0, w[l], 0};
-            c.order = 1;
-            c.rank = 0;
-            consider(c);
+    PeakAssignment out;
+    out.peaks.resize(peaks.size());
+    for (std::size_t i = 0; i < peaks.size(); ++i) out.peaks[i].peak = peaks[i];
+    out.fundamentals.resize(w.size());
+    for (std::size_t l = 0; l < w.size(); ++l) out.fundamentals[l].frequency = w[l];
+
+    // Fundamentals. A mode's window is its allowed shift, but never past half way to another
+    // eigenfrequency (a line nearer to ω_m belongs to m). Higher peaks are assigned first, a
+    // peak inside two windows to the nearer mode; each mode and each peak is used once.
+    struct Pair {
+        std::size_t mode, peak;
+        double height, distance;
+    };
+    std::vector<Pair> pairs;
+    for (std::size_t l = 0; l < w.size(); ++l) {
+        double window = o.max_shift_relative * w[l];
+        for (std::size_t m = 0; m < w.size(); ++m)
+            if (m != l && w[m] != w[l]) window = std::min(window, 0.5 * std::abs(w[m] - w[l]));
+        for (std::size_t i = 0; i < peaks.size(); ++i) {
+            const double dist = std::abs(peaks[i].frequency - w[l]);
+            if (dist <= window) pairs.push_back({l, i, peaks[i].height, dist});
         }
+    }
+    std::sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) {
+        return a.height != b.height ? a.height > b.height : a.distance < b.distance;
+    });
+    std::vector<char> peak_used(peaks.size(), 0);
+    for (const Pair& q : pairs) {
+        Fundamental& f = out.fundamentals[q.mode];
+        if (f.measured || peak_used[q.peak]) continue;
+        f = {true, peaks[q.peak].frequency, peaks[q.peak].width, q.peak};
+        peak_used[q.peak] = 1;
+        LabeledPeak& lp = out.peaks[q.peak];
+        lp.label = {PeakKind::eigenfrequency, 1, q.mode + 1, 1, 0, 0, w[q.mode], q.distance};
+        lp.order = 1;
+        double window = o.max_shift_relative * w[q.mode];
+        for (std::size_t m = 0; m < w.size(); ++m)
+            if (m != q.mode && w[m] != w[q.mode]) window = std::min(window, 0.5 * std::abs(w[m] - w[q.mode]));
+        lp.tolerance = window;
+    }
+
+    // Harmonics and beats of the measured lines.
+    const auto& F = out.fundamentals;
+    for (std::size_t i = 0; i < peaks.size(); ++i) {
+        if (peak_used[i]) continue;
+        const Peak& p = peaks[i];
+        struct Best {
+            PeakLabel label;
+            int order = 0, rank = 0;
+            double tolerance = 0;
+        } best;
+        bool found = false;
+        auto consider = [&](const PeakLabel& label, int order, int rank, double width_sq) {
+            const double tol = o.tolerance_factor * 0.5 * std::sqrt(p.width * p.width + width_sq);
+            const double err = std::abs(p.frequency - label.predicted);
+            if (!(err <= tol)) return;
+            const bool better = !found || order < best.order || (order == best.order && rank < best.rank) ||
+                                (order == best.order && rank == best.rank &&
+                                 err / tol < best.label.error / best.tolerance);
+            if (!better) return;
+            best = {label, order, rank, tol};
+            best.label.error = err;
+            found = true;
+        };
         for (std::size_t m : base)
             for (int k = 2; k <= o.max_harmonic; ++k) {
-                Candidate c;
-                c.label = {PeakKind::harmonic, k, m, 1, 0, 0, k * w[m - 1], 0};
-                c.order = k;
-                c.rank = 1;
-                consider(c);
+                const Fundamental& a = F[m - 1];
+                consider({PeakKind::harmonic, k, m, 1, 0, 0, k * a.frequency, 0}, k, 1, k * k * a.width * a.width);
             }
-        for (std::size_t a : base)
-            for (std::size_t b : base) {
-                if (a == b) continue;  // n₁ω ± n₂ω of one mode is a harmonic
+        for (std::size_t ma : base)
+            for (std::size_t mb : base) {
+                if (ma == mb) continue;  // n₁Ω ± n₂Ω of one mode is a harmonic
+                const Fundamental &a = F[ma - 1], &b = F[mb - 1];
                 for (int n1 = 1; n1 < o.max_beat_order; ++n1)
                     for (int n2 = 1; n1 + n2 <= o.max_beat_order; ++n2)
                         for (int sign : {1, -1}) {
                             // Each unordered sum once (a < b); differences keep the positive ordering.
-                            if (sign > 0 && a > b) continue;
-                            const double f = n1 * w[a - 1] + sign * n2 * w[b - 1];
+                            if (sign > 0 && ma > mb) continue;
+                            const double f = n1 * a.frequency + sign * n2 * b.frequency;
                             if (!(f > 0.0)) continue;
-                            Candidate c;
-                            c.label = {PeakKind::beat, n1, a, sign, n2, b, f, 0};
-                            c.order = n1 + n2;
-                            c.rank = 2;
-                            consider(c);
+                            const double wsq = n1 * n1 * a.width * a.width + n2 * n2 * b.width * b.width;
+                            consider({PeakKind::beat, n1, ma, sign, n2, mb, f, 0}, n1 + n2, 2, wsq);
                         }
             }
-        LabeledPeak lp{p, {}};
-        if (found) lp.label = best.label;
-        out.push_back(lp);
+        if (found) {
+            out.peaks[i].label = best.label;
+            out.peaks[i].order = best.order;
+            out.peaks[i].tolerance = best.tolerance;
+        }
     }
     return out;
 }

@@ -174,24 +174,27 @@ void write_md_group(h5::File& f, const std::string& g, const std::vector<MdRecor
             po.min_separation = 8.0 * runs[k].resolution;  // window sidelobes (peaks.hpp), measured 3-6 bins apart
             po.floor_relative = 1e-14;  // harmonics sit 8+ decades below the main line (Fig. 6 a)
             LabelOptions lo;
-            lo.resolution = runs[k].resolution;
             lo.tolerance_factor = peaks->tolerance;
+            lo.max_shift_relative = peaks->max_shift;
             lo.max_harmonic = peaks->max_harmonic;
             lo.max_beat_order = peaks->max_beat_order;
             if (req.perturbation == "mode" && req.mode <= w.size()) lo.base_modes = {req.mode};
             else if (w.size() > 8) lo.base_modes = {1, 2};  // many modes: beats of all pairs match anything
-            const auto labelled = label_peaks(find_peaks(runs[k].omega, runs[k].density, po), w, lo);
+            const PeakAssignment a = label_peaks(find_peaks(runs[k].omega, runs[k].density, po), w, lo);
             const std::string pg = g + "/peaks/" + std::to_string(k);
             f.make_group(pg);
-            std::vector<double> freq, pred, height, err;
-            std::vector<std::int32_t> kind, n1, mode1, sign, n2, mode2;
+            std::vector<double> freq, width, pred, height, err, tol;
+            std::vector<std::int32_t> kind, order, n1, mode1, sign, n2, mode2;
             std::vector<std::string> text;
-            for (const auto& p : labelled) {
+            for (const auto& p : a.peaks) {
                 freq.push_back(p.peak.frequency);
+                width.push_back(p.peak.width);
                 pred.push_back(p.label.predicted);
                 height.push_back(p.peak.height);
                 err.push_back(p.label.error);
+                tol.push_back(p.tolerance);
                 kind.push_back(std::int32_t(p.label.kind));
+                order.push_back(p.order);
                 n1.push_back(p.label.n1);
                 mode1.push_back(std::int32_t(p.label.mode1));
                 sign.push_back(p.label.sign);
@@ -199,21 +202,33 @@ void write_md_group(h5::File& f, const std::string& g, const std::vector<MdRecor
                 mode2.push_back(std::int32_t(p.label.mode2));
                 text.push_back(p.label.text());
             }
-            // The label's integers: predicted = n1·ω_mode1 + sign·n2·ω_mode2 (modes 1-based
-            // into eigenfrequencies; 0 where unused), so readers need not parse the text.
+            // The label's integers: predicted = n1·Ω_mode1 + sign·n2·Ω_mode2 (modes 1-based
+            // into eigenfrequencies; 0 where unused; Ω the measured lines below), so readers
+            // need not parse the text.
             f.write(pg + "/n1", n1, {hsize_t(n1.size())});
             f.write(pg + "/mode1", mode1, {hsize_t(mode1.size())});
             f.write(pg + "/sign", sign, {hsize_t(sign.size())});
             f.write(pg + "/n2", n2, {hsize_t(n2.size())});
             f.write(pg + "/mode2", mode2, {hsize_t(mode2.size())});
+            f.write(pg + "/order", order, {hsize_t(order.size())});
             f.write(pg + "/error", err, {hsize_t(err.size())});
+            f.write(pg + "/tolerance", tol, {hsize_t(tol.size())});
             f.write_attribute(pg, "vacf_resolution", runs[k].resolution);
             peak_groups.push_back(pg);
             f.write(pg + "/frequency", freq, {hsize_t(freq.size())});
+            f.write(pg + "/width", width, {hsize_t(width.size())});
             f.write(pg + "/predicted", pred, {hsize_t(pred.size())});
             f.write(pg + "/height", height, {hsize_t(height.size())});
             f.write(pg + "/kind", kind, {hsize_t(kind.size())});
             if (!text.empty()) f.write_attribute(pg, "labels", text);
+            // The measured fundamentals, one per eigenfrequency: Ω_l and δ_l, or NaN (no line).
+            std::vector<double> fw, fd;
+            for (const Fundamental& x : a.fundamentals) {
+                fw.push_back(x.measured ? x.frequency : nan);
+                fd.push_back(x.measured ? x.width : nan);
+            }
+            f.write(pg + "/fundamental_frequency", fw, {hsize_t(fw.size())});
+            f.write(pg + "/fundamental_width", fd, {hsize_t(fd.size())});
             f.write_attribute(pg, "energy_per_particle", runs[k].energy);
         }
     }

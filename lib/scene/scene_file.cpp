@@ -295,6 +295,7 @@ Scene build(const toml::table& root, const toml::table* full, const std::string&
         TableReader r(*t, source, "peaks", over(t));
         ScenePeaks p;
         p.tolerance = r.number("tolerance", p.tolerance, 0.0, 100.0, true);
+        p.max_shift = r.number("max_shift", p.max_shift, 0.0, 1.0, true);
         p.max_harmonic = int(r.integer("max_harmonic", p.max_harmonic, 1, 32));
         p.max_beat_order = int(r.integer("max_beat_order", p.max_beat_order, 0, 32));
         p.min_prominence = r.number("min_prominence", p.min_prominence, 0.0, 20.0);
