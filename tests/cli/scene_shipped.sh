@@ -24,8 +24,8 @@ done
 /usr/bin/python3 - "$out" <<'PY'
 import json, sys, h5py, numpy as np
 out = sys.argv[1]
-tolerance = 2.0  # [peaks] tolerance of both scenes, in resolutions
-def check(name, max_beat):
+tolerance = 2.0  # [peaks] tolerance of both scenes, in combined half widths (data/README.md)
+def check(name, max_beat, max_shift):
     j = json.load(open(f"{out}/{name}.json"))
     again = json.load(open(f"{out}/{name}.rerun.json"))
     assert j["peaks"] and j["peaks"] == again["peaks"], "peaks missing or differ on the cached rerun"
@@ -33,31 +33,52 @@ def check(name, max_beat):
         for e in j["peaks"]:
             g = f[e["group"]]
             w = g["eigenfrequencies"][()]
-            stored = g[f"peaks/{e['run']}/frequency"][()]
+            pg = g[f"peaks/{e['run']}"]
+            stored = pg["frequency"][()]
             assert len(stored) == len(e["peaks"]) and np.array_equal(stored, [p["frequency"] for p in e["peaks"]])
             assert e["energy_per_particle"] == g["energy_per_particle"][e["run"]]
+            measured, mwidth = pg["fundamental_frequency"][()], pg["fundamental_width"][()]
+            assert len(measured) == len(w)
+            fundamentals = [p for p in e["peaks"] if p["kind"] == "eigenfrequency"]
+            # one measured line per mode at most, each the peak the file names as that mode's
+            assert len({p["mode1"] for p in fundamentals}) == len(fundamentals), fundamentals
             for p in e["peaks"]:
                 k = p["kind"]
                 assert k in ("eigenfrequency", "harmonic", "beat", "unidentified"), p
+                assert p["width"] > 0, p
                 if k == "unidentified":
                     assert p["label"] == "?" and "n1" not in p, p
                     continue
                 assert p["omega_mode1"] == w[p["mode1"] - 1], p
-                pred = p["n1"] * p["omega_mode1"]
+                if k == "eigenfrequency":
+                    # the line is mode l's measured line, within the allowed shift of w_l
+                    assert p["n1"] == 1 and "n2" not in p and p["order"] == 1, p
+                    assert p["measured_mode1"] == p["frequency"] and p["predicted"] == w[p["mode1"] - 1], p
+                    assert p["error"] <= max_shift * w[p["mode1"] - 1] * (1 + 1e-12), p
+                    continue
+                # harmonics and beats: predicted from the measured lines, within the tolerance
+                # recomputed here from the stored widths
+                a = p["mode1"] - 1
+                assert p["measured_mode1"] == measured[a] and np.isfinite(measured[a]), p
+                pred, wsq = p["n1"] * measured[a], (p["n1"] * mwidth[a]) ** 2
                 if k == "beat":
-                    assert p["omega_mode2"] == w[p["mode2"] - 1] and p["sign"] in (1, -1), p
+                    b = p["mode2"] - 1
+                    assert p["omega_mode2"] == w[b] and p["sign"] in (1, -1), p
+                    assert p["measured_mode2"] == measured[b] and np.isfinite(measured[b]), p
                     assert p["n1"] >= 1 and p["n2"] >= 1 and p["n1"] + p["n2"] <= max_beat, p
-                    pred += p["sign"] * p["n2"] * p["omega_mode2"]
+                    assert p["order"] == p["n1"] + p["n2"], p
+                    pred += p["sign"] * p["n2"] * measured[b]
+                    wsq += (p["n2"] * mwidth[b]) ** 2
                 else:
-                    assert "n2" not in p and (p["n1"] == 1) == (k == "eigenfrequency") and p["n1"] >= 1, p
-                # predicted = n1 w_a + sign n2 w_b to rounding; the match within the tolerance
+                    assert "n2" not in p and p["n1"] >= 2 and p["order"] == p["n1"], p
+                tol = tolerance * 0.5 * np.sqrt(p["width"] ** 2 + wsq)
                 assert abs(p["predicted"] - pred) <= 1e-12 * abs(pred), (p, pred)
                 assert abs(abs(p["frequency"] - p["predicted"]) - p["error"]) <= 1e-12 * p["frequency"], p
-                assert p["error"] <= tolerance * e["resolution"] * (1 + 1e-9), p
+                assert abs(p["tolerance"] - tol) <= 1e-9 * tol and p["error"] <= tol * (1 + 1e-9), (p, tol)
     return j
 # Three-disk model, random kicks: at 1e-16 the two strongest peaks are w1 and w2, each
 # within one resolution of the dense eigenfrequencies (harmonic: no shift, no mixing).
-j = check("fig5-6-three-disk", 3)
+j = check("fig5-6-three-disk", 4, 0.1)
 low = [e for e in j["peaks"] if e["energy_per_particle"] == 1e-16]
 assert {e["group"] for e in low} == {"/vibrate/alpha1.5_single/packing0", "/vibrate/alpha1.5_double/packing0"}, low
 with h5py.File(f"{out}/fig5-6-three-disk/fig5-6-three-disk.h5", "r") as f:
@@ -69,7 +90,7 @@ with h5py.File(f"{out}/fig5-6-three-disk/fig5-6-three-disk.h5", "r") as f:
             assert abs(p["frequency"] - w[p["mode1"] - 1]) <= e["resolution"], p
 # Fig. 3, mode-12 kick: at 1e-16 the strongest peak is w12 for both laws, at the argmax of
 # the stored D(omega^v) to one grid step and within one resolution of the dense w12.
-j = check("fig3-mode12-sweep", 2)
+j = check("fig3-mode12-sweep", 2, 0.05)
 with h5py.File(f"{out}/fig3-mode12-sweep/fig3-mode12-sweep.h5", "r") as f:
     for law in ("alpha1_single", "alpha1.5_single"):
         grp = f"/sweep/{law}/packing0"
