@@ -360,7 +360,7 @@ def schematic(ax, g):
     ax.set_ylim(min(fixed[:, 1].min(), eq[1]) - pad, max(fixed[:, 1].max(), eq[1]) + pad)
     ax.set_xlabel(r"$x$ ($\sigma$)")
     ax.set_ylabel(r"$y$ ($\sigma$)")
-    ax.set_title(f"three fixed disks, one mobile disk, $\\Delta$ = {g.attrs['compression']:.0e}", fontsize=9)
+    ax.set_title(f"fixed disks 1-3, mobile disk $i$, $\\Delta$ = {g.attrs['compression']:.0e}", fontsize=9)
 
 
 def force_map(fig, ax, g, tag):
@@ -439,12 +439,12 @@ def fig56(f):
         ax = fig.add_subplot(gs[0, 0:4])
         schematic(ax, maps[tags[0]])
         panel_letter(ax, "a")
-        ax.set_title("Fig. 5 (a) " + ax.get_title(), fontsize=9)
     for i, tag in enumerate(tags[:2]):
         ax = fig.add_subplot(gs[0, 4 * (i + 1):4 * (i + 2)])
         force_map(fig, ax, maps[tag], tag)
         panel_letter(ax, "bc"[i])
-        ax.set_title("Fig. 5 (" + "bc"[i] + ") " + ax.get_title(), fontsize=9)
+    fig.text(0.04, 0.71, "Fig. 5", rotation=90, fontsize=13, fontweight="bold", va="center")
+    fig.text(0.04, 0.29, "Fig. 6", rotation=90, fontsize=13, fontweight="bold", va="center")
     # Fig. 6: double-sided at every energy, then single-sided at the highest.
     panels = []
     for tag in sorted(vib, key=lambda t: "double" not in t):
@@ -461,8 +461,8 @@ def fig56(f):
         spectrum_panel(ax, g, k)
         e = g["energy_per_particle"][k]
         nc = g["contacts_mean"][k]
-        letter = "abcdefghijkl"[i]
-        ax.set_title(f"Fig. 6 ({letter}) {law_label(tag)}\n$E/N$ = {e:.0e} $\\varepsilon$, "
+        panel_letter(ax, "abcdefghijkl"[i])
+        ax.set_title(f"{law_label(tag)}\n$E/N$ = {e:.0e} $\\varepsilon$, "
                      f"$\\langle N_c\\rangle$ = {nc:.2f}", fontsize=9, pad=4)
     fig.text(0.5, 0.01, "Fig. 6: solid vertical lines, the dynamical-matrix $\\omega_l$; dashed, harmonics; dotted, "
              "beats, each at its measured peak (labels from the result file's /peaks; triangles: the measured "

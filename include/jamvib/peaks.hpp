@@ -87,7 +87,7 @@ struct LabelOptions {
 
 /// A measured fundamental line: the peak standing for eigenfrequency ω_l.
 struct Fundamental {
-    bool measured = false;  ///< false: no peak within the allowed shift; Ω = ω_l, δ = 0
+    bool measured = false;  ///< false: no peak within the allowed shift (Ω = ω_l, δ = 0, unused)
     double frequency = 0;   ///< Ω_l
     double width = 0;       ///< δ_l
     std::size_t peak = 0;   ///< index into the peaks passed to label_peaks (if measured)
@@ -109,8 +109,8 @@ struct PeakAssignment {
 /// Labels \p peaks (as returned by find_peaks): the fundamentals as described at
 /// LabelOptions, every other peak with the simplest matching combination of the measured
 /// lines (lowest order first, a harmonic before a beat at equal order, then the smallest
-/// error relative to its tolerance); no match leaves it unidentified. PeakLabel::predicted
-/// is in measured frequencies Ω (ω_l for a mode without a measured line).
+/// error relative to its tolerance); no match leaves it unidentified. Only measured lines
+/// form harmonics and beats, and PeakLabel::predicted is in their frequencies Ω.
 /// \p eigenfrequencies are ω_1, ω_2, ... (> 0), modes numbered from 1.
 PeakAssignment label_peaks(const std::vector<Peak>& peaks, const std::vector<double>& eigenfrequencies,
                            const LabelOptions& options);

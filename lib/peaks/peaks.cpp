@@ -227,12 +227,14 @@ PeakAssignment label_peaks(const std::vector<Peak>& peaks, const std::vector<dou
         for (std::size_t m : base)
             for (int k = 2; k <= o.max_harmonic; ++k) {
                 const Fundamental& a = F[m - 1];
+                if (!a.measured) break;  // combinations only of lines the spectrum shows
                 consider({PeakKind::harmonic, k, m, 1, 0, 0, k * a.frequency, 0}, k, 1, k * k * a.width * a.width);
             }
         for (std::size_t ma : base)
             for (std::size_t mb : base) {
                 if (ma == mb) continue;  // n₁Ω ± n₂Ω of one mode is a harmonic
                 const Fundamental &a = F[ma - 1], &b = F[mb - 1];
+                if (!a.measured || !b.measured) continue;
                 for (int n1 = 1; n1 < o.max_beat_order; ++n1)
                     for (int n2 = 1; n1 + n2 <= o.max_beat_order; ++n2)
                         for (int sign : {1, -1}) {

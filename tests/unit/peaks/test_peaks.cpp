@@ -220,21 +220,25 @@ TEST(Peaks, ToleranceScalesWithTheWidths) {
 }
 
 TEST(Peaks, AFundamentalOutsideItsWindowIsNotMeasured) {
-    // ω = 1 but the only line sits at 1.08: outside the 5 % window, so mode 1 has no measured
-    // line and the peak is unidentified; with a 10 % window it is mode 1's line.
+    // ω = 1 but the strong line sits at 1.08: outside the 5 % window, so mode 1 has no
+    // measured line and the peak is unidentified; with a 10 % window it is mode 1's line. A
+    // small line at 2ω = 2.0 is a harmonic of neither: no measured line at 1.0 makes it.
     std::vector<double> w, d;
-    synthetic({{1.08, 1.0}}, 0.001, 0.005, w, d);
+    synthetic({{1.08, 1.0}, {2.0, 1e-3}}, 0.001, 0.005, w, d);
     const auto peaks = find_peaks(w, d);
+    ASSERT_EQ(peaks.size(), 2u);
     LabelOptions o;
     auto a = label_peaks(peaks, {1.0}, o);
     EXPECT_FALSE(a.fundamentals[0].measured);
     EXPECT_EQ(a.fundamentals[0].frequency, 1.0);
     EXPECT_EQ(a.peaks[0].label.kind, PeakKind::unidentified);
+    EXPECT_EQ(a.peaks[1].label.kind, PeakKind::unidentified);
     o.max_shift_relative = 0.1;
     a = label_peaks(peaks, {1.0}, o);
     EXPECT_TRUE(a.fundamentals[0].measured);
     EXPECT_EQ(a.peaks[0].label.text(), "w1");
     EXPECT_NEAR(a.peaks[0].label.error, 0.08, 1e-6);
+    EXPECT_EQ(a.peaks[1].label.kind, PeakKind::unidentified);  // 2Ω = 2.16, far from 2.0
 }
 
 TEST(Peaks, PowerSpectrumOfANonlinearSignal) {
