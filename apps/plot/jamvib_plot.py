@@ -240,7 +240,7 @@ def fig34(f, kind):
     laws = by_alpha(f["sweep"])
     ncol = len(laws)
     fig = plt.figure(figsize=(6.3 * ncol + 0.8, 8.6))
-    gs = fig.add_gridspec(2, ncol + 1, width_ratios=[1] * ncol + [0.045], height_ratios=[1, 1.6], hspace=0.08,
+    gs = fig.add_gridspec(2, ncol + 1, width_ratios=[1] * ncol + [0.045], height_ratios=[1, 1.6], hspace=0.3,
                           wspace=0.28)
     mode_sweep = kind == "fig3"
     heat = []
@@ -281,7 +281,7 @@ def fig34(f, kind):
                 lo = max(0, (inside[0] if len(inside) else np.searchsorted(e, ec)) - 1)
                 hi = min(len(e) - 1, (inside[-1] if len(inside) else np.searchsorted(e, e1) - 1) + 1)
                 if hi > lo:
-                    ins = inset_axes(bot, width="38%", height="42%", loc="upper left", borderpad=0.6)
+                    ins = inset_axes(bot, width="38%", height="40%", loc="upper left", borderpad=1.6)
                     ins.pcolormesh(log_edges(e)[lo:hi + 2], lin_edges(w[sel]), logd[lo:hi + 1].T, shading="flat",
                                    cmap="viridis", norm=im.norm, rasterized=True)
                     ins.set_xscale("log")
@@ -289,7 +289,7 @@ def fig34(f, kind):
                     ins.set_ylim(0, 1.05 * w_eig.max())
                     if mode_sweep:
                         for x in w_eig:
-                            ins.axhline(x, color="white", lw=0.35, alpha=0.8)
+                            ins.axhline(x, color="white", lw=0.3, alpha=0.55)
                     ins.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
                     ins.tick_params(labelsize=6, colors="white", which="both")
                     ins.set_title(r"$E_c < E < E_1$", fontsize=7, color="white", pad=2)
