@@ -478,6 +478,15 @@ def main():
     ap.add_argument("--formats", default="png,pdf")
     ap.add_argument("--dpi", type=int, default=110)
     a = ap.parse_args()
+    try:
+        return plot(a)
+    except (OSError, KeyError, ValueError) as e:
+        # a missing or unreadable result, or one without the datasets this figure needs
+        print(f"jamvib_plot.py: {a.result}: cannot make --figure {a.figure}: {e}", file=sys.stderr)
+        return 2
+
+
+def plot(a):
     with h5py.File(a.result, "r") as f:
         kind = a.figure
         if kind == "auto":
@@ -487,6 +496,10 @@ def main():
         if kind not in makers:
             print(f"jamvib_plot.py: --figure {kind!r} is not one of auto, {', '.join(makers)}", file=sys.stderr)
             return 2
+        need = {"fig1": "laws", "fig2": "vibrate", "fig3": "sweep", "fig4": "sweep", "fig5": "force_map",
+                "fig6": "force_map"}[kind]  # Figs. 5 and 6 are one three-disk layout
+        if need not in f:
+            raise KeyError(f"no /{need} group (the scene did not compute what {kind} shows)")
         fig = makers[kind](f)
         fig.suptitle(f"{text(f.attrs['scene'])} ({text(f.attrs['profile'])})", fontsize=10)
         if kind in ("fig1", "fig2"):

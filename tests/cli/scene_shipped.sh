@@ -104,6 +104,16 @@ with h5py.File(f"{out}/fig3-mode12-sweep/fig3-mode12-sweep.h5", "r") as f:
         assert abs(top["frequency"] - w12) <= e[0]["resolution"], (top, w12)
 print("peak labels in run --json: ok")
 PY
+# The figure script on a result without what the figure shows: status 2, one line naming
+# the file and the figure, no output left behind.
+set +e
+msg=$(/usr/bin/python3 "$root/apps/plot/jamvib_plot.py" "$out/fig3-mode12-sweep/fig3-mode12-sweep.h5" "$out/wrong" \
+      --figure fig6 --formats png 2>&1)
+rc=$?
+set -e
+test "$rc" = 2
+echo "$msg" | grep -q "fig3-mode12-sweep.h5: cannot make --figure fig6"
+test ! -e "$out/wrong.png" && test ! -e "$out/wrong.tmp.png"
 for s in fig2-dos-three-ways fig4-all-modes-sweep; do
   "$jamvib" run "$root/data/scenes/$s.toml" --output-dir "$out/$s" --no-figures --json > /dev/null
   test -s "$out/$s/$s.h5"
