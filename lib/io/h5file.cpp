@@ -364,6 +364,10 @@ std::vector<std::string> File::read_attribute_strings(const std::string& object,
     const hssize_t count = H5Sget_simple_extent_npoints(space.get());
     std::vector<std::string> out;
     if (count <= 0) return out;
+    // An attribute's values are stored in the file: a declared size beyond it is not data.
+    const hsize_t element = H5Tis_variable_str(type.get()) > 0 ? 1 : H5Tget_size(type.get());
+    if (element == 0 || hsize_t(count) > file_size_ / element)
+        fail("attribute " + object + "@" + name + " declares " + std::to_string(count) + " strings, more than the file holds");
     if (H5Tis_variable_str(type.get()) > 0) {
         std::vector<char*> raw(std::size_t(count), nullptr);
         Handle mem(H5Tcopy(H5T_C_S1), H5Tclose);
