@@ -1,6 +1,11 @@
 // libFuzzer entry point over the packing reader, sharing the harness of the ctest driver
-// (optional: configure with clang and -DJAMVIB_LIBFUZZER=ON). Run it on a copy of the corpus,
-// since libFuzzer adds the inputs it finds to its first directory:
+// (optional: configure with clang and -DJAMVIB_LIBFUZZER=ON). Build it with
+//
+//   CXX=clang++ CC=clang cmake -S . -B build/fuzz -DJAMVIB_LIBFUZZER=ON
+//   cmake --build build/fuzz -j2 --target fuzz_packing_libfuzzer
+//
+// and run it on a copy of the corpus, since libFuzzer adds the inputs it finds to its first
+// directory:
 //
 //   cp -r tests/fuzz/corpus /tmp/corpus && build/fuzz/tests/fuzz_packing_libfuzzer /tmp/corpus -max_total_time=60 -rss_limit_mb=2048
 #include <hdf5.h>
