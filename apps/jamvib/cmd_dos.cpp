@@ -36,6 +36,9 @@ int run_dos(const DosArgs& a) {
         for (const EnsembleGroup& g : r.groups)
             groups.push_back({{"alpha", g.alpha},
                               {"sides", to_string(g.sides)},
+                              {"n", g.n},
+                              {"delta_phi", g.delta_phi},
+                              {"reference_group", g.reference},
                               {"packings", g.files.size()},
                               {"modes", g.modes},
                               {"contacts", g.contacts},
@@ -54,12 +57,12 @@ int run_dos(const DosArgs& a) {
                     {"seconds", r.seconds}});
         return 0;
     }
-    std::printf("wrote %s: %zu packings, %zu law group(s), %.3f s on %d rank(s)\n", a.output.c_str(), r.packings,
+    std::printf("wrote %s: %zu packings, %zu group(s) of (law, N, delta_phi), %.3f s on %d rank(s)\n", a.output.c_str(), r.packings,
                 r.groups.size(), r.seconds, world_size());
     for (const EnsembleGroup& g : r.groups)
-        std::printf("  alpha = %g (%s): %zu packings, %zu modes, <omega> = %.6g, <F> = %.6g, gamma_omega = %.6g, "
-                    "gamma_F = %.6g%s\n",
-                    g.alpha, to_string(g.sides).c_str(), g.files.size(), g.modes, g.mean_frequency, g.mean_force,
+        std::printf("  alpha = %g (%s), N = %zu, delta_phi = %.4g: %zu packings, %zu modes, <omega> = %.6g, "
+                    "<F> = %.6g, gamma_omega = %.6g, gamma_F = %.6g%s\n",
+                    g.alpha, to_string(g.sides).c_str(), g.n, g.delta_phi, g.files.size(), g.modes, g.mean_frequency, g.mean_force,
                     g.gamma_omega, g.gamma_f, g.n_zero_unexpected ? " (unexpected zero modes!)" : "");
     return 0;
 }

@@ -38,8 +38,11 @@ int run_info(const InfoArgs& a) {
     std::printf("  contacts %zu, isostatic %s = %zu%s\n", s.n_contacts,
                 (p.box.periodic && !any_fixed) ? "2N'-1" : "2N' (fixed walls)", s.isostatic_contacts,
                 s.n_contacts == s.isostatic_contacts ? " (isostatic)" : "");
-    std::printf("  energy %.6e, pressure %.6e, <|F|> %.6e, max|sum F|/<F> %.3e\n", s.energy, s.pressure,
-                s.mean_contact_force, s.max_force_residual);
+    const std::size_t mobile = p.mobile_count();
+    std::printf("  energy per mobile disk E/N %.6e (N = %zu, total %.6e), pressure %.6e, <|F|> %.6e, "
+                "max|sum F|/<F> %.3e\n",
+                mobile ? s.energy / double(mobile) : 0.0, mobile, s.energy, s.pressure, s.mean_contact_force,
+                s.max_force_residual);
     if (!p.position_low.empty())
         std::printf("  extended-precision positions: max|sum F|/<F> %.3e (double-double)\n",
                     extended_residual(p, PairLaw{p.parameters.alpha, p.parameters.sides, 1.0}).relative);

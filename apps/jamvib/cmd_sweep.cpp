@@ -32,7 +32,7 @@ void write_sweep(const std::string& path, const std::string& source, const Spect
         f.make_group("/modes");
         f.write("/modes/frequencies", s.frequencies, {hsize_t(s.frequencies.size())});
         f.make_group("/sweep");
-        f.write("/sweep/energy_per_particle", r.energy_per_particle, {m});
+        f.write("/sweep/energy_per_particle", r.energy_per_particle, {m});  // per mobile disk
         f.write("/sweep/omega", r.omega, {nf});
         f.write("/sweep/density", r.density, {m, nf});
         f.write("/sweep/contacts_mean", r.contacts_mean, {m});
@@ -96,6 +96,7 @@ int run_sweep_command(const SweepArgs& a) {
                     {"alpha", o.md.law.alpha},
                     {"sides", to_string(o.md.law.sides)},
                     {"n", p.size()},
+                    {"n_mobile", p.mobile_count()},
                     {"energies", r.energy_per_particle.size()},
                     {"computed", r.computed},
                     {"resumed", r.resumed},
@@ -118,7 +119,7 @@ int run_sweep_command(const SweepArgs& a) {
     }
     std::printf("wrote %s: %zu energies %.2e..%.2e (%zu computed, %zu resumed) on %d ranks, %.2f s\n", a.output.c_str(),
                 r.energy_per_particle.size(), o.energy_min, o.energy_max, r.computed, r.resumed, world_size(), r.seconds);
-    std::printf("  E_c/N = %.4e (%zu bisection runs), E_1/N = %.4e, %zu steps per point, %.2f ns/particle-step\n", r.E_c,
+    std::printf("  per mobile disk: E_c/N = %.4e (%zu bisection runs), E_1/N = %.4e, %zu steps per point, %.2f ns/particle-step\n", r.E_c,
                 r.bisection_runs, r.E_1, r.steps, r.ns_per_particle_step);
     return 0;
 }
@@ -127,7 +128,7 @@ Registrar reg("sweep", "Sweep a perturbation over a log grid of E/N: heat map of
               [](CLI::App& app) -> std::function<int()> {
                   auto a = std::make_shared<SweepArgs>();
                   add_perturbation_options(app, *a, false);
-                  app.add_option("--energies", a->energies, "LO:HI:COUNT log grid of E/N (default 1e-16:1e-6:40)");
+                  app.add_option("--energies", a->energies, "LO:HI:COUNT log grid of E/N per mobile disk (default 1e-16:1e-6:40)");
                   add_run_options(app, *a);
                   app.add_option("--output,-o", a->output, "output file (HDF5, layout in data/README.md)");
                   app.add_flag("--resume", a->resume, "reuse finished points from the checkpoint folder");

@@ -227,6 +227,7 @@ int run_validate(const ValidateArgs& a) {
                          {"alpha", o.law.alpha},
                          {"sides", to_string(o.law.sides)},
                          {"n", p.size()},
+                         {"n_mobile", p.mobile_count()},
                          {"periods", o.periods},
                          {"steps", steps},
                          {"timestep", timestep},
@@ -280,7 +281,7 @@ Registrar reg("validate",
               [](CLI::App& app) -> std::function<int()> {
                   auto a = std::make_shared<ValidateArgs>();
                   add_perturbation_options(app, *a, false);
-                  app.add_option("--energies", a->energies, "LO:HI:COUNT log grid of E/N (default 1e-16:1e-6:11)");
+                  app.add_option("--energies", a->energies, "LO:HI:COUNT log grid of E/N per mobile disk (default 1e-16:1e-6:11)");
                   add_run_options(app, *a);
                   app.footer(tolerance_text);
                   return [a, &app] {

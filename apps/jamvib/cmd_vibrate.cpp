@@ -46,7 +46,8 @@ void write_vibration(const std::string& path, const std::string& source, const S
         f.write_attribute("/", "perturbation", to_string(r.perturbation.kind));
         f.write_attribute("/", "mode", std::int64_t(r.perturbation.kind == PerturbationKind::mode ? r.perturbation.mode : 0));
         f.write_attribute("/", "seed", std::int64_t(r.perturbation.seed));
-        f.write_attribute("/", "energy_per_particle", r.perturbation.energy_per_particle);
+        f.write_attribute("/", "energy_per_particle", r.perturbation.energy_per_particle);  // per mobile disk
+        f.write_attribute("/", "n_mobile", std::int64_t(r.mobile_disks));
         f.write_attribute("/", "alpha", r.law.alpha);
         f.write_attribute("/", "sides", to_string(r.law.sides));
         f.write_attribute("/", "timestep", r.timestep);
@@ -85,6 +86,7 @@ int run_vibrate(const VibrateArgs& a) {
                          {"perturbation", to_string(pert.kind)},
                          {"mode", pert.kind == PerturbationKind::mode ? pert.mode : 0},
                          {"energy_per_particle", pert.energy_per_particle},
+                         {"n_mobile", p.mobile_count()},
                          {"alpha", r.law.alpha},
                          {"sides", to_string(r.law.sides)},
                          {"n", p.size()},
@@ -118,8 +120,9 @@ int run_vibrate(const VibrateArgs& a) {
         print_json(j);
         return 0;
     }
-    std::printf("wrote %s: %s perturbation, E/N = %.3e, alpha = %g, %s-sided\n", a.output.c_str(),
-                to_string(pert.kind).c_str(), pert.energy_per_particle, r.law.alpha, to_string(r.law.sides).c_str());
+    std::printf("wrote %s: %s perturbation, E/N = %.3e per mobile disk (N = %zu), alpha = %g, %s-sided\n",
+                a.output.c_str(), to_string(pert.kind).c_str(), pert.energy_per_particle, p.mobile_count(), r.law.alpha,
+                to_string(r.law.sides).c_str());
     std::printf("  %zu steps of dt = %.4g (omega_1 = %.5g, omega_max = %.5g), %.3f s, %.2f ns/particle-step\n", r.steps,
                 r.timestep, r.omega_1, r.omega_max, r.seconds, r.ns_per_particle_step);
     std::printf("  energy drift %.2e, fluctuation %.2e, T = %.3e\n", r.energy.drift, r.energy.fluctuation,
@@ -134,7 +137,7 @@ Registrar reg("vibrate", "Perturb a packing and integrate at constant energy (VA
               [](CLI::App& app) -> std::function<int()> {
                   auto a = std::make_shared<VibrateArgs>();
                   add_perturbation_options(app, *a, true);
-                  app.add_option("--energy", a->energy, "perturbation energy per particle E/N")->required();
+                  app.add_option("--energy", a->energy, "perturbation energy per mobile disk E/N (fixed disks not counted)")->required();
                   add_run_options(app, *a);
                   app.add_option("--observe", a->observe, "vacf,covariance,contacts (any subset) or none");
                   app.add_option("--output,-o", a->output, "output file (HDF5, layout in data/README.md)");

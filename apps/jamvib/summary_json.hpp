@@ -23,7 +23,9 @@ inline nlohmann::json summary_json(const Packing& p, const PackingSummary& s) {
             {"isostatic", s.n_contacts == s.isostatic_contacts},
             {"max_force_residual", s.max_force_residual},
             {"mean_contact_force", s.mean_contact_force},
-            {"energy", s.energy},
+            {"energy", s.energy},  // total V
+            {"n_mobile", p.mobile_count()},
+            {"energy_per_particle", p.mobile_count() ? s.energy / double(p.mobile_count()) : 0.0},  // V per mobile disk
             {"pressure", s.pressure}};
 }
 

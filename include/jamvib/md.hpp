@@ -36,11 +36,12 @@ enum class PerturbationKind {
 };
 std::string to_string(PerturbationKind kind);
 
-/// A perturbation of total kinetic energy E = N·energy_per_particle, δ = √(2E).
+/// A perturbation of total kinetic energy E = N·energy_per_particle, δ = √(2E), where N is
+/// the number of mobile disks (Packing::mobile_count(): fixed disks carry no energy).
 struct Perturbation {
     PerturbationKind kind = PerturbationKind::mode;
     std::size_t mode = 1;             ///< 1-based: 1 = lowest non-trivial mode (spectrum index mode − 1)
-    double energy_per_particle = 1e-16;
+    double energy_per_particle = 1e-16;  ///< E/N per mobile disk, in ε
     std::uint64_t seed = 1;           ///< for `random`: stream keyed by (seed, particle)
 };
 
@@ -130,6 +131,7 @@ struct MdOptions {
 struct MdResult {
     Perturbation perturbation;
     PairLaw law;
+    std::size_t mobile_disks = 0;      ///< the N of E/N: disks that are not fixed
     double timestep = 0, omega_1 = 0, omega_max = 0, t1 = 0;
     std::size_t steps = 0, sample_interval_steps = 0, observed_from_step = 0;
     std::size_t rebuilds = 0, pairs = 0;

@@ -30,7 +30,7 @@ struct MinimizeOptions {
     /// continuation step). A core that Newton cannot balance is reported as not converged
     /// (and one without any rigid disk as unjammed) instead of being relaxed by FIRE.
     bool newton_only = false;
-    /// FIRE stops early, reporting `unjammed`, if the energy per particle drops below this
+    /// FIRE stops early, reporting `unjammed`, if the energy per mobile disk drops below this
     /// (the system is relaxing to zero energy, i.e. it is below jamming). 0 disables it.
     double unjammed_energy_per_particle = 0.0;
     /// Largest FIRE time step as a fraction of the stability limit 2/√λ_max of its

@@ -84,6 +84,9 @@ struct Packing {
     [[nodiscard]] bool is_mobile_nonrattler(std::size_t i) const noexcept { return !is_rattler(i) && !is_fixed(i); }
     /// Number of particles that are neither rattlers nor fixed.
     [[nodiscard]] std::size_t mobile_nonrattler_count() const noexcept;
+    /// Number of particles that are not fixed (rattlers included): the N of every energy
+    /// per particle E/N, since fixed disks carry no kinetic or vibrational energy.
+    [[nodiscard]] std::size_t mobile_count() const noexcept;
     /// Wraps positions into [0, L) for periodic boxes.
     void wrap_positions() noexcept;
     /// Scales the box and positions by \p factor (affine compression for factor < 1).

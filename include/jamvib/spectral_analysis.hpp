@@ -59,10 +59,19 @@ struct EnsembleOptions {
     std::function<void(std::size_t, std::size_t)> progress;
 };
 
-/// One law (α, sidedness) of an ensemble: all packings whose /parameters name that law.
+/// Relative distance within which two packings' Δφ count as the same nominal Δφ.
+inline constexpr double delta_phi_match = 0.1;
+
+/// One system of an ensemble: all packings whose /parameters name the same law (α,
+/// sidedness), the same N and the same nominal Δφ (within delta_phi_match), so that a
+/// density never mixes packings of different physics.
 struct EnsembleGroup {
     double alpha = 1.0;
     Sides sides = Sides::single;
+    std::size_t n = 0;                         ///< disks per packing
+    double delta_phi = 0;                      ///< mean Δφ of its packings
+    double delta_phi_min = 0, delta_phi_max = 0;
+    std::size_t reference = 0;                 ///< group γ is taken against (α = 1, same sidedness, N and Δφ if present)
     std::vector<std::string> files;            ///< in the order given
     std::size_t modes = 0;                     ///< non-trivial modes over all packings
     std::size_t contacts = 0;                  ///< pair forces over all packings
@@ -70,7 +79,7 @@ struct EnsembleGroup {
     std::size_t n_negative = 0;                ///< summed over packings
     double mean_frequency = 0;                 ///< ⟨ω⟩ pooled
     double mean_force = 0;                     ///< ⟨F⟩ pooled
-    double gamma_omega = 1, gamma_f = 1;       ///< relative to the reference group
+    double gamma_omega = 1, gamma_f = 1;       ///< relative to this group's reference group
     BinnedDensity dos;                         ///< D(ω), bins over [min(0, ω_min), ω_max of all groups]
     BinnedDensity scaled_dos;                  ///< D(ω̄), ω̄ = ω/γ_ω, common bins for all groups
     BinnedDensity force_distribution;          ///< P(F/⟨F⟩), per-packing mean, common bins
@@ -79,8 +88,8 @@ struct EnsembleGroup {
 };
 
 struct EnsembleAnalysis {
-    std::vector<EnsembleGroup> groups;  ///< sorted by (α, sidedness)
-    std::size_t reference = 0;          ///< group of γ = 1: α = 1 if present, else the first
+    std::vector<EnsembleGroup> groups;  ///< sorted by (α, sidedness, N, Δφ)
+    std::size_t reference = 0;          ///< the first α = 1 group, else 0 (each group has its own reference)
     std::size_t packings = 0;
     double seconds = 0;
 };

@@ -64,6 +64,35 @@ struct SweepResult {
     double seconds = 0, ns_per_particle_step = 0;
 };
 
+/// What a bisection in E/N found: the energy where a measured quantity of one run
+/// (contacts broken, fraction of MS contacts missing) first reaches a target.
+struct EnergyBisection {
+    /// {E_lo, E_hi} per mobile disk: the run at E_lo stayed below the target, the run at
+    /// E_hi reached it; E_hi/E_lo − 1 ≤ tolerance unless a run hit the target band first.
+    std::array<double, 2> bracket{0, 0};
+    std::array<double, 2> value{0, 0};  ///< the measured quantity at E_lo and E_hi
+    /// The answer: the run whose value lies within value_tolerance of the target if one
+    /// did, else the geometric midpoint of the bracket (value NaN: not run there).
+    double energy = 0, energy_value = 0;
+    std::size_t runs = 0;
+    bool found = false;  ///< false: the target was not bracketed within [1e-30, 1]
+};
+
+/// Bisects in log E/N, starting from [lo, hi] (widened by decades while the run at lo
+/// already reaches \p target or the one at hi does not), for the lowest energy at which
+/// measure(run) ≥ target, until E_hi/E_lo − 1 ≤ \p tolerance or (value_tolerance > 0) a
+/// run's measure lies within value_tolerance of target. Each run is run_vibration with
+/// \p perturbation at the trial energy and \p md (contacts always observed), so the
+/// sequence of energies is fixed and the result reproducible. Serial.
+EnergyBisection bisect_energy(const Packing& packing, const Spectrum& spectrum, const Perturbation& perturbation,
+                              const MdOptions& md, const std::function<double(const MdResult&)>& measure,
+                              double target, double lo, double hi, double tolerance, double value_tolerance = 0);
+
+/// The time-averaged fraction of the MS network's contacts that are open (0 if none).
+inline double missing_fraction(const MdResult& r) {
+    return r.contacts_initial ? r.contacts_missing_mean / double(r.contacts_initial) : 0.0;
+}
+
 /// The log grid lo..hi with \p count points (count = 1 gives lo).
 std::vector<double> log_grid(double lo, double hi, std::size_t count);
 

@@ -21,6 +21,13 @@ std::size_t Packing::mobile_nonrattler_count() const noexcept {
     return count;
 }
 
+std::size_t Packing::mobile_count() const noexcept {
+    std::size_t count = 0;
+    for (std::size_t i = 0; i < size(); ++i)
+        if (!is_fixed(i)) ++count;
+    return count;
+}
+
 void Packing::wrap_positions() noexcept {
     if (!box.periodic) return;
     for (std::size_t i = 0; i < size(); ++i)

@@ -95,6 +95,79 @@ bool load_point(const std::string& path, const std::string& key, double energy, 
 
 }  // namespace
 
+EnergyBisection bisect_energy(const Packing& packing, const Spectrum& spectrum, const Perturbation& perturbation,
+                              const MdOptions& md, const std::function<double(const MdResult&)>& measure,
+                              double target, double lo, double hi, double tolerance, double value_tolerance) {
+    JAMVIB_VERIFY(lo > 0 && hi > lo && std::isfinite(hi), "energy bisection: expected 0 < E_lo < E_hi, got " +
+                                                               format_number(lo) + ", " + format_number(hi));
+    JAMVIB_VERIFY(tolerance > 0, "energy bisection: the tolerance must be positive");
+    MdOptions probe = md;
+    probe.observe.contacts = true;
+    probe.progress = nullptr;
+    EnergyBisection out;
+    out.energy = out.energy_value = nan;
+    auto value_at = [&](double e) {
+        Perturbation p = perturbation;
+        p.energy_per_particle = e;
+        ++out.runs;
+        return measure(run_vibration(packing, spectrum, p, probe));
+    };
+    auto in_band = [&](double v) { return value_tolerance > 0 && std::abs(v - target) <= value_tolerance; };
+    constexpr double floor_energy = 1e-30, ceiling_energy = 1.0;
+    double v_lo = value_at(lo), v_hi = nan;
+    while (v_lo >= target && !in_band(v_lo) && lo > floor_energy) {
+        hi = lo;
+        v_hi = v_lo;
+        lo = std::max(floor_energy, lo / 10.0);
+        v_lo = value_at(lo);
+    }
+    if (std::isnan(v_hi)) v_hi = value_at(hi);
+    while (v_hi < target && !in_band(v_hi) && hi < ceiling_energy) {
+        lo = hi;
+        v_lo = v_hi;
+        hi = std::min(ceiling_energy, hi * 10.0);
+        v_hi = value_at(hi);
+    }
+    for (const auto& [e, v] : {std::pair{lo, v_lo}, std::pair{hi, v_hi}})
+        if (in_band(v)) {
+            out.bracket = {lo, hi};
+            out.value = {v_lo, v_hi};
+            out.energy = e;
+            out.energy_value = v;
+            out.found = true;
+            return out;
+        }
+    if (v_lo >= target || v_hi < target) {
+        out.bracket = {lo, hi};
+        out.value = {v_lo, v_hi};
+        return out;
+    }
+    while (hi / lo - 1.0 > tolerance) {
+        const double mid = std::sqrt(lo * hi);
+        const double v = value_at(mid);
+        if (in_band(v)) {
+            out.bracket = {lo, hi};
+            out.value = {v_lo, v_hi};
+            out.energy = mid;
+            out.energy_value = v;
+            out.found = true;
+            return out;
+        }
+        if (v >= target) {
+            hi = mid;
+            v_hi = v;
+        } else {
+            lo = mid;
+            v_lo = v;
+        }
+    }
+    out.bracket = {lo, hi};
+    out.value = {v_lo, v_hi};
+    out.energy = std::sqrt(lo * hi);
+    out.found = true;
+    return out;
+}
+
 SweepResult run_sweep(const Packing& packing, const Spectrum& input_spectrum, const SweepOptions& o) {
     const auto t0 = std::chrono::steady_clock::now();
     // Every rank uses rank 0's modes: LAPACK results can differ in the last bit between
@@ -236,19 +309,15 @@ SweepResult run_sweep(const Packing& packing, const Spectrum& input_spectrum, co
         }
     if (first > 0 && first < m) {
         std::vector<double> bracket{grid[first - 1], grid[first], 0.0};
-        if (rank == 0 && o.bisection_tolerance > 0) {
+        if (rank == 0 && o.bisection_tolerance > 0 && bracket[1] / bracket[0] - 1.0 > o.bisection_tolerance) {
             MdOptions probe = o.md;
             probe.observe = ObserverSelection{};
-            probe.observe.contacts = true;
-            probe.progress = nullptr;
-            while (bracket[1] / bracket[0] - 1.0 > o.bisection_tolerance) {
-                const double mid = std::sqrt(bracket[0] * bracket[1]);
-                Perturbation pert = o.perturbation;
-                pert.energy_per_particle = mid;
-                const bool broken = run_vibration(packing, spectrum, pert, probe).contact_broken;
-                (broken ? bracket[1] : bracket[0]) = mid;
-                bracket[2] += 1;
-            }
+            // The grid's runs give the bracket's end values; the bisection reruns them (two
+            // runs) rather than trusting that a bracket passed in needs no check.
+            const EnergyBisection b = bisect_energy(
+                packing, spectrum, o.perturbation, probe, [](const MdResult& r) { return r.contact_broken ? 1.0 : 0.0; },
+                0.5, bracket[0], bracket[1], o.bisection_tolerance);
+            if (b.found) bracket = {b.bracket[0], b.bracket[1], double(b.runs)};
         }
         if (o.distribute) broadcast(bracket);
         res.E_c = std::sqrt(bracket[0] * bracket[1]);

@@ -43,7 +43,8 @@ std::vector<double> perturbation_velocities(const Packing& packing, const Spectr
     JAMVIB_VERIFY(std::isfinite(pert.energy_per_particle) && pert.energy_per_particle > 0,
                   "perturbation: --energy must be a positive energy per particle, got "
                       + format_number(pert.energy_per_particle));
-    const double energy = double(n) * pert.energy_per_particle;
+    // E/N per mobile disk: fixed disks (walls, the three-disk model's frame) carry no energy.
+    const double energy = double(packing.mobile_count()) * pert.energy_per_particle;
     const double delta = std::sqrt(2.0 * energy);  // δ(E) = √(2E/m) for unit-norm mass-weighted e
     std::vector<double> e(2 * n, 0.0);             // mass-weighted direction, unit norm
     if (pert.kind == PerturbationKind::mode || pert.kind == PerturbationKind::all_modes) {
@@ -134,6 +135,7 @@ MdResult run_vibration(const Packing& packing, const Spectrum& spectrum, const P
     MdResult res;
     res.perturbation = pert;
     res.law = o.law;
+    res.mobile_disks = packing.mobile_count();
     res.observed = o.observe;
     res.omega_1 = spectrum.frequencies.front();
     res.omega_max = spectrum.frequencies.back();
@@ -182,7 +184,7 @@ MdResult run_vibration(const Packing& packing, const Spectrum& spectrum, const P
     if (o.observe.covariance) cov.emplace(dof.size());
     std::vector<double> sample(dof.size());
 
-    const double e_ref = double(n) * pert.energy_per_particle;
+    const double e_ref = double(packing.mobile_count()) * pert.energy_per_particle;
     res.energy.reference = e_ref;
     const std::size_t chunks = total / stride;
     const std::size_t energy_every = std::max<std::size_t>(1, chunks / 4000);

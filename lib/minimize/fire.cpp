@@ -416,6 +416,7 @@ FireOutcome fire(Packing& p, const PairLaw& law, const std::vector<std::int8_t>&
     FireOutcome out;
     if (n == 0) return out;
     JAMVIB_ASSERT(movable.size() == n);
+    const double mobile_disks = double(p.mobile_count());  // the N of the energy per particle
     const bool barostat = target_pressure > 0.0;
     if (barostat) {
         JAMVIB_VERIFY(p.box.periodic, "minimize: a target pressure needs a periodic box");
@@ -585,7 +586,7 @@ FireOutcome fire(Packing& p, const PairLaw& law, const std::vector<std::int8_t>&
                 out.converged = true;
                 break;
             }
-            if (opt.unjammed_energy_per_particle > 0 && ev.energy < opt.unjammed_energy_per_particle * double(n)) {
+            if (opt.unjammed_energy_per_particle > 0 && ev.energy < opt.unjammed_energy_per_particle * mobile_disks) {
                 out.unjammed = true;
                 break;
             }

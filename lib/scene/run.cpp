@@ -43,7 +43,8 @@ void write_md(const std::string& path, const std::string& key, const MdResult& r
     {
         h5::File f = h5::File::create(out.temporary_path());
         f.write_attribute("/", "jamvib_key", key);
-        f.write_attribute("/", "energy_per_particle", r.perturbation.energy_per_particle);
+        f.write_attribute("/", "energy_per_particle", r.perturbation.energy_per_particle);  // per mobile disk
+        f.write_attribute("/", "n_mobile", std::int64_t(r.mobile_disks));
         f.write_attribute("/", "omega_1", r.omega_1);
         f.write_attribute("/", "omega_max", r.omega_max);
         f.write_attribute("/", "t1", r.t1);
@@ -234,6 +235,19 @@ void write_md_group(h5::File& f, const std::string& g, const std::vector<MdRecor
     }
 }
 
+// The Δφ a stage's packing belongs to: the nominal value of a generated system, else the
+// value recorded in the packing the system starts from (its first law's packing, which the
+// other laws' re-minimized packings share), so both laws of one packing land in one group.
+double system_delta_phi(const Plan& plan, const Stage& s) {
+    if (s.kind == Stage::Kind::packing && s.source_file.empty()) return s.delta_phi;
+    if (s.kind == Stage::Kind::three_disk) return s.delta_phi;
+    std::size_t i = s.kind == Stage::Kind::modes ? s.inputs[0] : std::size_t(&s - plan.stages.data());
+    while (plan.stages[i].kind == Stage::Kind::reminimize) i = plan.stages[i].inputs[0];
+    const Stage& base = plan.stages[i];
+    if (base.kind == Stage::Kind::three_disk || base.source_file.empty()) return base.delta_phi;
+    return read_packing(base.cache_path).parameters.delta_phi;
+}
+
 void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
     const std::vector<PairLaw> laws = scene.law_list();
     AtomicOutput out(plan.result_path);
@@ -260,7 +274,7 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
         const Stage& s = plan.stages[i];
         if (s.kind != Stage::Kind::modes) continue;
         Spectrum sp = read_modes(s.cache_path);
-        const std::size_t d = dphi_index(s.delta_phi);
+        const std::size_t d = dphi_index(system_delta_phi(plan, s));
         freq[law_tag(s.law)][d].push_back(sp.frequencies);
         if (scene.force_distribution || scene.gamma) {
             const Packing p = read_packing(plan.stages[s.inputs[0]].cache_path);
@@ -277,7 +291,8 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
             if (s.kind != Stage::Kind::packing && s.kind != Stage::Kind::reminimize) continue;
             const Packing p = read_packing(s.cache_path);
             for (const PairLaw& law : laws)
-                if (law.alpha == s.law.alpha) force[law_tag(law)][dphi_index(s.delta_phi)].push_back(contact_force_magnitudes(p, law));
+                if (law.alpha == s.law.alpha)
+                    force[law_tag(law)][dphi_index(system_delta_phi(plan, s))].push_back(contact_force_magnitudes(p, law));
         }
     }
     // The reference law of γ and ω̄: α = 1 (same sidedness) if present, else the first.
@@ -467,7 +482,6 @@ RunReport run_plan(const Scene& scene, Plan& plan, const RunOptions& opt) {
                     o.diameter_ratio = scene.system.diameter_ratio;
                     p = make_jammed_packing(o);
                 }
-                s.delta_phi = p.parameters.delta_phi;
                 write_packing(s.cache_path, p);
                 break;
             }

@@ -149,8 +149,9 @@ EnsembleAnalysis analyze_ensemble(const std::vector<std::string>& files, const E
     std::vector<std::size_t> mine;
     for (std::size_t p = std::size_t(rank); p < total; p += std::size_t(size)) mine.push_back(p);
     std::vector<std::vector<double>> freq_local, force_local;
-    // Per packing: alpha, sides, zero modes, negative modes (summed over ranks below).
-    std::vector<double> info(4 * total, 0.0);
+    // Per packing: alpha, sides, zero modes, negative modes, N, Δφ (summed over ranks below).
+    constexpr std::size_t fields = 6;
+    std::vector<double> info(fields * total, 0.0);
     std::string failure;
     for (std::size_t k = 0; k < mine.size(); ++k) {
         const std::size_t p = mine[k];
@@ -166,10 +167,12 @@ EnsembleAnalysis analyze_ensemble(const std::vector<std::string>& files, const E
             const Spectrum s = compute_spectrum(packing, law, request);
             freq = s.frequencies;
             force = contact_force_magnitudes(packing, law);
-            info[4 * p] = law.alpha;
-            info[4 * p + 1] = double(int(law.sides));
-            info[4 * p + 2] = double(s.n_zero_unexpected);
-            info[4 * p + 3] = double(s.n_negative);
+            info[fields * p] = law.alpha;
+            info[fields * p + 1] = double(int(law.sides));
+            info[fields * p + 2] = double(s.n_zero_unexpected);
+            info[fields * p + 3] = double(s.n_negative);
+            info[fields * p + 4] = double(packing.size());
+            info[fields * p + 5] = packing.parameters.delta_phi;
         } catch (const Error& e) {
             if (failure.empty()) failure = e.what();
         }
@@ -189,27 +192,84 @@ EnsembleAnalysis analyze_ensemble(const std::vector<std::string>& files, const E
 
     EnsembleAnalysis out;
     out.packings = total;
-    std::map<std::pair<double, int>, std::size_t> index;
-    for (std::size_t p = 0; p < total; ++p) {
-        const auto key = std::make_pair(info[4 * p], int(info[4 * p + 1]));
-        if (!index.count(key)) index.emplace(key, 0);
+    // Groups: one per (law, N, Δφ). A packing's Δφ is the measured φ − φ_J, within the
+    // protocol's tolerance of the value asked for, so packings of one nominal Δφ differ in
+    // the last digits: a Δφ joins a group when it is within delta_phi_match of the group's
+    // smallest value (nominal values of one study are far further apart).
+    struct Key {
+        double alpha;
+        int sides;
+        std::size_t n;
+    };
+    std::vector<std::size_t> order(total);
+    for (std::size_t p = 0; p < total; ++p) order[p] = p;
+    auto key_of = [&](std::size_t p) {
+        return Key{info[fields * p], int(info[fields * p + 1]), std::size_t(info[fields * p + 4])};
+    };
+    auto dphi_of = [&](std::size_t p) { return info[fields * p + 5]; };
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+        const Key ka = key_of(a), kb = key_of(b);
+        if (ka.alpha != kb.alpha) return ka.alpha < kb.alpha;
+        if (ka.sides != kb.sides) return ka.sides < kb.sides;
+        if (ka.n != kb.n) return ka.n < kb.n;
+        return dphi_of(a) < dphi_of(b);
+    });
+    std::vector<std::size_t> group_of(total, 0);
+    for (std::size_t k = 0; k < total; ++k) {
+        const std::size_t p = order[k];
+        const Key kp = key_of(p);
+        bool join = false;
+        if (k > 0) {
+            const EnsembleGroup& last = out.groups.back();
+            const double d = dphi_of(p);
+            join = last.alpha == kp.alpha && int(last.sides) == kp.sides && last.n == kp.n &&
+                   (d == last.delta_phi_min || (std::isnan(d) && std::isnan(last.delta_phi_min)) ||
+                    std::abs(d - last.delta_phi_min) <= delta_phi_match * std::abs(last.delta_phi_min));
+        }
+        if (!join) {
+            EnsembleGroup group;
+            group.alpha = kp.alpha;
+            group.sides = Sides(kp.sides);
+            group.n = kp.n;
+            group.delta_phi_min = group.delta_phi_max = dphi_of(p);
+            out.groups.push_back(std::move(group));
+        }
+        group_of[p] = out.groups.size() - 1;
+        EnsembleGroup& g = out.groups.back();
+        g.delta_phi_max = std::max(g.delta_phi_max, dphi_of(p));
     }
-    for (auto& [key, g] : index) {
-        g = out.groups.size();
-        EnsembleGroup group;
-        group.alpha = key.first;
-        group.sides = Sides(key.second);
-        out.groups.push_back(std::move(group));
-    }
     for (std::size_t p = 0; p < total; ++p) {
-        EnsembleGroup& g = out.groups[index.at({info[4 * p], int(info[4 * p + 1])})];
+        EnsembleGroup& g = out.groups[group_of[p]];
         g.files.push_back(files[p]);
         g.frequencies.push_back(freqs[p]);
         g.forces.push_back(forces[p]);
         g.modes += freqs[p].size();
         g.contacts += forces[p].size();
-        g.n_zero_unexpected += std::size_t(info[4 * p + 2]);
-        g.n_negative += std::size_t(info[4 * p + 3]);
+        g.n_zero_unexpected += std::size_t(info[fields * p + 2]);
+        g.n_negative += std::size_t(info[fields * p + 3]);
+        g.delta_phi += dphi_of(p);
+    }
+    for (EnsembleGroup& g : out.groups) g.delta_phi /= double(g.files.size());
+    // γ compares laws on the same systems: each group's reference is the α = 1 group of the
+    // same sidedness, N and Δφ if there is one, else the first group of that N and Δφ.
+    auto same_system = [](const EnsembleGroup& a, const EnsembleGroup& b) {
+        return a.n == b.n && (a.delta_phi_min == b.delta_phi_min ||
+                              std::abs(a.delta_phi_min - b.delta_phi_min) <= delta_phi_match * std::abs(b.delta_phi_min));
+    };
+    for (std::size_t gi = 0; gi < out.groups.size(); ++gi) {
+        EnsembleGroup& g = out.groups[gi];
+        g.reference = gi;
+        bool found = false;
+        for (std::size_t r = 0; r < out.groups.size() && !found; ++r)
+            if (out.groups[r].alpha == 1.0 && out.groups[r].sides == g.sides && same_system(out.groups[r], g)) {
+                g.reference = r;
+                found = true;
+            }
+        for (std::size_t r = 0; r < out.groups.size() && !found; ++r)
+            if (same_system(out.groups[r], g)) {
+                g.reference = r;
+                found = true;
+            }
     }
     out.reference = 0;
     for (std::size_t g = 0; g < out.groups.size(); ++g)
@@ -217,14 +277,15 @@ EnsembleAnalysis analyze_ensemble(const std::vector<std::string>& files, const E
             out.reference = g;
             break;
         }
-    const EnsembleGroup& ref = out.groups[out.reference];
-    const double ref_omega = ensemble_mean(ref.frequencies), ref_force = ensemble_mean(ref.forces);
-    double w_lo = 0.0, w_hi = 0.0, s_hi = 0.0, f_hi = 0.0;
     for (EnsembleGroup& g : out.groups) {
         g.mean_frequency = ensemble_mean(g.frequencies);
         g.mean_force = ensemble_mean(g.forces);
-        g.gamma_omega = g.mean_frequency / ref_omega;
-        g.gamma_f = g.mean_force / ref_force;
+    }
+    double w_lo = 0.0, w_hi = 0.0, s_hi = 0.0, f_hi = 0.0;
+    for (EnsembleGroup& g : out.groups) {
+        const EnsembleGroup& ref = out.groups[g.reference];
+        g.gamma_omega = g.mean_frequency / ref.mean_frequency;
+        g.gamma_f = g.mean_force / ref.mean_force;
         for (const auto& set : g.frequencies)
             for (double w : set) {
                 w_lo = std::min(w_lo, w);
@@ -261,6 +322,11 @@ void write_ensemble(const std::string& path, const EnsembleAnalysis& a) {
             f.make_group(base);
             f.write_attribute(base, "alpha", g.alpha);
             f.write_attribute(base, "sides", to_string(g.sides));
+            f.write_attribute(base, "n", std::int64_t(g.n));
+            f.write_attribute(base, "delta_phi", g.delta_phi);
+            f.write_attribute(base, "delta_phi_min", g.delta_phi_min);
+            f.write_attribute(base, "delta_phi_max", g.delta_phi_max);
+            f.write_attribute(base, "reference_group", std::int64_t(g.reference));
             f.write_attribute(base, "n_packings", std::int64_t(g.files.size()));
             f.write_attribute(base, "n_modes", std::int64_t(g.modes));
             f.write_attribute(base, "n_contacts", std::int64_t(g.contacts));

@@ -5,6 +5,7 @@
 #include <numbers>
 
 #include "jamvib/error.hpp"
+#include "jamvib/md.hpp"
 #include "jamvib/models.hpp"
 #include "jamvib/spectrum.hpp"
 
@@ -135,6 +136,77 @@ TEST(ThreeDisk, RejectsBadOptions) {
     o = {};
     o.bond_angles_deg = {50, 155, 155};
     EXPECT_THROW(make_three_disk(o), Error);
+}
+
+// E/N counts the mobile disk only: the kick of every perturbation kind puts exactly
+// N_mobile·E/N = 1·E/N of kinetic energy into the model, all of it on disk 0. Independent
+// route: ½ m v² summed by hand over the non-fixed disks, and the integrator's own kinetic
+// energy after reset. Tolerance 1e-14 relative: δ = √(2E) and the normalization are a few
+// roundings (~1e-16 each) away from exact.
+TEST(ThreeDisk, KickEnergyCountsTheMobileDiskOnly) {
+    ThreeDiskOptions o;
+    o.compression = 1e-4;
+    const Packing p = make_three_disk(o);
+    ASSERT_EQ(p.mobile_count(), 1u);
+    const PairLaw law = three_disk_law(o);
+    const Spectrum s = vibration_spectrum(p, law);
+    const double e = 3e-11;
+    for (PerturbationKind kind : {PerturbationKind::random, PerturbationKind::mode, PerturbationKind::all_modes}) {
+        Perturbation pert;
+        pert.kind = kind;
+        pert.mode = 2;
+        pert.energy_per_particle = e;
+        pert.seed = 5;
+        const std::vector<double> v = perturbation_velocities(p, s, pert);
+        double k = 0;
+        for (std::size_t i = 0; i < p.size(); ++i) {
+            if (p.is_fixed(i)) {
+                EXPECT_EQ(v[2 * i], 0.0);
+                EXPECT_EQ(v[2 * i + 1], 0.0);
+                continue;
+            }
+            const double m = p.mass.empty() ? 1.0 : p.mass[i];
+            k += 0.5 * m * (v[2 * i] * v[2 * i] + v[2 * i + 1] * v[2 * i + 1]);
+        }
+        EXPECT_NEAR(k, double(p.mobile_count()) * e, 1e-14 * e) << to_string(kind);
+        NveIntegrator md(p, law, 1e-3);
+        md.reset(v);
+        EXPECT_NEAR(md.kinetic_energy(), e, 1e-14 * e) << to_string(kind);
+    }
+}
+
+// Fig. 6(b) is "just below contact breaking, <N_c> = 3" at E/N = 3e-11 (single-sided Hertz,
+// Δ = 1e-4): no random kick may open a contact at any sample of the run. The kicks differ
+// only in direction (one mobile disk), so eight seeds sample the directions that matter;
+// the window is the scene's quick one (512 t₁). Four times the energy (what counting all
+// four disks as N gave) must break a contact for some seed, or this check would not see
+// the mis-scaling it guards against.
+TEST(ThreeDisk, NoRandomKickBreaksAContactJustBelowBreaking) {
+    ThreeDiskOptions o;
+    o.compression = 1e-4;
+    o.alpha = 1.5;
+    o.sides = Sides::single;
+    const Packing p = make_three_disk(o);
+    const PairLaw law = three_disk_law(o);
+    const Spectrum s = vibration_spectrum(p, law);
+    MdOptions mo;
+    mo.law = law;
+    mo.periods = 512;
+    mo.observe.contacts = true;
+    std::size_t broken_at_four_times = 0;
+    for (std::uint64_t seed = 1; seed <= 8; ++seed) {
+        Perturbation pert;
+        pert.kind = PerturbationKind::random;
+        pert.seed = seed;
+        pert.energy_per_particle = 3e-11;
+        const MdResult r = run_vibration(p, s, pert, mo);
+        EXPECT_EQ(r.contacts_initial, 3u);
+        EXPECT_EQ(r.contacts_min_reference, 3u) << "seed " << seed;
+        EXPECT_FALSE(r.contact_broken) << "seed " << seed;
+        pert.energy_per_particle = 4 * 3e-11;
+        broken_at_four_times += run_vibration(p, s, pert, mo).contact_broken ? 1 : 0;
+    }
+    EXPECT_GT(broken_at_four_times, 0u);
 }
 
 }  // namespace
