@@ -57,7 +57,11 @@ struct SceneForceDistribution {
 struct SceneMd {
     std::string perturbation = "mode";  ///< "mode", "all" or "random"
     std::size_t mode = 12;
-    std::vector<double> energies;       ///< E/N
+    std::vector<double> energies;       ///< E/N per mobile disk
+    /// [vibrate] instead of energies: target time-averaged fractions of MS contacts
+    /// missing, each solved per law by bisection (0 → E_c/10, E_c the energy of the
+    /// first broken contact; f > 0 → the energy whose fraction is f ± missing_tolerance).
+    std::vector<double> missing_contacts;
     std::vector<std::string> observe{"vacf", "contacts"};
     double periods = 64;                ///< observation window in t₁ = 2π/ω₁
     double segment_periods = 16;
@@ -113,7 +117,7 @@ Scene parse_scene(const std::string& text, const std::string& source, const std:
 
 /// One unit of work of a plan.
 struct Stage {
-    enum class Kind { packing, reminimize, three_disk, modes, md, force_map, assemble, figures };
+    enum class Kind { packing, reminimize, three_disk, modes, energy_search, md, force_map, assemble, figures };
     Kind kind = Kind::packing;
     std::string label;       ///< e.g. "packing n=32 dphi=1e-4 seed=1 alpha=1"
     std::string reason;      ///< why it runs ("needed by dos, sweep")
@@ -128,7 +132,10 @@ struct Stage {
     std::uint64_t seed = 0;
     std::string source_file;        ///< files: the packing file read
     bool vectors = false;           ///< modes: eigenvectors needed (MD)
-    bool is_sweep = false;          ///< md: part of the sweep (else vibrate)
+    bool is_sweep = false;          ///< md, energy_search: part of the sweep (else vibrate)
+    /// md: index into the search's energies when the energy comes from an energy_search
+    /// stage (its last input); energy is then NaN until that stage has run. -1: given.
+    int search_target = -1;
     bool covariance = false, vacf = false, contacts = false;  ///< md: observers
 };
 std::string to_string(Stage::Kind kind);

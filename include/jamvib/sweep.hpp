@@ -72,7 +72,8 @@ struct EnergyBisection {
     std::array<double, 2> bracket{0, 0};
     std::array<double, 2> value{0, 0};  ///< the measured quantity at E_lo and E_hi
     /// The answer: the run whose value lies within value_tolerance of the target if one
-    /// did, else the geometric midpoint of the bracket (value NaN: not run there).
+    /// did (else, with value_tolerance > 0, the run closest to the target), or without a
+    /// value tolerance the geometric midpoint of the bracket (value NaN: not run there).
     double energy = 0, energy_value = 0;
     std::size_t runs = 0;
     bool found = false;  ///< false: the target was not bracketed within [1e-30, 1]

@@ -106,11 +106,17 @@ EnergyBisection bisect_energy(const Packing& packing, const Spectrum& spectrum, 
     probe.progress = nullptr;
     EnergyBisection out;
     out.energy = out.energy_value = nan;
+    double closest = nan, closest_value = nan;
     auto value_at = [&](double e) {
         Perturbation p = perturbation;
         p.energy_per_particle = e;
         ++out.runs;
-        return measure(run_vibration(packing, spectrum, p, probe));
+        const double v = measure(run_vibration(packing, spectrum, p, probe));
+        if (std::isnan(closest) || std::abs(v - target) < std::abs(closest_value - target)) {
+            closest = e;
+            closest_value = v;
+        }
+        return v;
     };
     auto in_band = [&](double v) { return value_tolerance > 0 && std::abs(v - target) <= value_tolerance; };
     constexpr double floor_energy = 1e-30, ceiling_energy = 1.0;
@@ -163,8 +169,14 @@ EnergyBisection bisect_energy(const Packing& packing, const Spectrum& spectrum, 
     }
     out.bracket = {lo, hi};
     out.value = {v_lo, v_hi};
-    out.energy = std::sqrt(lo * hi);
     out.found = true;
+    if (value_tolerance > 0) {
+        // No run fell in the band (the measure jumps across it): the run closest to it.
+        out.energy = closest;
+        out.energy_value = closest_value;
+    } else {
+        out.energy = std::sqrt(lo * hi);
+    }
     return out;
 }
 

@@ -2,6 +2,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
+#include <cmath>
 #include <set>
 #include <sstream>
 
@@ -31,6 +33,7 @@ std::string to_string(Stage::Kind kind) {
         case Stage::Kind::reminimize: return "reminimize";
         case Stage::Kind::three_disk: return "three-disk";
         case Stage::Kind::modes: return "modes";
+        case Stage::Kind::energy_search: return "energy-search";
         case Stage::Kind::md: return "md";
         case Stage::Kind::force_map: return "force-map";
         case Stage::Kind::assemble: return "assemble";
@@ -90,6 +93,15 @@ std::vector<std::string> figure_files(const Plan& plan, const Scene& scene) {
     std::vector<std::string> out;
     for (const auto& f : scene.output.formats)
         out.push_back((std::filesystem::path(plan.output_dir) / (scene.name + "." + f)).string());
+    return out;
+}
+
+std::vector<double> searched_energies(const std::string& path, const std::string& key, std::size_t count) {
+    std::vector<double> out(count, std::numeric_limits<double>::quiet_NaN());
+    if (!stored_key_matches(path, key)) return out;
+    const h5::File f = h5::File::open_read(path);
+    const std::vector<double> e = f.read_double("/energy_per_particle");
+    for (std::size_t k = 0; k < count && k < e.size(); ++k) out[k] = e[k];
     return out;
 }
 
@@ -254,14 +266,48 @@ Plan make_plan(const Scene& scene, const std::string& output_dir) {
         if (!req) continue;
         std::set<std::string> obs(req->observe.begin(), req->observe.end());
         std::size_t li = 0;
+        const std::string md_params = req->perturbation + "|" + std::to_string(req->mode) + "|" +
+                                      std::to_string(req->seed) + "|" + num(req->periods) + "|" +
+                                      num(req->segment_periods);
         for (const PairLaw& law : laws) {
             for (std::size_t e = 0; e < entries; ++e) {
                 const std::size_t mi = mode_stages[li * entries + e];
-                for (double energy : req->energies) {
+                const std::size_t pi = plan.stages[mi].inputs[0];
+                // Energies solved per law: one search before the runs that use its energies.
+                std::size_t search = plan.stages.size();
+                std::vector<double> searched;
+                if (!req->missing_contacts.empty()) {
+                    Stage s;
+                    s.kind = Stage::Kind::energy_search;
+                    s.law = law;
+                    s.packing_index = e;
+                    s.delta_phi = plan.stages[mi].delta_phi;
+                    s.inputs = {pi, mi};
+                    std::string k = salt + "search|" + plan.stages[mi].key + "|" + md_params + "|";
+                    std::string t;
+                    for (double f : req->missing_contacts) {
+                        k += num(f) + ",";
+                        t += (t.empty() ? "" : ", ") + short_num(100 * f) + "%";
+                    }
+                    s.key = content_hash(k);
+                    s.label = "energies of " + t + " contacts missing, " + law_tag(law) + " packing " +
+                              std::to_string(e) + " " + req->perturbation;
+                    s.reason = "[vibrate] missing_contacts: E/N per law by bisection (0% at E_c/10)";
+                    s.cache_path = cache_file("md", s.key);
+                    searched = searched_energies(s.cache_path, s.key, req->missing_contacts.size());
+                    search = add(s);
+                    finals.push_back(search);
+                }
+                const std::size_t runs = req->missing_contacts.empty() ? req->energies.size() : req->missing_contacts.size();
+                std::vector<std::size_t> md_of_entry;
+                for (std::size_t target = 0; target < runs; ++target) {
+                    const bool from_search = !req->missing_contacts.empty();
+                    const double energy = from_search ? searched[target] : req->energies[target];
                     Stage s;
                     s.kind = Stage::Kind::md;
                     s.law = law;
                     s.energy = energy;
+                    s.search_target = from_search ? int(target) : -1;
                     s.is_sweep = which == 1;
                     s.packing_index = e;
                     s.delta_phi = plan.stages[mi].delta_phi;
@@ -269,15 +315,22 @@ Plan make_plan(const Scene& scene, const std::string& output_dir) {
                     s.covariance = obs.count("covariance") > 0;
                     s.contacts = obs.count("contacts") > 0;
                     s.seed = req->seed;
-                    s.inputs = {plan.stages[mi].inputs[0], mi};
+                    s.inputs = {pi, mi};
+                    // A searched energy is keyed by its search (which fixes it) and its target.
+                    const std::string energy_key =
+                        from_search ? "search:" + plan.stages[search].key + ":" + std::to_string(target) : num(energy);
+                    if (from_search) s.inputs.push_back(search);
                     s.key = content_hash(salt + "md|" + plan.stages[mi].key + "|" + req->perturbation + "|" +
-                                         std::to_string(req->mode) + "|" + num(energy) + "|" + std::to_string(req->seed) +
+                                         std::to_string(req->mode) + "|" + energy_key + "|" + std::to_string(req->seed) +
                                          "|" + num(req->periods) + "|" + num(req->segment_periods) + "|" +
                                          (s.vacf ? "v" : "") + (s.covariance ? "c" : "") + (s.contacts ? "n" : ""));
+                    const std::string energy_text =
+                        from_search ? short_num(100 * req->missing_contacts[target]) + "% missing, E/N=" +
+                                          (std::isnan(energy) ? std::string("(after the search)") : short_num(energy))
+                                    : "E/N=" + short_num(energy);
                     s.label = std::string(which ? "sweep" : "vibrate") + " " + law_tag(law) + " packing " +
                               std::to_string(e) + " " + req->perturbation +
-                              (req->perturbation == "mode" ? " " + std::to_string(req->mode) : "") +
-                              " E/N=" + short_num(energy);
+                              (req->perturbation == "mode" ? " " + std::to_string(req->mode) : "") + " " + energy_text;
                     std::string o;
                     if (s.vacf) o += "D(omega^v)";
                     if (s.covariance) o += std::string(o.empty() ? "" : ", ") + "C_ij";
@@ -285,6 +338,27 @@ Plan make_plan(const Scene& scene, const std::string& output_dir) {
                     s.reason = std::string(which ? "[sweep]" : "[vibrate]") + " observes " + o +
                                (law.sides == Sides::double_sided ? "; double-sided: fixed network, no neighbour search"
                                                                  : "");
+                    s.cache_path = cache_file("md", s.key);
+                    md_of_entry.push_back(add(s));
+                    finals.push_back(md_of_entry.back());
+                }
+                if (which == 1) {
+                    // The sweep's E_c and E_1: bisection between the grid points that bracket them.
+                    Stage s;
+                    s.kind = Stage::Kind::energy_search;
+                    s.law = law;
+                    s.is_sweep = true;
+                    s.packing_index = e;
+                    s.delta_phi = plan.stages[mi].delta_phi;
+                    s.inputs = {pi, mi};
+                    std::string k = salt + "search-sweep|" + md_params + "|";
+                    for (std::size_t m : md_of_entry) {
+                        s.inputs.push_back(m);
+                        k += plan.stages[m].key + ",";
+                    }
+                    s.key = content_hash(k);
+                    s.label = "E_c and E_1 of " + law_tag(law) + " packing " + std::to_string(e) + " by bisection to 1%";
+                    s.reason = "[sweep]: E_c (first broken contact) and E_1 (one contact missing on average)";
                     s.cache_path = cache_file("md", s.key);
                     finals.push_back(add(s));
                 }

@@ -21,6 +21,7 @@
 #include "jamvib/scene.hpp"
 #include "jamvib/spectral_analysis.hpp"
 #include "jamvib/spectrum.hpp"
+#include "jamvib/sweep.hpp"
 #include "models/force_map_io.hpp"
 #include "scene/scene_internal.hpp"
 
@@ -98,6 +99,115 @@ MdRecord read_md(const std::string& path) {
     return r;
 }
 
+// What an energy_search stage found (per mobile disk). Sweep: E_c and E_1 bisected between
+// the grid points around them. Vibrate: E_c bisected from a wide bracket, then one energy
+// per target fraction of missing contacts.
+struct SearchResult {
+    double ec = nan, ec_lo = nan, ec_hi = nan, e1 = nan, e1_lo = nan, e1_hi = nan;
+    std::vector<double> targets, energies, fractions;  ///< fractions: the search run's, NaN if none ran there
+    std::int64_t runs = 0;
+};
+
+// Relative width of every bisection bracket (the CLI's sweep uses the same 1 %).
+constexpr double search_tolerance = 0.01;
+// A target fraction f > 0 is met when a run's fraction lies within this of f: half the
+// ±5 % band the figures ask for, so the energy is well inside it.
+constexpr double fraction_tolerance = 0.025;
+// 0 % missing: a tenth of E_c. Below E_c no MS contact opens within the run, but breaks
+// flicker over a few percent below the bisected E_c (sweep.hpp); a decade is far from that
+// while the amplitude (∝ √E) is still a third of the breaking one.
+constexpr double below_breaking = 0.1;
+
+SearchResult energy_search(const Packing& p, const Spectrum& sp, const PairLaw& law, const SceneMd& req,
+                           const std::vector<MdRecord>& grid) {
+    Perturbation pert;
+    pert.kind = perturbation_kind(req.perturbation);
+    pert.mode = req.mode;
+    pert.seed = req.seed;
+    MdOptions mo;
+    mo.law = law;
+    mo.periods = req.periods;
+    mo.segment_periods = req.segment_periods;
+    mo.observe.contacts = true;
+    auto broken = [](const MdResult& r) { return r.contact_broken ? 1.0 : 0.0; };
+    SearchResult out;
+    if (!grid.empty()) {
+        for (std::size_t k = 0; k < grid.size(); ++k)
+            if (grid[k].broken) {
+                if (k == 0) break;
+                const EnergyBisection b =
+                    bisect_energy(p, sp, pert, mo, broken, 0.5, grid[k - 1].energy, grid[k].energy, search_tolerance);
+                out.runs += std::int64_t(b.runs);
+                if (b.found) out.ec = b.energy, out.ec_lo = b.bracket[0], out.ec_hi = b.bracket[1];
+                break;
+            }
+        for (std::size_t k = 1; k < grid.size(); ++k)
+            if (grid[k - 1].contacts_missing < 1.0 && grid[k].contacts_missing >= 1.0) {
+                const EnergyBisection b =
+                    bisect_energy(p, sp, pert, mo, [](const MdResult& r) { return r.contacts_missing_mean; }, 1.0,
+                                  grid[k - 1].energy, grid[k].energy, search_tolerance);
+                out.runs += std::int64_t(b.runs);
+                if (b.found) out.e1 = b.energy, out.e1_lo = b.bracket[0], out.e1_hi = b.bracket[1];
+                break;
+            }
+        return out;
+    }
+    const EnergyBisection c = bisect_energy(p, sp, pert, mo, broken, 0.5, 1e-18, 1e-6, search_tolerance);
+    out.runs += std::int64_t(c.runs);
+    JAMVIB_VERIFY(c.found, "energy search: no contact of the " + law_tag(law) + " packing breaks below E/N = 1");
+    out.ec = c.energy, out.ec_lo = c.bracket[0], out.ec_hi = c.bracket[1];
+    for (double f : req.missing_contacts) {
+        out.targets.push_back(f);
+        if (f == 0.0) {
+            out.energies.push_back(below_breaking * c.bracket[0]);
+            out.fractions.push_back(nan);
+            continue;
+        }
+        const EnergyBisection b = bisect_energy(p, sp, pert, mo, missing_fraction, f, c.bracket[1], 100 * c.bracket[1],
+                                                search_tolerance, fraction_tolerance);
+        out.runs += std::int64_t(b.runs);
+        out.energies.push_back(b.energy);
+        out.fractions.push_back(b.energy_value);
+    }
+    return out;
+}
+
+void write_search(const std::string& path, const std::string& key, const SearchResult& r) {
+    AtomicOutput out(path);
+    {
+        h5::File f = h5::File::create(out.temporary_path());
+        f.write_attribute("/", "jamvib_key", key);
+        f.write_attribute("/", "E_c", r.ec);
+        f.write_attribute("/", "E_c_lo", r.ec_lo);
+        f.write_attribute("/", "E_c_hi", r.ec_hi);
+        f.write_attribute("/", "E_1", r.e1);
+        f.write_attribute("/", "E_1_lo", r.e1_lo);
+        f.write_attribute("/", "E_1_hi", r.e1_hi);
+        f.write_attribute("/", "runs", r.runs);
+        f.write("/missing_contacts_target", r.targets, {hsize_t(r.targets.size())});
+        f.write("/energy_per_particle", r.energies, {hsize_t(r.energies.size())});
+        f.write("/missing_fraction_search", r.fractions, {hsize_t(r.fractions.size())});
+        f.close();
+    }
+    out.commit();
+}
+
+SearchResult read_search(const std::string& path) {
+    const h5::File f = h5::File::open_read(path);
+    SearchResult r;
+    r.ec = f.read_attribute_double("/", "E_c");
+    r.ec_lo = f.read_attribute_double("/", "E_c_lo");
+    r.ec_hi = f.read_attribute_double("/", "E_c_hi");
+    r.e1 = f.read_attribute_double("/", "E_1");
+    r.e1_lo = f.read_attribute_double("/", "E_1_lo");
+    r.e1_hi = f.read_attribute_double("/", "E_1_hi");
+    r.runs = f.read_attribute_int64("/", "runs");
+    r.targets = f.read_double("/missing_contacts_target");
+    r.energies = f.read_double("/energy_per_particle");
+    r.fractions = f.read_double("/missing_fraction_search");
+    return r;
+}
+
 std::vector<double> positive(const std::vector<double>& w) {
     std::vector<double> out;
     for (double x : w)
@@ -107,15 +217,17 @@ std::vector<double> positive(const std::vector<double>& w) {
 
 // Writes one group of MD results (a sweep or a vibrate list) for one law and packing.
 void write_md_group(h5::File& f, const std::string& g, const std::vector<MdRecord>& runs, const Spectrum& modes,
-                    const SceneMd& req, const std::optional<ScenePeaks>& peaks, std::vector<std::string>& peak_groups) {
+                    const SceneMd& req, const std::optional<ScenePeaks>& peaks, const std::optional<SearchResult>& search,
+                    std::vector<std::string>& peak_groups) {
     f.make_group(g);
     const hsize_t ne = runs.size();
-    std::vector<double> energies, nc, missing, drift, seconds;
+    std::vector<double> energies, nc, missing, fraction, drift, seconds;
     std::vector<std::int8_t> broken;
     for (const auto& r : runs) {
         energies.push_back(r.energy);
         nc.push_back(r.contacts_mean);
         missing.push_back(r.contacts_missing);
+        fraction.push_back(r.contacts_initial ? r.contacts_missing / double(r.contacts_initial) : 0.0);
         broken.push_back(std::int8_t(r.broken));
         drift.push_back(r.drift);
         seconds.push_back(r.seconds);
@@ -123,6 +235,7 @@ void write_md_group(h5::File& f, const std::string& g, const std::vector<MdRecor
     f.write(g + "/energy_per_particle", energies, {ne});
     f.write(g + "/contacts_mean", nc, {ne});
     f.write(g + "/contacts_missing_mean", missing, {ne});
+    f.write(g + "/contacts_missing_fraction", fraction, {ne});
     f.write(g + "/contact_broken", broken, {ne});
     f.write(g + "/energy_drift", drift, {ne});
     f.write(g + "/seconds", seconds, {ne});
@@ -133,23 +246,19 @@ void write_md_group(h5::File& f, const std::string& g, const std::vector<MdRecor
     f.write_attribute(g, "omega_driven", driven);
     f.write_attribute(g, "omega_1", modes.frequencies.empty() ? nan : modes.frequencies[0]);
     f.write_attribute(g, "contacts_initial", runs.empty() ? std::int64_t(0) : runs[0].contacts_initial);
-    // E_c: between the last energy with no broken contact and the first with one (geometric
-    // midpoint); E_1: where ⟨missing⟩ crosses 1, interpolated in log E.
-    double ec = nan, e1 = nan;
-    for (std::size_t k = 0; k < runs.size(); ++k)
-        if (runs[k].broken) {
-            ec = k == 0 ? runs[0].energy : std::sqrt(runs[k - 1].energy * runs[k].energy);
-            break;
+    // E_c and E_1 come from the group's energy search (bisection to 1 %); NaN where the
+    // group has none or the range holds no crossing.
+    f.write_attribute(g, "E_c", search ? search->ec : nan);
+    f.write_attribute(g, "E_1", search ? search->e1 : nan);
+    if (search) {
+        f.write(g + "/E_c_bracket", std::vector<double>{search->ec_lo, search->ec_hi}, {2});
+        f.write(g + "/E_1_bracket", std::vector<double>{search->e1_lo, search->e1_hi}, {2});
+        f.write_attribute(g, "search_runs", search->runs);
+        if (!search->targets.empty()) {
+            f.write(g + "/missing_contacts_target", search->targets, {hsize_t(search->targets.size())});
+            f.write(g + "/missing_fraction_search", search->fractions, {hsize_t(search->fractions.size())});
         }
-    for (std::size_t k = 1; k < runs.size(); ++k)
-        if (runs[k - 1].contacts_missing < 1.0 && runs[k].contacts_missing >= 1.0) {
-            const double a = runs[k - 1].contacts_missing, b = runs[k].contacts_missing;
-            const double t = (1.0 - a) / (b - a);
-            e1 = std::exp(std::log(runs[k - 1].energy) * (1 - t) + std::log(runs[k].energy) * t);
-            break;
-        }
-    f.write_attribute(g, "E_c", ec);
-    f.write_attribute(g, "E_1", e1);
+    }
     if (!runs.empty() && !runs[0].omega.empty()) {
         const hsize_t nw = runs[0].omega.size();
         std::vector<double> d;
@@ -374,15 +483,24 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
         if (!req) continue;
         std::map<std::string, std::vector<MdRecord>> groups;
         std::map<std::string, const Spectrum*> group_modes;
+        std::map<std::string, SearchResult> searches;
         for (std::size_t i : st.inputs) {
             const Stage& s = plan.stages[i];
-            if (s.kind != Stage::Kind::md || s.is_sweep != (which == 1)) continue;
+            if ((s.kind != Stage::Kind::md && s.kind != Stage::Kind::energy_search) || s.is_sweep != (which == 1)) continue;
             const std::string g = std::string(which ? "/sweep/" : "/vibrate/") + law_tag(s.law) + "/packing" +
                                   std::to_string(s.packing_index);
+            if (s.kind == Stage::Kind::energy_search) {
+                searches[g] = read_search(s.cache_path);
+                continue;
+            }
             groups[g].push_back(read_md(s.cache_path));
             group_modes[g] = &modes_of[law_tag(s.law)][s.packing_index];
         }
-        for (auto& [g, runs] : groups) write_md_group(f, g, runs, *group_modes[g], *req, scene.peaks, peak_groups);
+        for (auto& [g, runs] : groups) {
+            const auto it = searches.find(g);
+            write_md_group(f, g, runs, *group_modes[g], *req, scene.peaks,
+                           it == searches.end() ? std::nullopt : std::optional<SearchResult>(it->second), peak_groups);
+        }
     }
     for (std::size_t i : st.inputs) {
         const Stage& s = plan.stages[i];
@@ -521,6 +639,15 @@ RunReport run_plan(const Scene& scene, Plan& plan, const RunOptions& opt) {
                 pert.kind = perturbation_kind(req.perturbation);
                 pert.mode = req.mode;
                 pert.energy_per_particle = s.energy;
+                if (s.search_target >= 0) {
+                    const Stage& search = plan.stages[s.inputs.back()];
+                    pert.energy_per_particle =
+                        searched_energies(search.cache_path, search.key, std::size_t(s.search_target) + 1).back();
+                    JAMVIB_VERIFY(std::isfinite(pert.energy_per_particle),
+                                  scene.path + ": the energy search '" + search.label + "' found no energy for " +
+                                      short_num(100 * req.missing_contacts[std::size_t(s.search_target)]) +
+                                      "% contacts missing");
+                }
                 pert.seed = req.seed;
                 if (pert.kind == PerturbationKind::mode)
                     JAMVIB_VERIFY(req.mode <= sp.size(), scene.path + ": mode " + std::to_string(req.mode) +
@@ -534,6 +661,15 @@ RunReport run_plan(const Scene& scene, Plan& plan, const RunOptions& opt) {
                 mo.observe.covariance = s.covariance;
                 mo.observe.contacts = s.contacts;
                 write_md(s.cache_path, s.key, run_vibration(p, sp, pert, mo));
+                break;
+            }
+            case Stage::Kind::energy_search: {
+                const Packing p = read_packing(input_path(0));
+                const Spectrum sp = read_modes(input_path(1));
+                const SceneMd& req = s.is_sweep ? *scene.sweep : *scene.vibrate;
+                std::vector<MdRecord> grid;
+                for (std::size_t k = 2; k < s.inputs.size(); ++k) grid.push_back(read_md(input_path(k)));
+                write_search(s.cache_path, s.key, energy_search(p, sp, s.law, req, grid));
                 break;
             }
             case Stage::Kind::force_map: {

@@ -264,8 +264,12 @@ Scene build(const toml::table& root, const toml::table* full, const std::string&
     if (const toml::table* t = table("vibrate")) {
         TableReader r(*t, source, "vibrate", over(t));
         SceneMd m = read_md(r);
-        if (!r.has("energies")) r.fail_table("missing key 'energies' (E/N values)");
-        m.energies = r.numbers("energies", {}, 0.0, 1.0, 1, 1000, true);
+        if (r.has("energies") == r.has("missing_contacts"))
+            r.fail_table("needs exactly one of 'energies' (E/N values) and 'missing_contacts' (fractions of MS "
+                         "contacts missing, energies solved by bisection)");
+        if (r.has("energies")) m.energies = r.numbers("energies", {}, 0.0, 1.0, 1, 1000, true);
+        // Near 1 every contact is open (a gas), where the fraction no longer rises with E.
+        else m.missing_contacts = r.numbers("missing_contacts", {}, 0.0, 0.95, 1, 16);
         r.finish();
         s.vibrate = m;
     }

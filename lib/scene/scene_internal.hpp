@@ -16,6 +16,8 @@ std::string law_tag(const PairLaw& law);
 std::string file_hash(const std::string& path);
 /// True if \p path is an HDF5 file whose root attribute jamvib_key equals \p key.
 bool stored_key_matches(const std::string& path, const std::string& key);
+/// The energies an energy_search stage stored (NaN for each while it has not run).
+std::vector<double> searched_energies(const std::string& path, const std::string& key, std::size_t count);
 std::string figures_stamp(const Plan& plan, const Scene& scene);
 std::vector<std::string> figure_files(const Plan& plan, const Scene& scene);
 
