@@ -1,0 +1,114 @@
+#!/usr/bin/env bash
+# What the shipped scenes store means what its name says (issue 24, points 2, 4, 5):
+# Fig. 2's energies reach 0 % and 50 +- 5 % missing contacts for each law; Fig. 3's E_c is
+# a 1 % bisection bracket that independent `jamvib vibrate` runs confirm; /delta_phi is the
+# packing's; `dos` keeps packings of different N and delta_phi apart; `info` prints E/N.
+set -u
+jamvib=$1
+root=$2
+source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"  # $dir, fail, expect_status
+packing="$root/data/packings/n32-dphi1e-4-seed16.h5"
+
+expect_status 0 "$jamvib" run "$root/data/scenes/fig2-dos-three-ways.toml" --output-dir "$dir/fig2" --no-figures
+expect_status 0 "$jamvib" plan "$root/data/scenes/fig2-dos-three-ways.toml" --output-dir "$dir/fig2"
+grep -q "0% missing, E/N=[0-9]" "$dir/out" || fail "plan does not print the searched energies once known"
+/usr/bin/python3 - "$dir/fig2/fig2-dos-three-ways.h5" "$packing" <<'PY' || fail "Fig. 2 energies or metadata wrong"
+import sys, h5py, numpy as np
+f, p = h5py.File(sys.argv[1], "r"), h5py.File(sys.argv[2], "r")
+# /delta_phi is the packing file's own value, exactly.
+assert np.array_equal(f["delta_phi"][()], [p["parameters"].attrs["delta_phi"]]), f["delta_phi"][()]
+for law in ("alpha1_single", "alpha1.5_single"):
+    g = f[f"vibrate/{law}/packing0"]
+    e, frac = g["energy_per_particle"][()], g["contacts_missing_fraction"][()]
+    assert list(g["missing_contacts_target"][()]) == [0.0, 0.5]
+    # the fraction is the missing count over the MS contacts, recomputed here
+    assert np.allclose(frac, g["contacts_missing_mean"][()] / g.attrs["contacts_initial"], rtol=1e-15)
+    # 0 %: no MS contact opens at any sample, at an energy below this law's E_c
+    assert frac[0] == 0.0 and g["contact_broken"][0] == 0 and e[0] < g.attrs["E_c"], (law, e, frac)
+    # 50 +- 5 % (the paper's "about half"), at an energy above E_c
+    assert abs(frac[1] - 0.5) <= 0.05 and e[1] > g.attrs["E_c"], (law, e, frac)
+    lo, hi = g["E_c_bracket"][()]
+    assert lo < g.attrs["E_c"] < hi and hi / lo - 1 <= 0.01 * (1 + 1e-12), (lo, hi)
+print("fig2 ok")
+PY
+
+expect_status 0 "$jamvib" run "$root/data/scenes/fig3-mode12-sweep.toml" --output-dir "$dir/fig3" --no-figures
+/usr/bin/python3 - "$dir/fig3/fig3-mode12-sweep.h5" > "$dir/brackets" <<'PY' || fail "Fig. 3 E_c / E_1 are not 1 % bisections"
+import sys, h5py, numpy as np
+f = h5py.File(sys.argv[1], "r")
+for law in ("alpha1_single", "alpha1.5_single"):
+    g = f[f"sweep/{law}/packing0"]
+    for name in ("E_c", "E_1"):
+        lo, hi = g[f"{name}_bracket"][()]
+        v = g.attrs[name]
+        # a 1 % bracket inside the grid interval where the grid saw the change
+        assert np.isfinite(v) and lo < v < hi and hi / lo - 1 <= 0.01 * (1 + 1e-12), (law, name, lo, v, hi)
+        e = g["energy_per_particle"][()]
+        k = np.searchsorted(e, v)
+        assert 0 < k < len(e) and e[k - 1] <= lo and hi <= e[k], (law, name, e[k - 1], lo, hi, e[k])
+    lo, hi = g["E_c_bracket"][()]
+    print(law.replace("alpha", "").replace("_single", ""), repr(lo), repr(hi))
+PY
+# Independent route: the CLI's own runs at the bracket's ends (same kick, window and
+# segment as the scene: mode 12, 64 t1, 16 t1) keep every contact at E_lo and break one at E_hi.
+# The scene's Hertz packing is the shipped one re-minimized at the same phi (pack --from).
+expect_status 0 "$jamvib" pack --from "$packing" --alpha 1.5 --output "$dir/hertz.h5"
+while read -r alpha lo hi; do
+  p=$([[ $alpha == 1 ]] && echo "$packing" || echo "$dir/hertz.h5")
+  for e in "$lo" "$hi"; do
+    expect_status 0 "$jamvib" vibrate "$p" --mode 12 --energy "$e" --periods 64 \
+      --segment-periods 16 --observe contacts --json --output "$dir/v.h5"
+    want=$([[ $e == "$lo" ]] && echo false || echo true)
+    grep -q "\"contact_broken\":$want" "$dir/out" || fail "alpha $alpha E/N = $e: contact_broken is not $want"
+  done
+done < "$dir/brackets"
+
+# dos: four packings of three systems (N, delta_phi) are three groups, each exactly what a dos of
+# that subset alone reports (mean frequency to rounding: the same modes, pooled).
+for spec in "16 1e-3 1" "16 1e-3 2" "16 1e-2 1" "24 1e-3 1"; do
+  set -- $spec
+  expect_status 0 "$jamvib" pack -n "$1" --delta-phi "$2" --seed "$3" --output "$dir/p-$1-$2-$3.h5"
+done
+expect_status 0 "$jamvib" dos "$dir"/p-*.h5 --bins 10 --output "$dir/dos.h5" --json
+expect_status 0 "$jamvib" dos "$dir"/p-16-1e-3-*.h5 --bins 10 --output "$dir/dos-sub.h5"
+/usr/bin/python3 - "$dir/dos.h5" "$dir/dos-sub.h5" <<'PY' || fail "dos mixes N or delta_phi"
+import sys, h5py
+f, sub = h5py.File(sys.argv[1], "r"), h5py.File(sys.argv[2], "r")
+assert f["dos"].attrs["n_groups"] == 3, f["dos"].attrs["n_groups"]
+groups = {(int(f[f"dos/group_{g}"].attrs["n"]), round(float(f[f"dos/group_{g}"].attrs["delta_phi"]), 6)): f[f"dos/group_{g}"]
+          for g in range(3)}
+assert set(groups) == {(16, 1e-3), (16, 1e-2), (24, 1e-3)}, groups.keys()
+g = groups[(16, 0.001)]
+s = sub["dos/group_0"]
+assert g.attrs["n_packings"] == 2 and s.attrs["n_packings"] == 2
+assert abs(g.attrs["mean_frequency"] / s.attrs["mean_frequency"] - 1) < 1e-14
+for k in groups.values():
+    assert k.attrs["n_packings"] >= 1 and k.attrs["reference_group"] < 3
+print("dos ok")
+PY
+
+# info: E/N is the total V over the mobile disks, V recomputed here from the contacts.
+expect_status 0 "$jamvib" info "$packing" --json
+/usr/bin/python3 - "$packing" "$dir/out" <<'PY' || fail "info energy per particle wrong"
+import json, sys, h5py, numpy as np
+p, j = h5py.File(sys.argv[1], "r"), json.load(open(sys.argv[2]))
+x, d = p["particles/all/position"][()], p["particles/all/diameter"][()]
+L = p["particles/all/box/edges"][()]
+a = p["parameters"].attrs["alpha"]
+V = 0.0
+for i in range(len(x)):
+    for k in range(i + 1, len(x)):
+        r = x[i] - x[k]
+        r -= L * np.round(r / L)
+        s = 0.5 * (d[i] + d[k])
+        delta = 1 - np.hypot(*r) / s
+        if delta > 0:
+            V += delta ** (a + 1) / (a + 1)
+# tolerance 1e-10: each overlap delta ~ 1e-4 is 1 - r/s with r/s ~ 1, so it carries ~1e-12
+# relative rounding (1e-16 / 1e-4), ~2e-12 in delta^2; 1e-10 is that with a 50x margin
+assert abs(j["energy"] / V - 1) < 1e-10, (j["energy"], V)
+assert j["n_mobile"] == 32 and abs(j["energy_per_particle"] * 32 / j["energy"] - 1) < 1e-15, j
+PY
+expect_status 0 "$jamvib" info "$packing"
+grep -q "energy per mobile disk E/N" "$dir/out" || fail "info does not say per mobile disk"
+echo "scene physics tests passed"
