@@ -196,6 +196,7 @@ Plan make_plan(const Scene& scene, const std::string& output_dir) {
         }
         for (std::size_t e = 0; e < bases.size(); ++e) {
             Stage base = bases[e];
+            base.packing_index = e;
             base.reason = "the system of " + reasons;
             const std::size_t bi = add(base);
             for (std::size_t a = 0; a < alphas.size(); ++a) {
@@ -208,9 +209,12 @@ Plan make_plan(const Scene& scene, const std::string& output_dir) {
                 r.law = PairLaw{alphas[a], Sides::single, 1.0};
                 r.delta_phi = base.delta_phi;
                 r.seed = base.seed;
+                r.packing_index = e;
                 r.key = content_hash(salt + "reminimize|" + base.key + "|" + num(alphas[a]));
                 r.label = base.label + " -> re-minimized at alpha=" + short_num(alphas[a]);
-                r.reason = "alpha=" + short_num(alphas[a]) + " shares the contact network of alpha=" + short_num(alphas[0]);
+                r.reason = "alpha=" + short_num(alphas[a]) + " minimized from alpha=" + short_num(alphas[0]) +
+                           "'s positions at the same phi; a pair whose contact network changes is left out of the "
+                           "ensemble statistics (dos, force_distribution, gamma) and counted in the result file";
                 r.cache_path = cache_file("packings", r.key);
                 r.inputs = {bi};
                 packings.push_back({add(r), alphas[a], Sides::single, e});

@@ -379,11 +379,29 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
         dphis.push_back(d);
         return dphis.size() - 1;
     };
+    // Paper Fig. 1: the laws' packings have identical contact networks. A packing whose
+    // re-minimized partner's network differs (contacts or rattlers) is left out of every
+    // law's ensemble statistics, so that the laws are compared on the same networks.
+    std::map<std::size_t, bool> identical;  // packing index -> every law's network is the first law's
+    std::map<std::size_t, double> entry_dphi;
+    for (std::size_t i : st.inputs) {
+        const Stage& s = plan.stages[i];
+        if (s.kind == Stage::Kind::packing) {
+            identical.emplace(s.packing_index, true);
+            entry_dphi[s.packing_index] = system_delta_phi(plan, s);
+        }
+        if (s.kind != Stage::Kind::reminimize) continue;
+        const bool same = same_network(read_packing(plan.stages[s.inputs[0]].cache_path), read_packing(s.cache_path));
+        identical[s.packing_index] = identical.count(s.packing_index) ? identical[s.packing_index] && same : same;
+    }
+    const bool ensemble = scene.dos || scene.force_distribution || scene.gamma;
+    auto kept = [&](const Stage& s) { return !ensemble || scene.system.kind == SystemKind::three_disk || identical[s.packing_index]; };
     for (std::size_t i : st.inputs) {
         const Stage& s = plan.stages[i];
         if (s.kind != Stage::Kind::modes) continue;
-        Spectrum sp = read_modes(s.cache_path);
         const std::size_t d = dphi_index(system_delta_phi(plan, s));
+        if (!kept(s)) continue;
+        Spectrum sp = read_modes(s.cache_path);
         freq[law_tag(s.law)][d].push_back(sp.frequencies);
         if (scene.force_distribution || scene.gamma) {
             const Packing p = read_packing(plan.stages[s.inputs[0]].cache_path);
@@ -398,10 +416,12 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
         for (std::size_t i : st.inputs) {
             const Stage& s = plan.stages[i];
             if (s.kind != Stage::Kind::packing && s.kind != Stage::Kind::reminimize) continue;
+            const std::size_t d = dphi_index(system_delta_phi(plan, s));
+            if (!kept(s)) continue;
             const Packing p = read_packing(s.cache_path);
             for (const PairLaw& law : laws)
                 if (law.alpha == s.law.alpha)
-                    force[law_tag(law)][dphi_index(system_delta_phi(plan, s))].push_back(contact_force_magnitudes(p, law));
+                    force[law_tag(law)][d].push_back(contact_force_magnitudes(p, law));
         }
     }
     // The reference law of γ and ω̄: α = 1 (same sidedness) if present, else the first.
@@ -411,6 +431,23 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
         return law_tag(PairLaw{laws[0].alpha, law.sides, 1.0});
     };
     f.write("/delta_phi", dphis, {hsize_t(dphis.size())});
+    if (laws.size() > 1 && scene.system.kind != SystemKind::three_disk && !identical.empty()) {
+        // Per packing (in plan order): 1 if every law's packing has the first law's network.
+        std::vector<std::int8_t> same;
+        std::vector<double> of_dphi;
+        std::vector<std::int64_t> accepted(dphis.size(), 0), rejected(dphis.size(), 0);
+        for (const auto& [e, ok] : identical) {
+            same.push_back(ok ? 1 : 0);
+            const std::size_t d = dphi_index(entry_dphi[e]);
+            of_dphi.push_back(entry_dphi[e]);
+            (ok ? accepted : rejected)[d] += 1;
+        }
+        f.write("/network_identical", same, {hsize_t(same.size())});
+        f.write("/network_delta_phi", of_dphi, {hsize_t(of_dphi.size())});
+        f.write("/packings_identical_network", accepted, {hsize_t(accepted.size())});
+        f.write("/packings_rejected_network", rejected, {hsize_t(rejected.size())});
+        f.write_attribute("/", "ensemble_uses_identical_networks_only", std::int64_t(ensemble ? 1 : 0));
+    }
     for (const PairLaw& law : laws) {
         const std::string tag = law_tag(law), g = "/laws/" + tag;
         f.make_group(g);
