@@ -29,6 +29,9 @@ struct SceneSystem {
     std::vector<double> delta_phi{1e-4};
     std::size_t count = 1;             ///< packings per Δφ
     std::uint64_t first_seed = 1;      ///< seeds first_seed .. first_seed + count − 1
+    /// With several laws: further seeds per Δφ that replace pairs whose contact networks
+    /// differ, so the statistics use the first `count` identical pairs in seed order.
+    std::size_t spare_seeds = 0;
     double diameter_ratio = 1.4;
     // files (absolute paths after loading; relative entries are relative to the scene file)
     std::vector<std::string> files;
@@ -38,7 +41,8 @@ struct SceneSystem {
 };
 
 /// The pair laws: every (alpha, sides) combination is one law. Packings are made for
-/// alpha[0] and re-minimized for the others at the same φ, so they share their network.
+/// alpha[0] and re-minimized from its positions for the others at the same φ; ensemble
+/// statistics use only the pairs whose contact networks stayed identical.
 struct SceneLaws {
     std::vector<double> alpha{1.0};
     std::vector<Sides> sides{Sides::single};

@@ -168,7 +168,7 @@ Plan make_plan(const Scene& scene, const std::string& output_dir) {
         std::vector<Stage> bases;
         if (scene.system.kind == SystemKind::generate) {
             for (double dphi : scene.system.delta_phi)
-                for (std::size_t c = 0; c < scene.system.count; ++c) {
+                for (std::size_t c = 0; c < scene.system.count + scene.system.spare_seeds; ++c) {
                     Stage s;
                     s.kind = Stage::Kind::packing;
                     s.delta_phi = dphi;
@@ -230,7 +230,7 @@ Plan make_plan(const Scene& scene, const std::string& output_dir) {
     };
     const std::size_t entries = scene.system.kind == SystemKind::three_disk ? 1
                                 : scene.system.kind == SystemKind::generate
-                                    ? scene.system.delta_phi.size() * scene.system.count
+                                    ? scene.system.delta_phi.size() * (scene.system.count + scene.system.spare_seeds)
                                     : scene.system.files.size();
     std::vector<std::size_t> finals;
     for (const auto& p : packings) finals.push_back(p.stage);

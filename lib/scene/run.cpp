@@ -395,7 +395,15 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
         identical[s.packing_index] = identical.count(s.packing_index) ? identical[s.packing_index] && same : same;
     }
     const bool ensemble = scene.dos || scene.force_distribution || scene.gamma;
-    auto kept = [&](const Stage& s) { return !ensemble || scene.system.kind == SystemKind::three_disk || identical[s.packing_index]; };
+    // Generated systems: the first `count` identical pairs of each Δφ in seed order (the
+    // spare seeds replace rejected pairs); other systems: every identical pair.
+    std::map<std::size_t, bool> selected;
+    std::map<double, std::size_t> taken;
+    for (const auto& [e, ok] : identical)
+        selected[e] = ok && (scene.system.kind != SystemKind::generate || taken[entry_dphi[e]]++ < scene.system.count);
+    auto kept = [&](const Stage& s) {
+        return !ensemble || scene.system.kind == SystemKind::three_disk || selected[s.packing_index];
+    };
     for (std::size_t i : st.inputs) {
         const Stage& s = plan.stages[i];
         if (s.kind != Stage::Kind::modes) continue;
@@ -435,13 +443,16 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
         // Per packing (in plan order): 1 if every law's packing has the first law's network.
         std::vector<std::int8_t> same;
         std::vector<double> of_dphi;
+        std::vector<std::int8_t> used;
         std::vector<std::int64_t> accepted(dphis.size(), 0), rejected(dphis.size(), 0);
         for (const auto& [e, ok] : identical) {
             same.push_back(ok ? 1 : 0);
+            used.push_back(selected[e] && ensemble ? 1 : 0);
             const std::size_t d = dphi_index(entry_dphi[e]);
             of_dphi.push_back(entry_dphi[e]);
             (ok ? accepted : rejected)[d] += 1;
         }
+        f.write("/network_used", used, {hsize_t(used.size())});
         f.write("/network_identical", same, {hsize_t(same.size())});
         f.write("/network_delta_phi", of_dphi, {hsize_t(of_dphi.size())});
         f.write("/packings_identical_network", accepted, {hsize_t(accepted.size())});

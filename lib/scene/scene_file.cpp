@@ -206,6 +206,7 @@ Scene build(const toml::table& root, const toml::table* full, const std::string&
             s.system.delta_phi = r.numbers("delta_phi", s.system.delta_phi, 1e-9, 0.2, 1, 64);
             s.system.count = std::size_t(r.integer("count", 1, 1, 100'000));
             s.system.first_seed = std::uint64_t(r.integer("first_seed", 1, 0, INT64_MAX / 2));
+            s.system.spare_seeds = std::size_t(r.integer("spare_seeds", 0, 0, 100'000));
             s.system.diameter_ratio = r.number("diameter_ratio", 1.4, 1.0, 10.0);
         } else if (s.system.kind == SystemKind::files) {
             if (!r.has("files")) r.fail_table("missing key 'files' (packing files, relative to the scene file)");
@@ -264,9 +265,12 @@ Scene build(const toml::table& root, const toml::table* full, const std::string&
     if (const toml::table* t = table("vibrate")) {
         TableReader r(*t, source, "vibrate", over(t));
         SceneMd m = read_md(r);
-        if (r.has("energies") == r.has("missing_contacts"))
-            r.fail_table("needs exactly one of 'energies' (E/N values) and 'missing_contacts' (fractions of MS "
-                         "contacts missing, energies solved by bisection)");
+        if (!r.has("energies") && !r.has("missing_contacts"))
+            r.fail_table("missing key 'energies' (E/N values) or 'missing_contacts' (fractions of MS contacts "
+                         "missing, energies solved by bisection)");
+        if (r.has("energies") && r.has("missing_contacts"))
+            r.fail(*r.node("missing_contacts"), "missing_contacts",
+                   "cannot be given with 'energies' (the energies are solved from it)");
         if (r.has("energies")) m.energies = r.numbers("energies", {}, 0.0, 1.0, 1, 1000, true);
         // Near 1 every contact is open (a gas), where the fraction no longer rises with E.
         else m.missing_contacts = r.numbers("missing_contacts", {}, 0.0, 0.95, 1, 16);

@@ -112,7 +112,8 @@ PY
 expect_status 0 "$jamvib" info "$packing"
 grep -q "energy per mobile disk E/N" "$dir/out" || fail "info does not say per mobile disk"
 # Fig. 1 keeps only pairs with identical networks (paper: "the contact networks ... are
-# identical"). A small variant (N = 16, three seeds at 1e-5 and 1e-2); the independent
+# identical"). A small variant (N = 16, three pairs wanted at 1e-5 and 1e-2, the scene's two
+# spare seeds replacing rejected ones, so seeds 1-5 are made); the independent
 # route is `pack --from` on the same packings, which reports network_identical itself.
 sed -e 's/^n = 64/n = 16/; s/^count = 4/count = 3/; s/^delta_phi = \[1e-5, 1e-4, 1e-3, 1e-2\]/delta_phi = [1e-5, 1e-2]/' \
   "$root/data/scenes/fig1-dos-forces-gamma.toml" > "$dir/fig1.toml"
@@ -120,7 +121,7 @@ grep -q '^n = 16' "$dir/fig1.toml" || fail "fig1 variant not made"
 expect_status 0 "$jamvib" run "$dir/fig1.toml" --output-dir "$dir/fig1" --no-figures
 want=""
 for d in 1e-5 1e-2; do
-  for seed in 1 2 3; do
+  for seed in 1 2 3 4 5; do
     expect_status 0 "$jamvib" pack -n 16 --delta-phi "$d" --seed "$seed" --output "$dir/l.h5"
     expect_status 0 "$jamvib" pack --from "$dir/l.h5" --alpha 1.5 --output "$dir/h.h5" --json
     want="$want$(grep -q '"network_identical":true' "$dir/out" && echo 1 || echo 0)"
@@ -132,12 +133,20 @@ f, want = h5py.File(sys.argv[1], "r"), [int(c) for c in sys.argv[2]]
 same = list(f["network_identical"][()])
 assert same == want, (same, want)
 acc, rej = f["packings_identical_network"][()], f["packings_rejected_network"][()]
-assert list(acc) == [sum(want[:3]), sum(want[3:])] and list(acc + rej) == [3, 3], (acc, rej)
+assert list(acc) == [sum(want[:5]), sum(want[5:])] and list(acc + rej) == [5, 5], (acc, rej)
+# the first three identical pairs of each delta_phi in seed order, and nothing else
+expect = []
+for d in range(2):
+    k = 0
+    for ok in want[5 * d:5 * d + 5]:
+        expect.append(1 if ok and k < 3 else 0)
+        k += ok
+assert list(f["network_used"][()]) == expect, (list(f["network_used"][()]), expect)
 for law in ("alpha1_single", "alpha1.5_single"):
     for d in range(2):
         g = f[f"laws/{law}/dphi{d}"]
         used = g.attrs["packings"] if "packings" in g.attrs else 0
-        assert used == acc[d], (law, d, used, acc[d])   # only identical pairs enter the ensemble
+        assert used == min(3, acc[d]), (law, d, used, acc[d])   # only identical pairs enter the ensemble
 print("fig1 networks ok:", same)
 PY
 echo "scene physics tests passed"

@@ -35,6 +35,8 @@ TEST(SceneValidation, BrokenCorpusGivesFileLineAndKey) {
         {"angles_sum.toml", "[system] angles: bond angles must sum to 360 degrees", 5},
         {"bad_name.toml", "[scene] name: 'x y' must be 1-64 characters", 2},
         {"vibrate_no_energies.toml", "[vibrate] missing key 'energies'", 5},
+        {"vibrate_both_energy_keys.toml", "[vibrate] missing_contacts: cannot be given with 'energies'", 7},
+        {"missing_contacts_range.toml", "[vibrate] missing_contacts: value 0.99 out of range [0, 0.95]", 6},
         {"force_map_not_three_disk.toml", "[force_map] needs [system] kind = \"three-disk\"", 5},
         {"bad_sides.toml", "[law] sides: 'both' is not one of 'single', 'double'", 6},
         {"syntax.toml", "TOML syntax error", 3},
