@@ -115,9 +115,10 @@ grep -q "energy per mobile disk E/N" "$dir/out" || fail "info does not say per m
 # identical"). A small variant (N = 16, three pairs wanted at 1e-5 and 1e-2, the scene's two
 # spare seeds replacing rejected ones, so seeds 1-5 are made); the independent
 # route is `pack --from` on the same packings, which reports network_identical itself.
-sed -e 's/^n = 64/n = 16/; s/^count = 4/count = 3/; s/^delta_phi = \[1e-5, 1e-4, 1e-3, 1e-2\]/delta_phi = [1e-5, 1e-2]/' \
+sed -e 's/^n = 64/n = 16/; s/^count = 4/count = 3/; 0,/^delta_phi = /s/^delta_phi = .*/delta_phi = [1e-5, 1e-2]/' \
   "$root/data/scenes/fig1-dos-forces-gamma.toml" > "$dir/fig1.toml"
-grep -q '^n = 16' "$dir/fig1.toml" || fail "fig1 variant not made"
+grep -q '^n = 16' "$dir/fig1.toml" && grep -q '^count = 3' "$dir/fig1.toml" && grep -q '^spare_seeds = 2' "$dir/fig1.toml" &&
+  grep -q '^delta_phi = \[1e-5, 1e-2\]' "$dir/fig1.toml" || fail "fig1 variant not made"
 expect_status 0 "$jamvib" run "$dir/fig1.toml" --output-dir "$dir/fig1" --no-figures
 want=""
 for d in 1e-5 1e-2; do
