@@ -27,6 +27,7 @@
 
 #include "jamvib/jamvib.hpp"
 #include "bench_common.hpp"
+#include "core/process.hpp"
 
 using namespace jamvib;
 
@@ -122,7 +123,7 @@ void write_table(std::ostream& out, const std::string& key, double sigma, double
 
 LammpsTiming run_lammps(const Packing& p, double alpha, double dt, std::size_t steps, const std::string& dir) {
     LammpsTiming r;
-    if (std::system("command -v lmp >/dev/null 2>&1") != 0) {
+    if (!detail::program_available("lmp")) {
         r.note = "lmp not found (Debian package lammps); LAMMPS comparison skipped";
         return r;
     }
@@ -172,16 +173,17 @@ LammpsTiming run_lammps(const Packing& p, double alpha, double dt, std::size_t s
            << "fix 1 all nve\nfix 2 all enforce2d\n"
            << "timestep " << dt << "\nthermo 0\nrun " << steps << "\n";
     }
-    const std::string cmd = "OMP_NUM_THREADS=1 lmp -in " + dir + "/in.lmp -log none -echo none 2>&1";
-    FILE* pipe = popen(cmd.c_str(), "r");
-    if (!pipe) {
-        r.note = "could not start lmp";
+    detail::ProcessOptions po;
+    po.environment = {{"OMP_NUM_THREADS", "1"}};
+    po.capture = true;
+    const detail::ProcessResult run =
+        detail::run_process({"lmp", "-in", dir + "/in.lmp", "-log", "none", "-echo", "none"}, po);
+    if (!run.started) {
+        r.note = "could not start lmp: " + run.error;
         return r;
     }
-    std::string output;
-    char buf[4096];
-    while (std::fgets(buf, sizeof buf, pipe)) output += buf;
-    const int status = pclose(pipe);
+    const std::string& output = run.output;
+    const int status = run.status;
     const auto pos = output.find("Loop time of ");
     if (status != 0 || pos == std::string::npos) {
         r.note = "lmp failed: " + output.substr(output.size() > 400 ? output.size() - 400 : 0);

@@ -20,6 +20,7 @@
 #include <unistd.h>
 
 #include "bench_common.hpp"
+#include "core/process.hpp"
 #include "io/h5file.hpp"
 #include "jamvib/analysis.hpp"
 #include "jamvib/io.hpp"
@@ -95,10 +96,17 @@ void write_matrix(const std::string& path, const Packing& p, const PairLaw& law)
     f.close();
 }
 
-nlohmann::json run_python(const std::string& script, const std::string& args) {
+nlohmann::json run_python(const std::string& script, const std::vector<std::string>& args) {
     const std::string out = "/tmp/jamvib_bench_spectrum_py_" + std::to_string(getpid()) + ".json";
-    const std::string cmd = "/usr/bin/python3 " + script + " " + args + " > " + out;
-    if (std::system(cmd.c_str()) != 0) return {{"error", "python failed: " + cmd}};
+    std::vector<std::string> argv{"/usr/bin/python3", script};
+    argv.insert(argv.end(), args.begin(), args.end());
+    detail::ProcessOptions po;
+    po.stdout_path = out;
+    const detail::ProcessResult r = detail::run_process(argv, po);
+    if (!r.started || r.status != 0) {
+        std::remove(out.c_str());
+        return {{"error", "python failed: " + detail::quoted_command(argv) + (r.error.empty() ? "" : ": " + r.error)}};
+    }
     std::ifstream in(out);
     nlohmann::json j = nlohmann::json::parse(in);
     std::remove(out.c_str());
@@ -212,7 +220,7 @@ int run(const CLI::App& app, std::size_t dense_n, std::size_t large_n, std::size
             // (one file per process, removed after use, as for the large matrix below)
             const std::string mat = "/tmp/jamvib_bench_dense_" + std::to_string(getpid()) + ".h5";
             write_matrix(mat, p, law);
-            const auto py = run_python(script, "eigh " + mat);
+            const auto py = run_python(script, {"eigh", mat});
             std::remove(mat.c_str());
             j["numpy"] = py;
             if (py.contains("seconds")) j["numpy_over_jamvib"] = py["seconds"].get<double>() / seconds;
@@ -247,7 +255,7 @@ int run(const CLI::App& app, std::size_t dense_n, std::size_t large_n, std::size
             if (root && !skip_python && n <= scipy_max_n) {
                 const std::string mat = "/tmp/jamvib_bench_large_" + std::to_string(getpid()) + ".h5";
                 write_matrix(mat, p, law);
-                const auto py = run_python(script, "eigsh " + mat + " " + std::to_string(lowest));
+                const auto py = run_python(script, {"eigsh", mat, std::to_string(lowest)});
                 std::remove(mat.c_str());
                 j["scipy"] = py;
                 if (py.contains("seconds")) {

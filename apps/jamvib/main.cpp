@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cstdio>
 #include <iostream>
+#include <optional>
 
 #include "command.hpp"
 #include "jamvib/error.hpp"
@@ -67,6 +68,91 @@ bool is_petsc_option(const std::string& a) {
     return a.size() > 2 && a[0] == '-' && a[1] != '-' && std::isalpha(static_cast<unsigned char>(a[1]))
            && a.find('_') != std::string::npos && a.find('=') == std::string::npos;
 }
+
+// The first word of a PETSc-style option names the object it configures; a word PETSc,
+// SLEPc and jamvib do not know is a typo, refused before any work (-eps_tol abc and a
+// misspelled -eps_nevv are caught by the solver and after the run, see run_command).
+bool known_petsc_prefix(const std::string& option) {
+    static const char* const prefixes[] = {"eps", "st",  "bv",      "ds",     "rg",      "fn",     "ksp",   "pc",
+                                           "mat", "vec", "log",     "options", "malloc", "info",   "jamvib", "svd",
+                                           "pep", "nep", "mfn",     "lme",     "sys",    "viewer", "on",    "no",
+                                           "fp",  "mpi", "petsc",   "slepc",   "check",  "history", "memory", "objects"};
+    const std::string word = option.substr(1, option.find('_') - 1);
+    for (const char* p : prefixes)
+        if (word == p) return true;
+    return false;
+}
+
+// Options PETSc reads at its own finalization or in its logging: not "unused" when a
+// command finishes.
+bool read_after_the_run(const std::string& option) {
+    return option.rfind("-log_", 0) == 0 || option.rfind("-options_", 0) == 0 || option.rfind("-malloc_", 0) == 0
+           || option.rfind("-memory_", 0) == 0 || option.rfind("-objects_", 0) == 0 || option.rfind("-history", 0) == 0
+           || option == "-no_signal_handler";
+}
+
+// How long a rank that failed waits for the others to reach the end of the command before
+// it ends them all (they may be blocked in a collective that waits for the failed rank).
+constexpr double failure_agreement_seconds = 10.0;
+
+// Runs one subcommand: bad input exits 2 and anything else 1, with one message (under
+// mpirun: printed once, by rank 0, and every rank exits with the same status).
+int run_command(const std::string& name, const std::function<int()>& run, const std::vector<std::string>& petsc_options) {
+    using namespace jamvib;
+    const std::string prefix = "jamvib " + name + ": error: ";
+    for (std::size_t k = 0; k < petsc_options.size(); ++k)
+        if (is_petsc_option(petsc_options[k]) && !known_petsc_prefix(petsc_options[k])) {
+            std::cerr << prefix << "unknown option " << petsc_options[k]
+                      << " (not a PETSc, SLEPc or jamvib option; see jamvib " << name << " --help)\n";
+            return 2;
+        }
+    std::optional<Session> session;
+    int status = 0, failure = 0;
+    std::string message;
+    try {
+        session.emplace(petsc_options);
+        status = run();
+        std::string unused;
+        for (const std::string& o : unused_petsc_options())
+            if (!read_after_the_run(o)) unused += (unused.empty() ? "" : ", ") + o;
+        if (!unused.empty())
+            input_error("option " + unused + " was given but not used by this command (misspelled, or it does not "
+                        "apply to the solver route taken)");
+    } catch (const Error& e) {
+        failure = e.kind() == ErrorKind::input ? 2 : 1;
+        message = prefix + e.what();
+    } catch (const std::bad_alloc&) {
+        failure = 1;
+        message = prefix + "out of memory";
+    } catch (const std::exception& e) {
+        failure = 1;
+        message = prefix + e.what();
+    } catch (...) {
+        failure = 1;
+        message = prefix + "unknown failure";
+    }
+    if (world_size() > 1) {
+        const Outcome outcome = agree_on_outcome(failure, message, failure_agreement_seconds);
+        if (!outcome.agreed) {
+            std::cerr << message << " (MPI rank " << world_rank() << "; stopping all ranks)\n";
+            std::cerr.flush();
+            abort_all_ranks(failure);
+        }
+        if (outcome.any_failed) {
+            if (world_rank() == 0)
+                std::cerr << outcome.message
+                          << (outcome.failed_rank > 0 ? " (MPI rank " + std::to_string(outcome.failed_rank) + ")" : "")
+                          << "\n";
+            return outcome.status;
+        }
+        return status;
+    }
+    if (failure) {
+        std::cerr << message << "\n";
+        return failure;
+    }
+    return status;
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -105,19 +191,7 @@ int main(int argc, char** argv) {
     }
     for (auto& [sub, run] : runners) {
         if (!sub->parsed()) continue;
-        try {
-            const Session session(petsc_options);
-            return run();
-        } catch (const Error& e) {
-            std::cerr << "jamvib " << sub->get_name() << ": error: " << e.what() << "\n";
-            return e.kind() == ErrorKind::input ? 2 : 1;
-        } catch (const std::bad_alloc&) {
-            std::cerr << "jamvib " << sub->get_name() << ": error: out of memory\n";
-            return 1;
-        } catch (const std::exception& e) {
-            std::cerr << "jamvib " << sub->get_name() << ": error: " << e.what() << "\n";
-            return 1;
-        }
+        return run_command(sub->get_name(), run, petsc_options);
     }
     return 2;
 }

@@ -20,7 +20,10 @@ void write_packing(const std::string& path, const Packing& packing);
 bool is_hdf5_file(const std::string& path);
 
 /// Writes through a temporary file and renames on commit(); the temporary is removed
-/// if the object dies without commit (e.g. on an exception).
+/// if the object dies without commit (e.g. on an exception). The constructor checks that
+/// the path names a file in an existing, writable directory (input error otherwise) and
+/// creates the temporary `.NAME.tmp.HOST.PID.RANDOM` beside it. Temporaries of NAME left by
+/// a killed process (same host, PID no longer running) are removed by the next writer of NAME.
 class AtomicOutput {
 public:
     explicit AtomicOutput(std::string path);

@@ -37,4 +37,28 @@ bool allreduce_or(bool flag);
 /// Broadcasts \p data from rank 0 (resized on the receivers).
 void broadcast(std::vector<double>& data);
 
+/// What every rank learns about how a command ended on all ranks.
+struct Outcome {
+    bool agreed = true;       ///< false: this rank failed and the others did not answer in time
+    bool any_failed = false;  ///< some rank failed
+    int status = 0;           ///< the first failing rank's exit status (0 if none failed)
+    std::string message;      ///< the first failing rank's message
+    int failed_rank = -1;     ///< the first failing rank (-1 if none)
+};
+
+/// Called once by every rank at the end of a command with its own exit status (0 success)
+/// and message. Runs on a private communicator, so it cannot be confused with a collective
+/// another rank is still blocked in. A rank that succeeded waits for all; a rank that failed
+/// waits at most \p timeout_seconds and then returns agreed = false (the caller should
+/// report and call abort_all_ranks, since the others are stuck waiting for it).
+Outcome agree_on_outcome(int status, const std::string& message, double timeout_seconds);
+
+/// Ends every rank with \p status (MPI_Abort under MPI, _Exit otherwise).
+[[noreturn]] void abort_all_ranks(int status);
+
+/// PETSc/SLEPc options that were set but never read by any solver ("-eps_nevv"), each with
+/// its leading '-'. Empty without a Session.
+std::vector<std::string> unused_petsc_options();
+
 }  // namespace jamvib
+

@@ -1,6 +1,11 @@
+#include <fcntl.h>
+#include <signal.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
 #include <cmath>
 #include <filesystem>
 #include <limits>
@@ -15,18 +20,64 @@
 
 namespace jamvib {
 
+namespace {
+
+std::string host_name() {
+    char buf[256] = {};
+    if (::gethostname(buf, sizeof buf - 1) != 0 || !*buf) return "host";
+    std::string h(buf);
+    for (char& c : h)
+        if (c == '/' || c == '.') c = '_';  // one field of the temporary name
+    return h;
+}
+
+// Temporaries are named .NAME.tmp.HOST.PID.RANDOM next to NAME. A process killed during its
+// final write (kill -9, power loss) leaves one behind; the next writer of NAME on the same
+// host removes those whose PID is no longer running. A live PID (another writer, or a reused
+// number) is left alone: removing a file in use would be worse than keeping a stale one.
+void remove_stale_temporaries(const std::filesystem::path& dir, const std::string& name, const std::string& host) {
+    namespace fs = std::filesystem;
+    const std::string prefix = "." + name + ".tmp." + host + ".";
+    std::error_code ec;
+    for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+        const std::string entry = it->path().filename().string();
+        if (entry.compare(0, prefix.size(), prefix) != 0) continue;
+        const std::string rest = entry.substr(prefix.size());  // PID.RANDOM
+        const auto dot = rest.find('.');
+        if (dot == std::string::npos || dot == 0 || rest.find_first_not_of("0123456789") != dot) continue;
+        const long pid = std::strtol(rest.substr(0, dot).c_str(), nullptr, 10);
+        if (pid <= 0 || pid == long(::getpid())) continue;
+        if (::kill(pid_t(pid), 0) == 0 || errno != ESRCH) continue;  // running (or not ours to judge)
+        std::error_code rm;
+        fs::remove(it->path(), rm);
+    }
+}
+
+}  // namespace
+
 AtomicOutput::AtomicOutput(std::string path) : path_(std::move(path)) {
     JAMVIB_VERIFY(!path_.empty(), "--output: an output path is required");
     namespace fs = std::filesystem;
     const fs::path target(path_);
     std::error_code ec;
     JAMVIB_VERIFY(!fs::is_directory(target, ec), "--output: " + path_ + " is a directory");
+    JAMVIB_VERIFY(target.has_filename() && target.filename() != "." && target.filename() != "..",
+                  "--output: " + path_ + " does not name a file");
     const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
     JAMVIB_VERIFY(fs::is_directory(dir, ec), "--output: directory " + dir.string() + " does not exist");
+    const std::string host = host_name();
+    remove_stale_temporaries(dir, target.filename().string(), host);
     std::random_device rd;
-    temporary_ = (dir / ("." + target.filename().string() + ".tmp." + std::to_string(::getpid()) + "."
+    temporary_ = (dir / ("." + target.filename().string() + ".tmp." + host + "." + std::to_string(::getpid()) + "."
                          + std::to_string(rd() % 1000000)))
                      .string();
+    // Create the temporary now: an unwritable directory is reported before any work is done.
+    const int fd = ::open(temporary_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+    if (fd < 0) {
+        const int err = errno;
+        input_error("--output: cannot write " + path_ + " (directory " + dir.string() + "): " + std::strerror(err));
+    }
+    ::close(fd);
 }
 
 AtomicOutput::~AtomicOutput() {

@@ -9,6 +9,7 @@
 #include <limits>
 #include <map>
 
+#include "core/process.hpp"
 #include "io/h5file.hpp"
 #include "jamvib/analysis.hpp"
 #include "jamvib/error.hpp"
@@ -740,12 +741,16 @@ RunReport run_plan(const Scene& scene, Plan& plan, const RunOptions& opt) {
                 std::string fmts;
                 for (const auto& x : scene.output.formats) fmts += (fmts.empty() ? "" : ",") + x;
                 const std::string prefix = (std::filesystem::path(plan.output_dir) / scene.name).string();
-                const std::string cmd = "'" + opt.python + "' '" + opt.plot_dir + "/jamvib_plot.py' '" +
-                                        plan.result_path + "' '" + prefix + "' --figure " + scene.output.figure +
-                                        " --formats " + fmts;
-                const int rc = std::system(cmd.c_str());
-                if (rc != 0)
-                    throw Error(ErrorKind::external, "figures: '" + cmd + "' failed with status " + std::to_string(rc));
+                // An argument vector, not a shell command: an output directory named
+                // "o'; touch X" is a directory name, never code.
+                const std::vector<std::string> argv{opt.python, opt.plot_dir + "/jamvib_plot.py", plan.result_path,
+                                                    prefix, "--figure", scene.output.figure, "--formats", fmts};
+                const detail::ProcessResult pr = detail::run_process(argv);
+                if (!pr.started)
+                    throw Error(ErrorKind::external, "figures: cannot run " + detail::quoted_command(argv) + ": " + pr.error);
+                if (pr.status != 0)
+                    throw Error(ErrorKind::external, "figures: " + detail::quoted_command(argv) + " failed with status " +
+                                                         std::to_string(pr.status));
                 std::ofstream(s.cache_path) << s.key << "\n";
                 for (const auto& x : figure_files(plan, scene)) report.outputs.push_back(x);
                 break;

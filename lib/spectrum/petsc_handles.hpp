@@ -21,6 +21,10 @@ namespace jamvib::petsc {
     PetscErrorMessage(code, &text, &specific);
     std::string detail = text ? text : "?";
     if (specific && *specific) detail += ": " + std::string(specific);
+    // *SetFromOptions only reads the -word_word options the user gave on the command line:
+    // a failure there is bad input (e.g. -eps_tol abc), not a solver failure.
+    if (std::string(call).find("SetFromOptions") != std::string::npos)
+        throw Error(ErrorKind::input, "PETSc/SLEPc option rejected: " + detail);
     throw Error(ErrorKind::external, std::string("PETSc/SLEPc call failed: ") + call + " (" + detail + ", error "
                                          + std::to_string(int(code)) + ") at " + file + ":" + std::to_string(line));
 }

@@ -1,6 +1,10 @@
 #include <mpi.h>
 #include <slepcsys.h>
 
+#include <chrono>
+#include <cstdlib>
+#include <thread>
+
 #include "jamvib/error.hpp"
 #include "jamvib/parallel.hpp"
 
@@ -9,6 +13,9 @@ namespace jamvib {
 namespace {
 bool we_initialized = false;
 int sessions = 0;
+// A private duplicate of MPI_COMM_WORLD for agree_on_outcome: its collectives can never be
+// matched with a collective another rank is blocked in on MPI_COMM_WORLD.
+MPI_Comm outcome_comm = MPI_COMM_NULL;
 }  // namespace
 
 Session::Session(const std::vector<std::string>& options) {
@@ -26,6 +33,7 @@ Session::Session(const std::vector<std::string>& options) {
         throw Error(ErrorKind::external, "cannot initialize PETSc/SLEPc");
     PetscPushErrorHandler(PetscReturnErrorHandler, nullptr);
     we_initialized = true;
+    MPI_Comm_dup(MPI_COMM_WORLD, &outcome_comm);
     for (std::size_t k = 0; k < options.size(); ++k) {
         const std::string& key = options[k];
         const bool has_value = k + 1 < options.size() && !(options[k + 1].size() > 1 && options[k + 1][0] == '-'
@@ -38,6 +46,7 @@ Session::Session(const std::vector<std::string>& options) {
 
 Session::~Session() {
     if (--sessions > 0 || !we_initialized) return;
+    if (outcome_comm != MPI_COMM_NULL) MPI_Comm_free(&outcome_comm);
     SlepcFinalize();  // also finalizes MPI when PETSc initialized it
     we_initialized = false;
 }
@@ -104,6 +113,55 @@ void broadcast(std::vector<double>& data) {
     MPI_Bcast(&count, 1, MPI_LONG_LONG, 0, MPI_COMM_WORLD);
     data.resize(std::size_t(count));
     if (count) MPI_Bcast(data.data(), int(count), MPI_DOUBLE, 0, MPI_COMM_WORLD);
+}
+
+Outcome agree_on_outcome(int status, const std::string& message, double timeout_seconds) {
+    Outcome out{true, status != 0, status, message, status != 0 ? world_rank() : -1};
+    if (world_size() <= 1 || outcome_comm == MPI_COMM_NULL) return out;
+    const int rank = world_rank(), size = world_size();
+    // 1. The lowest failing rank (size: none). A rank that succeeded waits as long as the
+    // slowest rank works; a failed rank waits only timeout_seconds, since the others may be
+    // blocked in a collective that waits for it.
+    int first = status != 0 ? rank : size;
+    MPI_Request request = MPI_REQUEST_NULL;
+    MPI_Iallreduce(MPI_IN_PLACE, &first, 1, MPI_INT, MPI_MIN, outcome_comm, &request);
+    // Polled with short sleeps rather than MPI_Wait, which spins: ranks with nothing to do
+    // (vibrate and pack run on rank 0) idle here for the whole command.
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_seconds);
+    for (int done = 0;;) {
+        MPI_Test(&request, &done, MPI_STATUS_IGNORE);
+        if (done) break;
+        if (status != 0 && std::chrono::steady_clock::now() > deadline) {
+            out.agreed = false;
+            return out;
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    if (first >= size) return out;
+    // 2. Every rank is here: the first failing rank's status and message go to all.
+    int header[2] = {status, int(message.size())};
+    MPI_Bcast(header, 2, MPI_INT, first, outcome_comm);
+    std::string text = message;
+    text.resize(std::size_t(header[1]));
+    if (header[1] > 0) MPI_Bcast(text.data(), header[1], MPI_CHAR, first, outcome_comm);
+    return Outcome{true, true, header[0], text, first};
+}
+
+void abort_all_ranks(int status) {
+    if (world_size() > 1) MPI_Abort(MPI_COMM_WORLD, status);
+    std::_Exit(status);
+}
+
+std::vector<std::string> unused_petsc_options() {
+    std::vector<std::string> out;
+    if (!Session::active()) return out;
+    PetscInt n = 0;
+    char** names = nullptr;
+    char** values = nullptr;
+    if (PetscOptionsLeftGet(nullptr, &n, &names, &values) != 0) return out;
+    for (PetscInt k = 0; k < n; ++k) out.push_back(std::string("-") + names[k]);
+    PetscOptionsLeftRestore(nullptr, &n, &names, &values);
+    return out;
 }
 
 }  // namespace jamvib
