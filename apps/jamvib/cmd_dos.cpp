@@ -1,6 +1,9 @@
 // jamvib dos: density of states, force distribution and law ratios over an ensemble.
 #include <cstdio>
 
+#include <cmath>
+
+#include "checks.hpp"
 #include "command.hpp"
 #include "jamvib/error.hpp"
 #include "jamvib/parallel.hpp"
@@ -19,6 +22,7 @@ struct DosArgs {
 int run_dos(const DosArgs& a) {
     JAMVIB_VERIFY(!a.output.empty(), "dos: --output FILE is required");
     JAMVIB_VERIFY(a.bins > 0, "--bins: need at least 1 bin, got 0");
+    const auto check = check_output(a.output, a.files);  // before the analysis
     EnsembleOptions o;
     o.bins = a.bins;
     o.hessian.stressed = !a.unstressed;
@@ -29,6 +33,15 @@ int run_dos(const DosArgs& a) {
     };
     const EnsembleAnalysis r = analyze_ensemble(a.files, o);
     progress.done();
+    // A law group whose packings have no non-trivial modes (all rattlers, N <= 3) has no
+    // mean frequency: refuse it rather than write NaN.
+    for (const EnsembleGroup& g : r.groups) {
+        if (g.modes > 0 && std::isfinite(g.mean_frequency)) continue;
+        std::string names;
+        for (const auto& f : g.files) names += (names.empty() ? "" : ", ") + f;
+        input_error("dos: the packings of alpha = " + format_number(g.alpha) + " (" + to_string(g.sides) + ") have no "
+                    "non-trivial modes (all disks rattlers or fixed, or N <= 3): " + names);
+    }
     if (world_rank() != 0) return 0;
     write_ensemble(a.output, r);
     if (a.json) {
@@ -71,7 +84,7 @@ Registrar reg("dos", "Density of states, P(F/<F>) and law ratios over an ensembl
               [](CLI::App& app) -> std::function<int()> {
                   auto a = std::make_shared<DosArgs>();
                   app.add_option("files", a->files, "packing files")->required();
-                  app.add_option("--bins", a->bins, "bins of each density (default 100)");
+                  app.add_option("--bins", a->bins, "bins of each density (default 100)")->check(count_in(1, 10'000'000));
                   app.add_flag("--unstressed", a->unstressed, "drop the tension term (V'/r)(I - nn)");
                   app.add_option("--output,-o", a->output, "output file (HDF5)");
                   app.add_flag("--json", a->json, "print a one-line JSON summary on stdout");

@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <sstream>
 
+#include "checks.hpp"
 #include "command.hpp"
 #include "jamvib/analysis.hpp"
 #include "jamvib/error.hpp"
@@ -51,13 +52,21 @@ int run_three_disk(const ModelArgs& a) {
     o.compression = a.compression;
     o.alpha = a.alpha;
     o.sides = parse_sides(a.sides, "--sides");
+    // Every option and both output paths are checked before anything is written.
+    const auto check = check_output(a.output, {});
+    std::unique_ptr<AtomicOutput> check_map;
+    if (!a.force_map.empty()) {
+        refuse_overwriting_inputs(a.force_map, {a.output}, "--force-map");
+        check_map = check_output(a.force_map, {}, "--force-map");
+    }
     MinimizeResult r;
     const Packing p = make_three_disk(o, &r);
-    write_packing(a.output, p);
     const PairLaw law = three_disk_law(o);
     const Spectrum s = dense_spectrum(p, law);
     const double half_width = a.half_width > 0 ? a.half_width : 3.0 * o.compression * o.diameter;
-    if (!a.force_map.empty()) write_force_map(a.force_map, three_disk_force_map(p, law, a.grid, a.grid, half_width));
+    const ForceMap map = a.force_map.empty() ? ForceMap{} : three_disk_force_map(p, law, a.grid, a.grid, half_width);
+    write_packing(a.output, p);
+    if (!a.force_map.empty()) write_force_map(a.force_map, map);
     if (a.json) {
         print_json({{"output", a.output},
                     {"force_map", a.force_map.empty() ? nlohmann::json(nullptr) : nlohmann::json(a.force_map)},
@@ -89,14 +98,20 @@ Registrar reg("model", "Model systems written as ordinary packing files (three-d
                   td->add_option("--angles", a->angles, "bond angles theta12,theta23,theta31 in degrees (sum 360)")
                       ->capture_default_str();
                   td->add_option("--compression", a->compression, "Delta: sigma' = (1+Delta) sigma, in (0, 0.1]")
+                      ->check(positive_number())
                       ->capture_default_str();
-                  td->add_option("--alpha", a->alpha, "pair law exponent (1.5 Hertz)")->capture_default_str();
+                  td->add_option("--alpha", a->alpha, "pair law exponent (1.5 Hertz)")
+                      ->check(positive_number())
+                      ->capture_default_str();
                   td->add_option("--sides", a->sides, "single (repulsive) or double (bonds also pull)")
                       ->capture_default_str();
                   td->add_option("--output,-o", a->output, "output packing file (HDF5, H5MD)");
                   td->add_option("--force-map", a->force_map, "also write |sum_j F_ij| over the mobile disk's position");
-                  td->add_option("--grid", a->grid, "force map points per axis")->capture_default_str();
-                  td->add_option("--half-width", a->half_width, "force map half width in sigma (default 3 Delta)");
+                  td->add_option("--grid", a->grid, "force map points per axis")
+                      ->check(count_in(2, 4000))
+                      ->capture_default_str();
+                  td->add_option("--half-width", a->half_width, "force map half width in sigma (default 3 Delta)")
+                      ->check(positive_number());
                   td->add_flag("--json", a->json, "print a one-line JSON summary on stdout");
                   return [a] { return run_three_disk(*a); };
               });

@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <limits>
 
+#include "checks.hpp"
 #include "command.hpp"
 #include "jamvib/error.hpp"
 #include "jamvib/io.hpp"
@@ -24,6 +25,7 @@ int run_modes(const ModesArgs& a, CLI::App& app) {
     JAMVIB_VERIFY(!a.output.empty(), "modes: --output FILE is required");
     const int choices = int(a.all) + int(app.count("--lowest") > 0) + int(!a.range.empty());
     JAMVIB_VERIFY(choices <= 1, "modes: give at most one of --all, --lowest K, --range W1:W2");
+    const auto check = check_output(a.output, {a.file});  // before the solve
     const Packing packing = read_packing(a.file);
     PairLaw law{a.alpha_given ? a.alpha : packing.parameters.alpha,
                 a.sides.empty() ? packing.parameters.sides : parse_sides(a.sides, "--sides"), 1.0};
@@ -43,7 +45,6 @@ int run_modes(const ModesArgs& a, CLI::App& app) {
         request.omega_min = lo;
         request.omega_max = hi;
     }
-    AtomicOutput check(a.output);  // validates the output path before the solve
     Progress progress("modes");
     progress.update("solving (" + a.solver + ")", 0.1);
     const Spectrum s = compute_spectrum(packing, law, request);
@@ -95,10 +96,11 @@ Registrar reg("modes", "Eigenmodes of a packing's dynamical matrix (dense LAPACK
                   auto a = std::make_shared<ModesArgs>();
                   app.add_option("file", a->file, "packing file")->required();
                   app.add_flag("--all", a->all, "all non-trivial modes (default)");
-                  app.add_option("--lowest", a->lowest, "the lowest K non-trivial modes");
+                  app.add_option("--lowest", a->lowest, "the lowest K non-trivial modes")->check(count_in(1, 1'000'000'000));
                   app.add_option("--range", a->range, "every mode with W1 <= omega <= W2");
                   app.add_option("--solver", a->solver, "auto, dense, slepc (shift-invert) or slicing");
                   app.add_option("--alpha", a->alpha, "law exponent (default: the file's /parameters alpha)")
+                      ->check(positive_number())
                       ->each([a](const std::string&) { a->alpha_given = true; });
                   app.add_option("--sides", a->sides, "single or double (default: the file's /parameters sides)");
                   app.add_flag("--unstressed", a->unstressed, "drop the tension term (V'/r)(I - nn)");

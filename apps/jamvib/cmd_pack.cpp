@@ -4,11 +4,13 @@
 #include <cstdio>
 #include <optional>
 
+#include "checks.hpp"
 #include "command.hpp"
 #include "jamvib/analysis.hpp"
 #include "jamvib/error.hpp"
 #include "jamvib/io.hpp"
 #include "jamvib/jamming.hpp"
+#include "jamvib/parallel.hpp"
 #include "jamvib/precision.hpp"
 #include "summary_json.hpp"
 
@@ -30,11 +32,15 @@ struct PackArgs {
 };
 
 int run_pack(const PackArgs& a, CLI::App& app) {
+    // The minimizers are serial: under mpirun rank 0 makes the packing once and the other
+    // ranks wait (main agrees on the outcome, so an error is reported once).
+    if (world_rank() != 0) return 0;
     const auto t0 = std::chrono::steady_clock::now();
     Packing p;
     std::optional<bool> network_identical;
     Progress progress("pack");
     JAMVIB_VERIFY(!a.output.empty(), "pack: --output FILE is required");
+    const auto check = check_output(a.output, {a.from});  // before the minimization
     if (!a.from.empty()) {
         JAMVIB_VERIFY(app.count("-n") == 0 && app.count("--delta-phi") == 0 && app.count("--pressure") == 0,
                       "pack: --from re-minimizes an existing packing; -n, --delta-phi and --pressure do not apply");
@@ -101,17 +107,18 @@ int run_pack(const PackArgs& a, CLI::App& app) {
 
 Registrar reg("pack",
               "Make a mechanically stable packing at phi_J + delta_phi or at a pressure, or re-minimize one with "
-              "another law",
+              "another law. Under mpirun the packing is made once, by rank 0 (the minimizers are serial)",
               [](CLI::App& app) -> std::function<int()> {
                   auto a = std::make_shared<PackArgs>();
-                  app.add_option("-n", a->n, "number of disks (>= 4)");
+                  app.add_option("-n", a->n, "number of disks (4 .. 5e7)")->check(count_in(4, 50'000'000));
                   app.add_option("--delta-phi", a->delta_phi, "distance above jamming onset, 1e-10 .. 0.2");
                   app.add_option("--pressure", a->pressure,
                                  "instead of --delta-phi: the virial pressure P (0 < P <= 1, units eps/sigma_s^2);"
                                  " the box relaxes to it and phi_J, delta_phi are measured");
                   app.add_option("--alpha", a->alpha, "pair law exponent (1 linear, 1.5 Hertz)")
+                      ->check(positive_number())
                       ->each([a](const std::string&) { a->alpha_given = true; });
-                  app.add_option("--seed", a->seed, "seed of the random initial positions");
+                  app.add_option("--seed", a->seed, "seed of the random initial positions")->check(count_in(0, UINT64_MAX));
                   app.add_option("--ratio", a->ratio, "large/small diameter ratio (50/50 mixture)");
                   app.add_option("--polydispersity", a->polydispersity,
                                  "if > 0: diameters uniform in [1, 1 + value] instead of bidisperse");

@@ -1,6 +1,7 @@
 // jamvib plan SCENE: the stages a scene needs, why, and which are already cached.
 #include <cstdio>
 
+#include "checks.hpp"
 #include "command.hpp"
 #include "jamvib/scene.hpp"
 #include "scene_cli.hpp"
@@ -14,6 +15,7 @@ struct PlanArgs {
 };
 
 int run_plan_command(const PlanArgs& a) {
+    if (!a.output_dir.empty()) check_directory_option(a.output_dir, "--output-dir");
     const Scene scene = read_scene(a.scene, a.full);
     const Plan plan = make_plan(scene, scene_output_dir(scene, a.output_dir));
     if (a.json) {

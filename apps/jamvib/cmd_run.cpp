@@ -2,6 +2,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "checks.hpp"
 #include "command.hpp"
 #include "io/h5file.hpp"
 #include "jamvib/parallel.hpp"
@@ -81,6 +82,7 @@ nlohmann::json peaks_json(const std::string& result_path) {
 }
 
 int run_scene_command(const RunArgs& a) {
+    if (!a.output_dir.empty()) check_directory_option(a.output_dir, "--output-dir");
     Scene scene = read_scene(a.scene, a.full);
     if (a.no_figures) scene.output.figures = false;
     Plan plan = make_plan(scene, scene_output_dir(scene, a.output_dir));

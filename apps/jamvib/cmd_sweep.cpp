@@ -3,6 +3,9 @@
 #include <cstdio>
 #include <filesystem>
 
+#include <cfloat>
+
+#include "checks.hpp"
 #include "command.hpp"
 #include "io/h5file.hpp"
 #include "jamvib/io.hpp"
@@ -20,6 +23,8 @@ struct SweepArgs : MdArgs {
     std::size_t stop_after = 0;
     double bisection = 0.01;
 };
+
+constexpr double min_bisection_tolerance = 1e3 * DBL_EPSILON;
 
 nlohmann::json finite_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
@@ -64,7 +69,13 @@ void write_sweep(const std::string& path, const std::string& source, const Spect
 
 int run_sweep_command(const SweepArgs& a) {
     JAMVIB_VERIFY(!a.output.empty(), "sweep: --output FILE is required");
-    JAMVIB_VERIFY(a.bisection >= 0, "sweep: --bisection-tolerance must be >= 0");
+    // Below ~1e3 ulp the bracket [E, E(1 + tol)] cannot shrink further in double precision
+    // (the geometric midpoint rounds onto an end), so the bisection would never stop.
+    JAMVIB_VERIFY(a.bisection == 0 || a.bisection >= min_bisection_tolerance,
+                  "--bisection-tolerance: " + format_number(a.bisection) + " is below what double precision resolves (use 0 "
+                  "for the grid only, or >= " + format_number(min_bisection_tolerance) + ")");
+    const auto check = check_output(a.output, {a.file});  // before the points folder and the runs
+    if (!a.checkpoints.empty()) check_directory_option(a.checkpoints, "--checkpoints");
     const Packing p = read_packing(a.file);
     SweepOptions o;
     o.perturbation = md_perturbation(a, false, "sweep");
@@ -79,7 +90,21 @@ int run_sweep_command(const SweepArgs& a) {
         progress.update(std::to_string(done) + "/" + std::to_string(total) + " energies", double(done) / double(total));
     };
     const Spectrum s = vibration_spectrum(p, o.md.law);
-    const SweepResult r = run_sweep(p, s, o);
+    JAMVIB_VERIFY(s.size() > 0, "sweep: " + a.file + " has no non-trivial modes (all disks rattlers or fixed, or N <= 3)");
+    JAMVIB_VERIFY(o.perturbation.kind != PerturbationKind::mode || o.perturbation.mode <= s.size(),
+                  "--mode: " + std::to_string(o.perturbation.mode) + " is outside 1.." + std::to_string(s.size()) +
+                      " (the non-trivial modes of " + a.file + ")");
+    // A failed sweep leaves no empty points folder behind (one it created itself).
+    std::error_code ec;
+    const bool folder_existed = std::filesystem::exists(o.checkpoint_dir, ec);
+    SweepResult r;
+    try {
+        r = run_sweep(p, s, o);
+    } catch (...) {
+        if (!folder_existed && world_rank() == 0 && std::filesystem::is_empty(o.checkpoint_dir, ec) && !ec)
+            std::filesystem::remove(o.checkpoint_dir, ec);
+        throw;
+    }
     progress.done();
     const bool root = world_rank() == 0;
     if (r.complete && root) {
@@ -135,8 +160,11 @@ Registrar reg("sweep", "Sweep a perturbation over a log grid of E/N: heat map of
                   app.add_option("--checkpoints", a->checkpoints, "checkpoint folder (default OUTPUT.points)");
                   app.add_flag("--keep-points", a->keep_points, "keep the checkpoint folder after success");
                   app.add_option("--stop-after", a->stop_after,
-                                 "compute at most K new points per rank, then stop (staged runs; finish with --resume)");
-                  app.add_option("--bisection-tolerance", a->bisection, "relative bracket width for E_c (0 = grid only)");
+                                 "compute at most K new points per rank, then stop (staged runs; finish with --resume)")
+                      ->check(count_in(0, 1'000'000'000));
+                  app.add_option("--bisection-tolerance", a->bisection,
+                                 "relative bracket width for E_c (0 = grid only; else >= 2.2e-13)")
+                      ->check(nonnegative_number());
                   return [a] { return run_sweep_command(*a); };
               });
 

@@ -1,10 +1,12 @@
 // jamvib vibrate: perturb an MS packing, integrate at constant energy, measure the response.
 #include <cstdio>
 
+#include "checks.hpp"
 #include "command.hpp"
 #include "io/h5file.hpp"
 #include "jamvib/io.hpp"
 #include "jamvib/md.hpp"
+#include "jamvib/parallel.hpp"
 #include "md_common.hpp"
 
 namespace jamvib::cli {
@@ -68,7 +70,11 @@ void write_vibration(const std::string& path, const std::string& source, const S
 }
 
 int run_vibrate(const VibrateArgs& a) {
+    // One trajectory is serial work: under mpirun rank 0 runs it and the other ranks wait
+    // (main agrees on the outcome, so an error is still reported once and ends every rank).
+    if (world_rank() != 0) return 0;
     JAMVIB_VERIFY(!a.output.empty(), "vibrate: --output FILE is required");
+    const auto check = check_output(a.output, {a.file});  // before the run
     const Packing p = read_packing(a.file);
     Perturbation pert = md_perturbation(a, true, "vibrate");
     pert.energy_per_particle = a.energy;
@@ -77,6 +83,10 @@ int run_vibrate(const VibrateArgs& a) {
     Progress progress("vibrate");
     o.progress = [&](double f) { progress.update("integrating", f); };
     const Spectrum s = vibration_spectrum(p, o.law);
+    JAMVIB_VERIFY(s.size() > 0, "vibrate: " + a.file + " has no non-trivial modes (all disks rattlers or fixed, or N <= 3)");
+    JAMVIB_VERIFY(pert.kind != PerturbationKind::mode || pert.mode <= s.size(),
+                  "--mode: " + std::to_string(pert.mode) + " is outside 1.." + std::to_string(s.size()) +
+                      " (the non-trivial modes of " + a.file + ")");
     const MdResult r = run_vibration(p, s, pert, o);
     progress.done();
     write_vibration(a.output, a.file, s, r);
@@ -133,11 +143,15 @@ int run_vibrate(const VibrateArgs& a) {
     return 0;
 }
 
-Registrar reg("vibrate", "Perturb a packing and integrate at constant energy (VACF, covariance, contacts)",
+Registrar reg("vibrate",
+              "Perturb a packing and integrate at constant energy (VACF, covariance, contacts). Under mpirun the "
+              "run is done once, by rank 0 (one trajectory is serial; use sweep to spread energies over ranks)",
               [](CLI::App& app) -> std::function<int()> {
                   auto a = std::make_shared<VibrateArgs>();
                   add_perturbation_options(app, *a, true);
-                  app.add_option("--energy", a->energy, "perturbation energy per mobile disk E/N (fixed disks not counted)")->required();
+                  app.add_option("--energy", a->energy, "perturbation energy per mobile disk E/N (fixed disks not counted)")
+                      ->required()
+                      ->check(positive_number());
                   add_run_options(app, *a);
                   app.add_option("--observe", a->observe, "vacf,covariance,contacts (any subset) or none");
                   app.add_option("--output,-o", a->output, "output file (HDF5, layout in data/README.md)");

@@ -1,9 +1,11 @@
 #pragma once
 // Options shared by `vibrate`, `sweep` and `validate`: the perturbation, the law and the run.
 #include <CLI/CLI.hpp>
+#include <cmath>
 #include <memory>
 #include <string>
 
+#include "checks.hpp"
 #include "jamvib/error.hpp"
 #include "jamvib/md.hpp"
 #include "jamvib/packing.hpp"
@@ -28,13 +30,15 @@ struct MdArgs {
 /// Registers the perturbation flags; \p allow_random adds --random.
 inline void add_perturbation_options(CLI::App& app, MdArgs& a, bool allow_random) {
     app.add_option("file", a.file, "packing file (HDF5)")->required();
-    auto* m = app.add_option("--mode", a.mode, "perturb along eigenmode L (1 = lowest non-trivial mode)");
+    auto* m = app.add_option("--mode", a.mode, "perturb along eigenmode L (1 = lowest non-trivial mode)")
+                  ->check(count_in(1, 1'000'000'000));
     auto* all = app.add_flag("--all-modes", a.all_modes, "perturb along the equal superposition of all 2N'-2 modes");
     if (allow_random) {
         auto* r = app.add_flag("--random", a.random, "random velocities with zero total momentum");
         m->excludes(all)->excludes(r);
         all->excludes(r);
-        app.add_option("--seed", a.seed, "seed of --random (streams keyed by seed and particle)");
+        app.add_option("--seed", a.seed, "seed of --random (streams keyed by seed and particle)")
+            ->check(count_in(0, UINT64_MAX));
     } else {
         m->excludes(all);
     }
@@ -43,14 +47,18 @@ inline void add_perturbation_options(CLI::App& app, MdArgs& a, bool allow_random
 /// Registers the law and run flags.
 inline void add_run_options(CLI::App& app, MdArgs& a) {
     app.add_option("--sides", a.sides, "single (purely repulsive) or double (reference network springs)");
-    app.add_option("--alpha", a.alpha, "law exponent (default: the packing's)");
-    auto* p = app.add_option("--periods", a.periods, "observation window after t1, in units of t1 = 2 pi/omega_1");
-    auto* s = app.add_option("--steps", a.steps, "total steps (instead of --periods)");
+    app.add_option("--alpha", a.alpha, "law exponent > 0 (default: the packing's)")->check(positive_number());
+    auto* p = app.add_option("--periods", a.periods, "observation window after t1, in units of t1 = 2 pi/omega_1")
+                  ->check(positive_number());
+    auto* s = app.add_option("--steps", a.steps, "total steps (instead of --periods)")
+                  ->check(count_in(1, 1'000'000'000'000ULL));
     p->excludes(s);
-    app.add_option("--dt-fraction", a.dt_fraction, "timestep as a fraction of the shortest harmonic period 2 pi/omega_max");
+    app.add_option("--dt-fraction", a.dt_fraction, "timestep as a fraction of the shortest harmonic period 2 pi/omega_max")
+        ->check(positive_number());
     app.add_option("--segment-periods", a.segment_periods,
-                   "VACF segment length in units of t1 (frequency resolution omega_1/value)");
-    app.add_option("--skin", a.skin, "Verlet skin for single-sided runs (0 = 0.1 sigma_min)");
+                   "VACF segment length in units of t1 (frequency resolution omega_1/value)")
+        ->check(positive_number());
+    app.add_option("--skin", a.skin, "Verlet skin for single-sided runs (0 = 0.1 sigma_min)")->check(nonnegative_number());
     app.add_flag("--json", a.json, "print a one-line JSON summary on stdout");
 }
 
@@ -94,14 +102,15 @@ inline void parse_energy_grid(const std::string& text, double& lo, double& hi, s
         JAMVIB_VERIFY(used == mid.size(), "--energies: bad HI in '" + text + "'");
         const std::string last = text.substr(c2 + 1);
         const long long n = std::stoll(last, &used);
-        JAMVIB_VERIFY(used == last.size() && n >= 1, "--energies: COUNT must be a positive integer in '" + text + "'");
+        JAMVIB_VERIFY(used == last.size() && n >= 1 && n <= 100'000,
+                      "--energies: COUNT must be an integer in [1, 100000] in '" + text + "'");
         count = std::size_t(n);
     } catch (const Error&) {
         throw;
     } catch (const std::exception&) {
         input_error("--energies: expected numbers LO:HI:COUNT, got '" + text + "'");
     }
-    JAMVIB_VERIFY(lo > 0 && hi >= lo, "--energies: expected 0 < LO <= HI, got '" + text + "'");
+    JAMVIB_VERIFY(std::isfinite(lo) && std::isfinite(hi) && lo > 0 && hi >= lo, "--energies: expected 0 < LO <= HI, got '" + text + "'");
 }
 
 }  // namespace jamvib::cli

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <limits>
 #include <sstream>
@@ -77,6 +78,7 @@ bool load_point(const std::string& path, const std::string& key, double energy, 
         if (f.read_attribute_double("/", "energy_per_particle") != energy) return false;
         pt.omega = f.read_double("/omega");
         pt.density = f.read_double("/density");
+        if (pt.density.empty() || pt.omega.size() != pt.density.size()) return false;  // damaged: recomputed
         pt.contacts_mean = f.read_attribute_double("/", "contacts_mean");
         pt.missing = f.read_attribute_double("/", "contacts_missing");
         pt.drift = f.read_attribute_double("/", "energy_drift");
@@ -148,8 +150,11 @@ EnergyBisection bisect_energy(const Packing& packing, const Spectrum& spectrum, 
         out.value = {v_lo, v_hi};
         return out;
     }
-    while (hi / lo - 1.0 > tolerance) {
+    // The cap and the rounding test end the loop even for a tolerance below what doubles
+    // resolve: 200 halvings of log E exceed any double range.
+    for (int iteration = 0; iteration < 200 && hi / lo - 1.0 > tolerance; ++iteration) {
         const double mid = std::sqrt(lo * hi);
+        if (!(mid > lo && mid < hi)) break;
         const double v = value_at(mid);
         if (in_band(v)) {
             out.bracket = {lo, hi};
@@ -244,12 +249,27 @@ SweepResult run_sweep(const Packing& packing, const Spectrum& input_spectrum, co
         if (o.progress && rank == 0) o.progress(k + 1, m);
     }
 
-    // Gather: every point lives on exactly one rank, so a sum over ranks assembles it.
-    std::size_t f_len = 0;
+    // Gather: every point lives on exactly one rank, so a sum over ranks assembles it. Every
+    // point must have the same D(omega) length: a resumed checkpoint of another run (another
+    // window or grid) would otherwise be copied past the end of its row.
+    std::size_t f_len = 0, f_min = SIZE_MAX, f_max = 0;
     for (std::size_t k = 0; k < m; ++k)
-        if (have[k]) f_len = mine[k].density.size();
-    std::vector<double> meta{double(f_len), computed, resumed, stopped, seconds, particle_steps};
+        if (have[k]) {
+            f_len = mine[k].density.size();
+            f_min = std::min(f_min, f_len);
+            f_max = std::max(f_max, f_len);
+        }
+    const double f_sq = double(f_len) * double(f_len);
+    const double local_mismatch = f_max > 0 && f_min != f_max ? 1.0 : 0.0;
+    std::vector<double> meta{double(f_len), computed, resumed, stopped, seconds, particle_steps, f_sq, local_mismatch};
     sum(meta);
+    {
+        // Ranks with points: all of them hold one length f iff sum(f)^2 = n sum(f^2).
+        const double n_with = double(std::min<std::size_t>(m, std::size_t(size)));
+        if (meta[7] > 0 || std::abs(meta[0] * meta[0] - n_with * meta[6]) > 0.5)
+            input_error("sweep: the points in " + o.checkpoint_dir + " have D(omega) grids of different lengths (a "
+                        "checkpoint of another run?); remove the folder or rerun without --resume");
+    }
     SweepResult res;
     res.computed = std::size_t(meta[1]);
     res.resumed = std::size_t(meta[2]);

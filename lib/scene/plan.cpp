@@ -67,12 +67,29 @@ std::string short_num(double v) {
 }
 std::string law_tag(const PairLaw& law) { return "alpha" + short_num(law.alpha) + "_" + to_string(law.sides); }
 
-std::string file_hash(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    JAMVIB_VERIFY(in.good(), "scene: cannot read packing file '" + path + "'");
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return content_hash(ss.str());
+std::string packing_hash(const std::string& path) {
+    // What the stages compute from: the packing's arrays and the law it is balanced for, not
+    // the file's bytes (which also hold HDF5 timestamps and layout details that change when
+    // an identical packing is written again).
+    const Packing p = read_packing(path);
+    std::string bytes;
+    auto add = [&bytes](const auto& v) {
+        bytes += std::to_string(v.size()) + ":";
+        bytes.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(v[0]));
+    };
+    add(p.box.edges);
+    bytes += p.box.periodic ? "p" : "o";
+    add(p.position);
+    add(p.position_low);
+    add(p.diameter);
+    add(p.mass);
+    add(p.species);
+    add(p.fixed);
+    add(p.rattler);
+    add(p.contacts);
+    bytes += "|" + num(p.parameters.alpha) + "|" + to_string(p.parameters.sides) + "|" + num(p.parameters.phi_j) + "|" +
+             num(p.parameters.delta_phi) + "|" + std::to_string(p.parameters.seed) + "|" + num(p.parameters.diameter_ratio);
+    return content_hash(bytes);
 }
 
 bool stored_key_matches(const std::string& path, const std::string& key) {
@@ -188,7 +205,7 @@ Plan make_plan(const Scene& scene, const std::string& output_dir) {
                 s.kind = Stage::Kind::packing;
                 s.source_file = f;
                 s.law = PairLaw{alphas[0], Sides::single, 1.0};
-                s.key = content_hash(salt + "file|" + file_hash(f) + "|" + num(alphas[0]));
+                s.key = content_hash(salt + "file|" + packing_hash(f) + "|" + num(alphas[0]));
                 s.label = "packing " + std::filesystem::path(f).filename().string() + " at alpha=" + short_num(alphas[0]);
                 s.cache_path = cache_file("packings", s.key);
                 bases.push_back(s);

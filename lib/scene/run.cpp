@@ -575,11 +575,71 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
 
 }  // namespace
 
+namespace {
+
+// The folders a run creates (output, cache and its parts), so that a run that fails removes
+// those it made and left empty, and leaves no skeleton behind.
+class CreatedFolders {
+public:
+    void make(const std::filesystem::path& dir) {
+        std::vector<std::filesystem::path> missing;
+        std::error_code ec;
+        for (auto p = dir; !p.empty() && !std::filesystem::exists(p, ec); p = p.parent_path()) {
+            missing.push_back(p);
+            if (p == p.parent_path()) break;
+        }
+        std::filesystem::create_directories(dir, ec);
+        if (ec) input_error("scene: cannot create the folder " + dir.string() + ": " + ec.message());
+        for (auto& p : missing) created_.push_back(p);  // deepest first
+    }
+    void remove_empty() const {
+        for (const auto& p : created_) {
+            std::error_code ec;
+            if (std::filesystem::is_directory(p, ec) && std::filesystem::is_empty(p, ec)) std::filesystem::remove(p, ec);
+        }
+    }
+
+private:
+    std::vector<std::filesystem::path> created_;
+};
+
+RunReport run_stages(const Scene& scene, Plan& plan, const RunOptions& opt);
+
+}  // namespace
+
 RunReport run_plan(const Scene& scene, Plan& plan, const RunOptions& opt) {
+    CreatedFolders folders;
+    const int rank = world_rank();
+    try {
+        // Rank 0 makes the folders (and so knows which it made); the others learn whether it could.
+        std::exception_ptr failed;
+        if (rank == 0) {
+            try {
+                for (const char* sub : {"packings", "modes", "md", "maps"})
+                    folders.make(std::filesystem::path(plan.cache_dir) / sub);
+            } catch (...) {
+                failed = std::current_exception();
+            }
+        }
+        if (allreduce_or(failed != nullptr)) {
+            if (failed) std::rethrow_exception(failed);
+            throw Error(ErrorKind::input, "scene: rank 0 could not create the folders of " + plan.output_dir);
+        }
+        return run_stages(scene, plan, opt);
+    } catch (...) {
+        // Every rank has left the stages (the failure was agreed): rank 0 tidies up. The
+        // subfolders are listed before their parents, so a folder emptied just before is
+        // removed too.
+        if (rank == 0) folders.remove_empty();
+        throw;
+    }
+}
+
+namespace {
+
+RunReport run_stages(const Scene& scene, Plan& plan, const RunOptions& opt) {
     const auto t0 = std::chrono::steady_clock::now();
     RunReport report;
-    for (const char* sub : {"packings", "modes", "md", "maps"})
-        std::filesystem::create_directories(std::filesystem::path(plan.cache_dir) / sub);
     // Every rank has planned (and so read the cache state) before any rank writes to it.
     barrier();
     const std::size_t total = plan.stages.size();
@@ -768,5 +828,7 @@ RunReport run_plan(const Scene& scene, Plan& plan, const RunOptions& opt) {
     report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return report;
 }
+
+}  // namespace
 
 }  // namespace jamvib

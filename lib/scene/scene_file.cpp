@@ -188,9 +188,13 @@ Scene build(const toml::table& root, const toml::table* full, const std::string&
         if (!r.has("name")) r.fail_table("missing key 'name'");
         s.name = r.string("name", "");
         const toml::node* n = over(scene) && over(scene)->get("name") ? over(scene)->get("name") : scene->get("name");
+        // The name becomes a file and folder name (NAME.h5, jamvib-out/NAME): a plain name,
+        // never "..", a hidden file or a path.
         if (s.name.empty() || s.name.size() > 64 ||
-            s.name.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-.") != std::string::npos)
-            r.fail(*n, "name", "'" + s.name + "' must be 1-64 characters of letters, digits, '_', '-', '.'");
+            s.name.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-.") != std::string::npos
+            || s.name.front() == '.' || s.name.find("..") != std::string::npos)
+            r.fail(*n, "name", "'" + s.name + "' must be 1-64 characters of letters, digits, '_', '-', '.', not starting "
+                               "with '.' and without '..'");
         s.description = r.string("description", "");
         r.finish();
     }
@@ -230,9 +234,17 @@ Scene build(const toml::table& root, const toml::table* full, const std::string&
     if (const toml::table* law = table("law")) {
         TableReader r(*law, source, "law", over(law));
         s.laws.alpha = r.numbers("alpha", s.laws.alpha, 0.0, 10.0, 1, 8, true);
+        for (std::size_t i = 0; i < s.laws.alpha.size(); ++i)
+            for (std::size_t j = 0; j < i; ++j)
+                if (s.laws.alpha[i] == s.laws.alpha[j])
+                    r.fail(*r.node("alpha"), "alpha", "value " + format_number(s.laws.alpha[i]) + " is listed twice");
         s.laws.sides.clear();
-        for (const std::string& side : r.strings("sides", {"single"}, {"single", "double"}, 1, 2))
-            s.laws.sides.push_back(parse_sides(side, "sides"));
+        for (const std::string& side : r.strings("sides", {"single"}, {"single", "double"}, 1, 2)) {
+            const Sides parsed = parse_sides(side, "sides");
+            for (Sides known : s.laws.sides)
+                if (known == parsed) r.fail(*r.node("sides"), "sides", "'" + side + "' is listed twice");
+            s.laws.sides.push_back(parsed);
+        }
         r.finish();
     }
     if (s.system.kind == SystemKind::three_disk && !root.get("law") && !(full && full->get("law"))) s.laws.alpha = {1.5};
@@ -349,8 +361,24 @@ Scene parse_scene(const std::string& text, const std::string& source, const std:
     if (const toml::node* f = root.get("full"); f && !f->is_table())
         input_error(where(source, f->source()) + "[top level] full: expected a table of overrides");
     // The overrides are checked with the same rules whether or not they are used, so a
-    // typo in [full] is found by the quick run.
+    // typo in [full] is found by the quick run; so is a [full.NAME] for a table that does
+    // not exist or a plain value directly under [full].
     const toml::table* f = root["full"].as_table();
+    if (f) {
+        static const std::set<std::string> tables{"scene", "system", "law", "modes", "dos", "force_distribution",
+                                                  "gamma", "vibrate", "sweep", "force_map", "peaks", "output"};
+        for (const auto& [k, v] : *f) {
+            const std::string key(k.str());
+            if (!tables.count(key)) {
+                std::string known;
+                for (const auto& t : tables) known += (known.empty() ? "" : ", ") + t;
+                input_error(where(source, k.source()) + "[full] unknown table '" + key + "' (known: " + known + ")");
+            }
+            if (!v.is_table())
+                input_error(where(source, k.source()) + "[full] " + key + ": expected a table [full." + key + "], got " +
+                            TableReader::type_name(v));
+        }
+    }
     Scene with_full = build(root, f, source, directory);
     Scene out = full ? std::move(with_full) : build(root, nullptr, source, directory);
     out.full = full;
@@ -360,6 +388,8 @@ Scene parse_scene(const std::string& text, const std::string& source, const std:
 }
 
 Scene read_scene(const std::string& path, bool full) {
+    std::error_code ec;
+    JAMVIB_VERIFY(!std::filesystem::is_directory(path, ec), "scene: '" + path + "' is a directory, not a scene file");
     std::ifstream in(path, std::ios::binary);
     JAMVIB_VERIFY(in.good(), "scene: cannot open '" + path + "'");
     std::stringstream ss;

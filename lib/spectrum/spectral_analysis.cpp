@@ -153,6 +153,7 @@ EnsembleAnalysis analyze_ensemble(const std::vector<std::string>& files, const E
     constexpr std::size_t fields = 6;
     std::vector<double> info(fields * total, 0.0);
     std::string failure;
+    ErrorKind failure_kind = ErrorKind::input;
     for (std::size_t k = 0; k < mine.size(); ++k) {
         const std::size_t p = mine[k];
         std::vector<double> freq, force;
@@ -175,6 +176,18 @@ EnsembleAnalysis analyze_ensemble(const std::vector<std::string>& files, const E
             info[fields * p + 5] = packing.parameters.delta_phi;
         } catch (const Error& e) {
             if (failure.empty()) failure = e.what();
+            failure_kind = e.kind();
+        } catch (const std::bad_alloc&) {
+            // Any failure, not only jamvib::Error, must reach the agreement below: a rank
+            // that left this loop early would leave the others blocked in allreduce_sum.
+            if (failure.empty()) failure = files[p] + ": out of memory";
+            failure_kind = ErrorKind::external;
+        } catch (const std::exception& e) {
+            if (failure.empty()) failure = files[p] + ": " + e.what();
+            failure_kind = ErrorKind::external;
+        } catch (...) {
+            if (failure.empty()) failure = files[p] + ": unknown failure";
+            failure_kind = ErrorKind::external;
         }
         freq_local.push_back(std::move(freq));
         force_local.push_back(std::move(force));
@@ -183,7 +196,7 @@ EnsembleAnalysis analyze_ensemble(const std::vector<std::string>& files, const E
     // A bad file on any rank is an input error everywhere (no rank may hang in a collective).
     const double failed = allreduce_sum(failure.empty() ? 0.0 : 1.0);
     if (failed > 0) {
-        if (!failure.empty()) input_error(failure);
+        if (!failure.empty()) throw Error(failure_kind, failure);
         input_error("dos: a packing file on another rank could not be analyzed");
     }
     allreduce_sum(info);
