@@ -92,7 +92,7 @@ int run_sweep_command(const SweepArgs& a) {
     const Spectrum s = vibration_spectrum(p, o.md.law);
     JAMVIB_VERIFY(s.size() > 0, "sweep: " + a.file + " has no non-trivial modes (all disks rattlers or fixed, or N <= 3)");
     JAMVIB_VERIFY(o.perturbation.kind != PerturbationKind::mode || o.perturbation.mode <= s.size(),
-                  "--mode: " + std::to_string(o.perturbation.mode) + " is outside 1.." + std::to_string(s.size()) +
+                  "--mode " + std::to_string(o.perturbation.mode) + " is outside 1.." + std::to_string(s.size()) +
                       " (the non-trivial modes of " + a.file + ")");
     // A failed sweep leaves no empty points folder behind (one it created itself).
     std::error_code ec;

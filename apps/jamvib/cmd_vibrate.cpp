@@ -85,7 +85,7 @@ int run_vibrate(const VibrateArgs& a) {
     const Spectrum s = vibration_spectrum(p, o.law);
     JAMVIB_VERIFY(s.size() > 0, "vibrate: " + a.file + " has no non-trivial modes (all disks rattlers or fixed, or N <= 3)");
     JAMVIB_VERIFY(pert.kind != PerturbationKind::mode || pert.mode <= s.size(),
-                  "--mode: " + std::to_string(pert.mode) + " is outside 1.." + std::to_string(s.size()) +
+                  "--mode " + std::to_string(pert.mode) + " is outside 1.." + std::to_string(s.size()) +
                       " (the non-trivial modes of " + a.file + ")");
     const MdResult r = run_vibration(p, s, pert, o);
     progress.done();

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cctype>
 #include <chrono>
+#include <cstdlib>
 #include <cstdio>
 #include <iostream>
 #include <optional>
@@ -91,6 +92,14 @@ bool read_after_the_run(const std::string& option) {
            || option == "-no_signal_handler";
 }
 
+// Errors found before MPI is initialized (flags, unknown options) are printed by the
+// launcher's rank 0 only: every rank finds the same error.
+bool first_launched_rank() {
+    for (const char* var : {"OMPI_COMM_WORLD_RANK", "PMIX_RANK", "PMI_RANK", "MV2_COMM_WORLD_RANK"})
+        if (const char* v = std::getenv(var)) return std::string(v) == "0";
+    return true;
+}
+
 // How long a rank that failed waits for the others to reach the end of the command before
 // it ends them all (they may be blocked in a collective that waits for the failed rank).
 constexpr double failure_agreement_seconds = 10.0;
@@ -102,8 +111,9 @@ int run_command(const std::string& name, const std::function<int()>& run, const 
     const std::string prefix = "jamvib " + name + ": error: ";
     for (std::size_t k = 0; k < petsc_options.size(); ++k)
         if (is_petsc_option(petsc_options[k]) && !known_petsc_prefix(petsc_options[k])) {
-            std::cerr << prefix << "unknown option " << petsc_options[k]
-                      << " (not a PETSc, SLEPc or jamvib option; see jamvib " << name << " --help)\n";
+            if (first_launched_rank())
+                std::cerr << prefix << "unknown option " << petsc_options[k]
+                          << " (not a PETSc, SLEPc or jamvib option; see jamvib " << name << " --help)\n";
             return 2;
         }
     std::optional<Session> session;
@@ -186,7 +196,7 @@ int main(int argc, char** argv) {
     } catch (const CLI::CallForVersion& e) {
         return app.exit(e);
     } catch (const CLI::ParseError& e) {
-        std::cerr << "jamvib: error: " << e.what() << "\n";
+        if (first_launched_rank()) std::cerr << "jamvib: error: " << e.what() << "\n";
         return 2;
     }
     for (auto& [sub, run] : runners) {

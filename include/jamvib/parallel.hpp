@@ -1,6 +1,7 @@
 #pragma once
 /// \file parallel.hpp
 /// MPI, PETSc and SLEPc lifetime. Every large-N path runs unchanged under `mpirun -n P`.
+#include <exception>
 #include <string>
 #include <vector>
 
@@ -36,6 +37,13 @@ void barrier();
 bool allreduce_or(bool flag);
 /// Broadcasts \p data from rank 0 (resized on the receivers).
 void broadcast(std::vector<double>& data);
+
+/// Collective (every rank calls it at the same point): if any rank passes a failure, every
+/// rank throws the failure of the lowest such rank (its ErrorKind and message; an exception
+/// other than jamvib::Error counts as ErrorKind::external), so no rank goes on to a later
+/// collective alone and every rank reports the real cause. No-op on one rank if \p failure
+/// is null; rethrows it otherwise.
+void throw_if_any_rank_failed(const std::exception_ptr& failure);
 
 /// What every rank learns about how a command ended on all ranks.
 struct Outcome {

@@ -621,10 +621,7 @@ RunReport run_plan(const Scene& scene, Plan& plan, const RunOptions& opt) {
                 failed = std::current_exception();
             }
         }
-        if (allreduce_or(failed != nullptr)) {
-            if (failed) std::rethrow_exception(failed);
-            throw Error(ErrorKind::input, "scene: rank 0 could not create the folders of " + plan.output_dir);
-        }
+        throw_if_any_rank_failed(failed);
         return run_stages(scene, plan, opt);
     } catch (...) {
         // Every rank has left the stages (the failure was agreed): rank 0 tidies up. The
@@ -671,10 +668,7 @@ RunReport run_stages(const Scene& scene, Plan& plan, const RunOptions& opt) {
             if (failure) std::rethrow_exception(failure);
             return;
         }
-        if (allreduce_or(failure != nullptr)) {
-            if (failure) std::rethrow_exception(failure);
-            throw Error(ErrorKind::external, "scene run: a stage failed on another MPI rank");
-        }
+        throw_if_any_rank_failed(failure);  // every rank reports the stage's own message
     };
     for (std::size_t pos = 0; pos < total; ++pos) {
         const std::size_t i = order[pos];

@@ -115,6 +115,38 @@ void broadcast(std::vector<double>& data) {
     if (count) MPI_Bcast(data.data(), int(count), MPI_DOUBLE, 0, MPI_COMM_WORLD);
 }
 
+void throw_if_any_rank_failed(const std::exception_ptr& failure) {
+    if (world_size() <= 1) {
+        if (failure) std::rethrow_exception(failure);
+        return;
+    }
+    int kind = int(ErrorKind::external);
+    std::string message;
+    if (failure) {
+        try {
+            std::rethrow_exception(failure);
+        } catch (const Error& e) {
+            kind = int(e.kind());
+            message = e.what();
+        } catch (const std::bad_alloc&) {
+            message = "out of memory";
+        } catch (const std::exception& e) {
+            message = e.what();
+        } catch (...) {
+            message = "unknown failure";
+        }
+    }
+    const int size = world_size();
+    int first = failure ? world_rank() : size;
+    MPI_Allreduce(MPI_IN_PLACE, &first, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
+    if (first >= size) return;
+    int header[2] = {kind, int(message.size())};
+    MPI_Bcast(header, 2, MPI_INT, first, MPI_COMM_WORLD);
+    message.resize(std::size_t(header[1]));
+    if (header[1] > 0) MPI_Bcast(message.data(), header[1], MPI_CHAR, first, MPI_COMM_WORLD);
+    throw Error(ErrorKind(header[0]), message);
+}
+
 Outcome agree_on_outcome(int status, const std::string& message, double timeout_seconds) {
     Outcome out{true, status != 0, status, message, status != 0 ? world_rank() : -1};
     if (world_size() <= 1 || outcome_comm == MPI_COMM_NULL) return out;

@@ -194,11 +194,7 @@ EnsembleAnalysis analyze_ensemble(const std::vector<std::string>& files, const E
         if (rank == 0 && options.progress) options.progress(k + 1, mine.size());
     }
     // A bad file on any rank is an input error everywhere (no rank may hang in a collective).
-    const double failed = allreduce_sum(failure.empty() ? 0.0 : 1.0);
-    if (failed > 0) {
-        if (!failure.empty()) throw Error(failure_kind, failure);
-        input_error("dos: a packing file on another rank could not be analyzed");
-    }
+    throw_if_any_rank_failed(failure.empty() ? nullptr : std::make_exception_ptr(Error(failure_kind, failure)));
     allreduce_sum(info);
     const auto freqs = gather_lists(freq_local, mine, total);
     const auto forces = gather_lists(force_local, mine, total);
