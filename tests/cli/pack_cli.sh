@@ -60,11 +60,14 @@ expect_status 2 "$jamvib" info "$dir/cut.h5"
 [[ ! -e "$dir/x.h5" ]] || fail "a failed run left an output file"
 ls -a "$dir" | grep -q '\.tmp\.' && fail "a temporary file was left behind"
 
-# Input and output the same path: the input survives a failure and is replaced on success.
+# Input and output the same path: refused (issue 25: an output never replaces its input),
+# whether the run would fail or succeed; the input is unchanged and still readable.
 cp "$dir/p.h5" "$dir/same.h5"
 before=$(md5sum < "$dir/same.h5")
 expect_status 2 "$jamvib" pack --from "$dir/same.h5" --alpha -1 --output "$dir/same.h5"
 [[ $(md5sum < "$dir/same.h5") == "$before" ]] || fail "a failed run changed its input"
-expect_status 0 "$jamvib" pack --from "$dir/same.h5" --alpha 1.5 --output "$dir/same.h5"
+expect_status 2 "$jamvib" pack --from "$dir/same.h5" --alpha 1.5 --output "$dir/same.h5"
+grep -q "same file" "$dir/err" || fail "no message for --output equal to --from: $(cat "$dir/err")"
+[[ $(md5sum < "$dir/same.h5") == "$before" ]] || fail "a refused run changed its input"
 expect_status 0 "$jamvib" info "$dir/same.h5"
 echo "pack_cli: all checks passed"
