@@ -176,18 +176,25 @@ int run_validate(const ValidateArgs& a) {
     std::size_t steps = 0;
     double timestep = 0;
     Progress progress("validate");
-    for (std::size_t m = 0; m < count; ++m) {
+    // A run that fails on one rank stops every rank before the sums below (with its message).
+    std::exception_ptr failure;
+    for (std::size_t m = 0; m < count && !failure; ++m) {
         if (int(m % std::size_t(size)) != rank) continue;
-        pert.energy_per_particle = grid[m];
-        const MdResult r = run_vibration(p, s, pert, o);
-        compare(r, predicted, grid[m]).pack(table.data() + m * Row::fields);
-        seconds += r.seconds;
-        ns = r.ns_per_particle_step;
-        steps = r.steps;
-        timestep = r.timestep;
+        try {
+            pert.energy_per_particle = grid[m];
+            const MdResult r = run_vibration(p, s, pert, o);
+            compare(r, predicted, grid[m]).pack(table.data() + m * Row::fields);
+            seconds += r.seconds;
+            ns = r.ns_per_particle_step;
+            steps = r.steps;
+            timestep = r.timestep;
+        } catch (...) {
+            failure = std::current_exception();
+        }
         progress.update("energies", double(m + 1) / double(count));
     }
     progress.done();
+    throw_if_any_rank_failed(failure);
     allreduce_sum(table);
     seconds = allreduce_sum(seconds);
     if (rank != 0) steps = 0, timestep = 0, ns = 0;

@@ -212,42 +212,53 @@ SweepResult run_sweep(const Packing& packing, const Spectrum& input_spectrum, co
     std::vector<char> have(m, 0);
     double computed = 0, resumed = 0, stopped = 0, seconds = 0, particle_steps = 0;
     std::size_t new_points = 0;
+    // A point that fails on one rank must stop every rank before the gather below, with that
+    // point's own message, instead of leaving the others blocked in it.
+    std::exception_ptr failure;
     for (std::size_t k = 0; k < m; ++k) {
         if (int(k % std::size_t(size)) != rank) continue;
-        Point pt;
-        const std::string path = o.checkpoint_dir.empty() ? std::string() : point_path(o.checkpoint_dir, k);
-        if (o.resume && !path.empty() && load_point(path, key, grid[k], pt)) {
-            resumed += 1;
-        } else {
-            if (o.stop_after > 0 && new_points >= o.stop_after) {
-                stopped = 1;
-                continue;
+        try {
+            Point pt;
+            const std::string path = o.checkpoint_dir.empty() ? std::string() : point_path(o.checkpoint_dir, k);
+            if (o.resume && !path.empty() && load_point(path, key, grid[k], pt)) {
+                resumed += 1;
+            } else {
+                if (o.stop_after > 0 && new_points >= o.stop_after) {
+                    stopped = 1;
+                    continue;
+                }
+                Perturbation pert = o.perturbation;
+                pert.energy_per_particle = grid[k];
+                const MdResult r = run_vibration(packing, spectrum, pert, md);
+                pt.omega = r.vacf_omega;
+                pt.density = r.vacf_density;
+                pt.contacts_mean = r.contacts_mean;
+                pt.missing = r.contacts_missing_mean;
+                pt.drift = r.energy.drift;
+                pt.temperature = r.kinetic_temperature;
+                pt.broken = r.contact_broken ? 1.0 : 0.0;
+                pt.timestep = r.timestep;
+                pt.steps = double(r.steps);
+                pt.resolution = r.vacf_resolution;
+                pt.seconds = r.seconds;
+                pt.particle_steps = double(r.steps) * double(packing.size());
+                if (!path.empty()) save_point(path, key, grid[k], pt);
+                computed += 1;
+                ++new_points;
             }
-            Perturbation pert = o.perturbation;
-            pert.energy_per_particle = grid[k];
-            const MdResult r = run_vibration(packing, spectrum, pert, md);
-            pt.omega = r.vacf_omega;
-            pt.density = r.vacf_density;
-            pt.contacts_mean = r.contacts_mean;
-            pt.missing = r.contacts_missing_mean;
-            pt.drift = r.energy.drift;
-            pt.temperature = r.kinetic_temperature;
-            pt.broken = r.contact_broken ? 1.0 : 0.0;
-            pt.timestep = r.timestep;
-            pt.steps = double(r.steps);
-            pt.resolution = r.vacf_resolution;
-            pt.seconds = r.seconds;
-            pt.particle_steps = double(r.steps) * double(packing.size());
-            if (!path.empty()) save_point(path, key, grid[k], pt);
-            computed += 1;
-            ++new_points;
+            seconds += pt.seconds;
+            particle_steps += pt.particle_steps;
+            mine[k] = std::move(pt);
+            have[k] = 1;
+            if (o.progress && rank == 0) o.progress(k + 1, m);
+        } catch (...) {
+            failure = std::current_exception();
+            break;
         }
-        seconds += pt.seconds;
-        particle_steps += pt.particle_steps;
-        mine[k] = std::move(pt);
-        have[k] = 1;
-        if (o.progress && rank == 0) o.progress(k + 1, m);
     }
+
+    if (o.distribute) throw_if_any_rank_failed(failure);
+    else if (failure) std::rethrow_exception(failure);
 
     // Gather: every point lives on exactly one rank, so a sum over ranks assembles it. Every
     // point must have the same D(omega) length: a resumed checkpoint of another run (another
