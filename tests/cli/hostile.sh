@@ -16,7 +16,7 @@ mpi="mpirun -n 2 --oversubscribe"
 
 in=$dir/in out=$dir/out work=$dir/work
 mkdir -p "$in" "$out" "$work"
-cp "$src/data/packings/n32-dphi1e-4-seed1.h5" "$in/p.h5"
+cp "$src/data/packings/n32-dphi1e-4-seed16.h5" "$in/p.h5"
 cp "$in/p.h5" "$in/q.h5"
 ln "$in/p.h5" "$in/hard.h5"
 ln -s p.h5 "$in/sym.h5"
