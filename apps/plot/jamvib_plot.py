@@ -157,7 +157,8 @@ def fig1(f):
                     cx, cy = np.mean(np.log10(x[ok])), np.mean(np.log10(y[ok]))
                     ax[2].loglog(xs, 10 ** (cy + ref * (np.log10(xs) - cx)), ls, color="gray", lw=1.2)
                     lines.append(f"${name}$: fitted slope {slope:.3f} (reference {ref})")
-            ax[2].text(0.03, 0.97, "\n".join(lines + [f"{len(x)} values of $\\Delta\\phi$"]), transform=ax[2].transAxes,
+            shown = int(np.sum(np.isfinite(go) & (go > 0)))
+            ax[2].text(0.03, 0.97, "\n".join(lines + [f"{shown} values of $\\Delta\\phi$"]), transform=ax[2].transAxes,
                        va="top", fontsize=8)
         ax[2].legend(handles=[Line2D([], [], marker="o", ls="", color="k", label=r"$\gamma_\omega$"),
                               Line2D([], [], marker="s", ls="", mfc="none", color="k", label=r"$\gamma_F$"),
@@ -166,6 +167,14 @@ def fig1(f):
                      fontsize=7, loc="lower right")
         ax[2].set_xlabel(r"$\Delta\phi$")
         ax[2].set_ylabel(r"$\gamma_\omega,\ \gamma_F$")
+    # The paper compares the laws on identical contact networks: say where none survived.
+    if "packings_identical_network" in f and "packings_rejected_network" in f:
+        kept, lost = f["packings_identical_network"][:], f["packings_rejected_network"][:]
+        empty = [f"$\\Delta\\phi$ = {dphis[d]:.0e} (0 of {int(kept[d] + lost[d])} pairs)"
+                 for d in range(min(len(dphis), len(kept))) if kept[d] == 0]
+        if empty:
+            fig.text(0.5, 0.005, "Not shown, no linear/Hertz pair kept its contact network: " + ", ".join(empty),
+                     ha="center", fontsize=8)
     for a, letter in zip(ax, "abc"):
         panel_letter(a, letter)
     return fig
