@@ -80,7 +80,7 @@ set_tests_properties(install_prefix PROPERTIES LABELS "consumer" TIMEOUT 300
 
 # Fuzzing of the packing reader (issue 25): a deterministic mutation driver over
 # tests/fuzz/corpus, bounded in time (iterations) and memory (setrlimit in the driver).
-add_executable(fuzz_packing_reader fuzz/fuzz_packing_reader.cpp fuzz/packing_harness.cpp)
+add_executable(fuzz_packing_reader fuzz/fuzz_packing_reader.cpp fuzz/packing_harness.cpp fuzz/limits.cpp)
 target_include_directories(fuzz_packing_reader PRIVATE ${PROJECT_SOURCE_DIR}/lib ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(fuzz_packing_reader PRIVATE jamvib PkgConfig::HDF5)
 add_test(NAME fuzz_packing_reader COMMAND fuzz_packing_reader ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus 2000)
@@ -90,4 +90,16 @@ if(JAMVIB_LIBFUZZER)
   target_include_directories(fuzz_packing_libfuzzer PRIVATE ${PROJECT_SOURCE_DIR}/lib ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(fuzz_packing_libfuzzer PRIVATE jamvib PkgConfig::HDF5)
   target_link_options(fuzz_packing_libfuzzer PRIVATE -fsanitize=fuzzer)
+  add_executable(fuzz_scene_libfuzzer fuzz/libfuzzer_scene.cpp fuzz/scene_harness.cpp)
+  target_include_directories(fuzz_scene_libfuzzer PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(fuzz_scene_libfuzzer PRIVATE jamvib)
+  target_link_options(fuzz_scene_libfuzzer PRIVATE -fsanitize=fuzzer)
 endif()
+# The same for the scene parser and planner: mutations of data/scenes and of the edge cases
+# in tests/fuzz/scene_corpus.
+add_executable(fuzz_scene_parser fuzz/fuzz_scene_parser.cpp fuzz/scene_harness.cpp fuzz/limits.cpp)
+target_include_directories(fuzz_scene_parser PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(fuzz_scene_parser PRIVATE jamvib)
+add_test(NAME fuzz_scene_parser
+         COMMAND fuzz_scene_parser ${PROJECT_SOURCE_DIR}/data/scenes ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/scene_corpus 6000)
+set_tests_properties(fuzz_scene_parser PROPERTIES LABELS "fuzz" TIMEOUT 120)

@@ -126,7 +126,35 @@ std::vector<double> searched_energies(const std::string& path, const std::string
 
 using namespace scene_detail;
 
+namespace {
+
+// Every stage is at least a minimization or an eigensolve, so a plan beyond this is not work
+// anyone means to run; refusing it before listing keeps the plan's memory bounded (a stage
+// takes about half a kilobyte).
+constexpr double kMaxStages = 1e6;
+
+void check_plan_size(const Scene& scene) {
+    const double entries = scene.system.kind == SystemKind::three_disk ? 1.0
+                           : scene.system.kind == SystemKind::generate
+                               ? double(scene.system.delta_phi.size()) * double(scene.system.count)
+                               : double(scene.system.files.size());
+    const double laws = double(scene.laws.alpha.size()) * double(scene.laws.sides.size());
+    double energies = 0;
+    for (const auto* m : {&scene.vibrate, &scene.sweep})
+        if (*m) energies += double((*m)->energies.size());
+    // packings and re-minimizations, modes, MD runs, force maps, result and figures
+    const double stages = entries * (double(scene.laws.alpha.size()) + laws * (1.0 + energies)) + laws + 2.0;
+    if (stages > kMaxStages)
+        input_error(scene.path + ": the scene needs " + short_num(stages) + " stages (" + short_num(entries) +
+                    " packings x " + short_num(laws) + " laws x " + short_num(energies) +
+                    " MD energies), more than " + short_num(kMaxStages) +
+                    "; reduce [system] count or delta_phi, [law], or the energies");
+}
+
+}  // namespace
+
 Plan make_plan(const Scene& scene, const std::string& output_dir) {
+    check_plan_size(scene);
     Plan plan;
     plan.output_dir = output_dir;
     plan.cache_dir = (std::filesystem::path(output_dir) / "cache").string();

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <map>
 #include <memory>
+#include <optional>
 #include <set>
 
 #include "jamvib/error.hpp"
@@ -163,12 +164,16 @@ SceneMd read_md(TableReader& r) {
 Scene build(const toml::table& root, const toml::table* full, const std::string& source, const std::string& directory) {
     Scene s;
     TableReader top(root, source, "top level");
+    // The tables [full] may override are the scene's own: any other name is a typo.
+    std::optional<TableReader> full_tables;
+    if (full) full_tables.emplace(*full, source, "full");
     // A table of the scene and its [full.NAME] overrides (kept apart so that every value keeps
     // its own line for messages).
     std::map<const toml::table*, const toml::table*> overrides;
     auto table = [&](const std::string& key) -> const toml::table* {
         const toml::node* n = root.get(key);
         top.node(key);
+        if (full_tables && key != "full") full_tables->node(key);
         const toml::node* o = full && key != "full" ? full->get(key) : nullptr;
         if (o && !o->is_table()) top.fail(*o, "full." + key, std::string("expected a table, got ") + TableReader::type_name(*o));
         if (n && !n->is_table()) top.fail(*n, key, std::string("expected a table, got ") + TableReader::type_name(*n));
@@ -215,11 +220,18 @@ Scene build(const toml::table& root, const toml::table* full, const std::string&
         } else if (s.system.kind == SystemKind::files) {
             if (!r.has("files")) r.fail_table("missing key 'files' (packing files, relative to the scene file)");
             for (const std::string& f : r.strings("files", {}, {}, 1, 100'000)) {
+                if (f.find('\0') != std::string::npos)
+                    r.fail(*r.node("files"), "files", "packing file name '" + f.substr(0, f.find('\0')) + "\\u0000...' contains a NUL");
                 std::filesystem::path p(f);
                 if (p.is_relative()) p = std::filesystem::path(directory) / p;
                 p = p.lexically_normal();
-                if (!std::filesystem::exists(p))
+                // The planner hashes every byte: a device or a FIFO would never end. The
+                // error_code forms, because a name too long for the system is an input error.
+                std::error_code ec;
+                if (!std::filesystem::exists(p, ec))
                     r.fail(*r.node("files"), "files", "packing file '" + p.string() + "' does not exist");
+                if (!std::filesystem::is_regular_file(p, ec))
+                    r.fail(*r.node("files"), "files", "packing file '" + p.string() + "' is not a regular file");
                 s.system.files.push_back(p.string());
             }
         } else {
@@ -331,6 +343,7 @@ Scene build(const toml::table& root, const toml::table* full, const std::string&
     }
     table("full");  // validated by the caller
     top.finish();
+    if (full_tables) full_tables->finish();
     if (s.peaks && !(s.vibrate || s.sweep))
         input_error(source + ":1:1: [peaks] needs a [vibrate] or [sweep] table (peaks are found in D(omega^v))");
     for (const auto* md : {&s.vibrate, &s.sweep}) {

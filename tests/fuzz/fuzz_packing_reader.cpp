@@ -10,7 +10,6 @@
 // space is capped (setrlimit) and each read has an alarm, so an unbounded allocation or a
 // hang fails the test too. The same SEED gives the same inputs.
 #include <hdf5.h>
-#include <sys/resource.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -25,6 +24,7 @@
 #include <string>
 #include <vector>
 
+#include "fuzz/limits.hpp"
 #include "fuzz/packing_harness.hpp"
 #include "io/h5file.hpp"
 
@@ -33,18 +33,6 @@ using Bytes = std::vector<std::uint8_t>;
 using Rng = std::mt19937_64;
 
 namespace {
-
-#if defined(__SANITIZE_ADDRESS__)
-constexpr bool kAddressSanitizer = true;
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-constexpr bool kAddressSanitizer = true;
-#else
-constexpr bool kAddressSanitizer = false;
-#endif
-#else
-constexpr bool kAddressSanitizer = false;
-#endif
 
 // Per read: the corpus packings load in milliseconds.
 constexpr unsigned kSecondsPerRead = 20;
@@ -279,23 +267,6 @@ bool mutate_structure(Rng& rng, const std::string& path) {
     return true;
 }
 
-void cap_address_space() {
-    if (kAddressSanitizer) return;  // ASan reserves terabytes of shadow; it checks allocations itself
-    std::ifstream status("/proc/self/status");
-    std::string key;
-    rlim_t used_kb = 0;
-    while (status >> key)
-        if (key == "VmSize:") {
-            status >> used_kb;
-            break;
-        }
-    const rlimit limit{used_kb * 1024 + kExtraAddressSpace, used_kb * 1024 + kExtraAddressSpace};
-    if (used_kb == 0 || ::setrlimit(RLIMIT_AS, &limit) != 0) {
-        std::fprintf(stderr, "fuzz: cannot cap the address space\n");
-        std::exit(1);
-    }
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -320,12 +291,12 @@ int main(int argc, char** argv) {
     const fs::path scratch = fs::temp_directory_path() / ("jamvib-fuzz-" + std::to_string(::getpid()));
     fs::create_directories(scratch);
     const std::string input = (scratch / "input.h5").string();
-    cap_address_space();
+    jamvib::fuzz::cap_address_space(kExtraAddressSpace);
     // A hang is killed by SIGALRM's default action, which ctest reports as a failure.
     long accepted = 0, refused = 0;
     // Every seed as it is first: the valid ones must load, the broken ones must be refused.
     for (std::size_t k = 0; k < names.size(); ++k) {
-        ::alarm(kSecondsPerRead);
+        jamvib::fuzz::arm_alarm(kSecondsPerRead);
         const bool valid = names[k].filename().string().rfind("valid-", 0) == 0;
         const auto outcome = jamvib::fuzz::read_and_check(names[k].string());
         if ((outcome == jamvib::fuzz::Outcome::accepted) != valid) {
@@ -350,12 +321,12 @@ int main(int argc, char** argv) {
             for (std::size_t m = 0; m < byte_level; ++m) mutate_bytes(rng, bytes, corpus);
             save(input, bytes);
         }
-        ::alarm(kSecondsPerRead);
+        jamvib::fuzz::arm_alarm(kSecondsPerRead);
         const auto outcome = jamvib::fuzz::read_and_check(input);
         (outcome == jamvib::fuzz::Outcome::accepted ? accepted : refused) += 1;
         if (it % 500 == 0) std::fprintf(stderr, "fuzz: iteration %ld (seed file %s)\n", it, names[pick].filename().c_str());
     }
-    ::alarm(0);
+    jamvib::fuzz::arm_alarm(0);
     std::error_code ec;
     fs::remove_all(scratch, ec);
     std::printf("fuzz: %ld mutated reads: %ld accepted, %ld refused with jamvib::Error\n", iterations, accepted, refused);
