@@ -142,7 +142,8 @@ void check_plan_size(const Scene& scene) {
     double energies = 0;
     for (const auto* m : {&scene.vibrate, &scene.sweep})
         if (*m) energies += double((*m)->energies.size());
-    // packings and re-minimizations, modes, MD runs, force maps, result and figures
+    // At most: packings and re-minimizations, modes (counted even when none are needed), MD
+    // runs, force maps, result and figures.
     const double stages = entries * (double(scene.laws.alpha.size()) + laws * (1.0 + energies)) + laws + 2.0;
     if (stages > kMaxStages)
         input_error(scene.path + ": the scene needs " + short_num(stages) + " stages (" + short_num(entries) +

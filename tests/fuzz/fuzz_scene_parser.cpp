@@ -221,8 +221,8 @@ int main(int argc, char** argv) {
         const std::size_t pick =
             below(rng, 5) < 3 ? valid_seeds[below(rng, valid_seeds.size())] : below(rng, corpus.size());
         std::string text = corpus[pick];
-        for (std::size_t m = 0, count = 1 + below(rng, 4); m < count; ++m) {
-            if (below(rng, 2)) mutate_tokens(rng, text);
+        for (std::size_t m = 0, count = 1 + below(rng, 3); m < count; ++m) {
+            if (below(rng, 3) < 2) mutate_tokens(rng, text);
             else mutate_bytes(rng, text, corpus);
         }
         jamvib::fuzz::arm_alarm(kSecondsPerInput);
