@@ -129,9 +129,9 @@ using namespace scene_detail;
 namespace {
 
 // Every stage is at least a minimization or an eigensolve, so a plan beyond this is not work
-// anyone means to run; refusing it before listing keeps the plan's memory bounded (a stage
-// takes about half a kilobyte).
-constexpr double kMaxStages = 1e6;
+// anyone means to run (the paper's statistics need about 1e4); refusing it before listing
+// keeps the planner's memory and time bounded (a stage takes about 0.6 kB and 13 us to list).
+constexpr double kMaxStages = 1e5;
 
 void check_plan_size(const Scene& scene) {
     const double entries = scene.system.kind == SystemKind::three_disk ? 1.0

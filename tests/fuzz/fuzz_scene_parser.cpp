@@ -197,8 +197,9 @@ int main(int argc, char** argv) {
     Rng rng(argc > 4 ? std::strtoull(argv[4], nullptr, 10) : 25);
 
     const fs::path scratch = fs::temp_directory_path() / ("jamvib-fuzz-scene-" + std::to_string(::getpid()));
-    const std::string output = (scratch / "out").string();
+    const std::string output = (scratch / "out").string(), input = (scratch / "input.toml").string();
     fs::create_directories(scratch);
+    std::fprintf(stderr, "fuzz: each input is written to %s before it is parsed\n", input.c_str());
     // Relative packing files of every seed resolve against the shipped scenes' directory.
     const std::string directory = scene_dir.string();
     jamvib::fuzz::cap_address_space(kExtraAddressSpace);
@@ -224,6 +225,10 @@ int main(int argc, char** argv) {
         for (std::size_t m = 0, count = 1 + below(rng, 3); m < count; ++m) {
             if (below(rng, 3) < 2) mutate_tokens(rng, text);
             else mutate_bytes(rng, text, corpus);
+        }
+        {  // kept on a failure (the scratch directory is removed only at the end)
+            std::ofstream keep(input, std::ios::binary | std::ios::trunc);
+            keep << text;
         }
         jamvib::fuzz::arm_alarm(kSecondsPerInput);
         const std::string source = "mutant-" + std::to_string(it) + "-of-" + names[pick].filename().string();

@@ -83,7 +83,7 @@ TEST(SceneHostile, PlannerRefusesAPlanBeyondItsStageLimit) {
         const std::string msg = e.what();
         EXPECT_EQ(e.kind(), ErrorKind::input);
         EXPECT_EQ(msg.rfind("t.toml: the scene needs ", 0), 0u) << msg;
-        EXPECT_NE(msg.find("6.4e+06 packings x 16 laws x 10000 MD energies), more than 1e+06"), std::string::npos) << msg;
+        EXPECT_NE(msg.find("6.4e+06 packings x 16 laws x 10000 MD energies), more than 1e+05"), std::string::npos) << msg;
     }
     EXPECT_FALSE(std::filesystem::exists(out));  // refused before anything was touched
     // The shipped scenes' full profiles (the paper's statistics) stay well inside it.
