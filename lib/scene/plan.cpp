@@ -134,17 +134,22 @@ namespace {
 constexpr double kMaxStages = 1e5;
 
 void check_plan_size(const Scene& scene) {
-    const double entries = scene.system.kind == SystemKind::three_disk ? 1.0
-                           : scene.system.kind == SystemKind::generate
-                               ? double(scene.system.delta_phi.size()) * double(scene.system.count)
-                               : double(scene.system.files.size());
+    const double entries =
+        scene.system.kind == SystemKind::three_disk ? 1.0
+        : scene.system.kind == SystemKind::generate
+            ? double(scene.system.delta_phi.size()) * (double(scene.system.count) + double(scene.system.spare_seeds))
+            : double(scene.system.files.size());
     const double laws = double(scene.laws.alpha.size()) * double(scene.laws.sides.size());
-    double energies = 0;
+    double energies = 0, searches = 0;
     for (const auto* m : {&scene.vibrate, &scene.sweep})
-        if (*m) energies += double((*m)->energies.size());
-    // At most: packings and re-minimizations, modes (counted even when none are needed), MD
-    // runs, force maps, result and figures.
-    const double stages = entries * (double(scene.laws.alpha.size()) + laws * (1.0 + energies)) + laws + 2.0;
+        if (*m) {
+            energies += double((*m)->energies.size() + (*m)->missing_contacts.size());
+            searches += (*m)->missing_contacts.empty() ? 0.0 : 1.0;
+        }
+    // At most: packings and re-minimizations, modes (counted even when none are needed),
+    // energy searches and MD runs, force maps, result and figures.
+    const double stages =
+        entries * (double(scene.laws.alpha.size()) + laws * (1.0 + searches + energies)) + laws + 2.0;
     if (stages > kMaxStages)
         input_error(scene.path + ": the scene needs " + short_num(stages) + " stages (" + short_num(entries) +
                     " packings x " + short_num(laws) + " laws x " + short_num(energies) +

@@ -7,7 +7,6 @@
 #include <fstream>
 #include <map>
 #include <memory>
-#include <optional>
 #include <set>
 
 #include "jamvib/error.hpp"
@@ -164,16 +163,12 @@ SceneMd read_md(TableReader& r) {
 Scene build(const toml::table& root, const toml::table* full, const std::string& source, const std::string& directory) {
     Scene s;
     TableReader top(root, source, "top level");
-    // The tables [full] may override are the scene's own: any other name is a typo.
-    std::optional<TableReader> full_tables;
-    if (full) full_tables.emplace(*full, source, "full");
     // A table of the scene and its [full.NAME] overrides (kept apart so that every value keeps
     // its own line for messages).
     std::map<const toml::table*, const toml::table*> overrides;
     auto table = [&](const std::string& key) -> const toml::table* {
         const toml::node* n = root.get(key);
         top.node(key);
-        if (full_tables && key != "full") full_tables->node(key);
         const toml::node* o = full && key != "full" ? full->get(key) : nullptr;
         if (o && !o->is_table()) top.fail(*o, "full." + key, std::string("expected a table, got ") + TableReader::type_name(*o));
         if (n && !n->is_table()) top.fail(*n, key, std::string("expected a table, got ") + TableReader::type_name(*n));
@@ -343,7 +338,6 @@ Scene build(const toml::table& root, const toml::table* full, const std::string&
     }
     table("full");  // validated by the caller
     top.finish();
-    if (full_tables) full_tables->finish();
     if (s.peaks && !(s.vibrate || s.sweep))
         input_error(source + ":1:1: [peaks] needs a [vibrate] or [sweep] table (peaks are found in D(omega^v))");
     for (const auto* md : {&s.vibrate, &s.sweep}) {

@@ -57,7 +57,7 @@ const char* const kLines[] = {
     "[scene]", "[system]", "[law]", "[modes]", "[dos]", "[force_distribution]", "[gamma]", "[vibrate]", "[sweep]",
     "[force_map]", "[peaks]", "[output]", "[full]", "[full.system]", "[full.sweep]", "[full.law]", "[full.sytem]",
     "[full.full]", "[[system]]", "[system.inner]", "[a.b.c.d.e.f.g.h]", "name = \"x\"", "name = \"../x\"",
-    "kind = \"generate\"", "kind = \"files\"", "kind = \"three-disk\"", "files = [\"../packings/n32-dphi1e-4-seed1.h5\"]",
+    "kind = \"generate\"", "kind = \"files\"", "kind = \"three-disk\"", "files = [\"../packings/n32-dphi1e-4-seed16.h5\"]",
     "count = 100000", "n = 1000000", "first_seed = 4611686018427387903", "points = 10000", "energies = [1e-6, 1e-3]",
     "alpha = [1, 1.5, 2, 2.5, 3, 3.5, 4, 4.5]", "sides = [\"single\", \"double\"]", "bins = 100000", "grid = 4000",
     "mode = 1000000", "perturbation = \"random\"", "observe = [\"covariance\"]", "figures = false", "full = 1",

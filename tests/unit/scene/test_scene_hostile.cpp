@@ -36,7 +36,7 @@ TEST(SceneHostile, PackingFileMustBeARegularFile) {
     EXPECT_NE(device.find("[system] files: packing file '/dev/zero' is not a regular file"), std::string::npos) << device;
     const std::string directory = refusal(files_scene("../packings"));
     EXPECT_NE(directory.find("is not a regular file"), std::string::npos) << directory;
-    EXPECT_EQ(refusal(files_scene("../packings/n32-dphi1e-4-seed1.h5")), "");  // a real one still reads
+    EXPECT_EQ(refusal(files_scene("../packings/n32-dphi1e-4-seed16.h5")), "");  // a real one still reads
 }
 
 TEST(SceneHostile, PackingFileNameTooLongIsAnInputError) {
@@ -48,19 +48,20 @@ TEST(SceneHostile, PackingFileNameTooLongIsAnInputError) {
 
 TEST(SceneHostile, PackingFileNameWithNulIsRefused) {
     // The name ended at the NUL for the system, so this read the packing before it.
-    const std::string msg = refusal(files_scene("../packings/n32-dphi1e-4-seed1.h5\\u0000.txt"));
-    EXPECT_NE(msg.find("[system] files: packing file name '../packings/n32-dphi1e-4-seed1.h5\\u0000...' contains a NUL"),
+    const std::string msg = refusal(files_scene("../packings/n32-dphi1e-4-seed16.h5\\u0000.txt"));
+    EXPECT_NE(msg.find("[system] files: packing file name '../packings/n32-dphi1e-4-seed16.h5\\u0000...' contains a NUL"),
               std::string::npos)
         << msg;
 }
 
 TEST(SceneHostile, UnknownTableInFullIsRefusedInBothProfiles) {
-    // [full.sytem] was ignored: --full then ran the quick statistics without a word.
+    // [full.sytem] was ignored: --full then ran the quick statistics without a word (the
+    // check is parse_scene's list of tables).
     const std::string text = "[scene]\nname = \"t\"\n[system]\nkind = \"generate\"\n[full.sytem]\ncount = 800\n";
     for (bool full : {false, true}) {
         const std::string msg = refusal(text, full);
         EXPECT_EQ(msg.rfind("t.toml:5:", 0), 0u) << msg;
-        EXPECT_NE(msg.find("[full] unknown key 'sytem' (known: "), std::string::npos) << msg;
+        EXPECT_NE(msg.find("[full] unknown table 'sytem' (known: "), std::string::npos) << msg;
     }
     // A known table in [full] is still an override.
     EXPECT_EQ(refusal("[scene]\nname = \"t\"\n[system]\nkind = \"generate\"\n[full.system]\ncount = 8\n", true), "");
@@ -83,7 +84,7 @@ TEST(SceneHostile, PlannerRefusesAPlanBeyondItsStageLimit) {
         const std::string msg = e.what();
         EXPECT_EQ(e.kind(), ErrorKind::input);
         EXPECT_EQ(msg.rfind("t.toml: the scene needs ", 0), 0u) << msg;
-        EXPECT_NE(msg.find("6.4e+06 packings x 16 laws x 10000 MD energies), more than 1e+05"), std::string::npos) << msg;
+        EXPECT_NE(msg.find("6.4e+06 packings x 16 laws x 10000 MD energies), more than 100000"), std::string::npos) << msg;
     }
     EXPECT_FALSE(std::filesystem::exists(out));  // refused before anything was touched
     // The shipped scenes' full profiles (the paper's statistics) stay well inside it.
