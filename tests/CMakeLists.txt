@@ -103,3 +103,11 @@ target_link_libraries(fuzz_scene_parser PRIVATE jamvib)
 add_test(NAME fuzz_scene_parser
          COMMAND fuzz_scene_parser ${PROJECT_SOURCE_DIR}/data/scenes ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/scene_corpus 6000)
 set_tests_properties(fuzz_scene_parser PROPERTIES LABELS "fuzz" TIMEOUT 120)
+
+# docs/benchmarks.md is generated from docs/benchmarks/*.json: a record added without
+# regenerating the page (or a hand edit of it) fails here.
+if(JAMVIB_PYTHON)
+  add_test(NAME docs_benchmarks_current
+           COMMAND ${JAMVIB_PYTHON} ${PROJECT_SOURCE_DIR}/apps/bench/benchmarks_md.py --check)
+  set_tests_properties(docs_benchmarks_current PROPERTIES LABELS "docs")
+endif()
