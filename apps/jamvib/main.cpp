@@ -188,6 +188,21 @@ int main(int argc, char** argv) {
         runners.emplace_back(sub, c.setup(*sub));
     }
     try {
+        // CLI11 reports a mistyped command as "A subcommand is required": name it instead.
+        if (!cli_args.empty() && !cli_args.back().empty() && cli_args.back()[0] != '-') {
+            const std::string& word = cli_args.back();
+            std::string names;
+            bool known = false;
+            for (const auto& c : cli::registry()) {
+                known = known || c.name == word;
+                names += (names.empty() ? "" : ", ") + c.name;
+            }
+            if (!known) {
+                if (first_launched_rank())
+                    std::cerr << "jamvib: error: unknown command '" << word << "' (commands: " << names << ")\n";
+                return 2;
+            }
+        }
         app.parse(cli_args);
     } catch (const CLI::CallForHelp& e) {
         return app.exit(e);
