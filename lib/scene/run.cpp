@@ -8,6 +8,7 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <sstream>
 
 #include "core/process.hpp"
 #include "io/h5file.hpp"
@@ -634,6 +635,16 @@ RunReport run_plan(const Scene& scene, Plan& plan, const RunOptions& opt) {
 
 namespace {
 
+// content_hash of the figure script's text ("" if unreadable: the stage then runs and fails
+// with the script's own message).
+std::string plot_script_stamp(const std::string& plot_dir) {
+    std::ifstream in(plot_dir + "/jamvib_plot.py", std::ios::binary);
+    if (!in) return {};
+    std::ostringstream text;
+    text << in.rdbuf();
+    return content_hash(text.str());
+}
+
 RunReport run_stages(const Scene& scene, Plan& plan, const RunOptions& opt) {
     const auto t0 = std::chrono::steady_clock::now();
     RunReport report;
@@ -651,6 +662,16 @@ RunReport run_stages(const Scene& scene, Plan& plan, const RunOptions& opt) {
         for (std::size_t k : plan.stages[i].inputs) level[i] = std::max(level[i], level[k] + 1);
         levels = std::max(levels, level[i] + 1);
     }
+    // The figures stamp also names the plot script's contents: a changed script redraws
+    // figures whose data are cached (the plan, being pure, knows no script).
+    const std::string script_stamp = opt.plot_dir.empty() ? std::string() : plot_script_stamp(opt.plot_dir);
+    for (Stage& s : plan.stages)
+        if (s.kind == Stage::Kind::figures && s.cached && !script_stamp.empty()) {
+            std::ifstream in(s.cache_path);
+            std::string key, script;
+            in >> key >> script;
+            s.cached = script == script_stamp;
+        }
     std::vector<int> owner(total, 0);
     {
         std::vector<std::size_t> dealt(levels, 0);
@@ -805,7 +826,7 @@ RunReport run_stages(const Scene& scene, Plan& plan, const RunOptions& opt) {
                 if (pr.status != 0)
                     throw Error(ErrorKind::external, "figures: " + detail::quoted_command(argv) + " failed with status " +
                                                          std::to_string(pr.status));
-                std::ofstream(s.cache_path) << s.key << "\n";
+                std::ofstream(s.cache_path) << s.key << "\n" << script_stamp << "\n";
                 for (const auto& x : figure_files(plan, scene)) report.outputs.push_back(x);
                 break;
             }

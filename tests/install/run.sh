@@ -23,6 +23,12 @@ ls "$share"/packings/*.h5 >/dev/null || fail "no packing installed in share/jamv
 "$jamvib" run "$share/scenes/fig3-mode12-sweep.toml" --output-dir out >run.log 2>&1 ||
   fail "installed scene failed: $(cat run.log)"
 ls out/*.png >/dev/null 2>&1 || fail "installed scene wrote no PNG: $(cat run.log)"
+# A rerun computes nothing; a changed plot script redraws the figures from the cached data.
+"$jamvib" run "$share/scenes/fig3-mode12-sweep.toml" --output-dir out >rerun.log 2>&1 || fail "$(cat rerun.log)"
+grep -q ": 0 stages run" rerun.log || fail "an unchanged rerun ran stages: $(cat rerun.log)"
+echo "# edited" >>"$share/plot/jamvib_plot.py"
+"$jamvib" run "$share/scenes/fig3-mode12-sweep.toml" --output-dir out >redraw.log 2>&1 || fail "$(cat redraw.log)"
+grep -q ": 1 stages run" redraw.log || fail "a changed plot script did not redraw (only) the figures: $(cat redraw.log)"
 # The installed tree, not the source checkout, served the plot script: move it away and
 # the run must say so instead of finding one elsewhere.
 mv "$share/plot" "$share/plot.away"
