@@ -29,8 +29,6 @@ target_link_libraries(jamvib PRIVATE
   PkgConfig::SLEPC PkgConfig::PETSC PkgConfig::HDF5 PkgConfig::FFTW
   Eigen3::Eigen $<BUILD_INTERFACE:jamvib_cholmod> LAPACK::LAPACK MPI::MPI_CXX MPI::MPI_C Threads::Threads tomlplusplus::tomlplusplus ${CMAKE_DL_LIBS})
 set_target_properties(jamvib PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
-# GCC 12 on Debian tunes gathers off (the Gather Data Sampling mitigation). With them on, the
-# FIRE pair block ran 2.3 ns per pair against 3.3 ns with scalar loads on an Ice Lake VM
-# (microbenchmark); on the Skylake-SP VM of session 4 (avx2 clone) an N = 1e4 quench took
-# 57 against 60 ns per particle-step over its first 2e4 steps (same trajectory).
+# GCC 12 on Debian tunes gathers off (the Gather Data Sampling mitigation); FIRE's pair block
+# is faster with them on (docs/design.md, "FIRE").
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/minimize/fire.cpp PROPERTIES COMPILE_OPTIONS "-mtune-ctrl=use_gather")

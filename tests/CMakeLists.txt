@@ -65,11 +65,8 @@ foreach(script ${JAMVIB_CLI_TESTS})
   set_tests_properties(cli_${name} PROPERTIES LABELS "cli" TIMEOUT 300
     ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
 endforeach()
-# The quick accuracy benchmark decides its Pareto fronts by wall time (20 % margins). In a
-# session-5 CI run under -j2 the record-length default fell off the front; run alone it is
-# on it (80 ms against 115 ms for "periods 128, segment 32", the one setting that is as
-# good in noise and better in resolution). Another test on the second core skews such
-# timings, so it runs alone.
+# The quick accuracy benchmark decides its Pareto fronts by wall time (20 % margins); another
+# test on the second core skews such timings, so it runs alone.
 set_tests_properties(cli_accuracy_quick PROPERTIES RUN_SERIAL TRUE)
 
 # The installed tree works for a user: CLI, data, plot script (tests/install/run.sh).

@@ -140,11 +140,7 @@ template <Exponent E, Sides S, bool Stats>
     return ev;
 }
 
-// One clone per instruction set, chosen when the library is loaded. (An "arch=x86-64-v4"
-// clone, which unlike icelake-server is taken on any AVX-512 CPU, was not faster on the Zen 5
-// VM of session 14: 3000 steps of an N = 1e5 quench on one thread, quiet, 6.05–6.50 s of
-// user time against 5.90–6.10 s for the avx2 clone; beside other work 10.1–11.4 s against
-// 8.7–10.2 s.)
+// One clone per instruction set, chosen when the library is loaded.
 #define JAMVIB_FIRE_CLONES __attribute__((target_clones("arch=icelake-server", "avx2", "default")))
 #define JAMVIB_FIRE_EVALUATE(NAME, E, S, STATS)                                                                   \
     JAMVIB_FIRE_CLONES ForceEvaluation NAME(const PairArrays& pairs, const double* x, const double* diameter,     \
@@ -487,11 +483,9 @@ FireOutcome fire(Packing& p, const PairLaw& law, const std::vector<std::int8_t>&
     // stiffnesses change with the overlaps. Without contacts: six linear contacts on the
     // lightest, smallest disk. (FIRE 2.0's dt_max = 10 dt0 ratio.) The bound is loose: 12.0
     // against λ_max = 5.11 (3000 power iterations) for an N = 4096 quench at φ = 0.86, so dt_max
-    // is ~0.52 of the true limit. Tried in session 14: λ_max from 30 Lanczos steps (×1.1), i.e.
-    // dt_max ~0.76 of the limit: an N = 1e5 quench went uphill 40× as often (5262 restarts in
-    // 106 496 steps, dt mostly at 0.24–0.5 of dt_max) and had not converged where this rule
-    // converges in 40 784 steps with 121 restarts; FIRE's uphill test reacts to the stiffest
-    // modes' oscillation well below the linear stability limit.
+    // is ~0.52 of the true limit. A tighter bound (dt_max nearer the limit) does not help:
+    // FIRE's uphill test reacts to the stiffest modes' oscillation well below the linear
+    // stability limit, so quenches restart far more often and converge later.
     double lightest = 1e300, smallest = 1e300;
     for (double m : p.mass) lightest = std::min(lightest, m);
     for (double d : p.diameter) smallest = std::min(smallest, d);
