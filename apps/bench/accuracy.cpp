@@ -484,10 +484,8 @@ int main(int argc, char** argv) {
             // machine hits every setting alike, and each setting keeps the fastest of
             // kRounds blocks divided by k. Block-to-block jitter is then a few %, well inside
             // mark_pareto's 20 %; its absolute margin (2 ms per timing) shrinks to 2 ms / k.
-            // (With 5 rounds the fastest block still flipped the extended setting, +15 % of
-            // work, below the default once in 11 CI runs on the session-13 VM, whose single
-            // runs vary by up to 30 %: 0.561 against 0.606 ms, the 1e-10 setting at 0.660 ms.
-            // 15 rounds cost ~1.6 s more in --quick.)
+            // Fewer rounds let a setting with more work (extended precision, +15 %) time
+            // below the default on a machine whose single runs vary by up to 30 %.
             auto minimize_setting = [&](const Setting& st, Packing& q) {
                 MinimizeOptions o;
                 o.relative_force_tolerance = st.tol;
@@ -542,7 +540,7 @@ int main(int argc, char** argv) {
                 // The second objective is what a minimizer is for: force balance, evaluated in
                 // double-double so that it is not itself rounding noise. ω₁ alone cannot tell a
                 // balanced packing from one that is not: since FIRE's step respects the
-                // stability limit (session 5), FIRE to 1e-4 from a 1e-6 start lands within the
+                // stability limit, FIRE to 1e-4 from a 1e-6 start lands within the
                 // ω₁ floor at α = 1 with a force residual 100× the default's.
                 row.error2_name = "max |sum F| / <|F|> (double-double)";
                 row.error2 = res.relative;

@@ -50,8 +50,8 @@ struct SpectrumRequest {
     /// packings spread over ranks. The dense solver always runs on the calling rank.
     bool distributed = true;
     /// Spectrum slicing: at most this many modes per slice (each its own shift and
-    /// factorization), ≥ 10. N = 1e5, the 943 lowest modes on 2 ranks (session 12): 197 s
-    /// with 50 (26 slices), 144 s with 100 (13), 159 s with 200 (7).
+    /// factorization), ≥ 10. The default is the fastest of 50, 100 and 200 for the lowest
+    /// ~1000 modes at N = 1e5 on 2 ranks (jamvib-bench-spectrum --slice-block).
     std::size_t slice_block = 100;
     /// SLEPc routes on several ranks (distributed = true): true — every rank factors its own
     /// copy of K (P × the memory of one factor): slicing solves each rank's share of the

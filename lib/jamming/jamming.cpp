@@ -620,12 +620,11 @@ struct Protocol {
             // state: the network's own non-affine relaxation is most of the way (N = 1e5,
             // Δφ = 1e-3 decompressed by 8e-5, both from the same state: 75 s and 16 304 FIRE
             // steps to the floor, against 184 s and 26 528 steps from the affine state, which
-            // still had not converged; inside a full run, from another state, it took 516 s and
-            // 92 128 steps, where session 6 took 319 s from the affine state of its own run:
-            // FIRE's step counts near onset vary that much between trajectories).
-            // Long moves start from the affine state (from the predictor, the first move of an
-            // N = 1e5 run, 1.5e-2 → 1e-3, had not converged after 10 min of FIRE and Newton
-            // rounds; from the affine state it took 5.3 min in session 6).
+            // still had not converged; FIRE's step counts near onset vary a lot between
+            // trajectories, so this is a typical, not a guaranteed, gain).
+            // Long moves start from the affine state: from the predictor, a long move of an
+            // N = 1e5 run (1.5e-2 → 1e-3) did not converge in 10 min, from the affine state it
+            // took about half that.
             const double phi_target = phi_a - distance + o.delta_phi;
             Packing c = a;
             bool predicted = false;

@@ -19,7 +19,7 @@ namespace jamvib::detail {
 ///
 /// Newton's Hessians change pattern at almost every step near onset (a contact opens or
 /// closes), and a fresh nested-dissection ordering of the whole matrix (CHOLMOD's default,
-/// AMD and METIS both tried) cost 2.0 s of a 3.5 s step at N = 1e5. Here the ordering is
+/// AMD or METIS) cost 2.0 s of a 3.5 s step at N = 1e5. Here the ordering is
 /// METIS on the graph of the disks (one node per pair of unknowns, a quarter of the
 /// matrix's entries), and a later pattern reuses it: unknowns keep their order by `keys`
 /// (a stable name per unknown, e.g. the coordinate index 2i + d), new ones go last, and

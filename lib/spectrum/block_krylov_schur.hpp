@@ -7,7 +7,7 @@
 // (dgemv over a basis of up to 200 vectors: 118 ms per vector and pass, memory bound) and
 // most of the rest single-vector triangular solves (72 ms each through CHOLMOD). On blocks
 // of 16 vectors the same Gram–Schmidt is dgemm (11.6 ms per vector and pass) and the
-// supernodal solves cost 27 ms per vector (perf and timings on the 2-core VM, session 8).
+// supernodal solves cost 27 ms per vector (perf and timings, N = 1e5).
 #include <mpi.h>
 
 #include <Eigen/Dense>

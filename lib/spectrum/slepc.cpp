@@ -976,8 +976,8 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
             // Every rank of the team (one rank: the whole "split") holds K. Up to a slice's
             // worth: block Krylov–Schur on (K − σI)⁻¹ at σ just below 0, the basis split by
             // rows over the team. More: slices, each with a basis of twice its own modes
-            // rather than one basis of twice all of them (N = 1e5, 2 ranks: the lowest 1000
-            // in 180.9 s from one shift, session 11; sliced, session 12: see the README).
+            // rather than one basis of twice all of them (faster for the lowest ~1000 at
+            // N = 1e5 on 2 ranks: docs/design.md).
             if (want <= slice_block ||
                 !lowest_by_slices(A, H, request, comm, team, want, zero, tol, nontrivial, slice_block, deflation, s, clock))
                 lowest_by_row_split(A, H, request, team, want, tol, deflation, s, clock);
@@ -1017,9 +1017,9 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
         // A range from ω = 0 without soft modes (negative or unexpected zero ones) holds the
         // lowest ν(k_hi) − ν(0) modes: up to a slice's worth, one positive-definite shift
         // serves all of them (block Krylov–Schur on the CHOLMOD factor, as --lowest), with no
-        // interior slice. More are sliced: N = 1e5, 2 ranks, the lowest 1000 from one shift
-        // took 187.5 s (session 11), slicing 943 of them 144 s once interior slices had the
-        // supernodal LDLᵀ (session 12; 415.6 s with MUMPS's, session 9).
+        // interior slice. More are sliced: for the lowest ~1000 at N = 1e5 on 2 ranks slicing
+        // with the supernodal LDLᵀ is faster than one shift, and MUMPS's LDLᵀ is slower
+        // (docs/design.md).
         if (k_lo <= zero && s.n_negative + s.n_zero_unexpected == 0) {
             const std::int64_t below_hi = counts_below(counter, {k_hi}, team)[0];
             const auto want = std::size_t(std::max<std::int64_t>(0, below_hi - below_zero));

@@ -136,11 +136,11 @@ TEST(Jamming, ReproducibleForASeed) {
     EXPECT_NE(make(24, 1e-4, 43).position, a.position);
 }
 
-// Rearrangements that land back in the basin they left: on the Skylake-SP VM (FIRE's avx2
-// clone) seed 127 compressed straight back to its old state 50 times and gave up, and seed
-// 43 at N = 32 needs such a return to be accepted (no other jammed state lies near). Which
-// seeds do this depends on rounding and on FIRE's path (session 5 changed FIRE's step), so
-// elsewhere this checks that both still pack.
+// Rearrangements that land back in the basin they left: with FIRE's avx2 clone seed 127
+// once compressed straight back to its old state 50 times and gave up, and seed 43 at
+// N = 32 needs such a return to be accepted (no other jammed state lies near). Which seeds
+// do this depends on rounding and on FIRE's path, so elsewhere this checks that both still
+// pack.
 TEST(Jamming, RearrangementsDoNotCycleThroughOneBasin) {
     struct Case {
         std::size_t n;
