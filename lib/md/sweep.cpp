@@ -136,15 +136,17 @@ EnergyBisection bisect_energy(const Packing& packing, const Spectrum& spectrum, 
         hi = std::min(ceiling_energy, hi * 10.0);
         v_hi = value_at(hi);
     }
+    // An energy whose value lies in the band ends the search there.
+    auto found_at = [&](double e, double v) {
+        out.bracket = {lo, hi};
+        out.value = {v_lo, v_hi};
+        out.energy = e;
+        out.energy_value = v;
+        out.found = true;
+        return out;
+    };
     for (const auto& [e, v] : {std::pair{lo, v_lo}, std::pair{hi, v_hi}})
-        if (in_band(v)) {
-            out.bracket = {lo, hi};
-            out.value = {v_lo, v_hi};
-            out.energy = e;
-            out.energy_value = v;
-            out.found = true;
-            return out;
-        }
+        if (in_band(v)) return found_at(e, v);
     if (v_lo >= target || v_hi < target) {
         out.bracket = {lo, hi};
         out.value = {v_lo, v_hi};
@@ -156,14 +158,7 @@ EnergyBisection bisect_energy(const Packing& packing, const Spectrum& spectrum, 
         const double mid = std::sqrt(lo * hi);
         if (!(mid > lo && mid < hi)) break;
         const double v = value_at(mid);
-        if (in_band(v)) {
-            out.bracket = {lo, hi};
-            out.value = {v_lo, v_hi};
-            out.energy = mid;
-            out.energy_value = v;
-            out.found = true;
-            return out;
-        }
+        if (in_band(v)) return found_at(mid, v);
         if (v >= target) {
             hi = mid;
             v_hi = v;
