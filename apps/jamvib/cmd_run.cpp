@@ -1,4 +1,6 @@
 // jamvib run SCENE: runs every stage of the scene's plan that is not cached.
+#include <unistd.h>
+
 #include <cmath>
 #include <cstdio>
 
@@ -89,6 +91,11 @@ int run_scene_command(const RunArgs& a) {
     RunOptions o;
     o.plot_dir = find_plot_dir(scene);
     o.python = find_plot_python();
+    // A path given in JAMVIB_PYTHON must name a program, checked before any work is done.
+    if (const char* env = std::getenv("JAMVIB_PYTHON"); env && *env && scene.output.figures &&
+                                                        std::string(env).find('/') != std::string::npos &&
+                                                        ::access(env, X_OK) != 0)
+        input_error(std::string("JAMVIB_PYTHON: '") + env + "' is not an executable file");
     if (o.python.empty()) o.plot_dir.clear();  // no interpreter: the result file only
     Progress progress("run " + scene.name);
     o.progress = [&](std::size_t i, std::size_t n, const std::string& label) {

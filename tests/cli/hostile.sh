@@ -172,6 +172,7 @@ row scene-is-dir     2 "is a directory" "-" "$jamvib" plan "$in/scene-dir.toml"
 row petsc-unknown    2 "-foo_bar"    "absent:$out/m.h5" "$jamvib" modes "$P" -foo_bar 3 --output "$out/m.h5"
 row petsc-unused     2 "-eps_nevv"   "-"  "$jamvib" modes "$P" -eps_nevv 3 --output "$out/m.h5"
 row unknown-command  2 "unknown command 'packk'" "once:unknown command" "$jamvib" packk -n 32 --output "$out/x.h5"
+row bad-python     2 "JAMVIB_PYTHON" "absent:$out/bp" env "JAMVIB_PYTHON=/nonexistent/py'thon" "$jamvib" run "$in/tiny.toml" --output-dir "$out/bp"
 row sweep-nodir      2 "does not exist" "absent:$work/nodir,absent:$out/nodir" "$jamvib" sweep "$P" --mode 1 --output nodir/x.h5
 
 # --- 8. nothing left behind ---
