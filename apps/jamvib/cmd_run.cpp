@@ -23,6 +23,16 @@ struct RunArgs {
 /// The labelled peaks of every MD run in the result file (groups listed in its
 /// `peak_groups` attribute): one entry per run with at least one peak, each peak with its
 /// label kind, the integers of n1·ω_mode1 + sign·n2·ω_mode2 and the ω_l they refer to.
+// Generated seeds of the ensemble whose jamming did not converge (replaced by spare seeds),
+// over every delta_phi, as the result file counts them (this run's and cached stages alike).
+std::int64_t seeds_failed_jamming(const std::string& result_path) {
+    const h5::File f = h5::File::open_read(result_path);
+    if (!f.exists("/packings_failed_jamming")) return 0;
+    std::int64_t n = 0;
+    for (std::int64_t c : f.read_int64("/packings_failed_jamming")) n += c;
+    return n;
+}
+
 nlohmann::json peaks_json(const std::string& result_path) {
     nlohmann::json out = nlohmann::json::array();
     const h5::File f = h5::File::open_read(result_path);
@@ -108,15 +118,19 @@ int run_scene_command(const RunArgs& a) {
     r.stages_run = std::size_t(allreduce_sum(double(r.stages_run)) + 0.5);
     r.stages_cached = plan.stages.size() > r.stages_run ? plan.stages.size() - r.stages_run : 0;
     if (world_rank() != 0) return 0;
+    const std::int64_t unjammed = seeds_failed_jamming(plan.result_path);
     if (a.json) {
         print_json({{"scene", scene.name}, {"profile", scene.full ? "full" : "quick"}, {"output_dir", plan.output_dir},
                     {"stages_run", r.stages_run}, {"stages_cached", r.stages_cached}, {"seconds", r.seconds},
-                    {"outputs", r.outputs}, {"figures", !o.plot_dir.empty() && scene.output.figures},
+                    {"seeds_failed_jamming", unjammed}, {"outputs", r.outputs}, {"figures", !o.plot_dir.empty() && scene.output.figures},
                     {"peaks", scene.peaks ? peaks_json(plan.result_path) : nlohmann::json::array()}});
     } else {
         std::printf("scene %s: %zu stages run, %zu cached, %.2f s\n", scene.name.c_str(), r.stages_run, r.stages_cached,
                     r.seconds);
         for (const auto& out : r.outputs) std::printf("  %s\n", out.c_str());
+        if (unjammed > 0)
+            std::printf("  %lld seed%s did not jam and %s replaced by spare seeds (/packings_failed_jamming)\n",
+                        (long long)unjammed, unjammed == 1 ? "" : "s", unjammed == 1 ? "was" : "were");
         if (o.plot_dir.empty() && scene.output.figures)
             std::printf(o.python.empty() ? "  (no figures: no Python with numpy, h5py, matplotlib; set JAMVIB_PYTHON)\n"
                                          : "  (no figures: plot script not found; set JAMVIB_PLOT_DIR)\n");

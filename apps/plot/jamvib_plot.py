@@ -172,9 +172,17 @@ def fig1(f):
         kept, lost = f["packings_identical_network"][:], f["packings_rejected_network"][:]
         empty = [f"$\\Delta\\phi$ = {dphis[d]:.0e} (0 of {int(kept[d] + lost[d])} pairs)"
                  for d in range(min(len(dphis), len(kept))) if kept[d] == 0]
+        notes = []
         if empty:
-            fig.text(0.5, 0.005, "Not shown, no linear/Hertz pair kept its contact network: " + ", ".join(empty),
-                     ha="center", fontsize=8)
+            notes.append("Not shown, no linear/Hertz pair kept its contact network: " + ", ".join(empty))
+        if "packings_failed_jamming" in f:
+            unjammed = f["packings_failed_jamming"][:]
+            if unjammed.sum() > 0:
+                notes.append("Seeds that did not jam, replaced by spare seeds: " +
+                             ", ".join(f"{int(unjammed[d])} at $\\Delta\\phi$ = {dphis[d]:.0e}"
+                                       for d in range(min(len(dphis), len(unjammed))) if unjammed[d] > 0))
+        if notes:
+            fig.text(0.5, 0.005, "; ".join(notes), ha="center", fontsize=8)
     for a, letter in zip(ax, "abc"):
         panel_letter(a, letter)
     return fig

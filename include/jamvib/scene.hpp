@@ -167,6 +167,9 @@ struct RunOptions {
 
 struct RunReport {
     std::size_t stages_run = 0, stages_cached = 0;
+    /// Generated packings of an ensemble whose jamming protocol did not converge in this run
+    /// (each replaced by a spare seed; the result file counts them all per delta_phi).
+    std::size_t seeds_failed = 0;
     double seconds = 0;
     std::vector<std::string> outputs;  ///< result file and figures
 };

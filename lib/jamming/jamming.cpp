@@ -151,7 +151,8 @@ struct Protocol {
         phi_lo = std::numeric_limits<double>::quiet_NaN();
         double handover = o.minimize.newton_handover;
         for (int attempt = 0, retries = 0;; ++attempt) {
-            JAMVIB_VERIFY(phi < 0.99, "pack: no jammed state found below phi = 0.99 (N = " + std::to_string(o.n) + ")");
+            if (phi >= 0.99)
+                numerical_error("pack: no jammed state found below phi = 0.99 (N = " + std::to_string(o.n) + ")");
             set_phi(p, phi);
             MinimizeOptions mo = o.minimize;
             // Energy per particle of a state 1e-4 above onset is ~1e-9 (linear law): below
@@ -672,8 +673,9 @@ struct Protocol {
         // The branch ends at A: rearrange at phi_below and start over on the new branch from a
         // probe by the typical slope.
         auto rearrange_from = [&](double phi_below, double distance) {
-            JAMVIB_VERIFY(++rearrangements < 50, "pack: decompression toward delta_phi = " + format_number(o.delta_phi)
-                                                     + " rearranged too often (seed " + std::to_string(o.seed) + ")");
+            if (++rearrangements >= 50)
+                numerical_error("pack: decompression toward delta_phi = " + format_number(o.delta_phi) +
+                                " rearranged too often (seed " + std::to_string(o.seed) + ")");
             rearrange(a, phi_below, distance);
             phi_a = a.packing_fraction();
             g_a = linearized_pressure(a, law);
@@ -789,8 +791,9 @@ Packing make_jammed_packing(const JammingOptions& o, JammingReport* report) {
         }
         // The branch rearranged before reaching φ_J + Δφ (it ends at finite pressure, so its
         // extrapolated onset was not its own): rearrange and locate the new branch's onset.
-        JAMVIB_VERIFY(branch < 20, "pack: jamming protocol did not converge to delta_phi = " + format_number(o.delta_phi)
-                                       + " (seed " + std::to_string(o.seed) + ")");
+        if (branch >= 20)
+            numerical_error("pack: jamming protocol did not converge to delta_phi = " + format_number(o.delta_phi) +
+                            " (seed " + std::to_string(o.seed) + ")");
         protocol.rearrange(jammed, jammed.packing_fraction() - 0.5 * std::max(measured, o.delta_phi), measured);
         phi_lo = std::numeric_limits<double>::quiet_NaN();
     }

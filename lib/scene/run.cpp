@@ -210,6 +210,27 @@ SearchResult read_search(const std::string& path) {
     return r;
 }
 
+// A generated packing whose jamming protocol does not converge is a rejected seed, like a
+// pair whose networks differ: the stage leaves a marker file at its cache path (so the
+// deterministic failure is cached too), every stage computed from it leaves one as well,
+// and the result file counts the seed while a spare seed takes its place.
+void write_failure(const std::string& path, const std::string& key, const std::string& message) {
+    AtomicOutput out(path);
+    {
+        h5::File f = h5::File::create(out.temporary_path());
+        f.write_attribute("/", "jamvib_key", key);
+        f.write_attribute("/", "jamvib_failed", message);
+        f.close();
+    }
+    out.commit();
+}
+
+// The failure a stage's cache file records, or "" if the stage succeeded.
+std::string failure_of(const std::string& path) {
+    const h5::File f = h5::File::open_read(path);
+    return f.has_attribute("/", "jamvib_failed") ? f.read_attribute_string("/", "jamvib_failed") : std::string();
+}
+
 std::vector<double> positive(const std::vector<double>& w) {
     std::vector<double> out;
     for (double x : w)
@@ -385,17 +406,25 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
     // re-minimized partner's network differs (contacts or rattlers) is left out of every
     // law's ensemble statistics, so that the laws are compared on the same networks.
     std::map<std::size_t, bool> identical;  // packing index -> every law's network is the first law's
+    std::map<std::size_t, bool> failed;     // packing index -> its jamming protocol did not converge
     std::map<std::size_t, double> entry_dphi;
     for (std::size_t i : st.inputs) {
         const Stage& s = plan.stages[i];
         if (s.kind == Stage::Kind::packing) {
             identical.emplace(s.packing_index, true);
             entry_dphi[s.packing_index] = system_delta_phi(plan, s);
+            if (!failure_of(s.cache_path).empty()) failed[s.packing_index] = true;
         }
         if (s.kind != Stage::Kind::reminimize) continue;
+        if (!failure_of(s.cache_path).empty()) {
+            failed[s.packing_index] = true;
+            continue;
+        }
         const bool same = same_network(read_packing(plan.stages[s.inputs[0]].cache_path), read_packing(s.cache_path));
         identical[s.packing_index] = identical.count(s.packing_index) ? identical[s.packing_index] && same : same;
     }
+    for (const auto& [e, no] : failed)
+        if (no) identical[e] = false;
     const bool ensemble = scene.dos || scene.force_distribution || scene.gamma;
     // Generated systems: the first `count` identical pairs of each Δφ in seed order (the
     // spare seeds replace rejected pairs); other systems: every identical pair.
@@ -446,20 +475,31 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
         std::vector<std::int8_t> same;
         std::vector<double> of_dphi;
         std::vector<std::int8_t> used;
+        std::vector<std::int8_t> unjammed;
         std::vector<std::int64_t> accepted(dphis.size(), 0), rejected(dphis.size(), 0);
         for (const auto& [e, ok] : identical) {
             same.push_back(ok ? 1 : 0);
             used.push_back(selected[e] && ensemble ? 1 : 0);
+            unjammed.push_back(failed[e] ? 1 : 0);
             const std::size_t d = dphi_index(entry_dphi[e]);
             of_dphi.push_back(entry_dphi[e]);
-            (ok ? accepted : rejected)[d] += 1;
+            if (!failed[e]) (ok ? accepted : rejected)[d] += 1;
         }
+        // Seeds whose jamming protocol did not converge: counted apart from the rejected
+        // networks, and (network_identical = 0) never used.
+        f.write("/network_failed_jamming", unjammed, {hsize_t(unjammed.size())});
         f.write("/network_used", used, {hsize_t(used.size())});
         f.write("/network_identical", same, {hsize_t(same.size())});
         f.write("/network_delta_phi", of_dphi, {hsize_t(of_dphi.size())});
         f.write("/packings_identical_network", accepted, {hsize_t(accepted.size())});
         f.write("/packings_rejected_network", rejected, {hsize_t(rejected.size())});
         f.write_attribute("/", "ensemble_uses_identical_networks_only", std::int64_t(ensemble ? 1 : 0));
+    }
+    if (scene.system.kind == SystemKind::generate) {
+        std::vector<std::int64_t> not_jammed(dphis.size(), 0);
+        for (const auto& [e, no] : failed)
+            if (no) not_jammed[dphi_index(entry_dphi[e])] += 1;
+        f.write("/packings_failed_jamming", not_jammed, {hsize_t(not_jammed.size())});
     }
     for (const PairLaw& law : laws) {
         const std::string tag = law_tag(law), g = "/laws/" + tag;
@@ -537,6 +577,7 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
         for (std::size_t i : st.inputs) {
             const Stage& s = plan.stages[i];
             if ((s.kind != Stage::Kind::md && s.kind != Stage::Kind::energy_search) || s.is_sweep != (which == 1)) continue;
+            if (failed[s.packing_index]) continue;
             const std::string g = std::string(which ? "/sweep/" : "/vibrate/") + law_tag(s.law) + "/packing" +
                                   std::to_string(s.packing_index);
             if (s.kind == Stage::Kind::energy_search) {
@@ -706,6 +747,16 @@ RunReport run_stages(const Scene& scene, Plan& plan, const RunOptions& opt) {
         if (opt.progress) opt.progress(i, total, s.label);
         try {
         auto input_path = [&](std::size_t k) { return plan.stages[s.inputs[k]].cache_path; };
+        if (s.kind != Stage::Kind::assemble && s.kind != Stage::Kind::figures) {
+            std::string upstream;
+            for (std::size_t k = 0; k < s.inputs.size() && upstream.empty(); ++k) upstream = failure_of(input_path(k));
+            if (!upstream.empty()) {
+                write_failure(s.cache_path, s.key, upstream);
+                s.cached = true;
+                ++report.stages_run;
+                continue;
+            }
+        }
         switch (s.kind) {
             case Stage::Kind::packing: {
                 Packing p;
@@ -722,7 +773,16 @@ RunReport run_stages(const Scene& scene, Plan& plan, const RunOptions& opt) {
                     o.alpha = s.law.alpha;
                     o.seed = s.seed;
                     o.diameter_ratio = scene.system.diameter_ratio;
-                    p = make_jammed_packing(o);
+                    try {
+                        p = make_jammed_packing(o);
+                    } catch (const Error& e) {
+                        // Ensembles replace the seed by a spare one (see write_failure).
+                        const bool ensemble = scene.dos || scene.force_distribution || scene.gamma;
+                        if (e.kind() != ErrorKind::numerical || !ensemble) throw;
+                        write_failure(s.cache_path, s.key, e.what());
+                        ++report.seeds_failed;
+                        break;
+                    }
                 }
                 write_packing(s.cache_path, p);
                 break;

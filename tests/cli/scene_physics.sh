@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# What the shipped scenes store means what its name says (issue 24, points 2, 4, 5):
+# What the shipped scenes store means what its name says (issue 24, points 2-5):
 # Fig. 2's energies reach 0 % and 50 +- 5 % missing contacts for each law; Fig. 3's E_c is
 # a 1 % bisection bracket that independent `jamvib vibrate` runs confirm; /delta_phi is the
-# packing's; `dos` keeps packings of different N and delta_phi apart; `info` prints E/N.
+# packing's; `dos` keeps packings of different N and delta_phi apart; `info` prints E/N;
+# a seed that does not jam is counted and replaced by a spare seed.
 set -u
 jamvib=$1
 root=$2
@@ -150,4 +151,46 @@ for law in ("alpha1_single", "alpha1.5_single"):
         assert used == min(3, acc[d]), (law, d, used, acc[d])   # only identical pairs enter the ensemble
 print("fig1 networks ok:", same)
 PY
+# A seed whose jamming protocol does not converge (seed 147 of N = 128 at 1e-4: checked
+# here with `pack` itself, exit 1) is a rejected seed: the scene completes, counts it in
+# /packings_failed_jamming, and a spare seed takes its place in the ensemble.
+expect_status 1 "$jamvib" pack -n 128 --delta-phi 1e-4 --seed 147 --output "$dir/p147.h5"
+grep -q "did not converge" "$dir/err" || fail "pack seed 147 does not say that jamming did not converge"
+[[ ! -e "$dir/p147.h5" ]] || fail "a failed pack left its output"
+cat > "$dir/spare.toml" <<'EOF'
+[scene]
+name = "spare"
+[system]
+kind = "generate"
+n = 128
+delta_phi = [1e-4]
+count = 1
+first_seed = 147
+spare_seeds = 3
+[law]
+alpha = [1.0, 1.5]
+[dos]
+bins = 10
+[output]
+figures = false
+EOF
+expect_status 0 "$jamvib" run "$dir/spare.toml" --output-dir "$dir/spare"
+grep -q "1 seed did not jam and was replaced" "$dir/out" || fail "run does not report the replaced seed"
+/usr/bin/python3 - "$dir/spare/spare.h5" <<'PY' || fail "a seed that did not jam is not replaced and counted"
+import sys, h5py
+f = h5py.File(sys.argv[1], "r")
+assert list(f["packings_failed_jamming"][()]) == [1], f["packings_failed_jamming"][()]
+failed, same, used = (list(f[k][()]) for k in ("network_failed_jamming", "network_identical", "network_used"))
+assert failed == [1, 0, 0, 0] and same[0] == 0 and used[0] == 0, (failed, same, used)
+# the ensemble holds count = 1 pair: the first later seed whose pair keeps its network
+first = same.index(1)
+assert used == [1 if k == first else 0 for k in range(4)], (same, used)
+assert f["packings_identical_network"][0] + f["packings_rejected_network"][0] == 3
+for law in ("alpha1_single", "alpha1.5_single"):
+    assert f[f"laws/{law}/dphi0"].attrs["packings"] == 1
+print("spare seed ok:", failed, same, used)
+PY
+# Run again: the failure is cached like any stage, and still reported.
+expect_status 0 "$jamvib" run "$dir/spare.toml" --output-dir "$dir/spare"
+grep -q "0 stages run" "$dir/out" && grep -q "1 seed did not jam" "$dir/out" || fail "cached failure not reused or not reported"
 echo "scene physics tests passed"
