@@ -22,7 +22,7 @@ CLI::Validator count_in(std::uint64_t lo, std::uint64_t hi) {
             if (errno == ERANGE || v < lo || v > hi) return "value " + text + " out of range " + range;
             return {};
         },
-        "COUNT in " + range);
+        hi == UINT64_MAX ? "COUNT >= " + std::to_string(lo) : "COUNT in " + range);
 }
 
 namespace {

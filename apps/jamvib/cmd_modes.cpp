@@ -96,7 +96,9 @@ Registrar reg("modes", "Eigenmodes of a packing's dynamical matrix (dense LAPACK
                   auto a = std::make_shared<ModesArgs>();
                   app.add_option("file", a->file, "packing file")->required();
                   app.add_flag("--all", a->all, "all non-trivial modes (default)");
-                  app.add_option("--lowest", a->lowest, "the lowest K non-trivial modes")->check(count_in(1, 1'000'000'000));
+                  app.add_option("--lowest", a->lowest, "the lowest K non-trivial modes")
+                      ->check(count_in(1, 1'000'000'000))
+                      ->default_str("");
                   app.add_option("--range", a->range, "every mode with W1 <= omega <= W2");
                   app.add_option("--solver", a->solver, "auto, dense, slepc (shift-invert) or slicing");
                   app.add_option("--alpha", a->alpha, "law exponent (default: the file's /parameters alpha)")

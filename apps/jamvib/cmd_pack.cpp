@@ -110,11 +110,14 @@ Registrar reg("pack",
               "another law. Under mpirun the packing is made once, by rank 0 (the minimizers are serial)",
               [](CLI::App& app) -> std::function<int()> {
                   auto a = std::make_shared<PackArgs>();
-                  app.add_option("-n", a->n, "number of disks (4 .. 5e7)")->check(count_in(0, UINT64_MAX));  // range: make_jammed_packing
-                  app.add_option("--delta-phi", a->delta_phi, "distance above jamming onset, 1e-10 .. 0.2");
+                  app.add_option("-n", a->n, "number of disks (4 .. 5e7); required unless --from")
+                      ->check(count_in(0, UINT64_MAX))
+                      ->default_str("");  // range: make_jammed_packing
+                  app.add_option("--delta-phi", a->delta_phi, "distance above jamming onset, 1e-10 .. 0.2")->default_str("");
                   app.add_option("--pressure", a->pressure,
                                  "instead of --delta-phi: the virial pressure P (0 < P <= 1, units eps/sigma_s^2);"
-                                 " the box relaxes to it and phi_J, delta_phi are measured");
+                                 " the box relaxes to it and phi_J, delta_phi are measured")
+                      ->default_str("");
                   app.add_option("--alpha", a->alpha, "pair law exponent (1 linear, 1.5 Hertz)")
                       ->check(positive_number())
                       ->each([a](const std::string&) { a->alpha_given = true; });

@@ -160,7 +160,7 @@ Registrar reg("sweep", "Sweep a perturbation over a log grid of E/N: heat map of
                   app.add_option("--checkpoints", a->checkpoints, "checkpoint folder (default OUTPUT.points)");
                   app.add_flag("--keep-points", a->keep_points, "keep the checkpoint folder after success");
                   app.add_option("--stop-after", a->stop_after,
-                                 "compute at most K new points per rank, then stop (staged runs; finish with --resume)")
+                                 "compute at most K new points per rank, then stop (staged runs; finish with --resume); 0: no limit")
                       ->check(count_in(0, 1'000'000'000));
                   app.add_option("--bisection-tolerance", a->bisection,
                                  "relative bracket width for E_c (0 = grid only; else >= 2.2e-13)")

@@ -11,6 +11,7 @@
 #include <optional>
 
 #include "command.hpp"
+#include "help_format.hpp"
 #include "jamvib/error.hpp"
 #include "jamvib/parallel.hpp"
 #include "jamvib/version.hpp"
@@ -22,7 +23,11 @@ std::vector<Command>& registry() {
     return commands;
 }
 
-bool progress_enabled() { return ::isatty(STDERR_FILENO) == 1; }
+namespace {
+bool quiet = false;  // --quiet: no progress display even on a terminal
+}  // namespace
+
+bool progress_enabled() { return !quiet && ::isatty(STDERR_FILENO) == 1; }
 
 Progress::Progress(std::string label) : label_(std::move(label)), enabled_(progress_enabled()) {}
 Progress::~Progress() { done(); }
@@ -182,10 +187,17 @@ int main(int argc, char** argv) {
     CLI::App app{"jamvib " + version() + ": vibrations of jammed disk packings"};
     app.set_version_flag("--version", "jamvib " + version_long());
     app.require_subcommand(1);
+    // Every --help shows each option's default (subcommands inherit this setting).
+    app.option_defaults()->always_capture_default();
+    app.formatter(std::make_shared<cli::HelpFormatter>());
     std::vector<std::pair<CLI::App*, std::function<int()>>> runners;
     for (auto& c : cli::registry()) {
         CLI::App* sub = app.add_subcommand(c.name, c.description);
         runners.emplace_back(sub, c.setup(*sub));
+        if (sub->get_subcommands({}).empty())
+            sub->add_flag("-q,--quiet", cli::quiet, "no progress display (shown only on a terminal otherwise)");
+        for (CLI::App* leaf : sub->get_subcommands({}))
+            leaf->add_flag("-q,--quiet", cli::quiet, "no progress display (shown only on a terminal otherwise)");
     }
     try {
         // CLI11 reports a mistyped command as "A subcommand is required": name it instead.

@@ -31,7 +31,8 @@ struct MdArgs {
 inline void add_perturbation_options(CLI::App& app, MdArgs& a, bool allow_random) {
     app.add_option("file", a.file, "packing file (HDF5)")->required();
     auto* m = app.add_option("--mode", a.mode, "perturb along eigenmode L (1 = lowest non-trivial mode)")
-                  ->check(count_in(1, 1'000'000'000));
+                  ->check(count_in(1, 1'000'000'000))
+                  ->default_str("");
     auto* all = app.add_flag("--all-modes", a.all_modes, "perturb along the equal superposition of all 2N'-2 modes");
     if (allow_random) {
         auto* r = app.add_flag("--random", a.random, "random velocities with zero total momentum");
@@ -46,12 +47,13 @@ inline void add_perturbation_options(CLI::App& app, MdArgs& a, bool allow_random
 
 /// Registers the law and run flags.
 inline void add_run_options(CLI::App& app, MdArgs& a) {
-    app.add_option("--sides", a.sides, "single (purely repulsive) or double (reference network springs)");
+    app.add_option("--sides", a.sides, "single (purely repulsive) or double (reference network springs); default: the packing's");
     app.add_option("--alpha", a.alpha, "law exponent > 0 (default: the packing's)")->check(positive_number());
     auto* p = app.add_option("--periods", a.periods, "observation window after t1, in units of t1 = 2 pi/omega_1")
                   ->check(positive_number());
     auto* s = app.add_option("--steps", a.steps, "total steps (instead of --periods)")
-                  ->check(count_in(1, 1'000'000'000'000ULL));
+                  ->check(count_in(1, 1'000'000'000'000ULL))
+                  ->default_str("");
     p->excludes(s);
     app.add_option("--dt-fraction", a.dt_fraction, "timestep as a fraction of the shortest harmonic period 2 pi/omega_max")
         ->check(positive_number());

@@ -70,4 +70,19 @@ expect_status 2 "$jamvib" pack --from "$dir/same.h5" --alpha 1.5 --output "$dir/
 grep -q "same file" "$dir/err" || fail "no message for --output equal to --from: $(cat "$dir/err")"
 [[ $(md5sum < "$dir/same.h5") == "$before" ]] || fail "a refused run changed its input"
 expect_status 0 "$jamvib" info "$dir/same.h5"
+# Every --help lists each valued option's default (or says it is required / has none) and
+# the kind of value, not the C++ type; --quiet is accepted everywhere.
+for c in dos info modes pack plan run sweep validate vibrate "model three-disk"; do
+  # shellcheck disable=SC2086
+  expect_status 0 "$jamvib" $c --help
+  ! grep -qE "UINT|FLOAT|=[0-9]" "$dir/out" || fail "$c --help shows C++ types: $(grep -E 'UINT|FLOAT' "$dir/out")"
+  grep -q -- "--quiet" "$dir/out" || fail "$c --help has no --quiet"
+done
+expect_status 0 "$jamvib" vibrate --help
+tr -s '\n ' ' ' < "$dir/out" | grep -q "periods NUMBER > 0 (not with --steps) observation [^(]*(default: 64)" || fail "vibrate --help does not show the --periods default"
+grep -q -- "--energy NUMBER > 0 REQUIRED" "$dir/out" || fail "vibrate --help does not mark --energy required"
+expect_status 0 "$jamvib" pack --help
+grep -q "ratio.*(default: 1.4)" "$dir/out" || fail "pack --help does not show the --ratio default"
+! grep -q "delta-phi.*(default: 0)" "$dir/out" || fail "pack --help shows a meaningless default for --delta-phi"
+expect_status 0 "$jamvib" info --quiet "$dir/p.h5"
 echo "pack_cli: all checks passed"
