@@ -1,0 +1,73 @@
+#pragma once
+/// \file kpm.hpp
+/// The density of states from matrix-vector products only (kernel polynomial method): no
+/// eigendecomposition, memory O(N), cost O(moments · probes · nonzeros), so D(ω) is
+/// available at sizes where a dense or all-modes spectrum is not.
+///
+/// The eigenvalues λ = ω² of the dynamical matrix K (rattlers and fixed disks removed, the two
+/// rigid translations of a periodic box projected out of every probe) are mapped onto
+/// x = λ/a − 1 ∈ [−1, 1), a = (1 + margin)·k_bound/2 with k_bound ≥ k_max (the Gershgorin
+/// bound), and the spectral density ρ(x) = Σ_k δ(x − x_k)/D' is expanded in Chebyshev
+/// polynomials with Jackson damping. The moments μ_n = tr T_n(x(K)) / D' are estimated with
+/// Rademacher probes r: μ_n ≈ Σ_r rᵀT_n r / Σ_r rᵀr, so μ_0 = 1 and ∫ D(ω) dω = 1 exactly.
+/// Near ω = 0 the kernel's resolution is uniform in ω (x = cos θ, ω ≈ √(a/2)(π − θ)):
+/// Δω ≈ π √(a/2) / moments, the quantity that limits the low-frequency counts.
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "jamvib/law.hpp"
+#include "jamvib/packing.hpp"
+#include "jamvib/spectrum.hpp"
+
+namespace jamvib {
+
+struct KpmOptions {
+    std::size_t moments = 512;  ///< Chebyshev moments (even; the resolution ∝ 1/moments)
+    std::size_t probes = 16;    ///< Rademacher probe vectors (stochastic error ∝ 1/√(probes · 2N))
+    std::uint64_t seed = 1;     ///< probe streams keyed by (seed, probe, disk, component): rank independent
+    double margin = 0.01;       ///< relative room above the Gershgorin bound, so no λ maps onto x = 1
+    HessianOptions hessian;     ///< stressed/unstressed, mass weighting
+};
+
+/// The Chebyshev moments of one packing's K, per probe, and the map λ = a (x + 1).
+struct KpmMoments {
+    std::vector<double> moments;        ///< [M] μ_n averaged over probes (μ_0 = 1)
+    std::vector<double> probe_moments;  ///< [probes × M] each probe's rᵀT_n r / rᵀr
+    std::vector<double> probe_weights;  ///< [probes] rᵀr (the weights of the average)
+    double scale = 0;                   ///< a: λ = a (x + 1)
+    double k_bound = 0;                 ///< the Gershgorin bound on k_max used for a
+    std::size_t dimension = 0;          ///< D': non-trivial degrees of freedom (2·kept disks − translations)
+    std::size_t matvecs = 0;            ///< products with K (moments/2 per probe)
+    double seconds = 0;
+};
+
+/// Moments of K for \p packing under \p law, with K a distributed PETSc matrix over the ranks
+/// of the Session (collective; one rank works as well). Needs a jamvib::Session. Input
+/// errors: moments < 2 or odd, probes = 0, a packing without non-trivial degrees of freedom.
+KpmMoments kpm_moments(const Packing& packing, const PairLaw& law, const KpmOptions& options = {});
+
+/// The Jackson-damped KPM density of ω = √λ, integrated exactly over each bin [e_b, e_{b+1}]
+/// of \p omega_edges (ascending, ≥ 0) and divided by its width, so that Σ_b D_b Δ_b is the
+/// weight inside the edges (1 when they cover [0, √(2a)]).
+struct KpmDensity {
+    std::vector<double> edges;    ///< [B + 1] the edges asked for
+    std::vector<double> density;  ///< [B] D(ω) from the probe-averaged moments
+    std::vector<double> error;    ///< [B] standard error of D_b over the probes (their spread / √probes)
+    double resolution = 0;        ///< Δω of the kernel at ω = 0: π √(a/2) / moments
+    /// ∫ D over [0, resolution]: the weight the kernel cannot tell from zero modes (true zero
+    /// modes besides the removed translations, or modes softer than the resolution).
+    double zero_weight = 0;
+};
+
+/// D(ω) on \p omega_edges from \p moments (one packing), or from several packings' moments
+/// averaged with equal weight per packing (each on its own scale).
+KpmDensity kpm_density(const std::vector<const KpmMoments*>& packings, const std::vector<double>& omega_edges);
+
+/// ⟨ω⟩ = ∫ ω D(ω) dω of the damped expansion (quadrature on 8·moments points in θ).
+double kpm_mean_frequency(const std::vector<const KpmMoments*>& packings);
+
+/// The largest √(2a) (the upper end of the ω range the expansions cover) over \p packings.
+double kpm_omega_limit(const std::vector<const KpmMoments*>& packings);
+
+}  // namespace jamvib

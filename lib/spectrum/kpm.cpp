@@ -1,0 +1,232 @@
+// The kernel polynomial method for D(ω): Chebyshev moments of K from distributed PETSc
+// matrix-vector products, Jackson damping, exact bin integrals in θ = arccos x.
+#include "jamvib/kpm.hpp"
+
+#include <mpi.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numbers>
+
+#include "hessian/hessian_petsc.hpp"
+#include "jamvib/error.hpp"
+#include "jamvib/parallel.hpp"
+
+namespace jamvib {
+
+namespace {
+
+std::uint64_t splitmix64(std::uint64_t x) {
+    x += 0x9e3779b97f4a7c15ULL;
+    x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+    return x ^ (x >> 31);
+}
+
+// ±1 for (seed, probe, disk, component): the probe depends on the disk, not on the rank
+// that owns its row or on the spatial renumbering of the rows.
+double rademacher(std::uint64_t seed, std::size_t probe, std::uint32_t disk, int component) {
+    const std::uint64_t h = splitmix64(splitmix64(splitmix64(seed) ^ std::uint64_t(probe)) ^
+                                       (2 * std::uint64_t(disk) + std::uint64_t(component)));
+    return (h >> 63) ? 1.0 : -1.0;
+}
+
+// Jackson damping factors g_n, n = 0..M−1 (g_0 = 1): the kernel is positive, so the damped
+// density is ≥ 0 up to the probes' noise, and it resolves π/M in θ.
+std::vector<double> jackson(std::size_t m) {
+    std::vector<double> g(m);
+    const double q = std::numbers::pi / double(m + 1);
+    for (std::size_t n = 0; n < m; ++n)
+        g[n] = (double(m - n + 1) * std::cos(q * double(n)) + std::sin(q * double(n)) / std::tan(q)) / double(m + 1);
+    return g;
+}
+
+// θ of the ω edge: x = ω²/a − 1 clamped to [−1, 1].
+double theta_of(double omega, double a) { return std::acos(std::clamp(omega * omega / a - 1.0, -1.0, 1.0)); }
+
+// F(θ) = (1/π)[g_0 μ_0 θ + 2 Σ_{n≥1} g_n μ_n sin(nθ)/n]: ∫ρ dx between two x is the
+// difference of F at their θ.
+double primitive(const std::vector<double>& mu, const std::vector<double>& g, double theta) {
+    double s = g[0] * mu[0] * theta;
+    for (std::size_t n = 1; n < mu.size(); ++n) s += 2.0 * g[n] * mu[n] * std::sin(double(n) * theta) / double(n);
+    return s / std::numbers::pi;
+}
+
+// One packing's bin densities on the edges from moments mu.
+std::vector<double> bin_density(const std::vector<double>& mu, const std::vector<double>& g, double a,
+                                const std::vector<double>& edges) {
+    std::vector<double> d(edges.size() - 1);
+    double lo = primitive(mu, g, theta_of(edges[0], a));
+    for (std::size_t b = 0; b + 1 < edges.size(); ++b) {
+        const double hi = primitive(mu, g, theta_of(edges[b + 1], a));
+        d[b] = (lo - hi) / (edges[b + 1] - edges[b]);  // θ decreases as ω grows
+        lo = hi;
+    }
+    return d;
+}
+
+struct ProbeDensities {
+    std::vector<double> mean, error;
+};
+
+// The probe-weighted density of one packing and its standard error over the probes.
+ProbeDensities packing_density(const KpmMoments& k, const std::vector<double>& edges) {
+    const std::size_t m = k.moments.size(), r = k.probe_weights.size(), nb = edges.size() - 1;
+    const std::vector<double> g = jackson(m);
+    ProbeDensities out;
+    out.mean = bin_density(k.moments, g, k.scale, edges);
+    out.error.assign(nb, r >= 2 ? 0.0 : std::numeric_limits<double>::quiet_NaN());
+    if (r < 2) return out;
+    double wsum = 0;
+    for (double w : k.probe_weights) wsum += w;
+    for (std::size_t p = 0; p < r; ++p) {
+        const std::vector<double> mu(k.probe_moments.begin() + std::ptrdiff_t(p * m),
+                                     k.probe_moments.begin() + std::ptrdiff_t((p + 1) * m));
+        const std::vector<double> d = bin_density(mu, g, k.scale, edges);
+        const double w = k.probe_weights[p] / wsum;
+        for (std::size_t b = 0; b < nb; ++b) out.error[b] += w * w * (d[b] - out.mean[b]) * (d[b] - out.mean[b]);
+    }
+    for (double& e : out.error) e = std::sqrt(e * double(r) / double(r - 1));
+    return out;
+}
+
+}  // namespace
+
+KpmMoments kpm_moments(const Packing& packing, const PairLaw& law, const KpmOptions& o) {
+    JAMVIB_VERIFY(o.moments >= 2 && o.moments % 2 == 0 && o.moments <= 1'000'000,
+                  "kpm: moments must be even, 2 .. 1e6, got " + std::to_string(o.moments));
+    JAMVIB_VERIFY(o.probes >= 1 && o.probes <= 100'000, "kpm: probes must be 1 .. 1e5, got " + std::to_string(o.probes));
+    JAMVIB_VERIFY(std::isfinite(o.margin) && o.margin > 0 && o.margin <= 1,
+                  "kpm: margin must be in (0, 1], got " + format_number(o.margin));
+    JAMVIB_VERIFY(Session::active(), "kpm: the density of states from matrix-vector products needs a jamvib::Session");
+    const auto t0 = std::chrono::steady_clock::now();
+    const detail::DistributedHessian H = detail::assemble_hessian(packing, law, o.hessian, PETSC_COMM_WORLD);
+    const detail::DofLayout& L = H.layout;
+    const std::vector<petsc::VecHandle> translations = detail::translation_vectors(packing, H, o.hessian.mass_weighted);
+    KpmMoments out;
+    const std::int64_t dofs = 2 * L.n_blocks - std::int64_t(translations.size());
+    JAMVIB_VERIFY(dofs > 0, "kpm: the packing has no non-trivial degrees of freedom (every disk a rattler or fixed)");
+    out.dimension = std::size_t(dofs);
+    out.k_bound = H.gershgorin_bound;
+    JAMVIB_VERIFY(std::isfinite(out.k_bound) && out.k_bound > 0,
+                  "kpm: the dynamical matrix has no positive bound on its spectrum (no contacts?)");
+    const double a = 0.5 * (1.0 + o.margin) * out.k_bound;
+    out.scale = a;
+    const std::size_t m = o.moments;
+    out.moments.assign(m, 0.0);
+    out.probe_moments.assign(o.probes * m, 0.0);
+    out.probe_weights.assign(o.probes, 0.0);
+    Mat K = H.matrix.get();
+    petsc::VecHandle prev, cur, next, product;
+    JAMVIB_PETSC(MatCreateVecs(K, prev.out(), nullptr));
+    JAMVIB_PETSC(VecDuplicate(prev.get(), cur.out()));
+    JAMVIB_PETSC(VecDuplicate(prev.get(), next.out()));
+    JAMVIB_PETSC(VecDuplicate(prev.get(), product.out()));
+    // next = 2 x(K) cur − prev with x(K) = K/a − 1.
+    auto step = [&]() {
+        JAMVIB_PETSC(MatMult(K, cur.get(), product.get()));
+        JAMVIB_PETSC(VecAXPBYPCZ(next.get(), 2.0 / a, -2.0, 0.0, product.get(), cur.get()));
+        JAMVIB_PETSC(VecAXPY(next.get(), -1.0, prev.get()));
+        ++out.matvecs;
+    };
+    auto dot = [](Vec x, Vec y) {
+        PetscScalar v = 0;
+        JAMVIB_PETSC(VecDot(x, y, &v));
+        return double(v);
+    };
+    double weight_sum = 0;
+    for (std::size_t p = 0; p < o.probes; ++p) {
+        // φ_0 = r: ±1 per row, the translations projected out.
+        PetscScalar* v = nullptr;
+        JAMVIB_PETSC(VecGetArray(prev.get(), &v));
+        for (std::int64_t b = 0; b < L.local_blocks(); ++b) {
+            const std::uint32_t disk = L.disk_of_block[std::size_t(L.first_block + b)];
+            for (int c = 0; c < 2; ++c) v[2 * b + c] = rademacher(o.seed, p, disk, c);
+        }
+        JAMVIB_PETSC(VecRestoreArray(prev.get(), &v));
+        for (const petsc::VecHandle& t : translations) JAMVIB_PETSC(VecAXPY(prev.get(), -dot(t.get(), prev.get()), t.get()));
+        // φ_1 = x(K) φ_0. The doubling relations μ_2n = 2⟨φ_n, φ_n⟩ − μ_0 and
+        // μ_2n+1 = 2⟨φ_n+1, φ_n⟩ − μ_1 give M moments for M/2 products.
+        JAMVIB_PETSC(MatMult(K, prev.get(), product.get()));
+        JAMVIB_PETSC(VecAXPBYPCZ(cur.get(), 1.0 / a, -1.0, 0.0, product.get(), prev.get()));
+        ++out.matvecs;
+        double* mu = out.probe_moments.data() + p * m;
+        mu[0] = dot(prev.get(), prev.get());
+        mu[1] = dot(cur.get(), prev.get());
+        for (std::size_t n = 1; n < m / 2; ++n) {
+            mu[2 * n] = 2.0 * dot(cur.get(), cur.get()) - mu[0];
+            step();
+            mu[2 * n + 1] = 2.0 * dot(next.get(), cur.get()) - mu[1];
+            std::swap(prev, cur);
+            std::swap(cur, next);
+        }
+        const double w = mu[0];
+        out.probe_weights[p] = w;
+        weight_sum += w;
+        for (std::size_t n = 0; n < m; ++n) {
+            out.moments[n] += mu[n];
+            mu[n] /= w;
+        }
+    }
+    for (double& x : out.moments) x /= weight_sum;
+    out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return out;
+}
+
+KpmDensity kpm_density(const std::vector<const KpmMoments*>& packings, const std::vector<double>& edges) {
+    JAMVIB_VERIFY(!packings.empty(), "kpm: no packings to average");
+    JAMVIB_VERIFY(edges.size() >= 2, "kpm: need at least two bin edges");
+    for (std::size_t b = 0; b < edges.size(); ++b)
+        JAMVIB_VERIFY(std::isfinite(edges[b]) && edges[b] >= 0 && (b == 0 || edges[b] > edges[b - 1]),
+                      "kpm: bin edges must be finite, >= 0 and ascending");
+    KpmDensity out;
+    out.edges = edges;
+    const std::size_t nb = edges.size() - 1;
+    out.density.assign(nb, 0.0);
+    out.error.assign(nb, 0.0);
+    const double share = 1.0 / double(packings.size());
+    for (const KpmMoments* k : packings) {
+        JAMVIB_VERIFY(k && k->moments.size() >= 2 && k->scale > 0, "kpm: empty moments");
+        const ProbeDensities d = packing_density(*k, edges);
+        for (std::size_t b = 0; b < nb; ++b) {
+            out.density[b] += share * d.mean[b];
+            out.error[b] += share * share * d.error[b] * d.error[b];
+        }
+        const double res = std::numbers::pi * std::sqrt(0.5 * k->scale) / double(k->moments.size());
+        out.resolution = std::max(out.resolution, res);
+    }
+    for (double& e : out.error) e = std::sqrt(e);
+    for (const KpmMoments* k : packings) {
+        const std::vector<double> g = jackson(k->moments.size());
+        out.zero_weight += share * (primitive(k->moments, g, std::numbers::pi) -
+                                    primitive(k->moments, g, theta_of(out.resolution, k->scale)));
+    }
+    return out;
+}
+
+double kpm_mean_frequency(const std::vector<const KpmMoments*>& packings) {
+    JAMVIB_VERIFY(!packings.empty(), "kpm: no packings to average");
+    double mean = 0;
+    for (const KpmMoments* k : packings) {
+        const std::size_t m = k->moments.size(), q = 8 * m;
+        const std::vector<double> g = jackson(m);
+        double s = 0;
+        for (std::size_t i = 0; i < q; ++i) {
+            const double theta = std::numbers::pi * (double(i) + 0.5) / double(q);
+            double series = g[0] * k->moments[0];
+            for (std::size_t n = 1; n < m; ++n) series += 2.0 * g[n] * k->moments[n] * std::cos(double(n) * theta);
+            s += std::sqrt(std::max(0.0, k->scale * (1.0 + std::cos(theta)))) * series;
+        }
+        mean += s / double(q) / double(packings.size());
+    }
+    return mean;
+}
+
+double kpm_omega_limit(const std::vector<const KpmMoments*>& packings) {
+    double hi = 0;
+    for (const KpmMoments* k : packings) hi = std::max(hi, std::sqrt(2.0 * k->scale));
+    return hi;
+}
+
+}  // namespace jamvib
