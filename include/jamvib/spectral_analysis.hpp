@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "jamvib/kpm.hpp"
 #include "jamvib/law.hpp"
 #include "jamvib/spectrum.hpp"
 
@@ -50,9 +51,17 @@ double law_ratio(const std::vector<std::vector<double>>& test, const std::vector
 /// ω̄ = ω / γ_ω for every value.
 std::vector<std::vector<double>> scaled(const std::vector<std::vector<double>>& sets, double gamma);
 
+/// How `jamvib dos` obtains D(ω): every mode of every packing (dense or sparse eigensolver),
+/// or the kernel polynomial method from matrix-vector products (kpm.hpp).
+enum class DosMethod { exact, kpm };
+
 /// Options of the ensemble analysis behind `jamvib dos`.
 struct EnsembleOptions {
     std::size_t bins = 100;                     ///< bins of every density
+    DosMethod method = DosMethod::exact;
+    /// For DosMethod::kpm: moments, probes, seed. Each packing is then one collective
+    /// computation over all ranks (distributed K), not one packing per rank.
+    KpmOptions kpm;
     HessianOptions hessian;                     ///< stressed/unstressed, mass weighting
     SolverKind solver = SolverKind::automatic;  ///< per packing, run on its rank alone
     /// Called on rank 0 with (packings done on rank 0, packings of rank 0).
@@ -83,12 +92,19 @@ struct EnsembleGroup {
     BinnedDensity dos;                         ///< D(ω), bins over [min(0, ω_min), ω_max of all groups]
     BinnedDensity scaled_dos;                  ///< D(ω̄), ω̄ = ω/γ_ω, common bins for all groups
     BinnedDensity force_distribution;          ///< P(F/⟨F⟩), per-packing mean, common bins
-    std::vector<std::vector<double>> frequencies;  ///< [packing][mode] ω
+    std::vector<std::vector<double>> frequencies;  ///< [packing][mode] ω (empty for DosMethod::kpm)
+    /// DosMethod::kpm: the probes' standard error of each `dos` bin, the weight within the
+    /// kernel's resolution of ω = 0, and that resolution; ⟨ω⟩ is then the mean of the
+    /// packings' ⟨ω⟩ (equal weight per packing).
+    std::vector<double> dos_error;
+    double zero_weight = 0, resolution = 0;
     std::vector<std::vector<double>> forces;       ///< [packing][contact] |F_ij|
 };
 
 struct EnsembleAnalysis {
     std::vector<EnsembleGroup> groups;  ///< sorted by (α, sidedness, N, Δφ)
+    DosMethod method = DosMethod::exact;
+    KpmOptions kpm;                     ///< the settings used, for DosMethod::kpm
     std::size_t reference = 0;          ///< the first α = 1 group, else 0 (each group has its own reference)
     std::size_t packings = 0;
     double seconds = 0;

@@ -146,8 +146,12 @@ EnsembleAnalysis analyze_ensemble(const std::vector<std::string>& files, const E
     JAMVIB_VERIFY(options.bins > 0, "--bins: need at least one bin, got 0");
     const std::size_t total = files.size();
     const int rank = world_rank(), size = world_size();
+    const bool kpm = options.method == DosMethod::kpm;
+    // Exact spectra: packings dealt round-robin, each on one rank. KPM: every rank takes
+    // part in every packing (its K is distributed over all ranks).
     std::vector<std::size_t> mine;
-    for (std::size_t p = std::size_t(rank); p < total; p += std::size_t(size)) mine.push_back(p);
+    for (std::size_t p = kpm ? 0 : std::size_t(rank); p < total; p += kpm ? 1 : std::size_t(size)) mine.push_back(p);
+    std::vector<KpmMoments> moments(kpm ? total : 0);
     std::vector<std::vector<double>> freq_local, force_local;
     // Per packing: alpha, sides, zero modes, negative modes, N, Δφ (summed over ranks below).
     constexpr std::size_t fields = 6;
@@ -160,18 +164,24 @@ EnsembleAnalysis analyze_ensemble(const std::vector<std::string>& files, const E
         try {
             const Packing packing = read_packing(files[p]);
             const PairLaw law{packing.parameters.alpha, packing.parameters.sides, 1.0};
-            SpectrumRequest request;
-            request.which = SpectrumRequest::Which::all;
-            request.hessian = options.hessian;
-            request.solver = options.solver;
-            request.distributed = false;  // this packing belongs to this rank alone
-            const Spectrum s = compute_spectrum(packing, law, request);
-            freq = s.frequencies;
+            if (kpm) {
+                KpmOptions ko = options.kpm;
+                ko.hessian = options.hessian;
+                moments[p] = kpm_moments(packing, law, ko);
+            } else {
+                SpectrumRequest request;
+                request.which = SpectrumRequest::Which::all;
+                request.hessian = options.hessian;
+                request.solver = options.solver;
+                request.distributed = false;  // this packing belongs to this rank alone
+                const Spectrum s = compute_spectrum(packing, law, request);
+                freq = s.frequencies;
+                info[fields * p + 2] = double(s.n_zero_unexpected);
+                info[fields * p + 3] = double(s.n_negative);
+            }
             force = contact_force_magnitudes(packing, law);
             info[fields * p] = law.alpha;
             info[fields * p + 1] = double(int(law.sides));
-            info[fields * p + 2] = double(s.n_zero_unexpected);
-            info[fields * p + 3] = double(s.n_negative);
             info[fields * p + 4] = double(packing.size());
             info[fields * p + 5] = packing.parameters.delta_phi;
         } catch (const Error& e) {
@@ -195,12 +205,14 @@ EnsembleAnalysis analyze_ensemble(const std::vector<std::string>& files, const E
     }
     // A bad file on any rank is an input error everywhere (no rank may hang in a collective).
     throw_if_any_rank_failed(failure.empty() ? nullptr : std::make_exception_ptr(Error(failure_kind, failure)));
-    allreduce_sum(info);
-    const auto freqs = gather_lists(freq_local, mine, total);
-    const auto forces = gather_lists(force_local, mine, total);
+    if (!kpm) allreduce_sum(info);  // KPM: every rank read every packing
+    const auto freqs = kpm ? freq_local : gather_lists(freq_local, mine, total);
+    const auto forces = kpm ? force_local : gather_lists(force_local, mine, total);
 
     EnsembleAnalysis out;
     out.packings = total;
+    out.method = options.method;
+    out.kpm = options.kpm;
     // Groups: one per (law, N, Δφ). A packing's Δφ is the measured φ − φ_J, within the
     // protocol's tolerance of the value asked for, so packings of one nominal Δφ differ in
     // the last digits: a Δφ joins a group when it is within delta_phi_match of the group's
@@ -252,7 +264,7 @@ EnsembleAnalysis analyze_ensemble(const std::vector<std::string>& files, const E
         g.files.push_back(files[p]);
         g.frequencies.push_back(freqs[p]);
         g.forces.push_back(forces[p]);
-        g.modes += freqs[p].size();
+        g.modes += kpm ? moments[p].dimension : freqs[p].size();
         g.contacts += forces[p].size();
         g.n_zero_unexpected += std::size_t(info[fields * p + 2]);
         g.n_negative += std::size_t(info[fields * p + 3]);
@@ -286,8 +298,13 @@ EnsembleAnalysis analyze_ensemble(const std::vector<std::string>& files, const E
             out.reference = g;
             break;
         }
-    for (EnsembleGroup& g : out.groups) {
-        g.mean_frequency = ensemble_mean(g.frequencies);
+    // KPM: each group's packings' moments, in the group's file order.
+    std::vector<std::vector<const KpmMoments*>> group_moments(out.groups.size());
+    if (kpm)
+        for (std::size_t p = 0; p < total; ++p) group_moments[group_of[p]].push_back(&moments[p]);
+    for (std::size_t gi = 0; gi < out.groups.size(); ++gi) {
+        EnsembleGroup& g = out.groups[gi];
+        g.mean_frequency = kpm ? kpm_mean_frequency(group_moments[gi]) : ensemble_mean(g.frequencies);
         g.mean_force = ensemble_mean(g.forces);
     }
     double w_lo = 0.0, w_hi = 0.0, s_hi = 0.0, f_hi = 0.0;
@@ -304,10 +321,36 @@ EnsembleAnalysis analyze_ensemble(const std::vector<std::string>& files, const E
         for (const auto& set : normalized_by_set_mean(g.forces))
             for (double f : set) f_hi = std::max(f_hi, f);
     }
+    for (std::size_t gi = 0; kpm && gi < out.groups.size(); ++gi) {
+        const double top = kpm_omega_limit(group_moments[gi]);  // the expansion covers [0, top]
+        w_hi = std::max(w_hi, top);
+        s_hi = std::max(s_hi, top / out.groups[gi].gamma_omega);
+    }
     if (!(w_hi > w_lo)) w_hi = w_lo + 1.0;
     if (!(s_hi > w_lo)) s_hi = w_lo + 1.0;
     if (!(f_hi > 0)) f_hi = 1.0;
+    for (std::size_t gi = 0; kpm && gi < out.groups.size(); ++gi) {
+        EnsembleGroup& g = out.groups[gi];
+        const double gw = std::isfinite(g.gamma_omega) && g.gamma_omega > 0 ? g.gamma_omega : 1.0;
+        std::vector<double> edges(options.bins + 1), scaled_edges(options.bins + 1);
+        for (std::size_t b = 0; b <= options.bins; ++b) {
+            edges[b] = w_hi * double(b) / double(options.bins);
+            scaled_edges[b] = gw * s_hi * double(b) / double(options.bins);  // ω of the ω̄ edges
+        }
+        const KpmDensity d = kpm_density(group_moments[gi], edges);
+        g.dos = BinnedDensity{d.edges, d.density, g.files.size(), g.modes};
+        g.dos_error = d.error;
+        g.zero_weight = d.zero_weight;
+        g.resolution = d.resolution;
+        // D(ω̄) = γ D(γ ω̄): the same bin weights on edges divided by γ.
+        const KpmDensity ds = kpm_density(group_moments[gi], scaled_edges);
+        g.scaled_dos = BinnedDensity{ds.edges, ds.density, g.files.size(), g.modes};
+        for (double& e : g.scaled_dos.edges) e /= gw;
+        for (double& x : g.scaled_dos.density) x *= gw;
+        g.force_distribution = ensemble_density(normalized_by_set_mean(g.forces), options.bins, 0.0, f_hi);
+    }
     for (EnsembleGroup& g : out.groups) {
+        if (kpm) break;
         g.dos = ensemble_density(g.frequencies, options.bins, w_lo, w_hi);
         g.scaled_dos = ensemble_density(scaled(g.frequencies, std::isfinite(g.gamma_omega) && g.gamma_omega > 0 ? g.gamma_omega : 1.0),
                                         options.bins, w_lo, s_hi);
@@ -351,6 +394,16 @@ void write_ensemble(const std::string& path, const EnsembleAnalysis& a) {
                 f.write(base + "/" + name, d.density, {hsize_t(d.density.size())});
             };
             put("density", g.dos);
+            f.write_attribute(base, "method", std::string(a.method == DosMethod::kpm ? "kpm" : "exact"));
+            if (a.method == DosMethod::kpm) {
+                f.write_attribute(base, "moments", std::int64_t(a.kpm.moments));
+                f.write_attribute(base, "probes", std::int64_t(a.kpm.probes));
+                f.write_attribute(base, "seed", std::int64_t(a.kpm.seed));
+                f.write_attribute(base, "kernel", std::string("jackson"));
+                f.write_attribute(base, "resolution", g.resolution);
+                f.write_attribute(base, "zero_weight", g.zero_weight);
+                f.write(base + "/density_error", g.dos_error, {hsize_t(g.dos_error.size())});
+            }
             put("scaled_density", g.scaled_dos);
             put("force_distribution", g.force_distribution);
         }

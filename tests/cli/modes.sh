@@ -32,6 +32,40 @@ PY
 "$jamvib" modes "$dir/missing.h5" --output "$dir/x.h5" 2>"$dir/err"; [ $? -eq 2 ] && grep -q "missing.h5" "$dir/err" || fail "missing file"
 "$jamvib" modes "$dir/p.h5" --lowest 5 --solver slepc -jamvib_block -1 --output "$dir/x.h5" 2>"$dir/err"; [ $? -eq 2 ] && grep -q -- "-jamvib_block" "$dir/err" || fail "-jamvib_block -1"
 "$jamvib" dos "$dir/p.h5" --bins 0 --output "$dir/x.h5" 2>"$dir/err"; [ $? -eq 2 ] && grep -q -- "--bins" "$dir/err" || fail "--bins 0"
+# dos --method kpm: the same layout plus the method's attributes and error bars; its D(omega)
+# against the exact one of the same packings (N = 300, 2 packings, W1 below 1 % of the range:
+# the kernel's width ~2.2/moments and the probes' noise ~1/sqrt(probes 2N), see test_kpm);
+# the same numbers on 2 ranks (rank-independent probes; only the order of the dot products'
+# partial sums differs); bad --method / --moments refused.
+"$jamvib" pack -n 300 --delta-phi 1e-3 --seed 1 -o "$dir/k1.h5" >/dev/null || fail "pack k1"
+"$jamvib" pack -n 300 --delta-phi 1e-3 --seed 2 -o "$dir/k2.h5" >/dev/null || fail "pack k2"
+"$jamvib" dos "$dir/k1.h5" "$dir/k2.h5" --bins 200 --output "$dir/de.h5" >/dev/null || fail "dos exact"
+"$jamvib" dos "$dir/k1.h5" "$dir/k2.h5" --bins 200 --method kpm --output "$dir/dk.h5" --json > "$dir/kj" || fail "dos kpm"
+mpirun -n 2 --oversubscribe "$jamvib" dos "$dir/k1.h5" "$dir/k2.h5" --bins 200 --method kpm --output "$dir/dk2.h5" >/dev/null ||
+  fail "dos kpm on 2 ranks"
+/usr/bin/python3 - "$dir/de.h5" "$dir/dk.h5" "$dir/dk2.h5" "$dir/kj" <<'PY' || fail "dos --method kpm"
+import json, sys, h5py, numpy as np
+e, k, k2 = (h5py.File(x, "r")["/dos/group_0"] for x in sys.argv[1:4])
+j = json.load(open(sys.argv[4]))
+text = lambda v: v.decode() if isinstance(v, bytes) else v
+assert j["method"] == "kpm" and text(k.attrs["method"]) == "kpm" and text(e.attrs["method"]) == "exact"
+assert k.attrs["moments"] == 512 and k.attrs["probes"] == 16 and k.attrs["n_packings"] == 2
+ke, kd, err = k["density_edges"][()], k["density"][()], k["density_error"][()]
+assert abs(np.sum(kd * np.diff(ke)) - 1) < 1e-12 and np.all(err > 0) and len(err) == len(kd)
+# exact frequencies as a cumulative on the kpm edges, from the exact file's fine histogram
+ee, ed = e["density_edges"][()], e["density"][()]
+ce = np.concatenate([[0], np.cumsum(ed * np.diff(ee))])
+cexact = np.interp(ke, ee, ce, right=1.0)
+ck = np.concatenate([[0], np.cumsum(kd * np.diff(ke))])
+w1 = np.sum(np.abs(ck - cexact)[1:] * np.diff(ke)) / ke[-1]
+assert w1 < 0.01, w1
+assert abs(k.attrs["mean_frequency"] / e.attrs["mean_frequency"] - 1) < 0.01
+assert np.allclose(k2["density"][()], kd, rtol=1e-9, atol=1e-12), np.max(np.abs(k2["density"][()] - kd))
+print("kpm ok: W1/omega_max =", w1)
+PY
+"$jamvib" dos "$dir/k1.h5" --method lanczos --output "$dir/x.h5" 2>"$dir/err"; [ $? -eq 2 ] && grep -q -- "--method" "$dir/err" || fail "--method lanczos"
+"$jamvib" dos "$dir/k1.h5" --method kpm --moments 7 --output "$dir/x.h5" 2>"$dir/err"; [ $? -eq 2 ] && grep -q -- "--moments" "$dir/err" || fail "--moments 7"
+"$jamvib" dos "$dir/k1.h5" --method kpm --probes 0 --output "$dir/x.h5" 2>"$dir/err"; [ $? -eq 2 ] && grep -q -- "--probes" "$dir/err" || fail "--probes 0"
 [ -e "$dir/x.h5" ] && fail "bad input left an output file"
 "$jamvib" modes --help >/dev/null || fail "--help"
 echo OK
