@@ -16,6 +16,7 @@ struct VibrateArgs : MdArgs {
     double energy = 0;
     std::string observe = "vacf,covariance,contacts";
     std::string output;
+    std::size_t dense_rows = VibrationSpectrumRequest{}.dense_rows, lowest = 0;
 };
 
 void write_vibration(const std::string& path, const std::string& source, const Spectrum& s, const MdResult& r) {
@@ -64,6 +65,11 @@ void write_vibration(const std::string& path, const std::string& source, const S
         f.write_attribute("/", "kinetic_temperature", r.kinetic_temperature);
         f.write_attribute("/", "ns_per_particle_step", r.ns_per_particle_step);
         f.write_attribute("/", "observers", r.observed.to_string());
+        // Which spectrum the run used (md.hpp, VibrationSpectrumRequest): every mode, or the
+        // lowest spectrum_modes (all-modes kick and covariance restricted to them).
+        f.write_attribute("/", "spectrum_complete", std::int64_t(r.spectrum_complete ? 1 : 0));
+        f.write_attribute("/", "spectrum_modes", std::int64_t(r.spectrum_modes));
+        f.write_attribute("/", "spectrum_solver", s.solver);
         f.close();
     }
     out.commit();
@@ -82,7 +88,14 @@ int run_vibrate(const VibrateArgs& a) {
     o.observe = ObserverSelection::parse(a.observe);
     Progress progress("vibrate");
     o.progress = [&](double f) { progress.update("integrating", f); };
-    const Spectrum s = vibration_spectrum(p, o.law);
+    VibrationSpectrumRequest rq;
+    rq.kind = pert.kind;
+    rq.mode = pert.mode;
+    rq.covariance = o.observe.covariance;
+    rq.dense_rows = a.dense_rows;
+    rq.lowest = a.lowest;
+    progress.update("eigenmodes", 0.0);
+    const Spectrum s = vibration_spectrum(p, o.law, rq);
     JAMVIB_VERIFY(s.size() > 0, "vibrate: " + a.file + " has no non-trivial modes (all disks rattlers or fixed, or N <= 3)");
     JAMVIB_VERIFY(pert.kind != PerturbationKind::mode || pert.mode <= s.size(),
                   "--mode " + std::to_string(pert.mode) + " is outside 1.." + std::to_string(s.size()) +
@@ -111,7 +124,10 @@ int run_vibrate(const VibrateArgs& a) {
                          {"rebuilds", r.rebuilds},
                          {"seconds", r.seconds},
                          {"ns_per_particle_step", r.ns_per_particle_step},
-                         {"observers", r.observed.to_string()}};
+                         {"observers", r.observed.to_string()},
+                         {"spectrum_complete", r.spectrum_complete},
+                         {"spectrum_modes", r.spectrum_modes},
+                         {"spectrum_solver", s.solver}};
         if (r.observed.contacts) {
             j["contacts_initial"] = r.contacts_initial;
             j["contacts_mean"] = r.contacts_mean;
@@ -135,6 +151,11 @@ int run_vibrate(const VibrateArgs& a) {
                 to_string(r.law.sides).c_str());
     std::printf("  %zu steps of dt = %.4g (omega_1 = %.5g, omega_max = %.5g), %.3f s, %.2f ns/particle-step\n", r.steps,
                 r.timestep, r.omega_1, r.omega_max, r.seconds, r.ns_per_particle_step);
+    if (!r.spectrum_complete)
+        std::printf("  spectrum: the lowest %zu modes (%s); omega_max from the Lanczos k_max estimate%s%s\n",
+                    r.spectrum_modes, s.solver.c_str(),
+                    pert.kind == PerturbationKind::all_modes ? "; the kick superposes these modes" : "",
+                    r.observed.covariance ? "; covariance projected on them" : "");
     std::printf("  energy drift %.2e, fluctuation %.2e, T = %.3e\n", r.energy.drift, r.energy.fluctuation,
                 r.kinetic_temperature);
     if (r.observed.contacts)
@@ -154,6 +175,15 @@ Registrar reg("vibrate",
                       ->check(positive_number());
                   add_run_options(app, *a);
                   app.add_option("--observe", a->observe, "vacf,covariance,contacts (any subset) or none");
+                  app.add_option("--dense-rows", a->dense_rows,
+                                 "up to this many rows of K (2 x mobile non-rattlers) every mode is computed densely; "
+                                 "above, only the lowest modes (shift-invert): the all-modes kick superposes them and the "
+                                 "covariance is projected on them")
+                      ->check(count_in(0, 1'000'000'000));
+                  app.add_option("--modes", a->lowest,
+                                 "above --dense-rows: how many of the lowest modes (0: the kick's mode, >= 64 with "
+                                 "covariance; 128 for --all-modes; 1, or 128 with covariance, for --random)")
+                      ->check(count_in(0, 1'000'000));
                   app.add_option("--output,-o", a->output, "output file (HDF5, layout in data/README.md)");
                   return [a] { return run_vibrate(*a); };
               });

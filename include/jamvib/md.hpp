@@ -151,6 +151,11 @@ struct MdResult {
     double contacts_mean = 0, contacts_missing_mean = 0;
     std::size_t contacts_min_reference = 0;  ///< fewest MS contacts present at any sample (whole run)
     bool contact_broken = false;             ///< some MS contact was open at some sample
+    /// The spectrum the run used: every mode (dense) or the lowest `spectrum_modes` only (then
+    /// ω_max is the Lanczos k_max estimate, the all-modes kick superposes those modes and the
+    /// covariance is projected on them).
+    bool spectrum_complete = true;
+    std::size_t spectrum_modes = 0;
 };
 
 /// Perturbs the MS packing and integrates at constant energy. \p spectrum must hold
@@ -160,6 +165,34 @@ MdResult run_vibration(const Packing& packing, const Spectrum& spectrum, const P
 
 /// The eigen-solve an MD run needs: all modes with vectors (dense LAPACK).
 Spectrum vibration_spectrum(const Packing& packing, const PairLaw& law);
+
+/// What an MD run asks of the eigensolver: only what its perturbation and observers use.
+/// t₁ needs ω₁, the time step ω_max (the Lanczos estimate of k_max when not every mode is
+/// computed), a mode kick that mode's vector, the all-modes kick and the covariance every
+/// vector — affordable up to `dense_rows`; above it the run uses the lowest `lowest` modes.
+struct VibrationSpectrumRequest {
+    PerturbationKind kind = PerturbationKind::mode;
+    std::size_t mode = 1;     ///< for kind = mode (1-based)
+    bool covariance = false;  ///< the run observes the covariance
+    /// Up to this many rows of the reduced K (2 × mobile non-rattlers) every mode is computed
+    /// densely, with vectors: the paper's all-modes superposition and the full 2N′ × 2N′
+    /// covariance. Above it, the lowest `lowest` modes by shift-invert, and
+    ///  - a mode kick needs mode ≤ lowest;
+    ///  - the all-modes kick is the equal superposition of those modes (equal energy per mode);
+    ///  - the covariance is that of the displacements projected on those modes (ω^c_k for
+    ///    k ≤ lowest), never a 2N′ × 2N′ matrix;
+    ///  - a random kick needs no vector (ω₁ only, unless the covariance asks for them).
+    std::size_t dense_rows = 6000;
+    /// Above dense_rows: how many of the lowest modes (0 picks: the mode kick's L, at least
+    /// 64 with the covariance; 128 for all-modes; 1 for a random kick, 128 with the
+    /// covariance).
+    std::size_t lowest = 0;
+};
+
+/// The spectrum \p request needs (dense below request.dense_rows, else the lowest modes by
+/// the sparse shift-invert route on the calling rank alone). Spectrum::complete() tells
+/// run_vibration which case it is.
+Spectrum vibration_spectrum(const Packing& packing, const PairLaw& law, const VibrationSpectrumRequest& request);
 
 /// Fraction of Σ D Δω within ±halfwidth of \p omega.
 double spectral_weight(const std::vector<double>& omega, const std::vector<double>& density, double center,

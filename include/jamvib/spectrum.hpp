@@ -96,6 +96,9 @@ struct Spectrum {
     std::vector<double> eigenvectors;   ///< [K × 2N] row-major if requested; rattler entries 0
 
     [[nodiscard]] std::size_t size() const noexcept { return eigenvalues.size(); }
+    /// True if the arrays hold every non-trivial mode (all rows of the reduced K but the
+    /// deflated translations).
+    [[nodiscard]] bool complete() const noexcept { return size() + n_zero_removed == n_dof; }
     /// Eigenvector of mode index k (0-based into the arrays), 2N entries.
     [[nodiscard]] const double* vector(std::size_t k) const { return eigenvectors.data() + k * 2 * n; }
 };

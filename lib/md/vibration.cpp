@@ -113,6 +113,30 @@ Spectrum vibration_spectrum(const Packing& packing, const PairLaw& law) {
     return dense_spectrum(packing, law, request);
 }
 
+Spectrum vibration_spectrum(const Packing& packing, const PairLaw& law, const VibrationSpectrumRequest& rq) {
+    std::size_t rows = 0;
+    for (std::size_t i = 0; i < packing.size(); ++i) rows += packing.is_mobile_nonrattler(i) ? 2 : 0;
+    if (rows <= rq.dense_rows) return vibration_spectrum(packing, law);
+    std::size_t lowest = rq.lowest;
+    if (lowest == 0) {
+        switch (rq.kind) {
+            case PerturbationKind::mode: lowest = rq.covariance ? std::max<std::size_t>(rq.mode, 64) : rq.mode; break;
+            case PerturbationKind::all_modes: lowest = 128; break;
+            case PerturbationKind::random: lowest = rq.covariance ? 128 : 1; break;
+        }
+    }
+    JAMVIB_VERIFY(rq.kind != PerturbationKind::mode || rq.mode <= lowest,
+                  "vibrate: mode " + std::to_string(rq.mode) + " lies above the lowest " + std::to_string(lowest) +
+                      " modes asked for");
+    SpectrumRequest request;
+    request.which = SpectrumRequest::Which::lowest;
+    request.count = std::min(lowest, rows > 2 ? rows - 2 : rows);
+    request.vectors = rq.kind != PerturbationKind::random || rq.covariance;
+    request.solver = SolverKind::shift_invert;
+    request.distributed = false;  // one trajectory is the calling rank's
+    return compute_spectrum(packing, law, request);
+}
+
 double spectral_weight(const std::vector<double>& omega, const std::vector<double>& density, double center,
                        double halfwidth) {
     double in = 0, total = 0;
@@ -138,7 +162,16 @@ MdResult run_vibration(const Packing& packing, const Spectrum& spectrum, const P
     res.mobile_disks = packing.mobile_count();
     res.observed = o.observe;
     res.omega_1 = spectrum.frequencies.front();
-    res.omega_max = spectrum.frequencies.back();
+    res.spectrum_complete = spectrum.complete();
+    res.spectrum_modes = spectrum.size();
+    // Only the lowest modes computed: ω_max from the solver's Lanczos estimate of k_max.
+    JAMVIB_VERIFY(res.spectrum_complete || spectrum.k_max > 0,
+                  "vibrate: the spectrum holds only the lowest modes and no estimate of k_max (needed for the time step)");
+    res.omega_max = res.spectrum_complete ? spectrum.frequencies.back() : std::sqrt(spectrum.k_max);
+    // A partial spectrum's covariance is the displacements' projected on its vectors.
+    const bool projected = o.observe.covariance && !res.spectrum_complete;
+    JAMVIB_VERIFY(!projected || spectrum.eigenvectors.size() == spectrum.size() * 2 * n,
+                  "vibrate: the covariance on a partial spectrum needs its eigenvectors");
     JAMVIB_VERIFY(res.omega_1 > 0 && std::isfinite(res.omega_max),
                   "vibrate: the lowest mode frequency is " + format_number(res.omega_1)
                       + " (unstable or zero mode left); the packing is not mechanically stable under this law");
@@ -181,8 +214,15 @@ MdResult run_vibration(const Packing& packing, const Spectrum& spectrum, const P
                                     + " samples; run longer (--periods/--steps)");
         vacf.emplace(dof.size(), seg, double(stride) * dt);
     }
-    if (o.observe.covariance) cov.emplace(dof.size());
-    std::vector<double> sample(dof.size());
+    if (o.observe.covariance) cov.emplace(projected ? spectrum.size() : dof.size());
+    std::vector<double> sample(dof.size()), modal(projected ? spectrum.size() : 0);
+    // The projection costs 2N′ per mode and sample: sample it only as often as the highest
+    // projected mode needs (4 samples per period of 2 ω_K, the fastest product of two modes),
+    // not at the VACF's rate set by ω_max.
+    const std::size_t cov_every =
+        projected ? std::max<std::size_t>(1, std::size_t(std::floor(std::numbers::pi / (4.0 * spectrum.frequencies.back() *
+                                                                                         double(stride) * dt))))
+                  : 1;
 
     const double e_ref = double(packing.mobile_count()) * pert.energy_per_particle;
     res.energy.reference = e_ref;
@@ -242,10 +282,21 @@ MdResult run_vibration(const Packing& packing, const Spectrum& spectrum, const P
         const double phase = (double((c + 1) * stride - observe_from) - 0.5 * double(stride))
                              / double(total - observe_from);
         const double weight = 0.5 - 0.5 * std::cos(2.0 * std::numbers::pi * phase);
-        if (cov) {
+        if (cov && !projected) {
             const auto& u = md.displacement();
             for (std::size_t d = 0; d < dof.size(); ++d) sample[d] = sqrt_mass[d] * u[dof[d]];
             cov->add(sample.data(), weight);
+        }
+        if (cov && projected && (c + 1) % cov_every == 0) {
+            // q_k = e_kᵀ √m u: the normal coordinates of the computed modes.
+            const auto& u = md.displacement();
+            for (std::size_t k = 0; k < modal.size(); ++k) {
+                const double* e = spectrum.vector(k);
+                double q = 0;
+                for (std::size_t d = 0; d < dof.size(); ++d) q += e[dof[d]] * sqrt_mass[d] * u[dof[d]];
+                modal[k] = q;
+            }
+            cov->add(modal.data(), weight);
         }
         if (cov || (c + 1) % energy_every == 0) {
             k_sum += weight * md.kinetic_energy();
@@ -282,8 +333,8 @@ MdResult run_vibration(const Packing& packing, const Spectrum& spectrum, const P
         res.vacf_resolution = vacf->resolution();
     }
     if (cov) {
-        std::vector<std::vector<double>> constraints;
-        if (packing.box.periodic && !any_fixed) {
+        std::vector<std::vector<double>> constraints;  // the modes are orthogonal to the translations
+        if (packing.box.periodic && !any_fixed && !projected) {
             for (int c = 0; c < 2; ++c) {
                 std::vector<double> t(dof.size(), 0.0);
                 double norm = 0;
@@ -297,7 +348,11 @@ MdResult run_vibration(const Packing& packing, const Spectrum& spectrum, const P
             }
         }
         res.covariance_eigenvalues = cov->eigenvalues(constraints);
-        const double excited = pert.kind == PerturbationKind::mode ? 1.0 : double(res.covariance_eigenvalues.size());
+        // The kinetic energy per excited mode: one mode; all computed modes (the all-modes
+        // kick); every non-trivial mode (a random kick, equipartition).
+        const double excited = pert.kind == PerturbationKind::mode        ? 1.0
+                               : pert.kind == PerturbationKind::all_modes ? double(spectrum.size())
+                                                                          : double(nontrivial);
         const double t_mode = 2.0 * res.energy.mean_kinetic / excited;
         for (double c : res.covariance_eigenvalues)
             res.covariance_frequencies.push_back(c > 0 ? std::sqrt(t_mode / c) : std::numeric_limits<double>::quiet_NaN());

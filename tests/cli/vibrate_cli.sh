@@ -91,5 +91,44 @@ expect_status 2 "$jamvib" vibrate "$dir/p.h5" --mode 1 --energy 1e-16 --observe 
 expect_status 2 "$jamvib" vibrate "$dir/missing.h5" --mode 1 --energy 1e-16 --output "$dir/bad.h5"
 expect_status 2 "$jamvib" sweep "$dir/p.h5" --mode 1 --energies 1e-6:1e-8:3 --output "$dir/bad.h5"
 expect_status 2 "$jamvib" validate "$dir/p.h5" --mode 1 --energies nonsense
+# Above --dense-rows only the lowest modes are computed (shift-invert): the same run as the
+# dense route. N = 300 has ~560 rows; --dense-rows 100 forces the partial route.
+# - mode kick: omega_max from the Lanczos k_max estimate (its tolerance, 1e-8 relative, bounds
+#   the difference of omega_max and so of dt), the same VACF peak, and the dominant covariance
+#   frequency, now from the displacements projected on the lowest 64 modes, equal to the
+#   dense route's (the driven mode's normal coordinate is the same either way).
+# - random kick with covariance: the 20 lowest omega^c from the projection on 128 modes equal
+#   the full covariance's to 1e-6 (the leading covariance eigenvectors lie in the low-mode
+#   span; the Hann window damps their cross terms with the modes left out as 1/(dw T)^3).
+expect_status 0 "$jamvib" pack -n 300 --delta-phi 1e-3 --seed 1 --output "$dir/p300.h5"
+for kick in "--mode 5" "--random"; do
+  for rows in 6000 100; do
+    # shellcheck disable=SC2086
+    expect_status 0 "$jamvib" vibrate "$dir/p300.h5" $kick --energy 1e-18 --periods 32 --dense-rows $rows \
+      --output "$dir/partial-${kick#--}-$rows.h5" --json
+    cp "$dir/out" "$dir/partial-${kick#--}-$rows.json"
+  done
+done
+$py - "$dir" <<'PY' || fail "vibrate on the lowest modes differs from the dense route"
+import json, sys, h5py, numpy as np
+d = sys.argv[1]
+for kick, modes in (("mode 5", 64), ("random", 128)):
+    full, part = (h5py.File(f"{d}/partial-{kick}-{r}.h5", "r") for r in (6000, 100))
+    jf, jp = (json.load(open(f"{d}/partial-{kick}-{r}.json")) for r in (6000, 100))
+    assert jf["spectrum_complete"] and not jp["spectrum_complete"] and jp["spectrum_modes"] == modes, (jf, jp)
+    assert part.attrs["spectrum_complete"] == 0 and part.attrs["spectrum_modes"] == modes
+    assert abs(jp["omega_max"] / jf["omega_max"] - 1) < 1e-7, (jp["omega_max"], jf["omega_max"])
+    wf, wp = full["covariance/frequencies"][()], part["covariance/frequencies"][()]
+    assert len(wp) == modes
+    if kick == "mode 5":
+        assert abs(wp[0] / wf[0] - 1) < 1e-6 and abs(wp[0] / full["modes/frequencies"][4] - 1) < 1e-3, (wp[0], wf[0])
+        of, op = full["vacf/omega"][()], part["vacf/omega"][()]
+        assert abs(op[np.argmax(part["vacf/density"][()])] / of[np.argmax(full["vacf/density"][()])] - 1) < 1e-6
+    else:
+        assert np.max(np.abs(wp[:20] / wf[:20] - 1)) < 1e-6, np.max(np.abs(wp[:20] / wf[:20] - 1))
+print("partial spectra ok")
+PY
+expect_status 2 "$jamvib" vibrate "$dir/p300.h5" --mode 70 --energy 1e-18 --dense-rows 100 --modes 64 --output "$dir/bad.h5"
+grep -q "mode 70" "$dir/err" || fail "a mode above --modes is not named: $(cat "$dir/err")"
 ls "$dir"/bad.h5* >/dev/null 2>&1 && fail "bad input left an output file"
 echo "vibrate_cli: ok"
