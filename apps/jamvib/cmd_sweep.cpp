@@ -89,7 +89,7 @@ int run_sweep_command(const SweepArgs& a) {
     o.progress = [&](std::size_t done, std::size_t total) {
         progress.update(std::to_string(done) + "/" + std::to_string(total) + " energies", double(done) / double(total));
     };
-    const Spectrum s = vibration_spectrum(p, o.md.law);
+    const Spectrum s = vibration_spectrum(p, o.md.law, spectrum_request(a, o.perturbation, o.md.observe));
     JAMVIB_VERIFY(s.size() > 0, "sweep: " + a.file + " has no non-trivial modes (all disks rattlers or fixed, or N <= 3)");
     JAMVIB_VERIFY(o.perturbation.kind != PerturbationKind::mode || o.perturbation.mode <= s.size(),
                   "--mode " + std::to_string(o.perturbation.mode) + " is outside 1.." + std::to_string(s.size()) +

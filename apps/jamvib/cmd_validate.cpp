@@ -155,7 +155,7 @@ int run_validate(const ValidateArgs& a) {
     double lo = 0, hi = 0;
     std::size_t count = 0;
     parse_energy_grid(a.energies, lo, hi, count);
-    const Spectrum s = vibration_spectrum(p, o.law);
+    const Spectrum s = vibration_spectrum(p, o.law, spectrum_request(margs, pert, o.observe));
     JAMVIB_VERIFY(s.size() > 0, "validate: " + a.file + " has no non-trivial modes");
     JAMVIB_VERIFY(pert.kind != PerturbationKind::mode || pert.mode <= s.size(),
                   "validate: --mode " + std::to_string(pert.mode) + " is outside 1.." + std::to_string(s.size()));

@@ -16,7 +16,6 @@ struct VibrateArgs : MdArgs {
     double energy = 0;
     std::string observe = "vacf,covariance,contacts";
     std::string output;
-    std::size_t dense_rows = VibrationSpectrumRequest{}.dense_rows, lowest = 0;
 };
 
 void write_vibration(const std::string& path, const std::string& source, const Spectrum& s, const MdResult& r) {
@@ -88,14 +87,8 @@ int run_vibrate(const VibrateArgs& a) {
     o.observe = ObserverSelection::parse(a.observe);
     Progress progress("vibrate");
     o.progress = [&](double f) { progress.update("integrating", f); };
-    VibrationSpectrumRequest rq;
-    rq.kind = pert.kind;
-    rq.mode = pert.mode;
-    rq.covariance = o.observe.covariance;
-    rq.dense_rows = a.dense_rows;
-    rq.lowest = a.lowest;
     progress.update("eigenmodes", 0.0);
-    const Spectrum s = vibration_spectrum(p, o.law, rq);
+    const Spectrum s = vibration_spectrum(p, o.law, spectrum_request(a, pert, o.observe));
     JAMVIB_VERIFY(s.size() > 0, "vibrate: " + a.file + " has no non-trivial modes (all disks rattlers or fixed, or N <= 3)");
     JAMVIB_VERIFY(pert.kind != PerturbationKind::mode || pert.mode <= s.size(),
                   "--mode " + std::to_string(pert.mode) + " is outside 1.." + std::to_string(s.size()) +
@@ -175,15 +168,7 @@ Registrar reg("vibrate",
                       ->check(positive_number());
                   add_run_options(app, *a);
                   app.add_option("--observe", a->observe, "vacf,covariance,contacts (any subset) or none");
-                  app.add_option("--dense-rows", a->dense_rows,
-                                 "up to this many rows of K (2 x mobile non-rattlers) every mode is computed densely; "
-                                 "above, only the lowest modes (shift-invert): the all-modes kick superposes them and the "
-                                 "covariance is projected on them")
-                      ->check(count_in(0, 1'000'000'000));
-                  app.add_option("--modes", a->lowest,
-                                 "above --dense-rows: how many of the lowest modes (0: the kick's mode, >= 64 with "
-                                 "covariance; 128 for --all-modes; 1, or 128 with covariance, for --random)")
-                      ->check(count_in(0, 1'000'000));
+
                   app.add_option("--output,-o", a->output, "output file (HDF5, layout in data/README.md)");
                   return [a] { return run_vibrate(*a); };
               });

@@ -25,6 +25,7 @@ struct MdArgs {
     double segment_periods = MdOptions{}.segment_periods;
     double skin = 0;
     bool json = false;
+    std::size_t dense_rows = VibrationSpectrumRequest{}.dense_rows, lowest = 0;
 };
 
 /// Registers the perturbation flags; \p allow_random adds --random.
@@ -45,8 +46,28 @@ inline void add_perturbation_options(CLI::App& app, MdArgs& a, bool allow_random
     }
 }
 
+/// The spectrum request of a run: what its kick and observers need (md.hpp).
+inline VibrationSpectrumRequest spectrum_request(const MdArgs& a, const Perturbation& pert, const ObserverSelection& observe) {
+    VibrationSpectrumRequest rq;
+    rq.kind = pert.kind;
+    rq.mode = pert.mode;
+    rq.covariance = observe.covariance;
+    rq.dense_rows = a.dense_rows;
+    rq.lowest = a.lowest;
+    return rq;
+}
+
 /// Registers the law and run flags.
 inline void add_run_options(CLI::App& app, MdArgs& a) {
+    app.add_option("--dense-rows", a.dense_rows,
+                   "up to this many rows of K (2 x mobile non-rattlers) every mode is computed densely; above, only "
+                   "the lowest modes (shift-invert): the all-modes kick superposes them and the covariance is "
+                   "projected on them")
+        ->check(count_in(0, 1'000'000'000));
+    app.add_option("--modes", a.lowest,
+                   "above --dense-rows: how many of the lowest modes (0: the kick's mode, >= 64 with covariance; 128 "
+                   "for --all-modes; 1, or 128 with covariance, for --random)")
+        ->check(count_in(0, 1'000'000));
     app.add_option("--sides", a.sides, "single (purely repulsive) or double (reference network springs); default: the packing's");
     app.add_option("--alpha", a.alpha, "law exponent > 0 (default: the packing's)")->check(positive_number());
     auto* p = app.add_option("--periods", a.periods, "observation window after t1, in units of t1 = 2 pi/omega_1")
