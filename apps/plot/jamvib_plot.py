@@ -136,10 +136,12 @@ def fig1(f):
     ax[1].set_ylabel(r"$P(F_{ij}/\langle F_{ij}\rangle)$")
     ax[1].set_xlim(0, None)
     ax[1].legend(fontsize=7, loc="upper right")
-    packings = [int(f["laws"][t]["dphi0"].attrs["packings"]) for t in f["laws"]]
+    # Packings per law and delta_phi (the same for every law: only identical pairs are used).
+    t0 = next(iter(f["laws"]))
+    used = [int(f["laws"][t0][f"dphi{d}"].attrs.get("packings", 0)) for d in range(len(dphis))]
     n = int(f.attrs["n"]) if "n" in f.attrs else None
-    ax[0].set_title(f"{min(packings)} packings" + (f" of N = {n}" if n else "") + " per law and $\\Delta\\phi$",
-                    fontsize=9)
+    if n:
+        ax[0].set_title(f"N = {n}", fontsize=9)
     if "gamma" in f:
         for tag in f["gamma"]:
             g = f["gamma"][tag]
@@ -172,7 +174,8 @@ def fig1(f):
         kept, lost = f["packings_identical_network"][:], f["packings_rejected_network"][:]
         empty = [f"$\\Delta\\phi$ = {dphis[d]:.0e} (0 of {int(kept[d] + lost[d])} pairs)"
                  for d in range(min(len(dphis), len(kept))) if kept[d] == 0]
-        notes = []
+        notes = ["Packings per law (identical-network pairs): " +
+                 ", ".join(f"{used[d]} at $\\Delta\\phi$ = {dphis[d]:.0e}" for d in range(len(dphis)))]
         if empty:
             notes.append("Not shown, no linear/Hertz pair kept its contact network: " + ", ".join(empty))
         if "packings_failed_jamming" in f:
@@ -182,7 +185,7 @@ def fig1(f):
                              ", ".join(f"{int(unjammed[d])} at $\\Delta\\phi$ = {dphis[d]:.0e}"
                                        for d in range(min(len(dphis), len(unjammed))) if unjammed[d] > 0))
         if notes:
-            fig.text(0.5, 0.005, "; ".join(notes), ha="center", fontsize=8)
+            fig.text(0.5, 0.005, ". ".join(notes), ha="center", fontsize=8)
     for a, letter in zip(ax, "abc"):
         panel_letter(a, letter)
     return fig
