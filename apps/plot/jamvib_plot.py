@@ -140,8 +140,13 @@ def fig1(f):
     t0 = next(iter(f["laws"]))
     used = [int(f["laws"][t0][f"dphi{d}"].attrs.get("packings", 0)) for d in range(len(dphis))]
     n = int(f.attrs["n"]) if "n" in f.attrs else None
-    if n:
-        ax[0].set_title(f"N = {n}", fontsize=9)
+    g0 = f["laws"][t0]["dphi0"]
+    method = g0.attrs.get("method", b"exact")
+    method = method.decode() if isinstance(method, bytes) else method
+    how = (f"D by KPM ({int(g0.attrs['moments'])} moments, {int(g0.attrs['probes'])} probes)"
+           if method == "kpm" else "")
+    if n or how:
+        ax[0].set_title(", ".join(x for x in (f"N = {n}" if n else "", how) if x), fontsize=9)
     if "gamma" in f:
         for tag in f["gamma"]:
             g = f["gamma"][tag]

@@ -14,6 +14,7 @@
 /// Δω ≈ π √(a/2) / moments, the quantity that limits the low-frequency counts.
 #include <cstddef>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "jamvib/law.hpp"
@@ -28,6 +29,9 @@ struct KpmOptions {
     std::uint64_t seed = 1;     ///< probe streams keyed by (seed, probe, disk, component): rank independent
     double margin = 0.01;       ///< relative room above the Gershgorin bound, so no λ maps onto x = 1
     HessianOptions hessian;     ///< stressed/unstressed, mass weighting
+    /// true: K distributed over every rank of the Session (collective); false: the calling
+    /// rank alone (a scene deals packings to ranks).
+    bool distributed = true;
 };
 
 /// The Chebyshev moments of one packing's K, per probe, and the map λ = a (x + 1).
@@ -69,5 +73,11 @@ double kpm_mean_frequency(const std::vector<const KpmMoments*>& packings);
 
 /// The largest √(2a) (the upper end of the ω range the expansions cover) over \p packings.
 double kpm_omega_limit(const std::vector<const KpmMoments*>& packings);
+
+/// Writes \p moments to an HDF5 file (`/kpm/moments`, `probe_moments` [probes, M],
+/// `probe_weights`, attributes scale, k_bound, dimension, matvecs, seconds), atomically.
+void write_kpm_moments(const std::string& path, const KpmMoments& moments);
+/// Reads a file written by write_kpm_moments; input error naming the file if it is not one.
+KpmMoments read_kpm_moments(const std::string& path);
 
 }  // namespace jamvib

@@ -51,6 +51,10 @@ struct SceneLaws {
 struct SceneDos {
     std::size_t bins = 40;
     bool scaled = true;  ///< also ω̄ = ω/(⟨ω⟩_α/⟨ω⟩_{α=1}) (paper Fig. 1 a)
+    /// "exact": every mode of every packing; "kpm": the kernel polynomial method (kpm.hpp),
+    /// no eigenpairs, for packings too large for a dense spectrum.
+    std::string method = "exact";
+    std::size_t moments = 512, probes = 16;  ///< kpm only
 };
 struct SceneForceDistribution {
     std::size_t bins = 40;

@@ -301,9 +301,17 @@ Plan make_plan(const Scene& scene, const std::string& output_dir) {
             s.packing_index = e;
             s.delta_phi = plan.stages[pi].delta_phi;
             s.inputs = {pi};
+            const bool kpm = scene.dos && scene.dos->method == "kpm";
             s.key = content_hash(salt + "modes|" + plan.stages[pi].key + "|" + num(law.alpha) + "|" +
-                                 to_string(law.sides) + "|" + (vectors ? "vectors" : "values"));
-            s.label = "modes of " + plan.stages[pi].label + " under " + law_tag(law) + (vectors ? " (with vectors)" : "");
+                                 to_string(law.sides) + "|" + (vectors ? "vectors" : "values") +
+                                 (kpm ? "|kpm," + std::to_string(scene.dos->moments) + "," +
+                                            std::to_string(scene.dos->probes)
+                                      : std::string()));
+            s.label = kpm ? "KPM moments (" + std::to_string(scene.dos->moments) + " moments, " +
+                                std::to_string(scene.dos->probes) + " probes) of " + plan.stages[pi].label + " under " +
+                                law_tag(law)
+                          : "modes of " + plan.stages[pi].label + " under " + law_tag(law) +
+                                (vectors ? " (with vectors)" : "");
             std::vector<std::string> users;
             if (scene.dos) users.push_back("dos");
             if (scene.gamma) users.push_back("gamma");

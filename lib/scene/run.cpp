@@ -16,6 +16,7 @@
 #include "jamvib/error.hpp"
 #include "jamvib/io.hpp"
 #include "jamvib/jamming.hpp"
+#include "jamvib/kpm.hpp"
 #include "jamvib/md.hpp"
 #include "jamvib/models.hpp"
 #include "jamvib/peaks.hpp"
@@ -396,6 +397,8 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
     std::vector<double> dphis;
     std::map<std::string, std::map<std::size_t, std::vector<std::vector<double>>>> freq, force;  // tag -> dphi index -> sets
     std::map<std::string, std::map<std::size_t, Spectrum>> modes_of;  // tag -> packing index
+    const bool kpm = scene.dos && scene.dos->method == "kpm";
+    std::map<std::string, std::map<std::size_t, std::vector<KpmMoments>>> moments;  // kpm: tag -> dphi index -> packings
     auto dphi_index = [&](double d) {
         for (std::size_t i = 0; i < dphis.size(); ++i)
             if (dphis[i] == d || (std::isnan(d) && std::isnan(dphis[i]))) return i;
@@ -440,6 +443,14 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
         if (s.kind != Stage::Kind::modes) continue;
         const std::size_t d = dphi_index(system_delta_phi(plan, s));
         if (!kept(s)) continue;
+        if (kpm) {
+            moments[law_tag(s.law)][d].push_back(read_kpm_moments(s.cache_path));
+            if (scene.force_distribution || scene.gamma) {
+                const Packing p = read_packing(plan.stages[s.inputs[0]].cache_path);
+                force[law_tag(s.law)][d].push_back(contact_force_magnitudes(p, s.law));
+            }
+            continue;
+        }
         Spectrum sp = read_modes(s.cache_path);
         freq[law_tag(s.law)][d].push_back(sp.frequencies);
         if (scene.force_distribution || scene.gamma) {
@@ -451,7 +462,7 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
             modes_of[law_tag(s.law)][s.packing_index] = std::move(sp);
         }
     }
-    if (scene.force_distribution && freq.empty()) {
+    if (scene.force_distribution && freq.empty() && !kpm) {
         for (std::size_t i : st.inputs) {
             const Stage& s = plan.stages[i];
             if (s.kind != Stage::Kind::packing && s.kind != Stage::Kind::reminimize) continue;
@@ -501,6 +512,51 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
             if (no) not_jammed[dphi_index(entry_dphi[e])] += 1;
         f.write("/packings_failed_jamming", not_jammed, {hsize_t(not_jammed.size())});
     }
+    // KPM groups: D(ω) and ⟨ω⟩ from each packing's moments (kpm.hpp); γ_ω against the
+    // reference law's ⟨ω⟩ at the same Δφ, D(ω̄) on edges scaled by γ_ω.
+    auto pointers = [&](const std::string& tag, std::size_t d) {
+        std::vector<const KpmMoments*> out;
+        for (const KpmMoments& k : moments[tag][d]) out.push_back(&k);
+        return out;
+    };
+    auto kpm_gamma = [&](const std::string& tag, const std::string& ref, std::size_t d) {
+        const auto a = pointers(tag, d), b = pointers(ref, d);
+        return a.empty() || b.empty() ? nan : kpm_mean_frequency(a) / kpm_mean_frequency(b);
+    };
+    auto write_kpm_group = [&](h5::File& out, const std::string& dg, std::size_t d, const std::string& tag,
+                               const std::string& ref) {
+        const auto ks = pointers(tag, d);
+        if (ks.empty()) return;
+        out.write_attribute(dg, "method", std::string("kpm"));
+        out.write_attribute(dg, "moments", std::int64_t(scene.dos->moments));
+        out.write_attribute(dg, "probes", std::int64_t(scene.dos->probes));
+        out.write_attribute(dg, "packings", std::int64_t(ks.size()));
+        out.write_attribute(dg, "mean_frequency", kpm_mean_frequency(ks));
+        const std::size_t bins = scene.dos->bins;
+        auto edges_to = [bins](double hi) {
+            std::vector<double> e(bins + 1);
+            for (std::size_t b = 0; b <= bins; ++b) e[b] = hi * double(b) / double(bins);
+            return e;
+        };
+        const double hi = kpm_omega_limit(ks);
+        const KpmDensity dd = kpm_density(ks, edges_to(hi));
+        std::vector<double> centers(bins);
+        for (std::size_t b = 0; b < bins; ++b) centers[b] = 0.5 * (dd.edges[b] + dd.edges[b + 1]);
+        out.write(dg + "/dos_omega", centers, {hsize_t(bins)});
+        out.write(dg + "/dos_density", dd.density, {hsize_t(bins)});
+        out.write(dg + "/dos_density_error", dd.error, {hsize_t(bins)});
+        out.write_attribute(dg, "resolution", dd.resolution);
+        out.write_attribute(dg, "zero_weight", dd.zero_weight);
+        const double gw = kpm_gamma(tag, ref, d);
+        if (scene.dos->scaled && std::isfinite(gw) && gw > 0) {
+            // D(ω̄) = γ D(γ ω̄): bins of ω̄ over [0, hi/γ] are the ω bins [0, hi] relabelled.
+            std::vector<double> sc(bins), sd(bins);
+            for (std::size_t b = 0; b < bins; ++b) sc[b] = centers[b] / gw, sd[b] = dd.density[b] * gw;
+            out.write(dg + "/dos_scaled_omega", sc, {hsize_t(bins)});
+            out.write(dg + "/dos_scaled_density", sd, {hsize_t(bins)});
+            out.write_attribute(dg, "gamma_omega", gw);
+        }
+    };
     for (const PairLaw& law : laws) {
         const std::string tag = law_tag(law), g = "/laws/" + tag;
         f.make_group(g);
@@ -510,6 +566,7 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
             const std::string dg = g + "/dphi" + std::to_string(d);
             f.make_group(dg);
             f.write_attribute(dg, "delta_phi", dphis[d]);
+            if (kpm) write_kpm_group(f, dg, d, tag, reference_tag(law));
             const auto& sets = freq[tag][d];
             if (!sets.empty()) {
                 std::vector<double> all;
@@ -556,7 +613,9 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
             if (tag == ref) continue;
             std::vector<double> go, gf;
             for (std::size_t d = 0; d < dphis.size(); ++d) {
-                go.push_back(freq[tag][d].empty() || freq[ref][d].empty() ? nan : law_ratio(freq[tag][d], freq[ref][d]));
+                go.push_back(kpm ? kpm_gamma(tag, ref, d)
+                                 : freq[tag][d].empty() || freq[ref][d].empty() ? nan
+                                                                                : law_ratio(freq[tag][d], freq[ref][d]));
                 gf.push_back(force[tag][d].empty() || force[ref][d].empty() ? nan : law_ratio(force[tag][d], force[ref][d]));
             }
             const std::string g = "/gamma/" + tag;
@@ -804,6 +863,14 @@ RunReport run_stages(const Scene& scene, Plan& plan, const RunOptions& opt) {
             }
             case Stage::Kind::modes: {
                 const Packing p = read_packing(input_path(0));
+                if (scene.dos && scene.dos->method == "kpm") {  // the packing on this rank alone
+                    KpmOptions ko;
+                    ko.moments = scene.dos->moments;
+                    ko.probes = scene.dos->probes;
+                    ko.distributed = false;
+                    write_kpm_moments(s.cache_path, kpm_moments(p, s.law, ko));
+                    break;
+                }
                 SpectrumRequest rq;
                 rq.vectors = s.vectors;
                 rq.solver = SolverKind::dense;

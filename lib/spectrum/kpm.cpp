@@ -10,7 +10,9 @@
 #include <numbers>
 
 #include "hessian/hessian_petsc.hpp"
+#include "io/h5file.hpp"
 #include "jamvib/error.hpp"
+#include "jamvib/io.hpp"
 #include "jamvib/parallel.hpp"
 
 namespace jamvib {
@@ -101,7 +103,7 @@ KpmMoments kpm_moments(const Packing& packing, const PairLaw& law, const KpmOpti
                   "kpm: margin must be in (0, 1], got " + format_number(o.margin));
     JAMVIB_VERIFY(Session::active(), "kpm: the density of states from matrix-vector products needs a jamvib::Session");
     const auto t0 = std::chrono::steady_clock::now();
-    const detail::DistributedHessian H = detail::assemble_hessian(packing, law, o.hessian, PETSC_COMM_WORLD);
+    const detail::DistributedHessian H = detail::assemble_hessian(packing, law, o.hessian, o.distributed ? PETSC_COMM_WORLD : PETSC_COMM_SELF);
     const detail::DofLayout& L = H.layout;
     const std::vector<petsc::VecHandle> translations = detail::translation_vectors(packing, H, o.hessian.mass_weighted);
     KpmMoments out;
@@ -227,6 +229,50 @@ double kpm_omega_limit(const std::vector<const KpmMoments*>& packings) {
     double hi = 0;
     for (const KpmMoments* k : packings) hi = std::max(hi, std::sqrt(2.0 * k->scale));
     return hi;
+}
+
+void write_kpm_moments(const std::string& path, const KpmMoments& k) {
+    AtomicOutput out(path);
+    {
+        h5::File f = h5::File::create(out.temporary_path());
+        f.make_group("/kpm");
+        const hsize_t m = k.moments.size(), r = k.probe_weights.size();
+        f.write("/kpm/moments", k.moments, {m});
+        f.write("/kpm/probe_moments", k.probe_moments, {r, m});
+        f.write("/kpm/probe_weights", k.probe_weights, {r});
+        f.write_attribute("/kpm", "scale", k.scale);
+        f.write_attribute("/kpm", "k_bound", k.k_bound);
+        f.write_attribute("/kpm", "dimension", std::int64_t(k.dimension));
+        f.write_attribute("/kpm", "matvecs", std::int64_t(k.matvecs));
+        f.write_attribute("/kpm", "seconds", k.seconds);
+        f.write_attribute("/kpm", "kernel", std::string("jackson"));
+        f.close();
+    }
+    out.commit();
+}
+
+KpmMoments read_kpm_moments(const std::string& path) {
+    const h5::File f = h5::File::open_read(path);
+    JAMVIB_VERIFY(f.exists("/kpm/moments") && f.exists("/kpm/probe_moments") && f.exists("/kpm/probe_weights"),
+                  path + ": not a KPM moments file (no /kpm/moments, probe_moments, probe_weights)");
+    KpmMoments k;
+    k.moments = f.read_double("/kpm/moments");
+    std::vector<hsize_t> dims;
+    k.probe_moments = f.read_double("/kpm/probe_moments", &dims);
+    k.probe_weights = f.read_double("/kpm/probe_weights");
+    k.scale = f.read_attribute_double("/kpm", "scale");
+    k.k_bound = f.read_attribute_double("/kpm", "k_bound");
+    k.dimension = std::size_t(f.read_attribute_int64("/kpm", "dimension"));
+    k.matvecs = std::size_t(f.read_attribute_int64("/kpm", "matvecs"));
+    k.seconds = f.read_attribute_double("/kpm", "seconds");
+    const std::size_t m = k.moments.size(), r = k.probe_weights.size();
+    JAMVIB_VERIFY(m >= 2 && r >= 1 && dims.size() == 2 && dims[0] == r && dims[1] == m,
+                  path + ": /kpm/probe_moments must be [probes, moments] = [" + std::to_string(r) + ", " +
+                      std::to_string(m) + "]");
+    JAMVIB_VERIFY(std::isfinite(k.scale) && k.scale > 0, path + ": /kpm@scale must be positive");
+    for (double w : k.probe_weights) JAMVIB_VERIFY(std::isfinite(w) && w > 0, path + ": /kpm/probe_weights must be positive");
+    for (double x : k.moments) JAMVIB_VERIFY(std::isfinite(x), path + ": /kpm/moments holds a non-finite value");
+    return k;
 }
 
 }  // namespace jamvib

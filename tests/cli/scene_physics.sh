@@ -193,4 +193,37 @@ PY
 # Run again: the failure is cached like any stage, and still reported.
 expect_status 0 "$jamvib" run "$dir/spare.toml" --output-dir "$dir/spare"
 grep -q "0 stages run" "$dir/out" && grep -q "1 seed did not jam" "$dir/out" || fail "cached failure not reused or not reported"
+# [dos] method = "kpm": the same ensemble (the N = 16 variant above) without eigenpairs.
+# Against the exact result: gamma_omega (a ratio of two KPM means) to 1 % and the DOS's W1
+# below 2 % of its range: 64 probes of 3 packings x 30 degrees of freedom leave a relative
+# noise ~1/sqrt(64 x 90) = 1.3 % in each mean, and the bins differ (the exact ones end at
+# omega_max, the KPM ones at the Gershgorin bound). A scene that also needs modes is
+# refused (exit 2).
+sed 's/^scaled = true/scaled = true\nmethod = "kpm"\nprobes = 64/; s/^name = "fig1-dos-forces-gamma"/name = "fig1-kpm"/' \
+  "$dir/fig1.toml" > "$dir/fig1-kpm.toml"
+expect_status 0 "$jamvib" run "$dir/fig1-kpm.toml" --output-dir "$dir/fig1kpm" --no-figures
+/usr/bin/python3 - "$dir/fig1/fig1-dos-forces-gamma.h5" "$dir/fig1kpm/fig1-kpm.h5" <<'PY' || fail "[dos] method = kpm"
+import sys, h5py, numpy as np
+e, k = h5py.File(sys.argv[1], "r"), h5py.File(sys.argv[2], "r")
+ge, gk = e["gamma/alpha1.5_single/gamma_omega"][()], k["gamma/alpha1.5_single/gamma_omega"][()]
+ok = np.isfinite(ge)
+assert np.array_equal(ok, np.isfinite(gk)) and np.all(np.abs(gk[ok] / ge[ok] - 1) < 0.01), (ge, gk)
+for law in ("alpha1_single", "alpha1.5_single"):
+    a, b = e[f"laws/{law}/dphi0"], k[f"laws/{law}/dphi0"]
+    assert b.attrs["method"] in (b"kpm", "kpm") and b.attrs["packings"] == a.attrs["packings"]
+    assert "dos_density_error" in b and np.all(b["dos_density_error"][()] >= 0)
+    def cumulative(g, top):
+        w, d = g["dos_omega"][()], g["dos_density"][()]
+        h = w[1] - w[0]
+        x = np.concatenate([[0], w + h / 2])
+        return np.interp(np.linspace(0, top, 2001), x, np.concatenate([[0], np.cumsum(d * h)]), right=1.0)
+    top = b["dos_omega"][-1] + (b["dos_omega"][1] - b["dos_omega"][0]) / 2
+    w1 = np.mean(np.abs(cumulative(a, top) - cumulative(b, top)))
+    assert w1 < 0.02, (law, w1)
+    print(law, "W1/range", w1)
+print("kpm scene ok, gamma ratio", gk[ok] / ge[ok])
+PY
+sed 's/^\[dos\]/[sweep]\nmode = 1\nenergy_min = 1e-14\nenergy_max = 1e-12\npoints = 2\n\n[dos]\nmethod = "kpm"/' "$root/data/scenes/fig1-dos-forces-gamma.toml" > "$dir/kpm-sweep.toml"
+expect_status 2 "$jamvib" plan "$dir/kpm-sweep.toml"
+grep -q 'computes no modes' "$dir/err" || fail "kpm with [sweep] not refused: $(cat "$dir/err")"
 echo "scene physics tests passed"
