@@ -39,6 +39,8 @@ struct PackingParameters {
     double delta_phi = std::numeric_limits<double>::quiet_NaN(); ///< φ − φ_J
     std::uint64_t seed = 0;                                      ///< seed of the random initial state
     double diameter_ratio = 1.4;                                 ///< large/small diameter
+    /// "FORMAT:PATH" when read from another tool's file (extended XYZ, LAMMPS data), else "".
+    std::string imported_from;
 };
 
 /// A pair of particle indices, 0-based, i < j.

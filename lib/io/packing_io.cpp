@@ -13,6 +13,7 @@
 #include <type_traits>
 
 #include "h5file.hpp"
+#include "import.hpp"
 #include "jamvib/analysis.hpp"
 #include "jamvib/io.hpp"
 #include "jamvib/neighbors.hpp"
@@ -311,6 +312,10 @@ void check_parameters(const std::string& path, const Packing& p, const h5::File&
 }  // namespace
 
 Packing read_packing(const std::string& path) {
+    // Other tools' files (extended XYZ, LAMMPS data) by their first lines; everything else,
+    // HDF5 or not, takes the HDF5 route and its checks.
+    if (const auto format = detail::sniff_packing_format(path); format != detail::ForeignFormat::none)
+        return detail::read_foreign_packing(path, format);
     h5::File f = h5::File::open_read(path);
     Packing p;
     const std::string all = kAll;
@@ -422,6 +427,8 @@ Packing read_packing(const std::string& path) {
                 p.parameters.seed = std::uint64_t(seed);
             }
         }
+        if (f.has_attribute(par, "imported_from"))
+            p.parameters.imported_from = f.read_attribute_string(par, "imported_from");
         if (f.has_attribute(par, "sides"))
             p.parameters.sides = parse_sides(f.read_attribute_string(par, "sides"), path + ": /parameters@sides");
     }
@@ -489,6 +496,8 @@ void write_packing(const std::string& path, const Packing& packing) {
         f.write_attribute("/parameters", "delta_phi", p.parameters.delta_phi);
         f.write_attribute("/parameters", "seed", std::int64_t(p.parameters.seed));
         f.write_attribute("/parameters", "diameter_ratio", p.parameters.diameter_ratio);
+        if (!p.parameters.imported_from.empty())
+            f.write_attribute("/parameters", "imported_from", p.parameters.imported_from);
         f.close();
     }
     out.commit();

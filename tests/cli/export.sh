@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # jamvib export: the LAMMPS data file gives LAMMPS the same system (its potential energy,
 # from the exported table and input script, equals jamvib's), extended XYZ and text hold the
-# same positions and diameters, and bad input is refused (exit 2, nothing written).
+# same positions and diameters; both XYZ and LAMMPS files read back as packings; bad input is
+# refused (exit 2, nothing written).
 set -u
 jamvib=$1
 root=$2
@@ -49,6 +50,32 @@ t = np.loadtxt(sys.argv[3])
 assert np.array_equal(t[:, :2], x) and np.array_equal(t[:, 2], d)  # %.17g: exact round trip
 print("xyz and text ok")
 PY
+# Import: every reading command takes the exported extended XYZ and LAMMPS data files (the
+# contacts and rattlers recomputed from the positions, the source recorded). Positions
+# round-trip exactly, so the spectrum is the HDF5 file's to rounding (1e-12 relative: the
+# same matrix assembled from the same doubles; the network recomputed from them is the
+# stored one).
+expect_status 0 "$jamvib" export "$packing" --format lammps-data --output "$dir/p.data"
+expect_status 0 "$jamvib" modes "$packing" --output "$dir/m-h5.h5"
+for f in "$dir/p.xyz" "$dir/p.data"; do
+  expect_status 0 "$jamvib" info "$f" --json
+  expect_status 0 "$jamvib" modes "$f" --output "$dir/m-imp.h5"
+  /usr/bin/python3 - "$dir/m-h5.h5" "$dir/m-imp.h5" <<'PY' || fail "modes of imported $f differ"
+import sys, h5py, numpy as np
+a, b = (h5py.File(x, "r")["modes/eigenvalues"][()] for x in sys.argv[1:3])
+assert a.shape == b.shape and np.max(np.abs(b / a - 1)) < 1e-12, np.max(np.abs(b / a - 1))
+PY
+done
+expect_status 0 "$jamvib" pack --from "$dir/p.xyz" --alpha 1.5 --output "$dir/from-xyz.h5"
+/usr/bin/python3 -c 'import h5py,sys; a=h5py.File(sys.argv[1])["parameters"].attrs["imported_from"]; assert (a.decode() if isinstance(a, bytes) else a).startswith("xyz:"), a' "$dir/from-xyz.h5" ||
+  fail "pack --from an XYZ file does not record its source"
+# Files that lie: more disks declared than lines; an atomic LAMMPS file without diameters.
+{ echo 40; sed -n 2p "$dir/p.xyz"; sed -n '3,10p' "$dir/p.xyz"; } > "$dir/short.xyz"
+expect_status 2 "$jamvib" info "$dir/short.xyz"
+grep -q "short.xyz" "$dir/err" && grep -q "ends after 8 of 40" "$dir/err" || fail "short XYZ: $(cat "$dir/err")"
+sed 's/  # diameter.*$//; 1s/diameters:.*$//' "$dir/p.data" > "$dir/nodiam.data"
+expect_status 2 "$jamvib" info "$dir/nodiam.data"
+grep -q "no diameter for type" "$dir/err" || fail "LAMMPS file without diameters: $(cat "$dir/err")"
 # Bad input: unknown format, output = input, a double-sided law, a quote in a LAMMPS file name.
 expect_status 2 "$jamvib" export "$packing" --format pdb --output "$dir/x.pdb"
 grep -q -- "--format" "$dir/err" || fail "unknown format not named"
