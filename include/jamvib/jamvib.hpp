@@ -7,6 +7,7 @@
 #include "jamvib/hessian.hpp"
 #include "jamvib/io.hpp"
 #include "jamvib/jamming.hpp"
+#include "jamvib/linear_response.hpp"
 #include "jamvib/law.hpp"
 #include "jamvib/md.hpp"
 #include "jamvib/minimize.hpp"
