@@ -108,3 +108,13 @@ if(JAMVIB_PYTHON)
            COMMAND ${JAMVIB_PYTHON} ${PROJECT_SOURCE_DIR}/apps/bench/benchmarks_md.py --check)
   set_tests_properties(docs_benchmarks_current PROPERTIES LABELS "docs")
 endif()
+
+# The Python module (apps/python) with the interpreter it is built for: the module against
+# independent routes (tests/python/test_jamvib.py) and the example, from the build tree.
+if(TARGET jamvib_python)
+  add_test(NAME python_module COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/python/test_jamvib.py)
+  add_test(NAME python_example
+           COMMAND ${Python_EXECUTABLE} ${PROJECT_SOURCE_DIR}/apps/python/example.py --output-dir ${PROJECT_BINARY_DIR}/python-example)
+  set_tests_properties(python_module python_example PROPERTIES LABELS "python" TIMEOUT 120
+    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+endif()

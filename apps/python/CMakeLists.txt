@@ -1,5 +1,6 @@
 # The Python package jamvib: the pybind11 extension _jamvib next to the pure-Python
-# __init__.py, laid out in the build tree as it is installed, so that PYTHONPATH=BUILD/python
+# src/jamvib/__init__.py (under src/ so that the example beside it does not import the
+# sources), laid out in the build tree as it is installed, so that PYTHONPATH=BUILD/python
 # imports the same package as PYTHONPATH=PREFIX/lib/python3/dist-packages.
 set(JAMVIB_PYTHON_PACKAGE_DIR ${PROJECT_BINARY_DIR}/python/jamvib)
 set(JAMVIB_PYTHON_INSTALL_DIR ${CMAKE_INSTALL_LIBDIR}/python3/dist-packages/jamvib)
@@ -13,7 +14,8 @@ set_target_properties(jamvib_python PROPERTIES INSTALL_RPATH "$ORIGIN/${JAMVIB_P
 
 set(JAMVIB_PYTHON_SOURCES jamvib/__init__.py)
 foreach(f ${JAMVIB_PYTHON_SOURCES})
-  configure_file(${CMAKE_CURRENT_SOURCE_DIR}/${f} ${PROJECT_BINARY_DIR}/python/${f} COPYONLY)
+  configure_file(${CMAKE_CURRENT_SOURCE_DIR}/src/${f} ${PROJECT_BINARY_DIR}/python/${f} COPYONLY)
 endforeach()
 install(TARGETS jamvib_python LIBRARY DESTINATION ${JAMVIB_PYTHON_INSTALL_DIR})
+list(TRANSFORM JAMVIB_PYTHON_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/src/)
 install(FILES ${JAMVIB_PYTHON_SOURCES} DESTINATION ${JAMVIB_PYTHON_INSTALL_DIR})

@@ -235,12 +235,25 @@ PYBIND11_MODULE(_jamvib, m) {
              }),
              py::arg("positions"), py::arg("diameters"), py::arg("box"), py::kw_only(), py::arg("masses") = py::none(),
              py::arg("periodic") = true, py::arg("alpha") = 1.0,
-             "Packing(positions, diameters, box, *, masses=None, periodic=True, alpha=1.0)\n\n"
-             "A packing from arrays (copied): positions (N, 2) and diameters (N,) in small-disk diameters, "
-             "box (2,) edge lengths with the lower corner at the origin, masses (N,) (default 1). The "
-             "contact network (pairs with r < sigma_ij) and the rattlers are found from the positions; "
-             "alpha records the law exponent the packing is meant for. The positions are not minimized "
-             "(jamvib.pack makes mechanically stable packings).")
+             R"(A packing from arrays (copied).
+
+Parameters
+----------
+positions : (N, 2) array
+    Disk centres, small-disk diameters.
+diameters : (N,) array
+    Diameters (> 0; small disks 1).
+box : (2,) array
+    Box edge lengths; the lower corner is at the origin.
+masses : (N,) array, optional
+    Masses (default 1).
+periodic : bool, default True
+    Periodic box (positions are wrapped into it) or open box.
+alpha : float, default 1.0
+    Exponent of the law the packing is meant for (recorded in /parameters).
+
+The contact network (pairs with r < sigma_ij) and the rattlers are found from the positions;
+the positions are not minimized (jamvib.pack makes mechanically stable packings).)")
         .def_property_readonly("positions", [](py::object self) {
                 const Packing& p = self.cast<const Packing&>();
                 return view(p.position.data(), {py::ssize_t(p.size()), 2}, self);
@@ -295,7 +308,6 @@ PYBIND11_MODULE(_jamvib, m) {
                 d["pressure"] = s.pressure;
                 return d;
             }, py::kw_only(), py::arg("alpha") = py::none(), py::arg("sides") = py::none(),
-            "summary(*, alpha=None, sides=None) -> dict\n\n"
             "What `jamvib info` prints, under the packing's law unless alpha/sides are given: contacts "
             "between non-rattlers, rattlers, isostatic count 2N'-1, max_force_residual = max |sum F| / <F>, "
             "energy_per_particle = V/N per mobile disk (epsilon), pressure (epsilon / sigma_s^2).")
@@ -303,7 +315,7 @@ PYBIND11_MODULE(_jamvib, m) {
                 py::gil_scoped_release release;
                 write_packing(path, p);
             }, py::arg("path"),
-            "write(path)\n\nWrites the packing as HDF5 (H5MD layout, data/README.md) through a temporary "
+            "Writes the packing as HDF5 (H5MD layout, data/README.md) through a temporary "
             "file renamed on success: a failed write leaves no partial file and never truncates an "
             "existing one.")
         .def("__repr__", &packing_repr);
@@ -312,8 +324,8 @@ PYBIND11_MODULE(_jamvib, m) {
             py::gil_scoped_release release;
             return read_packing(path);
         }, py::arg("path"),
-        "read_packing(path) -> Packing\n\nReads a packing file (HDF5, H5MD; the last frame of time-dependent "
-        "groups). Every array is validated; InputError names the file and dataset.");
+        R"(Reads a packing file (HDF5, H5MD layout of data/README.md; the last frame of
+time-dependent groups). Every array is validated; InputError names the file and dataset.)");
 
     m.def("pack", [](std::size_t n, std::optional<double> delta_phi, std::optional<double> pressure, double alpha,
                      std::uint64_t seed, double ratio, double polydispersity, bool extended_precision) {
@@ -334,15 +346,32 @@ PYBIND11_MODULE(_jamvib, m) {
         }, py::arg("n"), py::arg("delta_phi") = py::none(), py::kw_only(), py::arg("pressure") = py::none(),
         py::arg("alpha") = 1.0, py::arg("seed") = 1, py::arg("ratio") = 1.4, py::arg("polydispersity") = 0.0,
         py::arg("extended_precision") = false,
-        "pack(n, delta_phi=None, *, pressure=None, alpha=1.0, seed=1, ratio=1.4, polydispersity=0.0,\n"
-        "     extended_precision=False) -> Packing\n\n"
-        "A mechanically stable packing of n disks (4 .. 5e7) at phi_J + delta_phi (1e-10 .. 0.2), or at "
-        "the virial pressure `pressure` (0 < P <= 1, epsilon / sigma_s^2; the box relaxes to it), as "
-        "`jamvib pack`. alpha: exponent of the single-sided law (1 linear, 1.5 Hertz); seed: seed of "
-        "the random initial positions; ratio: large/small diameter of the 50/50 mixture; "
-        "polydispersity > 0: diameters uniform in [1, 1 + value] instead; extended_precision: refine "
-        "with double-double positions (force balance below the double rounding floor). The GIL is "
-        "released while the packing is made.");
+        R"(A mechanically stable packing, as `jamvib pack`. The GIL is released while it is made.
+
+Parameters
+----------
+n : int
+    Number of disks, 4 .. 5e7.
+delta_phi : float, optional
+    Target phi - phi_J, 1e-10 .. 0.2. Give this or `pressure`.
+pressure : float, optional
+    Instead of delta_phi: the virial pressure P, 0 < P <= 1 (epsilon / sigma_s^2); the box
+    relaxes to it and phi_J, delta_phi are measured.
+alpha : float, default 1.0
+    Exponent of the single-sided law the packing is balanced for (1 linear, 1.5 Hertz).
+seed : int, default 1
+    Seed of the random initial positions.
+ratio : float, default 1.4
+    Large/small diameter of the 50/50 mixture (small disks have diameter 1).
+polydispersity : float, default 0.0
+    If > 0: diameters uniform in [1, 1 + value] instead of bidisperse.
+extended_precision : bool, default False
+    Refine with double-double positions (force balance below the double rounding floor).
+
+Returns
+-------
+Packing
+)");
 
     m.def("reminimize", [](const Packing& p, double alpha) {
             PairLaw law{alpha, Sides::single, 1.0};
@@ -352,9 +381,14 @@ PYBIND11_MODULE(_jamvib, m) {
             Packing q = reminimize_with_law(p, law, &same);
             return std::make_pair(std::move(q), same);
         }, py::arg("packing"), py::arg("alpha"),
-        "reminimize(packing, alpha) -> (Packing, bool)\n\n"
-        "The packing re-minimized with the single-sided law of exponent alpha at the same phi (`jamvib "
-        "pack --from`), and whether the contact network between non-rattlers stayed the same.");
+        R"(The packing re-minimized with the single-sided law of exponent `alpha` at the same phi
+(`jamvib pack --from`).
+
+Returns
+-------
+(Packing, bool)
+    The new packing, and whether the contact network between non-rattlers stayed the same.
+)");
 
     m.def("forces", [](const Packing& p, std::optional<DoubleArray> positions, std::optional<double> alpha,
                        std::optional<std::string> sides) {
@@ -372,11 +406,22 @@ PYBIND11_MODULE(_jamvib, m) {
             return std::make_pair(mobile ? e.energy / double(mobile) : 0.0, f);
         }, py::arg("packing"), py::arg("positions") = py::none(), py::kw_only(), py::arg("alpha") = py::none(),
         py::arg("sides") = py::none(),
-        "forces(packing, positions=None, *, alpha=None, sides=None) -> (energy_per_particle, forces)\n\n"
-        "The potential energy per mobile disk V/N (epsilon) and the forces -dV/dx (N, 2) (epsilon / "
-        "sigma_s) at `positions` (N, 2) (default: the packing's), under the packing's law unless "
-        "alpha/sides are given. Single-sided: every overlapping pair; double-sided: the packing's "
-        "reference contact network.");
+        R"(Potential energy and forces under the packing's law.
+
+Parameters
+----------
+packing : Packing
+positions : (N, 2) array, optional
+    Where to evaluate (default: the packing's positions), small-disk diameters.
+alpha, sides : optional
+    The law (default: the packing's /parameters); sides is 'single' (every overlapping pair)
+    or 'double' (the packing's reference contact network, attractive when stretched).
+
+Returns
+-------
+(float, ndarray)
+    V/N per mobile disk (epsilon), and the forces -dV/dx, shape (N, 2) (epsilon / sigma_s).
+)");
 
     m.def("_hessian_triplets", [](const Packing& p, std::optional<double> alpha, std::optional<std::string> sides,
                                   bool unstressed, bool mass_weighted) {
@@ -469,15 +514,33 @@ PYBIND11_MODULE(_jamvib, m) {
         }, py::arg("packing"), py::kw_only(), py::arg("lowest") = py::none(), py::arg("range") = py::none(),
         py::arg("vectors") = false, py::arg("solver") = "auto", py::arg("alpha") = py::none(), py::arg("sides") = py::none(),
         py::arg("unstressed") = false, py::arg("tolerance") = 1e-12,
-        "spectrum(packing, *, lowest=None, range=None, vectors=False, solver='auto', alpha=None, sides=None,\n"
-        "         unstressed=False, tolerance=1e-12) -> Spectrum\n\n"
-        "Eigenmodes of the packing's dynamical matrix, as `jamvib modes`: all non-trivial modes (dense "
-        "LAPACK) by default, the lowest K with lowest=K (sparse shift-and-invert above 2000 rows), or "
-        "every mode with w1 <= omega <= w2 with range=(w1, w2). vectors: also the eigenvectors; solver: "
-        "'auto', 'dense', 'slepc' (shift-invert) or 'slicing'; alpha/sides: the law (default: the "
-        "packing's); unstressed: drop the tension term (V'/r)(I - nn); tolerance: relative tolerance of "
-        "the iterative solvers. The solve runs in this process alone (also under mpirun), with the GIL "
-        "released.");
+        R"(Eigenmodes of the packing's dynamical matrix, as `jamvib modes`. The solve runs in this
+process alone (also under mpirun), with the GIL released.
+
+Parameters
+----------
+packing : Packing
+lowest : int, optional
+    The lowest K non-trivial modes (sparse shift-and-invert above 2000 rows).
+range : (float, float), optional
+    Every mode with w1 <= omega <= w2. Default (neither): all non-trivial modes (dense LAPACK).
+vectors : bool, default False
+    Also compute the eigenvectors (Spectrum.eigenvectors, shape (K, 2N)).
+solver : str, default 'auto'
+    'auto', 'dense', 'slepc' (shift-invert) or 'slicing'.
+alpha, sides : optional
+    The law (default: the packing's).
+unstressed : bool, default False
+    Drop the tension term (V'/r)(I - nn) (the delta_phi -> 0 limit).
+tolerance : float, default 1e-12
+    Relative tolerance of the iterative solvers.
+
+Returns
+-------
+Spectrum
+    eigenvalues k = omega^2, frequencies omega in sqrt(epsilon / (m sigma_s^2)), residuals,
+    participation, eigenvectors.
+)");
 
     // ------------------------------------------------------------ vibrate
     py::class_<Vibration>(m, "Vibration",
@@ -557,18 +620,44 @@ PYBIND11_MODULE(_jamvib, m) {
         py::arg("sides") = py::none(), py::arg("periods") = 64.0, py::arg("steps") = py::none(),
         py::arg("dt_fraction") = MdOptions{}.dt_fraction, py::arg("segment_periods") = MdOptions{}.segment_periods,
         py::arg("skin") = 0.0,
-        "vibrate(packing, *, mode=None, all_modes=False, random=False, energy, seed=1,\n"
-        "        observe=['vacf', 'covariance', 'contacts'], alpha=None, sides=None, periods=64, steps=None,\n"
-        "        dt_fraction=1/60, segment_periods=16, skin=0) -> Vibration\n\n"
-        "Perturbs the MS packing and integrates at constant energy, as `jamvib vibrate`. One of: mode=L "
-        "(velocities along eigenmode L, 1 = lowest non-trivial), all_modes=True (equal superposition of "
-        "all 2N'-2 modes) or random=True (Gaussian, zero momentum, stream keyed by seed). energy: E/N per "
-        "mobile disk (epsilon; fixed disks not counted). observe: any of 'vacf', 'covariance', "
-        "'contacts' (a list or a comma-separated string, 'none' for none). alpha/sides: the law "
-        "(default: the packing's); periods: observation window after t1 = 2 pi / omega_1 in units of "
-        "t1, or steps: total steps; dt_fraction: timestep as a fraction of 2 pi / omega_max; "
-        "segment_periods: VACF segment length in t1 (resolution omega_1 / value); skin: Verlet skin "
-        "(0 = 0.1 sigma_min). The dense spectrum and the run release the GIL.");
+        R"(Perturbs the MS packing and integrates at constant energy, as `jamvib vibrate`. The dense
+spectrum and the run release the GIL.
+
+Parameters
+----------
+packing : Packing
+mode : int, optional
+    Velocities along eigenmode L (1 = lowest non-trivial). One of mode, all_modes, random.
+all_modes : bool, default False
+    Equal superposition of all 2N'-2 non-trivial modes.
+random : bool, default False
+    Gaussian velocities with zero total momentum (stream keyed by seed and particle).
+energy : float
+    Perturbation energy E/N per mobile disk (epsilon; fixed disks are not counted). Required.
+seed : int, default 1
+    Seed of random=True.
+observe : list of str or str, default ['vacf', 'covariance', 'contacts']
+    Observers to run: any of 'vacf', 'covariance', 'contacts' (or a comma-separated string;
+    'none' or [] for none). Energy conservation is always measured.
+alpha, sides : optional
+    The law (default: the packing's).
+periods : float, default 64
+    Observation window after t1 = 2 pi / omega_1, in units of t1.
+steps : int, optional
+    Total steps instead of periods.
+dt_fraction : float, default 1/60
+    Timestep as a fraction of the shortest harmonic period 2 pi / omega_max.
+segment_periods : float, default 16
+    VACF segment length in units of t1 (frequency resolution omega_1 / value).
+skin : float, default 0
+    Verlet skin of single-sided runs (0: 0.1 sigma_min).
+
+Returns
+-------
+Vibration
+    vacf_omega, vacf_density (sum D d(omega) = 1), covariance_frequencies, contacts_mean, ...,
+    energy_drift, energy_fluctuation, kinetic_temperature, omega_mode.
+)");
 
     // ------------------------------------------------------------ validate
     py::class_<Validation>(m, "Validation",
@@ -620,15 +709,15 @@ PYBIND11_MODULE(_jamvib, m) {
                                "Observation window in periods of omega_1.")
         .def_property_readonly("seconds", [](const Validation& v) { return v.result.seconds; });
 
-    m.def("validate", [](const Packing& p, std::optional<std::size_t> mode, bool all_modes, std::vector<double> energies,
+    m.def("validate", [](const Packing& p, std::optional<std::size_t> mode, bool all_modes, std::optional<std::vector<double>> energies,
                          std::optional<double> alpha, std::optional<std::string> sides, std::optional<double> periods,
                          std::optional<std::size_t> steps, double dt_fraction, double segment_periods, double skin) {
             if (!mode && !all_modes) mode = 1;
             LinearResponseOptions lr;
             lr.perturbation = perturbation(mode, all_modes, false, 1, "validate");
             lr.md = md_options(p, alpha, std::move(sides), periods ? *periods : 64.0, steps, dt_fraction, segment_periods, skin);
-            JAMVIB_VERIFY(!energies.empty(), "validate: energies must not be empty");
-            lr.energies = std::move(energies);
+            lr.energies = energies ? std::move(*energies) : log_grid(1e-16, 1e-6, 11);
+            JAMVIB_VERIFY(!lr.energies.empty(), "validate: energies must not be empty");
             lr.distribute = false;
             auto v = std::make_unique<Validation>();
             v->perturbation = lr.perturbation;
@@ -640,18 +729,39 @@ PYBIND11_MODULE(_jamvib, m) {
             v->result = validate_linear_response(p, s, lr);
             return v;
         }, py::arg("packing"), py::kw_only(), py::arg("mode") = py::none(), py::arg("all_modes") = false,
-        py::arg("energies") = log_grid(1e-16, 1e-6, 11), py::arg("alpha") = py::none(), py::arg("sides") = py::none(),
+        py::arg("energies") = py::none(), py::arg("alpha") = py::none(), py::arg("sides") = py::none(),
         py::arg("periods") = py::none(), py::arg("steps") = py::none(), py::arg("dt_fraction") = MdOptions{}.dt_fraction,
         py::arg("segment_periods") = MdOptions{}.segment_periods, py::arg("skin") = 0.0,
-        "validate(packing, *, mode=None, all_modes=False, energies=numpy.logspace(-16, -6, 11), alpha=None,\n"
-        "         sides=None, periods=None, steps=None, dt_fraction=1/60, segment_periods=16, skin=0) -> Validation\n\n"
-        "Compares the measured response with the harmonic prediction at every E/N of `energies` (per "
-        "mobile disk, epsilon), as `jamvib validate`: mode=L (default 1) or all_modes=True. The "
-        "prediction holds at an energy when D(omega^v) keeps >= 95 % of its weight within +-3 native "
-        "bins of the predicted frequencies, its peak lies within 1 bin, omega^c matches omega^d to 1 %, "
-        "the overlap with the windowed prediction is >= 0.90 and no MS contact opens "
-        "(include/jamvib/linear_response.hpp). periods: observation window in t1 (default 64; all modes: "
-        "8 omega_1 / min gap, within [64, 2000]). Runs in this process, with the GIL released.");
+        R"(Compares the measured response with the harmonic prediction over a grid of energies, as
+`jamvib validate` (criteria in include/jamvib/linear_response.hpp). The prediction holds at
+an energy when D(omega^v) keeps >= 95 % of its weight within +-3 native bins of the predicted
+frequencies, its peak lies within 1 bin, omega^c matches omega^d to 1 %, the overlap with the
+windowed prediction is >= 0.90 and no MS contact opens. Runs in this process, with the GIL
+released.
+
+Parameters
+----------
+packing : Packing
+mode : int, optional
+    Perturb along eigenmode L (default 1 unless all_modes).
+all_modes : bool, default False
+    Perturb along the equal superposition of all modes.
+energies : sequence of float, optional
+    E/N per mobile disk (epsilon), ascending; default numpy.logspace(-16, -6, 11).
+alpha, sides : optional
+    The law (default: the packing's).
+periods : float, optional
+    Observation window in periods of omega_1 (default 64; all modes: 8 omega_1 / smallest gap,
+    within [64, 2000]).
+steps, dt_fraction, segment_periods, skin :
+    As in vibrate.
+
+Returns
+-------
+Validation
+    Per energy: harmonic_weight, peak_offset_bins, omega_c_error, overlap, contact_broken, holds,
+    failures; and breakdown_energy_per_particle, the lowest energy that fails (None if none).
+)");
 
     // PETSc/SLEPc (and MPI, if it opened it) are finalized at interpreter exit, after every
     // object that could still hold a PETSc handle is gone (none outlives a call).
