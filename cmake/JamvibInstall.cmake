@@ -6,6 +6,7 @@
 #   lib/libjamvib.so*, lib/cmake/jamvib/
 #   include/jamvib/
 #   share/jamvib/{README.md,scenes/,packings/,plot/}   data/ of the source tree + the plot script
+#   lib/python3/dist-packages/jamvib/  the Python module, when built (apps/python/CMakeLists.txt)
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 

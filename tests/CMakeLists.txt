@@ -73,7 +73,7 @@ set_tests_properties(cli_accuracy_quick PROPERTIES RUN_SERIAL TRUE)
 add_test(NAME install_prefix
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/run.sh ${PROJECT_BINARY_DIR} ${PROJECT_BINARY_DIR}/install-test)
 set_tests_properties(install_prefix PROPERTIES LABELS "consumer" TIMEOUT 300
-  ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+  ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1$<$<TARGET_EXISTS:jamvib_python>:;JAMVIB_PYTHON_MODULE_INTERPRETER=${Python_EXECUTABLE}>")
 
 # Fuzzing of the packing reader (issue 25): a deterministic mutation driver over
 # tests/fuzz/corpus, bounded in time (iterations) and memory (setrlimit in the driver).

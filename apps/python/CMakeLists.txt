@@ -3,7 +3,8 @@
 # sources), laid out in the build tree as it is installed, so that PYTHONPATH=BUILD/python
 # imports the same package as PYTHONPATH=PREFIX/lib/python3/dist-packages.
 set(JAMVIB_PYTHON_PACKAGE_DIR ${PROJECT_BINARY_DIR}/python/jamvib)
-set(JAMVIB_PYTHON_INSTALL_DIR ${CMAKE_INSTALL_LIBDIR}/python3/dist-packages/jamvib)
+# Debian's layout for Python packages outside /usr, whatever the multiarch library dir.
+set(JAMVIB_PYTHON_INSTALL_DIR lib/python3/dist-packages/jamvib)
 pybind11_add_module(jamvib_python MODULE module.cpp)
 set_target_properties(jamvib_python PROPERTIES OUTPUT_NAME _jamvib LIBRARY_OUTPUT_DIRECTORY ${JAMVIB_PYTHON_PACKAGE_DIR})
 target_link_libraries(jamvib_python PRIVATE jamvib)

@@ -34,4 +34,18 @@ grep -q ": 1 stages run" redraw.log || fail "a changed plot script did not redra
 mv "$share/plot" "$share/plot.away"
 "$jamvib" run "$share/scenes/fig3-mode12-sweep.toml" --output-dir out2 >run2.log 2>&1 || fail "$(cat run2.log)"
 grep -q "plot script not found" run2.log || fail "the plot script was found outside the prefix: $(cat run2.log)"
+# The Python module, when it was built: imported from the prefix alone (PYTHONPATH), it loads
+# the installed libjamvib through its RPATH and computes.
+if [[ -n "${JAMVIB_PYTHON_MODULE_INTERPRETER:-}" ]]; then
+  site="$prefix/lib/python3/dist-packages"
+  [[ -f "$site/jamvib/__init__.py" ]] || fail "Python package not installed in lib/python3/dist-packages/jamvib"
+  PYTHONPATH="$site" "$JAMVIB_PYTHON_MODULE_INTERPRETER" -c '
+import sys, jamvib
+assert jamvib.__file__.startswith(sys.argv[1]), jamvib.__file__
+p = jamvib.read_packing(sys.argv[2])
+s = jamvib.spectrum(p, lowest=3)
+assert len(s) == 3 and s.frequencies[0] > 0, s.frequencies
+print("python: jamvib", jamvib.__version__, "from", jamvib.__file__)
+' "$site" "$(ls "$share"/packings/*.h5 | head -1)" >python.log 2>&1 || fail "installed Python module: $(cat python.log)"
+fi
 echo "install: OK"
