@@ -6,7 +6,11 @@ set_property(CACHE JAMVIB_PYTHON_MODULE PROPERTY STRINGS AUTO ON OFF)
 set(JAMVIB_PYTHON_MODULE_INTERPRETER /usr/bin/python3 CACHE FILEPATH
     "Python interpreter the module is built for and tested with (needs numpy and scipy)")
 set(JAMVIB_BUILD_PYTHON_MODULE OFF)
-if(NOT JAMVIB_PYTHON_MODULE STREQUAL "OFF")
+# A sanitized extension cannot be loaded by an interpreter that was not started with the
+# sanitizer runtime, so AUTO leaves the module out of sanitizer and fuzzer builds.
+if(JAMVIB_PYTHON_MODULE STREQUAL "AUTO" AND (JAMVIB_SANITIZE OR JAMVIB_LIBFUZZER))
+  message(STATUS "Python module: not built in a sanitizer or fuzzer build (JAMVIB_PYTHON_MODULE=ON builds it)")
+elseif(NOT JAMVIB_PYTHON_MODULE STREQUAL "OFF")
   set(Python_EXECUTABLE ${JAMVIB_PYTHON_MODULE_INTERPRETER})
   find_package(Python 3 COMPONENTS Interpreter Development.Module QUIET)
   if(Python_Development.Module_FOUND)
