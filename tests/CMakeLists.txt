@@ -116,5 +116,5 @@ if(TARGET jamvib_python)
   add_test(NAME python_example
            COMMAND ${Python_EXECUTABLE} ${PROJECT_SOURCE_DIR}/apps/python/example.py --output-dir ${PROJECT_BINARY_DIR}/python-example)
   set_tests_properties(python_module python_example PROPERTIES LABELS "python" TIMEOUT 120
-    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1$<$<TARGET_EXISTS:jamvib_cli>:;JAMVIB_CLI=$<TARGET_FILE:jamvib_cli>>")
 endif()

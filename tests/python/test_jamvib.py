@@ -6,7 +6,9 @@ conservation, and errors against the library's messages.
 usage: python3 test_jamvib.py   (with the package jamvib on PYTHONPATH)
 """
 import gc
+import json
 import os
+import subprocess
 import tempfile
 import threading
 import time
@@ -97,6 +99,17 @@ class Packings(unittest.TestCase):
         q = jamvib.Packing(np.array(p.positions), np.array(p.diameters), np.array(p.box), alpha=p.alpha)
         np.testing.assert_array_equal(np.sort(q.contacts, axis=0), np.sort(p.contacts, axis=0))
         np.testing.assert_array_equal(q.rattlers, p.rattlers)
+
+    def test_pack_at_pressure_and_reminimize_with_hertz(self):
+        # make_packing_at_pressure brings P to 1e-8 relative; a re-minimized packing is in
+        # force balance under its new law to the rounding floor (1e-9 of <F>).
+        p = jamvib.pack(n=32, pressure=1e-3, seed=3)
+        self.assertAlmostEqual(p.summary()["pressure"], 1e-3, delta=1e-8 * 1e-3)
+        q, same = jamvib.reminimize(p, 1.5)
+        self.assertIsInstance(same, bool)
+        self.assertEqual(q.alpha, 1.5)
+        self.assertAlmostEqual(q.phi, p.phi, delta=1e-14)
+        self.assertLess(q.summary()["max_force_residual"], 1e-9)
 
     def test_summary_is_per_mobile_disk(self):
         p = PACKING
@@ -248,6 +261,26 @@ class Vibrate(unittest.TestCase):
         self.assertEqual(v.last_harmonic_energy_per_particle, 1e-14)
         self.assertAlmostEqual(v.harmonic_weight[0], r.weight_at_mode, delta=1e-12)
         self.assertEqual(v.kinetic_temperature[0], r.kinetic_temperature)
+
+    @unittest.skipUnless(os.environ.get("JAMVIB_CLI"), "JAMVIB_CLI names the jamvib executable")
+    def test_validate_maps_its_arguments_as_the_cli(self):
+        # The same library call through the CLI's flags: all modes with the automatic window.
+        p = jamvib.pack(n=32, pressure=1e-3, seed=3)
+        with tempfile.TemporaryDirectory() as d:
+            path = os.path.join(d, "p.h5")
+            p.write(path)
+            out = subprocess.run([os.environ["JAMVIB_CLI"], "validate", path, "--all-modes", "--energies",
+                                  "1e-14:1e-10:2", "--json"], capture_output=True, text=True)
+        cli = json.loads(out.stdout)
+        # The CLI's log grid, as it computed it (10^x need not give 1e-10 exactly).
+        v = jamvib.validate(p, all_modes=True, energies=[row["energy_per_particle"] for row in cli["rows"]])
+        self.assertEqual(v.periods, cli["periods"])
+        self.assertEqual(v.steps, cli["steps"])
+        for k, row in enumerate(cli["rows"]):
+            self.assertEqual(v.harmonic_weight[k], row["harmonic_weight"])
+            self.assertEqual(v.overlap[k], row["overlap"])
+            self.assertEqual(v.holds[k], row["holds"])
+            self.assertEqual(v.failures[k], row["failed"])
 
     def test_the_gil_is_released_during_a_run(self):
         # While another thread is inside vibrate, this thread keeps running Python code.
