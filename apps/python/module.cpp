@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <utility>
@@ -162,12 +163,23 @@ void check_mode(const Perturbation& pert, const Spectrum& s, const char* command
                       + " (the non-trivial modes of the packing)");
 }
 
-// One PETSc/SLEPc session for the interpreter, opened by the first spectrum that needs it
-// and closed at exit.
+// One PETSc/SLEPc session for the interpreter, opened by the first spectrum and closed at
+// exit.
 std::unique_ptr<Session>& session() {
     static std::unique_ptr<Session> s;
     return s;
 }
+
+// PETSc/SLEPc and the dense solver's BLAS thread setting are process-wide, so eigen-solves
+// from several Python threads run one at a time. Taken only while the GIL is released
+// (after gil_scoped_release, so it is dropped before the GIL is taken back): a thread
+// waiting here never holds the GIL.
+std::mutex& solver_mutex() {
+    static std::mutex m;
+    return m;
+}
+
+// Opens the session if no one has; call with solver_mutex held.
 void ensure_session() {
     if (Session::active()) return;
     session() = std::make_unique<Session>();
@@ -509,6 +521,7 @@ Returns
             }
             const PairLaw law = law_for(p, alpha, std::move(sides));
             py::gil_scoped_release release;
+            const std::lock_guard<std::mutex> lock(solver_mutex());
             ensure_session();
             return compute_spectrum(p, law, r);
         }, py::arg("packing"), py::kw_only(), py::arg("lowest") = py::none(), py::arg("range") = py::none(),
@@ -603,7 +616,10 @@ Spectrum
             auto v = std::make_unique<Vibration>();
             {
                 py::gil_scoped_release release;
-                v->spectrum = vibration_spectrum(p, o.law);
+                {
+                    const std::lock_guard<std::mutex> lock(solver_mutex());
+                    v->spectrum = vibration_spectrum(p, o.law);
+                }
                 check_mode(pert, v->spectrum, "vibrate");
                 v->result = run_vibration(p, v->spectrum, pert, o);
             }
@@ -723,7 +739,11 @@ Vibration
             v->perturbation = lr.perturbation;
             v->law = lr.md.law;
             py::gil_scoped_release release;
-            const Spectrum s = vibration_spectrum(p, lr.md.law);
+            Spectrum s;
+            {
+                const std::lock_guard<std::mutex> lock(solver_mutex());
+                s = vibration_spectrum(p, lr.md.law);
+            }
             check_mode(lr.perturbation, s, "validate");
             if (all_modes && !periods) lr.md.periods = all_modes_periods(s);
             v->result = validate_linear_response(p, s, lr);
@@ -765,5 +785,9 @@ Validation
 
     // PETSc/SLEPc (and MPI, if it opened it) are finalized at interpreter exit, after every
     // object that could still hold a PETSc handle is gone (none outlives a call).
-    py::module_::import("atexit").attr("register")(py::cpp_function([] { session().reset(); }));
+    py::module_::import("atexit").attr("register")(py::cpp_function([] {
+        py::gil_scoped_release release;
+        const std::lock_guard<std::mutex> lock(solver_mutex());
+        session().reset();
+    }));
 }

@@ -212,6 +212,31 @@ class Spectra(unittest.TestCase):
         ratio = e2.sum(axis=1) ** 2 / (p.n * (e2**2).sum(axis=1))
         np.testing.assert_allclose(s.participation, ratio, rtol=1e-8)
 
+    def test_spectra_from_threads_equal_the_serial_ones(self):
+        # Solves from several threads are serialized inside the module (PETSc is not
+        # thread-safe); each gets exactly the spectrum a serial call gets.
+        p = PACKING
+        serial = [np.array(jamvib.spectrum(p, lowest=5, solver=k).eigenvalues) for k in ("dense", "slepc")]
+        results = {}
+
+        def run(k, solver):
+            results[k] = np.array(jamvib.spectrum(p, lowest=5, solver=solver).eigenvalues)
+
+        threads = [threading.Thread(target=run, args=(k, ("dense", "slepc")[k % 2])) for k in range(6)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        for k in range(6):
+            np.testing.assert_array_equal(results[k], serial[k % 2])
+
+    def test_spectrum_views_keep_their_spectrum_alive(self):
+        w = jamvib.spectrum(PACKING, lowest=4, vectors=True).eigenvectors
+        expected = np.array(w)
+        gc.collect()
+        jamvib.spectrum(PACKING, lowest=4, vectors=True)
+        np.testing.assert_array_equal(w, expected)
+
     def test_range_selects_the_modes_in_it(self):
         p = PACKING
         full = jamvib.spectrum(p)
