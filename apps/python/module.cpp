@@ -215,14 +215,9 @@ std::string packing_repr(const Packing& p) {
     return b;
 }
 
-}  // namespace
 
-PYBIND11_MODULE(_jamvib, m) {
-    m.doc() = "jamvib: vibrations of jammed disk packings (C++ library bindings; use the package `jamvib`).";
-    register_errors(m);
-    m.attr("__version__") = version();
-
-    // ------------------------------------------------------------ Packing
+// The Packing class.
+void bind_packing(py::module_& m) {
     py::class_<Packing>(m, "Packing",
                         "A disk packing: box, disks, reference contact network and how it was made.\n\n"
                         "Units: epsilon = 1, small-disk diameter 1, mass 1. The arrays are read-only views "
@@ -331,7 +326,10 @@ the positions are not minimized (jamvib.pack makes mechanically stable packings)
             "file renamed on success: a failed write leaves no partial file and never truncates an "
             "existing one.")
         .def("__repr__", &packing_repr);
+}
 
+// read_packing, pack, reminimize, forces and the Hessian's triplets.
+void bind_packing_functions(py::module_& m) {
     m.def("read_packing", [](const std::string& path) {
             py::gil_scoped_release release;
             return read_packing(path);
@@ -459,8 +457,10 @@ Returns
             return py::make_tuple(rows, cols, values, 2 * p.size());
         }, py::arg("packing"), py::arg("alpha"), py::arg("sides"), py::arg("unstressed"), py::arg("mass_weighted"),
         "The Hessian as COO triplets (rows, cols, values, 2N); duplicates are to be summed (jamvib.hessian).");
+}
 
-    // ------------------------------------------------------------ Spectrum
+// Spectrum and spectrum().
+void bind_spectrum(py::module_& m) {
     py::class_<Spectrum>(m, "Spectrum",
                          "Eigenmodes of the dynamical matrix, numbered from 1 = the lowest non-trivial mode "
                          "(rattlers removed, the two rigid translations of a periodic box deflated). Arrays are "
@@ -554,8 +554,10 @@ Spectrum
     eigenvalues k = omega^2, frequencies omega in sqrt(epsilon / (m sigma_s^2)), residuals,
     participation, eigenvectors.
 )");
+}
 
-    // ------------------------------------------------------------ vibrate
+// Vibration and vibrate().
+void bind_vibrate(py::module_& m) {
     py::class_<Vibration>(m, "Vibration",
                           "What one constant-energy run measured (`jamvib vibrate`). Arrays are read-only views.")
         .def_property_readonly("vacf_omega", [](py::object self) { return vector_view(self.cast<const Vibration&>().result.vacf_omega, self); },
@@ -674,8 +676,10 @@ Vibration
     vacf_omega, vacf_density (sum D d(omega) = 1), covariance_frequencies, contacts_mean, ...,
     energy_drift, energy_fluctuation, kinetic_temperature, omega_mode.
 )");
+}
 
-    // ------------------------------------------------------------ validate
+// Validation and validate().
+void bind_validate(py::module_& m) {
     py::class_<Validation>(m, "Validation",
                            "The harmonic prediction against constant-energy runs over an E/N grid (`jamvib "
                            "validate`); one entry per energy in each array.")
@@ -782,6 +786,19 @@ Validation
     Per energy: harmonic_weight, peak_offset_bins, omega_c_error, overlap, contact_broken, holds,
     failures; and breakdown_energy_per_particle, the lowest energy that fails (None if none).
 )");
+}
+
+}  // namespace
+
+PYBIND11_MODULE(_jamvib, m) {
+    m.doc() = "jamvib: vibrations of jammed disk packings (C++ library bindings; use the package `jamvib`).";
+    register_errors(m);
+    m.attr("__version__") = version();
+    bind_packing(m);
+    bind_packing_functions(m);
+    bind_spectrum(m);
+    bind_vibrate(m);
+    bind_validate(m);
 
     // PETSc/SLEPc (and MPI, if it opened it) are finalized at interpreter exit, after every
     // object that could still hold a PETSc handle is gone (none outlives a call).
