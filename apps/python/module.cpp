@@ -283,7 +283,7 @@ the positions are not minimized (jamvib.pack makes mechanically stable packings)
                 return view(p.contacts.empty() ? nullptr : p.contacts.front().data(), {py::ssize_t(p.contacts.size()), 2}, self);
             }, "(C, 2) int64, read-only: the reference contact network, pairs i < j (0-based), rattlers included.")
         .def_property_readonly("n", &Packing::size, "Number of disks N.")
-        .def("__len__", &Packing::size)
+        .def("__len__", &Packing::size, "N.")
         .def_property_readonly("n_mobile", &Packing::mobile_count,
                                "Disks that are not fixed: the N of every energy per particle E/N.")
         .def_property_readonly("phi", &Packing::packing_fraction, "Packing fraction sum(pi sigma_i^2 / 4) / area.")
@@ -478,9 +478,9 @@ void bind_spectrum(py::module_& m) {
                 if (s.eigenvectors.empty()) return py::none();
                 return view(s.eigenvectors.data(), {py::ssize_t(s.size()), py::ssize_t(2 * s.n)}, self);
             }, "(K, 2N) unit eigenvectors, interleaved x, y per disk (rattler entries 0); None unless vectors=True.")
-        .def("__len__", &Spectrum::size)
+        .def("__len__", &Spectrum::size, "Number of modes K.")
         .def_readonly("n", &Spectrum::n, "Disks in the packing.")
-        .def_readonly("n_rattlers", &Spectrum::n_rattlers)
+        .def_readonly("n_rattlers", &Spectrum::n_rattlers, "Rattlers removed (their entries are 0).")
         .def_readonly("n_zero_removed", &Spectrum::n_zero_removed, "Rigid translations deflated (2 for a periodic box).")
         .def_readonly("n_zero_unexpected", &Spectrum::n_zero_unexpected,
                       "Further zero modes (|k| below zero_threshold): the packing is not rigid if > 0.")
@@ -566,7 +566,8 @@ void bind_vibrate(py::module_& m) {
                                "(F,) D(omega^v) from the velocity autocorrelation, sum D d(omega) = 1.")
         .def_property_readonly("vacf_resolution", [](const Vibration& v) { return v.result.vacf_resolution; },
                                "Native resolution 2 pi / (L ds) of one VACF segment.")
-        .def_property_readonly("vacf_segments", [](const Vibration& v) { return v.result.vacf_segments; })
+        .def_property_readonly("vacf_segments", [](const Vibration& v) { return v.result.vacf_segments; },
+                               "Complete VACF segments averaged.")
         .def_property_readonly("covariance_frequencies", [](py::object self) { return vector_view(self.cast<const Vibration&>().result.covariance_frequencies, self); },
                                "(M,) omega^c_k = sqrt(T / c_k), ascending (NaN where c_k <= 0).")
         .def_property_readonly("covariance_eigenvalues", [](py::object self) { return vector_view(self.cast<const Vibration&>().result.covariance_eigenvalues, self); },
@@ -577,12 +578,14 @@ void bind_vibrate(py::module_& m) {
                                "omega of the perturbed mode (NaN unless mode=L).")
         .def_property_readonly("weight_at_mode", [](const Vibration& v) { return v.weight_at_mode; },
                                "Fraction of D(omega^v) within +-3 native bins of omega_mode (NaN unless mode=L with vacf).")
-        .def_property_readonly("contacts_initial", [](const Vibration& v) { return v.result.contacts_initial; })
+        .def_property_readonly("contacts_initial", [](const Vibration& v) { return v.result.contacts_initial; },
+                               "Contacts between non-rattlers of the MS network.")
         .def_property_readonly("contacts_mean", [](const Vibration& v) { return v.result.contacts_mean; },
                                "Time-averaged contacts between non-rattlers.")
         .def_property_readonly("contacts_missing_mean", [](const Vibration& v) { return v.result.contacts_missing_mean; },
                                "Time-averaged number of MS-network contacts open.")
-        .def_property_readonly("contacts_min_reference", [](const Vibration& v) { return v.result.contacts_min_reference; })
+        .def_property_readonly("contacts_min_reference", [](const Vibration& v) { return v.result.contacts_min_reference; },
+                               "Fewest MS-network contacts present at any sample.")
         .def_property_readonly("contact_broken", [](const Vibration& v) { return v.result.contact_broken; },
                                "Some MS contact was open at some sample.")
         .def_property_readonly("energy_per_particle", [](const Vibration& v) { return v.result.perturbation.energy_per_particle; },
@@ -594,16 +597,19 @@ void bind_vibrate(py::module_& m) {
                                "The same fit for the plain energy K + V.")
         .def_property_readonly("energy_fluctuation", [](const Vibration& v) { return v.result.energy.fluctuation; },
                                "max |E(t) - E(0)| / E (the bounded oscillation of velocity Verlet).")
-        .def_property_readonly("mean_kinetic_energy", [](const Vibration& v) { return v.result.energy.mean_kinetic; },
-                               "Time-averaged kinetic energy over the observation window, total (epsilon).")
+        .def_property_readonly("mean_kinetic_energy_per_particle", [](const Vibration& v) {
+                return v.result.mobile_disks ? v.result.energy.mean_kinetic / double(v.result.mobile_disks) : 0.0;
+            }, "Time-averaged kinetic energy over the observation window per mobile disk, K/N (epsilon).")
         .def_property_readonly("kinetic_temperature", [](const Vibration& v) { return v.result.kinetic_temperature; },
                                "2<K> / (2N' - 2), epsilon.")
-        .def_property_readonly("timestep", [](const Vibration& v) { return v.result.timestep; })
-        .def_property_readonly("steps", [](const Vibration& v) { return v.result.steps; })
-        .def_property_readonly("omega_1", [](const Vibration& v) { return v.result.omega_1; })
-        .def_property_readonly("omega_max", [](const Vibration& v) { return v.result.omega_max; })
-        .def_property_readonly("seconds", [](const Vibration& v) { return v.result.seconds; })
-        .def_property_readonly("observers", [](const Vibration& v) { return v.result.observed.to_string(); });
+        .def_property_readonly("timestep", [](const Vibration& v) { return v.result.timestep; },
+                               "Velocity-Verlet step dt, sqrt(m sigma_s^2 / epsilon).")
+        .def_property_readonly("steps", [](const Vibration& v) { return v.result.steps; }, "Steps integrated.")
+        .def_property_readonly("omega_1", [](const Vibration& v) { return v.result.omega_1; }, "Lowest harmonic frequency.")
+        .def_property_readonly("omega_max", [](const Vibration& v) { return v.result.omega_max; }, "Highest harmonic frequency.")
+        .def_property_readonly("seconds", [](const Vibration& v) { return v.result.seconds; }, "Wall time of the run.")
+        .def_property_readonly("observers", [](const Vibration& v) { return v.result.observed.to_string(); },
+                               "The observers that ran, e.g. 'vacf,contacts'.");
 
     m.def("vibrate", [](const Packing& p, std::optional<std::size_t> mode, bool all_modes, bool random, double energy,
                         std::uint64_t seed, const py::object& observe, std::optional<double> alpha,
@@ -685,7 +691,8 @@ void bind_validate(py::module_& m) {
                            "validate`); one entry per energy in each array.")
         .def_property_readonly("energy_per_particle", [](const Validation& v) { return column(v.result.rows, [](const HarmonicComparison& r) { return r.energy_per_particle; }); },
                                "(M,) E/N per mobile disk (epsilon).")
-        .def_property_readonly("kinetic_temperature", [](const Validation& v) { return column(v.result.rows, [](const HarmonicComparison& r) { return r.kinetic_temperature; }); })
+        .def_property_readonly("kinetic_temperature", [](const Validation& v) { return column(v.result.rows, [](const HarmonicComparison& r) { return r.kinetic_temperature; }); },
+                               "(M,) 2<K>/(2N' - 2) of each run, epsilon.")
         .def_property_readonly("harmonic_weight", [](const Validation& v) { return column(v.result.rows, [](const HarmonicComparison& r) { return r.harmonic_weight; }); },
                                "(M,) criterion 1: fraction of D(omega^v) near the predicted frequencies.")
         .def_property_readonly("peak_offset_bins", [](const Validation& v) { return column(v.result.rows, [](const HarmonicComparison& r) { return r.peak_offset_bins; }); },
@@ -694,14 +701,17 @@ void bind_validate(py::module_& m) {
                                "(M,) criterion 3: |omega^c / omega^d - 1| (inf: not measurable).")
         .def_property_readonly("overlap", [](const Validation& v) { return column(v.result.rows, [](const HarmonicComparison& r) { return r.overlap; }); },
                                "(M,) criterion 4: int min(D_v, D_d) d(omega).")
-        .def_property_readonly("contacts_mean", [](const Validation& v) { return column(v.result.rows, [](const HarmonicComparison& r) { return r.contacts_mean; }); })
-        .def_property_readonly("contacts_missing_mean", [](const Validation& v) { return column(v.result.rows, [](const HarmonicComparison& r) { return r.contacts_missing_mean; }); })
+        .def_property_readonly("contacts_mean", [](const Validation& v) { return column(v.result.rows, [](const HarmonicComparison& r) { return r.contacts_mean; }); },
+                               "(M,) time-averaged contacts between non-rattlers.")
+        .def_property_readonly("contacts_missing_mean", [](const Validation& v) { return column(v.result.rows, [](const HarmonicComparison& r) { return r.contacts_missing_mean; }); },
+                               "(M,) time-averaged MS-network contacts open.")
         .def_property_readonly("contact_broken", [](const Validation& v) {
                 py::array_t<bool> a(static_cast<py::ssize_t>(v.result.rows.size()));
                 for (std::size_t k = 0; k < v.result.rows.size(); ++k) a.mutable_at(py::ssize_t(k)) = v.result.rows[k].contact_broken;
                 return a;
             }, "(M,) criterion 5 failed: an MS contact opened.")
-        .def_property_readonly("energy_drift", [](const Validation& v) { return column(v.result.rows, [](const HarmonicComparison& r) { return r.energy_drift; }); })
+        .def_property_readonly("energy_drift", [](const Validation& v) { return column(v.result.rows, [](const HarmonicComparison& r) { return r.energy_drift; }); },
+                               "(M,) secular change of the shadow energy over each run, relative to E.")
         .def_property_readonly("holds", [](const Validation& v) {
                 py::array_t<bool> a(static_cast<py::ssize_t>(v.result.rows.size()));
                 for (std::size_t k = 0; k < v.result.rows.size(); ++k) a.mutable_at(py::ssize_t(k)) = v.result.rows[k].holds();
@@ -712,7 +722,8 @@ void bind_validate(py::module_& m) {
                 for (const HarmonicComparison& r : v.result.rows) f.push_back(r.failures());
                 return f;
             }, "The failed criteria per energy ('weight,peak,omega_c,overlap,contacts' subsets; '' if it holds).")
-        .def_property_readonly("holds_at_lowest_energy", [](const Validation& v) { return v.result.holds_at_lowest_energy; })
+        .def_property_readonly("holds_at_lowest_energy", [](const Validation& v) { return v.result.holds_at_lowest_energy; },
+                               "Whether the prediction holds at the first energy (`jamvib validate` exits 0 iff).")
         .def_property_readonly("breakdown_energy_per_particle", [](const Validation& v) -> py::object {
                 const auto& r = v.result;
                 if (r.breakdown >= r.rows.size()) return py::none();
@@ -724,10 +735,10 @@ void bind_validate(py::module_& m) {
                 return py::float_(r.rows[r.breakdown - 1].energy_per_particle);
             }, "The last E/N below the breakdown that holds (None if the lowest fails).")
         .def_property_readonly("steps", [](const Validation& v) { return v.result.steps; }, "Steps per energy.")
-        .def_property_readonly("timestep", [](const Validation& v) { return v.result.timestep; })
+        .def_property_readonly("timestep", [](const Validation& v) { return v.result.timestep; }, "Velocity-Verlet step dt.")
         .def_property_readonly("periods", [](const Validation& v) { return v.result.periods; },
                                "Observation window in periods of omega_1.")
-        .def_property_readonly("seconds", [](const Validation& v) { return v.result.seconds; });
+        .def_property_readonly("seconds", [](const Validation& v) { return v.result.seconds; }, "Integration wall time, all energies.");
 
     m.def("validate", [](const Packing& p, std::optional<std::size_t> mode, bool all_modes, std::optional<std::vector<double>> energies,
                          std::optional<double> alpha, std::optional<std::string> sides, std::optional<double> periods,
