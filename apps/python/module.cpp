@@ -573,7 +573,7 @@ void bind_vibrate(py::module_& m) {
         .def_property_readonly("covariance_eigenvalues", [](py::object self) { return vector_view(self.cast<const Vibration&>().result.covariance_eigenvalues, self); },
                                "(M,) eigenvalues c_k of the displacement covariance, descending.")
         .def_property_readonly("mode_frequencies", [](py::object self) { return vector_view(self.cast<const Vibration&>().spectrum.frequencies, self); },
-                               "(K,) harmonic frequencies omega^d of the dense spectrum the run started from.")
+                               "(K,) harmonic frequencies omega^d of the spectrum the run started from (all modes, or the lowest spectrum_modes).")
         .def_property_readonly("omega_mode", [](const Vibration& v) { return v.omega_mode; },
                                "omega of the perturbed mode (NaN unless mode=L).")
         .def_property_readonly("weight_at_mode", [](const Vibration& v) { return v.weight_at_mode; },
@@ -609,12 +609,19 @@ void bind_vibrate(py::module_& m) {
         .def_property_readonly("omega_max", [](const Vibration& v) { return v.result.omega_max; }, "Highest harmonic frequency.")
         .def_property_readonly("seconds", [](const Vibration& v) { return v.result.seconds; }, "Wall time of the run.")
         .def_property_readonly("observers", [](const Vibration& v) { return v.result.observed.to_string(); },
-                               "The observers that ran, e.g. 'vacf,contacts'.");
+                               "The observers that ran, e.g. 'vacf,contacts'.")
+        .def_property_readonly("spectrum_complete", [](const Vibration& v) { return v.result.spectrum_complete; },
+                               "True if the run used every mode (dense); False: the lowest spectrum_modes only.")
+        .def_property_readonly("spectrum_modes", [](const Vibration& v) { return v.result.spectrum_modes; },
+                               "Modes of the spectrum the run used.")
+        .def_property_readonly("spectrum_solver", [](const Vibration& v) { return v.spectrum.solver; },
+                               "The solver of that spectrum: 'dense' or 'shift-invert'.");
 
     m.def("vibrate", [](const Packing& p, std::optional<std::size_t> mode, bool all_modes, bool random, double energy,
                         std::uint64_t seed, const py::object& observe, std::optional<double> alpha,
                         std::optional<std::string> sides, double periods, std::optional<std::size_t> steps,
-                        double dt_fraction, double segment_periods, double skin) {
+                        double dt_fraction, double segment_periods, double skin, std::size_t dense_rows,
+                        std::size_t modes) {
             Perturbation pert = perturbation(mode, all_modes, random, seed, "vibrate");
             JAMVIB_VERIFY(std::isfinite(energy) && energy > 0,
                           "vibrate: energy must be a positive energy per mobile disk, got " + format_number(energy));
@@ -625,8 +632,15 @@ void bind_vibrate(py::module_& m) {
             {
                 py::gil_scoped_release release;
                 {
+                    VibrationSpectrumRequest rq;
+                    rq.kind = pert.kind;
+                    rq.mode = pert.mode;
+                    rq.covariance = o.observe.covariance;
+                    rq.dense_rows = dense_rows;
+                    rq.lowest = modes;
                     const std::lock_guard<std::mutex> lock(solver_mutex());
-                    v->spectrum = vibration_spectrum(p, o.law);
+                    ensure_session();  // the lowest modes of a large packing are a shift-invert solve
+                    v->spectrum = vibration_spectrum(p, o.law, rq);
                 }
                 check_mode(pert, v->spectrum, "vibrate");
                 v->result = run_vibration(p, v->spectrum, pert, o);
@@ -643,7 +657,7 @@ void bind_vibrate(py::module_& m) {
         py::arg("observe") = std::vector<std::string>{"vacf", "covariance", "contacts"}, py::arg("alpha") = py::none(),
         py::arg("sides") = py::none(), py::arg("periods") = 64.0, py::arg("steps") = py::none(),
         py::arg("dt_fraction") = MdOptions{}.dt_fraction, py::arg("segment_periods") = MdOptions{}.segment_periods,
-        py::arg("skin") = 0.0,
+        py::arg("skin") = 0.0, py::arg("dense_rows") = VibrationSpectrumRequest{}.dense_rows, py::arg("modes") = 0,
         R"(Perturbs the MS packing and integrates at constant energy, as `jamvib vibrate`. The dense
 spectrum and the run release the GIL.
 
@@ -675,6 +689,13 @@ segment_periods : float, default 16
     VACF segment length in units of t1 (frequency resolution omega_1 / value).
 skin : float, default 0
     Verlet skin of single-sided runs (0: 0.1 sigma_min).
+dense_rows : int, default 6000
+    Up to this many rows of K (2 x mobile non-rattlers) every mode is computed densely; above,
+    only the lowest modes (shift-invert): the all-modes kick superposes them and the covariance
+    is projected on them.
+modes : int, default 0
+    Above dense_rows: how many of the lowest modes (0: the kick's mode, >= 64 with covariance;
+    128 for all_modes; 1, or 128 with covariance, for random).
 
 Returns
 -------

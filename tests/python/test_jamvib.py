@@ -273,6 +273,22 @@ class Vibrate(unittest.TestCase):
         self.assertEqual(r.observers, "vacf,contacts")
         self.assertEqual(len(r.covariance_frequencies), 0)
 
+    def test_lowest_modes_route_matches_the_dense_one(self):
+        # Above dense_rows a mode kick runs on the lowest modes by shift-invert: the same
+        # mode frequency to the solver's tolerance (1e-12 relative), and omega_max from a
+        # Lanczos estimate (1e-4 relative) that sets the same step within that.
+        p = PACKING
+        dense = jamvib.vibrate(p, mode=3, energy=1e-14, observe="vacf", periods=16)
+        sparse = jamvib.vibrate(p, mode=3, energy=1e-14, observe="vacf", periods=16, dense_rows=10)
+        self.assertTrue(dense.spectrum_complete)
+        self.assertEqual(dense.spectrum_solver, "dense")
+        self.assertFalse(sparse.spectrum_complete)
+        self.assertEqual(sparse.spectrum_solver, "shift-invert")
+        self.assertEqual(sparse.spectrum_modes, 3)
+        self.assertAlmostEqual(sparse.omega_mode, dense.omega_mode, delta=1e-10 * dense.omega_mode)
+        self.assertAlmostEqual(sparse.omega_max, dense.omega_max, delta=1e-4 * dense.omega_max)
+        self.assertGreater(sparse.weight_at_mode, 0.95)
+
     def test_validate_agrees_with_vibrate(self):
         # Criterion 1 for one mode is the weight within +-3 native bins: the same quantity
         # vibrate reports through another function (spectral_weight).
