@@ -163,7 +163,7 @@ void check_mode(const Perturbation& pert, const Spectrum& s, const char* command
                       + " (the non-trivial modes of the packing)");
 }
 
-// One PETSc/SLEPc session for the interpreter, opened by the first spectrum and closed at
+// The interpreter's jamvib::Session (PETSc/SLEPc lifetime), opened by the first spectrum and closed at
 // exit.
 std::unique_ptr<Session>& session() {
     static std::unique_ptr<Session> s;
@@ -179,7 +179,7 @@ std::mutex& solver_mutex() {
     return m;
 }
 
-// Opens the session if no one has; call with solver_mutex held.
+// Opens the jamvib::Session unless PETSc is initialized already; call with solver_mutex held.
 void ensure_session() {
     if (Session::active()) return;
     session() = std::make_unique<Session>();
