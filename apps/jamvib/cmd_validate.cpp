@@ -45,6 +45,8 @@ int run_validate(const ValidateArgs& a) {
     lr.perturbation = md_perturbation(margs, false, "validate");
     const Perturbation& pert = lr.perturbation;
     lr.md = md_options(p, margs);
+    // The criteria read every observer; the covariance also sizes the spectrum request.
+    lr.md.observe = ObserverSelection{true, true, true};
     const MdOptions& o = lr.md;
     double lo = 0, hi = 0;
     std::size_t count = 0;

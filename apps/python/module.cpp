@@ -763,7 +763,8 @@ void bind_validate(py::module_& m) {
 
     m.def("validate", [](const Packing& p, std::optional<std::size_t> mode, bool all_modes, std::optional<std::vector<double>> energies,
                          std::optional<double> alpha, std::optional<std::string> sides, std::optional<double> periods,
-                         std::optional<std::size_t> steps, double dt_fraction, double segment_periods, double skin) {
+                         std::optional<std::size_t> steps, double dt_fraction, double segment_periods, double skin,
+                         std::size_t dense_rows, std::size_t modes) {
             if (!mode && !all_modes) mode = 1;
             LinearResponseOptions lr;
             lr.perturbation = perturbation(mode, all_modes, false, 1, "validate");
@@ -777,8 +778,15 @@ void bind_validate(py::module_& m) {
             py::gil_scoped_release release;
             Spectrum s;
             {
+                VibrationSpectrumRequest rq;
+                rq.kind = lr.perturbation.kind;
+                rq.mode = lr.perturbation.mode;
+                rq.covariance = true;  // criterion 3
+                rq.dense_rows = dense_rows;
+                rq.lowest = modes;
                 const std::lock_guard<std::mutex> lock(solver_mutex());
-                s = vibration_spectrum(p, lr.md.law);
+                ensure_session();
+                s = vibration_spectrum(p, lr.md.law, rq);
             }
             check_mode(lr.perturbation, s, "validate");
             if (all_modes && !periods) lr.md.periods = all_modes_periods(s);
@@ -788,6 +796,7 @@ void bind_validate(py::module_& m) {
         py::arg("energies") = py::none(), py::arg("alpha") = py::none(), py::arg("sides") = py::none(),
         py::arg("periods") = py::none(), py::arg("steps") = py::none(), py::arg("dt_fraction") = MdOptions{}.dt_fraction,
         py::arg("segment_periods") = MdOptions{}.segment_periods, py::arg("skin") = 0.0,
+        py::arg("dense_rows") = VibrationSpectrumRequest{}.dense_rows, py::arg("modes") = 0,
         R"(Compares the measured response with the harmonic prediction over a grid of energies, as
 `jamvib validate` (criteria in include/jamvib/linear_response.hpp). The prediction holds at
 an energy when D(omega^v) keeps >= 95 % of its weight within +-3 native bins of the predicted
@@ -809,8 +818,8 @@ alpha, sides : optional
 periods : float, optional
     Observation window in periods of omega_1 (default 64; all modes: 8 omega_1 / smallest gap,
     within [64, 2000]).
-steps, dt_fraction, segment_periods, skin :
-    As in vibrate.
+steps, dt_fraction, segment_periods, skin, dense_rows, modes :
+    As in vibrate (the covariance is always observed: above dense_rows at least 64 modes).
 
 Returns
 -------

@@ -313,6 +313,7 @@ class Vibrate(unittest.TestCase):
             out = subprocess.run([os.environ["JAMVIB_CLI"], "validate", path, "--all-modes", "--energies",
                                   "1e-14:1e-10:2", "--json"], capture_output=True, text=True)
         cli = json.loads(out.stdout)
+        self.assertEqual(out.returncode, 0 if cli["holds_at_lowest_energy"] else 1)
         # The CLI's log grid, as it computed it (10^x need not give 1e-10 exactly).
         v = jamvib.validate(p, all_modes=True, energies=[row["energy_per_particle"] for row in cli["rows"]])
         self.assertEqual(v.periods, cli["periods"])
@@ -322,6 +323,23 @@ class Vibrate(unittest.TestCase):
             self.assertEqual(v.overlap[k], row["overlap"])
             self.assertEqual(v.holds[k], row["holds"])
             self.assertEqual(v.failures[k], row["failed"])
+
+    @unittest.skipUnless(os.environ.get("JAMVIB_CLI"), "JAMVIB_CLI names the jamvib executable")
+    def test_validate_on_the_lowest_modes_as_the_cli(self):
+        # Above dense_rows both run on the lowest modes (at least 64 for the covariance).
+        p = PACKING
+        with tempfile.TemporaryDirectory() as d:
+            path = os.path.join(d, "p.h5")
+            p.write(path)
+            out = subprocess.run([os.environ["JAMVIB_CLI"], "validate", path, "--mode", "2", "--energies",
+                                  "1e-14:1e-14:1", "--dense-rows", "10", "--periods", "16", "--json"],
+                                 capture_output=True, text=True)
+        cli = json.loads(out.stdout)
+        v = jamvib.validate(p, mode=2, energies=[cli["rows"][0]["energy_per_particle"]], dense_rows=10, periods=16)
+        self.assertEqual(v.steps, cli["steps"])
+        self.assertEqual(v.harmonic_weight[0], cli["rows"][0]["harmonic_weight"])
+        self.assertEqual(v.omega_c_error[0], cli["rows"][0]["omega_c_error"])
+        self.assertTrue(v.holds[0], v.failures[0])
 
     def test_the_gil_is_released_during_a_run(self):
         # While another thread is inside vibrate, this thread keeps running Python code.
