@@ -8,6 +8,7 @@
 #include "jamvib/analysis.hpp"
 #include "jamvib/jamming.hpp"
 #include "jamvib/minimize.hpp"
+#include "stderr_log.hpp"
 
 namespace jamvib::bench {
 
@@ -24,6 +25,8 @@ inline std::optional<int> parse_command_line(CLI::App& app, int argc, char** arg
         std::cerr << name.substr(name.find_last_of('/') + 1) << ": error: " << e.what() << "\n";
         return 2;
     }
+    // The library's traces of the topics whose JAMVIB_DEBUG_<TOPIC> is set, on stderr.
+    apps::install_stderr_log(apps::environment_log_topics());
     return std::nullopt;
 }
 

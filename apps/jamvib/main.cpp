@@ -12,7 +12,9 @@
 
 #include "command.hpp"
 #include "help_format.hpp"
+#include "stderr_log.hpp"
 #include "jamvib/error.hpp"
+#include "jamvib/log.hpp"
 #include "jamvib/parallel.hpp"
 #include "jamvib/version.hpp"
 
@@ -190,6 +192,15 @@ int main(int argc, char** argv) {
     // Every --help shows each option's default (subcommands inherit this setting).
     app.option_defaults()->always_capture_default();
     app.formatter(std::make_shared<cli::HelpFormatter>());
+    // The library's traces (jamvib/log.hpp), before or after the subcommand's name; the
+    // variables JAMVIB_DEBUG_<TOPIC> turn topics on as well.
+    std::string log_flag;
+    bool verbose = false;
+    app.add_option("--log", log_flag,
+                   "print the library's trace of these topics on stderr, comma-separated (" + apps::log_topic_list()
+                       + "; also JAMVIB_DEBUG_<TOPIC>=1)");
+    app.add_flag("--verbose", verbose, "print the library's trace of every topic on stderr");
+    app.fallthrough();
     std::vector<std::pair<CLI::App*, std::function<int()>>> runners;
     for (auto& c : cli::registry()) {
         CLI::App* sub = app.add_subcommand(c.name, c.description);
@@ -223,6 +234,18 @@ int main(int argc, char** argv) {
     } catch (const CLI::CallForVersion& e) {
         return app.exit(e);
     } catch (const CLI::ParseError& e) {
+        if (first_launched_rank()) std::cerr << "jamvib: error: " << e.what() << "\n";
+        return 2;
+    }
+    try {
+        std::vector<std::string> topics = apps::environment_log_topics();
+        if (app.count("--log") > 0) {
+            const std::vector<std::string> named = apps::parse_log_topics(log_flag, "--log");
+            topics.insert(topics.end(), named.begin(), named.end());
+        }
+        if (verbose) topics = log_topics();
+        apps::install_stderr_log(std::move(topics));
+    } catch (const Error& e) {
         if (first_launched_rank()) std::cerr << "jamvib: error: " << e.what() << "\n";
         return 2;
     }

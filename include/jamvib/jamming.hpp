@@ -41,7 +41,7 @@
 /// From N = 5e4 on, every minimization of the protocol hands over from FIRE to Newton at
 /// min(minimize.newton_handover, 1e-6) instead of the minimizer's 1e-4: at 1e-4 a large
 /// packing is still rearranging somewhere and Newton's shifted steps stall.
-/// Debug trace of every step: environment variable JAMVIB_DEBUG_JAMMING=1.
+/// Trace of every step: log topic "jamming" (jamvib/log.hpp).
 #include <cstdint>
 #include <functional>
 #include <string>

@@ -9,6 +9,7 @@
 #include "jamvib/jamming.hpp"
 #include "jamvib/linear_response.hpp"
 #include "jamvib/law.hpp"
+#include "jamvib/log.hpp"
 #include "jamvib/md.hpp"
 #include "jamvib/minimize.hpp"
 #include "jamvib/observers.hpp"

@@ -3,14 +3,13 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <limits>
 #include <numbers>
 #include <random>
 
 #include "jamvib/analysis.hpp"
 #include "jamvib/error.hpp"
+#include "core/logging.hpp"
 #include "minimize/newton.hpp"
 
 namespace jamvib {
@@ -116,8 +115,7 @@ struct Protocol {
         if (o.n >= large_core_n) mo.newton_handover = std::min(mo.newton_handover, large_core_handover);
         const auto start = std::chrono::steady_clock::now();
         const MinimizeResult r = minimize(p, law, mo);
-        if (debug())
-            std::fprintf(stderr, "  minimize: fire %zu newton %zu in %.2f s\n", r.fire_steps, r.newton_steps,
+        JAMVIB_LOG_DEBUG("jamming", "  minimize: fire %zu newton %zu in %.2f s", r.fire_steps, r.newton_steps,
                          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
         ++rep.minimizations;
         rep.fire_steps += r.fire_steps;
@@ -127,7 +125,6 @@ struct Protocol {
     void say(const std::string& what, double fraction) const {
         if (o.progress) o.progress(what, fraction);
     }
-    static bool debug() { return std::getenv("JAMVIB_DEBUG_JAMMING") != nullptr; }
     /// A typical slope dg/dφ of g = p^(1/α) (measured 0.26–0.40 for N = 32…1e4, both laws).
     static constexpr double typical_slope = 0.3;
 
@@ -161,8 +158,7 @@ struct Protocol {
             mo.newton_handover = handover;
             const MinimizeResult r = run(p, mo);
             const bool jammed = is_jammed(p, r);
-            if (debug())
-                std::fprintf(stderr, "compress phi %.6f jammed %d fire %zu newton %zu energy %.3e residual %.3e rigid %d\n",
+            JAMVIB_LOG_DEBUG("jamming", "compress phi %.6f jammed %d fire %zu newton %zu energy (total) %.3e residual %.3e rigid %d",
                              phi, int(jammed), r.fire_steps, r.newton_steps, r.energy, r.relative_residual, int(r.rigid));
             say("compressing, phi = " + format_number(phi), 0.1);
             if (jammed) return p;
@@ -231,8 +227,7 @@ struct Protocol {
         count();
         if (!(d1 > 0.0)) return false;
         aim.kappa = std::clamp((d1 - o.delta_phi) / (d0 - o.delta_phi), 0.0, 0.5);
-        if (debug())
-            std::fprintf(stderr, "pilot N %zu: distance %.6e then %.6e, slope %.6e kappa %.4f\n", o.pilot_n, d0, d1,
+        JAMVIB_LOG_DEBUG("jamming", "pilot N %zu: distance %.6e then %.6e, slope %.6e kappa %.4f", o.pilot_n, d0, d1,
                          aim.slope, aim.kappa);
         return true;
     }
@@ -267,8 +262,7 @@ struct Protocol {
         if (!(g > 0.0)) return false;
         const double distance = g / aim.slope;
         const double phi = o.initial_phi - (distance - o.delta_phi) / (1.0 - aim.kappa);
-        if (debug())
-            std::fprintf(stderr, "aimed start: partial quench fire %zu, distance %.6e, to phi %.15f\n", r.fire_steps,
+        JAMVIB_LOG_DEBUG("jamming", "aimed start: partial quench fire %zu, distance %.6e, to phi %.15f", r.fire_steps,
                          distance, phi);
         if (!(phi > 0.1 && phi < 0.99)) return false;
         set_phi(p, phi);
@@ -328,8 +322,7 @@ struct Protocol {
             fire_used = true;
         }
         const double g = ok ? linearized_pressure(q, law) : 0.0;
-        if (debug())
-            std::fprintf(stderr, "  step to %.15f: jammed %d g %.6e newton %zu fire %zu res %.2e%s\n", phi_target, int(ok),
+        JAMVIB_LOG_DEBUG("jamming", "  step to %.15f: jammed %d g %.6e newton %zu fire %zu res %.2e%s", phi_target, int(ok),
                          g, r.newton_steps, r.fire_steps, r.relative_residual, fire_used ? " (FIRE)" : "");
         return g;
     }
@@ -361,8 +354,7 @@ struct Protocol {
                     Packing d = a;
                     set_phi(d, phi_target);
                     const MinimizeResult r = run(d, o.minimize);
-                    if (debug())
-                        std::fprintf(stderr, "  direct compression to %.15f: jammed %d fire %zu\n", phi_target,
+                    JAMVIB_LOG_DEBUG("jamming", "  direct compression to %.15f: jammed %d fire %zu", phi_target,
                                      int(is_jammed(d, r)), r.fire_steps);
                     if (!is_jammed(d, r)) return false;
                     a = std::move(d);
@@ -405,8 +397,7 @@ struct Protocol {
             const MinimizeResult r = run(q, mo);
             const bool jammed = is_jammed(q, r);
             const bool returned = jammed && same_network(a, q);
-            if (debug())
-                std::fprintf(stderr, "  rearrange at %.15f: jammed %d returned %d fire %zu newton %zu\n", phi,
+            JAMVIB_LOG_DEBUG("jamming", "  rearrange at %.15f: jammed %d returned %d fire %zu newton %zu", phi,
                              int(jammed), int(returned), r.fire_steps, r.newton_steps);
             if (jammed) {
                 if (!returned) returns_in_a_row_ = 0;
@@ -489,7 +480,7 @@ struct Protocol {
             const double g_below2 = g_at(-2.0 * h);
             if (std::isnan(g_below2)) return 0.0;
             slope = (3.0 * g_a - 4.0 * g_below + g_below2) / (2.0 * h);
-            if (debug()) std::fprintf(stderr, "tangent: compressed side buckled, one-sided slope %.6e\n", slope);
+            JAMVIB_LOG_DEBUG("jamming", "tangent: compressed side buckled, one-sided slope %.6e", slope);
         }
         return slope > 0.0 ? g_a / slope : 0.0;
     }
@@ -552,7 +543,7 @@ struct Protocol {
             const double now = summarize(p, law).pressure;
             if (std::abs(now / pressure - 1.0) <= 1e-9) break;
             const double slope = detail::network_pressure_slope(p, network_law);
-            if (debug()) std::fprintf(stderr, "match pressure: P %.9e slope %.6e\n", now, slope);
+            JAMVIB_LOG_DEBUG("jamming", "match pressure: P %.9e slope %.6e", now, slope);
             if (!(std::isfinite(slope) && slope > 0.0)) break;
             const double phi = p.packing_fraction();
             const double phi_j = phi - law.alpha * now / slope;  // the tangent's onset, g/g′ = αP/P′
@@ -567,7 +558,7 @@ struct Protocol {
             if (!move_along(p, phi_j, target)) break;
         }
         const double error = std::abs(summarize(p, law).pressure / pressure - 1.0);
-        if (debug()) std::fprintf(stderr, "at pressure: |P/P* - 1| = %.2e\n", error);
+        JAMVIB_LOG_DEBUG("jamming", "at pressure: |P/P* - 1| = %.2e", error);
         return error <= 1e-8;
     }
 
@@ -588,8 +579,7 @@ struct Protocol {
             const double distance = tangent_distance(a);
             const double phi_a = a.packing_fraction();
             const double error = distance > 0.0 ? std::abs(distance / o.delta_phi - 1.0) : best_error;
-            if (debug())
-                std::fprintf(stderr, "tangent %d phi %.15f distance %.6e phi_j %.15f\n", move, phi_a, distance, phi_a - distance);
+            JAMVIB_LOG_DEBUG("jamming", "tangent %d phi %.15f distance %.6e phi_j %.15f", move, phi_a, distance, phi_a - distance);
             say("extrapolating phi_J, phi - phi_J = " + format_number(distance), 0.3 + 0.05 * move);
             if (distance > 0.0 && error < best_error) {
                 best = a;
@@ -706,8 +696,7 @@ struct Protocol {
             const double phi_j = phi_a - distance;
             say("decompressing, phi - phi_J = " + format_number(distance),
                 0.2 + 0.8 * std::clamp(std::log(0.02 / std::max(distance, aim)) / std::log(0.02 / aim), 0.0, 1.0));
-            if (debug())
-                std::fprintf(stderr, "it %d phi_a %.15f g_a %.6e slope %.6e distance %.6e pair %d\n", iteration, phi_a, g_a,
+            JAMVIB_LOG_DEBUG("jamming", "it %d phi_a %.15f g_a %.6e slope %.6e distance %.6e pair %d", iteration, phi_a, g_a,
                              slope, distance, int(pair_valid));
             if (distance <= (1.0 + aim_tolerance) * aim) {
                 if (pair_valid) {

@@ -3,13 +3,13 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <cstdlib>
 #include <limits>
 
 #include "jamvib/error.hpp"
 #include "jamvib/forces.hpp"
 #include "jamvib/neighbors.hpp"
+#include "core/logging.hpp"
 #include "core/thread_pair.hpp"
 
 namespace jamvib::detail {
@@ -543,18 +543,19 @@ FireOutcome fire(Packing& p, const PairLaw& law, const std::vector<std::int8_t>&
                                                       s_before, s_after, b, e);
     };
 
-    // $JAMVIB_DEBUG_FIRE: every 4096 steps and at the end, the residual, the time step and
+    // Log topic "fire": every 4096 steps and at the end, the residual, the time step and
     // the seconds spent in neighbour-list rebuilds (with the time-step bound) against all.
-    static const bool debug = std::getenv("JAMVIB_DEBUG_FIRE") != nullptr;
+    const bool debug = log_enabled(LogLevel::debug, "fire");
     using Clock = std::chrono::steady_clock;
     const Clock::time_point started = Clock::now();
     double rebuild_seconds = 0.0;
     std::size_t rebuilds = 0, restarts = 0;
     auto trace = [&](std::size_t step, double relative) {
-        std::fprintf(stderr, "fire %zu: N %zu rel %.3e E/N %.9e dt/dt_max %.3f restarts %zu rebuilds %zu (%.2f s, skin %.3f) of %.2f s\n",
-                     step, n, relative, ev.energy / double(n), dt / dt_max, restarts, rebuilds, rebuild_seconds,
-                     forces.skin(),
-                     std::chrono::duration<double>(Clock::now() - started).count());
+        JAMVIB_LOG_DEBUG("fire",
+                         "fire %zu: N %zu (mobile %.0f) rel %.3e E/N_mobile %.9e dt/dt_max %.3f restarts %zu rebuilds "
+                         "%zu (%.2f s, skin %.3f) of %.2f s",
+                         step, n, mobile_disks, relative, ev.energy / mobile_disks, dt / dt_max, restarts, rebuilds,
+                         rebuild_seconds, forces.skin(), std::chrono::duration<double>(Clock::now() - started).count());
     };
     double last_relative = 0.0;
     for (std::size_t step = 0; step < opt.max_fire_steps; ++step) {

@@ -4,14 +4,13 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <limits>
 #include <vector>
 
 #include "jamvib/analysis.hpp"
 #include "jamvib/hessian.hpp"
 #include "jamvib/neighbors.hpp"
+#include "core/logging.hpp"
 #include "minimize/sparse_cholesky.hpp"
 
 namespace jamvib::detail {
@@ -65,11 +64,6 @@ private:
     NeighborList list_;
     std::vector<Pair> network_;
 };
-
-bool debug() {
-    static const bool on = std::getenv("JAMVIB_DEBUG_NEWTON") != nullptr;
-    return on;
-}
 
 // Degrees of freedom of the core: mobile non-rattlers, one reference disk held in a periodic
 // box without fixed disks (Σ_i F_i = 0 exactly, so its balance follows from the others').
@@ -325,10 +319,9 @@ CoreNewtonResult newton_core(Packing& p, const PairLaw& law, double target_relat
         }
         ++out.iterations;
         t_search = since(t0);
-        if (debug())
-            std::fprintf(stderr,
+        JAMVIB_LOG_DEBUG("newton",
                          "core newton %zu: dof %lld rel %.3e lambda %.3g shift %.2g accepted %d"
-                         " (s: forces %.2f hessian %.2f analysis %.2f%s factor %.2f search %.2f)\n",
+                         " (s: forces %.2f hessian %.2f analysis %.2f%s factor %.2f search %.2f)",
                          it, static_cast<long long>(ndof), out.relative_residual, lambda, shift, int(accepted),
                          t_forces, t_hessian, t_analyze, same_pattern ? "" : solver.ordering_reused() ? " reused" : " fresh",
                          t_factor, t_search);

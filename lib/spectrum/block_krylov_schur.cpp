@@ -2,8 +2,6 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cstdio>
-#include <cstdlib>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -13,6 +11,7 @@
 #include <vector>
 
 #include "jamvib/error.hpp"
+#include "core/logging.hpp"
 
 extern "C" void dgemm_(const char* transa, const char* transb, const int* m, const int* n, const int* k,
                        const double* alpha, const double* a, const int* lda, const double* b, const int* ldb,
@@ -107,9 +106,9 @@ public:
                    residual[Eigen::Index(converged)] <= o_.tolerance * std::abs(values[Eigen::Index(converged)]))
                 ++converged;
             const auto want = Eigen::Index(o_.want);
-            if (rank_ == 0 && std::getenv("JAMVIB_DEBUG_BLOCK"))
-                std::fprintf(stderr, "block KS: restart %zu basis %zu converged %zu/%zu applications %zu apply %.2f s orth %.2f s "
-                             "(%zu third passes)\n",
+            if (rank_ == 0)
+                JAMVIB_LOG_DEBUG("block", "block KS: restart %zu basis %zu converged %zu/%zu applications %zu apply %.2f s orth %.2f s "
+                             "(%zu third passes)",
                              out.restarts, j, converged, o_.want, out.applications, apply_s_, orth_s_, extra_passes_);
             if (converged >= needed) {
                 out.values = values.head(want);

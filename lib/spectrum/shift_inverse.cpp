@@ -3,13 +3,12 @@
 #include <Eigen/Sparse>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <cstdint>
 #include <string>
 #include <vector>
 
 #include "jamvib/error.hpp"
+#include "core/logging.hpp"
 #include "minimize/sparse_cholesky.hpp"
 
 namespace jamvib::detail {
@@ -114,10 +113,9 @@ void ShiftInverse::shift_to(double sigma, bool positive_definite) {
         factor_ = ShiftFactor::signed_ldlt;
         const double refined =
             c.refine ? backward_error(c.shifted, norm, [&](const double* b, double* x) { apply(b, x, 1); }) : plain;
-        if (std::getenv("JAMVIB_DEBUG_BLOCK"))
-            std::fprintf(stderr,
+        JAMVIB_LOG_DEBUG("block",
                          "shift-invert: sigma %.6g LDLT %.2f s (analysis %.2f, factor %.2f), backward error %.3g, "
-                         "refined %.3g, negative pivots %lld\n",
+                         "refined %.3g, negative pivots %lld",
                          sigma, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
                          std::chrono::duration<double>(analyzed - start).count(),
                          std::chrono::duration<double>(factored - analyzed).count(), plain, refined,
