@@ -158,11 +158,9 @@ JAMVIB_FIRE_EVALUATE(hertz_double_stats, Exponent::hertz, Sides::double_sided, t
 #undef JAMVIB_FIRE_EVALUATE
 
 // The vector work of one FIRE step over the disks [b, e) of one thread's part, in two passes
-// (at N = 1e6 the former four passes, power, kick, drift and the zeroing of F, with the force
-// loop read or wrote ~330 MB per step by count, these two and the force loop ~220 MB; the
-// first 4096 steps of an N = 1e6 quench, rebuilds excluded, 14.3 → 12.2 ms per step).
-// Free functions on restrict pointers, cloned per instruction set: as lambdas over the
-// std::vectors in fire() they compiled to scalar SSE2 loops (the data pointers reloaded at
+// (sums; kick, mixing and drift with F zeroed), so that a step streams the arrays fewer times
+// (docs/design.md, "FIRE"). Free functions on restrict pointers, cloned per instruction set:
+// as lambdas over std::vectors they compile to scalar loops (the data pointers reloaded at
 // every element). General: fixed disks, masses other than 1 or disks left out of the
 // convergence check; otherwise none of the mask, 1/m and check arrays is read.
 
@@ -404,26 +402,11 @@ private:
 /// takes < 100 µs and the four hand-offs per step (~1 µs each) start to count.
 constexpr std::size_t threaded_from_n = 20000;
 
-}  // namespace
-
-FireOutcome fire(Packing& p, const PairLaw& law, const std::vector<std::int8_t>& movable, double target_relative,
-                 bool skip_rattlers_in_check, const MinimizeOptions& opt, double target_pressure) {
+/// The renumbered packing (disks in spatial_order): what the pair search and the network need.
+Packing renumbered(const Packing& p, const std::vector<std::uint32_t>& order) {
     const std::size_t n = p.size();
-    FireOutcome out;
-    if (n == 0) return out;
-    JAMVIB_ASSERT(movable.size() == n);
-    const double mobile_disks = double(p.mobile_count());  // the N of the energy per particle
-    const bool barostat = target_pressure > 0.0;
-    if (barostat) {
-        JAMVIB_VERIFY(p.box.periodic, "minimize: a target pressure needs a periodic box");
-        JAMVIB_VERIFY(std::all_of(movable.begin(), movable.end(), [](std::int8_t m) { return m != 0; }),
-                      "minimize: a target pressure needs every disk movable (no fixed disks)");
-    }
-    const std::vector<std::uint32_t> order = spatial_order(p);
     std::vector<std::uint32_t> rank(n);
     for (std::size_t k = 0; k < n; ++k) rank[order[k]] = std::uint32_t(k);
-
-    // The renumbered packing: what the pair search and the network need.
     Packing q;
     q.box = p.box;
     q.diameter.resize(n);
@@ -433,220 +416,325 @@ FireOutcome fire(Packing& p, const PairLaw& law, const std::vector<std::int8_t>&
         const std::int64_t a = rank[std::size_t(c[0])], b = rank[std::size_t(c[1])];
         q.contacts.push_back({std::min(a, b), std::max(a, b)});
     }
-    // Per degree of freedom: 1/m and a 0/1 mask of the movable ones (so the updates below
-    // have no branch); per disk: 1 where the convergence check looks.
-    std::vector<double> x(2 * n), v(2 * n, 0.0), f(2 * n), inverse_mass(2 * n), mask(2 * n), checked(n);
     for (std::size_t k = 0; k < n; ++k) {
-        const std::size_t old = order[k];
-        q.diameter[k] = p.diameter[old];
-        const bool moves = movable[old] != 0;
-        const bool looked_at = moves && !(skip_rattlers_in_check && p.rattler[old]);
-        checked[k] = looked_at ? 1.0 : 0.0;
-        for (int d = 0; d < 2; ++d) {
-            x[2 * k + d] = p.position[2 * old + d];
-            mask[2 * k + d] = moves ? 1.0 : 0.0;
-            inverse_mass[2 * k + d] = moves ? 1.0 / p.mass[old] : 0.0;
+        q.diameter[k] = p.diameter[order[k]];
+        q.position[2 * k] = p.position[2 * order[k]];
+        q.position[2 * k + 1] = p.position[2 * order[k] + 1];
+    }
+    return q;
+}
+
+/// One FIRE 2.0 minimization (fire() below): the renumbered state, its forces, the time
+/// step and the barostat, with one method per phase of a step.
+class FireRun {
+public:
+    FireRun(Packing& p, const PairLaw& law, const std::vector<std::int8_t>& movable, bool skip_rattlers_in_check,
+            const MinimizeOptions& opt, double target_pressure)
+        : p_(p), law_(law), opt_(opt), target_pressure_(target_pressure), barostat_(target_pressure > 0.0),
+          n_(p.size()), mobile_disks_(double(p.mobile_count())), order_(spatial_order(p)), q_(renumbered(p, order_)),
+          // Two parts: disks [0, split) and [split, N), each with its degrees of freedom
+          // [begin[t], begin[t + 1]); one part only below threaded_from_n.
+          // ($JAMVIB_THREADS=2 forces the second thread at any N, e.g. for tests.)
+          threads_(n_ >= 4 && hot_loop_threads() >= 2 && (n_ >= threaded_from_n || std::getenv("JAMVIB_THREADS") != nullptr)),
+          split_(threads_.threaded() ? n_ / 2 : n_), begin_{0, 2 * split_, 2 * n_}, forces_(q_, law, split_),
+          debug_(log_enabled(LogLevel::debug, "fire")) {
+        load_state(movable, skip_rattlers_in_check);
+        forces_.build(x_.data());
+        ev_ = compute(true);
+        choose_time_steps();
+        // The barostat (target_pressure > 0): the box edge is one more degree of freedom, its
+        // log-strain ε = ln(L/L₀) with mass M = Σ m_i σ_i² (each disk's affine displacement of
+        // the order of its diameter, so the box mode has a frequency of the order of the
+        // disks'), and FIRE minimizes the enthalpy U + P*·A. Its generalized force is
+        // −dH/dε = Σ F_ij r_ij − 2 A P* = 2A (P − P*) (the virial pressure of summarize()).
+        // In mass-weighted form (w = √M ε̇, g = −dH/dε / √M) it enters FIRE's power and mixing
+        // like one more unit-mass coordinate.
+        double box_mass = 0.0;
+        if (barostat_)
+            for (std::size_t i = 0; i < n_; ++i) box_mass += p.mass[i] * p.diameter[i] * p.diameter[i];
+        box_root_mass_ = std::sqrt(box_mass);  // (used only with the barostat)
+        box_g_ = box_force(ev_);
+        // The two passes of one step (step_sums, step_update) split over the two parts,
+        // partial results per part. Uniform: every disk movable, of mass 1 and checked.
+        uniform_ = !skip_rattlers_in_check;
+        for (std::size_t i = 0; i < n_ && uniform_; ++i) uniform_ = movable[i] && p.mass[i] == 1.0;
+        started_ = Clock::now();
+    }
+    FireRun(const FireRun&) = delete;
+    FireRun& operator=(const FireRun&) = delete;
+
+    FireOutcome run(double target_relative) {
+        FireOutcome out;
+        for (std::size_t step = 0; step < opt_.max_fire_steps; ++step) {
+            const StepSums sums = step_sums();
+            if (step % check_interval == 0) {
+                const Check c = check(step, sums, target_relative);
+                if (c == Check::converged) {
+                    out.converged = true;
+                    break;
+                }
+                if (c == Check::unjammed) {
+                    out.unjammed = true;
+                    break;
+                }
+            }
+            advance(step, adapt(step, sums));
+            out.steps = step + 1;
+        }
+        if (debug_) trace(out.steps, last_relative_);
+        write_back();
+        return out;
+    }
+
+private:
+    using Clock = std::chrono::steady_clock;
+    enum class Check { go_on, converged, unjammed };
+
+    // Per degree of freedom: 1/m and a 0/1 mask of the movable ones (so the updates have no
+    // branch); per disk: 1 where the convergence check looks.
+    void load_state(const std::vector<std::int8_t>& movable, bool skip_rattlers_in_check) {
+        x_.resize(2 * n_);
+        v_.assign(2 * n_, 0.0);
+        f_.resize(2 * n_);
+        inverse_mass_.resize(2 * n_);
+        mask_.resize(2 * n_);
+        checked_.resize(n_);
+        for (std::size_t k = 0; k < n_; ++k) {
+            const std::size_t old = order_[k];
+            const bool moves = movable[old] != 0;
+            const bool looked_at = moves && !(skip_rattlers_in_check && p_.rattler[old]);
+            checked_[k] = looked_at ? 1.0 : 0.0;
+            for (int d = 0; d < 2; ++d) {
+                x_[2 * k + d] = p_.position[2 * old + d];
+                mask_[2 * k + d] = moves ? 1.0 : 0.0;
+                inverse_mass_[2 * k + d] = moves ? 1.0 / p_.mass[old] : 0.0;
+            }
         }
     }
-    q.position = x;
 
-    // Two parts: disks [0, split) and [split, N), each with its degrees of freedom
-    // [begin[t], begin[t + 1]); one part only below threaded_from_n.
-    // ($JAMVIB_THREADS=2 forces the second thread at any N, e.g. for tests.)
-    const char* forced = std::getenv("JAMVIB_THREADS");
-    ThreadPair threads(n >= 4 && hot_loop_threads() >= 2 && (n >= threaded_from_n || forced != nullptr));
-    const std::size_t split = threads.threaded() ? n / 2 : n;
-    const std::size_t begin[3] = {0, 2 * split, 2 * n};
-    FireForces forces(q, law, split);
-    forces.build(x.data());
-    ForceEvaluation part_ev[2];
-    bool want_stats = true;
+    // Time step: a fraction of the stability limit 2/√λ_max (λ_max bounded from the current
+    // pairs), refreshed when the list is rebuilt, since contacts close and open and α ≠ 1
+    // stiffnesses change with the overlaps. Without contacts: six linear contacts on the
+    // lightest, smallest disk. (FIRE 2.0's dt_max = 10 dt0 ratio.) The bound is loose (dt_max
+    // about half the true limit), but a tighter one does not help: FIRE's uphill test reacts
+    // to the stiffest modes' oscillation well below the linear stability limit, so quenches
+    // restart far more often and converge later (docs/design.md, "FIRE").
+    void choose_time_steps() {
+        double lightest = 1e300, smallest = 1e300;
+        for (double m : p_.mass) lightest = std::min(lightest, m);
+        for (double d : p_.diameter) smallest = std::min(smallest, d);
+        lambda_free_ = 12.0 * law_.epsilon * std::max(1.0, law_.alpha) / (smallest * smallest * lightest);
+        dt_max_ = stable_step();
+        dt0_ = 0.1 * dt_max_;
+        dt_min_ = 0.02 * dt0_;
+        dt_ = dt0_;
+        a_ = a_start;
+    }
+    double stable_step() {
+        double lambda = forces_.curvature_bound(x_.data(), inverse_mass_, threads_);
+        if (!(lambda > 0.0) || !std::isfinite(lambda)) lambda = lambda_free_;
+        lambda = std::clamp(lambda, 1e-12 * lambda_free_, 1e6 * lambda_free_);
+        return opt_.fire_dt * 2.0 / std::sqrt(lambda);
+    }
+
     // Forces at x added to f (zero: as constructed, then zeroed by each step's update pass),
-    // statistics if want_stats: parts 0 and 1 on their threads, then the crossing pairs.
-    auto force_phase = [&](int t) { part_ev[t] = forces.add(t, x.data(), f.data(), want_stats); };
-    auto compute = [&](bool stats) {
-        want_stats = stats;
-        threads.run(force_phase);
-        ForceEvaluation ev = forces.add(2, x.data(), f.data(), stats);
-        for (const ForceEvaluation& e : part_ev) {
+    // statistics if \p stats: parts 0 and 1 on their threads, then the crossing pairs.
+    ForceEvaluation compute(bool stats) {
+        want_stats_ = stats;
+        auto force_phase = [this](int t) { part_ev_[t] = forces_.add(t, x_.data(), f_.data(), want_stats_); };
+        threads_.run(force_phase);
+        ForceEvaluation ev = forces_.add(2, x_.data(), f_.data(), stats);
+        for (const ForceEvaluation& e : part_ev_) {
             ev.energy += e.energy;
             ev.virial += e.virial;
             ev.force_sum += e.force_sum;
             ev.interacting += e.interacting;
         }
         return ev;
-    };
-    ForceEvaluation ev = compute(true);
+    }
 
-    // Time step: a fraction of the stability limit 2/√λ_max (λ_max bounded from the current
-    // pairs), refreshed when the list is rebuilt, since contacts close and open and α ≠ 1
-    // stiffnesses change with the overlaps. Without contacts: six linear contacts on the
-    // lightest, smallest disk. (FIRE 2.0's dt_max = 10 dt0 ratio.) The bound is loose: 12.0
-    // against λ_max = 5.11 (3000 power iterations) for an N = 4096 quench at φ = 0.86, so dt_max
-    // is ~0.52 of the true limit. A tighter bound (dt_max nearer the limit) does not help:
-    // FIRE's uphill test reacts to the stiffest modes' oscillation well below the linear
-    // stability limit, so quenches restart far more often and converge later.
-    double lightest = 1e300, smallest = 1e300;
-    for (double m : p.mass) lightest = std::min(lightest, m);
-    for (double d : p.diameter) smallest = std::min(smallest, d);
-    const double lambda_free = 12.0 * law.epsilon * std::max(1.0, law.alpha) / (smallest * smallest * lightest);
-    auto stable_step = [&]() {
-        double lambda = forces.curvature_bound(x.data(), inverse_mass, threads);
-        if (!(lambda > 0.0) || !std::isfinite(lambda)) lambda = lambda_free;
-        lambda = std::clamp(lambda, 1e-12 * lambda_free, 1e6 * lambda_free);
-        return opt.fire_dt * 2.0 / std::sqrt(lambda);
-    };
-    double dt_max = stable_step();
-    const double dt0 = 0.1 * dt_max, dt_min = 0.02 * dt0;
-    const double f_inc = 1.1, f_dec = 0.5, a_start = 0.25, f_a = 0.99;
-    const std::size_t n_delay = 20;
-    double dt = dt0, a = a_start;
-    std::size_t n_pos = 0;
+    double box_force(const ForceEvaluation& e) const {
+        return barostat_ ? (e.virial - 2.0 * q_.box.area() * target_pressure_) / box_root_mass_ : 0.0;
+    }
 
-    // The barostat (target_pressure > 0): the box edge is one more degree of freedom, its
-    // log-strain ε = ln(L/L₀) with mass M = Σ m_i σ_i² (each disk's affine displacement of the
-    // order of its diameter, so the box mode has a frequency of the order of the disks'),
-    // and FIRE minimizes the enthalpy U + P*·A. Its generalized force is
-    // −dH/dε = Σ F_ij r_ij − 2 A P* = 2A (P − P*) (the virial pressure of summarize()).
-    // In mass-weighted form (w = √M ε̇, g = −dH/dε / √M) it enters FIRE's power and mixing like
-    // one more unit-mass coordinate.
-    double box_mass = 0.0;
-    if (barostat)
-        for (std::size_t i = 0; i < n; ++i) box_mass += p.mass[i] * p.diameter[i] * p.diameter[i];
-    const double box_root_mass = std::sqrt(box_mass);  // (used only with the barostat)
-    double box_w = 0.0;  // √M ε̇
+    // The first pass of a step: its sums over both parts.
+    StepSums step_sums() {
+        auto sums_phase = [this](int t) {
+            const std::size_t b = begin_[t] / 2, e = begin_[t + 1] / 2;
+            sums_part_[t] = uniform_ ? step_sums_uniform(f_.data(), v_.data(), b, e)
+                                     : step_sums_general(f_.data(), v_.data(), mask_.data(), inverse_mass_.data(),
+                                                         checked_.data(), b, e);
+        };
+        threads_.run(sums_phase);
+        StepSums sums = sums_part_[0];
+        sums.power += sums_part_[1].power;
+        sums.vv += sums_part_[1].vv;
+        sums.fv_m += sums_part_[1].fv_m;
+        sums.ff_m2 += sums_part_[1].ff_m2;
+        sums.ff += sums_part_[1].ff;
+        sums.v_max = std::max(sums.v_max, sums_part_[1].v_max);
+        sums.f2_max = std::max(sums.f2_max, sums_part_[1].f2_max);
+        return sums;
+    }
 
-    auto box_force = [&](const ForceEvaluation& e) {
-        return barostat ? (e.virial - 2.0 * q.box.area() * target_pressure) / box_root_mass : 0.0;
-    };
-    double box_g = box_force(ev);
+    // Every check_interval steps: converged (the relative residual, and with the barostat the
+    // pressure, within the target), unjammed (the energy per mobile disk below the option's
+    // threshold), or go on (with the progress callback every 4096 steps).
+    Check check(std::size_t step, const StepSums& sums, double target_relative) {
+        const double largest = std::sqrt(sums.f2_max);
+        const double mean = ev_.interacting ? ev_.force_sum / double(ev_.interacting) : 0.0;
+        const double relative = mean > 0.0 ? largest / mean : 0.0;
+        last_relative_ = relative;
+        if (debug_ && step % 4096 == 0) trace(step, relative);
+        const double pressure = barostat_ ? ev_.virial / (2.0 * q_.box.area()) : 0.0;
+        const bool pressure_met =
+            !barostat_ || std::abs(pressure - target_pressure_) <= target_relative * target_pressure_;
+        if ((relative < target_relative || largest == 0.0) && pressure_met) return Check::converged;
+        if (opt_.unjammed_energy_per_particle > 0 && ev_.energy < opt_.unjammed_energy_per_particle * mobile_disks_)
+            return Check::unjammed;
+        if (opt_.progress && step % 4096 == 0) opt_.progress(step, ev_.energy, relative);
+        return Check::go_on;
+    }
 
-    // The two passes of one step (step_sums, step_update) split over the two parts, partial
-    // results per part. Uniform: every disk movable, of mass 1 and checked.
-    bool uniform = !skip_rattlers_in_check;
-    for (std::size_t i = 0; i < n && uniform; ++i) uniform = movable[i] && p.mass[i] == 1.0;
-    StepSums sums_part[2];
-    double v_max_part[2];
-    double carry = 1.0, keep = 1.0, mix = 0.0, back = 0.0, s_before = 1.0, s_after = 1.0;
-    double* const xs = x.data();
-    double* const vs = v.data();
-    double* const fs = f.data();
-    auto sums_phase = [&](int t) {
-        const std::size_t b = begin[t] / 2, e = begin[t + 1] / 2;
-        sums_part[t] = uniform ? step_sums_uniform(fs, vs, b, e)
-                               : step_sums_general(fs, vs, mask.data(), inverse_mass.data(), checked.data(), b, e);
-    };
-    auto update_phase = [&](int t) {
-        const std::size_t b = begin[t] / 2, e = begin[t + 1] / 2;
-        v_max_part[t] = uniform ? step_update_uniform(xs, vs, fs, carry, keep, mix, dt, back, s_before, s_after, b, e)
-                                : step_update_general(xs, vs, fs, inverse_mass.data(), carry, keep, mix, dt, back,
-                                                      s_before, s_after, b, e);
-    };
+    // FIRE's adaptation from the power F·v: downhill, the time step grows and the mixing
+    // fades after n_delay steps; uphill, half a step back, the velocities dropped (FIRE 2.0's
+    // correction). Sets the coefficients of the update pass; returns the bound on any disk's
+    // displacement from the half step back.
+    double adapt(std::size_t step, const StepSums& sums) {
+        double step_bound = 0.0;
+        const bool uphill = !(sums.power + box_g_ * box_w_ > 0.0);
+        s_before_ = 1.0;
+        if (!uphill) {
+            if (++n_pos_ > n_delay) {
+                dt_ = std::min(dt_ * f_inc, dt_max_);
+                a_ *= f_a;
+            }
+        } else {
+            n_pos_ = 0;
+            ++restarts_;
+            if (step > n_delay) dt_ = std::max(dt_ * f_dec, dt_min_);
+            a_ = a_start;
+            step_bound += std::sqrt(2.0) * 0.5 * dt_ * sums.v_max;
+            if (barostat_) {
+                s_before_ = std::exp(-0.5 * dt_ * box_w_ / box_root_mass_);
+                box_w_ = 0.0;
+            }
+        }
+        carry_ = uphill ? 0.0 : 1.0;
+        back_ = uphill ? 0.5 * dt_ : 0.0;
+        // |v'|² of the kicked velocities v' = carry·v + dt F/m, from the sums (no pass of its own).
+        const double kicked_vv = std::max(0.0, carry_ * (sums.vv + 2.0 * dt_ * sums.fv_m) + dt_ * dt_ * sums.ff_m2);
+        box_w_ += dt_ * box_g_;
+        const double vv = kicked_vv + box_w_ * box_w_, ff = sums.ff + box_g_ * box_g_;
+        mix_ = ff > 0 ? a_ * std::sqrt(vv / ff) : 0.0;
+        keep_ = 1.0 - a_;
+        s_after_ = 1.0;
+        if (barostat_) {
+            box_w_ = (1.0 - a_) * box_w_ + mix_ * box_g_;
+            s_after_ = std::exp(dt_ * box_w_ / box_root_mass_);
+        }
+        return step_bound;
+    }
 
-    // Log topic "fire": every 4096 steps and at the end, the residual, the time step and
-    // the seconds spent in neighbour-list rebuilds (with the time-step bound) against all.
-    const bool debug = log_enabled(LogLevel::debug, "fire");
-    using Clock = std::chrono::steady_clock;
-    const Clock::time_point started = Clock::now();
-    double rebuild_seconds = 0.0;
-    std::size_t rebuilds = 0, restarts = 0;
-    auto trace = [&](std::size_t step, double relative) {
+    // The second pass (kick, mixing, drift), the barostat's scaling of the box, the neighbour
+    // list (rebuilt, with a new time-step bound, once the disks moved beyond the skin) and
+    // the forces at the new positions.
+    void advance(std::size_t step, double step_bound) {
+        auto update_phase = [this](int t) {
+            const std::size_t b = begin_[t] / 2, e = begin_[t + 1] / 2;
+            v_max_part_[t] = uniform_ ? step_update_uniform(x_.data(), v_.data(), f_.data(), carry_, keep_, mix_, dt_,
+                                                            back_, s_before_, s_after_, b, e)
+                                      : step_update_general(x_.data(), v_.data(), f_.data(), inverse_mass_.data(),
+                                                            carry_, keep_, mix_, dt_, back_, s_before_, s_after_, b, e);
+        };
+        threads_.run(update_phase);
+        step_bound += std::sqrt(2.0) * dt_ * std::max(v_max_part_[0], v_max_part_[1]);
+        if (barostat_) {
+            for (const double scaling : {s_before_, s_after_}) {
+                q_.box.edges[0] *= scaling;
+                q_.box.edges[1] *= scaling;
+                forces_.scaled(scaling);
+            }
+        }
+        const Clock::time_point before_move = debug_ ? Clock::now() : Clock::time_point{};
+        if (forces_.moved(step_bound, x_.data())) {
+            dt_max_ = stable_step();
+            dt_ = std::min(dt_, dt_max_);
+            ++rebuilds_;
+        }
+        if (debug_) rebuild_seconds_ += std::chrono::duration<double>(Clock::now() - before_move).count();
+        ev_ = compute(barostat_ || (step + 1) % check_interval == 0);
+        box_g_ = box_force(ev_);
+    }
+
+    // Log topic "fire": every 4096 steps and at the end, the residual, the time step and the
+    // seconds spent in neighbour-list rebuilds (with the time-step bound) against all.
+    void trace(std::size_t step, double relative) const {
         JAMVIB_LOG_DEBUG("fire",
                          "fire %zu: N %zu (mobile %.0f) rel %.3e E/N_mobile %.9e dt/dt_max %.3f restarts %zu rebuilds "
                          "%zu (%.2f s, skin %.3f) of %.2f s",
-                         step, n, mobile_disks, relative, ev.energy / mobile_disks, dt / dt_max, restarts, rebuilds,
-                         rebuild_seconds, forces.skin(), std::chrono::duration<double>(Clock::now() - started).count());
-    };
-    double last_relative = 0.0;
-    for (std::size_t step = 0; step < opt.max_fire_steps; ++step) {
-        threads.run(sums_phase);
-        StepSums sums = sums_part[0];
-        sums.power += sums_part[1].power;
-        sums.vv += sums_part[1].vv;
-        sums.fv_m += sums_part[1].fv_m;
-        sums.ff_m2 += sums_part[1].ff_m2;
-        sums.ff += sums_part[1].ff;
-        sums.v_max = std::max(sums.v_max, sums_part[1].v_max);
-        sums.f2_max = std::max(sums.f2_max, sums_part[1].f2_max);
-        if (step % check_interval == 0) {
-            const double largest = std::sqrt(sums.f2_max);
-            const double mean = ev.interacting ? ev.force_sum / double(ev.interacting) : 0.0;
-            const double relative = mean > 0.0 ? largest / mean : 0.0;
-            last_relative = relative;
-            if (debug && step % 4096 == 0) trace(step, relative);
-            const double pressure = barostat ? ev.virial / (2.0 * q.box.area()) : 0.0;
-            const bool pressure_met =
-                !barostat || std::abs(pressure - target_pressure) <= target_relative * target_pressure;
-            if ((relative < target_relative || largest == 0.0) && pressure_met) {
-                out.converged = true;
-                break;
-            }
-            if (opt.unjammed_energy_per_particle > 0 && ev.energy < opt.unjammed_energy_per_particle * mobile_disks) {
-                out.unjammed = true;
-                break;
-            }
-            if (opt.progress && step % 4096 == 0) opt.progress(step, ev.energy, relative);
-        }
-        double step_bound = 0.0;  // bound on any disk's displacement in this step
-        const bool uphill = !(sums.power + box_g * box_w > 0.0);
-        s_before = 1.0;
-        if (!uphill) {
-            if (++n_pos > n_delay) {
-                dt = std::min(dt * f_inc, dt_max);
-                a *= f_a;
-            }
-        } else {
-            // Uphill: half a step back, the velocities dropped (FIRE 2.0's correction).
-            n_pos = 0;
-            ++restarts;
-            if (step > n_delay) dt = std::max(dt * f_dec, dt_min);
-            a = a_start;
-            step_bound += std::sqrt(2.0) * 0.5 * dt * sums.v_max;
-            if (barostat) {
-                s_before = std::exp(-0.5 * dt * box_w / box_root_mass);
-                box_w = 0.0;
-            }
-        }
-        carry = uphill ? 0.0 : 1.0;
-        back = uphill ? 0.5 * dt : 0.0;
-        // |v'|² of the kicked velocities v' = carry·v + dt F/m, from the sums (no pass of its own).
-        const double kicked_vv = std::max(0.0, carry * (sums.vv + 2.0 * dt * sums.fv_m) + dt * dt * sums.ff_m2);
-        box_w += dt * box_g;
-        const double vv = kicked_vv + box_w * box_w, ff = sums.ff + box_g * box_g;
-        mix = ff > 0 ? a * std::sqrt(vv / ff) : 0.0;
-        keep = 1.0 - a;
-        s_after = 1.0;
-        if (barostat) {
-            box_w = (1.0 - a) * box_w + mix * box_g;
-            s_after = std::exp(dt * box_w / box_root_mass);
-        }
-        threads.run(update_phase);
-        step_bound += std::sqrt(2.0) * dt * std::max(v_max_part[0], v_max_part[1]);
-        if (barostat) {
-            for (const double scaling : {s_before, s_after}) {
-                q.box.edges[0] *= scaling;
-                q.box.edges[1] *= scaling;
-                forces.scaled(scaling);
-            }
-        }
-        const Clock::time_point before_move = debug ? Clock::now() : Clock::time_point{};
-        if (forces.moved(step_bound, x.data())) {
-            dt_max = stable_step();
-            dt = std::min(dt, dt_max);
-            ++rebuilds;
-        }
-        if (debug) rebuild_seconds += std::chrono::duration<double>(Clock::now() - before_move).count();
-        ev = compute(barostat || (step + 1) % check_interval == 0);
-        box_g = box_force(ev);
-        out.steps = step + 1;
+                         step, n_, mobile_disks_, relative, ev_.energy / mobile_disks_, dt_ / dt_max_, restarts_,
+                         rebuilds_, rebuild_seconds_, forces_.skin(),
+                         std::chrono::duration<double>(Clock::now() - started_).count());
     }
-    if (debug) trace(out.steps, last_relative);
-    p.box.edges = q.box.edges;
-    for (std::size_t k = 0; k < n; ++k) {
-        p.position[2 * std::size_t(order[k])] = x[2 * k];
-        p.position[2 * std::size_t(order[k]) + 1] = x[2 * k + 1];
+
+    // The box and the positions back in the packing's own numbering.
+    void write_back() {
+        p_.box.edges = q_.box.edges;
+        for (std::size_t k = 0; k < n_; ++k) {
+            p_.position[2 * std::size_t(order_[k])] = x_[2 * k];
+            p_.position[2 * std::size_t(order_[k]) + 1] = x_[2 * k + 1];
+        }
     }
-    return out;
+
+    // FIRE 2.0's parameters (Guénolé et al.).
+    static constexpr double f_inc = 1.1, f_dec = 0.5, a_start = 0.25, f_a = 0.99;
+    static constexpr std::size_t n_delay = 20;
+
+    Packing& p_;
+    const PairLaw& law_;
+    const MinimizeOptions& opt_;
+    const double target_pressure_;
+    const bool barostat_;
+    const std::size_t n_;
+    const double mobile_disks_;  ///< the N of the energy per particle
+    const std::vector<std::uint32_t> order_;
+    Packing q_;
+    ThreadPair threads_;
+    const std::size_t split_;
+    const std::size_t begin_[3];
+    FireForces forces_;
+    const bool debug_;
+    std::vector<double> x_, v_, f_, inverse_mass_, mask_, checked_;
+    bool uniform_ = true;
+    ForceEvaluation part_ev_[2];
+    bool want_stats_ = true;
+    ForceEvaluation ev_;
+    double lambda_free_ = 0.0, dt_max_ = 0.0, dt0_ = 0.0, dt_min_ = 0.0, dt_ = 0.0, a_ = 0.0;
+    std::size_t n_pos_ = 0;
+    double box_root_mass_ = 0.0, box_w_ = 0.0, box_g_ = 0.0;  ///< √M, √M ε̇ and the box's force
+    StepSums sums_part_[2];
+    double v_max_part_[2] = {0.0, 0.0};
+    double carry_ = 1.0, keep_ = 1.0, mix_ = 0.0, back_ = 0.0, s_before_ = 1.0, s_after_ = 1.0;
+    Clock::time_point started_;
+    double rebuild_seconds_ = 0.0;
+    std::size_t rebuilds_ = 0, restarts_ = 0;
+    double last_relative_ = 0.0;
+};
+
+}  // namespace
+
+FireOutcome fire(Packing& p, const PairLaw& law, const std::vector<std::int8_t>& movable, double target_relative,
+                 bool skip_rattlers_in_check, const MinimizeOptions& opt, double target_pressure) {
+    if (p.size() == 0) return {};
+    JAMVIB_ASSERT(movable.size() == p.size());
+    if (target_pressure > 0.0) {
+        JAMVIB_VERIFY(p.box.periodic, "minimize: a target pressure needs a periodic box");
+        JAMVIB_VERIFY(std::all_of(movable.begin(), movable.end(), [](std::int8_t m) { return m != 0; }),
+                      "minimize: a target pressure needs every disk movable (no fixed disks)");
+    }
+    FireRun run(p, law, movable, skip_rattlers_in_check, opt, target_pressure);
+    return run.run(target_relative);
 }
 
 }  // namespace jamvib::detail
