@@ -138,204 +138,250 @@ double rounding_floor(const Packing& p, const PairLaw& law) {
     return k_max * ulp;
 }
 
-CoreNewtonResult newton_core(Packing& p, const PairLaw& law, double target_relative, double floor_force,
-                             std::size_t max_iterations, std::size_t floor_attempts, bool stop_when_unstable) {
-    const std::size_t n = p.size();
-    CoreNewtonResult out;
-    using Matrix = Eigen::SparseMatrix<double>;
-    SparseCholesky solver;
-    std::vector<int> pattern_outer, pattern_inner;  // symbolic analysis is reused while the pattern holds
-    std::vector<double> f(2 * n), trial(2 * n), ftrial(2 * n);
-    std::vector<std::int64_t> dof, keys;
-    double shift = 0.0, best_progress = 1e300;
-    double best_max = 1e300, best_relative = 0.0, best_energy = 0.0;  // best iterate near the floor
-    std::vector<double> best_position;
-    std::size_t attempts = 0;
-    int stalls = 0;
-    double last_lambda = 1.0;  // length of the last accepted step, as a fraction of Newton's
-    // Seconds per stage of the last step, for the debug line.
-    using Clock = std::chrono::steady_clock;
-    auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
-    double t_forces = 0, t_hessian = 0, t_analyze = 0, t_factor = 0, t_search = 0;
-    for (std::size_t it = 0;; ++it) {
-        auto t0 = Clock::now();
-        if (law.sides == Sides::single) refresh_network(p);
-        std::size_t core = 0;
-        const std::int64_t ndof = core_dofs(p, dof, core);
-        if (ndof == 0) {
-            out.empty_core = core == 0;
-            out.converged = !out.empty_core;
-            return out;
-        }
-        CoreForces forces(p, law);
-        CoreEvaluation ev = forces(p.position, f);
-        auto max_core_force = [&](const std::vector<double>& force) {
-            double m = 0.0;
-            for (std::size_t i = 0; i < n; ++i)
-                if (!p.fixed[i] && !p.rattler[i]) m = std::max(m, std::hypot(force[2 * i], force[2 * i + 1]));
-            return m;
-        };
-        auto norm2 = [&](const std::vector<double>& force) {
-            double s = 0.0;
-            for (std::size_t k = 0; k < 2 * n; ++k)
-                if (!p.fixed[k / 2] && !p.rattler[k / 2]) s += force[k] * force[k];
-            return s;
-        };
-        const double max_force = max_core_force(f);
-        t_forces = since(t0);
-        const double mean_force = ev.interacting ? ev.force_sum / double(ev.interacting) : 0.0;
-        out.relative_residual = mean_force > 0 ? max_force / mean_force : 0.0;
-        out.energy = ev.energy;
-        // At the rounding floor: each coordinate is off by up to ulp/2, so a disk's few contacts
-        // leave a residual of a few k·ulp that no double-precision step can remove; further
-        // steps only pick another rounding. Within 100× of the floor estimate the best iterate
-        // is kept, and after `floor_attempts` steps that do not halve it, it is the result.
-        if (max_force <= 100 * floor_force) {
-            if (max_force < 0.5 * best_max) attempts = 0;
-            else ++attempts;
-            if (max_force < best_max) {
-                best_max = max_force;
-                best_position = p.position;
-                best_relative = out.relative_residual;
-                best_energy = ev.energy;
-            }
-        }
-        auto restore_best = [&]() {
-            if (best_position.empty()) return;
-            p.position = best_position;
-            out.relative_residual = best_relative;
-            out.energy = best_energy;
-            if (law.sides == Sides::single) refresh_network(p);
-        };
-        const bool at_floor = max_force <= floor_force || (!best_position.empty() && attempts >= floor_attempts);
-        const bool converged = at_floor || out.relative_residual < target_relative;
-        if (converged && at_floor && max_force > floor_force) restore_best();
-        if (converged && out.iterations > 0) {  // rigidity from the factorization one step back
-            out.converged = true;
-            return out;
-        }
-        if (!converged && it >= max_iterations) return out;
-        if (!converged) {
-            // No progress: a contact keeps opening and closing (10 tries), or, where the last
-            // Hessian needed a shift (not positive definite: the state sits on an unstable
-            // direction and is rearranging), 3 tries: there the shifted steps slide down the
-            // unstable mode, the energy falls and the residual grows ~10 % per step (measured
-            // at N = 1e4 near onset: 3.5e-4 → 6.8e-3 over 10 steps, 8 such runs per
-            // minimization), which FIRE, the caller's fallback, follows far more cheaply.
-            // The same 3 tries where the line search accepted only a sliver of the step (λ <
-            // 1e-3) away from the floor: the quadratic model does not describe the state, and
-            // the residual does not move (measured at N = 1e6 after FIRE's hand-over at 1e-6:
-            // two rounds of 10 steps of ~16 s, λ down to 4e-9, left 3.997e-7 unchanged before
-            // FIRE's fallback took 8976 steps to 3.9e-9 and Newton converged; now 7 and 3 steps).
-            const bool sliver = last_lambda < 1e-3 && max_force > 100 * floor_force;
-            if (out.relative_residual < 0.5 * best_progress) stalls = 0;
-            else if (++stalls >= (shift > 0.0 || sliver ? 3 : 10)) return out;
-            best_progress = std::min(best_progress, out.relative_residual);
-        }
+namespace {
 
-        t0 = Clock::now();
-        const Matrix h = core_hessian(p, law, dof, ndof);
-        t_hessian = since(t0);
-        t0 = Clock::now();
-        const bool same_pattern =
-            std::equal(pattern_outer.begin(), pattern_outer.end(), h.outerIndexPtr(), h.outerIndexPtr() + h.outerSize() + 1)
-            && pattern_outer.size() == std::size_t(h.outerSize() + 1) && pattern_inner.size() == std::size_t(h.nonZeros())
-            && std::equal(pattern_inner.begin(), pattern_inner.end(), h.innerIndexPtr());
-        if (!same_pattern) {
-            // (each unknown named by its coordinate, so that the ordering carries over)
-            keys.resize(std::size_t(ndof));
-            for (std::size_t k = 0; k < 2 * n; ++k)
-                if (dof[k] >= 0) keys[std::size_t(dof[k])] = std::int64_t(k);
-            solver.analyze(h, keys);
-            pattern_outer.assign(h.outerIndexPtr(), h.outerIndexPtr() + h.outerSize() + 1);
-            pattern_inner.assign(h.innerIndexPtr(), h.innerIndexPtr() + h.nonZeros());
+// One run of newton_core(): the iterate's bookkeeping (the best state near the rounding
+// floor, the stall counters, the Levenberg–Marquardt shift) and one method per phase of an
+// iteration.
+class CoreNewton {
+public:
+    CoreNewton(Packing& p, const PairLaw& law, double target_relative, double floor_force, std::size_t max_iterations,
+               std::size_t floor_attempts, bool stop_when_unstable)
+        : p_(p), law_(law), target_relative_(target_relative), floor_force_(floor_force),
+          max_iterations_(max_iterations), floor_attempts_(floor_attempts), stop_when_unstable_(stop_when_unstable),
+          n_(p.size()), f_(2 * n_), trial_(2 * n_), ftrial_(2 * n_) {}
+
+    CoreNewtonResult run() {
+        for (std::size_t it = 0;; ++it) {
+            auto t0 = Clock::now();
+            if (law_.sides == Sides::single) refresh_network(p_);
+            std::size_t core = 0;
+            const std::int64_t ndof = core_dofs(p_, dof_, core);
+            if (ndof == 0) {
+                out_.empty_core = core == 0;
+                out_.converged = !out_.empty_core;
+                return out_;
+            }
+            CoreForces forces(p_, law_);
+            const CoreEvaluation ev = forces(p_.position, f_);
+            const double max_force = max_core_force(f_);
+            t_forces_ = since(t0);
+            const double mean_force = ev.interacting ? ev.force_sum / double(ev.interacting) : 0.0;
+            out_.relative_residual = mean_force > 0 ? max_force / mean_force : 0.0;
+            out_.energy = ev.energy;
+            keep_best(max_force, ev);
+            const bool at_floor = max_force <= floor_force_ || (!best_position_.empty() && attempts_ >= floor_attempts_);
+            const bool converged = at_floor || out_.relative_residual < target_relative_;
+            if (converged && at_floor && max_force > floor_force_) restore_best();
+            if (converged && out_.iterations > 0) {  // rigidity from the factorization one step back
+                out_.converged = true;
+                return out_;
+            }
+            if (!converged && it >= max_iterations_) return out_;
+            if (!converged && stalled(max_force)) return out_;
+
+            Eigen::VectorXd step;
+            const bool solved = solve_step(ndof, step);
+            t0 = Clock::now();
+            if (!solved) return out_;
+            // A continuation step whose Hessian has a real negative direction (a shift far
+            // above rounding) is past the end of its branch: the shifted steps slide down that
+            // direction, and the caller's FIRE minimization follows in any case.
+            if (stop_when_unstable_ && shift_ >= 1e-4 && !converged) return out_;
+            if (converged) {  // balanced on entry: factorized only to tell whether the core is rigid
+                out_.converged = true;
+                return out_;
+            }
+            double lambda = 1.0;
+            const bool accepted = line_search(forces, ev, max_force, step, lambda);
+            ++out_.iterations;
+            t_search_ = since(t0);
+            JAMVIB_LOG_DEBUG("newton",
+                             "core newton %zu: dof %lld rel %.3e lambda %.3g shift %.2g accepted %d"
+                             " (s: forces %.2f hessian %.2f analysis %.2f%s factor %.2f search %.2f)",
+                             it, static_cast<long long>(ndof), out_.relative_residual, lambda, shift_, int(accepted),
+                             t_forces_, t_hessian_, t_analyze_,
+                             same_pattern_ ? "" : solver_.ordering_reused() ? " reused" : " fresh", t_factor_, t_search_);
+            if (!accepted) {  // at the rounding floor, or no descent
+                if (!best_position_.empty()) {
+                    restore_best();
+                    out_.converged = true;
+                }
+                return out_;
+            }
+            p_.position.swap(trial_);
+            last_lambda_ = lambda;
+            shift_ = shift_ > 1e-12 ? shift_ * 0.01 : 0.0;
         }
-        t_analyze = since(t0);
+    }
+
+private:
+    using Matrix = Eigen::SparseMatrix<double>;
+    using Clock = std::chrono::steady_clock;
+    static double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+    double max_core_force(const std::vector<double>& force) const {
+        double m = 0.0;
+        for (std::size_t i = 0; i < n_; ++i)
+            if (!p_.fixed[i] && !p_.rattler[i]) m = std::max(m, std::hypot(force[2 * i], force[2 * i + 1]));
+        return m;
+    }
+    double norm2(const std::vector<double>& force) const {
+        double s = 0.0;
+        for (std::size_t k = 0; k < 2 * n_; ++k)
+            if (!p_.fixed[k / 2] && !p_.rattler[k / 2]) s += force[k] * force[k];
+        return s;
+    }
+
+    // At the rounding floor: each coordinate is off by up to ulp/2, so a disk's few contacts
+    // leave a residual of a few k·ulp that no double-precision step can remove; further steps
+    // only pick another rounding. Within 100× of the floor estimate the best iterate is kept,
+    // and after `floor_attempts` steps that do not halve it, it is the result.
+    void keep_best(double max_force, const CoreEvaluation& ev) {
+        if (max_force > 100 * floor_force_) return;
+        if (max_force < 0.5 * best_max_) attempts_ = 0;
+        else ++attempts_;
+        if (max_force < best_max_) {
+            best_max_ = max_force;
+            best_position_ = p_.position;
+            best_relative_ = out_.relative_residual;
+            best_energy_ = ev.energy;
+        }
+    }
+    void restore_best() {
+        if (best_position_.empty()) return;
+        p_.position = best_position_;
+        out_.relative_residual = best_relative_;
+        out_.energy = best_energy_;
+        if (law_.sides == Sides::single) refresh_network(p_);
+    }
+
+    // No progress: a contact keeps opening and closing (10 tries), or, where the last Hessian
+    // needed a shift (not positive definite: the state sits on an unstable direction and is
+    // rearranging), 3 tries: there the shifted steps slide down the unstable mode, the energy
+    // falls and the residual grows, which FIRE, the caller's fallback, follows far more
+    // cheaply. The same 3 tries where the line search accepted only a sliver of the step
+    // (λ < 1e-3) away from the floor: the quadratic model does not describe the state, and the
+    // residual does not move (docs/design.md, "Newton, tangent and rounding search").
+    bool stalled(double max_force) {
+        const bool sliver = last_lambda_ < 1e-3 && max_force > 100 * floor_force_;
+        if (out_.relative_residual < 0.5 * best_progress_) stalls_ = 0;
+        else if (++stalls_ >= (shift_ > 0.0 || sliver ? 3 : 10)) return true;
+        best_progress_ = std::min(best_progress_, out_.relative_residual);
+        return false;
+    }
+
+    // The Newton step: the core Hessian, its symbolic analysis (kept while the pattern holds),
+    // and a factorization, shifted (Levenberg–Marquardt) when it is not positive definite (a
+    // floppy core, a saddle, or a contact about to change); the shift decays on success.
+    // Returns false where no shift up to 1e14 × 1e-12 gave a finite step.
+    bool solve_step(std::int64_t ndof, Eigen::VectorXd& step) {
+        auto t0 = Clock::now();
+        const Matrix h = core_hessian(p_, law_, dof_, ndof);
+        t_hessian_ = since(t0);
+        t0 = Clock::now();
+        same_pattern_ = std::equal(pattern_outer_.begin(), pattern_outer_.end(), h.outerIndexPtr(),
+                                   h.outerIndexPtr() + h.outerSize() + 1)
+                        && pattern_outer_.size() == std::size_t(h.outerSize() + 1)
+                        && pattern_inner_.size() == std::size_t(h.nonZeros())
+                        && std::equal(pattern_inner_.begin(), pattern_inner_.end(), h.innerIndexPtr());
+        if (!same_pattern_) {
+            // (each unknown named by its coordinate, so that the ordering carries over)
+            keys_.resize(std::size_t(ndof));
+            for (std::size_t k = 0; k < 2 * n_; ++k)
+                if (dof_[k] >= 0) keys_[std::size_t(dof_[k])] = std::int64_t(k);
+            solver_.analyze(h, keys_);
+            pattern_outer_.assign(h.outerIndexPtr(), h.outerIndexPtr() + h.outerSize() + 1);
+            pattern_inner_.assign(h.innerIndexPtr(), h.innerIndexPtr() + h.nonZeros());
+        }
+        t_analyze_ = since(t0);
         t0 = Clock::now();
         double diag_max = 0.0;
         for (Eigen::Index k = 0; k < h.outerSize(); ++k) diag_max = std::max(diag_max, h.coeff(k, k));
         Eigen::VectorXd rhs(ndof);
-        for (std::size_t k = 0; k < 2 * n; ++k)
-            if (dof[k] >= 0) rhs[dof[k]] = f[k];
-        // Levenberg–Marquardt: shift the spectrum when the factorization is not positive
-        // definite (a floppy core, a saddle, or a contact about to change); it decays on success.
-        Eigen::VectorXd step;
+        for (std::size_t k = 0; k < 2 * n_; ++k)
+            if (dof_[k] >= 0) rhs[dof_[k]] = f_[k];
         bool solved = false;
-        out.rigid = false;
+        out_.rigid = false;
         for (int attempt = 0; attempt < 14 && !solved; ++attempt) {
             Matrix hs = h;
-            if (shift > 0)
-                for (Eigen::Index k = 0; k < hs.outerSize(); ++k) hs.coeffRef(k, k) += shift * diag_max;
-            if (solver.factorize(hs)) {
-                step = solver.solve(rhs);
+            if (shift_ > 0)
+                for (Eigen::Index k = 0; k < hs.outerSize(); ++k) hs.coeffRef(k, k) += shift_ * diag_max;
+            if (solver_.factorize(hs)) {
+                step = solver_.solve(rhs);
                 solved = step.allFinite();
-                out.rigid = solved && shift == 0.0;
+                out_.rigid = solved && shift_ == 0.0;
             }
-            if (!solved) shift = shift == 0.0 ? 1e-12 : shift * 100.0;
+            if (!solved) shift_ = shift_ == 0.0 ? 1e-12 : shift_ * 100.0;
         }
-        t_factor = since(t0);
-        t0 = Clock::now();
-        if (!solved) return out;
-        // A continuation step whose Hessian has a real negative direction (a shift far above
-        // rounding) is past the end of its branch: the shifted steps slide down that direction
-        // (measured at N = 1e6 on the short moves after the aimed start: shifts of 1e-2 at every
-        // step, residuals 1.7 → 2.5 → 12 and 10 → 0.85 → 2.7 → 2.0, ~17–25 s a step, before the
-        // caller's FIRE minimization that follows in any case).
-        if (stop_when_unstable && shift >= 1e-4 && !converged) return out;
-        if (converged) {  // balanced on entry: factorized only to tell whether the core is rigid
-            out.converged = true;
-            return out;
-        }
+        t_factor_ = since(t0);
+        return solved;
+    }
+
+    // Backtracking along \p step from the current positions into trial_: Armijo on the energy
+    // while the predicted decrease −Fᵀd is resolved by the energy's rounding (~1e-16 |V| per
+    // pair sum); below that |F|² decides (near the floor energy differences carry no
+    // information). Returns whether a step length was accepted; \p lambda is its length as a
+    // fraction of Newton's.
+    bool line_search(CoreForces& forces, const CoreEvaluation& ev, double max_force, const Eigen::VectorXd& step,
+                     double& lambda) {
         double slope = 0.0;  // dV/dλ at λ = 0 along the step: −Fᵀd < 0 for a positive definite system
-        for (std::size_t k = 0; k < 2 * n; ++k)
-            if (dof[k] >= 0) slope -= f[k] * step[dof[k]];
-        const double merit = norm2(f);
+        for (std::size_t k = 0; k < 2 * n_; ++k)
+            if (dof_[k] >= 0) slope -= f_[k] * step[dof_[k]];
+        const double merit = norm2(f_);
         const bool energy_resolves = -slope > 1e-10 * std::abs(ev.energy);
-        double lambda = 1.0;
+        lambda = 1.0;
         bool accepted = false;
         CoreEvaluation evt;
         for (int ls = 0; ls < 30 && !accepted; ++ls) {
             if (ls > 0) lambda *= 0.5;
-            trial = p.position;
-            for (std::size_t k = 0; k < 2 * n; ++k)
-                if (dof[k] >= 0) trial[k] += lambda * step[dof[k]];
-            evt = forces(trial, ftrial);
-            // Armijo on the energy while the predicted decrease −Fᵀd is resolved by the energy's
-            // rounding (~1e-16 |V| per pair sum); below that |F|² decides (near the floor
-            // energy differences carry no information).
-            accepted = energy_resolves ? evt.energy <= ev.energy + 1e-4 * lambda * slope : norm2(ftrial) < merit;
+            trial_ = p_.position;
+            for (std::size_t k = 0; k < 2 * n_; ++k)
+                if (dof_[k] >= 0) trial_[k] += lambda * step[dof_[k]];
+            evt = forces(trial_, ftrial_);
+            accepted = energy_resolves ? evt.energy <= ev.energy + 1e-4 * lambda * slope : norm2(ftrial_) < merit;
         }
-        if (!accepted && max_force <= 100 * floor_force) {
+        if (!accepted && max_force <= 100 * floor_force_) {
             // Near the floor no step length decreases |F|² reliably: each only picks another
             // rounding. The full step is taken as one more attempt (the best iterate is kept
-            // and the attempts are counted above), so the floor is searched instead of left
-            // at the first failed line search (measured at N = 128, Δφ = 1e-5, Hertz: the
-            // final polish stopped after 2 steps at 1.11 × the 1e-14/Δφ bound).
-            trial = p.position;
-            for (std::size_t k = 0; k < 2 * n; ++k)
-                if (dof[k] >= 0) trial[k] += step[dof[k]];
+            // and the attempts are counted in keep_best), so the floor is searched instead of
+            // left at the first failed line search.
+            trial_ = p_.position;
+            for (std::size_t k = 0; k < 2 * n_; ++k)
+                if (dof_[k] >= 0) trial_[k] += step[dof_[k]];
             accepted = true;
             lambda = 1.0;
         }
-        ++out.iterations;
-        t_search = since(t0);
-        JAMVIB_LOG_DEBUG("newton",
-                         "core newton %zu: dof %lld rel %.3e lambda %.3g shift %.2g accepted %d"
-                         " (s: forces %.2f hessian %.2f analysis %.2f%s factor %.2f search %.2f)",
-                         it, static_cast<long long>(ndof), out.relative_residual, lambda, shift, int(accepted),
-                         t_forces, t_hessian, t_analyze, same_pattern ? "" : solver.ordering_reused() ? " reused" : " fresh",
-                         t_factor, t_search);
-        if (!accepted) {  // at the rounding floor, or no descent
-            if (!best_position.empty()) {
-                restore_best();
-                out.converged = true;
-            }
-            return out;
-        }
-        p.position.swap(trial);
-        last_lambda = lambda;
-        shift = shift > 1e-12 ? shift * 0.01 : 0.0;
+        return accepted;
     }
+
+    Packing& p_;
+    const PairLaw& law_;
+    const double target_relative_, floor_force_;
+    const std::size_t max_iterations_, floor_attempts_;
+    const bool stop_when_unstable_;
+    const std::size_t n_;
+    CoreNewtonResult out_;
+    SparseCholesky solver_;
+    std::vector<int> pattern_outer_, pattern_inner_;  ///< symbolic analysis is reused while the pattern holds
+    bool same_pattern_ = false;
+    std::vector<double> f_, trial_, ftrial_;
+    std::vector<std::int64_t> dof_, keys_;
+    double shift_ = 0.0, best_progress_ = 1e300;
+    double best_max_ = 1e300, best_relative_ = 0.0, best_energy_ = 0.0;  ///< best iterate near the floor
+    std::vector<double> best_position_;
+    std::size_t attempts_ = 0;
+    int stalls_ = 0;
+    double last_lambda_ = 1.0;  ///< length of the last accepted step, as a fraction of Newton's
+    // Seconds per stage of the last step, for the log line.
+    double t_forces_ = 0, t_hessian_ = 0, t_analyze_ = 0, t_factor_ = 0, t_search_ = 0;
+};
+
+}  // namespace
+
+CoreNewtonResult newton_core(Packing& p, const PairLaw& law, double target_relative, double floor_force,
+                             std::size_t max_iterations, std::size_t floor_attempts, bool stop_when_unstable) {
+    return CoreNewton(p, law, target_relative, floor_force, max_iterations, floor_attempts, stop_when_unstable).run();
 }
 
 // Linear response of the pressure to an affine compression on the packing's own network
