@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "jamvib/hessian.hpp"
-#include "spectrum/petsc_handles.hpp"
+#include "linalg/petsc_handles.hpp"
 
 namespace jamvib::detail {
 

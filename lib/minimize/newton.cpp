@@ -11,7 +11,7 @@
 #include "jamvib/hessian.hpp"
 #include "jamvib/neighbors.hpp"
 #include "core/logging.hpp"
-#include "minimize/sparse_cholesky.hpp"
+#include "linalg/sparse_cholesky.hpp"
 
 namespace jamvib::detail {
 

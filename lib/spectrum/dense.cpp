@@ -10,18 +10,7 @@
 
 #include "jamvib/error.hpp"
 #include "jamvib/spectrum.hpp"
-
-extern "C" {
-void dsytrd_(const char* uplo, const int* n, double* a, const int* lda, double* d, double* e, double* tau, double* work,
-             const int* lwork, int* info);
-void dstedc_(const char* compz, const int* n, double* d, double* e, double* z, const int* ldz, double* work,
-             const int* lwork, int* iwork, const int* liwork, int* info);
-void dlarft_(const char* direct, const char* storev, const int* n, const int* k, double* v, const int* ldv,
-             const double* tau, double* t, const int* ldt);
-void dlarfb_(const char* side, const char* trans, const char* direct, const char* storev, const int* m, const int* n,
-             const int* k, const double* v, const int* ldv, const double* t, const int* ldt, double* c, const int* ldc,
-             double* work, const int* ldwork);
-}
+#include "linalg/blas_lapack.hpp"
 
 namespace jamvib {
 

@@ -22,8 +22,8 @@
 #include "jamvib/error.hpp"
 #include "jamvib/parallel.hpp"
 #include "jamvib/spectrum.hpp"
-#include "spectrum/petsc_handles.hpp"
-#include "spectrum/shift_inverse.hpp"
+#include "linalg/petsc_handles.hpp"
+#include "linalg/shift_inverse.hpp"
 
 namespace jamvib {
 

@@ -9,7 +9,7 @@
 
 #include <Eigen/Eigenvalues>
 
-#include "minimize/sparse_cholesky.hpp"
+#include "linalg/sparse_cholesky.hpp"
 
 using jamvib::detail::SparseCholesky;
 using Matrix = SparseCholesky::Matrix;

@@ -7,8 +7,8 @@
 #include <numbers>
 #include <vector>
 
-#include "minimize/sparse_cholesky.hpp"
-#include "spectrum/block_krylov_schur.hpp"
+#include "linalg/sparse_cholesky.hpp"
+#include "linalg/block_krylov_schur.hpp"
 
 namespace block_test {
 

@@ -11,8 +11,8 @@
 #include <cstdint>
 #include <numbers>
 
-#include "spectrum/petsc_handles.hpp"
-#include "spectrum/shift_inverse.hpp"
+#include "linalg/petsc_handles.hpp"
+#include "linalg/shift_inverse.hpp"
 #include "spectrum_fixtures.hpp"
 
 using jamvib::detail::ShiftFactor;

@@ -1,14 +1,11 @@
-#include "minimize/signed_supernodal.hpp"
+#include "linalg/signed_supernodal.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 
 #include "jamvib/error.hpp"
-
-extern "C" void dgemm_(const char* transa, const char* transb, const int* m, const int* n, const int* k,
-                       const double* alpha, const double* a, const int* lda, const double* b, const int* ldb,
-                       const double* beta, double* c, const int* ldc);
+#include "linalg/blas_lapack.hpp"
 
 namespace jamvib::detail {
 

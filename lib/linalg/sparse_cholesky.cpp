@@ -1,4 +1,4 @@
-#include "minimize/sparse_cholesky.hpp"
+#include "linalg/sparse_cholesky.hpp"
 
 #include <cholmod.h>
 
@@ -8,8 +8,8 @@
 #include <numeric>
 
 #include "jamvib/error.hpp"
-#include "minimize/signed_supernodal.hpp"
-#include "minimize/supernodal_solve.hpp"
+#include "linalg/signed_supernodal.hpp"
+#include "linalg/supernodal_solve.hpp"
 
 namespace jamvib::detail {
 

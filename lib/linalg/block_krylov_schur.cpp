@@ -1,4 +1,4 @@
-#include "spectrum/block_krylov_schur.hpp"
+#include "linalg/block_krylov_schur.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -12,10 +12,7 @@
 
 #include "jamvib/error.hpp"
 #include "core/logging.hpp"
-
-extern "C" void dgemm_(const char* transa, const char* transb, const int* m, const int* n, const int* k,
-                       const double* alpha, const double* a, const int* lda, const double* b, const int* ldb,
-                       const double* beta, double* c, const int* ldc);
+#include "linalg/blas_lapack.hpp"
 
 namespace jamvib::detail {
 

@@ -1,4 +1,4 @@
-#include "minimize/supernodal_solve.hpp"
+#include "linalg/supernodal_solve.hpp"
 
 #include <algorithm>
 #include <cstdint>

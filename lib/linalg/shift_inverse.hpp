@@ -7,8 +7,8 @@
 #include <cstdint>
 #include <memory>
 
-#include "spectrum/block_krylov_schur.hpp"
-#include "spectrum/petsc_handles.hpp"
+#include "linalg/block_krylov_schur.hpp"
+#include "linalg/petsc_handles.hpp"
 
 namespace jamvib::detail {
 

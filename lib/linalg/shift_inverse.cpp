@@ -1,4 +1,4 @@
-#include "spectrum/shift_inverse.hpp"
+#include "linalg/shift_inverse.hpp"
 
 #include <Eigen/Sparse>
 #include <chrono>
@@ -9,7 +9,7 @@
 
 #include "jamvib/error.hpp"
 #include "core/logging.hpp"
-#include "minimize/sparse_cholesky.hpp"
+#include "linalg/sparse_cholesky.hpp"
 
 namespace jamvib::detail {
 
