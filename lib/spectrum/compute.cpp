@@ -1,6 +1,13 @@
-// The request → solver choice (issue 3, item 4): one registration point for solvers.
+// The one registration point of the spectrum solvers: which solver serves a request (dense
+// or a SLEPc method), and inside the SLEPc methods which route (route_*.cpp, declared in
+// routes.hpp) runs on which ranks.
+#include <chrono>
+#include <cmath>
+
 #include "jamvib/error.hpp"
+#include "jamvib/parallel.hpp"
 #include "jamvib/spectrum.hpp"
+#include "spectrum/routes.hpp"
 
 namespace jamvib {
 
@@ -18,6 +25,72 @@ std::size_t reduced_rows(const Packing& packing) {
     return rows;
 }
 
+/// The request as the SLEPc routes use it: PETSc's -jamvib_block B fills the block size
+/// where the caller left it automatic (an explicit SolverTuning::block wins).
+SpectrumRequest with_option_defaults(const SpectrumRequest& user_request) {
+    SpectrumRequest request = user_request;
+    PetscInt block = 0;
+    PetscBool set = PETSC_FALSE;
+    JAMVIB_PETSC(PetscOptionsGetInt(nullptr, nullptr, "-jamvib_block", &block, &set));
+    if (set) {
+        JAMVIB_VERIFY(block >= 0, "modes: -jamvib_block must be >= 0, got " + std::to_string(block));
+        request.block = std::size_t(block);
+    }
+    return request;
+}
+
+/// The team that shares independent work (inertia counts, slices, a split basis), each rank
+/// with its own copy of K: every rank of a distributed run with rank slices, for slicing and
+/// for the lowest K from 16 modes a rank on; else a team of one. Sequential factors on each
+/// rank beat one distributed factorization, whose solves scale poorly (docs/design.md,
+/// "Spectrum slicing driver").
+route::Team choose_team(const SpectrumRequest& request, SolverKind kind) {
+    route::Team team;
+    const bool lowest_in_slices = kind == SolverKind::shift_invert && request.which == SpectrumRequest::Which::lowest &&
+                                  request.count >= 16 * std::size_t(world_size());
+    if (request.distributed && request.rank_slices && world_size() > 1 &&
+        (kind == SolverKind::slicing || lowest_in_slices)) {
+        team.comm = PETSC_COMM_WORLD;
+        MPI_Comm_rank(team.comm, &team.rank);
+        MPI_Comm_size(team.comm, &team.size);
+    }
+    return team;
+}
+
+/// The lowest \p want modes: the block route where it serves them (up to a slice's worth on
+/// one shift, the basis split by rows over the team; more by slices, each with a basis of
+/// twice its own modes rather than one basis of twice all of them, which is faster for the
+/// lowest ~1000: docs/design.md); else one slice per team rank, or one factor.
+void solve_lowest(route::Problem& p, std::size_t want) {
+    if (route::block_route(p.request, p.comm, p.s.n_dof, p.deflation.size(), want)) {
+        if (want <= p.slice_block || !route::lowest_by_slices(p, want)) route::lowest_by_row_split(p, want);
+    } else if (p.team.size > 1) {
+        route::lowest_by_rank_slices(p, want);
+    } else {
+        route::lowest_on_one_factor(p, want);
+    }
+    for (double k : p.s.eigenvalues) {
+        p.s.n_zero_unexpected += std::abs(k) < p.zero ? 1 : 0;
+        p.s.n_negative += k <= -p.zero ? 1 : 0;
+    }
+}
+
+/// Every mode of a range (or all modes): from ω = 0 with at most a slice's worth and no soft
+/// modes, the lowest K on one positive-definite shift where the block route serves it; else
+/// slices.
+void solve_range(route::Problem& p) {
+    route::InertiaCounter counter(p.A());
+    const route::RangeCounts r = route::count_range(p, counter);
+    if (r.lowest > 0 && r.lowest <= p.slice_block &&
+        route::block_route(p.request, p.comm, p.s.n_dof, p.deflation.size(), r.lowest)) {
+        counter.release();
+        p.clock.mark("zero_count");
+        route::range_as_lowest(p, r.lowest, r.k_hi);
+        return;
+    }
+    route::slice_range(p, counter, r.k_lo, r.k_hi);
+}
+
 }  // namespace
 
 Spectrum compute_spectrum(const Packing& packing, const PairLaw& law, const SpectrumRequest& request) {
@@ -31,9 +104,8 @@ Spectrum compute_spectrum(const Packing& packing, const PairLaw& law, const Spec
     SolverKind kind = request.solver;
     const std::size_t rows = reduced_rows(packing);
     if (kind == SolverKind::automatic) {
-        // Measured on the 2-core reference machine (apps/bench/spectrum.cpp): dense all modes
-        // at 4096 rows took 22 s while shared (numpy eigh the same), while shift-invert for
-        // tens of modes at that size takes ~2 s; below ~2000 rows dense is faster for anything.
+        // Dense (all modes at once) against shift-invert (tens of modes) crosses over near
+        // 2000 rows (jamvib-bench-spectrum --dense-n).
         if (rows <= 2000) kind = SolverKind::dense;
         else if (request.which == Which::all) kind = SolverKind::dense;
         else if (request.which == Which::lowest) kind = request.count * 4 >= rows ? SolverKind::dense : SolverKind::shift_invert;
@@ -45,6 +117,33 @@ Spectrum compute_spectrum(const Packing& packing, const PairLaw& law, const Spec
     if (kind == SolverKind::shift_invert && request.which == Which::all) kind = SolverKind::slicing;
     if (kind == SolverKind::slicing && request.which == Which::lowest) kind = SolverKind::shift_invert;
     return slepc_spectrum(packing, law, request, kind);
+}
+
+Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const SpectrumRequest& user_request,
+                        SolverKind kind) {
+    JAMVIB_VERIFY(Session::active(), "modes: the SLEPc solvers need a jamvib::Session (PETSc is not initialized)");
+    const SpectrumRequest request = with_option_defaults(user_request);
+    JAMVIB_VERIFY(kind == SolverKind::shift_invert || kind == SolverKind::slicing,
+                  "modes: slepc_spectrum runs shift-invert or slicing, not " + to_string(kind));
+    const auto t0 = std::chrono::steady_clock::now();
+    const route::Team team = choose_team(request, kind);
+    // K is distributed over the ranks only where no team holds it whole on each rank.
+    const MPI_Comm comm = request.distributed && team.size == 1 ? PETSC_COMM_WORLD : PETSC_COMM_SELF;
+    route::Problem p(request, team, comm);
+    p.s.solver = to_string(kind);
+    if (!route::prepare(p, packing, law)) return std::move(p.s);
+    if (kind == SolverKind::shift_invert) {
+        JAMVIB_VERIFY(request.which == SpectrumRequest::Which::lowest || request.which == SpectrumRequest::Which::all,
+                      "modes: shift-invert computes the lowest K modes; use slicing for --range");
+        const std::size_t want = request.which == SpectrumRequest::Which::all ? p.nontrivial
+                                                                              : std::min(request.count, p.nontrivial);
+        if (want == 0) return std::move(p.s);
+        solve_lowest(p, want);
+    } else {
+        solve_range(p);
+    }
+    p.s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return std::move(p.s);
 }
 
 }  // namespace jamvib
