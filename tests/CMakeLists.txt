@@ -24,6 +24,10 @@ add_test(NAME consumer_find_package
          COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer
                  -DWORK_DIR=${PROJECT_BINARY_DIR}/consumer-test -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
 set_tests_properties(consumer_find_package PROPERTIES LABELS "consumer" TIMEOUT 300)
+# The umbrella header includes every public header (the consumer above uses one declaration of each).
+add_test(NAME umbrella_header_complete
+         COMMAND ${CMAKE_COMMAND} -DINCLUDE_DIR=${PROJECT_SOURCE_DIR}/include -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/umbrella.cmake)
+set_tests_properties(umbrella_header_complete PROPERTIES LABELS "consumer" TIMEOUT 60)
 
 # MPI tests: one executable per folder under tests/mpi/<module>, each run on 1 and on
 # 2 ranks (results must not depend on the number of ranks).

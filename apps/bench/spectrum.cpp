@@ -159,8 +159,8 @@ int main(int argc, char** argv) {
         ->check(CLI::Range(1, 64));
     app.add_option("--lowest", lowest, "modes for shift-invert (0 skips)");
     app.add_option("--slice-modes", slice_modes, "modes for the slicing throughput (0 skips)");
-    app.add_option("--slice-block", slice_block, "slicing: modes per slice (SpectrumRequest::slice_block)");
-    app.add_flag("--one-factor", one_factor, "several ranks: one distributed factorization (rank_slices = false)");
+    app.add_option("--slice-block", slice_block, "slicing: modes per slice (SolverTuning::slice_block)");
+    app.add_flag("--one-factor", one_factor, "several ranks: one distributed factorization (SolverTuning::rank_slices = false)");
     app.add_option("--scipy-max-n", scipy_max_n, "largest N for the scipy eigsh comparison");
     app.add_option("--scipy-script", script, "the comparison script");
     app.add_option("--output", output, "also write the JSON report to this file");
@@ -240,7 +240,7 @@ int run(const CLI::App& app, std::size_t dense_n, std::size_t large_n, std::size
             SpectrumRequest r;
             r.which = SpectrumRequest::Which::lowest;
             r.count = lowest;
-            r.rank_slices = !one_factor;
+            r.tuning.rank_slices = !one_factor;
             barrier();
             const auto t0 = clock_type::now();
             s = slepc_spectrum(p, law, r, SolverKind::shift_invert);
@@ -280,8 +280,8 @@ int run(const CLI::App& app, std::size_t dense_n, std::size_t large_n, std::size
                 numerical_error("slicing: the shift-invert run returned " + std::to_string(s.size()) +
                                 " modes, too few for the interval estimate");
             }
-            q.slice_block = slice_block;
-            q.rank_slices = !one_factor;
+            q.tuning.slice_block = slice_block;
+            q.tuning.rank_slices = !one_factor;
             barrier();
             const auto t0 = clock_type::now();
             const Spectrum sl = slepc_spectrum(p, law, q, SolverKind::slicing);

@@ -1,6 +1,7 @@
 #pragma once
 /// \file jamvib.hpp
-/// Umbrella header: everything a user of the library needs.
+/// Umbrella header: every public header of the library (tests/consumer checks that none is
+/// left out).
 #include "jamvib/analysis.hpp"
 #include "jamvib/error.hpp"
 #include "jamvib/forces.hpp"
@@ -12,12 +13,15 @@
 #include "jamvib/log.hpp"
 #include "jamvib/md.hpp"
 #include "jamvib/minimize.hpp"
-#include "jamvib/observers.hpp"
-#include "jamvib/sweep.hpp"
+#include "jamvib/models.hpp"
 #include "jamvib/neighbors.hpp"
+#include "jamvib/observers.hpp"
 #include "jamvib/packing.hpp"
 #include "jamvib/parallel.hpp"
-#include "jamvib/version.hpp"
-#include "jamvib/spectrum.hpp"
-#include "jamvib/spectral_analysis.hpp"
+#include "jamvib/peaks.hpp"
 #include "jamvib/precision.hpp"
+#include "jamvib/scene.hpp"
+#include "jamvib/spectral_analysis.hpp"
+#include "jamvib/spectrum.hpp"
+#include "jamvib/sweep.hpp"
+#include "jamvib/version.hpp"

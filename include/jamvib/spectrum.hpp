@@ -25,7 +25,7 @@ enum class SolverKind {
     automatic,       ///< dense for small systems or all modes, SLEPc otherwise
     dense,           ///< LAPACK on the full matrix (dsytrd, dstedc, blocked back-transform; all modes)
     shift_invert,    ///< Krylov–Schur with shift-and-invert (SLEPc's, or jamvib's block one): lowest K
-    /// Every mode in [ω₁, ω₂]: slices of at most SpectrumRequest::slice_block modes cut by
+    /// Every mode in [ω₁, ω₂]: slices of at most SolverTuning::slice_block modes cut by
     /// MUMPS inertias, each solved by shift-and-invert; a range from ω₁ = 0 without soft modes
     /// and with at most a slice's worth is counted by one inertia and solved as the lowest K
     /// on one positive-definite shift (no slice) where the block route serves it.
@@ -33,6 +33,31 @@ enum class SolverKind {
 };
 SolverKind parse_solver(const std::string& text, const std::string& what = "--solver");
 std::string to_string(SolverKind kind);
+
+/// How the SLEPc routes cut and block their work. Tuning only: the modes returned are the
+/// same to the solver tolerance whatever these are; the defaults are the fastest measured by
+/// jamvib-bench-spectrum (docs/design.md, "Block Krylov–Schur", "Spectrum slicing driver").
+struct SolverTuning {
+    static constexpr std::size_t automatic_block = std::size_t(-1);
+    /// Shift-invert solves where each rank holds K whole (a one-rank run; with rank_slices
+    /// the lowest K and each rank's slices): vectors per block of jamvib's block
+    /// Krylov–Schur, whose orthogonalization and triangular solves work on blocks (BLAS-3);
+    /// 0 — SLEPc's Krylov–Schur, one vector at a time, as on distributed factors.
+    /// automatic_block takes 8, or 16 from 500 wanted pairs on (the Gram–Schmidt over a large
+    /// basis reads it once per block; jamvib-bench-spectrum --lowest). PETSc's `-jamvib_block B`
+    /// sets it only where it is left automatic (an explicit value wins); `-eps_*` / `-st_*`
+    /// options apply to SLEPc's route only.
+    std::size_t block = automatic_block;
+    /// Spectrum slicing: at most this many modes per slice (each its own shift and
+    /// factorization), ≥ 10 (jamvib-bench-spectrum --slice-block).
+    std::size_t slice_block = 100;
+    /// SLEPc routes on several ranks (SpectrumRequest::distributed): true — every rank factors
+    /// its own copy of K (P × the memory of one factor): slicing solves each rank's share of
+    /// the slices; the lowest K runs one block Krylov–Schur whose basis is split by rows over
+    /// the ranks (each block's solves split by columns), or with block = 0 one inertia-bounded
+    /// slice of about K/P modes per rank; false — one factorization distributed over the ranks.
+    bool rank_slices = true;
+};
 
 /// What the user asks for.
 struct SpectrumRequest {
@@ -44,32 +69,19 @@ struct SpectrumRequest {
     SolverKind solver = SolverKind::automatic;
     HessianOptions hessian;            ///< stressed/unstressed, mass weighting
     double tolerance = 1e-12;          ///< relative tolerance for iterative solvers
-    std::vector<std::string> solver_options;  ///< passed through to PETSc/SLEPc (e.g. "-eps_ncv", "64")
+    /// PETSc/SLEPc options for this solve only, as on a command line (e.g. {"-eps_ncv", "64"};
+    /// a word is a value unless it starts with '-' and a letter). They are set in PETSc's
+    /// options database for the call and the previous values restored after it, so they
+    /// override the Session's options of the same name and never leak into another call.
+    /// Errors (input): an entry that is not an option, any option with the dense solver (which
+    /// reads none), and options no solver of this call read (misspelled, or not for the route
+    /// taken: the block route reads no -eps_* option).
+    std::vector<std::string> solver_options;
     /// true: SLEPc solvers run on all ranks of MPI_COMM_WORLD (collective call, every rank
     /// gets the whole result); false: this rank alone (MPI_COMM_SELF), for ensembles of
     /// packings spread over ranks. The dense solver always runs on the calling rank.
     bool distributed = true;
-    /// Spectrum slicing: at most this many modes per slice (each its own shift and
-    /// factorization), ≥ 10. The default is the fastest of 50, 100 and 200 for the lowest
-    /// ~1000 modes at N = 1e5 on 2 ranks (jamvib-bench-spectrum --slice-block).
-    std::size_t slice_block = 100;
-    /// SLEPc routes on several ranks (distributed = true): true — every rank factors its own
-    /// copy of K (P × the memory of one factor): slicing solves each rank's share of the
-    /// slices; the lowest K runs one block Krylov–Schur whose basis is split by rows over the
-    /// ranks (each block's solves split by columns), or with block = 0 one inertia-bounded
-    /// slice of about K/P modes per rank; false — one factorization distributed over the ranks.
-    bool rank_slices = true;
-    /// Shift-invert solves where each rank holds K whole (a one-rank run; with rank_slices
-    /// the lowest K and each rank's slices): vectors per block of jamvib's block
-    /// Krylov–Schur, whose orthogonalization and triangular solves work on blocks (BLAS-3);
-    /// 0 — SLEPc's Krylov–Schur, one vector at a time, as on distributed factors. The default,
-    /// automatic_block, takes 8, or 16 from 500 wanted pairs on: the Gram–Schmidt over a large
-    /// basis reads it once per block (N = 1e5, 2 ranks: the lowest 100 took 18.8 s with 8
-    /// against 21.1 s with 16; the lowest 1000 took 180.9 s with 16 against 255.7 s with 8 in
-    /// the same hour, its Gram–Schmidt 102 s against 161 s). `-jamvib_block B` overrides it;
-    /// `-eps_*` / `-st_*` options apply to SLEPc's route only.
-    static constexpr std::size_t automatic_block = std::size_t(-1);
-    std::size_t block = automatic_block;
+    SolverTuning tuning;  ///< block sizes and the split over ranks of the SLEPc routes
 };
 
 /// The computed spectrum.
@@ -121,7 +133,7 @@ Spectrum dense_spectrum(const Packing& packing, const PairLaw& law, const Spectr
 /// SLEPc route (PETSc MATAIJ with block size 2 assembled by rows over the ranks, MUMPS
 /// Cholesky): `shift_invert` for the lowest request.count modes, `slicing` for every mode in
 /// [omega_min, omega_max] (or all modes for Which::all). Each shift-and-invert solve where
-/// one rank holds K whole runs jamvib's block Krylov–Schur (request.block > 0) on a CHOLMOD
+/// one rank holds K whole runs jamvib's block Krylov–Schur (request.tuning.block > 0) on a CHOLMOD
 /// LLᵀ (positive definite K − σI), an LDLᵀ on CHOLMOD's supernodes (interior σ) or, where that
 /// is not accurate, MUMPS's pivoted LDLᵀ; SLEPc's Krylov–Schur otherwise.
 Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const SpectrumRequest& request,

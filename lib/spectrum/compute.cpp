@@ -7,6 +7,7 @@
 #include "jamvib/error.hpp"
 #include "jamvib/parallel.hpp"
 #include "jamvib/spectrum.hpp"
+#include "linalg/petsc_options.hpp"
 #include "spectrum/routes.hpp"
 
 namespace jamvib {
@@ -26,15 +27,17 @@ std::size_t reduced_rows(const Packing& packing) {
 }
 
 /// The request as the SLEPc routes use it: PETSc's -jamvib_block B fills the block size
-/// where the caller left it automatic (an explicit SolverTuning::block wins).
+/// where the caller left it automatic. An explicit SolverTuning::block wins, and the option is
+/// then not read (so that a command that checks for unused options reports it).
 SpectrumRequest with_option_defaults(const SpectrumRequest& user_request) {
     SpectrumRequest request = user_request;
+    if (request.tuning.block != SolverTuning::automatic_block) return request;
     PetscInt block = 0;
     PetscBool set = PETSC_FALSE;
     JAMVIB_PETSC(PetscOptionsGetInt(nullptr, nullptr, "-jamvib_block", &block, &set));
     if (set) {
         JAMVIB_VERIFY(block >= 0, "modes: -jamvib_block must be >= 0, got " + std::to_string(block));
-        request.block = std::size_t(block);
+        request.tuning.block = std::size_t(block);
     }
     return request;
 }
@@ -48,7 +51,7 @@ route::Team choose_team(const SpectrumRequest& request, SolverKind kind) {
     route::Team team;
     const bool lowest_in_slices = kind == SolverKind::shift_invert && request.which == SpectrumRequest::Which::lowest &&
                                   request.count >= 16 * std::size_t(world_size());
-    if (request.distributed && request.rank_slices && world_size() > 1 &&
+    if (request.distributed && request.tuning.rank_slices && world_size() > 1 &&
         (kind == SolverKind::slicing || lowest_in_slices)) {
         team.comm = PETSC_COMM_WORLD;
         MPI_Comm_rank(team.comm, &team.rank);
@@ -111,7 +114,13 @@ Spectrum compute_spectrum(const Packing& packing, const PairLaw& law, const Spec
         else if (request.which == Which::lowest) kind = request.count * 4 >= rows ? SolverKind::dense : SolverKind::shift_invert;
         else kind = rows <= 4000 ? SolverKind::dense : SolverKind::slicing;
     }
-    if (kind == SolverKind::dense) return dense_spectrum(packing, law, request);
+    if (kind == SolverKind::dense) {
+        // Checked here, before the solve: the dense solver reads no PETSc option.
+        const auto options = petsc::parse_options(request.solver_options, "modes: solver_options");
+        JAMVIB_VERIFY(options.empty(), "modes: solver_options apply to the SLEPc solvers; the dense solver reads none "
+                                       "(got " + (options.empty() ? std::string() : options.front().first) + ")");
+        return dense_spectrum(packing, law, request);
+    }
     // An interval (or everything) is only reachable by slicing among the SLEPc routes.
     if (kind == SolverKind::shift_invert && request.which == Which::range) kind = SolverKind::slicing;
     if (kind == SolverKind::shift_invert && request.which == Which::all) kind = SolverKind::slicing;
@@ -122,6 +131,8 @@ Spectrum compute_spectrum(const Packing& packing, const PairLaw& law, const Spec
 Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const SpectrumRequest& user_request,
                         SolverKind kind) {
     JAMVIB_VERIFY(Session::active(), "modes: the SLEPc solvers need a jamvib::Session (PETSc is not initialized)");
+    const petsc::ScopedOptions options(petsc::parse_options(user_request.solver_options, "modes: solver_options"),
+                                       "modes: solver_options");
     const SpectrumRequest request = with_option_defaults(user_request);
     JAMVIB_VERIFY(kind == SolverKind::shift_invert || kind == SolverKind::slicing,
                   "modes: slepc_spectrum runs shift-invert or slicing, not " + to_string(kind));
@@ -142,6 +153,7 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
     } else {
         solve_range(p);
     }
+    options.verify_used(request.distributed ? PETSC_COMM_WORLD : PETSC_COMM_SELF);  // collective as the solve
     p.s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return std::move(p.s);
 }

@@ -114,7 +114,7 @@ bool prepare(Problem& p, const Packing& packing, const PairLaw& law) {
     s.zero_threshold = 1e-10 * std::max(s.k_max, std::numeric_limits<double>::min());
     p.zero = s.zero_threshold;
     p.tol = std::max(p.request.tolerance, 1e-14);
-    p.slice_block = std::max<std::size_t>(10, p.request.slice_block);
+    p.slice_block = std::max<std::size_t>(10, p.request.tuning.slice_block);
     return true;
 }
 
@@ -250,10 +250,10 @@ void record_pair(const DistributedHessian& H, const SpectrumRequest& request, MP
     s.participation.push_back(participation_ratio(sums[0], sums[1], n));
 }
 
-/// The block size for \p want pairs: the request's, or with SpectrumRequest::automatic_block
-/// 8, and 16 from 500 pairs on (the measurements at SpectrumRequest::block).
+/// The block size for \p want pairs: the request's, or with SolverTuning::automatic_block
+/// 8, and 16 from 500 pairs on (SolverTuning::block).
 std::size_t block_size(const SpectrumRequest& request, std::size_t want) {
-    if (request.block != SpectrumRequest::automatic_block) return request.block;
+    if (request.tuning.block != SolverTuning::automatic_block) return request.tuning.block;
     return want >= 500 ? 16 : 8;
 }
 
@@ -273,7 +273,7 @@ bool block_route(const SpectrumRequest& request, MPI_Comm comm, std::size_t rows
                  std::size_t want) {
     int ranks = 1;
     MPI_Comm_size(comm, &ranks);
-    if (request.block == 0 || ranks != 1 || want == 0) return false;
+    if (request.tuning.block == 0 || ranks != 1 || want == 0) return false;
     const auto o = block_options(request, want, 1e-12);
     return 2 * (detail::block_krylov_schur_basis(o) + o.block + deflated) <= rows;
 }

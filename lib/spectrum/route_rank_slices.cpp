@@ -88,7 +88,7 @@ void lowest_by_rank_slices(Problem& p, std::size_t want) {
     // MUMPS slice costs more per mode: the lowest slice takes 1.4 shares there
     // (docs/design.md, "Block Krylov–Schur"; jamvib-bench-spectrum with --slice-modes 0).
     std::vector<double> weight(P, 1.0);
-    if (request.block > 0) weight[0] = 1.4;
+    if (request.tuning.block > 0) weight[0] = 1.4;
     const std::vector<Slice> slices = bracket_rank_slices(p, want, weight);
     std::string failure;
     const auto t_solve = std::chrono::steady_clock::now();

@@ -53,7 +53,7 @@ TEST(MpiSpectrum, SlicingMatchesDense) {
     r.which = SpectrumRequest::Which::range;
     r.omega_min = 0.5 * (d.frequencies[9] + d.frequencies[10]);
     r.omega_max = 0.5 * (d.frequencies[89] + d.frequencies[90]);
-    r.slice_block = 25;  // several slices, split points between ranks' inertias
+    r.tuning.slice_block = 25;  // several slices, split points between ranks' inertias
     const Spectrum s = slepc_spectrum(packing(), law, r, SolverKind::slicing);
     ASSERT_EQ(s.size(), 80u);
     EXPECT_GT(s.slices, 1u);
@@ -93,9 +93,9 @@ TEST(MpiSpectrum, LowestInRankSlicesMatchesDense) {
     r.which = SpectrumRequest::Which::lowest;
     r.count = 40;
     r.vectors = true;
-    r.block = 0;
+    r.tuning.block = 0;
     const Spectrum s = slepc_spectrum(packing(), law, r, SolverKind::shift_invert);
-    r.rank_slices = false;
+    r.tuning.rank_slices = false;
     const Spectrum one = slepc_spectrum(packing(), law, r, SolverKind::shift_invert);
     expect_lowest_40(s, d);
     ASSERT_EQ(one.size(), 40u);
@@ -124,7 +124,7 @@ TEST(MpiSpectrum, LowestByRowSplitBasisMatchesDense) {
     // More than a slice's worth (slice_block 15): [0, k_top) bracketed by inertia and sliced
     // over the ranks (the interior slices on the supernodal LDLᵀ), the pairs above the lowest
     // 40 dropped, vectors included.
-    r.slice_block = 15;
+    r.tuning.slice_block = 15;
     const Spectrum sliced = slepc_spectrum(p, law, r, SolverKind::shift_invert);
     expect_lowest_40(sliced, d);
     EXPECT_TRUE(has_stage(sliced, "inertia"));
@@ -148,8 +148,8 @@ TEST(MpiSpectrum, RangeFromZeroMatchesDenseOnBothLayouts) {
     r.omega_min = 0.0;
     r.omega_max = 0.5 * (d.frequencies[49] + d.frequencies[50]);
     for (const auto [rank_slices, block] : {std::pair{true, 50}, std::pair{true, 20}, std::pair{false, 20}}) {
-        r.rank_slices = rank_slices;
-        r.slice_block = std::size_t(block);
+        r.tuning.rank_slices = rank_slices;
+        r.tuning.slice_block = std::size_t(block);
         const Spectrum s = slepc_spectrum(packing(), law, r, SolverKind::slicing);
         ASSERT_EQ(s.size(), 50u) << "rank_slices " << rank_slices << ", block " << block;
         if (rank_slices && block == 50) EXPECT_EQ(s.slices, 0u);

@@ -1,4 +1,4 @@
-// detail::SparseCholesky (lib/minimize/sparse_cholesky.cpp), the CHOLMOD route of Newton's
+// detail::SparseCholesky (lib/linalg/sparse_cholesky.cpp), the CHOLMOD route of Newton's
 // steps from 20 000 unknowns on: solutions against Eigen's simplicial LDLᵀ of the same matrix
 // (an independent factorization), the ordering carried over to a changed pattern, and the
 // positive-definiteness verdict that Newton's rigidity test relies on.

@@ -1,4 +1,4 @@
-// detail::block_krylov_schur (lib/spectrum/block_krylov_schur.cpp) against analytic spectra:
+// detail::block_krylov_schur (lib/linalg/block_krylov_schur.cpp) against analytic spectra:
 // the periodic ring Laplacian (every eigenvalue but the lowest and highest is doubly
 // degenerate, and the constant vector is a zero mode deflated as the translations are),
 // shift-and-invert at a negative shift and in the interior, and an operator with a few

@@ -1,4 +1,4 @@
-// detail::ShiftInverse (lib/spectrum/shift_inverse.cpp): (K − σI)⁻¹ on blocks, checked by the
+// detail::ShiftInverse (lib/linalg/shift_inverse.cpp): (K − σI)⁻¹ on blocks, checked by the
 // residual of the solved systems, and its choice of factorization: CHOLMOD when K − σI is
 // positive definite as promised, the unpivoted LDLᵀ when it is not (the buckling case) or when
 // no promise is made, with its inertia against the ring's analytic spectrum, and MUMPS's

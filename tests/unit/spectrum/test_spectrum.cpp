@@ -85,7 +85,7 @@ TEST(KnownSpectra, TriangularCrystalSlepc) {
     const auto expect = spectrum_test::triangular_crystal_spectrum(12, 10, 0.99, law, true);
     for (const std::size_t block : {std::size_t(8), std::size_t(0)}) {
         SpectrumRequest r = request_for(SolverKind::shift_invert, SpectrumRequest::Which::lowest, 20);
-        r.block = block;
+        r.tuning.block = block;
         const Spectrum low = slepc_spectrum(p, law, r, SolverKind::shift_invert);
         ASSERT_EQ(low.size(), 20u);
         for (std::size_t k = 0; k < 20; ++k)
@@ -226,7 +226,7 @@ TEST(DenseVsSlepc, BlockRouteOnAJammedPacking) {
     SpectrumRequest range = request_for(SolverKind::slicing, SpectrumRequest::Which::range);
     range.omega_min = 0.5 * (d.frequencies[19] + d.frequencies[20]);
     range.omega_max = 0.5 * (d.frequencies[79] + d.frequencies[80]);
-    range.slice_block = 10;
+    range.tuning.slice_block = 10;
     const Spectrum sl = slepc_spectrum(p, law, range, SolverKind::slicing);
     ASSERT_EQ(sl.size(), 60u);
     EXPECT_GE(sl.slices, 6u);
@@ -240,7 +240,7 @@ TEST(DenseVsSlepc, BlockRouteOnAJammedPacking) {
     // way.
     range.omega_min = 0.0;
     for (const std::size_t block : {100, 30}) {
-        range.slice_block = block;
+        range.tuning.slice_block = block;
         const Spectrum low = slepc_spectrum(p, law, range, SolverKind::slicing);
         ASSERT_EQ(low.size(), 80u) << block;
         if (block >= 80) EXPECT_EQ(low.slices, 0u);
