@@ -18,8 +18,8 @@ namespace jamvib::detail {
 
 namespace {
 
-/// C = α op(A) op(B) + β C (column-major) through BLAS: OpenBLAS's dgemm ran 11–24 GF/s on
-/// the basis shapes here (192 078 × 200 against × 16), Eigen's own product 8.7 GF/s.
+/// C = α op(A) op(B) + β C (column-major) through BLAS, whose dgemm is faster than Eigen's
+/// own product on the tall basis shapes here (many rows against a block of columns).
 void gemm(bool trans_a, bool trans_b, std::size_t m, std::size_t n, std::size_t k, double alpha, const double* a,
           std::size_t lda, const double* b, std::size_t ldb, double beta, double* c, std::size_t ldc) {
     if (m == 0 || n == 0) return;
@@ -205,8 +205,8 @@ private:
     /// rounding of the basis and of the operator's application, which the full second pass
     /// removes as CGS2's second pass does; a third, full pass follows when the full pass
     /// cancelled more than half a column (that column is numerically in the span). The full
-    /// passes read the n × p basis twice each, the local pass 2 blocks: at N = 1e5 (basis of
-    /// ~200) this halves the Gram–Schmidt time, which was half the solve.
+    /// passes read the n × p basis twice each, the local pass 2 blocks, so for a large basis
+    /// this nearly halves the Gram–Schmidt (docs/design.md, "Block Krylov–Schur").
     void orthonormalize_into(std::size_t p, std::size_t col) {
         const auto P = Eigen::Index(p), B = Eigen::Index(b_);
         Eigen::MatrixXd c = Eigen::MatrixXd::Zero(P, B);
@@ -373,7 +373,7 @@ void RowSplitOperator::apply(const double* x, double* y, std::size_t cols) {
         receive_at[r] = int(offsets_[r] * mine);
     }
     // y_ is the rank-ordered receive buffer before the application, x_ the send buffer after
-    // it (two n × mine buffers rather than three: at N = 1e6, 63 MB a rank).
+    // it (two n × mine buffers rather than three: the buffers grow with N).
     MPI_Alltoallv(x, send.data(), send_at.data(), MPI_DOUBLE, y_.data(), receive.data(), receive_at.data(),
                   MPI_DOUBLE, comm_);
     for (std::size_t r = 0; r < ranks_; ++r)
@@ -390,10 +390,9 @@ void RowSplitOperator::apply(const double* x, double* y, std::size_t cols) {
 
 std::size_t block_krylov_schur_basis(const BlockKrylovSchurOptions& options) {
     // SLEPc's ncv = max(2 nev, nev + 15) in blocks. For few wanted pairs the floor of six
-    // blocks beyond them matters: the lowest 14 at N = 1e5 (block 8) took 344 applications
-    // and 39 restarts with a basis of 44, 208 and 10 with 60, 168 and 2 with 100. For many,
-    // 2 want: the lowest 100 took 456 applications with 200 columns, 464 with 216 (the
-    // earlier 2 want + 2 block), and 8 % less memory (at N = 1e6, 0.25 GB on 2 ranks).
+    // blocks beyond them keeps the restarts few (a basis of little more than the wanted
+    // pairs restarts many times, each restart costing applications); for many, 2 want is
+    // as fast as a larger basis and smaller (jamvib-bench-spectrum --lowest).
     return options.basis ? options.basis : std::max(2 * options.want, options.want + 6 * options.block);
 }
 

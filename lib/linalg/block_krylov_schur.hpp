@@ -2,12 +2,11 @@
 // Internal: block Krylov–Schur for the eigenvalues of largest magnitude of a symmetric
 // operator, here the shift-and-invert operator (K − σI)⁻¹ applied to blocks of vectors.
 //
-// Why a block method beside SLEPc's Krylov–Schur: at N = 1e5 (192 078 rows, lowest 100
-// modes) about half of SLEPc's time was classical Gram–Schmidt done one vector at a time
-// (dgemv over a basis of up to 200 vectors: 118 ms per vector and pass, memory bound) and
-// most of the rest single-vector triangular solves (72 ms each through CHOLMOD). On blocks
-// of 16 vectors the same Gram–Schmidt is dgemm (11.6 ms per vector and pass) and the
-// supernodal solves cost 27 ms per vector (perf and timings, N = 1e5).
+// Why a block method beside SLEPc's Krylov–Schur: SLEPc's time for the lowest modes of a
+// large K goes mostly to Gram–Schmidt one vector at a time (dgemv over the basis, memory
+// bound) and to single-vector triangular solves; on blocks the same Gram–Schmidt is dgemm
+// and the supernodal solves read the factor once per block (docs/design.md, "Block
+// Krylov–Schur"; jamvib-bench-spectrum --lowest 100 against the same with -jamvib_block 0).
 #include <mpi.h>
 
 #include <Eigen/Dense>

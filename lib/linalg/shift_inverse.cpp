@@ -99,10 +99,9 @@ void ShiftInverse::shift_to(double sigma, bool positive_definite) {
         return;
     }
     // σ inside the spectrum: the LDLᵀ with pivoting within supernodes. Without that pivoting
-    // the pivots cancelled (N = 1e5, σ ≈ 4e-4: smallest |d_j| 3e-7…6e-6 of the largest
-    // diagonal entry), the backward error was 2e-13…3e-13 and block Krylov–Schur stalled near
-    // 1e-12 (94 restarts where MUMPS's factor needed 5); with it, 1e-16 on the same slices.
-    // Where it still exceeds 1e-15, one step of iterative refinement against K − σI itself
+    // the pivots cancel, the backward error stays far above rounding and block Krylov–Schur
+    // stalls near its tolerance (docs/design.md, "Signed supernodal LDLᵀ"). Where the backward
+    // error still exceeds 1e-15, one step of iterative refinement against K − σI itself
     // brings it to rounding (the error contracts by ~backward error × condition per step).
     if (c.factor.factorize_indefinite(lower)) {
         const auto factored = std::chrono::steady_clock::now();

@@ -14,8 +14,8 @@ namespace jamvib::detail {
 
 /// MUMPS's LDLᵀ of A − σI (symmetric, with pivoting: any σ) for a sequence of shifts. The
 /// first factor() runs MUMPS's analysis; later ones copy A's values and refactor numerically
-/// on the same pattern (K − σI keeps K's pattern: at N = 1e5 0.6 s of the 1.4 s a fresh
-/// factorization takes). Serves the inertia counts (on A's communicator, one rank or several)
+/// on the same pattern (K − σI keeps K's pattern), about half the cost of a fresh
+/// factorization. Serves the inertia counts (on A's communicator, one rank or several)
 /// and ShiftInverse's solves (one rank).
 class MumpsShiftedFactor {
 public:
@@ -44,13 +44,13 @@ enum class ShiftFactor {
 
 /// (K − σI)⁻¹ for a PETSc matrix \p A on a one-rank communicator. With
 /// \p positive_definite (σ below the spectrum, K a minimum) CHOLMOD factors it, with no
-/// pivoting, and SparseCholesky's own supernodal substitution solves (10 ms per column on 8
-/// columns at N = 1e5, against CHOLMOD's solve 27 ms per column on 16). Otherwise (σ inside
+/// pivoting, and SparseCholesky's own supernodal substitution solves (supernodal_solve.hpp says
+/// why not CHOLMOD's). Otherwise (σ inside
 /// the spectrum, or CHOLMOD found a buckling mode) the same supernodes carry an LDLᵀ with
 /// pivoting inside each supernode (signed_supernodal.hpp), kept if a solve of a random
 /// right-hand side has a backward error within 1e-15, or within 1e-14 with one step of
-/// iterative refinement added to every application; failing that, MUMPS's pivoted LDLᵀ (~7×
-/// slower solves at N = 1e5). Throws jamvib::Error (numerical) if none factors.
+/// iterative refinement added to every application; failing that, MUMPS's pivoted LDLᵀ (several
+/// times slower solves: docs/design.md, "Signed supernodal LDLᵀ"). Throws jamvib::Error (numerical) if none factors.
 class ShiftInverse final : public BlockOperator {
 public:
     ShiftInverse(Mat A, double sigma, bool positive_definite);

@@ -3,9 +3,9 @@
 // each supernode (1 × 1 pivots only), for the symmetric indefinite K − σI of an interior
 // spectrum slice, stored in CHOLMOD's supernodal layout so that supernodal_solve serves it.
 //
-// Why not MUMPS (whose LDLᵀ pivots freely and is what slices used before): its solves cost
-// ~73 ms per column on the N = 1e5 Hessian (192 078 unknowns) against 10 ms for
-// supernodal_solve on blocks of 8, and a slice spends most of its time in solves. Why so
+// Why not MUMPS (whose LDLᵀ pivots freely): its solves cost several times those of
+// supernodal_solve on blocks, and a slice spends most of its time in solves (docs/design.md,
+// "Signed supernodal LDLᵀ"; jamvib modes --range on an interior interval). Why so
 // little pivoting serves here: in a nested-dissection order the leading blocks are the
 // Hessians of clamped patches, positive definite below their lowest mode, so negative pivots
 // arise only as the patches grow past σ, in the separators (wide supernodes), where the
@@ -50,8 +50,8 @@ struct SignedFactor {
 /// Factors the permuted matrix \p a (permuted_lower with symbolic.Perm) on the supernodal
 /// \p symbolic analysis (cholmod_analyze with CHOLMOD_SUPERNODAL: super, pi, px, s, Perm,
 /// xsize) into \p factor. Within a supernode the column of largest remaining |diagonal| is
-/// eliminated next (1 × 1 pivots; N = 1e5, σ ≈ 4e-4 without it: smallest pivots 8e-7 of the
-/// largest diagonal entry, all in supernodes of 50–1254 columns). A pivot |d_j| ≤ \p floor ·
+/// eliminated next (1 × 1 pivots; without that choice pivots cancel in the wide supernodes of
+/// the separators and the block Krylov–Schur stalls). A pivot |d_j| ≤ \p floor ·
 /// max |a_jj| stops it with ok = false.
 SignedFactorization signed_supernodal_factorize(const cholmod_factor& symbolic, const PermutedLower& a,
                                                 SignedFactor& factor, double floor = 1e-14);

@@ -13,13 +13,12 @@ namespace jamvib::detail {
 /// LLᵀ (or LDLᵀ) of a symmetric matrix given by its lower triangle. Small systems: Eigen's
 /// simplicial LDLᵀ (no setup cost). From `supernodal_from` unknowns: CHOLMOD's supernodal
 /// LLᵀ (BLAS-3) with a fill-reducing ordering that is kept from one pattern to the next.
-/// (Crossover measured on quenched packings, one factorization each: N = 1024 simplicial
-/// 1.6 ms against supernodal 19 ms; N = 4096 11 ms against 96 ms; N = 1e4 83 ms against
-/// 69 ms: near 2e4 unknowns.)
+/// (The crossover, near 2e4 unknowns, is stated in docs/design.md, "Sparse Cholesky with a
+/// kept ordering".)
 ///
 /// Newton's Hessians change pattern at almost every step near onset (a contact opens or
 /// closes), and a fresh nested-dissection ordering of the whole matrix (CHOLMOD's default,
-/// AMD or METIS) cost 2.0 s of a 3.5 s step at N = 1e5. Here the ordering is
+/// AMD or METIS) costs more than half of a large Newton step. Here the ordering is
 /// METIS on the graph of the disks (one node per pair of unknowns, a quarter of the
 /// matrix's entries), and a later pattern reuses it: unknowns keep their order by `keys`
 /// (a stable name per unknown, e.g. the coordinate index 2i + d), new ones go last, and

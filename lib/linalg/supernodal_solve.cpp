@@ -141,8 +141,8 @@ template <int V>
 }
 
 // An AVX2 + FMA build of the loops and a baseline one, chosen at run time. (Not
-// target_clones("arch=haswell"): that clone is taken only on a CPU that *is* Haswell, so this
-// Skylake-SP VM ran the SSE2 build, 3-5× slower.)
+// target_clones("arch=haswell"): that clone is taken only on a CPU that *is* Haswell, so
+// later AVX2 CPUs would run the baseline build.)
 using GroupSolve = void (*)(const Supernodes&, const int*, const double*, std::size_t, const double*, double*,
                             std::size_t, Quad*);
 template <int V>

@@ -15,13 +15,12 @@ namespace jamvib::detail {
 /// elimination order) the factor is L S Lᵀ = P A Pᵀ (signed_supernodal.hpp) and S is applied
 /// between the two substitutions.
 ///
-/// Why not cholmod_solve2: on the N = 1e5 Hessian (192 078 unknowns, 26 306 supernodes, more
-/// than half of them at most 4 columns wide) CHOLMOD's solve of 8 columns took 0.22 s, ~1 GB/s
-/// over the 101 MB factor read twice, its time in OpenBLAS's dtrsm/dgemm set-up and packing
-/// for tiny blocks. Here the right-hand sides are interleaved (each unknown's values
+/// Why not cholmod_solve2: the Hessians' factors have many narrow supernodes (more than half
+/// at most 4 columns wide), and CHOLMOD's solve spends its time in BLAS set-up and packing for
+/// those tiny blocks. Here the right-hand sides are interleaved (each unknown's values
 /// contiguous, 4 or 8 per unknown) so that every factor entry is one broadcast and one or two
-/// 4-wide fused multiply-adds, with no BLAS call per supernode: 0.080 s for 8 columns,
-/// 0.057 s for 4 (CHOLMOD 0.13 s).
+/// 4-wide fused multiply-adds, with no BLAS call per supernode (docs/design.md, "Supernodal
+/// triangular solves").
 void supernodal_solve(const cholmod_factor& factor, const double* rhs, double* out, std::size_t cols,
                       std::vector<double>& workspace, const double* signs = nullptr);
 

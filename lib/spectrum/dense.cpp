@@ -45,9 +45,9 @@ private:
 /// Z ← Q Z for the Q = H(1) ⋯ H(n−1) that dsytrd('L') left in \p a and \p tau (what
 /// dormtr('L', 'L', 'N') does), with the reflectors applied in blocks of 128 through
 /// dlarft/dlarfb. dormtr blocks them by ilaenv's 32 (at most 64), so its dgemm calls have an
-/// inner dimension of 32: on the 4042 × 4042 problem of N = 2048, 2 OpenBLAS threads, dormtr
-/// took 5.49 s and this 3.62 s (blocks of 64: 4.16 s, of 256: 3.76 s); the results agree to
-/// 4e-16.
+/// inner dimension of 32, which is slower than 128 for the back-transform of a few thousand
+/// rows (docs/design.md, "Dense route"; jamvib-bench-spectrum --dense-n); the results agree
+/// to rounding.
 void apply_tridiagonal_q(int n, double* a, const double* tau, double* z, int ncols) {
     constexpr int block = 128;
     const int reflectors = n - 1;

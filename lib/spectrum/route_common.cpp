@@ -44,10 +44,9 @@ bool factor_failed(EPS eps) {
 
 
 /// Lanczos tolerance for k_max. k_max sets the zero threshold (1e-10 k_max) and scales the
-/// residuals, so a few digits do; Lanczos converges slowly at the dense top of the spectrum
-/// (N = 1e5: tolerance 1e-8 2.7–3.1 s, 1e-5 2.5 s with k_max 6.8e-11 below the 1e-8 value,
-/// 1e-4 1.5 s and 3.3e-6 below; N = 1e6 on 2 ranks, team route: 1e-5 25.7 s). Ritz values
-/// approach k_max from below, so the estimate errs on the side of stricter residual ratios
+/// residuals, so a few digits do, and Lanczos converges slowly at the dense top of the
+/// spectrum (each further digit costs iterations; the "k_max" stage of jamvib-bench-spectrum
+/// times it), while 1e-4 moves k_max by a few parts in 1e6. Ritz values approach k_max from below, so the estimate errs on the side of stricter residual ratios
 /// and a lower zero threshold.
 constexpr double kmax_tolerance = 1e-4;
 
@@ -130,9 +129,9 @@ void keep_lowest(Spectrum& s, std::size_t want, bool vectors) {
 /// A Krylov–Schur shift-and-invert EPS on \p A for the \p want eigenvalues nearest \p target,
 /// set up (K − σI factored), \p deflation kept out of the Krylov basis. When K − σI is
 /// known positive definite (\p positive_definite: σ below 0 and K a minimum) and the
-/// communicator has one rank, CHOLMOD's supernodal Cholesky factors it: its solves took 39 ms
-/// against MUMPS's 82 ms on the same N = 1e5 matrix (12.7 M factor entries, 69 solves each),
-/// and shift-invert time is mostly solves. If CHOLMOD fails (K not positive definite after
+/// communicator has one rank, CHOLMOD's supernodal Cholesky factors it: its solves cost about
+/// half of MUMPS's on the same matrix, and shift-invert time is mostly solves (docs/design.md,
+/// "Spectrum slicing driver"). If CHOLMOD fails (K not positive definite after
 /// all), MUMPS's LDLᵀ is used. Otherwise MUMPS, which also runs distributed.
 petsc::EpsHandle setup_sinvert(Mat A, MPI_Comm comm, const char* prefix, double target, std::size_t want, double tol,
                                const std::vector<Vec>& deflation, bool positive_definite, bool from_options) {
@@ -323,8 +322,8 @@ void agree_on_failure(const std::string& failure, const Team& team) {
 
 /// k_max on a team whose ranks each hold K: block Lanczos on K with the basis split by rows
 /// and each block's products split by columns (one column per rank), to the tolerance of
-/// largest_eigenvalue; one rank: largest_eigenvalue. (Before: every rank ran the same
-/// single-vector Lanczos and rank 0's value was broadcast.)
+/// largest_eigenvalue, so that the ranks share the work instead of each repeating it; one
+/// rank: largest_eigenvalue.
 double team_largest_eigenvalue(Mat A, MPI_Comm comm, const Team& team) {
     if (team.size == 1) return largest_eigenvalue(A, comm);
     MatrixOperator whole(A);
@@ -356,16 +355,17 @@ std::vector<std::int64_t> counts_below(InertiaCounter& count_below, const std::v
 
 /// Returns the heap's freed memory to the system: glibc keeps freed blocks resident, and
 /// what the assembly, k_max's Lanczos and the factorization (CHOLMOD's analysis, the shifted
-/// triangle's triplets) had freed was 0.55 GB of a rank's 2.55 GB before the Krylov basis at
-/// N = 1e6, the basis then coming on top of it.
+/// triangle's triplets) free before the Krylov basis is a fifth of a rank's peak at large N,
+/// the basis otherwise coming on top of it.
 void release_free_heap() {
 #if defined(__GLIBC__)
     malloc_trim(0);
 #endif
 }
 
-/// A first guess for k_want, the eigenvalue below which the lowest \p want modes lie:
-/// measured on quenched packings at N = 1e4 and 1e5, k_K/k_max = 0.105 and 0.122 × K/rows.
+/// A first guess for k_want, the eigenvalue below which the lowest \p want modes lie: on
+/// quenched packings k_K/k_max ≈ 0.11 × K/rows at low k (the mode count grows ~linearly in k
+/// in 2D); the inertia counts then correct it.
 double first_guess_k(std::size_t want, const Spectrum& s) { return 0.11 * double(want) / double(s.n_dof) * s.k_max; }
 
 /// Gathers the pairs every team rank found into \p s on every rank, ascending in k.

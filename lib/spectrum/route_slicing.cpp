@@ -170,8 +170,8 @@ void solve_slice(Mat A, const DistributedHessian& H, const SpectrumRequest& requ
     const bool lowest = std::isinf(sl.a);
     const double centre = lowest ? -1e-9 * H.gershgorin_bound : 0.5 * (sl.a + sl.b);
     const auto inside_slice = [&](double k) { return k >= sl.a && k < sl.b; };
-    // A margin of neighbours in the basis (only the slice's own modes must converge): count/8
-    // took 117.3 s for the 943 lowest modes at N = 1e5 on 2 ranks, count/4 121.0 s.
+    // A margin of neighbours in the basis (only the slice's own modes must converge); count/8
+    // is no slower than larger margins (jamvib-bench-spectrum --slice-modes).
     std::size_t want = count + std::max<std::size_t>(4, count / 8);
     bool factored = false;
     Eigen::MatrixXd deflation_columns;
