@@ -8,6 +8,7 @@
 #include "jamvib/hessian.hpp"
 #include "jamvib/io.hpp"
 #include "jamvib/jamming.hpp"
+#include "jamvib/kpm.hpp"
 #include "jamvib/linear_response.hpp"
 #include "jamvib/law.hpp"
 #include "jamvib/log.hpp"

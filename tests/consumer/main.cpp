@@ -15,12 +15,13 @@ int main() {
     jamvib::SpectrumRequest request;                                      // spectrum.hpp
     request.tuning.slice_block = 100;
     const jamvib::Spectrum modes = jamvib::dense_spectrum(p, jamvib::PairLaw{}, request);
-    // All non-trivial modes: the reduced rows less the two deflated translations.
-    const bool spectrum_ok = modes.size() == modes.n_dof - modes.n_zero_removed && modes.n_negative == 0;
+    // All non-trivial modes (the reduced rows less the deflated translations), none negative.
+    const bool spectrum_ok = modes.complete() && modes.n_negative == 0;
     const void* declarations[] = {
         reinterpret_cast<const void*>(&jamvib::format_number),                                     // error.hpp
         reinterpret_cast<const void*>(static_cast<jamvib::Packing (*)(const std::string&)>(&jamvib::read_packing)),  // io.hpp
         reinterpret_cast<const void*>(&jamvib::hessian_pair_blocks),                               // hessian.hpp
+        reinterpret_cast<const void*>(&jamvib::kpm_mean_frequency),                                // kpm.hpp
         reinterpret_cast<const void*>(&jamvib::perturbation_velocities),                           // md.hpp
         reinterpret_cast<const void*>(&jamvib::minimize),                                          // minimize.hpp
         reinterpret_cast<const void*>(&jamvib::three_disk_law),                                    // models.hpp
