@@ -151,6 +151,31 @@ void solve_slices(Problem& p, InertiaCounter& counter, double k_lo, double k_hi)
     s.slices = slices.size();
 }
 
+/// The converged eigenvalues of \p eps, in SLEPc's order.
+std::vector<double> converged_eigenvalues(EPS eps) {
+    PetscInt nconv = 0;
+    JAMVIB_PETSC(EPSGetConverged(eps, &nconv));
+    std::vector<double> found;
+    for (PetscInt i = 0; i < nconv; ++i) {
+        PetscScalar k = 0;
+        JAMVIB_PETSC(EPSGetEigenvalue(eps, i, &k, nullptr));
+        found.push_back(double(k));
+    }
+    return found;
+}
+
+/// How many of \p found lie in [a, b), and how many within \p edge of either end: a mode
+/// within rounding of a slice end may be counted on either side by the inertia; [a, b)
+/// membership decides, so no mode is lost or returned twice between neighbouring slices.
+std::pair<std::size_t, std::size_t> count_in_slice(const std::vector<double>& found, const Slice& sl, double edge) {
+    std::size_t inside = 0, at_edge = 0;
+    for (const double k : found) {
+        inside += k >= sl.a && k < sl.b ? 1 : 0;
+        at_edge += (std::abs(k - sl.a) < edge || std::abs(k - sl.b) < edge) ? 1 : 0;
+    }
+    return {inside, at_edge};
+}
+
 }  // namespace
 
 /// Solves one slice by shift-invert at its centre, translations deflated: the count =
@@ -197,23 +222,9 @@ void solve_slice(Mat A, const DistributedHessian& H, const SpectrumRequest& requ
         } else {
             slice = setup_sinvert(A, comm, nullptr, centre, ask, tol, deflation, lowest, true);
             JAMVIB_PETSC(EPSSolve(slice.get()));
-            PetscInt nconv = 0;
-            JAMVIB_PETSC(EPSGetConverged(slice.get(), &nconv));
-            for (PetscInt i = 0; i < nconv; ++i) {
-                PetscScalar k = 0;
-                JAMVIB_PETSC(EPSGetEigenvalue(slice.get(), i, &k, nullptr));
-                found.push_back(double(k));
-            }
+            found = converged_eigenvalues(slice.get());
         }
-        std::size_t inside = 0, at_edge = 0;
-        for (const double k : found) {
-            inside += inside_slice(k) ? 1 : 0;
-            // A mode within rounding of a slice end may be counted on either side by the
-            // inertia; [a, b) membership decides, so no mode is lost or returned twice
-            // between neighbouring slices.
-            const double edge = 1e-10 * s.k_max;
-            at_edge += (std::abs(k - sl.a) < edge || std::abs(k - sl.b) < edge) ? 1 : 0;
-        }
+        const auto [inside, at_edge] = count_in_slice(found, sl, 1e-10 * s.k_max);
         const auto diff = inside > count ? inside - count : count - inside;
         if (diff <= at_edge && (inside >= count || attempt > 0)) {
             if (block) record_block_pairs(pairs, H, request, comm, s, inside_slice);
