@@ -4,6 +4,7 @@
 /// left out).
 #include "jamvib/analysis.hpp"
 #include "jamvib/error.hpp"
+#include "jamvib/export.hpp"
 #include "jamvib/forces.hpp"
 #include "jamvib/hessian.hpp"
 #include "jamvib/io.hpp"
