@@ -10,12 +10,14 @@
 #include <iostream>
 #include <optional>
 
+#include "checks.hpp"
 #include "command.hpp"
 #include "help_format.hpp"
 #include "stderr_log.hpp"
 #include "jamvib/error.hpp"
 #include "jamvib/log.hpp"
 #include "jamvib/parallel.hpp"
+#include "jamvib/threads.hpp"
 #include "jamvib/version.hpp"
 
 namespace jamvib::cli {
@@ -105,6 +107,32 @@ bool first_launched_rank() {
     for (const char* var : {"OMPI_COMM_WORLD_RANK", "PMIX_RANK", "PMI_RANK", "MV2_COMM_WORLD_RANK"})
         if (const char* v = std::getenv(var)) return std::string(v) == "0";
     return true;
+}
+
+// The most threads --threads and $JAMVIB_THREADS accept (a typo such as 10000 is refused
+// rather than started).
+constexpr unsigned max_threads = 4096;
+
+// The thread count of the library's hot loops: --threads N, else $JAMVIB_THREADS, else the
+// library's default (hardware threads / MPI ranks on this node). 0 with a message on bad input.
+unsigned resolve_threads(unsigned flag, std::string& error) {
+    if (flag > 0) return flag;
+    const char* env = std::getenv("JAMVIB_THREADS");
+    if (env == nullptr) return jamvib::hardware_threads_per_rank();
+    const std::string text = env;
+    unsigned long value = 0;
+    std::size_t used = 0;
+    try {
+        value = std::stoul(text, &used);
+    } catch (const std::exception&) {
+        used = 0;
+    }
+    if (used == 0 || used != text.size() || text[0] == '-' || text[0] == '+' || value < 1 || value > max_threads) {
+        error = "$JAMVIB_THREADS: expected a whole number of threads from 1 to " + std::to_string(max_threads)
+                + ", got '" + text + "'";
+        return 0;
+    }
+    return unsigned(value);
 }
 
 // How long a rank that failed waits for the others to reach the end of the command before
@@ -202,13 +230,24 @@ int main(int argc, char** argv) {
     app.add_flag("--verbose", verbose, "print the library's trace of every topic on stderr");
     app.fallthrough();
     std::vector<std::pair<CLI::App*, std::function<int()>>> runners;
+    // Every command reads or makes packings, whose neighbour search is threaded at large N,
+    // so every command takes --threads (one registration point, here).
+    unsigned threads_flag = 0;
+    const std::string threads_help =
+        "threads of the hot loops (FIRE, neighbour search, MD and its observers; results are "
+        "bit-reproducible for a given count) (default: $JAMVIB_THREADS, else hardware threads / MPI ranks on this node = "
+        + std::to_string(hardware_threads_per_rank()) + ")";
     for (auto& c : cli::registry()) {
         CLI::App* sub = app.add_subcommand(c.name, c.description);
         runners.emplace_back(sub, c.setup(*sub));
-        if (sub->get_subcommands({}).empty())
-            sub->add_flag("-q,--quiet", cli::quiet, "no progress display (shown only on a terminal otherwise)");
-        for (CLI::App* leaf : sub->get_subcommands({}))
+        // --quiet and --threads on every command that runs (the leaves of commands with
+        // subcommands of their own).
+        std::vector<CLI::App*> leaves = sub->get_subcommands({});
+        if (leaves.empty()) leaves.push_back(sub);
+        for (CLI::App* leaf : leaves) {
             leaf->add_flag("-q,--quiet", cli::quiet, "no progress display (shown only on a terminal otherwise)");
+            leaf->add_option("--threads", threads_flag, threads_help)->check(cli::count_in(1, max_threads));
+        }
     }
     try {
         // CLI11 reports a mistyped command as "A subcommand is required": name it instead.
@@ -249,6 +288,13 @@ int main(int argc, char** argv) {
         if (first_launched_rank()) std::cerr << "jamvib: error: " << e.what() << "\n";
         return 2;
     }
+    std::string threads_error;
+    const unsigned threads = resolve_threads(threads_flag, threads_error);
+    if (threads == 0) {
+        if (first_launched_rank()) std::cerr << "jamvib: error: " << threads_error << "\n";
+        return 2;
+    }
+    set_thread_count(threads);
     for (auto& [sub, run] : runners) {
         if (!sub->parsed()) continue;
         return run_command(sub->get_name(), run, petsc_options);

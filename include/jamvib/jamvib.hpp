@@ -26,4 +26,5 @@
 #include "jamvib/spectral_analysis.hpp"
 #include "jamvib/spectrum.hpp"
 #include "jamvib/sweep.hpp"
+#include "jamvib/threads.hpp"
 #include "jamvib/version.hpp"

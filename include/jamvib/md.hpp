@@ -58,9 +58,12 @@ public:
     /// For α = 1 and α = 3/2 on a CPU with AVX-512 the pair loop is one hand-vectorized
     /// pass (1/√ and 1/x from the hardware estimates refined by Newton steps to ~1 ulp);
     /// \p portable_kernel forces the compiler-vectorized kernel everywhere (the tests
-    /// compare the two).
+    /// compare the two). \p threads: the thread count of the steps and of the observers below
+    /// (0 = the library-wide thread_count(), jamvib/threads.hpp); one thread below 4000
+    /// disks, and at most one more per further 2000. A run is bit-reproducible for a given
+    /// count; counts differ in the order of the force and observer sums only.
     NveIntegrator(const Packing& packing, const PairLaw& law, double timestep, double skin = 0.0,
-                  bool portable_kernel = false);
+                  bool portable_kernel = false, unsigned threads = 0);
     ~NveIntegrator();
     NveIntegrator(NveIntegrator&&) noexcept;
     NveIntegrator& operator=(NveIntegrator&&) noexcept;
@@ -101,6 +104,8 @@ public:
     [[nodiscard]] std::size_t pair_count() const noexcept;
     /// True if the AVX-512 pair kernel runs.
     [[nodiscard]] bool vector_kernel() const noexcept;
+    /// Threads the steps and observers run on (1: the calling thread only).
+    [[nodiscard]] unsigned threads() const noexcept;
 
 private:
     struct Impl;
@@ -124,6 +129,9 @@ struct MdOptions {
     double segment_periods = 16;
     /// Sample often enough that the Nyquist frequency is nyquist_factor · ω_max.
     double nyquist_factor = 4;
+    /// Threads of the integrator and the observers: 0 = the library-wide thread_count()
+    /// (jamvib/threads.hpp); see NveIntegrator for the sizes that run on one thread.
+    unsigned threads = 0;
     std::function<void(double)> progress;  ///< fraction done, called every few percent
 };
 

@@ -46,6 +46,10 @@ struct MinimizeOptions {
     /// enthalpy U + P·A; Newton then balances the forces at the box FIRE reached, so the final
     /// pressure is P within FIRE's hand-over tolerance. φ is an outcome, not an input.
     double target_pressure = 0.0;
+    /// Threads of FIRE's force, update and neighbour-search loops: 0 = the library-wide
+    /// thread_count() (jamvib/threads.hpp). One thread below ~2e4 disks, where a hand-off
+    /// does not pay. Results are bit-identical for a given count.
+    unsigned threads = 0;
     /// Called every few hundred FIRE steps with (step, energy, relative residual).
     std::function<void(std::size_t, double, double)> progress;
 };

@@ -36,8 +36,10 @@ struct ObserverSelection {
 class VacfAccumulator {
 public:
     /// \p dofs components per sample, \p segment_samples L ≥ 8, \p sample_interval Δs
-    /// (time between samples).
-    VacfAccumulator(std::size_t dofs, std::size_t segment_samples, double sample_interval);
+    /// (time between samples). \p threads: the thread count of a segment's transforms (0 =
+    /// the library-wide thread_count(), jamvib/threads.hpp; one thread below 256
+    /// components); the density is bit-reproducible for a given count.
+    VacfAccumulator(std::size_t dofs, std::size_t segment_samples, double sample_interval, unsigned threads = 0);
     ~VacfAccumulator();
     VacfAccumulator(VacfAccumulator&&) noexcept;
     VacfAccumulator& operator=(VacfAccumulator&&) noexcept;

@@ -4,16 +4,18 @@
 #include <array>
 #include <cmath>
 #include <exception>
-#include <thread>
+#include <optional>
 #include <utility>
 
-#include "core/thread_pair.hpp"
+#include "core/neighbor_scan.hpp"
+#include "core/thread_policy.hpp"
+#include "core/thread_team.hpp"
 
 namespace jamvib {
 
 namespace {
 
-/// Disks from which find_pairs scans on two threads (as FIRE's threaded_from_n).
+/// Disks from which find_pairs scans on more than one thread (as FIRE's threaded_from_n).
 constexpr std::size_t threaded_from_n = 20000;
 
 double max_diameter(const Packing& p) {
@@ -125,7 +127,10 @@ double pair_candidates(const Packing& p, const double* x, double extra) {
     return total;
 }
 
-std::vector<Pair> find_pairs(const Packing& p, const double* x, double extra) {
+namespace {
+
+// find_pairs on \p team, or (null) on a team of its own from threaded_from_n disks on.
+std::vector<Pair> scan_pairs(const Packing& p, const double* x, double extra, detail::ThreadTeam* team) {
     std::vector<Pair> out;
     const std::size_t n = p.size();
     if (n < 2) return out;
@@ -230,33 +235,46 @@ std::vector<Pair> find_pairs(const Packing& p, const double* x, double extra) {
         dst.resize(count);
         return dst;
     };
-    // Large packings: the upper half of the cell rows on a second thread, appended after the
-    // lower half, so the list is the same, in the same order, as from one thread. (In FIRE
-    // quenches the rebuilds were 17 % of an N = 1e6 run, on one core of two.)
-    const bool two_threads = n >= threaded_from_n && nc[1] >= 2 && detail::hot_loop_threads() >= 2;
-    const int split = two_threads ? nc[1] / 2 : nc[1];
-    std::vector<Pair> upper;
-    std::exception_ptr failure;
-    std::thread worker;
-    if (two_threads)
-        worker = std::thread([&] {
-            try {
-                upper = scan_rows(split, nc[1], n + 64);
-            } catch (...) {
-                failure = std::current_exception();
-            }
-        });
-    try {
-        out = scan_rows(0, split, 3 * n + 64);  // room for the upper half too (~1.2 N pairs per half at a skin of 0.1)
-    } catch (...) {
-        if (worker.joinable()) worker.join();
-        throw;
+    // Large packings: the cell rows in the team's T contiguous parts, each part's pairs
+    // appended in part order, so the list is the same, in the same order, as from one thread.
+    // (In FIRE quenches the rebuilds were 17 % of an N = 1e6 run, on one core of two.)
+    const bool threaded = n >= threaded_from_n && nc[1] >= 2;
+    std::optional<detail::ThreadTeam> own;
+    if (threaded && team == nullptr) own.emplace(std::min<unsigned>(detail::threads_for(n, 0, threaded_from_n), unsigned(nc[1])));
+    detail::ThreadTeam* const scan_team = !threaded ? nullptr : team != nullptr ? team : &*own;
+    if (scan_team == nullptr || scan_team->size() == 1) {
+        out = scan_rows(0, nc[1], 3 * n + 64);  // (~1.2 N pairs at a skin of 0.1)
+        return out;
     }
-    if (worker.joinable()) worker.join();
-    if (failure) std::rethrow_exception(failure);
-    if (two_threads) out.insert(out.end(), upper.begin(), upper.end());
+    const unsigned parts = scan_team->size();
+    std::vector<std::vector<Pair>> part_pairs(parts);
+    std::vector<std::exception_ptr> failure(parts);
+    auto scan_part = [&](unsigned t) {
+        const auto [y0, y1] = scan_team->range(std::size_t(nc[1]), t);
+        try {
+            // Part 0 with room for the others too, which are appended to it.
+            part_pairs[t] = scan_rows(int(y0), int(y1), t == 0 ? 3 * n + 64 : 3 * n / parts + 64);
+        } catch (...) {
+            failure[t] = std::current_exception();
+        }
+    };
+    scan_team->run(scan_part);
+    for (const std::exception_ptr& f : failure)
+        if (f) std::rethrow_exception(f);
+    out = std::move(part_pairs[0]);
+    for (unsigned t = 1; t < parts; ++t) out.insert(out.end(), part_pairs[t].begin(), part_pairs[t].end());
     return out;
 }
+
+}  // namespace
+
+std::vector<Pair> find_pairs(const Packing& p, const double* x, double extra) { return scan_pairs(p, x, extra, nullptr); }
+
+namespace detail {
+std::vector<Pair> find_pairs(const Packing& p, const double* x, double extra, ThreadTeam& team) {
+    return scan_pairs(p, x, extra, &team);
+}
+}  // namespace detail
 
 std::vector<Pair> network_pairs(const Packing& p, const double* x) {
     std::vector<Contact> sorted;

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <optional>
 
 #if defined(__x86_64__) && defined(__GNUC__)
 #include <immintrin.h>
@@ -13,6 +14,9 @@
 #include "jamvib/error.hpp"
 #include "jamvib/md.hpp"
 #include "jamvib/neighbors.hpp"
+#include "core/neighbor_scan.hpp"
+#include "core/thread_policy.hpp"
+#include "core/thread_team.hpp"
 
 namespace jamvib {
 
@@ -106,6 +110,11 @@ void interleave_pairs(PairArrays& pairs, std::vector<PairReference>& refs) {
 }
 
 constexpr std::size_t block_pairs = 256;
+
+/// Disks from which the integrator runs on more than one thread (and from which each further
+/// thread needs another half of this; detail::threads_for): a step hands off twice, ~1 µs
+/// each, against ~15 ns per disk of work (docs/design.md, "Threads").
+constexpr std::size_t md_threaded_from_n = 4000;
 
 /// Phase 1 of the force loop over one block: gather separations and evaluate F/r · d per
 /// pair into (fx, fy). No stores to shared data, so the compiler vectorizes it (with
@@ -307,6 +316,44 @@ struct NveIntegrator::Impl {
     bool synchronous = true;
     bool vector_kernel = false;  // AVX-512 pair kernel (linear and Hertz laws)
     void (*advance_fn)(Impl&, std::size_t) = nullptr;
+    // The thread team: part t integrates the disks team->range(n, t) and evaluates the pairs
+    // team->range(pairs, t), scattering its forces into f (part 0) or f_part[t − 1]; the
+    // partial forces are summed into f in part order by the next pass over the disks, so a
+    // run is bit-reproducible for a given team size. (Mutable: the const observers run on it.)
+    mutable std::optional<detail::ThreadTeam> team;
+    std::vector<std::vector<double>> f_part;  // [T − 1][2N], zero between uses
+
+    // The force buffer of part t.
+    double* force_buffer(unsigned t) noexcept { return t == 0 ? f.data() : f_part[t - 1].data(); }
+
+    // f += Σ_t f_part[t] over the disks [b, e), in part order, zeroing the partial buffers.
+    void gather_forces(std::size_t b, std::size_t e) noexcept {
+        double* __restrict fs = f.data();
+        for (std::vector<double>& part : f_part) {
+            double* __restrict fp = part.data();
+            for (std::size_t k = 2 * b; k < 2 * e; ++k) {
+                fs[k] += fp[k];
+                fp[k] = 0.0;
+            }
+        }
+    }
+
+    // Σ over parts of a per-range partial sum \p partial(b, e) of the pairs (or disks) [0, count),
+    // combined in part order.
+    template <class T, class F>
+    T reduce(std::size_t count, F&& partial) const {
+        const unsigned parts = team->size();
+        if (parts == 1) return partial(std::size_t(0), count);
+        std::vector<T> sums(parts);
+        auto run = [&](unsigned t) {
+            const auto [b, e] = team->range(count, t);
+            sums[t] = partial(b, e);
+        };
+        team->run(run);
+        T total = sums[0];
+        for (unsigned t = 1; t < parts; ++t) total += sums[t];
+        return total;
+    }
 
 
     // Reference separation and constants of pair (i, j) seen through image shift (sx, sy),
@@ -333,7 +380,7 @@ struct NveIntegrator::Impl {
     void build_list() {
         std::vector<double> pos(2 * n);
         for (std::size_t k = 0; k < 2 * n; ++k) pos[k] = x0[k] + u[k];
-        const std::vector<Pair> found = find_pairs(*packing, pos.data(), skin);
+        const std::vector<Pair> found = detail::find_pairs(*packing, pos.data(), skin, *team);
         pairs.clear();
         pair_ref.clear();
         pair_ref.reserve(found.size());
@@ -367,27 +414,26 @@ struct NveIntegrator::Impl {
         interleave_pairs(network, network_ref);
     }
 
-    // Forces at the current u into f (zeroed by the caller). With AVX-512 (linear and
+    // Forces of the pairs [p0, p1) at the current u added to \p f. With AVX-512 (linear and
     // Hertz laws) one fused vector pass; otherwise per block, auto-vectorized pair
     // arithmetic, then a scalar scatter.
     template <Exponent E, Sides S>
-    static void forces(Impl& s) noexcept {
+    static void pair_range_forces(const Impl& s, std::size_t p0, std::size_t p1, double* f) noexcept {
         const PairArrays& pr = s.pairs;
-        const std::size_t np = pr.size();
         const double* u = s.u.data();
-        double* f = s.f.data();
 #if JAMVIB_MD_AVX512
         if constexpr (E != Exponent::general) {
             if (s.vector_kernel) {
-                pair_forces_avx512<E, S>(pr.i.data(), pr.j.data(), pr.dx0.data(), pr.dy0.data(), pr.inv_sigma.data(),
-                                         pr.coef.data(), pr.r0.data(), pr.delta0.data(), np, u, f);
+                pair_forces_avx512<E, S>(pr.i.data() + p0, pr.j.data() + p0, pr.dx0.data() + p0, pr.dy0.data() + p0,
+                                         pr.inv_sigma.data() + p0, pr.coef.data() + p0, pr.r0.data() + p0,
+                                         pr.delta0.data() + p0, p1 - p0, u, f);
                 return;
             }
         }
 #endif
         alignas(64) double fx[block_pairs], fy[block_pairs];
-        for (std::size_t b = 0; b < np; b += block_pairs) {
-            const std::size_t count = std::min(block_pairs, np - b);
+        for (std::size_t b = p0; b < p1; b += block_pairs) {
+            const std::size_t count = std::min(block_pairs, p1 - b);
             block_forces<E, S>(pr.i.data() + b, pr.j.data() + b, pr.dx0.data() + b, pr.dy0.data() + b,
                                pr.inv_sigma.data() + b, pr.coef.data() + b, pr.r0.data() + b, pr.delta0.data() + b, u,
                                count, s.law.alpha, fx, fy);
@@ -402,25 +448,39 @@ struct NveIntegrator::Impl {
         }
     }
 
-    // `steps` velocity-Verlet steps from a synchronous state (v, f at time t) back to one.
-    // The closing half kick of step k and the opening half kick of step k+1 are one full
-    // kick fused with the drift, so each step is one pass over the disks and one over pairs.
-    template <Exponent E, Sides S, bool Weighted>
-    static void advance_impl(Impl& s, std::size_t steps) {
-        const std::size_t m = 2 * s.n;
-        const double dt = s.dt, h = 0.5 * dt;
+    // Forces at the current u: each part's pairs into its own buffer (f and f_part zero on
+    // entry); f holds the total only after gather_forces().
+    template <Exponent E, Sides S>
+    static void forces(Impl& s) noexcept {
+        const std::size_t np = s.pairs.size();
+        if (s.team->size() == 1) {
+            pair_range_forces<E, S>(s, 0, np, s.f.data());
+            return;
+        }
+        auto part = [&s, np](unsigned t) {
+            const auto [p0, p1] = s.team->range(np, t);
+            pair_range_forces<E, S>(s, p0, p1, s.force_buffer(t));
+        };
+        s.team->run(part);
+    }
+
+    // The pass over the disks [b, e) of one step: the kick (the partial forces of the other
+    // parts summed into f first), the drift, f zeroed; returns whether a disk moved beyond
+    // half the skin since the last build (single-sided).
+    template <Sides S, bool Weighted>
+    static int kick_drift(Impl& s, double kick, std::size_t b, std::size_t e) noexcept {
+        s.gather_forces(b, e);
+        const double dt = s.dt;
         double* u = s.u.data();
         double* v = s.v.data();
         double* f = s.f.data();
         const double* im = s.inv_mass.data();
         const double half_skin2 = 0.25 * s.skin * s.skin;
         const double* ub = s.u_build.data();
-        for (std::size_t step = 0; step < steps; ++step) {
-            const double kick = step == 0 ? h : dt;
-            // Any disk beyond half the skin since the last build: an OR reduction, which
-            // vectorizes (a max reduction of doubles does not without -ffast-math).
-            int moved = 0;
-            for (std::size_t k = 0; k < m; k += 2) {
+        // Any disk beyond half the skin since the last build: an OR reduction, which
+        // vectorizes (a max reduction of doubles does not without -ffast-math).
+        int moved = 0;
+        for (std::size_t k = 2 * b; k < 2 * e; k += 2) {
                 if constexpr (Weighted) {
                     v[k] += kick * f[k] * im[k];
                     v[k + 1] += kick * f[k + 1] * im[k + 1];
@@ -436,19 +496,61 @@ struct NveIntegrator::Impl {
                     const double ax = u[k] - ub[k], ay = u[k + 1] - ub[k + 1];
                     moved |= int(ax * ax + ay * ay > half_skin2);
                 }
+        }
+        return moved;
+    }
+
+    // The closing half kick over the disks [b, e), the partial forces summed into f first.
+    template <bool Weighted>
+    static void closing_kick(Impl& s, std::size_t b, std::size_t e) noexcept {
+        s.gather_forces(b, e);
+        const double h = 0.5 * s.dt;
+        double* v = s.v.data();
+        const double* f = s.f.data();
+        const double* im = s.inv_mass.data();
+        for (std::size_t k = 2 * b; k < 2 * e; ++k) {
+            if constexpr (Weighted) v[k] += h * f[k] * im[k];
+            else v[k] += h * f[k];
+        }
+    }
+
+    // `steps` velocity-Verlet steps from a synchronous state (v, f at time t) back to one.
+    // The closing half kick of step k and the opening half kick of step k+1 are one full
+    // kick fused with the drift, so each step is one pass over the disks and one over pairs
+    // (each over the team's parts, a hand-off apart).
+    template <Exponent E, Sides S, bool Weighted>
+    static void advance_impl(Impl& s, std::size_t steps) {
+        const double dt = s.dt, h = 0.5 * dt;
+        const unsigned parts = s.team->size();
+        std::vector<int> moved_part(parts, 0);
+        double kick = h;
+        auto disk_pass = [&](unsigned t) {
+            const auto [b, e] = s.team->range(s.n, t);
+            moved_part[t] = kick_drift<S, Weighted>(s, kick, b, e);
+        };
+        for (std::size_t step = 0; step < steps; ++step) {
+            kick = step == 0 ? h : dt;
+            int moved = 0;
+            if (parts == 1) {
+                moved = kick_drift<S, Weighted>(s, kick, 0, s.n);
+            } else {
+                s.team->run(disk_pass);
+                for (const int m : moved_part) moved |= m;
             }
             if constexpr (S == Sides::single) {
-                if (moved) {
-                    s.build_list();
-                    ub = s.u_build.data();
-                }
+                if (moved) s.build_list();
             }
             forces<E, S>(s);
         }
         if (steps > 0) {
-            for (std::size_t k = 0; k < m; ++k) {
-                if constexpr (Weighted) v[k] += h * f[k] * im[k];
-                else v[k] += h * f[k];
+            if (parts == 1) {
+                closing_kick<Weighted>(s, 0, s.n);
+            } else {
+                auto closing = [&](unsigned t) {
+                    const auto [b, e] = s.team->range(s.n, t);
+                    closing_kick<Weighted>(s, b, e);
+                };
+                s.team->run(closing);
             }
         }
         s.steps += steps;
@@ -464,7 +566,7 @@ struct NveIntegrator::Impl {
 };
 
 NveIntegrator::NveIntegrator(const Packing& packing, const PairLaw& law, double timestep, double skin,
-                             bool portable_kernel)
+                             bool portable_kernel, unsigned threads)
     : impl_(std::make_unique<Impl>()) {
     law.validate();
     JAMVIB_VERIFY(std::isfinite(timestep) && timestep > 0, "md: the timestep must be positive, got " + format_number(timestep));
@@ -478,6 +580,8 @@ NveIntegrator::NveIntegrator(const Packing& packing, const PairLaw& law, double 
     double dmin = std::numeric_limits<double>::infinity();
     for (double d : packing.diameter) dmin = std::min(dmin, d);
     s.skin = skin > 0 ? skin : 0.1 * dmin;
+    s.team.emplace(detail::threads_for(s.n, threads, md_threaded_from_n));
+    s.f_part.assign(s.team->size() - 1, std::vector<double>(2 * s.n, 0.0));
     s.x0 = packing.position;
     s.u.assign(2 * s.n, 0.0);
     s.v.assign(2 * s.n, 0.0);
@@ -541,6 +645,7 @@ void NveIntegrator::reset(const std::vector<double>& velocity) {
         if (s.law.sides == Sides::single) Impl::forces<Exponent::general, Sides::single>(s);
         else Impl::forces<Exponent::general, Sides::double_sided>(s);
     }
+    s.gather_forces(0, s.n);  // (the synchronous state holds the total force)
     s.steps = 0;
 }
 
@@ -555,28 +660,37 @@ std::size_t NveIntegrator::rebuild_count() const noexcept { return impl_->rebuil
 std::size_t NveIntegrator::pair_count() const noexcept { return impl_->pairs.size(); }
 std::size_t NveIntegrator::reference_contacts() const noexcept { return impl_->network.size(); }
 bool NveIntegrator::vector_kernel() const noexcept { return impl_->vector_kernel; }
+unsigned NveIntegrator::threads() const noexcept { return impl_->team->size(); }
+
+// The observers below: per-part partial sums over static ranges of the disks or pairs,
+// combined in part order (Impl::reduce), so they are reproducible for a given team size.
 
 double NveIntegrator::kinetic_energy() const {
     const Impl& s = *impl_;
-    double k = 0.0;
-    for (std::size_t i = 0; i < s.n; ++i)
-        if (s.mobile[i]) k += 0.5 * s.mass[i] * (s.v[2 * i] * s.v[2 * i] + s.v[2 * i + 1] * s.v[2 * i + 1]);
-    return k;
+    return s.reduce<double>(s.n, [&s](std::size_t b, std::size_t e) {
+        double k = 0.0;
+        for (std::size_t i = b; i < e; ++i)
+            if (s.mobile[i]) k += 0.5 * s.mass[i] * (s.v[2 * i] * s.v[2 * i] + s.v[2 * i + 1] * s.v[2 * i + 1]);
+        return k;
+    });
 }
 
 double NveIntegrator::force_norm2() const {
     const Impl& s = *impl_;
-    double sum = 0.0;
-    for (std::size_t i = 0; i < s.n; ++i)
-        if (s.mobile[i]) sum += (s.f[2 * i] * s.f[2 * i] + s.f[2 * i + 1] * s.f[2 * i + 1]) / s.mass[i];
-    return sum;
+    return s.reduce<double>(s.n, [&s](std::size_t b, std::size_t e) {
+        double sum = 0.0;
+        for (std::size_t i = b; i < e; ++i)
+            if (s.mobile[i]) sum += (s.f[2 * i] * s.f[2 * i] + s.f[2 * i + 1] * s.f[2 * i + 1]) / s.mass[i];
+        return sum;
+    });
 }
 
 double NveIntegrator::excess_potential_energy() const {
     const Impl& s = *impl_;
     const double* u = s.u.data();
+    double sum = s.reduce<double>(s.pairs.size(), [&s, u](std::size_t b, std::size_t e) {
     double sum = 0.0;
-    for (std::size_t k = 0; k < s.pairs.size(); ++k) {
+    for (std::size_t k = b; k < e; ++k) {
         const MdPair p = s.pairs[k];
         const PairReference& ref = s.pair_ref[k];
         const double ux = u[2 * p.i] - u[2 * p.j], uy = u[2 * p.i + 1] - u[2 * p.j + 1];
@@ -586,6 +700,8 @@ double NveIntegrator::excess_potential_energy() const {
         const double dr = (2.0 * (p.dx0 * ux + p.dy0 * uy) + ux * ux + uy * uy) / (r + ref.r0);
         sum += pair_potential_change(ref.delta0, -dr * p.inv_sigma, s.law.sides, s.law.alpha, s.law.epsilon);
     }
+    return sum;
+    });
     if (s.law.sides == Sides::single) sum -= s.v0_total - s.v0_in_list;
     return sum;
 }
@@ -595,8 +711,9 @@ double NveIntegrator::hessian_velocity_form() const {
     const double* u = s.u.data();
     const double* v = s.v.data();
     const double alpha = s.law.alpha;
+    return s.reduce<double>(s.pairs.size(), [&s, u, v, alpha](std::size_t b, std::size_t e) {
     double sum = 0.0;
-    for (std::size_t k = 0; k < s.pairs.size(); ++k) {
+    for (std::size_t k = b; k < e; ++k) {
         const MdPair p = s.pairs[k];
         const double ux = u[2 * p.i] - u[2 * p.j], uy = u[2 * p.i + 1] - u[2 * p.j + 1];
         const double dx = p.dx0 + ux, dy = p.dy0 + uy;
@@ -615,6 +732,7 @@ double NveIntegrator::hessian_velocity_form() const {
         sum += stiff * wn * wn + tension_over_r * wt2;
     }
     return sum;
+    });
 }
 
 NveIntegrator::ContactCount NveIntegrator::count_contacts() const {
@@ -625,12 +743,20 @@ NveIntegrator::ContactCount NveIntegrator::count_contacts() const {
         return (dx * dx + dy * dy) * (p.inv_sigma * p.inv_sigma) < 1.0;
     };
     ContactCount c;
-    for (std::size_t k = 0; k < s.network.size(); ++k) c.of_reference += touching(s.network[k]) ? 1 : 0;
+    c.of_reference = s.reduce<std::size_t>(s.network.size(), [&](std::size_t b, std::size_t e) {
+        std::size_t count = 0;
+        for (std::size_t k = b; k < e; ++k) count += touching(s.network[k]) ? 1 : 0;
+        return count;
+    });
     if (s.law.sides == Sides::double_sided) {
         c.total = c.of_reference;
     } else {
-        for (std::size_t k = 0; k < s.pairs.size(); ++k)
-            if (s.pair_ref[k].nonrattler && touching(s.pairs[k])) ++c.total;
+        c.total = s.reduce<std::size_t>(s.pairs.size(), [&](std::size_t b, std::size_t e) {
+            std::size_t count = 0;
+            for (std::size_t k = b; k < e; ++k)
+                if (s.pair_ref[k].nonrattler && touching(s.pairs[k])) ++count;
+            return count;
+        });
     }
     return c;
 }

@@ -8,10 +8,13 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <optional>
 #include <sstream>
 #include <utility>
 
 #include "jamvib/error.hpp"
+#include "core/thread_policy.hpp"
+#include "core/thread_team.hpp"
 
 namespace jamvib {
 
@@ -87,6 +90,12 @@ struct FftPlan {
 };
 }  // namespace
 
+namespace {
+/// Components from which a segment's transforms run on more than one thread: a hand-off costs
+/// ~1 µs, one transform of 2L ≥ 16 points already ~0.1 µs and L is hundreds in practice.
+constexpr std::size_t vacf_threaded_from = 256;
+}  // namespace
+
 struct VacfAccumulator::Impl {
     std::size_t dofs, length, filled = 0, segments = 0;
     double interval;
@@ -94,9 +103,29 @@ struct VacfAccumulator::Impl {
     std::vector<double> window;  // Hann, [length]
     std::vector<double> power;   // [length + 1]
     FftPlan fft;
+    // Part t of the team transforms the components team->range(dofs, t): part 0 with fft
+    // into power, part t ≥ 1 with the buffers of part_fft[t − 1] (one plan, executed on
+    // other arrays: fftw_execute_dft_r2c is thread-safe) into part_power[t − 1], added to
+    // power in part order, so the spectrum is reproducible for a given team size.
+    std::optional<detail::ThreadTeam> team;
+    std::vector<FftPlan> part_fft;
+    std::vector<std::vector<double>> part_power;
+
+    // The windowed, zero-padded transforms of the components [b, e) added to \p sum.
+    void transform(std::size_t b, std::size_t e, double* in, fftw_complex* out, double* sum) const noexcept {
+        const std::size_t n2 = 2 * length;
+        for (std::size_t d = b; d < e; ++d) {
+            const double* row = buffer.data() + d * length;
+            for (std::size_t t = 0; t < length; ++t) in[t] = row[t] * window[t];
+            std::fill(in + length, in + n2, 0.0);
+            fftw_execute_dft_r2c(fft.plan, in, out);
+            for (std::size_t k = 0; k <= length; ++k) sum[k] += out[k][0] * out[k][0] + out[k][1] * out[k][1];
+        }
+    }
 };
 
-VacfAccumulator::VacfAccumulator(std::size_t dofs, std::size_t segment_samples, double sample_interval)
+VacfAccumulator::VacfAccumulator(std::size_t dofs, std::size_t segment_samples, double sample_interval,
+                                 unsigned threads)
     : impl_(std::make_unique<Impl>()) {
     JAMVIB_VERIFY(segment_samples >= 8, "vacf: a segment needs at least 8 samples, got " + std::to_string(segment_samples));
     JAMVIB_VERIFY(sample_interval > 0, "vacf: the sample interval must be positive");
@@ -113,6 +142,11 @@ VacfAccumulator::VacfAccumulator(std::size_t dofs, std::size_t segment_samples, 
         s.window[t] = 0.5 - 0.5 * std::cos(2.0 * std::numbers::pi * (double(t) + 0.5) / double(segment_samples));
     s.power.assign(segment_samples + 1, 0.0);
     s.fft = FftPlan(2 * segment_samples);
+    s.team.emplace(detail::threads_for(dofs, threads, vacf_threaded_from));
+    for (unsigned t = 1; t < s.team->size(); ++t) {
+        s.part_fft.emplace_back(2 * segment_samples);  // (plans are made here, on one thread)
+        s.part_power.emplace_back(segment_samples + 1, 0.0);
+    }
 }
 VacfAccumulator::~VacfAccumulator() = default;
 VacfAccumulator::VacfAccumulator(VacfAccumulator&&) noexcept = default;
@@ -124,14 +158,22 @@ void VacfAccumulator::add(const double* velocity) {
     if (++s.filled < s.length) return;
     // Wiener–Khinchin: |FFT of the zero-padded (2L) windowed series|² is the transform of
     // its linear autocorrelation; summing over components averages over particles.
-    const std::size_t n2 = 2 * s.length;
-    for (std::size_t d = 0; d < s.dofs; ++d) {
-        const double* row = s.buffer.data() + d * s.length;
-        for (std::size_t t = 0; t < s.length; ++t) s.fft.in[t] = row[t] * s.window[t];
-        std::fill(s.fft.in + s.length, s.fft.in + n2, 0.0);
-        fftw_execute(s.fft.plan);
-        for (std::size_t k = 0; k <= s.length; ++k)
-            s.power[k] += s.fft.out[k][0] * s.fft.out[k][0] + s.fft.out[k][1] * s.fft.out[k][1];
+    if (s.team->size() == 1) {
+        s.transform(0, s.dofs, s.fft.in, s.fft.out, s.power.data());
+    } else {
+        auto part = [&s](unsigned t) {
+            const auto [b, e] = s.team->range(s.dofs, t);
+            if (t == 0) {
+                s.transform(b, e, s.fft.in, s.fft.out, s.power.data());
+                return;
+            }
+            std::vector<double>& sum = s.part_power[t - 1];
+            std::fill(sum.begin(), sum.end(), 0.0);
+            s.transform(b, e, s.part_fft[t - 1].in, s.part_fft[t - 1].out, sum.data());
+        };
+        s.team->run(part);
+        for (const std::vector<double>& sum : s.part_power)
+            for (std::size_t k = 0; k <= s.length; ++k) s.power[k] += sum[k];
     }
     s.filled = 0;
     ++s.segments;

@@ -317,7 +317,7 @@ SweepResult run_sweep(const Packing& packing, const Spectrum& input_spectrum, co
     res.omega_1 = spectrum.frequencies.front();
     res.omega_max = spectrum.frequencies.back();
     {
-        NveIntegrator probe(packing, o.md.law, 1.0, o.md.skin);
+        NveIntegrator probe(packing, o.md.law, 1.0, o.md.skin, false, 1);  // (counts only)
         res.contacts_initial = probe.reference_contacts();
     }
     res.E_c = nan;

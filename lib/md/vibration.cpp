@@ -189,7 +189,7 @@ MdResult run_vibration(const Packing& packing, const Spectrum& spectrum, const P
     res.steps = total;
     res.observed_from_step = observe_from;
 
-    NveIntegrator md(packing, o.law, dt, o.skin);
+    NveIntegrator md(packing, o.law, dt, o.skin, false, o.threads);
     md.reset(perturbation_velocities(packing, spectrum, pert));
 
     // Observation degrees of freedom: mobile non-rattlers (the harmonic problem's DOFs).
@@ -212,7 +212,7 @@ MdResult run_vibration(const Packing& packing, const Spectrum& spectrum, const P
         const std::size_t seg = std::min(window_samples, std::size_t(std::llround(o.segment_periods * res.t1 / (double(stride) * dt))));
         JAMVIB_VERIFY(seg >= 8, "vibrate: the observation window holds only " + std::to_string(window_samples)
                                     + " samples; run longer (--periods/--steps)");
-        vacf.emplace(dof.size(), seg, double(stride) * dt);
+        vacf.emplace(dof.size(), seg, double(stride) * dt, o.threads);
     }
     if (o.observe.covariance) cov.emplace(projected ? spectrum.size() : dof.size());
     std::vector<double> sample(dof.size()), modal(projected ? spectrum.size() : 0);

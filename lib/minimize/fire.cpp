@@ -10,7 +10,9 @@
 #include "jamvib/forces.hpp"
 #include "jamvib/neighbors.hpp"
 #include "core/logging.hpp"
-#include "core/thread_pair.hpp"
+#include "core/neighbor_scan.hpp"
+#include "core/thread_policy.hpp"
+#include "core/thread_team.hpp"
 
 namespace jamvib::detail {
 
@@ -251,19 +253,28 @@ JAMVIB_FIRE_CLONES double step_update_general(double* x, double* v, double* f, c
 #undef JAMVIB_FIRE_CLONES
 
 /// Forces of the renumbered packing \p q with its own Verlet list (single-sided) or its
-/// reference network (double-sided). With a split point s < N the pairs are kept in three
-/// sets: both disks below s (part 0), both at or above s (part 1), and the few that cross
-/// (the disks are in row-major cell order, so only two rows of cells cross); parts 0 and 1
-/// write disjoint force ranges and run on two threads, the crossing pairs after them.
+/// reference network (double-sided). The disks are cut into the team's T contiguous parts
+/// (ThreadTeam::range) and the pairs kept in T + 1 sets: set t has both disks in part t, set
+/// T the few that cross (the disks are in row-major cell order, so only the rows of cells at
+/// the part boundaries cross); sets 0 … T − 1 write disjoint force ranges and run on the T
+/// threads, the crossing pairs after them.
 class FireForces {
 public:
-    FireForces(const Packing& q, const PairLaw& law, std::size_t split)
-        : q_(q), law_(law), split_(split),
-          sigma_max_(q.diameter.empty() ? 0.0 : *std::max_element(q.diameter.begin(), q.diameter.end())) {}
+    FireForces(const Packing& q, const PairLaw& law, ThreadTeam& team)
+        : q_(q), law_(law), team_(team), part_of_(q.size()), sets_(team.size() + 1),
+          sigma_max_(q.diameter.empty() ? 0.0 : *std::max_element(q.diameter.begin(), q.diameter.end())) {
+        for (unsigned t = 0; t < team.size(); ++t) {
+            const auto [b, e] = team.range(q.size(), t);
+            std::fill(part_of_.begin() + std::ptrdiff_t(b), part_of_.begin() + std::ptrdiff_t(e), t);
+        }
+    }
+
+    /// The index of the crossing set.
+    [[nodiscard]] unsigned crossing() const noexcept { return team_.size(); }
 
     void build(const double* x) {
         const std::vector<Pair> pairs =
-            law_.sides == Sides::single ? find_pairs(q_, x, skin_) : network_pairs(q_, x);
+            law_.sides == Sides::single ? find_pairs(q_, x, skin_, team_) : network_pairs(q_, x);
         for (PairArrays& set : sets_) {  // (capacity kept: a rebuild reuses the last one's memory)
             set.i.clear();
             set.j.clear();
@@ -271,7 +282,7 @@ public:
             set.sy.clear();
         }
         for (const Pair& pr : pairs) {
-            const int set = (pr.i < split_ && pr.j < split_) ? 0 : (pr.i >= split_ && pr.j >= split_) ? 1 : 2;
+            const unsigned set = part_of_[pr.i] == part_of_[pr.j] ? part_of_[pr.i] : crossing();
             sets_[set].i.push_back(pr.i);
             sets_[set].j.push_back(pr.j);
             sets_[set].sx.push_back(pr.sx);
@@ -331,7 +342,7 @@ public:
 
     /// Adds the forces of pair set \p set at x to f; energy, virial and pair statistics
     /// only if \p stats.
-    ForceEvaluation add(int set, const double* x, double* f, bool stats) const {
+    ForceEvaluation add(unsigned set, const double* x, double* f, bool stats) const {
         const PairArrays& pr = sets_[set];
         const double* d = q_.diameter.data();
         const double lx = q_.box.edges[0], ly = q_.box.edges[1], a = law_.alpha, e = law_.epsilon;
@@ -350,8 +361,8 @@ public:
     }
 
     /// Pair set \p set's part of curvature_bound(): adds each pair's b/√(m_i m_j) + b/m_i to
-    /// the rows of its two disks in \p row ([N], which sets 0 and 1 touch in disjoint halves).
-    void add_curvature_rows(int set, const double* x, const double* inverse_mass, double* row) const {
+    /// the rows of its two disks in \p row ([N], which sets 0 … T − 1 touch in disjoint parts).
+    void add_curvature_rows(unsigned set, const double* x, const double* inverse_mass, double* row) const {
         const PairArrays& pr = sets_[set];
         for (std::size_t k = 0; k < pr.i.size(); ++k) {
             const std::size_t a = pr.i[k], b = pr.j[k];
@@ -371,22 +382,23 @@ public:
     /// An upper bound on the largest eigenvalue of the mass-weighted Hessian M^(-1/2) H M^(-1/2)
     /// at x, by Gershgorin's theorem on its 2 × 2 blocks: every pair block V″ n̂n̂ᵀ + (V′/r)(I − n̂n̂ᵀ)
     /// has 2-norm b = max(|V″|, |V′/r|), and it enters row i once off the diagonal (b/√(m_i m_j))
-    /// and once in the diagonal block (b/m_i). 0 without interacting pairs. Sets 0 and 1 on the
-    /// two threads (at every rebuild: ~1/6 of an N = 1e6 quench's first thousands of steps on
+    /// and once in the diagonal block (b/m_i). 0 without interacting pairs. Sets 0 … T − 1 on
+    /// the team (at every rebuild: ~1/6 of an N = 1e6 quench's first thousands of steps on
     /// one thread), the crossing pairs after them.
-    [[nodiscard]] double curvature_bound(const double* x, const std::vector<double>& inverse_mass, ThreadPair& threads) {
+    [[nodiscard]] double curvature_bound(const double* x, const std::vector<double>& inverse_mass) {
         row_.assign(q_.size(), 0.0);
-        auto part = [&](int t) { add_curvature_rows(t, x, inverse_mass.data(), row_.data()); };
-        threads.run(part);
-        add_curvature_rows(2, x, inverse_mass.data(), row_.data());
+        auto part = [&](unsigned t) { add_curvature_rows(t, x, inverse_mass.data(), row_.data()); };
+        team_.run(part);
+        add_curvature_rows(crossing(), x, inverse_mass.data(), row_.data());
         return *std::max_element(row_.begin(), row_.end());
     }
 
 private:
     const Packing& q_;
     PairLaw law_;
-    std::size_t split_;
-    PairArrays sets_[3];
+    ThreadTeam& team_;
+    std::vector<unsigned> part_of_;  ///< disk → its part
+    std::vector<PairArrays> sets_;
     double sigma_max_;
     std::vector<double> reference_;
     std::vector<double> row_;  ///< curvature_bound()'s Gershgorin row sums
@@ -397,9 +409,9 @@ private:
     double scale_step_ = 1.0;  ///< affine scaling since the last moved()
 };
 
-/// Disks from which FIRE uses a second thread. Measured on the 2-core machine, N = 1e5
-/// quench: 25 ns per particle-step on one thread, 17 on two; below ~1e4 disks a step
-/// takes < 100 µs and the four hand-offs per step (~1 µs each) start to count.
+/// Disks from which FIRE runs on more than one thread (and from which each further thread
+/// needs another half of this; detail::threads_for): below ~1e4 disks a step takes < 100 µs
+/// and the four hand-offs per step (~1 µs each) start to count (docs/design.md, "Threads").
 constexpr std::size_t threaded_from_n = 20000;
 
 /// The renumbered packing (disks in spatial_order): what the pair search and the network need.
@@ -432,12 +444,12 @@ public:
             const MinimizeOptions& opt, double target_pressure)
         : p_(p), law_(law), opt_(opt), target_pressure_(target_pressure), barostat_(target_pressure > 0.0),
           n_(p.size()), mobile_disks_(double(p.mobile_count())), order_(spatial_order(p)), q_(renumbered(p, order_)),
-          // Two parts: disks [0, split) and [split, N), each with its degrees of freedom
-          // [begin[t], begin[t + 1]); one part only below threaded_from_n.
-          // ($JAMVIB_THREADS=2 forces the second thread at any N, e.g. for tests.)
-          threads_(n_ >= 4 && hot_loop_threads() >= 2 && (n_ >= threaded_from_n || std::getenv("JAMVIB_THREADS") != nullptr)),
-          split_(threads_.threaded() ? n_ / 2 : n_), begin_{0, 2 * split_, 2 * n_}, forces_(q_, law, split_),
+          // T parts: the disks of the team's ranges; one part below threaded_from_n.
+          team_(threads_for(n_, opt.threads, threaded_from_n)), parts_(team_.size()), forces_(q_, law, team_),
           debug_(log_enabled(LogLevel::debug, "fire")) {
+        part_ev_.resize(parts_);
+        sums_part_.resize(parts_);
+        v_max_part_.assign(parts_, 0.0);
         load_state(movable, skip_rattlers_in_check);
         forces_.build(x_.data());
         ev_ = compute(true);
@@ -531,7 +543,7 @@ private:
         a_ = a_start;
     }
     double stable_step() {
-        double lambda = forces_.curvature_bound(x_.data(), inverse_mass_, threads_);
+        double lambda = forces_.curvature_bound(x_.data(), inverse_mass_);
         if (!(lambda > 0.0) || !std::isfinite(lambda)) lambda = lambda_free_;
         lambda = std::clamp(lambda, 1e-12 * lambda_free_, 1e6 * lambda_free_);
         return opt_.fire_dt * 2.0 / std::sqrt(lambda);
@@ -541,9 +553,9 @@ private:
     // statistics if \p stats: parts 0 and 1 on their threads, then the crossing pairs.
     ForceEvaluation compute(bool stats) {
         want_stats_ = stats;
-        auto force_phase = [this](int t) { part_ev_[t] = forces_.add(t, x_.data(), f_.data(), want_stats_); };
-        threads_.run(force_phase);
-        ForceEvaluation ev = forces_.add(2, x_.data(), f_.data(), stats);
+        auto force_phase = [this](unsigned t) { part_ev_[t] = forces_.add(t, x_.data(), f_.data(), want_stats_); };
+        team_.run(force_phase);
+        ForceEvaluation ev = forces_.add(forces_.crossing(), x_.data(), f_.data(), stats);
         for (const ForceEvaluation& e : part_ev_) {
             ev.energy += e.energy;
             ev.virial += e.virial;
@@ -557,23 +569,26 @@ private:
         return barostat_ ? (e.virial - 2.0 * q_.box.area() * target_pressure_) / box_root_mass_ : 0.0;
     }
 
-    // The first pass of a step: its sums over both parts.
+    // The first pass of a step: its sums over the parts, combined in part order (so a run
+    // is reproducible for a given number of threads).
     StepSums step_sums() {
-        auto sums_phase = [this](int t) {
-            const std::size_t b = begin_[t] / 2, e = begin_[t + 1] / 2;
+        auto sums_phase = [this](unsigned t) {
+            const auto [b, e] = team_.range(n_, t);
             sums_part_[t] = uniform_ ? step_sums_uniform(f_.data(), v_.data(), b, e)
                                      : step_sums_general(f_.data(), v_.data(), mask_.data(), inverse_mass_.data(),
                                                          checked_.data(), b, e);
         };
-        threads_.run(sums_phase);
+        team_.run(sums_phase);
         StepSums sums = sums_part_[0];
-        sums.power += sums_part_[1].power;
-        sums.vv += sums_part_[1].vv;
-        sums.fv_m += sums_part_[1].fv_m;
-        sums.ff_m2 += sums_part_[1].ff_m2;
-        sums.ff += sums_part_[1].ff;
-        sums.v_max = std::max(sums.v_max, sums_part_[1].v_max);
-        sums.f2_max = std::max(sums.f2_max, sums_part_[1].f2_max);
+        for (unsigned t = 1; t < parts_; ++t) {
+            sums.power += sums_part_[t].power;
+            sums.vv += sums_part_[t].vv;
+            sums.fv_m += sums_part_[t].fv_m;
+            sums.ff_m2 += sums_part_[t].ff_m2;
+            sums.ff += sums_part_[t].ff;
+            sums.v_max = std::max(sums.v_max, sums_part_[t].v_max);
+            sums.f2_max = std::max(sums.f2_max, sums_part_[t].f2_max);
+        }
         return sums;
     }
 
@@ -640,15 +655,15 @@ private:
     // list (rebuilt, with a new time-step bound, once the disks moved beyond the skin) and
     // the forces at the new positions.
     void advance(std::size_t step, double step_bound) {
-        auto update_phase = [this](int t) {
-            const std::size_t b = begin_[t] / 2, e = begin_[t + 1] / 2;
+        auto update_phase = [this](unsigned t) {
+            const auto [b, e] = team_.range(n_, t);
             v_max_part_[t] = uniform_ ? step_update_uniform(x_.data(), v_.data(), f_.data(), carry_, keep_, mix_, dt_,
                                                             back_, s_before_, s_after_, b, e)
                                       : step_update_general(x_.data(), v_.data(), f_.data(), inverse_mass_.data(),
                                                             carry_, keep_, mix_, dt_, back_, s_before_, s_after_, b, e);
         };
-        threads_.run(update_phase);
-        step_bound += std::sqrt(2.0) * dt_ * std::max(v_max_part_[0], v_max_part_[1]);
+        team_.run(update_phase);
+        step_bound += std::sqrt(2.0) * dt_ * *std::max_element(v_max_part_.begin(), v_max_part_.end());
         if (barostat_) {
             for (const double scaling : {s_before_, s_after_}) {
                 q_.box.edges[0] *= scaling;
@@ -700,21 +715,20 @@ private:
     const double mobile_disks_;  ///< the N of the energy per particle
     const std::vector<std::uint32_t> order_;
     Packing q_;
-    ThreadPair threads_;
-    const std::size_t split_;
-    const std::size_t begin_[3];
+    ThreadTeam team_;
+    const unsigned parts_;
     FireForces forces_;
     const bool debug_;
     std::vector<double> x_, v_, f_, inverse_mass_, mask_, checked_;
     bool uniform_ = true;
-    ForceEvaluation part_ev_[2];
+    std::vector<ForceEvaluation> part_ev_;
     bool want_stats_ = true;
     ForceEvaluation ev_;
     double lambda_free_ = 0.0, dt_max_ = 0.0, dt0_ = 0.0, dt_min_ = 0.0, dt_ = 0.0, a_ = 0.0;
     std::size_t n_pos_ = 0;
     double box_root_mass_ = 0.0, box_w_ = 0.0, box_g_ = 0.0;  ///< √M, √M ε̇ and the box's force
-    StepSums sums_part_[2];
-    double v_max_part_[2] = {0.0, 0.0};
+    std::vector<StepSums> sums_part_;
+    std::vector<double> v_max_part_;
     double carry_ = 1.0, keep_ = 1.0, mix_ = 0.0, back_ = 0.0, s_before_ = 1.0, s_after_ = 1.0;
     Clock::time_point started_;
     double rebuild_seconds_ = 0.0;

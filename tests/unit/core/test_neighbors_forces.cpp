@@ -10,6 +10,9 @@
 #include "jamvib/analysis.hpp"
 #include "jamvib/forces.hpp"
 #include "jamvib/neighbors.hpp"
+#include "jamvib/threads.hpp"
+#include "core/neighbor_scan.hpp"
+#include "core/thread_team.hpp"
 
 using namespace jamvib;
 
@@ -62,22 +65,30 @@ TEST(Neighbors, CellListMatchesBruteForce) {
     }
 }
 
-TEST(Neighbors, TwoThreadScanGivesTheSameListInOrder) {
-    // From 2e4 disks the cell rows are scanned on two threads; the list must be the
-    // one-thread list, element for element (FIRE's trajectories depend on the order).
+TEST(Neighbors, ThreadedScanGivesTheSameListInOrder) {
+    // From 2e4 disks the cell rows are scanned in the team's parts; the list must be the
+    // one-thread list, element for element (FIRE's trajectories depend on the order), for
+    // any team size, and from the public call on the library-wide thread count.
     const Packing big = random_packing(30000, 173.0, 5);
-    ::setenv("JAMVIB_THREADS", "1", 1);
-    const std::vector<Pair> one = find_pairs(big, big.position.data(), 0.3);
-    ::setenv("JAMVIB_THREADS", "2", 1);
-    const std::vector<Pair> two = find_pairs(big, big.position.data(), 0.3);
-    ::unsetenv("JAMVIB_THREADS");
-    ASSERT_EQ(one.size(), two.size());
+    detail::ThreadTeam serial(1);
+    const std::vector<Pair> one = detail::find_pairs(big, big.position.data(), 0.3, serial);
     ASSERT_GT(one.size(), 30000u);
-    for (std::size_t k = 0; k < one.size(); ++k) {
-        ASSERT_EQ(one[k].i, two[k].i) << k;
-        ASSERT_EQ(one[k].j, two[k].j) << k;
-        ASSERT_EQ(one[k].sx, two[k].sx) << k;
-        ASSERT_EQ(one[k].sy, two[k].sy) << k;
+    std::vector<std::vector<Pair>> lists;
+    for (unsigned t : {2u, 3u, 7u}) {
+        detail::ThreadTeam team(t);
+        lists.push_back(detail::find_pairs(big, big.position.data(), 0.3, team));
+    }
+    set_thread_count(3);
+    lists.push_back(find_pairs(big, big.position.data(), 0.3));
+    set_thread_count(0);
+    for (const std::vector<Pair>& two : lists) {
+        ASSERT_EQ(one.size(), two.size());
+        for (std::size_t k = 0; k < one.size(); ++k) {
+            ASSERT_EQ(one[k].i, two[k].i) << k;
+            ASSERT_EQ(one[k].j, two[k].j) << k;
+            ASSERT_EQ(one[k].sx, two[k].sx) << k;
+            ASSERT_EQ(one[k].sy, two[k].sy) << k;
+        }
     }
 }
 

@@ -11,6 +11,7 @@
 #include "jamvib/forces.hpp"
 #include "jamvib/jamming.hpp"
 #include "jamvib/minimize.hpp"
+#include "core/thread_policy.hpp"
 
 using namespace jamvib;
 
@@ -66,27 +67,26 @@ double max_separation(const Packing& a, const Packing& b) {
     return m;
 }
 
-struct ThreadsEnv {
-    explicit ThreadsEnv(const char* value) { setenv("JAMVIB_THREADS", value, 1); }
-    ~ThreadsEnv() { unsetenv("JAMVIB_THREADS"); }
+/// \p o on \p threads threads at any size (these packings are below FIRE's threaded size).
+MinimizeOptions on_threads(MinimizeOptions o, unsigned threads) {
+    o.threads = threads;
+    return o;
+}
+struct AnySize {
+    detail::ThreadedFromOverride every_size{1};
 };
 
 }  // namespace
 
 TEST(Fire, OneAndTwoThreadsReachTheMinimumNewtonFinds) {
+    const AnySize any;
     for (double alpha : {1.0, 1.5}) {
         Packing minimum;
         const Packing start = perturbed_minimum(600, alpha, &minimum);
         const PairLaw law{alpha, Sides::single, 1.0};
         Packing one = start, two = start;
-        {
-            ThreadsEnv env("1");
-            EXPECT_TRUE(minimize(one, law, fire_only(1e-10)).converged);
-        }
-        {
-            ThreadsEnv env("2");
-            EXPECT_TRUE(minimize(two, law, fire_only(1e-10)).converged);
-        }
+        EXPECT_TRUE(minimize(one, law, on_threads(fire_only(1e-10), 1)).converged);
+        EXPECT_TRUE(minimize(two, law, on_threads(fire_only(1e-10), 2)).converged);
         // The independent route is the Newton-polished minimum the perturbation started from.
         // A relative residual of 1e-10 (⟨F⟩ ~ 0.05 at φ = 0.9) against the softest stiffness of
         // a 600-disk packing (ω₁² ≳ 1e-3) leaves positions off by ≲ 5e-9; 1e-7 allows 20×.
@@ -105,8 +105,8 @@ TEST(Fire, FixedDisksDoNotMove) {
     Packing p = perturbed_minimum(300, 1.0, &minimum);
     for (std::size_t i = 0; i < p.size(); i += 7) p.fixed[i] = 1;
     const Packing before = p;
-    ThreadsEnv env("2");
-    minimize(p, PairLaw{1.0, Sides::single, 1.0}, fire_only(1e-8));
+    const AnySize any;
+    minimize(p, PairLaw{1.0, Sides::single, 1.0}, on_threads(fire_only(1e-8), 2));
     for (std::size_t i = 0; i < p.size(); i += 7) {
         EXPECT_EQ(p.position[2 * i], before.position[2 * i]);
         EXPECT_EQ(p.position[2 * i + 1], before.position[2 * i + 1]);
@@ -120,15 +120,15 @@ TEST(Fire, FixedDisksDoNotMove) {
 // U + P₀·A at the box edge L₀ is the minimum the perturbation left (a strict minimum,
 // φ = 0.9). One and two threads (the affine step runs on both parts).
 TEST(Fire, BarostatAtTheMinimumsOwnPressureReturnsToIt) {
-    for (const char* threads : {"1", "2"}) {
+    const AnySize any;
+    for (unsigned threads : {1u, 2u}) {
         Packing minimum;
         Packing p = perturbed_minimum(600, 1.0, &minimum);
         const PairLaw law{1.0, Sides::single, 1.0};
         const double p0 = summarize(minimum, law).pressure;
         MinimizeOptions mo = fire_only(1e-10);
         mo.target_pressure = p0;
-        ThreadsEnv env(threads);
-        EXPECT_TRUE(minimize(p, law, mo).converged);
+        EXPECT_TRUE(minimize(p, law, on_threads(mo, threads)).converged);
         const PackingSummary s = summarize(p, law);
         // FIRE stops when |P − P*| ≤ 1e-10 P*; summarize() sums the same virial with its own
         // pair search, in another order (rounding ~1e-15): 1e-9 leaves a 10× margin.
@@ -161,8 +161,8 @@ TEST(Fire, BarostatCompressesARandomStateToTheTargetPressure) {
         const double target = std::pow(0.3 * 0.03, alpha);
         MinimizeOptions mo = fire_only(1e-10);
         mo.target_pressure = target;
-        ThreadsEnv env("2");
-        EXPECT_TRUE(minimize(p, law, mo).converged) << "alpha " << alpha;
+        const AnySize any;
+        EXPECT_TRUE(minimize(p, law, on_threads(mo, 2)).converged) << "alpha " << alpha;
         const PackingSummary s = summarize(p, law);
         EXPECT_NEAR(s.pressure / target, 1.0, 1e-9) << "alpha " << alpha;  // (as above)
         EXPECT_LT(s.max_force_residual, 1e-9) << "alpha " << alpha;
