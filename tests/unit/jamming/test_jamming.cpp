@@ -8,6 +8,7 @@
 #include "jamvib/error.hpp"
 #include "jamvib/jamming.hpp"
 #include "jamvib/minimize.hpp"
+#include "core/thread_policy.hpp"
 
 using namespace jamvib;
 
@@ -309,4 +310,47 @@ TEST(Jamming, PackingAtPressureRejectsBadPressure) {
     o.n = 32;
     for (double pressure : {0.0, -1e-3, 2.0, std::nan(""), double(INFINITY)})
         EXPECT_THROW(make_packing_at_pressure(o, pressure), Error) << pressure;
+}
+
+// The protocol on T = 1, 2, 3 threads (MinimizeOptions::threads; the 64 disks forced threaded):
+// the same T twice gives the same packing bit for bit. Across T the FIRE trajectories differ
+// in the last bits of the force sums; every T must still reach the same jammed state to the
+// precision of the minimization: the same φ to 1e-12, and the non-rattlers' positions, up to
+// a rigid translation (free in a periodic box), to 1e-11 (the Newton polish leaves forces at
+// the rounding floor, ~1e-16 of ⟨|F|⟩ ~ 1e-3, against the softest stiffness ω₁² ≳ 1e-4 of
+// a 64-disk packing at Δφ = 1e-3: ~1e-15, which is what T = 2 and 3 give).
+TEST(Jamming, ReproducibleForAThreadCount) {
+    const detail::ThreadedFromOverride any_size(1);
+    auto make_on = [](unsigned threads) {
+        JammingOptions o;
+        o.n = 64;
+        o.delta_phi = 1e-3;
+        o.seed = 3;
+        o.minimize.threads = threads;
+        return make_jammed_packing(o);
+    };
+    const Packing one = make_on(1);
+    for (unsigned t : {1u, 2u, 3u}) {
+        const Packing a = make_on(t), b = make_on(t);
+        EXPECT_EQ(a.position, b.position) << "T " << t;
+        EXPECT_EQ(a.box.edges, b.box.edges) << "T " << t;
+        ASSERT_EQ(a.size(), one.size());
+        EXPECT_NEAR(a.packing_fraction(), one.packing_fraction(), 1e-12) << "T " << t;
+        // Non-rattler displacements from the T = 1 packing, less their mean (a rigid
+        // translation, free in a periodic box); rattlers are free in their cages.
+        EXPECT_EQ(a.rattler, one.rattler) << "T " << t;
+        std::vector<double> d(a.position.size());
+        double mean[2] = {0, 0}, count = 0;
+        for (std::size_t k = 0; k < a.position.size(); ++k) {
+            const double edge = a.box.edges[k % 2];
+            d[k] = a.position[k] - one.position[k];
+            d[k] -= edge * std::nearbyint(d[k] / edge);
+            if (!one.rattler[k / 2]) mean[k % 2] += d[k];
+            count += (!one.rattler[k / 2] && k % 2 == 0) ? 1 : 0;
+        }
+        double err = 0;
+        for (std::size_t k = 0; k < a.position.size(); ++k)
+            if (!one.rattler[k / 2]) err = std::max(err, std::abs(d[k] - mean[k % 2] / count));
+        EXPECT_LT(err, 1e-11) << "T " << t;
+    }
 }

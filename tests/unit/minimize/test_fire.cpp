@@ -100,6 +100,33 @@ TEST(Fire, OneAndTwoThreadsReachTheMinimumNewtonFinds) {
     }
 }
 
+// FIRE on T = 1, 2, 3 threads, with the general kernel too (fixed disks, so masses and masks
+// are read): the same T twice gives the same positions bit for bit and the same step count;
+// across T the positions agree with T = 1 to 1e-7, the same bound as against the Newton
+// minimum in OneAndTwoThreadsReachTheMinimumNewtonFinds (both stop at a relative residual of
+// 1e-10, not at the same point).
+TEST(Fire, BitReproducibleForAThreadCount) {
+    const AnySize any;
+    for (bool fixed : {false, true}) {
+        Packing minimum;
+        Packing start = perturbed_minimum(600, 1.5, &minimum);
+        if (fixed)
+            for (std::size_t i = 0; i < start.size(); i += 11) start.fixed[i] = 1;
+        const PairLaw law{1.5, Sides::single, 1.0};
+        Packing one = start;
+        ASSERT_TRUE(minimize(one, law, on_threads(fire_only(1e-10), 1)).converged);
+        for (unsigned t : {1u, 2u, 3u}) {
+            Packing a = start, b = start;
+            const MinimizeResult ra = minimize(a, law, on_threads(fire_only(1e-10), t));
+            const MinimizeResult rb = minimize(b, law, on_threads(fire_only(1e-10), t));
+            EXPECT_TRUE(ra.converged) << "T " << t;
+            EXPECT_EQ(ra.fire_steps, rb.fire_steps) << "T " << t;
+            EXPECT_EQ(a.position, b.position) << "T " << t << " fixed " << fixed;
+            EXPECT_LT(max_separation(a, one), 1e-7) << "T " << t << " fixed " << fixed;
+        }
+    }
+}
+
 TEST(Fire, FixedDisksDoNotMove) {
     Packing minimum;
     Packing p = perturbed_minimum(300, 1.0, &minimum);
