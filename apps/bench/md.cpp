@@ -11,7 +11,13 @@
 // Hamiltonian (MdResult::energy.drift) and of the plain K + V (energy.plain_drift), and the
 // largest excursion max |E(t) − E(0)|/E (energy.fluctuation).
 //
-// Usage: jamvib-bench-md [--sizes 32,128,1024,10000] [--drift-steps 1000000] [--no-lammps] [--json]
+// Every timing is repeated for each thread count of --threads (NveIntegrator's threads; the
+// integrator runs on one thread below its threaded size whatever is asked, and the row
+// records the count it ran on; --threaded-from 1 lifts that floor, to measure where threads
+// start to pay).
+//
+// Usage: jamvib-bench-md [--sizes 32,128,1024,10000] [--threads 1,2] [--drift-steps 1000000]
+//                        [--timings-only] [--no-lammps] [--json]
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cmath>
@@ -28,6 +34,7 @@
 #include "jamvib/jamvib.hpp"
 #include "bench_common.hpp"
 #include "core/process.hpp"
+#include "core/thread_policy.hpp"
 
 using namespace jamvib;
 
@@ -58,14 +65,15 @@ struct Timing {
     double ns_per_particle_step = 0, steps_per_second = 0;
     std::size_t steps = 0, rebuilds = 0, pairs = 0;
     bool vector_kernel = false;
+    unsigned threads = 1;
 };
 
-Timing time_nve(const Packing& p, const PairLaw& law, double dt, double target_seconds) {
+Timing time_nve(const Packing& p, const PairLaw& law, double dt, double target_seconds, unsigned threads = 1) {
     Perturbation pert;
     pert.kind = PerturbationKind::random;
     pert.energy_per_particle = 1e-12;
     const std::vector<double> v = perturbation_velocities(p, Spectrum{}, pert);
-    NveIntegrator md(p, law, dt);
+    NveIntegrator md(p, law, dt, 0.0, false, threads);
     md.reset(v);
     md.advance(200);  // warm up
     std::size_t steps = 1000;
@@ -93,6 +101,7 @@ Timing time_nve(const Packing& p, const PairLaw& law, double dt, double target_s
     r.rebuilds = md.rebuild_count();
     r.pairs = md.pair_count();
     r.vector_kernel = md.vector_kernel();
+    r.threads = md.threads();
     return r;
 }
 
@@ -212,14 +221,23 @@ int main(int argc, char** argv) {
     CLI::App app{"Benchmark of the NVE integrator (ns per particle-step, energy drift, timestep sweep) with LAMMPS"};
     std::vector<std::size_t> sizes{32, 128, 1024, 10000};
     std::size_t drift_steps = 1000000;
-    bool json = false, no_lammps = false;
+    std::vector<unsigned> thread_counts{1};
+    bool json = false, no_lammps = false, timings_only = false;
     double seconds_per_timing = 0.4;
     app.add_option("--sizes", sizes, "numbers of disks")->delimiter(',');
+    app.add_option("--threads", thread_counts, "thread counts of the timings")
+        ->delimiter(',')
+        ->check(CLI::Range(1u, 4096u));
+    app.add_flag("--timings-only", timings_only, "only the cost table (no energy-drift runs, no timestep sweep)");
+    std::size_t threaded_from = 0;
+    app.add_option("--threaded-from", threaded_from,
+                   "disks from which the threaded loops use their threads (0: the library's sizes)");
     app.add_option("--drift-steps", drift_steps, "steps of the energy-drift runs");
     app.add_option("--seconds", seconds_per_timing, "target duration of one timing");
     app.add_flag("--no-lammps", no_lammps, "skip the LAMMPS comparison");
     app.add_flag("--json", json, "print one JSON object");
     if (const auto status = jamvib::bench::parse_command_line(app, argc, argv)) return *status;
+    const detail::ThreadedFromOverride floor(threaded_from);
     try {
         nlohmann::json out;
         const Packing p32 = make_packing(32);
@@ -239,9 +257,9 @@ int main(int argc, char** argv) {
 
         // 1. ns per particle-step, both laws and sidednesses, and LAMMPS (single-sided).
         if (!json) {
-            std::printf("NVE cost (random kicks E/N = 1e-12, dt = %.4g = (1/60) 2pi/omega_max of the N = 32 packing), one core\n", dt_default);
-            std::printf("%7s %6s %7s %12s %12s %9s %12s %8s\n", "N", "alpha", "sides", "ns/(p*step)", "steps/s", "rebuilds",
-                        "LAMMPS ns", "ratio");
+            std::printf("NVE cost (random kicks E/N = 1e-12, dt = %.4g = (1/60) 2pi/omega_max of the N = 32 packing)\n", dt_default);
+            std::printf("%7s %6s %7s %7s %12s %12s %9s %12s %8s\n", "N", "alpha", "sides", "threads", "ns/(p*step)", "steps/s",
+                        "rebuilds", "LAMMPS ns", "ratio");
         }
         nlohmann::json timings = nlohmann::json::array();
         for (std::size_t n : sizes) {
@@ -250,43 +268,52 @@ int main(int argc, char** argv) {
             const double prep = now() - t0;
             for (double alpha : {1.0, 1.5}) {
                 for (Sides sides : {Sides::single, Sides::double_sided}) {
-                    const Timing tm = time_nve(p, PairLaw{alpha, sides, 1.0}, dt_default, seconds_per_timing);
-                    LammpsTiming lt;
-                    if (sides == Sides::single && !no_lammps) {
-                        const std::size_t steps = std::max<std::size_t>(200, std::size_t(2e7 / double(n)));
-                        lt = run_lammps(p, alpha, dt_default, steps, tmp + "/n" + std::to_string(n));
+                    for (std::size_t ti = 0; ti < thread_counts.size(); ++ti) {
+                        const Timing tm = time_nve(p, PairLaw{alpha, sides, 1.0}, dt_default, seconds_per_timing, thread_counts[ti]);
+                        LammpsTiming lt;
+                        if (sides == Sides::single && !no_lammps && ti == 0) {
+                            const std::size_t steps = std::max<std::size_t>(200, std::size_t(2e7 / double(n)));
+                            lt = run_lammps(p, alpha, dt_default, steps, tmp + "/n" + std::to_string(n));
+                        }
+                        nlohmann::json j{{"n", n},
+                                         {"alpha", alpha},
+                                         {"sides", to_string(sides)},
+                                         {"ns_per_particle_step", tm.ns_per_particle_step},
+                                         {"steps_per_second", tm.steps_per_second},
+                                         {"steps", tm.steps},
+                                         {"rebuilds", tm.rebuilds},
+                                         {"pairs", tm.pairs},
+                                         {"ns_per_pair_step", tm.ns_per_particle_step * double(n) / double(std::max<std::size_t>(1, tm.pairs))},
+                                         {"avx512_kernel", tm.vector_kernel},
+                                         {"threads_requested", thread_counts[ti]},
+                                         {"threads", tm.threads},
+                                         {"packing_seconds", prep}};
+                        if (lt.ran) {
+                            j["lammps_ns_per_particle_step"] = lt.ns_per_particle_step;
+                            j["lammps_steps"] = lt.steps;
+                            j["ratio_lammps_over_jamvib"] = lt.ns_per_particle_step / tm.ns_per_particle_step;
+                        } else if (!lt.note.empty()) {
+                            j["lammps_note"] = lt.note;
+                        }
+                        if (!json) {
+                            std::printf("%7zu %6.1f %7s %7u %12.2f %12.3g %9zu %12s %8s\n", n, alpha, to_string(sides).c_str(),
+                                        tm.threads, tm.ns_per_particle_step, tm.steps_per_second, tm.rebuilds,
+                                        lt.ran ? std::to_string(lt.ns_per_particle_step).substr(0, 6).c_str() : "-",
+                                        lt.ran ? std::to_string(lt.ns_per_particle_step / tm.ns_per_particle_step).substr(0, 5).c_str() : "-");
+                            if (!lt.ran && !lt.note.empty()) std::printf("        LAMMPS: %s\n", lt.note.c_str());
+                        }
+                        timings.push_back(j);
                     }
-                    nlohmann::json j{{"n", n},
-                                     {"alpha", alpha},
-                                     {"sides", to_string(sides)},
-                                     {"ns_per_particle_step", tm.ns_per_particle_step},
-                                     {"steps_per_second", tm.steps_per_second},
-                                     {"steps", tm.steps},
-                                     {"rebuilds", tm.rebuilds},
-                                     {"pairs", tm.pairs},
-                                     {"ns_per_pair_step", tm.ns_per_particle_step * double(n) / double(std::max<std::size_t>(1, tm.pairs))},
-                                     {"avx512_kernel", tm.vector_kernel},
-                                     {"packing_seconds", prep}};
-                    if (lt.ran) {
-                        j["lammps_ns_per_particle_step"] = lt.ns_per_particle_step;
-                        j["lammps_steps"] = lt.steps;
-                        j["ratio_lammps_over_jamvib"] = lt.ns_per_particle_step / tm.ns_per_particle_step;
-                    } else if (!lt.note.empty()) {
-                        j["lammps_note"] = lt.note;
-                    }
-                    if (!json) {
-                        std::printf("%7zu %6.1f %7s %12.2f %12.3g %9zu %12s %8s\n", n, alpha, to_string(sides).c_str(),
-                                    tm.ns_per_particle_step, tm.steps_per_second, tm.rebuilds,
-                                    lt.ran ? std::to_string(lt.ns_per_particle_step).substr(0, 6).c_str() : "-",
-                                    lt.ran ? std::to_string(lt.ns_per_particle_step / tm.ns_per_particle_step).substr(0, 5).c_str() : "-");
-                        if (!lt.ran && !lt.note.empty()) std::printf("        LAMMPS: %s\n", lt.note.c_str());
-                    }
-                    timings.push_back(j);
                 }
             }
         }
         out["timings"] = timings;
         out["lammps_pair_style"] = "table linear 2000 (the law tabulated on [sigma/2, sigma]), fix nve + enforce2d, neighbor 0.1 bin every 1 check yes";
+        if (timings_only) {
+            std::filesystem::remove_all(tmp);
+            if (json) std::printf("%s\n", out.dump().c_str());
+            return 0;
+        }
 
         // 2. Energy drift over drift_steps at the default timestep (all-modes kick, E/N = 1e-16, N = 32).
         nlohmann::json drifts = nlohmann::json::array();

@@ -176,7 +176,8 @@ row bad-python     2 "JAMVIB_PYTHON" "absent:$out/bp" env "JAMVIB_PYTHON=/nonexi
 row threads-zero     2 "--threads"   "absent:$out/t0.h5" "$jamvib" pack -n 32 --delta-phi 1e-3 --threads 0 --output "$out/t0.h5"
 row threads-word     2 "--threads"   "absent:$out/tw.h5" "$jamvib" pack -n 32 --delta-phi 1e-3 --threads many --output "$out/tw.h5"
 row threads-env      2 "JAMVIB_THREADS" "absent:$out/te.h5" env "JAMVIB_THREADS=2x" "$jamvib" pack -n 32 --delta-phi 1e-3 --output "$out/te.h5"
-row threads-env-zero 2 "JAMVIB_THREADS" "absent:$out/tz.h5" env "JAMVIB_THREADS=0" "$jamvib" vibrate "$P" --mode 1 --output "$out/tz.h5"
+row threads-env-zero 2 "JAMVIB_THREADS" "absent:$out/tz.h5" env "JAMVIB_THREADS=0" "$jamvib" vibrate "$P" --mode 1 --energy 1e-12 --output "$out/tz.h5"
+row threads-three   0 ""            "kept:$out/t3.h5" "$jamvib" vibrate "$P" --mode 1 --energy 1e-12 $md --threads 3 --output "$out/t3.h5"
 row sweep-nodir      2 "does not exist" "absent:$work/nodir,absent:$out/nodir" "$jamvib" sweep "$P" --mode 1 --output nodir/x.h5
 
 # --- 8. nothing left behind ---
