@@ -481,21 +481,21 @@ struct NveIntegrator::Impl {
         // vectorizes (a max reduction of doubles does not without -ffast-math).
         int moved = 0;
         for (std::size_t k = 2 * b; k < 2 * e; k += 2) {
-                if constexpr (Weighted) {
-                    v[k] += kick * f[k] * im[k];
-                    v[k + 1] += kick * f[k + 1] * im[k + 1];
-                } else {
-                    v[k] += kick * f[k];
-                    v[k + 1] += kick * f[k + 1];
-                }
-                u[k] += dt * v[k];
-                u[k + 1] += dt * v[k + 1];
-                f[k] = 0.0;
-                f[k + 1] = 0.0;
-                if constexpr (S == Sides::single) {
-                    const double ax = u[k] - ub[k], ay = u[k + 1] - ub[k + 1];
-                    moved |= int(ax * ax + ay * ay > half_skin2);
-                }
+            if constexpr (Weighted) {
+                v[k] += kick * f[k] * im[k];
+                v[k + 1] += kick * f[k + 1] * im[k + 1];
+            } else {
+                v[k] += kick * f[k];
+                v[k + 1] += kick * f[k + 1];
+            }
+            u[k] += dt * v[k];
+            u[k + 1] += dt * v[k + 1];
+            f[k] = 0.0;
+            f[k + 1] = 0.0;
+            if constexpr (S == Sides::single) {
+                const double ax = u[k] - ub[k], ay = u[k + 1] - ub[k + 1];
+                moved |= int(ax * ax + ay * ay > half_skin2);
+            }
         }
         return moved;
     }
@@ -688,22 +688,22 @@ double NveIntegrator::force_norm2() const {
 double NveIntegrator::excess_potential_energy() const {
     const Impl& s = *impl_;
     const double* u = s.u.data();
-    double sum = s.reduce<double>(s.pairs.size(), [&s, u](std::size_t b, std::size_t e) {
-    double sum = 0.0;
-    for (std::size_t k = b; k < e; ++k) {
-        const MdPair p = s.pairs[k];
-        const PairReference& ref = s.pair_ref[k];
-        const double ux = u[2 * p.i] - u[2 * p.j], uy = u[2 * p.i + 1] - u[2 * p.j + 1];
-        const double dx = p.dx0 + ux, dy = p.dy0 + uy;
-        const double r = std::sqrt(dx * dx + dy * dy);
-        // r − r0 = (r² − r0²)/(r + r0) with r² − r0² = 2 d⁰·Δu + Δu²: no cancellation.
-        const double dr = (2.0 * (p.dx0 * ux + p.dy0 * uy) + ux * ux + uy * uy) / (r + ref.r0);
-        sum += pair_potential_change(ref.delta0, -dr * p.inv_sigma, s.law.sides, s.law.alpha, s.law.epsilon);
-    }
-    return sum;
+    double total = s.reduce<double>(s.pairs.size(), [&s, u](std::size_t b, std::size_t e) {
+        double sum = 0.0;
+        for (std::size_t k = b; k < e; ++k) {
+            const MdPair p = s.pairs[k];
+            const PairReference& ref = s.pair_ref[k];
+            const double ux = u[2 * p.i] - u[2 * p.j], uy = u[2 * p.i + 1] - u[2 * p.j + 1];
+            const double dx = p.dx0 + ux, dy = p.dy0 + uy;
+            const double r = std::sqrt(dx * dx + dy * dy);
+            // r − r0 = (r² − r0²)/(r + r0) with r² − r0² = 2 d⁰·Δu + Δu²: no cancellation.
+            const double dr = (2.0 * (p.dx0 * ux + p.dy0 * uy) + ux * ux + uy * uy) / (r + ref.r0);
+            sum += pair_potential_change(ref.delta0, -dr * p.inv_sigma, s.law.sides, s.law.alpha, s.law.epsilon);
+        }
+        return sum;
     });
-    if (s.law.sides == Sides::single) sum -= s.v0_total - s.v0_in_list;
-    return sum;
+    if (s.law.sides == Sides::single) total -= s.v0_total - s.v0_in_list;
+    return total;
 }
 
 double NveIntegrator::hessian_velocity_form() const {
@@ -712,26 +712,26 @@ double NveIntegrator::hessian_velocity_form() const {
     const double* v = s.v.data();
     const double alpha = s.law.alpha;
     return s.reduce<double>(s.pairs.size(), [&s, u, v, alpha](std::size_t b, std::size_t e) {
-    double sum = 0.0;
-    for (std::size_t k = b; k < e; ++k) {
-        const MdPair p = s.pairs[k];
-        const double ux = u[2 * p.i] - u[2 * p.j], uy = u[2 * p.i + 1] - u[2 * p.j + 1];
-        const double dx = p.dx0 + ux, dy = p.dy0 + uy;
-        const double r = std::sqrt(dx * dx + dy * dy);
-        const double dr = (2.0 * (p.dx0 * ux + p.dy0 * uy) + ux * ux + uy * uy) / (r + p.r0);
-        const double delta = p.delta0 - dr * p.inv_sigma;
-        if (s.law.sides == Sides::single && !(delta > 0.0)) continue;
-        const double a = std::abs(delta);
-        const double a_pow = alpha == 1.0 ? 1.0 : std::pow(a, alpha - 1.0);  // |δ|^(α−1)
-        // φ'' = (ε α/σ²)|δ|^(α−1) along the bond; φ'/r = −(ε/σ) δ|δ|^(α−1)/r across it.
-        const double stiff = p.coef * p.inv_sigma * alpha * a_pow;
-        const double tension_over_r = -p.coef * delta * a_pow / r;
-        const double wx = v[2 * p.i] - v[2 * p.j], wy = v[2 * p.i + 1] - v[2 * p.j + 1];
-        const double wn = (wx * dx + wy * dy) / r;
-        const double wt2 = std::max(0.0, wx * wx + wy * wy - wn * wn);
-        sum += stiff * wn * wn + tension_over_r * wt2;
-    }
-    return sum;
+        double sum = 0.0;
+        for (std::size_t k = b; k < e; ++k) {
+            const MdPair p = s.pairs[k];
+            const double ux = u[2 * p.i] - u[2 * p.j], uy = u[2 * p.i + 1] - u[2 * p.j + 1];
+            const double dx = p.dx0 + ux, dy = p.dy0 + uy;
+            const double r = std::sqrt(dx * dx + dy * dy);
+            const double dr = (2.0 * (p.dx0 * ux + p.dy0 * uy) + ux * ux + uy * uy) / (r + p.r0);
+            const double delta = p.delta0 - dr * p.inv_sigma;
+            if (s.law.sides == Sides::single && !(delta > 0.0)) continue;
+            const double a = std::abs(delta);
+            const double a_pow = alpha == 1.0 ? 1.0 : std::pow(a, alpha - 1.0);  // |δ|^(α−1)
+            // φ'' = (ε α/σ²)|δ|^(α−1) along the bond; φ'/r = −(ε/σ) δ|δ|^(α−1)/r across it.
+            const double stiff = p.coef * p.inv_sigma * alpha * a_pow;
+            const double tension_over_r = -p.coef * delta * a_pow / r;
+            const double wx = v[2 * p.i] - v[2 * p.j], wy = v[2 * p.i + 1] - v[2 * p.j + 1];
+            const double wn = (wx * dx + wy * dy) / r;
+            const double wt2 = std::max(0.0, wx * wx + wy * wy - wn * wn);
+            sum += stiff * wn * wn + tension_over_r * wt2;
+        }
+        return sum;
     });
 }
 
