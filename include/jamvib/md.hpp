@@ -59,8 +59,8 @@ public:
     /// pass (1/√ and 1/x from the hardware estimates refined by Newton steps to ~1 ulp);
     /// \p portable_kernel forces the compiler-vectorized kernel everywhere (the tests
     /// compare the two). \p threads: the thread count of the steps and of the observers below
-    /// (0 = the library-wide thread_count(), jamvib/threads.hpp); one thread below 4000
-    /// disks, and at most one more per further 2000. A run is bit-reproducible for a given
+    /// (0 = the library-wide thread_count(), jamvib/threads.hpp); one thread below 1e4
+    /// disks, and at most one more per further 5000. A run is bit-reproducible for a given
     /// count; counts differ in the order of the force and observer sums only.
     NveIntegrator(const Packing& packing, const PairLaw& law, double timestep, double skin = 0.0,
                   bool portable_kernel = false, unsigned threads = 0);

@@ -112,9 +112,10 @@ void interleave_pairs(PairArrays& pairs, std::vector<PairReference>& refs) {
 constexpr std::size_t block_pairs = 256;
 
 /// Disks from which the integrator runs on more than one thread (and from which each further
-/// thread needs another half of this; detail::threads_for): a step hands off twice, ~1 µs
-/// each, against ~15 ns per disk of work (docs/design.md, "Threads").
-constexpr std::size_t md_threaded_from_n = 4000;
+/// thread needs another half of this; detail::threads_for): a step hands off twice against
+/// 10–50 ns per disk of work, and below this two threads were slower in every law measured
+/// (jamvib-bench-md --threads 1,2 --threaded-from 1; docs/design.md, "Threads").
+constexpr std::size_t md_threaded_from_n = 10000;
 
 /// Phase 1 of the force loop over one block: gather separations and evaluate F/r · d per
 /// pair into (fx, fy). No stores to shared data, so the compiler vectorizes it (with
