@@ -13,6 +13,8 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <sstream>
+#include <filesystem>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <random>
@@ -22,7 +24,9 @@
 #include "jamvib/analysis.hpp"
 #include "jamvib/error.hpp"
 #include "bench_common.hpp"
+#include "jamvib/io.hpp"
 #include "jamvib/jamming.hpp"
+#include "jamvib/kpm.hpp"
 #include "jamvib/md.hpp"
 #include "jamvib/minimize.hpp"
 #include "jamvib/parallel.hpp"
@@ -158,10 +162,15 @@ int main(int argc, char** argv) {
     app.add_option("--output-dir", out_dir, "where accuracy.json and accuracy.md are written");
     std::vector<std::string> knobs;
     const std::vector<std::string> all_knobs = {"md_timestep", "record_length", "covariance_length",
-                                                "eigensolver_tolerance", "solver_method", "minimizer"};
+                                                "eigensolver_tolerance", "solver_method", "minimizer", "kpm"};
     app.add_option("--knob", knobs, "measure only these knobs (repeatable; default all)")
         ->check(CLI::IsMember(all_knobs));
     if (const auto status = jamvib::bench::parse_command_line(app, argc, argv)) return *status;
+    // Before any measurement: a missing output folder would otherwise be found an hour later.
+    if (!std::filesystem::is_directory(out_dir)) {
+        std::fprintf(stderr, "jamvib-bench-accuracy: error: --output-dir %s is not a directory\n", out_dir.c_str());
+        return 2;
+    }
     auto want = [&](const std::string& k) { return knobs.empty() || std::find(knobs.begin(), knobs.end(), k) != knobs.end(); };
     Session session;
     const auto t_start = clock_type::now();
@@ -560,6 +569,68 @@ int main(int argc, char** argv) {
             }
         }
     }
+    // --- 7. Density of states from matrix-vector products (KPM): moments and probes
+    // against the exact spectrum (dense LAPACK) of the same packing. -------------------
+    if (want("kpm")) {
+        const std::vector<std::size_t> sizes = quick ? std::vector<std::size_t>{500} : std::vector<std::size_t>{2000, 10000};
+        for (const std::size_t n : sizes) {
+            const Packing p = quenched(n, 1, 0.86);
+            SpectrumRequest dense_request;
+            dense_request.solver = SolverKind::dense;
+            const Spectrum exact = compute_spectrum(p, linear, dense_request);
+            std::vector<double> w = exact.frequencies;
+            std::sort(w.begin(), w.end());
+            struct Setting {
+                std::size_t moments, probes;
+            };
+            std::vector<Setting> settings = {{128, 16}, {256, 16}, {512, 4}, {512, 16}, {512, 64}, {1024, 16}};
+            if (quick) settings = {{128, 16}, {256, 16}, {512, 4}};
+            for (const Setting& st : settings) {
+                KpmOptions o;
+                o.moments = st.moments;
+                o.probes = st.probes;
+                const auto t0 = clock_type::now();
+                const KpmMoments k = kpm_moments(p, linear, o);
+                const double seconds = since(t0);
+                // W1 of the cumulative weights on 2000 bins over the expansion's range, and the
+                // fraction of modes below 0.03 ω_max (the low-frequency end of the plateau, a few
+                // kernel widths: what the moments resolve) against the exact count there.
+                const double top = kpm_omega_limit({&k});
+                std::vector<double> edges(2001);
+                for (std::size_t b = 0; b < edges.size(); ++b) edges[b] = top * double(b) / 2000.0;
+                const KpmDensity d = kpm_density({&k}, edges);
+                double c = 0, w1 = 0;
+                std::size_t below = 0;
+                for (std::size_t b = 0; b + 1 < edges.size(); ++b) {
+                    const double width = edges[b + 1] - edges[b];
+                    c += d.density[b] * width;
+                    while (below < w.size() && w[below] <= edges[b + 1]) ++below;
+                    w1 += std::abs(c - double(below) / double(w.size())) * width;
+                }
+                const double low = 0.03 * w.back();
+                const double exact_low = double(std::lower_bound(w.begin(), w.end(), low) - w.begin()) / double(w.size());
+                const KpmDensity dl = kpm_density({&k}, {0.0, low});
+                char name[64];
+                std::snprintf(name, sizeof name, "N %zu, %zu moments, %zu probes", n, st.moments, st.probes);
+                Row row{"kpm_dos", name, "W1(D_kpm, D_exact) / omega_max"};
+                row.value = double(st.moments);
+                row.seconds = seconds;
+                row.error = w1 / w.back();
+                row.error2_name = "|N(omega < 0.03 omega_max) / N_exact - 1|";
+                row.error2 = std::abs(dl.density[0] * low / exact_low - 1.0);
+                row.error_floor = 1e-4;  // the 2000-bin cumulative on the expansion's range
+                row.is_default = st.moments == KpmOptions{}.moments && st.probes == KpmOptions{}.probes;
+                row.extra = {{"n", n},
+                             {"moments", st.moments},
+                             {"probes", st.probes},
+                             {"matvecs", k.matvecs},
+                             {"resolution", d.resolution},
+                             {"exact_seconds", exact.seconds},
+                             {"exact_low_fraction", exact_low}};
+                rows.push_back(row);
+            }
+        }
+    }
     mark_pareto(rows);
 
     // --- Output: JSON and a Markdown table. ----------------------------------------------
@@ -576,11 +647,19 @@ int main(int argc, char** argv) {
                              {"error2_floor", std::isfinite(r.error2_floor) ? nlohmann::json(r.error2_floor) : nlohmann::json(nullptr)},
                              {"default", r.is_default}, {"pareto", r.pareto},
                              {"extra", r.extra}});
-    {
-        std::ofstream f(out_dir + "/accuracy.json");
-        f << j.dump(2) << "\n";
-    }
-    std::ofstream md(out_dir + "/accuracy.md");
+    // Each file complete or absent: written to a temporary and renamed.
+    auto write_text = [](const std::string& path, const std::string& text) {
+        AtomicOutput out(path);
+        {
+            std::ofstream f(out.temporary_path());
+            f << text;
+            f.close();
+            if (!f) input_error("accuracy: cannot write " + path);
+        }
+        out.commit();
+    };
+    write_text(out_dir + "/accuracy.json", j.dump(2) + "\n");
+    std::ostringstream md;
     md << "| knob | setting | error measure | error | wall s | default | on Pareto front | details |\n";
     md << "|---|---|---|---|---|---|---|---|\n";
     for (const Row& r : rows) {
@@ -614,6 +693,7 @@ int main(int argc, char** argv) {
         md << "| " << r.knob << " | " << cell(r.setting) << " | " << cell(r.error_name) << " | " << err << " | " << sec << " | "
            << (r.is_default ? "**yes**" : "") << " | " << (r.pareto ? "yes" : "no") << " | " << cell(details) << " |\n";
     }
+    write_text(out_dir + "/accuracy.md", md.str());
     std::printf("%s\n", nlohmann::json{{"rows", rows.size()}, {"seconds_total", since(t_start)},
                                        {"json", out_dir + "/accuracy.json"}, {"markdown", out_dir + "/accuracy.md"}}
                             .dump()

@@ -24,7 +24,10 @@
 namespace jamvib {
 
 struct KpmOptions {
-    std::size_t moments = 512;  ///< Chebyshev moments (even; the resolution ∝ 1/moments)
+    /// Chebyshev moments (even): the resolution near ω = 0 is π√(a/2)/moments. The cumulative
+    /// D(ω) and the low-frequency count are limited by the probes, not the moments, from 256 on
+    /// (`jamvib-bench-accuracy --knob kpm`); more moments resolve the shape of D near ω = 0.
+    std::size_t moments = 256;
     std::size_t probes = 16;    ///< Rademacher probe vectors (stochastic error ∝ 1/√(probes · 2N))
     std::uint64_t seed = 1;     ///< probe streams keyed by (seed, probe, disk, component): rank independent
     double margin = 0.01;       ///< relative room above the Gershgorin bound, so no λ maps onto x = 1

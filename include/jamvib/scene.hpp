@@ -54,7 +54,7 @@ struct SceneDos {
     /// "exact": every mode of every packing; "kpm": the kernel polynomial method (kpm.hpp),
     /// no eigenpairs, for packings too large for a dense spectrum.
     std::string method = "exact";
-    std::size_t moments = 512, probes = 16;  ///< kpm only
+    std::size_t moments = 256, probes = 16;  ///< kpm only (KpmOptions' defaults)
 };
 struct SceneForceDistribution {
     std::size_t bins = 40;

@@ -10,6 +10,7 @@
 #include <set>
 
 #include "jamvib/error.hpp"
+#include "jamvib/kpm.hpp"
 #include "jamvib/scene.hpp"
 
 namespace jamvib {
@@ -266,7 +267,7 @@ Scene build(const toml::table& root, const toml::table* full, const std::string&
         d.bins = std::size_t(r.integer("bins", 40, 2, 100'000));
         d.scaled = r.boolean("scaled", true);
         d.method = r.string("method", "exact", {"exact", "kpm"});
-        d.moments = std::size_t(r.integer("moments", 512, 2, 1'000'000));
+        d.moments = std::size_t(r.integer("moments", KpmOptions{}.moments, 2, 1'000'000));
         if (d.moments % 2) input_error(where(source, t->source()) + "[dos] moments must be even, got " + std::to_string(d.moments));
         d.probes = std::size_t(r.integer("probes", 16, 1, 100'000));
         r.finish();

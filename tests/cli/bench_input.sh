@@ -20,4 +20,7 @@ grep -q "missing.h5" "$dir/err" || fail "spectrum: the message does not name the
 expect_status 2 "$bin/jamvib-bench-pack" --pressure-case abc:1e-4:1:1
 grep -q "abc:1e-4:1:1" "$dir/err" || fail "pack: the message does not name the case: $(cat "$dir/err")"
 expect_status 2 "$bin/jamvib-bench-pack" --case 16:x:1:1
+# A missing output folder is refused before any measurement (not found an hour later).
+expect_status 2 "$bin/jamvib-bench-accuracy" --quick --knob kpm --output-dir "$dir/no such folder"
+grep -q "no such folder" "$dir/err" || fail "accuracy: the message does not name the folder: $(cat "$dir/err")"
 echo PASS

@@ -49,7 +49,7 @@ e, k, k2 = (h5py.File(x, "r")["/dos/group_0"] for x in sys.argv[1:4])
 j = json.load(open(sys.argv[4]))
 text = lambda v: v.decode() if isinstance(v, bytes) else v
 assert j["method"] == "kpm" and text(k.attrs["method"]) == "kpm" and text(e.attrs["method"]) == "exact"
-assert k.attrs["moments"] == 512 and k.attrs["probes"] == 16 and k.attrs["n_packings"] == 2
+assert k.attrs["moments"] == 256 and k.attrs["probes"] == 16 and k.attrs["n_packings"] == 2
 ke, kd, err = k["density_edges"][()], k["density"][()], k["density_error"][()]
 assert abs(np.sum(kd * np.diff(ke)) - 1) < 1e-12 and np.all(err > 0) and len(err) == len(kd)
 # exact frequencies as a cumulative on the kpm edges, from the exact file's fine histogram
