@@ -122,3 +122,11 @@ if(TARGET jamvib_python)
   set_tests_properties(python_module python_example PROPERTIES LABELS "python" TIMEOUT 120
     ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1$<$<TARGET_EXISTS:jamvib_cli>:;JAMVIB_CLI=$<TARGET_FILE:jamvib_cli>>")
 endif()
+
+# The sources follow .clang-format (STYLE rule 5): clang-format --dry-run --Werror on every
+# tracked C++ file (.ci/install-deps installs clang-format).
+find_program(CLANG_FORMAT_PROGRAM clang-format)
+if(CLANG_FORMAT_PROGRAM)
+  add_test(NAME format_check COMMAND bash ${PROJECT_SOURCE_DIR}/.ci/format-check)
+  set_tests_properties(format_check PROPERTIES LABELS "format")
+endif()

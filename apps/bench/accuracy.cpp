@@ -12,18 +12,18 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
-#include <sstream>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <random>
+#include <sstream>
 #include <string>
 #include <vector>
 
+#include "bench_common.hpp"
 #include "jamvib/analysis.hpp"
 #include "jamvib/error.hpp"
-#include "bench_common.hpp"
 #include "jamvib/io.hpp"
 #include "jamvib/jamming.hpp"
 #include "jamvib/kpm.hpp"
@@ -69,8 +69,7 @@ Packing jammed(std::size_t n, double delta_phi, double alpha, std::uint64_t seed
         o.seed = s;
         try {
             return make_jammed_packing(o);
-        } catch (const Error&) {
-        }
+        } catch (const Error&) {}
     }
     numerical_error("accuracy: no seed jammed for N = " + std::to_string(n));
 }
@@ -90,16 +89,18 @@ void mark_pareto(std::vector<Row>& rows) {
         for (const Row& b : rows) {
             if (&a == &b || a.knob != b.knob) continue;
             const double floor = std::max(a.error_floor, b.error_floor);
-            auto floor2_of = [](const Row& r) { return std::isfinite(r.error2_floor) ? r.error2_floor : r.error_floor; };
+            auto floor2_of = [](const Row& r) {
+                return std::isfinite(r.error2_floor) ? r.error2_floor : r.error_floor;
+            };
             const double floor2 = std::max(floor2_of(a), floor2_of(b));
             const double resolution = std::max(a.time_resolution, b.time_resolution);
             auto err = [floor](double e) { return std::max(e, floor); };
             auto err2 = [floor2](double e) { return std::max(e, floor2); };
             const bool two = std::isfinite(a.error2) && std::isfinite(b.error2);
-            const bool no_worse = b.seconds <= 1.2 * a.seconds && err(b.error) <= 1.1 * err(a.error) &&
-                                  (!two || err2(b.error2) <= 1.1 * err2(a.error2));
-            const bool clearly = (b.seconds < 0.8 * a.seconds && a.seconds - b.seconds > resolution) ||
-                                 err(b.error) < 0.5 * err(a.error) || (two && err2(b.error2) < 0.5 * err2(a.error2));
+            const bool no_worse = b.seconds <= 1.2 * a.seconds && err(b.error) <= 1.1 * err(a.error)
+                                  && (!two || err2(b.error2) <= 1.1 * err2(a.error2));
+            const bool clearly = (b.seconds < 0.8 * a.seconds && a.seconds - b.seconds > resolution)
+                                 || err(b.error) < 0.5 * err(a.error) || (two && err2(b.error2) < 0.5 * err2(a.error2));
             if (no_worse && clearly) a.pareto = false;
         }
     }
@@ -161,8 +162,9 @@ int main(int argc, char** argv) {
     app.add_flag("--quick", quick, "CI mode: smaller systems and fewer settings (< 1 min)");
     app.add_option("--output-dir", out_dir, "where accuracy.json and accuracy.md are written");
     std::vector<std::string> knobs;
-    const std::vector<std::string> all_knobs = {"md_timestep", "record_length", "covariance_length",
-                                                "eigensolver_tolerance", "solver_method", "minimizer", "kpm"};
+    const std::vector<std::string> all_knobs = {
+        "md_timestep", "record_length", "covariance_length", "eigensolver_tolerance", "solver_method", "minimizer",
+        "kpm"};
     app.add_option("--knob", knobs, "measure only these knobs (repeatable; default all)")
         ->check(CLI::IsMember(all_knobs));
     if (const auto status = jamvib::bench::parse_command_line(app, argc, argv)) return *status;
@@ -171,7 +173,9 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "jamvib-bench-accuracy: error: --output-dir %s is not a directory\n", out_dir.c_str());
         return 2;
     }
-    auto want = [&](const std::string& k) { return knobs.empty() || std::find(knobs.begin(), knobs.end(), k) != knobs.end(); };
+    auto want = [&](const std::string& k) {
+        return knobs.empty() || std::find(knobs.begin(), knobs.end(), k) != knobs.end();
+    };
     Session session;
     const auto t_start = clock_type::now();
     std::vector<Row> rows;
@@ -183,8 +187,9 @@ int main(int argc, char** argv) {
         const Packing p = jammed(n_md, 1e-5, 1.0);
         const Spectrum s = vibration_spectrum(p, linear);
         const std::size_t mode = s.size() / 2;
-        std::vector<double> fractions = quick ? std::vector<double>{1.0 / 15, 1.0 / 60, 1.0 / 240}
-                                              : std::vector<double>{1.0 / 10, 1.0 / 15, 1.0 / 30, 1.0 / 60, 1.0 / 120, 1.0 / 240};
+        std::vector<double> fractions =
+            quick ? std::vector<double>{1.0 / 15, 1.0 / 60, 1.0 / 240}
+                  : std::vector<double>{1.0 / 10, 1.0 / 15, 1.0 / 30, 1.0 / 60, 1.0 / 120, 1.0 / 240};
         for (double f : fractions) {
             MdOptions o;
             o.law = linear;
@@ -192,16 +197,19 @@ int main(int argc, char** argv) {
             o.periods = 32;
             o.observe.vacf = true;
             double seconds = 0;
-            const MdResult r = best_of(2, seconds, [&] { return vibrate(p, s, PerturbationKind::mode, mode, 1e-16, o); });
-            Row row{"md_timestep", "dt = 2pi/omega_max / " + std::to_string(int(std::lround(1 / f))), "energy fluctuation"};
+            const MdResult r =
+                best_of(2, seconds, [&] { return vibrate(p, s, PerturbationKind::mode, mode, 1e-16, o); });
+            Row row{"md_timestep", "dt = 2pi/omega_max / " + std::to_string(int(std::lround(1 / f))),
+                    "energy fluctuation"};
             row.value = f;
             row.seconds = seconds;
             row.error = r.energy.fluctuation;
             row.is_default = std::abs(f - MdOptions{}.dt_fraction) < 1e-12;
-            row.extra = {{"drift", r.energy.drift},
-                         {"peak_error_relative", std::abs(peak_omega(r) - s.frequencies[mode - 1]) / s.frequencies[mode - 1]},
-                         {"resolution_relative", r.vacf_resolution / s.frequencies[mode - 1]},
-                         {"steps", r.steps}};
+            row.extra = {
+                {"drift", r.energy.drift},
+                {"peak_error_relative", std::abs(peak_omega(r) - s.frequencies[mode - 1]) / s.frequencies[mode - 1]},
+                {"resolution_relative", r.vacf_resolution / s.frequencies[mode - 1]},
+                {"steps", r.steps}};
             rows.push_back(row);
         }
     }
@@ -232,7 +240,8 @@ int main(int argc, char** argv) {
                     if (seg <= rec) settings.push_back({rec, seg});
         const MdOptions defaults;
         bool has_default = false;
-        for (const Setting& st : settings) has_default = has_default || (st.periods == defaults.periods && st.segment == defaults.segment_periods);
+        for (const Setting& st : settings)
+            has_default = has_default || (st.periods == defaults.periods && st.segment == defaults.segment_periods);
         if (!has_default) settings.push_back({defaults.periods, defaults.segment_periods});
         const double w1 = s.frequencies.front();
         for (const Setting& st : settings) {
@@ -248,7 +257,8 @@ int main(int argc, char** argv) {
             const MdResult r = vibrate(p, s, PerturbationKind::all_modes, 0, 1e-16, o);
             double seconds = since(t0);
             const double w = wasserstein_to_lines(r.vacf_omega, r.vacf_density, s.frequencies);
-            Row row{"record_length", "periods " + std::to_string(int(st.periods)) + ", segment " + std::to_string(int(st.segment)),
+            Row row{"record_length",
+                    "periods " + std::to_string(int(st.periods)) + ", segment " + std::to_string(int(st.segment)),
                     "W1(D_v, D_d) / omega_1"};
             row.value = st.periods;
             row.seconds = seconds;
@@ -281,7 +291,8 @@ int main(int argc, char** argv) {
             const MdResult a = kicked(1), b = kicked(2);
             double tv = 0, ta = 0, tb = 0;
             for (std::size_t i = 0; i < a.vacf_density.size(); ++i) ta += a.vacf_density[i], tb += b.vacf_density[i];
-            for (std::size_t i = 0; i < a.vacf_density.size(); ++i) tv += std::abs(a.vacf_density[i] / ta - b.vacf_density[i] / tb);
+            for (std::size_t i = 0; i < a.vacf_density.size(); ++i)
+                tv += std::abs(a.vacf_density[i] / ta - b.vacf_density[i] / tb);
             row.error2_name = "noise: TV(D_v seed 1, D_v seed 2)";
             row.error2 = tv / 2;
             row.seconds = seconds;
@@ -357,7 +368,8 @@ int main(int argc, char** argv) {
             w.solver = SolverKind::dense;
             (void)compute_spectrum(quenched(32, 1, 0.86), linear, w);
         }
-        std::vector<std::size_t> sizes = quick ? std::vector<std::size_t>{64, 256} : std::vector<std::size_t>{64, 256, 1024, 2048};
+        std::vector<std::size_t> sizes =
+            quick ? std::vector<std::size_t>{64, 256} : std::vector<std::size_t>{64, 256, 1024, 2048};
         for (std::size_t n : sizes) {
             const Packing p = quenched(n, 7, 0.86);
             for (SolverKind kind : {SolverKind::dense, SolverKind::shift_invert, SolverKind::slicing}) {
@@ -437,7 +449,8 @@ int main(int argc, char** argv) {
                 minimize(r, law, fo);
                 const Spectrum fs = compute_spectrum(r, law);
                 if (fs.frequencies.empty() || fs.n_zero_unexpected != 0)
-                    numerical_error("accuracy: Newton at the floor left the reference minimum (alpha " + format_number(alpha) + ")");
+                    numerical_error("accuracy: Newton at the floor left the reference minimum (alpha "
+                                    + format_number(alpha) + ")");
                 floor_draws.push_back(std::abs(fs.frequencies.front() / w1_ref - 1.0));
                 residual_draws.push_back(extended_residual(r, law).relative);
             }
@@ -539,7 +552,8 @@ int main(int argc, char** argv) {
                 const ExtendedResidual res = extended_residual(q, law);
                 const Spectrum sp = compute_spectrum(q, law);
                 const double w1 = sp.frequencies.empty() ? 0.0 : sp.frequencies.front();
-                Row row{std::string("minimizer_alpha") + (alpha == 1.0 ? "1" : "1.5"), st.name, "|omega_1/omega_1_ref - 1|"};
+                Row row{std::string("minimizer_alpha") + (alpha == 1.0 ? "1" : "1.5"), st.name,
+                        "|omega_1/omega_1_ref - 1|"};
                 row.value = st.tol;
                 row.seconds = seconds;
                 row.error = std::abs(w1 / w1_ref - 1.0);
@@ -572,7 +586,8 @@ int main(int argc, char** argv) {
     // --- 7. Density of states from matrix-vector products (KPM): moments and probes
     // against the exact spectrum (dense LAPACK) of the same packing. -------------------
     if (want("kpm")) {
-        const std::vector<std::size_t> sizes = quick ? std::vector<std::size_t>{500} : std::vector<std::size_t>{2000, 10000};
+        const std::vector<std::size_t> sizes =
+            quick ? std::vector<std::size_t>{500} : std::vector<std::size_t>{2000, 10000};
         for (const std::size_t n : sizes) {
             const Packing p = quenched(n, 1, 0.86);
             SpectrumRequest dense_request;
@@ -608,7 +623,8 @@ int main(int argc, char** argv) {
                     w1 += std::abs(c - double(below) / double(w.size())) * width;
                 }
                 const double low = 0.03 * w.back();
-                const double exact_low = double(std::lower_bound(w.begin(), w.end(), low) - w.begin()) / double(w.size());
+                const double exact_low =
+                    double(std::lower_bound(w.begin(), w.end(), low) - w.begin()) / double(w.size());
                 const KpmDensity dl = kpm_density({&k}, {0.0, low});
                 char name[64];
                 std::snprintf(name, sizeof name, "N %zu, %zu moments, %zu probes", n, st.moments, st.probes);
@@ -639,14 +655,20 @@ int main(int argc, char** argv) {
     j["seconds_total"] = since(t_start);
     j["rows"] = nlohmann::json::array();
     for (const Row& r : rows)
-        j["rows"].push_back({{"knob", r.knob}, {"setting", r.setting}, {"value", r.value}, {"error_name", r.error_name},
-                             {"error", r.error}, {"seconds", r.seconds},
-                             {"error2_name", r.error2_name},
-                             {"error2", std::isfinite(r.error2) ? nlohmann::json(r.error2) : nlohmann::json(nullptr)},
-                             {"error_floor", r.error_floor},
-                             {"error2_floor", std::isfinite(r.error2_floor) ? nlohmann::json(r.error2_floor) : nlohmann::json(nullptr)},
-                             {"default", r.is_default}, {"pareto", r.pareto},
-                             {"extra", r.extra}});
+        j["rows"].push_back(
+            {{"knob", r.knob},
+             {"setting", r.setting},
+             {"value", r.value},
+             {"error_name", r.error_name},
+             {"error", r.error},
+             {"seconds", r.seconds},
+             {"error2_name", r.error2_name},
+             {"error2", std::isfinite(r.error2) ? nlohmann::json(r.error2) : nlohmann::json(nullptr)},
+             {"error_floor", r.error_floor},
+             {"error2_floor", std::isfinite(r.error2_floor) ? nlohmann::json(r.error2_floor) : nlohmann::json(nullptr)},
+             {"default", r.is_default},
+             {"pareto", r.pareto},
+             {"extra", r.extra}});
     // Each file complete or absent: written to a temporary and renamed.
     auto write_text = [](const std::string& path, const std::string& text) {
         AtomicOutput out(path);
@@ -687,15 +709,19 @@ int main(int argc, char** argv) {
             details += (details.empty() ? "" : "; ") + std::string(buf);
         }
         auto cell = [](std::string text) {  // a literal | would split the Markdown cell
-            for (std::size_t i = text.find('|'); i != std::string::npos; i = text.find('|', i + 2)) text.insert(i, "\\");
+            for (std::size_t i = text.find('|'); i != std::string::npos; i = text.find('|', i + 2))
+                text.insert(i, "\\");
             return text;
         };
-        md << "| " << r.knob << " | " << cell(r.setting) << " | " << cell(r.error_name) << " | " << err << " | " << sec << " | "
-           << (r.is_default ? "**yes**" : "") << " | " << (r.pareto ? "yes" : "no") << " | " << cell(details) << " |\n";
+        md << "| " << r.knob << " | " << cell(r.setting) << " | " << cell(r.error_name) << " | " << err << " | " << sec
+           << " | " << (r.is_default ? "**yes**" : "") << " | " << (r.pareto ? "yes" : "no") << " | " << cell(details)
+           << " |\n";
     }
     write_text(out_dir + "/accuracy.md", md.str());
-    std::printf("%s\n", nlohmann::json{{"rows", rows.size()}, {"seconds_total", since(t_start)},
-                                       {"json", out_dir + "/accuracy.json"}, {"markdown", out_dir + "/accuracy.md"}}
+    std::printf("%s\n", nlohmann::json{{"rows", rows.size()},
+                                       {"seconds_total", since(t_start)},
+                                       {"json", out_dir + "/accuracy.json"},
+                                       {"markdown", out_dir + "/accuracy.md"}}
                             .dump()
                             .c_str());
     return 0;

@@ -18,6 +18,7 @@
 //
 // Usage: jamvib-bench-md [--sizes 32,128,1024,10000] [--threads 1,2] [--drift-steps 1000000]
 //                        [--timings-only] [--no-lammps] [--json]
+#include <unistd.h>
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cmath>
@@ -29,12 +30,11 @@
 #include <numbers>
 #include <random>
 #include <sstream>
-#include <unistd.h>
 
-#include "jamvib/jamvib.hpp"
 #include "bench_common.hpp"
 #include "core/process.hpp"
 #include "core/thread_policy.hpp"
+#include "jamvib/jamvib.hpp"
 
 using namespace jamvib;
 
@@ -150,7 +150,8 @@ LammpsTiming run_lammps(const Packing& p, double alpha, double dt, std::size_t s
         std::ofstream data(dir + "/data.lmp");
         data.precision(17);
         data << "jamvib packing N=" << n << "\n\n" << n << " atoms\n" << types.size() << " atom types\n\n";
-        data << "0 " << p.box.edges[0] << " xlo xhi\n0 " << p.box.edges[1] << " ylo yhi\n-0.5 0.5 zlo zhi\n\nMasses\n\n";
+        data << "0 " << p.box.edges[0] << " xlo xhi\n0 " << p.box.edges[1]
+             << " ylo yhi\n-0.5 0.5 zlo zhi\n\nMasses\n\n";
         for (auto& [d, id] : types) data << id << " 1.0\n";
         data << "\nAtoms # atomic\n\n";
         for (std::size_t i = 0; i < n; ++i) {
@@ -166,7 +167,8 @@ LammpsTiming run_lammps(const Packing& p, double alpha, double dt, std::size_t s
         std::ofstream table(dir + "/law.table");
         for (auto& [di, a] : types)
             for (auto& [dj, b] : types)
-                if (a <= b) write_table(table, "P" + std::to_string(a) + "_" + std::to_string(b), 0.5 * (di + dj), alpha);
+                if (a <= b)
+                    write_table(table, "P" + std::to_string(a) + "_" + std::to_string(b), 0.5 * (di + dj), alpha);
     }
     {
         std::ofstream in(dir + "/in.lmp");
@@ -253,13 +255,15 @@ int main(int argc, char** argv) {
         }();
         const Spectrum s32h = vibration_spectrum(p32h, PairLaw{1.5, Sides::single, 1.0});
         const double dt_default = MdOptions{}.dt_fraction * 2 * std::numbers::pi / s32.frequencies.back();
-        const std::string tmp = (std::filesystem::temp_directory_path() / ("jamvib-bench-md-" + std::to_string(getpid()))).string();
+        const std::string tmp =
+            (std::filesystem::temp_directory_path() / ("jamvib-bench-md-" + std::to_string(getpid()))).string();
 
         // 1. ns per particle-step, both laws and sidednesses, and LAMMPS (single-sided).
         if (!json) {
-            std::printf("NVE cost (random kicks E/N = 1e-12, dt = %.4g = (1/60) 2pi/omega_max of the N = 32 packing)\n", dt_default);
-            std::printf("%7s %6s %7s %7s %12s %12s %9s %12s %8s\n", "N", "alpha", "sides", "threads", "ns/(p*step)", "steps/s",
-                        "rebuilds", "LAMMPS ns", "ratio");
+            std::printf("NVE cost (random kicks E/N = 1e-12, dt = %.4g = (1/60) 2pi/omega_max of the N = 32 packing)\n",
+                        dt_default);
+            std::printf("%7s %6s %7s %7s %12s %12s %9s %12s %8s\n", "N", "alpha", "sides", "threads", "ns/(p*step)",
+                        "steps/s", "rebuilds", "LAMMPS ns", "ratio");
         }
         nlohmann::json timings = nlohmann::json::array();
         for (std::size_t n : sizes) {
@@ -269,7 +273,8 @@ int main(int argc, char** argv) {
             for (double alpha : {1.0, 1.5}) {
                 for (Sides sides : {Sides::single, Sides::double_sided}) {
                     for (std::size_t ti = 0; ti < thread_counts.size(); ++ti) {
-                        const Timing tm = time_nve(p, PairLaw{alpha, sides, 1.0}, dt_default, seconds_per_timing, thread_counts[ti]);
+                        const Timing tm =
+                            time_nve(p, PairLaw{alpha, sides, 1.0}, dt_default, seconds_per_timing, thread_counts[ti]);
                         LammpsTiming lt;
                         if (sides == Sides::single && !no_lammps && ti == 0) {
                             const std::size_t steps = std::max<std::size_t>(200, std::size_t(2e7 / double(n)));
@@ -283,7 +288,8 @@ int main(int argc, char** argv) {
                                          {"steps", tm.steps},
                                          {"rebuilds", tm.rebuilds},
                                          {"pairs", tm.pairs},
-                                         {"ns_per_pair_step", tm.ns_per_particle_step * double(n) / double(std::max<std::size_t>(1, tm.pairs))},
+                                         {"ns_per_pair_step", tm.ns_per_particle_step * double(n)
+                                                                  / double(std::max<std::size_t>(1, tm.pairs))},
                                          {"avx512_kernel", tm.vector_kernel},
                                          {"threads_requested", thread_counts[ti]},
                                          {"threads", tm.threads},
@@ -296,10 +302,14 @@ int main(int argc, char** argv) {
                             j["lammps_note"] = lt.note;
                         }
                         if (!json) {
-                            std::printf("%7zu %6.1f %7s %7u %12.2f %12.3g %9zu %12s %8s\n", n, alpha, to_string(sides).c_str(),
-                                        tm.threads, tm.ns_per_particle_step, tm.steps_per_second, tm.rebuilds,
+                            std::printf("%7zu %6.1f %7s %7u %12.2f %12.3g %9zu %12s %8s\n", n, alpha,
+                                        to_string(sides).c_str(), tm.threads, tm.ns_per_particle_step,
+                                        tm.steps_per_second, tm.rebuilds,
                                         lt.ran ? std::to_string(lt.ns_per_particle_step).substr(0, 6).c_str() : "-",
-                                        lt.ran ? std::to_string(lt.ns_per_particle_step / tm.ns_per_particle_step).substr(0, 5).c_str() : "-");
+                                        lt.ran ? std::to_string(lt.ns_per_particle_step / tm.ns_per_particle_step)
+                                                     .substr(0, 5)
+                                                     .c_str()
+                                               : "-");
                             if (!lt.ran && !lt.note.empty()) std::printf("        LAMMPS: %s\n", lt.note.c_str());
                         }
                         timings.push_back(j);
@@ -308,7 +318,9 @@ int main(int argc, char** argv) {
             }
         }
         out["timings"] = timings;
-        out["lammps_pair_style"] = "table linear 2000 (the law tabulated on [sigma/2, sigma]), fix nve + enforce2d, neighbor 0.1 bin every 1 check yes";
+        out["lammps_pair_style"] =
+            "table linear 2000 (the law tabulated on [sigma/2, sigma]), fix nve + enforce2d, neighbor 0.1 bin every 1 "
+            "check yes";
         if (timings_only) {
             std::filesystem::remove_all(tmp);
             if (json) std::printf("%s\n", out.dump().c_str());
@@ -317,7 +329,10 @@ int main(int argc, char** argv) {
 
         // 2. Energy drift over drift_steps at the default timestep (all-modes kick, E/N = 1e-16, N = 32).
         nlohmann::json drifts = nlohmann::json::array();
-        if (!json) std::printf("\nRelative energy drift over %zu steps at the default dt (all-modes kick, E/N = 1e-16, N = 32)\n", drift_steps);
+        if (!json)
+            std::printf(
+                "\nRelative energy drift over %zu steps at the default dt (all-modes kick, E/N = 1e-16, N = 32)\n",
+                drift_steps);
         for (double alpha : {1.0, 1.5}) {
             const Packing& pa = alpha == 1.0 ? p32 : p32h;
             const Spectrum& sa = alpha == 1.0 ? s32 : s32h;
@@ -329,20 +344,30 @@ int main(int argc, char** argv) {
                 o.law = PairLaw{alpha, sides, 1.0};
                 o.steps = drift_steps;
                 const MdResult r = run_vibration(pa, sa, pert, o);
-                drifts.push_back({{"alpha", alpha}, {"sides", to_string(sides)}, {"steps", r.steps}, {"drift", r.energy.drift},
-                                  {"plain_drift", r.energy.plain_drift}, {"fluctuation", r.energy.fluctuation},
+                drifts.push_back({{"alpha", alpha},
+                                  {"sides", to_string(sides)},
+                                  {"steps", r.steps},
+                                  {"drift", r.energy.drift},
+                                  {"plain_drift", r.energy.plain_drift},
+                                  {"fluctuation", r.energy.fluctuation},
                                   {"ns_per_particle_step", r.ns_per_particle_step}});
                 if (!json)
-                    std::printf("  alpha %.1f %-6s shadow drift %10.2e  plain drift %10.2e  fluctuation %9.2e  (%.2f ns/particle-step incl. energy sampling)\n", alpha,
-                                to_string(sides).c_str(), r.energy.drift, r.energy.plain_drift, r.energy.fluctuation, r.ns_per_particle_step);
+                    std::printf(
+                        "  alpha %.1f %-6s shadow drift %10.2e  plain drift %10.2e  fluctuation %9.2e  (%.2f "
+                        "ns/particle-step incl. energy sampling)\n",
+                        alpha, to_string(sides).c_str(), r.energy.drift, r.energy.plain_drift, r.energy.fluctuation,
+                        r.ns_per_particle_step);
             }
         }
         out["drift"] = drifts;
 
         // 3. Timestep sweep: accuracy against cost (both laws, single-sided, N = 32).
         nlohmann::json sweep = nlohmann::json::array();
-        if (!json) std::printf("\nTimestep sweep (single-sided, N = 32, all-modes E/N = 1e-16, 200 periods of omega_1)\n"
-                               "  %5s %9s %11s %11s %11s %11s %12s\n", "alpha", "dt_frac", "drift", "plain", "fluct", "omega_c err", "ns/(p*step)");
+        if (!json)
+            std::printf(
+                "\nTimestep sweep (single-sided, N = 32, all-modes E/N = 1e-16, 200 periods of omega_1)\n"
+                "  %5s %9s %11s %11s %11s %11s %12s\n",
+                "alpha", "dt_frac", "drift", "plain", "fluct", "omega_c err", "ns/(p*step)");
         for (double alpha : {1.0, 1.5}) {
             const Packing& pk = alpha == 1.0 ? p32 : p32h;
             const Spectrum& sk = alpha == 1.0 ? s32 : s32h;
@@ -361,13 +386,19 @@ int main(int argc, char** argv) {
                     cerr = std::max(cerr, std::abs(r.covariance_frequencies[k] / sk.frequencies[k] - 1));
                 const double dtk = frac * 2 * std::numbers::pi / sk.frequencies.back();
                 const Timing tm = time_nve(pk, o.law, dtk, 0.1);
-                sweep.push_back({{"alpha", alpha}, {"dt_fraction", frac}, {"steps", r.steps}, {"drift", r.energy.drift},
-                                 {"plain_drift", r.energy.plain_drift}, {"fluctuation", r.energy.fluctuation},
-                                 {"omega_c_max_error", cerr}, {"ns_per_particle_step", tm.ns_per_particle_step},
+                sweep.push_back({{"alpha", alpha},
+                                 {"dt_fraction", frac},
+                                 {"steps", r.steps},
+                                 {"drift", r.energy.drift},
+                                 {"plain_drift", r.energy.plain_drift},
+                                 {"fluctuation", r.energy.fluctuation},
+                                 {"omega_c_max_error", cerr},
+                                 {"ns_per_particle_step", tm.ns_per_particle_step},
                                  {"ns_per_unit_time_per_particle", tm.ns_per_particle_step / dtk}});
                 if (!json)
-                    std::printf("  %5.1f 1/%-7.0f %11.2e %11.2e %11.2e %11.2e %12.2f\n", alpha, 1 / frac, r.energy.drift,
-                                r.energy.plain_drift, r.energy.fluctuation, cerr, tm.ns_per_particle_step);
+                    std::printf("  %5.1f 1/%-7.0f %11.2e %11.2e %11.2e %11.2e %12.2f\n", alpha, 1 / frac,
+                                r.energy.drift, r.energy.plain_drift, r.energy.fluctuation, cerr,
+                                tm.ns_per_particle_step);
             }
         }
         out["timestep_sweep"] = sweep;

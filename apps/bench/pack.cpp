@@ -8,8 +8,8 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "jamvib/jamvib.hpp"
 #include "bench_common.hpp"
+#include "jamvib/jamvib.hpp"
 
 int main(int argc, char** argv) {
     CLI::App app{"Benchmark of the jamming protocol (median time over seeds, force balance)"};
@@ -22,7 +22,7 @@ int main(int argc, char** argv) {
     nlohmann::json out = nlohmann::json::array();
     bool any_failed = false;
     if (app.count("--case") == 0 && !pressure_cases.empty()) cases.clear();  // (the defaults only alone)
-    std::vector<std::pair<std::string, bool>> all;  // (case, at pressure)
+    std::vector<std::pair<std::string, bool>> all;                           // (case, at pressure)
     for (const std::string& c : cases) all.emplace_back(c, false);
     for (const std::string& c : pressure_cases) all.emplace_back(c, true);
     for (const auto& [c, at_pressure] : all) {
@@ -85,18 +85,26 @@ int main(int argc, char** argv) {
         const double mean_rearrangements = done > 0 ? double(rearrangements) / done : 0.0;
         any_failed = any_failed || !failed.empty();
         const double mean_delta_phi = done > 0 ? delta_phi_sum / done : 0.0;
-        out.push_back({{"n", o.n}, {"delta_phi", mean_delta_phi}, {"pressure", at_pressure ? value : 0.0},
-                       {"alpha", o.alpha}, {"seeds", seeds},
-                       {"median_seconds", median}, {"max_seconds", slowest}, {"mean_phi_j", phi_j},
+        out.push_back({{"n", o.n},
+                       {"delta_phi", mean_delta_phi},
+                       {"pressure", at_pressure ? value : 0.0},
+                       {"alpha", o.alpha},
+                       {"seeds", seeds},
+                       {"median_seconds", median},
+                       {"max_seconds", slowest},
+                       {"mean_phi_j", phi_j},
                        {"isostatic_fraction", double(isostatic) / seeds},
-                       {"worst_residual_over_bound", worst_bound_ratio}, {"failed_seeds", failed},
-                       {"mean_rearrangements", mean_rearrangements}, {"kicks", kicks}});
+                       {"worst_residual_over_bound", worst_bound_ratio},
+                       {"failed_seeds", failed},
+                       {"mean_rearrangements", mean_rearrangements},
+                       {"kicks", kicks}});
         if (!json)
-            std::printf("N = %7zu  %s = %.0e  alpha = %.1f  seeds %2d: median %8.3f s (max %8.3f), <phi_J> = %.4f, "
-                        "<dphi> = %.3e, isostatic %d/%d, max residual / (1e-14/dphi) = %.2f, rearrangements %.1f per "
-                        "packing, %zu kicks, %zu failed\n",
-                        o.n, at_pressure ? "P" : "dphi", value, o.alpha, seeds, median, slowest, phi_j, mean_delta_phi,
-                        isostatic, seeds, worst_bound_ratio, mean_rearrangements, kicks, failed.size());
+            std::printf(
+                "N = %7zu  %s = %.0e  alpha = %.1f  seeds %2d: median %8.3f s (max %8.3f), <phi_J> = %.4f, "
+                "<dphi> = %.3e, isostatic %d/%d, max residual / (1e-14/dphi) = %.2f, rearrangements %.1f per "
+                "packing, %zu kicks, %zu failed\n",
+                o.n, at_pressure ? "P" : "dphi", value, o.alpha, seeds, median, slowest, phi_j, mean_delta_phi,
+                isostatic, seeds, worst_bound_ratio, mean_rearrangements, kicks, failed.size());
     }
     if (json) std::printf("%s\n", out.dump().c_str());
     return any_failed ? 1 : 0;  // every seed reported, then the failure shows in the status

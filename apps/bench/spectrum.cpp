@@ -9,6 +9,7 @@
 // Arguments the benchmark does not know (-eps_ncv 160, -mat_mumps_icntl_7 5, ...) go to PETSc.
 #include <sys/resource.h>
 
+#include <unistd.h>
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cmath>
@@ -17,7 +18,6 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <random>
-#include <unistd.h>
 
 #include "bench_common.hpp"
 #include "core/process.hpp"
@@ -144,7 +144,8 @@ int run(const CLI::App& app, std::size_t dense_n, std::size_t large_n, std::size
 
 int main(int argc, char** argv) {
     CLI::App app{"jamvib spectrum benchmark (issue 3); unknown -options go to PETSc/SLEPc"};
-    std::size_t dense_n = 2048, large_n = 100000, lowest = 100, slice_modes = 1000, scipy_max_n = 300000, slice_block = 100;
+    std::size_t dense_n = 2048, large_n = 100000, lowest = 100, slice_modes = 1000, scipy_max_n = 300000,
+                slice_block = 100;
     std::size_t tile = 1;
     bool one_factor = false;
     // The comparison script sits beside this source file.
@@ -153,14 +154,16 @@ int main(int argc, char** argv) {
     bool skip_python = false;
     app.add_option("--dense-n", dense_n, "disks for the dense benchmark (0 skips)");
     app.add_option("--large-n", large_n, "disks for shift-invert and slicing when quenched here (0 skips)");
-    app.add_option("--packing", packing_path, "large packing to load instead of quenching one")->check(CLI::ExistingFile);
+    app.add_option("--packing", packing_path, "large packing to load instead of quenching one")
+        ->check(CLI::ExistingFile);
     app.add_option("--save-packing", save_path, "keep the quenched large packing in this file");
     app.add_option("--tile", tile, "repeat the large packing K x K times (K^2 N disks) before the solves")
         ->check(CLI::Range(1, 64));
     app.add_option("--lowest", lowest, "modes for shift-invert (0 skips)");
     app.add_option("--slice-modes", slice_modes, "modes for the slicing throughput (0 skips)");
     app.add_option("--slice-block", slice_block, "slicing: modes per slice (SolverTuning::slice_block)");
-    app.add_flag("--one-factor", one_factor, "several ranks: one distributed factorization (SolverTuning::rank_slices = false)");
+    app.add_flag("--one-factor", one_factor,
+                 "several ranks: one distributed factorization (SolverTuning::rank_slices = false)");
     app.add_option("--scipy-max-n", scipy_max_n, "largest N for the scipy eigsh comparison");
     app.add_option("--scipy-script", script, "the comparison script");
     app.add_option("--output", output, "also write the JSON report to this file");
@@ -170,7 +173,8 @@ int main(int argc, char** argv) {
     // Extras are PETSc/SLEPc options and their values (one dash); a '--' word is a typo.
     for (const std::string& extra : app.remaining())
         if (extra.rfind("--", 0) == 0) {
-            std::fprintf(stderr, "jamvib-bench-spectrum: error: unknown option '%s' (PETSc/SLEPc options take one dash)\n",
+            std::fprintf(stderr,
+                         "jamvib-bench-spectrum: error: unknown option '%s' (PETSc/SLEPc options take one dash)\n",
                          extra.c_str());
             return 2;
         }
@@ -213,8 +217,12 @@ int run(const CLI::App& app, std::size_t dense_n, std::size_t large_n, std::size
         t0 = clock_type::now();
         const Spectrum s = dense_spectrum(p, law, r);
         const double seconds = since(t0);
-        nlohmann::json j = {{"n", dense_n}, {"rows", s.n_dof}, {"modes", s.size()}, {"seconds", seconds},
-                            {"packing_seconds", make}, {"max_residual_over_kmax", max_residual(s) / s.k_max},
+        nlohmann::json j = {{"n", dense_n},
+                            {"rows", s.n_dof},
+                            {"modes", s.size()},
+                            {"seconds", seconds},
+                            {"packing_seconds", make},
+                            {"max_residual_over_kmax", max_residual(s) / s.k_max},
                             {"n_zero_unexpected", s.n_zero_unexpected}};
         if (root && !skip_python) {
             // (one file per process, removed after use, as for the large matrix below)
@@ -232,8 +240,12 @@ int run(const CLI::App& app, std::size_t dense_n, std::size_t large_n, std::size
         double make = 0;
         const Packing p = bench::tiled(large_packing(packing_path, save_path, large_n, make), tile);
         const std::size_t n = p.size();
-        report["packing"] = {{"n", n}, {"tile", tile}, {"file", packing_path.empty() ? save_path : packing_path},
-                             {"seconds", make}, {"loaded", !packing_path.empty()}, {"peak_memory", peak_memory()}};
+        report["packing"] = {{"n", n},
+                             {"tile", tile},
+                             {"file", packing_path.empty() ? save_path : packing_path},
+                             {"seconds", make},
+                             {"loaded", !packing_path.empty()},
+                             {"peak_memory", peak_memory()}};
         if (root) std::printf("packing N=%zu ready in %.1f s\n", n, make);
         Spectrum s;
         if (lowest > 0) {
@@ -245,13 +257,21 @@ int run(const CLI::App& app, std::size_t dense_n, std::size_t large_n, std::size
             const auto t0 = clock_type::now();
             s = slepc_spectrum(p, law, r, SolverKind::shift_invert);
             const double seconds = since(t0);
-            nlohmann::json j = {{"n", n}, {"rows", s.n_dof}, {"modes", s.size()}, {"seconds", seconds},
-                                {"stages", stages(s)}, {"max_residual_over_kmax", max_residual(s) / s.k_max},
-                                {"k_max", s.k_max}, {"lowest_k", s.eigenvalues.front()},
-                                {"highest_k", s.eigenvalues.back()}, {"n_rattlers", s.n_rattlers},
-                                {"n_zero_unexpected", s.n_zero_unexpected}, {"peak_memory", peak_memory()}};
-            if (root) std::printf("shift-invert N=%zu: lowest %zu in %.2f s, max residual %.1e k_max, peak %.2f GB\n", n,
-                                  s.size(), seconds, max_residual(s) / s.k_max, j["peak_memory"]["sum_gb"].get<double>());
+            nlohmann::json j = {{"n", n},
+                                {"rows", s.n_dof},
+                                {"modes", s.size()},
+                                {"seconds", seconds},
+                                {"stages", stages(s)},
+                                {"max_residual_over_kmax", max_residual(s) / s.k_max},
+                                {"k_max", s.k_max},
+                                {"lowest_k", s.eigenvalues.front()},
+                                {"highest_k", s.eigenvalues.back()},
+                                {"n_rattlers", s.n_rattlers},
+                                {"n_zero_unexpected", s.n_zero_unexpected},
+                                {"peak_memory", peak_memory()}};
+            if (root)
+                std::printf("shift-invert N=%zu: lowest %zu in %.2f s, max residual %.1e k_max, peak %.2f GB\n", n,
+                            s.size(), seconds, max_residual(s) / s.k_max, j["peak_memory"]["sum_gb"].get<double>());
             if (root && !skip_python && n <= scipy_max_n) {
                 const std::string mat = "/tmp/jamvib_bench_large_" + std::to_string(getpid()) + ".h5";
                 write_matrix(mat, p, law);
@@ -277,8 +297,8 @@ int run(const CLI::App& app, std::size_t dense_n, std::size_t large_n, std::size
                 q.omega_min = 0.5 * s.frequencies.front();
                 q.omega_max = s.frequencies.back() * std::sqrt(double(slice_modes) / double(s.size()));
             } else {
-                numerical_error("slicing: the shift-invert run returned " + std::to_string(s.size()) +
-                                " modes, too few for the interval estimate");
+                numerical_error("slicing: the shift-invert run returned " + std::to_string(s.size())
+                                + " modes, too few for the interval estimate");
             }
             q.tuning.slice_block = slice_block;
             q.tuning.rank_slices = !one_factor;
@@ -287,13 +307,18 @@ int run(const CLI::App& app, std::size_t dense_n, std::size_t large_n, std::size
             const Spectrum sl = slepc_spectrum(p, law, q, SolverKind::slicing);
             const double sec = since(t0);
             double res = max_residual(sl);
-            report["slicing"] = {{"n", n}, {"modes", sl.size()}, {"seconds", sec}, {"slices", sl.slices},
-                                 {"omega_range", {q.omega_min, q.omega_max}}, {"stages", stages(sl)},
+            report["slicing"] = {{"n", n},
+                                 {"modes", sl.size()},
+                                 {"seconds", sec},
+                                 {"slices", sl.slices},
+                                 {"omega_range", {q.omega_min, q.omega_max}},
+                                 {"stages", stages(sl)},
                                  {"max_residual_over_kmax", res / sl.k_max},
-                                 {"pairs_per_second", double(sl.size()) / sec}, {"peak_memory", peak_memory()}};
+                                 {"pairs_per_second", double(sl.size()) / sec},
+                                 {"peak_memory", peak_memory()}};
             if (root)
-                std::printf("slicing N=%zu: %zu modes in %.2f s (%.1f pairs/s), %zu slices, max residual %.1e k_max\n", n,
-                            sl.size(), sec, double(sl.size()) / sec, sl.slices, res / sl.k_max);
+                std::printf("slicing N=%zu: %zu modes in %.2f s (%.1f pairs/s), %zu slices, max residual %.1e k_max\n",
+                            n, sl.size(), sec, double(sl.size()) / sec, sl.slices, res / sl.k_max);
         }
     }
     if (root) {

@@ -33,8 +33,10 @@ CLI::Validator number_check(bool allow_zero) {
             char* end = nullptr;
             errno = 0;
             const double v = std::strtod(text.c_str(), &end);
-            if (text.empty() || end != text.c_str() + text.size()) return std::string("expected ") + what + ", got '" + text + "'";
-            if (!std::isfinite(v) || v < 0 || (!allow_zero && v == 0)) return std::string("expected ") + what + ", got " + text;
+            if (text.empty() || end != text.c_str() + text.size())
+                return std::string("expected ") + what + ", got '" + text + "'";
+            if (!std::isfinite(v) || v < 0 || (!allow_zero && v == 0))
+                return std::string("expected ") + what + ", got " + text;
             return {};
         },
         allow_zero ? "NUMBER >= 0" : "NUMBER > 0");
@@ -44,7 +46,8 @@ CLI::Validator number_check(bool allow_zero) {
 CLI::Validator positive_number() { return number_check(false); }
 CLI::Validator nonnegative_number() { return number_check(true); }
 
-void refuse_overwriting_inputs(const std::string& output, const std::vector<std::string>& inputs, const std::string& flag) {
+void refuse_overwriting_inputs(const std::string& output, const std::vector<std::string>& inputs,
+                               const std::string& flag) {
     struct stat out {};
     const bool out_exists = ::stat(output.c_str(), &out) == 0;
     std::error_code ec;
@@ -53,15 +56,16 @@ void refuse_overwriting_inputs(const std::string& output, const std::vector<std:
         if (in.empty()) continue;
         struct stat st {};
         bool same = in == output;
-        if (!same && out_exists && ::stat(in.c_str(), &st) == 0) same = st.st_dev == out.st_dev && st.st_ino == out.st_ino;
+        if (!same && out_exists && ::stat(in.c_str(), &st) == 0)
+            same = st.st_dev == out.st_dev && st.st_ino == out.st_ino;
         if (!same && !ec) {
             std::error_code ec2;
             const auto in_abs = std::filesystem::weakly_canonical(in, ec2);
             same = !ec2 && in_abs == out_abs;
         }
         if (same)
-            input_error(flag + ": " + output + " is the input file " + in +
-                        " (same file); refusing to replace an input with an output");
+            input_error(flag + ": " + output + " is the input file " + in
+                        + " (same file); refusing to replace an input with an output");
     }
 }
 

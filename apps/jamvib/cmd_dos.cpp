@@ -79,38 +79,42 @@ int run_dos(const DosArgs& a) {
                     {"seconds", r.seconds}});
         return 0;
     }
-    std::printf("wrote %s: %zu packings, %zu group(s) of (law, N, delta_phi), %.3f s on %d rank(s)\n", a.output.c_str(), r.packings,
-                r.groups.size(), r.seconds, world_size());
+    std::printf("wrote %s: %zu packings, %zu group(s) of (law, N, delta_phi), %.3f s on %d rank(s)\n", a.output.c_str(),
+                r.packings, r.groups.size(), r.seconds, world_size());
     for (const EnsembleGroup& g : r.groups)
-        std::printf("  alpha = %g (%s), N = %zu, delta_phi = %.4g: %zu packings, %zu modes, <omega> = %.6g, "
-                    "<F> = %.6g, gamma_omega = %.6g, gamma_F = %.6g%s\n",
-                    g.alpha, to_string(g.sides).c_str(), g.n, g.delta_phi, g.files.size(), g.modes, g.mean_frequency, g.mean_force,
-                    g.gamma_omega, g.gamma_f, g.n_zero_unexpected ? " (unexpected zero modes!)" : "");
+        std::printf(
+            "  alpha = %g (%s), N = %zu, delta_phi = %.4g: %zu packings, %zu modes, <omega> = %.6g, "
+            "<F> = %.6g, gamma_omega = %.6g, gamma_F = %.6g%s\n",
+            g.alpha, to_string(g.sides).c_str(), g.n, g.delta_phi, g.files.size(), g.modes, g.mean_frequency,
+            g.mean_force, g.gamma_omega, g.gamma_f, g.n_zero_unexpected ? " (unexpected zero modes!)" : "");
     if (o.method == DosMethod::kpm)
         std::printf("  kpm: %zu moments, %zu probes; weight within the kernel's resolution of omega = 0: %s\n",
-                    a.kpm.moments, a.kpm.probes, r.groups.empty() ? "-" : format_number(r.groups[0].zero_weight).c_str());
+                    a.kpm.moments, a.kpm.probes,
+                    r.groups.empty() ? "-" : format_number(r.groups[0].zero_weight).c_str());
     return 0;
 }
 
-Registrar reg("dos", "Density of states, P(F/<F>) and law ratios over an ensemble of packings (MPI: packings spread over ranks)",
-              [](CLI::App& app) -> std::function<int()> {
-                  auto a = std::make_shared<DosArgs>();
-                  app.add_option("files", a->files, "packing files")->required();
-                  app.add_option("--bins", a->bins, "bins of each density (default 100)")->check(count_in(1, 10'000'000));
-                  app.add_flag("--unstressed", a->unstressed, "drop the tension term (V'/r)(I - nn)");
-                  app.add_option("--method", a->method,
-                                 "exact: every mode of every packing (one packing per rank); kpm: kernel polynomial "
-                                 "method from matrix-vector products, O(N) memory, each packing over all ranks");
-                  app.add_option("--moments", a->kpm.moments, "kpm: Chebyshev moments, even (resolution at omega = 0: "
-                                 "pi sqrt(a/2)/moments, a = half the k_max bound)")
-                      ->check(count_in(2, 1'000'000));
-                  app.add_option("--probes", a->kpm.probes, "kpm: random probe vectors (error ~ 1/sqrt(probes 2N))")
-                      ->check(count_in(1, 100'000));
-                  app.add_option("--seed", a->kpm.seed, "kpm: seed of the probes")->check(count_in(0, UINT64_MAX));
-                  app.add_option("--output,-o", a->output, "output file (HDF5)");
-                  app.add_flag("--json", a->json, "print a one-line JSON summary on stdout");
-                  return [a] { return run_dos(*a); };
-              });
+Registrar reg(
+    "dos", "Density of states, P(F/<F>) and law ratios over an ensemble of packings (MPI: packings spread over ranks)",
+    [](CLI::App& app) -> std::function<int()> {
+        auto a = std::make_shared<DosArgs>();
+        app.add_option("files", a->files, "packing files")->required();
+        app.add_option("--bins", a->bins, "bins of each density (default 100)")->check(count_in(1, 10'000'000));
+        app.add_flag("--unstressed", a->unstressed, "drop the tension term (V'/r)(I - nn)");
+        app.add_option("--method", a->method,
+                       "exact: every mode of every packing (one packing per rank); kpm: kernel polynomial "
+                       "method from matrix-vector products, O(N) memory, each packing over all ranks");
+        app.add_option("--moments", a->kpm.moments,
+                       "kpm: Chebyshev moments, even (resolution at omega = 0: "
+                       "pi sqrt(a/2)/moments, a = half the k_max bound)")
+            ->check(count_in(2, 1'000'000));
+        app.add_option("--probes", a->kpm.probes, "kpm: random probe vectors (error ~ 1/sqrt(probes 2N))")
+            ->check(count_in(1, 100'000));
+        app.add_option("--seed", a->kpm.seed, "kpm: seed of the probes")->check(count_in(0, UINT64_MAX));
+        app.add_option("--output,-o", a->output, "output file (HDF5)");
+        app.add_flag("--json", a->json, "print a one-line JSON summary on stdout");
+        return [a] { return run_dos(*a); };
+    });
 
 }  // namespace
 }  // namespace jamvib::cli

@@ -42,10 +42,11 @@ int run_export(const ExportArgs& a) {
     }
     std::printf("wrote %s (%s): N = %zu", a.output.c_str(), a.format.c_str(), p.size());
     if (format == ExportFormat::lammps_data)
-        std::printf(", %zu atom types, with %s.table (alpha = %g) and %s.in; `lmp -in %s.in` run in that folder "
-                    "prints pe = %.17g (total, epsilon)",
-                    r.atom_types, a.output.c_str(), law.alpha, a.output.c_str(),
-                    std::filesystem::path(a.output).filename().c_str(), energy);
+        std::printf(
+            ", %zu atom types, with %s.table (alpha = %g) and %s.in; `lmp -in %s.in` run in that folder "
+            "prints pe = %.17g (total, epsilon)",
+            r.atom_types, a.output.c_str(), law.alpha, a.output.c_str(),
+            std::filesystem::path(a.output).filename().c_str(), energy);
     std::printf("\n");
     return 0;
 }
@@ -57,7 +58,8 @@ Registrar reg("export",
                   auto a = std::make_shared<ExportArgs>();
                   app.add_option("file", a->file, "packing file (HDF5)")->required();
                   app.add_option("--format", a->format, "lammps-data, xyz or text")->required();
-                  app.add_option("--output,-o", a->output, "output file (lammps-data also writes OUTPUT.table, OUTPUT.in)");
+                  app.add_option("--output,-o", a->output,
+                                 "output file (lammps-data also writes OUTPUT.table, OUTPUT.in)");
                   app.add_option("--alpha", a->alpha, "law exponent of the LAMMPS table (default: the packing's)")
                       ->check(positive_number())
                       ->default_str("");

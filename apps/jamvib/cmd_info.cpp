@@ -25,7 +25,8 @@ int run_info(const InfoArgs& a) {
         j["periodic"] = p.box.periodic;
         j["seconds"] = 0.0;
         if (!p.position_low.empty())
-            j["max_force_residual_extended"] = extended_residual(p, PairLaw{p.parameters.alpha, p.parameters.sides, 1.0}).relative;
+            j["max_force_residual_extended"] =
+                extended_residual(p, PairLaw{p.parameters.alpha, p.parameters.sides, 1.0}).relative;
         print_json(j);
         return 0;
     }
@@ -39,10 +40,11 @@ int run_info(const InfoArgs& a) {
                 (p.box.periodic && !any_fixed) ? "2N'-1" : "2N' (fixed walls)", s.isostatic_contacts,
                 s.n_contacts == s.isostatic_contacts ? " (isostatic)" : "");
     const std::size_t mobile = p.mobile_count();
-    std::printf("  energy per mobile disk E/N %.6e (N = %zu, total %.6e), pressure %.6e, <|F|> %.6e, "
-                "max|sum F|/<F> %.3e\n",
-                mobile ? s.energy / double(mobile) : 0.0, mobile, s.energy, s.pressure, s.mean_contact_force,
-                s.max_force_residual);
+    std::printf(
+        "  energy per mobile disk E/N %.6e (N = %zu, total %.6e), pressure %.6e, <|F|> %.6e, "
+        "max|sum F|/<F> %.3e\n",
+        mobile ? s.energy / double(mobile) : 0.0, mobile, s.energy, s.pressure, s.mean_contact_force,
+        s.max_force_residual);
     if (!p.position_low.empty())
         std::printf("  extended-precision positions: max|sum F|/<F> %.3e (double-double)\n",
                     extended_residual(p, PairLaw{p.parameters.alpha, p.parameters.sides, 1.0}).relative);

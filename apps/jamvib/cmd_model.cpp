@@ -89,32 +89,30 @@ int run_three_disk(const ModelArgs& a) {
     return 0;
 }
 
-Registrar reg("model", "Model systems written as ordinary packing files (three-disk: the paper's appendix model)",
-              [](CLI::App& app) -> std::function<int()> {
-                  auto a = std::make_shared<ModelArgs>();
-                  app.require_subcommand(1);
-                  CLI::App* td = app.add_subcommand(
-                      "three-disk", "one mobile disk confined by three fixed disks, compressed by (1+Delta) and minimized");
-                  td->add_option("--angles", a->angles, "bond angles theta12,theta23,theta31 in degrees (sum 360)")
-                      ->capture_default_str();
-                  td->add_option("--compression", a->compression, "Delta: sigma' = (1+Delta) sigma, in (0, 0.1]")
-                      ->check(positive_number())
-                      ->capture_default_str();
-                  td->add_option("--alpha", a->alpha, "pair law exponent (1.5 Hertz)")
-                      ->check(positive_number())
-                      ->capture_default_str();
-                  td->add_option("--sides", a->sides, "single (repulsive) or double (bonds also pull)")
-                      ->capture_default_str();
-                  td->add_option("--output,-o", a->output, "output packing file (HDF5, H5MD)");
-                  td->add_option("--force-map", a->force_map, "also write |sum_j F_ij| over the mobile disk's position");
-                  td->add_option("--grid", a->grid, "force map points per axis")
-                      ->check(count_in(2, 4000))
-                      ->capture_default_str();
-                  td->add_option("--half-width", a->half_width, "force map half width in sigma (default 3 Delta)")
-                      ->check(positive_number());
-                  td->add_flag("--json", a->json, "print a one-line JSON summary on stdout");
-                  return [a] { return run_three_disk(*a); };
-              });
+Registrar reg(
+    "model", "Model systems written as ordinary packing files (three-disk: the paper's appendix model)",
+    [](CLI::App& app) -> std::function<int()> {
+        auto a = std::make_shared<ModelArgs>();
+        app.require_subcommand(1);
+        CLI::App* td = app.add_subcommand(
+            "three-disk", "one mobile disk confined by three fixed disks, compressed by (1+Delta) and minimized");
+        td->add_option("--angles", a->angles, "bond angles theta12,theta23,theta31 in degrees (sum 360)")
+            ->capture_default_str();
+        td->add_option("--compression", a->compression, "Delta: sigma' = (1+Delta) sigma, in (0, 0.1]")
+            ->check(positive_number())
+            ->capture_default_str();
+        td->add_option("--alpha", a->alpha, "pair law exponent (1.5 Hertz)")
+            ->check(positive_number())
+            ->capture_default_str();
+        td->add_option("--sides", a->sides, "single (repulsive) or double (bonds also pull)")->capture_default_str();
+        td->add_option("--output,-o", a->output, "output packing file (HDF5, H5MD)");
+        td->add_option("--force-map", a->force_map, "also write |sum_j F_ij| over the mobile disk's position");
+        td->add_option("--grid", a->grid, "force map points per axis")->check(count_in(2, 4000))->capture_default_str();
+        td->add_option("--half-width", a->half_width, "force map half width in sigma (default 3 Delta)")
+            ->check(positive_number());
+        td->add_flag("--json", a->json, "print a one-line JSON summary on stdout");
+        return [a] { return run_three_disk(*a); };
+    });
 
 }  // namespace
 }  // namespace jamvib::cli

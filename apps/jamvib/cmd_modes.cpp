@@ -29,7 +29,8 @@ int run_modes(const ModesArgs& a, CLI::App& app) {
     const Packing packing = read_packing(a.file);
     PairLaw law{a.alpha_given ? a.alpha : packing.parameters.alpha,
                 a.sides.empty() ? packing.parameters.sides : parse_sides(a.sides, "--sides"), 1.0};
-    JAMVIB_VERIFY(std::isfinite(law.alpha) && law.alpha > 0, "--alpha: expected a positive exponent, got " + format_number(law.alpha));
+    JAMVIB_VERIFY(std::isfinite(law.alpha) && law.alpha > 0,
+                  "--alpha: expected a positive exponent, got " + format_number(law.alpha));
     SpectrumRequest request;
     request.solver = parse_solver(a.solver, "--solver");
     request.vectors = a.vectors;
@@ -50,7 +51,8 @@ int run_modes(const ModesArgs& a, CLI::App& app) {
     const Spectrum s = compute_spectrum(packing, law, request);
     progress.done();
     if (world_rank() == 0)
-        write_modes(a.output, s, {a.file, law.alpha, law.sides, request.hessian.stressed, request.hessian.mass_weighted});
+        write_modes(a.output, s,
+                    {a.file, law.alpha, law.sides, request.hessian.stressed, request.hessian.mass_weighted});
     double max_residual = 0;
     for (double r : s.residuals) max_residual = std::max(max_residual, r);
     if (world_rank() != 0) return 0;

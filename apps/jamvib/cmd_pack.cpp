@@ -105,33 +105,34 @@ int run_pack(const PackArgs& a, CLI::App& app) {
     return 0;
 }
 
-Registrar reg("pack",
-              "Make a mechanically stable packing at phi_J + delta_phi or at a pressure, or re-minimize one with "
-              "another law. Under mpirun the packing is made once, by rank 0 (the minimizers are serial)",
-              [](CLI::App& app) -> std::function<int()> {
-                  auto a = std::make_shared<PackArgs>();
-                  app.add_option("-n", a->n, "number of disks (4 .. 5e7); required unless --from")
-                      ->check(count_in(0, UINT64_MAX))
-                      ->default_str("");  // range: make_jammed_packing
-                  app.add_option("--delta-phi", a->delta_phi, "distance above jamming onset, 1e-10 .. 0.2")->default_str("");
-                  app.add_option("--pressure", a->pressure,
-                                 "instead of --delta-phi: the virial pressure P (0 < P <= 1, units eps/sigma_s^2);"
-                                 " the box relaxes to it and phi_J, delta_phi are measured")
-                      ->default_str("");
-                  app.add_option("--alpha", a->alpha, "pair law exponent (1 linear, 1.5 Hertz)")
-                      ->check(positive_number())
-                      ->each([a](const std::string&) { a->alpha_given = true; });
-                  app.add_option("--seed", a->seed, "seed of the random initial positions")->check(count_in(0, UINT64_MAX));
-                  app.add_option("--ratio", a->ratio, "large/small diameter ratio (50/50 mixture)");
-                  app.add_option("--polydispersity", a->polydispersity,
-                                 "if > 0: diameters uniform in [1, 1 + value] instead of bidisperse");
-                  app.add_option("--from", a->from, "re-minimize this packing file at the same phi");
-                  app.add_option("--output,-o", a->output, "output packing file (HDF5, H5MD)");
-                  app.add_flag("--extended-precision", a->extended,
-                               "refine with double-double positions and residuals (stored as position_low)");
-                  app.add_flag("--json", a->json, "print a one-line JSON summary on stdout");
-                  return [a, &app] { return run_pack(*a, app); };
-              });
+Registrar reg(
+    "pack",
+    "Make a mechanically stable packing at phi_J + delta_phi or at a pressure, or re-minimize one with "
+    "another law. Under mpirun the packing is made once, by rank 0 (the minimizers are serial)",
+    [](CLI::App& app) -> std::function<int()> {
+        auto a = std::make_shared<PackArgs>();
+        app.add_option("-n", a->n, "number of disks (4 .. 5e7); required unless --from")
+            ->check(count_in(0, UINT64_MAX))
+            ->default_str("");  // range: make_jammed_packing
+        app.add_option("--delta-phi", a->delta_phi, "distance above jamming onset, 1e-10 .. 0.2")->default_str("");
+        app.add_option("--pressure", a->pressure,
+                       "instead of --delta-phi: the virial pressure P (0 < P <= 1, units eps/sigma_s^2);"
+                       " the box relaxes to it and phi_J, delta_phi are measured")
+            ->default_str("");
+        app.add_option("--alpha", a->alpha, "pair law exponent (1 linear, 1.5 Hertz)")
+            ->check(positive_number())
+            ->each([a](const std::string&) { a->alpha_given = true; });
+        app.add_option("--seed", a->seed, "seed of the random initial positions")->check(count_in(0, UINT64_MAX));
+        app.add_option("--ratio", a->ratio, "large/small diameter ratio (50/50 mixture)");
+        app.add_option("--polydispersity", a->polydispersity,
+                       "if > 0: diameters uniform in [1, 1 + value] instead of bidisperse");
+        app.add_option("--from", a->from, "re-minimize this packing file at the same phi");
+        app.add_option("--output,-o", a->output, "output packing file (HDF5, H5MD)");
+        app.add_flag("--extended-precision", a->extended,
+                     "refine with double-double positions and residuals (stored as position_low)");
+        app.add_flag("--json", a->json, "print a one-line JSON summary on stdout");
+        return [a, &app] { return run_pack(*a, app); };
+    });
 
 }  // namespace
 }  // namespace jamvib::cli

@@ -21,10 +21,19 @@ int run_plan_command(const PlanArgs& a) {
     if (a.json) {
         nlohmann::json stages = nlohmann::json::array();
         for (const auto& s : plan.stages)
-            stages.push_back({{"kind", to_string(s.kind)}, {"label", s.label}, {"reason", s.reason}, {"key", s.key},
-                              {"cached", s.cached}, {"cache_path", s.cache_path}, {"inputs", s.inputs}});
-        print_json({{"scene", scene.name}, {"profile", scene.full ? "full" : "quick"}, {"output_dir", plan.output_dir},
-                    {"result", plan.result_path}, {"stages", stages}, {"to_run", plan.stages.size() - plan.cached_count()},
+            stages.push_back({{"kind", to_string(s.kind)},
+                              {"label", s.label},
+                              {"reason", s.reason},
+                              {"key", s.key},
+                              {"cached", s.cached},
+                              {"cache_path", s.cache_path},
+                              {"inputs", s.inputs}});
+        print_json({{"scene", scene.name},
+                    {"profile", scene.full ? "full" : "quick"},
+                    {"output_dir", plan.output_dir},
+                    {"result", plan.result_path},
+                    {"stages", stages},
+                    {"to_run", plan.stages.size() - plan.cached_count()},
                     {"cached", plan.cached_count()}});
         return 0;
     }

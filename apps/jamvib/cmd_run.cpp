@@ -46,10 +46,12 @@ nlohmann::json peaks_json(const std::string& result_path) {
         const auto omega = f.read_double(group + "/eigenfrequencies");
         const auto height = f.read_double(pg + "/height"), predicted = f.read_double(pg + "/predicted"),
                    error = f.read_double(pg + "/error"), width = f.read_double(pg + "/width"),
-                   tolerance = f.read_double(pg + "/tolerance"), measured = f.read_double(pg + "/fundamental_frequency");
+                   tolerance = f.read_double(pg + "/tolerance"),
+                   measured = f.read_double(pg + "/fundamental_frequency");
         const auto order = f.read_int64(pg + "/order");
-        const auto kind = f.read_int64(pg + "/kind"), n1 = f.read_int64(pg + "/n1"), mode1 = f.read_int64(pg + "/mode1"),
-                   sign = f.read_int64(pg + "/sign"), n2 = f.read_int64(pg + "/n2"), mode2 = f.read_int64(pg + "/mode2");
+        const auto kind = f.read_int64(pg + "/kind"), n1 = f.read_int64(pg + "/n1"),
+                   mode1 = f.read_int64(pg + "/mode1"), sign = f.read_int64(pg + "/sign"),
+                   n2 = f.read_int64(pg + "/n2"), mode2 = f.read_int64(pg + "/mode2");
         const auto text = f.read_attribute_strings(pg, "labels");
         auto omega_of = [&](std::int64_t mode) {
             return mode >= 1 && std::size_t(mode) <= omega.size() ? nlohmann::json(omega[std::size_t(mode - 1)])
@@ -63,8 +65,11 @@ nlohmann::json peaks_json(const std::string& result_path) {
         nlohmann::json list = nlohmann::json::array();
         for (std::size_t i = 0; i < freq.size(); ++i) {
             const auto k = static_cast<PeakKind>(kind[i]);
-            nlohmann::json p = {{"frequency", freq[i]}, {"width", width[i]}, {"height", height[i]},
-                                {"kind", to_string(k)}, {"label", i < text.size() ? text[i] : "?"}};
+            nlohmann::json p = {{"frequency", freq[i]},
+                                {"width", width[i]},
+                                {"height", height[i]},
+                                {"kind", to_string(k)},
+                                {"label", i < text.size() ? text[i] : "?"}};
             if (k != PeakKind::unidentified) {
                 p["order"] = order[i];
                 p["n1"] = n1[i];
@@ -102,9 +107,9 @@ int run_scene_command(const RunArgs& a) {
     o.plot_dir = find_plot_dir(scene);
     o.python = find_plot_python();
     // A path given in JAMVIB_PYTHON must name a program, checked before any work is done.
-    if (const char* env = std::getenv("JAMVIB_PYTHON"); env && *env && scene.output.figures &&
-                                                        std::string(env).find('/') != std::string::npos &&
-                                                        ::access(env, X_OK) != 0)
+    if (const char* env = std::getenv("JAMVIB_PYTHON"); env && *env && scene.output.figures
+                                                        && std::string(env).find('/') != std::string::npos
+                                                        && ::access(env, X_OK) != 0)
         input_error(std::string("JAMVIB_PYTHON: '") + env + "' is not an executable file");
     if (o.python.empty()) o.plot_dir.clear();  // no interpreter: the result file only
     Progress progress("run " + scene.name);
@@ -120,9 +125,15 @@ int run_scene_command(const RunArgs& a) {
     if (world_rank() != 0) return 0;
     const std::int64_t unjammed = seeds_failed_jamming(plan.result_path);
     if (a.json) {
-        print_json({{"scene", scene.name}, {"profile", scene.full ? "full" : "quick"}, {"output_dir", plan.output_dir},
-                    {"stages_run", r.stages_run}, {"stages_cached", r.stages_cached}, {"seconds", r.seconds},
-                    {"seeds_failed_jamming", unjammed}, {"outputs", r.outputs}, {"figures", !o.plot_dir.empty() && scene.output.figures},
+        print_json({{"scene", scene.name},
+                    {"profile", scene.full ? "full" : "quick"},
+                    {"output_dir", plan.output_dir},
+                    {"stages_run", r.stages_run},
+                    {"stages_cached", r.stages_cached},
+                    {"seconds", r.seconds},
+                    {"seeds_failed_jamming", unjammed},
+                    {"outputs", r.outputs},
+                    {"figures", !o.plot_dir.empty() && scene.output.figures},
                     {"peaks", scene.peaks ? peaks_json(plan.result_path) : nlohmann::json::array()}});
     } else {
         std::printf("scene %s: %zu stages run, %zu cached, %.2f s\n", scene.name.c_str(), r.stages_run, r.stages_cached,

@@ -53,7 +53,8 @@ void write_sweep(const std::string& path, const std::string& source, const Spect
         f.write_attribute("/sweep", "contacts_initial", std::int64_t(r.contacts_initial));
         f.write_attribute("/", "source", source);
         f.write_attribute("/", "perturbation", to_string(o.perturbation.kind));
-        f.write_attribute("/", "mode", std::int64_t(o.perturbation.kind == PerturbationKind::mode ? o.perturbation.mode : 0));
+        f.write_attribute("/", "mode",
+                          std::int64_t(o.perturbation.kind == PerturbationKind::mode ? o.perturbation.mode : 0));
         f.write_attribute("/", "alpha", o.md.law.alpha);
         f.write_attribute("/", "sides", to_string(o.md.law.sides));
         f.write_attribute("/", "timestep", r.timestep);
@@ -90,10 +91,11 @@ int run_sweep_command(const SweepArgs& a) {
         progress.update(std::to_string(done) + "/" + std::to_string(total) + " energies", double(done) / double(total));
     };
     const Spectrum s = vibration_spectrum(p, o.md.law, spectrum_request(a, o.perturbation, o.md.observe));
-    JAMVIB_VERIFY(s.size() > 0, "sweep: " + a.file + " has no non-trivial modes (all disks rattlers or fixed, or N <= 3)");
+    JAMVIB_VERIFY(s.size() > 0,
+                  "sweep: " + a.file + " has no non-trivial modes (all disks rattlers or fixed, or N <= 3)");
     JAMVIB_VERIFY(o.perturbation.kind != PerturbationKind::mode || o.perturbation.mode <= s.size(),
-                  "--mode " + std::to_string(o.perturbation.mode) + " is outside 1.." + std::to_string(s.size()) +
-                      " (the non-trivial modes of " + a.file + ")");
+                  "--mode " + std::to_string(o.perturbation.mode) + " is outside 1.." + std::to_string(s.size())
+                      + " (the non-trivial modes of " + a.file + ")");
     // A failed sweep leaves no empty points folder behind (one it created itself).
     std::error_code ec;
     const bool folder_existed = std::filesystem::exists(o.checkpoint_dir, ec);
@@ -143,30 +145,36 @@ int run_sweep_command(const SweepArgs& a) {
         return 0;
     }
     std::printf("wrote %s: %zu energies %.2e..%.2e (%zu computed, %zu resumed) on %d ranks, %.2f s\n", a.output.c_str(),
-                r.energy_per_particle.size(), o.energy_min, o.energy_max, r.computed, r.resumed, world_size(), r.seconds);
-    std::printf("  per mobile disk: E_c/N = %.4e (%zu bisection runs), E_1/N = %.4e, %zu steps per point, %.2f ns/particle-step\n", r.E_c,
-                r.bisection_runs, r.E_1, r.steps, r.ns_per_particle_step);
+                r.energy_per_particle.size(), o.energy_min, o.energy_max, r.computed, r.resumed, world_size(),
+                r.seconds);
+    std::printf(
+        "  per mobile disk: E_c/N = %.4e (%zu bisection runs), E_1/N = %.4e, %zu steps per point, %.2f "
+        "ns/particle-step\n",
+        r.E_c, r.bisection_runs, r.E_1, r.steps, r.ns_per_particle_step);
     return 0;
 }
 
-Registrar reg("sweep", "Sweep a perturbation over a log grid of E/N: heat map of D(omega^v), N_c(E), E_c, E_1",
-              [](CLI::App& app) -> std::function<int()> {
-                  auto a = std::make_shared<SweepArgs>();
-                  add_perturbation_options(app, *a, false);
-                  app.add_option("--energies", a->energies, "LO:HI:COUNT log grid of E/N per mobile disk (default 1e-16:1e-6:40)");
-                  add_run_options(app, *a);
-                  app.add_option("--output,-o", a->output, "output file (HDF5, layout in data/README.md)");
-                  app.add_flag("--resume", a->resume, "reuse finished points from the checkpoint folder");
-                  app.add_option("--checkpoints", a->checkpoints, "checkpoint folder (default OUTPUT.points)");
-                  app.add_flag("--keep-points", a->keep_points, "keep the checkpoint folder after success");
-                  app.add_option("--stop-after", a->stop_after,
-                                 "compute at most K new points per rank, then stop (staged runs; finish with --resume); 0: no limit")
-                      ->check(count_in(0, 1'000'000'000));
-                  app.add_option("--bisection-tolerance", a->bisection,
-                                 "relative bracket width for E_c (0 = grid only; else >= 2.2e-13)")
-                      ->check(nonnegative_number());
-                  return [a] { return run_sweep_command(*a); };
-              });
+Registrar reg(
+    "sweep", "Sweep a perturbation over a log grid of E/N: heat map of D(omega^v), N_c(E), E_c, E_1",
+    [](CLI::App& app) -> std::function<int()> {
+        auto a = std::make_shared<SweepArgs>();
+        add_perturbation_options(app, *a, false);
+        app.add_option("--energies", a->energies,
+                       "LO:HI:COUNT log grid of E/N per mobile disk (default 1e-16:1e-6:40)");
+        add_run_options(app, *a);
+        app.add_option("--output,-o", a->output, "output file (HDF5, layout in data/README.md)");
+        app.add_flag("--resume", a->resume, "reuse finished points from the checkpoint folder");
+        app.add_option("--checkpoints", a->checkpoints, "checkpoint folder (default OUTPUT.points)");
+        app.add_flag("--keep-points", a->keep_points, "keep the checkpoint folder after success");
+        app.add_option(
+               "--stop-after", a->stop_after,
+               "compute at most K new points per rank, then stop (staged runs; finish with --resume); 0: no limit")
+            ->check(count_in(0, 1'000'000'000));
+        app.add_option("--bisection-tolerance", a->bisection,
+                       "relative bracket width for E_c (0 = grid only; else >= 2.2e-13)")
+            ->check(nonnegative_number());
+        return [a] { return run_sweep_command(*a); };
+    });
 
 }  // namespace
 }  // namespace jamvib::cli

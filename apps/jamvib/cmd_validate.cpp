@@ -59,7 +59,9 @@ int run_validate(const ValidateArgs& a) {
     lr.energies = log_grid(lo, hi, count);
     const int size = world_size();
     Progress progress("validate");
-    lr.progress = [&](std::size_t done, std::size_t total) { progress.update("energies", double(done) / double(total)); };
+    lr.progress = [&](std::size_t done, std::size_t total) {
+        progress.update("energies", double(done) / double(total));
+    };
     const LinearResponseResult res = validate_linear_response(p, s, lr);
     progress.done();
     if (world_rank() != 0) return 0;
@@ -73,68 +75,78 @@ int run_validate(const ValidateArgs& a) {
     if (a.json) {
         nlohmann::json arr = nlohmann::json::array();
         for (const HarmonicComparison& r : rows)
-            arr.push_back({{"energy_per_particle", r.energy_per_particle},
-                           {"kinetic_temperature", r.kinetic_temperature},
-                           {"harmonic_weight", r.harmonic_weight},
-                           {"peak_offset_bins", r.peak_offset_bins < 1e299 ? nlohmann::json(r.peak_offset_bins) : nlohmann::json(nullptr)},
-                           {"omega_c_error", r.omega_c_error < 1e299 ? nlohmann::json(r.omega_c_error) : nlohmann::json(nullptr)},
-                           {"overlap", r.overlap},
-                           {"contacts_mean", r.contacts_mean},
-                           {"contacts_missing_mean", r.contacts_missing_mean},
-                           {"contact_broken", r.contact_broken},
-                           {"energy_drift", r.energy_drift},
-                           {"holds", r.holds(tol)},
-                           {"failed", r.failures(tol)}});
-        nlohmann::json j{{"file", a.file},
-                         {"perturbation", to_string(pert.kind)},
-                         {"mode", pert.kind == PerturbationKind::mode ? pert.mode : 0},
-                         {"alpha", o.law.alpha},
-                         {"sides", to_string(o.law.sides)},
-                         {"n", p.size()},
-                         {"n_mobile", p.mobile_count()},
-                         {"periods", o.periods},
-                         {"steps", steps},
-                         {"timestep", timestep},
-                         {"ranks", size},
-                         {"seconds", seconds},
-                         {"ns_per_particle_step", ns},
-                         {"tolerances",
-                          {{"min_harmonic_weight", tol.min_weight},
-                           {"max_peak_offset_bins", tol.max_peak_offset_bins},
-                           {"max_omega_c_error", tol.max_omega_c_error},
-                           {"min_overlap", tol.min_overlap},
-                           {"contacts", "no MS contact opens"}}},
-                         {"holds_at_lowest_energy", holds_lowest},
-                         {"breakdown_energy_per_particle",
-                          first_fail < count ? nlohmann::json(rows[first_fail].energy_per_particle) : nlohmann::json(nullptr)},
-                         {"breakdown_kinetic_temperature",
-                          first_fail < count ? nlohmann::json(rows[first_fail].kinetic_temperature) : nlohmann::json(nullptr)},
-                         {"last_harmonic_energy_per_particle",
-                          first_fail > 0 ? nlohmann::json(rows[first_fail - 1].energy_per_particle) : nlohmann::json(nullptr)},
-                         {"rows", arr}};
+            arr.push_back(
+                {{"energy_per_particle", r.energy_per_particle},
+                 {"kinetic_temperature", r.kinetic_temperature},
+                 {"harmonic_weight", r.harmonic_weight},
+                 {"peak_offset_bins",
+                  r.peak_offset_bins < 1e299 ? nlohmann::json(r.peak_offset_bins) : nlohmann::json(nullptr)},
+                 {"omega_c_error", r.omega_c_error < 1e299 ? nlohmann::json(r.omega_c_error) : nlohmann::json(nullptr)},
+                 {"overlap", r.overlap},
+                 {"contacts_mean", r.contacts_mean},
+                 {"contacts_missing_mean", r.contacts_missing_mean},
+                 {"contact_broken", r.contact_broken},
+                 {"energy_drift", r.energy_drift},
+                 {"holds", r.holds(tol)},
+                 {"failed", r.failures(tol)}});
+        nlohmann::json j{
+            {"file", a.file},
+            {"perturbation", to_string(pert.kind)},
+            {"mode", pert.kind == PerturbationKind::mode ? pert.mode : 0},
+            {"alpha", o.law.alpha},
+            {"sides", to_string(o.law.sides)},
+            {"n", p.size()},
+            {"n_mobile", p.mobile_count()},
+            {"periods", o.periods},
+            {"steps", steps},
+            {"timestep", timestep},
+            {"ranks", size},
+            {"seconds", seconds},
+            {"ns_per_particle_step", ns},
+            {"tolerances",
+             {{"min_harmonic_weight", tol.min_weight},
+              {"max_peak_offset_bins", tol.max_peak_offset_bins},
+              {"max_omega_c_error", tol.max_omega_c_error},
+              {"min_overlap", tol.min_overlap},
+              {"contacts", "no MS contact opens"}}},
+            {"holds_at_lowest_energy", holds_lowest},
+            {"breakdown_energy_per_particle",
+             first_fail < count ? nlohmann::json(rows[first_fail].energy_per_particle) : nlohmann::json(nullptr)},
+            {"breakdown_kinetic_temperature",
+             first_fail < count ? nlohmann::json(rows[first_fail].kinetic_temperature) : nlohmann::json(nullptr)},
+            {"last_harmonic_energy_per_particle",
+             first_fail > 0 ? nlohmann::json(rows[first_fail - 1].energy_per_particle) : nlohmann::json(nullptr)},
+            {"rows", arr}};
         print_json(j);
         return holds_lowest ? 0 : 1;
     }
-    std::printf("validate %s: %s perturbation, alpha = %g, %s-sided, N = %zu, %zu steps of dt = %.4g per energy (%.0f periods of omega_1)\n",
-                a.file.c_str(), what.c_str(), o.law.alpha, to_string(o.law.sides).c_str(), p.size(), steps, timestep, o.periods);
-    std::printf("tolerances: weight >= %.2f within +-%.0f bins, peak within %.0f bin, |omega^c/omega^d - 1| <= %.2f, overlap >= %.2f, no MS contact opens\n",
-                tol.min_weight, tol.window_halfwidth_bins, tol.max_peak_offset_bins, tol.max_omega_c_error, tol.min_overlap);
+    std::printf(
+        "validate %s: %s perturbation, alpha = %g, %s-sided, N = %zu, %zu steps of dt = %.4g per energy (%.0f periods "
+        "of omega_1)\n",
+        a.file.c_str(), what.c_str(), o.law.alpha, to_string(o.law.sides).c_str(), p.size(), steps, timestep,
+        o.periods);
+    std::printf(
+        "tolerances: weight >= %.2f within +-%.0f bins, peak within %.0f bin, |omega^c/omega^d - 1| <= %.2f, overlap "
+        ">= %.2f, no MS contact opens\n",
+        tol.min_weight, tol.window_halfwidth_bins, tol.max_peak_offset_bins, tol.max_omega_c_error, tol.min_overlap);
     std::printf("%11s %11s %8s %8s %10s %8s %9s %9s %10s  %s\n", "E/N", "T_kin", "weight", "peak", "omega_c", "overlap",
                 "contacts", "missing", "drift", "harmonic?");
     for (const HarmonicComparison& r : rows)
-        std::printf("%11.3e %11.3e %8.4f %8s %10s %8.4f %9.3f %9.3f %10.2e  %s\n", r.energy_per_particle, r.kinetic_temperature, r.harmonic_weight,
-                    fmt(r.peak_offset_bins, "%.2f").c_str(), fmt(r.omega_c_error).c_str(), r.overlap, r.contacts_mean, r.contacts_missing_mean,
-                    r.energy_drift, r.holds(tol) ? "yes" : ("no (" + r.failures(tol) + ")").c_str());
+        std::printf("%11.3e %11.3e %8.4f %8s %10s %8.4f %9.3f %9.3f %10.2e  %s\n", r.energy_per_particle,
+                    r.kinetic_temperature, r.harmonic_weight, fmt(r.peak_offset_bins, "%.2f").c_str(),
+                    fmt(r.omega_c_error).c_str(), r.overlap, r.contacts_mean, r.contacts_missing_mean, r.energy_drift,
+                    r.holds(tol) ? "yes" : ("no (" + r.failures(tol) + ")").c_str());
     if (first_fail == count)
-        std::printf("the harmonic prediction holds at every energy up to E/N = %.3e (T = %.3e)\n", rows.back().energy_per_particle,
-                    rows.back().kinetic_temperature);
+        std::printf("the harmonic prediction holds at every energy up to E/N = %.3e (T = %.3e)\n",
+                    rows.back().energy_per_particle, rows.back().kinetic_temperature);
     else if (first_fail == 0)
-        std::printf("the harmonic prediction fails already at the lowest energy E/N = %.3e (%s)\n", rows[0].energy_per_particle,
-                    rows[0].failures(tol).c_str());
+        std::printf("the harmonic prediction fails already at the lowest energy E/N = %.3e (%s)\n",
+                    rows[0].energy_per_particle, rows[0].failures(tol).c_str());
     else
         std::printf("linear response breaks down between E/N = %.3e (T = %.3e) and E/N = %.3e (T = %.3e): %s\n",
-                    rows[first_fail - 1].energy_per_particle, rows[first_fail - 1].kinetic_temperature, rows[first_fail].energy_per_particle,
-                    rows[first_fail].kinetic_temperature, rows[first_fail].failures(tol).c_str());
+                    rows[first_fail - 1].energy_per_particle, rows[first_fail - 1].kinetic_temperature,
+                    rows[first_fail].energy_per_particle, rows[first_fail].kinetic_temperature,
+                    rows[first_fail].failures(tol).c_str());
     std::printf("%.2f s, %.2f ns/particle-step\n", seconds, ns);
     return holds_lowest ? 0 : 1;
 }
@@ -145,7 +157,8 @@ Registrar reg("validate",
               [](CLI::App& app) -> std::function<int()> {
                   auto a = std::make_shared<ValidateArgs>();
                   add_perturbation_options(app, *a, false);
-                  app.add_option("--energies", a->energies, "LO:HI:COUNT log grid of E/N per mobile disk (default 1e-16:1e-6:11)");
+                  app.add_option("--energies", a->energies,
+                                 "LO:HI:COUNT log grid of E/N per mobile disk (default 1e-16:1e-6:11)");
                   add_run_options(app, *a);
                   app.footer(tolerance_text);
                   return [a, &app] {

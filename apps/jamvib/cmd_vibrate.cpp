@@ -46,7 +46,8 @@ void write_vibration(const std::string& path, const std::string& source, const S
         }
         f.write_attribute("/", "source", source);
         f.write_attribute("/", "perturbation", to_string(r.perturbation.kind));
-        f.write_attribute("/", "mode", std::int64_t(r.perturbation.kind == PerturbationKind::mode ? r.perturbation.mode : 0));
+        f.write_attribute("/", "mode",
+                          std::int64_t(r.perturbation.kind == PerturbationKind::mode ? r.perturbation.mode : 0));
         f.write_attribute("/", "seed", std::int64_t(r.perturbation.seed));
         f.write_attribute("/", "energy_per_particle", r.perturbation.energy_per_particle);  // per mobile disk
         f.write_attribute("/", "n_mobile", std::int64_t(r.mobile_disks));
@@ -89,10 +90,11 @@ int run_vibrate(const VibrateArgs& a) {
     o.progress = [&](double f) { progress.update("integrating", f); };
     progress.update("eigenmodes", 0.0);
     const Spectrum s = vibration_spectrum(p, o.law, spectrum_request(a, pert, o.observe));
-    JAMVIB_VERIFY(s.size() > 0, "vibrate: " + a.file + " has no non-trivial modes (all disks rattlers or fixed, or N <= 3)");
+    JAMVIB_VERIFY(s.size() > 0,
+                  "vibrate: " + a.file + " has no non-trivial modes (all disks rattlers or fixed, or N <= 3)");
     JAMVIB_VERIFY(pert.kind != PerturbationKind::mode || pert.mode <= s.size(),
-                  "--mode " + std::to_string(pert.mode) + " is outside 1.." + std::to_string(s.size()) +
-                      " (the non-trivial modes of " + a.file + ")");
+                  "--mode " + std::to_string(pert.mode) + " is outside 1.." + std::to_string(s.size())
+                      + " (the non-trivial modes of " + a.file + ")");
     const MdResult r = run_vibration(p, s, pert, o);
     progress.done();
     write_vibration(a.output, a.file, s, r);
@@ -163,7 +165,8 @@ Registrar reg("vibrate",
               [](CLI::App& app) -> std::function<int()> {
                   auto a = std::make_shared<VibrateArgs>();
                   add_perturbation_options(app, *a, true);
-                  app.add_option("--energy", a->energy, "perturbation energy per mobile disk E/N (fixed disks not counted)")
+                  app.add_option("--energy", a->energy,
+                                 "perturbation energy per mobile disk E/N (fixed disks not counted)")
                       ->required()
                       ->check(positive_number());
                   add_run_options(app, *a);

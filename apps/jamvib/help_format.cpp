@@ -37,8 +37,8 @@ std::string HelpFormatter::make_option_desc(const CLI::Option* opt) const {
     // Flags have no value to default; an empty default string means "none" (or the
     // description says what is chosen when the option is not given).
     // Descriptions that already say their default ("default: the file's alpha") keep theirs.
-    if (opt->get_type_size() != 0 && !opt->get_default_str().empty() && !opt->get_required() &&
-        out.find("default") == std::string::npos)
+    if (opt->get_type_size() != 0 && !opt->get_default_str().empty() && !opt->get_required()
+        && out.find("default") == std::string::npos)
         out += " (default: " + opt->get_default_str() + ")";
     return out;
 }

@@ -5,20 +5,20 @@
 #include <algorithm>
 #include <cctype>
 #include <chrono>
-#include <cstdlib>
 #include <cstdio>
+#include <cstdlib>
 #include <iostream>
 #include <optional>
 
 #include "checks.hpp"
 #include "command.hpp"
 #include "help_format.hpp"
-#include "stderr_log.hpp"
 #include "jamvib/error.hpp"
 #include "jamvib/log.hpp"
 #include "jamvib/parallel.hpp"
 #include "jamvib/threads.hpp"
 #include "jamvib/version.hpp"
+#include "stderr_log.hpp"
 
 namespace jamvib::cli {
 
@@ -39,7 +39,8 @@ void Progress::update(const std::string& text, double fraction) {
     if (!enabled_) return;
     if (std::abs(fraction - last_) < 0.002 && dirty_) return;
     last_ = fraction;
-    std::fprintf(stderr, "\r\033[K%s: %3.0f%% %s", label_.c_str(), 100.0 * std::clamp(fraction, 0.0, 1.0), text.c_str());
+    std::fprintf(stderr, "\r\033[K%s: %3.0f%% %s", label_.c_str(), 100.0 * std::clamp(fraction, 0.0, 1.0),
+                 text.c_str());
     std::fflush(stderr);
     dirty_ = true;
 }
@@ -83,10 +84,10 @@ bool is_petsc_option(const std::string& a) {
 // SLEPc and jamvib do not know is a typo, refused before any work (-eps_tol abc and a
 // misspelled -eps_nevv are caught by the solver and after the run, see run_command).
 bool known_petsc_prefix(const std::string& option) {
-    static const char* const prefixes[] = {"eps", "st",  "bv",      "ds",     "rg",      "fn",     "ksp",   "pc",
-                                           "mat", "vec", "log",     "options", "malloc", "info",   "jamvib", "svd",
-                                           "pep", "nep", "mfn",     "lme",     "sys",    "viewer", "on",    "no",
-                                           "fp",  "mpi", "petsc",   "slepc",   "check",  "history", "memory", "objects"};
+    static const char* const prefixes[] = {"eps", "st",  "bv",    "ds",      "rg",     "fn",      "ksp",    "pc",
+                                           "mat", "vec", "log",   "options", "malloc", "info",    "jamvib", "svd",
+                                           "pep", "nep", "mfn",   "lme",     "sys",    "viewer",  "on",     "no",
+                                           "fp",  "mpi", "petsc", "slepc",   "check",  "history", "memory", "objects"};
     const std::string word = option.substr(1, option.find('_') - 1);
     for (const char* p : prefixes)
         if (word == p) return true;
@@ -141,7 +142,8 @@ constexpr double failure_agreement_seconds = 10.0;
 
 // Runs one subcommand: bad input exits 2 and anything else 1, with one message (under
 // mpirun: printed once, by rank 0, and every rank exits with the same status).
-int run_command(const std::string& name, const std::function<int()>& run, const std::vector<std::string>& petsc_options) {
+int run_command(const std::string& name, const std::function<int()>& run,
+                const std::vector<std::string>& petsc_options) {
     using namespace jamvib;
     const std::string prefix = "jamvib " + name + ": error: ";
     for (std::size_t k = 0; k < petsc_options.size(); ++k)
@@ -235,7 +237,8 @@ int main(int argc, char** argv) {
     unsigned threads_flag = 0;
     const std::string threads_help =
         "threads of the hot loops (FIRE, neighbour search, MD and its observers; results are "
-        "bit-reproducible for a given count) (default: $JAMVIB_THREADS, else hardware threads / MPI ranks on this node = "
+        "bit-reproducible for a given count) (default: $JAMVIB_THREADS, else hardware threads / MPI ranks on this node "
+        "= "
         + std::to_string(hardware_threads_per_rank()) + ")";
     for (auto& c : cli::registry()) {
         CLI::App* sub = app.add_subcommand(c.name, c.description);

@@ -47,7 +47,8 @@ inline void add_perturbation_options(CLI::App& app, MdArgs& a, bool allow_random
 }
 
 /// The spectrum request of a run: what its kick and observers need (md.hpp).
-inline VibrationSpectrumRequest spectrum_request(const MdArgs& a, const Perturbation& pert, const ObserverSelection& observe) {
+inline VibrationSpectrumRequest spectrum_request(const MdArgs& a, const Perturbation& pert,
+                                                 const ObserverSelection& observe) {
     VibrationSpectrumRequest rq;
     rq.kind = pert.kind;
     rq.mode = pert.mode;
@@ -68,7 +69,8 @@ inline void add_run_options(CLI::App& app, MdArgs& a) {
                    "above --dense-rows: how many of the lowest modes (0: the kick's mode, >= 64 with covariance; 128 "
                    "for --all-modes; 1, or 128 with covariance, for --random)")
         ->check(count_in(0, 1'000'000));
-    app.add_option("--sides", a.sides, "single (purely repulsive) or double (reference network springs); default: the packing's");
+    app.add_option("--sides", a.sides,
+                   "single (purely repulsive) or double (reference network springs); default: the packing's");
     app.add_option("--alpha", a.alpha, "law exponent > 0 (default: the packing's)")->check(positive_number());
     auto* p = app.add_option("--periods", a.periods, "observation window after t1, in units of t1 = 2 pi/omega_1")
                   ->check(positive_number());
@@ -76,17 +78,20 @@ inline void add_run_options(CLI::App& app, MdArgs& a) {
                   ->check(count_in(1, 1'000'000'000'000ULL))
                   ->default_str("");
     p->excludes(s);
-    app.add_option("--dt-fraction", a.dt_fraction, "timestep as a fraction of the shortest harmonic period 2 pi/omega_max")
+    app.add_option("--dt-fraction", a.dt_fraction,
+                   "timestep as a fraction of the shortest harmonic period 2 pi/omega_max")
         ->check(positive_number());
     app.add_option("--segment-periods", a.segment_periods,
                    "VACF segment length in units of t1 (frequency resolution omega_1/value)")
         ->check(positive_number());
-    app.add_option("--skin", a.skin, "Verlet skin for single-sided runs (0 = 0.1 sigma_min)")->check(nonnegative_number());
+    app.add_option("--skin", a.skin, "Verlet skin for single-sided runs (0 = 0.1 sigma_min)")
+        ->check(nonnegative_number());
     app.add_flag("--json", a.json, "print a one-line JSON summary on stdout");
 }
 
 inline PairLaw md_law(const Packing& p, const MdArgs& a) {
-    PairLaw law{a.alpha > 0 ? a.alpha : p.parameters.alpha, a.sides.empty() ? p.parameters.sides : parse_sides(a.sides), 1.0};
+    PairLaw law{a.alpha > 0 ? a.alpha : p.parameters.alpha, a.sides.empty() ? p.parameters.sides : parse_sides(a.sides),
+                1.0};
     law.validate();
     return law;
 }
@@ -95,7 +100,9 @@ inline Perturbation md_perturbation(const MdArgs& a, bool allow_random, const st
     Perturbation pert;
     const int chosen = (a.mode > 0 ? 1 : 0) + (a.all_modes ? 1 : 0) + (a.random ? 1 : 0);
     JAMVIB_VERIFY(chosen == 1, command + ": choose one of --mode L, --all-modes" + (allow_random ? ", --random" : ""));
-    pert.kind = a.mode > 0 ? PerturbationKind::mode : a.all_modes ? PerturbationKind::all_modes : PerturbationKind::random;
+    pert.kind = a.mode > 0    ? PerturbationKind::mode
+                : a.all_modes ? PerturbationKind::all_modes
+                              : PerturbationKind::random;
     pert.mode = a.mode > 0 ? a.mode : 1;
     pert.seed = a.seed;
     return pert;
@@ -133,7 +140,8 @@ inline void parse_energy_grid(const std::string& text, double& lo, double& hi, s
     } catch (const std::exception&) {
         input_error("--energies: expected numbers LO:HI:COUNT, got '" + text + "'");
     }
-    JAMVIB_VERIFY(std::isfinite(lo) && std::isfinite(hi) && lo > 0 && hi >= lo, "--energies: expected 0 < LO <= HI, got '" + text + "'");
+    JAMVIB_VERIFY(std::isfinite(lo) && std::isfinite(hi) && lo > 0 && hi >= lo,
+                  "--energies: expected 0 < LO <= HI, got '" + text + "'");
 }
 
 }  // namespace jamvib::cli

@@ -26,8 +26,9 @@ inline std::string find_plot_dir(const Scene& scene) {
     // that happens to lie above it.
     const auto installed = (exe_dir / JAMVIB_CLI_DATA_FROM_BIN).lexically_normal();
     if (!exe_dir.empty() && std::filesystem::is_directory(installed / "scenes", ec))
-        return std::filesystem::is_regular_file(installed / "plot" / "jamvib_plot.py", ec) ? (installed / "plot").string()
-                                                                                           : std::string();
+        return std::filesystem::is_regular_file(installed / "plot" / "jamvib_plot.py", ec)
+                   ? (installed / "plot").string()
+                   : std::string();
     for (std::filesystem::path start : {std::filesystem::absolute(scene.directory, ec), exe_dir}) {
         for (auto p = start; !p.empty(); p = p.parent_path()) {
             if (std::filesystem::exists(p / "apps" / "plot" / "jamvib_plot.py")) return (p / "apps" / "plot").string();

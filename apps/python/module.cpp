@@ -48,10 +48,10 @@ void register_errors(py::module_& m) {
     m.add_object("Error", py::handle(error_base));
     error_types[int(ErrorKind::input)] =
         make_error_type(m, "InputError", "input", PyExc_ValueError, "Bad input: a file, dataset, argument or value.");
-    error_types[int(ErrorKind::numerical)] = make_error_type(
-        m, "NumericalError", "numerical", PyExc_RuntimeError, "A computation did not converge or reach its tolerance.");
-    error_types[int(ErrorKind::external)] = make_error_type(
-        m, "ExternalError", "external", PyExc_RuntimeError, "A failure of PETSc, SLEPc, HDF5, MPI or the system.");
+    error_types[int(ErrorKind::numerical)] = make_error_type(m, "NumericalError", "numerical", PyExc_RuntimeError,
+                                                             "A computation did not converge or reach its tolerance.");
+    error_types[int(ErrorKind::external)] = make_error_type(m, "ExternalError", "external", PyExc_RuntimeError,
+                                                            "A failure of PETSc, SLEPc, HDF5, MPI or the system.");
     error_types[int(ErrorKind::internal)] =
         make_error_type(m, "InternalError", "internal", PyExc_RuntimeError, "An internal invariant of jamvib failed.");
     py::register_exception_translator([](std::exception_ptr p) {
@@ -90,8 +90,8 @@ using DoubleArray = py::array_t<double, py::array::c_style | py::array::forcecas
 // A float64 array of shape (rows, cols) (cols = 0: 1-D of length rows), copied out; an
 // input error names the argument and the shape it got.
 std::vector<double> take_array(const DoubleArray& a, const std::string& what, py::ssize_t rows, py::ssize_t cols) {
-    const bool ok = cols == 0 ? a.ndim() == 1 && a.shape(0) == rows
-                              : a.ndim() == 2 && a.shape(0) == rows && a.shape(1) == cols;
+    const bool ok =
+        cols == 0 ? a.ndim() == 1 && a.shape(0) == rows : a.ndim() == 2 && a.shape(0) == rows && a.shape(1) == cols;
     if (!ok) {
         std::string got = "(";
         for (py::ssize_t d = 0; d < a.ndim(); ++d) got += (d ? ", " : "") + std::to_string(a.shape(d));
@@ -117,7 +117,8 @@ ObserverSelection observers(const py::object& observe) {
     if (py::isinstance<py::str>(observe)) return ObserverSelection::parse(observe.cast<std::string>(), "observe");
     std::string text;
     for (const py::handle item : observe) {
-        if (!py::isinstance<py::str>(item)) input_error("observe: expected names (vacf, covariance, contacts), got " + std::string(py::repr(item)));
+        if (!py::isinstance<py::str>(item))
+            input_error("observe: expected names (vacf, covariance, contacts), got " + std::string(py::repr(item)));
         text += (text.empty() ? "" : ",") + item.cast<std::string>();
     }
     return ObserverSelection::parse(text.empty() ? "none" : text, "observe");
@@ -131,7 +132,8 @@ Perturbation perturbation(std::optional<std::size_t> mode, bool all_modes, bool 
                                    + (std::string(command) == "vibrate" ? ", random=True" : ""));
     Perturbation p;
     p.kind = mode ? PerturbationKind::mode : all_modes ? PerturbationKind::all_modes : PerturbationKind::random;
-    if (mode) JAMVIB_VERIFY(*mode >= 1, std::string(command) + ": mode must be at least 1, got " + std::to_string(*mode));
+    if (mode)
+        JAMVIB_VERIFY(*mode >= 1, std::string(command) + ": mode must be at least 1, got " + std::to_string(*mode));
     p.mode = mode ? *mode : 1;
     p.seed = seed;
     return p;
@@ -141,7 +143,8 @@ MdOptions md_options(const Packing& p, std::optional<double> alpha, std::optiona
                      std::optional<std::size_t> steps, double dt_fraction, double segment_periods, double skin) {
     MdOptions o;
     o.law = law_for(p, alpha, std::move(sides));
-    JAMVIB_VERIFY(std::isfinite(periods) && periods > 0, "periods: expected a positive number, got " + format_number(periods));
+    JAMVIB_VERIFY(std::isfinite(periods) && periods > 0,
+                  "periods: expected a positive number, got " + format_number(periods));
     JAMVIB_VERIFY(!steps || *steps >= 1, "steps: expected at least 1");
     JAMVIB_VERIFY(std::isfinite(dt_fraction) && dt_fraction > 0,
                   "dt_fraction: expected a positive number, got " + format_number(dt_fraction));
@@ -157,10 +160,12 @@ MdOptions md_options(const Packing& p, std::optional<double> alpha, std::optiona
 }
 
 void check_mode(const Perturbation& pert, const Spectrum& s, const char* command) {
-    JAMVIB_VERIFY(s.size() > 0, std::string(command) + ": the packing has no non-trivial modes (all disks rattlers or fixed, or N <= 3)");
+    JAMVIB_VERIFY(
+        s.size() > 0,
+        std::string(command) + ": the packing has no non-trivial modes (all disks rattlers or fixed, or N <= 3)");
     JAMVIB_VERIFY(pert.kind != PerturbationKind::mode || pert.mode <= s.size(),
-                  std::string(command) + ": mode " + std::to_string(pert.mode) + " is outside 1.." + std::to_string(s.size())
-                      + " (the non-trivial modes of the packing)");
+                  std::string(command) + ": mode " + std::to_string(pert.mode) + " is outside 1.."
+                      + std::to_string(s.size()) + " (the non-trivial modes of the packing)");
 }
 
 // The interpreter's jamvib::Session (PETSc/SLEPc lifetime), opened by the first spectrum and closed at
@@ -215,7 +220,6 @@ std::string packing_repr(const Packing& p) {
     return b;
 }
 
-
 // The Packing class.
 void bind_packing(py::module_& m) {
     py::class_<Packing>(m, "Packing",
@@ -261,40 +265,62 @@ alpha : float, default 1.0
 
 The contact network (pairs with r < sigma_ij) and the rattlers are found from the positions;
 the positions are not minimized (jamvib.pack makes mechanically stable packings).)")
-        .def_property_readonly("positions", [](py::object self) {
+        .def_property_readonly(
+            "positions",
+            [](py::object self) {
                 const Packing& p = self.cast<const Packing&>();
                 return view(p.position.data(), {py::ssize_t(p.size()), 2}, self);
-            }, "(N, 2) float64, read-only: disk centres, in small-disk diameters.")
-        .def_property_readonly("diameters", [](py::object self) { return vector_view(self.cast<const Packing&>().diameter, self); },
-                               "(N,) float64, read-only: diameters (small disks 1).")
-        .def_property_readonly("masses", [](py::object self) { return vector_view(self.cast<const Packing&>().mass, self); },
-                               "(N,) float64, read-only: masses (1 unless set).")
-        .def_property_readonly("box", [](py::object self) {
+            },
+            "(N, 2) float64, read-only: disk centres, in small-disk diameters.")
+        .def_property_readonly(
+            "diameters", [](py::object self) { return vector_view(self.cast<const Packing&>().diameter, self); },
+            "(N,) float64, read-only: diameters (small disks 1).")
+        .def_property_readonly(
+            "masses", [](py::object self) { return vector_view(self.cast<const Packing&>().mass, self); },
+            "(N,) float64, read-only: masses (1 unless set).")
+        .def_property_readonly(
+            "box",
+            [](py::object self) {
                 const Packing& p = self.cast<const Packing&>();
                 return view(p.box.edges.data(), {2}, self);
-            }, "(2,) float64, read-only: box edge lengths (lower corner at the origin).")
-        .def_property_readonly("periodic", [](const Packing& p) { return p.box.periodic; }, "True for a periodic box.")
-        .def_property_readonly("rattlers", [](const Packing& p) { return flags_copy(p.rattler, p.size()); },
-                               "(N,) bool (a copy): disks removed as rattlers (fewer than 3 contacts, iteratively).")
-        .def_property_readonly("fixed", [](const Packing& p) { return flags_copy(p.fixed, p.size()); },
-                               "(N,) bool (a copy): immobile disks (walls); they carry no energy.")
-        .def_property_readonly("contacts", [](py::object self) {
+            },
+            "(2,) float64, read-only: box edge lengths (lower corner at the origin).")
+        .def_property_readonly(
+            "periodic", [](const Packing& p) { return p.box.periodic; }, "True for a periodic box.")
+        .def_property_readonly(
+            "rattlers", [](const Packing& p) { return flags_copy(p.rattler, p.size()); },
+            "(N,) bool (a copy): disks removed as rattlers (fewer than 3 contacts, iteratively).")
+        .def_property_readonly(
+            "fixed", [](const Packing& p) { return flags_copy(p.fixed, p.size()); },
+            "(N,) bool (a copy): immobile disks (walls); they carry no energy.")
+        .def_property_readonly(
+            "contacts",
+            [](py::object self) {
                 const Packing& p = self.cast<const Packing&>();
-                return view(p.contacts.empty() ? nullptr : p.contacts.front().data(), {py::ssize_t(p.contacts.size()), 2}, self);
-            }, "(C, 2) int64, read-only: the reference contact network, pairs i < j (0-based), rattlers included.")
+                return view(p.contacts.empty() ? nullptr : p.contacts.front().data(),
+                            {py::ssize_t(p.contacts.size()), 2}, self);
+            },
+            "(C, 2) int64, read-only: the reference contact network, pairs i < j (0-based), rattlers included.")
         .def_property_readonly("n", &Packing::size, "Number of disks N.")
         .def("__len__", &Packing::size, "N.")
         .def_property_readonly("n_mobile", &Packing::mobile_count,
                                "Disks that are not fixed: the N of every energy per particle E/N.")
         .def_property_readonly("phi", &Packing::packing_fraction, "Packing fraction sum(pi sigma_i^2 / 4) / area.")
-        .def_property_readonly("phi_j", [](const Packing& p) { return p.parameters.phi_j; }, "Jamming onset phi_J (NaN if unknown).")
-        .def_property_readonly("delta_phi", [](const Packing& p) { return p.parameters.delta_phi; }, "phi - phi_J (NaN if unknown).")
-        .def_property_readonly("alpha", [](const Packing& p) { return p.parameters.alpha; },
-                               "Exponent of the law the packing is balanced for (1 linear, 1.5 Hertz).")
-        .def_property_readonly("sides", [](const Packing& p) { return to_string(p.parameters.sides); },
-                               "Sidedness the packing is balanced for: 'single' or 'double'.")
-        .def_property_readonly("seed", [](const Packing& p) { return p.parameters.seed; }, "Seed of its random initial state.")
-        .def("summary", [](const Packing& p, std::optional<double> alpha, std::optional<std::string> sides) {
+        .def_property_readonly(
+            "phi_j", [](const Packing& p) { return p.parameters.phi_j; }, "Jamming onset phi_J (NaN if unknown).")
+        .def_property_readonly(
+            "delta_phi", [](const Packing& p) { return p.parameters.delta_phi; }, "phi - phi_J (NaN if unknown).")
+        .def_property_readonly(
+            "alpha", [](const Packing& p) { return p.parameters.alpha; },
+            "Exponent of the law the packing is balanced for (1 linear, 1.5 Hertz).")
+        .def_property_readonly(
+            "sides", [](const Packing& p) { return to_string(p.parameters.sides); },
+            "Sidedness the packing is balanced for: 'single' or 'double'.")
+        .def_property_readonly(
+            "seed", [](const Packing& p) { return p.parameters.seed; }, "Seed of its random initial state.")
+        .def(
+            "summary",
+            [](const Packing& p, std::optional<double> alpha, std::optional<std::string> sides) {
                 const PairLaw law = law_for(p, alpha, std::move(sides));
                 const PackingSummary s = summarize(p, law);
                 const std::size_t mobile = p.mobile_count();
@@ -314,14 +340,18 @@ the positions are not minimized (jamvib.pack makes mechanically stable packings)
                 d["energy_per_particle"] = mobile ? s.energy / double(mobile) : 0.0;
                 d["pressure"] = s.pressure;
                 return d;
-            }, py::kw_only(), py::arg("alpha") = py::none(), py::arg("sides") = py::none(),
+            },
+            py::kw_only(), py::arg("alpha") = py::none(), py::arg("sides") = py::none(),
             "What `jamvib info` prints, under the packing's law unless alpha/sides are given: contacts "
             "between non-rattlers, rattlers, isostatic count 2N'-1, max_force_residual = max |sum F| / <F>, "
             "energy_per_particle = V/N per mobile disk (epsilon), pressure (epsilon / sigma_s^2).")
-        .def("write", [](const Packing& p, const std::string& path) {
+        .def(
+            "write",
+            [](const Packing& p, const std::string& path) {
                 py::gil_scoped_release release;
                 write_packing(path, p);
-            }, py::arg("path"),
+            },
+            py::arg("path"),
             "Writes the packing as HDF5 (H5MD layout, data/README.md) through a temporary "
             "file renamed on success: a failed write leaves no partial file and never truncates an "
             "existing one.")
@@ -330,18 +360,24 @@ the positions are not minimized (jamvib.pack makes mechanically stable packings)
 
 // read_packing, pack, reminimize, forces and the Hessian's triplets.
 void bind_packing_functions(py::module_& m) {
-    m.def("read_packing", [](const std::string& path) {
+    m.def(
+        "read_packing",
+        [](const std::string& path) {
             py::gil_scoped_release release;
             return read_packing(path);
-        }, py::arg("path"),
+        },
+        py::arg("path"),
         R"(Reads a packing file (HDF5, H5MD layout of data/README.md; the last frame of
 time-dependent groups). Every array is validated; InputError names the file and dataset.)");
 
-    m.def("pack", [](std::size_t n, std::optional<double> delta_phi, std::optional<double> pressure, double alpha,
-                     std::uint64_t seed, double ratio, double polydispersity, bool extended_precision) {
+    m.def(
+        "pack",
+        [](std::size_t n, std::optional<double> delta_phi, std::optional<double> pressure, double alpha,
+           std::uint64_t seed, double ratio, double polydispersity, bool extended_precision) {
             JAMVIB_VERIFY(!(delta_phi && pressure), "pack: give delta_phi or pressure, not both");
             JAMVIB_VERIFY(delta_phi || pressure, "pack: delta_phi or pressure is required");
-            if (!(std::isfinite(alpha) && alpha > 0)) input_error("pack: alpha must be a positive exponent, got " + format_number(alpha));
+            if (!(std::isfinite(alpha) && alpha > 0))
+                input_error("pack: alpha must be a positive exponent, got " + format_number(alpha));
             JammingOptions o;
             o.n = n;
             o.delta_phi = delta_phi ? *delta_phi : o.delta_phi;
@@ -353,7 +389,8 @@ time-dependent groups). Every array is validated; InputError names the file and 
             Packing p = pressure ? make_packing_at_pressure(o, *pressure) : make_jammed_packing(o);
             if (extended_precision) refine_extended(p, PairLaw{p.parameters.alpha, Sides::single, 1.0});
             return p;
-        }, py::arg("n"), py::arg("delta_phi") = py::none(), py::kw_only(), py::arg("pressure") = py::none(),
+        },
+        py::arg("n"), py::arg("delta_phi") = py::none(), py::kw_only(), py::arg("pressure") = py::none(),
         py::arg("alpha") = 1.0, py::arg("seed") = 1, py::arg("ratio") = 1.4, py::arg("polydispersity") = 0.0,
         py::arg("extended_precision") = false,
         R"(A mechanically stable packing, as `jamvib pack`. The GIL is released while it is made.
@@ -383,14 +420,17 @@ Returns
 Packing
 )");
 
-    m.def("reminimize", [](const Packing& p, double alpha) {
+    m.def(
+        "reminimize",
+        [](const Packing& p, double alpha) {
             PairLaw law{alpha, Sides::single, 1.0};
             law.validate();
             py::gil_scoped_release release;
             bool same = false;
             Packing q = reminimize_with_law(p, law, &same);
             return std::make_pair(std::move(q), same);
-        }, py::arg("packing"), py::arg("alpha"),
+        },
+        py::arg("packing"), py::arg("alpha"),
         R"(The packing re-minimized with the single-sided law of exponent `alpha` at the same phi
 (`jamvib pack --from`).
 
@@ -400,10 +440,13 @@ Returns
     The new packing, and whether the contact network between non-rattlers stayed the same.
 )");
 
-    m.def("forces", [](const Packing& p, std::optional<DoubleArray> positions, std::optional<double> alpha,
-                       std::optional<std::string> sides) {
+    m.def(
+        "forces",
+        [](const Packing& p, std::optional<DoubleArray> positions, std::optional<double> alpha,
+           std::optional<std::string> sides) {
             const PairLaw law = law_for(p, alpha, std::move(sides));
-            std::vector<double> x = positions ? take_array(*positions, "forces: positions", py::ssize_t(p.size()), 2) : p.position;
+            std::vector<double> x =
+                positions ? take_array(*positions, "forces: positions", py::ssize_t(p.size()), 2) : p.position;
             py::array_t<double> f({py::ssize_t(p.size()), py::ssize_t(2)});
             double* force = f.mutable_data();
             ForceEvaluation e;
@@ -414,7 +457,8 @@ Returns
             }
             const std::size_t mobile = p.mobile_count();
             return std::make_pair(mobile ? e.energy / double(mobile) : 0.0, f);
-        }, py::arg("packing"), py::arg("positions") = py::none(), py::kw_only(), py::arg("alpha") = py::none(),
+        },
+        py::arg("packing"), py::arg("positions") = py::none(), py::kw_only(), py::arg("alpha") = py::none(),
         py::arg("sides") = py::none(),
         R"(Potential energy and forces under the packing's law.
 
@@ -433,8 +477,10 @@ Returns
     V/N per mobile disk (epsilon), and the forces -dV/dx, shape (N, 2) (epsilon / sigma_s).
 )");
 
-    m.def("_hessian_triplets", [](const Packing& p, std::optional<double> alpha, std::optional<std::string> sides,
-                                  bool unstressed, bool mass_weighted) {
+    m.def(
+        "_hessian_triplets",
+        [](const Packing& p, std::optional<double> alpha, std::optional<std::string> sides, bool unstressed,
+           bool mass_weighted) {
             const PairLaw law = law_for(p, alpha, std::move(sides));
             HessianOptions o;
             o.stressed = !unstressed;
@@ -444,7 +490,8 @@ Returns
                 py::gil_scoped_release release;
                 t = hessian_triplets(p, law, o);
             }
-            py::array_t<std::int64_t> rows(static_cast<py::ssize_t>(t.size())), cols(static_cast<py::ssize_t>(t.size()));
+            py::array_t<std::int64_t> rows(static_cast<py::ssize_t>(t.size())),
+                cols(static_cast<py::ssize_t>(t.size()));
             py::array_t<double> values(static_cast<py::ssize_t>(t.size()));
             auto r = rows.mutable_unchecked<1>();
             auto c = cols.mutable_unchecked<1>();
@@ -455,7 +502,8 @@ Returns
                 v(py::ssize_t(k)) = t[k].value;
             }
             return py::make_tuple(rows, cols, values, 2 * p.size());
-        }, py::arg("packing"), py::arg("alpha"), py::arg("sides"), py::arg("unstressed"), py::arg("mass_weighted"),
+        },
+        py::arg("packing"), py::arg("alpha"), py::arg("sides"), py::arg("unstressed"), py::arg("mass_weighted"),
         "The Hessian as COO triplets (rows, cols, values, 2N); duplicates are to be summed (jamvib.hessian).");
 }
 
@@ -465,23 +513,32 @@ void bind_spectrum(py::module_& m) {
                          "Eigenmodes of the dynamical matrix, numbered from 1 = the lowest non-trivial mode "
                          "(rattlers removed, the two rigid translations of a periodic box deflated). Arrays are "
                          "read-only views that keep the spectrum alive.")
-        .def_property_readonly("eigenvalues", [](py::object self) { return vector_view(self.cast<const Spectrum&>().eigenvalues, self); },
-                               "(K,) ascending eigenvalues k = omega^2 of the mass-weighted Hessian (epsilon / (m sigma_s^2)).")
-        .def_property_readonly("frequencies", [](py::object self) { return vector_view(self.cast<const Spectrum&>().frequencies, self); },
-                               "(K,) omega = sqrt(k) in sqrt(epsilon / (m sigma_s^2)) (negative k gives -sqrt|k|).")
-        .def_property_readonly("residuals", [](py::object self) { return vector_view(self.cast<const Spectrum&>().residuals, self); },
-                               "(K,) ||K v - k v|| for unit v.")
-        .def_property_readonly("participation", [](py::object self) { return vector_view(self.cast<const Spectrum&>().participation, self); },
-                               "(K,) participation ratio (sum |e_i|^2)^2 / (N sum |e_i|^4).")
-        .def_property_readonly("eigenvectors", [](py::object self) -> py::object {
+        .def_property_readonly(
+            "eigenvalues", [](py::object self) { return vector_view(self.cast<const Spectrum&>().eigenvalues, self); },
+            "(K,) ascending eigenvalues k = omega^2 of the mass-weighted Hessian (epsilon / (m sigma_s^2)).")
+        .def_property_readonly(
+            "frequencies", [](py::object self) { return vector_view(self.cast<const Spectrum&>().frequencies, self); },
+            "(K,) omega = sqrt(k) in sqrt(epsilon / (m sigma_s^2)) (negative k gives -sqrt|k|).")
+        .def_property_readonly(
+            "residuals", [](py::object self) { return vector_view(self.cast<const Spectrum&>().residuals, self); },
+            "(K,) ||K v - k v|| for unit v.")
+        .def_property_readonly(
+            "participation",
+            [](py::object self) { return vector_view(self.cast<const Spectrum&>().participation, self); },
+            "(K,) participation ratio (sum |e_i|^2)^2 / (N sum |e_i|^4).")
+        .def_property_readonly(
+            "eigenvectors",
+            [](py::object self) -> py::object {
                 const Spectrum& s = self.cast<const Spectrum&>();
                 if (s.eigenvectors.empty()) return py::none();
                 return view(s.eigenvectors.data(), {py::ssize_t(s.size()), py::ssize_t(2 * s.n)}, self);
-            }, "(K, 2N) unit eigenvectors, interleaved x, y per disk (rattler entries 0); None unless vectors=True.")
+            },
+            "(K, 2N) unit eigenvectors, interleaved x, y per disk (rattler entries 0); None unless vectors=True.")
         .def("__len__", &Spectrum::size, "Number of modes K.")
         .def_readonly("n", &Spectrum::n, "Disks in the packing.")
         .def_readonly("n_rattlers", &Spectrum::n_rattlers, "Rattlers removed (their entries are 0).")
-        .def_readonly("n_zero_removed", &Spectrum::n_zero_removed, "Rigid translations deflated (2 for a periodic box).")
+        .def_readonly("n_zero_removed", &Spectrum::n_zero_removed,
+                      "Rigid translations deflated (2 for a periodic box).")
         .def_readonly("n_zero_unexpected", &Spectrum::n_zero_unexpected,
                       "Further zero modes (|k| below zero_threshold): the packing is not rigid if > 0.")
         .def_readonly("n_negative", &Spectrum::n_negative, "Modes with k < -zero_threshold (not a minimum).")
@@ -490,12 +547,15 @@ void bind_spectrum(py::module_& m) {
         .def_readonly("solver", &Spectrum::solver, "Which solver ran: 'dense', 'shift-invert' or 'slicing'.")
         .def_readonly("seconds", &Spectrum::seconds, "Wall time of the solve, assembly included.")
         .def("__repr__", [](const Spectrum& s) {
-            return "<jamvib.Spectrum " + std::to_string(s.size()) + " modes of N=" + std::to_string(s.n) + " (" + s.solver + ")>";
+            return "<jamvib.Spectrum " + std::to_string(s.size()) + " modes of N=" + std::to_string(s.n) + " ("
+                   + s.solver + ")>";
         });
 
-    m.def("spectrum", [](const Packing& p, std::optional<std::size_t> lowest, std::optional<std::pair<double, double>> range,
-                         bool vectors, const std::string& solver, std::optional<double> alpha, std::optional<std::string> sides,
-                         bool unstressed, double tolerance) {
+    m.def(
+        "spectrum",
+        [](const Packing& p, std::optional<std::size_t> lowest, std::optional<std::pair<double, double>> range,
+           bool vectors, const std::string& solver, std::optional<double> alpha, std::optional<std::string> sides,
+           bool unstressed, double tolerance) {
             JAMVIB_VERIFY(!(lowest && range), "spectrum: give at most one of lowest=K, range=(w1, w2)");
             SpectrumRequest r;
             r.solver = parse_solver(solver, "solver");
@@ -513,8 +573,8 @@ void bind_spectrum(py::module_& m) {
             } else if (range) {
                 JAMVIB_VERIFY(std::isfinite(range->first) && std::isfinite(range->second) && range->first >= 0
                                   && range->second > range->first,
-                              "spectrum: range must be (w1, w2) with 0 <= w1 < w2, got (" + format_number(range->first) + ", "
-                                  + format_number(range->second) + ")");
+                              "spectrum: range must be (w1, w2) with 0 <= w1 < w2, got (" + format_number(range->first)
+                                  + ", " + format_number(range->second) + ")");
                 r.which = SpectrumRequest::Which::range;
                 r.omega_min = range->first;
                 r.omega_max = range->second;
@@ -524,9 +584,10 @@ void bind_spectrum(py::module_& m) {
             const std::lock_guard<std::mutex> lock(solver_mutex());
             ensure_session();
             return compute_spectrum(p, law, r);
-        }, py::arg("packing"), py::kw_only(), py::arg("lowest") = py::none(), py::arg("range") = py::none(),
-        py::arg("vectors") = false, py::arg("solver") = "auto", py::arg("alpha") = py::none(), py::arg("sides") = py::none(),
-        py::arg("unstressed") = false, py::arg("tolerance") = 1e-12,
+        },
+        py::arg("packing"), py::kw_only(), py::arg("lowest") = py::none(), py::arg("range") = py::none(),
+        py::arg("vectors") = false, py::arg("solver") = "auto", py::arg("alpha") = py::none(),
+        py::arg("sides") = py::none(), py::arg("unstressed") = false, py::arg("tolerance") = 1e-12,
         R"(Eigenmodes of the packing's dynamical matrix, as `jamvib modes`. The solve runs in this
 process alone (also under mpirun), with the GIL released.
 
@@ -560,68 +621,111 @@ Spectrum
 void bind_vibrate(py::module_& m) {
     py::class_<Vibration>(m, "Vibration",
                           "What one constant-energy run measured (`jamvib vibrate`). Arrays are read-only views.")
-        .def_property_readonly("vacf_omega", [](py::object self) { return vector_view(self.cast<const Vibration&>().result.vacf_omega, self); },
-                               "(F,) angular frequencies of D(omega^v), sqrt(epsilon / (m sigma_s^2)).")
-        .def_property_readonly("vacf_density", [](py::object self) { return vector_view(self.cast<const Vibration&>().result.vacf_density, self); },
-                               "(F,) D(omega^v) from the velocity autocorrelation, sum D d(omega) = 1.")
-        .def_property_readonly("vacf_resolution", [](const Vibration& v) { return v.result.vacf_resolution; },
-                               "Native resolution 2 pi / (L ds) of one VACF segment.")
-        .def_property_readonly("vacf_segments", [](const Vibration& v) { return v.result.vacf_segments; },
-                               "Complete VACF segments averaged.")
-        .def_property_readonly("covariance_frequencies", [](py::object self) { return vector_view(self.cast<const Vibration&>().result.covariance_frequencies, self); },
-                               "(M,) omega^c_k = sqrt(T / c_k), ascending (NaN where c_k <= 0).")
-        .def_property_readonly("covariance_eigenvalues", [](py::object self) { return vector_view(self.cast<const Vibration&>().result.covariance_eigenvalues, self); },
-                               "(M,) eigenvalues c_k of the displacement covariance, descending.")
-        .def_property_readonly("mode_frequencies", [](py::object self) { return vector_view(self.cast<const Vibration&>().spectrum.frequencies, self); },
-                               "(K,) harmonic frequencies omega^d of the spectrum the run started from (all modes, or the lowest spectrum_modes).")
-        .def_property_readonly("omega_mode", [](const Vibration& v) { return v.omega_mode; },
-                               "omega of the perturbed mode (NaN unless mode=L).")
-        .def_property_readonly("weight_at_mode", [](const Vibration& v) { return v.weight_at_mode; },
-                               "Fraction of D(omega^v) within +-3 native bins of omega_mode (NaN unless mode=L with vacf).")
-        .def_property_readonly("contacts_initial", [](const Vibration& v) { return v.result.contacts_initial; },
-                               "Contacts between non-rattlers of the MS network.")
-        .def_property_readonly("contacts_mean", [](const Vibration& v) { return v.result.contacts_mean; },
-                               "Time-averaged contacts between non-rattlers.")
-        .def_property_readonly("contacts_missing_mean", [](const Vibration& v) { return v.result.contacts_missing_mean; },
-                               "Time-averaged number of MS-network contacts open.")
-        .def_property_readonly("contacts_min_reference", [](const Vibration& v) { return v.result.contacts_min_reference; },
-                               "Fewest MS-network contacts present at any sample.")
-        .def_property_readonly("contact_broken", [](const Vibration& v) { return v.result.contact_broken; },
-                               "Some MS contact was open at some sample.")
-        .def_property_readonly("energy_per_particle", [](const Vibration& v) { return v.result.perturbation.energy_per_particle; },
-                               "The perturbation energy E/N per mobile disk (epsilon).")
-        .def_property_readonly("n_mobile", [](const Vibration& v) { return v.result.mobile_disks; }, "The N of E/N.")
-        .def_property_readonly("energy_drift", [](const Vibration& v) { return v.result.energy.drift; },
-                               "Secular change of velocity Verlet's shadow energy over the run, relative to E.")
-        .def_property_readonly("energy_plain_drift", [](const Vibration& v) { return v.result.energy.plain_drift; },
-                               "The same fit for the plain energy K + V.")
-        .def_property_readonly("energy_fluctuation", [](const Vibration& v) { return v.result.energy.fluctuation; },
-                               "max |E(t) - E(0)| / E (the bounded oscillation of velocity Verlet).")
-        .def_property_readonly("mean_kinetic_energy_per_particle", [](const Vibration& v) {
+        .def_property_readonly(
+            "vacf_omega",
+            [](py::object self) { return vector_view(self.cast<const Vibration&>().result.vacf_omega, self); },
+            "(F,) angular frequencies of D(omega^v), sqrt(epsilon / (m sigma_s^2)).")
+        .def_property_readonly(
+            "vacf_density",
+            [](py::object self) { return vector_view(self.cast<const Vibration&>().result.vacf_density, self); },
+            "(F,) D(omega^v) from the velocity autocorrelation, sum D d(omega) = 1.")
+        .def_property_readonly(
+            "vacf_resolution", [](const Vibration& v) { return v.result.vacf_resolution; },
+            "Native resolution 2 pi / (L ds) of one VACF segment.")
+        .def_property_readonly(
+            "vacf_segments", [](const Vibration& v) { return v.result.vacf_segments; },
+            "Complete VACF segments averaged.")
+        .def_property_readonly(
+            "covariance_frequencies",
+            [](py::object self) {
+                return vector_view(self.cast<const Vibration&>().result.covariance_frequencies, self);
+            },
+            "(M,) omega^c_k = sqrt(T / c_k), ascending (NaN where c_k <= 0).")
+        .def_property_readonly(
+            "covariance_eigenvalues",
+            [](py::object self) {
+                return vector_view(self.cast<const Vibration&>().result.covariance_eigenvalues, self);
+            },
+            "(M,) eigenvalues c_k of the displacement covariance, descending.")
+        .def_property_readonly(
+            "mode_frequencies",
+            [](py::object self) { return vector_view(self.cast<const Vibration&>().spectrum.frequencies, self); },
+            "(K,) harmonic frequencies omega^d of the spectrum the run started from (all modes, or the lowest "
+            "spectrum_modes).")
+        .def_property_readonly(
+            "omega_mode", [](const Vibration& v) { return v.omega_mode; },
+            "omega of the perturbed mode (NaN unless mode=L).")
+        .def_property_readonly(
+            "weight_at_mode", [](const Vibration& v) { return v.weight_at_mode; },
+            "Fraction of D(omega^v) within +-3 native bins of omega_mode (NaN unless mode=L with vacf).")
+        .def_property_readonly(
+            "contacts_initial", [](const Vibration& v) { return v.result.contacts_initial; },
+            "Contacts between non-rattlers of the MS network.")
+        .def_property_readonly(
+            "contacts_mean", [](const Vibration& v) { return v.result.contacts_mean; },
+            "Time-averaged contacts between non-rattlers.")
+        .def_property_readonly(
+            "contacts_missing_mean", [](const Vibration& v) { return v.result.contacts_missing_mean; },
+            "Time-averaged number of MS-network contacts open.")
+        .def_property_readonly(
+            "contacts_min_reference", [](const Vibration& v) { return v.result.contacts_min_reference; },
+            "Fewest MS-network contacts present at any sample.")
+        .def_property_readonly(
+            "contact_broken", [](const Vibration& v) { return v.result.contact_broken; },
+            "Some MS contact was open at some sample.")
+        .def_property_readonly(
+            "energy_per_particle", [](const Vibration& v) { return v.result.perturbation.energy_per_particle; },
+            "The perturbation energy E/N per mobile disk (epsilon).")
+        .def_property_readonly(
+            "n_mobile", [](const Vibration& v) { return v.result.mobile_disks; }, "The N of E/N.")
+        .def_property_readonly(
+            "energy_drift", [](const Vibration& v) { return v.result.energy.drift; },
+            "Secular change of velocity Verlet's shadow energy over the run, relative to E.")
+        .def_property_readonly(
+            "energy_plain_drift", [](const Vibration& v) { return v.result.energy.plain_drift; },
+            "The same fit for the plain energy K + V.")
+        .def_property_readonly(
+            "energy_fluctuation", [](const Vibration& v) { return v.result.energy.fluctuation; },
+            "max |E(t) - E(0)| / E (the bounded oscillation of velocity Verlet).")
+        .def_property_readonly(
+            "mean_kinetic_energy_per_particle",
+            [](const Vibration& v) {
                 return v.result.mobile_disks ? v.result.energy.mean_kinetic / double(v.result.mobile_disks) : 0.0;
-            }, "Time-averaged kinetic energy over the observation window per mobile disk, K/N (epsilon).")
-        .def_property_readonly("kinetic_temperature", [](const Vibration& v) { return v.result.kinetic_temperature; },
-                               "2<K> / (2N' - 2), epsilon.")
-        .def_property_readonly("timestep", [](const Vibration& v) { return v.result.timestep; },
-                               "Velocity-Verlet step dt, sqrt(m sigma_s^2 / epsilon).")
-        .def_property_readonly("steps", [](const Vibration& v) { return v.result.steps; }, "Steps integrated.")
-        .def_property_readonly("omega_1", [](const Vibration& v) { return v.result.omega_1; }, "Lowest harmonic frequency.")
-        .def_property_readonly("omega_max", [](const Vibration& v) { return v.result.omega_max; }, "Highest harmonic frequency.")
-        .def_property_readonly("seconds", [](const Vibration& v) { return v.result.seconds; }, "Wall time of the run.")
-        .def_property_readonly("observers", [](const Vibration& v) { return v.result.observed.to_string(); },
-                               "The observers that ran, e.g. 'vacf,contacts'.")
-        .def_property_readonly("spectrum_complete", [](const Vibration& v) { return v.result.spectrum_complete; },
-                               "True if the run used every mode (dense); False: the lowest spectrum_modes only.")
-        .def_property_readonly("spectrum_modes", [](const Vibration& v) { return v.result.spectrum_modes; },
-                               "Modes of the spectrum the run used.")
-        .def_property_readonly("spectrum_solver", [](const Vibration& v) { return v.spectrum.solver; },
-                               "The solver of that spectrum: 'dense' or 'shift-invert'.");
+            },
+            "Time-averaged kinetic energy over the observation window per mobile disk, K/N (epsilon).")
+        .def_property_readonly(
+            "kinetic_temperature", [](const Vibration& v) { return v.result.kinetic_temperature; },
+            "2<K> / (2N' - 2), epsilon.")
+        .def_property_readonly(
+            "timestep", [](const Vibration& v) { return v.result.timestep; },
+            "Velocity-Verlet step dt, sqrt(m sigma_s^2 / epsilon).")
+        .def_property_readonly(
+            "steps", [](const Vibration& v) { return v.result.steps; }, "Steps integrated.")
+        .def_property_readonly(
+            "omega_1", [](const Vibration& v) { return v.result.omega_1; }, "Lowest harmonic frequency.")
+        .def_property_readonly(
+            "omega_max", [](const Vibration& v) { return v.result.omega_max; }, "Highest harmonic frequency.")
+        .def_property_readonly(
+            "seconds", [](const Vibration& v) { return v.result.seconds; }, "Wall time of the run.")
+        .def_property_readonly(
+            "observers", [](const Vibration& v) { return v.result.observed.to_string(); },
+            "The observers that ran, e.g. 'vacf,contacts'.")
+        .def_property_readonly(
+            "spectrum_complete", [](const Vibration& v) { return v.result.spectrum_complete; },
+            "True if the run used every mode (dense); False: the lowest spectrum_modes only.")
+        .def_property_readonly(
+            "spectrum_modes", [](const Vibration& v) { return v.result.spectrum_modes; },
+            "Modes of the spectrum the run used.")
+        .def_property_readonly(
+            "spectrum_solver", [](const Vibration& v) { return v.spectrum.solver; },
+            "The solver of that spectrum: 'dense' or 'shift-invert'.");
 
-    m.def("vibrate", [](const Packing& p, std::optional<std::size_t> mode, bool all_modes, bool random, double energy,
-                        std::uint64_t seed, const py::object& observe, std::optional<double> alpha,
-                        std::optional<std::string> sides, double periods, std::optional<std::size_t> steps,
-                        double dt_fraction, double segment_periods, double skin, std::size_t dense_rows,
-                        std::size_t modes) {
+    m.def(
+        "vibrate",
+        [](const Packing& p, std::optional<std::size_t> mode, bool all_modes, bool random, double energy,
+           std::uint64_t seed, const py::object& observe, std::optional<double> alpha, std::optional<std::string> sides,
+           double periods, std::optional<std::size_t> steps, double dt_fraction, double segment_periods, double skin,
+           std::size_t dense_rows, std::size_t modes) {
             Perturbation pert = perturbation(mode, all_modes, random, seed, "vibrate");
             JAMVIB_VERIFY(std::isfinite(energy) && energy > 0,
                           "vibrate: energy must be a positive energy per mobile disk, got " + format_number(energy));
@@ -652,7 +756,8 @@ void bind_vibrate(py::module_& m) {
                                                         3 * v->result.vacf_resolution);
             }
             return v;
-        }, py::arg("packing"), py::kw_only(), py::arg("mode") = py::none(), py::arg("all_modes") = false,
+        },
+        py::arg("packing"), py::kw_only(), py::arg("mode") = py::none(), py::arg("all_modes") = false,
         py::arg("random") = false, py::arg("energy"), py::arg("seed") = 1,
         py::arg("observe") = std::vector<std::string>{"vacf", "covariance", "contacts"}, py::arg("alpha") = py::none(),
         py::arg("sides") = py::none(), py::arg("periods") = 64.0, py::arg("steps") = py::none(),
@@ -710,65 +815,126 @@ void bind_validate(py::module_& m) {
     py::class_<Validation>(m, "Validation",
                            "The harmonic prediction against constant-energy runs over an E/N grid (`jamvib "
                            "validate`); one entry per energy in each array.")
-        .def_property_readonly("energy_per_particle", [](const Validation& v) { return column(v.result.rows, [](const HarmonicComparison& r) { return r.energy_per_particle; }); },
-                               "(M,) E/N per mobile disk (epsilon).")
-        .def_property_readonly("kinetic_temperature", [](const Validation& v) { return column(v.result.rows, [](const HarmonicComparison& r) { return r.kinetic_temperature; }); },
-                               "(M,) 2<K>/(2N' - 2) of each run, epsilon.")
-        .def_property_readonly("harmonic_weight", [](const Validation& v) { return column(v.result.rows, [](const HarmonicComparison& r) { return r.harmonic_weight; }); },
-                               "(M,) criterion 1: fraction of D(omega^v) near the predicted frequencies.")
-        .def_property_readonly("peak_offset_bins", [](const Validation& v) { return column(v.result.rows, [](const HarmonicComparison& r) { return r.peak_offset_bins; }); },
-                               "(M,) criterion 2: peak offset in native bins (inf: not measurable).")
-        .def_property_readonly("omega_c_error", [](const Validation& v) { return column(v.result.rows, [](const HarmonicComparison& r) { return r.omega_c_error; }); },
-                               "(M,) criterion 3: |omega^c / omega^d - 1| (inf: not measurable).")
-        .def_property_readonly("overlap", [](const Validation& v) { return column(v.result.rows, [](const HarmonicComparison& r) { return r.overlap; }); },
-                               "(M,) criterion 4: int min(D_v, D_d) d(omega).")
-        .def_property_readonly("contacts_mean", [](const Validation& v) { return column(v.result.rows, [](const HarmonicComparison& r) { return r.contacts_mean; }); },
-                               "(M,) time-averaged contacts between non-rattlers.")
-        .def_property_readonly("contacts_missing_mean", [](const Validation& v) { return column(v.result.rows, [](const HarmonicComparison& r) { return r.contacts_missing_mean; }); },
-                               "(M,) time-averaged MS-network contacts open.")
-        .def_property_readonly("contact_broken", [](const Validation& v) {
+        .def_property_readonly(
+            "energy_per_particle",
+            [](const Validation& v) {
+                return column(v.result.rows, [](const HarmonicComparison& r) { return r.energy_per_particle; });
+            },
+            "(M,) E/N per mobile disk (epsilon).")
+        .def_property_readonly(
+            "kinetic_temperature",
+            [](const Validation& v) {
+                return column(v.result.rows, [](const HarmonicComparison& r) { return r.kinetic_temperature; });
+            },
+            "(M,) 2<K>/(2N' - 2) of each run, epsilon.")
+        .def_property_readonly(
+            "harmonic_weight",
+            [](const Validation& v) {
+                return column(v.result.rows, [](const HarmonicComparison& r) { return r.harmonic_weight; });
+            },
+            "(M,) criterion 1: fraction of D(omega^v) near the predicted frequencies.")
+        .def_property_readonly(
+            "peak_offset_bins",
+            [](const Validation& v) {
+                return column(v.result.rows, [](const HarmonicComparison& r) { return r.peak_offset_bins; });
+            },
+            "(M,) criterion 2: peak offset in native bins (inf: not measurable).")
+        .def_property_readonly(
+            "omega_c_error",
+            [](const Validation& v) {
+                return column(v.result.rows, [](const HarmonicComparison& r) { return r.omega_c_error; });
+            },
+            "(M,) criterion 3: |omega^c / omega^d - 1| (inf: not measurable).")
+        .def_property_readonly(
+            "overlap",
+            [](const Validation& v) {
+                return column(v.result.rows, [](const HarmonicComparison& r) { return r.overlap; });
+            },
+            "(M,) criterion 4: int min(D_v, D_d) d(omega).")
+        .def_property_readonly(
+            "contacts_mean",
+            [](const Validation& v) {
+                return column(v.result.rows, [](const HarmonicComparison& r) { return r.contacts_mean; });
+            },
+            "(M,) time-averaged contacts between non-rattlers.")
+        .def_property_readonly(
+            "contacts_missing_mean",
+            [](const Validation& v) {
+                return column(v.result.rows, [](const HarmonicComparison& r) { return r.contacts_missing_mean; });
+            },
+            "(M,) time-averaged MS-network contacts open.")
+        .def_property_readonly(
+            "contact_broken",
+            [](const Validation& v) {
                 py::array_t<bool> a(static_cast<py::ssize_t>(v.result.rows.size()));
-                for (std::size_t k = 0; k < v.result.rows.size(); ++k) a.mutable_at(py::ssize_t(k)) = v.result.rows[k].contact_broken;
+                for (std::size_t k = 0; k < v.result.rows.size(); ++k)
+                    a.mutable_at(py::ssize_t(k)) = v.result.rows[k].contact_broken;
                 return a;
-            }, "(M,) criterion 5 failed: an MS contact opened.")
-        .def_property_readonly("energy_drift", [](const Validation& v) { return column(v.result.rows, [](const HarmonicComparison& r) { return r.energy_drift; }); },
-                               "(M,) secular change of the shadow energy over each run, relative to E.")
-        .def_property_readonly("holds", [](const Validation& v) {
+            },
+            "(M,) criterion 5 failed: an MS contact opened.")
+        .def_property_readonly(
+            "energy_drift",
+            [](const Validation& v) {
+                return column(v.result.rows, [](const HarmonicComparison& r) { return r.energy_drift; });
+            },
+            "(M,) secular change of the shadow energy over each run, relative to E.")
+        .def_property_readonly(
+            "holds",
+            [](const Validation& v) {
                 py::array_t<bool> a(static_cast<py::ssize_t>(v.result.rows.size()));
-                for (std::size_t k = 0; k < v.result.rows.size(); ++k) a.mutable_at(py::ssize_t(k)) = v.result.rows[k].holds();
+                for (std::size_t k = 0; k < v.result.rows.size(); ++k)
+                    a.mutable_at(py::ssize_t(k)) = v.result.rows[k].holds();
                 return a;
-            }, "(M,) whether the harmonic prediction holds at each energy.")
-        .def_property_readonly("failures", [](const Validation& v) {
+            },
+            "(M,) whether the harmonic prediction holds at each energy.")
+        .def_property_readonly(
+            "failures",
+            [](const Validation& v) {
                 std::vector<std::string> f;
                 for (const HarmonicComparison& r : v.result.rows) f.push_back(r.failures());
                 return f;
-            }, "The failed criteria per energy ('weight,peak,omega_c,overlap,contacts' subsets; '' if it holds).")
-        .def_property_readonly("holds_at_lowest_energy", [](const Validation& v) { return v.result.holds_at_lowest_energy; },
-                               "Whether the prediction holds at the first energy (`jamvib validate` exits 0 iff).")
-        .def_property_readonly("breakdown_energy_per_particle", [](const Validation& v) -> py::object {
+            },
+            "The failed criteria per energy ('weight,peak,omega_c,overlap,contacts' subsets; '' if it holds).")
+        .def_property_readonly(
+            "holds_at_lowest_energy", [](const Validation& v) { return v.result.holds_at_lowest_energy; },
+            "Whether the prediction holds at the first energy (`jamvib validate` exits 0 iff).")
+        .def_property_readonly(
+            "breakdown_energy_per_particle",
+            [](const Validation& v) -> py::object {
                 const auto& r = v.result;
                 if (r.breakdown >= r.rows.size()) return py::none();
                 return py::float_(r.rows[r.breakdown].energy_per_particle);
-            }, "The lowest E/N per mobile disk that fails (None if every energy holds).")
-        .def_property_readonly("last_harmonic_energy_per_particle", [](const Validation& v) -> py::object {
+            },
+            "The lowest E/N per mobile disk that fails (None if every energy holds).")
+        .def_property_readonly(
+            "last_harmonic_energy_per_particle",
+            [](const Validation& v) -> py::object {
                 const auto& r = v.result;
                 if (r.breakdown == 0) return py::none();
                 return py::float_(r.rows[r.breakdown - 1].energy_per_particle);
-            }, "The last E/N below the breakdown that holds (None if the lowest fails).")
-        .def_property_readonly("steps", [](const Validation& v) { return v.result.steps; }, "Steps per energy.")
-        .def_property_readonly("timestep", [](const Validation& v) { return v.result.timestep; }, "Velocity-Verlet step dt.")
-        .def_property_readonly("periods", [](const Validation& v) { return v.result.periods; },
-                               "Observation window in periods of omega_1.")
-        .def_property_readonly("seconds", [](const Validation& v) { return v.result.seconds; }, "Integration wall time, all energies.");
+            },
+            "The last E/N below the breakdown that holds (None if the lowest fails).")
+        .def_property_readonly(
+            "steps", [](const Validation& v) { return v.result.steps; }, "Steps per energy.")
+        .def_property_readonly(
+            "timestep", [](const Validation& v) { return v.result.timestep; }, "Velocity-Verlet step dt.")
+        .def_property_readonly(
+            "periods", [](const Validation& v) { return v.result.periods; },
+            "Observation window in periods of omega_1.")
+        .def_property_readonly(
+            "seconds", [](const Validation& v) { return v.result.seconds; }, "Integration wall time, all energies.");
 
-    m.def("validate", [](const Packing& p, std::optional<std::size_t> mode, bool all_modes, std::optional<std::vector<double>> energies,
-                         std::optional<double> alpha, std::optional<std::string> sides, std::optional<double> periods,
-                         std::optional<std::size_t> steps, double dt_fraction, double segment_periods, double skin,
-                         std::size_t dense_rows, std::size_t modes) {
+    m.def(
+        "validate",
+        [](const Packing& p, std::optional<std::size_t> mode, bool all_modes,
+           std::optional<std::vector<double>> energies, std::optional<double> alpha, std::optional<std::string> sides,
+           std::optional<double> periods, std::optional<std::size_t> steps, double dt_fraction, double segment_periods,
+           double skin, std::size_t dense_rows, std::size_t modes) {
             if (!mode && !all_modes) mode = 1;
             LinearResponseOptions lr;
             lr.perturbation = perturbation(mode, all_modes, false, 1, "validate");
-            lr.md = md_options(p, alpha, std::move(sides), periods ? *periods : 64.0, steps, dt_fraction, segment_periods, skin);
+            lr.md = md_options(p, alpha, std::move(sides), periods ? *periods : 64.0, steps, dt_fraction,
+                               segment_periods, skin);
             lr.energies = energies ? std::move(*energies) : log_grid(1e-16, 1e-6, 11);
             JAMVIB_VERIFY(!lr.energies.empty(), "validate: energies must not be empty");
             lr.distribute = false;
@@ -792,11 +958,12 @@ void bind_validate(py::module_& m) {
             if (all_modes && !periods) lr.md.periods = all_modes_periods(s);
             v->result = validate_linear_response(p, s, lr);
             return v;
-        }, py::arg("packing"), py::kw_only(), py::arg("mode") = py::none(), py::arg("all_modes") = false,
+        },
+        py::arg("packing"), py::kw_only(), py::arg("mode") = py::none(), py::arg("all_modes") = false,
         py::arg("energies") = py::none(), py::arg("alpha") = py::none(), py::arg("sides") = py::none(),
-        py::arg("periods") = py::none(), py::arg("steps") = py::none(), py::arg("dt_fraction") = MdOptions{}.dt_fraction,
-        py::arg("segment_periods") = MdOptions{}.segment_periods, py::arg("skin") = 0.0,
-        py::arg("dense_rows") = VibrationSpectrumRequest{}.dense_rows, py::arg("modes") = 0,
+        py::arg("periods") = py::none(), py::arg("steps") = py::none(),
+        py::arg("dt_fraction") = MdOptions{}.dt_fraction, py::arg("segment_periods") = MdOptions{}.segment_periods,
+        py::arg("skin") = 0.0, py::arg("dense_rows") = VibrationSpectrumRequest{}.dense_rows, py::arg("modes") = 0,
         R"(Compares the measured response with the harmonic prediction over a grid of energies, as
 `jamvib validate` (criteria in include/jamvib/linear_response.hpp). The prediction holds at
 an energy when D(omega^v) keeps >= 95 % of its weight within +-3 native bins of the predicted

@@ -24,7 +24,7 @@ void refresh_network(Packing& packing);
 struct PackingSummary {
     std::size_t n = 0;
     double phi = 0, phi_j = 0, delta_phi = 0, alpha = 1;
-    std::size_t n_contacts = 0;          ///< contacts between non-rattlers
+    std::size_t n_contacts = 0;  ///< contacts between non-rattlers
     std::size_t n_rattlers = 0;
     std::size_t n_nonrattlers = 0;       ///< N′
     std::size_t isostatic_contacts = 0;  ///< 2N′ − 1 (periodic 2D) or 2N′ (open box with fixed disks)

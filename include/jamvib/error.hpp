@@ -38,19 +38,19 @@ std::string format_number(double value);
 }  // namespace jamvib
 
 /// Always-on check of user input: throws jamvib::Error(ErrorKind::input, msg).
-#define JAMVIB_VERIFY(cond, msg)                                   \
-    do {                                                           \
-        if (!(cond)) ::jamvib::input_error(msg);                   \
+#define JAMVIB_VERIFY(cond, msg)                 \
+    do {                                         \
+        if (!(cond)) ::jamvib::input_error(msg); \
     } while (0)
 
 #ifndef NDEBUG
 /// Debug-only check of an internal invariant.
-#define JAMVIB_ASSERT(cond)                                                                         \
-    do {                                                                                            \
-        if (!(cond))                                                                                \
-            throw ::jamvib::Error(::jamvib::ErrorKind::internal,                                    \
-                                  std::string("internal invariant failed: " #cond " at ") + __FILE__ \
-                                      + ":" + std::to_string(__LINE__));                            \
+#define JAMVIB_ASSERT(cond)                                                                                           \
+    do {                                                                                                              \
+        if (!(cond))                                                                                                  \
+            throw ::jamvib::Error(                                                                                    \
+                ::jamvib::ErrorKind::internal,                                                                        \
+                std::string("internal invariant failed: " #cond " at ") + __FILE__ + ":" + std::to_string(__LINE__)); \
     } while (0)
 #else
 #define JAMVIB_ASSERT(cond) ((void)0)

@@ -35,7 +35,6 @@ struct ExportResult {
 /// - xyz: extended XYZ, `Lattice` and `pbc` from the box, `Properties=species:S:1:pos:R:3:
 ///   diameter:R:1:rattler:I:1:fixed:I:1`.
 /// - text: one line "x y sigma" per disk after a `#` header giving N and the box.
-ExportResult export_packing(const Packing& packing, const std::string& path, ExportFormat format,
-                            const PairLaw& law);
+ExportResult export_packing(const Packing& packing, const std::string& path, ExportFormat format, const PairLaw& law);
 
 }  // namespace jamvib

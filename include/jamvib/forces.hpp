@@ -12,10 +12,10 @@ namespace jamvib {
 
 /// Result of one force evaluation.
 struct ForceEvaluation {
-    double energy = 0.0;  ///< total potential energy V (units of ε)
-    double virial = 0.0;  ///< W = Σ_pairs F_ij r_ij; the 2D pressure is p = W / (2A)
-    double force_sum = 0.0;        ///< Σ_pairs |F_ij| over interacting pairs
-    std::size_t interacting = 0;   ///< number of pairs with nonzero force
+    double energy = 0.0;          ///< total potential energy V (units of ε)
+    double virial = 0.0;          ///< W = Σ_pairs F_ij r_ij; the 2D pressure is p = W / (2A)
+    double force_sum = 0.0;       ///< Σ_pairs |F_ij| over interacting pairs
+    std::size_t interacting = 0;  ///< number of pairs with nonzero force
 };
 
 /// Evaluates V and −∇V for positions of one packing. Single-sided laws keep a Verlet

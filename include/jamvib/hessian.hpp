@@ -40,7 +40,6 @@ struct Triplet {
 
 /// The full 2N × 2N Hessian as triplets (duplicates summed by the consumer), with
 /// mass weighting as in \p options.
-std::vector<Triplet> hessian_triplets(const Packing& packing, const PairLaw& law,
-                                      const HessianOptions& options = {});
+std::vector<Triplet> hessian_triplets(const Packing& packing, const PairLaw& law, const HessianOptions& options = {});
 
 }  // namespace jamvib

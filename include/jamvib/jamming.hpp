@@ -53,12 +53,12 @@
 namespace jamvib {
 
 struct JammingOptions {
-    std::size_t n = 128;              ///< number of disks, ≥ 4
-    double delta_phi = 1e-5;          ///< target φ − φ_J, in [1e-9, 0.2]
-    double alpha = 1.0;               ///< law exponent
-    double diameter_ratio = 1.4;      ///< large/small diameter, ≥ 1
-    double large_fraction = 0.5;      ///< fraction of large disks
-    double polydispersity = 0.0;      ///< if > 0: diameters uniform in [1, 1+polydispersity] instead
+    std::size_t n = 128;          ///< number of disks, ≥ 4
+    double delta_phi = 1e-5;      ///< target φ − φ_J, in [1e-9, 0.2]
+    double alpha = 1.0;           ///< law exponent
+    double diameter_ratio = 1.4;  ///< large/small diameter, ≥ 1
+    double large_fraction = 0.5;  ///< fraction of large disks
+    double polydispersity = 0.0;  ///< if > 0: diameters uniform in [1, 1+polydispersity] instead
     std::uint64_t seed = 1;
     /// Packing fraction of the random initial state (compressed by 0.01 until jammed).
     double initial_phi = 0.86;

@@ -28,10 +28,10 @@ struct KpmOptions {
     /// D(ω) and the low-frequency count are limited by the probes, not the moments, from 256 on
     /// (`jamvib-bench-accuracy --knob kpm`); more moments resolve the shape of D near ω = 0.
     std::size_t moments = 256;
-    std::size_t probes = 16;    ///< Rademacher probe vectors (stochastic error ∝ 1/√(probes · 2N))
-    std::uint64_t seed = 1;     ///< probe streams keyed by (seed, probe, disk, component): rank independent
-    double margin = 0.01;       ///< relative room above the Gershgorin bound, so no λ maps onto x = 1
-    HessianOptions hessian;     ///< stressed/unstressed, mass weighting
+    std::size_t probes = 16;  ///< Rademacher probe vectors (stochastic error ∝ 1/√(probes · 2N))
+    std::uint64_t seed = 1;   ///< probe streams keyed by (seed, probe, disk, component): rank independent
+    double margin = 0.01;     ///< relative room above the Gershgorin bound, so no λ maps onto x = 1
+    HessianOptions hessian;   ///< stressed/unstressed, mass weighting
     /// true: K distributed over every rank of the Session (collective); false: the calling
     /// rank alone (a scene deals packings to ranks).
     bool distributed = true;

@@ -80,9 +80,9 @@ HarmonicComparison compare_with_harmonic(const MdResult& run, const std::vector<
 
 /// A validation over an energy grid.
 struct LinearResponseOptions {
-    Perturbation perturbation;              ///< energy_per_particle is replaced by each grid energy
-    MdOptions md;                           ///< observers vacf, covariance and contacts are switched on
-    std::vector<double> energies;           ///< E/N per mobile disk, ascending, > 0
+    Perturbation perturbation;     ///< energy_per_particle is replaced by each grid energy
+    MdOptions md;                  ///< observers vacf, covariance and contacts are switched on
+    std::vector<double> energies;  ///< E/N per mobile disk, ascending, > 0
     HarmonicTolerances tolerances;
     /// true: energy k runs on rank k mod P of MPI_COMM_WORLD (collective; every rank gets
     /// every row; a failure on one rank is thrown on all). false: this rank runs them all.
@@ -97,11 +97,11 @@ struct LinearResponseResult {
     /// response breaks down between rows[breakdown − 1] and rows[breakdown].
     std::size_t breakdown = 0;
     bool holds_at_lowest_energy = false;
-    std::size_t steps = 0;             ///< velocity-Verlet steps per energy (the same for every energy)
-    double timestep = 0;               ///< in √(m σ_s²/ε)
-    double periods = 0;                ///< observation window in periods of ω₁ (MdOptions::periods)
-    double seconds = 0;                ///< integration wall time summed over energies and ranks
-    double ns_per_particle_step = 0;   ///< of the last run on rank 0
+    std::size_t steps = 0;            ///< velocity-Verlet steps per energy (the same for every energy)
+    double timestep = 0;              ///< in √(m σ_s²/ε)
+    double periods = 0;               ///< observation window in periods of ω₁ (MdOptions::periods)
+    double seconds = 0;               ///< integration wall time summed over energies and ranks
+    double ns_per_particle_step = 0;  ///< of the last run on rank 0
 };
 
 /// Runs options.perturbation at every energy of the grid about the MS packing and compares

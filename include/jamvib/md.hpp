@@ -40,9 +40,9 @@ std::string to_string(PerturbationKind kind);
 /// the number of mobile disks (Packing::mobile_count(): fixed disks carry no energy).
 struct Perturbation {
     PerturbationKind kind = PerturbationKind::mode;
-    std::size_t mode = 1;             ///< 1-based: 1 = lowest non-trivial mode (spectrum index mode − 1)
+    std::size_t mode = 1;                ///< 1-based: 1 = lowest non-trivial mode (spectrum index mode − 1)
     double energy_per_particle = 1e-16;  ///< E/N per mobile disk, in ε
-    std::uint64_t seed = 1;           ///< for `random`: stream keyed by (seed, particle)
+    std::uint64_t seed = 1;              ///< for `random`: stream keyed by (seed, particle)
 };
 
 /// Initial velocities [2N] for \p perturbation; \p spectrum must hold eigenvectors for
@@ -118,11 +118,11 @@ struct MdOptions {
     /// dt = dt_fraction · 2π/ω_max (shortest harmonic period). The default 1/60 was chosen
     /// from the measured drift/cost trade-off (apps/bench/md.cpp, README "MD (issue 6)").
     double dt_fraction = 1.0 / 60.0;
-    double timestep = 0;         ///< > 0 overrides dt_fraction
+    double timestep = 0;  ///< > 0 overrides dt_fraction
     /// Observation window after t₁ = 2π/ω₁, in units of t₁; the run is t₁ + periods·t₁.
     double periods = 64;
-    std::size_t steps = 0;       ///< > 0: total steps (overrides periods)
-    double skin = 0;             ///< Verlet skin, 0 = automatic
+    std::size_t steps = 0;  ///< > 0: total steps (overrides periods)
+    double skin = 0;        ///< Verlet skin, 0 = automatic
     ObserverSelection observe;
     /// VACF segment length in units of t₁ (resolution ω₁/segment_periods); shortened to
     /// the observation window if that is shorter.
@@ -139,13 +139,13 @@ struct MdOptions {
 struct MdResult {
     Perturbation perturbation;
     PairLaw law;
-    std::size_t mobile_disks = 0;      ///< the N of E/N: disks that are not fixed
+    std::size_t mobile_disks = 0;  ///< the N of E/N: disks that are not fixed
     double timestep = 0, omega_1 = 0, omega_max = 0, t1 = 0;
     std::size_t steps = 0, sample_interval_steps = 0, observed_from_step = 0;
     std::size_t rebuilds = 0, pairs = 0;
     double seconds = 0, ns_per_particle_step = 0;
     EnergyStatistics energy;
-    double kinetic_temperature = 0;    ///< 2⟨K⟩/(2N′ − 2)
+    double kinetic_temperature = 0;  ///< 2⟨K⟩/(2N′ − 2)
     ObserverSelection observed;
     // (a) D(ω^v)
     std::vector<double> vacf_omega, vacf_density;

@@ -56,12 +56,12 @@ struct MinimizeOptions {
 
 struct MinimizeResult {
     bool converged = false;
-    bool unjammed = false;        ///< energy went to ~0: no rigid network
-    bool rigid = false;           ///< Newton's last Hessian of the core was positive definite
+    bool unjammed = false;  ///< energy went to ~0: no rigid network
+    bool rigid = false;     ///< Newton's last Hessian of the core was positive definite
     std::size_t fire_steps = 0;
     std::size_t newton_steps = 0;
     double energy = 0;
-    double relative_residual = 0; ///< max |ΣF| / ⟨|F|⟩ at the end
+    double relative_residual = 0;  ///< max |ΣF| / ⟨|F|⟩ at the end
     double max_force = 0;
 };
 

@@ -28,7 +28,7 @@ struct ThreeDiskOptions {
     double compression = 2e-2;  ///< Δ: σ′ = (1+Δ)σ, in (0, 0.1]
     double alpha = 1.5;         ///< law exponent (3/2: Hertz)
     Sides sides = Sides::single;
-    double diameter = 1.0;      ///< σ of all four disks before compression
+    double diameter = 1.0;  ///< σ of all four disks before compression
 
     /// Throws an input error naming the offending option.
     void validate() const;
@@ -49,12 +49,12 @@ PairLaw three_disk_law(const ThreeDiskOptions& options);
 /// |Σ_j F_ij| on the mobile disk and its number of contacts over a grid of its positions
 /// (the paper's Fig. 5 b,c). Rows are y, columns x: value(iy, ix) at (x[ix], y[iy]).
 struct ForceMap {
-    std::vector<double> x, y;              ///< grid coordinates (same frame as the packing)
-    std::vector<double> force_magnitude;   ///< [ny × nx] |Σ_j F_ij| in ε/σ
-    std::vector<std::int8_t> contacts;     ///< [ny × nx] number of j with r_ij < σ_ij
-    std::array<double, 2> equilibrium{};   ///< minimized position of the mobile disk
-    std::vector<double> fixed_position;    ///< [3 × 2] centres of the fixed disks
-    double contact_distance = 0;           ///< σ′ = (1+Δ)σ
+    std::vector<double> x, y;             ///< grid coordinates (same frame as the packing)
+    std::vector<double> force_magnitude;  ///< [ny × nx] |Σ_j F_ij| in ε/σ
+    std::vector<std::int8_t> contacts;    ///< [ny × nx] number of j with r_ij < σ_ij
+    std::array<double, 2> equilibrium{};  ///< minimized position of the mobile disk
+    std::vector<double> fixed_position;   ///< [3 × 2] centres of the fixed disks
+    double contact_distance = 0;          ///< σ′ = (1+Δ)σ
 };
 
 /// Evaluates the map on an (nx × ny) grid centred on the equilibrium, spanning

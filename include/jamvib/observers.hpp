@@ -91,7 +91,7 @@ private:
 
 /// Least-squares energy trend over the run plus the largest excursion.
 struct EnergyStatistics {
-    double reference = 0;      ///< the perturbation energy E = N·(E/N) (excess over the MS packing)
+    double reference = 0;  ///< the perturbation energy E = N·(E/N) (excess over the MS packing)
     /// Secular change over the run relative to reference: least-squares slope × duration of
     /// velocity Verlet's O(dt²) shadow Hamiltonian K + V + (dt²/24) vᵀ∇²V v − (dt²/12)Σ|F|²/m
     /// (removes the bounded O(dt²) oscillation of K + V to O(dt⁴), for any force law).
@@ -99,8 +99,8 @@ struct EnergyStatistics {
     /// The same least-squares slope × duration for the plain energy K + V (the GROMACS-style
     /// "drift"; includes what the bounded oscillation leaks into a finite-length fit).
     double plain_drift = 0;
-    double fluctuation = 0;    ///< max |E(t) − E(0)| / reference (bounded oscillation of Verlet)
-    double mean_kinetic = 0;   ///< time average of the kinetic energy over the observation window
+    double fluctuation = 0;   ///< max |E(t) − E(0)| / reference (bounded oscillation of Verlet)
+    double mean_kinetic = 0;  ///< time average of the kinetic energy over the observation window
     std::size_t samples = 0;
 };
 

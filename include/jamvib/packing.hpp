@@ -33,12 +33,12 @@ struct Box {
 
 /// How a packing was made; stored as attributes of /parameters.
 struct PackingParameters {
-    double alpha = 1.0;                                          ///< exponent of the law it is balanced for
-    Sides sides = Sides::single;                                 ///< sidedness it is balanced for
-    double phi_j = std::numeric_limits<double>::quiet_NaN();     ///< jamming onset of this packing
-    double delta_phi = std::numeric_limits<double>::quiet_NaN(); ///< φ − φ_J
-    std::uint64_t seed = 0;                                      ///< seed of the random initial state
-    double diameter_ratio = 1.4;                                 ///< large/small diameter
+    double alpha = 1.0;                                           ///< exponent of the law it is balanced for
+    Sides sides = Sides::single;                                  ///< sidedness it is balanced for
+    double phi_j = std::numeric_limits<double>::quiet_NaN();      ///< jamming onset of this packing
+    double delta_phi = std::numeric_limits<double>::quiet_NaN();  ///< φ − φ_J
+    std::uint64_t seed = 0;                                       ///< seed of the random initial state
+    double diameter_ratio = 1.4;                                  ///< large/small diameter
     /// "FORMAT:PATH" when read from another tool's file (extended XYZ, LAMMPS data), else "".
     std::string imported_from;
 };
@@ -50,14 +50,14 @@ using Contact = std::array<std::int64_t, 2>;
 /// computed from it and io.hpp for files.
 struct Packing {
     Box box;
-    std::vector<double> position;        ///< [2N] interleaved x, y
-    std::vector<double> position_low;    ///< [2N] or empty: low parts of double-double positions
-    std::vector<double> diameter;        ///< [N], > 0
-    std::vector<double> mass;            ///< [N], > 0
-    std::vector<std::int32_t> species;   ///< [N]
-    std::vector<std::int8_t> fixed;      ///< [N], 1 = immobile (walls, three-disk model)
-    std::vector<std::int8_t> rattler;    ///< [N], 1 = removed as rattler (fewer than 3 contacts, iteratively)
-    std::vector<Contact> contacts;       ///< reference contact network (pairs with r < σ_ij)
+    std::vector<double> position;       ///< [2N] interleaved x, y
+    std::vector<double> position_low;   ///< [2N] or empty: low parts of double-double positions
+    std::vector<double> diameter;       ///< [N], > 0
+    std::vector<double> mass;           ///< [N], > 0
+    std::vector<std::int32_t> species;  ///< [N]
+    std::vector<std::int8_t> fixed;     ///< [N], 1 = immobile (walls, three-disk model)
+    std::vector<std::int8_t> rattler;   ///< [N], 1 = removed as rattler (fewer than 3 contacts, iteratively)
+    std::vector<Contact> contacts;      ///< reference contact network (pairs with r < σ_ij)
     PackingParameters parameters;
 
     [[nodiscard]] std::size_t size() const noexcept { return diameter.size(); }

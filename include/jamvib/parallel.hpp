@@ -69,4 +69,3 @@ Outcome agree_on_outcome(int status, const std::string& message, double timeout_
 std::vector<std::string> unused_petsc_options();
 
 }  // namespace jamvib
-

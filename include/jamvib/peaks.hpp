@@ -27,9 +27,9 @@ struct PeakOptions {
 
 /// One peak of a sampled spectrum.
 struct Peak {
-    std::size_t index = 0;        ///< grid index of the local maximum
-    double frequency = 0;         ///< refined by a parabola through log D at the three nearest points
-    double height = 0;            ///< D at the grid maximum
+    std::size_t index = 0;  ///< grid index of the local maximum
+    double frequency = 0;   ///< refined by a parabola through log D at the three nearest points
+    double height = 0;      ///< D at the grid maximum
     double prominence_decades = 0;
     /// Full width at half maximum of D (linear interpolation between grid points). Where a
     /// side meets a valley or the grid end before falling to half height, that side's half
@@ -77,8 +77,8 @@ struct LabelOptions {
     double tolerance_factor = 1.0;
     /// How far (relative) a fundamental line may sit from its eigenfrequency, in (0, 1).
     double max_shift_relative = 0.05;
-    int max_harmonic = 4;     ///< harmonics n·Ω_l for n = 2..max_harmonic
-    int max_beat_order = 3;   ///< beats n₁Ω_a ± n₂Ω_b with n₁, n₂ ≥ 1, n₁ + n₂ ≤ this
+    int max_harmonic = 4;    ///< harmonics n·Ω_l for n = 2..max_harmonic
+    int max_beat_order = 3;  ///< beats n₁Ω_a ± n₂Ω_b with n₁, n₂ ≥ 1, n₁ + n₂ ≤ this
     /// Modes (1-based) whose harmonics and beats are considered; empty: all. Restricting the
     /// basis (e.g. to the driven mode) keeps the candidate set sparse when there are many
     /// eigenfrequencies. Fundamentals are searched for every mode.
@@ -96,8 +96,8 @@ struct Fundamental {
 struct LabeledPeak {
     Peak peak;
     PeakLabel label;
-    int order = 0;           ///< 1 for a fundamental, n for n·Ω, n₁ + n₂ for a beat, 0 unlabelled
-    double tolerance = 0;    ///< the tolerance the label was accepted within (0 unlabelled)
+    int order = 0;         ///< 1 for a fundamental, n for n·Ω, n₁ + n₂ for a beat, 0 unlabelled
+    double tolerance = 0;  ///< the tolerance the label was accepted within (0 unlabelled)
 };
 
 /// Labelled peaks and the measured fundamentals (one per eigenfrequency) they refer to.

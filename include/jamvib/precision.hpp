@@ -97,7 +97,8 @@ inline bool operator>(const DoubleDouble& a, const DoubleDouble& b) noexcept { r
 
 /// Position coordinate k of a packing as a double-double (position_low may be empty).
 inline DoubleDouble position_dd(const Packing& packing, std::size_t k) noexcept {
-    return {packing.position[k], packing.position_low.size() == packing.position.size() ? packing.position_low[k] : 0.0};
+    return {packing.position[k],
+            packing.position_low.size() == packing.position.size() ? packing.position_low[k] : 0.0};
 }
 
 /// Force balance of a packing evaluated with double-double separations (periodic image
@@ -126,14 +127,14 @@ struct ExtendedOptions {
 
 /// What refine_extended did.
 struct ExtendedReport {
-    bool converged = false;         ///< final relative residual ≤ tolerance
-    std::size_t iterations = 0;     ///< Newton steps taken (each: one Hessian, one LDLᵀ solve)
-    double initial_relative = 0;    ///< double-double residual before refinement
-    double final_relative = 0;      ///< double-double residual after refinement
-    double max_displacement = 0;    ///< largest coordinate change applied (length units)
-    bool network_changed = false;   ///< single-sided: the set of overlapping pairs changed
-    double seconds = 0;             ///< wall time
-    std::vector<double> history;    ///< relative residual before each step and at the end
+    bool converged = false;        ///< final relative residual ≤ tolerance
+    std::size_t iterations = 0;    ///< Newton steps taken (each: one Hessian, one LDLᵀ solve)
+    double initial_relative = 0;   ///< double-double residual before refinement
+    double final_relative = 0;     ///< double-double residual after refinement
+    double max_displacement = 0;   ///< largest coordinate change applied (length units)
+    bool network_changed = false;  ///< single-sided: the set of overlapping pairs changed
+    double seconds = 0;            ///< wall time
+    std::vector<double> history;   ///< relative residual before each step and at the end
 };
 
 /// Mixed-precision Newton refinement of a mechanically stable packing in place:

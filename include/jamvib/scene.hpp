@@ -27,8 +27,8 @@ struct SceneSystem {
     // generate
     std::size_t n = 32;
     std::vector<double> delta_phi{1e-4};
-    std::size_t count = 1;             ///< packings per Δφ
-    std::uint64_t first_seed = 1;      ///< seeds first_seed .. first_seed + count − 1
+    std::size_t count = 1;         ///< packings per Δφ
+    std::uint64_t first_seed = 1;  ///< seeds first_seed .. first_seed + count − 1
     /// With several laws: further seeds per Δφ that replace pairs whose contact networks
     /// differ, so the statistics use the first `count` identical pairs in seed order.
     std::size_t spare_seeds = 0;
@@ -65,13 +65,13 @@ struct SceneForceDistribution {
 struct SceneMd {
     std::string perturbation = "mode";  ///< "mode", "all" or "random"
     std::size_t mode = 12;
-    std::vector<double> energies;       ///< E/N per mobile disk
+    std::vector<double> energies;  ///< E/N per mobile disk
     /// [vibrate] instead of energies: target time-averaged fractions of MS contacts
     /// missing, each solved per law by bisection (0 → E_c/10, E_c the energy of the
     /// first broken contact; f > 0 → the energy whose fraction is f ± missing_tolerance).
     std::vector<double> missing_contacts;
     std::vector<std::string> observe{"vacf", "contacts"};
-    double periods = 64;                ///< observation window in t₁ = 2π/ω₁
+    double periods = 64;  ///< observation window in t₁ = 2π/ω₁
     double segment_periods = 16;
     std::uint64_t seed = 1;
 };
@@ -82,8 +82,8 @@ struct SceneForceMap {
 };
 
 struct ScenePeaks {
-    double tolerance = 1.5;       ///< × combined half widths of the lines (LabelOptions)
-    double max_shift = 0.05;      ///< relative shift of a fundamental line from its ω_l
+    double tolerance = 1.5;   ///< × combined half widths of the lines (LabelOptions)
+    double max_shift = 0.05;  ///< relative shift of a fundamental line from its ω_l
     int max_harmonic = 4;
     int max_beat_order = 3;
     double min_prominence = 1.0;  ///< decades
@@ -97,10 +97,10 @@ struct SceneOutput {
 
 /// A validated scene.
 struct Scene {
-    std::string path;          ///< the file it was read from
-    std::string directory;     ///< its directory (relative paths resolve against it)
+    std::string path;       ///< the file it was read from
+    std::string directory;  ///< its directory (relative paths resolve against it)
     std::string name, description;
-    bool full = false;         ///< the [full] overrides were applied
+    bool full = false;  ///< the [full] overrides were applied
     SceneSystem system;
     SceneLaws laws;
     bool modes_requested = false;  ///< [modes]: write the spectra
@@ -127,20 +127,20 @@ Scene parse_scene(const std::string& text, const std::string& source, const std:
 struct Stage {
     enum class Kind { packing, reminimize, three_disk, modes, energy_search, md, force_map, assemble, figures };
     Kind kind = Kind::packing;
-    std::string label;       ///< e.g. "packing n=32 dphi=1e-4 seed=1 alpha=1"
-    std::string reason;      ///< why it runs ("needed by dos, sweep")
-    std::string key;         ///< content hash of everything its result depends on (16 hex)
-    std::string cache_path;  ///< where its result lives
+    std::string label;                ///< e.g. "packing n=32 dphi=1e-4 seed=1 alpha=1"
+    std::string reason;               ///< why it runs ("needed by dos, sweep")
+    std::string key;                  ///< content hash of everything its result depends on (16 hex)
+    std::string cache_path;           ///< where its result lives
     std::vector<std::size_t> inputs;  ///< indices of the stages it reads
-    bool cached = false;     ///< its result already exists with this key
+    bool cached = false;              ///< its result already exists with this key
     // what the stage does (fields used by its kind)
     std::size_t packing_index = 0;  ///< index into the packing list of the plan
     PairLaw law;
     double delta_phi = 0, energy = 0;
     std::uint64_t seed = 0;
-    std::string source_file;        ///< files: the packing file read
-    bool vectors = false;           ///< modes: eigenvectors needed (MD)
-    bool is_sweep = false;          ///< md, energy_search: part of the sweep (else vibrate)
+    std::string source_file;  ///< files: the packing file read
+    bool vectors = false;     ///< modes: eigenvectors needed (MD)
+    bool is_sweep = false;    ///< md, energy_search: part of the sweep (else vibrate)
     /// md: index into the search's energies when the energy comes from an energy_search
     /// stage (its last input); energy is then NaN until that stage has run. -1: given.
     int search_target = -1;

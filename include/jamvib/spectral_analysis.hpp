@@ -57,7 +57,7 @@ enum class DosMethod { exact, kpm };
 
 /// Options of the ensemble analysis behind `jamvib dos`.
 struct EnsembleOptions {
-    std::size_t bins = 100;                     ///< bins of every density
+    std::size_t bins = 100;  ///< bins of every density
     DosMethod method = DosMethod::exact;
     /// For DosMethod::kpm: moments, probes, seed. Each packing is then one collective
     /// computation over all ranks (distributed K), not one packing per rank.
@@ -77,35 +77,35 @@ inline constexpr double delta_phi_match = 0.1;
 struct EnsembleGroup {
     double alpha = 1.0;
     Sides sides = Sides::single;
-    std::size_t n = 0;                         ///< disks per packing
-    double delta_phi = 0;                      ///< mean Δφ of its packings
+    std::size_t n = 0;     ///< disks per packing
+    double delta_phi = 0;  ///< mean Δφ of its packings
     double delta_phi_min = 0, delta_phi_max = 0;
-    std::size_t reference = 0;                 ///< group γ is taken against (α = 1, same sidedness, N and Δφ if present)
-    std::vector<std::string> files;            ///< in the order given
-    std::size_t modes = 0;                     ///< non-trivial modes over all packings
-    std::size_t contacts = 0;                  ///< pair forces over all packings
-    std::size_t n_zero_unexpected = 0;         ///< summed over packings (reported, kept in D)
-    std::size_t n_negative = 0;                ///< summed over packings
-    double mean_frequency = 0;                 ///< ⟨ω⟩ pooled
-    double mean_force = 0;                     ///< ⟨F⟩ pooled
-    double gamma_omega = 1, gamma_f = 1;       ///< relative to this group's reference group
-    BinnedDensity dos;                         ///< D(ω), bins over [min(0, ω_min), ω_max of all groups]
-    BinnedDensity scaled_dos;                  ///< D(ω̄), ω̄ = ω/γ_ω, common bins for all groups
-    BinnedDensity force_distribution;          ///< P(F/⟨F⟩), per-packing mean, common bins
+    std::size_t reference = 0;            ///< group γ is taken against (α = 1, same sidedness, N and Δφ if present)
+    std::vector<std::string> files;       ///< in the order given
+    std::size_t modes = 0;                ///< non-trivial modes over all packings
+    std::size_t contacts = 0;             ///< pair forces over all packings
+    std::size_t n_zero_unexpected = 0;    ///< summed over packings (reported, kept in D)
+    std::size_t n_negative = 0;           ///< summed over packings
+    double mean_frequency = 0;            ///< ⟨ω⟩ pooled
+    double mean_force = 0;                ///< ⟨F⟩ pooled
+    double gamma_omega = 1, gamma_f = 1;  ///< relative to this group's reference group
+    BinnedDensity dos;                    ///< D(ω), bins over [min(0, ω_min), ω_max of all groups]
+    BinnedDensity scaled_dos;             ///< D(ω̄), ω̄ = ω/γ_ω, common bins for all groups
+    BinnedDensity force_distribution;     ///< P(F/⟨F⟩), per-packing mean, common bins
     std::vector<std::vector<double>> frequencies;  ///< [packing][mode] ω (empty for DosMethod::kpm)
     /// DosMethod::kpm: the probes' standard error of each `dos` bin, the weight within the
     /// kernel's resolution of ω = 0, and that resolution; ⟨ω⟩ is then the mean of the
     /// packings' ⟨ω⟩ (equal weight per packing).
     std::vector<double> dos_error;
     double zero_weight = 0, resolution = 0;
-    std::vector<std::vector<double>> forces;       ///< [packing][contact] |F_ij|
+    std::vector<std::vector<double>> forces;  ///< [packing][contact] |F_ij|
 };
 
 struct EnsembleAnalysis {
     std::vector<EnsembleGroup> groups;  ///< sorted by (α, sidedness, N, Δφ)
     DosMethod method = DosMethod::exact;
-    KpmOptions kpm;                     ///< the settings used, for DosMethod::kpm
-    std::size_t reference = 0;          ///< the first α = 1 group, else 0 (each group has its own reference)
+    KpmOptions kpm;             ///< the settings used, for DosMethod::kpm
+    std::size_t reference = 0;  ///< the first α = 1 group, else 0 (each group has its own reference)
     std::size_t packings = 0;
     double seconds = 0;
 };

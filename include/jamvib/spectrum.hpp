@@ -22,9 +22,9 @@ namespace jamvib {
 
 /// Which eigensolver to use.
 enum class SolverKind {
-    automatic,       ///< dense for small systems or all modes, SLEPc otherwise
-    dense,           ///< LAPACK on the full matrix (dsytrd, dstedc, blocked back-transform; all modes)
-    shift_invert,    ///< Krylov–Schur with shift-and-invert (SLEPc's, or jamvib's block one): lowest K
+    automatic,     ///< dense for small systems or all modes, SLEPc otherwise
+    dense,         ///< LAPACK on the full matrix (dsytrd, dstedc, blocked back-transform; all modes)
+    shift_invert,  ///< Krylov–Schur with shift-and-invert (SLEPc's, or jamvib's block one): lowest K
     /// Every mode in [ω₁, ω₂]: slices of at most SolverTuning::slice_block modes cut by
     /// MUMPS inertias, each solved by shift-and-invert; a range from ω₁ = 0 without soft modes
     /// and with at most a slice's worth is counted by one inertia and solved as the lowest K
@@ -63,12 +63,12 @@ struct SolverTuning {
 struct SpectrumRequest {
     enum class Which { all, lowest, range };
     Which which = Which::all;
-    std::size_t count = 0;             ///< for `lowest`: how many non-trivial modes
+    std::size_t count = 0;                ///< for `lowest`: how many non-trivial modes
     double omega_min = 0, omega_max = 0;  ///< for `range`: frequency interval
-    bool vectors = false;              ///< also return eigenvectors
+    bool vectors = false;                 ///< also return eigenvectors
     SolverKind solver = SolverKind::automatic;
-    HessianOptions hessian;            ///< stressed/unstressed, mass weighting
-    double tolerance = 1e-12;          ///< relative tolerance for iterative solvers
+    HessianOptions hessian;    ///< stressed/unstressed, mass weighting
+    double tolerance = 1e-12;  ///< relative tolerance for iterative solvers
     /// PETSc/SLEPc options for this solve only, as on a command line (e.g. {"-eps_ncv", "64"};
     /// a word is a value unless it starts with '-' and a letter). They are set in PETSc's
     /// options database for the call and the previous values restored after it, so they
@@ -86,7 +86,7 @@ struct SpectrumRequest {
 
 /// The computed spectrum.
 struct Spectrum {
-    std::size_t n = 0;                  ///< particles in the packing
+    std::size_t n = 0;  ///< particles in the packing
     std::size_t n_rattlers = 0;
     std::size_t n_zero_removed = 0;     ///< rigid translations deflated (2 for a periodic box)
     std::size_t n_zero_unexpected = 0;  ///< further modes with |k| < zero_threshold, reported (kept in the
@@ -136,8 +136,7 @@ Spectrum dense_spectrum(const Packing& packing, const PairLaw& law, const Spectr
 /// one rank holds K whole runs jamvib's block Krylov–Schur (request.tuning.block > 0) on a CHOLMOD
 /// LLᵀ (positive definite K − σI), an LDLᵀ on CHOLMOD's supernodes (interior σ) or, where that
 /// is not accurate, MUMPS's pivoted LDLᵀ; SLEPc's Krylov–Schur otherwise.
-Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const SpectrumRequest& request,
-                        SolverKind kind);
+Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const SpectrumRequest& request, SolverKind kind);
 
 /// What a mode file records besides the spectrum (attributes of /modes).
 struct ModeFileMetadata {

@@ -19,16 +19,16 @@
 namespace jamvib {
 
 struct SweepOptions {
-    Perturbation perturbation;  ///< energy_per_particle is replaced by each grid energy
-    MdOptions md;               ///< observers vacf and contacts are always switched on
+    Perturbation perturbation;                     ///< energy_per_particle is replaced by each grid energy
+    MdOptions md;                                  ///< observers vacf and contacts are always switched on
     double energy_min = 1e-16, energy_max = 1e-6;  ///< E/N range, log-spaced
     std::size_t count = 40;
     /// Bisect E_c until E_hi/E_lo − 1 ≤ this (0 skips the bisection).
     double bisection_tolerance = 0.01;
     /// Folder for finished points ("" = no checkpoints). Each point is one HDF5 file.
     std::string checkpoint_dir;
-    bool resume = false;          ///< reuse matching finished points in checkpoint_dir
-    std::size_t stop_after = 0;   ///< > 0: compute at most this many new points per rank, then stop (staged runs)
+    bool resume = false;         ///< reuse matching finished points in checkpoint_dir
+    std::size_t stop_after = 0;  ///< > 0: compute at most this many new points per rank, then stop (staged runs)
     /// false: this rank computes every point itself, without any communication (a serial
     /// reference for tests; the spectrum is then used as given, not taken from rank 0).
     bool distribute = true;
@@ -55,7 +55,7 @@ struct SweepResult {
     /// {E_lo, E_hi}: runs at E_lo kept every contact, at E_hi one broke; E_hi/E_lo − 1 ≤
     /// bisection_tolerance (the grid points around the first break if the bisection is off).
     std::array<double, 2> E_c_bracket{0, 0};
-    double E_1 = 0;   ///< per particle; NaN if ⟨missing⟩ never reaches 1 in the range
+    double E_1 = 0;  ///< per particle; NaN if ⟨missing⟩ never reaches 1 in the range
     double timestep = 0, omega_1 = 0, omega_max = 0, vacf_resolution = 0;
     std::size_t steps = 0;
     std::size_t bisection_runs = 0;
@@ -86,8 +86,8 @@ struct EnergyBisection {
 /// \p perturbation at the trial energy and \p md (contacts always observed), so the
 /// sequence of energies is fixed and the result reproducible. Serial.
 EnergyBisection bisect_energy(const Packing& packing, const Spectrum& spectrum, const Perturbation& perturbation,
-                              const MdOptions& md, const std::function<double(const MdResult&)>& measure,
-                              double target, double lo, double hi, double tolerance, double value_tolerance = 0);
+                              const MdOptions& md, const std::function<double(const MdResult&)>& measure, double target,
+                              double lo, double hi, double tolerance, double value_tolerance = 0);
 
 /// The time-averaged fraction of the MS network's contacts that are open (0 if none).
 inline double missing_fraction(const MdResult& r) {

@@ -14,8 +14,7 @@ std::vector<Pair> network_pairs(const Packing& packing, const double* position) 
 }
 }  // namespace detail
 
-ForceField::ForceField(const Packing& packing, PairLaw law, double skin)
-    : packing_(&packing), law_(law), list_(skin) {
+ForceField::ForceField(const Packing& packing, PairLaw law, double skin) : packing_(&packing), law_(law), list_(skin) {
     law_.validate();
     if (law_.sides == Sides::double_sided) network_ = detail::network_pairs(packing, packing.position.data());
 }

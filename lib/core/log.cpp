@@ -49,8 +49,8 @@ void deliver(const LogState& s, LogLevel level, std::string_view topic, std::str
 void set_log_handler(LogHandler handler, LogFilter filter) {
     std::shared_ptr<const LogState> next;
     if (handler) {
-        const bool every = std::find(filter.verbose_topics.begin(), filter.verbose_topics.end(), "*")
-                           != filter.verbose_topics.end();
+        const bool every =
+            std::find(filter.verbose_topics.begin(), filter.verbose_topics.end(), "*") != filter.verbose_topics.end();
         next = std::make_shared<const LogState>(LogState{std::move(handler), std::move(filter), every});
     }
     const std::lock_guard<std::mutex> lock(state_mutex);

@@ -19,8 +19,8 @@ std::size_t log_messages_formatted() noexcept;
 }  // namespace jamvib::detail
 
 /// Emits a printf-style message on \p topic at \p level if a handler would receive it.
-#define JAMVIB_LOG(level, topic, ...)                                                    \
-    do {                                                                                 \
+#define JAMVIB_LOG(level, topic, ...)                                                                     \
+    do {                                                                                                  \
         if (::jamvib::log_enabled(level, topic)) ::jamvib::detail::log_printf(level, topic, __VA_ARGS__); \
     } while (0)
 

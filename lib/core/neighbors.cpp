@@ -189,7 +189,8 @@ std::vector<Pair> scan_pairs(const Packing& p, const double* x, double extra, de
     // two-thread scan then took as long as one). Every candidate is written and the count
     // advanced only for a pair within the cutoff: about half the candidates are, so a branch
     // there was mispredicted at every other candidate.
-    auto scan_rows = [&, px, py, pd, po, ph, periodic, lx, ly, inv_lx, inv_ly, extra](int y0, int y1, std::size_t expected) {
+    auto scan_rows = [&, px, py, pd, po, ph, periodic, lx, ly, inv_lx, inv_ly, extra](int y0, int y1,
+                                                                                      std::size_t expected) {
         std::vector<Pair> dst(expected);
         std::size_t count = 0;
         for (int cyi = y0; cyi < y1; ++cyi)
@@ -226,7 +227,8 @@ std::vector<Pair> scan_pairs(const Packing& p, const double* x, double extra, de
                             const std::uint32_t ib = po[b];
                             const bool ordered = ia < ib;
                             const int sign = ordered ? 1 : -1;
-                            out[count] = {ordered ? ia : ib, ordered ? ib : ia, std::int16_t(sign * sx), std::int16_t(sign * sy)};
+                            out[count] = {ordered ? ia : ib, ordered ? ib : ia, std::int16_t(sign * sx),
+                                          std::int16_t(sign * sy)};
                             count += dx * dx + dy * dy < cut * cut ? 1 : 0;
                         }
                     }
@@ -240,7 +242,8 @@ std::vector<Pair> scan_pairs(const Packing& p, const double* x, double extra, de
     // (In FIRE quenches the rebuilds were 17 % of an N = 1e6 run, on one core of two.)
     const bool threaded = n >= threaded_from_n && nc[1] >= 2;
     std::optional<detail::ThreadTeam> own;
-    if (threaded && team == nullptr) own.emplace(std::min<unsigned>(detail::threads_for(n, 0, threaded_from_n), unsigned(nc[1])));
+    if (threaded && team == nullptr)
+        own.emplace(std::min<unsigned>(detail::threads_for(n, 0, threaded_from_n), unsigned(nc[1])));
     detail::ThreadTeam* const scan_team = !threaded ? nullptr : team != nullptr ? team : &*own;
     if (scan_team == nullptr || scan_team->size() == 1) {
         out = scan_rows(0, nc[1], 3 * n + 64);  // (~1.2 N pairs at a skin of 0.1)
@@ -268,7 +271,9 @@ std::vector<Pair> scan_pairs(const Packing& p, const double* x, double extra, de
 
 }  // namespace
 
-std::vector<Pair> find_pairs(const Packing& p, const double* x, double extra) { return scan_pairs(p, x, extra, nullptr); }
+std::vector<Pair> find_pairs(const Packing& p, const double* x, double extra) {
+    return scan_pairs(p, x, extra, nullptr);
+}
 
 namespace detail {
 std::vector<Pair> find_pairs(const Packing& p, const double* x, double extra, ThreadTeam& team) {
@@ -292,7 +297,8 @@ std::vector<Pair> network_pairs(const Packing& p, const double* x) {
         if (!p.box.periodic) {
             for (std::size_t k = a; k < b; ++k) out.push_back({i, j, 0, 0});
         } else if (b - a == 1) {
-            out.push_back({i, j, std::int16_t(-int(std::nearbyint(dx / lx))), std::int16_t(-int(std::nearbyint(dy / ly)))});
+            out.push_back(
+                {i, j, std::int16_t(-int(std::nearbyint(dx / lx))), std::int16_t(-int(std::nearbyint(dy / ly)))});
         } else {
             // Several images of one pair in contact: take the b − a nearest images.
             std::vector<std::pair<double, std::array<int, 2>>> images;

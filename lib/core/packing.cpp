@@ -61,8 +61,8 @@ void Packing::validate(const std::string& source) {
     JAMVIB_VERIFY(n >= 1, source + ": the packing has no particles");
     for (int d = 0; d < 2; ++d)
         JAMVIB_VERIFY(std::isfinite(box.edges[d]) && box.edges[d] > 0.0,
-                      source + ": /particles/all/box/edges: box edge " + std::to_string(d) + " must be positive and finite, got "
-                          + format_number(box.edges[d]));
+                      source + ": /particles/all/box/edges: box edge " + std::to_string(d)
+                          + " must be positive and finite, got " + format_number(box.edges[d]));
     check_size(position, 2 * n, source, "/particles/all/position (flattened)");
     if (!position_low.empty()) check_size(position_low, 2 * n, source, "/particles/all/position_low (flattened)");
     if (mass.empty()) mass.assign(n, 1.0);
@@ -78,15 +78,16 @@ void Packing::validate(const std::string& source) {
     check_size(rattler, n, source, "/particles/all/rattler");
     for (std::size_t i = 0; i < n; ++i) {
         JAMVIB_VERIFY(std::isfinite(diameter[i]) && diameter[i] > 0.0,
-                      source + ": /particles/all/diameter of particle " + std::to_string(i) + " must be positive and finite, got "
-                          + format_number(diameter[i]));
+                      source + ": /particles/all/diameter of particle " + std::to_string(i)
+                          + " must be positive and finite, got " + format_number(diameter[i]));
         JAMVIB_VERIFY(std::isfinite(mass[i]) && mass[i] > 0.0,
-                      source + ": /particles/all/mass of particle " + std::to_string(i) + " must be positive and finite, got "
-                          + format_number(mass[i]));
+                      source + ": /particles/all/mass of particle " + std::to_string(i)
+                          + " must be positive and finite, got " + format_number(mass[i]));
         JAMVIB_VERIFY(std::isfinite(position[2 * i]) && std::isfinite(position[2 * i + 1]),
                       source + ": /particles/all/position of particle " + std::to_string(i) + " is NaN or infinite");
     }
-    for (double v : position_low) JAMVIB_VERIFY(std::isfinite(v), source + ": /particles/all/position_low has NaN or infinite entries");
+    for (double v : position_low)
+        JAMVIB_VERIFY(std::isfinite(v), source + ": /particles/all/position_low has NaN or infinite entries");
     for (const Contact& c : contacts) {
         JAMVIB_VERIFY(c[0] >= 0 && c[1] >= 0 && c[0] < std::int64_t(n) && c[1] < std::int64_t(n) && c[0] != c[1],
                       source + ": /connectivity/contacts has an invalid pair (" + std::to_string(c[0]) + ", "

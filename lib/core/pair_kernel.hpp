@@ -30,9 +30,8 @@ inline double power_alpha_minus_one(double a, double alpha) noexcept {
 /// Accumulates −∇V into force[2N] (which the caller zeroes) over \p pairs and returns
 /// energy and virial. \p diameter is [N], \p position [2N], box edges lx, ly.
 template <Exponent E, Sides S>
-ForceEvaluation accumulate_forces(const Pair* pairs, std::size_t npairs, const double* position,
-                                  const double* diameter, double lx, double ly, double alpha, double epsilon,
-                                  double* force) noexcept {
+ForceEvaluation accumulate_forces(const Pair* pairs, std::size_t npairs, const double* position, const double* diameter,
+                                  double lx, double ly, double alpha, double epsilon, double* force) noexcept {
     double energy = 0.0, virial = 0.0, force_sum = 0.0;
     std::size_t interacting = 0;
     for (std::size_t k = 0; k < npairs; ++k) {
@@ -76,16 +75,22 @@ inline ForceEvaluation dispatch_forces(const PairLaw& law, const Pair* pairs, st
     const double a = law.alpha, e = law.epsilon;
     if (law.sides == Sides::single) {
         if (a == 1.0)
-            return accumulate_forces<Exponent::linear, Sides::single>(pairs, npairs, position, diameter, lx, ly, a, e, force);
+            return accumulate_forces<Exponent::linear, Sides::single>(pairs, npairs, position, diameter, lx, ly, a, e,
+                                                                      force);
         if (a == 1.5)
-            return accumulate_forces<Exponent::hertz, Sides::single>(pairs, npairs, position, diameter, lx, ly, a, e, force);
-        return accumulate_forces<Exponent::general, Sides::single>(pairs, npairs, position, diameter, lx, ly, a, e, force);
+            return accumulate_forces<Exponent::hertz, Sides::single>(pairs, npairs, position, diameter, lx, ly, a, e,
+                                                                     force);
+        return accumulate_forces<Exponent::general, Sides::single>(pairs, npairs, position, diameter, lx, ly, a, e,
+                                                                   force);
     }
     if (a == 1.0)
-        return accumulate_forces<Exponent::linear, Sides::double_sided>(pairs, npairs, position, diameter, lx, ly, a, e, force);
+        return accumulate_forces<Exponent::linear, Sides::double_sided>(pairs, npairs, position, diameter, lx, ly, a, e,
+                                                                        force);
     if (a == 1.5)
-        return accumulate_forces<Exponent::hertz, Sides::double_sided>(pairs, npairs, position, diameter, lx, ly, a, e, force);
-    return accumulate_forces<Exponent::general, Sides::double_sided>(pairs, npairs, position, diameter, lx, ly, a, e, force);
+        return accumulate_forces<Exponent::hertz, Sides::double_sided>(pairs, npairs, position, diameter, lx, ly, a, e,
+                                                                       force);
+    return accumulate_forces<Exponent::general, Sides::double_sided>(pairs, npairs, position, diameter, lx, ly, a, e,
+                                                                     force);
 }
 
 /// The reference network as pairs with the minimum-image shift at \p position.

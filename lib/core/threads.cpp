@@ -11,7 +11,7 @@
 namespace jamvib {
 
 namespace {
-std::atomic<unsigned> library_threads{0};       // 0: hardware_threads_per_rank()
+std::atomic<unsigned> library_threads{0};            // 0: hardware_threads_per_rank()
 std::atomic<std::size_t> threaded_from_override{0};  // 0: none
 
 // A positive integer from the environment variable \p name, else 0.

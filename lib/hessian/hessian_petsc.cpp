@@ -106,8 +106,8 @@ DistributedHessian assemble_hessian(const Packing& packing, const PairLaw& law, 
     Mat A = nullptr;
     JAMVIB_PETSC(MatCreate(comm, H.matrix.out()));
     A = H.matrix.get();
-    JAMVIB_PETSC(MatSetSizes(A, PetscInt(2 * nloc), PetscInt(2 * nloc), PetscInt(2 * L.n_blocks),
-                             PetscInt(2 * L.n_blocks)));
+    JAMVIB_PETSC(
+        MatSetSizes(A, PetscInt(2 * nloc), PetscInt(2 * nloc), PetscInt(2 * L.n_blocks), PetscInt(2 * L.n_blocks)));
     JAMVIB_PETSC(MatSetBlockSize(A, 2));
     JAMVIB_PETSC(MatSetType(A, MATAIJ));
     JAMVIB_PETSC(MatXAIJSetPreallocation(A, 2, dnnz.data(), onnz.data(), nullptr, nullptr));

@@ -16,14 +16,14 @@ namespace jamvib::detail {
 /// rows. Kept disks are renumbered in a spatial order (horizontal strips, then x), so that
 /// the contiguous row ranges PETSc gives each rank are compact slabs of the box.
 struct DofLayout {
-    std::size_t n = 0;                          ///< particles in the packing
-    std::size_t n_rattlers = 0;                 ///< disks flagged rattler (rows dropped)
-    std::size_t n_fixed = 0;                    ///< fixed disks (rows dropped)
-    std::vector<std::int64_t> block_of_disk;    ///< [N] global block (= kept disk) index or −1
-    std::vector<std::uint32_t> disk_of_block;   ///< [n_blocks]
-    std::int64_t n_blocks = 0;                  ///< kept disks; the matrix is 2·n_blocks square
+    std::size_t n = 0;                            ///< particles in the packing
+    std::size_t n_rattlers = 0;                   ///< disks flagged rattler (rows dropped)
+    std::size_t n_fixed = 0;                      ///< fixed disks (rows dropped)
+    std::vector<std::int64_t> block_of_disk;      ///< [N] global block (= kept disk) index or −1
+    std::vector<std::uint32_t> disk_of_block;     ///< [n_blocks]
+    std::int64_t n_blocks = 0;                    ///< kept disks; the matrix is 2·n_blocks square
     std::int64_t first_block = 0, end_block = 0;  ///< this rank's rows: blocks [first, end)
-    bool translations = false;                  ///< periodic box without fixed disks: 2 rigid translations
+    bool translations = false;                    ///< periodic box without fixed disks: 2 rigid translations
 
     [[nodiscard]] std::int64_t local_blocks() const noexcept { return end_block - first_block; }
 };

@@ -72,20 +72,24 @@ ExportResult write_lammps(const Packing& p, const std::string& path, const PairL
     data << "LAMMPS data file from jamvib: N = " << n << " disks, 2D, lengths in sigma_s; diameters:";
     for (const auto& [key, id] : types) data << " type " << id << " = " << exact(key.first);
     data << "\n\n" << n << " atoms\n" << types.size() << " atom types\n\n";
-    data << "0 " << exact(p.box.edges[0]) << " xlo xhi\n0 " << exact(p.box.edges[1]) << " ylo yhi\n-0.5 0.5 zlo zhi\n\n";
+    data << "0 " << exact(p.box.edges[0]) << " xlo xhi\n0 " << exact(p.box.edges[1])
+         << " ylo yhi\n-0.5 0.5 zlo zhi\n\n";
     data << "Masses\n\n";
-    for (const auto& [key, id] : types) data << id << " " << exact(key.second) << "  # diameter " << exact(key.first) << "\n";
+    for (const auto& [key, id] : types)
+        data << id << " " << exact(key.second) << "  # diameter " << exact(key.first) << "\n";
     data << "\nAtoms # atomic\n\n";
     for (std::size_t i = 0; i < n; ++i)
-        data << i + 1 << " " << types[{p.diameter[i], p.mass[i]}] << " " << exact(wrapped(p.position[2 * i], p.box.edges[0]))
-             << " " << exact(wrapped(p.position[2 * i + 1], p.box.edges[1])) << " 0\n";
+        data << i + 1 << " " << types[{p.diameter[i], p.mass[i]}] << " "
+             << exact(wrapped(p.position[2 * i], p.box.edges[0])) << " "
+             << exact(wrapped(p.position[2 * i + 1], p.box.edges[1])) << " 0\n";
     // The table reaches twice the largest overlap below contact (at least 1e-3 σ), so every
     // pair of this packing and of small perturbations of it falls inside; spline tables of
     // 4000 points there reproduce the law far below the rounding of the energy.
     const double reach = std::max(2.0 * largest_overlap(p), 1e-3);
     const int points = 4000;
     std::ostringstream table;
-    table << "# jamvib pair law alpha = " << exact(law.alpha) << ": E = 1/(alpha+1) (1 - r/s)^(alpha+1), F = (1/s) (1 - r/s)^alpha\n\n";
+    table << "# jamvib pair law alpha = " << exact(law.alpha)
+          << ": E = 1/(alpha+1) (1 - r/s)^(alpha+1), F = (1/s) (1 - r/s)^alpha\n\n";
     std::ostringstream in;
     in << "# LAMMPS input written by jamvib: reads " << name << " and " << name << ".table and prints the\n"
        << "# total potential energy (pe, units of epsilon) of the packing under alpha = " << exact(law.alpha) << ".\n"
@@ -119,8 +123,8 @@ ExportResult write_xyz(const Packing& p, const std::string& path) {
     std::ostringstream o;
     const char* pbc = p.box.periodic ? "T T F" : "F F F";
     o << n << "\nLattice=\"" << exact(p.box.edges[0]) << " 0 0 0 " << exact(p.box.edges[1]) << " 0 0 0 1\" "
-      << "Properties=species:S:1:pos:R:3:diameter:R:1:rattler:I:1:fixed:I:1 pbc=\"" << pbc << "\" jamvib_alpha="
-      << exact(p.parameters.alpha) << "\n";
+      << "Properties=species:S:1:pos:R:3:diameter:R:1:rattler:I:1:fixed:I:1 pbc=\"" << pbc
+      << "\" jamvib_alpha=" << exact(p.parameters.alpha) << "\n";
     for (std::size_t i = 0; i < n; ++i) {
         const double x = p.box.periodic ? wrapped(p.position[2 * i], p.box.edges[0]) : p.position[2 * i];
         const double y = p.box.periodic ? wrapped(p.position[2 * i + 1], p.box.edges[1]) : p.position[2 * i + 1];
@@ -154,9 +158,12 @@ ExportResult export_packing(const Packing& packing, const std::string& path, Exp
     Packing p = packing;
     p.validate("export " + path);
     switch (format) {
-        case ExportFormat::lammps_data: return write_lammps(p, path, law);
-        case ExportFormat::xyz: return write_xyz(p, path);
-        case ExportFormat::text: return write_plain(p, path);
+        case ExportFormat::lammps_data:
+            return write_lammps(p, path, law);
+        case ExportFormat::xyz:
+            return write_xyz(p, path);
+        case ExportFormat::text:
+            return write_plain(p, path);
     }
     input_error("export: unknown format");
 }

@@ -36,13 +36,21 @@ std::string dims_text(const std::vector<hsize_t>& d) {
 template <class T>
 hid_t native_type();
 template <>
-hid_t native_type<double>() { return H5T_NATIVE_DOUBLE; }
+hid_t native_type<double>() {
+    return H5T_NATIVE_DOUBLE;
+}
 template <>
-hid_t native_type<std::int64_t>() { return H5T_NATIVE_INT64; }
+hid_t native_type<std::int64_t>() {
+    return H5T_NATIVE_INT64;
+}
 template <>
-hid_t native_type<std::int32_t>() { return H5T_NATIVE_INT32; }
+hid_t native_type<std::int32_t>() {
+    return H5T_NATIVE_INT32;
+}
 template <>
-hid_t native_type<std::int8_t>() { return H5T_NATIVE_INT8; }
+hid_t native_type<std::int8_t>() {
+    return H5T_NATIVE_INT8;
+}
 
 }  // namespace
 
@@ -66,7 +74,10 @@ File File::open_read(const std::string& path) {
     }
     if (S_ISDIR(st.st_mode)) input_error(path + ": is a directory, not an HDF5 file");
     if (!S_ISREG(st.st_mode))
-        input_error(path + ": is a " + (S_ISFIFO(st.st_mode) ? "FIFO" : S_ISSOCK(st.st_mode) ? "socket" : "device")
+        input_error(path + ": is a "
+                    + (S_ISFIFO(st.st_mode)   ? "FIFO"
+                       : S_ISSOCK(st.st_mode) ? "socket"
+                                              : "device")
                     + ", not a regular file");
     {
         const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
@@ -128,7 +139,8 @@ bool File::exists(const std::string& object) const {
         if (H5Lexists(file_.get(), partial.c_str(), H5P_DEFAULT) <= 0) return false;
         // An external or user-defined link would open another file (any path) on read.
         H5L_info_t link{};
-        if (H5Lget_info(file_.get(), partial.c_str(), &link, H5P_DEFAULT) < 0 || (link.type != H5L_TYPE_HARD && link.type != H5L_TYPE_SOFT))
+        if (H5Lget_info(file_.get(), partial.c_str(), &link, H5P_DEFAULT) < 0
+            || (link.type != H5L_TYPE_HARD && link.type != H5L_TYPE_SOFT))
             fail(partial + " is a link to another file: not supported");
         if (end == std::string::npos) break;
         start = end + 1;
@@ -195,14 +207,16 @@ Handle File::open_numeric(const std::string& dataset, std::vector<hsize_t>& dims
     // claim any shape, and external or virtual storage reads other files.
     Handle dcpl(H5Dget_create_plist(d.get()), H5Pclose);
     if (!dcpl.valid()) fail("cannot read the storage of " + dataset);
-    if (H5Pget_layout(dcpl.get()) == H5D_VIRTUAL) fail(dataset + " is a virtual dataset (data in other files): not supported");
+    if (H5Pget_layout(dcpl.get()) == H5D_VIRTUAL)
+        fail(dataset + " is a virtual dataset (data in other files): not supported");
     if (H5Pget_external_count(dcpl.get()) > 0) fail(dataset + " is stored in external files: not supported");
     const hsize_t stored = H5Dget_storage_size(d.get());
     const bool filtered = H5Pget_nfilters(dcpl.get()) > 0;
     const bool too_large = filtered ? bytes / kMaxFilterExpansion > stored : bytes > stored;
     if (count > 0 && (too_large || stored > file_size_))
-        fail(dataset + " declares shape " + dims_text(dims) + " (" + std::to_string(bytes) + " bytes) but the file stores "
-             + std::to_string(stored) + " bytes of it" + (filtered ? " (compressed)" : ""));
+        fail(dataset + " declares shape " + dims_text(dims) + " (" + std::to_string(bytes)
+             + " bytes) but the file stores " + std::to_string(stored) + " bytes of it"
+             + (filtered ? " (compressed)" : ""));
     return d;
 }
 
@@ -240,26 +254,25 @@ bool read_values(hid_t d, std::vector<hsize_t>& dims, bool last_frame, std::vect
 }
 }  // namespace
 
-#define JAMVIB_H5_READ(T, NAME, ELEMENT)                                                                  \
-    std::vector<T> File::NAME(const std::string& dataset, std::vector<hsize_t>* dims) const {             \
-        std::vector<hsize_t> sh;                                                                          \
-        Handle d = open_numeric(dataset, sh);                                                             \
-        std::vector<T> out;                                                                               \
-        if (!read_values(d.get(), sh, false, out)) fail("cannot read " + dataset + " (truncated file?)"); \
-        if (dims) *dims = sh;                                                                             \
-        return out;                                                                                       \
-    }                                                                                                     \
-    std::vector<T> File::ELEMENT(const std::string& element, std::vector<hsize_t>* dims) const {          \
-        const bool time_dependent = is_group(element);                                                    \
-        const std::string dataset = time_dependent ? element + "/value" : element;                        \
-        std::vector<hsize_t> sh;                                                                          \
-        Handle d = open_numeric(dataset, sh);                                                             \
-        if (time_dependent && (sh.empty() || sh[0] == 0)) fail(dataset + " has no frames");               \
-        std::vector<T> out;                                                                               \
-        if (!read_values(d.get(), sh, time_dependent, out))                                               \
-            fail("cannot read " + dataset + " (truncated file?)");                                        \
-        if (dims) *dims = sh;                                                                             \
-        return out;                                                                                       \
+#define JAMVIB_H5_READ(T, NAME, ELEMENT)                                                                           \
+    std::vector<T> File::NAME(const std::string& dataset, std::vector<hsize_t>* dims) const {                      \
+        std::vector<hsize_t> sh;                                                                                   \
+        Handle d = open_numeric(dataset, sh);                                                                      \
+        std::vector<T> out;                                                                                        \
+        if (!read_values(d.get(), sh, false, out)) fail("cannot read " + dataset + " (truncated file?)");          \
+        if (dims) *dims = sh;                                                                                      \
+        return out;                                                                                                \
+    }                                                                                                              \
+    std::vector<T> File::ELEMENT(const std::string& element, std::vector<hsize_t>* dims) const {                   \
+        const bool time_dependent = is_group(element);                                                             \
+        const std::string dataset = time_dependent ? element + "/value" : element;                                 \
+        std::vector<hsize_t> sh;                                                                                   \
+        Handle d = open_numeric(dataset, sh);                                                                      \
+        if (time_dependent && (sh.empty() || sh[0] == 0)) fail(dataset + " has no frames");                        \
+        std::vector<T> out;                                                                                        \
+        if (!read_values(d.get(), sh, time_dependent, out)) fail("cannot read " + dataset + " (truncated file?)"); \
+        if (dims) *dims = sh;                                                                                      \
+        return out;                                                                                                \
     }
 JAMVIB_H5_READ(double, read_double, read_element_double)
 JAMVIB_H5_READ(std::int64_t, read_int64, read_element_int64)
@@ -367,7 +380,8 @@ std::vector<std::string> File::read_attribute_strings(const std::string& object,
     // An attribute's values are stored in the file: a declared size beyond it is not data.
     const hsize_t element = H5Tis_variable_str(type.get()) > 0 ? 1 : H5Tget_size(type.get());
     if (element == 0 || hsize_t(count) > file_size_ / element)
-        fail("attribute " + object + "@" + name + " declares " + std::to_string(count) + " strings, more than the file holds");
+        fail("attribute " + object + "@" + name + " declares " + std::to_string(count)
+             + " strings, more than the file holds");
     if (H5Tis_variable_str(type.get()) > 0) {
         std::vector<char*> raw(std::size_t(count), nullptr);
         Handle mem(H5Tcopy(H5T_C_S1), H5Tclose);
@@ -431,7 +445,8 @@ void File::write_attribute(const std::string& object, const std::string& name, c
     std::size_t width = 1;
     for (const auto& v : values) width = std::max(width, v.size());
     std::vector<char> raw(width * values.size(), '\0');
-    for (std::size_t k = 0; k < values.size(); ++k) std::copy(values[k].begin(), values[k].end(), raw.begin() + std::ptrdiff_t(k * width));
+    for (std::size_t k = 0; k < values.size(); ++k)
+        std::copy(values[k].begin(), values[k].end(), raw.begin() + std::ptrdiff_t(k * width));
     const hsize_t n = values.size();
     Handle s(H5Screate_simple(1, &n, nullptr), H5Sclose);
     Handle t(H5Tcopy(H5T_C_S1), H5Tclose);
@@ -439,7 +454,8 @@ void File::write_attribute(const std::string& object, const std::string& name, c
     H5Tset_strpad(t.get(), H5T_STR_NULLPAD);
     put_attribute(*this, file_.get(), object, name, t.get(), s.get(), raw.data(), path_);
 }
-void File::write_attribute(const std::string& object, const std::string& name, const std::vector<std::int32_t>& values) {
+void File::write_attribute(const std::string& object, const std::string& name,
+                           const std::vector<std::int32_t>& values) {
     const hsize_t n = values.size();
     Handle s(H5Screate_simple(1, &n, nullptr), H5Sclose);
     put_attribute(*this, file_.get(), object, name, H5T_NATIVE_INT32, s.get(), values.data(), path_);

@@ -68,12 +68,15 @@ public:
     /// Shape of one frame of an element (read_element_*) without reading it.
     [[nodiscard]] std::vector<hsize_t> element_shape(const std::string& element) const;
     /// Reads a whole dataset converted to the requested type.
-    [[nodiscard]] std::vector<double> read_double(const std::string& dataset, std::vector<hsize_t>* dims = nullptr) const;
-    [[nodiscard]] std::vector<std::int64_t> read_int64(const std::string& dataset, std::vector<hsize_t>* dims = nullptr) const;
+    [[nodiscard]] std::vector<double> read_double(const std::string& dataset,
+                                                  std::vector<hsize_t>* dims = nullptr) const;
+    [[nodiscard]] std::vector<std::int64_t> read_int64(const std::string& dataset,
+                                                       std::vector<hsize_t>* dims = nullptr) const;
     /// Reads the last frame of an H5MD time-dependent element (group with `value`) or a
     /// plain dataset, so both layouts load. Only that frame is read.
     [[nodiscard]] std::vector<double> read_element_double(const std::string& element, std::vector<hsize_t>* dims) const;
-    [[nodiscard]] std::vector<std::int64_t> read_element_int64(const std::string& element, std::vector<hsize_t>* dims) const;
+    [[nodiscard]] std::vector<std::int64_t> read_element_int64(const std::string& element,
+                                                               std::vector<hsize_t>* dims) const;
     [[nodiscard]] bool element_exists(const std::string& element) const;
 
     void write(const std::string& dataset, const std::vector<double>& data, const std::vector<hsize_t>& dims);
@@ -88,7 +91,8 @@ public:
     [[nodiscard]] std::int64_t read_attribute_int64(const std::string& object, const std::string& name) const;
     [[nodiscard]] std::string read_attribute_string(const std::string& object, const std::string& name) const;
     /// A string attribute that is a scalar or a 1-D array of fixed or variable length strings.
-    [[nodiscard]] std::vector<std::string> read_attribute_strings(const std::string& object, const std::string& name) const;
+    [[nodiscard]] std::vector<std::string> read_attribute_strings(const std::string& object,
+                                                                  const std::string& name) const;
     void write_attribute(const std::string& object, const std::string& name, double value);
     void write_attribute(const std::string& object, const std::string& name, std::int64_t value);
     void write_attribute(const std::string& object, const std::string& name, const std::string& value);

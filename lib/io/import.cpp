@@ -110,9 +110,12 @@ Packing read_xyz(const std::string& path, std::istream& in, std::size_t file_siz
     const std::size_t size_col = diameter ? column["diameter"].first : column["radius"].first;
     for (std::size_t i = 0; i < n; ++i) {
         const std::string where = path + ":" + std::to_string(i + 3);
-        if (!std::getline(in, line)) input_error(where + ": extended XYZ: the file ends after " + std::to_string(i) + " of " + std::to_string(n) + " disks");
+        if (!std::getline(in, line))
+            input_error(where + ": extended XYZ: the file ends after " + std::to_string(i) + " of " + std::to_string(n)
+                        + " disks");
         const auto w = words(line);
-        if (w.size() != columns) input_error(where + ": expected " + std::to_string(columns) + " columns, got " + std::to_string(w.size()));
+        if (w.size() != columns)
+            input_error(where + ": expected " + std::to_string(columns) + " columns, got " + std::to_string(w.size()));
         p.position.push_back(number(w[column["pos"].first], where));
         p.position.push_back(number(w[column["pos"].first + 1], where));
         const double s = number(w[size_col], where);
@@ -170,25 +173,33 @@ Packing read_lammps(const std::string& path, std::istream& in, std::size_t file_
             const auto c = words(comment);
             if (c.size() == 2 && c[0] == "diameter") type_diameter[t] = number(c[1], where);
         } else if (section == "Atoms") {
-            if (atoms.size() >= n) input_error(where + ": LAMMPS data: more Atoms lines than the " + std::to_string(n) + " atoms declared");
+            if (atoms.size() >= n)
+                input_error(where + ": LAMMPS data: more Atoms lines than the " + std::to_string(n)
+                            + " atoms declared");
             atoms.push_back(line.substr(0, hash));
         }
     }
-    if (!xbox || !ybox || !(xhi > xlo) || !(yhi > ylo)) input_error(path + ": LAMMPS data: no valid xlo xhi / ylo yhi box");
-    if (atoms.size() != n) input_error(path + ": LAMMPS data: " + std::to_string(atoms.size()) + " Atoms lines for " + std::to_string(n) + " atoms");
+    if (!xbox || !ybox || !(xhi > xlo) || !(yhi > ylo))
+        input_error(path + ": LAMMPS data: no valid xlo xhi / ylo yhi box");
+    if (atoms.size() != n)
+        input_error(path + ": LAMMPS data: " + std::to_string(atoms.size()) + " Atoms lines for " + std::to_string(n)
+                    + " atoms");
     const bool sphere = style == "sphere";
     if (!sphere && style != "atomic" && !style.empty())
-        input_error(path + ": LAMMPS data: atom style '" + style + "' (only atomic and sphere carry what a disk packing needs)");
+        input_error(path + ": LAMMPS data: atom style '" + style
+                    + "' (only atomic and sphere carry what a disk packing needs)");
     Packing p;
     p.box.edges = {xhi - xlo, yhi - ylo};
     p.box.periodic = true;
     std::vector<std::pair<std::size_t, std::size_t>> order;  // (atom id, line), sorted by id below
-    for (std::size_t k = 0; k < n; ++k) order.emplace_back(count(words(atoms[k]).empty() ? "" : words(atoms[k])[0], path + ": Atoms", SIZE_MAX), k);
+    for (std::size_t k = 0; k < n; ++k)
+        order.emplace_back(count(words(atoms[k]).empty() ? "" : words(atoms[k])[0], path + ": Atoms", SIZE_MAX), k);
     std::sort(order.begin(), order.end());
     for (const auto& [id, k] : order) {
         const auto w = words(atoms[k]);
         const std::string where = path + ": Atoms, atom " + std::to_string(id);
-        if (w.size() < (sphere ? 7u : 5u)) input_error(where + ": too few columns for atom_style " + (sphere ? "sphere" : "atomic"));
+        if (w.size() < (sphere ? 7u : 5u))
+            input_error(where + ": too few columns for atom_style " + (sphere ? "sphere" : "atomic"));
         const std::size_t t = count(w[1], where, types ? types : 1'000'000);
         double d = 0, m = type_mass.count(t) ? type_mass[t] : 1.0;
         std::size_t xc = 2;
@@ -198,8 +209,8 @@ Packing read_lammps(const std::string& path, std::istream& in, std::size_t file_
             xc = 4;
         } else {
             if (!type_diameter.count(t))
-                input_error(path + ": LAMMPS data: atom_style atomic gives no diameter for type " + std::to_string(t) +
-                            " (write '# diameter D' after its Masses line, or use atom_style sphere)");
+                input_error(path + ": LAMMPS data: atom_style atomic gives no diameter for type " + std::to_string(t)
+                            + " (write '# diameter D' after its Masses line, or use atom_style sphere)");
             d = type_diameter[t];
         }
         p.position.push_back(number(w[xc], where) - xlo);
@@ -218,14 +229,16 @@ ForeignFormat sniff_packing_format(const std::string& path) {
     std::ifstream in(path, std::ios::binary);
     char head[8] = {};
     in.read(head, 8);
-    if (in.gcount() >= 4 && head[0] == '\x89' && head[1] == 'H' && head[2] == 'D' && head[3] == 'F') return ForeignFormat::none;
+    if (in.gcount() >= 4 && head[0] == '\x89' && head[1] == 'H' && head[2] == 'D' && head[3] == 'F')
+        return ForeignFormat::none;
     in.clear();
     in.seekg(0);
     std::string first, second;
     std::getline(in, first);
     std::getline(in, second);
     const auto w = words(first);
-    if (w.size() == 1 && w[0].find_first_not_of("0123456789") == std::string::npos && second.find("Lattice=") != std::string::npos)
+    if (w.size() == 1 && w[0].find_first_not_of("0123456789") == std::string::npos
+        && second.find("Lattice=") != std::string::npos)
         return ForeignFormat::xyz;
     // LAMMPS data: a title line, then header lines; "N atoms" among the first 40.
     std::string line = second;

@@ -4,9 +4,9 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstdlib>
 #include <cstring>
-#include <cmath>
 #include <filesystem>
 #include <limits>
 #include <random>
@@ -69,8 +69,9 @@ AtomicOutput::AtomicOutput(std::string path) : path_(std::move(path)) {
     const std::string host = host_name();
     remove_stale_temporaries(dir, target.filename().string(), host);
     std::random_device rd;
-    temporary_ = (dir / ("." + target.filename().string() + ".tmp." + host + "." + std::to_string(::getpid()) + "."
-                         + std::to_string(rd() % 1000000)))
+    temporary_ = (dir
+                  / ("." + target.filename().string() + ".tmp." + host + "." + std::to_string(::getpid()) + "."
+                     + std::to_string(rd() % 1000000)))
                      .string();
     // Create the temporary now: an unwritable directory is reported before any work is done.
     const int fd = ::open(temporary_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
@@ -106,11 +107,11 @@ namespace {
 constexpr const char* kAll = "/particles/all";
 
 // Geometry a packing file may describe (data/README.md, "What a packing file may claim").
-constexpr double kMaxPackingFraction = 10.0;      // `pack --pressure 1` reaches φ ≈ 2.8
+constexpr double kMaxPackingFraction = 10.0;               // `pack --pressure 1` reaches φ ≈ 2.8
 constexpr double kMinDiameter = 1e-3, kMaxDiameter = 1e3;  // in σ_s; forces ~ ε/σ, stiffness ~ ε/σ²
-constexpr double kMaxDiameterRatio = 10.0;        // cells are σ_max wide: the search stays O(N)
-constexpr double kMaxBoxEdge = 1e6;               // ulp(2e6 σ_s) = 4.7e-10 σ_s still resolves overlaps
-constexpr double kCandidatesPerDisk = 1024.0;     // a bidisperse packing needs about 10
+constexpr double kMaxDiameterRatio = 10.0;                 // cells are σ_max wide: the search stays O(N)
+constexpr double kMaxBoxEdge = 1e6;                        // ulp(2e6 σ_s) = 4.7e-10 σ_s still resolves overlaps
+constexpr double kCandidatesPerDisk = 1024.0;              // a bidisperse packing needs about 10
 // Pairs this close to touching may be listed as contacts or not: r is known only to a few
 // ulp of σ_ij and of the coordinates (|x| ≤ L; wrapping into the box after the network was
 // found rounds them), and a writer may have decided at double-double positions.
@@ -166,9 +167,9 @@ void check_geometry(const std::string& path, const Packing& p) {
         for (std::size_t i = 0; i < p.size(); ++i) {
             const double x = p.position[2 * i + std::size_t(d)];
             if (!(x >= -edge && x <= 2.0 * edge))
-                input_error(path + ": " + pos + " of particle " + std::to_string(i) + " has coordinate " + std::to_string(d)
-                            + " = " + format_number(x) + ", outside the box [0, " + format_number(edge)
-                            + "] by more than one box length");
+                input_error(path + ": " + pos + " of particle " + std::to_string(i) + " has coordinate "
+                            + std::to_string(d) + " = " + format_number(x) + ", outside the box [0, "
+                            + format_number(edge) + "] by more than one box length");
         }
     }
     const double candidates = pair_candidates(p, p.position.data(), 0.0);
@@ -203,12 +204,14 @@ void check_contacts(const std::string& path, const Packing& p) {
         for (std::size_t a = 0; a < listed.size();) {
             std::size_t b = a;
             while (b < listed.size() && listed[b] == listed[a]) ++b;
-            const double reach = (1.0 + kMaxBondStretch) * p.sigma(std::size_t(listed[a][0]), std::size_t(listed[a][1]));
+            const double reach =
+                (1.0 + kMaxBondStretch) * p.sigma(std::size_t(listed[a][0]), std::size_t(listed[a][1]));
             const double images =
                 p.box.periodic ? (std::floor(2.0 * reach / lx) + 1.0) * (std::floor(2.0 * reach / ly) + 1.0) : 1.0;
             if (double(b - a) > images)
-                input_error(path + ": " + con + " lists " + pair_text(std::size_t(listed[a][0]), std::size_t(listed[a][1]))
-                            + " " + std::to_string(b - a) + " times");
+                input_error(path + ": " + con + " lists "
+                            + pair_text(std::size_t(listed[a][0]), std::size_t(listed[a][1])) + " "
+                            + std::to_string(b - a) + " times");
             a = b;
         }
         return;
@@ -262,9 +265,11 @@ void check_flag_values(const std::string& path, const Packing& p) {
     const std::string fix = std::string(kAll) + "/fixed", rat = std::string(kAll) + "/rattler";
     for (std::size_t i = 0; i < p.size(); ++i) {
         if (p.fixed[i] != 0 && p.fixed[i] != 1)
-            input_error(path + ": " + fix + " of particle " + std::to_string(i) + " is " + std::to_string(p.fixed[i]) + ", not 0 or 1");
+            input_error(path + ": " + fix + " of particle " + std::to_string(i) + " is " + std::to_string(p.fixed[i])
+                        + ", not 0 or 1");
         if (p.rattler[i] != 0 && p.rattler[i] != 1)
-            input_error(path + ": " + rat + " of particle " + std::to_string(i) + " is " + std::to_string(p.rattler[i]) + ", not 0 or 1");
+            input_error(path + ": " + rat + " of particle " + std::to_string(i) + " is " + std::to_string(p.rattler[i])
+                        + ", not 0 or 1");
     }
 }
 
@@ -273,8 +278,9 @@ void check_rattlers(const std::string& path, const Packing& p) {
     const auto expected = find_rattlers(p, p.contacts);
     for (std::size_t i = 0; i < p.size(); ++i)
         if (p.rattler[i] != expected[i])
-            input_error(path + ": " + kAll + "/rattler of particle " + std::to_string(i) + " is " + std::to_string(p.rattler[i])
-                        + " but the contact network makes it " + (expected[i] ? "a rattler" : "no rattler")
+            input_error(path + ": " + kAll + "/rattler of particle " + std::to_string(i) + " is "
+                        + std::to_string(p.rattler[i]) + " but the contact network makes it "
+                        + (expected[i] ? "a rattler" : "no rattler")
                         + " (fewer than 3 contacts to non-rattlers, iteratively; fixed disks never)");
 }
 
@@ -286,12 +292,13 @@ void check_parameters(const std::string& path, const Packing& p, const h5::File&
     if (f.has_attribute(par, "phi")) {
         const double claimed = f.read_attribute_double(par, "phi");
         if (!(std::abs(claimed - phi) <= tol))
-            input_error(path + ": " + par + "@phi is " + format_number(claimed) + " but the disks cover phi = "
-                        + format_number(phi) + " of the box");
+            input_error(path + ": " + par + "@phi is " + format_number(claimed)
+                        + " but the disks cover phi = " + format_number(phi) + " of the box");
     }
     const double phi_j = p.parameters.phi_j, delta_phi = p.parameters.delta_phi;
     if (f.has_attribute(par, "phi_j") && !std::isnan(phi_j) && !(phi_j > 0.0 && phi_j <= kMaxPackingFraction))
-        input_error(path + ": " + par + "@phi_j is " + format_number(phi_j) + ", outside (0, " + format_number(kMaxPackingFraction) + "]");
+        input_error(path + ": " + par + "@phi_j is " + format_number(phi_j) + ", outside (0, "
+                    + format_number(kMaxPackingFraction) + "]");
     if (f.has_attribute(par, "delta_phi") && !std::isnan(delta_phi) && !std::isfinite(delta_phi))
         input_error(path + ": " + par + "@delta_phi is " + format_number(delta_phi));
     if (std::isfinite(phi_j) && std::isfinite(delta_phi) && !(std::abs(delta_phi - (phi - phi_j)) <= tol))
@@ -305,7 +312,8 @@ void check_parameters(const std::string& path, const Packing& p, const h5::File&
         for (double d : p.diameter) two_values = two_values && (d == *lo || d == *hi);
         if (two_values && *hi > *lo && !(std::abs(ratio - *hi / *lo) <= kParameterTolerance * ratio))
             input_error(path + ": " + par + "@diameter_ratio is " + format_number(ratio) + " but the diameters are "
-                        + format_number(*lo) + " and " + format_number(*hi) + " (ratio " + format_number(*hi / *lo) + ")");
+                        + format_number(*lo) + " and " + format_number(*hi) + " (ratio " + format_number(*hi / *lo)
+                        + ")");
     }
 }
 
@@ -336,7 +344,8 @@ Packing read_packing(const std::string& path) {
     expect_shape(path, dia, f.element_shape(dia), {n});
     const char* per_particle[] = {"mass", "species", "fixed", "rattler"};
     for (const char* name : per_particle)
-        if (f.element_exists(all + "/" + name)) expect_shape(path, all + "/" + name, f.element_shape(all + "/" + name), {n});
+        if (f.element_exists(all + "/" + name))
+            expect_shape(path, all + "/" + name, f.element_shape(all + "/" + name), {n});
     if (f.element_exists(low)) expect_shape(path, low, f.element_shape(low), {n, 2});
     if (!f.is_group(box)) input_error(path + ": missing group " + box);
     const bool have_edges = f.element_exists(box + "/edges");

@@ -27,8 +27,8 @@ Packing Protocol::first_jammed(double& phi_lo) {
         const MinimizeResult r = run(p, mo);
         const bool jammed = is_jammed(p, r);
         JAMVIB_LOG_DEBUG("jamming",
-                         "compress phi %.6f jammed %d fire %zu newton %zu energy (total) %.3e residual %.3e rigid %d", phi,
-                         int(jammed), r.fire_steps, r.newton_steps, r.energy, r.relative_residual, int(r.rigid));
+                         "compress phi %.6f jammed %d fire %zu newton %zu energy (total) %.3e residual %.3e rigid %d",
+                         phi, int(jammed), r.fire_steps, r.newton_steps, r.energy, r.relative_residual, int(r.rigid));
         say("compressing, phi = " + format_number(phi), 0.1);
         if (jammed) return p;
         // Well above zero energy (1e-10 per disk is ~1e-5 above onset) but not balanced:

@@ -37,8 +37,12 @@ struct Decompression {
     // First probe: halfway to onset by the typical slope, or by the last unjammed φ of stage 1
     // if that is closer.
     Decompression(Protocol& p, Packing& state, double phi_lo, double aim_)
-        : protocol(p), a(state), aim(aim_), phi_a(state.packing_fraction()),
-          g_a(linearized_pressure(state, p.law)), probe_h(0.5 * g_a / typical_slope) {
+        : protocol(p),
+          a(state),
+          aim(aim_),
+          phi_a(state.packing_fraction()),
+          g_a(linearized_pressure(state, p.law)),
+          probe_h(0.5 * g_a / typical_slope) {
         if (!std::isnan(phi_lo)) probe_h = std::min(probe_h, 0.5 * (phi_a - phi_lo));
     }
 
@@ -47,8 +51,8 @@ struct Decompression {
     void rearrange_from(double phi_below, double distance) {
         const JammingOptions& o = protocol.o;
         if (++rearrangements >= 50)
-            numerical_error("pack: decompression toward delta_phi = " + format_number(o.delta_phi) +
-                            " rearranged too often (seed " + std::to_string(o.seed) + ")");
+            numerical_error("pack: decompression toward delta_phi = " + format_number(o.delta_phi)
+                            + " rearranged too often (seed " + std::to_string(o.seed) + ")");
         protocol.rearrange(a, phi_below, distance);
         phi_a = a.packing_fraction();
         g_a = linearized_pressure(a, protocol.law);
@@ -135,8 +139,8 @@ void Protocol::continuation_route(Packing& jammed, double phi_lo, double& phi_j,
         // The branch rearranged before reaching φ_J + Δφ (it ends at finite pressure, so its
         // extrapolated onset was not its own): rearrange and locate the new branch's onset.
         if (branch >= 20)
-            numerical_error("pack: jamming protocol did not converge to delta_phi = " + format_number(o.delta_phi) +
-                            " (seed " + std::to_string(o.seed) + ")");
+            numerical_error("pack: jamming protocol did not converge to delta_phi = " + format_number(o.delta_phi)
+                            + " (seed " + std::to_string(o.seed) + ")");
         rearrange(jammed, jammed.packing_fraction() - 0.5 * std::max(measured, o.delta_phi), measured);
         phi_lo = std::numeric_limits<double>::quiet_NaN();
     }

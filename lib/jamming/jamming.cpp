@@ -33,7 +33,8 @@ Packing make_jammed_packing(const JammingOptions& o, JammingReport* report) {
 
 Packing quenched_packing(const JammingOptions& o, double phi, const MinimizeOptions& mo) {
     JAMVIB_VERIFY(o.n >= 2, "quench: N must be at least 2, got " + std::to_string(o.n));
-    JAMVIB_VERIFY(std::isfinite(phi) && phi > 0.0 && phi < 1.0, "quench: phi must be in (0, 1), got " + format_number(phi));
+    JAMVIB_VERIFY(std::isfinite(phi) && phi > 0.0 && phi < 1.0,
+                  "quench: phi must be in (0, 1), got " + format_number(phi));
     Packing p = detail::random_packing(o, phi);
     minimize(p, PairLaw{o.alpha, Sides::single, 1.0}, mo);
     return p;

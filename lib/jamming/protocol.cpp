@@ -129,8 +129,9 @@ bool Protocol::predict(Packing& q, double phi_target) {
     set_phi(q, phi_target);
     PairLaw network_law = law;
     network_law.sides = Sides::double_sided;
-    const detail::CoreNewtonResult nr = detail::newton_core(
-        q, network_law, o.minimize.relative_force_tolerance, detail::rounding_floor(q, law), o.minimize.max_newton_steps);
+    const detail::CoreNewtonResult nr =
+        detail::newton_core(q, network_law, o.minimize.relative_force_tolerance, detail::rounding_floor(q, law),
+                            o.minimize.max_newton_steps);
     rep.newton_steps += nr.iterations;
     return nr.converged;
 }
@@ -191,9 +192,9 @@ double Protocol::tangent_distance(const Packing& a) const {
     auto g_at = [&](double dphi) {
         Packing b = a;
         set_phi(b, a.packing_fraction() + dphi);
-        const detail::CoreNewtonResult nr = detail::newton_core(b, network_law, o.minimize.relative_force_tolerance,
-                                                                detail::rounding_floor(b, law),
-                                                                o.minimize.max_newton_steps);
+        const detail::CoreNewtonResult nr =
+            detail::newton_core(b, network_law, o.minimize.relative_force_tolerance, detail::rounding_floor(b, law),
+                                o.minimize.max_newton_steps);
         rep.newton_steps += nr.iterations;
         if (!nr.converged) return std::numeric_limits<double>::quiet_NaN();
         const double p_b = summarize(b, network_law).pressure;

@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
-#include "jamvib/error.hpp"
 #include "core/logging.hpp"
+#include "jamvib/error.hpp"
 #include "linalg/blas_lapack.hpp"
 
 namespace jamvib::detail {
@@ -49,14 +49,14 @@ public:
         for (std::size_t r = 0; r < all.size(); ++r) row_offsets_[r + 1] = row_offsets_[r] + all[r];
         global_n_ = row_offsets_.back();
         JAMVIB_VERIFY(o.basis == 0 || o.basis >= o.want + 2 * o.block,
-                      "block Krylov–Schur: the basis (" + std::to_string(o.basis) + ") must hold want + 2 blocks (" +
-                          std::to_string(o.want + 2 * o.block) + ")");
+                      "block Krylov–Schur: the basis (" + std::to_string(o.basis) + ") must hold want + 2 blocks ("
+                          + std::to_string(o.want + 2 * o.block) + ")");
         JAMVIB_VERIFY(std::size_t(d_.rows()) == n_ || d_.cols() == 0,
-                      "block Krylov–Schur: deflation vectors have " + std::to_string(d_.rows()) + " rows, the operator " +
-                          std::to_string(n_));
+                      "block Krylov–Schur: deflation vectors have " + std::to_string(d_.rows()) + " rows, the operator "
+                          + std::to_string(n_));
         JAMVIB_VERIFY(global_n_ >= std::size_t(d_.cols()) + m_ + b_,
-                      "block Krylov–Schur: " + std::to_string(global_n_) + " rows are too few for a basis of " +
-                          std::to_string(m_) + " columns and a block of " + std::to_string(b_));
+                      "block Krylov–Schur: " + std::to_string(global_n_) + " rows are too few for a basis of "
+                          + std::to_string(m_) + " columns and a block of " + std::to_string(b_));
         V_.resize(Eigen::Index(n_), Eigen::Index(m_));
         W_.resize(Eigen::Index(n_), Eigen::Index(b_));
         H_ = Eigen::MatrixXd::Zero(Eigen::Index(m_), Eigen::Index(m_));
@@ -99,14 +99,16 @@ public:
             residual = (E * Y).colwise().norm().transpose();
             std::size_t converged = 0;
             const std::size_t needed = o_.converge > 0 ? std::min(o_.converge, o_.want) : o_.want;
-            while (converged < o_.want &&
-                   residual[Eigen::Index(converged)] <= o_.tolerance * std::abs(values[Eigen::Index(converged)]))
+            while (converged < o_.want
+                   && residual[Eigen::Index(converged)] <= o_.tolerance * std::abs(values[Eigen::Index(converged)]))
                 ++converged;
             const auto want = Eigen::Index(o_.want);
             if (rank_ == 0)
-                JAMVIB_LOG_DEBUG("block", "block KS: restart %zu basis %zu converged %zu/%zu applications %zu apply %.2f s orth %.2f s "
-                             "(%zu third passes)",
-                             out.restarts, j, converged, o_.want, out.applications, apply_s_, orth_s_, extra_passes_);
+                JAMVIB_LOG_DEBUG(
+                    "block",
+                    "block KS: restart %zu basis %zu converged %zu/%zu applications %zu apply %.2f s orth %.2f s "
+                    "(%zu third passes)",
+                    out.restarts, j, converged, o_.want, out.applications, apply_s_, orth_s_, extra_passes_);
             if (converged >= needed) {
                 out.values = values.head(want);
                 out.residual_estimates = residual.head(want);
@@ -118,9 +120,9 @@ public:
                 return out;
             }
             if (out.restarts++ >= o_.max_restarts)
-                numerical_error("block Krylov–Schur: " + std::to_string(converged) + " of " + std::to_string(o_.want) +
-                                " eigenpairs converged after " + std::to_string(o_.max_restarts) +
-                                " restarts (tolerance " + format_number(o_.tolerance) + ")");
+                numerical_error("block Krylov–Schur: " + std::to_string(converged) + " of " + std::to_string(o_.want)
+                                + " eigenpairs converged after " + std::to_string(o_.max_restarts)
+                                + " restarts (tolerance " + format_number(o_.tolerance) + ")");
             // Thick restart on the k Ritz vectors nearest the wanted end: half of the unwanted
             // ones are kept, as SLEPc's Krylov–Schur keeps half of its basis.
             const std::size_t k = std::min(o_.want + (j - o_.want) / 2, m_ - 2 * b_);
@@ -164,7 +166,8 @@ private:
         for (std::size_t r = 0; r < ranks; ++r) {
             const std::size_t rows = row_offsets_[r + 1] - row_offsets_[r];
             for (std::size_t c = 0; c < cols; ++c)
-                std::copy_n(buffer.data() + displs[r] + c * rows, rows, whole.col(Eigen::Index(c)).data() + row_offsets_[r]);
+                std::copy_n(buffer.data() + displs[r] + c * rows, rows,
+                            whole.col(Eigen::Index(c)).data() + row_offsets_[r]);
         }
         return whole;
     }
@@ -317,7 +320,9 @@ private:
         }
         // k ≤ j, so copying in increasing column order never overwrites a column still to be read.
         for (std::size_t c = 0; c < b_; ++c)
-            if (k != j) std::memmove(V_.col(Eigen::Index(k + c)).data(), V_.col(Eigen::Index(j + c)).data(), n_ * sizeof(double));
+            if (k != j)
+                std::memmove(V_.col(Eigen::Index(k + c)).data(), V_.col(Eigen::Index(j + c)).data(),
+                             n_ * sizeof(double));
     }
 
     BlockOperator& op_;
@@ -328,7 +333,7 @@ private:
     std::vector<std::size_t> row_offsets_;  ///< [ranks + 1] first basis row of each rank
     Eigen::MatrixXd V_, W_, H_;
     std::mt19937_64 rng_{o_.seed};
-    std::size_t restart_col_ = 0;  ///< the block applied first after the last (re)start
+    std::size_t restart_col_ = 0;   ///< the block applied first after the last (re)start
     std::size_t extra_passes_ = 0;  ///< third Gram–Schmidt passes (debug output)
     double apply_s_ = 0, orth_s_ = 0;
 };
@@ -356,8 +361,8 @@ void RowSplitOperator::apply(const double* x, double* y, std::size_t cols) {
     }
     const std::size_t n = whole_.rows();
     JAMVIB_VERIFY(n * cols <= std::size_t(std::numeric_limits<int>::max()),
-                  "block Krylov–Schur: a block of " + std::to_string(cols) + " columns of " + std::to_string(n) +
-                      " rows exceeds MPI's int counts; use a smaller block");
+                  "block Krylov–Schur: a block of " + std::to_string(cols) + " columns of " + std::to_string(n)
+                      + " rows exceeds MPI's int counts; use a smaller block");
     // Columns [cols r / P, cols (r + 1) / P) are rank r's to apply; each rank receives only
     // the rows of its own columns (all-to-all), not the whole block.
     auto first_col = [&](std::size_t r) { return cols * r / ranks_; };
@@ -374,8 +379,8 @@ void RowSplitOperator::apply(const double* x, double* y, std::size_t cols) {
     }
     // y_ is the rank-ordered receive buffer before the application, x_ the send buffer after
     // it (two n × mine buffers rather than three: the buffers grow with N).
-    MPI_Alltoallv(x, send.data(), send_at.data(), MPI_DOUBLE, y_.data(), receive.data(), receive_at.data(),
-                  MPI_DOUBLE, comm_);
+    MPI_Alltoallv(x, send.data(), send_at.data(), MPI_DOUBLE, y_.data(), receive.data(), receive_at.data(), MPI_DOUBLE,
+                  comm_);
     for (std::size_t r = 0; r < ranks_; ++r)
         for (std::size_t c = 0; c < mine; ++c)
             std::copy_n(y_.data() + receive_at[r] + c * rows_of(r), rows_of(r), x_.data() + c * n + offsets_[r]);
@@ -384,8 +389,8 @@ void RowSplitOperator::apply(const double* x, double* y, std::size_t cols) {
     for (std::size_t r = 0; r < ranks_; ++r)
         for (std::size_t c = 0; c < mine; ++c)
             std::copy_n(y_.data() + c * n + offsets_[r], rows_of(r), x_.data() + receive_at[r] + c * rows_of(r));
-    MPI_Alltoallv(x_.data(), receive.data(), receive_at.data(), MPI_DOUBLE, y, send.data(), send_at.data(),
-                  MPI_DOUBLE, comm_);
+    MPI_Alltoallv(x_.data(), receive.data(), receive_at.data(), MPI_DOUBLE, y, send.data(), send_at.data(), MPI_DOUBLE,
+                  comm_);
 }
 
 std::size_t block_krylov_schur_basis(const BlockKrylovSchurOptions& options) {

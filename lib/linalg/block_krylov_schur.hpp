@@ -27,15 +27,15 @@ public:
 };
 
 struct BlockKrylovSchurOptions {
-    std::size_t want = 1;          ///< eigenpairs of largest |θ| to return
+    std::size_t want = 1;  ///< eigenpairs of largest |θ| to return
     /// Of those, how many (the largest |θ|) must converge; 0: all `want`. The rest are kept in
     /// the basis as a margin (a slice's neighbours) and returned unconverged.
     std::size_t converge = 0;
-    std::size_t block = 16;        ///< columns per application of the operator
-    std::size_t basis = 0;         ///< largest basis (0: max(2·want, want + 6·block))
-    double tolerance = 1e-12;      ///< converged when ‖A y − θ y‖ ≤ tolerance · |θ|
+    std::size_t block = 16;    ///< columns per application of the operator
+    std::size_t basis = 0;     ///< largest basis (0: max(2·want, want + 6·block))
+    double tolerance = 1e-12;  ///< converged when ‖A y − θ y‖ ≤ tolerance · |θ|
     std::size_t max_restarts = 500;
-    std::uint64_t seed = 1;        ///< of the random start block
+    std::uint64_t seed = 1;  ///< of the random start block
     /// The ranks that each hold a contiguous block of the basis's rows, in rank order (the
     /// operator's rows() and the deflation's rows are this rank's share; every projection is
     /// summed over comm, the small projected problem is solved identically on every rank).
@@ -44,10 +44,10 @@ struct BlockKrylovSchurOptions {
 };
 
 struct BlockKrylovSchurResult {
-    Eigen::VectorXd values;               ///< [want] θ, by descending |θ|
-    Eigen::MatrixXd vectors;              ///< rows × want, orthonormal, orthogonal to the deflation
-    Eigen::VectorXd residual_estimates;   ///< [want] ‖A y − θ y‖ from the Krylov relation
-    std::size_t applications = 0;         ///< columns the operator was applied to
+    Eigen::VectorXd values;              ///< [want] θ, by descending |θ|
+    Eigen::MatrixXd vectors;             ///< rows × want, orthonormal, orthogonal to the deflation
+    Eigen::VectorXd residual_estimates;  ///< [want] ‖A y − θ y‖ from the Krylov relation
+    std::size_t applications = 0;        ///< columns the operator was applied to
     std::size_t restarts = 0;
 };
 
@@ -70,7 +70,7 @@ private:
     MPI_Comm comm_;
     std::size_t rank_ = 0, ranks_ = 1;
     std::vector<std::size_t> offsets_;  ///< [ranks + 1] first row of each rank
-    std::vector<double> x_, y_;  ///< this rank's full columns (and the exchange buffers)
+    std::vector<double> x_, y_;         ///< this rank's full columns (and the exchange buffers)
 };
 
 /// The basis (columns) block_krylov_schur uses for \p options; it needs rows − d ≥ basis +

@@ -33,11 +33,10 @@ namespace jamvib::petsc {
 
 /// Every PETSc/SLEPc call: throws jamvib::Error on a nonzero error code. The Session installs
 /// PetscReturnErrorHandler, so PETSc returns codes instead of aborting.
-#define JAMVIB_PETSC(call)                                                       \
-    do {                                                                         \
-        const PetscErrorCode jamvib_petsc_code_ = (call);                        \
-        if (jamvib_petsc_code_ != 0)                                             \
-            ::jamvib::petsc::fail(jamvib_petsc_code_, #call, __FILE__, __LINE__); \
+#define JAMVIB_PETSC(call)                                                                                 \
+    do {                                                                                                   \
+        const PetscErrorCode jamvib_petsc_code_ = (call);                                                  \
+        if (jamvib_petsc_code_ != 0) ::jamvib::petsc::fail(jamvib_petsc_code_, #call, __FILE__, __LINE__); \
     } while (0)
 
 namespace jamvib::petsc {

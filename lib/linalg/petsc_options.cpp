@@ -20,8 +20,7 @@ bool is_option_word(const std::string& w) {
 std::vector<OptionPair> parse_options(const std::vector<std::string>& words, const std::string& what) {
     std::vector<OptionPair> out;
     for (std::size_t k = 0; k < words.size(); ++k) {
-        if (!is_option_word(words[k]))
-            input_error(what + ": expected a PETSc option (-name), got '" + words[k] + "'");
+        if (!is_option_word(words[k])) input_error(what + ": expected a PETSc option (-name), got '" + words[k] + "'");
         if (k + 1 < words.size() && !is_option_word(words[k + 1])) {
             out.emplace_back(words[k], words[k + 1]);
             ++k;
@@ -38,9 +37,9 @@ ScopedOptions::ScopedOptions(std::vector<OptionPair> options, std::string what)
         const char* old = nullptr;
         PetscBool set = PETSC_FALSE;
         JAMVIB_PETSC(PetscOptionsFindPair(nullptr, nullptr, name.c_str(), &old, &set));
-        previous_.push_back(set ? std::optional<OptionPair>(OptionPair(name, old ? std::optional<std::string>(old)
-                                                                                 : std::nullopt))
-                                : std::nullopt);
+        previous_.push_back(
+            set ? std::optional<OptionPair>(OptionPair(name, old ? std::optional<std::string>(old) : std::nullopt))
+                : std::nullopt);
         // Cleared first, so that the entry starts unused whatever the name held before.
         JAMVIB_PETSC(PetscOptionsClearValue(nullptr, name.c_str()));
         if (PetscOptionsSetValue(nullptr, name.c_str(), value ? value->c_str() : nullptr) != 0)

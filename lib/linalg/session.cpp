@@ -36,8 +36,9 @@ Session::Session(const std::vector<std::string>& options) {
     MPI_Comm_dup(MPI_COMM_WORLD, &outcome_comm);
     for (std::size_t k = 0; k < options.size(); ++k) {
         const std::string& key = options[k];
-        const bool has_value = k + 1 < options.size() && !(options[k + 1].size() > 1 && options[k + 1][0] == '-'
-                                                           && std::isalpha(static_cast<unsigned char>(options[k + 1][1])));
+        const bool has_value = k + 1 < options.size()
+                               && !(options[k + 1].size() > 1 && options[k + 1][0] == '-'
+                                    && std::isalpha(static_cast<unsigned char>(options[k + 1][1])));
         if (PetscOptionsSetValue(nullptr, key.c_str(), has_value ? options[k + 1].c_str() : nullptr) != 0)
             input_error("PETSc option " + key + " could not be set");
         if (has_value) ++k;

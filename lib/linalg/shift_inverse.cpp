@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "jamvib/error.hpp"
 #include "core/logging.hpp"
+#include "jamvib/error.hpp"
 #include "linalg/sparse_cholesky.hpp"
 
 namespace jamvib::detail {
@@ -53,7 +53,8 @@ Eigen::SparseMatrix<double> shifted_lower_triangle(Mat A, double sigma) {
 double infinity_norm(const Eigen::SparseMatrix<double>& full) {
     Eigen::VectorXd row_sums = Eigen::VectorXd::Zero(full.rows());
     for (Eigen::Index c = 0; c < full.outerSize(); ++c)
-        for (Eigen::SparseMatrix<double>::InnerIterator it(full, c); it; ++it) row_sums[it.row()] += std::abs(it.value());
+        for (Eigen::SparseMatrix<double>::InnerIterator it(full, c); it; ++it)
+            row_sums[it.row()] += std::abs(it.value());
     return row_sums.maxCoeff();
 }
 
@@ -107,7 +108,8 @@ void ShiftInverse::shift_to(double sigma, bool positive_definite) {
         const auto factored = std::chrono::steady_clock::now();
         c.shifted = lower.selfadjointView<Eigen::Lower>();
         const double norm = infinity_norm(c.shifted);
-        const double plain = backward_error(c.shifted, norm, [&](const double* b, double* x) { c.factor.solve(b, x, 1); });
+        const double plain =
+            backward_error(c.shifted, norm, [&](const double* b, double* x) { c.factor.solve(b, x, 1); });
         c.refine = plain > 1e-15;
         factor_ = ShiftFactor::signed_ldlt;
         const double refined =
@@ -129,8 +131,8 @@ void ShiftInverse::shift_to(double sigma, bool positive_definite) {
     if (!mumps_) mumps_ = std::make_unique<MumpsShiftedFactor>(A_);
     mumps_->factor(sigma);
     if (const MatFactorError error = mumps_->error(); error != MAT_FACTOR_NOERROR)
-        numerical_error("modes: MUMPS could not factor K - sigma I at sigma = " + format_number(sigma) +
-                        " (PETSc MatFactorError " + std::to_string(int(error)) + ")");
+        numerical_error("modes: MUMPS could not factor K - sigma I at sigma = " + format_number(sigma)
+                        + " (PETSc MatFactorError " + std::to_string(int(error)) + ")");
 }
 
 ShiftInverse::~ShiftInverse() = default;

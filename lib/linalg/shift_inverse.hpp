@@ -37,9 +37,9 @@ private:
 
 /// The factorization behind a ShiftInverse.
 enum class ShiftFactor {
-    cholmod,  ///< CHOLMOD supernodal LLᵀ (K − σI positive definite)
+    cholmod,      ///< CHOLMOD supernodal LLᵀ (K − σI positive definite)
     signed_ldlt,  ///< LDLᵀ on CHOLMOD's supernodes, pivoting inside each (σ inside the spectrum)
-    mumps,    ///< MUMPS LDLᵀ with full pivoting (where signed_ldlt was not accurate)
+    mumps,        ///< MUMPS LDLᵀ with full pivoting (where signed_ldlt was not accurate)
 };
 
 /// (K − σI)⁻¹ for a PETSc matrix \p A on a one-rank communicator. With

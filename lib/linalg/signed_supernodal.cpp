@@ -36,8 +36,8 @@ void swap_symmetric(double* B, int nsrow, int j, int p) {
 // sign d_j, l_jj = √|d_j|, l_ij = b_ij s_j / l_jj, and b_ik −= l_ij s_j l_kj for the later
 // columns k. The pivoting keeps to the supernode (its columns share one row structure, so the
 // symbolic factor stands) and to 1 × 1 pivots. Returns false at the first |d_j| ≤ floor.
-bool factor_block(double* B, int nsrow, int nscol, double* signs, int* order, double floor,
-                  SignedFactorization& out, double max_diagonal) {
+bool factor_block(double* B, int nsrow, int nscol, double* signs, int* order, double floor, SignedFactorization& out,
+                  double max_diagonal) {
     const auto column = [&](int c) { return B + std::size_t(c) * std::size_t(nsrow); };
     for (int j = 0; j < nscol; ++j) order[j] = j;
     for (int j = 0; j < nscol; ++j) {
@@ -93,8 +93,8 @@ PermutedLower permuted_lower(std::size_t n, const int* starts, const int* rows, 
     return out;
 }
 
-SignedFactorization signed_supernodal_factorize(const cholmod_factor& f, const PermutedLower& a, SignedFactor& out_factor,
-                                                double floor) {
+SignedFactorization signed_supernodal_factorize(const cholmod_factor& f, const PermutedLower& a,
+                                                SignedFactor& out_factor, double floor) {
     JAMVIB_ASSERT(f.is_super && f.itype == CHOLMOD_INT && a.starts.size() == f.n + 1);
     const auto n = std::size_t(f.n);
     const auto count = std::size_t(f.nsuper);
@@ -115,7 +115,8 @@ SignedFactorization signed_supernodal_factorize(const cholmod_factor& f, const P
     double max_diagonal = 0.0;
     for (std::size_t k = 0; k < n; ++k)
         for (int e = a.starts[k]; e < a.starts[k + 1]; ++e)
-            if (std::size_t(a.rows[std::size_t(e)]) == k) max_diagonal = std::max(max_diagonal, std::abs(a.values[std::size_t(e)]));
+            if (std::size_t(a.rows[std::size_t(e)]) == k)
+                max_diagonal = std::max(max_diagonal, std::abs(a.values[std::size_t(e)]));
     if (!(max_diagonal > 0)) return out;
     const double pivot_floor = floor * max_diagonal;
 

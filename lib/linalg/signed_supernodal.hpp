@@ -32,9 +32,9 @@ struct PermutedLower {
 PermutedLower permuted_lower(std::size_t n, const int* starts, const int* rows, const double* values, const int* perm);
 
 struct SignedFactorization {
-    bool ok = false;                ///< every pivot nonzero and above the cancellation floor
-    std::int64_t negative = 0;      ///< pivots below zero: eigenvalues of A below 0 (Sylvester)
-    double smallest_pivot = 0.0;    ///< min |d_j| / max_j |a_jj|, the worst cancellation
+    bool ok = false;              ///< every pivot nonzero and above the cancellation floor
+    std::int64_t negative = 0;    ///< pivots below zero: eigenvalues of A below 0 (Sylvester)
+    double smallest_pivot = 0.0;  ///< min |d_j| / max_j |a_jj|, the worst cancellation
 };
 
 /// The numeric factor L S Lᵀ = Q A Qᵀ on a supernodal symbolic analysis: Q is the analysis's

@@ -35,8 +35,9 @@ cholmod_sparse lower_triangle(std::size_t n, std::size_t entries, int* starts, i
 
 // The lower triangle held by an Eigen compressed matrix.
 cholmod_sparse view(const SparseCholesky::Matrix& lower) {
-    return lower_triangle(std::size_t(lower.rows()), std::size_t(lower.nonZeros()), const_cast<int*>(lower.outerIndexPtr()),
-                          const_cast<int*>(lower.innerIndexPtr()), const_cast<double*>(lower.valuePtr()));
+    return lower_triangle(std::size_t(lower.rows()), std::size_t(lower.nonZeros()),
+                          const_cast<int*>(lower.outerIndexPtr()), const_cast<int*>(lower.innerIndexPtr()),
+                          const_cast<double*>(lower.valuePtr()));
 }
 
 }  // namespace
@@ -153,19 +154,23 @@ void SparseCholesky::analyze(const Matrix& lower, const std::vector<std::int64_t
         if (fresh <= n / 100) {
             std::vector<int> order(n);
             std::iota(order.begin(), order.end(), 0);
-            std::sort(order.begin(), order.end(), [&](int x, int y) { return rank[std::size_t(x)] < rank[std::size_t(y)]; });
+            std::sort(order.begin(), order.end(),
+                      [&](int x, int y) { return rank[std::size_t(x)] < rank[std::size_t(y)]; });
             reused_ = c.analyze_with(a, order.data()) && c.common.lnz <= 1.1 * c.fresh_lnz;
         }
     }
     if (!reused_) {
         std::vector<int> order = c.block_ordering(lower);
         const bool ok = c.analyze_with(a, order.empty() ? nullptr : order.data()) || c.analyze_with(a, nullptr);
-        if (!ok) numerical_error("Newton: CHOLMOD could not analyze the core Hessian (status " + std::to_string(c.common.status) + ")");
+        if (!ok)
+            numerical_error("Newton: CHOLMOD could not analyze the core Hessian (status "
+                            + std::to_string(c.common.status) + ")");
         c.fresh_lnz = c.common.lnz;
     }
     const int* perm = static_cast<const int*>(c.factor->Perm);
     c.order_keys.resize(n);
-    for (std::size_t k = 0; k < n; ++k) c.order_keys[k] = keys.empty() ? std::int64_t(perm[k]) : keys[std::size_t(perm[k])];
+    for (std::size_t k = 0; k < n; ++k)
+        c.order_keys[k] = keys.empty() ? std::int64_t(perm[k]) : keys[std::size_t(perm[k])];
 }
 
 bool SparseCholesky::factorize(const Matrix& lower) {
@@ -196,8 +201,9 @@ bool SparseCholesky::factorize_indefinite(const Matrix& lower) {
     JAMVIB_ASSERT(cholmod_ && cholmod_->factor && lower.isCompressed());
     Cholmod& c = *cholmod_;
     c.signed_used = false;
-    const PermutedLower permuted = permuted_lower(std::size_t(lower.rows()), lower.outerIndexPtr(), lower.innerIndexPtr(),
-                                                  lower.valuePtr(), static_cast<const int*>(c.factor->Perm));
+    const PermutedLower permuted =
+        permuted_lower(std::size_t(lower.rows()), lower.outerIndexPtr(), lower.innerIndexPtr(), lower.valuePtr(),
+                       static_cast<const int*>(c.factor->Perm));
     // The factor analyzed by cholmod_analyze is symbolic until cholmod_factorize; a numeric
     // one from an earlier factorize() has the same supernodes.
     const SignedFactorization result = signed_supernodal_factorize(*c.factor, permuted, c.signed_factor);

@@ -147,8 +147,8 @@ using GroupSolve = void (*)(const Supernodes&, const int*, const double*, std::s
                             std::size_t, Quad*);
 template <int V>
 __attribute__((target("avx2,fma"))) void solve_group_avx2(const Supernodes& f, const int* perm, const double* signs,
-                                                           std::size_t n, const double* rhs, double* out,
-                                                           std::size_t cols, Quad* X) {
+                                                          std::size_t n, const double* rhs, double* out,
+                                                          std::size_t cols, Quad* X) {
     solve_group<V>(f, perm, signs, n, rhs, out, cols, X);
 }
 template <int V>
@@ -167,8 +167,11 @@ GroupSolve group_solver() {
 void supernodal_solve(const cholmod_factor& factor, const double* rhs, double* out, std::size_t cols,
                       std::vector<double>& workspace, const double* signs) {
     JAMVIB_ASSERT(factor.is_super && factor.is_ll && factor.itype == CHOLMOD_INT && factor.xtype == CHOLMOD_REAL);
-    const Supernodes f{factor.nsuper, static_cast<const int*>(factor.super), static_cast<const int*>(factor.pi),
-                       static_cast<const int*>(factor.px), static_cast<const int*>(factor.s),
+    const Supernodes f{factor.nsuper,
+                       static_cast<const int*>(factor.super),
+                       static_cast<const int*>(factor.pi),
+                       static_cast<const int*>(factor.px),
+                       static_cast<const int*>(factor.s),
                        static_cast<const double*>(factor.x)};
     const std::size_t n = factor.n;
     const int* perm = static_cast<const int*>(factor.Perm);

@@ -11,12 +11,12 @@
 #define JAMVIB_MD_AVX512 1
 #endif
 
-#include "jamvib/error.hpp"
-#include "jamvib/md.hpp"
-#include "jamvib/neighbors.hpp"
 #include "core/neighbor_scan.hpp"
 #include "core/thread_policy.hpp"
 #include "core/thread_team.hpp"
+#include "jamvib/error.hpp"
+#include "jamvib/md.hpp"
+#include "jamvib/neighbors.hpp"
 
 namespace jamvib {
 
@@ -140,12 +140,11 @@ inline void block_forces_generic(const std::uint32_t* __restrict pi, const std::
 }
 
 #define JAMVIB_MD_CLONES __attribute__((target_clones("arch=icelake-server", "avx2", "default")))
-#define JAMVIB_MD_BLOCK(NAME, E, S)                                                                                  \
-    JAMVIB_MD_CLONES void NAME(const std::uint32_t* pi, const std::uint32_t* pj, const double* dx0,                 \
-                               const double* dy0, const double* inv_sigma, const double* coef, const double* r0,    \
-                               const double* delta0, const double* u, std::size_t count, double alpha, double* fx,  \
-                               double* fy) {                                                                         \
-        block_forces_generic<E, S>(pi, pj, dx0, dy0, inv_sigma, coef, r0, delta0, u, count, alpha, fx, fy);         \
+#define JAMVIB_MD_BLOCK(NAME, E, S)                                                                                    \
+    JAMVIB_MD_CLONES void NAME(const std::uint32_t* pi, const std::uint32_t* pj, const double* dx0, const double* dy0, \
+                               const double* inv_sigma, const double* coef, const double* r0, const double* delta0,    \
+                               const double* u, std::size_t count, double alpha, double* fx, double* fy) {             \
+        block_forces_generic<E, S>(pi, pj, dx0, dy0, inv_sigma, coef, r0, delta0, u, count, alpha, fx, fy);            \
     }
 JAMVIB_MD_BLOCK(block_linear_single, Exponent::linear, Sides::single)
 JAMVIB_MD_BLOCK(block_linear_double, Exponent::linear, Sides::double_sided)
@@ -165,8 +164,7 @@ inline void block_forces(const std::uint32_t* pi, const std::uint32_t* pj, const
         block_hertz_single(pi, pj, dx0, dy0, inv_sigma, coef, r0, delta0, u, count, alpha, fx, fy);
     else if constexpr (E == Exponent::hertz)
         block_hertz_double(pi, pj, dx0, dy0, inv_sigma, coef, r0, delta0, u, count, alpha, fx, fy);
-    else
-        block_forces_generic<E, S>(pi, pj, dx0, dy0, inv_sigma, coef, r0, delta0, u, count, alpha, fx, fy);
+    else block_forces_generic<E, S>(pi, pj, dx0, dy0, inv_sigma, coef, r0, delta0, u, count, alpha, fx, fy);
 }
 
 #if JAMVIB_MD_AVX512
@@ -217,12 +215,12 @@ __attribute__((target("avx512f"))) void pair_forces_avx512(const std::uint32_t* 
                                           _mm_loadu_pd(u + 2 * std::size_t(pj[k + q])))
                              : _mm_setzero_pd();
         }
-        const __m512d lo = _mm512_insertf64x4(
-            _mm512_castpd256_pd512(_mm256_insertf128_pd(_mm256_castpd128_pd256(d[0]), d[1], 1)),
-            _mm256_insertf128_pd(_mm256_castpd128_pd256(d[2]), d[3], 1), 1);
-        const __m512d hi = _mm512_insertf64x4(
-            _mm512_castpd256_pd512(_mm256_insertf128_pd(_mm256_castpd128_pd256(d[4]), d[5], 1)),
-            _mm256_insertf128_pd(_mm256_castpd128_pd256(d[6]), d[7], 1), 1);
+        const __m512d lo =
+            _mm512_insertf64x4(_mm512_castpd256_pd512(_mm256_insertf128_pd(_mm256_castpd128_pd256(d[0]), d[1], 1)),
+                               _mm256_insertf128_pd(_mm256_castpd128_pd256(d[2]), d[3], 1), 1);
+        const __m512d hi =
+            _mm512_insertf64x4(_mm512_castpd256_pd512(_mm256_insertf128_pd(_mm256_castpd128_pd256(d[4]), d[5], 1)),
+                               _mm256_insertf128_pd(_mm256_castpd128_pd256(d[6]), d[7], 1), 1);
         const __m512i even = _mm512_set_epi64(14, 12, 10, 8, 6, 4, 2, 0);
         const __m512i odd = _mm512_set_epi64(15, 13, 11, 9, 7, 5, 3, 1);
         const __m512d ux = _mm512_permutex2var_pd(lo, even, hi);
@@ -235,7 +233,8 @@ __attribute__((target("avx512f"))) void pair_forces_avx512(const std::uint32_t* 
         const __m512d inv_r = rsqrt_refined(r2);
         const __m512d r = _mm512_mul_pd(r2, inv_r);
         const __m512d dr = _mm512_mul_pd(w, rcp_refined(_mm512_add_pd(r, _mm512_maskz_loadu_pd(m, r0 + k))));
-        __m512d delta = _mm512_fnmadd_pd(dr, _mm512_maskz_loadu_pd(m, inv_sigma + k), _mm512_maskz_loadu_pd(m, delta0 + k));
+        __m512d delta =
+            _mm512_fnmadd_pd(dr, _mm512_maskz_loadu_pd(m, inv_sigma + k), _mm512_maskz_loadu_pd(m, delta0 + k));
         if constexpr (S == Sides::single) delta = _mm512_max_pd(delta, _mm512_setzero_pd());
         __m512d mag = delta;
         if constexpr (E == Exponent::hertz) {
@@ -274,8 +273,7 @@ inline double pair_potential(double delta, Sides sides, double alpha, double eps
 }
 
 /// V(δ0 + Δ) − V(δ0) without cancellation when |Δ| ≪ |δ0|.
-inline double pair_potential_change(double delta0, double change, Sides sides, double alpha,
-                                    double epsilon) noexcept {
+inline double pair_potential_change(double delta0, double change, Sides sides, double alpha, double epsilon) noexcept {
     const double delta = delta0 + change;
     const bool on0 = sides == Sides::double_sided || delta0 > 0.0;
     const bool on = sides == Sides::double_sided || delta > 0.0;
@@ -299,19 +297,19 @@ struct NveIntegrator::Impl {
     double dt;
     double skin;
     std::size_t n;
-    bool weighted;  // fixed disks or masses ≠ 1
-    std::vector<double> x0;         // reference positions (high parts) for list rebuilds
-    std::vector<double> u, v, f;    // [2N]
-    std::vector<double> inv_mass;   // [2N], 0 for fixed disks (only used if weighted)
-    std::vector<double> mass;       // [N]
+    bool weighted;                 // fixed disks or masses ≠ 1
+    std::vector<double> x0;        // reference positions (high parts) for list rebuilds
+    std::vector<double> u, v, f;   // [2N]
+    std::vector<double> inv_mass;  // [2N], 0 for fixed disks (only used if weighted)
+    std::vector<double> mass;      // [N]
     std::vector<std::int8_t> mobile;
-    PairArrays pairs;               // list (single) or network (double)
+    PairArrays pairs;  // list (single) or network (double)
     std::vector<PairReference> pair_ref;
-    PairArrays network;             // MS contacts between non-rattlers
+    PairArrays network;  // MS contacts between non-rattlers
     std::vector<PairReference> network_ref;
-    std::vector<double> u_build;    // u at the last list build
-    double v0_total = 0;            // Σ V(δ0) over all pairs overlapping at u = 0
-    double v0_in_list = 0;          // the part of v0_total carried by the current list
+    std::vector<double> u_build;  // u at the last list build
+    double v0_total = 0;          // Σ V(δ0) over all pairs overlapping at u = 0
+    double v0_in_list = 0;        // the part of v0_total carried by the current list
     std::size_t rebuilds = 0;
     std::size_t steps = 0;
     bool synchronous = true;
@@ -356,7 +354,6 @@ struct NveIntegrator::Impl {
         return total;
     }
 
-
     // Reference separation and constants of pair (i, j) seen through image shift (sx, sy),
     // formed in extended precision from the double-double positions.
     MdPair make_pair(std::uint32_t i, std::uint32_t j, int sx, int sy, PairReference& ref) const {
@@ -374,8 +371,14 @@ struct NveIntegrator::Impl {
         ref.r0 = double(r0);
         ref.delta0 = double(1.0L - r0 / sigma);
         ref.nonrattler = !packing->is_rattler(i) && !packing->is_rattler(j);
-        return {i, j, double(d[0]), double(d[1]), double(1.0L / sigma), double((long double)law.epsilon / sigma),
-                ref.r0, ref.delta0};
+        return {i,
+                j,
+                double(d[0]),
+                double(d[1]),
+                double(1.0L / sigma),
+                double((long double)law.epsilon / sigma),
+                ref.r0,
+                ref.delta0};
     }
 
     void build_list() {
@@ -406,7 +409,8 @@ struct NveIntegrator::Impl {
         // pair touches through two of them, as in N = 4 boxes).
         for (const Pair& q : network_pairs(p, p.position.data())) {
             const std::uint32_t i = q.i, j = q.j;
-            if (packing->is_rattler(i) || packing->is_rattler(j) || (packing->is_fixed(i) && packing->is_fixed(j))) continue;
+            if (packing->is_rattler(i) || packing->is_rattler(j) || (packing->is_fixed(i) && packing->is_fixed(j)))
+                continue;
             const int sx = q.sx, sy = q.sy;
             PairReference ref{};
             network.push_back(make_pair(i, j, sx, sy, ref));
@@ -570,7 +574,8 @@ NveIntegrator::NveIntegrator(const Packing& packing, const PairLaw& law, double 
                              bool portable_kernel, unsigned threads)
     : impl_(std::make_unique<Impl>()) {
     law.validate();
-    JAMVIB_VERIFY(std::isfinite(timestep) && timestep > 0, "md: the timestep must be positive, got " + format_number(timestep));
+    JAMVIB_VERIFY(std::isfinite(timestep) && timestep > 0,
+                  "md: the timestep must be positive, got " + format_number(timestep));
     JAMVIB_VERIFY(std::isfinite(skin) && skin >= 0, "md: the Verlet skin must be >= 0, got " + format_number(skin));
     Impl& s = *impl_;
     s.packing = &packing;

@@ -22,10 +22,11 @@ constexpr double unmeasured = std::numeric_limits<double>::infinity();
 constexpr std::size_t row_fields = 10;
 
 void pack_row(const HarmonicComparison& r, double* d) {
-    const double v[row_fields] = {r.energy_per_particle, r.kinetic_temperature, r.harmonic_weight,
-                                  r.peak_offset_bins,    r.omega_c_error,       r.overlap,
+    const double v[row_fields] = {r.energy_per_particle,   r.kinetic_temperature,
+                                  r.harmonic_weight,       r.peak_offset_bins,
+                                  r.omega_c_error,         r.overlap,
                                   r.contacts_missing_mean, r.contact_broken ? 1.0 : 0.0,
-                                  r.energy_drift,        r.contacts_mean};
+                                  r.energy_drift,          r.contacts_mean};
     std::copy(v, v + row_fields, d);
 }
 

@@ -12,9 +12,9 @@
 #include <sstream>
 #include <utility>
 
-#include "jamvib/error.hpp"
 #include "core/thread_policy.hpp"
 #include "core/thread_team.hpp"
+#include "jamvib/error.hpp"
 
 namespace jamvib {
 
@@ -57,7 +57,8 @@ struct FftPlan {
         out = fftw_alloc_complex(n / 2 + 1);
         if (!in || !out) {
             release();
-            throw Error(ErrorKind::external, "vacf: FFTW could not allocate a transform of length " + std::to_string(n));
+            throw Error(ErrorKind::external,
+                        "vacf: FFTW could not allocate a transform of length " + std::to_string(n));
         }
         plan = fftw_plan_dft_r2c_1d(int(n), in, out, FFTW_ESTIMATE);
         if (!plan) {
@@ -127,7 +128,8 @@ struct VacfAccumulator::Impl {
 VacfAccumulator::VacfAccumulator(std::size_t dofs, std::size_t segment_samples, double sample_interval,
                                  unsigned threads)
     : impl_(std::make_unique<Impl>()) {
-    JAMVIB_VERIFY(segment_samples >= 8, "vacf: a segment needs at least 8 samples, got " + std::to_string(segment_samples));
+    JAMVIB_VERIFY(segment_samples >= 8,
+                  "vacf: a segment needs at least 8 samples, got " + std::to_string(segment_samples));
     JAMVIB_VERIFY(sample_interval > 0, "vacf: the sample interval must be positive");
     JAMVIB_VERIFY(double(dofs) * double(segment_samples) <= 1.5e8,
                   "vacf: " + std::to_string(dofs) + " components x " + std::to_string(segment_samples)
@@ -218,8 +220,8 @@ struct CovarianceAccumulator::Impl {
 };
 
 CovarianceAccumulator::CovarianceAccumulator(std::size_t dofs) : impl_(std::make_unique<Impl>()) {
-    JAMVIB_VERIFY(dofs <= 20000, "covariance: " + std::to_string(dofs)
-                                     + " degrees of freedom need a dense " + std::to_string(dofs) + "^2 matrix; limit 20000");
+    JAMVIB_VERIFY(dofs <= 20000, "covariance: " + std::to_string(dofs) + " degrees of freedom need a dense "
+                                     + std::to_string(dofs) + "^2 matrix; limit 20000");
     impl_->dofs = dofs;
     impl_->sum = Eigen::MatrixXd::Zero(Eigen::Index(dofs), Eigen::Index(dofs));
     impl_->chunk = Eigen::MatrixXd::Zero(Eigen::Index(dofs), Eigen::Index(Impl::block));

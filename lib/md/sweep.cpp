@@ -17,8 +17,8 @@
 namespace jamvib {
 
 std::vector<double> log_grid(double lo, double hi, std::size_t count) {
-    JAMVIB_VERIFY(lo > 0 && hi >= lo && std::isfinite(hi), "--energies: expected 0 < LO <= HI, got "
-                                                                + format_number(lo) + ":" + format_number(hi));
+    JAMVIB_VERIFY(lo > 0 && hi >= lo && std::isfinite(hi),
+                  "--energies: expected 0 < LO <= HI, got " + format_number(lo) + ":" + format_number(hi));
     JAMVIB_VERIFY(count >= 1, "--energies: COUNT must be at least 1");
     std::vector<double> g(count);
     for (std::size_t k = 0; k < count; ++k)
@@ -35,11 +35,11 @@ std::string point_key(const Packing& p, const Spectrum& s, const SweepOptions& o
     std::ostringstream k;
     k.precision(17);
     k << "n=" << p.size() << ";omega1=" << s.frequencies.front() << ";omegamax=" << s.frequencies.back()
-      << ";kind=" << to_string(o.perturbation.kind) << ";mode=" << o.perturbation.mode << ";seed=" << o.perturbation.seed
-      << ";alpha=" << o.md.law.alpha << ";sides=" << to_string(o.md.law.sides) << ";eps=" << o.md.law.epsilon
-      << ";dtf=" << o.md.dt_fraction << ";dt=" << o.md.timestep << ";periods=" << o.md.periods
-      << ";steps=" << o.md.steps << ";skin=" << o.md.skin << ";seg=" << o.md.segment_periods
-      << ";nyq=" << o.md.nyquist_factor;
+      << ";kind=" << to_string(o.perturbation.kind) << ";mode=" << o.perturbation.mode
+      << ";seed=" << o.perturbation.seed << ";alpha=" << o.md.law.alpha << ";sides=" << to_string(o.md.law.sides)
+      << ";eps=" << o.md.law.epsilon << ";dtf=" << o.md.dt_fraction << ";dt=" << o.md.timestep
+      << ";periods=" << o.md.periods << ";steps=" << o.md.steps << ";skin=" << o.md.skin
+      << ";seg=" << o.md.segment_periods << ";nyq=" << o.md.nyquist_factor;
     return k.str();
 }
 
@@ -59,11 +59,16 @@ void save_point(const std::string& path, const std::string& key, double energy, 
         f.write("/density", pt.density, {hsize_t(pt.density.size())});
         f.write_attribute("/", "key", key);
         f.write_attribute("/", "energy_per_particle", energy);
-        const std::pair<const char*, double> scalars[] = {
-            {"contacts_mean", pt.contacts_mean}, {"contacts_missing", pt.missing}, {"energy_drift", pt.drift},
-            {"kinetic_temperature", pt.temperature}, {"contact_broken", pt.broken}, {"timestep", pt.timestep},
-            {"steps", pt.steps}, {"vacf_resolution", pt.resolution}, {"seconds", pt.seconds},
-            {"particle_steps", pt.particle_steps}};
+        const std::pair<const char*, double> scalars[] = {{"contacts_mean", pt.contacts_mean},
+                                                          {"contacts_missing", pt.missing},
+                                                          {"energy_drift", pt.drift},
+                                                          {"kinetic_temperature", pt.temperature},
+                                                          {"contact_broken", pt.broken},
+                                                          {"timestep", pt.timestep},
+                                                          {"steps", pt.steps},
+                                                          {"vacf_resolution", pt.resolution},
+                                                          {"seconds", pt.seconds},
+                                                          {"particle_steps", pt.particle_steps}};
         for (const auto& [name, value] : scalars) f.write_attribute("/", name, value);
         f.close();
     }
@@ -98,10 +103,10 @@ bool load_point(const std::string& path, const std::string& key, double energy, 
 }  // namespace
 
 EnergyBisection bisect_energy(const Packing& packing, const Spectrum& spectrum, const Perturbation& perturbation,
-                              const MdOptions& md, const std::function<double(const MdResult&)>& measure,
-                              double target, double lo, double hi, double tolerance, double value_tolerance) {
-    JAMVIB_VERIFY(lo > 0 && hi > lo && std::isfinite(hi), "energy bisection: expected 0 < E_lo < E_hi, got " +
-                                                               format_number(lo) + ", " + format_number(hi));
+                              const MdOptions& md, const std::function<double(const MdResult&)>& measure, double target,
+                              double lo, double hi, double tolerance, double value_tolerance) {
+    JAMVIB_VERIFY(lo > 0 && hi > lo && std::isfinite(hi),
+                  "energy bisection: expected 0 < E_lo < E_hi, got " + format_number(lo) + ", " + format_number(hi));
     JAMVIB_VERIFY(tolerance > 0, "energy bisection: the tolerance must be positive");
     MdOptions probe = md;
     probe.observe.contacts = true;
@@ -293,8 +298,8 @@ SweepResult run_sweep(const Packing& packing, const Spectrum& input_spectrum, co
         double* row = all.data() + k * stride;
         std::copy(pt.density.begin(), pt.density.end(), row);
         std::copy(pt.omega.begin(), pt.omega.end(), row + f);
-        const double s[] = {pt.contacts_mean, pt.missing, pt.drift, pt.temperature, pt.broken,
-                            pt.timestep, pt.steps, pt.resolution, 1.0};
+        const double s[] = {pt.contacts_mean, pt.missing,    pt.drift, pt.temperature, pt.broken, pt.timestep,
+                            pt.steps,         pt.resolution, 1.0};
         std::copy(std::begin(s), std::end(s), row + 2 * f);
     }
     sum(all);
@@ -353,8 +358,9 @@ SweepResult run_sweep(const Packing& packing, const Spectrum& input_spectrum, co
             // The grid's runs give the bracket's end values; the bisection reruns them (two
             // runs) rather than trusting that a bracket passed in needs no check.
             const EnergyBisection b = bisect_energy(
-                packing, spectrum, o.perturbation, probe, [](const MdResult& r) { return r.contact_broken ? 1.0 : 0.0; },
-                0.5, bracket[0], bracket[1], o.bisection_tolerance);
+                packing, spectrum, o.perturbation, probe,
+                [](const MdResult& r) { return r.contact_broken ? 1.0 : 0.0; }, 0.5, bracket[0], bracket[1],
+                o.bisection_tolerance);
             if (b.found) bracket = {b.bracket[0], b.bracket[1], double(b.runs)};
         }
         if (o.distribute) broadcast(bracket);

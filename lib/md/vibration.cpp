@@ -12,9 +12,12 @@ namespace jamvib {
 
 std::string to_string(PerturbationKind kind) {
     switch (kind) {
-        case PerturbationKind::mode: return "mode";
-        case PerturbationKind::all_modes: return "all-modes";
-        case PerturbationKind::random: return "random";
+        case PerturbationKind::mode:
+            return "mode";
+        case PerturbationKind::all_modes:
+            return "all-modes";
+        case PerturbationKind::random:
+            return "random";
     }
     return "?";
 }
@@ -120,14 +123,20 @@ Spectrum vibration_spectrum(const Packing& packing, const PairLaw& law, const Vi
     std::size_t lowest = rq.lowest;
     if (lowest == 0) {
         switch (rq.kind) {
-            case PerturbationKind::mode: lowest = rq.covariance ? std::max<std::size_t>(rq.mode, 64) : rq.mode; break;
-            case PerturbationKind::all_modes: lowest = 128; break;
-            case PerturbationKind::random: lowest = rq.covariance ? 128 : 1; break;
+            case PerturbationKind::mode:
+                lowest = rq.covariance ? std::max<std::size_t>(rq.mode, 64) : rq.mode;
+                break;
+            case PerturbationKind::all_modes:
+                lowest = 128;
+                break;
+            case PerturbationKind::random:
+                lowest = rq.covariance ? 128 : 1;
+                break;
         }
     }
     JAMVIB_VERIFY(rq.kind != PerturbationKind::mode || rq.mode <= lowest,
-                  "vibrate: mode " + std::to_string(rq.mode) + " lies above the lowest " + std::to_string(lowest) +
-                      " modes asked for");
+                  "vibrate: mode " + std::to_string(rq.mode) + " lies above the lowest " + std::to_string(lowest)
+                      + " modes asked for");
     SpectrumRequest request;
     request.which = SpectrumRequest::Which::lowest;
     request.count = std::min(lowest, rows > 2 ? rows - 2 : rows);
@@ -147,8 +156,7 @@ double spectral_weight(const std::vector<double>& omega, const std::vector<doubl
     return total > 0 ? in / total : 0.0;
 }
 
-MdResult run_vibration(const Packing& packing, const Spectrum& spectrum, const Perturbation& pert,
-                       const MdOptions& o) {
+MdResult run_vibration(const Packing& packing, const Spectrum& spectrum, const Perturbation& pert, const MdOptions& o) {
     const auto t_start = std::chrono::steady_clock::now();
     const std::size_t n = packing.size();
     JAMVIB_VERIFY(spectrum.size() > 0 && spectrum.n == n, "vibrate: the packing has no non-trivial modes");
@@ -165,8 +173,9 @@ MdResult run_vibration(const Packing& packing, const Spectrum& spectrum, const P
     res.spectrum_complete = spectrum.complete();
     res.spectrum_modes = spectrum.size();
     // Only the lowest modes computed: ω_max from the solver's Lanczos estimate of k_max.
-    JAMVIB_VERIFY(res.spectrum_complete || spectrum.k_max > 0,
-                  "vibrate: the spectrum holds only the lowest modes and no estimate of k_max (needed for the time step)");
+    JAMVIB_VERIFY(
+        res.spectrum_complete || spectrum.k_max > 0,
+        "vibrate: the spectrum holds only the lowest modes and no estimate of k_max (needed for the time step)");
     res.omega_max = res.spectrum_complete ? spectrum.frequencies.back() : std::sqrt(spectrum.k_max);
     // A partial spectrum's covariance is the displacements' projected on its vectors.
     const bool projected = o.observe.covariance && !res.spectrum_complete;
@@ -209,7 +218,8 @@ MdResult run_vibration(const Packing& packing, const Spectrum& spectrum, const P
     std::optional<VacfAccumulator> vacf;
     std::optional<CovarianceAccumulator> cov;
     if (o.observe.vacf) {
-        const std::size_t seg = std::min(window_samples, std::size_t(std::llround(o.segment_periods * res.t1 / (double(stride) * dt))));
+        const std::size_t seg =
+            std::min(window_samples, std::size_t(std::llround(o.segment_periods * res.t1 / (double(stride) * dt))));
         JAMVIB_VERIFY(seg >= 8, "vibrate: the observation window holds only " + std::to_string(window_samples)
                                     + " samples; run longer (--periods/--steps)");
         vacf.emplace(dof.size(), seg, double(stride) * dt, o.threads);
@@ -220,8 +230,8 @@ MdResult run_vibration(const Packing& packing, const Spectrum& spectrum, const P
     // projected mode needs (4 samples per period of 2 ω_K, the fastest product of two modes),
     // not at the VACF's rate set by ω_max.
     const std::size_t cov_every =
-        projected ? std::max<std::size_t>(1, std::size_t(std::floor(std::numbers::pi / (4.0 * spectrum.frequencies.back() *
-                                                                                         double(stride) * dt))))
+        projected ? std::max<std::size_t>(
+            1, std::size_t(std::floor(std::numbers::pi / (4.0 * spectrum.frequencies.back() * double(stride) * dt))))
                   : 1;
 
     const double e_ref = double(packing.mobile_count()) * pert.energy_per_particle;
@@ -279,8 +289,8 @@ MdResult run_vibration(const Packing& packing, const Spectrum& spectrum, const P
             vacf->add(sample.data());
         }
         // Hann weight over the observation window for the time averages of C and K.
-        const double phase = (double((c + 1) * stride - observe_from) - 0.5 * double(stride))
-                             / double(total - observe_from);
+        const double phase =
+            (double((c + 1) * stride - observe_from) - 0.5 * double(stride)) / double(total - observe_from);
         const double weight = 0.5 - 0.5 * std::cos(2.0 * std::numbers::pi * phase);
         if (cov && !projected) {
             const auto& u = md.displacement();
@@ -355,7 +365,8 @@ MdResult run_vibration(const Packing& packing, const Spectrum& spectrum, const P
                                                                           : double(nontrivial);
         const double t_mode = 2.0 * res.energy.mean_kinetic / excited;
         for (double c : res.covariance_eigenvalues)
-            res.covariance_frequencies.push_back(c > 0 ? std::sqrt(t_mode / c) : std::numeric_limits<double>::quiet_NaN());
+            res.covariance_frequencies.push_back(c > 0 ? std::sqrt(t_mode / c)
+                                                       : std::numeric_limits<double>::quiet_NaN());
     }
     if (o.observe.contacts) {
         res.contacts_mean = nc_count ? nc_sum / double(nc_count) : double(res.contacts_initial);

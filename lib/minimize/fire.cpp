@@ -6,13 +6,13 @@
 #include <cstdlib>
 #include <limits>
 
-#include "jamvib/error.hpp"
-#include "jamvib/forces.hpp"
-#include "jamvib/neighbors.hpp"
 #include "core/logging.hpp"
 #include "core/neighbor_scan.hpp"
 #include "core/thread_policy.hpp"
 #include "core/thread_team.hpp"
+#include "jamvib/error.hpp"
+#include "jamvib/forces.hpp"
+#include "jamvib/neighbors.hpp"
 
 namespace jamvib::detail {
 
@@ -70,11 +70,11 @@ std::vector<std::uint32_t> spatial_order(const Packing& p) {
 /// AVX-512). The single-sided cut is a max(δ, 0), not a branch.
 template <Exponent E, Sides S, bool Stats>
 [[gnu::always_inline]] inline void pair_block(const std::uint32_t* __restrict pi, const std::uint32_t* __restrict pj,
-                       const std::int16_t* __restrict sx, const std::int16_t* __restrict sy,
-                       const double* __restrict x, const double* __restrict diameter, double lx, double ly,
-                       double alpha, double epsilon, std::size_t count, double* __restrict fx,
-                       double* __restrict fy, double* __restrict energy, double* __restrict virial,
-                       double* __restrict magnitude) noexcept {
+                                              const std::int16_t* __restrict sx, const std::int16_t* __restrict sy,
+                                              const double* __restrict x, const double* __restrict diameter, double lx,
+                                              double ly, double alpha, double epsilon, std::size_t count,
+                                              double* __restrict fx, double* __restrict fy, double* __restrict energy,
+                                              double* __restrict virial, double* __restrict magnitude) noexcept {
     for (std::size_t k = 0; k < count; ++k) {
         // (signed 32-bit indices: the form GCC turns into vgatherdpd)
         const std::int32_t a = std::int32_t(pi[k]), b = std::int32_t(pj[k]);
@@ -112,8 +112,9 @@ struct PairArrays {
 /// The whole force evaluation: blocks of pair_block, each followed by its scatter.
 // (always inlined: the clones of the wrappers below must contain the loops themselves)
 template <Exponent E, Sides S, bool Stats>
-[[gnu::always_inline]] inline ForceEvaluation evaluate(const PairArrays& pairs, const double* x, const double* diameter, double lx,
-                                double ly, double alpha, double epsilon, double* f) noexcept {
+[[gnu::always_inline]] inline ForceEvaluation evaluate(const PairArrays& pairs, const double* x, const double* diameter,
+                                                       double lx, double ly, double alpha, double epsilon,
+                                                       double* f) noexcept {
     alignas(64) double fx[block_pairs], fy[block_pairs], en[block_pairs], w[block_pairs], mag[block_pairs];
     ForceEvaluation ev;
     const std::size_t np = pairs.i.size();
@@ -121,8 +122,8 @@ template <Exponent E, Sides S, bool Stats>
         const std::size_t count = std::min(block_pairs, np - k0);
         const std::uint32_t* pi = pairs.i.data() + k0;
         const std::uint32_t* pj = pairs.j.data() + k0;
-        pair_block<E, S, Stats>(pi, pj, pairs.sx.data() + k0, pairs.sy.data() + k0, x, diameter, lx, ly, alpha,
-                                epsilon, count, fx, fy, en, w, mag);
+        pair_block<E, S, Stats>(pi, pj, pairs.sx.data() + k0, pairs.sy.data() + k0, x, diameter, lx, ly, alpha, epsilon,
+                                count, fx, fy, en, w, mag);
         for (std::size_t k = 0; k < count; ++k) {
             const std::size_t a = 2 * std::size_t(pi[k]), b = 2 * std::size_t(pj[k]);
             f[a] += fx[k];
@@ -144,10 +145,10 @@ template <Exponent E, Sides S, bool Stats>
 
 // One clone per instruction set, chosen when the library is loaded.
 #define JAMVIB_FIRE_CLONES __attribute__((target_clones("arch=icelake-server", "avx2", "default")))
-#define JAMVIB_FIRE_EVALUATE(NAME, E, S, STATS)                                                                   \
-    JAMVIB_FIRE_CLONES ForceEvaluation NAME(const PairArrays& pairs, const double* x, const double* diameter,     \
-                                            double lx, double ly, double alpha, double epsilon, double* f) {     \
-        return evaluate<E, S, STATS>(pairs, x, diameter, lx, ly, alpha, epsilon, f);                              \
+#define JAMVIB_FIRE_EVALUATE(NAME, E, S, STATS)                                                               \
+    JAMVIB_FIRE_CLONES ForceEvaluation NAME(const PairArrays& pairs, const double* x, const double* diameter, \
+                                            double lx, double ly, double alpha, double epsilon, double* f) {  \
+        return evaluate<E, S, STATS>(pairs, x, diameter, lx, ly, alpha, epsilon, f);                          \
     }
 JAMVIB_FIRE_EVALUATE(linear_single, Exponent::linear, Sides::single, false)
 JAMVIB_FIRE_EVALUATE(linear_single_stats, Exponent::linear, Sides::single, true)
@@ -177,7 +178,8 @@ struct StepSums {
 template <bool General>
 [[gnu::always_inline]] inline StepSums step_sums(double* __restrict f, const double* __restrict v,
                                                  const double* __restrict mask, const double* __restrict inverse_mass,
-                                                 const double* __restrict checked, std::size_t b, std::size_t e) noexcept {
+                                                 const double* __restrict checked, std::size_t b,
+                                                 std::size_t e) noexcept {
     double power = 0, vv = 0, fv_m = 0, ff_m2 = 0, ff = 0, v_max = 0, f2_max = 0;
 #pragma omp simd reduction(+ : power, vv, fv_m, ff_m2, ff) reduction(max : v_max, f2_max)
     for (std::size_t i = b; i < e; ++i) {
@@ -245,9 +247,9 @@ JAMVIB_FIRE_CLONES double step_update_uniform(double* x, double* v, double* f, d
                                               std::size_t e) noexcept {
     return step_update<false>(x, v, f, nullptr, carry, keep, mix, dt, back, s_before, s_after, b, e);
 }
-JAMVIB_FIRE_CLONES double step_update_general(double* x, double* v, double* f, const double* inverse_mass,
-                                              double carry, double keep, double mix, double dt, double back,
-                                              double s_before, double s_after, std::size_t b, std::size_t e) noexcept {
+JAMVIB_FIRE_CLONES double step_update_general(double* x, double* v, double* f, const double* inverse_mass, double carry,
+                                              double keep, double mix, double dt, double back, double s_before,
+                                              double s_after, std::size_t b, std::size_t e) noexcept {
     return step_update<true>(x, v, f, inverse_mass, carry, keep, mix, dt, back, s_before, s_after, b, e);
 }
 #undef JAMVIB_FIRE_CLONES
@@ -261,7 +263,11 @@ JAMVIB_FIRE_CLONES double step_update_general(double* x, double* v, double* f, c
 class FireForces {
 public:
     FireForces(const Packing& q, const PairLaw& law, ThreadTeam& team)
-        : q_(q), law_(law), team_(team), part_of_(q.size()), sets_(team.size() + 1),
+        : q_(q),
+          law_(law),
+          team_(team),
+          part_of_(q.size()),
+          sets_(team.size() + 1),
           sigma_max_(q.diameter.empty() ? 0.0 : *std::max_element(q.diameter.begin(), q.diameter.end())) {
         for (unsigned t = 0; t < team.size(); ++t) {
             const auto [b, e] = team.range(q.size(), t);
@@ -321,8 +327,7 @@ public:
         ++steps_since_build_;
         moved_bound_ = moved_bound_ * std::max(scale_step_, 1.0) + step_bound;
         scale_step_ = 1.0;
-        const double allowance =
-            0.5 * (std::min(scale_, 1.0) * skin_ - std::max(0.0, 1.0 - scale_) * sigma_max_);
+        const double allowance = 0.5 * (std::min(scale_, 1.0) * skin_ - std::max(0.0, 1.0 - scale_) * sigma_max_);
         if (moved_bound_ <= allowance) return false;
         double largest = 0.0;
         for (std::size_t i = 0; i < q_.size(); ++i) {
@@ -348,11 +353,14 @@ public:
         const double lx = q_.box.edges[0], ly = q_.box.edges[1], a = law_.alpha, e = law_.epsilon;
         const bool single = law_.sides == Sides::single;
         if (a == 1.0) {
-            if (single) return stats ? linear_single_stats(pr, x, d, lx, ly, a, e, f) : linear_single(pr, x, d, lx, ly, a, e, f);
+            if (single)
+                return stats ? linear_single_stats(pr, x, d, lx, ly, a, e, f)
+                             : linear_single(pr, x, d, lx, ly, a, e, f);
             return stats ? linear_double_stats(pr, x, d, lx, ly, a, e, f) : linear_double(pr, x, d, lx, ly, a, e, f);
         }
         if (a == 1.5) {
-            if (single) return stats ? hertz_single_stats(pr, x, d, lx, ly, a, e, f) : hertz_single(pr, x, d, lx, ly, a, e, f);
+            if (single)
+                return stats ? hertz_single_stats(pr, x, d, lx, ly, a, e, f) : hertz_single(pr, x, d, lx, ly, a, e, f);
             return stats ? hertz_double_stats(pr, x, d, lx, ly, a, e, f) : hertz_double(pr, x, d, lx, ly, a, e, f);
         }
         // General α: pow() per pair, statistics always (they cost little next to it).
@@ -442,10 +450,19 @@ class FireRun {
 public:
     FireRun(Packing& p, const PairLaw& law, const std::vector<std::int8_t>& movable, bool skip_rattlers_in_check,
             const MinimizeOptions& opt, double target_pressure)
-        : p_(p), law_(law), opt_(opt), target_pressure_(target_pressure), barostat_(target_pressure > 0.0),
-          n_(p.size()), mobile_disks_(double(p.mobile_count())), order_(spatial_order(p)), q_(renumbered(p, order_)),
+        : p_(p),
+          law_(law),
+          opt_(opt),
+          target_pressure_(target_pressure),
+          barostat_(target_pressure > 0.0),
+          n_(p.size()),
+          mobile_disks_(double(p.mobile_count())),
+          order_(spatial_order(p)),
+          q_(renumbered(p, order_)),
           // T parts: the disks of the team's ranges; one part below threaded_from_n.
-          team_(threads_for(n_, opt.threads, threaded_from_n)), parts_(team_.size()), forces_(q_, law, team_),
+          team_(threads_for(n_, opt.threads, threaded_from_n)),
+          parts_(team_.size()),
+          forces_(q_, law, team_),
           debug_(log_enabled(LogLevel::debug, "fire")) {
         part_ev_.resize(parts_);
         sums_part_.resize(parts_);

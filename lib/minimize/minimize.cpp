@@ -113,8 +113,8 @@ MinimizeResult minimize(Packing& packing, const PairLaw& law, const MinimizeOpti
         return result;
     };
     if (!(opt.use_newton && opt.newton_only)) {
-        const double first_target = opt.use_newton ? std::max(opt.newton_handover, opt.relative_force_tolerance)
-                                                   : opt.relative_force_tolerance;
+        const double first_target =
+            opt.use_newton ? std::max(opt.newton_handover, opt.relative_force_tolerance) : opt.relative_force_tolerance;
         if (opt.target_pressure > 0.0) packing.position_low.clear();  // (the box moves: low parts stale)
         const detail::FireOutcome fo =
             detail::fire(packing, law, movable, first_target, false, opt, opt.target_pressure);

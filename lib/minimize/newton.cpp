@@ -7,10 +7,10 @@
 #include <limits>
 #include <vector>
 
+#include "core/logging.hpp"
 #include "jamvib/analysis.hpp"
 #include "jamvib/hessian.hpp"
 #include "jamvib/neighbors.hpp"
-#include "core/logging.hpp"
 #include "linalg/sparse_cholesky.hpp"
 
 namespace jamvib::detail {
@@ -19,7 +19,7 @@ namespace {
 
 struct CoreEvaluation {
     double energy = 0;
-    double force_sum = 0;      // Σ |F_ij| over interacting core pairs
+    double force_sum = 0;  // Σ |F_ij| over interacting core pairs
     std::size_t interacting = 0;
 };
 
@@ -147,9 +147,17 @@ class CoreNewton {
 public:
     CoreNewton(Packing& p, const PairLaw& law, double target_relative, double floor_force, std::size_t max_iterations,
                std::size_t floor_attempts, bool stop_when_unstable)
-        : p_(p), law_(law), target_relative_(target_relative), floor_force_(floor_force),
-          max_iterations_(max_iterations), floor_attempts_(floor_attempts), stop_when_unstable_(stop_when_unstable),
-          n_(p.size()), f_(2 * n_), trial_(2 * n_), ftrial_(2 * n_) {}
+        : p_(p),
+          law_(law),
+          target_relative_(target_relative),
+          floor_force_(floor_force),
+          max_iterations_(max_iterations),
+          floor_attempts_(floor_attempts),
+          stop_when_unstable_(stop_when_unstable),
+          n_(p.size()),
+          f_(2 * n_),
+          trial_(2 * n_),
+          ftrial_(2 * n_) {}
 
     CoreNewtonResult run() {
         for (std::size_t it = 0;; ++it) {
@@ -170,7 +178,8 @@ public:
             out_.relative_residual = mean_force > 0 ? max_force / mean_force : 0.0;
             out_.energy = ev.energy;
             keep_best(max_force, ev);
-            const bool at_floor = max_force <= floor_force_ || (!best_position_.empty() && attempts_ >= floor_attempts_);
+            const bool at_floor =
+                max_force <= floor_force_ || (!best_position_.empty() && attempts_ >= floor_attempts_);
             const bool converged = at_floor || out_.relative_residual < target_relative_;
             if (converged && at_floor && max_force > floor_force_) restore_best();
             if (converged && out_.iterations > 0) {  // rigidity from the factorization one step back
@@ -201,7 +210,10 @@ public:
                              " (s: forces %.2f hessian %.2f analysis %.2f%s factor %.2f search %.2f)",
                              it, static_cast<long long>(ndof), out_.relative_residual, lambda, shift_, int(accepted),
                              t_forces_, t_hessian_, t_analyze_,
-                             same_pattern_ ? "" : solver_.ordering_reused() ? " reused" : " fresh", t_factor_, t_search_);
+                             same_pattern_               ? ""
+                             : solver_.ordering_reused() ? " reused"
+                                                         : " fresh",
+                             t_factor_, t_search_);
             if (!accepted) {  // at the rounding floor, or no descent
                 if (!best_position_.empty()) {
                     restore_best();

@@ -15,9 +15,9 @@ double rounding_floor(const Packing& packing, const PairLaw& law);
 /// Outcome of newton_core().
 struct CoreNewtonResult {
     std::size_t iterations = 0;
-    bool converged = false;   ///< core force residual below the target or at the rounding floor
-    bool rigid = false;       ///< the core Hessian was positive definite without a shift at the end
-    bool empty_core = false;  ///< every mobile disk is a rattler: there is no rigid network
+    bool converged = false;        ///< core force residual below the target or at the rounding floor
+    bool rigid = false;            ///< the core Hessian was positive definite without a shift at the end
+    bool empty_core = false;       ///< every mobile disk is a rattler: there is no rigid network
     double relative_residual = 0;  ///< max core |Σ_j F_ij| / ⟨|F_ij|⟩ (core pairs) at the end
     double energy = 0;             ///< core energy (pairs between non-rattlers) at the end
 };

@@ -10,9 +10,9 @@ namespace jamvib::detail {
 
 /// Outcome of search_rounding().
 struct RoundingSearchResult {
-    std::size_t moves = 0;       ///< one-ulp moves accepted
-    double max_force_before = 0; ///< max |Σ_j F_ij| over mobile non-rattlers, on entry
-    double max_force_after = 0;  ///< the same at the end (≤ max_force_before)
+    std::size_t moves = 0;        ///< one-ulp moves accepted
+    double max_force_before = 0;  ///< max |Σ_j F_ij| over mobile non-rattlers, on entry
+    double max_force_after = 0;   ///< the same at the end (≤ max_force_before)
 };
 
 /// At the rounding floor no Newton step lowers the force residual any more: each lands on

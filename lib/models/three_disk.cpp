@@ -65,8 +65,11 @@ Packing make_three_disk(const ThreeDiskOptions& o, MinimizeResult* result) {
     mo.relative_force_tolerance = std::max(1e-13, 1e-14 / o.compression);
     const MinimizeResult r = minimize(p, three_disk_law(o), mo);
     if (!r.converged)
-        numerical_error("three-disk: minimization did not converge (relative residual " +
-                        [&] { char b[32]; std::snprintf(b, sizeof b, "%.3e", r.relative_residual); return std::string(b); }() + ")");
+        numerical_error("three-disk: minimization did not converge (relative residual " + [&] {
+            char b[32];
+            std::snprintf(b, sizeof b, "%.3e", r.relative_residual);
+            return std::string(b);
+        }() + ")");
     if (o.sides == Sides::double_sided) {
         // The reference network of the double-sided model is the three bonds, always.
         p.contacts = {{0, 1}, {0, 2}, {0, 3}};
@@ -78,8 +81,8 @@ Packing make_three_disk(const ThreeDiskOptions& o, MinimizeResult* result) {
 
 ForceMap three_disk_force_map(const Packing& model, const PairLaw& law, std::size_t nx, std::size_t ny,
                               double half_width) {
-    JAMVIB_VERIFY(model.size() == 4 && model.fixed.size() == 4 && !model.fixed[0] && model.fixed[1] &&
-                      model.fixed[2] && model.fixed[3],
+    JAMVIB_VERIFY(model.size() == 4 && model.fixed.size() == 4 && !model.fixed[0] && model.fixed[1] && model.fixed[2]
+                      && model.fixed[3],
                   "force map: needs a three-disk model packing (disk 0 mobile, disks 1-3 fixed)");
     JAMVIB_VERIFY(nx >= 2 && ny >= 2 && nx * ny <= 16'000'000, "force map: grid must be between 2x2 and 4000x4000");
     JAMVIB_VERIFY(std::isfinite(half_width) && half_width > 0.0, "force map: half width must be > 0");
@@ -90,8 +93,10 @@ ForceMap three_disk_force_map(const Packing& model, const PairLaw& law, std::siz
     m.contact_distance = model.sigma(0, 1);
     m.x.resize(nx);
     m.y.resize(ny);
-    for (std::size_t i = 0; i < nx; ++i) m.x[i] = m.equilibrium[0] - half_width + 2.0 * half_width * double(i) / double(nx - 1);
-    for (std::size_t i = 0; i < ny; ++i) m.y[i] = m.equilibrium[1] - half_width + 2.0 * half_width * double(i) / double(ny - 1);
+    for (std::size_t i = 0; i < nx; ++i)
+        m.x[i] = m.equilibrium[0] - half_width + 2.0 * half_width * double(i) / double(nx - 1);
+    for (std::size_t i = 0; i < ny; ++i)
+        m.y[i] = m.equilibrium[1] - half_width + 2.0 * half_width * double(i) / double(ny - 1);
     m.force_magnitude.resize(nx * ny);
     m.contacts.resize(nx * ny);
     for (std::size_t iy = 0; iy < ny; ++iy)

@@ -54,8 +54,8 @@ double full_width_at_half_maximum(const std::vector<double>& omega, const std::v
 std::vector<Peak> find_peaks(const std::vector<double>& omega, const std::vector<double>& density,
                              const PeakOptions& o) {
     const std::size_t n = density.size();
-    JAMVIB_VERIFY(omega.size() == n, "peaks: omega and density differ in length (" + std::to_string(omega.size()) +
-                                         " vs " + std::to_string(n) + ")");
+    JAMVIB_VERIFY(omega.size() == n, "peaks: omega and density differ in length (" + std::to_string(omega.size())
+                                         + " vs " + std::to_string(n) + ")");
     JAMVIB_VERIFY(n >= 3, "peaks: need at least 3 spectrum points");
     JAMVIB_VERIFY(o.floor_relative > 0.0 && o.floor_relative < 1.0, "peaks: floor_relative must be in (0, 1)");
     JAMVIB_VERIFY(o.min_separation >= 0.0 && o.min_prominence_decades >= 0.0,
@@ -123,21 +123,30 @@ std::vector<Peak> find_peaks(const std::vector<double>& omega, const std::vector
 
 std::string to_string(PeakKind kind) {
     switch (kind) {
-        case PeakKind::eigenfrequency: return "eigenfrequency";
-        case PeakKind::harmonic: return "harmonic";
-        case PeakKind::beat: return "beat";
-        case PeakKind::unidentified: break;
+        case PeakKind::eigenfrequency:
+            return "eigenfrequency";
+        case PeakKind::harmonic:
+            return "harmonic";
+        case PeakKind::beat:
+            return "beat";
+        case PeakKind::unidentified:
+            break;
     }
     return "unidentified";
 }
 
 std::string PeakLabel::text() const {
-    auto term = [](int n, std::size_t mode) { return (n == 1 ? std::string() : std::to_string(n)) + "w" + std::to_string(mode); };
+    auto term = [](int n, std::size_t mode) {
+        return (n == 1 ? std::string() : std::to_string(n)) + "w" + std::to_string(mode);
+    };
     switch (kind) {
         case PeakKind::eigenfrequency:
-        case PeakKind::harmonic: return term(n1, mode1);
-        case PeakKind::beat: return term(n1, mode1) + (sign > 0 ? "+" : "-") + term(n2, mode2);
-        case PeakKind::unidentified: break;
+        case PeakKind::harmonic:
+            return term(n1, mode1);
+        case PeakKind::beat:
+            return term(n1, mode1) + (sign > 0 ? "+" : "-") + term(n2, mode2);
+        case PeakKind::unidentified:
+            break;
     }
     return "?";
 }
@@ -149,8 +158,8 @@ PeakAssignment label_peaks(const std::vector<Peak>& peaks, const std::vector<dou
     JAMVIB_VERIFY(o.max_harmonic >= 1 && o.max_harmonic <= 32, "peaks: max harmonic must be in 1..32");
     JAMVIB_VERIFY(o.max_beat_order >= 0 && o.max_beat_order <= 32, "peaks: max beat order must be in 0..32");
     for (std::size_t l = 0; l < w.size(); ++l)
-        JAMVIB_VERIFY(std::isfinite(w[l]) && w[l] > 0.0, "peaks: eigenfrequencies must be positive (mode " +
-                                                             std::to_string(l + 1) + ")");
+        JAMVIB_VERIFY(std::isfinite(w[l]) && w[l] > 0.0,
+                      "peaks: eigenfrequencies must be positive (mode " + std::to_string(l + 1) + ")");
     for (const Peak& p : peaks)
         JAMVIB_VERIFY(std::isfinite(p.frequency) && std::isfinite(p.width) && p.width > 0.0,
                       "peaks: every peak needs a finite frequency and a width > 0 (find_peaks measures it)");
@@ -158,8 +167,8 @@ PeakAssignment label_peaks(const std::vector<Peak>& peaks, const std::vector<dou
     if (base.empty())
         for (std::size_t l = 1; l <= w.size(); ++l) base.push_back(l);
     for (std::size_t m : base)
-        JAMVIB_VERIFY(m >= 1 && m <= w.size(), "peaks: base mode " + std::to_string(m) + " out of range 1.." +
-                                                   std::to_string(w.size()));
+        JAMVIB_VERIFY(m >= 1 && m <= w.size(),
+                      "peaks: base mode " + std::to_string(m) + " out of range 1.." + std::to_string(w.size()));
     PeakAssignment out;
     out.peaks.resize(peaks.size());
     for (std::size_t i = 0; i < peaks.size(); ++i) out.peaks[i].peak = peaks[i];
@@ -216,9 +225,9 @@ PeakAssignment label_peaks(const std::vector<Peak>& peaks, const std::vector<dou
             const double tol = o.tolerance_factor * 0.5 * std::sqrt(p.width * p.width + width_sq);
             const double err = std::abs(p.frequency - label.predicted);
             if (!(err <= tol)) return;
-            const bool better = !found || order < best.order || (order == best.order && rank < best.rank) ||
-                                (order == best.order && rank == best.rank &&
-                                 err / tol < best.label.error / best.tolerance);
+            const bool better =
+                !found || order < best.order || (order == best.order && rank < best.rank)
+                || (order == best.order && rank == best.rank && err / tol < best.label.error / best.tolerance);
             if (!better) return;
             best = {label, order, rank, tol};
             best.label.error = err;

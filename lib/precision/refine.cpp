@@ -59,12 +59,12 @@ DoubleDouble power_alpha(const DoubleDouble& a, double alpha) {
 
 struct PairForce {
     bool interacting = false;
-    DoubleDouble fx, fy;      // force on i (on j: the negative)
-    DoubleDouble magnitude;   // |F_ij|
+    DoubleDouble fx, fy;     // force on i (on j: the negative)
+    DoubleDouble magnitude;  // |F_ij|
     DoubleDouble energy;
-    double stiffness = 0;     // V''(r)
-    double tension = 0;       // V'(r)/r = −F/r
-    double nx = 0, ny = 0;    // unit separation
+    double stiffness = 0;   // V''(r)
+    double tension = 0;     // V'(r)/r = −F/r
+    double nx = 0, ny = 0;  // unit separation
 };
 
 PairForce pair_force(const Packing& p, const PairLaw& law, const ImagePair& q) {
@@ -96,7 +96,8 @@ PairForce pair_force(const Packing& p, const PairLaw& law, const ImagePair& q) {
     // which the rounded positions do not carry (a Hessian from them stalls the refinement).
     const double sigma_d = sigma.to_double();
     const double a_d = a.to_double();
-    out.stiffness = law.epsilon * law.alpha / (sigma_d * sigma_d) * (law.alpha == 1.0 ? 1.0 : std::pow(a_d, law.alpha - 1.0));
+    out.stiffness =
+        law.epsilon * law.alpha / (sigma_d * sigma_d) * (law.alpha == 1.0 ? 1.0 : std::pow(a_d, law.alpha - 1.0));
     out.tension = -scale.to_double();
     out.nx = (d[0] / r).to_double();
     out.ny = (d[1] / r).to_double();
@@ -113,9 +114,9 @@ struct Block {
 
 struct Evaluation {
     ExtendedResidual residual;
-    std::vector<Block> blocks;             // pairs between non-rattlers
-    std::vector<double> force;             // [2N] rounded Σ_j F_ij
-    std::vector<Contact> overlapping;      // pairs with δ > 0 in double-double (sorted)
+    std::vector<Block> blocks;         // pairs between non-rattlers
+    std::vector<double> force;         // [2N] rounded Σ_j F_ij
+    std::vector<Contact> overlapping;  // pairs with δ > 0 in double-double (sorted)
 };
 
 Evaluation evaluate(const Packing& p, const PairLaw& law) {
@@ -134,7 +135,8 @@ Evaluation evaluate(const Packing& p, const PairLaw& law) {
         ev.overlapping.push_back({q.i, q.j});
         if (!flag(p.rattler, q.i) && !flag(p.rattler, q.j)) {
             const double c = pf.stiffness - pf.tension;
-            ev.blocks.push_back({q.i, q.j, pf.tension + c * pf.nx * pf.nx, c * pf.nx * pf.ny, pf.tension + c * pf.ny * pf.ny});
+            ev.blocks.push_back(
+                {q.i, q.j, pf.tension + c * pf.nx * pf.nx, c * pf.nx * pf.ny, pf.tension + c * pf.ny * pf.ny});
             sum += pf.magnitude;
             ++ev.residual.contacts;
         }
@@ -301,7 +303,8 @@ ExtendedReport refine_extended(Packing& packing, const PairLaw& law, const Exten
         ++report.iterations;
         if (!accepted) break;
         for (std::size_t k = 0; k < 2 * n; ++k)
-            if (dof[k] >= 0) report.max_displacement = std::max(report.max_displacement, std::abs(lambda * step[dof[k]]));
+            if (dof[k] >= 0)
+                report.max_displacement = std::max(report.max_displacement, std::abs(lambda * step[dof[k]]));
         const double before = ev.residual.relative;
         x.swap(trial);
         packing.position.swap(candidate.position);

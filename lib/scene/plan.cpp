@@ -1,9 +1,9 @@
 // The planner: which stages a scene needs, why, and which are cached.
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <limits>
-#include <cmath>
 #include <set>
 #include <sstream>
 
@@ -29,15 +29,24 @@ std::string content_hash(const std::string& text) {
 
 std::string to_string(Stage::Kind kind) {
     switch (kind) {
-        case Stage::Kind::packing: return "packing";
-        case Stage::Kind::reminimize: return "reminimize";
-        case Stage::Kind::three_disk: return "three-disk";
-        case Stage::Kind::modes: return "modes";
-        case Stage::Kind::energy_search: return "energy-search";
-        case Stage::Kind::md: return "md";
-        case Stage::Kind::force_map: return "force-map";
-        case Stage::Kind::assemble: return "assemble";
-        case Stage::Kind::figures: return "figures";
+        case Stage::Kind::packing:
+            return "packing";
+        case Stage::Kind::reminimize:
+            return "reminimize";
+        case Stage::Kind::three_disk:
+            return "three-disk";
+        case Stage::Kind::modes:
+            return "modes";
+        case Stage::Kind::energy_search:
+            return "energy-search";
+        case Stage::Kind::md:
+            return "md";
+        case Stage::Kind::force_map:
+            return "force-map";
+        case Stage::Kind::assemble:
+            return "assemble";
+        case Stage::Kind::figures:
+            return "figures";
     }
     return "?";
 }
@@ -87,8 +96,9 @@ std::string packing_hash(const std::string& path) {
     add(p.fixed);
     add(p.rattler);
     add(p.contacts);
-    bytes += "|" + num(p.parameters.alpha) + "|" + to_string(p.parameters.sides) + "|" + num(p.parameters.phi_j) + "|" +
-             num(p.parameters.delta_phi) + "|" + std::to_string(p.parameters.seed) + "|" + num(p.parameters.diameter_ratio);
+    bytes += "|" + num(p.parameters.alpha) + "|" + to_string(p.parameters.sides) + "|" + num(p.parameters.phi_j) + "|"
+             + num(p.parameters.delta_phi) + "|" + std::to_string(p.parameters.seed) + "|"
+             + num(p.parameters.diameter_ratio);
     return content_hash(bytes);
 }
 
@@ -148,13 +158,11 @@ void check_plan_size(const Scene& scene) {
         }
     // At most: packings and re-minimizations, modes (counted even when none are needed),
     // energy searches and MD runs, force maps, result and figures.
-    const double stages =
-        entries * (double(scene.laws.alpha.size()) + laws * (1.0 + searches + energies)) + laws + 2.0;
+    const double stages = entries * (double(scene.laws.alpha.size()) + laws * (1.0 + searches + energies)) + laws + 2.0;
     if (stages > kMaxStages)
-        input_error(scene.path + ": the scene needs " + short_num(stages) + " stages (" + short_num(entries) +
-                    " packings x " + short_num(laws) + " laws x " + short_num(energies) +
-                    " MD energies), more than " + short_num(kMaxStages) +
-                    "; reduce [system] count or delta_phi, [law], or the energies");
+        input_error(scene.path + ": the scene needs " + short_num(stages) + " stages (" + short_num(entries)
+                    + " packings x " + short_num(laws) + " laws x " + short_num(energies) + " MD energies), more than "
+                    + short_num(kMaxStages) + "; reduce [system] count or delta_phi, [law], or the energies");
 }
 
 }  // namespace
@@ -206,9 +214,9 @@ Plan make_plan(const Scene& scene, const std::string& output_dir) {
             Stage s;
             s.kind = Stage::Kind::three_disk;
             s.law = law;
-            s.key = content_hash(salt + "three-disk|" + num(scene.system.angles[0]) + "," + num(scene.system.angles[1]) +
-                                 "," + num(scene.system.angles[2]) + "|" + num(scene.system.compression) + "|" +
-                                 num(law.alpha) + "|" + to_string(law.sides));
+            s.key = content_hash(salt + "three-disk|" + num(scene.system.angles[0]) + "," + num(scene.system.angles[1])
+                                 + "," + num(scene.system.angles[2]) + "|" + num(scene.system.compression) + "|"
+                                 + num(law.alpha) + "|" + to_string(law.sides));
             s.label = "three-disk model Delta=" + short_num(scene.system.compression) + " " + law_tag(law);
             s.reason = "the system of " + reasons;
             s.cache_path = cache_file("packings", s.key);
@@ -225,11 +233,11 @@ Plan make_plan(const Scene& scene, const std::string& output_dir) {
                     s.delta_phi = dphi;
                     s.seed = scene.system.first_seed + c;
                     s.law = PairLaw{alphas[0], Sides::single, 1.0};
-                    s.key = content_hash(salt + "generate|" + std::to_string(scene.system.n) + "|" + num(dphi) + "|" +
-                                         std::to_string(s.seed) + "|" + num(scene.system.diameter_ratio) + "|" +
-                                         num(alphas[0]));
-                    s.label = "packing N=" + std::to_string(scene.system.n) + " dphi=" + short_num(dphi) +
-                              " seed=" + std::to_string(s.seed) + " alpha=" + short_num(alphas[0]);
+                    s.key = content_hash(salt + "generate|" + std::to_string(scene.system.n) + "|" + num(dphi) + "|"
+                                         + std::to_string(s.seed) + "|" + num(scene.system.diameter_ratio) + "|"
+                                         + num(alphas[0]));
+                    s.label = "packing N=" + std::to_string(scene.system.n) + " dphi=" + short_num(dphi)
+                              + " seed=" + std::to_string(s.seed) + " alpha=" + short_num(alphas[0]);
                     s.cache_path = cache_file("packings", s.key);
                     bases.push_back(s);
                 }
@@ -240,7 +248,8 @@ Plan make_plan(const Scene& scene, const std::string& output_dir) {
                 s.source_file = f;
                 s.law = PairLaw{alphas[0], Sides::single, 1.0};
                 s.key = content_hash(salt + "file|" + packing_hash(f) + "|" + num(alphas[0]));
-                s.label = "packing " + std::filesystem::path(f).filename().string() + " at alpha=" + short_num(alphas[0]);
+                s.label =
+                    "packing " + std::filesystem::path(f).filename().string() + " at alpha=" + short_num(alphas[0]);
                 s.cache_path = cache_file("packings", s.key);
                 bases.push_back(s);
             }
@@ -274,8 +283,8 @@ Plan make_plan(const Scene& scene, const std::string& output_dir) {
     }
     auto packing_for = [&](const PairLaw& law, std::size_t entry) -> std::size_t {
         for (const auto& p : packings)
-            if (p.entry == entry && p.alpha == law.alpha &&
-                (scene.system.kind != SystemKind::three_disk || p.sides == law.sides))
+            if (p.entry == entry && p.alpha == law.alpha
+                && (scene.system.kind != SystemKind::three_disk || p.sides == law.sides))
                 return p.stage;
         throw Error(ErrorKind::internal, "planner: no packing for law");
     };
@@ -302,16 +311,16 @@ Plan make_plan(const Scene& scene, const std::string& output_dir) {
             s.delta_phi = plan.stages[pi].delta_phi;
             s.inputs = {pi};
             const bool kpm = scene.dos && scene.dos->method == "kpm";
-            s.key = content_hash(salt + "modes|" + plan.stages[pi].key + "|" + num(law.alpha) + "|" +
-                                 to_string(law.sides) + "|" + (vectors ? "vectors" : "values") +
-                                 (kpm ? "|kpm," + std::to_string(scene.dos->moments) + "," +
-                                            std::to_string(scene.dos->probes)
-                                      : std::string()));
-            s.label = kpm ? "KPM moments (" + std::to_string(scene.dos->moments) + " moments, " +
-                                std::to_string(scene.dos->probes) + " probes) of " + plan.stages[pi].label + " under " +
-                                law_tag(law)
-                          : "modes of " + plan.stages[pi].label + " under " + law_tag(law) +
-                                (vectors ? " (with vectors)" : "");
+            s.key = content_hash(
+                salt + "modes|" + plan.stages[pi].key + "|" + num(law.alpha) + "|" + to_string(law.sides) + "|"
+                + (vectors ? "vectors" : "values")
+                + (kpm ? "|kpm," + std::to_string(scene.dos->moments) + "," + std::to_string(scene.dos->probes)
+                       : std::string()));
+            s.label = kpm ? "KPM moments (" + std::to_string(scene.dos->moments) + " moments, "
+                                + std::to_string(scene.dos->probes) + " probes) of " + plan.stages[pi].label + " under "
+                                + law_tag(law)
+                          : "modes of " + plan.stages[pi].label + " under " + law_tag(law)
+                                + (vectors ? " (with vectors)" : "");
             std::vector<std::string> users;
             if (scene.dos) users.push_back("dos");
             if (scene.gamma) users.push_back("gamma");
@@ -329,9 +338,9 @@ Plan make_plan(const Scene& scene, const std::string& output_dir) {
         if (!req) continue;
         std::set<std::string> obs(req->observe.begin(), req->observe.end());
         std::size_t li = 0;
-        const std::string md_params = req->perturbation + "|" + std::to_string(req->mode) + "|" +
-                                      std::to_string(req->seed) + "|" + num(req->periods) + "|" +
-                                      num(req->segment_periods);
+        const std::string md_params = req->perturbation + "|" + std::to_string(req->mode) + "|"
+                                      + std::to_string(req->seed) + "|" + num(req->periods) + "|"
+                                      + num(req->segment_periods);
         for (const PairLaw& law : laws) {
             for (std::size_t e = 0; e < entries; ++e) {
                 const std::size_t mi = mode_stages[li * entries + e];
@@ -353,15 +362,16 @@ Plan make_plan(const Scene& scene, const std::string& output_dir) {
                         t += (t.empty() ? "" : ", ") + short_num(100 * f) + "%";
                     }
                     s.key = content_hash(k);
-                    s.label = "energies of " + t + " contacts missing, " + law_tag(law) + " packing " +
-                              std::to_string(e) + " " + req->perturbation;
+                    s.label = "energies of " + t + " contacts missing, " + law_tag(law) + " packing "
+                              + std::to_string(e) + " " + req->perturbation;
                     s.reason = "[vibrate] missing_contacts: E/N per law by bisection (0% at E_c/10)";
                     s.cache_path = cache_file("md", s.key);
                     searched = searched_energies(s.cache_path, s.key, req->missing_contacts.size());
                     search = add(s);
                     finals.push_back(search);
                 }
-                const std::size_t runs = req->missing_contacts.empty() ? req->energies.size() : req->missing_contacts.size();
+                const std::size_t runs =
+                    req->missing_contacts.empty() ? req->energies.size() : req->missing_contacts.size();
                 std::vector<std::size_t> md_of_entry;
                 for (std::size_t target = 0; target < runs; ++target) {
                     const bool from_search = !req->missing_contacts.empty();
@@ -383,24 +393,27 @@ Plan make_plan(const Scene& scene, const std::string& output_dir) {
                     const std::string energy_key =
                         from_search ? "search:" + plan.stages[search].key + ":" + std::to_string(target) : num(energy);
                     if (from_search) s.inputs.push_back(search);
-                    s.key = content_hash(salt + "md|" + plan.stages[mi].key + "|" + req->perturbation + "|" +
-                                         std::to_string(req->mode) + "|" + energy_key + "|" + std::to_string(req->seed) +
-                                         "|" + num(req->periods) + "|" + num(req->segment_periods) + "|" +
-                                         (s.vacf ? "v" : "") + (s.covariance ? "c" : "") + (s.contacts ? "n" : ""));
+                    s.key =
+                        content_hash(salt + "md|" + plan.stages[mi].key + "|" + req->perturbation + "|"
+                                     + std::to_string(req->mode) + "|" + energy_key + "|" + std::to_string(req->seed)
+                                     + "|" + num(req->periods) + "|" + num(req->segment_periods) + "|"
+                                     + (s.vacf ? "v" : "") + (s.covariance ? "c" : "") + (s.contacts ? "n" : ""));
                     const std::string energy_text =
-                        from_search ? short_num(100 * req->missing_contacts[target]) + "% missing, E/N=" +
-                                          (std::isnan(energy) ? std::string("(after the search)") : short_num(energy))
+                        from_search ? short_num(100 * req->missing_contacts[target]) + "% missing, E/N="
+                                          + (std::isnan(energy) ? std::string("(after the search)") : short_num(energy))
                                     : "E/N=" + short_num(energy);
-                    s.label = std::string(which ? "sweep" : "vibrate") + " " + law_tag(law) + " packing " +
-                              std::to_string(e) + " " + req->perturbation +
-                              (req->perturbation == "mode" ? " " + std::to_string(req->mode) : "") + " " + energy_text;
+                    s.label = std::string(which ? "sweep" : "vibrate") + " " + law_tag(law) + " packing "
+                              + std::to_string(e) + " " + req->perturbation
+                              + (req->perturbation == "mode" ? " " + std::to_string(req->mode) : "") + " "
+                              + energy_text;
                     std::string o;
                     if (s.vacf) o += "D(omega^v)";
                     if (s.covariance) o += std::string(o.empty() ? "" : ", ") + "C_ij";
                     if (s.contacts) o += std::string(o.empty() ? "" : ", ") + "N_c";
-                    s.reason = std::string(which ? "[sweep]" : "[vibrate]") + " observes " + o +
-                               (law.sides == Sides::double_sided ? "; double-sided: fixed network, no neighbour search"
-                                                                 : "");
+                    s.reason =
+                        std::string(which ? "[sweep]" : "[vibrate]") + " observes " + o
+                        + (law.sides == Sides::double_sided ? "; double-sided: fixed network, no neighbour search"
+                                                            : "");
                     s.cache_path = cache_file("md", s.key);
                     md_of_entry.push_back(add(s));
                     finals.push_back(md_of_entry.back());
@@ -420,7 +433,8 @@ Plan make_plan(const Scene& scene, const std::string& output_dir) {
                         k += plan.stages[m].key + ",";
                     }
                     s.key = content_hash(k);
-                    s.label = "E_c and E_1 of " + law_tag(law) + " packing " + std::to_string(e) + " by bisection to 1%";
+                    s.label =
+                        "E_c and E_1 of " + law_tag(law) + " packing " + std::to_string(e) + " by bisection to 1%";
                     s.reason = "[sweep]: E_c (first broken contact) and E_1 (one contact missing on average)";
                     s.cache_path = cache_file("md", s.key);
                     finals.push_back(add(s));
@@ -438,8 +452,8 @@ Plan make_plan(const Scene& scene, const std::string& output_dir) {
             s.kind = Stage::Kind::force_map;
             s.law = law;
             s.inputs = {pi};
-            s.key = content_hash(salt + "force-map|" + plan.stages[pi].key + "|" + std::to_string(scene.force_map->grid) +
-                                 "|" + num(scene.force_map->half_width));
+            s.key = content_hash(salt + "force-map|" + plan.stages[pi].key + "|" + std::to_string(scene.force_map->grid)
+                                 + "|" + num(scene.force_map->half_width));
             s.label = "force map " + law_tag(law) + " " + std::to_string(scene.force_map->grid) + "^2";
             s.reason = "[force_map]";
             s.cache_path = cache_file("maps", s.key);
@@ -459,8 +473,8 @@ Plan make_plan(const Scene& scene, const std::string& output_dir) {
             k += "pf" + std::to_string(scene.force_distribution->bins) + "," + num(scene.force_distribution->max) + "|";
         if (scene.gamma) k += "gamma|";
         if (scene.peaks)  // "peaks2": result files that also hold each label's integers
-            k += "peaks2," + num(scene.peaks->tolerance) + "," + std::to_string(scene.peaks->max_harmonic) + "," +
-                 std::to_string(scene.peaks->max_beat_order) + "," + num(scene.peaks->min_prominence) + "|";
+            k += "peaks2," + num(scene.peaks->tolerance) + "," + std::to_string(scene.peaks->max_harmonic) + ","
+                 + std::to_string(scene.peaks->max_beat_order) + "," + num(scene.peaks->min_prominence) + "|";
         for (const auto* m : {&scene.vibrate, &scene.sweep})
             if (*m) k += (*m)->perturbation + std::to_string((*m)->mode) + "|";
         s.key = content_hash(k);

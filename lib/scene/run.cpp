@@ -19,8 +19,8 @@
 #include "jamvib/kpm.hpp"
 #include "jamvib/md.hpp"
 #include "jamvib/models.hpp"
-#include "jamvib/peaks.hpp"
 #include "jamvib/parallel.hpp"
+#include "jamvib/peaks.hpp"
 #include "jamvib/scene.hpp"
 #include "jamvib/spectral_analysis.hpp"
 #include "jamvib/spectrum.hpp"
@@ -146,9 +146,9 @@ SearchResult energy_search(const Packing& p, const Spectrum& sp, const PairLaw& 
             }
         for (std::size_t k = 1; k < grid.size(); ++k)
             if (grid[k - 1].contacts_missing < 1.0 && grid[k].contacts_missing >= 1.0) {
-                const EnergyBisection b =
-                    bisect_energy(p, sp, pert, mo, [](const MdResult& r) { return r.contacts_missing_mean; }, 1.0,
-                                  grid[k - 1].energy, grid[k].energy, search_tolerance);
+                const EnergyBisection b = bisect_energy(
+                    p, sp, pert, mo, [](const MdResult& r) { return r.contacts_missing_mean; }, 1.0, grid[k - 1].energy,
+                    grid[k].energy, search_tolerance);
                 out.runs += std::int64_t(b.runs);
                 if (b.found) out.e1 = b.energy, out.e1_lo = b.bracket[0], out.e1_hi = b.bracket[1];
                 break;
@@ -241,8 +241,8 @@ std::vector<double> positive(const std::vector<double>& w) {
 
 // Writes one group of MD results (a sweep or a vibrate list) for one law and packing.
 void write_md_group(h5::File& f, const std::string& g, const std::vector<MdRecord>& runs, const Spectrum& modes,
-                    const SceneMd& req, const std::optional<ScenePeaks>& peaks, const std::optional<SearchResult>& search,
-                    std::vector<std::string>& peak_groups) {
+                    const SceneMd& req, const std::optional<ScenePeaks>& peaks,
+                    const std::optional<SearchResult>& search, std::vector<std::string>& peak_groups) {
     f.make_group(g);
     const hsize_t ne = runs.size();
     std::vector<double> energies, nc, missing, fraction, drift, seconds;
@@ -266,7 +266,8 @@ void write_md_group(h5::File& f, const std::string& g, const std::vector<MdRecor
     f.write(g + "/eigenfrequencies", modes.frequencies, {hsize_t(modes.frequencies.size())});
     f.write_attribute(g, "perturbation", req.perturbation);
     f.write_attribute(g, "mode", std::int64_t(req.mode));
-    const double driven = req.perturbation == "mode" && req.mode <= modes.frequencies.size() ? modes.frequencies[req.mode - 1] : nan;
+    const double driven =
+        req.perturbation == "mode" && req.mode <= modes.frequencies.size() ? modes.frequencies[req.mode - 1] : nan;
     f.write_attribute(g, "omega_driven", driven);
     f.write_attribute(g, "omega_1", modes.frequencies.empty() ? nan : modes.frequencies[0]);
     f.write_attribute(g, "contacts_initial", runs.empty() ? std::int64_t(0) : runs[0].contacts_initial);
@@ -306,7 +307,7 @@ void write_md_group(h5::File& f, const std::string& g, const std::vector<MdRecor
             PeakOptions po;
             po.min_prominence_decades = peaks->min_prominence;
             po.min_separation = 8.0 * runs[k].resolution;  // window sidelobes (peaks.hpp), measured 3-6 bins apart
-            po.floor_relative = 1e-14;  // harmonics sit 8+ decades below the main line (Fig. 6 a)
+            po.floor_relative = 1e-14;                     // harmonics sit 8+ decades below the main line (Fig. 6 a)
             LabelOptions lo;
             lo.tolerance_factor = peaks->tolerance;
             lo.max_shift_relative = peaks->max_shift;
@@ -389,16 +390,19 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
     f.write_attribute("/", "description", scene.description);
     f.write_attribute("/", "figure", scene.output.figure);
     f.write_attribute("/", "profile", std::string(scene.full ? "full" : "quick"));
-    f.write_attribute("/", "system", std::string(scene.system.kind == SystemKind::generate ? "generate"
-                                                 : scene.system.kind == SystemKind::files  ? "files"
-                                                                                           : "three-disk"));
+    f.write_attribute("/", "system",
+                      std::string(scene.system.kind == SystemKind::generate ? "generate"
+                                  : scene.system.kind == SystemKind::files  ? "files"
+                                                                            : "three-disk"));
     if (scene.system.kind == SystemKind::generate) f.write_attribute("/", "n", std::int64_t(scene.system.n));
     // Gather modes and packings per law, grouped by Δφ (in the order of first appearance).
     std::vector<double> dphis;
-    std::map<std::string, std::map<std::size_t, std::vector<std::vector<double>>>> freq, force;  // tag -> dphi index -> sets
+    std::map<std::string, std::map<std::size_t, std::vector<std::vector<double>>>> freq,
+        force;                                                        // tag -> dphi index -> sets
     std::map<std::string, std::map<std::size_t, Spectrum>> modes_of;  // tag -> packing index
     const bool kpm = scene.dos && scene.dos->method == "kpm";
-    std::map<std::string, std::map<std::size_t, std::vector<KpmMoments>>> moments;  // kpm: tag -> dphi index -> packings
+    std::map<std::string, std::map<std::size_t, std::vector<KpmMoments>>>
+        moments;  // kpm: tag -> dphi index -> packings
     auto dphi_index = [&](double d) {
         for (std::size_t i = 0; i < dphis.size(); ++i)
             if (dphis[i] == d || (std::isnan(d) && std::isnan(dphis[i]))) return i;
@@ -470,8 +474,7 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
             if (!kept(s)) continue;
             const Packing p = read_packing(s.cache_path);
             for (const PairLaw& law : laws)
-                if (law.alpha == s.law.alpha)
-                    force[law_tag(law)][d].push_back(contact_force_magnitudes(p, law));
+                if (law.alpha == s.law.alpha) force[law_tag(law)][d].push_back(contact_force_magnitudes(p, law));
         }
     }
     // The reference law of γ and ω̄: α = 1 (same sidedness) if present, else the first.
@@ -598,9 +601,8 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
             if (!fs.empty()) {
                 f.write_attribute(dg, "mean_force", ensemble_mean(fs));
                 if (scene.force_distribution) {
-                    const BinnedDensity b =
-                        ensemble_density(normalized_by_set_mean(fs), scene.force_distribution->bins, 0.0,
-                                         scene.force_distribution->max);
+                    const BinnedDensity b = ensemble_density(normalized_by_set_mean(fs), scene.force_distribution->bins,
+                                                             0.0, scene.force_distribution->max);
                     f.write(dg + "/force_x", b.centers(), {hsize_t(b.bins())});
                     f.write(dg + "/force_density", b.density, {hsize_t(b.bins())});
                 }
@@ -613,10 +615,11 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
             if (tag == ref) continue;
             std::vector<double> go, gf;
             for (std::size_t d = 0; d < dphis.size(); ++d) {
-                go.push_back(kpm ? kpm_gamma(tag, ref, d)
-                                 : freq[tag][d].empty() || freq[ref][d].empty() ? nan
-                                                                                : law_ratio(freq[tag][d], freq[ref][d]));
-                gf.push_back(force[tag][d].empty() || force[ref][d].empty() ? nan : law_ratio(force[tag][d], force[ref][d]));
+                go.push_back(kpm                                            ? kpm_gamma(tag, ref, d)
+                             : freq[tag][d].empty() || freq[ref][d].empty() ? nan
+                                                                            : law_ratio(freq[tag][d], freq[ref][d]));
+                gf.push_back(force[tag][d].empty() || force[ref][d].empty() ? nan
+                                                                            : law_ratio(force[tag][d], force[ref][d]));
             }
             const std::string g = "/gamma/" + tag;
             f.make_group(g);
@@ -635,10 +638,11 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
         std::map<std::string, SearchResult> searches;
         for (std::size_t i : st.inputs) {
             const Stage& s = plan.stages[i];
-            if ((s.kind != Stage::Kind::md && s.kind != Stage::Kind::energy_search) || s.is_sweep != (which == 1)) continue;
+            if ((s.kind != Stage::Kind::md && s.kind != Stage::Kind::energy_search) || s.is_sweep != (which == 1))
+                continue;
             if (failed[s.packing_index]) continue;
-            const std::string g = std::string(which ? "/sweep/" : "/vibrate/") + law_tag(s.law) + "/packing" +
-                                  std::to_string(s.packing_index);
+            const std::string g = std::string(which ? "/sweep/" : "/vibrate/") + law_tag(s.law) + "/packing"
+                                  + std::to_string(s.packing_index);
             if (s.kind == Stage::Kind::energy_search) {
                 searches[g] = read_search(s.cache_path);
                 continue;
@@ -696,7 +700,8 @@ public:
     void remove_empty() const {
         for (const auto& p : created_) {
             std::error_code ec;
-            if (std::filesystem::is_directory(p, ec) && std::filesystem::is_empty(p, ec)) std::filesystem::remove(p, ec);
+            if (std::filesystem::is_directory(p, ec) && std::filesystem::is_empty(p, ec))
+                std::filesystem::remove(p, ec);
         }
     }
 
@@ -805,161 +810,165 @@ RunReport run_stages(const Scene& scene, Plan& plan, const RunOptions& opt) {
         if (owner[i] != rank || failure) continue;
         if (opt.progress) opt.progress(i, total, s.label);
         try {
-        auto input_path = [&](std::size_t k) { return plan.stages[s.inputs[k]].cache_path; };
-        if (s.kind != Stage::Kind::assemble && s.kind != Stage::Kind::figures) {
-            std::string upstream;
-            for (std::size_t k = 0; k < s.inputs.size() && upstream.empty(); ++k) upstream = failure_of(input_path(k));
-            if (!upstream.empty()) {
-                write_failure(s.cache_path, s.key, upstream);
-                s.cached = true;
-                ++report.stages_run;
-                continue;
-            }
-        }
-        switch (s.kind) {
-            case Stage::Kind::packing: {
-                Packing p;
-                if (!s.source_file.empty()) {
-                    p = read_packing(s.source_file);
-                    if (p.parameters.alpha != s.law.alpha) {
-                        bool same = false;
-                        p = reminimize_with_law(p, s.law, &same);
-                    }
-                } else {
-                    JammingOptions o;
-                    o.n = scene.system.n;
-                    o.delta_phi = s.delta_phi;
-                    o.alpha = s.law.alpha;
-                    o.seed = s.seed;
-                    o.diameter_ratio = scene.system.diameter_ratio;
-                    try {
-                        p = make_jammed_packing(o);
-                    } catch (const Error& e) {
-                        // Ensembles replace the seed by a spare one (see write_failure).
-                        const bool ensemble = scene.dos || scene.force_distribution || scene.gamma;
-                        if (e.kind() != ErrorKind::numerical || !ensemble) throw;
-                        write_failure(s.cache_path, s.key, e.what());
-                        ++report.seeds_failed;
-                        break;
-                    }
+            auto input_path = [&](std::size_t k) { return plan.stages[s.inputs[k]].cache_path; };
+            if (s.kind != Stage::Kind::assemble && s.kind != Stage::Kind::figures) {
+                std::string upstream;
+                for (std::size_t k = 0; k < s.inputs.size() && upstream.empty(); ++k)
+                    upstream = failure_of(input_path(k));
+                if (!upstream.empty()) {
+                    write_failure(s.cache_path, s.key, upstream);
+                    s.cached = true;
+                    ++report.stages_run;
+                    continue;
                 }
-                write_packing(s.cache_path, p);
-                break;
             }
-            case Stage::Kind::reminimize: {
-                bool same = false;
-                const Packing p = reminimize_with_law(read_packing(input_path(0)), s.law, &same);
-                write_packing(s.cache_path, p);
-                break;
-            }
-            case Stage::Kind::three_disk: {
-                ThreeDiskOptions o;
-                o.bond_angles_deg = scene.system.angles;
-                o.compression = scene.system.compression;
-                o.alpha = s.law.alpha;
-                o.sides = s.law.sides;
-                write_packing(s.cache_path, make_three_disk(o));
-                break;
-            }
-            case Stage::Kind::modes: {
-                const Packing p = read_packing(input_path(0));
-                if (scene.dos && scene.dos->method == "kpm") {  // the packing on this rank alone
-                    KpmOptions ko;
-                    ko.moments = scene.dos->moments;
-                    ko.probes = scene.dos->probes;
-                    ko.distributed = false;
-                    write_kpm_moments(s.cache_path, kpm_moments(p, s.law, ko));
+            switch (s.kind) {
+                case Stage::Kind::packing: {
+                    Packing p;
+                    if (!s.source_file.empty()) {
+                        p = read_packing(s.source_file);
+                        if (p.parameters.alpha != s.law.alpha) {
+                            bool same = false;
+                            p = reminimize_with_law(p, s.law, &same);
+                        }
+                    } else {
+                        JammingOptions o;
+                        o.n = scene.system.n;
+                        o.delta_phi = s.delta_phi;
+                        o.alpha = s.law.alpha;
+                        o.seed = s.seed;
+                        o.diameter_ratio = scene.system.diameter_ratio;
+                        try {
+                            p = make_jammed_packing(o);
+                        } catch (const Error& e) {
+                            // Ensembles replace the seed by a spare one (see write_failure).
+                            const bool ensemble = scene.dos || scene.force_distribution || scene.gamma;
+                            if (e.kind() != ErrorKind::numerical || !ensemble) throw;
+                            write_failure(s.cache_path, s.key, e.what());
+                            ++report.seeds_failed;
+                            break;
+                        }
+                    }
+                    write_packing(s.cache_path, p);
                     break;
                 }
-                SpectrumRequest rq;
-                rq.vectors = s.vectors;
-                rq.solver = SolverKind::dense;
-                const Spectrum sp = dense_spectrum(p, s.law, rq);
-                ModeFileMetadata meta;
-                meta.packing = input_path(0);
-                meta.alpha = s.law.alpha;
-                meta.sides = s.law.sides;
-                write_modes(s.cache_path, sp, meta);
-                break;
-            }
-            case Stage::Kind::md: {
-                const Packing p = read_packing(input_path(0));
-                const Spectrum sp = read_modes(input_path(1));
-                const SceneMd& req = s.is_sweep ? *scene.sweep : *scene.vibrate;
-                Perturbation pert;
-                pert.kind = perturbation_kind(req.perturbation);
-                pert.mode = req.mode;
-                pert.energy_per_particle = s.energy;
-                if (s.search_target >= 0) {
-                    const Stage& search = plan.stages[s.inputs.back()];
-                    pert.energy_per_particle =
-                        searched_energies(search.cache_path, search.key, std::size_t(s.search_target) + 1).back();
-                    JAMVIB_VERIFY(std::isfinite(pert.energy_per_particle),
-                                  scene.path + ": the energy search '" + search.label + "' found no energy for " +
-                                      short_num(100 * req.missing_contacts[std::size_t(s.search_target)]) +
-                                      "% contacts missing");
+                case Stage::Kind::reminimize: {
+                    bool same = false;
+                    const Packing p = reminimize_with_law(read_packing(input_path(0)), s.law, &same);
+                    write_packing(s.cache_path, p);
+                    break;
                 }
-                pert.seed = req.seed;
-                if (pert.kind == PerturbationKind::mode)
-                    JAMVIB_VERIFY(req.mode <= sp.size(), scene.path + ": mode " + std::to_string(req.mode) +
-                                                             " does not exist (the packing has " +
-                                                             std::to_string(sp.size()) + " non-trivial modes)");
-                MdOptions mo;
-                mo.law = s.law;
-                mo.periods = req.periods;
-                mo.segment_periods = req.segment_periods;
-                mo.observe.vacf = s.vacf;
-                mo.observe.covariance = s.covariance;
-                mo.observe.contacts = s.contacts;
-                write_md(s.cache_path, s.key, run_vibration(p, sp, pert, mo));
-                break;
-            }
-            case Stage::Kind::energy_search: {
-                const Packing p = read_packing(input_path(0));
-                const Spectrum sp = read_modes(input_path(1));
-                const SceneMd& req = s.is_sweep ? *scene.sweep : *scene.vibrate;
-                std::vector<MdRecord> grid;
-                for (std::size_t k = 2; k < s.inputs.size(); ++k) grid.push_back(read_md(input_path(k)));
-                write_search(s.cache_path, s.key, energy_search(p, sp, s.law, req, grid));
-                break;
-            }
-            case Stage::Kind::force_map: {
-                const Packing p = read_packing(input_path(0));
-                const double hw = scene.force_map->half_width > 0 ? scene.force_map->half_width
-                                                                   : 3.0 * scene.system.compression;
-                write_force_map(s.cache_path,
-                                three_disk_force_map(p, s.law, scene.force_map->grid, scene.force_map->grid, hw));
-                break;
-            }
-            case Stage::Kind::assemble:
-                assemble(scene, plan, s);
-                report.outputs.push_back(plan.result_path);
-                break;
-            case Stage::Kind::figures: {
-                if (opt.plot_dir.empty()) {
-                    ++report.stages_cached;
-                    continue;  // no scripts found: the result file is still complete
+                case Stage::Kind::three_disk: {
+                    ThreeDiskOptions o;
+                    o.bond_angles_deg = scene.system.angles;
+                    o.compression = scene.system.compression;
+                    o.alpha = s.law.alpha;
+                    o.sides = s.law.sides;
+                    write_packing(s.cache_path, make_three_disk(o));
+                    break;
                 }
-                std::string fmts;
-                for (const auto& x : scene.output.formats) fmts += (fmts.empty() ? "" : ",") + x;
-                const std::string prefix = (std::filesystem::path(plan.output_dir) / scene.name).string();
-                // An argument vector, not a shell command: an output directory named
-                // "o'; touch X" is a directory name, never code.
-                const std::vector<std::string> argv{opt.python, opt.plot_dir + "/jamvib_plot.py", plan.result_path,
-                                                    prefix, "--figure", scene.output.figure, "--formats", fmts};
-                const detail::ProcessResult pr = detail::run_process(argv);
-                if (!pr.started)
-                    throw Error(ErrorKind::external, "figures: cannot run " + detail::quoted_command(argv) + ": " + pr.error);
-                if (pr.status != 0)
-                    throw Error(ErrorKind::external, "figures: " + detail::quoted_command(argv) + " failed with status " +
-                                                         std::to_string(pr.status));
-                std::ofstream(s.cache_path) << s.key << "\n" << script_stamp << "\n";
-                for (const auto& x : figure_files(plan, scene)) report.outputs.push_back(x);
-                break;
+                case Stage::Kind::modes: {
+                    const Packing p = read_packing(input_path(0));
+                    if (scene.dos && scene.dos->method == "kpm") {  // the packing on this rank alone
+                        KpmOptions ko;
+                        ko.moments = scene.dos->moments;
+                        ko.probes = scene.dos->probes;
+                        ko.distributed = false;
+                        write_kpm_moments(s.cache_path, kpm_moments(p, s.law, ko));
+                        break;
+                    }
+                    SpectrumRequest rq;
+                    rq.vectors = s.vectors;
+                    rq.solver = SolverKind::dense;
+                    const Spectrum sp = dense_spectrum(p, s.law, rq);
+                    ModeFileMetadata meta;
+                    meta.packing = input_path(0);
+                    meta.alpha = s.law.alpha;
+                    meta.sides = s.law.sides;
+                    write_modes(s.cache_path, sp, meta);
+                    break;
+                }
+                case Stage::Kind::md: {
+                    const Packing p = read_packing(input_path(0));
+                    const Spectrum sp = read_modes(input_path(1));
+                    const SceneMd& req = s.is_sweep ? *scene.sweep : *scene.vibrate;
+                    Perturbation pert;
+                    pert.kind = perturbation_kind(req.perturbation);
+                    pert.mode = req.mode;
+                    pert.energy_per_particle = s.energy;
+                    if (s.search_target >= 0) {
+                        const Stage& search = plan.stages[s.inputs.back()];
+                        pert.energy_per_particle =
+                            searched_energies(search.cache_path, search.key, std::size_t(s.search_target) + 1).back();
+                        JAMVIB_VERIFY(std::isfinite(pert.energy_per_particle),
+                                      scene.path + ": the energy search '" + search.label + "' found no energy for "
+                                          + short_num(100 * req.missing_contacts[std::size_t(s.search_target)])
+                                          + "% contacts missing");
+                    }
+                    pert.seed = req.seed;
+                    if (pert.kind == PerturbationKind::mode)
+                        JAMVIB_VERIFY(req.mode <= sp.size(), scene.path + ": mode " + std::to_string(req.mode)
+                                                                 + " does not exist (the packing has "
+                                                                 + std::to_string(sp.size()) + " non-trivial modes)");
+                    MdOptions mo;
+                    mo.law = s.law;
+                    mo.periods = req.periods;
+                    mo.segment_periods = req.segment_periods;
+                    mo.observe.vacf = s.vacf;
+                    mo.observe.covariance = s.covariance;
+                    mo.observe.contacts = s.contacts;
+                    write_md(s.cache_path, s.key, run_vibration(p, sp, pert, mo));
+                    break;
+                }
+                case Stage::Kind::energy_search: {
+                    const Packing p = read_packing(input_path(0));
+                    const Spectrum sp = read_modes(input_path(1));
+                    const SceneMd& req = s.is_sweep ? *scene.sweep : *scene.vibrate;
+                    std::vector<MdRecord> grid;
+                    for (std::size_t k = 2; k < s.inputs.size(); ++k) grid.push_back(read_md(input_path(k)));
+                    write_search(s.cache_path, s.key, energy_search(p, sp, s.law, req, grid));
+                    break;
+                }
+                case Stage::Kind::force_map: {
+                    const Packing p = read_packing(input_path(0));
+                    const double hw =
+                        scene.force_map->half_width > 0 ? scene.force_map->half_width : 3.0 * scene.system.compression;
+                    write_force_map(s.cache_path,
+                                    three_disk_force_map(p, s.law, scene.force_map->grid, scene.force_map->grid, hw));
+                    break;
+                }
+                case Stage::Kind::assemble:
+                    assemble(scene, plan, s);
+                    report.outputs.push_back(plan.result_path);
+                    break;
+                case Stage::Kind::figures: {
+                    if (opt.plot_dir.empty()) {
+                        ++report.stages_cached;
+                        continue;  // no scripts found: the result file is still complete
+                    }
+                    std::string fmts;
+                    for (const auto& x : scene.output.formats) fmts += (fmts.empty() ? "" : ",") + x;
+                    const std::string prefix = (std::filesystem::path(plan.output_dir) / scene.name).string();
+                    // An argument vector, not a shell command: an output directory named
+                    // "o'; touch X" is a directory name, never code.
+                    const std::vector<std::string> argv{opt.python,       opt.plot_dir + "/jamvib_plot.py",
+                                                        plan.result_path, prefix,
+                                                        "--figure",       scene.output.figure,
+                                                        "--formats",      fmts};
+                    const detail::ProcessResult pr = detail::run_process(argv);
+                    if (!pr.started)
+                        throw Error(ErrorKind::external,
+                                    "figures: cannot run " + detail::quoted_command(argv) + ": " + pr.error);
+                    if (pr.status != 0)
+                        throw Error(ErrorKind::external, "figures: " + detail::quoted_command(argv)
+                                                             + " failed with status " + std::to_string(pr.status));
+                    std::ofstream(s.cache_path) << s.key << "\n" << script_stamp << "\n";
+                    for (const auto& x : figure_files(plan, scene)) report.outputs.push_back(x);
+                    break;
+                }
             }
-        }
-        s.cached = true;
-        ++report.stages_run;
+            s.cached = true;
+            ++report.stages_run;
         } catch (...) {
             if (ranks <= 1) throw;
             failure = std::current_exception();

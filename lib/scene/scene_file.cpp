@@ -51,8 +51,9 @@ public:
         else if (auto f = n.as_floating_point()) v = f->get();
         else fail(n, key, std::string("expected a number, got ") + type_name(n));
         if (!std::isfinite(v) || v < lo || v > hi || (lo_open && v == lo))
-            fail(n, key, "value " + format_number(v) + " out of range " + (lo_open ? "(" : "[") + format_number(lo) +
-                             ", " + format_number(hi) + "]");
+            fail(n, key,
+                 "value " + format_number(v) + " out of range " + (lo_open ? "(" : "[") + format_number(lo) + ", "
+                     + format_number(hi) + "]");
         return v;
     }
     std::int64_t integer(const std::string& key, std::int64_t def, std::int64_t lo, std::int64_t hi) {
@@ -61,8 +62,9 @@ public:
         auto i = n->as_integer();
         if (!i) fail(*n, key, std::string("expected an integer, got ") + type_name(*n));
         if (i->get() < lo || i->get() > hi)
-            fail(*n, key, "value " + std::to_string(i->get()) + " out of range [" + std::to_string(lo) + ", " +
-                              std::to_string(hi) + "]");
+            fail(*n, key,
+                 "value " + std::to_string(i->get()) + " out of range [" + std::to_string(lo) + ", "
+                     + std::to_string(hi) + "]");
         return i->get();
     }
     bool boolean(const std::string& key, bool def) {
@@ -77,13 +79,15 @@ public:
         if (!n) return def;
         return check_string(*n, key, choices);
     }
-    std::string check_string(const toml::node& n, const std::string& key, const std::vector<std::string>& choices) const {
+    std::string check_string(const toml::node& n, const std::string& key,
+                             const std::vector<std::string>& choices) const {
         auto s = n.as_string();
         if (!s) fail(n, key, std::string("expected a string, got ") + type_name(n));
         if (!choices.empty()) {
             bool ok = false;
             std::string list;
-            for (const auto& c : choices) ok = ok || c == s->get(), list += (list.empty() ? "" : ", ") + ("'" + c + "'");
+            for (const auto& c : choices)
+                ok = ok || c == s->get(), list += (list.empty() ? "" : ", ") + ("'" + c + "'");
             if (!ok) fail(n, key, "'" + s->get() + "' is not one of " + list);
         }
         return s->get();
@@ -94,8 +98,9 @@ public:
         auto a = n->as_array();
         if (!a) fail(*n, key, std::string("expected an array, got ") + type_name(*n));
         if (a->size() < min_size || a->size() > max_size)
-            fail(*n, key, "expected " + std::to_string(min_size) + " to " + std::to_string(max_size) + " entries, got " +
-                              std::to_string(a->size()));
+            fail(*n, key,
+                 "expected " + std::to_string(min_size) + " to " + std::to_string(max_size) + " entries, got "
+                     + std::to_string(a->size()));
         return a;
     }
     std::vector<double> numbers(const std::string& key, std::vector<double> def, double lo, double hi,
@@ -125,19 +130,27 @@ public:
             if (!allowed_.count(key)) {
                 std::string known;
                 for (const auto& a : allowed_) known += (known.empty() ? "" : ", ") + a;
-                input_error(where(source_, k.source()) + "[" + name_ + "] unknown key '" + key + "' (known: " + known + ")");
+                input_error(where(source_, k.source()) + "[" + name_ + "] unknown key '" + key + "' (known: " + known
+                            + ")");
             }
         }
     }
     static const char* type_name(const toml::node& n) {
         switch (n.type()) {
-            case toml::node_type::string: return "a string";
-            case toml::node_type::integer: return "an integer";
-            case toml::node_type::floating_point: return "a floating-point number";
-            case toml::node_type::boolean: return "a boolean";
-            case toml::node_type::array: return "an array";
-            case toml::node_type::table: return "a table";
-            default: return "a date/time";
+            case toml::node_type::string:
+                return "a string";
+            case toml::node_type::integer:
+                return "an integer";
+            case toml::node_type::floating_point:
+                return "a floating-point number";
+            case toml::node_type::boolean:
+                return "a boolean";
+            case toml::node_type::array:
+                return "an array";
+            case toml::node_type::table:
+                return "a table";
+            default:
+                return "a date/time";
         }
     }
 
@@ -171,7 +184,8 @@ Scene build(const toml::table& root, const toml::table* full, const std::string&
         const toml::node* n = root.get(key);
         top.node(key);
         const toml::node* o = full && key != "full" ? full->get(key) : nullptr;
-        if (o && !o->is_table()) top.fail(*o, "full." + key, std::string("expected a table, got ") + TableReader::type_name(*o));
+        if (o && !o->is_table())
+            top.fail(*o, "full." + key, std::string("expected a table, got ") + TableReader::type_name(*o));
         if (n && !n->is_table()) top.fail(*n, key, std::string("expected a table, got ") + TableReader::type_name(*n));
         if (!n && !o) return nullptr;
         if (!n) return o->as_table();
@@ -191,8 +205,9 @@ Scene build(const toml::table& root, const toml::table* full, const std::string&
         const toml::node* n = over(scene) && over(scene)->get("name") ? over(scene)->get("name") : scene->get("name");
         // The name becomes a file and folder name (NAME.h5, jamvib-out/NAME): a plain name,
         // never "..", a hidden file or a path.
-        if (s.name.empty() || s.name.size() > 64 ||
-            s.name.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-.") != std::string::npos
+        if (s.name.empty() || s.name.size() > 64
+            || s.name.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-.")
+                   != std::string::npos
             || s.name.front() == '.' || s.name.find("..") != std::string::npos)
             r.fail(*n, "name", "'" + s.name + "' must be 1-64 characters of letters, digits, '_', '-', '.', not starting "
                                "with '.' and without '..'");
@@ -205,7 +220,9 @@ Scene build(const toml::table& root, const toml::table* full, const std::string&
         TableReader r(*system, source, "system", over(system));
         if (!r.has("kind")) r.fail_table("missing key 'kind' (\"generate\", \"files\" or \"three-disk\")");
         const std::string kind = r.string("kind", "", {"generate", "files", "three-disk"});
-        s.system.kind = kind == "generate" ? SystemKind::generate : kind == "files" ? SystemKind::files : SystemKind::three_disk;
+        s.system.kind = kind == "generate" ? SystemKind::generate
+                        : kind == "files"  ? SystemKind::files
+                                           : SystemKind::three_disk;
         if (s.system.kind == SystemKind::generate) {
             s.system.n = std::size_t(r.integer("n", 32, 4, 1'000'000));
             s.system.delta_phi = r.numbers("delta_phi", s.system.delta_phi, 1e-9, 0.2, 1, 64);
@@ -217,7 +234,8 @@ Scene build(const toml::table& root, const toml::table* full, const std::string&
             if (!r.has("files")) r.fail_table("missing key 'files' (packing files, relative to the scene file)");
             for (const std::string& f : r.strings("files", {}, {}, 1, 100'000)) {
                 if (f.find('\0') != std::string::npos)
-                    r.fail(*r.node("files"), "files", "packing file name '" + f.substr(0, f.find('\0')) + "\\u0000...' contains a NUL");
+                    r.fail(*r.node("files"), "files",
+                           "packing file name '" + f.substr(0, f.find('\0')) + "\\u0000...' contains a NUL");
                 std::filesystem::path p(f);
                 if (p.is_relative()) p = std::filesystem::path(directory) / p;
                 p = p.lexically_normal();
@@ -255,7 +273,8 @@ Scene build(const toml::table& root, const toml::table* full, const std::string&
         }
         r.finish();
     }
-    if (s.system.kind == SystemKind::three_disk && !root.get("law") && !(full && full->get("law"))) s.laws.alpha = {1.5};
+    if (s.system.kind == SystemKind::three_disk && !root.get("law") && !(full && full->get("law")))
+        s.laws.alpha = {1.5};
     if (const toml::table* t = table("modes")) {
         TableReader r(*t, source, "modes", over(t));
         r.finish();
@@ -268,7 +287,8 @@ Scene build(const toml::table& root, const toml::table* full, const std::string&
         d.scaled = r.boolean("scaled", true);
         d.method = r.string("method", "exact", {"exact", "kpm"});
         d.moments = std::size_t(r.integer("moments", KpmOptions{}.moments, 2, 1'000'000));
-        if (d.moments % 2) input_error(where(source, t->source()) + "[dos] moments must be even, got " + std::to_string(d.moments));
+        if (d.moments % 2)
+            input_error(where(source, t->source()) + "[dos] moments must be even, got " + std::to_string(d.moments));
         d.probes = std::size_t(r.integer("probes", 16, 1, 100'000));
         r.finish();
         s.dos = d;
@@ -290,8 +310,9 @@ Scene build(const toml::table& root, const toml::table* full, const std::string&
         TableReader r(*t, source, "vibrate", over(t));
         SceneMd m = read_md(r);
         if (!r.has("energies") && !r.has("missing_contacts"))
-            r.fail_table("missing key 'energies' (E/N values) or 'missing_contacts' (fractions of MS contacts "
-                         "missing, energies solved by bisection)");
+            r.fail_table(
+                "missing key 'energies' (E/N values) or 'missing_contacts' (fractions of MS contacts "
+                "missing, energies solved by bisection)");
         if (r.has("energies") && r.has("missing_contacts"))
             r.fail(*r.node("missing_contacts"), "missing_contacts",
                    "cannot be given with 'energies' (the energies are solved from it)");
@@ -307,7 +328,8 @@ Scene build(const toml::table& root, const toml::table* full, const std::string&
         const double lo = r.number("energy_min", 1e-14, 0.0, 1.0, true);
         const double hi = r.number("energy_max", 1e-6, 0.0, 1.0, true);
         const auto points = r.integer("points", 16, 2, 10'000);
-        if (!(hi > lo)) r.fail(r.node("energy_max") ? *r.node("energy_max") : *t, "energy_max", "must be larger than energy_min");
+        if (!(hi > lo))
+            r.fail(r.node("energy_max") ? *r.node("energy_max") : *t, "energy_max", "must be larger than energy_min");
         for (std::int64_t k = 0; k < points; ++k)
             m.energies.push_back(lo * std::pow(hi / lo, double(k) / double(points - 1)));
         r.finish();
@@ -381,8 +403,9 @@ Scene parse_scene(const std::string& text, const std::string& source, const std:
     // not exist or a plain value directly under [full].
     const toml::table* f = root["full"].as_table();
     if (f) {
-        static const std::set<std::string> tables{"scene", "system", "law", "modes", "dos", "force_distribution",
-                                                  "gamma", "vibrate", "sweep", "force_map", "peaks", "output"};
+        static const std::set<std::string> tables{
+            "scene", "system",  "law",   "modes",     "dos",   "force_distribution",
+            "gamma", "vibrate", "sweep", "force_map", "peaks", "output"};
         for (const auto& [k, v] : *f) {
             const std::string key(k.str());
             if (!tables.count(key)) {
@@ -391,8 +414,8 @@ Scene parse_scene(const std::string& text, const std::string& source, const std:
                 input_error(where(source, k.source()) + "[full] unknown table '" + key + "' (known: " + known + ")");
             }
             if (!v.is_table())
-                input_error(where(source, k.source()) + "[full] " + key + ": expected a table [full." + key + "], got " +
-                            TableReader::type_name(v));
+                input_error(where(source, k.source()) + "[full] " + key + ": expected a table [full." + key + "], got "
+                            + TableReader::type_name(v));
         }
     }
     Scene with_full = build(root, f, source, directory);

@@ -49,10 +49,10 @@ SpectrumRequest with_option_defaults(const SpectrumRequest& user_request) {
 /// "Spectrum slicing driver").
 route::Team choose_team(const SpectrumRequest& request, SolverKind kind) {
     route::Team team;
-    const bool lowest_in_slices = kind == SolverKind::shift_invert && request.which == SpectrumRequest::Which::lowest &&
-                                  request.count >= 16 * std::size_t(world_size());
-    if (request.distributed && request.tuning.rank_slices && world_size() > 1 &&
-        (kind == SolverKind::slicing || lowest_in_slices)) {
+    const bool lowest_in_slices = kind == SolverKind::shift_invert && request.which == SpectrumRequest::Which::lowest
+                                  && request.count >= 16 * std::size_t(world_size());
+    if (request.distributed && request.tuning.rank_slices && world_size() > 1
+        && (kind == SolverKind::slicing || lowest_in_slices)) {
         team.comm = PETSC_COMM_WORLD;
         MPI_Comm_rank(team.comm, &team.rank);
         MPI_Comm_size(team.comm, &team.size);
@@ -84,8 +84,8 @@ void solve_lowest(route::Problem& p, std::size_t want) {
 void solve_range(route::Problem& p) {
     route::InertiaCounter counter(p.A());
     const route::RangeCounts r = route::count_range(p, counter);
-    if (r.lowest > 0 && r.lowest <= p.slice_block &&
-        route::block_route(p.request, p.comm, p.s.n_dof, p.deflation.size(), r.lowest)) {
+    if (r.lowest > 0 && r.lowest <= p.slice_block
+        && route::block_route(p.request, p.comm, p.s.n_dof, p.deflation.size(), r.lowest)) {
         counter.release();
         p.clock.mark("zero_count");
         route::range_as_lowest(p, r.lowest, r.k_hi);
@@ -102,8 +102,8 @@ Spectrum compute_spectrum(const Packing& packing, const PairLaw& law, const Spec
     if (request.which == Which::lowest) JAMVIB_VERIFY(request.count > 0, "modes: --lowest K needs K >= 1");
     if (request.which == Which::range)
         JAMVIB_VERIFY(request.omega_max > request.omega_min && request.omega_min >= 0,
-                      "modes: --range W1:W2 needs 0 <= W1 < W2, got " + format_number(request.omega_min) + ":" +
-                          format_number(request.omega_max));
+                      "modes: --range W1:W2 needs 0 <= W1 < W2, got " + format_number(request.omega_min) + ":"
+                          + format_number(request.omega_max));
     SolverKind kind = request.solver;
     const std::size_t rows = reduced_rows(packing);
     if (kind == SolverKind::automatic) {
@@ -111,14 +111,17 @@ Spectrum compute_spectrum(const Packing& packing, const PairLaw& law, const Spec
         // 2000 rows (jamvib-bench-spectrum --dense-n).
         if (rows <= 2000) kind = SolverKind::dense;
         else if (request.which == Which::all) kind = SolverKind::dense;
-        else if (request.which == Which::lowest) kind = request.count * 4 >= rows ? SolverKind::dense : SolverKind::shift_invert;
+        else if (request.which == Which::lowest)
+            kind = request.count * 4 >= rows ? SolverKind::dense : SolverKind::shift_invert;
         else kind = rows <= 4000 ? SolverKind::dense : SolverKind::slicing;
     }
     if (kind == SolverKind::dense) {
         // Checked here, before the solve: the dense solver reads no PETSc option.
         const auto options = petsc::parse_options(request.solver_options, "modes: solver_options");
-        JAMVIB_VERIFY(options.empty(), "modes: solver_options apply to the SLEPc solvers; the dense solver reads none "
-                                       "(got " + (options.empty() ? std::string() : options.front().first) + ")");
+        JAMVIB_VERIFY(options.empty(),
+                      "modes: solver_options apply to the SLEPc solvers; the dense solver reads none "
+                      "(got "
+                          + (options.empty() ? std::string() : options.front().first) + ")");
         return dense_spectrum(packing, law, request);
     }
     // An interval (or everything) is only reachable by slicing among the SLEPc routes.
@@ -146,8 +149,8 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
     if (kind == SolverKind::shift_invert) {
         JAMVIB_VERIFY(request.which == SpectrumRequest::Which::lowest || request.which == SpectrumRequest::Which::all,
                       "modes: shift-invert computes the lowest K modes; use slicing for --range");
-        const std::size_t want = request.which == SpectrumRequest::Which::all ? p.nontrivial
-                                                                              : std::min(request.count, p.nontrivial);
+        const std::size_t want =
+            request.which == SpectrumRequest::Which::all ? p.nontrivial : std::min(request.count, p.nontrivial);
         if (want == 0) return std::move(p.s);
         solve_lowest(p, want);
     } else {

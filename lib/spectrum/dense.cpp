@@ -77,10 +77,14 @@ SolverKind parse_solver(const std::string& text, const std::string& what) {
 
 std::string to_string(SolverKind kind) {
     switch (kind) {
-        case SolverKind::automatic: return "auto";
-        case SolverKind::dense: return "dense";
-        case SolverKind::shift_invert: return "shift-invert";
-        case SolverKind::slicing: return "slicing";
+        case SolverKind::automatic:
+            return "auto";
+        case SolverKind::dense:
+            return "dense";
+        case SolverKind::shift_invert:
+            return "shift-invert";
+        case SolverKind::slicing:
+            return "slicing";
     }
     return "?";
 }
@@ -95,7 +99,8 @@ struct Csr {
         const int m = int(start.size()) - 1;
         for (int r = 0; r < m; ++r) {
             double acc = 0.0;
-            for (int k = start[std::size_t(r)]; k < start[std::size_t(r) + 1]; ++k) acc += value[std::size_t(k)] * x[col[std::size_t(k)]];
+            for (int k = start[std::size_t(r)]; k < start[std::size_t(r) + 1]; ++k)
+                acc += value[std::size_t(k)] * x[col[std::size_t(k)]];
             y[r] = acc;
         }
     }
@@ -105,7 +110,8 @@ Csr to_csr(const std::vector<Triplet>& triplets, const std::vector<int>& dof, in
     Csr c;
     c.start.assign(std::size_t(m) + 1, 0);
     for (const Triplet& t : triplets)
-        if (dof[std::size_t(t.row)] >= 0 && dof[std::size_t(t.col)] >= 0) ++c.start[std::size_t(dof[std::size_t(t.row)]) + 1];
+        if (dof[std::size_t(t.row)] >= 0 && dof[std::size_t(t.col)] >= 0)
+            ++c.start[std::size_t(dof[std::size_t(t.row)]) + 1];
     for (int r = 0; r < m; ++r) c.start[std::size_t(r) + 1] += c.start[std::size_t(r)];
     std::vector<int> fill(c.start.begin(), c.start.end() - 1);
     c.col.resize(std::size_t(c.start.back()));
@@ -145,8 +151,8 @@ Spectrum dense_spectrum(const Packing& packing, const PairLaw& law, const Spectr
     s.n_dof = std::size_t(m);
     s.solver = "dense";
     if (m == 0) return s;
-    JAMVIB_VERIFY(m <= 40000, "modes: dense solver limited to 20000 mobile disks (got " + std::to_string(m / 2) +
-                                  "); use --solver slepc with --lowest K or --range W1:W2");
+    JAMVIB_VERIFY(m <= 40000, "modes: dense solver limited to 20000 mobile disks (got " + std::to_string(m / 2)
+                                  + "); use --solver slepc with --lowest K or --range W1:W2");
     const Csr K = to_csr(hessian_triplets(packing, law, request.hessian), dof, m);
     std::vector<double> a(std::size_t(m) * std::size_t(m), 0.0);
     for (int r = 0; r < m; ++r)
@@ -156,7 +162,8 @@ Spectrum dense_spectrum(const Packing& packing, const PairLaw& law, const Spectr
     double bound = 0.0;
     for (int r = 0; r < m; ++r) {
         double row = 0.0;
-        for (int k = K.start[std::size_t(r)]; k < K.start[std::size_t(r) + 1]; ++k) row += std::abs(K.value[std::size_t(k)]);
+        for (int k = K.start[std::size_t(r)]; k < K.start[std::size_t(r) + 1]; ++k)
+            row += std::abs(K.value[std::size_t(k)]);
         bound = std::max(bound, row);
     }
     // Rigid translations of a periodic box with no fixed disks: t_x ∝ √m_i x̂ over mobile

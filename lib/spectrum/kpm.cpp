@@ -29,8 +29,8 @@ std::uint64_t splitmix64(std::uint64_t x) {
 // ±1 for (seed, probe, disk, component): the probe depends on the disk, not on the rank
 // that owns its row or on the spatial renumbering of the rows.
 double rademacher(std::uint64_t seed, std::size_t probe, std::uint32_t disk, int component) {
-    const std::uint64_t h = splitmix64(splitmix64(splitmix64(seed) ^ std::uint64_t(probe)) ^
-                                       (2 * std::uint64_t(disk) + std::uint64_t(component)));
+    const std::uint64_t h = splitmix64(splitmix64(splitmix64(seed) ^ std::uint64_t(probe))
+                                       ^ (2 * std::uint64_t(disk) + std::uint64_t(component)));
     return (h >> 63) ? 1.0 : -1.0;
 }
 
@@ -98,12 +98,14 @@ ProbeDensities packing_density(const KpmMoments& k, const std::vector<double>& e
 KpmMoments kpm_moments(const Packing& packing, const PairLaw& law, const KpmOptions& o) {
     JAMVIB_VERIFY(o.moments >= 2 && o.moments % 2 == 0 && o.moments <= 1'000'000,
                   "kpm: moments must be even, 2 .. 1e6, got " + std::to_string(o.moments));
-    JAMVIB_VERIFY(o.probes >= 1 && o.probes <= 100'000, "kpm: probes must be 1 .. 1e5, got " + std::to_string(o.probes));
+    JAMVIB_VERIFY(o.probes >= 1 && o.probes <= 100'000,
+                  "kpm: probes must be 1 .. 1e5, got " + std::to_string(o.probes));
     JAMVIB_VERIFY(std::isfinite(o.margin) && o.margin > 0 && o.margin <= 1,
                   "kpm: margin must be in (0, 1], got " + format_number(o.margin));
     JAMVIB_VERIFY(Session::active(), "kpm: the density of states from matrix-vector products needs a jamvib::Session");
     const auto t0 = std::chrono::steady_clock::now();
-    const detail::DistributedHessian H = detail::assemble_hessian(packing, law, o.hessian, o.distributed ? PETSC_COMM_WORLD : PETSC_COMM_SELF);
+    const detail::DistributedHessian H =
+        detail::assemble_hessian(packing, law, o.hessian, o.distributed ? PETSC_COMM_WORLD : PETSC_COMM_SELF);
     const detail::DofLayout& L = H.layout;
     const std::vector<petsc::VecHandle> translations = detail::translation_vectors(packing, H, o.hessian.mass_weighted);
     KpmMoments out;
@@ -147,7 +149,8 @@ KpmMoments kpm_moments(const Packing& packing, const PairLaw& law, const KpmOpti
             for (int c = 0; c < 2; ++c) v[2 * b + c] = rademacher(o.seed, p, disk, c);
         }
         JAMVIB_PETSC(VecRestoreArray(prev.get(), &v));
-        for (const petsc::VecHandle& t : translations) JAMVIB_PETSC(VecAXPY(prev.get(), -dot(t.get(), prev.get()), t.get()));
+        for (const petsc::VecHandle& t : translations)
+            JAMVIB_PETSC(VecAXPY(prev.get(), -dot(t.get(), prev.get()), t.get()));
         // φ_1 = x(K) φ_0. The doubling relations μ_2n = 2⟨φ_n, φ_n⟩ − μ_0 and
         // μ_2n+1 = 2⟨φ_n+1, φ_n⟩ − μ_1 give M moments for M/2 products.
         JAMVIB_PETSC(MatMult(K, prev.get(), product.get()));
@@ -201,8 +204,9 @@ KpmDensity kpm_density(const std::vector<const KpmMoments*>& packings, const std
     for (double& e : out.error) e = std::sqrt(e);
     for (const KpmMoments* k : packings) {
         const std::vector<double> g = jackson(k->moments.size());
-        out.zero_weight += share * (primitive(k->moments, g, std::numbers::pi) -
-                                    primitive(k->moments, g, theta_of(out.resolution, k->scale)));
+        out.zero_weight += share
+                           * (primitive(k->moments, g, std::numbers::pi)
+                              - primitive(k->moments, g, theta_of(out.resolution, k->scale)));
     }
     return out;
 }
@@ -267,10 +271,11 @@ KpmMoments read_kpm_moments(const std::string& path) {
     k.seconds = f.read_attribute_double("/kpm", "seconds");
     const std::size_t m = k.moments.size(), r = k.probe_weights.size();
     JAMVIB_VERIFY(m >= 2 && r >= 1 && dims.size() == 2 && dims[0] == r && dims[1] == m,
-                  path + ": /kpm/probe_moments must be [probes, moments] = [" + std::to_string(r) + ", " +
-                      std::to_string(m) + "]");
+                  path + ": /kpm/probe_moments must be [probes, moments] = [" + std::to_string(r) + ", "
+                      + std::to_string(m) + "]");
     JAMVIB_VERIFY(std::isfinite(k.scale) && k.scale > 0, path + ": /kpm@scale must be positive");
-    for (double w : k.probe_weights) JAMVIB_VERIFY(std::isfinite(w) && w > 0, path + ": /kpm/probe_weights must be positive");
+    for (double w : k.probe_weights)
+        JAMVIB_VERIFY(std::isfinite(w) && w > 0, path + ": /kpm/probe_weights must be positive");
     for (double x : k.moments) JAMVIB_VERIFY(std::isfinite(x), path + ": /kpm/moments holds a non-finite value");
     return k;
 }

@@ -75,7 +75,8 @@ Spectrum read_modes(const std::string& path, ModeFileMetadata* meta) {
     s.n_negative = std::size_t(attr_int("n_negative", 0));
     s.n_dof = std::size_t(attr_int("n_dof", 0));
     s.solver = f.read_attribute_string("/modes", "solver");
-    if (f.has_attribute("/modes", "zero_threshold")) s.zero_threshold = f.read_attribute_double("/modes", "zero_threshold");
+    if (f.has_attribute("/modes", "zero_threshold"))
+        s.zero_threshold = f.read_attribute_double("/modes", "zero_threshold");
     if (f.has_attribute("/modes", "k_max")) s.k_max = f.read_attribute_double("/modes", "k_max");
     if (f.has_attribute("/modes", "seconds")) s.seconds = f.read_attribute_double("/modes", "seconds");
     std::int64_t n = attr_int("n_particles", -1);
@@ -84,11 +85,11 @@ Spectrum read_modes(const std::string& path, ModeFileMetadata* meta) {
         s.eigenvectors = f.read_double("/modes/eigenvectors", &dims);
         JAMVIB_VERIFY(dims.size() == 2 && dims[0] == k && dims[1] % 2 == 0,
                       path + ": /modes/eigenvectors must be [K, 2N] with K = " + std::to_string(k));
-        JAMVIB_VERIFY(n < 0 || dims[1] == hsize_t(2 * n),
-                      path + ": /modes/eigenvectors has " + std::to_string(dims[1]) + " columns, expected 2N = " +
-                          std::to_string(2 * n));
+        JAMVIB_VERIFY(n < 0 || dims[1] == hsize_t(2 * n), path + ": /modes/eigenvectors has " + std::to_string(dims[1])
+                                                              + " columns, expected 2N = " + std::to_string(2 * n));
         n = std::int64_t(dims[1] / 2);
-        for (double x : s.eigenvectors) JAMVIB_VERIFY(std::isfinite(x), path + ": /modes/eigenvectors holds NaN or Inf");
+        for (double x : s.eigenvectors)
+            JAMVIB_VERIFY(std::isfinite(x), path + ": /modes/eigenvectors holds NaN or Inf");
     }
     JAMVIB_VERIFY(n >= 0, path + ": /modes needs attribute n_particles (or /modes/eigenvectors)");
     s.n = std::size_t(n);

@@ -42,12 +42,11 @@ bool factor_failed(EPS eps) {
     return reason != PC_NOERROR;
 }
 
-
 /// Lanczos tolerance for k_max. k_max sets the zero threshold (1e-10 k_max) and scales the
 /// residuals, so a few digits do, and Lanczos converges slowly at the dense top of the
 /// spectrum (each further digit costs iterations; the "k_max" stage of jamvib-bench-spectrum
-/// times it), while 1e-4 moves k_max by a few parts in 1e6. Ritz values approach k_max from below, so the estimate errs on the side of stricter residual ratios
-/// and a lower zero threshold.
+/// times it), while 1e-4 moves k_max by a few parts in 1e6. Ritz values approach k_max from below, so the estimate errs
+/// on the side of stricter residual ratios and a lower zero threshold.
 constexpr double kmax_tolerance = 1e-4;
 
 /// Largest eigenvalue of K by Lanczos (matrix-vector products only; own option prefix so
@@ -125,7 +124,6 @@ void keep_lowest(Spectrum& s, std::size_t want, bool vectors) {
     if (vectors) s.eigenvectors.resize(want * 2 * s.n);
 }
 
-
 /// A Krylov–Schur shift-and-invert EPS on \p A for the \p want eigenvalues nearest \p target,
 /// set up (K − σI factored), \p deflation kept out of the Krylov basis. When K − σI is
 /// known positive definite (\p positive_definite: σ below 0 and K a minimum) and the
@@ -182,8 +180,8 @@ void run_shift_invert(petsc::EpsHandle& eps, Mat A, MPI_Comm comm, const char* p
     PetscInt nconv = 0;
     JAMVIB_PETSC(EPSGetConverged(eps.get(), &nconv));
     if (std::size_t(nconv) < want)
-        numerical_error("modes: SLEPc shift-invert converged " + std::to_string(nconv) + " of " + std::to_string(want) +
-                        " requested modes (try -eps_ncv or -eps_max_it)");
+        numerical_error("modes: SLEPc shift-invert converged " + std::to_string(nconv) + " of " + std::to_string(want)
+                        + " requested modes (try -eps_ncv or -eps_max_it)");
 }
 
 /// ω = √k, negative for a negative k (an unstable mode keeps its sign).
@@ -317,7 +315,8 @@ void agree_on_failure(const std::string& failure, const Team& team) {
     MPI_Bcast(&length, 1, MPI_INT, first, team.comm);
     std::string message = first == team.rank ? failure : std::string(std::size_t(length), ' ');
     MPI_Bcast(message.data(), length, MPI_CHAR, first, team.comm);
-    throw Error(ErrorKind::numerical, first == team.rank ? message : message + " (on rank " + std::to_string(first) + ")");
+    throw Error(ErrorKind::numerical,
+                first == team.rank ? message : message + " (on rank " + std::to_string(first) + ")");
 }
 
 /// k_max on a team whose ranks each hold K: block Lanczos on K with the basis split by rows
@@ -395,8 +394,9 @@ void merge_over_team(Spectrum& s, const Team& team, bool vectors) {
         s.frequencies.push_back(signed_frequency(k[i]));
         s.residuals.push_back(res[i]);
         s.participation.push_back(part[i]);
-        if (vectors) s.eigenvectors.insert(s.eigenvectors.end(), vec.begin() + std::ptrdiff_t(i * 2 * s.n),
-                                           vec.begin() + std::ptrdiff_t((i + 1) * 2 * s.n));
+        if (vectors)
+            s.eigenvectors.insert(s.eigenvectors.end(), vec.begin() + std::ptrdiff_t(i * 2 * s.n),
+                                  vec.begin() + std::ptrdiff_t((i + 1) * 2 * s.n));
     }
 }
 

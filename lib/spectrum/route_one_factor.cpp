@@ -10,7 +10,8 @@ void lowest_on_one_factor(Problem& p, std::size_t want) {
     petsc::EpsHandle eps;
     run_shift_invert(eps, p.A(), p.comm, nullptr, p.H.gershgorin_bound, want, p.tol, p.deflation, true);
     p.clock.mark("solve");
-    collect(eps.get(), p.H, p.request, p.comm, p.s, [](double) { return true; }, want);
+    collect(
+        eps.get(), p.H, p.request, p.comm, p.s, [](double) { return true; }, want);
     p.clock.mark("residuals");
 }
 

@@ -48,9 +48,9 @@ void range_as_lowest(Problem& p, std::size_t want, double k_hi) {
     // The count says all of them lie below k_hi; a pair at or above it would mean a missed
     // one below.
     if (s.size() != want || (want > 0 && !(s.eigenvalues.back() < k_hi)))
-        numerical_error("modes: the lowest " + std::to_string(want) +
-                        " modes by inertia do not all lie in the range (shift-invert found " +
-                        std::to_string(s.size()) + ")");
+        numerical_error("modes: the lowest " + std::to_string(want)
+                        + " modes by inertia do not all lie in the range (shift-invert found "
+                        + std::to_string(s.size()) + ")");
 }
 
 }  // namespace jamvib::route

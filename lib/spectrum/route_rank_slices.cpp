@@ -48,9 +48,8 @@ std::vector<Slice> bracket_rank_slices(Problem& p, std::size_t want, const std::
         // Evenness only balances the work; after two re-aims any bracket of all wanted modes does.
         if (even || (round >= 2 && bracketed)) break;
         if (round >= 8)
-            numerical_error("modes: could not bracket the lowest " + std::to_string(want) +
-                            " modes by inertia (last: " + std::to_string(counts.back()) + " below " +
-                            format_number(top) + ")");
+            numerical_error("modes: could not bracket the lowest " + std::to_string(want) + " modes by inertia (last: "
+                            + std::to_string(counts.back()) + " below " + format_number(top) + ")");
         // Re-aim at k_want by the measured slope, 4 % above it (modes found above the wanted
         // ones are wasted work); if nothing is below yet, ×4.
         const std::int64_t c = counts.back();
@@ -106,8 +105,8 @@ void lowest_by_rank_slices(Problem& p, std::size_t want) {
     clock.mark("solve");
     MPI_Allreduce(MPI_IN_PLACE, own.data(), int(P), MPI_DOUBLE, MPI_SUM, team.comm);
     for (std::size_t r = 0; r < P; ++r)
-        s.stage_seconds.emplace_back("solve_rank_" + std::to_string(r) + "_" + std::to_string(slices[r].count()) + "_modes",
-                                     own[r]);
+        s.stage_seconds.emplace_back(
+            "solve_rank_" + std::to_string(r) + "_" + std::to_string(slices[r].count()) + "_modes", own[r]);
     merge_over_team(s, team, request.vectors);
     // The slices hold every mode below σ_top (≥ want of them): keep the lowest want.
     if (s.size() > want) keep_lowest(s, want, request.vectors);

@@ -106,10 +106,11 @@ double start_above_zero_modes(Problem& p) {
         std::sort(lowest.begin(), lowest.end());
         first = lowest[soft];
         if (first <= zero)
-            numerical_error("modes: shift-invert found more zero modes than the inertia count (" +
-                            std::to_string(soft) + ")");
+            numerical_error("modes: shift-invert found more zero modes than the inertia count (" + std::to_string(soft)
+                            + ")");
         if (s.n_zero_unexpected > 0 && team.rank == 0)
-            collect(low.get(), H, request, comm, s, [&](double k) { return std::abs(k) < zero; }, soft);
+            collect(
+                low.get(), H, request, comm, s, [&](double k) { return std::abs(k) < zero; }, soft);
     } catch (const std::exception& e) {
         failure = e.what();
     }
@@ -139,8 +140,7 @@ void solve_slices(Problem& p, InertiaCounter& counter, double k_lo, double k_hi)
         const std::vector<int> owner = assign_slices(slices, team.size);
         std::unique_ptr<detail::ShiftInverse> op;
         for (std::size_t j = 0; j < slices.size(); ++j)
-            if (owner[j] == team.rank)
-                solve_slice(A, H, request, comm, slices[j], tol, nontrivial, deflation, s, op);
+            if (owner[j] == team.rank) solve_slice(A, H, request, comm, slices[j], tol, nontrivial, deflation, s, op);
     } catch (const std::exception& e) {
         failure = e.what();
     }
@@ -186,8 +186,8 @@ std::pair<std::size_t, std::size_t> count_in_slice(const std::vector<double>& fo
 /// this rank's shift-invert operator from an earlier slice (null at first): it is refactored
 /// at this slice's centre, keeping its symbolic analysis (about half the cost of a
 /// fresh factorization). Appends the pairs to \p s.
-void solve_slice(Mat A, const DistributedHessian& H, const SpectrumRequest& request, MPI_Comm comm,
-                 const Slice& sl, double tol, std::size_t nontrivial, const std::vector<Vec>& deflation, Spectrum& s,
+void solve_slice(Mat A, const DistributedHessian& H, const SpectrumRequest& request, MPI_Comm comm, const Slice& sl,
+                 double tol, std::size_t nontrivial, const std::vector<Vec>& deflation, Spectrum& s,
                  std::unique_ptr<detail::ShiftInverse>& op) {
     const auto count = std::size_t(sl.count());
     // The lowest slice (a = −∞, from 0 up) is solved at a target just below 0, where K − σI
@@ -232,8 +232,9 @@ void solve_slice(Mat A, const DistributedHessian& H, const SpectrumRequest& requ
             return;
         }
         if (inside > count || attempt >= 4 || want >= nontrivial)
-            numerical_error("modes: slice [" + format_number(sl.a) + ", " + format_number(sl.b) + ") holds " +
-                            std::to_string(count) + " modes by inertia, shift-invert found " + std::to_string(inside));
+            numerical_error("modes: slice [" + format_number(sl.a) + ", " + format_number(sl.b) + ") holds "
+                            + std::to_string(count) + " modes by inertia, shift-invert found "
+                            + std::to_string(inside));
         want *= 2;
     }
 }
@@ -267,14 +268,14 @@ bool lowest_by_slices(Problem& p, std::size_t want) {
         const auto w = std::int64_t(want);
         if (found >= w && (found <= w + w / 10 + 8 || round >= 3)) break;
         if (round >= 8)
-            numerical_error("modes: could not bracket the lowest " + std::to_string(want) + " modes by inertia (last: " +
-                            std::to_string(found) + " below " + format_number(top) + ")");
+            numerical_error("modes: could not bracket the lowest " + std::to_string(want) + " modes by inertia (last: "
+                            + std::to_string(found) + " below " + format_number(top) + ")");
         top = found > 0 ? top * double(want) / double(found) * 1.04 : 4.0 * top;
     }
     slice_range(p, counter, zero, top);
     if (s.size() < want)
-        numerical_error("modes: slicing returned " + std::to_string(s.size()) + " of the lowest " + std::to_string(want) +
-                        " modes");
+        numerical_error("modes: slicing returned " + std::to_string(s.size()) + " of the lowest " + std::to_string(want)
+                        + " modes");
     keep_lowest(s, want, request.vectors);
     s.solver = to_string(SolverKind::slicing);  // what ran (the request was shift-invert)
     return true;

@@ -70,16 +70,16 @@ struct Problem {
 
     SpectrumRequest request;  ///< the caller's, with the block size default filled
     Team team;
-    MPI_Comm comm;            ///< where K lives: PETSC_COMM_WORLD (distributed) or PETSC_COMM_SELF
+    MPI_Comm comm;  ///< where K lives: PETSC_COMM_WORLD (distributed) or PETSC_COMM_SELF
     DistributedHessian H;
     std::vector<petsc::VecHandle> translations;
     std::vector<Vec> deflation;  ///< the translations' handles, for every solve
     Spectrum s;
     StageClock clock;
-    double zero = 0;             ///< s.zero_threshold
-    double tol = 0;              ///< iterative tolerance (request.tolerance, at least 1e-14)
-    std::size_t nontrivial = 0;  ///< rows minus the deflated translations
-    std::size_t slice_block = 0; ///< modes per slice (request.tuning.slice_block, at least 10)
+    double zero = 0;              ///< s.zero_threshold
+    double tol = 0;               ///< iterative tolerance (request.tolerance, at least 1e-14)
+    std::size_t nontrivial = 0;   ///< rows minus the deflated translations
+    std::size_t slice_block = 0;  ///< modes per slice (request.tuning.slice_block, at least 10)
 
     [[nodiscard]] Mat A() const { return H.matrix.get(); }
 };
@@ -255,8 +255,8 @@ struct Slice {
 /// Solves one slice by shift-invert at its centre, translations deflated, checked against
 /// its inertia count; \p op is this rank's shift-invert operator from an earlier slice (null
 /// at first), refactored at this slice's centre. Appends the pairs to \p s (route_slicing.cpp).
-void solve_slice(Mat A, const DistributedHessian& H, const SpectrumRequest& request, MPI_Comm comm,
-                 const Slice& sl, double tol, std::size_t nontrivial, const std::vector<Vec>& deflation, Spectrum& s,
+void solve_slice(Mat A, const DistributedHessian& H, const SpectrumRequest& request, MPI_Comm comm, const Slice& sl,
+                 double tol, std::size_t nontrivial, const std::vector<Vec>& deflation, Spectrum& s,
                  std::unique_ptr<detail::ShiftInverse>& op);
 
 // --- the routes ---------------------------------------------------------------------------

@@ -33,8 +33,9 @@ namespace {
 
 BinnedDensity empty_bins(std::size_t bins, double lo, double hi) {
     JAMVIB_VERIFY(bins > 0, "--bins: need at least one bin");
-    JAMVIB_VERIFY(std::isfinite(lo) && std::isfinite(hi) && hi > lo,
-                  "binned density: need a finite range lo < hi, got [" + format_number(lo) + ", " + format_number(hi) + "]");
+    JAMVIB_VERIFY(
+        std::isfinite(lo) && std::isfinite(hi) && hi > lo,
+        "binned density: need a finite range lo < hi, got [" + format_number(lo) + ", " + format_number(hi) + "]");
     BinnedDensity d;
     d.edges.resize(bins + 1);
     for (std::size_t b = 0; b <= bins; ++b) d.edges[b] = lo + (hi - lo) * double(b) / double(bins);
@@ -243,9 +244,9 @@ EnsembleAnalysis analyze_ensemble(const std::vector<std::string>& files, const E
         if (k > 0) {
             const EnsembleGroup& last = out.groups.back();
             const double d = dphi_of(p);
-            join = last.alpha == kp.alpha && int(last.sides) == kp.sides && last.n == kp.n &&
-                   (d == last.delta_phi_min || (std::isnan(d) && std::isnan(last.delta_phi_min)) ||
-                    std::abs(d - last.delta_phi_min) <= delta_phi_match * std::abs(last.delta_phi_min));
+            join = last.alpha == kp.alpha && int(last.sides) == kp.sides && last.n == kp.n
+                   && (d == last.delta_phi_min || (std::isnan(d) && std::isnan(last.delta_phi_min))
+                       || std::abs(d - last.delta_phi_min) <= delta_phi_match * std::abs(last.delta_phi_min));
         }
         if (!join) {
             EnsembleGroup group;
@@ -274,8 +275,9 @@ EnsembleAnalysis analyze_ensemble(const std::vector<std::string>& files, const E
     // γ compares laws on the same systems: each group's reference is the α = 1 group of the
     // same sidedness, N and Δφ if there is one, else the first group of that N and Δφ.
     auto same_system = [](const EnsembleGroup& a, const EnsembleGroup& b) {
-        return a.n == b.n && (a.delta_phi_min == b.delta_phi_min ||
-                              std::abs(a.delta_phi_min - b.delta_phi_min) <= delta_phi_match * std::abs(b.delta_phi_min));
+        return a.n == b.n
+               && (a.delta_phi_min == b.delta_phi_min
+                   || std::abs(a.delta_phi_min - b.delta_phi_min) <= delta_phi_match * std::abs(b.delta_phi_min));
     };
     for (std::size_t gi = 0; gi < out.groups.size(); ++gi) {
         EnsembleGroup& g = out.groups[gi];
@@ -352,8 +354,9 @@ EnsembleAnalysis analyze_ensemble(const std::vector<std::string>& files, const E
     for (EnsembleGroup& g : out.groups) {
         if (kpm) break;
         g.dos = ensemble_density(g.frequencies, options.bins, w_lo, w_hi);
-        g.scaled_dos = ensemble_density(scaled(g.frequencies, std::isfinite(g.gamma_omega) && g.gamma_omega > 0 ? g.gamma_omega : 1.0),
-                                        options.bins, w_lo, s_hi);
+        g.scaled_dos = ensemble_density(
+            scaled(g.frequencies, std::isfinite(g.gamma_omega) && g.gamma_omega > 0 ? g.gamma_omega : 1.0),
+            options.bins, w_lo, s_hi);
         g.force_distribution = ensemble_density(normalized_by_set_mean(g.forces), options.bins, 0.0, f_hi);
     }
     out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -10,27 +10,28 @@ int main() {
     o.n = 16;
     o.delta_phi = 1e-3;
     o.seed = 3;
-    const jamvib::Packing p = jamvib::make_jammed_packing(o);              // packing.hpp
-    const auto s = jamvib::summarize(p, jamvib::PairLaw{});               // analysis.hpp, law.hpp
-    jamvib::SpectrumRequest request;                                      // spectrum.hpp
+    const jamvib::Packing p = jamvib::make_jammed_packing(o);  // packing.hpp
+    const auto s = jamvib::summarize(p, jamvib::PairLaw{});    // analysis.hpp, law.hpp
+    jamvib::SpectrumRequest request;                           // spectrum.hpp
     request.tuning.slice_block = 100;
     const jamvib::Spectrum modes = jamvib::dense_spectrum(p, jamvib::PairLaw{}, request);
     // All non-trivial modes (the reduced rows less the deflated translations), none negative.
     const bool spectrum_ok = modes.complete() && modes.n_negative == 0;
     const void* declarations[] = {
-        reinterpret_cast<const void*>(&jamvib::format_number),                                     // error.hpp
-        reinterpret_cast<const void*>(static_cast<jamvib::Packing (*)(const std::string&)>(&jamvib::read_packing)),  // io.hpp
-        reinterpret_cast<const void*>(&jamvib::hessian_pair_blocks),                               // hessian.hpp
-        reinterpret_cast<const void*>(&jamvib::kpm_mean_frequency),                                // kpm.hpp
-        reinterpret_cast<const void*>(&jamvib::perturbation_velocities),                           // md.hpp
-        reinterpret_cast<const void*>(&jamvib::minimize),                                          // minimize.hpp
-        reinterpret_cast<const void*>(&jamvib::three_disk_law),                                    // models.hpp
-        reinterpret_cast<const void*>(&jamvib::world_size),                                        // parallel.hpp
-        reinterpret_cast<const void*>(&jamvib::find_peaks),                                        // peaks.hpp
-        reinterpret_cast<const void*>(&jamvib::read_scene),                                        // scene.hpp
-        reinterpret_cast<const void*>(&jamvib::binned_density),                                    // spectral_analysis.hpp
-        reinterpret_cast<const void*>(&jamvib::bisect_energy),                                     // sweep.hpp
-        reinterpret_cast<const void*>(&jamvib::version),                                           // version.hpp
+        reinterpret_cast<const void*>(&jamvib::format_number),  // error.hpp
+        reinterpret_cast<const void*>(
+            static_cast<jamvib::Packing (*)(const std::string&)>(&jamvib::read_packing)),  // io.hpp
+        reinterpret_cast<const void*>(&jamvib::hessian_pair_blocks),                       // hessian.hpp
+        reinterpret_cast<const void*>(&jamvib::kpm_mean_frequency),                        // kpm.hpp
+        reinterpret_cast<const void*>(&jamvib::perturbation_velocities),                   // md.hpp
+        reinterpret_cast<const void*>(&jamvib::minimize),                                  // minimize.hpp
+        reinterpret_cast<const void*>(&jamvib::three_disk_law),                            // models.hpp
+        reinterpret_cast<const void*>(&jamvib::world_size),                                // parallel.hpp
+        reinterpret_cast<const void*>(&jamvib::find_peaks),                                // peaks.hpp
+        reinterpret_cast<const void*>(&jamvib::read_scene),                                // scene.hpp
+        reinterpret_cast<const void*>(&jamvib::binned_density),                            // spectral_analysis.hpp
+        reinterpret_cast<const void*>(&jamvib::bisect_energy),                             // sweep.hpp
+        reinterpret_cast<const void*>(&jamvib::version),                                   // version.hpp
     };
     const std::size_t types = sizeof(jamvib::ForceField) + sizeof(jamvib::NeighborList) +  // forces.hpp, neighbors.hpp
                               sizeof(jamvib::VacfAccumulator) + sizeof(jamvib::DoubleDouble);  // observers, precision

@@ -56,41 +56,58 @@ std::size_t below(Rng& rng, std::size_t n) { return n == 0 ? 0 : std::size_t(rng
 void mutate_bytes(Rng& rng, Bytes& b, const std::vector<Bytes>& corpus) {
     if (b.empty()) return;
     switch (below(rng, 5)) {
-    case 0:  // truncate
-        b.resize(below(rng, b.size()));
-        break;
-    case 1:  // flip 1 to 8 bits
-        for (std::size_t k = 0, m = 1 + below(rng, 8); k < m; ++k) b[below(rng, b.size())] ^= std::uint8_t(1u << below(rng, 8));
-        break;
-    case 2: {  // overwrite a range with 0x00, 0xff or random bytes
-        const std::size_t at = below(rng, b.size()), len = std::min(b.size() - at, 1 + below(rng, 64));
-        const int kind = int(below(rng, 3));
-        for (std::size_t k = at; k < at + len; ++k) b[k] = kind == 0 ? 0x00 : kind == 1 ? 0xff : std::uint8_t(rng());
-        break;
-    }
-    case 3: {  // duplicate a range in place
-        const std::size_t at = below(rng, b.size()), len = std::min(b.size() - at, 1 + below(rng, 256));
-        const Bytes piece(b.begin() + std::ptrdiff_t(at), b.begin() + std::ptrdiff_t(at + len));
-        b.insert(b.begin() + std::ptrdiff_t(below(rng, b.size())), piece.begin(), piece.end());
-        break;
-    }
-    default: {  // splice a range of another seed at the same offset
-        const Bytes& other = corpus[below(rng, corpus.size())];
-        const std::size_t at = below(rng, std::min(b.size(), other.size()));
-        const std::size_t len = std::min({b.size() - at, other.size() - at, 1 + below(rng, 512)});
-        std::copy_n(other.begin() + std::ptrdiff_t(at), len, b.begin() + std::ptrdiff_t(at));
-    }
+        case 0:  // truncate
+            b.resize(below(rng, b.size()));
+            break;
+        case 1:  // flip 1 to 8 bits
+            for (std::size_t k = 0, m = 1 + below(rng, 8); k < m; ++k)
+                b[below(rng, b.size())] ^= std::uint8_t(1u << below(rng, 8));
+            break;
+        case 2: {  // overwrite a range with 0x00, 0xff or random bytes
+            const std::size_t at = below(rng, b.size()), len = std::min(b.size() - at, 1 + below(rng, 64));
+            const int kind = int(below(rng, 3));
+            for (std::size_t k = at; k < at + len; ++k)
+                b[k] = kind == 0 ? 0x00 : kind == 1 ? 0xff : std::uint8_t(rng());
+            break;
+        }
+        case 3: {  // duplicate a range in place
+            const std::size_t at = below(rng, b.size()), len = std::min(b.size() - at, 1 + below(rng, 256));
+            const Bytes piece(b.begin() + std::ptrdiff_t(at), b.begin() + std::ptrdiff_t(at + len));
+            b.insert(b.begin() + std::ptrdiff_t(below(rng, b.size())), piece.begin(), piece.end());
+            break;
+        }
+        default: {  // splice a range of another seed at the same offset
+            const Bytes& other = corpus[below(rng, corpus.size())];
+            const std::size_t at = below(rng, std::min(b.size(), other.size()));
+            const std::size_t len = std::min({b.size() - at, other.size() - at, 1 + below(rng, 512)});
+            std::copy_n(other.begin() + std::ptrdiff_t(at), len, b.begin() + std::ptrdiff_t(at));
+        }
     }
 }
 
-const char* const kDatasets[] = {"/particles/all/position", "/particles/all/diameter", "/particles/all/mass",
-                                 "/particles/all/species", "/particles/all/rattler", "/particles/all/fixed",
-                                 "/particles/all/box/edges", "/connectivity/contacts", "/particles/all/position_low"};
+const char* const kDatasets[] = {"/particles/all/position",  "/particles/all/diameter", "/particles/all/mass",
+                                 "/particles/all/species",   "/particles/all/rattler",  "/particles/all/fixed",
+                                 "/particles/all/box/edges", "/connectivity/contacts",  "/particles/all/position_low"};
 const char* const kAttributes[] = {"phi", "phi_j", "delta_phi", "seed", "diameter_ratio", "alpha", "sides"};
 
 double hostile_value(Rng& rng) {
-    static const double values[] = {std::numeric_limits<double>::quiet_NaN(), INFINITY, -INFINITY, 0.0, -1.0, 1.0, 7.0,
-                                    256.0, 1e-300, 1e300, 1e9, -1e-12, 3e9, 0.5, 2.0, 1e-3, 1e3};
+    static const double values[] = {std::numeric_limits<double>::quiet_NaN(),
+                                    INFINITY,
+                                    -INFINITY,
+                                    0.0,
+                                    -1.0,
+                                    1.0,
+                                    7.0,
+                                    256.0,
+                                    1e-300,
+                                    1e300,
+                                    1e9,
+                                    -1e-12,
+                                    3e9,
+                                    0.5,
+                                    2.0,
+                                    1e-3,
+                                    1e3};
     return values[below(rng, std::size(values))];
 }
 
@@ -148,7 +165,8 @@ void create(hid_t file, const std::string& name, const std::vector<hsize_t>& dim
     }
     hid_t lcpl = H5Pcreate(H5P_LINK_CREATE);
     H5Pset_create_intermediate_group(lcpl, 1);
-    hid_t d = H5Dcreate2(file, name.c_str(), integer ? H5T_NATIVE_INT64 : H5T_NATIVE_DOUBLE, space, lcpl, dcpl, H5P_DEFAULT);
+    hid_t d =
+        H5Dcreate2(file, name.c_str(), integer ? H5T_NATIVE_INT64 : H5T_NATIVE_DOUBLE, space, lcpl, dcpl, H5P_DEFAULT);
     if (d >= 0 && values && !values->empty()) {
         if (integer) {
             std::vector<std::int64_t> v(values->size());
@@ -176,92 +194,93 @@ bool mutate_structure(Rng& rng, const std::string& path) {
     std::vector<hsize_t> dims;
     std::vector<double> values = exists(file, name) ? read_all(file, name, dims) : std::vector<double>{};
     switch (below(rng, 7)) {
-    case 0:  // delete a dataset, a group or the parameters
-        if (exists(file, name)) H5Ldelete(file, name.c_str(), H5P_DEFAULT);
-        else if (exists(file, "/parameters")) H5Ldelete(file, "/parameters", H5P_DEFAULT);
-        break;
-    case 1: {  // one element set to a hostile value
-        if (values.empty()) break;
-        values[below(rng, values.size())] = hostile_value(rng);
-        H5Ldelete(file, name.c_str(), H5P_DEFAULT);
-        create(file, name, dims, &values, integer, false);
-        break;
-    }
-    case 2: {  // a resized first dimension (rows dropped, repeated, or zero)
-        if (dims.empty()) break;
-        hsize_t row = 1;
-        for (std::size_t k = 1; k < dims.size(); ++k) row *= dims[k];
-        const hsize_t choices[] = {0, dims[0] / 2, dims[0] + 1, 2 * dims[0]};
-        const hsize_t rows = choices[below(rng, 4)];
-        if (!small({rows, row})) break;
-        std::vector<double> resized(rows * row);
-        for (std::size_t k = 0; k < resized.size(); ++k) resized[k] = values.empty() ? 0.0 : values[k % values.size()];
-        dims[0] = rows;
-        if (!small(dims)) break;  // the driver's own memory, on a dataset earlier mutations made huge
-        H5Ldelete(file, name.c_str(), H5P_DEFAULT);
-        create(file, name, dims, &resized, integer, false);
-        break;
-    }
-    case 3: {  // huge extents that are not stored, or zeros that compress 1000-fold
-        if (dims.empty()) dims = {16};
-        const bool compress = below(rng, 2) == 0;
-        dims[0] = compress ? 1u << 20 : hsize_t(2e8);
-        if (compress && !small(dims)) break;
-        if (exists(file, name)) H5Ldelete(file, name.c_str(), H5P_DEFAULT);
-        std::vector<double> zeros;
-        if (compress) {
-            hsize_t count = 1;
-            for (hsize_t v : dims) count *= v;
-            zeros.assign(count, 0.0);
+        case 0:  // delete a dataset, a group or the parameters
+            if (exists(file, name)) H5Ldelete(file, name.c_str(), H5P_DEFAULT);
+            else if (exists(file, "/parameters")) H5Ldelete(file, "/parameters", H5P_DEFAULT);
+            break;
+        case 1: {  // one element set to a hostile value
+            if (values.empty()) break;
+            values[below(rng, values.size())] = hostile_value(rng);
+            H5Ldelete(file, name.c_str(), H5P_DEFAULT);
+            create(file, name, dims, &values, integer, false);
+            break;
         }
-        create(file, name, dims, compress ? &zeros : nullptr, integer, compress);
-        break;
-    }
-    case 4: {  // every value scaled
-        if (values.empty()) break;
-        const double factors[] = {-1.0, 1e-6, 1e6, 0.5, 3.0};
-        const double factor = factors[below(rng, 5)];
-        for (double& v : values) v *= factor;
-        H5Ldelete(file, name.c_str(), H5P_DEFAULT);
-        create(file, name, dims, &values, integer, false);
-        break;
-    }
-    case 5: {  // a /parameters attribute set to a hostile number or a string
-        const char* attribute = kAttributes[below(rng, std::size(kAttributes))];
-        if (!exists(file, "/parameters")) break;
-        hid_t g = H5Oopen(file, "/parameters", H5P_DEFAULT);
-        if (H5Aexists(g, attribute) > 0) H5Adelete(g, attribute);
-        hid_t space = H5Screate(H5S_SCALAR);
-        if (below(rng, 4) == 0) {
-            hid_t type = H5Tcopy(H5T_C_S1);
-            H5Tset_size(type, 6);
-            hid_t a = H5Acreate2(g, attribute, type, space, H5P_DEFAULT, H5P_DEFAULT);
-            H5Awrite(a, type, "double");
-            H5Aclose(a);
-            H5Tclose(type);
-        } else {
-            const double v = hostile_value(rng);
-            hid_t a = H5Acreate2(g, attribute, H5T_NATIVE_DOUBLE, space, H5P_DEFAULT, H5P_DEFAULT);
-            H5Awrite(a, H5T_NATIVE_DOUBLE, &v);
-            H5Aclose(a);
+        case 2: {  // a resized first dimension (rows dropped, repeated, or zero)
+            if (dims.empty()) break;
+            hsize_t row = 1;
+            for (std::size_t k = 1; k < dims.size(); ++k) row *= dims[k];
+            const hsize_t choices[] = {0, dims[0] / 2, dims[0] + 1, 2 * dims[0]};
+            const hsize_t rows = choices[below(rng, 4)];
+            if (!small({rows, row})) break;
+            std::vector<double> resized(rows * row);
+            for (std::size_t k = 0; k < resized.size(); ++k)
+                resized[k] = values.empty() ? 0.0 : values[k % values.size()];
+            dims[0] = rows;
+            if (!small(dims)) break;  // the driver's own memory, on a dataset earlier mutations made huge
+            H5Ldelete(file, name.c_str(), H5P_DEFAULT);
+            create(file, name, dims, &resized, integer, false);
+            break;
         }
-        H5Sclose(space);
-        H5Oclose(g);
-        break;
-    }
-    default: {  // the box boundary attribute replaced
-        if (!exists(file, "/particles/all/box")) break;
-        hid_t g = H5Oopen(file, "/particles/all/box", H5P_DEFAULT);
-        const char* attribute = below(rng, 2) ? "boundary" : "dimension";
-        if (H5Aexists(g, attribute) > 0) H5Adelete(g, attribute);
-        hid_t space = H5Screate(H5S_SCALAR);
-        const std::int64_t v = std::int64_t(below(rng, 4));
-        hid_t a = H5Acreate2(g, attribute, H5T_NATIVE_INT64, space, H5P_DEFAULT, H5P_DEFAULT);
-        H5Awrite(a, H5T_NATIVE_INT64, &v);
-        H5Aclose(a);
-        H5Sclose(space);
-        H5Oclose(g);
-    }
+        case 3: {  // huge extents that are not stored, or zeros that compress 1000-fold
+            if (dims.empty()) dims = {16};
+            const bool compress = below(rng, 2) == 0;
+            dims[0] = compress ? 1u << 20 : hsize_t(2e8);
+            if (compress && !small(dims)) break;
+            if (exists(file, name)) H5Ldelete(file, name.c_str(), H5P_DEFAULT);
+            std::vector<double> zeros;
+            if (compress) {
+                hsize_t count = 1;
+                for (hsize_t v : dims) count *= v;
+                zeros.assign(count, 0.0);
+            }
+            create(file, name, dims, compress ? &zeros : nullptr, integer, compress);
+            break;
+        }
+        case 4: {  // every value scaled
+            if (values.empty()) break;
+            const double factors[] = {-1.0, 1e-6, 1e6, 0.5, 3.0};
+            const double factor = factors[below(rng, 5)];
+            for (double& v : values) v *= factor;
+            H5Ldelete(file, name.c_str(), H5P_DEFAULT);
+            create(file, name, dims, &values, integer, false);
+            break;
+        }
+        case 5: {  // a /parameters attribute set to a hostile number or a string
+            const char* attribute = kAttributes[below(rng, std::size(kAttributes))];
+            if (!exists(file, "/parameters")) break;
+            hid_t g = H5Oopen(file, "/parameters", H5P_DEFAULT);
+            if (H5Aexists(g, attribute) > 0) H5Adelete(g, attribute);
+            hid_t space = H5Screate(H5S_SCALAR);
+            if (below(rng, 4) == 0) {
+                hid_t type = H5Tcopy(H5T_C_S1);
+                H5Tset_size(type, 6);
+                hid_t a = H5Acreate2(g, attribute, type, space, H5P_DEFAULT, H5P_DEFAULT);
+                H5Awrite(a, type, "double");
+                H5Aclose(a);
+                H5Tclose(type);
+            } else {
+                const double v = hostile_value(rng);
+                hid_t a = H5Acreate2(g, attribute, H5T_NATIVE_DOUBLE, space, H5P_DEFAULT, H5P_DEFAULT);
+                H5Awrite(a, H5T_NATIVE_DOUBLE, &v);
+                H5Aclose(a);
+            }
+            H5Sclose(space);
+            H5Oclose(g);
+            break;
+        }
+        default: {  // the box boundary attribute replaced
+            if (!exists(file, "/particles/all/box")) break;
+            hid_t g = H5Oopen(file, "/particles/all/box", H5P_DEFAULT);
+            const char* attribute = below(rng, 2) ? "boundary" : "dimension";
+            if (H5Aexists(g, attribute) > 0) H5Adelete(g, attribute);
+            hid_t space = H5Screate(H5S_SCALAR);
+            const std::int64_t v = std::int64_t(below(rng, 4));
+            hid_t a = H5Acreate2(g, attribute, H5T_NATIVE_INT64, space, H5P_DEFAULT, H5P_DEFAULT);
+            H5Awrite(a, H5T_NATIVE_INT64, &v);
+            H5Aclose(a);
+            H5Sclose(space);
+            H5Oclose(g);
+        }
     }
     H5Fclose(file);
     return true;
@@ -309,8 +328,8 @@ int main(int argc, char** argv) {
     for (std::size_t k = 0; k < names.size(); ++k)
         if (names[k].filename().string().rfind("valid-", 0) == 0) valid_seeds.push_back(k);
     for (long it = 0; it < iterations; ++it) {
-        const std::size_t pick =
-            !valid_seeds.empty() && below(rng, 5) < 3 ? valid_seeds[below(rng, valid_seeds.size())] : below(rng, corpus.size());
+        const std::size_t pick = !valid_seeds.empty() && below(rng, 5) < 3 ? valid_seeds[below(rng, valid_seeds.size())]
+                                                                           : below(rng, corpus.size());
         // Structural mutations first, on an intact file: HDF5 itself may crash when asked to
         // modify a file whose bytes are damaged (the reader only reads).
         const std::size_t structural = below(rng, 3), byte_level = structural == 0 ? 1 + below(rng, 2) : below(rng, 3);
@@ -324,11 +343,13 @@ int main(int argc, char** argv) {
         jamvib::fuzz::arm_alarm(kSecondsPerRead);
         const auto outcome = jamvib::fuzz::read_and_check(input);
         (outcome == jamvib::fuzz::Outcome::accepted ? accepted : refused) += 1;
-        if (it % 500 == 0) std::fprintf(stderr, "fuzz: iteration %ld (seed file %s)\n", it, names[pick].filename().c_str());
+        if (it % 500 == 0)
+            std::fprintf(stderr, "fuzz: iteration %ld (seed file %s)\n", it, names[pick].filename().c_str());
     }
     jamvib::fuzz::arm_alarm(0);
     std::error_code ec;
     fs::remove_all(scratch, ec);
-    std::printf("fuzz: %ld mutated reads: %ld accepted, %ld refused with jamvib::Error\n", iterations, accepted, refused);
+    std::printf("fuzz: %ld mutated reads: %ld accepted, %ld refused with jamvib::Error\n", iterations, accepted,
+                refused);
     return 0;
 }

@@ -44,24 +44,100 @@ std::string load(const fs::path& path) {
 
 std::size_t below(Rng& rng, std::size_t n) { return n == 0 ? 0 : std::size_t(rng() % n); }
 
-const char* const kValues[] = {
-    "1e308", "-1e308", "1e-308", "4.9e-324", "1e12", "-1e12", "9223372036854775807", "-9223372036854775808",
-    "99999999999999999999", "4294967297", "0", "-0.0", "-1", "1", "2", "100000", "1000000", "nan", "-inf", "+inf",
-    "0x7fffffffffffffff", "1_000_000_000", "true", "1979-05-27T07:32:00Z", "\"\"", "\"x\"", "\"single\"",
-    "\"three-disk\"", "\"files\"", "\"/dev/zero\"", "\"/\"", "\"..\"", "\"../../../..\"", "\"a/b\"", "\"\\u0000\"",
-    "\"caf\\u00e9 \\u03b1\\u00b2 \\U0001F600\"", "'literal'", "\"\"\"multi\nline\"\"\"", "[]", "[1, 2, 3]",
-    "[1e-9, 0.2, 1e-5]", "[\"vacf\", \"covariance\", \"contacts\"]", "[[1], [2]]", "[1, \"a\", true]", "{}",
-    "{ a = 1 }", "{ n = 1000000, count = 100000 }", "\"unterminated"};
+const char* const kValues[] = {"1e308",
+                               "-1e308",
+                               "1e-308",
+                               "4.9e-324",
+                               "1e12",
+                               "-1e12",
+                               "9223372036854775807",
+                               "-9223372036854775808",
+                               "99999999999999999999",
+                               "4294967297",
+                               "0",
+                               "-0.0",
+                               "-1",
+                               "1",
+                               "2",
+                               "100000",
+                               "1000000",
+                               "nan",
+                               "-inf",
+                               "+inf",
+                               "0x7fffffffffffffff",
+                               "1_000_000_000",
+                               "true",
+                               "1979-05-27T07:32:00Z",
+                               "\"\"",
+                               "\"x\"",
+                               "\"single\"",
+                               "\"three-disk\"",
+                               "\"files\"",
+                               "\"/dev/zero\"",
+                               "\"/\"",
+                               "\"..\"",
+                               "\"../../../..\"",
+                               "\"a/b\"",
+                               "\"\\u0000\"",
+                               "\"caf\\u00e9 \\u03b1\\u00b2 \\U0001F600\"",
+                               "'literal'",
+                               "\"\"\"multi\nline\"\"\"",
+                               "[]",
+                               "[1, 2, 3]",
+                               "[1e-9, 0.2, 1e-5]",
+                               "[\"vacf\", \"covariance\", \"contacts\"]",
+                               "[[1], [2]]",
+                               "[1, \"a\", true]",
+                               "{}",
+                               "{ a = 1 }",
+                               "{ n = 1000000, count = 100000 }",
+                               "\"unterminated"};
 
-const char* const kLines[] = {
-    "[scene]", "[system]", "[law]", "[modes]", "[dos]", "[force_distribution]", "[gamma]", "[vibrate]", "[sweep]",
-    "[force_map]", "[peaks]", "[output]", "[full]", "[full.system]", "[full.sweep]", "[full.law]", "[full.sytem]",
-    "[full.full]", "[[system]]", "[system.inner]", "[a.b.c.d.e.f.g.h]", "name = \"x\"", "name = \"../x\"",
-    "kind = \"generate\"", "kind = \"files\"", "kind = \"three-disk\"", "files = [\"../packings/n32-dphi1e-4-seed16.h5\"]",
-    "count = 100000", "n = 1000000", "first_seed = 4611686018427387903", "points = 10000", "energies = [1e-6, 1e-3]",
-    "alpha = [1, 1.5, 2, 2.5, 3, 3.5, 4, 4.5]", "sides = [\"single\", \"double\"]", "bins = 100000", "grid = 4000",
-    "mode = 1000000", "perturbation = \"random\"", "observe = [\"covariance\"]", "figures = false", "full = 1",
-    "delta_phi = [1e-9, 1e-8, 1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 0.2]", "x.y.z = 1", "= 1", "\"\" = 1"};
+const char* const kLines[] = {"[scene]",
+                              "[system]",
+                              "[law]",
+                              "[modes]",
+                              "[dos]",
+                              "[force_distribution]",
+                              "[gamma]",
+                              "[vibrate]",
+                              "[sweep]",
+                              "[force_map]",
+                              "[peaks]",
+                              "[output]",
+                              "[full]",
+                              "[full.system]",
+                              "[full.sweep]",
+                              "[full.law]",
+                              "[full.sytem]",
+                              "[full.full]",
+                              "[[system]]",
+                              "[system.inner]",
+                              "[a.b.c.d.e.f.g.h]",
+                              "name = \"x\"",
+                              "name = \"../x\"",
+                              "kind = \"generate\"",
+                              "kind = \"files\"",
+                              "kind = \"three-disk\"",
+                              "files = [\"../packings/n32-dphi1e-4-seed16.h5\"]",
+                              "count = 100000",
+                              "n = 1000000",
+                              "first_seed = 4611686018427387903",
+                              "points = 10000",
+                              "energies = [1e-6, 1e-3]",
+                              "alpha = [1, 1.5, 2, 2.5, 3, 3.5, 4, 4.5]",
+                              "sides = [\"single\", \"double\"]",
+                              "bins = 100000",
+                              "grid = 4000",
+                              "mode = 1000000",
+                              "perturbation = \"random\"",
+                              "observe = [\"covariance\"]",
+                              "figures = false",
+                              "full = 1",
+                              "delta_phi = [1e-9, 1e-8, 1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 0.2]",
+                              "x.y.z = 1",
+                              "= 1",
+                              "\"\" = 1"};
 
 // The start of the value of a "key = value" line, or npos.
 std::size_t value_start(const std::string& line) {
@@ -93,77 +169,79 @@ void mutate_tokens(Rng& rng, std::string& text) {
     if (lines.empty()) return;
     const std::size_t at = below(rng, lines.size());
     switch (below(rng, 6)) {
-    case 0:
-    case 1: {  // a value replaced (the whole value, or one number in an array)
-        std::vector<std::size_t> values;
-        for (std::size_t k = 0; k < lines.size(); ++k)
-            if (value_start(lines[k]) != std::string::npos) values.push_back(k);
-        if (values.empty()) break;
-        std::string& line = lines[values[below(rng, values.size())]];
-        const std::size_t v = value_start(line);
-        const std::string with = kValues[below(rng, std::size(kValues))];
-        const std::size_t digit = line.find_first_of("0123456789", v);
-        if (line[v] == '[' && digit != std::string::npos && below(rng, 2) == 0) {
-            const std::size_t end = line.find_first_of(",]", digit);
-            line.replace(digit, end == std::string::npos ? std::string::npos : end - digit, with);
-        } else {
-            line.replace(v, std::string::npos, with);
+        case 0:
+        case 1: {  // a value replaced (the whole value, or one number in an array)
+            std::vector<std::size_t> values;
+            for (std::size_t k = 0; k < lines.size(); ++k)
+                if (value_start(lines[k]) != std::string::npos) values.push_back(k);
+            if (values.empty()) break;
+            std::string& line = lines[values[below(rng, values.size())]];
+            const std::size_t v = value_start(line);
+            const std::string with = kValues[below(rng, std::size(kValues))];
+            const std::size_t digit = line.find_first_of("0123456789", v);
+            if (line[v] == '[' && digit != std::string::npos && below(rng, 2) == 0) {
+                const std::size_t end = line.find_first_of(",]", digit);
+                line.replace(digit, end == std::string::npos ? std::string::npos : end - digit, with);
+            } else {
+                line.replace(v, std::string::npos, with);
+            }
+            break;
         }
-        break;
-    }
-    case 2:  // a line duplicated
-        lines.insert(lines.begin() + std::ptrdiff_t(at), lines[at]);
-        break;
-    case 3:  // a line dropped
-        lines.erase(lines.begin() + std::ptrdiff_t(at));
-        break;
-    case 4:  // a schema line or table header inserted
-        lines.insert(lines.begin() + std::ptrdiff_t(at), kLines[below(rng, std::size(kLines))]);
-        break;
-    default: {  // a very long line, or a deeply nested value
-        const std::size_t n = std::size_t(1) << (4 + below(rng, 14));
-        const int kind = int(below(rng, 3));
-        const std::string line = kind == 0   ? "description = \"" + std::string(n, 'x') + "\""
-                                 : kind == 1 ? "alpha = " + std::string(n, '[') + "1" + std::string(n, ']')
-                                             : "x = " + std::string(n, '{');
-        lines.insert(lines.begin() + std::ptrdiff_t(at), line);
-    }
+        case 2:  // a line duplicated
+            lines.insert(lines.begin() + std::ptrdiff_t(at), lines[at]);
+            break;
+        case 3:  // a line dropped
+            lines.erase(lines.begin() + std::ptrdiff_t(at));
+            break;
+        case 4:  // a schema line or table header inserted
+            lines.insert(lines.begin() + std::ptrdiff_t(at), kLines[below(rng, std::size(kLines))]);
+            break;
+        default: {  // a very long line, or a deeply nested value
+            const std::size_t n = std::size_t(1) << (4 + below(rng, 14));
+            const int kind = int(below(rng, 3));
+            const std::string line = kind == 0   ? "description = \"" + std::string(n, 'x') + "\""
+                                     : kind == 1 ? "alpha = " + std::string(n, '[') + "1" + std::string(n, ']')
+                                                 : "x = " + std::string(n, '{');
+            lines.insert(lines.begin() + std::ptrdiff_t(at), line);
+        }
     }
     text = join(lines);
 }
 
 void mutate_bytes(Rng& rng, std::string& b, const std::vector<std::string>& corpus) {
     switch (below(rng, 5)) {
-    case 0:  // truncate
-        b.resize(below(rng, b.size()));
-        break;
-    case 1:  // flip 1 to 8 bits
-        if (b.empty()) break;
-        for (std::size_t k = 0, m = 1 + below(rng, 8); k < m; ++k) b[below(rng, b.size())] ^= char(1u << below(rng, 8));
-        break;
-    case 2: {  // insert bytes: NUL, a quote, a bracket, a newline, UTF-8 lead bytes, random
-        static const char chars[] = {'\0', '"', '\'', '[', ']', '{', '=', '\n', '\\', '#', char(0xc3), char(0xff), char(0xe2)};
-        const std::size_t count = 1 + below(rng, 8);
-        for (std::size_t k = 0; k < count; ++k) {
-            const char c = below(rng, 2) ? chars[below(rng, std::size(chars))] : char(rng());
-            b.insert(b.begin() + std::ptrdiff_t(below(rng, b.size() + 1)), c);
+        case 0:  // truncate
+            b.resize(below(rng, b.size()));
+            break;
+        case 1:  // flip 1 to 8 bits
+            if (b.empty()) break;
+            for (std::size_t k = 0, m = 1 + below(rng, 8); k < m; ++k)
+                b[below(rng, b.size())] ^= char(1u << below(rng, 8));
+            break;
+        case 2: {  // insert bytes: NUL, a quote, a bracket, a newline, UTF-8 lead bytes, random
+            static const char chars[] = {'\0', '"',  '\'', '[',        ']',        '{',       '=',
+                                         '\n', '\\', '#',  char(0xc3), char(0xff), char(0xe2)};
+            const std::size_t count = 1 + below(rng, 8);
+            for (std::size_t k = 0; k < count; ++k) {
+                const char c = below(rng, 2) ? chars[below(rng, std::size(chars))] : char(rng());
+                b.insert(b.begin() + std::ptrdiff_t(below(rng, b.size() + 1)), c);
+            }
+            break;
         }
-        break;
-    }
-    case 3: {  // delete a range
-        if (b.empty()) break;
-        const std::size_t at = below(rng, b.size());
-        b.erase(at, 1 + below(rng, 64));
-        break;
-    }
-    default: {  // splice: a range of another seed inserted or overwriting
-        const std::string& other = corpus[below(rng, corpus.size())];
-        if (other.empty()) break;
-        const std::size_t from = below(rng, other.size()), len = std::min(other.size() - from, 1 + below(rng, 256));
-        const std::size_t at = below(rng, b.size() + 1);
-        if (below(rng, 2)) b.insert(at, other, from, len);
-        else b.replace(at, len, other, from, len);
-    }
+        case 3: {  // delete a range
+            if (b.empty()) break;
+            const std::size_t at = below(rng, b.size());
+            b.erase(at, 1 + below(rng, 64));
+            break;
+        }
+        default: {  // splice: a range of another seed inserted or overwriting
+            const std::string& other = corpus[below(rng, corpus.size())];
+            if (other.empty()) break;
+            const std::size_t from = below(rng, other.size()), len = std::min(other.size() - from, 1 + below(rng, 256));
+            const std::size_t at = below(rng, b.size() + 1);
+            if (below(rng, 2)) b.insert(at, other, from, len);
+            else b.replace(at, len, other, from, len);
+        }
     }
 }
 
@@ -234,12 +312,13 @@ int main(int argc, char** argv) {
         const std::string source = "mutant-" + std::to_string(it) + "-of-" + names[pick].filename().string();
         const auto outcome = jamvib::fuzz::parse_and_check(text, source, directory, output);
         (outcome == jamvib::fuzz::SceneOutcome::accepted ? accepted : refused) += 1;
-        if (it % 2000 == 0) std::fprintf(stderr, "fuzz: iteration %ld (seed file %s)\n", it, names[pick].filename().c_str());
+        if (it % 2000 == 0)
+            std::fprintf(stderr, "fuzz: iteration %ld (seed file %s)\n", it, names[pick].filename().c_str());
     }
     jamvib::fuzz::arm_alarm(0);
     std::error_code ec;
     fs::remove_all(scratch, ec);
-    std::printf("fuzz: %ld mutated scenes: %ld read and planned, %ld refused with an input error\n", iterations, accepted,
-                refused);
+    std::printf("fuzz: %ld mutated scenes: %ld read and planned, %ld refused with an input error\n", iterations,
+                accepted, refused);
     return 0;
 }

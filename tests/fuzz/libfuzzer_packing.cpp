@@ -7,7 +7,8 @@
 // and run it on a copy of the corpus, since libFuzzer adds the inputs it finds to its first
 // directory:
 //
-//   cp -r tests/fuzz/corpus /tmp/corpus && build/fuzz/tests/fuzz_packing_libfuzzer /tmp/corpus -max_total_time=60 -rss_limit_mb=2048
+//   cp -r tests/fuzz/corpus /tmp/corpus && build/fuzz/tests/fuzz_packing_libfuzzer /tmp/corpus -max_total_time=60
+//   -rss_limit_mb=2048
 #include <hdf5.h>
 #include <unistd.h>
 

@@ -16,7 +16,8 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
     static const std::string output = "/tmp/jamvib-libfuzzer-scene-" + std::to_string(::getpid());
-    static const std::string directory = std::getenv("JAMVIB_SCENE_DIR") ? std::getenv("JAMVIB_SCENE_DIR") : "data/scenes";
+    static const std::string directory =
+        std::getenv("JAMVIB_SCENE_DIR") ? std::getenv("JAMVIB_SCENE_DIR") : "data/scenes";
     (void)jamvib::fuzz::parse_and_check(std::string(reinterpret_cast<const char*>(data), size), "input.toml", directory,
                                         output);
     return 0;

@@ -47,8 +47,8 @@ void check_contacts_by_brute_force(const std::string& path, const Packing& p) {
             const int times = int(range.second - range.first);
             if (times < sure || times > possible)
                 broken(path, "accepted with contact (" + std::to_string(i) + ", " + std::to_string(j) + ") listed "
-                                 + std::to_string(times) + " times, in contact through " + std::to_string(sure)
-                                 + " to " + std::to_string(possible) + " images");
+                                 + std::to_string(times) + " times, in contact through " + std::to_string(sure) + " to "
+                                 + std::to_string(possible) + " images");
         }
 }
 

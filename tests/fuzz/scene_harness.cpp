@@ -30,7 +30,9 @@ void check_plan(const std::string& source, const Scene& scene, const Plan& plan,
     for (std::size_t i = 0; i < plan.stages.size(); ++i) {
         const Stage& s = plan.stages[i];
         for (std::size_t in : s.inputs)
-            if (in >= i) broken(source, "stage " + std::to_string(i) + " reads stage " + std::to_string(in) + ", not run before it");
+            if (in >= i)
+                broken(source,
+                       "stage " + std::to_string(i) + " reads stage " + std::to_string(in) + ", not run before it");
         if (s.cached) broken(source, "stage '" + s.label + "' is cached in an empty output directory");
         if (!inside(s.cache_path, output_dir))
             broken(source, "stage '" + s.label + "' writes '" + s.cache_path + "', outside the output directory");
@@ -57,8 +59,8 @@ Step one_profile(const std::string& text, const std::string& source, const std::
         if (e.kind() != ErrorKind::input) broken(source, "an error that is not an input error: " + msg);
         if (msg.rfind(source + ":", 0) != 0) broken(source, "a message that does not start with the source: " + msg);
     } catch (const std::bad_alloc&) {
-        broken(source, std::string("std::bad_alloc while ") + (step == Step::parsed ? "planning" : "parsing") +
-                           (full ? " (full)" : " (quick)") + ": an allocation the scene's size does not justify");
+        broken(source, std::string("std::bad_alloc while ") + (step == Step::parsed ? "planning" : "parsing")
+                           + (full ? " (full)" : " (quick)") + ": an allocation the scene's size does not justify");
     } catch (const std::exception& e) {
         broken(source, std::string("exception other than jamvib::Error: ") + e.what());
     } catch (...) {

@@ -37,7 +37,7 @@ jamvib::Packing crystal(int nx, int ny, double a) {
 /// D(q) = Σ_n (1 − cos q·b_n) k_n with k_n = V″ n̂n̂ᵀ + (V′/r)(I − n̂n̂ᵀ); q runs over the N
 /// wavevectors compatible with the box, distinct modulo the reciprocal lattice.
 std::vector<double> analytic(int nx, int ny, double a, double alpha) {
-    const double delta = 1.0 - a;  // σ = 1
+    const double delta = 1.0 - a;                            // σ = 1
     const double v2 = alpha * std::pow(delta, alpha - 1.0);  // V″ = αε/σ² δ^(α−1)
     const double v1_over_r = -std::pow(delta, alpha) / a;    // V′/r = −F/r
     const double lx = nx * a, ly = ny * a * std::sqrt(3.0) / 2.0;
@@ -90,7 +90,7 @@ TEST_P(Crystal, DegenerateEigenvaluesMatchPhononsWithOrthonormalVectors) {
     const jamvib::Packing p = crystal(nx, ny, a);
     const PairLaw law{alpha, Sides::single};
     const jamvib::PackingSummary sum = jamvib::summarize(p, law);
-    EXPECT_EQ(sum.n_rattlers, 0u);                      // a packing with no rattlers
+    EXPECT_EQ(sum.n_rattlers, 0u);                        // a packing with no rattlers
     EXPECT_EQ(sum.n_contacts, std::size_t(3 * nx * ny));  // six neighbours each
     // By symmetry every disk is balanced; the residual is pure rounding (forces ~δ^α ≥ 3e-5).
     EXPECT_LT(sum.max_force_residual, 1e-10);

@@ -61,9 +61,9 @@ TEST(DoubleDouble, ArithmeticReachesAbout1e30Relative) {
         const DoubleDouble root = jamvib::dd_sqrt(p);
         // √ checked by squaring in quad: (r² − p)/p ≈ 2 × the relative error of r.
         const quad qr = to_quad(root);
-        worst_sqrt = std::max(worst_sqrt, 0.5 * double(((qr * qr - to_quad(p)) < 0 ? -(qr * qr - to_quad(p))
-                                                                                       : (qr * qr - to_quad(p)))
-                                                      / to_quad(p)));
+        worst_sqrt = std::max(
+            worst_sqrt,
+            0.5 * double(((qr * qr - to_quad(p)) < 0 ? -(qr * qr - to_quad(p)) : (qr * qr - to_quad(p))) / to_quad(p)));
     }
     EXPECT_LT(worst_add, 4e-31);
     EXPECT_LT(worst_mul, 4e-31);

@@ -95,7 +95,8 @@ TEST(HardMd, DoubleSidedLawCrossesSigmaEveryPeriod) {
     const jamvib::Packing h = hard::jammed(32, 1e-6, 1.5, 1);
     const PairLaw hertz{1.5, Sides::double_sided};
     const jamvib::MdResult coarse = run(h, hertz, jamvib::PerturbationKind::all_modes, 0, 1e-12, 500'000);
-    const jamvib::MdResult fine = run(h, hertz, jamvib::PerturbationKind::all_modes, 0, 1e-12, 1'000'000, false, 1.0 / 120);
+    const jamvib::MdResult fine =
+        run(h, hertz, jamvib::PerturbationKind::all_modes, 0, 1e-12, 1'000'000, false, 1.0 / 120);
     EXPECT_TRUE(coarse.contact_broken);
     EXPECT_LT(fine.energy.fluctuation, 0.5 * coarse.energy.fluctuation);
 }

@@ -63,8 +63,8 @@ TEST_P(NearOnset, ExtendedPrecisionReaches1e12AndSurvivesTheFile) {
         const jamvib::ExtendedReport rep = jamvib::refine_extended(p, law);
         const jamvib::ExtendedResidual after = jamvib::extended_residual(p, law);
         // Target of the issue: max|ΣF|/⟨F⟩ ≤ 1e-12 at Δφ = 1e-8, measured in double-double.
-        EXPECT_LE(after.relative, 1e-12) << "alpha " << alpha << " sides " << jamvib::to_string(sides)
-                                         << " iterations " << rep.iterations;
+        EXPECT_LE(after.relative, 1e-12) << "alpha " << alpha << " sides " << jamvib::to_string(sides) << " iterations "
+                                         << rep.iterations;
         EXPECT_NEAR(after.relative, rep.final_relative, 1e-3 * rep.final_relative + 1e-30);
         // Iterative refinement gains ~the Hessian's relative accuracy per step: ≤ 6 steps.
         EXPECT_LE(rep.iterations, 6u);

@@ -8,9 +8,9 @@
 
 #include "unit/spectrum/block_operators.hpp"
 
+using jamvib::detail::block_krylov_schur;
 using jamvib::detail::BlockKrylovSchurOptions;
 using jamvib::detail::RowSplitOperator;
-using jamvib::detail::block_krylov_schur;
 using namespace block_test;
 
 namespace {

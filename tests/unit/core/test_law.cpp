@@ -50,8 +50,10 @@ TEST(PairLaw, ForceAndStiffnessAreDerivatives) {
             for (double r : {1.05, 1.15, 1.25}) {
                 if (s == Sides::single && r >= sigma) continue;
                 const PairTerms t = evaluate_pair(law, r, sigma);
-                const double dv = (evaluate_pair(law, r + h, sigma).energy - evaluate_pair(law, r - h, sigma).energy) / (2 * h);
-                const double df = (evaluate_pair(law, r + h, sigma).force - evaluate_pair(law, r - h, sigma).force) / (2 * h);
+                const double dv =
+                    (evaluate_pair(law, r + h, sigma).energy - evaluate_pair(law, r - h, sigma).energy) / (2 * h);
+                const double df =
+                    (evaluate_pair(law, r + h, sigma).force - evaluate_pair(law, r - h, sigma).force) / (2 * h);
                 EXPECT_NEAR(-dv, t.force, 1e-7 * std::abs(t.force));
                 EXPECT_NEAR(-df, t.stiffness, 1e-6 * std::abs(t.stiffness));
             }

@@ -52,7 +52,9 @@ protected:
     void TearDown() override { set_log_handler({}); }
 };
 
-bool same_positions(const Packing& a, const Packing& b) { return a.position == b.position && a.box.edges == b.box.edges; }
+bool same_positions(const Packing& a, const Packing& b) {
+    return a.position == b.position && a.box.edges == b.box.edges;
+}
 
 }  // namespace
 
@@ -143,8 +145,9 @@ TEST_F(Log, ThreadSafeDeliveryWhileReplaced) {
 
 TEST_F(Log, MessageIsFormattedAsPrintf) {
     std::string got;
-    set_log_handler([&](LogLevel, std::string_view topic, std::string_view m) { got = std::string(topic) + ": " + std::string(m); },
-                    LogFilter{LogLevel::debug, {}});
+    set_log_handler(
+        [&](LogLevel, std::string_view topic, std::string_view m) { got = std::string(topic) + ": " + std::string(m); },
+        LogFilter{LogLevel::debug, {}});
     JAMVIB_LOG_DEBUG("newton", "step %d residual %.2e", 3, 1.5e-9);
     EXPECT_EQ(got, "newton: step 3 residual 1.50e-09");
     // Longer than the formatter's stack buffer: formatted in full.

@@ -7,12 +7,12 @@
 #include <set>
 #include <tuple>
 
+#include "core/neighbor_scan.hpp"
+#include "core/thread_team.hpp"
 #include "jamvib/analysis.hpp"
 #include "jamvib/forces.hpp"
 #include "jamvib/neighbors.hpp"
 #include "jamvib/threads.hpp"
-#include "core/neighbor_scan.hpp"
-#include "core/thread_team.hpp"
 
 using namespace jamvib;
 
@@ -115,8 +115,8 @@ TEST(Neighbors, UnwrappedPositionsGiveTheSamePairs) {
 TEST(Neighbors, PairCandidatesBoundTheListAndCountPiles) {
     // pair_candidates is what the scan examines: never fewer than the pairs it finds.
     for (std::uint64_t seed : {1, 2}) {
-        for (const Packing& p : {random_packing(400, 20.0, seed), random_packing(300, 18.0, seed, false),
-                                 random_packing(4, 2.2, seed)}) {
+        for (const Packing& p :
+             {random_packing(400, 20.0, seed), random_packing(300, 18.0, seed, false), random_packing(4, 2.2, seed)}) {
             const double bound = pair_candidates(p, p.position.data(), 0.3);
             EXPECT_GE(bound, double(find_pairs(p, p.position.data(), 0.3).size()));
             EXPECT_LE(bound, 0.5 * double(p.size()) * double(p.size() - 1) * 25.0);

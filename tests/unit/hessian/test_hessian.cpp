@@ -76,7 +76,8 @@ TEST(HessianFiniteDifference, BothLawsBothSides) {
                 x[c] = p.position[c] - h;
                 field.compute(x.data(), fm.data());
                 x[c] = p.position[c];
-                for (std::size_t r = 0; r < m; ++r) err = std::max(err, std::abs(-(fp[r] - fm[r]) / (2 * h) - k[r * m + c]));
+                for (std::size_t r = 0; r < m; ++r)
+                    err = std::max(err, std::abs(-(fp[r] - fm[r]) / (2 * h) - k[r * m + c]));
             }
             EXPECT_LT(err, 1e-6 * kmax) << "alpha " << alpha << " sides " << to_string(sides);
             EXPECT_GT(kmax, 0.0);

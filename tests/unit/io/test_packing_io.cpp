@@ -311,7 +311,8 @@ TEST(PackingIO, GeometryOutsideWhatAPackingCanBeIsRefused) {
     for (int i = 0; i < 57; ++i) crowded_pos.insert(crowded_pos.end(), {0.5 * (i % 8) / 8.0, 0.5 * (i / 8) / 8.0});
     // 3000 disks within 0.01 of each other in a box that would hold them at φ = 0.1.
     std::vector<double> pile_pos, pile_dia(3000, 1.0);
-    for (int i = 0; i < 3000; ++i) pile_pos.insert(pile_pos.end(), {1.0 + 1e-2 * (i % 55) / 55.0, 1.0 + 1e-2 * (i / 55) / 55.0});
+    for (int i = 0; i < 3000; ++i)
+        pile_pos.insert(pile_pos.end(), {1.0 + 1e-2 * (i % 55) / 55.0, 1.0 + 1e-2 * (i / 55) / 55.0});
     const double pile_edge = std::sqrt(3000 * M_PI / 4 / 0.1);
     const std::vector<Case> cases{
         {"phi.h5", crowded_pos, crowded_dia, {0.5, 0.5}, "the disks cover phi = 179"},
@@ -319,7 +320,11 @@ TEST(PackingIO, GeometryOutsideWhatAPackingCanBeIsRefused) {
         {"tinybox.h5", pos, dia, {1e-3, 1e-3}, "the disks cover phi = 1.5708e+06"},
         {"tinydia.h5", pos, {1.0, 1e-300}, {3.0, 3.0}, "/particles/all/diameter of particle 1 is 1e-300"},
         {"ratio.h5", pos, {1.0, 11.0}, {30.0, 30.0}, "/particles/all/diameter ranges from 1 to 11"},
-        {"far.h5", {0.5, 0.5, 1.6, 1e300}, dia, {3.0, 3.0}, "/particles/all/position of particle 1 has coordinate 1 = 1e+300"},
+        {"far.h5",
+         {0.5, 0.5, 1.6, 1e300},
+         dia,
+         {3.0, 3.0},
+         "/particles/all/position of particle 1 has coordinate 1 = 1e+300"},
         {"bigbox.h5", pos, dia, {1e7, 3.0}, "/particles/all/box/edges[0] is 1e+07"},
         {"pile.h5", pile_pos, pile_dia, {pile_edge, pile_edge}, "piles disks on top of each other"},
     };
@@ -356,7 +361,8 @@ TEST(PackingIO, ParametersMustAgreeWithTheGeometry) {
     EXPECT_NEAR(read_packing(with("phi-ok.h5", "phi", phi)).packing_fraction(), phi, 1e-15);
     expect_refused(with("phi.h5", "phi", 0.5), "/parameters@phi is 0.5 but the disks cover phi");
     expect_refused(with("dphi.h5", "delta_phi", 0.05), "/parameters@delta_phi is 0.05 but phi - phi_j");
-    expect_refused(with("ratio.h5", "diameter_ratio", 2.0), "/parameters@diameter_ratio is 2 but the diameters are 1 and 1.4");
+    expect_refused(with("ratio.h5", "diameter_ratio", 2.0),
+                   "/parameters@diameter_ratio is 2 but the diameters are 1 and 1.4");
     expect_refused(with("seed.h5", "seed", -1.5), "/parameters@seed is -1.5, not a non-negative integer");
     expect_refused(with("phij.h5", "phi_j", -3.0), "/parameters@phi_j is -3");
     // A seed above 2^63 round-trips (stored as a negative int64).
@@ -373,7 +379,8 @@ TEST(PackingIO, DeclaredSizesMustBeStoredBeforeAnythingIsAllocated) {
     write_foreign(path, {0.5, 0.5, 1.6, 0.5}, {1.0, 1.0});
     hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
     ASSERT_GE(file, 0);
-    for (const char* name : {"/particles/all/position", "/particles/all/diameter"}) ASSERT_GE(H5Ldelete(file, name, H5P_DEFAULT), 0);
+    for (const char* name : {"/particles/all/position", "/particles/all/diameter"})
+        ASSERT_GE(H5Ldelete(file, name, H5P_DEFAULT), 0);
     auto declare = [&](const char* name, std::vector<hsize_t> dims, std::vector<hsize_t> chunk) {
         hid_t space = H5Screate_simple(int(dims.size()), dims.data(), nullptr);
         hid_t dcpl = H5Pcreate(H5P_DATASET_CREATE);
@@ -388,7 +395,8 @@ TEST(PackingIO, DeclaredSizesMustBeStoredBeforeAnythingIsAllocated) {
     declare("/particles/all/diameter", {200000000}, {65536});
     H5Fclose(file);
     ASSERT_LT(fs::file_size(path), 100000u);
-    expect_refused(path, "/particles/all/position declares shape [200000000, 2] (3200000000 bytes) but the file stores 0 bytes");
+    expect_refused(
+        path, "/particles/all/position declares shape [200000000, 2] (3200000000 bytes) but the file stores 0 bytes");
 }
 
 TEST(PackingIO, NonRegularAndUnreadableFilesAreNamedForWhatTheyAre) {

@@ -4,11 +4,11 @@
 #include <cmath>
 #include <numeric>
 
+#include "core/thread_policy.hpp"
 #include "jamvib/analysis.hpp"
 #include "jamvib/error.hpp"
 #include "jamvib/jamming.hpp"
 #include "jamvib/minimize.hpp"
-#include "core/thread_policy.hpp"
 
 using namespace jamvib;
 
@@ -80,7 +80,8 @@ TEST(Jamming, PressureScalesAsDeltaPhiToTheAlpha) {
         std::vector<double> x, y;
         for (double dphi : {1e-6, 1e-5, 1e-4, 1e-3, 1e-2}) {
             double mean = 0;
-            for (std::uint64_t seed : {1, 2, 3}) mean += summarize(make(32, dphi, seed, alpha), PairLaw{alpha}).pressure / 3;
+            for (std::uint64_t seed : {1, 2, 3})
+                mean += summarize(make(32, dphi, seed, alpha), PairLaw{alpha}).pressure / 3;
             x.push_back(dphi);
             y.push_back(mean);
         }

@@ -116,8 +116,10 @@ TEST(Vibrate, HertzShowsSecondHarmonicBelowContactBreaking) {
     const MdResult lin = run_vibration(packing(1.0), spectrum(1.0), mode(l, e), options(1.0, only(true, false, true)));
     ASSERT_FALSE(h.contact_broken);
     ASSERT_FALSE(lin.contact_broken);
-    const double wh = spectral_weight(h.vacf_omega, h.vacf_density, 2 * spectrum(1.5).frequencies[l - 1], 3 * h.vacf_resolution);
-    const double wl = spectral_weight(lin.vacf_omega, lin.vacf_density, 2 * spectrum(1.0).frequencies[l - 1], 3 * lin.vacf_resolution);
+    const double wh =
+        spectral_weight(h.vacf_omega, h.vacf_density, 2 * spectrum(1.5).frequencies[l - 1], 3 * h.vacf_resolution);
+    const double wl = spectral_weight(lin.vacf_omega, lin.vacf_density, 2 * spectrum(1.0).frequencies[l - 1],
+                                      3 * lin.vacf_resolution);
     EXPECT_GT(wh, 1e-5);
     EXPECT_GT(wh, 1e3 * wl) << "hertz " << wh << " linear " << wl;
 }
@@ -125,7 +127,8 @@ TEST(Vibrate, HertzShowsSecondHarmonicBelowContactBreaking) {
 // Below E_c no contact opens, so counts are exact integers equal to the packing's own
 // contact count (an independent route: analysis.hpp's summary).
 TEST(Vibrate, ContactCountsExactBelowBreaking) {
-    const MdResult r = run_vibration(packing(1.0), spectrum(1.0), mode(12, 1e-16), options(1.0, only(false, false, true)));
+    const MdResult r =
+        run_vibration(packing(1.0), spectrum(1.0), mode(12, 1e-16), options(1.0, only(false, false, true)));
     const PackingSummary sum = summarize(packing(1.0), PairLaw{1.0, Sides::single, 1.0});
     EXPECT_EQ(r.contacts_initial, sum.n_contacts);
     EXPECT_EQ(r.contacts_mean, double(sum.n_contacts));
@@ -133,7 +136,8 @@ TEST(Vibrate, ContactCountsExactBelowBreaking) {
     EXPECT_EQ(r.contacts_min_reference, sum.n_contacts);
     EXPECT_FALSE(r.contact_broken);
     // Far above: contacts open.
-    const MdResult hot = run_vibration(packing(1.0), spectrum(1.0), mode(12, 1e-6), options(1.0, only(false, false, true)));
+    const MdResult hot =
+        run_vibration(packing(1.0), spectrum(1.0), mode(12, 1e-6), options(1.0, only(false, false, true)));
     EXPECT_TRUE(hot.contact_broken);
     EXPECT_GT(hot.contacts_missing_mean, 1.0);
 }
@@ -334,5 +338,6 @@ TEST(Vibrate, BadInputNamesTheFlag) {
         EXPECT_NE(std::string(e.what()).find("--mode 999"), std::string::npos);
     }
     EXPECT_THROW(ObserverSelection::parse("vacf,bogus"), Error);
-    EXPECT_THROW(run_vibration(packing(1.0), spectrum(1.0), mode(1, -1.0), options(1.0, only(false, false, false))), Error);
+    EXPECT_THROW(run_vibration(packing(1.0), spectrum(1.0), mode(1, -1.0), options(1.0, only(false, false, false))),
+                 Error);
 }

@@ -120,7 +120,8 @@ TEST(MdThreads, TrajectoriesAgreeAcrossThreadCounts) {
             const double e = 32 * 1e-14;
             EXPECT_NEAR(a.kinetic_energy(), one.kinetic_energy(), 1e-9 * e);
             EXPECT_NEAR(a.excess_potential_energy(), one.excess_potential_energy(), 1e-9 * e);
-            EXPECT_NEAR(a.hessian_velocity_form(), one.hessian_velocity_form(), 1e-9 * std::abs(one.hessian_velocity_form()));
+            EXPECT_NEAR(a.hessian_velocity_form(), one.hessian_velocity_form(),
+                        1e-9 * std::abs(one.hessian_velocity_form()));
             EXPECT_NEAR(a.force_norm2(), one.force_norm2(), 1e-6 * one.force_norm2());
             EXPECT_EQ(a.count_contacts().total, one.count_contacts().total);
             EXPECT_EQ(a.count_contacts().of_reference, one.count_contacts().of_reference);

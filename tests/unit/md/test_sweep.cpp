@@ -2,8 +2,8 @@
 // the bisected E_c brackets the first contact break.
 #include <gtest/gtest.h>
 
-#include <cmath>
 #include <unistd.h>
+#include <cmath>
 
 #include <filesystem>
 

@@ -6,12 +6,12 @@
 #include <cstdlib>
 #include <random>
 
+#include "core/thread_policy.hpp"
 #include "jamvib/analysis.hpp"
 #include "jamvib/error.hpp"
 #include "jamvib/forces.hpp"
 #include "jamvib/jamming.hpp"
 #include "jamvib/minimize.hpp"
-#include "core/thread_policy.hpp"
 
 using namespace jamvib;
 

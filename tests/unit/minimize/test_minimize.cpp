@@ -73,8 +73,8 @@ TEST(Minimize, RattlersAreFreedWithTheCoreHeldNearAndBeyondTheReach) {
         MinimizeOptions mo;
         mo.newton_only = true;
         minimize(p, PairLaw{1.0, Sides::single, 1.0}, mo);
-        const double moved = std::hypot(p.position[2 * r] - start.position[2 * r],
-                                              p.position[2 * r + 1] - start.position[2 * r + 1]);
+        const double moved =
+            std::hypot(p.position[2 * r] - start.position[2 * r], p.position[2 * r + 1] - start.position[2 * r + 1]);
         // Which route ran: within the reach (0.05) for the shallow overlap, beyond it for the deep one.
         if (depth > 0.5) EXPECT_LT(moved, 0.05) << depth;
         else EXPECT_GT(moved, 0.05) << depth;

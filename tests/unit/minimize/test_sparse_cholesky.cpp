@@ -56,8 +56,9 @@ Lattice lattice(int side, double shift, std::uint64_t seed, const std::vector<in
                 const bool skip = std::find(dropped.begin(), dropped.end(), bond++) != dropped.end();
                 if (skip) continue;
                 const double nx = std::cos(angle), ny = std::sin(angle), tension = 0.05 * stiffness;
-                const double k[2][2] = {{stiffness * nx * nx + tension * (1 - nx * nx), (stiffness - tension) * nx * ny},
-                                        {(stiffness - tension) * nx * ny, stiffness * ny * ny + tension * (1 - ny * ny)}};
+                const double k[2][2] = {
+                    {stiffness * nx * nx + tension * (1 - nx * nx), (stiffness - tension) * nx * ny},
+                    {(stiffness - tension) * nx * ny, stiffness * ny * ny + tension * (1 - ny * ny)}};
                 add_block(a, a, k, 1.0);
                 add_block(b, b, k, 1.0);
                 add_block(std::max(a, b), std::min(a, b), k, -1.0);  // (lower triangle: the larger index's rows)
@@ -118,8 +119,9 @@ TEST(SparseCholesky, SeveralRightHandSidesMatchSimplicial) {
         solver.solve(rhs.data(), x.data(), std::size_t(cols));
         const Eigen::MatrixXd expected = reference.solve(rhs);
         for (Eigen::Index c = 0; c < cols; ++c)
-            EXPECT_LT((x.col(c) - expected.col(c)).lpNorm<Eigen::Infinity>() / expected.col(c).lpNorm<Eigen::Infinity>(),
-                      agreement)
+            EXPECT_LT(
+                (x.col(c) - expected.col(c)).lpNorm<Eigen::Infinity>() / expected.col(c).lpNorm<Eigen::Infinity>(),
+                agreement)
                 << cols << " columns, column " << c;
     }
 }

@@ -111,8 +111,12 @@ TEST(ThreeDisk, ForceMapIsMinusEnergyGradientAndCountsContacts) {
         for (std::size_t iy = 0; iy < 41; iy += 5)
             for (std::size_t ix = 0; ix < 41; ix += 5) {
                 const double x = m.x[ix], y = m.y[iy], h = 1e-6;
-                const double gx = (energy_at(p, x + h, y, sides == Sides::single) - energy_at(p, x - h, y, sides == Sides::single)) / (2 * h);
-                const double gy = (energy_at(p, x, y + h, sides == Sides::single) - energy_at(p, x, y - h, sides == Sides::single)) / (2 * h);
+                const double gx =
+                    (energy_at(p, x + h, y, sides == Sides::single) - energy_at(p, x - h, y, sides == Sides::single))
+                    / (2 * h);
+                const double gy =
+                    (energy_at(p, x, y + h, sides == Sides::single) - energy_at(p, x, y - h, sides == Sides::single))
+                    / (2 * h);
                 // Central differences: error O(h² V‴) ~ 1e-12 plus rounding 1e-16 V / h ~ 1e-15;
                 // near a contact edge V‴ diverges (δ^(-1/2)), hence the 1e-7 absolute slack.
                 EXPECT_NEAR(m.force_magnitude[iy * 41 + ix], std::hypot(gx, gy), 1e-7) << ix << "," << iy;

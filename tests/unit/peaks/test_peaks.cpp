@@ -16,12 +16,14 @@ struct Line {
 };
 
 // Gaussian lines of width `width` on a 1e-8 floor, sampled every `step`.
-void synthetic(const std::vector<Line>& lines, double step, double width, std::vector<double>& w, std::vector<double>& d) {
+void synthetic(const std::vector<Line>& lines, double step, double width, std::vector<double>& w,
+               std::vector<double>& d) {
     w.clear();
     d.clear();
     for (double x = 0; x <= 6.0; x += step) {
         double v = 1e-8;
-        for (const Line& l : lines) v += l.height * std::exp(-0.5 * (x - l.frequency) * (x - l.frequency) / (width * width));
+        for (const Line& l : lines)
+            v += l.height * std::exp(-0.5 * (x - l.frequency) * (x - l.frequency) / (width * width));
         w.push_back(x);
         d.push_back(v);
     }
@@ -47,7 +49,7 @@ TEST(Peaks, GaussianLinesAreFoundAtTheirCentres) {
     EXPECT_NEAR(peaks[1].frequency, 1.37, 1e-6);
     EXPECT_NEAR(peaks[2].frequency, 2.0, 1e-6);
     EXPECT_NEAR(peaks[3].frequency, 3.0031, 1e-6);  // off-grid centre
-    EXPECT_GT(peaks[3].prominence_decades, 2.5);      // 1e-5 line on a 1e-8 floor: 3 decades
+    EXPECT_GT(peaks[3].prominence_decades, 2.5);    // 1e-5 line on a 1e-8 floor: 3 decades
     // Half height lies at 1.18 sigma, near the Gaussian's inflection point, where a chord
     // between grid points half a sigma apart misplaces the crossing by at most h²|g''|/(8|g'|)
     // = 0.01 sigma per side (0.9 % of the width); the 1e-8 floor under the 1e-5 line adds
@@ -79,8 +81,14 @@ TEST(Peaks, WidthOfALorentzianAndOfAPeakOnAShoulder) {
 TEST(Peaks, HarmonicsAndBeatsOfTwoModesAreLabelled) {
     const double w1 = 1.0, w2 = 1.37;
     std::vector<double> w, d;
-    synthetic({{w1, 1.0}, {w2, 0.8}, {2 * w1, 1e-2}, {3 * w1, 1e-3}, {2 * w2, 1e-3}, {w2 - w1, 1e-4},
-               {w1 + w2, 1e-4}, {2 * w1 - w2 + 1.0, 1e-5} /* = 1.63 = 2w1 - w2 + w1: order 4, not a candidate */,
+    synthetic({{w1, 1.0},
+               {w2, 0.8},
+               {2 * w1, 1e-2},
+               {3 * w1, 1e-3},
+               {2 * w2, 1e-3},
+               {w2 - w1, 1e-4},
+               {w1 + w2, 1e-4},
+               {2 * w1 - w2 + 1.0, 1e-5} /* = 1.63 = 2w1 - w2 + w1: order 4, not a candidate */,
                {2 * w2 - w1, 1e-4}},
               0.005, 0.01, w, d);
     const auto peaks = find_peaks(w, d);
@@ -118,8 +126,8 @@ TEST(Peaks, ShiftedFundamentalsCarryTheirHarmonicsAndBeats) {
     // the harmonic-approximation positions 1.0, 2.0 and 3.0 are not what the motion makes
     // and must stay unlabelled, as must lines at positions no combination explains.
     const double w1 = 1.0, w2 = 1.37, W1 = 1.03, W2 = 1.35, sigma = 0.004;
-    std::vector<Line> lines = {{W1, 1.0}, {W2, 0.7}, {2 * W1, 1e-2}, {3 * W1, 1e-3}, {2 * W2, 1e-3},
-                               {W1 + W2, 1e-3}, {2 * W2 - W1, 1e-4}, {W2 - W1, 1e-4}};
+    std::vector<Line> lines = {{W1, 1.0},      {W2, 0.7},       {2 * W1, 1e-2},      {3 * W1, 1e-3},
+                               {2 * W2, 1e-3}, {W1 + W2, 1e-3}, {2 * W2 - W1, 1e-4}, {W2 - W1, 1e-4}};
     const std::vector<double> noise = {1.0, 2.0, 3.0, 0.6, 1.5, 2.2, 2.9, 4.4};
     for (double x : noise) lines.push_back({x, 1e-5});
     std::vector<double> w, d;
@@ -139,8 +147,9 @@ TEST(Peaks, ShiftedFundamentalsCarryTheirHarmonicsAndBeats) {
         // Tolerance from the widths: ½√(δ_p² + (n₁δ_a)² + (n₂δ_b)²) at factor 1.
         const double da = a.fundamentals[p->label.mode1 - 1].width;
         const double db = p->label.n2 ? a.fundamentals[p->label.mode2 - 1].width : 0.0;
-        const double want = 0.5 * std::sqrt(p->peak.width * p->peak.width + p->label.n1 * p->label.n1 * da * da +
-                                            p->label.n2 * p->label.n2 * db * db);
+        const double want = 0.5
+                            * std::sqrt(p->peak.width * p->peak.width + p->label.n1 * p->label.n1 * da * da
+                                        + p->label.n2 * p->label.n2 * db * db);
         EXPECT_NEAR(p->tolerance, want, 1e-12 * want) << f;
         EXPECT_LE(p->label.error, p->tolerance) << f;
         EXPECT_NEAR(p->label.predicted, f, 1e-5) << f;  // built from Ω (1e-6 each), not ω
@@ -173,7 +182,7 @@ TEST(Peaks, RandomSmallPeaksAwayFromEveryCombinationStayUnlabelled) {
     std::vector<double> noise;
     while (noise.size() < 120) {
         const double x = pos(rng);
-        bool clear = std::abs(x - W1) > 0.08 && std::abs(x - W2) > 0.08;  // outside the fundamentals' windows
+        bool clear = std::abs(x - W1) > 0.08 && std::abs(x - W2) > 0.08;      // outside the fundamentals' windows
         for (double y : noise) clear = clear && std::abs(x - y) > 6 * sigma;  // resolvable from each other
         if (clear) noise.push_back(x), lines.push_back({x, 1e-5});
     }
@@ -286,8 +295,8 @@ TEST(Peaks, BadInputIsRejected) {
     EXPECT_THROW(find_peaks({0, 1}, {1, 2}), Error);
     EXPECT_THROW(find_peaks({0, 1, 2}, {1, -2, 1}), Error);
     EXPECT_THROW(find_peaks({0, 2, 1}, {1, 2, 1}), Error);
-    EXPECT_THROW(label_peaks({}, {1.0}, LabelOptions{0.0, 0.05, 4, 3, {}}), Error);  // tolerance 0
-    EXPECT_THROW(label_peaks({}, {1.0}, LabelOptions{1.0, 1.0, 4, 3, {}}), Error);   // shift 100 %
+    EXPECT_THROW(label_peaks({}, {1.0}, LabelOptions{0.0, 0.05, 4, 3, {}}), Error);   // tolerance 0
+    EXPECT_THROW(label_peaks({}, {1.0}, LabelOptions{1.0, 1.0, 4, 3, {}}), Error);    // shift 100 %
     EXPECT_THROW(label_peaks({}, {1.0}, LabelOptions{1.0, 0.05, 4, 3, {2}}), Error);  // mode 2 of 1
     Peak no_width;
     no_width.frequency = 1.0;

@@ -2,9 +2,9 @@
 // planner (which stages for which requests, cache hits after a rerun).
 #include <gtest/gtest.h>
 
+#include <unistd.h>
 #include <filesystem>
 #include <fstream>
-#include <unistd.h>
 
 #include "jamvib/error.hpp"
 #include "jamvib/io.hpp"
@@ -69,7 +69,8 @@ TEST(SceneValidation, ShippedScenesAreValidInBothProfiles) {
 }
 
 TEST(SceneValidation, FullProfileOverridesDefaults) {
-    const std::string text = "[scene]\nname = \"t\"\n[system]\nkind = \"generate\"\ncount = 2\n[full.system]\ncount = 800\n";
+    const std::string text =
+        "[scene]\nname = \"t\"\n[system]\nkind = \"generate\"\ncount = 2\n[full.system]\ncount = 800\n";
     EXPECT_EQ(parse_scene(text, "t.toml", ".", false).system.count, 2u);
     EXPECT_EQ(parse_scene(text, "t.toml", ".", true).system.count, 800u);
 }
@@ -86,20 +87,20 @@ struct ScratchDirectories {
 
 std::string tmpdir(const std::string& name) {
     static ScratchDirectories directories;
-    const auto p = std::filesystem::temp_directory_path() / ("jamvib-scene-test-" + name + "-" + std::to_string(::getpid()));
+    const auto p =
+        std::filesystem::temp_directory_path() / ("jamvib-scene-test-" + name + "-" + std::to_string(::getpid()));
     std::filesystem::remove_all(p);
     std::filesystem::create_directories(p);
     directories.made.push_back(p);
     return p.string();
 }
 
-Scene scene_of(const std::string& body) {
-    return parse_scene("[scene]\nname = \"t\"\n" + body, "t.toml", ".", false);
-}
+Scene scene_of(const std::string& body) { return parse_scene("[scene]\nname = \"t\"\n" + body, "t.toml", ".", false); }
 
 TEST(Planner, DosOnlySceneRunsNoMd) {
-    const Scene s = scene_of("[system]\nkind = \"generate\"\nn = 16\ndelta_phi = [1e-3, 1e-2]\ncount = 3\n"
-                             "[law]\nalpha = [1.0, 1.5]\n[dos]\n[output]\nfigures = false\n");
+    const Scene s = scene_of(
+        "[system]\nkind = \"generate\"\nn = 16\ndelta_phi = [1e-3, 1e-2]\ncount = 3\n"
+        "[law]\nalpha = [1.0, 1.5]\n[dos]\n[output]\nfigures = false\n");
     const Plan p = make_plan(s, tmpdir("dos"));
     EXPECT_EQ(p.count(Stage::Kind::packing), 6u);     // 2 Δφ × 3 seeds
     EXPECT_EQ(p.count(Stage::Kind::reminimize), 6u);  // Hertz shares each linear network
@@ -111,16 +112,18 @@ TEST(Planner, DosOnlySceneRunsNoMd) {
 }
 
 TEST(Planner, ForceDistributionAloneNeedsNoModes) {
-    const Scene s = scene_of("[system]\nkind = \"generate\"\nn = 16\n[force_distribution]\n[output]\nfigures = false\n");
+    const Scene s =
+        scene_of("[system]\nkind = \"generate\"\nn = 16\n[force_distribution]\n[output]\nfigures = false\n");
     const Plan p = make_plan(s, tmpdir("pf"));
     EXPECT_EQ(p.count(Stage::Kind::modes), 0u);
     EXPECT_EQ(p.count(Stage::Kind::md), 0u);
 }
 
 TEST(Planner, CovarianceOnlyWhenRequestedAndDoubleSidedHasNoNeighbourSearch) {
-    const Scene s = scene_of("[system]\nkind = \"generate\"\nn = 16\n[law]\nsides = [\"single\", \"double\"]\n"
-                             "[sweep]\nenergy_min = 1e-14\nenergy_max = 1e-8\npoints = 3\nobserve = [\"vacf\"]\n"
-                             "[vibrate]\nenergies = [1e-10]\nobserve = [\"covariance\"]\nperturbation = \"random\"\n");
+    const Scene s = scene_of(
+        "[system]\nkind = \"generate\"\nn = 16\n[law]\nsides = [\"single\", \"double\"]\n"
+        "[sweep]\nenergy_min = 1e-14\nenergy_max = 1e-8\npoints = 3\nobserve = [\"vacf\"]\n"
+        "[vibrate]\nenergies = [1e-10]\nobserve = [\"covariance\"]\nperturbation = \"random\"\n");
     const Plan p = make_plan(s, tmpdir("cov"));
     EXPECT_EQ(p.count(Stage::Kind::md), 2u * (3u + 1u));
     for (const auto& st : p.stages) {
@@ -140,7 +143,8 @@ TEST(Planner, KeysChangeWithInputsOnly) {
     const std::string base = "[system]\nkind = \"generate\"\nn = 16\ndelta_phi = [1e-3]\n[dos]\n";
     const Plan a = make_plan(scene_of(base), tmpdir("k1"));
     const Plan b = make_plan(scene_of(base), tmpdir("k2"));
-    const Plan c = make_plan(scene_of("[system]\nkind = \"generate\"\nn = 16\ndelta_phi = [2e-3]\n[dos]\n"), tmpdir("k3"));
+    const Plan c =
+        make_plan(scene_of("[system]\nkind = \"generate\"\nn = 16\ndelta_phi = [2e-3]\n[dos]\n"), tmpdir("k3"));
     EXPECT_EQ(a.stages[0].key, b.stages[0].key);  // same inputs, other directory: same key
     EXPECT_NE(a.stages[0].key, c.stages[0].key);
     // Extending the scene (more bins) keeps the packing and mode keys: only assembly reruns.
@@ -153,8 +157,9 @@ TEST(Planner, KeysChangeWithInputsOnly) {
 
 TEST(Planner, RerunIsFullyCachedAndExtensionRedoesOnlyNewWork) {
     const std::string dir = tmpdir("rerun");
-    const std::string body = "[system]\nkind = \"three-disk\"\ncompression = 1e-3\n[law]\nalpha = [1.5]\n"
-                             "sides = [\"single\", \"double\"]\n[force_map]\ngrid = 21\n[output]\nfigures = false\n";
+    const std::string body =
+        "[system]\nkind = \"three-disk\"\ncompression = 1e-3\n[law]\nalpha = [1.5]\n"
+        "sides = [\"single\", \"double\"]\n[force_map]\ngrid = 21\n[output]\nfigures = false\n";
     Scene s = scene_of(body);
     Plan p = make_plan(s, dir);
     EXPECT_EQ(p.cached_count(), 0u);

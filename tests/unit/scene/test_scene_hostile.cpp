@@ -33,7 +33,8 @@ TEST(SceneHostile, PackingFileMustBeARegularFile) {
     // /dev/zero was accepted and the planner hashed it until the address space ran out.
     const std::string device = refusal(files_scene("/dev/zero"));
     EXPECT_EQ(device.rfind("t.toml:5:", 0), 0u) << device;
-    EXPECT_NE(device.find("[system] files: packing file '/dev/zero' is not a regular file"), std::string::npos) << device;
+    EXPECT_NE(device.find("[system] files: packing file '/dev/zero' is not a regular file"), std::string::npos)
+        << device;
     const std::string directory = refusal(files_scene("../packings"));
     EXPECT_NE(directory.find("is not a regular file"), std::string::npos) << directory;
     EXPECT_EQ(refusal(files_scene("../packings/n32-dphi1e-4-seed16.h5")), "");  // a real one still reads
@@ -49,8 +50,9 @@ TEST(SceneHostile, PackingFileNameTooLongIsAnInputError) {
 TEST(SceneHostile, PackingFileNameWithNulIsRefused) {
     // The name ended at the NUL for the system, so this read the packing before it.
     const std::string msg = refusal(files_scene("../packings/n32-dphi1e-4-seed16.h5\\u0000.txt"));
-    EXPECT_NE(msg.find("[system] files: packing file name '../packings/n32-dphi1e-4-seed16.h5\\u0000...' contains a NUL"),
-              std::string::npos)
+    EXPECT_NE(
+        msg.find("[system] files: packing file name '../packings/n32-dphi1e-4-seed16.h5\\u0000...' contains a NUL"),
+        std::string::npos)
         << msg;
 }
 
@@ -84,7 +86,8 @@ TEST(SceneHostile, PlannerRefusesAPlanBeyondItsStageLimit) {
         const std::string msg = e.what();
         EXPECT_EQ(e.kind(), ErrorKind::input);
         EXPECT_EQ(msg.rfind("t.toml: the scene needs ", 0), 0u) << msg;
-        EXPECT_NE(msg.find("6.4e+06 packings x 16 laws x 10000 MD energies), more than 100000"), std::string::npos) << msg;
+        EXPECT_NE(msg.find("6.4e+06 packings x 16 laws x 10000 MD energies), more than 100000"), std::string::npos)
+            << msg;
     }
     EXPECT_FALSE(std::filesystem::exists(out));  // refused before anything was touched
     // The shipped scenes' full profiles (the paper's statistics) stay well inside it.

@@ -7,8 +7,8 @@
 #include <numbers>
 #include <vector>
 
-#include "linalg/sparse_cholesky.hpp"
 #include "linalg/block_krylov_schur.hpp"
+#include "linalg/sparse_cholesky.hpp"
 
 namespace block_test {
 

@@ -13,9 +13,9 @@
 #include "jamvib/error.hpp"
 #include "unit/spectrum/block_operators.hpp"
 
+using jamvib::detail::block_krylov_schur;
 using jamvib::detail::BlockKrylovSchurOptions;
 using jamvib::detail::BlockOperator;
-using jamvib::detail::block_krylov_schur;
 
 using namespace block_test;
 

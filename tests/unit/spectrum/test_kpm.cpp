@@ -64,8 +64,7 @@ TEST(Kpm, TriangularCrystalMatchesAnalyticSpectrum) {
     // The edges cover [0, √(2a)], all of x ∈ [−1, 1]: the integral is g_0 μ_0 = 1 exactly,
     // up to the rounding of 400 differences of the primitive.
     EXPECT_NEAR(total, 1.0, 1e-12);
-    const std::vector<double> exact =
-        frequencies_of(spectrum_test::triangular_crystal_spectrum(nx, ny, a, law, true));
+    const std::vector<double> exact = frequencies_of(spectrum_test::triangular_crystal_spectrum(nx, ny, a, law, true));
     // Kernel broadening: |dω/dθ| ≤ √a and the Jackson kernel spreads ~π/M in θ, so the
     // kernel alone moves weight by ≲ π√a/M = 2.2/M of √(2a) (0.0043); the probes add a
     // relative error ~1/√(probes·D') = 0.011 to the cumulative weight at its worst point,

@@ -31,7 +31,8 @@ SpectrumRequest lowest(std::size_t count) {
 }
 
 bool has_stage(const Spectrum& s, const std::string& name) {
-    return std::any_of(s.stage_seconds.begin(), s.stage_seconds.end(), [&](const auto& st) { return st.first == name; });
+    return std::any_of(s.stage_seconds.begin(), s.stage_seconds.end(),
+                       [&](const auto& st) { return st.first == name; });
 }
 
 bool global_option_set(const char* name) {

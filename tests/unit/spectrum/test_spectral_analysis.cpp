@@ -4,8 +4,8 @@
 #include <cmath>
 
 #include "jamvib/analysis.hpp"
-#include "jamvib/jamming.hpp"
 #include "jamvib/error.hpp"
+#include "jamvib/jamming.hpp"
 #include "jamvib/spectral_analysis.hpp"
 
 using namespace jamvib;

@@ -36,8 +36,8 @@ void expect_lowest_match_dense(const Spectrum& s, const Spectrum& d, std::size_t
         EXPECT_NEAR(s.eigenvalues[k], d.eigenvalues[k], 1e-9 * d.k_max) << k;
         EXPECT_LT(s.residuals[k], 1e-8 * s.k_max);
         EXPECT_NEAR(s.participation[k], d.participation[k], 1e-5);
-        const double gap = std::min(k > 0 ? d.eigenvalues[k] - d.eigenvalues[k - 1] : 1e300,
-                                    d.eigenvalues[k + 1] - d.eigenvalues[k]);
+        const double gap =
+            std::min(k > 0 ? d.eigenvalues[k] - d.eigenvalues[k - 1] : 1e300, d.eigenvalues[k + 1] - d.eigenvalues[k]);
         if (gap < 1e-3 * d.eigenvalues[k]) continue;
         double dot = 0;
         for (std::size_t q = 0; q < 2 * d.n; ++q) dot += d.vector(k)[q] * s.vector(k)[q];
@@ -62,13 +62,16 @@ TEST(KnownSpectra, TriangularCrystalDense) {
             ASSERT_EQ(s.size(), expect.size());
             EXPECT_EQ(s.n_zero_removed, 2u);
             EXPECT_EQ(s.n_rattlers, 0u);
-            for (std::size_t k = 0; k < expect.size(); ++k) EXPECT_NEAR(s.eigenvalues[k], expect[k], 1e-11 * s.k_max) << k;
+            for (std::size_t k = 0; k < expect.size(); ++k)
+                EXPECT_NEAR(s.eigenvalues[k], expect[k], 1e-11 * s.k_max) << k;
             // Degeneracy: the lowest nonzero eigenvalue (q = ±b/6 and its rotations) is at
             // least doubly degenerate, as the analytic list says.
             const double lowest = expect.front();
-            const auto multiplicity = std::count_if(expect.begin(), expect.end(), [&](double k) { return std::abs(k - lowest) < 1e-9 * s.k_max; });
+            const auto multiplicity = std::count_if(expect.begin(), expect.end(),
+                                                    [&](double k) { return std::abs(k - lowest) < 1e-9 * s.k_max; });
             EXPECT_GE(multiplicity, 2);
-            const auto found = std::count_if(s.eigenvalues.begin(), s.eigenvalues.end(), [&](double k) { return std::abs(k - lowest) < 1e-9 * s.k_max; });
+            const auto found = std::count_if(s.eigenvalues.begin(), s.eigenvalues.end(),
+                                             [&](double k) { return std::abs(k - lowest) < 1e-9 * s.k_max; });
             EXPECT_EQ(found, multiplicity);
             for (double res : s.residuals) EXPECT_LT(res, 1e-12 * s.k_max);
         }
@@ -135,8 +138,8 @@ TEST(KnownSpectra, TwoDiskChain) {
         // Shift-invert at a target just below 0 factors K − σI by CHOLMOD when it is positive
         // definite; here it is not (the buckling mode), so CHOLMOD fails and MUMPS LDLᵀ takes
         // over: the same negative mode as the dense route (1e-12: both exact to rounding).
-        const Spectrum q = slepc_spectrum(p, law, request_for(SolverKind::shift_invert, SpectrumRequest::Which::lowest, 1),
-                                          SolverKind::shift_invert);
+        const Spectrum q = slepc_spectrum(
+            p, law, request_for(SolverKind::shift_invert, SpectrumRequest::Which::lowest, 1), SolverKind::shift_invert);
         ASSERT_EQ(q.size(), 1u);
         EXPECT_NEAR(q.eigenvalues[0], w.eigenvalues[0], 1e-12);
         EXPECT_EQ(q.n_negative, 1u);
@@ -171,8 +174,8 @@ TEST(KnownSpectra, ThreeDiskModel) {
         EXPECT_NEAR(s.eigenvalues[0], tr / 2 - disc, 1e-12 * tr);
         EXPECT_NEAR(s.eigenvalues[1], tr / 2 + disc, 1e-12 * tr);
         // The SLEPc route assembles the same matrix through PETSc.
-        const Spectrum q = slepc_spectrum(p, law, request_for(SolverKind::shift_invert, SpectrumRequest::Which::lowest, 2),
-                                          SolverKind::shift_invert);
+        const Spectrum q = slepc_spectrum(
+            p, law, request_for(SolverKind::shift_invert, SpectrumRequest::Which::lowest, 2), SolverKind::shift_invert);
         ASSERT_EQ(q.size(), 2u);
         EXPECT_NEAR(q.eigenvalues[0], tr / 2 - disc, 1e-10 * tr);
         EXPECT_NEAR(q.eigenvalues[1], tr / 2 + disc, 1e-10 * tr);
