@@ -115,8 +115,8 @@ private:
 /// Options of one vibration run.
 struct MdOptions {
     PairLaw law;
-    /// dt = dt_fraction · 2π/ω_max (shortest harmonic period). The default 1/60 was chosen
-    /// from the measured drift/cost trade-off (apps/bench/md.cpp, README "MD (issue 6)").
+    /// dt = dt_fraction · 2π/ω_max (shortest harmonic period). The default 1/60 sits on the
+    /// drift/cost front of `jamvib-bench-accuracy --knob md_timestep`.
     double dt_fraction = 1.0 / 60.0;
     double timestep = 0;  ///< > 0 overrides dt_fraction
     /// Observation window after t₁ = 2π/ω₁, in units of t₁; the run is t₁ + periods·t₁.

@@ -37,9 +37,7 @@ struct MinimizeOptions {
     /// semi-implicit Euler step, where λ_max is bounded above by Gershgorin's theorem on the
     /// mass-weighted Hessian of the current pairs (refreshed at every neighbour-list rebuild);
     /// FIRE starts at a tenth of it. Beyond the limit the stiffest modes grow, every few steps
-    /// go uphill and FIRE restarts: measured at N = 1e4, φ = 0.86, a step of 1.9× the bound's
-    /// limit (the previous rule, √(m/k_max)) took 1.5e5 steps to a relative residual of 1e-4,
-    /// 0.8× took 4e3–1.6e4 (see README, Benchmarks).
+    /// go uphill and FIRE restarts (docs/design.md, "FIRE", states the measurement).
     double fire_dt = 0.8;
     /// If > 0 (periodic box, no fixed disks): FIRE relaxes the box edge too, isotropically,
     /// to this virial pressure (units ε/σ_s², as PackingSummary::pressure), by minimizing the

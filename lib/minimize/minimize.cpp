@@ -28,8 +28,8 @@ constexpr std::size_t many_rattlers_from = 50000;
 
 // FIRE on the rattlers (movable) with the core held, on the sub-packing of the rattlers and
 // the disks within rattler_reach of contact with one: the pair loop is that of the
-// sub-packing, not the packing's (at N = 1e5 the whole packing's loop made each relaxation
-// ~20 s for ~4 % rattlers, several per minimization). If a rattler moves farther than the
+// sub-packing, not the packing's, whose cost would grow with N for a few percent of the
+// disks, several times per minimization. If a rattler moves farther than the
 // reach (a disk outside the sub-packing might have come into contact), the relaxation is
 // repeated from the start on the whole packing. Returns FIRE's steps.
 std::size_t relax_rattlers_locally(Packing& packing, const PairLaw& law, const std::vector<std::int8_t>& rattlers,
@@ -142,12 +142,10 @@ MinimizeResult minimize(Packing& packing, const PairLaw& law, const MinimizeOpti
             ro.unjammed_energy_per_particle = 0;
             // (a rattler pinched at the floor would use any budget). Large packings get 20×
             // more: among ~8e4 rattlers some escape their squeeze between core disks slowly,
-            // and until they do their contact forces stay on the core (N = 1e6 at φ = 0.86:
-            // after 5000 steps the core's residual was 2.8e-5, above the jammed test's 1e-9,
-            // and fell only ~3.5× per 1e4 further steps, so the quench was rejected and the
-            // protocol compressed and quenched again). On the rattlers' sub-packing a step
-            // costs ~0.5 ms there, and FIRE stops at the target (with this budget the same
-            // quench's rattlers needed 76 224 steps, 37 s, once, and it was accepted).
+            // and until they do their contact forces stay on the core: a budget of 5000 steps
+            // left the core's residual of a large quench above the jammed test's, so the
+            // protocol compressed and quenched again. On the rattlers' sub-packing a step is
+            // cheap, and FIRE stops at the target well within this budget.
             ro.max_fire_steps = n >= many_rattlers_from ? 100000 : 5000;
             // Done when the rattlers' forces vanish, or reach 1e-3 of the tolerance or the floor:
             // their contact forces act on the core, whose balance must reach the floor too.
