@@ -317,7 +317,7 @@ public:
     /// 2 max|u| < S·skin − (1 − S)⁺σ_max. O(1) per step until the bound is reached. Returns
     /// whether the list was rebuilt.
     ///
-    /// A rebuild costs as much as ~10 force evaluations (N = 1e6: ~0.15 s against 12 ms), so
+    /// A rebuild costs as much as ~10 force evaluations, so
     /// where the list lasts fewer than 20 steps (the first thousands of steps of a quench from
     /// random positions: every ~5 steps at the minimum skin) the next one gets a 1.5× larger
     /// skin, up to max_fire_skin, and where it lasts more than 200, a 1.5× smaller one, down
