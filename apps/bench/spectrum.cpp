@@ -162,8 +162,7 @@ int main(int argc, char** argv) {
     app.add_option("--lowest", lowest, "modes for shift-invert (0 skips)");
     app.add_option("--slice-modes", slice_modes, "modes for the slicing throughput (0 skips)");
     app.add_option("--slice-block", slice_block, "slicing: modes per slice (SolverTuning::slice_block)");
-    app.add_flag("--one-factor", one_factor,
-                 "several ranks: one distributed factorization (SolverTuning::rank_slices = false)");
+    app.add_flag("--one-factor", one_factor, "several ranks: one distributed factorization (Layout::distributed)");
     app.add_option("--scipy-max-n", scipy_max_n, "largest N for the scipy eigsh comparison");
     app.add_option("--scipy-script", script, "the comparison script");
     app.add_option("--output", output, "also write the JSON report to this file");
@@ -252,7 +251,7 @@ int run(const CLI::App& app, std::size_t dense_n, std::size_t large_n, std::size
             SpectrumRequest r;
             r.which = SpectrumRequest::Which::lowest;
             r.count = lowest;
-            r.tuning.rank_slices = !one_factor;
+            r.tuning.layout = one_factor ? Layout::distributed : Layout::automatic;
             barrier();
             const auto t0 = clock_type::now();
             s = slepc_spectrum(p, law, r, SolverKind::shift_invert);
@@ -301,7 +300,7 @@ int run(const CLI::App& app, std::size_t dense_n, std::size_t large_n, std::size
                                 + " modes, too few for the interval estimate");
             }
             q.tuning.slice_block = slice_block;
-            q.tuning.rank_slices = !one_factor;
+            q.tuning.layout = one_factor ? Layout::distributed : Layout::automatic;
             barrier();
             const auto t0 = clock_type::now();
             const Spectrum sl = slepc_spectrum(p, law, q, SolverKind::slicing);

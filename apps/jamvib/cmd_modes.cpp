@@ -1,7 +1,10 @@
 // jamvib modes: eigenmodes of a packing's dynamical matrix (dense LAPACK or SLEPc).
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <limits>
+#include <sstream>
 
 #include "checks.hpp"
 #include "command.hpp"
@@ -14,18 +17,114 @@ namespace jamvib::cli {
 namespace {
 
 struct ModesArgs {
-    std::string file, output, range, solver = "auto", sides;
-    bool all = false, unstressed = false, vectors = false, json = false;
+    std::string file, output, range, solver = "auto", sides, layout = "auto", memory;
+    bool all = false, unstressed = false, vectors = false, json = false, plan = false;
     std::size_t lowest = 0;
     double alpha = 0;
     bool alpha_given = false;
 };
 
+/// Bytes from --memory-per-rank: a finite number > 0, optionally with K, M, G or T (powers of
+/// 1024).
+double parse_memory(const std::string& text) {
+    const std::string flag = "--memory-per-rank";
+    std::size_t used = 0;
+    double value = std::numeric_limits<double>::quiet_NaN();
+    try {
+        value = std::stod(text, &used);
+    } catch (const std::exception&) {
+        input_error(flag + ": expected a number of bytes (optionally with K, M, G or T), got '" + text + "'");
+    }
+    const std::string suffix = text.substr(used);
+    double scale = 1;
+    if (suffix == "K" || suffix == "k") scale = 1024.0;
+    else if (suffix == "M") scale = 1024.0 * 1024;
+    else if (suffix == "G") scale = 1024.0 * 1024 * 1024;
+    else if (suffix == "T") scale = 1024.0 * 1024 * 1024 * 1024;
+    else if (!suffix.empty())
+        input_error(flag + ": unknown unit '" + suffix + "' in '" + text + "' (K, M, G or T: powers of 1024)");
+    JAMVIB_VERIFY(std::isfinite(value) && value > 0 && std::isfinite(value * scale) && value * scale >= 1,
+                  flag + ": expected a positive number of bytes, got '" + text + "'");
+    return value * scale;
+}
+
+/// This process's peak resident memory in bytes (VmHWM of /proc/self/status; 0 if unknown).
+double peak_resident_bytes() {
+    std::ifstream in("/proc/self/status");
+    std::string line;
+    while (std::getline(in, line)) {
+        if (line.rfind("VmHWM:", 0) != 0) continue;
+        std::istringstream fields(line.substr(6));
+        double kib = 0;
+        if (fields >> kib) return kib * 1024;
+    }
+    return 0;
+}
+
+/// Every rank's peak resident bytes, on every rank (collective).
+std::vector<double> peak_per_rank() {
+    std::vector<double> peaks(std::size_t(world_size()), 0.0);
+    peaks[std::size_t(world_rank())] = peak_resident_bytes();
+    allreduce_sum(peaks);
+    return peaks;
+}
+
+nlohmann::json route_json(const RoutePlan& r) {
+    return {{"layout", to_string(r.layout)},
+            {"route", r.route},
+            {"predicted_peak_bytes_per_rank", r.peak_bytes_per_rank},
+            {"fits", r.fits}};
+}
+
+double gib(double bytes) { return bytes / (1024.0 * 1024 * 1024); }
+
+/// --plan: the route compute_spectrum would take, its predicted peak per rank and why.
+int print_plan(const ModesArgs& a, const SpectrumPlan& plan) {
+    if (world_rank() != 0) return 0;
+    if (a.json) {
+        nlohmann::json candidates = nlohmann::json::array();
+        for (const RoutePlan& r : plan.candidates) candidates.push_back(route_json(r));
+        print_json({{"file", a.file},
+                    {"plan", true},
+                    {"solver", to_string(plan.solver)},
+                    {"ranks", plan.ranks},
+                    {"memory_per_rank_bytes", plan.memory_per_rank},
+                    {"rows", plan.rows},
+                    {"nonzeros", plan.nonzeros},
+                    {"factor_entries", plan.factor_entries},
+                    {"modes", plan.modes},
+                    {"layout", to_string(plan.chosen.layout)},
+                    {"route", plan.chosen.route},
+                    {"predicted_peak_bytes_per_rank", plan.chosen.peak_bytes_per_rank},
+                    {"fits", plan.chosen.fits},
+                    {"reason", plan.reason},
+                    {"candidates", candidates}});
+        return 0;
+    }
+    std::printf("plan for %s: %s, layout %s (%s) on %d rank(s)\n", a.file.c_str(), to_string(plan.solver).c_str(),
+                to_string(plan.chosen.layout).c_str(), plan.chosen.route.c_str(), plan.ranks);
+    std::printf("  predicted peak %.3f GiB per rank of %.3f GiB (%s)\n", gib(plan.chosen.peak_bytes_per_rank),
+                gib(plan.memory_per_rank), plan.chosen.fits ? "fits" : "does not fit");
+    std::printf("  why: %s\n", plan.reason.c_str());
+    for (const RoutePlan& r : plan.candidates)
+        std::printf("  %-11s %-34s %.3f GiB per rank%s\n", to_string(r.layout).c_str(), r.route.c_str(),
+                    gib(r.peak_bytes_per_rank), r.fits ? "" : " (does not fit)");
+    std::printf("  K: %zu rows, %.0f entries; one factor ~%.3g entries; %zu modes\n", plan.rows, plan.nonzeros,
+                plan.factor_entries, plan.modes);
+    return 0;
+}
+
 int run_modes(const ModesArgs& a, CLI::App& app) {
-    JAMVIB_VERIFY(!a.output.empty(), "modes: --output FILE is required");
+    JAMVIB_VERIFY(!(a.plan && !a.output.empty()),
+                  "modes: --plan solves nothing and writes no file; drop --output "
+                  "(got --output '"
+                      + a.output + "')");
+    JAMVIB_VERIFY(a.plan || !a.output.empty(), "modes: --output FILE is required");
     const int choices = int(a.all) + int(app.count("--lowest") > 0) + int(!a.range.empty());
     JAMVIB_VERIFY(choices <= 1, "modes: give at most one of --all, --lowest K, --range W1:W2");
-    const auto check = check_output(a.output, {a.file});  // before the solve
+    const Layout layout = parse_layout(a.layout, "--layout");
+    const double memory = a.memory.empty() ? 0.0 : parse_memory(a.memory);
+    const auto check = a.plan ? nullptr : check_output(a.output, {a.file});  // before the solve
     const Packing packing = read_packing(a.file);
     PairLaw law{a.alpha_given ? a.alpha : packing.parameters.alpha,
                 a.sides.empty() ? packing.parameters.sides : parse_sides(a.sides, "--sides"), 1.0};
@@ -46,6 +145,9 @@ int run_modes(const ModesArgs& a, CLI::App& app) {
         request.omega_min = lo;
         request.omega_max = hi;
     }
+    request.tuning.layout = layout;
+    request.tuning.memory_per_rank = memory;
+    if (a.plan) return print_plan(a, plan_spectrum(packing, law, request));
     Progress progress("modes");
     progress.update("solving (" + a.solver + ")", 0.1);
     const Spectrum s = compute_spectrum(packing, law, request);
@@ -55,6 +157,7 @@ int run_modes(const ModesArgs& a, CLI::App& app) {
                     {a.file, law.alpha, law.sides, request.hessian.stressed, request.hessian.mass_weighted});
     double max_residual = 0;
     for (double r : s.residuals) max_residual = std::max(max_residual, r);
+    const std::vector<double> peaks = a.json ? peak_per_rank() : std::vector<double>{};
     if (world_rank() != 0) return 0;
     if (a.json) {
         nlohmann::json j = {{"file", a.file},
@@ -75,13 +178,16 @@ int run_modes(const ModesArgs& a, CLI::App& app) {
                             {"omega_min", s.size() ? nlohmann::json(s.frequencies.front()) : nlohmann::json(nullptr)},
                             {"omega_max", s.size() ? nlohmann::json(s.frequencies.back()) : nlohmann::json(nullptr)},
                             {"ranks", world_size()},
+                            {"layout", to_string(s.layout)},
+                            {"peak_memory_bytes_per_rank", peaks},
                             {"seconds", s.seconds}};
         print_json(j);
         return 0;
     }
-    std::printf("wrote %s: %zu modes of N = %zu (%s, alpha = %g, %s, %s), %.3f s on %d rank(s)\n", a.output.c_str(),
+    std::printf("wrote %s: %zu modes of N = %zu (%s, alpha = %g, %s, %s), %.3f s on %d rank(s)%s\n", a.output.c_str(),
                 s.size(), s.n, s.solver.c_str(), law.alpha, to_string(law.sides).c_str(),
-                request.hessian.stressed ? "stressed" : "unstressed", s.seconds, world_size());
+                request.hessian.stressed ? "stressed" : "unstressed", s.seconds, world_size(),
+                world_size() > 1 ? (", layout " + to_string(s.layout)).c_str() : "");
     std::printf("  rattlers %zu, translations removed %zu, unexpected zero modes %zu, negative modes %zu\n",
                 s.n_rattlers, s.n_zero_removed, s.n_zero_unexpected, s.n_negative);
     if (s.size())
@@ -109,6 +215,16 @@ Registrar reg("modes", "Eigenmodes of a packing's dynamical matrix (dense LAPACK
                   app.add_option("--sides", a->sides, "single or double (default: the file's /parameters sides)");
                   app.add_flag("--unstressed", a->unstressed, "drop the tension term (V'/r)(I - nn)");
                   app.add_flag("--vectors", a->vectors, "also store eigenvectors [K, 2N]");
+                  app.add_option("--layout", a->layout,
+                                 "on several ranks: replicated (K and a factor on every rank, fastest), "
+                                 "distributed (one factor over the ranks, least memory) or auto (the fastest "
+                                 "whose predicted peak fits --memory-per-rank)")
+                      ->default_str("auto");
+                  app.add_option("--memory-per-rank", a->memory,
+                                 "bytes each rank may use, for --layout auto (K, M, G, T: powers of 1024)")
+                      ->default_str("node memory / ranks on the node");
+                  app.add_flag("--plan", a->plan,
+                               "print the route, its predicted peak memory per rank and why; solve nothing");
                   app.add_option("--output,-o", a->output, "output mode file (HDF5)");
                   app.add_flag("--json", a->json, "print a one-line JSON summary on stdout");
                   return [a, &app] { return run_modes(*a, app); };

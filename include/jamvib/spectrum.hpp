@@ -34,12 +34,29 @@ enum class SolverKind {
 SolverKind parse_solver(const std::string& text, const std::string& what = "--solver");
 std::string to_string(SolverKind kind);
 
+/// Where the SLEPc routes keep K and its factorization on several ranks (one rank: the same).
+enum class Layout {
+    /// The fastest layout whose predicted per-rank peak memory (plan_spectrum) fits
+    /// SolverTuning::memory_per_rank; replicated is faster where both fit.
+    automatic,
+    /// Every rank holds K whole and factors its own copy (P × one factor's memory): the lowest
+    /// K by one block Krylov–Schur whose basis is split by rows over the ranks (or with
+    /// block = 0 one inertia-bounded slice per rank), slicing with each rank's share of slices.
+    replicated,
+    /// K assembled by rows over the ranks and one MUMPS factorization shared by them (its
+    /// entries split over the ranks), SLEPc's Krylov–Schur with the basis split by rows:
+    /// slower solves, about 1/P of the large objects per rank.
+    distributed,
+};
+Layout parse_layout(const std::string& text, const std::string& what = "--layout");
+std::string to_string(Layout layout);
+
 /// How the SLEPc routes cut and block their work. Tuning only: the modes returned are the
 /// same to the solver tolerance whatever these are; the defaults are the fastest measured by
 /// jamvib-bench-spectrum (docs/design.md, "Block Krylov–Schur", "Spectrum slicing driver").
 struct SolverTuning {
     static constexpr std::size_t automatic_block = std::size_t(-1);
-    /// Shift-invert solves where each rank holds K whole (a one-rank run; with rank_slices
+    /// Shift-invert solves where each rank holds K whole (a one-rank run; in the replicated layout
     /// the lowest K and each rank's slices): vectors per block of jamvib's block
     /// Krylov–Schur, whose orthogonalization and triangular solves work on blocks (BLAS-3);
     /// 0 — SLEPc's Krylov–Schur, one vector at a time, as on distributed factors.
@@ -51,12 +68,11 @@ struct SolverTuning {
     /// Spectrum slicing: at most this many modes per slice (each its own shift and
     /// factorization), ≥ 10 (jamvib-bench-spectrum --slice-block).
     std::size_t slice_block = 100;
-    /// SLEPc routes on several ranks (SpectrumRequest::distributed): true — every rank factors
-    /// its own copy of K (P × the memory of one factor): slicing solves each rank's share of
-    /// the slices; the lowest K runs one block Krylov–Schur whose basis is split by rows over
-    /// the ranks (each block's solves split by columns), or with block = 0 one inertia-bounded
-    /// slice of about K/P modes per rank; false — one factorization distributed over the ranks.
-    bool rank_slices = true;
+    /// SLEPc routes on several ranks (SpectrumRequest::distributed): which layout (Layout).
+    Layout layout = Layout::automatic;
+    /// Bytes of memory each rank may use, for Layout::automatic; 0: the node's memory
+    /// (MemTotal, or the cgroup's limit where lower) divided by the ranks on the node.
+    double memory_per_rank = 0;
 };
 
 /// What the user asks for.
@@ -88,16 +104,17 @@ struct SpectrumRequest {
 struct Spectrum {
     std::size_t n = 0;  ///< particles in the packing
     std::size_t n_rattlers = 0;
-    std::size_t n_zero_removed = 0;     ///< rigid translations deflated (2 for a periodic box)
-    std::size_t n_zero_unexpected = 0;  ///< further modes with |k| < zero_threshold, reported (kept in the
-                                        ///< arrays whenever they fall in the requested set)
-    std::size_t n_negative = 0;         ///< modes with k < −zero_threshold (not a minimum), reported
-    std::size_t n_dof = 0;              ///< size of the reduced matrix: 2 × (N − rattlers − fixed)
-    double zero_threshold = 0;          ///< |k| below this counts as zero (relative to k_max)
-    double k_max = 0;                   ///< largest eigenvalue (or an upper bound) of K
-    std::string solver;                 ///< which solver ran: "dense", "shift-invert" or "slicing"
-    double seconds = 0;                 ///< wall time of the solve (assembly included)
-    std::size_t slices = 0;             ///< slicing: number of inertia-bounded slices solved
+    std::size_t n_zero_removed = 0;      ///< rigid translations deflated (2 for a periodic box)
+    std::size_t n_zero_unexpected = 0;   ///< further modes with |k| < zero_threshold, reported (kept in the
+                                         ///< arrays whenever they fall in the requested set)
+    std::size_t n_negative = 0;          ///< modes with k < −zero_threshold (not a minimum), reported
+    std::size_t n_dof = 0;               ///< size of the reduced matrix: 2 × (N − rattlers − fixed)
+    double zero_threshold = 0;           ///< |k| below this counts as zero (relative to k_max)
+    double k_max = 0;                    ///< largest eigenvalue (or an upper bound) of K
+    std::string solver;                  ///< which solver ran: "dense", "shift-invert" or "slicing"
+    double seconds = 0;                  ///< wall time of the solve (assembly included)
+    std::size_t slices = 0;              ///< slicing: number of inertia-bounded slices solved
+    Layout layout = Layout::replicated;  ///< SLEPc routes: where K and its factor lived (one rank: replicated)
     /// Wall seconds of the solver's stages in the order they ran (SLEPc routes: "assembly",
     /// "k_max", "solve", "residuals", ...); rank-local clocks.
     std::vector<std::pair<std::string, double>> stage_seconds;
@@ -114,6 +131,38 @@ struct Spectrum {
     /// Eigenvector of mode index k (0-based into the arrays), 2N entries.
     [[nodiscard]] const double* vector(std::size_t k) const { return eigenvectors.data() + k * 2 * n; }
 };
+
+/// One way to run a request: a layout and route with its predicted peak memory per rank.
+struct RoutePlan {
+    Layout layout = Layout::replicated;  ///< replicated or distributed (one rank: replicated)
+    std::string route;                   ///< e.g. "row-split", "one-factor", "slicing", "dense"
+    double peak_bytes_per_rank = 0;      ///< the memory model's prediction (docs/design.md)
+    bool fits = false;                   ///< peak_bytes_per_rank <= SpectrumPlan::memory_per_rank
+};
+
+/// What compute_spectrum would run for a request, without solving: the solver, the routes it
+/// considered (fastest first) with their predicted per-rank peaks, the one it takes and why.
+struct SpectrumPlan {
+    SolverKind solver = SolverKind::automatic;  ///< as resolved (never automatic)
+    int ranks = 1;                              ///< ranks that share the solve
+    double memory_per_rank = 0;                 ///< bytes, the budget the choice used
+    std::size_t rows = 0;                       ///< rows of the reduced K: 2 × mobile disks
+    double nonzeros = 0;                        ///< entries of K (scalars)
+    double factor_entries = 0;                  ///< entries of one sparse factor (fill law)
+    std::size_t modes = 0;                      ///< modes wanted (lowest K; a slice's worth for ranges)
+    std::vector<RoutePlan> candidates;          ///< fastest first
+    RoutePlan chosen;
+    std::string reason;  ///< one sentence: why this route
+};
+
+/// The plan for \p request (collective over MPI_COMM_WORLD where request.distributed, like
+/// compute_spectrum; the packing is scanned for its pairs, nothing is factored). Errors (input):
+/// a memory_per_rank that is not a positive finite number of bytes.
+SpectrumPlan plan_spectrum(const Packing& packing, const PairLaw& law, const SpectrumRequest& request = {});
+
+/// The default SolverTuning::memory_per_rank: MemTotal of /proc/meminfo (or the cgroup's memory
+/// limit where lower), divided by the ranks of MPI_COMM_WORLD on this node (collective).
+double node_memory_per_rank();
 
 /// Computes the spectrum of the packing's dynamical matrix under \p law.
 ///

@@ -1,20 +1,33 @@
+#include <algorithm>
 #include <cmath>
 
 #include "../core/pair_kernel.hpp"
+#include "hessian/hessian_petsc.hpp"
 #include "jamvib/hessian.hpp"
 #include "jamvib/neighbors.hpp"
 
 namespace jamvib {
 
-std::vector<PairBlock> hessian_pair_blocks(const Packing& packing, const PairLaw& law, const HessianOptions& options) {
+namespace {
+
+/// The pair blocks of the pairs accepted by \p keep(i, j), evaluated only for those.
+template <typename Keep>
+std::vector<PairBlock> pair_blocks_if(const Packing& packing, const PairLaw& law, const HessianOptions& options,
+                                      Keep keep) {
     law.validate();
     const std::vector<Pair> pairs = law_pairs(packing, law.sides);
     const double lx = packing.box.edges[0], ly = packing.box.edges[1];
     const bool has_rattlers = packing.rattler.size() == packing.size();
+    auto wanted = [&](const Pair& p) {
+        if (options.skip_rattlers && has_rattlers && (packing.rattler[p.i] || packing.rattler[p.j])) return false;
+        return keep(p.i, p.j);
+    };
+    // Counted first: one allocation of the kept blocks, not a doubling vector (or one sized
+    // for every pair where a rank keeps its own rows' share).
     std::vector<PairBlock> blocks;
-    blocks.reserve(pairs.size());
+    blocks.reserve(std::size_t(std::count_if(pairs.begin(), pairs.end(), wanted)));
     for (const Pair& p : pairs) {
-        if (options.skip_rattlers && has_rattlers && (packing.rattler[p.i] || packing.rattler[p.j])) continue;
+        if (!wanted(p)) continue;
         const double dx = packing.position[2 * p.i] - packing.position[2 * p.j] + p.sx * lx;
         const double dy = packing.position[2 * p.i + 1] - packing.position[2 * p.j + 1] + p.sy * ly;
         const double r = std::sqrt(dx * dx + dy * dy);
@@ -28,6 +41,22 @@ std::vector<PairBlock> hessian_pair_blocks(const Packing& packing, const PairLaw
     }
     return blocks;
 }
+
+}  // namespace
+
+std::vector<PairBlock> hessian_pair_blocks(const Packing& packing, const PairLaw& law, const HessianOptions& options) {
+    return pair_blocks_if(packing, law, options, [](std::uint32_t, std::uint32_t) { return true; });
+}
+
+namespace detail {
+
+std::vector<PairBlock> pair_blocks_touching(const Packing& packing, const PairLaw& law, const HessianOptions& options,
+                                            const std::vector<char>& touches) {
+    return pair_blocks_if(packing, law, options,
+                          [&](std::uint32_t i, std::uint32_t j) { return touches[i] != 0 || touches[j] != 0; });
+}
+
+}  // namespace detail
 
 std::vector<Triplet> hessian_triplets(const Packing& packing, const PairLaw& law, const HessianOptions& options) {
     const auto blocks = hessian_pair_blocks(packing, law, options);

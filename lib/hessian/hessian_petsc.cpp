@@ -66,7 +66,12 @@ DistributedHessian assemble_hessian(const Packing& packing, const PairLaw& law, 
     DistributedHessian H;
     H.layout = make_dof_layout(packing, comm);
     const DofLayout& L = H.layout;
-    const std::vector<PairBlock> blocks = hessian_pair_blocks(packing, law, options);
+    // Only the pairs that touch this rank's rows: a pair between two other ranks' disks
+    // would be evaluated and stored here only to be skipped.
+    std::vector<char> touches(packing.size(), 0);
+    for (std::int64_t b = L.first_block; b < L.end_block; ++b) touches[L.disk_of_block[std::size_t(b)]] = 1;
+    const std::vector<PairBlock> blocks = pair_blocks_touching(packing, law, options, touches);
+    touches = {};
     const bool weighted = options.mass_weighted && packing.mass.size() == packing.size();
     const std::int64_t lo = L.first_block, hi = L.end_block, nloc = hi - lo;
     auto owned = [&](std::int64_t b) { return b >= lo && b < hi; };

@@ -39,9 +39,15 @@ struct DistributedHessian {
     std::int64_t nonzeros = 0;    ///< global nonzero count (scalar entries)
 };
 
+/// The pair blocks (as hessian_pair_blocks) of the pairs with at least one disk i flagged in
+/// \p touches ([N], nonzero = flagged); the others are neither evaluated nor stored.
+std::vector<PairBlock> pair_blocks_touching(const Packing& packing, const PairLaw& law, const HessianOptions& options,
+                                            const std::vector<char>& touches);
+
 /// Assembles K (mass weighted if options.mass_weighted and the packing has masses) on \p comm.
-/// Pair blocks are evaluated on every rank (O(N), cheap next to any solve); each rank inserts
-/// only its own rows, with per-row preallocation counted exactly, so PETSc never reallocates
+/// Each rank evaluates the pair blocks of the pairs touching its own rows only (the pair list
+/// of the replicated packing is found on every rank, then dropped), inserts its own rows,
+/// with per-row preallocation counted exactly, so PETSc never reallocates
 /// (MAT_NEW_NONZERO_ALLOCATION_ERR stays on and would throw).
 DistributedHessian assemble_hessian(const Packing& packing, const PairLaw& law, const HessianOptions& options,
                                     MPI_Comm comm);

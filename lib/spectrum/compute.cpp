@@ -4,27 +4,17 @@
 #include <chrono>
 #include <cmath>
 
+#include "core/logging.hpp"
 #include "jamvib/error.hpp"
 #include "jamvib/parallel.hpp"
 #include "jamvib/spectrum.hpp"
 #include "linalg/petsc_options.hpp"
+#include "spectrum/plan.hpp"
 #include "spectrum/routes.hpp"
 
 namespace jamvib {
 
 namespace {
-
-/// Rows of the reduced matrix: 2 × (disks that are neither rattlers nor fixed).
-std::size_t reduced_rows(const Packing& packing) {
-    std::size_t rows = 0;
-    const std::size_t n = packing.size();
-    for (std::size_t i = 0; i < n; ++i) {
-        const bool fixed = packing.fixed.size() == n && packing.fixed[i];
-        const bool rattler = packing.rattler.size() == n && packing.rattler[i];
-        rows += (fixed || rattler) ? 0 : 2;
-    }
-    return rows;
-}
 
 /// The request as the SLEPc routes use it: PETSc's -jamvib_block B fills the block size
 /// where the caller left it automatic. An explicit SolverTuning::block wins, and the option is
@@ -42,22 +32,47 @@ SpectrumRequest with_option_defaults(const SpectrumRequest& user_request) {
     return request;
 }
 
+/// The layout of a SLEPc solve: the request's, or with Layout::automatic on several ranks the
+/// plan's choice by memory (plan_spectrum; its pair scan is O(N), nothing next to a solve).
+Layout choose_layout(const Packing& packing, const PairLaw& law, const SpectrumRequest& request, SolverKind kind) {
+    if (!request.distributed || world_size() == 1) return Layout::replicated;
+    if (request.tuning.layout != Layout::automatic) return request.tuning.layout;
+    SpectrumRequest as_run = request;
+    as_run.solver = kind;
+    const SpectrumPlan plan = plan_spectrum(packing, law, as_run);
+    JAMVIB_LOG_DEBUG("spectrum", "layout %s (%s): %s", to_string(plan.chosen.layout).c_str(), plan.chosen.route.c_str(),
+                     plan.reason.c_str());
+    return plan.chosen.layout;
+}
+
 /// The team that shares independent work (inertia counts, slices, a split basis), each rank
-/// with its own copy of K: every rank of a distributed run with rank slices, for slicing and
-/// for the lowest K from 16 modes a rank on; else a team of one. Sequential factors on each
-/// rank beat one distributed factorization, whose solves scale poorly (docs/design.md,
-/// "Spectrum slicing driver").
-route::Team choose_team(const SpectrumRequest& request, SolverKind kind) {
+/// with its own copy of K: every rank of a distributed request in the replicated layout; else
+/// a team of one (K by rows over the ranks in the distributed layout, one factor shared).
+route::Team choose_team(const SpectrumRequest& request, Layout layout) {
     route::Team team;
-    const bool lowest_in_slices = kind == SolverKind::shift_invert && request.which == SpectrumRequest::Which::lowest
-                                  && request.count >= 16 * std::size_t(world_size());
-    if (request.distributed && request.tuning.rank_slices && world_size() > 1
-        && (kind == SolverKind::slicing || lowest_in_slices)) {
+    if (request.distributed && layout == Layout::replicated && world_size() > 1) {
         team.comm = PETSC_COMM_WORLD;
         MPI_Comm_rank(team.comm, &team.rank);
         MPI_Comm_size(team.comm, &team.size);
     }
     return team;
+}
+
+/// PETSc options this solve sets where neither the caller nor the Session did: a MUMPS
+/// factorization distributed over the ranks runs out of its estimated workspace at the default
+/// 20 % margin (INFOG(1) = −9 in about half the runs on K − σI of a jammed packing at N = 1e4 on
+/// 2 ranks: how far the translations' near-zero pivots are delayed depends on the order in
+/// which the ranks' contributions arrive), so the distributed layout asks for 100 %: the shift-
+/// and-invert factor (prefix st_) and the inertia counts' factor (no prefix).
+std::vector<petsc::OptionPair> distributed_mumps_defaults(const SpectrumRequest& request, const route::Team& team) {
+    if (!request.distributed || team.size > 1 || world_size() == 1) return {};
+    std::vector<petsc::OptionPair> out;
+    for (const char* name : {"-st_mat_mumps_icntl_14", "-mat_mumps_icntl_14"}) {
+        PetscBool set = PETSC_FALSE;
+        JAMVIB_PETSC(PetscOptionsHasName(nullptr, nullptr, name, &set));
+        if (!set) out.emplace_back(name, std::string("100"));
+    }
+    return out;
 }
 
 /// The lowest \p want modes: the block route where it serves them (up to a slice's worth on
@@ -104,17 +119,7 @@ Spectrum compute_spectrum(const Packing& packing, const PairLaw& law, const Spec
         JAMVIB_VERIFY(request.omega_max > request.omega_min && request.omega_min >= 0,
                       "modes: --range W1:W2 needs 0 <= W1 < W2, got " + format_number(request.omega_min) + ":"
                           + format_number(request.omega_max));
-    SolverKind kind = request.solver;
-    const std::size_t rows = reduced_rows(packing);
-    if (kind == SolverKind::automatic) {
-        // Dense (all modes at once) against shift-invert (tens of modes) crosses over near
-        // 2000 rows (jamvib-bench-spectrum --dense-n).
-        if (rows <= 2000) kind = SolverKind::dense;
-        else if (request.which == Which::all) kind = SolverKind::dense;
-        else if (request.which == Which::lowest)
-            kind = request.count * 4 >= rows ? SolverKind::dense : SolverKind::shift_invert;
-        else kind = rows <= 4000 ? SolverKind::dense : SolverKind::slicing;
-    }
+    const SolverKind kind = detail::resolve_solver(request, detail::reduced_rows(packing));
     if (kind == SolverKind::dense) {
         // Checked here, before the solve: the dense solver reads no PETSc option.
         const auto options = petsc::parse_options(request.solver_options, "modes: solver_options");
@@ -124,10 +129,6 @@ Spectrum compute_spectrum(const Packing& packing, const PairLaw& law, const Spec
                           + (options.empty() ? std::string() : options.front().first) + ")");
         return dense_spectrum(packing, law, request);
     }
-    // An interval (or everything) is only reachable by slicing among the SLEPc routes.
-    if (kind == SolverKind::shift_invert && request.which == Which::range) kind = SolverKind::slicing;
-    if (kind == SolverKind::shift_invert && request.which == Which::all) kind = SolverKind::slicing;
-    if (kind == SolverKind::slicing && request.which == Which::lowest) kind = SolverKind::shift_invert;
     return slepc_spectrum(packing, law, request, kind);
 }
 
@@ -140,11 +141,14 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
     JAMVIB_VERIFY(kind == SolverKind::shift_invert || kind == SolverKind::slicing,
                   "modes: slepc_spectrum runs shift-invert or slicing, not " + to_string(kind));
     const auto t0 = std::chrono::steady_clock::now();
-    const route::Team team = choose_team(request, kind);
+    const Layout layout = choose_layout(packing, law, request, kind);
+    const route::Team team = choose_team(request, layout);
+    const petsc::ScopedOptions mumps_defaults(distributed_mumps_defaults(request, team), "modes: MUMPS defaults");
     // K is distributed over the ranks only where no team holds it whole on each rank.
     const MPI_Comm comm = request.distributed && team.size == 1 ? PETSC_COMM_WORLD : PETSC_COMM_SELF;
     route::Problem p(request, team, comm);
     p.s.solver = to_string(kind);
+    p.s.layout = layout;
     if (!route::prepare(p, packing, law)) return std::move(p.s);
     if (kind == SolverKind::shift_invert) {
         JAMVIB_VERIFY(request.which == SpectrumRequest::Which::lowest || request.which == SpectrumRequest::Which::all,

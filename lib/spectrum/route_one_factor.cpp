@@ -1,7 +1,7 @@
 // The lowest K by SLEPc's Krylov–Schur with shift-and-invert on one factor of K − σI at σ just
 // below 0: on one rank (CHOLMOD's LLᵀ) or, where K is distributed over all ranks, one MUMPS
 // factor shared by them. The route where the block route does not apply and no team of ranks
-// holds K whole (SolverTuning::rank_slices = false, or fewer than 16 wanted modes a rank).
+// holds K whole (Layout::distributed on several ranks).
 #include "spectrum/routes.hpp"
 
 namespace jamvib::route {

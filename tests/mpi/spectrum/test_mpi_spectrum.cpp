@@ -83,9 +83,9 @@ bool has_stage(const Spectrum& s, const std::string& name) {
 }
 
 // Lowest K with K ≥ 16 per rank on SLEPc's single-vector route (block = 0): on 2 ranks each
-// rank solves one inertia-bounded slice on its own copy of K (rank_slices), on 1 rank the
-// plain shift-invert runs; both against dense, and on 2 ranks also against one distributed
-// factorization (rank_slices = false).
+// rank solves one inertia-bounded slice on its own copy of K (Layout::replicated), on 1 rank
+// the plain shift-invert runs; both against dense, and on 2 ranks also against one distributed
+// factorization (Layout::distributed).
 TEST(MpiSpectrum, LowestInRankSlicesMatchesDense) {
     const PairLaw law{1.0, Sides::single, 1.0};
     const Spectrum d = dense_spectrum(packing(), law, {});
@@ -94,8 +94,9 @@ TEST(MpiSpectrum, LowestInRankSlicesMatchesDense) {
     r.count = 40;
     r.vectors = true;
     r.tuning.block = 0;
+    r.tuning.layout = Layout::replicated;
     const Spectrum s = slepc_spectrum(packing(), law, r, SolverKind::shift_invert);
-    r.tuning.rank_slices = false;
+    r.tuning.layout = Layout::distributed;
     const Spectrum one = slepc_spectrum(packing(), law, r, SolverKind::shift_invert);
     expect_lowest_40(s, d);
     ASSERT_EQ(one.size(), 40u);
@@ -134,11 +135,10 @@ TEST(MpiSpectrum, LowestByRowSplitBasisMatchesDense) {
     EXPECT_EQ(sliced.eigenvectors.size(), 40 * 2 * sliced.n);
 }
 
-// A range from ω = 0 on both layouts. Each rank with its own copy of K (rank_slices, the
-// default): up to a slice's worth (slice_block 50 here), the lowest ν(k_hi) − ν(0) modes from
-// the one positive-definite shift, the basis split by rows, no slice; with slice_block 20,
-// slices spread over the ranks (interior ones on the supernodal LDLᵀ). One factorization
-// shared by the ranks (rank_slices = false): slicing on the distributed factor. All find the
+// A range from ω = 0 on both layouts. Each rank with its own copy of K (Layout::replicated): up to a slice's worth
+// (slice_block 50 here), the lowest ν(k_hi) − ν(0) modes from the one positive-definite shift, the basis split by rows,
+// no slice; with slice_block 20, slices spread over the ranks (interior ones on the supernodal LDLᵀ). One factorization
+// shared by the ranks (Layout::distributed): slicing on the distributed factor. All find the
 // dense modes (tolerances as above).
 TEST(MpiSpectrum, RangeFromZeroMatchesDenseOnBothLayouts) {
     const PairLaw law{1.0, Sides::single, 1.0};
@@ -148,7 +148,7 @@ TEST(MpiSpectrum, RangeFromZeroMatchesDenseOnBothLayouts) {
     r.omega_min = 0.0;
     r.omega_max = 0.5 * (d.frequencies[49] + d.frequencies[50]);
     for (const auto [rank_slices, block] : {std::pair{true, 50}, std::pair{true, 20}, std::pair{false, 20}}) {
-        r.tuning.rank_slices = rank_slices;
+        r.tuning.layout = rank_slices ? Layout::replicated : Layout::distributed;
         r.tuning.slice_block = std::size_t(block);
         const Spectrum s = slepc_spectrum(packing(), law, r, SolverKind::slicing);
         ASSERT_EQ(s.size(), 50u) << "rank_slices " << rank_slices << ", block " << block;

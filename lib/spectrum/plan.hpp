@@ -1,0 +1,40 @@
+#pragma once
+// Internal: the choice of solver and layout that compute.cpp makes and plan_spectrum reports,
+// with the per-route memory model (docs/design.md, "Memory per rank and the layout").
+#include <cstddef>
+
+#include "jamvib/spectrum.hpp"
+
+namespace jamvib::detail {
+
+/// Rows of the reduced matrix: 2 × (disks that are neither rattlers nor fixed).
+std::size_t reduced_rows(const Packing& packing);
+
+/// The solver compute_spectrum runs for \p request on a reduced K of \p rows rows (never
+/// SolverKind::automatic).
+SolverKind resolve_solver(const SpectrumRequest& request, std::size_t rows);
+
+/// What the memory model needs of a problem.
+struct ProblemSize {
+    double disks = 0;     ///< N, every disk of the packing (replicated on every rank)
+    double rows = 0;      ///< rows of the reduced K
+    double pairs = 0;     ///< interacting pairs (pair list and blocks)
+    double nonzeros = 0;  ///< scalar entries of K
+    double modes = 0;     ///< wanted modes: the lowest K, or a slice's worth for a range
+    double block = 8;     ///< block Krylov–Schur block size (0: SLEPc's route)
+    double slice_block = 100;
+    bool vectors = false;  ///< eigenvectors kept (K × 2N on every rank)
+    int ranks = 1;
+};
+
+/// Entries of one sparse Cholesky factor of a K with \p rows rows (the fill law).
+double factor_entries(double rows);
+
+/// Predicted peak bytes per rank of \p layout's route for \p kind.
+double predicted_peak(const ProblemSize& size, SolverKind kind, Layout layout);
+
+/// The plan for a request whose solver is \p kind on \p ranks ranks (the layouts considered,
+/// the chosen one and why); \p budget is the memory per rank in bytes.
+SpectrumPlan make_plan(const ProblemSize& size, SolverKind kind, Layout requested, double budget);
+
+}  // namespace jamvib::detail
