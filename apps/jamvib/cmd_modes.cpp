@@ -123,7 +123,7 @@ int run_modes(const ModesArgs& a, CLI::App& app) {
     const int choices = int(a.all) + int(app.count("--lowest") > 0) + int(!a.range.empty());
     JAMVIB_VERIFY(choices <= 1, "modes: give at most one of --all, --lowest K, --range W1:W2");
     const Layout layout = parse_layout(a.layout, "--layout");
-    const double memory = a.memory.empty() ? 0.0 : parse_memory(a.memory);
+    const double memory = app.count("--memory-per-rank") ? parse_memory(a.memory) : 0.0;
     const auto check = a.plan ? nullptr : check_output(a.output, {a.file});  // before the solve
     const Packing packing = read_packing(a.file);
     PairLaw law{a.alpha_given ? a.alpha : packing.parameters.alpha,
