@@ -42,20 +42,26 @@ namespace detail {
 
 namespace {
 
-// Constants of the memory model (bytes), fitted to VmHWM of `jamvib modes` runs
-// (docs/design.md, "Memory per rank and the layout").
-constexpr double process_base = 120e6;     ///< MPI, PETSc, SLEPc, HDF5 and their libraries
-constexpr double per_disk = 120;           ///< packing, layout, neighbour cells (replicated)
+// Constants of the memory model (bytes), from VmHWM of `jamvib modes --lowest 50` runs at
+// N = 1e4 and 1e5 on 1 and 2 ranks and MUMPS's own estimates (docs/design.md, "Memory per
+// rank and the layout").
+constexpr double process_base = 52e6;      ///< MPI, PETSc, SLEPc, HDF5 and their libraries
+constexpr double per_disk = 100;           ///< packing, layout, neighbour cells (replicated)
 constexpr double per_pair_list = 12;       ///< a Pair of the pair list (transient)
 constexpr double per_pair_block = 32;      ///< a PairBlock
 constexpr double per_matrix_entry = 12.5;  ///< AIJ value and column index, with row pointers
-constexpr double per_cholmod_entry = 12;   ///< CHOLMOD supernodal factor, with its solve's copy
-constexpr double per_mumps_entry = 12;     ///< MUMPS factor entry with its integer arrays
-constexpr double fill_coefficient = 1.5;   ///< factor entries = c · rows · log₂(rows)
-constexpr double mumps_imbalance = 1.3;    ///< largest rank's share of a distributed factor × P
+/// Factor bytes per rows·log₂(rows): CHOLMOD's supernodal LLᵀ (METIS on the disk graph) and
+/// MUMPS's LDLᵀ with its workspace at ICNTL(14) = 100, summed over the ranks.
+constexpr double cholmod_per_row_log = 15;
+constexpr double mumps_per_row_log = 125;
+/// MUMPS's estimated factor entries (INFOG(20)) per rows·log₂(rows).
+constexpr double mumps_fill = 3.1;
 
 /// SLEPc's default basis size for nev wanted pairs (EPSSetDimensions with PETSC_DEFAULT).
 double slepc_basis(double nev) { return nev < 500 ? std::max(2 * nev, nev + 15) : nev + std::min(nev, 500.0); }
+
+/// rows · log₂(rows), the growth of a nested-dissection factor of a 2D contact network.
+double row_log(double rows) { return rows > 1 ? rows * std::log2(rows) : rows; }
 
 /// Bytes of K's own rows on one rank of \p share (1 or 1/P) of the rows, with its pair blocks.
 double matrix_bytes(const ProblemSize& z, double share) {
@@ -94,29 +100,29 @@ SolverKind resolve_solver(const SpectrumRequest& request, std::size_t rows) {
     return kind;
 }
 
-double factor_entries(double rows) { return rows > 1 ? fill_coefficient * rows * std::log2(rows) : rows; }
+double factor_entries(double rows) { return mumps_fill * row_log(rows); }
 
 double predicted_peak(const ProblemSize& z, SolverKind kind, Layout layout) {
     const double P = std::max(1, z.ranks);
     double base = process_base + per_disk * z.disks + per_pair_list * z.pairs;
     if (z.vectors) base += 2 * 8.0 * z.modes * 2 * z.disks;                  // the result and its gathering copy
     if (kind == SolverKind::dense) return base + 3 * 8.0 * z.rows * z.rows;  // K, vectors, workspace
-    const double F = factor_entries(z.rows);
     const double wanted = kind == SolverKind::slicing ? std::min(z.modes, z.slice_block) : z.modes;
     if (layout == Layout::distributed && P > 1) {
-        // Every large object by rows: K, the factor's entries (the largest rank's share) and
-        // SLEPc's basis of max(2K, K + 15) columns with its eigenvectors.
+        // Every large object by rows: K, the factor and SLEPc's basis of max(2K, K + 15)
+        // columns with the eigenvectors it returns.
         const double basis = 8.0 * z.rows / P * (slepc_basis(wanted) + wanted);
-        return base + matrix_bytes(z, 1 / P) + per_mumps_entry * F * mumps_imbalance / P + basis;
+        return base + matrix_bytes(z, 1 / P) + mumps_per_row_log * row_log(z.rows) / P + basis;
     }
     // Replicated: K and one factor whole on every rank; the lowest K's block basis split by
-    // rows over the ranks (basis, the block in flight, the result's vectors), a slice's basis
-    // on every rank whole.
+    // rows over the ranks (basis, the block in flight, the result's vectors) with the block's
+    // full-row buffers (twice as many where the split exchanges them), a slice's basis whole.
     const double b = std::max(1.0, z.block);
     const double columns = std::max(2 * wanted, wanted + 6 * b) + b + wanted;
     const double split = kind == SolverKind::slicing || z.block == 0 ? 1.0 : P;
-    const double basis = 8.0 * z.rows / split * columns + 2 * 8.0 * z.rows * b;
-    return base + matrix_bytes(z, 1.0) + per_cholmod_entry * F + basis;
+    const double buffers = (P > 1 ? 4 : 2) * 8.0 * z.rows * b;
+    const double basis = 8.0 * z.rows / split * columns + buffers;
+    return base + matrix_bytes(z, 1.0) + cholmod_per_row_log * row_log(z.rows) + basis;
 }
 
 SpectrumPlan make_plan(const ProblemSize& z, SolverKind kind, Layout requested, double budget) {
