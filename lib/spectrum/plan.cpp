@@ -116,11 +116,13 @@ double predicted_peak(const ProblemSize& z, SolverKind kind, Layout layout) {
     }
     // Replicated: K and one factor whole on every rank; the lowest K's block basis split by
     // rows over the ranks (basis, the block in flight, the result's vectors) with the block's
-    // full-row buffers (twice as many where the split exchanges them), a slice's basis whole.
+    // buffers: on one rank the block and its image; split, each rank's share of the block's
+    // columns in full rows (sent, solved, received) and its own rows of the block, twice.
     const double b = std::max(1.0, z.block);
     const double columns = std::max(2 * wanted, wanted + 6 * b) + b + wanted;
     const double split = kind == SolverKind::slicing || z.block == 0 ? 1.0 : P;
-    const double buffers = (P > 1 ? 4 : 2) * 8.0 * z.rows * b;
+    const double buffers =
+        P > 1 ? 4 * 8.0 * z.rows * std::ceil(b / P) + 2 * 8.0 * z.rows / P * b : 2 * 8.0 * z.rows * b;
     const double basis = 8.0 * z.rows / split * columns + buffers;
     return base + matrix_bytes(z, 1.0) + cholmod_per_row_log * row_log(z.rows) + basis;
 }
@@ -152,7 +154,9 @@ SpectrumPlan make_plan(const ProblemSize& z, SolverKind kind, Layout requested, 
         r.fits = r.peak_bytes_per_rank <= budget;
         return r;
     };
-    auto gb = [](double bytes) { return format_number(std::round(bytes / 10.24 / 1024 / 1024 / 1024) / 100) + " GiB"; };
+    auto gb = [](double bytes) {
+        return format_number(std::round(bytes / (1024.0 * 1024 * 1024) * 100) / 100) + " GiB";
+    };
     // One rank, or the dense solver (which runs on every rank alone): one layout.
     if (kind == SolverKind::dense || z.ranks == 1) {
         plan.candidates.push_back(candidate(Layout::replicated));
