@@ -135,6 +135,7 @@ Spectrum compute_spectrum(const Packing& packing, const PairLaw& law, const Spec
 Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const SpectrumRequest& user_request,
                         SolverKind kind) {
     JAMVIB_VERIFY(Session::active(), "modes: the SLEPc solvers need a jamvib::Session (PETSc is not initialized)");
+    detail::verify_memory_per_rank(user_request.tuning.memory_per_rank);
     const petsc::ScopedOptions options(petsc::parse_options(user_request.solver_options, "modes: solver_options"),
                                        "modes: solver_options");
     const SpectrumRequest request = with_option_defaults(user_request);

@@ -100,6 +100,12 @@ SolverKind resolve_solver(const SpectrumRequest& request, std::size_t rows) {
     return kind;
 }
 
+void verify_memory_per_rank(double bytes) {
+    JAMVIB_VERIFY(
+        std::isfinite(bytes) && bytes >= 0,
+        "modes: memory per rank must be a positive number of bytes (0: the node's share), got " + format_number(bytes));
+}
+
 double factor_entries(double rows) { return mumps_fill * row_log(rows); }
 
 double predicted_peak(const ProblemSize& z, SolverKind kind, Layout layout) {
@@ -249,9 +255,7 @@ double node_memory_per_rank() {
 SpectrumPlan plan_spectrum(const Packing& packing, const PairLaw& law, const SpectrumRequest& request) {
     law.validate();
     const double given = request.tuning.memory_per_rank;
-    JAMVIB_VERIFY(
-        std::isfinite(given) && given >= 0,
-        "modes: memory per rank must be a positive number of bytes (0: the node's share), got " + format_number(given));
+    detail::verify_memory_per_rank(given);
     detail::ProblemSize z;
     z.disks = double(packing.size());
     z.rows = double(detail::reduced_rows(packing));

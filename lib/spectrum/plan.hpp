@@ -27,6 +27,9 @@ struct ProblemSize {
     int ranks = 1;
 };
 
+/// Input error unless \p bytes (SolverTuning::memory_per_rank) is finite and >= 0.
+void verify_memory_per_rank(double bytes);
+
 /// Entries of one sparse Cholesky factor of a K with \p rows rows (the fill law).
 double factor_entries(double rows);
 

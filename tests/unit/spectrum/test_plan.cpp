@@ -112,6 +112,9 @@ TEST(SpectrumPlan, RefusesABadBudget) {
             EXPECT_EQ(e.kind(), ErrorKind::input);
             EXPECT_NE(std::string(e.what()).find("memory per rank"), std::string::npos) << e.what();
         }
+        // Also where the layout is explicit and no plan is made.
+        r.tuning.layout = Layout::replicated;
+        EXPECT_THROW((void)slepc_spectrum(p, law, r, SolverKind::shift_invert), Error) << bad;
     }
 }
 
