@@ -27,12 +27,15 @@ assert two["rows"] % 2 == 0 and two["nonzeros"] > two["rows"] and two["factor_en
 PY
 [ -z "$(ls "$dir" | grep -v '^p.h5$\|^plan\|^out$\|^err$')" ] || fail "--plan wrote a file: $(ls "$dir")"
 
-# A budget between the two predictions: auto takes distributed, and says why; below both, the
-# smaller, also said.
-read -r rep dist < <(/usr/bin/python3 -c 'import json,sys; c=json.load(open(sys.argv[1]))["candidates"]; print(int(c[0]["predicted_peak_bytes_per_rank"]), int(c[1]["predicted_peak_bytes_per_rank"]))' "$dir/plan2")
-[ "$dist" -lt "$rep" ] || fail "distributed predicted no smaller than replicated ($dist >= $rep)"
+# A budget between the two predictions: auto takes the smaller layout, and says why; below
+# both, the smaller, also said. For a range (slicing), each replicated rank holds a slice's
+# basis whole, so distributed is the smaller on 2 ranks.
+R="--range 0:0.25 --solver slicing"
+$mpi "$jamvib" modes "$P" $R --plan --json >"$dir/planr" || fail "--plan of a range on 2 ranks"
+read -r rep dist < <(/usr/bin/python3 -c 'import json,sys; c=json.load(open(sys.argv[1]))["candidates"]; print(int(c[0]["predicted_peak_bytes_per_rank"]), int(c[1]["predicted_peak_bytes_per_rank"]))' "$dir/planr")
+[ "$dist" -lt "$rep" ] || fail "slicing: distributed predicted no smaller than replicated ($dist >= $rep)"
 mid=$(( (rep + dist) / 2 ))
-$mpi "$jamvib" modes "$P" --lowest 10 --solver slepc --plan --json --memory-per-rank "$mid" >"$dir/plan3" || fail "plan mid"
+$mpi "$jamvib" modes "$P" $R --plan --json --memory-per-rank "$mid" >"$dir/plan3" || fail "plan mid"
 /usr/bin/python3 -c 'import json,sys; j=json.load(open(sys.argv[1])); assert j["layout"]=="distributed" and j["fits"] and "replicated would need" in j["reason"], j' "$dir/plan3" ||
   fail "budget between: $(cat "$dir/plan3")"
 $mpi "$jamvib" modes "$P" --lowest 10 --solver slepc --plan --memory-per-rank 1K >"$dir/out" || fail "plan 1K"
@@ -46,20 +49,25 @@ for layout in replicated distributed; do
   $mpi "$jamvib" modes "$P" --lowest 10 --solver slepc --layout $layout --output "$dir/$layout.h5" --json >"$dir/$layout.json" ||
     fail "--layout $layout on 2 ranks"
 done
-$mpi "$jamvib" modes "$P" --lowest 10 --solver slepc --memory-per-rank "$mid" --output "$dir/auto.h5" --json >"$dir/auto.json" ||
+"$jamvib" modes "$P" --range 0:0.25 --solver dense --output "$dir/dr.h5" >/dev/null || fail "dense range"
+$mpi "$jamvib" modes "$P" $R --memory-per-rank "$mid" --output "$dir/auto.h5" --json >"$dir/auto.json" ||
   fail "auto with a budget"
 /usr/bin/python3 - "$dir" <<'PY' || fail "layouts against dense"
 import json, sys, h5py, numpy as np
 d = sys.argv[1]
 with h5py.File(d + "/d.h5") as f:
     kd = f["/modes/eigenvalues"][()]; kmax = f["/modes"].attrs["k_max"]
-for name, layout in (("replicated", "replicated"), ("distributed", "distributed"), ("auto", "distributed")):
+with h5py.File(d + "/dr.h5") as f:
+    kr = f["/modes/eigenvalues"][()]
+assert kr.size >= 10, kr.size  # enough modes that a missed or extra one shows
+for name, layout, ref in (("replicated", "replicated", kd), ("distributed", "distributed", kd),
+                          ("auto", "distributed", kr)):
     j = json.load(open(f"{d}/{name}.json"))
     assert j["layout"] == layout and j["ranks"] == 2 and len(j["peak_memory_bytes_per_rank"]) == 2, j
     assert all(p > 0 for p in j["peak_memory_bytes_per_rank"]), j
     with h5py.File(f"{d}/{name}.h5") as f:
         k = f["/modes/eigenvalues"][()]
-    assert k.shape == kd.shape and np.max(np.abs(k - kd)) < 1e-9 * kmax, (name, np.max(np.abs(k - kd)) / kmax)
+    assert k.shape == ref.shape and np.max(np.abs(k - ref)) < 1e-9 * kmax, (name, k.shape, ref.shape)
 PY
 
 # Bad values: status 2, the flag named, no output file.
