@@ -1,8 +1,9 @@
 #!/bin/bash
 # jamvib modes --layout / --memory-per-rank / --plan: the plan solves nothing and writes
 # nothing; auto takes the replicated layout where it fits the budget and the distributed one
-# where only that fits; both layouts on 2 ranks give the dense eigenvalues; bad values of the
-# new flags exit 2 naming the flag and leave no output.
+# where only that fits (a range, whose slices are the smaller distributed); both layouts and
+# auto on 2 ranks give the dense eigenvalues; bad values of the new flags exit 2 naming the
+# flag and leave no output.
 set -u
 jamvib=$1
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"  # $dir, fail, expect_status
