@@ -59,11 +59,11 @@ route::Team choose_team(const SpectrumRequest& request, Layout layout) {
 }
 
 /// PETSc options this solve sets where neither the caller nor the Session did: a MUMPS
-/// factorization distributed over the ranks runs out of its estimated workspace at the default
-/// 20 % margin (INFOG(1) = −9 in about half the runs on K − σI of a jammed packing at N = 1e4 on
-/// 2 ranks: how far the translations' near-zero pivots are delayed depends on the order in
-/// which the ranks' contributions arrive), so the distributed layout asks for 100 %: the shift-
-/// and-invert factor (prefix st_) and the inertia counts' factor (no prefix).
+/// factorization distributed over the ranks can run out of its estimated workspace at the
+/// default 20 % margin (INFOG(1) = −9: how far the translations' near-zero pivots are delayed
+/// depends on the order in which the ranks' contributions arrive), so the distributed layout
+/// asks for 100 %, for the shift-and-invert factor (prefix st_) and the inertia counts' factor
+/// (no prefix) (docs/design.md, "Memory per rank and the layout").
 std::vector<petsc::OptionPair> distributed_mumps_defaults(const SpectrumRequest& request, const route::Team& team) {
     if (!request.distributed || team.size > 1 || world_size() == 1) return {};
     std::vector<petsc::OptionPair> out;
