@@ -8,6 +8,7 @@
 #include "checks.hpp"
 #include "command.hpp"
 #include "io/h5file.hpp"
+#include "io/h5md.hpp"
 #include "jamvib/io.hpp"
 #include "jamvib/parallel.hpp"
 #include "jamvib/sweep.hpp"
@@ -32,24 +33,25 @@ void write_sweep(const std::string& path, const std::string& source, const Spect
                  const SweepResult& r) {
     AtomicOutput out(path);
     {
-        auto f = h5::File::create(out.temporary_path());
+        auto f = h5md::create_file(out.temporary_path());
         const hsize_t m = r.energy_per_particle.size(), nf = r.omega.size();
         f.make_group("/modes");
-        f.write("/modes/frequencies", s.frequencies, {hsize_t(s.frequencies.size())});
+        f.write("/modes/frequencies", s.frequencies, {hsize_t(s.frequencies.size())}, h5md::unit::frequency);
         f.make_group("/sweep");
-        f.write("/sweep/energy_per_particle", r.energy_per_particle, {m});  // per mobile disk
-        f.write("/sweep/omega", r.omega, {nf});
-        f.write("/sweep/density", r.density, {m, nf});
-        f.write("/sweep/contacts_mean", r.contacts_mean, {m});
-        f.write("/sweep/contacts_missing", r.contacts_missing, {m});
-        f.write("/sweep/energy_drift", r.energy_drift, {m});
-        f.write("/sweep/kinetic_temperature", r.kinetic_temperature, {m});
+        f.write("/sweep/energy_per_particle", r.energy_per_particle, {m}, h5md::unit::energy);  // per mobile disk
+        f.write("/sweep/omega", r.omega, {nf}, h5md::unit::frequency);
+        f.write("/sweep/density", r.density, {m, nf}, h5md::unit::per_frequency);
+        f.write("/sweep/contacts_mean", r.contacts_mean, {m}, h5md::unit::dimensionless);
+        f.write("/sweep/contacts_missing", r.contacts_missing, {m}, h5md::unit::dimensionless);
+        f.write("/sweep/energy_drift", r.energy_drift, {m}, h5md::unit::dimensionless);
+        f.write("/sweep/kinetic_temperature", r.kinetic_temperature, {m}, h5md::unit::energy);
         f.write("/sweep/contact_broken", r.contact_broken, {m});
         for (const std::string obj : {"/", "/sweep"}) {
             f.write_attribute(obj, "E_c", r.E_c);
             f.write_attribute(obj, "E_1", r.E_1);
         }
-        f.write("/sweep/E_c_bracket", std::vector<double>(r.E_c_bracket.begin(), r.E_c_bracket.end()), {2});
+        f.write("/sweep/E_c_bracket", std::vector<double>(r.E_c_bracket.begin(), r.E_c_bracket.end()), {2},
+                h5md::unit::energy);
         f.write_attribute("/sweep", "contacts_initial", std::int64_t(r.contacts_initial));
         f.write_attribute("/", "source", source);
         f.write_attribute("/", "perturbation", to_string(o.perturbation.kind));

@@ -1,9 +1,12 @@
 // jamvib vibrate: perturb an MS packing, integrate at constant energy, measure the response.
 #include <cstdio>
+#include <optional>
 
 #include "checks.hpp"
 #include "command.hpp"
 #include "io/h5file.hpp"
+#include "io/h5md.hpp"
+#include "io/trajectory.hpp"
 #include "jamvib/io.hpp"
 #include "jamvib/md.hpp"
 #include "jamvib/parallel.hpp"
@@ -16,32 +19,36 @@ struct VibrateArgs : MdArgs {
     double energy = 0;
     std::string observe = "vacf,covariance,contacts";
     std::string output;
+    std::size_t trajectory = 0;  // frame interval in steps, 0 = no trajectory
 };
 
-void write_vibration(const std::string& path, const std::string& source, const Spectrum& s, const MdResult& r) {
-    AtomicOutput out(path);
+// The run's results, into the open output file (which may already hold the trajectory).
+void write_vibration(h5::File& f, const std::string& source, const Spectrum& s, const MdResult& r,
+                     std::size_t trajectory_every) {
     {
-        auto f = h5::File::create(out.temporary_path());
         const auto vec = [](const std::vector<double>& v) { return std::vector<hsize_t>{hsize_t(v.size())}; };
         f.make_group("/modes");
-        f.write("/modes/frequencies", s.frequencies, vec(s.frequencies));
+        f.write("/modes/frequencies", s.frequencies, vec(s.frequencies), h5md::unit::frequency);
         if (r.observed.vacf) {
             f.make_group("/vacf");
-            f.write("/vacf/omega", r.vacf_omega, vec(r.vacf_omega));
-            f.write("/vacf/density", r.vacf_density, vec(r.vacf_density));
+            f.write("/vacf/omega", r.vacf_omega, vec(r.vacf_omega), h5md::unit::frequency);
+            f.write("/vacf/density", r.vacf_density, vec(r.vacf_density), h5md::unit::per_frequency);
             f.write_attribute("/vacf", "segments", std::int64_t(r.vacf_segments));
             f.write_attribute("/vacf", "resolution", r.vacf_resolution);
         }
         if (r.observed.covariance) {
             f.make_group("/covariance");
-            f.write("/covariance/frequencies", r.covariance_frequencies, vec(r.covariance_frequencies));
-            f.write("/covariance/eigenvalues", r.covariance_eigenvalues, vec(r.covariance_eigenvalues));
+            f.write("/covariance/frequencies", r.covariance_frequencies, vec(r.covariance_frequencies),
+                    h5md::unit::frequency);
+            f.write("/covariance/eigenvalues", r.covariance_eigenvalues, vec(r.covariance_eigenvalues),
+                    h5md::unit::mass_length2);
         }
         if (r.observed.contacts) {
             f.make_group("/contacts");
-            f.write("/contacts/mean", std::vector<double>{r.contacts_mean}, {1});
+            f.write("/contacts/mean", std::vector<double>{r.contacts_mean}, {1}, h5md::unit::dimensionless);
             f.write("/contacts/initial", std::vector<std::int64_t>{std::int64_t(r.contacts_initial)}, {1});
-            f.write("/contacts/missing_mean", std::vector<double>{r.contacts_missing_mean}, {1});
+            f.write("/contacts/missing_mean", std::vector<double>{r.contacts_missing_mean}, {1},
+                    h5md::unit::dimensionless);
             f.write("/contacts/min_reference", std::vector<std::int64_t>{std::int64_t(r.contacts_min_reference)}, {1});
         }
         f.write_attribute("/", "source", source);
@@ -70,9 +77,8 @@ void write_vibration(const std::string& path, const std::string& source, const S
         f.write_attribute("/", "spectrum_complete", std::int64_t(r.spectrum_complete ? 1 : 0));
         f.write_attribute("/", "spectrum_modes", std::int64_t(r.spectrum_modes));
         f.write_attribute("/", "spectrum_solver", s.solver);
-        f.close();
+        f.write_attribute("/", "trajectory_every", std::int64_t(trajectory_every));
     }
-    out.commit();
 }
 
 int run_vibrate(const VibrateArgs& a) {
@@ -95,9 +101,23 @@ int run_vibrate(const VibrateArgs& a) {
     JAMVIB_VERIFY(pert.kind != PerturbationKind::mode || pert.mode <= s.size(),
                   "--mode " + std::to_string(pert.mode) + " is outside 1.." + std::to_string(s.size())
                       + " (the non-trivial modes of " + a.file + ")");
+    // The output is written from the start when it streams the trajectory, always under a
+    // temporary name (AtomicOutput): a run that fails or is killed leaves nothing at a.output.
+    AtomicOutput out(a.output);
+    h5::File f = h5md::create_file(out.temporary_path());
+    std::optional<h5md::TrajectoryWriter> trajectory;
+    if (a.trajectory > 0) {
+        trajectory.emplace(f, p);
+        o.trajectory_every = a.trajectory;
+        o.trajectory = [&](const TrajectoryFrame& frame) { trajectory->append(frame); };
+    }
     const MdResult r = run_vibration(p, s, pert, o);
     progress.done();
-    write_vibration(a.output, a.file, s, r);
+    write_vibration(f, a.file, s, r, a.trajectory);
+    const std::size_t frames = trajectory ? trajectory->frames() : 0;
+    trajectory.reset();  // its datasets are closed before the file
+    f.close();
+    out.commit();
     if (a.json) {
         nlohmann::json j{{"file", a.file},
                          {"output", a.output},
@@ -122,7 +142,9 @@ int run_vibrate(const VibrateArgs& a) {
                          {"observers", r.observed.to_string()},
                          {"spectrum_complete", r.spectrum_complete},
                          {"spectrum_modes", r.spectrum_modes},
-                         {"spectrum_solver", s.solver}};
+                         {"spectrum_solver", s.solver},
+                         {"trajectory_every", a.trajectory},
+                         {"trajectory_frames", frames}};
         if (r.observed.contacts) {
             j["contacts_initial"] = r.contacts_initial;
             j["contacts_mean"] = r.contacts_mean;
@@ -146,6 +168,9 @@ int run_vibrate(const VibrateArgs& a) {
                 to_string(r.law.sides).c_str());
     std::printf("  %zu steps of dt = %.4g (omega_1 = %.5g, omega_max = %.5g), %.3f s, %.2f ns/particle-step\n", r.steps,
                 r.timestep, r.omega_1, r.omega_max, r.seconds, r.ns_per_particle_step);
+    if (a.trajectory > 0)
+        std::printf("  trajectory: %zu frames (every %zu steps) in %s:/particles/all\n", frames, a.trajectory,
+                    a.output.c_str());
     if (!r.spectrum_complete)
         std::printf("  spectrum: the lowest %zu modes (%s); omega_max from the Lanczos k_max estimate%s%s\n",
                     r.spectrum_modes, s.solver.c_str(),
@@ -173,6 +198,13 @@ Registrar reg("vibrate",
                   app.add_option("--observe", a->observe, "vacf,covariance,contacts (any subset) or none");
 
                   app.add_option("--output,-o", a->output, "output file (HDF5, layout in data/README.md)");
+                  app.add_option("--trajectory", a->trajectory,
+                                 "also write the trajectory into the output file: positions (unwrapped) and "
+                                 "velocities every EVERY steps, at step 0 and at the last step (H5MD "
+                                 "/particles/all/{position,velocity}/{value,step,time}); frames = steps/EVERY + 2 "
+                                 "at most, each 32 N bytes before compression (default: none)")
+                      ->type_name("EVERY")
+                      ->check(count_in(1, 1'000'000'000'000ULL));
                   return [a] { return run_vibrate(*a); };
               });
 

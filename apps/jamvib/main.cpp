@@ -14,6 +14,7 @@
 #include "command.hpp"
 #include "help_format.hpp"
 #include "jamvib/error.hpp"
+#include "jamvib/io.hpp"
 #include "jamvib/log.hpp"
 #include "jamvib/parallel.hpp"
 #include "jamvib/threads.hpp"
@@ -240,6 +241,13 @@ int main(int argc, char** argv) {
         "bit-reproducible for a given count) (default: $JAMVIB_THREADS, else hardware threads / MPI ranks on this node "
         "= "
         + std::to_string(hardware_threads_per_rank()) + ")";
+    // The author every output file records (H5MD /h5md/author@name).
+    std::string author_flag;
+    bool author_given = false;
+    const std::string author_help =
+        "author recorded in every output file (H5MD /h5md/author@name) (default: $JAMVIB_AUTHOR, else the login name "
+        "= "
+        + jamvib::file_author() + ")";
     for (auto& c : cli::registry()) {
         CLI::App* sub = app.add_subcommand(c.name, c.description);
         runners.emplace_back(sub, c.setup(*sub));
@@ -250,6 +258,9 @@ int main(int argc, char** argv) {
         for (CLI::App* leaf : leaves) {
             leaf->add_flag("-q,--quiet", cli::quiet, "no progress display (shown only on a terminal otherwise)");
             leaf->add_option("--threads", threads_flag, threads_help)->check(cli::count_in(1, max_threads));
+            leaf->add_option("--author", author_flag, author_help)->type_name("NAME")->each([&](const std::string&) {
+                author_given = true;
+            });
         }
     }
     try {
@@ -298,6 +309,17 @@ int main(int argc, char** argv) {
         return 2;
     }
     set_thread_count(threads);
+    try {
+        if (author_given) {
+            JAMVIB_VERIFY(!author_flag.empty(), "--author: the author name is empty");
+            set_file_author(author_flag, "--author");
+        } else if (const char* env = std::getenv("JAMVIB_AUTHOR"); env != nullptr && *env != '\0') {
+            set_file_author(env, "$JAMVIB_AUTHOR");
+        }
+    } catch (const Error& e) {
+        if (first_launched_rank()) std::cerr << "jamvib: error: " << e.what() << "\n";
+        return 2;
+    }
     for (auto& [sub, run] : runners) {
         if (!sub->parsed()) continue;
         return run_command(sub->get_name(), run, petsc_options);

@@ -361,6 +361,11 @@ the positions are not minimized (jamvib.pack makes mechanically stable packings)
 // read_packing, pack, reminimize, forces and the Hessian's triplets.
 void bind_packing_functions(py::module_& m) {
     m.def(
+        "set_author", [](const std::string& name) { set_file_author(name, "set_author"); }, py::arg("name"),
+        R"(Sets the author every file written from now on records (H5MD /h5md/author@name); "" restores
+the default, the login name. InputError for control characters, a blank name or one above 256 bytes.)");
+    m.def("author", &file_author, "The author the files written now record (H5MD /h5md/author@name).");
+    m.def(
         "read_packing",
         [](const std::string& path) {
             py::gil_scoped_release release;

@@ -16,6 +16,17 @@ Packing read_packing(const std::string& path);
 /// so a failed write leaves nothing behind and never truncates an existing file.
 void write_packing(const std::string& path, const Packing& packing);
 
+/// The author every output file records (H5MD /h5md/author@name): the name given to
+/// set_file_author(), else the login name of the effective user (the account database, not
+/// the environment), else "unknown". The library reads no environment variable for it
+/// ($JAMVIB_AUTHOR is the command-line tool's).
+std::string file_author();
+
+/// Sets the author of the files written from now on; "" restores the default. Input error,
+/// naming \p source (a flag or variable), for a name with control characters, a blank one,
+/// or one above 256 bytes.
+void set_file_author(const std::string& name, const std::string& source = "author");
+
 /// True if \p path exists and is an HDF5 file.
 bool is_hdf5_file(const std::string& path);
 

@@ -112,6 +112,17 @@ private:
     std::unique_ptr<Impl> impl_;
 };
 
+/// One frame of a run's trajectory, handed to MdOptions::trajectory. The references are
+/// valid during the call only.
+struct TrajectoryFrame {
+    std::size_t step = 0;  ///< steps done (0: the perturbed MS packing)
+    double time = 0;       ///< step · dt, in τ = σ_s √(m_s/ε)
+    /// [2N] x⁰ + u: the packing's positions plus the displacement, never wrapped back into
+    /// the box (continuous in time; a disk near an edge may sit slightly outside [0, L)).
+    const std::vector<double>& position;
+    const std::vector<double>& velocity;  ///< [2N], in σ_s/τ
+};
+
 /// Options of one vibration run.
 struct MdOptions {
     PairLaw law;
@@ -133,6 +144,12 @@ struct MdOptions {
     /// (jamvib/threads.hpp); see NveIntegrator for the sizes that run on one thread.
     unsigned threads = 0;
     std::function<void(double)> progress;  ///< fraction done, called every few percent
+    /// Trajectory output: when > 0, `trajectory` receives the state at step 0, at every
+    /// multiple of trajectory_every and at the last step (also when that is no multiple).
+    /// Frames between the observers' samples split velocity Verlet's fused kick, which
+    /// changes the run by rounding only.
+    std::size_t trajectory_every = 0;
+    std::function<void(const TrajectoryFrame&)> trajectory;
 };
 
 /// What one run measured.

@@ -4,6 +4,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
@@ -318,6 +319,11 @@ void write_impl(File& f, hid_t file, const std::string& dataset, const std::vect
 void File::write(const std::string& ds, const std::vector<double>& v, const std::vector<hsize_t>& d) {
     write_impl(*this, file_.get(), ds, v, d, path_);
 }
+void File::write(const std::string& ds, const std::vector<double>& v, const std::vector<hsize_t>& d,
+                 const std::string& unit) {
+    write_impl(*this, file_.get(), ds, v, d, path_);
+    if (!unit.empty()) write_attribute(ds, "unit", unit);
+}
 void File::write(const std::string& ds, const std::vector<std::int64_t>& v, const std::vector<hsize_t>& d) {
     write_impl(*this, file_.get(), ds, v, d, path_);
 }
@@ -459,6 +465,115 @@ void File::write_attribute(const std::string& object, const std::string& name,
     const hsize_t n = values.size();
     Handle s(H5Screate_simple(1, &n, nullptr), H5Sclose);
     put_attribute(*this, file_.get(), object, name, H5T_NATIVE_INT32, s.get(), values.data(), path_);
+}
+
+void File::write_reference_attribute(const std::string& object, const std::string& name, const std::string& target) {
+    hobj_ref_t ref{};
+    if (H5Rcreate(&ref, file_.get(), target.c_str(), H5R_OBJECT, -1) < 0)
+        throw Error(ErrorKind::external, path_ + ": cannot make a reference to " + target);
+    Handle s(H5Screate(H5S_SCALAR), H5Sclose);
+    put_attribute(*this, file_.get(), object, name, H5T_STD_REF_OBJ, s.get(), &ref, path_);
+}
+
+bool File::attribute_is_reference(const std::string& object, const std::string& name) const {
+    Handle a = open_attribute(*this, file_.get(), object, name);
+    Handle type(H5Aget_type(a.get()), H5Tclose);
+    return H5Tget_class(type.get()) == H5T_REFERENCE;
+}
+
+std::string File::read_reference_attribute(const std::string& object, const std::string& name) const {
+    Handle a = open_attribute(*this, file_.get(), object, name);
+    Handle space(H5Aget_space(a.get()), H5Sclose);
+    Handle type(H5Aget_type(a.get()), H5Tclose);
+    const std::string what = "attribute " + object + "@" + name;
+    if (H5Tget_class(type.get()) != H5T_REFERENCE || H5Tequal(type.get(), H5T_STD_REF_OBJ) <= 0
+        || H5Sget_simple_extent_npoints(space.get()) != 1)
+        fail(what + " is not a single object reference");
+    hobj_ref_t ref{};
+    if (H5Aread(a.get(), H5T_STD_REF_OBJ, &ref) < 0) fail("cannot read " + what);
+    Handle target(H5Rdereference2(file_.get(), H5P_DEFAULT, H5R_OBJECT, &ref), H5Oclose);
+    if (!target.valid()) fail(what + " refers to no object of the file");
+    const ssize_t size = H5Iget_name(target.get(), nullptr, 0);
+    if (size <= 0) fail(what + " refers to an object without a name");
+    std::string out(std::size_t(size) + 1, '\0');
+    H5Iget_name(target.get(), out.data(), out.size());
+    out.resize(std::size_t(size));
+    return out;
+}
+
+namespace {
+// Chunks of at most this many bytes: below HDF5's default chunk cache (1 MiB), so a chunk
+// being filled frame by frame stays cached and is compressed once, when it is evicted.
+constexpr hsize_t kChunkBytes = hsize_t(1) << 18;
+constexpr hsize_t kMaxChunkFrames = 64;
+}  // namespace
+
+Series File::create_series(const std::string& dataset, const std::vector<hsize_t>& frame, bool integer,
+                           const std::string& unit) {
+    make_group(parent_of(dataset));
+    std::vector<hsize_t> dims{0}, max_dims{H5S_UNLIMITED}, chunk{1};
+    hsize_t frame_values = 1;
+    for (hsize_t v : frame) {
+        dims.push_back(v);
+        max_dims.push_back(v);
+        chunk.push_back(std::max<hsize_t>(1, v));
+        frame_values *= std::max<hsize_t>(1, v);
+    }
+    // A frame above the chunk size is cut along its first axis; smaller frames are grouped.
+    const hsize_t value_bytes = 8;
+    if (!frame.empty() && frame_values * value_bytes > kChunkBytes) {
+        const hsize_t rest = frame_values / chunk[1];
+        chunk[1] = std::max<hsize_t>(1, kChunkBytes / (rest * value_bytes));
+    } else {
+        chunk[0] = std::clamp<hsize_t>(kChunkBytes / (frame_values * value_bytes), 1, kMaxChunkFrames);
+    }
+    Handle space(H5Screate_simple(int(dims.size()), dims.data(), max_dims.data()), H5Sclose);
+    Handle dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
+    H5Pset_obj_track_times(dcpl.get(), false);  // byte-identical files for identical data
+    if (H5Pset_chunk(dcpl.get(), int(chunk.size()), chunk.data()) < 0)
+        throw Error(ErrorKind::external, path_ + ": cannot chunk " + dataset);
+    if (H5Zfilter_avail(H5Z_FILTER_SHUFFLE) > 0) H5Pset_shuffle(dcpl.get());
+    if (H5Zfilter_avail(H5Z_FILTER_DEFLATE) > 0) H5Pset_deflate(dcpl.get(), 4);
+    const hid_t type = integer ? H5T_NATIVE_INT64 : H5T_NATIVE_DOUBLE;
+    Handle d(H5Dcreate2(file_.get(), dataset.c_str(), type, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
+             H5Dclose);
+    if (!d.valid()) throw Error(ErrorKind::external, path_ + ": cannot create dataset " + dataset);
+    if (!unit.empty()) write_attribute(dataset, "unit", unit);
+    return Series(std::move(d), dataset, path_, frame, integer);
+}
+
+void Series::append_raw(const void* data, std::size_t values, hid_t type) {
+    auto failed = [&](const std::string& what) {
+        throw Error(ErrorKind::external, path_ + ": cannot append to " + name_ + ": " + what);
+    };
+    hsize_t expected = 1;
+    for (hsize_t v : frame_) expected *= v;
+    if (values != expected)
+        throw Error(ErrorKind::internal, path_ + ": a frame of " + name_ + " has " + std::to_string(expected)
+                                             + " values, got " + std::to_string(values));
+    std::vector<hsize_t> dims{frames_ + 1}, start{frames_}, count{1};
+    for (hsize_t v : frame_) {
+        dims.push_back(v);
+        start.push_back(0);
+        count.push_back(v);
+    }
+    if (H5Dset_extent(dataset_.get(), dims.data()) < 0) failed("cannot extend");
+    Handle file_space(H5Dget_space(dataset_.get()), H5Sclose);
+    if (H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(), nullptr, count.data(), nullptr) < 0)
+        failed("cannot select the new frame");
+    Handle memory(H5Screate_simple(int(count.size()), count.data(), nullptr), H5Sclose);
+    if (H5Dwrite(dataset_.get(), type, memory.get(), file_space.get(), H5P_DEFAULT, data) < 0)
+        failed("write failed (disk full?)");
+    ++frames_;
+}
+
+void Series::append(const std::vector<double>& frame) {
+    JAMVIB_ASSERT(!integer_);
+    append_raw(frame.data(), frame.size(), H5T_NATIVE_DOUBLE);
+}
+void Series::append(const std::vector<std::int64_t>& frame) {
+    JAMVIB_ASSERT(integer_);
+    append_raw(frame.data(), frame.size(), H5T_NATIVE_INT64);
 }
 
 }  // namespace jamvib::h5

@@ -80,6 +80,9 @@ public:
     [[nodiscard]] bool element_exists(const std::string& element) const;
 
     void write(const std::string& dataset, const std::vector<double>& data, const std::vector<hsize_t>& dims);
+    /// Writes a physical quantity with its H5MD `unit` attribute (a unit string of lib/io/h5md.hpp).
+    void write(const std::string& dataset, const std::vector<double>& data, const std::vector<hsize_t>& dims,
+               const std::string& unit);
     void write(const std::string& dataset, const std::vector<std::int64_t>& data, const std::vector<hsize_t>& dims);
     void write(const std::string& dataset, const std::vector<std::int32_t>& data, const std::vector<hsize_t>& dims);
     void write(const std::string& dataset, const std::vector<std::int8_t>& data, const std::vector<hsize_t>& dims);
@@ -99,6 +102,21 @@ public:
     void write_attribute(const std::string& object, const std::string& name, const std::vector<std::string>& values);
     void write_attribute(const std::string& object, const std::string& name, const std::vector<std::int32_t>& values);
 
+    /// Writes an HDF5 object reference (H5R_OBJECT) to the existing object \p target.
+    void write_reference_attribute(const std::string& object, const std::string& name, const std::string& target);
+    /// Whether the attribute is an object reference.
+    [[nodiscard]] bool attribute_is_reference(const std::string& object, const std::string& name) const;
+    /// The path of the object a reference attribute points to; input error if it points nowhere.
+    [[nodiscard]] std::string read_reference_attribute(const std::string& object, const std::string& name) const;
+
+    /// Creates an empty growing dataset of frames of shape \p frame (a leading unlimited
+    /// time dimension), chunked a few frames at a time and, where HDF5 has the filters,
+    /// compressed (shuffle + deflate). Chunks stay below HDF5's chunk cache and the returned
+    /// Series keeps the dataset open, so appending a frame never rereads a chunk.
+    /// \p unit: the H5MD unit string, "" for none.
+    class Series create_series(const std::string& dataset, const std::vector<hsize_t>& frame, bool integer,
+                               const std::string& unit = "");
+
     /// Flushes and closes; errors are reported (the destructor closes silently).
     void close();
 
@@ -114,6 +132,29 @@ private:
     /// every byte, filtered storage at most deflate's maximum expansion, and no external,
     /// virtual or fill-only data.
     Handle open_numeric(const std::string& dataset, std::vector<hsize_t>& dims) const;
+};
+
+/// An open growing dataset of File::create_series; must not outlive its File.
+class Series {
+public:
+    Series(Handle dataset, std::string name, std::string path, std::vector<hsize_t> frame, bool integer)
+        : dataset_(std::move(dataset)),
+          name_(std::move(name)),
+          path_(std::move(path)),
+          frame_(std::move(frame)),
+          integer_(integer) {}
+    /// Appends one frame (its values in row-major order).
+    void append(const std::vector<double>& frame);
+    void append(const std::vector<std::int64_t>& frame);
+    [[nodiscard]] hsize_t frames() const noexcept { return frames_; }
+
+private:
+    Handle dataset_;
+    std::string name_, path_;
+    std::vector<hsize_t> frame_;
+    bool integer_ = false;
+    hsize_t frames_ = 0;
+    void append_raw(const void* data, std::size_t values, hid_t type);
 };
 
 }  // namespace jamvib::h5

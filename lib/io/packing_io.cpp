@@ -13,11 +13,11 @@
 #include <type_traits>
 
 #include "h5file.hpp"
+#include "h5md.hpp"
 #include "import.hpp"
 #include "jamvib/analysis.hpp"
 #include "jamvib/io.hpp"
 #include "jamvib/neighbors.hpp"
-#include "jamvib/version.hpp"
 
 namespace jamvib {
 
@@ -355,6 +355,15 @@ Packing read_packing(const std::string& path) {
             input_error(path + ": " + box + "/edges must have shape [2] or [2, 2], got " + dims_text(d));
     }
     const bool have_contacts = f.element_exists(con);
+    if (have_contacts && f.has_attribute(con, "particles_group")) {
+        // H5MD 1.1 stores an object reference; files of H5MD 1.0 writers (and older jamvib
+        // files) a path string. Either must name the particles the pairs index.
+        const std::string group = f.attribute_is_reference(con, "particles_group")
+                                      ? f.read_reference_attribute(con, "particles_group")
+                                      : f.read_attribute_string(con, "particles_group");
+        if (group != all && group != "all")
+            input_error(path + ": " + con + "@particles_group names " + group + ", not " + all);
+    }
     if (have_contacts) {
         d = f.element_shape(con);
         if (!(d.size() == 2 && d[1] == 2) && d != std::vector<hsize_t>{0})
@@ -467,18 +476,13 @@ void write_packing(const std::string& path, const Packing& packing) {
     p.validate("write " + path);
     AtomicOutput out(path);
     {
-        h5::File f = h5::File::create(out.temporary_path());
-        f.make_group("/h5md");
-        f.write_attribute("/h5md", "version", std::vector<std::int32_t>{1, 1});
-        f.write_attribute("/h5md/author", "name", std::string("jamvib"));
-        f.write_attribute("/h5md/creator", "name", std::string("jamvib"));
-        f.write_attribute("/h5md/creator", "version", version());
+        h5::File f = h5md::create_file(out.temporary_path());
         const hsize_t n = p.size();
         const std::string all = kAll;
-        f.write(all + "/position", p.position, {n, 2});
-        if (!p.position_low.empty()) f.write(all + "/position_low", p.position_low, {n, 2});
-        f.write(all + "/diameter", p.diameter, {n});
-        f.write(all + "/mass", p.mass, {n});
+        f.write(all + "/position", p.position, {n, 2}, h5md::unit::length);
+        if (!p.position_low.empty()) f.write(all + "/position_low", p.position_low, {n, 2}, h5md::unit::length);
+        f.write(all + "/diameter", p.diameter, {n}, h5md::unit::length);
+        f.write(all + "/mass", p.mass, {n}, h5md::unit::mass);
         f.write(all + "/species", p.species, {n});
         f.write(all + "/rattler", p.rattler, {n});
         bool any_fixed = false;
@@ -488,7 +492,7 @@ void write_packing(const std::string& path, const Packing& packing) {
         f.write_attribute(all + "/box", "dimension", std::int64_t(2));
         const std::string b = p.box.periodic ? "periodic" : "none";
         f.write_attribute(all + "/box", "boundary", std::vector<std::string>{b, b});
-        f.write(all + "/box/edges", std::vector<double>{p.box.edges[0], p.box.edges[1]}, {2});
+        f.write(all + "/box/edges", std::vector<double>{p.box.edges[0], p.box.edges[1]}, {2}, h5md::unit::length);
         std::vector<std::int64_t> c;
         c.reserve(2 * p.contacts.size());
         for (const Contact& k : p.contacts) {
@@ -496,7 +500,7 @@ void write_packing(const std::string& path, const Packing& packing) {
             c.push_back(k[1]);
         }
         f.write("/connectivity/contacts", c, {hsize_t(p.contacts.size()), 2});
-        f.write_attribute("/connectivity/contacts", "particles_group", std::string(all));
+        h5md::write_particles_group(f, "/connectivity/contacts", all);
         f.make_group("/parameters");
         f.write_attribute("/parameters", "alpha", p.parameters.alpha);
         f.write_attribute("/parameters", "sides", to_string(p.parameters.sides));

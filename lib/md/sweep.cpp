@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "io/h5file.hpp"
+#include "io/h5md.hpp"
 #include "jamvib/error.hpp"
 #include "jamvib/io.hpp"
 #include "jamvib/parallel.hpp"
@@ -54,9 +55,9 @@ std::string point_path(const std::string& dir, std::size_t k) { return dir + "/p
 void save_point(const std::string& path, const std::string& key, double energy, const Point& pt) {
     AtomicOutput out(path);
     {
-        auto f = h5::File::create(out.temporary_path());
-        f.write("/omega", pt.omega, {hsize_t(pt.omega.size())});
-        f.write("/density", pt.density, {hsize_t(pt.density.size())});
+        auto f = h5md::create_file(out.temporary_path());
+        f.write("/omega", pt.omega, {hsize_t(pt.omega.size())}, h5md::unit::frequency);
+        f.write("/density", pt.density, {hsize_t(pt.density.size())}, h5md::unit::per_frequency);
         f.write_attribute("/", "key", key);
         f.write_attribute("/", "energy_per_particle", energy);
         const std::pair<const char*, double> scalars[] = {{"contacts_mean", pt.contacts_mean},

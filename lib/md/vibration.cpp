@@ -198,8 +198,34 @@ MdResult run_vibration(const Packing& packing, const Spectrum& spectrum, const P
     res.steps = total;
     res.observed_from_step = observe_from;
 
+    JAMVIB_VERIFY(o.trajectory_every == 0 || o.trajectory, "vibrate: a trajectory interval of "
+                                                               + std::to_string(o.trajectory_every)
+                                                               + " steps was given without a trajectory writer");
     NveIntegrator md(packing, o.law, dt, o.skin, false, o.threads);
     md.reset(perturbation_velocities(packing, spectrum, pert));
+
+    // Trajectory frames (MdOptions::trajectory): one O(N) buffer, handed over and reused.
+    std::vector<double> frame_position;
+    auto emit_frame = [&] {
+        const auto& u = md.displacement();
+        frame_position.resize(u.size());
+        for (std::size_t d = 0; d < u.size(); ++d) frame_position[d] = packing.position[d] + u[d];
+        o.trajectory(TrajectoryFrame{md.steps_done(), md.time(), frame_position, md.velocity()});
+    };
+    if (o.trajectory_every > 0) emit_frame();
+    // Advances `steps`, stopping at each trajectory frame on the way.
+    auto advance = [&](std::size_t steps) {
+        if (o.trajectory_every == 0) {
+            md.advance(steps);
+            return;
+        }
+        const std::size_t end = md.steps_done() + steps, every = o.trajectory_every;
+        while (md.steps_done() < end) {
+            const std::size_t next = std::min(end, (md.steps_done() / every + 1) * every);
+            md.advance(next - md.steps_done());
+            if (md.steps_done() % every == 0 || md.steps_done() == total) emit_frame();
+        }
+    };
 
     // Observation degrees of freedom: mobile non-rattlers (the harmonic problem's DOFs).
     std::vector<std::size_t> dof;
@@ -270,7 +296,7 @@ MdResult run_vibration(const Packing& packing, const Spectrum& spectrum, const P
     sample_energy();
     std::size_t next_progress = 0;
     for (std::size_t c = 0; c < chunks; ++c) {
-        md.advance(stride);
+        advance(stride);
         const bool observing = (c + 1) * stride > observe_from;
         if ((c + 1) % energy_every == 0 || c + 1 == chunks) sample_energy();
         if (o.observe.contacts) {

@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <numbers>
 
+#include "io/h5md.hpp"
 #include "jamvib/analysis.hpp"
 #include "jamvib/error.hpp"
 #include "jamvib/io.hpp"
@@ -120,19 +121,20 @@ ForceMap three_disk_force_map(const Packing& model, const PairLaw& law, std::siz
 void write_force_map(h5::File& f, const ForceMap& m, const std::string& group) {
     f.make_group(group);
     const auto nx = hsize_t(m.x.size()), ny = hsize_t(m.y.size());
-    f.write(group + "/x", m.x, {nx});
-    f.write(group + "/y", m.y, {ny});
-    f.write(group + "/force_magnitude", m.force_magnitude, {ny, nx});
+    f.write(group + "/x", m.x, {nx}, h5md::unit::length);
+    f.write(group + "/y", m.y, {ny}, h5md::unit::length);
+    f.write(group + "/force_magnitude", m.force_magnitude, {ny, nx}, h5md::unit::force);
     f.write(group + "/contacts", m.contacts, {ny, nx});
-    f.write(group + "/equilibrium", std::vector<double>(m.equilibrium.begin(), m.equilibrium.end()), {2});
-    f.write(group + "/fixed_position", m.fixed_position, {hsize_t(m.fixed_position.size() / 2), 2});
+    f.write(group + "/equilibrium", std::vector<double>(m.equilibrium.begin(), m.equilibrium.end()), {2},
+            h5md::unit::length);
+    f.write(group + "/fixed_position", m.fixed_position, {hsize_t(m.fixed_position.size() / 2), 2}, h5md::unit::length);
     f.write_attribute(group, "contact_distance", m.contact_distance);
 }
 
 void write_force_map(const std::string& path, const ForceMap& map, const std::string& group) {
     AtomicOutput out(path);
     {
-        h5::File f = h5::File::create(out.temporary_path());
+        h5::File f = h5md::create_file(out.temporary_path());
         write_force_map(f, map, group);
         f.close();
     }

@@ -12,6 +12,7 @@
 
 #include "core/process.hpp"
 #include "io/h5file.hpp"
+#include "io/h5md.hpp"
 #include "jamvib/analysis.hpp"
 #include "jamvib/error.hpp"
 #include "jamvib/io.hpp"
@@ -45,7 +46,7 @@ PerturbationKind perturbation_kind(const std::string& s) {
 void write_md(const std::string& path, const std::string& key, const MdResult& r) {
     AtomicOutput out(path);
     {
-        h5::File f = h5::File::create(out.temporary_path());
+        h5::File f = h5md::create_file(out.temporary_path());
         f.write_attribute("/", "jamvib_key", key);
         f.write_attribute("/", "energy_per_particle", r.perturbation.energy_per_particle);  // per mobile disk
         f.write_attribute("/", "n_mobile", std::int64_t(r.mobile_disks));
@@ -64,9 +65,10 @@ void write_md(const std::string& path, const std::string& key, const MdResult& r
         f.write_attribute("/", "contact_broken", std::int64_t(r.contact_broken ? 1 : 0));
         f.write_attribute("/", "vacf_resolution", r.vacf_resolution);
         f.write_attribute("/", "vacf_segments", std::int64_t(r.vacf_segments));
-        f.write("/vacf_omega", r.vacf_omega, {hsize_t(r.vacf_omega.size())});
-        f.write("/vacf_density", r.vacf_density, {hsize_t(r.vacf_density.size())});
-        f.write("/covariance_frequencies", r.covariance_frequencies, {hsize_t(r.covariance_frequencies.size())});
+        f.write("/vacf_omega", r.vacf_omega, {hsize_t(r.vacf_omega.size())}, h5md::unit::frequency);
+        f.write("/vacf_density", r.vacf_density, {hsize_t(r.vacf_density.size())}, h5md::unit::per_frequency);
+        f.write("/covariance_frequencies", r.covariance_frequencies, {hsize_t(r.covariance_frequencies.size())},
+                h5md::unit::frequency);
         f.close();
     }
     out.commit();
@@ -178,7 +180,7 @@ SearchResult energy_search(const Packing& p, const Spectrum& sp, const PairLaw& 
 void write_search(const std::string& path, const std::string& key, const SearchResult& r) {
     AtomicOutput out(path);
     {
-        h5::File f = h5::File::create(out.temporary_path());
+        h5::File f = h5md::create_file(out.temporary_path());
         f.write_attribute("/", "jamvib_key", key);
         f.write_attribute("/", "E_c", r.ec);
         f.write_attribute("/", "E_c_lo", r.ec_lo);
@@ -187,9 +189,9 @@ void write_search(const std::string& path, const std::string& key, const SearchR
         f.write_attribute("/", "E_1_lo", r.e1_lo);
         f.write_attribute("/", "E_1_hi", r.e1_hi);
         f.write_attribute("/", "runs", r.runs);
-        f.write("/missing_contacts_target", r.targets, {hsize_t(r.targets.size())});
-        f.write("/energy_per_particle", r.energies, {hsize_t(r.energies.size())});
-        f.write("/missing_fraction_search", r.fractions, {hsize_t(r.fractions.size())});
+        f.write("/missing_contacts_target", r.targets, {hsize_t(r.targets.size())}, h5md::unit::dimensionless);
+        f.write("/energy_per_particle", r.energies, {hsize_t(r.energies.size())}, h5md::unit::energy);
+        f.write("/missing_fraction_search", r.fractions, {hsize_t(r.fractions.size())}, h5md::unit::dimensionless);
         f.close();
     }
     out.commit();
@@ -218,7 +220,7 @@ SearchResult read_search(const std::string& path) {
 void write_failure(const std::string& path, const std::string& key, const std::string& message) {
     AtomicOutput out(path);
     {
-        h5::File f = h5::File::create(out.temporary_path());
+        h5::File f = h5md::create_file(out.temporary_path());
         f.write_attribute("/", "jamvib_key", key);
         f.write_attribute("/", "jamvib_failed", message);
         f.close();
@@ -256,14 +258,14 @@ void write_md_group(h5::File& f, const std::string& g, const std::vector<MdRecor
         drift.push_back(r.drift);
         seconds.push_back(r.seconds);
     }
-    f.write(g + "/energy_per_particle", energies, {ne});
-    f.write(g + "/contacts_mean", nc, {ne});
-    f.write(g + "/contacts_missing_mean", missing, {ne});
-    f.write(g + "/contacts_missing_fraction", fraction, {ne});
+    f.write(g + "/energy_per_particle", energies, {ne}, h5md::unit::energy);
+    f.write(g + "/contacts_mean", nc, {ne}, h5md::unit::dimensionless);
+    f.write(g + "/contacts_missing_mean", missing, {ne}, h5md::unit::dimensionless);
+    f.write(g + "/contacts_missing_fraction", fraction, {ne}, h5md::unit::dimensionless);
     f.write(g + "/contact_broken", broken, {ne});
-    f.write(g + "/energy_drift", drift, {ne});
-    f.write(g + "/seconds", seconds, {ne});
-    f.write(g + "/eigenfrequencies", modes.frequencies, {hsize_t(modes.frequencies.size())});
+    f.write(g + "/energy_drift", drift, {ne}, h5md::unit::dimensionless);
+    f.write(g + "/seconds", seconds, {ne}, "s");
+    f.write(g + "/eigenfrequencies", modes.frequencies, {hsize_t(modes.frequencies.size())}, h5md::unit::frequency);
     f.write_attribute(g, "perturbation", req.perturbation);
     f.write_attribute(g, "mode", std::int64_t(req.mode));
     const double driven =
@@ -276,12 +278,14 @@ void write_md_group(h5::File& f, const std::string& g, const std::vector<MdRecor
     f.write_attribute(g, "E_c", search ? search->ec : nan);
     f.write_attribute(g, "E_1", search ? search->e1 : nan);
     if (search) {
-        f.write(g + "/E_c_bracket", std::vector<double>{search->ec_lo, search->ec_hi}, {2});
-        f.write(g + "/E_1_bracket", std::vector<double>{search->e1_lo, search->e1_hi}, {2});
+        f.write(g + "/E_c_bracket", std::vector<double>{search->ec_lo, search->ec_hi}, {2}, h5md::unit::energy);
+        f.write(g + "/E_1_bracket", std::vector<double>{search->e1_lo, search->e1_hi}, {2}, h5md::unit::energy);
         f.write_attribute(g, "search_runs", search->runs);
         if (!search->targets.empty()) {
-            f.write(g + "/missing_contacts_target", search->targets, {hsize_t(search->targets.size())});
-            f.write(g + "/missing_fraction_search", search->fractions, {hsize_t(search->fractions.size())});
+            f.write(g + "/missing_contacts_target", search->targets, {hsize_t(search->targets.size())},
+                    h5md::unit::dimensionless);
+            f.write(g + "/missing_fraction_search", search->fractions, {hsize_t(search->fractions.size())},
+                    h5md::unit::dimensionless);
         }
     }
     if (!runs.empty() && !runs[0].omega.empty()) {
@@ -291,15 +295,15 @@ void write_md_group(h5::File& f, const std::string& g, const std::vector<MdRecor
             JAMVIB_VERIFY(r.density.size() == nw, "scene: MD runs of one group have different frequency grids");
             d.insert(d.end(), r.density.begin(), r.density.end());
         }
-        f.write(g + "/vacf_omega", runs[0].omega, {nw});
-        f.write(g + "/vacf_density", d, {ne, nw});
+        f.write(g + "/vacf_omega", runs[0].omega, {nw}, h5md::unit::frequency);
+        f.write(g + "/vacf_density", d, {ne, nw}, h5md::unit::per_frequency);
         f.write_attribute(g, "vacf_resolution", runs[0].resolution);
     }
     if (!runs.empty() && !runs[0].covariance.empty()) {
         const hsize_t nk = runs[0].covariance.size();
         std::vector<double> c;
         for (const auto& r : runs) c.insert(c.end(), r.covariance.begin(), r.covariance.end());
-        if (c.size() == nk * ne) f.write(g + "/covariance_frequencies", c, {ne, nk});
+        if (c.size() == nk * ne) f.write(g + "/covariance_frequencies", c, {ne, nk}, h5md::unit::frequency);
     }
     if (peaks && !runs.empty() && !runs[0].omega.empty()) {
         const std::vector<double> w = positive(modes.frequencies);
@@ -346,14 +350,14 @@ void write_md_group(h5::File& f, const std::string& g, const std::vector<MdRecor
             f.write(pg + "/n2", n2, {hsize_t(n2.size())});
             f.write(pg + "/mode2", mode2, {hsize_t(mode2.size())});
             f.write(pg + "/order", order, {hsize_t(order.size())});
-            f.write(pg + "/error", err, {hsize_t(err.size())});
-            f.write(pg + "/tolerance", tol, {hsize_t(tol.size())});
+            f.write(pg + "/error", err, {hsize_t(err.size())}, h5md::unit::frequency);
+            f.write(pg + "/tolerance", tol, {hsize_t(tol.size())}, h5md::unit::frequency);
             f.write_attribute(pg, "vacf_resolution", runs[k].resolution);
             peak_groups.push_back(pg);
-            f.write(pg + "/frequency", freq, {hsize_t(freq.size())});
-            f.write(pg + "/width", width, {hsize_t(width.size())});
-            f.write(pg + "/predicted", pred, {hsize_t(pred.size())});
-            f.write(pg + "/height", height, {hsize_t(height.size())});
+            f.write(pg + "/frequency", freq, {hsize_t(freq.size())}, h5md::unit::frequency);
+            f.write(pg + "/width", width, {hsize_t(width.size())}, h5md::unit::frequency);
+            f.write(pg + "/predicted", pred, {hsize_t(pred.size())}, h5md::unit::frequency);
+            f.write(pg + "/height", height, {hsize_t(height.size())}, h5md::unit::per_frequency);
             f.write(pg + "/kind", kind, {hsize_t(kind.size())});
             if (!text.empty()) f.write_attribute(pg, "labels", text);
             // The measured fundamentals, one per eigenfrequency: Ω_l and δ_l, or NaN (no line).
@@ -362,8 +366,8 @@ void write_md_group(h5::File& f, const std::string& g, const std::vector<MdRecor
                 fw.push_back(x.measured ? x.frequency : nan);
                 fd.push_back(x.measured ? x.width : nan);
             }
-            f.write(pg + "/fundamental_frequency", fw, {hsize_t(fw.size())});
-            f.write(pg + "/fundamental_width", fd, {hsize_t(fd.size())});
+            f.write(pg + "/fundamental_frequency", fw, {hsize_t(fw.size())}, h5md::unit::frequency);
+            f.write(pg + "/fundamental_width", fd, {hsize_t(fd.size())}, h5md::unit::frequency);
             f.write_attribute(pg, "energy_per_particle", runs[k].energy);
         }
     }
@@ -385,7 +389,7 @@ double system_delta_phi(const Plan& plan, const Stage& s) {
 void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
     const std::vector<PairLaw> laws = scene.law_list();
     AtomicOutput out(plan.result_path);
-    h5::File f = h5::File::create(out.temporary_path());
+    h5::File f = h5md::create_file(out.temporary_path());
     f.write_attribute("/", "scene", scene.name);
     f.write_attribute("/", "description", scene.description);
     f.write_attribute("/", "figure", scene.output.figure);
@@ -483,7 +487,7 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
             if (l.alpha == 1.0 && l.sides == law.sides) return law_tag(l);
         return law_tag(PairLaw{laws[0].alpha, law.sides, 1.0});
     };
-    f.write("/delta_phi", dphis, {hsize_t(dphis.size())});
+    f.write("/delta_phi", dphis, {hsize_t(dphis.size())}, h5md::unit::dimensionless);
     if (laws.size() > 1 && scene.system.kind != SystemKind::three_disk && !identical.empty()) {
         // Per packing (in plan order): 1 if every law's packing has the first law's network.
         std::vector<std::int8_t> same;
@@ -504,7 +508,7 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
         f.write("/network_failed_jamming", unjammed, {hsize_t(unjammed.size())});
         f.write("/network_used", used, {hsize_t(used.size())});
         f.write("/network_identical", same, {hsize_t(same.size())});
-        f.write("/network_delta_phi", of_dphi, {hsize_t(of_dphi.size())});
+        f.write("/network_delta_phi", of_dphi, {hsize_t(of_dphi.size())}, h5md::unit::dimensionless);
         f.write("/packings_identical_network", accepted, {hsize_t(accepted.size())});
         f.write("/packings_rejected_network", rejected, {hsize_t(rejected.size())});
         f.write_attribute("/", "ensemble_uses_identical_networks_only", std::int64_t(ensemble ? 1 : 0));
@@ -545,9 +549,9 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
         const KpmDensity dd = kpm_density(ks, edges_to(hi));
         std::vector<double> centers(bins);
         for (std::size_t b = 0; b < bins; ++b) centers[b] = 0.5 * (dd.edges[b] + dd.edges[b + 1]);
-        out.write(dg + "/dos_omega", centers, {hsize_t(bins)});
-        out.write(dg + "/dos_density", dd.density, {hsize_t(bins)});
-        out.write(dg + "/dos_density_error", dd.error, {hsize_t(bins)});
+        out.write(dg + "/dos_omega", centers, {hsize_t(bins)}, h5md::unit::frequency);
+        out.write(dg + "/dos_density", dd.density, {hsize_t(bins)}, h5md::unit::per_frequency);
+        out.write(dg + "/dos_density_error", dd.error, {hsize_t(bins)}, h5md::unit::per_frequency);
         out.write_attribute(dg, "resolution", dd.resolution);
         out.write_attribute(dg, "zero_weight", dd.zero_weight);
         const double gw = kpm_gamma(tag, ref, d);
@@ -555,8 +559,8 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
             // D(ω̄) = γ D(γ ω̄): bins of ω̄ over [0, hi/γ] are the ω bins [0, hi] relabelled.
             std::vector<double> sc(bins), sd(bins);
             for (std::size_t b = 0; b < bins; ++b) sc[b] = centers[b] / gw, sd[b] = dd.density[b] * gw;
-            out.write(dg + "/dos_scaled_omega", sc, {hsize_t(bins)});
-            out.write(dg + "/dos_scaled_density", sd, {hsize_t(bins)});
+            out.write(dg + "/dos_scaled_omega", sc, {hsize_t(bins)}, h5md::unit::dimensionless);
+            out.write(dg + "/dos_scaled_density", sd, {hsize_t(bins)}, h5md::unit::dimensionless);
             out.write_attribute(dg, "gamma_omega", gw);
         }
     };
@@ -574,15 +578,15 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
             if (!sets.empty()) {
                 std::vector<double> all;
                 for (const auto& s : sets) all.insert(all.end(), s.begin(), s.end());
-                f.write(dg + "/frequencies", all, {hsize_t(all.size())});
+                f.write(dg + "/frequencies", all, {hsize_t(all.size())}, h5md::unit::frequency);
                 f.write_attribute(dg, "packings", std::int64_t(sets.size()));
                 f.write_attribute(dg, "mean_frequency", ensemble_mean(sets));
                 if (scene.dos) {
                     double hi = 0;
                     for (double w : all) hi = std::max(hi, w);
                     const BinnedDensity b = ensemble_density(sets, scene.dos->bins, 0.0, hi * (1 + 1e-12));
-                    f.write(dg + "/dos_omega", b.centers(), {hsize_t(b.bins())});
-                    f.write(dg + "/dos_density", b.density, {hsize_t(b.bins())});
+                    f.write(dg + "/dos_omega", b.centers(), {hsize_t(b.bins())}, h5md::unit::frequency);
+                    f.write(dg + "/dos_density", b.density, {hsize_t(b.bins())}, h5md::unit::per_frequency);
                     const auto& ref = freq[reference_tag(law)][d];
                     if (scene.dos->scaled && !ref.empty()) {
                         const double gw = law_ratio(sets, ref);
@@ -591,8 +595,10 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
                         for (const auto& s : sc)
                             for (double w : s) shi = std::max(shi, w);
                         const BinnedDensity bs = ensemble_density(sc, scene.dos->bins, 0.0, shi * (1 + 1e-12));
-                        f.write(dg + "/dos_scaled_omega", bs.centers(), {hsize_t(bs.bins())});
-                        f.write(dg + "/dos_scaled_density", bs.density, {hsize_t(bs.bins())});
+                        f.write(dg + "/dos_scaled_omega", bs.centers(), {hsize_t(bs.bins())},
+                                h5md::unit::dimensionless);
+                        f.write(dg + "/dos_scaled_density", bs.density, {hsize_t(bs.bins())},
+                                h5md::unit::dimensionless);
                         f.write_attribute(dg, "gamma_omega", gw);
                     }
                 }
@@ -603,8 +609,8 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
                 if (scene.force_distribution) {
                     const BinnedDensity b = ensemble_density(normalized_by_set_mean(fs), scene.force_distribution->bins,
                                                              0.0, scene.force_distribution->max);
-                    f.write(dg + "/force_x", b.centers(), {hsize_t(b.bins())});
-                    f.write(dg + "/force_density", b.density, {hsize_t(b.bins())});
+                    f.write(dg + "/force_x", b.centers(), {hsize_t(b.bins())}, h5md::unit::dimensionless);
+                    f.write(dg + "/force_density", b.density, {hsize_t(b.bins())}, h5md::unit::dimensionless);
                 }
             }
         }
@@ -624,9 +630,9 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
             const std::string g = "/gamma/" + tag;
             f.make_group(g);
             f.write_attribute(g, "reference", ref);
-            f.write(g + "/delta_phi", dphis, {hsize_t(dphis.size())});
-            f.write(g + "/gamma_omega", go, {hsize_t(go.size())});
-            f.write(g + "/gamma_force", gf, {hsize_t(gf.size())});
+            f.write(g + "/delta_phi", dphis, {hsize_t(dphis.size())}, h5md::unit::dimensionless);
+            f.write(g + "/gamma_omega", go, {hsize_t(go.size())}, h5md::unit::dimensionless);
+            f.write(g + "/gamma_force", gf, {hsize_t(gf.size())}, h5md::unit::dimensionless);
         }
     }
     std::vector<std::string> peak_groups;  // every /.../peaks/<run> written, for readers (jamvib run --json)

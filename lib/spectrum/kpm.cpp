@@ -11,6 +11,7 @@
 
 #include "hessian/hessian_petsc.hpp"
 #include "io/h5file.hpp"
+#include "io/h5md.hpp"
 #include "jamvib/error.hpp"
 #include "jamvib/io.hpp"
 #include "jamvib/parallel.hpp"
@@ -238,12 +239,12 @@ double kpm_omega_limit(const std::vector<const KpmMoments*>& packings) {
 void write_kpm_moments(const std::string& path, const KpmMoments& k) {
     AtomicOutput out(path);
     {
-        h5::File f = h5::File::create(out.temporary_path());
+        h5::File f = h5md::create_file(out.temporary_path());
         f.make_group("/kpm");
         const hsize_t m = k.moments.size(), r = k.probe_weights.size();
-        f.write("/kpm/moments", k.moments, {m});
-        f.write("/kpm/probe_moments", k.probe_moments, {r, m});
-        f.write("/kpm/probe_weights", k.probe_weights, {r});
+        f.write("/kpm/moments", k.moments, {m}, h5md::unit::dimensionless);
+        f.write("/kpm/probe_moments", k.probe_moments, {r, m}, h5md::unit::dimensionless);
+        f.write("/kpm/probe_weights", k.probe_weights, {r}, h5md::unit::dimensionless);
         f.write_attribute("/kpm", "scale", k.scale);
         f.write_attribute("/kpm", "k_bound", k.k_bound);
         f.write_attribute("/kpm", "dimension", std::int64_t(k.dimension));

@@ -3,6 +3,7 @@
 #include <string>
 
 #include "io/h5file.hpp"
+#include "io/h5md.hpp"
 #include "jamvib/error.hpp"
 #include "jamvib/io.hpp"
 #include "jamvib/spectrum.hpp"
@@ -15,14 +16,15 @@ void write_modes(const std::string& path, const Spectrum& s, const ModeFileMetad
     JAMVIB_ASSERT(s.eigenvectors.empty() || s.eigenvectors.size() == k * 2 * s.n);
     AtomicOutput out(path);
     {
-        h5::File f = h5::File::create(out.temporary_path());
+        h5::File f = h5md::create_file(out.temporary_path());
         f.make_group("/modes");
         const std::vector<hsize_t> dims{hsize_t(k)};
-        f.write("/modes/eigenvalues", s.eigenvalues, dims);
-        f.write("/modes/frequencies", s.frequencies, dims);
-        f.write("/modes/residuals", s.residuals, dims);
-        f.write("/modes/participation", s.participation, dims);
-        if (!s.eigenvectors.empty()) f.write("/modes/eigenvectors", s.eigenvectors, {hsize_t(k), hsize_t(2 * s.n)});
+        f.write("/modes/eigenvalues", s.eigenvalues, dims, h5md::unit::eigenvalue);
+        f.write("/modes/frequencies", s.frequencies, dims, h5md::unit::frequency);
+        f.write("/modes/residuals", s.residuals, dims, h5md::unit::eigenvalue);
+        f.write("/modes/participation", s.participation, dims, h5md::unit::dimensionless);
+        if (!s.eigenvectors.empty())
+            f.write("/modes/eigenvectors", s.eigenvectors, {hsize_t(k), hsize_t(2 * s.n)}, h5md::unit::dimensionless);
         f.write_attribute("/modes", "n_zero_removed", std::int64_t(s.n_zero_removed));
         f.write_attribute("/modes", "n_rattlers", std::int64_t(s.n_rattlers));
         f.write_attribute("/modes", "n_zero_unexpected", std::int64_t(s.n_zero_unexpected));

@@ -10,6 +10,7 @@
 #include <map>
 
 #include "io/h5file.hpp"
+#include "io/h5md.hpp"
 #include "jamvib/analysis.hpp"
 #include "jamvib/error.hpp"
 #include "jamvib/io.hpp"
@@ -366,7 +367,7 @@ EnsembleAnalysis analyze_ensemble(const std::vector<std::string>& files, const E
 void write_ensemble(const std::string& path, const EnsembleAnalysis& a) {
     AtomicOutput out(path);
     {
-        h5::File f = h5::File::create(out.temporary_path());
+        h5::File f = h5md::create_file(out.temporary_path());
         f.make_group("/dos");
         f.write_attribute("/dos", "n_packings", std::int64_t(a.packings));
         f.write_attribute("/dos", "n_groups", std::int64_t(a.groups.size()));
@@ -392,11 +393,12 @@ void write_ensemble(const std::string& path, const EnsembleAnalysis& a) {
             f.write_attribute(base, "gamma_omega", g.gamma_omega);
             f.write_attribute(base, "gamma_f", g.gamma_f);
             f.write_attribute(base, "files", g.files);
-            auto put = [&](const std::string& name, const BinnedDensity& d) {
-                f.write(base + "/" + name + "_edges", d.edges, {hsize_t(d.edges.size())});
-                f.write(base + "/" + name, d.density, {hsize_t(d.density.size())});
+            // D(ω) is in ω; the scaled DOS and the force distribution are in ω/⟨ω⟩ and f/⟨f⟩.
+            auto put = [&](const std::string& name, const BinnedDensity& d, const char* x_unit, const char* d_unit) {
+                f.write(base + "/" + name + "_edges", d.edges, {hsize_t(d.edges.size())}, x_unit);
+                f.write(base + "/" + name, d.density, {hsize_t(d.density.size())}, d_unit);
             };
-            put("density", g.dos);
+            put("density", g.dos, h5md::unit::frequency, h5md::unit::per_frequency);
             f.write_attribute(base, "method", std::string(a.method == DosMethod::kpm ? "kpm" : "exact"));
             if (a.method == DosMethod::kpm) {
                 f.write_attribute(base, "moments", std::int64_t(a.kpm.moments));
@@ -405,10 +407,10 @@ void write_ensemble(const std::string& path, const EnsembleAnalysis& a) {
                 f.write_attribute(base, "kernel", std::string("jackson"));
                 f.write_attribute(base, "resolution", g.resolution);
                 f.write_attribute(base, "zero_weight", g.zero_weight);
-                f.write(base + "/density_error", g.dos_error, {hsize_t(g.dos_error.size())});
+                f.write(base + "/density_error", g.dos_error, {hsize_t(g.dos_error.size())}, h5md::unit::per_frequency);
             }
-            put("scaled_density", g.scaled_dos);
-            put("force_distribution", g.force_distribution);
+            put("scaled_density", g.scaled_dos, h5md::unit::dimensionless, h5md::unit::dimensionless);
+            put("force_distribution", g.force_distribution, h5md::unit::dimensionless, h5md::unit::dimensionless);
         }
         f.close();
     }

@@ -124,6 +124,8 @@ sed -e 's/^n = 64/n = 16/; s/^count = 4/count = 1/; s/^delta_phi = \[1e-5, 1e-4,
 grep -q '^n = 16' "$out/fig1-ci.toml"
 "$jamvib" run "$out/fig1-ci.toml" --output-dir "$out/fig1" --json > /dev/null
 test -s "$out/fig1/fig1-dos-forces-gamma.png"
+# Every HDF5 file the scenes wrote (results, cached stages) is H5MD 1.1 (data/README.md).
+find "$out" -name '*.h5' -print0 | xargs -0 /usr/bin/python3 "$root/tests/cli/h5md_check.py"
 # A broken scene exits with status 2 and names file, line and key.
 printf '[scene]\nname = "x"\n[system]\nkind = "generate"\nnn = 3\n' > "$out/bad.toml"
 set +e

@@ -14,6 +14,7 @@ import threading
 import time
 import unittest
 
+import h5py
 import numpy as np
 
 import jamvib
@@ -93,6 +94,25 @@ class Packings(unittest.TestCase):
         for name in ("phi_j", "delta_phi", "alpha", "sides", "seed"):
             self.assertEqual(getattr(p, name), getattr(q, name), name)
         self.assertEqual(p.summary(), q.summary())
+
+    def test_written_files_record_the_author_set_here(self):
+        default = jamvib.author()
+        self.assertTrue(default)
+        with tempfile.TemporaryDirectory() as d:
+            path = os.path.join(d, "a.h5")
+            jamvib.set_author("Grace H.")
+            try:
+                PACKING.write(path)
+            finally:
+                jamvib.set_author("")
+            with h5py.File(path, "r") as f:
+                name = f["/h5md/author"].attrs["name"]
+                self.assertEqual(name.decode() if isinstance(name, bytes) else name, "Grace H.")
+                self.assertEqual(list(f["/h5md"].attrs["version"]), [1, 1])
+        self.assertEqual(jamvib.author(), default)
+        with self.assertRaises(jamvib.InputError) as c:
+            jamvib.set_author("two\nlines")
+        self.assertIn("set_author", str(c.exception))
 
     def test_packing_from_arrays_finds_the_same_network(self):
         p = PACKING

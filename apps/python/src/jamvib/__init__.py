@@ -28,10 +28,12 @@ from ._jamvib import (  # noqa: F401
     Spectrum,
     Validation,
     Vibration,
+    author,
     forces,
     pack,
     read_packing,
     reminimize,
+    set_author,
     spectrum,
     validate,
     vibrate,
@@ -42,6 +44,7 @@ __all__ = [
     "Error", "InputError", "NumericalError", "ExternalError", "InternalError",
     "Packing", "Spectrum", "Vibration", "Validation",
     "pack", "read_packing", "reminimize", "forces", "hessian", "spectrum", "vibrate", "validate",
+    "set_author", "author",
 ]
 
 
