@@ -203,8 +203,8 @@ Registrar reg("vibrate",
                                  "velocities every EVERY steps, at step 0 and at the last step (H5MD "
                                  "/particles/all/{position,velocity}/{value,step,time}); frames = steps/EVERY + 2 "
                                  "at most, each 32 N bytes before compression (default: none)")
-                      ->type_name("EVERY")
-                      ->check(count_in(1, 1'000'000'000'000ULL));
+                      ->check(count_in(1, 1'000'000'000'000ULL))
+                      ->type_name("EVERY");
                   return [a] { return run_vibrate(*a); };
               });
 

@@ -199,15 +199,19 @@ import sys, time, h5py
 path = sys.argv[1]
 items = {}
 with h5py.File(path, "r") as f:
-    f.visititems(lambda n, o: items.__setitem__(n, (o[()] if isinstance(o, h5py.Dataset) else None, dict(o.attrs))))
+    # Object references (connectivity@particles_group) are kept as the name they point to.
+    attrs_of = lambda o: {k: ("ref", f[v].name) if isinstance(v, h5py.Reference) else v for k, v in o.attrs.items()}
+    f.visititems(lambda n, o: items.__setitem__(n, (o[()] if isinstance(o, h5py.Dataset) else None, attrs_of(o))))
     root = dict(f.attrs)
 time.sleep(1.1)
 with h5py.File(path, "w", track_order=False) as f:
     for k, v in root.items(): f.attrs[k] = v
     for name in sorted(items, reverse=True):
-        data, attrs = items[name]
-        obj = f.require_group(name) if data is None else f.create_dataset(name, data=data)
-        for k, v in attrs.items(): obj.attrs[k] = v
+        data, _ = items[name]
+        f.require_group(name) if data is None else f.create_dataset(name, data=data)
+    for name, (_, attrs) in items.items():
+        for k, v in attrs.items():
+            f[name].attrs[k] = f[v[1]].ref if isinstance(v, tuple) and v[0] == "ref" else v
 EOF
 cmp -s "$in/cache-p.h5" "$in/p.h5" && fail "[cache] the rewritten packing is byte-identical (test is void)"
 row cache-again      0 ""            "-" "$jamvib" plan "$in/files.toml" --output-dir "$out/files" --json
