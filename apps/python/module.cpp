@@ -730,8 +730,13 @@ void bind_vibrate(py::module_& m) {
         [](const Packing& p, std::optional<std::size_t> mode, bool all_modes, bool random, double energy,
            std::uint64_t seed, const py::object& observe, std::optional<double> alpha, std::optional<std::string> sides,
            double periods, std::optional<std::size_t> steps, double dt_fraction, double segment_periods, double skin,
-           std::size_t dense_rows, std::size_t modes) {
+           std::size_t dense_rows, std::size_t modes, std::optional<std::size_t> trajectory,
+           std::optional<std::string> trajectory_file) {
             Perturbation pert = perturbation(mode, all_modes, random, seed, "vibrate");
+            JAMVIB_VERIFY(trajectory.has_value() == trajectory_file.has_value(),
+                          "vibrate: trajectory (the frame interval in steps) and trajectory_file go together");
+            JAMVIB_VERIFY(!trajectory || *trajectory >= 1,
+                          "vibrate: trajectory must be at least 1 step, got " + std::to_string(*trajectory));
             JAMVIB_VERIFY(std::isfinite(energy) && energy > 0,
                           "vibrate: energy must be a positive energy per mobile disk, got " + format_number(energy));
             pert.energy_per_particle = energy;
@@ -752,7 +757,14 @@ void bind_vibrate(py::module_& m) {
                     v->spectrum = vibration_spectrum(p, o.law, rq);
                 }
                 check_mode(pert, v->spectrum, "vibrate");
+                std::optional<TrajectoryFile> frames;
+                if (trajectory) {
+                    frames.emplace(*trajectory_file, p);
+                    o.trajectory_every = *trajectory;
+                    o.trajectory = [&](const TrajectoryFrame& f) { frames->append(f); };
+                }
                 v->result = run_vibration(p, v->spectrum, pert, o);
+                if (frames) frames->commit();
             }
             if (pert.kind == PerturbationKind::mode) {
                 v->omega_mode = v->spectrum.frequencies[pert.mode - 1];
@@ -768,6 +780,7 @@ void bind_vibrate(py::module_& m) {
         py::arg("sides") = py::none(), py::arg("periods") = 64.0, py::arg("steps") = py::none(),
         py::arg("dt_fraction") = MdOptions{}.dt_fraction, py::arg("segment_periods") = MdOptions{}.segment_periods,
         py::arg("skin") = 0.0, py::arg("dense_rows") = VibrationSpectrumRequest{}.dense_rows, py::arg("modes") = 0,
+        py::arg("trajectory") = py::none(), py::arg("trajectory_file") = py::none(),
         R"(Perturbs the MS packing and integrates at constant energy, as `jamvib vibrate`. The dense
 spectrum and the run release the GIL.
 
@@ -806,6 +819,13 @@ dense_rows : int, default 6000
 modes : int, default 0
     Above dense_rows: how many of the lowest modes (0: the kick's mode, >= 64 with covariance;
     128 for all_modes; 1, or 128 with covariance, for random).
+trajectory : int, optional
+    Also write the trajectory every this many steps (and at steps 0 and the last) to
+    trajectory_file, an H5MD file with /particles/all/{position,velocity}/{value,step,time}
+    (unwrapped positions; data/README.md, "Trajectories"), streamed frame by frame and renamed
+    into place when the run ends. Both or neither.
+trajectory_file : str, optional
+    The trajectory's path.
 
 Returns
 -------

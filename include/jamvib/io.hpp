@@ -1,6 +1,7 @@
 #pragma once
 /// \file io.hpp
 /// Packing files: HDF5 conforming to H5MD 1.1 (layout in data/README.md).
+#include <memory>
 #include <string>
 
 #include "jamvib/packing.hpp"
@@ -50,6 +51,32 @@ public:
 private:
     std::string path_, temporary_;
     bool committed_ = false;
+};
+
+struct TrajectoryFrame;
+
+/// An H5MD 1.1 trajectory file (data/README.md, "Trajectories") for MdOptions::trajectory:
+/// the /h5md group, /particles/all with the box, diameters, masses and species of
+/// \p packing, and the position and velocity elements, each frame appended as it comes
+/// (memory O(N) for any number of frames). Written under a temporary name and renamed by
+/// commit(); dropped without commit (an exception, a failed run), it leaves nothing at
+/// \p path. \p path: as AtomicOutput (input error for a missing or unwritable directory).
+class TrajectoryFile {
+public:
+    TrajectoryFile(const std::string& path, const Packing& packing);
+    ~TrajectoryFile();
+    TrajectoryFile(const TrajectoryFile&) = delete;
+    TrajectoryFile& operator=(const TrajectoryFile&) = delete;
+    /// Appends one frame; pass it as MdOptions::trajectory (e.g. a lambda calling append).
+    void append(const TrajectoryFrame& frame);
+    /// Frames appended so far.
+    [[nodiscard]] std::size_t frames() const noexcept;
+    /// Closes the file and renames it onto the path.
+    void commit();
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
 };
 
 }  // namespace jamvib

@@ -1,9 +1,11 @@
 #include "trajectory.hpp"
 
+#include <optional>
 #include <string>
 
 #include "h5md.hpp"
 #include "jamvib/error.hpp"
+#include "jamvib/io.hpp"
 
 namespace jamvib::h5md {
 
@@ -47,3 +49,36 @@ void TrajectoryWriter::append(const TrajectoryFrame& frame) {
 }
 
 }  // namespace jamvib::h5md
+
+namespace jamvib {
+
+struct TrajectoryFile::Impl {
+    AtomicOutput out;
+    h5::File file;
+    std::optional<h5md::TrajectoryWriter> writer;
+    std::size_t frames = 0;
+    Impl(const std::string& path, const Packing& p) : out(path), file(h5md::create_file(out.temporary_path())) {
+        writer.emplace(file, p);
+    }
+};
+
+TrajectoryFile::TrajectoryFile(const std::string& path, const Packing& packing)
+    : impl_(std::make_unique<Impl>(path, packing)) {}
+TrajectoryFile::~TrajectoryFile() = default;
+
+void TrajectoryFile::append(const TrajectoryFrame& frame) {
+    JAMVIB_VERIFY(impl_->writer, "trajectory: " + impl_->out.path() + " was already committed");
+    impl_->writer->append(frame);
+    ++impl_->frames;
+}
+
+std::size_t TrajectoryFile::frames() const noexcept { return impl_->frames; }
+
+void TrajectoryFile::commit() {
+    JAMVIB_VERIFY(impl_->writer, "trajectory: " + impl_->out.path() + " was already committed");
+    impl_->writer.reset();  // its datasets are closed before the file
+    impl_->file.close();
+    impl_->out.commit();
+}
+
+}  // namespace jamvib

@@ -293,6 +293,31 @@ class Vibrate(unittest.TestCase):
         self.assertEqual(r.observers, "vacf,contacts")
         self.assertEqual(len(r.covariance_frequencies), 0)
 
+    def test_trajectory_file_holds_the_run_frame_by_frame(self):
+        p = PACKING
+        with tempfile.TemporaryDirectory() as d:
+            path = os.path.join(d, "t.h5")
+            r = jamvib.vibrate(p, mode=3, energy=1e-14, steps=700, observe=[], trajectory=100, trajectory_file=path)
+            self.assertEqual(sorted(os.listdir(d)), ["t.h5"])  # no temporary left
+            with h5py.File(path, "r") as f:
+                g = f["/particles/all"]
+                step = g["position/step"][()]
+                self.assertEqual(list(step), list(range(0, r.steps + 1, 100)) + ([r.steps] if r.steps % 100 else []))
+                np.testing.assert_array_equal(g["position/time"][()], step * r.timestep)
+                np.testing.assert_array_equal(g["position/value"][0], p.positions)
+                v0 = g["velocity/value"][0]
+                # the kick's kinetic energy E = N (E/N), unit masses
+                self.assertAlmostEqual(0.5 * np.sum(v0 ** 2) / (len(p) * 1e-14), 1.0, delta=1e-12)
+                self.assertEqual(list(f["/h5md"].attrs["version"]), [1, 1])
+            with self.assertRaises(jamvib.InputError):
+                jamvib.vibrate(p, mode=3, energy=1e-14, steps=700, trajectory=100)
+            with self.assertRaises(jamvib.InputError):
+                jamvib.vibrate(p, mode=3, energy=1e-14, steps=700, trajectory=0, trajectory_file=path + "2")
+            with self.assertRaises(jamvib.InputError):
+                jamvib.vibrate(p, mode=3, energy=1e-14, steps=700, trajectory=10,
+                               trajectory_file=os.path.join(d, "missing", "t.h5"))
+            self.assertEqual(sorted(os.listdir(d)), ["t.h5"])
+
     def test_lowest_modes_route_matches_the_dense_one(self):
         # Above dense_rows a mode kick runs on the lowest modes by shift-invert: the same
         # mode frequency to the solver's tolerance (1e-12 relative), and omega_max from a

@@ -242,3 +242,26 @@ TEST(H5md, TrajectoryDatasetsGrowFrameByFrameChunkedAndCompressed) {
     const Packing back = read_packing(path);
     EXPECT_EQ(back.position[0], p.position[0] + 1e-3 * double(frames - 1));
 }
+
+TEST(H5md, TrajectoryFileAppearsOnlyWhenCommitted) {
+    const Packing& p = packing();
+    const std::string path = scratch("tf.h5");
+    const std::vector<double> v(2 * p.size(), 0.25);
+    {
+        TrajectoryFile t(path, p);
+        t.append(TrajectoryFrame{0, 0.0, p.position, v});
+        EXPECT_FALSE(fs::exists(path));  // streaming under a temporary name
+    }                                    // dropped without commit: a failed run
+    EXPECT_FALSE(fs::exists(path));
+    for (const auto& e : fs::directory_iterator(fs::path(path).parent_path()))
+        EXPECT_EQ(e.path().filename().string().find(".tf.h5.tmp"), std::string::npos) << e.path();
+    TrajectoryFile t(path, p);
+    for (std::size_t k = 0; k < 3; ++k) t.append(TrajectoryFrame{10 * k, 0.1 * double(k), p.position, v});
+    t.commit();
+    EXPECT_EQ(t.frames(), 3u);
+    EXPECT_THROW(t.append(TrajectoryFrame{40, 0.4, p.position, v}), Error);
+    expect_h5md_header(path, file_author());
+    h5::File f = h5::File::open_read(path);
+    EXPECT_EQ(f.shape("/particles/all/velocity/value"), (std::vector<hsize_t>{3, p.size(), 2}));
+    EXPECT_EQ(f.read_int64("/particles/all/position/step"), (std::vector<std::int64_t>{0, 10, 20}));
+}
