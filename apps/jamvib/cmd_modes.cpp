@@ -18,7 +18,7 @@ namespace {
 
 struct ModesArgs {
     std::string file, output, range, solver = "auto", sides, layout = "auto", memory;
-    bool all = false, unstressed = false, vectors = false, json = false, plan = false;
+    bool all = false, unstressed = false, vectors = false, json = false, plan = false, no_certify = false;
     std::size_t lowest = 0;
     double alpha = 0;
     bool alpha_given = false;
@@ -134,6 +134,7 @@ int run_modes(const ModesArgs& a, CLI::App& app) {
     request.solver = parse_solver(a.solver, "--solver");
     request.vectors = a.vectors;
     request.hessian.stressed = !a.unstressed;
+    request.certify = !a.no_certify;
     if (app.count("--lowest")) {
         JAMVIB_VERIFY(a.lowest > 0, "--lowest: K must be at least 1");
         request.which = SpectrumRequest::Which::lowest;
@@ -175,6 +176,11 @@ int run_modes(const ModesArgs& a, CLI::App& app) {
                             {"k_max", s.k_max},
                             {"max_residual", max_residual},
                             {"max_relative_residual", s.k_max > 0 ? max_residual / s.k_max : 0.0},
+                            {"residual_bound", s.residual_bound},
+                            {"zero_threshold", s.zero_threshold},
+                            {"certified", s.certified},
+                            {"inertia_below", s.inertia_below},
+                            {"inertia_shift", s.inertia_shift},
                             {"omega_min", s.size() ? nlohmann::json(s.frequencies.front()) : nlohmann::json(nullptr)},
                             {"omega_max", s.size() ? nlohmann::json(s.frequencies.back()) : nlohmann::json(nullptr)},
                             {"ranks", world_size()},
@@ -193,6 +199,10 @@ int run_modes(const ModesArgs& a, CLI::App& app) {
     if (s.size())
         std::printf("  omega in [%.6g, %.6g], max |Kv - kv| = %.3e (%.3e k_max)\n", s.frequencies.front(),
                     s.frequencies.back(), max_residual, s.k_max > 0 ? max_residual / s.k_max : 0.0);
+    if (s.inertia_below >= 0)
+        std::printf("  certified: %lld eigenvalues of K below k = %.6g by inertia (translations included if k > 0)\n",
+                    static_cast<long long>(s.inertia_below), s.inertia_shift);
+    else if (!s.certified) std::printf("  not certified (--no-certify): no inertia count checked for missed modes\n");
     if (s.n_zero_unexpected > 0)
         std::printf("  WARNING: %zu zero mode(s) beyond the rigid translations: the packing is not rigid\n",
                     s.n_zero_unexpected);
@@ -225,6 +235,9 @@ Registrar reg("modes", "Eigenmodes of a packing's dynamical matrix (dense LAPACK
                       ->default_str("node memory / ranks on the node");
                   app.add_flag("--plan", a->plan,
                                "print the route, its predicted peak memory per rank and why; solve nothing");
+                  app.add_flag("--no-certify", a->no_certify,
+                               "skip the inertia count (one indefinite factorization) that checks a --lowest K "
+                               "solve for missed modes (default: certify)");
                   app.add_option("--output,-o", a->output, "output mode file (HDF5)");
                   app.add_flag("--json", a->json, "print a one-line JSON summary on stdout");
                   return [a, &app] { return run_modes(*a, app); };

@@ -549,6 +549,15 @@ void bind_spectrum(py::module_& m) {
         .def_readonly("n_negative", &Spectrum::n_negative, "Modes with k < -zero_threshold (not a minimum).")
         .def_readonly("n_dof", &Spectrum::n_dof, "Rows of the reduced matrix, 2 (N - rattlers - fixed).")
         .def_readonly("k_max", &Spectrum::k_max, "Largest eigenvalue (or an upper bound).")
+        .def_readonly("zero_threshold", &Spectrum::zero_threshold,
+                      "|k| below this counts as zero: 64 eps sqrt(nnz(K)) k_max.")
+        .def_readonly("certified", &Spectrum::certified,
+                      "True if no mode of the requested set can be missing (dense, slices, or an inertia count).")
+        .def_readonly("inertia_below", &Spectrum::inertia_below,
+                      "Eigenvalues of K (translations included) below inertia_shift by inertia; -1 if not counted.")
+        .def_readonly("inertia_shift", &Spectrum::inertia_shift, "The shift of that count, just above the K-th k.")
+        .def_readonly("residual_bound", &Spectrum::residual_bound,
+                      "Every residual is at most this: 10 k_max max(tolerance, eps sqrt(rows)).")
         .def_readonly("solver", &Spectrum::solver, "Which solver ran: 'dense', 'shift-invert' or 'slicing'.")
         .def_readonly("seconds", &Spectrum::seconds, "Wall time of the solve, assembly included.")
         .def("__repr__", [](const Spectrum& s) {

@@ -10,6 +10,7 @@
 /// rattlers (their rows are dropped) and the two rigid translations of a periodic box
 /// (deflated exactly). Eigenvalues are of the mass-weighted Hessian, k = ω².
 #include <cstddef>
+#include <cstdint>
 #include <string>
 #include <utility>
 #include <vector>
@@ -98,23 +99,46 @@ struct SpectrumRequest {
     /// packings spread over ranks. The dense solver always runs on the calling rank.
     bool distributed = true;
     SolverTuning tuning;  ///< block sizes and the split over ranks of the SLEPc routes
+    /// Certify a lowest-K solve of a route not bounded by inertia counts (the block route on one
+    /// shift, SLEPc's Krylov–Schur): one MUMPS LDLᵀ of K − σI at σ just above the K-th eigenvalue
+    /// must count exactly K modes (plus the translations) below σ; a count above that means a
+    /// missed mode, and the solve is redone with every counted mode wanted. false skips the
+    /// count and its indefinite factorization (Spectrum::certified is then false).
+    bool certify = true;
 };
 
 /// The computed spectrum.
 struct Spectrum {
     std::size_t n = 0;  ///< particles in the packing
     std::size_t n_rattlers = 0;
-    std::size_t n_zero_removed = 0;      ///< rigid translations deflated (2 for a periodic box)
-    std::size_t n_zero_unexpected = 0;   ///< further modes with |k| < zero_threshold, reported (kept in the
-                                         ///< arrays whenever they fall in the requested set)
-    std::size_t n_negative = 0;          ///< modes with k < −zero_threshold (not a minimum), reported
-    std::size_t n_dof = 0;               ///< size of the reduced matrix: 2 × (N − rattlers − fixed)
-    double zero_threshold = 0;           ///< |k| below this counts as zero (relative to k_max)
+    std::size_t n_zero_removed = 0;     ///< rigid translations deflated (2 for a periodic box)
+    std::size_t n_zero_unexpected = 0;  ///< further modes with |k| < zero_threshold, reported (kept in the
+                                        ///< arrays whenever they fall in the requested set)
+    std::size_t n_negative = 0;         ///< modes with k < −zero_threshold (not a minimum), reported
+    std::size_t n_dof = 0;              ///< size of the reduced matrix: 2 × (N − rattlers − fixed)
+    /// |k| below this counts as zero: 64 ε √nnz(K) k_max, the rounding scale of K's
+    /// translations (docs/design.md, "Zero threshold"); absolute, in units of k.
+    double zero_threshold = 0;
     double k_max = 0;                    ///< largest eigenvalue (or an upper bound) of K
     std::string solver;                  ///< which solver ran: "dense", "shift-invert" or "slicing"
     double seconds = 0;                  ///< wall time of the solve (assembly included)
     std::size_t slices = 0;              ///< slicing: number of inertia-bounded slices solved
     Layout layout = Layout::replicated;  ///< SLEPc routes: where K and its factor lived (one rank: replicated)
+    /// True if the arrays are known to hold every mode of the requested set, none missed: the
+    /// dense route (all modes), slices that each returned their inertia count, or (lowest K)
+    /// the count inertia_below at inertia_shift. False where SpectrumRequest::certify was off.
+    bool certified = false;
+    /// ν(inertia_shift), eigenvalues of K below inertia_shift (the deflated translations
+    /// included where inertia_shift > 0), from the certification count of a lowest-K solve;
+    /// −1 if none ran.
+    std::int64_t inertia_below = -1;
+    double inertia_shift = 0;  ///< σ of that count, just above the K-th eigenvalue (units of k)
+    /// The tolerance the residuals were held to: SpectrumRequest::tolerance (at least 1e-14 on
+    /// the iterative routes), or SLEPc's -eps_tol where that is looser.
+    double tolerance = 0;
+    /// Every residual in `residuals` is at most this, enforced (a larger one is an error):
+    /// 10 k_max max(tolerance, ε √n_dof) (docs/design.md, "Residuals").
+    double residual_bound = 0;
     /// Wall seconds of the solver's stages in the order they ran (SLEPc routes: "assembly",
     /// "k_max", "solve", "residuals", ...); rank-local clocks.
     std::vector<std::pair<std::string, double>> stage_seconds;

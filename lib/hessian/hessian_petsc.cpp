@@ -5,6 +5,8 @@
 #include <cmath>
 #include <numeric>
 
+#include "linalg/index_range.hpp"
+
 namespace jamvib::detail {
 
 namespace {
@@ -97,6 +99,10 @@ DistributedHessian assemble_hessian(const Packing& packing, const PairLaw& law, 
         if (owned(I)) cols[std::size_t(fill[std::size_t(I - lo)]++)] = J;
         if (owned(J)) cols[std::size_t(fill[std::size_t(J - lo)]++)] = I;
     }
+    // PetscInt addresses this rank's entries (4 a block) and the rows: checked before a
+    // 32-bit PetscInt would wrap. Counted in 64 bits.
+    check_petsc_index_range(double(2 * L.n_blocks), "K's rows");
+    check_petsc_index_range(4.0 * double(start.back()), "this rank's rows of K");
     std::vector<PetscInt> dnnz(static_cast<std::size_t>(nloc)), onnz(static_cast<std::size_t>(nloc));
     for (std::int64_t r = 0; r < nloc; ++r) {
         auto first = cols.begin() + start[std::size_t(r)], last = cols.begin() + start[std::size_t(r) + 1];

@@ -9,6 +9,7 @@
 
 #include "core/logging.hpp"
 #include "jamvib/error.hpp"
+#include "linalg/index_range.hpp"
 #include "linalg/sparse_cholesky.hpp"
 
 namespace jamvib::detail {
@@ -43,6 +44,8 @@ Eigen::SparseMatrix<double> shifted_lower_triangle(Mat A, double sigma) {
         if (!diagonal) entries.emplace_back(int(r), int(r), -sigma);
         JAMVIB_PETSC(MatRestoreRow(A, r, &count, &col, &value));
     }
+    // Eigen's and CHOLMOD's int indices address the triangle's entries.
+    check_cholmod_index_range(double(entries.size()), "the lower triangle of K - sigma I");
     Eigen::SparseMatrix<double> lower{Eigen::Index(rows), Eigen::Index(cols)};
     lower.setFromTriplets(entries.begin(), entries.end());
     lower.makeCompressed();

@@ -8,6 +8,7 @@
 #include <numeric>
 
 #include "jamvib/error.hpp"
+#include "linalg/index_range.hpp"
 #include "linalg/signed_supernodal.hpp"
 #include "linalg/supernodal_solve.hpp"
 
@@ -162,6 +163,10 @@ void SparseCholesky::analyze(const Matrix& lower, const std::vector<std::int64_t
     if (!reused_) {
         std::vector<int> order = c.block_ordering(lower);
         const bool ok = c.analyze_with(a, order.empty() ? nullptr : order.data()) || c.analyze_with(a, nullptr);
+        // CHOLMOD's int interface refuses a factor its indices cannot address: say so, with
+        // the factor's size, rather than as a failed analysis.
+        if (!ok && c.common.status == CHOLMOD_TOO_LARGE)
+            detail::check_cholmod_index_range(std::max(c.common.lnz, 2147483648.0), "the CHOLMOD factor");
         if (!ok)
             numerical_error("Newton: CHOLMOD could not analyze the core Hessian (status "
                             + std::to_string(c.common.status) + ")");

@@ -79,14 +79,23 @@ std::vector<petsc::OptionPair> distributed_mumps_defaults(const SpectrumRequest&
 /// one shift, the basis split by rows over the team; more by slices, each with a basis of
 /// twice its own modes rather than one basis of twice all of them, which is faster for the
 /// lowest ~1000: docs/design.md); else one slice per team rank, or one factor.
+/// Routes bounded by inertia counts (slices) return true; the others are certified by one
+/// count afterwards (route::certify_lowest).
 void solve_lowest(route::Problem& p, std::size_t want) {
-    if (route::block_route(p.request, p.comm, p.s.n_dof, p.deflation.size(), want)) {
-        if (want <= p.slice_block || !route::lowest_by_slices(p, want)) route::lowest_by_row_split(p, want);
-    } else if (p.team.size > 1) {
-        route::lowest_by_rank_slices(p, want);
-    } else {
-        route::lowest_on_one_factor(p, want);
-    }
+    const auto solve = [&p](std::size_t w) {
+        if (route::block_route(p.request, p.comm, p.s.n_dof, p.deflation.size(), w)) {
+            if (w > p.slice_block && route::lowest_by_slices(p, w)) return true;
+            route::lowest_by_row_split(p, w);
+            return false;
+        }
+        if (p.team.size > 1) {
+            route::lowest_by_rank_slices(p, w);
+            return true;
+        }
+        route::lowest_on_one_factor(p, w);
+        return false;
+    };
+    route::certify_lowest(p, want, solve(want), solve);
     for (double k : p.s.eigenvalues) {
         p.s.n_zero_unexpected += std::abs(k) < p.zero ? 1 : 0;
         p.s.n_negative += k <= -p.zero ? 1 : 0;
@@ -99,14 +108,17 @@ void solve_lowest(route::Problem& p, std::size_t want) {
 void solve_range(route::Problem& p) {
     route::InertiaCounter counter(p.A());
     const route::RangeCounts r = route::count_range(p, counter);
-    if (r.lowest > 0 && r.lowest <= p.slice_block
-        && route::block_route(p.request, p.comm, p.s.n_dof, p.deflation.size(), r.lowest)) {
+    if (route::slepc_slicing_asked(p.request)) {
+        route::slice_by_slepc(p, counter, r.k_lo, r.k_hi);
+    } else if (r.lowest > 0 && r.lowest <= p.slice_block
+               && route::block_route(p.request, p.comm, p.s.n_dof, p.deflation.size(), r.lowest)) {
         counter.release();
         p.clock.mark("zero_count");
         route::range_as_lowest(p, r.lowest, r.k_hi);
-        return;
+    } else {
+        route::slice_range(p, counter, r.k_lo, r.k_hi);
     }
-    route::slice_range(p, counter, r.k_lo, r.k_hi);
+    p.s.certified = true;  // every part matched an inertia count
 }
 
 }  // namespace
@@ -156,11 +168,13 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
                       "modes: shift-invert computes the lowest K modes; use slicing for --range");
         const std::size_t want =
             request.which == SpectrumRequest::Which::all ? p.nontrivial : std::min(request.count, p.nontrivial);
+        route::slepc_slicing_asked(request);  // refuses SLEPc's slicing options for the lowest K
         if (want == 0) return std::move(p.s);
         solve_lowest(p, want);
     } else {
         solve_range(p);
     }
+    route::enforce_residuals(p);
     options.verify_used(request.distributed ? PETSC_COMM_WORLD : PETSC_COMM_SELF);  // collective as the solve
     p.s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return std::move(p.s);

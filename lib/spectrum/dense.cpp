@@ -11,6 +11,7 @@
 #include "jamvib/error.hpp"
 #include "jamvib/spectrum.hpp"
 #include "linalg/blas_lapack.hpp"
+#include "spectrum/thresholds.hpp"
 
 namespace jamvib {
 
@@ -223,7 +224,7 @@ Spectrum dense_spectrum(const Packing& packing, const PairLaw& law, const Spectr
     const int keep = translations ? m - 2 : m;
     s.n_zero_removed = translations ? 2 : 0;
     s.k_max = keep > 0 ? w[std::size_t(keep - 1)] : 0.0;
-    s.zero_threshold = 1e-10 * std::max(s.k_max, std::numeric_limits<double>::min());
+    s.zero_threshold = detail::zero_threshold(s.k_max, std::size_t(K.start.back()));
     // Zero and negative modes are counted over the whole spectrum, whatever was requested.
     for (int k = 0; k < keep; ++k) {
         s.n_zero_unexpected += std::abs(w[std::size_t(k)]) < s.zero_threshold ? 1 : 0;
@@ -260,6 +261,9 @@ Spectrum dense_spectrum(const Packing& packing, const PairLaw& law, const Spectr
                 if (dof[q] >= 0) s.eigenvectors[base + q] = v[dof[q]];
         }
     }
+    // Every mode was computed: nothing of the requested set can be missing.
+    s.certified = true;
+    detail::enforce_residual_bound(s, request.tolerance, std::numeric_limits<double>::quiet_NaN());
     s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return s;
 }

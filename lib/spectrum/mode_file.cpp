@@ -33,6 +33,11 @@ void write_modes(const std::string& path, const Spectrum& s, const ModeFileMetad
         f.write_attribute("/modes", "n_dof", std::int64_t(s.n_dof));
         f.write_attribute("/modes", "zero_threshold", s.zero_threshold);
         f.write_attribute("/modes", "k_max", s.k_max);
+        f.write_attribute("/modes", "certified", std::int64_t(s.certified ? 1 : 0));
+        f.write_attribute("/modes", "inertia_below", std::int64_t(s.inertia_below));
+        f.write_attribute("/modes", "inertia_shift", s.inertia_shift);
+        f.write_attribute("/modes", "residual_bound", s.residual_bound);
+        f.write_attribute("/modes", "tolerance", s.tolerance);
         f.write_attribute("/modes", "seconds", s.seconds);
         f.write_attribute("/modes", "solver", s.solver);
         f.write_attribute("/modes", "packing", meta.packing);
@@ -80,6 +85,16 @@ Spectrum read_modes(const std::string& path, ModeFileMetadata* meta) {
     if (f.has_attribute("/modes", "zero_threshold"))
         s.zero_threshold = f.read_attribute_double("/modes", "zero_threshold");
     if (f.has_attribute("/modes", "k_max")) s.k_max = f.read_attribute_double("/modes", "k_max");
+    s.certified = attr_int("certified", 0) != 0;
+    s.inertia_below = attr_int("inertia_below", -1);
+    for (const char* name : {"inertia_shift", "residual_bound", "tolerance"}) {
+        if (!f.has_attribute("/modes", name)) continue;
+        const double x = f.read_attribute_double("/modes", name);
+        JAMVIB_VERIFY(std::isfinite(x), path + ": /modes attribute " + std::string(name) + " is " + format_number(x));
+        (std::string(name) == "inertia_shift"    ? s.inertia_shift
+         : std::string(name) == "residual_bound" ? s.residual_bound
+                                                 : s.tolerance) = x;
+    }
     if (f.has_attribute("/modes", "seconds")) s.seconds = f.read_attribute_double("/modes", "seconds");
     std::int64_t n = attr_int("n_particles", -1);
     if (f.exists("/modes/eigenvectors")) {

@@ -9,7 +9,9 @@
 
 #include "jamvib/error.hpp"
 #include "jamvib/parallel.hpp"
+#include "linalg/index_range.hpp"
 #include "spectrum/routes.hpp"
+#include "spectrum/thresholds.hpp"
 
 namespace jamvib::route {
 
@@ -42,7 +44,7 @@ bool factor_failed(EPS eps) {
     return reason != PC_NOERROR;
 }
 
-/// Lanczos tolerance for k_max. k_max sets the zero threshold (1e-10 k_max) and scales the
+/// Lanczos tolerance for k_max. k_max sets the zero threshold (thresholds.hpp) and scales the
 /// residuals, so a few digits do, and Lanczos converges slowly at the dense top of the
 /// spectrum (each further digit costs iterations; the "k_max" stage of jamvib-bench-spectrum
 /// times it), while 1e-4 moves k_max by a few parts in 1e6. Ritz values approach k_max from below, so the estimate errs
@@ -107,10 +109,12 @@ bool prepare(Problem& p, const Packing& packing, const PairLaw& law) {
     p.nontrivial = s.n_dof - s.n_zero_removed;
     s.k_max = team_largest_eigenvalue(p.A(), p.comm, p.team);
     p.clock.mark("k_max");
-    // Same relative threshold as the dense route: rounding puts true zero modes at
-    // ~1e-15 k_max, the softest physical modes of the packings we make are far above 1e-10 k_max.
-    s.zero_threshold = 1e-10 * std::max(s.k_max, std::numeric_limits<double>::min());
+    // The same rule as the dense route, from K's stored entries (thresholds.hpp).
+    MatInfo info;
+    JAMVIB_PETSC(MatGetInfo(p.A(), MAT_GLOBAL_SUM, &info));
+    s.zero_threshold = detail::zero_threshold(s.k_max, std::size_t(info.nz_used));
     p.zero = s.zero_threshold;
+    p.shift = detail::shift_below_zero(p.zero, p.H.gershgorin_bound);
     p.tol = std::max(p.request.tolerance, 1e-14);
     p.slice_block = std::max<std::size_t>(10, p.request.tuning.slice_block);
     return true;
@@ -168,14 +172,14 @@ petsc::EpsHandle setup_sinvert(Mat A, MPI_Comm comm, const char* prefix, double 
     return {};  // not reached: the MUMPS pass returns or throws
 }
 
-/// Runs shift-and-invert Krylov–Schur for the \p want modes nearest a target just below 0,
-/// with \p deflation (the translations) kept out of the Krylov basis, into \p eps.
-/// Target just below 0: K − σI is positive definite even with the translations, and the
+/// Runs shift-and-invert Krylov–Schur for the \p want modes nearest the target \p sigma just
+/// below 0 (Problem::shift), with \p deflation (the translations) kept out of the Krylov basis,
+/// into \p eps. Target just below 0: K − σI is positive definite even with the translations, and the
 /// lowest modes are the largest eigenvalues 1/(k − σ) of the inverted operator. Backward
 /// stability of the factorization makes the eigenvalue error ~ε‖K‖ whatever σ is.
-void run_shift_invert(petsc::EpsHandle& eps, Mat A, MPI_Comm comm, const char* prefix, double bound, std::size_t want,
+void run_shift_invert(petsc::EpsHandle& eps, Mat A, MPI_Comm comm, const char* prefix, double sigma, std::size_t want,
                       double tol, const std::vector<Vec>& deflation, bool from_options) {
-    eps = setup_sinvert(A, comm, prefix, -1e-9 * bound, want, tol, deflation, true, from_options);
+    eps = setup_sinvert(A, comm, prefix, sigma, want, tol, deflation, true, from_options);
     JAMVIB_PETSC(EPSSolve(eps.get()));
     PetscInt nconv = 0;
     JAMVIB_PETSC(EPSGetConverged(eps.get(), &nconv));
@@ -369,18 +373,27 @@ double first_guess_k(std::size_t want, const Spectrum& s) { return 0.11 * double
 
 /// Gathers the pairs every team rank found into \p s on every rank, ascending in k.
 void merge_over_team(Spectrum& s, const Team& team, bool vectors) {
-    auto gather = [&](const std::vector<double>& mine) {
-        const int n_mine = int(mine.size());
+    // Counted in items of `width` doubles (one per mode, or a 2N-entry vector): MPI's int
+    // counts then number modes, not doubles, so K × 2N past 2³¹ does not wrap.
+    auto gather = [&](const std::vector<double>& mine, std::size_t width) {
+        MPI_Datatype item = MPI_DOUBLE;
+        if (width > 1) {
+            detail::check_index_range(double(width), 32, "an eigenvector gathered over the ranks",
+                                      "gather fewer disks a run");
+            MPI_Type_contiguous(int(width), MPI_DOUBLE, &item);
+            MPI_Type_commit(&item);
+        }
+        const int n_mine = int(mine.size() / width);
         std::vector<int> sizes(std::size_t(team.size)), offsets(std::size_t(team.size), 0);
         MPI_Allgather(&n_mine, 1, MPI_INT, sizes.data(), 1, MPI_INT, team.comm);
         std::partial_sum(sizes.begin(), sizes.end() - 1, offsets.begin() + 1);
-        std::vector<double> all(std::size_t(offsets.back() + sizes.back()));
-        MPI_Allgatherv(mine.data(), n_mine, MPI_DOUBLE, all.data(), sizes.data(), offsets.data(), MPI_DOUBLE,
-                       team.comm);
+        std::vector<double> all(std::size_t(offsets.back() + sizes.back()) * width);
+        MPI_Allgatherv(mine.data(), n_mine, item, all.data(), sizes.data(), offsets.data(), item, team.comm);
+        if (width > 1) MPI_Type_free(&item);
         return all;
     };
-    const auto k = gather(s.eigenvalues), res = gather(s.residuals), part = gather(s.participation);
-    const std::vector<double> vec = vectors ? gather(s.eigenvectors) : std::vector<double>{};
+    const auto k = gather(s.eigenvalues, 1), res = gather(s.residuals, 1), part = gather(s.participation, 1);
+    const std::vector<double> vec = vectors ? gather(s.eigenvectors, 2 * s.n) : std::vector<double>{};
     std::vector<std::size_t> order(k.size());
     std::iota(order.begin(), order.end(), std::size_t(0));
     std::stable_sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) { return k[x] < k[y]; });

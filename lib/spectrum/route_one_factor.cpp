@@ -8,7 +8,7 @@ namespace jamvib::route {
 
 void lowest_on_one_factor(Problem& p, std::size_t want) {
     petsc::EpsHandle eps;
-    run_shift_invert(eps, p.A(), p.comm, nullptr, p.H.gershgorin_bound, want, p.tol, p.deflation, true);
+    run_shift_invert(eps, p.A(), p.comm, nullptr, p.shift, want, p.tol, p.deflation, true);
     p.clock.mark("solve");
     collect(
         eps.get(), p.H, p.request, p.comm, p.s, [](double) { return true; }, want);

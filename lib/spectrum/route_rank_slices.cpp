@@ -95,7 +95,8 @@ void lowest_by_rank_slices(Problem& p, std::size_t want) {
         // Slice j on rank j: the weights above already balance the ranks.
         std::unique_ptr<detail::ShiftInverse> op;
         for (std::size_t j = 0; j < slices.size(); ++j)
-            if (int(j) == team.rank) solve_slice(A, H, request, comm, slices[j], tol, nontrivial, deflation, s, op);
+            if (int(j) == team.rank)
+                solve_slice(A, H, request, comm, slices[j], tol, nontrivial, deflation, s, op, p.shift);
     } catch (const std::exception& e) {
         failure = e.what();
     }

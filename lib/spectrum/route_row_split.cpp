@@ -88,7 +88,7 @@ void lowest_by_row_split(Problem& p, std::size_t want) {
     const Team& team = p.team;
     Spectrum& s = p.s;
     StageClock& clock = p.clock;
-    const double sigma = -1e-9 * p.H.gershgorin_bound;
+    const double sigma = p.shift;
     std::optional<detail::ShiftInverse> whole;
     factor_on_team(p.A(), sigma, team, whole);
     clock.mark("factor");

@@ -73,6 +73,8 @@ std::vector<int> assign_slices(const std::vector<Slice>& slices, int ranks) {
     return owner;
 }
 
+}  // namespace
+
 /// A lower end at the zero threshold: zero modes just below it would stall the slice solves
 /// (they are the dominant modes of the inverted operator at a shift next to 0). So the lowest
 /// modes up to the first nonzero one are computed by shift-invert (translations deflated) and
@@ -94,7 +96,7 @@ double start_above_zero_modes(Problem& p) {
     std::string failure;
     try {
         petsc::EpsHandle low;
-        run_shift_invert(low, A, comm, "jamvib_soft_", H.gershgorin_bound, soft + 1, tol, deflation, false);
+        run_shift_invert(low, A, comm, "jamvib_soft_", p.shift, soft + 1, tol, deflation, false);
         PetscInt nconv = 0;
         JAMVIB_PETSC(EPSGetConverged(low.get(), &nconv));
         std::vector<double> lowest;
@@ -119,6 +121,8 @@ double start_above_zero_modes(Problem& p) {
     return 0.5 * first;
 }
 
+namespace {
+
 /// Cuts [k_lo, k_hi) into slices of at most p.slice_block modes (releasing \p counter), deals
 /// them over the team and solves each rank's share, then merges the pairs on every rank.
 void solve_slices(Problem& p, InertiaCounter& counter, double k_lo, double k_hi) {
@@ -140,7 +144,8 @@ void solve_slices(Problem& p, InertiaCounter& counter, double k_lo, double k_hi)
         const std::vector<int> owner = assign_slices(slices, team.size);
         std::unique_ptr<detail::ShiftInverse> op;
         for (std::size_t j = 0; j < slices.size(); ++j)
-            if (owner[j] == team.rank) solve_slice(A, H, request, comm, slices[j], tol, nontrivial, deflation, s, op);
+            if (owner[j] == team.rank)
+                solve_slice(A, H, request, comm, slices[j], tol, nontrivial, deflation, s, op, p.shift);
     } catch (const std::exception& e) {
         failure = e.what();
     }
@@ -188,12 +193,12 @@ std::pair<std::size_t, std::size_t> count_in_slice(const std::vector<double>& fo
 /// fresh factorization). Appends the pairs to \p s.
 void solve_slice(Mat A, const DistributedHessian& H, const SpectrumRequest& request, MPI_Comm comm, const Slice& sl,
                  double tol, std::size_t nontrivial, const std::vector<Vec>& deflation, Spectrum& s,
-                 std::unique_ptr<detail::ShiftInverse>& op) {
+                 std::unique_ptr<detail::ShiftInverse>& op, double lowest_shift) {
     const auto count = std::size_t(sl.count());
     // The lowest slice (a = −∞, from 0 up) is solved at a target just below 0, where K − σI
     // is positive definite even with the translations (which are deflated).
     const bool lowest = std::isinf(sl.a);
-    const double centre = lowest ? -1e-9 * H.gershgorin_bound : 0.5 * (sl.a + sl.b);
+    const double centre = lowest ? lowest_shift : 0.5 * (sl.a + sl.b);
     const auto inside_slice = [&](double k) { return k >= sl.a && k < sl.b; };
     // A margin of neighbours in the basis (only the slice's own modes must converge); count/8
     // is no slower than larger margins (jamvib-bench-spectrum --slice-modes).
@@ -224,7 +229,7 @@ void solve_slice(Mat A, const DistributedHessian& H, const SpectrumRequest& requ
             JAMVIB_PETSC(EPSSolve(slice.get()));
             found = converged_eigenvalues(slice.get());
         }
-        const auto [inside, at_edge] = count_in_slice(found, sl, 1e-10 * s.k_max);
+        const auto [inside, at_edge] = count_in_slice(found, sl, s.zero_threshold);
         const auto diff = inside > count ? inside - count : count - inside;
         if (diff <= at_edge && (inside >= count || attempt > 0)) {
             if (block) record_block_pairs(pairs, H, request, comm, s, inside_slice);

@@ -11,6 +11,8 @@
 //                          beyond a slice's worth as the slices of [0, k_top))
 //   route_range.cpp        a frequency range: the soft-mode counts at 0 and, from ω = 0 with at
 //                          most a slice's worth, the range as the lowest K
+//   route_slepc_slicing.cpp an interval by SLEPc's own slicing, where the options ask for it
+//   certify.cpp            the inertia count that certifies a lowest K found on one shift
 //
 // The EPS is owned by the route that runs it; the routes differ only in how it is configured
 // (the deal.II slepc_solver.h split).
@@ -21,6 +23,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <utility>
@@ -77,6 +80,7 @@ struct Problem {
     Spectrum s;
     StageClock clock;
     double zero = 0;              ///< s.zero_threshold
+    double shift = 0;             ///< σ < 0 of the positive-definite factors (detail::shift_below_zero)
     double tol = 0;               ///< iterative tolerance (request.tolerance, at least 1e-14)
     std::size_t nontrivial = 0;   ///< rows minus the deflated translations
     std::size_t slice_block = 0;  ///< modes per slice (request.tuning.slice_block, at least 10)
@@ -97,7 +101,7 @@ petsc::EpsHandle setup_sinvert(Mat A, MPI_Comm comm, const char* prefix, double 
                                const std::vector<Vec>& deflation, bool positive_definite, bool from_options);
 
 /// Shift-and-invert Krylov–Schur for the \p want modes nearest a target just below 0 into \p eps.
-void run_shift_invert(petsc::EpsHandle& eps, Mat A, MPI_Comm comm, const char* prefix, double bound, std::size_t want,
+void run_shift_invert(petsc::EpsHandle& eps, Mat A, MPI_Comm comm, const char* prefix, double sigma, std::size_t want,
                       double tol, const std::vector<Vec>& deflation, bool from_options);
 
 /// Largest eigenvalue of K (Lanczos on one rank; block Lanczos split over a team).
@@ -182,8 +186,11 @@ struct Pair {
 template <typename Keep>
 void collect(EPS eps, const DistributedHessian& H, const SpectrumRequest& request, MPI_Comm comm, Spectrum& s,
              Keep keep, std::size_t max_pairs) {
-    PetscInt nconv = 0;
+    PetscInt nconv = 0, max_it = 0;
     JAMVIB_PETSC(EPSGetConverged(eps, &nconv));
+    PetscReal tol = 0;  // the EPS's own, -eps_tol included: the residuals are bounded by it
+    JAMVIB_PETSC(EPSGetTolerances(eps, &tol, &max_it));
+    s.tolerance = std::max(s.tolerance, double(tol));
     std::vector<Pair> pairs;
     for (PetscInt i = 0; i < nconv; ++i) {
         PetscScalar k = 0;
@@ -252,12 +259,13 @@ struct Slice {
     [[nodiscard]] std::int64_t count() const { return below_b - below_a; }
 };
 
-/// Solves one slice by shift-invert at its centre, translations deflated, checked against
-/// its inertia count; \p op is this rank's shift-invert operator from an earlier slice (null
-/// at first), refactored at this slice's centre. Appends the pairs to \p s (route_slicing.cpp).
+/// Solves one slice by shift-invert at its centre (the lowest slice, from −∞, at
+/// \p lowest_shift), translations deflated, checked against its inertia count; \p op is this
+/// rank's shift-invert operator from an earlier slice (null at first), refactored at this
+/// slice's centre. Appends the pairs to \p s (route_slicing.cpp).
 void solve_slice(Mat A, const DistributedHessian& H, const SpectrumRequest& request, MPI_Comm comm, const Slice& sl,
                  double tol, std::size_t nontrivial, const std::vector<Vec>& deflation, Spectrum& s,
-                 std::unique_ptr<detail::ShiftInverse>& op);
+                 std::unique_ptr<detail::ShiftInverse>& op, double lowest_shift);
 
 // --- the routes ---------------------------------------------------------------------------
 
@@ -276,6 +284,21 @@ void lowest_by_rank_slices(Problem& p, std::size_t want);
 /// s.n_zero_unexpected already counted by \p counter (which this releases).
 void slice_range(Problem& p, InertiaCounter& counter, double k_lo, double k_hi);
 
+/// route_slicing.cpp: the lower end of an interval from the zero threshold moved halfway to the
+/// first non-zero mode (found by shift-invert, translations deflated), so that no zero mode is
+/// in a slice; the unexpected zero modes that run finds are recorded into p.s.
+double start_above_zero_modes(Problem& p);
+
+/// route_slepc_slicing.cpp: whether the options ask for SLEPc's own slicing (-eps_all or a
+/// -eps_krylovschur_* slicing option); an input error for -eps_interval (the interval is the
+/// request's) and for a lowest-K request.
+bool slepc_slicing_asked(const SpectrumRequest& request);
+
+/// route_slepc_slicing.cpp: every mode in [k_lo, k_hi) by SLEPc's EPS_ALL slicing, the
+/// translations kept out by the interval's lower end (no deflation space), the pairs checked
+/// against the inertia count of the interval by \p counter (released here).
+void slice_by_slepc(Problem& p, InertiaCounter& counter, double k_lo, double k_hi);
+
 /// route_slicing.cpp: the lowest \p want modes by slicing [0, k_top) and true; false (nothing
 /// done) where K has soft modes (negative or unexpected zero ones).
 bool lowest_by_slices(Problem& p, std::size_t want);
@@ -293,5 +316,17 @@ RangeCounts count_range(Problem& p, InertiaCounter& counter);
 /// route_range.cpp: a range from ω = 0 holding the lowest \p want modes, solved as the lowest
 /// K by the row-split route (checked: every pair below k_hi).
 void range_as_lowest(Problem& p, std::size_t want, double k_hi);
+
+/// certify.cpp: certifies the lowest \p want pairs in p.s (s.certified, inertia_below,
+/// inertia_shift). \p bounded: the route already matched inertia counts (slices), nothing
+/// to do; with request.certify, one inertia count ν(σ) at σ just above the K-th eigenvalue;
+/// if it counts more modes, \p solve (the route, for a given count; true if bounded) is run
+/// again for all of them and the lowest \p want kept. A count below K, or modes still
+/// missing after three attempts, is a numerical error.
+void certify_lowest(Problem& p, std::size_t want, bool bounded, const std::function<bool(std::size_t)>& solve);
+
+/// Checks every residual of p.s against detail::residual_bound (sets s.residual_bound and
+/// s.tolerance); a pair above it is a numerical error naming the mode.
+void enforce_residuals(Problem& p);
 
 }  // namespace jamvib::route
