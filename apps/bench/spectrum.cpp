@@ -140,7 +140,8 @@ Packing large_packing(const std::string& path, const std::string& save, std::siz
 
 int run(const CLI::App& app, std::size_t dense_n, std::size_t large_n, std::size_t lowest, std::size_t slice_modes,
         std::size_t scipy_max_n, std::size_t slice_block, std::size_t tile, bool one_factor, const std::string& script,
-        const std::string& packing_path, const std::string& save_path, const std::string& output, bool skip_python);
+        const std::string& packing_path, const std::string& save_path, const std::string& output, bool skip_python,
+        bool slepc_slicing);
 
 int main(int argc, char** argv) {
     CLI::App app{"jamvib spectrum benchmark (issue 3); unknown -options go to PETSc/SLEPc"};
@@ -151,7 +152,7 @@ int main(int argc, char** argv) {
     // The comparison script sits beside this source file.
     std::string script = std::string(__FILE__).substr(0, std::string(__FILE__).rfind('/')) + "/spectrum_scipy.py";
     std::string packing_path, save_path, output;
-    bool skip_python = false;
+    bool skip_python = false, slepc_slicing = false;
     app.add_option("--dense-n", dense_n, "disks for the dense benchmark (0 skips)");
     app.add_option("--large-n", large_n, "disks for shift-invert and slicing when quenched here (0 skips)");
     app.add_option("--packing", packing_path, "large packing to load instead of quenching one")
@@ -167,6 +168,8 @@ int main(int argc, char** argv) {
     app.add_option("--scipy-script", script, "the comparison script");
     app.add_option("--output", output, "also write the JSON report to this file");
     app.add_flag("--no-python", skip_python, "skip the scipy/numpy comparison");
+    app.add_flag("--slepc-slicing", slepc_slicing,
+                 "with --slice-modes: also SLEPc's own slicing (-eps_all) on the same interval, side by side");
     app.allow_extras();
     if (const auto status = jamvib::bench::parse_command_line(app, argc, argv)) return *status;
     // Extras are PETSc/SLEPc options and their values (one dash); a '--' word is a typo.
@@ -184,7 +187,7 @@ int main(int argc, char** argv) {
     }
     try {
         return run(app, dense_n, large_n, lowest, slice_modes, scipy_max_n, slice_block, tile, one_factor, script,
-                   packing_path, save_path, output, skip_python);
+                   packing_path, save_path, output, skip_python, slepc_slicing);
     } catch (const Error& e) {
         std::fprintf(stderr, "jamvib-bench-spectrum: %s\n", e.what());
         return e.kind() == ErrorKind::input ? 2 : 1;
@@ -193,7 +196,8 @@ int main(int argc, char** argv) {
 
 int run(const CLI::App& app, std::size_t dense_n, std::size_t large_n, std::size_t lowest, std::size_t slice_modes,
         std::size_t scipy_max_n, std::size_t slice_block, std::size_t tile, bool one_factor, const std::string& script,
-        const std::string& packing_path, const std::string& save_path, const std::string& output, bool skip_python) {
+        const std::string& packing_path, const std::string& save_path, const std::string& output, bool skip_python,
+        bool slepc_slicing) {
     const Session session(app.remaining());
     const bool root = world_rank() == 0;
     nlohmann::json report = {{"ranks", world_size()}, {"petsc_options", app.remaining()}, {"one_factor", one_factor}};
@@ -318,6 +322,28 @@ int run(const CLI::App& app, std::size_t dense_n, std::size_t large_n, std::size
             if (root)
                 std::printf("slicing N=%zu: %zu modes in %.2f s (%.1f pairs/s), %zu slices, max residual %.1e k_max\n",
                             n, sl.size(), sec, double(sl.size()) / sec, sl.slices, res / sl.k_max);
+            if (slepc_slicing) {
+                // SLEPc's own EPS_ALL slicing on the same interval (route_slepc_slicing.cpp).
+                q.solver_options = {"-eps_all"};
+                barrier();
+                const auto t1 = clock_type::now();
+                const Spectrum ss = slepc_spectrum(p, law, q, SolverKind::slicing);
+                const double sec1 = since(t1);
+                double diff = 0;
+                for (std::size_t k = 0; k < std::min(ss.size(), sl.size()); ++k)
+                    diff = std::max(diff, std::abs(ss.eigenvalues[k] - sl.eigenvalues[k]));
+                report["slepc_slicing"] = {{"n", n},
+                                           {"modes", ss.size()},
+                                           {"seconds", sec1},
+                                           {"stages", stages(ss)},
+                                           {"max_residual_over_kmax", max_residual(ss) / ss.k_max},
+                                           {"max_eigenvalue_difference_over_kmax", diff / ss.k_max},
+                                           {"slepc_over_jamvib", sec1 / sec},
+                                           {"peak_memory", peak_memory()}};
+                if (root)
+                    std::printf("SLEPc slicing N=%zu: %zu modes in %.2f s (%.2f x jamvib's), max |dk| %.1e k_max\n", n,
+                                ss.size(), sec1, sec1 / sec, diff / ss.k_max);
+            }
         }
     }
     if (root) {

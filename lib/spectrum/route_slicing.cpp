@@ -1,9 +1,8 @@
 // Spectrum slicing: every mode in an interval by slices cut with MUMPS inertias, each solved
 // by shift-and-invert at its centre and checked against its inertia count; and the lowest K
-// beyond a slice's worth as the slices of [0, k_top). SLEPc's built-in EPS_ALL slicing (with
-// EPSKrylovSchurSetPartitions for the ranks) accepts no deflation space, so the translations
-// would sit in every slice, and it returned unconverged pairs on these matrices
-// (docs/design.md, "Spectrum slicing driver").
+// beyond a slice's worth as the slices of [0, k_top). SLEPc's built-in EPS_ALL slicing runs
+// where the options ask for it (route_slepc_slicing.cpp; docs/design.md, "Spectrum slicing
+// driver", "SLEPc's own slicing").
 #include <cmath>
 #include <limits>
 #include <numeric>

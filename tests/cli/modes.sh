@@ -32,6 +32,36 @@ PY
 "$jamvib" modes "$dir/missing.h5" --output "$dir/x.h5" 2>"$dir/err"; [ $? -eq 2 ] && grep -q "missing.h5" "$dir/err" || fail "missing file"
 "$jamvib" modes "$dir/p.h5" --lowest 5 --solver slepc -jamvib_block -1 --output "$dir/x.h5" 2>"$dir/err"; [ $? -eq 2 ] && grep -q -- "-jamvib_block" "$dir/err" || fail "-jamvib_block -1"
 "$jamvib" dos "$dir/p.h5" --bins 0 --output "$dir/x.h5" 2>"$dir/err"; [ $? -eq 2 ] && grep -q -- "--bins" "$dir/err" || fail "--bins 0"
+# Certification (issue 28): a --lowest K on one shift is counted by inertia, recorded in the
+# JSON and the mode file; --no-certify skips it and says so.
+# SLEPc's own slicing (-eps_all) returns the same range as jamvib's; -eps_interval and
+# -eps_all with --lowest are refused (exit 2, naming the option). PETSc options go last (a
+# PETSc option takes the next word as its value).
+"$jamvib" pack -n 1200 --delta-phi 1e-3 --seed 2 -o "$dir/c.h5" >/dev/null || fail "pack c"
+out=$("$jamvib" modes "$dir/c.h5" --lowest 8 --solver slepc --output "$dir/c1.h5" --json) || fail "certified lowest"
+echo "$out" | /usr/bin/python3 -c 'import json,sys; j=json.load(sys.stdin); assert j["certified"] and j["inertia_below"]==10 and j["inertia_shift"]>0 and j["residual_bound"]>0, j' || fail "certified json"
+/usr/bin/python3 - "$dir/c1.h5" <<'PY' || fail "certified attributes"
+import sys, h5py
+with h5py.File(sys.argv[1]) as f:
+    a = f["/modes"].attrs
+    assert a["certified"] == 1 and a["inertia_below"] == 10, dict(a)
+    assert f["/modes/residuals"][()].max() <= a["residual_bound"]
+PY
+out=$("$jamvib" modes "$dir/c.h5" --lowest 8 --solver slepc --no-certify --output "$dir/c2.h5" --json) || fail "--no-certify"
+echo "$out" | /usr/bin/python3 -c 'import json,sys; j=json.load(sys.stdin); assert not j["certified"] and j["inertia_below"]==-1, j' || fail "--no-certify json"
+"$jamvib" modes "$dir/c.h5" --range 0:0.05 --solver slicing --output "$dir/s1.h5" >/dev/null || fail "jamvib slicing"
+"$jamvib" modes "$dir/c.h5" --range 0:0.05 --solver slicing --output "$dir/s2.h5" -eps_all >/dev/null || fail "SLEPc slicing"
+/usr/bin/python3 - "$dir/s1.h5" "$dir/s2.h5" <<'PY' || fail "SLEPc slicing = jamvib slicing"
+import sys, h5py, numpy as np
+with h5py.File(sys.argv[1]) as a, h5py.File(sys.argv[2]) as b:
+    ka, kb = a["/modes/eigenvalues"][()], b["/modes/eigenvalues"][()]
+    bound = a["/modes"].attrs["residual_bound"] + b["/modes"].attrs["residual_bound"]
+    assert ka.size == kb.size and ka.size > 5, (ka.size, kb.size)
+    assert np.abs(ka - kb).max() <= bound, np.abs(ka - kb).max()
+PY
+"$jamvib" modes "$dir/c.h5" --range 0:0.05 --solver slicing --output "$dir/x.h5" -eps_interval 0,0.0025 2>"$dir/err"; [ $? -eq 2 ] && grep -q -- "-eps_interval" "$dir/err" || fail "-eps_interval"
+"$jamvib" modes "$dir/c.h5" --lowest 8 --solver slepc --output "$dir/x.h5" -eps_all 2>"$dir/err"; [ $? -eq 2 ] && grep -q -- "--lowest" "$dir/err" || fail "-eps_all --lowest"
+[ ! -e "$dir/x.h5" ] || fail "a refused run left an output"
 # dos --method kpm: the same layout plus the method's attributes and error bars; its D(omega)
 # against the exact one of the same packings (N = 300, 2 packings, W1 below 1 % of the range:
 # the kernel's width ~2.2/moments and the probes' noise ~1/sqrt(probes 2N), see test_kpm);
