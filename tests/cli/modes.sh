@@ -59,6 +59,19 @@ with h5py.File(sys.argv[1]) as a, h5py.File(sys.argv[2]) as b:
     assert ka.size == kb.size and ka.size > 5, (ka.size, kb.size)
     assert np.abs(ka - kb).max() <= bound, np.abs(ka - kb).max()
 PY
+# On 2 ranks: SLEPc's slicing (solved once, on the team's first rank) and a certified lowest K
+# on one MUMPS factor shared by the ranks give the one-rank modes.
+mpirun -n 2 --oversubscribe "$jamvib" modes "$dir/c.h5" --range 0:0.05 --solver slicing --output "$dir/s3.h5" -eps_all >/dev/null || fail "SLEPc slicing on 2 ranks"
+out=$(mpirun -n 2 --oversubscribe "$jamvib" modes "$dir/c.h5" --lowest 8 --solver slepc --output "$dir/c3.h5" --json) || fail "certified lowest on 2 ranks"
+echo "$out" | /usr/bin/python3 -c 'import json,sys; j=json.load(sys.stdin); assert j["certified"] and j["inertia_below"]==10 and j["ranks"]==2, j' || fail "certified json on 2 ranks"
+/usr/bin/python3 - "$dir/s1.h5" "$dir/s3.h5" "$dir/c1.h5" "$dir/c3.h5" <<'PY' || fail "2 ranks = 1 rank"
+import sys, h5py, numpy as np
+for one, two in ((sys.argv[1], sys.argv[2]), (sys.argv[3], sys.argv[4])):
+    with h5py.File(one) as a, h5py.File(two) as b:
+        ka, kb = a["/modes/eigenvalues"][()], b["/modes/eigenvalues"][()]
+        bound = a["/modes"].attrs["residual_bound"] + b["/modes"].attrs["residual_bound"]
+        assert ka.size == kb.size and np.abs(ka - kb).max() <= bound, (one, ka.size, kb.size)
+PY
 "$jamvib" modes "$dir/c.h5" --range 0:0.05 --solver slicing --output "$dir/x.h5" -eps_interval 0,0.0025 2>"$dir/err"; [ $? -eq 2 ] && grep -q -- "-eps_interval" "$dir/err" || fail "-eps_interval"
 "$jamvib" modes "$dir/c.h5" --lowest 8 --solver slepc --output "$dir/x.h5" -eps_all 2>"$dir/err"; [ $? -eq 2 ] && grep -q -- "--lowest" "$dir/err" || fail "-eps_all --lowest"
 [ ! -e "$dir/x.h5" ] || fail "a refused run left an output"
