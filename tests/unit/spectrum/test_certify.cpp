@@ -129,7 +129,7 @@ TEST(Certify, ResidualAboveTheBoundIsAnError) {
 }
 
 // The zero threshold follows K's rounding: ε √nnz k_max with margin 64, growing as √N, and
-// far below 1e-10 k_max (the fixed threshold it replaces) up to nnz ≈ 5e7.
+// below 1e-10 k_max up to nnz ≈ 5e7 (N ≈ 1.6e6).
 TEST(Certify, ZeroThresholdAndShiftScaleWithTheMatrix) {
     const double eps = std::numeric_limits<double>::epsilon();
     EXPECT_NEAR(detail::zero_threshold(2.0, 10000), 2.0 * 64 * eps * 100, 1e-25);
