@@ -327,20 +327,31 @@ int run(const CLI::App& app, std::size_t dense_n, std::size_t large_n, std::size
                 q.solver_options = {"-eps_all"};
                 barrier();
                 const auto t1 = clock_type::now();
-                const Spectrum ss = slepc_spectrum(p, law, q, SolverKind::slicing);
+                Spectrum ss;
+                try {
+                    ss = slepc_spectrum(p, law, q, SolverKind::slicing);
+                } catch (const Error& e) {
+                    // A numerical failure of SLEPc's route (a pair above the residual bound, a
+                    // count mismatch) is a result of the comparison, not the end of the run.
+                    if (e.kind() != ErrorKind::numerical) throw;
+                    report["slepc_slicing"] = {{"n", n}, {"seconds", since(t1)}, {"error", e.what()}};
+                    if (root) std::printf("SLEPc slicing N=%zu: failed: %s\n", n, e.what());
+                }
                 const double sec1 = since(t1);
                 double diff = 0;
-                for (std::size_t k = 0; k < std::min(ss.size(), sl.size()); ++k)
-                    diff = std::max(diff, std::abs(ss.eigenvalues[k] - sl.eigenvalues[k]));
-                report["slepc_slicing"] = {{"n", n},
-                                           {"modes", ss.size()},
-                                           {"seconds", sec1},
-                                           {"stages", stages(ss)},
-                                           {"max_residual_over_kmax", max_residual(ss) / ss.k_max},
-                                           {"max_eigenvalue_difference_over_kmax", diff / ss.k_max},
-                                           {"slepc_over_jamvib", sec1 / sec},
-                                           {"peak_memory", peak_memory()}};
-                if (root)
+                if (!report.contains("slepc_slicing"))
+                    for (std::size_t k = 0; k < std::min(ss.size(), sl.size()); ++k)
+                        diff = std::max(diff, std::abs(ss.eigenvalues[k] - sl.eigenvalues[k]));
+                if (!report.contains("slepc_slicing"))
+                    report["slepc_slicing"] = {{"n", n},
+                                               {"modes", ss.size()},
+                                               {"seconds", sec1},
+                                               {"stages", stages(ss)},
+                                               {"max_residual_over_kmax", max_residual(ss) / ss.k_max},
+                                               {"max_eigenvalue_difference_over_kmax", diff / ss.k_max},
+                                               {"slepc_over_jamvib", sec1 / sec},
+                                               {"peak_memory", peak_memory()}};
+                if (root && !report["slepc_slicing"].contains("error"))
                     std::printf("SLEPc slicing N=%zu: %zu modes in %.2f s (%.2f x jamvib's), max |dk| %.1e k_max\n", n,
                                 ss.size(), sec1, sec1 / sec, diff / ss.k_max);
             }
