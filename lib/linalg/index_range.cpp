@@ -33,7 +33,7 @@ void check_petsc_index_range(double count, const std::string& what) {
 void check_cholmod_index_range(double count, const std::string& what) {
     check_index_range(count, 32, what,
                       "CHOLMOD's int interface and jamvib's supernodal solves are 32-bit: run the "
-                      "distributed MUMPS route (SolverTuning::block = 0, rank_slices = false) instead");
+                      "distributed MUMPS route (SolverTuning::layout = Layout::distributed) instead");
 }
 
 }  // namespace jamvib::detail
