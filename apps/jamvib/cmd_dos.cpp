@@ -25,11 +25,12 @@ int run_dos(const DosArgs& a) {
     JAMVIB_VERIFY(!a.output.empty(), "dos: --output FILE is required");
     JAMVIB_VERIFY(a.bins > 0, "--bins: need at least 1 bin, got 0");
     const auto check = check_output(a.output, a.files);  // before the analysis
-    JAMVIB_VERIFY(a.method == "exact" || a.method == "kpm", "--method: expected exact or kpm, got '" + a.method + "'");
+    JAMVIB_VERIFY(a.method == "exact" || a.method == "kpm" || a.method == "slq",
+                  "--method: expected exact, kpm or slq, got '" + a.method + "'");
     JAMVIB_VERIFY(a.kpm.moments % 2 == 0, "--moments: must be even, got " + std::to_string(a.kpm.moments));
     EnsembleOptions o;
     o.bins = a.bins;
-    o.method = a.method == "kpm" ? DosMethod::kpm : DosMethod::exact;
+    o.method = a.method == "kpm" ? DosMethod::kpm : a.method == "slq" ? DosMethod::slq : DosMethod::exact;
     o.kpm = a.kpm;
     o.hessian.stressed = !a.unstressed;
     Progress progress("dos");
@@ -87,9 +88,9 @@ int run_dos(const DosArgs& a) {
             "<F> = %.6g, gamma_omega = %.6g, gamma_F = %.6g%s\n",
             g.alpha, to_string(g.sides).c_str(), g.n, g.delta_phi, g.files.size(), g.modes, g.mean_frequency,
             g.mean_force, g.gamma_omega, g.gamma_f, g.n_zero_unexpected ? " (unexpected zero modes!)" : "");
-    if (o.method == DosMethod::kpm)
-        std::printf("  kpm: %zu moments, %zu probes; weight within the kernel's resolution of omega = 0: %s\n",
-                    a.kpm.moments, a.kpm.probes,
+    if (o.method != DosMethod::exact)
+        std::printf("  %s: %zu moments, %zu probes; weight within the kernel's resolution of omega = 0: %s\n",
+                    a.method.c_str(), a.kpm.moments, a.kpm.probes,
                     r.groups.empty() ? "-" : format_number(r.groups[0].zero_weight).c_str());
     return 0;
 }
@@ -103,14 +104,18 @@ Registrar reg(
         app.add_flag("--unstressed", a->unstressed, "drop the tension term (V'/r)(I - nn)");
         app.add_option("--method", a->method,
                        "exact: every mode of every packing (one packing per rank); kpm: kernel polynomial "
-                       "method from matrix-vector products, O(N) memory, each packing over all ranks");
+                       "method from matrix-vector products, O(N) memory, each packing over all ranks; slq: "
+                       "stochastic Lanczos quadrature on the same probes and matrix-vector products");
         app.add_option("--moments", a->kpm.moments,
                        "kpm: Chebyshev moments, even (resolution at omega = 0: "
-                       "pi sqrt(a/2)/moments, a = half the k_max bound)")
+                       "pi sqrt(a/2)/moments, a = half the k_max bound); slq: moments/2 Lanczos steps "
+                       "(default 256)")
             ->check(count_in(2, 1'000'000));
-        app.add_option("--probes", a->kpm.probes, "kpm: random probe vectors (error ~ 1/sqrt(probes 2N))")
+        app.add_option("--probes", a->kpm.probes,
+                       "kpm, slq: random probe vectors (error ~ 1/sqrt(probes 2N); default 16)")
             ->check(count_in(1, 100'000));
-        app.add_option("--seed", a->kpm.seed, "kpm: seed of the probes")->check(count_in(0, UINT64_MAX));
+        app.add_option("--seed", a->kpm.seed, "kpm, slq: seed of the probes (default 1)")
+            ->check(count_in(0, UINT64_MAX));
         app.add_option("--output,-o", a->output, "output file (HDF5)");
         app.add_flag("--json", a->json, "print a one-line JSON summary on stdout");
         return [a] { return run_dos(*a); };

@@ -51,10 +51,11 @@ struct SceneLaws {
 struct SceneDos {
     std::size_t bins = 40;
     bool scaled = true;  ///< also ω̄ = ω/(⟨ω⟩_α/⟨ω⟩_{α=1}) (paper Fig. 1 a)
-    /// "exact": every mode of every packing; "kpm": the kernel polynomial method (kpm.hpp),
-    /// no eigenpairs, for packings too large for a dense spectrum.
+    /// "exact": every mode of every packing; "kpm": the kernel polynomial method, "slq":
+    /// stochastic Lanczos quadrature (kpm.hpp), no eigenpairs, for packings too large for a
+    /// dense spectrum.
     std::string method = "exact";
-    std::size_t moments = 256, probes = 16;  ///< kpm only (KpmOptions' defaults)
+    std::size_t moments = 256, probes = 16;  ///< kpm and slq only (KpmOptions' defaults)
 };
 struct SceneForceDistribution {
     std::size_t bins = 40;

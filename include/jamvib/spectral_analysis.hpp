@@ -52,15 +52,16 @@ double law_ratio(const std::vector<std::vector<double>>& test, const std::vector
 std::vector<std::vector<double>> scaled(const std::vector<std::vector<double>>& sets, double gamma);
 
 /// How `jamvib dos` obtains D(ω): every mode of every packing (dense or sparse eigensolver),
-/// or the kernel polynomial method from matrix-vector products (kpm.hpp).
-enum class DosMethod { exact, kpm };
+/// or from matrix-vector products: the kernel polynomial method or stochastic Lanczos
+/// quadrature (kpm.hpp).
+enum class DosMethod { exact, kpm, slq };
 
 /// Options of the ensemble analysis behind `jamvib dos`.
 struct EnsembleOptions {
     std::size_t bins = 100;  ///< bins of every density
     DosMethod method = DosMethod::exact;
-    /// For DosMethod::kpm: moments, probes, seed. Each packing is then one collective
-    /// computation over all ranks (distributed K), not one packing per rank.
+    /// For DosMethod::kpm and slq: moments, probes, seed (the method is taken from `method`). Each packing is then one
+    /// collective computation over all ranks (distributed K), not one packing per rank.
     KpmOptions kpm;
     HessianOptions hessian;                     ///< stressed/unstressed, mass weighting
     SolverKind solver = SolverKind::automatic;  ///< per packing, run on its rank alone

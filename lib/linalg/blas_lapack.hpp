@@ -19,6 +19,10 @@ void dsytrd_(const char* uplo, const int* n, double* a, const int* lda, double* 
 void dstedc_(const char* compz, const int* n, double* d, double* e, double* z, const int* ldz, double* work,
              const int* lwork, int* iwork, const int* liwork, int* info);
 
+/// Eigenvalues (ascending) and eigenvectors of a symmetric tridiagonal matrix by implicit QL/QR
+/// (LAPACK): d holds the diagonal, e the n − 1 off-diagonal entries (both overwritten).
+void dstev_(const char* jobz, const int* n, double* d, double* e, double* z, const int* ldz, double* work, int* info);
+
 /// The triangular factor T of a block of Householder reflectors (LAPACK).
 void dlarft_(const char* direct, const char* storev, const int* n, const int* k, double* v, const int* ldv,
              const double* tau, double* t, const int* ldt);

@@ -310,15 +310,15 @@ Plan make_plan(const Scene& scene, const std::string& output_dir) {
             s.packing_index = e;
             s.delta_phi = plan.stages[pi].delta_phi;
             s.inputs = {pi};
-            const bool kpm = scene.dos && scene.dos->method == "kpm";
-            s.key = content_hash(
-                salt + "modes|" + plan.stages[pi].key + "|" + num(law.alpha) + "|" + to_string(law.sides) + "|"
-                + (vectors ? "vectors" : "values")
-                + (kpm ? "|kpm," + std::to_string(scene.dos->moments) + "," + std::to_string(scene.dos->probes)
-                       : std::string()));
-            s.label = kpm ? "KPM moments (" + std::to_string(scene.dos->moments) + " moments, "
-                                + std::to_string(scene.dos->probes) + " probes) of " + plan.stages[pi].label + " under "
-                                + law_tag(law)
+            const bool kpm = scene.dos && scene.dos->method != "exact";
+            s.key = content_hash(salt + "modes|" + plan.stages[pi].key + "|" + num(law.alpha) + "|"
+                                 + to_string(law.sides) + "|" + (vectors ? "vectors" : "values")
+                                 + (kpm ? "|" + scene.dos->method + "," + std::to_string(scene.dos->moments) + ","
+                                              + std::to_string(scene.dos->probes)
+                                        : std::string()));
+            s.label = kpm ? (scene.dos->method == "slq" ? "SLQ quadrature (" : "KPM moments (")
+                                + std::to_string(scene.dos->moments) + " moments, " + std::to_string(scene.dos->probes)
+                                + " probes) of " + plan.stages[pi].label + " under " + law_tag(law)
                           : "modes of " + plan.stages[pi].label + " under " + law_tag(law)
                                 + (vectors ? " (with vectors)" : "");
             std::vector<std::string> users;

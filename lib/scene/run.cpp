@@ -404,7 +404,7 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
     std::map<std::string, std::map<std::size_t, std::vector<std::vector<double>>>> freq,
         force;                                                        // tag -> dphi index -> sets
     std::map<std::string, std::map<std::size_t, Spectrum>> modes_of;  // tag -> packing index
-    const bool kpm = scene.dos && scene.dos->method == "kpm";
+    const bool kpm = scene.dos && scene.dos->method != "exact";       // kpm or slq: moments files
     std::map<std::string, std::map<std::size_t, std::vector<KpmMoments>>>
         moments;  // kpm: tag -> dphi index -> packings
     auto dphi_index = [&](double d) {
@@ -534,7 +534,7 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
                                const std::string& ref) {
         const auto ks = pointers(tag, d);
         if (ks.empty()) return;
-        out.write_attribute(dg, "method", std::string("kpm"));
+        out.write_attribute(dg, "method", scene.dos->method);
         out.write_attribute(dg, "moments", std::int64_t(scene.dos->moments));
         out.write_attribute(dg, "probes", std::int64_t(scene.dos->probes));
         out.write_attribute(dg, "packings", std::int64_t(ks.size()));
@@ -875,12 +875,13 @@ RunReport run_stages(const Scene& scene, Plan& plan, const RunOptions& opt) {
                 }
                 case Stage::Kind::modes: {
                     const Packing p = read_packing(input_path(0));
-                    if (scene.dos && scene.dos->method == "kpm") {  // the packing on this rank alone
+                    if (scene.dos && scene.dos->method != "exact") {  // the packing on this rank alone
                         KpmOptions ko;
+                        ko.method = scene.dos->method == "slq" ? StochasticDosMethod::slq : StochasticDosMethod::kpm;
                         ko.moments = scene.dos->moments;
                         ko.probes = scene.dos->probes;
                         ko.distributed = false;
-                        write_kpm_moments(s.cache_path, kpm_moments(p, s.law, ko));
+                        write_kpm_moments(s.cache_path, stochastic_dos(p, s.law, ko));
                         break;
                     }
                     SpectrumRequest rq;

@@ -285,7 +285,7 @@ Scene build(const toml::table& root, const toml::table* full, const std::string&
         SceneDos d;
         d.bins = std::size_t(r.integer("bins", 40, 2, 100'000));
         d.scaled = r.boolean("scaled", true);
-        d.method = r.string("method", "exact", {"exact", "kpm"});
+        d.method = r.string("method", "exact", {"exact", "kpm", "slq"});
         d.moments = std::size_t(r.integer("moments", KpmOptions{}.moments, 2, 1'000'000));
         if (d.moments % 2)
             input_error(where(source, t->source()) + "[dos] moments must be even, got " + std::to_string(d.moments));
@@ -366,8 +366,8 @@ Scene build(const toml::table& root, const toml::table* full, const std::string&
     table("full");  // validated by the caller
     top.finish();
     // KPM computes no eigenpairs: nothing else in the scene may need them.
-    if (s.dos && s.dos->method == "kpm" && (s.vibrate || s.sweep || s.modes_requested))
-        input_error(source + ":1:1: [dos] method = \"kpm\" computes no modes, but [vibrate], [sweep] or [modes] "
+    if (s.dos && s.dos->method != "exact" && (s.vibrate || s.sweep || s.modes_requested))
+        input_error(source + ":1:1: [dos] method = \"" + s.dos->method + "\" computes no modes, but [vibrate], [sweep] or [modes] "
                              "needs them: use method = \"exact\" or a separate scene");
     if (s.peaks && !(s.vibrate || s.sweep))
         input_error(source + ":1:1: [peaks] needs a [vibrate] or [sweep] table (peaks are found in D(omega^v))");

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include "hessian/hessian_petsc.hpp"
@@ -15,6 +16,7 @@
 #include "jamvib/error.hpp"
 #include "jamvib/io.hpp"
 #include "jamvib/parallel.hpp"
+#include "spectrum/stochastic_probes.hpp"
 
 namespace jamvib {
 
@@ -69,6 +71,39 @@ std::vector<double> bin_density(const std::vector<double>& mu, const std::vector
     return d;
 }
 
+bool is_slq(const KpmMoments& k) { return k.method == StochasticDosMethod::slq; }
+
+// ω of a Gauss node: θ ≥ 0 up to rounding (Ritz values lie in the spectrum's hull).
+double node_omega(double theta) { return std::sqrt(std::max(0.0, theta)); }
+
+// One probe's quadrature weight per bin [e_b, e_{b+1}) (the last closed), over the bin width.
+std::vector<double> node_density(const double* theta, const double* tau, std::size_t count,
+                                 const std::vector<double>& edges) {
+    std::vector<double> d(edges.size() - 1, 0.0);
+    for (std::size_t j = 0; j < count; ++j) {
+        const double w = node_omega(theta[j]);
+        if (tau[j] == 0 || w < edges.front() || w > edges.back()) continue;
+        std::size_t b = std::size_t(std::upper_bound(edges.begin(), edges.end(), w) - edges.begin());
+        b = std::min(b, edges.size() - 1) - 1;
+        d[b] += tau[j];
+    }
+    for (std::size_t b = 0; b < d.size(); ++b) d[b] /= edges[b + 1] - edges[b];
+    return d;
+}
+
+// Probe p's density on the edges: its damped moments (kpm) or its nodes (slq).
+std::vector<double> probe_density(const KpmMoments& k, std::size_t p, const std::vector<double>& g,
+                                  const std::vector<double>& edges) {
+    if (is_slq(k)) {
+        const std::size_t s = k.nodes.size() / k.probe_weights.size();
+        return node_density(k.nodes.data() + p * s, k.node_weights.data() + p * s, s, edges);
+    }
+    const std::size_t m = k.moments.size();
+    const std::vector<double> mu(k.probe_moments.begin() + std::ptrdiff_t(p * m),
+                                 k.probe_moments.begin() + std::ptrdiff_t((p + 1) * m));
+    return bin_density(mu, g, k.scale, edges);
+}
+
 struct ProbeDensities {
     std::vector<double> mean, error;
 };
@@ -77,16 +112,23 @@ struct ProbeDensities {
 ProbeDensities packing_density(const KpmMoments& k, const std::vector<double>& edges) {
     const std::size_t m = k.moments.size(), r = k.probe_weights.size(), nb = edges.size() - 1;
     const std::vector<double> g = jackson(m);
-    ProbeDensities out;
-    out.mean = bin_density(k.moments, g, k.scale, edges);
-    out.error.assign(nb, r >= 2 ? 0.0 : std::numeric_limits<double>::quiet_NaN());
-    if (r < 2) return out;
     double wsum = 0;
     for (double w : k.probe_weights) wsum += w;
+    std::vector<std::vector<double>> per_probe;
+    ProbeDensities out;
+    if (is_slq(k)) {
+        out.mean.assign(nb, 0.0);
+        for (std::size_t p = 0; p < r; ++p) {
+            per_probe.push_back(probe_density(k, p, g, edges));
+            for (std::size_t b = 0; b < nb; ++b) out.mean[b] += k.probe_weights[p] / wsum * per_probe.back()[b];
+        }
+    } else {
+        out.mean = bin_density(k.moments, g, k.scale, edges);
+    }
+    out.error.assign(nb, r >= 2 ? 0.0 : std::numeric_limits<double>::quiet_NaN());
+    if (r < 2) return out;
     for (std::size_t p = 0; p < r; ++p) {
-        const std::vector<double> mu(k.probe_moments.begin() + std::ptrdiff_t(p * m),
-                                     k.probe_moments.begin() + std::ptrdiff_t((p + 1) * m));
-        const std::vector<double> d = bin_density(mu, g, k.scale, edges);
+        const std::vector<double> d = is_slq(k) ? per_probe[p] : probe_density(k, p, g, edges);
         const double w = k.probe_weights[p] / wsum;
         for (std::size_t b = 0; b < nb; ++b) out.error[b] += w * w * (d[b] - out.mean[b]) * (d[b] - out.mean[b]);
     }
@@ -94,28 +136,83 @@ ProbeDensities packing_density(const KpmMoments& k, const std::vector<double>& e
     return out;
 }
 
+// slq: the probe-weighted Σ τ_j f(θ_j) over every node.
+template <class F>
+double node_average(const KpmMoments& k, F f) {
+    const std::size_t r = k.probe_weights.size(), s = k.nodes.size() / r;
+    double sum = 0, wsum = 0;
+    for (std::size_t p = 0; p < r; ++p) {
+        double q = 0;
+        for (std::size_t j = 0; j < s; ++j) q += k.node_weights[p * s + j] * f(k.nodes[p * s + j]);
+        sum += k.probe_weights[p] * q;
+        wsum += k.probe_weights[p];
+    }
+    return sum / wsum;
+}
+
 }  // namespace
 
-KpmMoments kpm_moments(const Packing& packing, const PairLaw& law, const KpmOptions& o) {
+namespace detail {
+
+StochasticOperator stochastic_operator(const Packing& packing, const PairLaw& law, const KpmOptions& o,
+                                       const char* who) {
+    const std::string w = who;
     JAMVIB_VERIFY(o.moments >= 2 && o.moments % 2 == 0 && o.moments <= 1'000'000,
-                  "kpm: moments must be even, 2 .. 1e6, got " + std::to_string(o.moments));
+                  w + ": moments must be even, 2 .. 1e6, got " + std::to_string(o.moments));
     JAMVIB_VERIFY(o.probes >= 1 && o.probes <= 100'000,
-                  "kpm: probes must be 1 .. 1e5, got " + std::to_string(o.probes));
+                  w + ": probes must be 1 .. 1e5, got " + std::to_string(o.probes));
     JAMVIB_VERIFY(std::isfinite(o.margin) && o.margin > 0 && o.margin <= 1,
-                  "kpm: margin must be in (0, 1], got " + format_number(o.margin));
-    JAMVIB_VERIFY(Session::active(), "kpm: the density of states from matrix-vector products needs a jamvib::Session");
+                  w + ": margin must be in (0, 1], got " + format_number(o.margin));
+    JAMVIB_VERIFY(Session::active(), w + ": the density of states from matrix-vector products needs a jamvib::Session");
+    StochasticOperator op;
+    op.hessian = assemble_hessian(packing, law, o.hessian, o.distributed ? PETSC_COMM_WORLD : PETSC_COMM_SELF);
+    op.translations = translation_vectors(packing, op.hessian, o.hessian.mass_weighted);
+    const std::int64_t dofs = 2 * op.hessian.layout.n_blocks - std::int64_t(op.translations.size());
+    JAMVIB_VERIFY(dofs > 0, w + ": the packing has no non-trivial degrees of freedom (every disk a rattler or fixed)");
+    op.dimension = std::size_t(dofs);
+    JAMVIB_VERIFY(std::isfinite(op.hessian.gershgorin_bound) && op.hessian.gershgorin_bound > 0,
+                  w + ": the dynamical matrix has no positive bound on its spectrum (no contacts?)");
+    return op;
+}
+
+double dot(Vec x, Vec y) {
+    PetscScalar v = 0;
+    JAMVIB_PETSC(VecDot(x, y, &v));
+    return double(v);
+}
+
+void project_translations(Vec v, const StochasticOperator& op) {
+    for (const petsc::VecHandle& t : op.translations) JAMVIB_PETSC(VecAXPY(v, -dot(t.get(), v), t.get()));
+}
+
+void fill_probe(Vec v, const StochasticOperator& op, std::uint64_t seed, std::size_t probe) {
+    const DofLayout& L = op.hessian.layout;
+    PetscScalar* a = nullptr;
+    JAMVIB_PETSC(VecGetArray(v, &a));
+    for (std::int64_t b = 0; b < L.local_blocks(); ++b) {
+        const std::uint32_t disk = L.disk_of_block[std::size_t(L.first_block + b)];
+        for (int c = 0; c < 2; ++c) a[2 * b + c] = rademacher(seed, probe, disk, c);
+    }
+    JAMVIB_PETSC(VecRestoreArray(v, &a));
+    project_translations(v, op);
+}
+
+}  // namespace detail
+
+std::string to_string(StochasticDosMethod method) { return method == StochasticDosMethod::slq ? "slq" : "kpm"; }
+
+KpmMoments stochastic_dos(const Packing& packing, const PairLaw& law, const KpmOptions& options) {
+    return options.method == StochasticDosMethod::slq ? slq_quadrature(packing, law, options)
+                                                      : kpm_moments(packing, law, options);
+}
+
+KpmMoments kpm_moments(const Packing& packing, const PairLaw& law, const KpmOptions& o) {
     const auto t0 = std::chrono::steady_clock::now();
-    const detail::DistributedHessian H =
-        detail::assemble_hessian(packing, law, o.hessian, o.distributed ? PETSC_COMM_WORLD : PETSC_COMM_SELF);
-    const detail::DofLayout& L = H.layout;
-    const std::vector<petsc::VecHandle> translations = detail::translation_vectors(packing, H, o.hessian.mass_weighted);
+    const detail::StochasticOperator op = detail::stochastic_operator(packing, law, o, "kpm");
+    const detail::DistributedHessian& H = op.hessian;
     KpmMoments out;
-    const std::int64_t dofs = 2 * L.n_blocks - std::int64_t(translations.size());
-    JAMVIB_VERIFY(dofs > 0, "kpm: the packing has no non-trivial degrees of freedom (every disk a rattler or fixed)");
-    out.dimension = std::size_t(dofs);
+    out.dimension = op.dimension;
     out.k_bound = H.gershgorin_bound;
-    JAMVIB_VERIFY(std::isfinite(out.k_bound) && out.k_bound > 0,
-                  "kpm: the dynamical matrix has no positive bound on its spectrum (no contacts?)");
     const double a = 0.5 * (1.0 + o.margin) * out.k_bound;
     out.scale = a;
     const std::size_t m = o.moments;
@@ -135,23 +232,11 @@ KpmMoments kpm_moments(const Packing& packing, const PairLaw& law, const KpmOpti
         JAMVIB_PETSC(VecAXPY(next.get(), -1.0, prev.get()));
         ++out.matvecs;
     };
-    auto dot = [](Vec x, Vec y) {
-        PetscScalar v = 0;
-        JAMVIB_PETSC(VecDot(x, y, &v));
-        return double(v);
-    };
+    using detail::dot;
     double weight_sum = 0;
     for (std::size_t p = 0; p < o.probes; ++p) {
         // φ_0 = r: ±1 per row, the translations projected out.
-        PetscScalar* v = nullptr;
-        JAMVIB_PETSC(VecGetArray(prev.get(), &v));
-        for (std::int64_t b = 0; b < L.local_blocks(); ++b) {
-            const std::uint32_t disk = L.disk_of_block[std::size_t(L.first_block + b)];
-            for (int c = 0; c < 2; ++c) v[2 * b + c] = rademacher(o.seed, p, disk, c);
-        }
-        JAMVIB_PETSC(VecRestoreArray(prev.get(), &v));
-        for (const petsc::VecHandle& t : translations)
-            JAMVIB_PETSC(VecAXPY(prev.get(), -dot(t.get(), prev.get()), t.get()));
+        detail::fill_probe(prev.get(), op, o.seed, p);
         // φ_1 = x(K) φ_0. The doubling relations μ_2n = 2⟨φ_n, φ_n⟩ − μ_0 and
         // μ_2n+1 = 2⟨φ_n+1, φ_n⟩ − μ_1 give M moments for M/2 products.
         JAMVIB_PETSC(MatMult(K, prev.get(), product.get()));
@@ -204,6 +289,11 @@ KpmDensity kpm_density(const std::vector<const KpmMoments*>& packings, const std
     }
     for (double& e : out.error) e = std::sqrt(e);
     for (const KpmMoments* k : packings) {
+        if (is_slq(*k)) {
+            const double res = out.resolution;
+            out.zero_weight += share * node_average(*k, [res](double t) { return node_omega(t) < res ? 1.0 : 0.0; });
+            continue;
+        }
         const std::vector<double> g = jackson(k->moments.size());
         out.zero_weight += share
                            * (primitive(k->moments, g, std::numbers::pi)
@@ -216,6 +306,10 @@ double kpm_mean_frequency(const std::vector<const KpmMoments*>& packings) {
     JAMVIB_VERIFY(!packings.empty(), "kpm: no packings to average");
     double mean = 0;
     for (const KpmMoments* k : packings) {
+        if (is_slq(*k)) {
+            mean += node_average(*k, node_omega) / double(packings.size());
+            continue;
+        }
         const std::size_t m = k->moments.size(), q = 8 * m;
         const std::vector<double> g = jackson(m);
         double s = 0;
@@ -232,7 +326,8 @@ double kpm_mean_frequency(const std::vector<const KpmMoments*>& packings) {
 
 double kpm_omega_limit(const std::vector<const KpmMoments*>& packings) {
     double hi = 0;
-    for (const KpmMoments* k : packings) hi = std::max(hi, std::sqrt(2.0 * k->scale));
+    for (const KpmMoments* k : packings)
+        hi = std::max(hi, is_slq(*k) ? std::sqrt(k->lanczos_bound) : std::sqrt(2.0 * k->scale));
     return hi;
 }
 
@@ -250,7 +345,14 @@ void write_kpm_moments(const std::string& path, const KpmMoments& k) {
         f.write_attribute("/kpm", "dimension", std::int64_t(k.dimension));
         f.write_attribute("/kpm", "matvecs", std::int64_t(k.matvecs));
         f.write_attribute("/kpm", "seconds", k.seconds);
-        f.write_attribute("/kpm", "kernel", std::string("jackson"));
+        f.write_attribute("/kpm", "method", to_string(k.method));
+        f.write_attribute("/kpm", "kernel", std::string(is_slq(k) ? "gauss" : "jackson"));
+        if (is_slq(k)) {
+            const hsize_t s = r ? k.nodes.size() / r : 0;
+            f.write("/kpm/nodes", k.nodes, {r, s});
+            f.write("/kpm/node_weights", k.node_weights, {r, s});
+            f.write_attribute("/kpm", "lanczos_bound", k.lanczos_bound);
+        }
         f.close();
     }
     out.commit();
@@ -278,6 +380,25 @@ KpmMoments read_kpm_moments(const std::string& path) {
     for (double w : k.probe_weights)
         JAMVIB_VERIFY(std::isfinite(w) && w > 0, path + ": /kpm/probe_weights must be positive");
     for (double x : k.moments) JAMVIB_VERIFY(std::isfinite(x), path + ": /kpm/moments holds a non-finite value");
+    const std::string method = f.has_attribute("/kpm", "method") ? f.read_attribute_string("/kpm", "method") : "kpm";
+    JAMVIB_VERIFY(method == "kpm" || method == "slq", path + ": /kpm@method must be kpm or slq, got '" + method + "'");
+    if (method == "slq") {
+        k.method = StochasticDosMethod::slq;
+        JAMVIB_VERIFY(f.exists("/kpm/nodes") && f.exists("/kpm/node_weights"),
+                      path + ": an slq file needs /kpm/nodes and /kpm/node_weights");
+        std::vector<hsize_t> nd, wd;
+        k.nodes = f.read_double("/kpm/nodes", &nd);
+        k.node_weights = f.read_double("/kpm/node_weights", &wd);
+        JAMVIB_VERIFY(
+            nd.size() == 2 && nd[0] == r && nd[1] >= 1 && wd == nd,
+            path + ": /kpm/nodes and /kpm/node_weights must both be [probes = " + std::to_string(r) + ", steps]");
+        for (std::size_t i = 0; i < k.nodes.size(); ++i)
+            JAMVIB_VERIFY(std::isfinite(k.nodes[i]) && std::isfinite(k.node_weights[i]) && k.node_weights[i] >= 0,
+                          path + ": /kpm/nodes or node_weights holds a non-finite or negative value");
+        k.lanczos_bound = f.read_attribute_double("/kpm", "lanczos_bound");
+        JAMVIB_VERIFY(std::isfinite(k.lanczos_bound) && k.lanczos_bound > 0,
+                      path + ": /kpm@lanczos_bound must be positive");
+    }
     return k;
 }
 

@@ -148,7 +148,7 @@ EnsembleAnalysis analyze_ensemble(const std::vector<std::string>& files, const E
     JAMVIB_VERIFY(options.bins > 0, "--bins: need at least one bin, got 0");
     const std::size_t total = files.size();
     const int rank = world_rank(), size = world_size();
-    const bool kpm = options.method == DosMethod::kpm;
+    const bool kpm = options.method != DosMethod::exact;  // kpm or slq
     // Exact spectra: packings dealt round-robin, each on one rank. KPM: every rank takes
     // part in every packing (its K is distributed over all ranks).
     std::vector<std::size_t> mine;
@@ -169,7 +169,8 @@ EnsembleAnalysis analyze_ensemble(const std::vector<std::string>& files, const E
             if (kpm) {
                 KpmOptions ko = options.kpm;
                 ko.hessian = options.hessian;
-                moments[p] = kpm_moments(packing, law, ko);
+                ko.method = options.method == DosMethod::slq ? StochasticDosMethod::slq : StochasticDosMethod::kpm;
+                moments[p] = stochastic_dos(packing, law, ko);
             } else {
                 SpectrumRequest request;
                 request.which = SpectrumRequest::Which::all;
@@ -399,12 +400,13 @@ void write_ensemble(const std::string& path, const EnsembleAnalysis& a) {
                 f.write(base + "/" + name, d.density, {hsize_t(d.density.size())}, d_unit);
             };
             put("density", g.dos, h5md::unit::frequency, h5md::unit::per_frequency);
-            f.write_attribute(base, "method", std::string(a.method == DosMethod::kpm ? "kpm" : "exact"));
-            if (a.method == DosMethod::kpm) {
+            const bool slq = a.method == DosMethod::slq;
+            f.write_attribute(base, "method", std::string(slq ? "slq" : a.method == DosMethod::kpm ? "kpm" : "exact"));
+            if (a.method != DosMethod::exact) {
                 f.write_attribute(base, "moments", std::int64_t(a.kpm.moments));
                 f.write_attribute(base, "probes", std::int64_t(a.kpm.probes));
                 f.write_attribute(base, "seed", std::int64_t(a.kpm.seed));
-                f.write_attribute(base, "kernel", std::string("jackson"));
+                f.write_attribute(base, "kernel", std::string(slq ? "gauss" : "jackson"));
                 f.write_attribute(base, "resolution", g.resolution);
                 f.write_attribute(base, "zero_weight", g.zero_weight);
                 f.write(base + "/density_error", g.dos_error, {hsize_t(g.dos_error.size())}, h5md::unit::per_frequency);

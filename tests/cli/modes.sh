@@ -106,6 +106,42 @@ assert abs(k.attrs["mean_frequency"] / e.attrs["mean_frequency"] - 1) < 0.01
 assert np.allclose(k2["density"][()], kd, rtol=1e-9, atol=1e-12), np.max(np.abs(k2["density"][()] - kd))
 print("kpm ok: W1/omega_max =", w1)
 PY
+# dos --method slq: the same layout (kernel gauss), the same probes and matrix-vector products
+# as kpm; its D(omega) against the exact one by the same W1 bound (no kernel: only the probes'
+# noise and the node spacing, test_slq), its <omega> by Gauss quadrature of sqrt(lambda) within
+# 1 % (the probes' noise 1/sqrt(16 * 2 * 600) = 0.7 %), and on 2 ranks the same estimate:
+# Lanczos without reorthogonalization amplifies the rounding of the other order of partial sums
+# in its unconverged nodes, which move within the quadrature's own spread, so single bins
+# differ while integrals of smooth functions agree to rounding: <omega> to 1e-8, and the
+# cumulative to W1 < 1e-3 of the range (a tenth of the bound against exact; measured 1.7e-4).
+"$jamvib" dos "$dir/k1.h5" "$dir/k2.h5" --bins 200 --method slq --output "$dir/ds.h5" --json > "$dir/sj" || fail "dos slq"
+mpirun -n 2 --oversubscribe "$jamvib" dos "$dir/k1.h5" "$dir/k2.h5" --bins 200 --method slq --output "$dir/ds2.h5" >/dev/null ||
+  fail "dos slq on 2 ranks"
+/usr/bin/python3 - "$dir/de.h5" "$dir/ds.h5" "$dir/ds2.h5" "$dir/sj" <<'PY' || fail "dos --method slq"
+import json, sys, h5py, numpy as np
+e, k, k2 = (h5py.File(x, "r")["/dos/group_0"] for x in sys.argv[1:4])
+j = json.load(open(sys.argv[4]))
+text = lambda v: v.decode() if isinstance(v, bytes) else v
+assert j["method"] == "slq" and text(k.attrs["method"]) == "slq" and text(k.attrs["kernel"]) == "gauss"
+assert k.attrs["moments"] == 256 and k.attrs["probes"] == 16 and k.attrs["n_packings"] == 2
+ke, kd, err = k["density_edges"][()], k["density"][()], k["density_error"][()]
+assert abs(np.sum(kd * np.diff(ke)) - 1) < 1e-12 and len(err) == len(kd) and np.all(err >= 0)
+ee, ed = e["density_edges"][()], e["density"][()]
+assert ke[-1] >= ee[-1] * (1 - 1e-9), (ke[-1], ee[-1])  # the Lanczos bound lies above k_max
+ce = np.concatenate([[0], np.cumsum(ed * np.diff(ee))])
+cexact = np.interp(ke, ee, ce, right=1.0)
+ck = np.concatenate([[0], np.cumsum(kd * np.diff(ke))])
+w1 = np.sum(np.abs(ck - cexact)[1:] * np.diff(ke)) / ke[-1]
+assert w1 < 0.01, w1
+assert abs(k.attrs["mean_frequency"] / e.attrs["mean_frequency"] - 1) < 0.01
+assert abs(k2.attrs["mean_frequency"] / k.attrs["mean_frequency"] - 1) < 1e-8
+c2 = np.concatenate([[0], np.cumsum(k2["density"][()] * np.diff(ke))])
+w12 = np.sum(np.abs(ck - c2)[1:] * np.diff(ke)) / ke[-1]
+assert w12 < 1e-3, w12
+print("slq ok: W1/omega_max =", w1, "; 1 against 2 ranks:", w12)
+PY
+"$jamvib" dos "$dir/k1.h5" --method slq --moments 7 --output "$dir/x.h5" 2>"$dir/err"; [ $? -eq 2 ] && grep -q -- "--moments" "$dir/err" || fail "slq --moments 7"
+"$jamvib" dos "$dir/k1.h5" --method SLQ --output "$dir/x.h5" 2>"$dir/err"; [ $? -eq 2 ] && grep -q -- "'SLQ'" "$dir/err" || fail "--method SLQ"
 "$jamvib" dos "$dir/k1.h5" --method lanczos --output "$dir/x.h5" 2>"$dir/err"; [ $? -eq 2 ] && grep -q -- "--method" "$dir/err" || fail "--method lanczos"
 "$jamvib" dos "$dir/k1.h5" --method kpm --moments 7 --output "$dir/x.h5" 2>"$dir/err"; [ $? -eq 2 ] && grep -q -- "--moments" "$dir/err" || fail "--moments 7"
 "$jamvib" dos "$dir/k1.h5" --method kpm --probes 0 --output "$dir/x.h5" 2>"$dir/err"; [ $? -eq 2 ] && grep -q -- "--probes" "$dir/err" || fail "--probes 0"
