@@ -583,8 +583,8 @@ int main(int argc, char** argv) {
             }
         }
     }
-    // --- 7. Density of states from matrix-vector products (KPM): moments and probes
-    // against the exact spectrum (dense LAPACK) of the same packing. -------------------
+    // --- 7. Density of states from matrix-vector products (KPM and SLQ): moments and
+    // probes against the exact spectrum (dense LAPACK) of the same packing. ------------
     if (want("kpm")) {
         const std::vector<std::size_t> sizes =
             quick ? std::vector<std::size_t>{500} : std::vector<std::size_t>{2000, 10000};
@@ -600,51 +600,59 @@ int main(int argc, char** argv) {
             };
             std::vector<Setting> settings = {{128, 16}, {256, 16}, {512, 4}, {512, 16}, {512, 64}, {1024, 16}};
             if (quick) settings = {{128, 16}, {256, 16}, {512, 4}};
-            for (const Setting& st : settings) {
-                KpmOptions o;
-                o.moments = st.moments;
-                o.probes = st.probes;
-                const auto t0 = clock_type::now();
-                const KpmMoments k = kpm_moments(p, linear, o);
-                const double seconds = since(t0);
-                // W1 of the cumulative weights on 2000 bins over the expansion's range, and the
-                // fraction of modes below 0.03 ω_max (the low-frequency end of the plateau, a few
-                // kernel widths: what the moments resolve) against the exact count there.
-                const double top = kpm_omega_limit({&k});
-                std::vector<double> edges(2001);
-                for (std::size_t b = 0; b < edges.size(); ++b) edges[b] = top * double(b) / 2000.0;
-                const KpmDensity d = kpm_density({&k}, edges);
-                double c = 0, w1 = 0;
-                std::size_t below = 0;
-                for (std::size_t b = 0; b + 1 < edges.size(); ++b) {
-                    const double width = edges[b + 1] - edges[b];
-                    c += d.density[b] * width;
-                    while (below < w.size() && w[below] <= edges[b + 1]) ++below;
-                    w1 += std::abs(c - double(below) / double(w.size())) * width;
+            // KPM and SLQ at the same settings: the same probes and the same matrix-vector
+            // products (moments/2 per probe), so each pair of rows compares equal budgets.
+            for (const Setting& st : settings)
+                for (const StochasticDosMethod method : {StochasticDosMethod::kpm, StochasticDosMethod::slq}) {
+                    KpmOptions o;
+                    o.method = method;
+                    o.moments = st.moments;
+                    o.probes = st.probes;
+                    const auto t0 = clock_type::now();
+                    const KpmMoments k = stochastic_dos(p, linear, o);
+                    const double seconds = since(t0);
+                    // W1 of the cumulative weights on 2000 bins over the expansion's range, and the
+                    // fraction of modes below 0.03 ω_max (the low-frequency end of the plateau, a few
+                    // kernel widths: what the moments resolve) against the exact count there.
+                    const double top = kpm_omega_limit({&k});
+                    std::vector<double> edges(2001);
+                    for (std::size_t b = 0; b < edges.size(); ++b) edges[b] = top * double(b) / 2000.0;
+                    const KpmDensity d = kpm_density({&k}, edges);
+                    double c = 0, w1 = 0;
+                    std::size_t below = 0;
+                    for (std::size_t b = 0; b + 1 < edges.size(); ++b) {
+                        const double width = edges[b + 1] - edges[b];
+                        c += d.density[b] * width;
+                        while (below < w.size() && w[below] <= edges[b + 1]) ++below;
+                        w1 += std::abs(c - double(below) / double(w.size())) * width;
+                    }
+                    const double low = 0.03 * w.back();
+                    const double exact_low =
+                        double(std::lower_bound(w.begin(), w.end(), low) - w.begin()) / double(w.size());
+                    const KpmDensity dl = kpm_density({&k}, {0.0, low});
+                    char name[64];
+                    std::snprintf(name, sizeof name, "N %zu, %zu moments, %zu probes", n, st.moments, st.probes);
+                    // One knob for both methods: the Pareto front compares them at equal budgets.
+                    Row row{"dos_matvec", to_string(method) + ", " + name, "W1(D, D_exact) / omega_max"};
+                    row.value = double(st.moments);
+                    row.seconds = seconds;
+                    row.error = w1 / w.back();
+                    row.error2_name = "|N(omega < 0.03 omega_max) / N_exact - 1|";
+                    row.error2 = std::abs(dl.density[0] * low / exact_low - 1.0);
+                    row.error_floor = 1e-4;  // the 2000-bin cumulative on the expansion's range
+                    row.is_default = method == KpmOptions{}.method && st.moments == KpmOptions{}.moments
+                                     && st.probes == KpmOptions{}.probes;
+                    row.extra = {{"method", to_string(method)},
+                                 {"n", n},
+                                 {"moments", st.moments},
+                                 {"probes", st.probes},
+                                 {"matvecs", k.matvecs},
+                                 {"resolution", d.resolution},
+                                 {"exact_seconds", exact.seconds},
+                                 {"exact_low_fraction", exact_low},
+                                 {"omega_top", top}};
+                    rows.push_back(row);
                 }
-                const double low = 0.03 * w.back();
-                const double exact_low =
-                    double(std::lower_bound(w.begin(), w.end(), low) - w.begin()) / double(w.size());
-                const KpmDensity dl = kpm_density({&k}, {0.0, low});
-                char name[64];
-                std::snprintf(name, sizeof name, "N %zu, %zu moments, %zu probes", n, st.moments, st.probes);
-                Row row{"kpm_dos", name, "W1(D_kpm, D_exact) / omega_max"};
-                row.value = double(st.moments);
-                row.seconds = seconds;
-                row.error = w1 / w.back();
-                row.error2_name = "|N(omega < 0.03 omega_max) / N_exact - 1|";
-                row.error2 = std::abs(dl.density[0] * low / exact_low - 1.0);
-                row.error_floor = 1e-4;  // the 2000-bin cumulative on the expansion's range
-                row.is_default = st.moments == KpmOptions{}.moments && st.probes == KpmOptions{}.probes;
-                row.extra = {{"n", n},
-                             {"moments", st.moments},
-                             {"probes", st.probes},
-                             {"matvecs", k.matvecs},
-                             {"resolution", d.resolution},
-                             {"exact_seconds", exact.seconds},
-                             {"exact_low_fraction", exact_low}};
-                rows.push_back(row);
-            }
         }
     }
     mark_pareto(rows);

@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "jamvib/kpm.hpp"
 #include "jamvib/md.hpp"
 #include "jamvib/packing.hpp"
 #include "jamvib/spectrum.hpp"
@@ -109,5 +110,116 @@ struct LinearResponseResult {
 /// vibration_spectrum). Results do not depend on the number of ranks.
 LinearResponseResult validate_linear_response(const Packing& packing, const Spectrum& spectrum,
                                               const LinearResponseOptions& options);
+
+// ---- Large N: the whole D(ω) of an equipartition kick against a stochastic D(ω^d) --------
+
+/// The harmonic prediction for an equipartition (random) kick when no dense spectrum exists:
+/// D(ω^d) of the same packing from KPM or SLQ (kpm.hpp), binned on B uniform bins over
+/// [0, ω_top], with the probes' standard error per bin. In the harmonic limit the kick's
+/// D(ω^v) is D(ω^d) (the kick puts on average the same kinetic energy in every mode, and the
+/// VACF summed over all degrees of freedom has no cross terms between modes, as eigenvectors
+/// are orthogonal).
+struct HarmonicDos {
+    StochasticDosMethod method = StochasticDosMethod::kpm;
+    std::vector<double> edges;    ///< [B + 1] ω, uniform from 0
+    std::vector<double> density;  ///< [B] D(ω^d), ∫ D dω = 1 over the edges
+    std::vector<double> error;    ///< [B] the probes' standard error of D_b
+    std::size_t dimension = 0;    ///< D': non-trivial degrees of freedom (modes)
+    std::size_t moments = 0, probes = 0, matvecs = 0;
+    double resolution = 0;  ///< the estimator's Δω at ω = 0 (KpmDensity::resolution)
+    double seconds = 0;
+};
+
+/// D(ω^d) of \p packing on \p bins bins over [0, √(estimate's ω limit)] (collective over the
+/// Session's ranks when options.distributed). Input errors: bins = 0 or > 1e5, and those of
+/// kpm_moments.
+HarmonicDos harmonic_dos(const Packing& packing, const PairLaw& law, std::size_t bins, const KpmOptions& options);
+
+/// When the whole-spectrum comparison holds.
+struct DosTolerances {
+    /// A bin differs when |D_v − D_d| > sigmas · √(σ_d² + σ_v²): 3σ, so that a correct
+    /// prediction flags 0.27 % of the bins.
+    double sigmas = 3.0;
+    /// The prediction holds when χ²/B = Σ_b (ΔD_b/σ_b)²/B ≤ 1 + chi2_sigmas·√(2/B) (the χ²
+    /// distribution of B independent normal differences lies above that with probability
+    /// ~3e-5 for 4σ) and no MS contact opened.
+    double chi2_sigmas = 4.0;
+};
+
+/// One equipartition-kick run against a HarmonicDos.
+struct DosComparison {
+    double energy_per_particle = 0;    ///< E/N per mobile disk, ε
+    double kinetic_temperature = 0;    ///< 2⟨K⟩/(2N′ − 2), ε
+    double energy_drift = 0;           ///< EnergyStatistics::drift (reported)
+    double contacts_missing_mean = 0;  ///< time-averaged MS contacts open
+    bool contact_broken = false;       ///< some MS contact was open at some sample
+    /// [B] D(ω^v): the VACF density (normalized over its own grid) integrated over each bin,
+    /// over the bin width.
+    std::vector<double> density;
+    /// [B] the kick's statistical error of D_v,b: √(2 D_b/(Δ_b D')), D_b = max(D_d,b, D_v,b)
+    /// (the n_b = D_b Δ_b D' modes of a bin each carry a χ²₁-distributed share of the energy).
+    std::vector<double> error;
+    double wasserstein = 0;              ///< W1(D_v, D_d) over the bins, divided by ω_top
+    double chi2_per_bin = 0;             ///< Σ_b (ΔD_b/σ_b)²/B over bins with σ_b > 0
+    std::vector<std::size_t> exceeding;  ///< bins b with |ΔD_b| > sigmas·σ_b (0-based)
+    /// χ²/B within its bound and no contact opened.
+    [[nodiscard]] bool holds(const DosTolerances& tolerances = {}) const;
+};
+
+/// Compares \p run (a random kick observed with the VACF and contacts) with \p harmonic. Input
+/// error if the run's VACF resolution is coarser than a quarter of a bin (the run is too
+/// short for these bins: the window would move weight between bins).
+DosComparison compare_with_dos(const MdResult& run, const HarmonicDos& harmonic, const DosTolerances& tolerances = {});
+
+/// The run an equipartition-kick comparison needs on \p harmonic's bins (width Δ): one VACF
+/// segment of 9π/Δ (resolution 2π/segment = 0.22 Δ, under the quarter bin compare_with_dos
+/// asks), observed after the first min(t₁, segment) that run_vibration leaves unobserved.
+struct DosRunLength {
+    std::size_t steps = 0;       ///< total steps of \p timestep
+    double segment_periods = 0;  ///< MdOptions::segment_periods that makes the segment the window
+};
+DosRunLength dos_comparison_run(const HarmonicDos& harmonic, double omega_1, double timestep);
+
+/// An energy grid of equipartition kicks against one HarmonicDos.
+struct DosValidationOptions {
+    Perturbation perturbation;  ///< kind random; energy_per_particle replaced by each grid energy
+    MdOptions md;               ///< observers vacf and contacts are switched on
+    std::vector<double> energies;
+    DosTolerances tolerances;
+    /// MdOptions::nyquist_factor of these runs: the VACF holds a segment of every degree of
+    /// freedom (2N′ × segment samples), and bins up to ω_max need no more than a Nyquist
+    /// frequency of 1.25 ω_max (the window's leakage reaches ±2 resolutions beyond ω_max, far
+    /// below 0.25 ω_max): 3.2× fewer samples than the default 4.
+    double nyquist_factor = 1.25;
+    bool distribute = true;  ///< as LinearResponseOptions::distribute
+    std::function<void(std::size_t, std::size_t)> progress;
+};
+
+struct DosValidationResult {
+    std::vector<DosComparison> rows;  ///< one per energy, in grid order
+    std::size_t breakdown = 0;        ///< first row that fails (rows.size() if none)
+    bool holds_at_lowest_energy = false;
+    std::size_t steps = 0;
+    double timestep = 0, vacf_resolution = 0, seconds = 0, ns_per_particle_step = 0;
+};
+
+/// Runs the random kick at every energy (energy k on rank k mod P when distributed) and
+/// compares each with \p harmonic. \p spectrum supplies ω₁ and ω_max (vibration_spectrum for
+/// a random kick). Results do not depend on the number of ranks.
+DosValidationResult validate_dos(const Packing& packing, const Spectrum& spectrum, const HarmonicDos& harmonic,
+                                 const DosValidationOptions& options);
+
+/// What a DOS validation file records besides the result (data/README.md, "DOS validation files").
+struct DosValidationRecord {
+    std::string packing_file;
+    PairLaw law;
+    std::size_t n = 0, n_mobile = 0;
+    std::uint64_t seed = 1;  ///< of the random kick
+    DosTolerances tolerances;
+};
+
+/// Writes \p harmonic and \p result to \p path (HDF5, `/dos_validation`) atomically.
+void write_dos_validation(const std::string& path, const DosValidationRecord& record, const HarmonicDos& harmonic,
+                          const DosValidationResult& result);
 
 }  // namespace jamvib
