@@ -106,6 +106,7 @@ int run_validate_dos(const ValidateArgs& a, const Packing& p) {
                             {"contacts_missing_mean", c.contacts_missing_mean},
                             {"contact_broken", c.contact_broken},
                             {"energy_drift", c.energy_drift},
+                            {"spectrum_holds", c.spectrum_holds(v.tolerances)},
                             {"holds", c.holds(v.tolerances)}});
         }
         print_json(
@@ -153,7 +154,9 @@ int run_validate_dos(const ValidateArgs& a, const Packing& p) {
     for (const DosComparison& c : r.rows)
         std::printf("%11.3e %11.3e %10.3e %9.3f %9zu %9.3f %10.2e  %s\n", c.energy_per_particle, c.kinetic_temperature,
                     c.wasserstein, c.chi2_per_bin, c.exceeding.size(), c.contacts_missing_mean, c.energy_drift,
-                    c.holds(v.tolerances) ? "yes" : "no");
+                    c.holds(v.tolerances)            ? "yes"
+                    : c.spectrum_holds(v.tolerances) ? "no (contacts; D(omega) holds)"
+                                                     : "no (D(omega))");
     for (const DosComparison& c : r.rows) {
         if (c.exceeding.empty()) continue;
         std::string list;

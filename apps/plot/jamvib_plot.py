@@ -11,6 +11,11 @@ Writes PREFIX.<format> for each format. Layouts follow the paper's panels and ca
   fig3/fig4  N_c(E/N) ((a) linear, (c) Hertz) over log10 D(omega_bar^v) ((b), (d)) on a
         shared E/N axis; E_c (solid) and E_1 (dashed); fig3 adds omega_12 (solid), its
         harmonics (dotted) and an inset over E_c < E < E_1 with the dynamical-matrix lines
+  validation  large N: (a) D(omega^v) of the equipartition kicks (one colour per E/N) against
+        D(omega^d) from KPM or SLQ (black), each with its +-1 sigma band (grey: the probes'
+        standard error; coloured: the kick's); (b) the difference per bin in combined standard
+        errors, +-3 (dashed) the threshold, bins beyond it marked; from a scene's /validation or
+        a `validate --random -o` file's /dos_validation
   fig5/fig6  three-disk model: (a) schematic, (b) single- and (c) double-sided |sum F| maps
         with contact regions; Fig. 6 (a)-(c) double-sided D(omega^v) at each energy, (d)
         single-sided at the highest, with the labelled peaks of the result file
@@ -495,6 +500,63 @@ def fig56(f):
     return fig
 
 
+# ---------------------------------------------------------------------------- large-N validation
+def validation_groups(f):
+    if "dos_validation" in f:
+        return [("", f["dos_validation"])]
+    out = []
+    for tag in by_alpha(list(f["validation"])):
+        for name in sorted(f["validation"][tag]):
+            out.append((f"{law_label(tag)}, {name.replace('_', ' ')}", f["validation"][tag][name]))
+    return out
+
+
+def validation(f):
+    groups = validation_groups(f)
+    fig, axes = plt.subplots(2, len(groups), figsize=(6.4 * len(groups), 7.2), squeeze=False,
+                             gridspec_kw={"height_ratios": [2, 1]})
+    for col, (title, g) in enumerate(groups):
+        e = g["edges"][()]
+        hd, he = g["harmonic_density"][()], np.nan_to_num(g["harmonic_error"][()])
+        md, me, flags = g["md_density"][()], g["md_error"][()], g["exceeding"][()]
+        energies, holds = g["energy_per_particle"][()], g["holds"][()]
+        method = text(g.attrs["method"]).upper()
+        ax, dx = axes[0][col], axes[1][col]
+        ax.stairs(hd + he, e, baseline=hd - he, fill=True, color="0.75", lw=0)
+        ax.stairs(hd, e, color="black", lw=1.6,
+                  label=rf"$D(\omega^d)$, {method} ({g.attrs['moments']} moments, {g.attrs['probes']} probes)")
+        colors = plt.cm.viridis(np.linspace(0.0, 0.85, max(1, len(energies))))
+        for k, en in enumerate(energies):
+            ax.stairs(md[k] + me[k], e, baseline=md[k] - me[k], fill=True, color=colors[k], alpha=0.25, lw=0)
+            verdict = ("holds" if holds[k] else r"$D$ holds, an MS contact opened" if g["spectrum_holds"][k]
+                       else r"$D$ fails ($\chi^2$)")
+            ax.stairs(md[k], e, color=colors[k], lw=1.2,
+                      label=rf"$D(\omega^v)$, $E/N$ = {en:.1e} $\varepsilon$ ({verdict}, "
+                            rf"$W_1/\omega_{{top}}$ = {g['wasserstein'][k]:.1e})")
+            sigma = np.sqrt(he ** 2 + me[k] ** 2)
+            z = np.where(sigma > 0, (md[k] - hd) / np.where(sigma > 0, sigma, 1), 0.0)
+            centers = 0.5 * (e[1:] + e[:-1])
+            dx.plot(centers, z, "o-", ms=3, lw=0.8, color=colors[k])
+            bad = flags[k] > 0
+            dx.plot(centers[bad], z[bad], "x", ms=8, mew=2, color="red")
+        for y in (-3, 3):
+            dx.axhline(y, color="black", ls="--", lw=0.8)
+        dx.axhline(0, color="0.5", lw=0.5)
+        ax.set_xlim(0, e[-1])
+        dx.set_xlim(0, e[-1])
+        ax.set_ylim(bottom=0)
+        ax.set_ylabel(r"$D(\omega)$ ($\sqrt{m\sigma_s^2/\varepsilon}$; $\int D\,d\omega = 1$)")
+        dx.set_xlabel(r"$\omega$ ($\sqrt{\varepsilon/(m\sigma_s^2)}$)")
+        dx.set_ylabel(r"$(D_v - D_d)/\sigma$ per bin")
+        ax.legend(fontsize=7, loc="upper left")
+        n = int(g.attrs["n"])
+        ax.set_title((title + "\n" if title else "") + f"N = {n}, random kick, {len(e) - 1} bins", fontsize=9)
+        panel_letter(ax, "ab"[0] if len(groups) == 1 else f"a{col + 1}")
+        panel_letter(dx, "ab"[1] if len(groups) == 1 else f"b{col + 1}")
+    return fig
+
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("result")
@@ -514,20 +576,24 @@ def main():
 def plot(a):
     with h5py.File(a.result, "r") as f:
         kind = a.figure
+        if kind == "auto" and ("validation" in f or "dos_validation" in f):
+            kind = "validation"
         if kind == "auto":
             kind = "fig6" if "force_map" in f else "fig3" if "sweep" in f else "fig2" if "vibrate" in f else "fig1"
         makers = {"fig1": fig1, "fig2": fig2, "fig3": lambda h: fig34(h, "fig3"), "fig4": lambda h: fig34(h, "fig4"),
-                  "fig5": fig56, "fig6": fig56}
+                  "fig5": fig56, "fig6": fig56, "validation": validation}
         if kind not in makers:
             print(f"jamvib_plot.py: --figure {kind!r} is not one of auto, {', '.join(makers)}", file=sys.stderr)
             return 2
         need = {"fig1": "laws", "fig2": "vibrate", "fig3": "sweep", "fig4": "sweep", "fig5": "force_map",
-                "fig6": "force_map"}[kind]  # Figs. 5 and 6 are one three-disk layout
+                "fig6": "force_map",  # Figs. 5 and 6 are one three-disk layout
+                "validation": "dos_validation" if "dos_validation" in f else "validation"}[kind]
         if need not in f:
             raise KeyError(f"no /{need} group (the scene did not compute what {kind} shows)")
         fig = makers[kind](f)
-        fig.suptitle(f"{text(f.attrs['scene'])} ({text(f.attrs['profile'])})", fontsize=10)
-        if kind in ("fig1", "fig2"):
+        if "scene" in f.attrs:
+            fig.suptitle(f"{text(f.attrs['scene'])} ({text(f.attrs['profile'])})", fontsize=10)
+        if kind in ("fig1", "fig2", "validation"):
             fig.tight_layout()
         for fmt in a.formats.split(","):
             # write beside the target and rename, so a reader never sees a partial figure

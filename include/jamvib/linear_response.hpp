@@ -162,7 +162,9 @@ struct DosComparison {
     double wasserstein = 0;              ///< W1(D_v, D_d) over the bins, divided by ω_top
     double chi2_per_bin = 0;             ///< Σ_b (ΔD_b/σ_b)²/B over bins with σ_b > 0
     std::vector<std::size_t> exceeding;  ///< bins b with |ΔD_b| > sigmas·σ_b (0-based)
-    /// χ²/B within its bound and no contact opened.
+    /// χ²/B within its bound (the spectrum part of the criterion).
+    [[nodiscard]] bool spectrum_holds(const DosTolerances& tolerances = {}) const;
+    /// spectrum_holds and no contact opened.
     [[nodiscard]] bool holds(const DosTolerances& tolerances = {}) const;
 };
 

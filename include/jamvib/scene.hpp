@@ -77,6 +77,16 @@ struct SceneMd {
     std::uint64_t seed = 1;
 };
 
+/// [validate]: at large N, the D(ω^v) of an equipartition kick against D(ω^d) from KPM or
+/// SLQ of the same packing (linear_response.hpp, validate_dos), per packing and law.
+struct SceneValidate {
+    std::vector<double> energies{1e-14};  ///< E/N per mobile disk of the kicks
+    std::size_t bins = 40;                ///< comparison bins over [0, ω_top]
+    std::string method = "kpm";           ///< "kpm" or "slq"
+    std::size_t moments = 256, probes = 16;
+    std::uint64_t seed = 1;  ///< of the kick (the probes use KpmOptions' seed)
+};
+
 struct SceneForceMap {
     std::size_t grid = 201;
     double half_width = 0;  ///< σ; 0 = 3Δσ
@@ -109,6 +119,7 @@ struct Scene {
     std::optional<SceneForceDistribution> force_distribution;
     bool gamma = false;
     std::optional<SceneMd> vibrate, sweep;
+    std::optional<SceneValidate> validate;
     std::optional<SceneForceMap> force_map;
     std::optional<ScenePeaks> peaks;
     SceneOutput output;
@@ -126,7 +137,18 @@ Scene parse_scene(const std::string& text, const std::string& source, const std:
 
 /// One unit of work of a plan.
 struct Stage {
-    enum class Kind { packing, reminimize, three_disk, modes, energy_search, md, force_map, assemble, figures };
+    enum class Kind {
+        packing,
+        reminimize,
+        three_disk,
+        modes,
+        energy_search,
+        md,
+        force_map,
+        dos_validation,
+        assemble,
+        figures
+    };
     Kind kind = Kind::packing;
     std::string label;                ///< e.g. "packing n=32 dphi=1e-4 seed=1 alpha=1"
     std::string reason;               ///< why it runs ("needed by dos, sweep")

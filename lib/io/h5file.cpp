@@ -156,6 +156,13 @@ bool File::is_group(const std::string& object) const {
     return info.type == H5O_TYPE_GROUP;
 }
 
+void File::copy_from(const File& source, const std::string& object, const std::string& destination) {
+    if (!source.exists(object)) source.fail("no " + object + " to copy");
+    make_group(parent_of(destination));
+    if (H5Ocopy(source.file_.get(), object.c_str(), file_.get(), destination.c_str(), H5P_DEFAULT, H5P_DEFAULT) < 0)
+        fail("cannot copy " + object + " of " + source.path() + " to " + destination);
+}
+
 void File::make_group(const std::string& group) {
     if (group.empty() || group == "/" || exists(group)) return;
     make_group(parent_of(group));

@@ -61,6 +61,9 @@ public:
     [[nodiscard]] bool is_group(const std::string& object) const;
     /// Creates the group and its parents if missing.
     void make_group(const std::string& group);
+    /// Copies \p object of \p source (a group with everything in it, or a dataset) to
+    /// \p destination in this file (its parent groups are created).
+    void copy_from(const File& source, const std::string& object, const std::string& destination);
 
     /// Shape of a numeric dataset; input error if it is missing, not numeric, or declares
     /// more values than the file stores (see open_numeric).

@@ -65,10 +65,12 @@ HarmonicDos harmonic_dos(const Packing& packing, const PairLaw& law, std::size_t
     return h;
 }
 
-bool DosComparison::holds(const DosTolerances& t) const {
+bool DosComparison::spectrum_holds(const DosTolerances& t) const {
     const double bins = double(std::max<std::size_t>(1, density.size()));
-    return !contact_broken && chi2_per_bin <= 1.0 + t.chi2_sigmas * std::sqrt(2.0 / bins);
+    return chi2_per_bin <= 1.0 + t.chi2_sigmas * std::sqrt(2.0 / bins);
 }
+
+bool DosComparison::holds(const DosTolerances& t) const { return !contact_broken && spectrum_holds(t); }
 
 DosComparison compare_with_dos(const MdResult& r, const HarmonicDos& h, const DosTolerances& t) {
     const std::size_t nb = h.density.size();
@@ -232,8 +234,8 @@ void write_dos_validation(const std::string& path, const DosValidationRecord& re
         f.write(g + "/edges", h.edges, {nb + 1});
         f.write(g + "/harmonic_density", h.density, {nb});
         f.write(g + "/harmonic_error", h.error, {nb});
-        std::vector<double> energy, temperature, w1, chi2, missing, drift, broken, holds, md_density, md_error,
-            exceeding;
+        std::vector<double> energy, temperature, w1, chi2, missing, drift, broken, holds, spectrum_holds, md_density,
+            md_error, exceeding;
         for (const DosComparison& c : r.rows) {
             energy.push_back(c.energy_per_particle);
             temperature.push_back(c.kinetic_temperature);
@@ -243,6 +245,7 @@ void write_dos_validation(const std::string& path, const DosValidationRecord& re
             drift.push_back(c.energy_drift);
             broken.push_back(c.contact_broken ? 1.0 : 0.0);
             holds.push_back(c.holds(rec.tolerances) ? 1.0 : 0.0);
+            spectrum_holds.push_back(c.spectrum_holds(rec.tolerances) ? 1.0 : 0.0);
             md_density.insert(md_density.end(), c.density.begin(), c.density.end());
             md_error.insert(md_error.end(), c.error.begin(), c.error.end());
             std::vector<double> flags(nb, 0.0);
@@ -257,6 +260,7 @@ void write_dos_validation(const std::string& path, const DosValidationRecord& re
         f.write(g + "/energy_drift", drift, {ne});
         f.write(g + "/contact_broken", broken, {ne});
         f.write(g + "/holds", holds, {ne});
+        f.write(g + "/spectrum_holds", spectrum_holds, {ne});
         f.write(g + "/md_density", md_density, {ne, nb});
         f.write(g + "/md_error", md_error, {ne, nb});
         f.write(g + "/exceeding", exceeding, {ne, nb});

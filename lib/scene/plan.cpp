@@ -43,6 +43,8 @@ std::string to_string(Stage::Kind kind) {
             return "md";
         case Stage::Kind::force_map:
             return "force-map";
+        case Stage::Kind::dos_validation:
+            return "dos-validation";
         case Stage::Kind::assemble:
             return "assemble";
         case Stage::Kind::figures:
@@ -158,7 +160,9 @@ void check_plan_size(const Scene& scene) {
         }
     // At most: packings and re-minimizations, modes (counted even when none are needed),
     // energy searches and MD runs, force maps, result and figures.
-    const double stages = entries * (double(scene.laws.alpha.size()) + laws * (1.0 + searches + energies)) + laws + 2.0;
+    const double validations = scene.validate ? 1.0 : 0.0;
+    const double stages =
+        entries * (double(scene.laws.alpha.size()) + laws * (1.0 + searches + energies + validations)) + laws + 2.0;
     if (stages > kMaxStages)
         input_error(scene.path + ": the scene needs " + short_num(stages) + " stages (" + short_num(entries)
                     + " packings x " + short_num(laws) + " laws x " + short_num(energies) + " MD energies), more than "
@@ -195,6 +199,7 @@ Plan make_plan(const Scene& scene, const std::string& output_dir) {
         if (scene.vibrate) r.push_back("vibrate");
         if (scene.sweep) r.push_back("sweep");
         if (scene.force_map) r.push_back("force_map");
+        if (scene.validate) r.push_back("validate");
         for (const auto& x : r) reasons += (reasons.empty() ? "" : ", ") + x;
         if (reasons.empty()) reasons = "the system itself";
     }
@@ -459,6 +464,33 @@ Plan make_plan(const Scene& scene, const std::string& output_dir) {
             s.cache_path = cache_file("maps", s.key);
             finals.push_back(add(s));
         }
+    }
+
+    // 4b. [validate]: per (packing, law) the stochastic D(omega^d) and the kicks against it.
+    if (scene.validate) {
+        const SceneValidate& v = *scene.validate;
+        std::string params = v.method + "|" + std::to_string(v.moments) + "|" + std::to_string(v.probes) + "|"
+                             + std::to_string(v.bins) + "|" + std::to_string(v.seed) + "|";
+        for (double x : v.energies) params += num(x) + ",";
+        for (const PairLaw& law : laws)
+            for (std::size_t e = 0; e < entries; ++e) {
+                const std::size_t pi = packing_for(law, e);
+                Stage s;
+                s.kind = Stage::Kind::dos_validation;
+                s.law = law;
+                s.packing_index = e;
+                s.delta_phi = plan.stages[pi].delta_phi;
+                s.seed = v.seed;
+                s.inputs = {pi};
+                s.key = content_hash(salt + "dos-validation|" + plan.stages[pi].key + "|" + num(law.alpha) + "|"
+                                     + to_string(law.sides) + "|" + params);
+                s.label = "validation " + law_tag(law) + " packing " + std::to_string(e) + ": random kick at "
+                          + std::to_string(v.energies.size()) + " E/N against " + v.method + " D(omega) ("
+                          + std::to_string(v.moments) + " moments, " + std::to_string(v.probes) + " probes)";
+                s.reason = "[validate]: D(omega^v) of an equipartition kick against D(omega^d) without eigenpairs";
+                s.cache_path = cache_file("md", s.key);
+                finals.push_back(add(s));
+            }
     }
 
     // 5. The result file, keyed by every input and the analysis parameters.

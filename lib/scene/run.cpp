@@ -8,6 +8,7 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <numbers>
 #include <sstream>
 
 #include "core/process.hpp"
@@ -18,6 +19,7 @@
 #include "jamvib/io.hpp"
 #include "jamvib/jamming.hpp"
 #include "jamvib/kpm.hpp"
+#include "jamvib/linear_response.hpp"
 #include "jamvib/md.hpp"
 #include "jamvib/models.hpp"
 #include "jamvib/parallel.hpp"
@@ -678,6 +680,14 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
         write_force_map(f, map, "/force_map/" + law_tag(s.law));
         f.write_attribute("/force_map/" + law_tag(s.law), "compression", scene.system.compression);
     }
+    // [validate]: each packing's comparison as validate --random -o writes it.
+    for (std::size_t i : st.inputs) {
+        const Stage& s = plan.stages[i];
+        if (s.kind != Stage::Kind::dos_validation) continue;
+        const h5::File v = h5::File::open_read(s.cache_path);
+        f.copy_from(v, "/dos_validation",
+                    "/validation/" + law_tag(s.law) + "/packing_" + std::to_string(s.packing_index));
+    }
     if (!peak_groups.empty()) f.write_attribute("/", "peak_groups", peak_groups);
     f.write_attribute("/", "jamvib_key", st.key);
     f.close();
@@ -942,6 +952,38 @@ RunReport run_stages(const Scene& scene, Plan& plan, const RunOptions& opt) {
                         scene.force_map->half_width > 0 ? scene.force_map->half_width : 3.0 * scene.system.compression;
                     write_force_map(s.cache_path,
                                     three_disk_force_map(p, s.law, scene.force_map->grid, scene.force_map->grid, hw));
+                    break;
+                }
+                case Stage::Kind::dos_validation: {
+                    const Packing p = read_packing(input_path(0));
+                    const SceneValidate& v = *scene.validate;
+                    KpmOptions ko;
+                    ko.method = v.method == "slq" ? StochasticDosMethod::slq : StochasticDosMethod::kpm;
+                    ko.moments = v.moments;
+                    ko.probes = v.probes;
+                    ko.distributed = false;  // the packing on this rank alone
+                    const HarmonicDos h = harmonic_dos(p, s.law, v.bins, ko);
+                    // A random kick needs omega_1 (t1) and omega_max (dt) only: never a dense spectrum.
+                    VibrationSpectrumRequest rq;
+                    rq.kind = PerturbationKind::random;
+                    rq.dense_rows = 0;
+                    const Spectrum sp = vibration_spectrum(p, s.law, rq);
+                    DosValidationOptions o;
+                    o.perturbation.kind = PerturbationKind::random;
+                    o.perturbation.seed = v.seed;
+                    o.md.law = s.law;
+                    o.energies = v.energies;
+                    o.distribute = false;
+                    const double omega_max = sp.complete() ? sp.frequencies.back() : std::sqrt(sp.k_max);
+                    const DosRunLength run = dos_comparison_run(h, sp.frequencies.front(),
+                                                                o.md.dt_fraction * 2.0 * std::numbers::pi / omega_max);
+                    o.md.steps = run.steps;
+                    o.md.segment_periods = run.segment_periods;
+                    const DosValidationResult r = validate_dos(p, sp, h, o);
+                    write_dos_validation(
+                        s.cache_path,
+                        DosValidationRecord{input_path(0), s.law, p.size(), p.mobile_count(), v.seed, o.tolerances}, h,
+                        r);
                     break;
                 }
                 case Stage::Kind::assemble:

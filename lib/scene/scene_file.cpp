@@ -335,6 +335,21 @@ Scene build(const toml::table& root, const toml::table* full, const std::string&
         r.finish();
         s.sweep = m;
     }
+    if (const toml::table* t = table("validate")) {
+        TableReader r(*t, source, "validate", over(t));
+        SceneValidate v;
+        v.energies = r.numbers("energies", v.energies, 0.0, 1.0, 1, 1000, true);
+        v.bins = std::size_t(r.integer("bins", std::int64_t(v.bins), 2, 10'000));
+        v.method = r.string("method", v.method, {"kpm", "slq"});
+        v.moments = std::size_t(r.integer("moments", std::int64_t(v.moments), 2, 1'000'000));
+        if (v.moments % 2)
+            input_error(where(source, t->source()) + "[validate] moments must be even, got "
+                        + std::to_string(v.moments));
+        v.probes = std::size_t(r.integer("probes", std::int64_t(v.probes), 1, 100'000));
+        v.seed = std::uint64_t(r.integer("seed", 1, 0, INT64_MAX));
+        r.finish();
+        s.validate = v;
+    }
     if (const toml::table* t = table("force_map")) {
         TableReader r(*t, source, "force_map", over(t));
         SceneForceMap f;
@@ -358,7 +373,8 @@ Scene build(const toml::table& root, const toml::table* full, const std::string&
     }
     if (const toml::table* t = table("output")) {
         TableReader r(*t, source, "output", over(t));
-        s.output.figure = r.string("figure", "auto", {"auto", "fig1", "fig2", "fig3", "fig4", "fig5", "fig6"});
+        s.output.figure =
+            r.string("figure", "auto", {"auto", "fig1", "fig2", "fig3", "fig4", "fig5", "fig6", "validation"});
         s.output.figures = r.boolean("figures", true);
         s.output.formats = r.strings("formats", s.output.formats, {"png", "pdf", "svg"}, 1, 3);
         r.finish();
@@ -369,6 +385,15 @@ Scene build(const toml::table& root, const toml::table* full, const std::string&
     if (s.dos && s.dos->method != "exact" && (s.vibrate || s.sweep || s.modes_requested))
         input_error(source + ":1:1: [dos] method = \"" + s.dos->method + "\" computes no modes, but [vibrate], [sweep] or [modes] "
                              "needs them: use method = \"exact\" or a separate scene");
+    // [validate] runs its own kicks and D(omega) estimate: a scene of its own.
+    if (s.validate
+        && (s.vibrate || s.sweep || s.dos || s.modes_requested || s.force_map || s.peaks || s.gamma
+            || s.force_distribution))
+        input_error(source + ":1:1: [validate] is a scene of its own: it cannot be combined with [vibrate], [sweep], "
+                             "[dos], [modes], [gamma], [force_distribution], [force_map] or [peaks]");
+    if (s.validate && s.system.kind == SystemKind::three_disk)
+        input_error(source + ":1:1: [validate] needs a packing (system kind \"generate\" or \"files\"), not the "
+                             "three-disk model");
     if (s.peaks && !(s.vibrate || s.sweep))
         input_error(source + ":1:1: [peaks] needs a [vibrate] or [sweep] table (peaks are found in D(omega^v))");
     for (const auto* md : {&s.vibrate, &s.sweep}) {
@@ -404,8 +429,8 @@ Scene parse_scene(const std::string& text, const std::string& source, const std:
     const toml::table* f = root["full"].as_table();
     if (f) {
         static const std::set<std::string> tables{
-            "scene", "system",  "law",   "modes",     "dos",   "force_distribution",
-            "gamma", "vibrate", "sweep", "force_map", "peaks", "output"};
+            "scene", "system",   "law",       "modes", "dos",   "force_distribution", "gamma", "vibrate",
+            "sweep", "validate", "force_map", "peaks", "output"};
         for (const auto& [k, v] : *f) {
             const std::string key(k.str());
             if (!tables.count(key)) {

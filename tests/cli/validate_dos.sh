@@ -82,4 +82,31 @@ bad "--output" --random -o "$dir/p.h5"
 bad "does not exist" --random -o "$dir/no such dir/x.h5"
 cmp -s "$dir/p.h5" "$dir/p0.h5" || fail "the input packing changed"
 [ -e "$dir/x.h5" ] && fail "bad input left an output file"
+# The shipped scene data/scenes/large-n-validation.toml at N = 400 (its quick N = 1e4 takes
+# minutes): the result file holds the comparison in the layout of validate -o, the figure is
+# drawn, a rerun is fully cached; [validate] with other tables or a bad key is refused.
+root=$2
+sed 's/^n = 10000$/n = 400/' "$root/data/scenes/large-n-validation.toml" > "$dir/lnv.toml"
+grep -q '^n = 400$' "$dir/lnv.toml" || fail "scene variant"
+export JAMVIB_PLOT_DIR="$root/apps/plot"
+expect_status 0 "$jamvib" run "$dir/lnv.toml" --output-dir "$dir/lnv" --json
+expect_status 0 "$jamvib" run "$dir/lnv.toml" --output-dir "$dir/lnv" --json
+grep -q '"stages_run":0' "$dir/out" || fail "the scene rerun was not cached: $(cat "$dir/out")"
+test -s "$dir/lnv/large-n-validation.png" || fail "no figure"
+/usr/bin/python3 - "$dir/lnv/large-n-validation.h5" <<'PY' || fail "scene result"
+import sys, h5py, numpy as np
+g = h5py.File(sys.argv[1])["/validation/alpha1_single/packing_0"]
+assert g["md_density"].shape == (3, 40) and g.attrs["n"] == 400
+assert np.array_equal(g["energy_per_particle"][()], [1e-14, 1e-11, 1e-8])
+assert g["spectrum_holds"][0] == 1  # the harmonic limit: D(omega^v) is D(omega^d) within the errors
+PY
+printf '[dos]\n' >> "$dir/lnv.toml"
+expect_status 2 "$jamvib" plan "$dir/lnv.toml" --output-dir "$dir/lnv"
+grep -q 'scene of its own' "$dir/err" || fail "[validate] with [dos]: $(cat "$dir/err")"
+for edit in 's/^method = "kpm"/method = "exact"/' 's/^moments = 256/moments = 255/' 's/^bins = 40/bins = 1/' \
+            's/^energies = .*/energies = [-1e-14]/' 's/^probes = 16/probes = 0/'; do
+  sed "$edit" "$root/data/scenes/large-n-validation.toml" > "$dir/bad.toml"
+  expect_status 2 "$jamvib" plan "$dir/bad.toml" --output-dir "$dir/lnv"
+  grep -q 'validate' "$dir/err" || fail "$edit: $(cat "$dir/err")"
+done
 echo OK
