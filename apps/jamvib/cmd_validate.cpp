@@ -1,8 +1,9 @@
 // jamvib validate: the paper's question in one command. At each E/N of a log grid, perturb
 // the MS packing, integrate at constant energy and compare what the packing does with the
 // harmonic prediction of its dense eigenmodes; report where linear response breaks down.
-// --random (any N, meant for N above --dense-rows): the whole D(omega^v) of an equipartition
-// kick against D(omega^d) from KPM or SLQ, bin by bin within the two error bars.
+// --random (any N; without --dense-rows no dense spectrum: omega_1 by shift-invert, omega_max
+// from Lanczos): the whole D(omega^v) of an equipartition kick against D(omega^d) from KPM or
+// SLQ, bin by bin within the two error bars.
 #include <cstdio>
 
 #include <cmath>
@@ -40,7 +41,7 @@ const char* tolerance_text =
 
 struct ValidateArgs : MdArgs {
     std::string energies = "1e-16:1e-6:11";
-    bool periods_given = false, steps_given = false, segment_given = false;
+    bool periods_given = false, steps_given = false, segment_given = false, dense_rows_given = false;
     std::string random_only_flag;  // a --random flag given without --random
     // --random: the stochastic D(omega^d)
     std::string dos_method = "kpm";
@@ -75,7 +76,10 @@ int run_validate_dos(const ValidateArgs& a, const Packing& p) {
     Progress progress("validate");
     progress.update(a.dos_method + " D(omega)", 0.0);
     const HarmonicDos h = harmonic_dos(p, v.md.law, a.bins, ko);  // collective: K over every rank
-    const Spectrum s = vibration_spectrum(p, v.md.law, spectrum_request(a, v.perturbation, ObserverSelection{}));
+    // A random kick needs omega_1 (t1) and omega_max (dt) only: no dense spectrum unless asked.
+    VibrationSpectrumRequest rq = spectrum_request(a, v.perturbation, ObserverSelection{});
+    if (!a.dense_rows_given) rq.dense_rows = 0;
+    const Spectrum s = vibration_spectrum(p, v.md.law, rq);
     JAMVIB_VERIFY(s.size() > 0, "validate: " + a.file + " has no non-trivial modes");
     const double omega_max = s.complete() ? s.frequencies.back() : std::sqrt(s.k_max);
     const double dt = v.md.dt_fraction * 2.0 * std::numbers::pi / omega_max;
@@ -317,6 +321,7 @@ Registrar reg("validate",
                       a->periods_given = app.count("--periods") > 0;
                       a->steps_given = app.count("--steps") > 0;
                       a->segment_given = app.count("--segment-periods") > 0;
+                      a->dense_rows_given = app.count("--dense-rows") > 0;
                       for (const char* f : {"--dos-method", "--moments", "--probes", "--bins", "--output", "--seed"})
                           if (app.count(f) > 0 && a->random_only_flag.empty()) a->random_only_flag = f;
                       return run_validate(*a);

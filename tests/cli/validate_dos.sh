@@ -49,7 +49,9 @@ PY
 expect_status 1 "$jamvib" validate "$dir/p.h5" --random --energies 1e-8:1e-8:1 --json
 /usr/bin/python3 -c 'import json,sys; j=json.load(open(sys.argv[1])); r=j["rows"][0]; assert r["contact_broken"] and not r["holds"] and j["breakdown_energy_per_particle"] == 1e-8, j' "$dir/out" || fail "broken contacts not reported"
 # 2 ranks: energies dealt to ranks, K distributed; with one MD thread each the MD rows are the
-# same trajectories, and the KPM moments differ only in the order of the dot products' sums.
+# same trajectories up to the time step, which comes from the Lanczos k_max estimate (1e-8
+# relative, docs/design.md) and so may move by 1e-8: D(omega^v) within 1e-6; the KPM moments
+# differ only in the order of the dot products' sums.
 expect_status 0 "$jamvib" validate "$dir/p.h5" --random --energies 1e-15:1e-14:2 --threads 1 -o "$dir/one.h5"
 expect_status 0 mpirun -n 2 --oversubscribe "$jamvib" validate "$dir/p.h5" --random --energies 1e-15:1e-14:2 \
   --threads 1 -o "$dir/two.h5"
@@ -57,7 +59,8 @@ expect_status 0 mpirun -n 2 --oversubscribe "$jamvib" validate "$dir/p.h5" --ran
 import sys, h5py, numpy as np
 a, b = (h5py.File(x)["/dos_validation"] for x in sys.argv[1:3])
 assert np.allclose(a["harmonic_density"][()], b["harmonic_density"][()], rtol=1e-9, atol=1e-12)
-assert np.array_equal(a["md_density"][()], b["md_density"][()])
+assert np.allclose(a["md_density"][()], b["md_density"][()], rtol=1e-6, atol=1e-9), \
+    np.max(np.abs(a["md_density"][()] - b["md_density"][()]))
 assert np.array_equal(a["energy_per_particle"][()], b["energy_per_particle"][()])
 PY
 # Bad input: status 2 and a message naming the flag or file; the input intact, no output.
