@@ -6,6 +6,7 @@
 #include <numbers>
 
 #include "io/h5file.hpp"
+#include "io/h5md.hpp"
 #include "jamvib/error.hpp"
 #include "jamvib/io.hpp"
 #include "jamvib/linear_response.hpp"
@@ -207,7 +208,7 @@ void write_dos_validation(const std::string& path, const DosValidationRecord& re
                           const DosValidationResult& r) {
     AtomicOutput out(path);
     {
-        h5::File f = h5::File::create(out.temporary_path());
+        h5::File f = h5md::create_file(out.temporary_path());
         const std::string g = "/dos_validation";
         f.make_group(g);
         const hsize_t nb = h.density.size(), ne = r.rows.size();
@@ -231,9 +232,9 @@ void write_dos_validation(const std::string& path, const DosValidationRecord& re
         f.write_attribute(g, "chi2_sigmas", rec.tolerances.chi2_sigmas);
         f.write_attribute(g, "breakdown", std::int64_t(r.breakdown));
         f.write_attribute(g, "holds_at_lowest_energy", std::int64_t(r.holds_at_lowest_energy ? 1 : 0));
-        f.write(g + "/edges", h.edges, {nb + 1});
-        f.write(g + "/harmonic_density", h.density, {nb});
-        f.write(g + "/harmonic_error", h.error, {nb});
+        f.write(g + "/edges", h.edges, {nb + 1}, h5md::unit::frequency);
+        f.write(g + "/harmonic_density", h.density, {nb}, h5md::unit::per_frequency);
+        f.write(g + "/harmonic_error", h.error, {nb}, h5md::unit::per_frequency);
         std::vector<double> energy, temperature, w1, chi2, missing, drift, broken, holds, spectrum_holds, md_density,
             md_error, exceeding;
         for (const DosComparison& c : r.rows) {
@@ -252,18 +253,18 @@ void write_dos_validation(const std::string& path, const DosValidationRecord& re
             for (std::size_t b : c.exceeding) flags[b] = 1.0;
             exceeding.insert(exceeding.end(), flags.begin(), flags.end());
         }
-        f.write(g + "/energy_per_particle", energy, {ne});
-        f.write(g + "/kinetic_temperature", temperature, {ne});
-        f.write(g + "/wasserstein", w1, {ne});
-        f.write(g + "/chi2_per_bin", chi2, {ne});
-        f.write(g + "/contacts_missing_mean", missing, {ne});
-        f.write(g + "/energy_drift", drift, {ne});
-        f.write(g + "/contact_broken", broken, {ne});
-        f.write(g + "/holds", holds, {ne});
-        f.write(g + "/spectrum_holds", spectrum_holds, {ne});
-        f.write(g + "/md_density", md_density, {ne, nb});
-        f.write(g + "/md_error", md_error, {ne, nb});
-        f.write(g + "/exceeding", exceeding, {ne, nb});
+        f.write(g + "/energy_per_particle", energy, {ne}, h5md::unit::energy);
+        f.write(g + "/kinetic_temperature", temperature, {ne}, h5md::unit::energy);
+        f.write(g + "/wasserstein", w1, {ne}, h5md::unit::dimensionless);
+        f.write(g + "/chi2_per_bin", chi2, {ne}, h5md::unit::dimensionless);
+        f.write(g + "/contacts_missing_mean", missing, {ne}, h5md::unit::dimensionless);
+        f.write(g + "/energy_drift", drift, {ne}, h5md::unit::dimensionless);
+        f.write(g + "/contact_broken", broken, {ne}, h5md::unit::dimensionless);
+        f.write(g + "/holds", holds, {ne}, h5md::unit::dimensionless);
+        f.write(g + "/spectrum_holds", spectrum_holds, {ne}, h5md::unit::dimensionless);
+        f.write(g + "/md_density", md_density, {ne, nb}, h5md::unit::per_frequency);
+        f.write(g + "/md_error", md_error, {ne, nb}, h5md::unit::per_frequency);
+        f.write(g + "/exceeding", exceeding, {ne, nb}, h5md::unit::dimensionless);
         f.close();
     }
     out.commit();

@@ -55,6 +55,8 @@ expect_status 1 "$jamvib" validate "$dir/p.h5" --random --energies 1e-8:1e-8:1 -
 expect_status 0 "$jamvib" validate "$dir/p.h5" --random --energies 1e-15:1e-14:2 --threads 1 -o "$dir/one.h5"
 expect_status 0 mpirun -n 2 --oversubscribe "$jamvib" validate "$dir/p.h5" --random --energies 1e-15:1e-14:2 \
   --threads 1 -o "$dir/two.h5"
+# Both are H5MD 1.1 files with a unit on every floating-point dataset.
+/usr/bin/python3 "$(dirname "${BASH_SOURCE[0]}")/h5md_check.py" "$dir/one.h5" "$dir/two.h5" || fail "H5MD check"
 /usr/bin/python3 - "$dir/one.h5" "$dir/two.h5" <<'PY' || fail "2 ranks"
 import sys, h5py, numpy as np
 a, b = (h5py.File(x)["/dos_validation"] for x in sys.argv[1:3])
