@@ -544,7 +544,8 @@ def validation(f):
         dx.axhline(0, color="0.5", lw=0.5)
         ax.set_xlim(0, e[-1])
         dx.set_xlim(0, e[-1])
-        ax.set_ylim(bottom=0)
+        # headroom above the curves for the legend, which would otherwise cover the peak
+        ax.set_ylim(0, 1.5 * max(np.max(hd + he), np.max(md + me)))
         ax.set_ylabel(r"$D(\omega)$ ($\sqrt{m\sigma_s^2/\varepsilon}$; $\int D\,d\omega = 1$)")
         dx.set_xlabel(r"$\omega$ ($\sqrt{\varepsilon/(m\sigma_s^2)}$)")
         dx.set_ylabel(r"$(D_v - D_d)/\sigma$ per bin")
@@ -594,7 +595,8 @@ def plot(a):
         if "scene" in f.attrs:
             fig.suptitle(f"{text(f.attrs['scene'])} ({text(f.attrs['profile'])})", fontsize=10)
         if kind in ("fig1", "fig2", "validation"):
-            fig.tight_layout()
+            # keep the panels' own titles clear of the scene's title above them
+            fig.tight_layout(rect=(0, 0, 1, 0.97) if "scene" in f.attrs else (0, 0, 1, 1))
         for fmt in a.formats.split(","):
             # write beside the target and rename, so a reader never sees a partial figure
             tmp = f"{a.prefix}.tmp.{fmt}"
