@@ -7,6 +7,7 @@
 // turns the JSON into Pareto plots. Every row says whether it is the library default and
 // whether it lies on the measured Pareto front (no other setting is both faster and more
 // accurate).
+#include <unistd.h>
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
@@ -21,6 +22,8 @@
 #include <string>
 #include <vector>
 
+#include "accuracy_rows.hpp"
+#include "accuracy_user.hpp"
 #include "bench_common.hpp"
 #include "jamvib/analysis.hpp"
 #include "jamvib/error.hpp"
@@ -36,124 +39,8 @@
 #include "jamvib/sweep.hpp"
 
 using namespace jamvib;
-using clock_type = std::chrono::steady_clock;
-
-namespace {
-
-double since(clock_type::time_point t0) { return std::chrono::duration<double>(clock_type::now() - t0).count(); }
-
-struct Row {
-    std::string knob, setting, error_name;
-    double value = 0, error = 0, seconds = 0;
-    std::string error2_name;  ///< a second accuracy objective of the knob, if any
-    double error2 = std::numeric_limits<double>::quiet_NaN();
-    /// Errors below this are not resolved by the measurement (e.g. rounding of the inputs)
-    /// and count as equal to it when comparing rows; 1e-13 unless a knob measures its own.
-    double error_floor = 1e-13;
-    /// The same for error2; NaN: error_floor.
-    double error2_floor = std::numeric_limits<double>::quiet_NaN();
-    /// Wall-time differences below this are not resolved (single timings of a few ms on the
-    /// shared machine); rows timed over k repeats in one block resolve 2 ms / k.
-    double time_resolution = 2e-3;
-    bool is_default = false, pareto = false;
-    nlohmann::json extra = nlohmann::json::object();
-};
-
-/// A packing from the library protocol; tries a few seeds (the protocol can miss a target).
-Packing jammed(std::size_t n, double delta_phi, double alpha, std::uint64_t seed = 1) {
-    for (std::uint64_t s = seed; s < seed + 12; ++s) {
-        JammingOptions o;
-        o.n = n;
-        o.delta_phi = delta_phi;
-        o.alpha = alpha;
-        o.seed = s;
-        try {
-            return make_jammed_packing(o);
-        } catch (const Error&) {}
-    }
-    numerical_error("accuracy: no seed jammed for N = " + std::to_string(n));
-}
-
+using namespace jamvib::bench::accuracy;
 using bench::quenched;  // solver timings where Δφ does not matter
-
-/// Marks rows of each knob that no other row of that knob dominates beyond measurement
-/// noise. b dominates a if b is no worse in any objective (wall time ≤ 1.2×, every error
-/// ≤ 1.1×) and clearly better in one: > 20% (and > time_resolution, 2 ms unless the rows
-/// were timed in blocks of repeats) faster, or an error > 2× smaller.
-/// The objectives are the wall time, the error and, where a knob measures a second one
-/// (record_length: resolution and noise of D(ω^v)), error2. (Repeated runs on the shared
-/// 2-core machine vary by ~10–20% in time; errors below 1e-13 are rounding.)
-void mark_pareto(std::vector<Row>& rows) {
-    for (Row& a : rows) {
-        a.pareto = true;
-        for (const Row& b : rows) {
-            if (&a == &b || a.knob != b.knob) continue;
-            const double floor = std::max(a.error_floor, b.error_floor);
-            auto floor2_of = [](const Row& r) {
-                return std::isfinite(r.error2_floor) ? r.error2_floor : r.error_floor;
-            };
-            const double floor2 = std::max(floor2_of(a), floor2_of(b));
-            const double resolution = std::max(a.time_resolution, b.time_resolution);
-            auto err = [floor](double e) { return std::max(e, floor); };
-            auto err2 = [floor2](double e) { return std::max(e, floor2); };
-            const bool two = std::isfinite(a.error2) && std::isfinite(b.error2);
-            const bool no_worse = b.seconds <= 1.2 * a.seconds && err(b.error) <= 1.1 * err(a.error)
-                                  && (!two || err2(b.error2) <= 1.1 * err2(a.error2));
-            const bool clearly = (b.seconds < 0.8 * a.seconds && a.seconds - b.seconds > resolution)
-                                 || err(b.error) < 0.5 * err(a.error) || (two && err2(b.error2) < 0.5 * err2(a.error2));
-            if (no_worse && clearly) a.pareto = false;
-        }
-    }
-}
-
-/// Runs \p f \p repeats times and returns the last result with the fastest wall time in
-/// \p seconds: runs of tens of ms vary up to 3× on the shared machine (measured), and
-/// one slow run must not decide the front.
-template <class F>
-auto best_of(int repeats, double& seconds, F&& f) {
-    seconds = std::numeric_limits<double>::infinity();
-    for (int k = 1;; ++k) {
-        const auto t0 = clock_type::now();
-        auto r = f();
-        seconds = std::min(seconds, since(t0));
-        if (k >= repeats) return r;
-    }
-}
-
-double peak_omega(const MdResult& r) {
-    const auto it = std::max_element(r.vacf_density.begin(), r.vacf_density.end());
-    return r.vacf_omega[std::size_t(it - r.vacf_density.begin())];
-}
-
-/// Wasserstein-1 distance ∫|F_a − F_b| dω between the sampled density \p density on the
-/// grid \p omega (each point carries D·Δω, renormalized to 1) and equal point masses at
-/// \p lines: how far, on average, spectral weight sits from where it belongs.
-double wasserstein_to_lines(const std::vector<double>& omega, const std::vector<double>& density,
-                            const std::vector<double>& lines) {
-    std::vector<std::pair<double, double>> mass;  // (position, +a or −b)
-    double total = 0;
-    for (double d : density) total += d;
-    JAMVIB_VERIFY(total > 0 && !lines.empty(), "accuracy: empty spectrum");
-    for (std::size_t i = 0; i < omega.size(); ++i) mass.emplace_back(omega[i], density[i] / total);
-    for (double w : lines) mass.emplace_back(w, -1.0 / double(lines.size()));
-    std::sort(mass.begin(), mass.end());
-    double cdf = 0, w1 = 0;
-    for (std::size_t i = 0; i + 1 < mass.size(); ++i) {
-        cdf += mass[i].second;
-        w1 += std::abs(cdf) * (mass[i + 1].first - mass[i].first);
-    }
-    return w1;
-}
-
-MdResult vibrate(const Packing& p, const Spectrum& s, PerturbationKind kind, std::size_t mode, double e, MdOptions o) {
-    Perturbation pert;
-    pert.kind = kind;
-    pert.mode = mode;
-    pert.energy_per_particle = e;
-    return run_vibration(p, s, pert, o);
-}
-
-}  // namespace
 
 int main(int argc, char** argv) {
     CLI::App app{"jamvib-bench-accuracy: error against a converged reference and wall time for each accuracy knob"};
@@ -161,10 +48,21 @@ int main(int argc, char** argv) {
     std::string out_dir = ".";
     app.add_flag("--quick", quick, "CI mode: smaller systems and fewer settings (< 1 min)");
     app.add_option("--output-dir", out_dir, "where accuracy.json and accuracy.md are written");
+    std::string size = "small";
+    app.add_option(
+           "--size", size,
+           "small: N = 16..1e4 (the toy systems, the hard cases, KPM); user: the sizes users run (N = 1e3..1e5, "
+           "up to an hour on 2 cores); all: both")
+        ->check(CLI::IsMember({"small", "user", "all"}))
+        ->capture_default_str();
+    std::size_t large_n = 100000;
+    app.add_option("--large-n", large_n, "user sizes: N of the eigensolver tolerance, block and slice rows")
+        ->check(CLI::Range(std::size_t(1000), std::size_t(10'000'000)))
+        ->capture_default_str();
     std::vector<std::string> knobs;
     const std::vector<std::string> all_knobs = {
-        "md_timestep", "record_length", "covariance_length", "eigensolver_tolerance", "solver_method", "minimizer",
-        "kpm"};
+        "md_timestep", "record_length",     "covariance_length", "eigensolver_tolerance", "solver_method",  "minimizer",
+        "kpm",         "jamming_tolerance", "hard_delta_phi",    "hard_energy",           "hard_degenerate"};
     app.add_option("--knob", knobs, "measure only these knobs (repeatable; default all)")
         ->check(CLI::IsMember(all_knobs));
     if (const auto status = jamvib::bench::parse_command_line(app, argc, argv)) return *status;
@@ -176,14 +74,22 @@ int main(int argc, char** argv) {
     auto want = [&](const std::string& k) {
         return knobs.empty() || std::find(knobs.begin(), knobs.end(), k) != knobs.end();
     };
+    JAMVIB_VERIFY(!quick || size == "small", "--quick is a subset of --size small, got --size " + size);
+    const bool small = size != "user", user = size != "small";
     Session session;
     const auto t_start = clock_type::now();
     std::vector<Row> rows;
+    // Long work shows where it is on a terminal; a pipe (CI, record.py) stays quiet.
+    const bool terminal = isatty(fileno(stderr)) != 0;
+    auto stage = [&](const std::string& what) {
+        if (terminal) std::fprintf(stderr, "[%7.1f s] %s\n", since(t_start), what.c_str());
+    };
     const std::size_t n_md = quick ? 16 : 32;
     const PairLaw linear{1.0, Sides::single};
 
     // --- 1. MD timestep: energy drift and the error of the D(ω^v) peak against ω^d. -------
-    if (want("md_timestep")) {
+    if (small && want("md_timestep")) {
+        stage("md_timestep");
         const Packing p = jammed(n_md, 1e-5, 1.0);
         const Spectrum s = vibration_spectrum(p, linear);
         const std::size_t mode = s.size() / 2;
@@ -202,6 +108,7 @@ int main(int argc, char** argv) {
             Row row{"md_timestep", "dt = 2pi/omega_max / " + std::to_string(int(std::lround(1 / f))),
                     "energy fluctuation"};
             row.value = f;
+            row.n = p.size();
             row.seconds = seconds;
             row.error = r.energy.fluctuation;
             row.is_default = std::abs(f - MdOptions{}.dt_fraction) < 1e-12;
@@ -226,7 +133,8 @@ int main(int argc, char** argv) {
     // (The previous measure, |argmax D − ω_l| of one mode, was the distance from ω_l to the
     // nearest grid point: identical for every record length at one segment length, so it
     // could not see time origins at all.) Cost: the MD run itself.
-    if (want("record_length")) {
+    if (small && want("record_length")) {
+        stage("record_length");
         const Packing p = jammed(n_md, 1e-5, 1.0);
         const Spectrum s = vibration_spectrum(p, linear);
         struct Setting {
@@ -261,6 +169,7 @@ int main(int argc, char** argv) {
                     "periods " + std::to_string(int(st.periods)) + ", segment " + std::to_string(int(st.segment)),
                     "W1(D_v, D_d) / omega_1"};
             row.value = st.periods;
+            row.n = p.size();
             row.seconds = seconds;
             row.error = w / w1;
             row.is_default = st.periods == defaults.periods && st.segment == defaults.segment_periods;
@@ -300,7 +209,8 @@ int main(int argc, char** argv) {
         }
     }
     // --- 3. Covariance sampling length: error of ω^c against ω^d. ------------------------
-    if (want("covariance_length")) {
+    if (small && want("covariance_length")) {
+        stage("covariance_length");
         const Packing p = jammed(n_md, 1e-5, 1.0);
         const Spectrum s = vibration_spectrum(p, linear);
         std::vector<double> lengths = quick ? std::vector<double>{16, 64} : std::vector<double>{16, 64, 256, 1024};
@@ -319,6 +229,7 @@ int main(int argc, char** argv) {
             std::sort(rel.begin(), rel.end());
             Row row{"covariance_length", "periods " + std::to_string(int(periods)), "median |omega_c/omega_d - 1|"};
             row.value = periods;
+            row.n = p.size();
             row.seconds = seconds;
             row.error = rel.empty() ? 1.0 : rel[rel.size() / 2];
             row.is_default = periods == MdOptions{}.periods;
@@ -328,7 +239,8 @@ int main(int argc, char** argv) {
     }
     // --- 4. Eigensolver tolerance (shift-invert, lowest 10) against dense LAPACK. --------
     const std::size_t n_eig = quick ? 64 : 128;
-    if (want("eigensolver_tolerance")) {
+    if (small && want("eigensolver_tolerance")) {
+        stage("eigensolver_tolerance");
         const Packing p = jammed(n_eig, 1e-5, 1.0);
         SpectrumRequest dense_request;
         dense_request.solver = SolverKind::dense;
@@ -350,6 +262,7 @@ int main(int argc, char** argv) {
             std::snprintf(name, sizeof name, "shift-invert tol %.0e", tol);
             Row row{"eigensolver_tolerance", name, "max |k/k_dense - 1|"};
             row.value = tol;
+            row.n = p.size();
             row.seconds = since(t0);
             row.error = err;
             // What the tolerance controls is the residual; the eigenvalues converge past it.
@@ -362,7 +275,8 @@ int main(int argc, char** argv) {
         }
     }
     // --- 5. Eigensolver method crossover in N (lowest 20 modes and all modes). ------------
-    if (want("solver_method")) {
+    if (small && want("solver_method")) {
+        stage("solver_method");
         {  // warm-up: the first LAPACK/PETSc call pays one-time initialisation
             SpectrumRequest w;
             w.solver = SolverKind::dense;
@@ -390,6 +304,7 @@ int main(int argc, char** argv) {
                 for (double x : s.residuals) res = std::max(res, x / std::max(s.k_max, 1e-300));
                 Row row{"solver_method_N" + std::to_string(n), to_string(kind), "max residual / k_max"};
                 row.value = double(n);
+                row.n = n;
                 row.seconds = seconds;
                 row.error = res;
                 // Dense LAPACK reaches ~1e-15 k_max: differences below are rounding.
@@ -407,7 +322,8 @@ int main(int argc, char** argv) {
         }
     }
     // --- 6. Minimizer tolerance and precision: effect on ω_1 and the energy. --------------
-    if (want("minimizer")) {
+    if (small && want("minimizer")) {
+        stage("minimizer");
         const double delta_phi = 1e-7;
         for (double alpha : {1.0, 1.5}) {
             const PairLaw law{alpha, Sides::single};
@@ -555,6 +471,7 @@ int main(int argc, char** argv) {
                 Row row{std::string("minimizer_alpha") + (alpha == 1.0 ? "1" : "1.5"), st.name,
                         "|omega_1/omega_1_ref - 1|"};
                 row.value = st.tol;
+                row.n = q.size();
                 row.seconds = seconds;
                 row.error = std::abs(w1 / w1_ref - 1.0);
                 row.error_floor = w1_floor;
@@ -585,7 +502,8 @@ int main(int argc, char** argv) {
     }
     // --- 7. Density of states from matrix-vector products (KPM and SLQ): moments and
     // probes against the exact spectrum (dense LAPACK) of the same packing. ------------
-    if (want("kpm")) {
+    if (small && want("kpm")) {
+        stage("kpm");
         const std::vector<std::size_t> sizes =
             quick ? std::vector<std::size_t>{500} : std::vector<std::size_t>{2000, 10000};
         for (const std::size_t n : sizes) {
@@ -635,6 +553,7 @@ int main(int argc, char** argv) {
                     // One knob for both methods: the Pareto front compares them at equal budgets.
                     Row row{"dos_matvec", to_string(method) + ", " + name, "W1(D, D_exact) / omega_max"};
                     row.value = double(st.moments);
+                    row.n = n;
                     row.seconds = seconds;
                     row.error = w1 / w.back();
                     row.error2_name = "|N(omega < 0.03 omega_max) / N_exact - 1|";
@@ -655,11 +574,54 @@ int main(int argc, char** argv) {
                 }
         }
     }
+    if (small && !quick && want("critical_energy")) {
+        stage("critical_energy");
+        critical_energy_knob(rows);
+    }
+    // --- 8. Hard cases: Δφ = 1e-8, E/N = 1e-16, a degenerate spectrum. --------------------
+    if (small && want("hard_delta_phi")) {
+        stage("hard_delta_phi");
+        hard_delta_phi(rows, quick ? 64 : 256, 1e-6, 3);
+        hard_delta_phi(rows, quick ? 64 : 256, 1e-8, 3);
+    }
+    if (small && !quick && want("hard_energy")) {
+        stage("hard_energy");
+        hard_energy(rows, 2);
+    }
+    if (small && want("hard_degenerate")) {
+        stage("hard_degenerate");
+        hard_degenerate(rows, quick ? 1 : 3);
+    }
+    // --- 9. The sizes users run (accuracy_user.hpp). -------------------------------------
+    if (user) {
+        constexpr int kRepeats = 2;
+        if (want("eigensolver_tolerance")) {
+            stage("eigensolver tolerance, block and slice size at N = " + std::to_string(large_n));
+            eigensolver_user(rows, large_n, 100, 1000, kRepeats);
+        }
+        if (want("solver_method")) {
+            stage("solver crossover");
+            crossover_user(rows, {1000, 2000, 5000, 10000, 20000}, 2000, kRepeats);
+        }
+        for (std::size_t n : {std::size_t(1000), std::size_t(10000)}) {
+            stage("MD knobs at N = " + std::to_string(n));
+            md_user(rows, n, want, kRepeats);
+        }
+        if (want("minimizer")) {
+            stage("minimizer at N = 1e4");
+            minimizer_user(rows, 10000, kRepeats);
+        }
+        if (want("jamming_tolerance")) {
+            stage("jamming protocol tolerance at N = 1e4, delta_phi = 1e-6");
+            jamming_user(rows, 10000, 1e-6);
+        }
+    }
     mark_pareto(rows);
 
     // --- Output: JSON and a Markdown table. ----------------------------------------------
     nlohmann::json j;
     j["quick"] = quick;
+    j["size"] = size;
     j["seconds_total"] = since(t_start);
     j["rows"] = nlohmann::json::array();
     for (const Row& r : rows)
@@ -670,6 +632,9 @@ int main(int argc, char** argv) {
              {"error_name", r.error_name},
              {"error", r.error},
              {"seconds", r.seconds},
+             {"seconds_spread", r.seconds_spread},
+             {"repeats", r.repeats},
+             {"n", r.n},
              {"error2_name", r.error2_name},
              {"error2", std::isfinite(r.error2) ? nlohmann::json(r.error2) : nlohmann::json(nullptr)},
              {"error_floor", r.error_floor},
@@ -690,12 +655,15 @@ int main(int argc, char** argv) {
     };
     write_text(out_dir + "/accuracy.json", j.dump(2) + "\n");
     std::ostringstream md;
-    md << "| knob | setting | error measure | error | wall s | default | on Pareto front | details |\n";
-    md << "|---|---|---|---|---|---|---|---|\n";
+    md << "| knob | setting | N | error measure | error | wall s (best) | spread s | default | on Pareto front | "
+          "details "
+          "|\n";
+    md << "|---|---|---|---|---|---|---|---|---|---|\n";
     for (const Row& r : rows) {
-        char err[32], sec[32];
+        char err[32], sec[32], spread[32];
         std::snprintf(err, sizeof err, "%.3g", r.error);
         std::snprintf(sec, sizeof sec, "%.3g", r.seconds);
+        std::snprintf(spread, sizeof spread, r.repeats > 1 ? "%.2g" : "(1 run)", r.seconds_spread);
         std::string details;
         if (std::isfinite(r.error2)) {
             char buf[96];
@@ -721,9 +689,9 @@ int main(int argc, char** argv) {
                 text.insert(i, "\\");
             return text;
         };
-        md << "| " << r.knob << " | " << cell(r.setting) << " | " << cell(r.error_name) << " | " << err << " | " << sec
-           << " | " << (r.is_default ? "**yes**" : "") << " | " << (r.pareto ? "yes" : "no") << " | " << cell(details)
-           << " |\n";
+        md << "| " << r.knob << " | " << cell(r.setting) << " | " << r.n << " | " << cell(r.error_name) << " | " << err
+           << " | " << sec << " | " << spread << " | " << (r.is_default ? "**yes**" : "") << " | "
+           << (r.pareto ? "yes" : "no") << " | " << cell(details) << " |\n";
     }
     write_text(out_dir + "/accuracy.md", md.str());
     std::printf("%s\n", nlohmann::json{{"rows", rows.size()},

@@ -6,6 +6,7 @@
 #include <limits>
 #include <sstream>
 
+#include "accuracy_cli.hpp"
 #include "checks.hpp"
 #include "command.hpp"
 #include "jamvib/error.hpp"
@@ -22,6 +23,9 @@ struct ModesArgs {
     std::size_t lowest = 0;
     double alpha = 0;
     bool alpha_given = false;
+    std::string accuracy = "default";
+    double tolerance = 0;
+    bool tolerance_given = false;
 };
 
 /// Bytes from --memory-per-rank: a finite number > 0, optionally with K, M, G or T (powers of
@@ -113,6 +117,7 @@ int print_plan(const ModesArgs& a, const SpectrumPlan& plan) {
                 plan.factor_entries, plan.modes);
     return 0;
 }
+const std::vector<AccuracyOutput> modes_outputs{AccuracyOutput::frequencies};
 
 int run_modes(const ModesArgs& a, CLI::App& app) {
     JAMVIB_VERIFY(!(a.plan && !a.output.empty()),
@@ -135,6 +140,11 @@ int run_modes(const ModesArgs& a, CLI::App& app) {
     request.vectors = a.vectors;
     request.hessian.stressed = !a.unstressed;
     request.certify = !a.no_certify;
+    const AccuracySettings& accuracy = accuracy_settings(parse_accuracy(a.accuracy));
+    // NaN passes a range check (every comparison with it is false): refused here.
+    JAMVIB_VERIFY(!a.tolerance_given || (std::isfinite(a.tolerance) && a.tolerance >= 1e-15 && a.tolerance <= 0.1),
+                  "--tolerance: expected a relative tolerance in [1e-15, 0.1], got " + format_number(a.tolerance));
+    request.tolerance = a.tolerance_given ? a.tolerance : accuracy.eigensolver_tolerance;  // explicit wins
     if (app.count("--lowest")) {
         JAMVIB_VERIFY(a.lowest > 0, "--lowest: K must be at least 1");
         request.which = SpectrumRequest::Which::lowest;
@@ -153,9 +163,13 @@ int run_modes(const ModesArgs& a, CLI::App& app) {
     progress.update("solving (" + a.solver + ")", 0.1);
     const Spectrum s = compute_spectrum(packing, law, request);
     progress.done();
-    if (world_rank() == 0)
-        write_modes(a.output, s,
+    if (world_rank() == 0) {
+        AtomicOutput out(a.output);
+        write_modes(out.temporary_path(), s,
                     {a.file, law.alpha, law.sides, request.hessian.stressed, request.hessian.mass_weighted});
+        write_accuracy_attributes(out.temporary_path(), accuracy, modes_outputs);
+        out.commit();
+    }
     double max_residual = 0;
     for (double r : s.residuals) max_residual = std::max(max_residual, r);
     const std::vector<double> peaks = a.json ? peak_per_rank() : std::vector<double>{};
@@ -186,6 +200,8 @@ int run_modes(const ModesArgs& a, CLI::App& app) {
                             {"ranks", world_size()},
                             {"layout", to_string(s.layout)},
                             {"peak_memory_bytes_per_rank", peaks},
+                            {"accuracy", to_string(accuracy.level)},
+                            {"tolerance", request.tolerance},
                             {"seconds", s.seconds}};
         print_json(j);
         return 0;
@@ -238,6 +254,16 @@ Registrar reg("modes", "Eigenmodes of a packing's dynamical matrix (dense LAPACK
                   app.add_flag("--no-certify", a->no_certify,
                                "skip the inertia count (one indefinite factorization) that checks a --lowest K "
                                "solve for missed modes (default: certify)");
+                  app.add_option("--tolerance", a->tolerance,
+                                 "relative tolerance of the iterative solvers (default from --accuracy: "
+                                     + per_level([](const AccuracySettings& x) {
+                                           return format_number(x.eigensolver_tolerance);
+                                       })
+                                     + ")")
+                      ->check(CLI::Range(1e-15, 0.1))
+                      ->default_str("")
+                      ->each([a](const std::string&) { a->tolerance_given = true; });
+                  add_accuracy_option(app, a->accuracy, "--tolerance", modes_outputs);
                   app.add_option("--output,-o", a->output, "output mode file (HDF5)");
                   app.add_flag("--json", a->json, "print a one-line JSON summary on stdout");
                   return [a, &app] { return run_modes(*a, app); };

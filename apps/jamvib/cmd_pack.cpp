@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <optional>
 
+#include "accuracy_cli.hpp"
 #include "checks.hpp"
 #include "command.hpp"
 #include "jamvib/analysis.hpp"
@@ -29,7 +30,11 @@ struct PackArgs {
     bool json = false;
     bool alpha_given = false;
     bool extended = false;
+    std::string accuracy = "default";
 };
+
+/// What a packing's accuracy is judged by.
+const std::vector<AccuracyOutput> pack_outputs{AccuracyOutput::pressure, AccuracyOutput::force_balance};
 
 int run_pack(const PackArgs& a, CLI::App& app) {
     // The minimizers are serial: under mpirun rank 0 makes the packing once and the other
@@ -40,6 +45,9 @@ int run_pack(const PackArgs& a, CLI::App& app) {
     std::optional<bool> network_identical;
     Progress progress("pack");
     JAMVIB_VERIFY(!a.output.empty(), "pack: --output FILE is required");
+    const AccuracySettings& accuracy = accuracy_settings(parse_accuracy(a.accuracy));
+    MinimizeOptions minimize_options;
+    minimize_options.relative_force_tolerance = accuracy.relative_force_tolerance;
     const auto check = check_output(a.output, {a.from});  // before the minimization
     if (!a.from.empty()) {
         JAMVIB_VERIFY(app.count("-n") == 0 && app.count("--delta-phi") == 0 && app.count("--pressure") == 0,
@@ -49,7 +57,7 @@ int run_pack(const PackArgs& a, CLI::App& app) {
         law.validate();
         bool same = false;
         progress.update("re-minimizing with alpha = " + format_number(law.alpha), 0.5);
-        p = reminimize_with_law(in, law, &same);
+        p = reminimize_with_law(in, law, &same, minimize_options);
         network_identical = same;
     } else {
         JAMVIB_VERIFY(app.count("-n") == 1, "pack: -n N is required (or --from FILE)");
@@ -65,18 +73,26 @@ int run_pack(const PackArgs& a, CLI::App& app) {
         o.seed = a.seed;
         o.diameter_ratio = a.ratio;
         o.polydispersity = a.polydispersity;
+        o.delta_phi_tolerance = accuracy.delta_phi_tolerance;
+        o.minimize = minimize_options;
         o.progress = [&](const std::string& what, double f) { progress.update(what, f); };
         p = at_pressure ? make_packing_at_pressure(o, a.pressure) : make_jammed_packing(o);
     }
     std::optional<ExtendedReport> extended;
-    if (a.extended) {
+    if (a.extended || accuracy.extended_precision) {
         // Double-double positions (stored as /particles/all/position_low) and residuals,
         // double solves: force balance below the double rounding floor.
         progress.update("extended-precision refinement", 0.95);
         extended = refine_extended(p, PairLaw{p.parameters.alpha, Sides::single, 1.0});
     }
     progress.done();
-    write_packing(a.output, p);
+    {
+        // The packing and its accuracy attributes land together: both in the temporary, renamed.
+        AtomicOutput out(a.output);
+        write_packing(out.temporary_path(), p);
+        write_accuracy_attributes(out.temporary_path(), accuracy, pack_outputs);
+        out.commit();
+    }
     const PackingSummary s = summarize(p, PairLaw{p.parameters.alpha, Sides::single, 1.0});
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (a.json) {
@@ -130,6 +146,16 @@ Registrar reg(
         app.add_option("--output,-o", a->output, "output packing file (HDF5, H5MD)");
         app.add_flag("--extended-precision", a->extended,
                      "refine with double-double positions and residuals (stored as position_low)");
+        add_accuracy_option(
+            app, a->accuracy,
+            "the jamming protocol's delta_phi tolerance (" + per_level([](const AccuracySettings& x) {
+                return format_number(x.delta_phi_tolerance);
+            }) + "), the minimizer's force tolerance ("
+                + per_level([](const AccuracySettings& x) { return format_number(x.relative_force_tolerance); })
+                + ") and --extended-precision ("
+                + per_level([](const AccuracySettings& x) { return std::string(x.extended_precision ? "on" : "off"); })
+                + ")",
+            pack_outputs);
         app.add_flag("--json", a->json, "print a one-line JSON summary on stdout");
         return [a, &app] { return run_pack(*a, app); };
     });

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "accuracy_cli.hpp"
 #include "checks.hpp"
 #include "command.hpp"
 #include "io/h5file.hpp"
@@ -16,7 +17,7 @@ namespace jamvib::cli {
 namespace {
 
 struct RunArgs {
-    std::string scene, output_dir;
+    std::string scene, output_dir, accuracy;
     bool full = false, json = false, no_figures = false;
 };
 
@@ -102,6 +103,7 @@ int run_scene_command(const RunArgs& a) {
     if (!a.output_dir.empty()) check_directory_option(a.output_dir, "--output-dir");
     Scene scene = read_scene(a.scene, a.full);
     if (a.no_figures) scene.output.figures = false;
+    apply_accuracy_flag(scene, a.accuracy);
     Plan plan = make_plan(scene, scene_output_dir(scene, a.output_dir));
     RunOptions o;
     o.plot_dir = find_plot_dir(scene);
@@ -130,6 +132,9 @@ int run_scene_command(const RunArgs& a) {
                     {"output_dir", plan.output_dir},
                     {"stages_run", r.stages_run},
                     {"stages_cached", r.stages_cached},
+                    {"accuracy", to_string(plan.accuracy.level)},
+                    {"expected_error", {{to_string(plan.accuracy.headline), plan.accuracy.expected_error}}},
+                    {"predicted_seconds", plan.predicted_seconds},
                     {"seconds", r.seconds},
                     {"seeds_failed_jamming", unjammed},
                     {"outputs", r.outputs},
@@ -156,6 +161,10 @@ Registrar reg("run", "Run a scene: compute what it asks for, reusing every cache
                   app.add_option("--output-dir", a->output_dir, "results directory (default jamvib-out/<name>)");
                   app.add_flag("--full", a->full, "apply the scene's [full] table (the paper's statistics)");
                   app.add_flag("--no-figures", a->no_figures, "write the HDF5 result only");
+                  add_accuracy_option(app, a->accuracy,
+                                      "every stage's settings, replacing the scene's [accuracy] table (default: the "
+                                      "scene's, else default); the scene's own periods and segment_periods win",
+                                      scene_accuracy_outputs());
                   app.add_flag("--json", a->json, "print a one-line JSON summary");
                   return [a] { return run_scene_command(*a); };
               });

@@ -23,14 +23,19 @@ struct SweepArgs : MdArgs {
     bool resume = false, keep_points = false;
     std::size_t stop_after = 0;
     double bisection = 0.01;
+    bool bisection_given = false;
 };
+
+/// What a sweep reports, with the expected errors --accuracy states for them.
+const std::vector<AccuracyOutput> sweep_outputs{AccuracyOutput::critical_energy, AccuracyOutput::energy,
+                                                AccuracyOutput::vacf_dos};
 
 constexpr double min_bisection_tolerance = 1e3 * DBL_EPSILON;
 
 nlohmann::json finite_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
 void write_sweep(const std::string& path, const std::string& source, const Spectrum& s, const SweepOptions& o,
-                 const SweepResult& r) {
+                 const SweepResult& r, const AccuracySettings& accuracy) {
     AtomicOutput out(path);
     {
         auto f = h5md::create_file(out.temporary_path());
@@ -65,6 +70,7 @@ void write_sweep(const std::string& path, const std::string& source, const Spect
         f.write_attribute("/", "omega_max", r.omega_max);
         f.write_attribute("/", "vacf_resolution", r.vacf_resolution);
         f.write_attribute("/", "bisection_tolerance", o.bisection_tolerance);
+        write_accuracy_attributes(f, accuracy, sweep_outputs);
         f.close();
     }
     out.commit();
@@ -72,10 +78,12 @@ void write_sweep(const std::string& path, const std::string& source, const Spect
 
 int run_sweep_command(const SweepArgs& a) {
     JAMVIB_VERIFY(!a.output.empty(), "sweep: --output FILE is required");
+    const AccuracySettings& accuracy = md_accuracy(a);
+    const double bisection = a.bisection_given ? a.bisection : accuracy.bisection_tolerance;
     // Below ~1e3 ulp the bracket [E, E(1 + tol)] cannot shrink further in double precision
     // (the geometric midpoint rounds onto an end), so the bisection would never stop.
-    JAMVIB_VERIFY(a.bisection == 0 || a.bisection >= min_bisection_tolerance,
-                  "--bisection-tolerance: " + format_number(a.bisection) + " is below what double precision resolves (use 0 "
+    JAMVIB_VERIFY(bisection == 0 || bisection >= min_bisection_tolerance,
+                  "--bisection-tolerance: " + format_number(bisection) + " is below what double precision resolves (use 0 "
                   "for the grid only, or >= " + format_number(min_bisection_tolerance) + ")");
     const auto check = check_output(a.output, {a.file});  // before the points folder and the runs
     if (!a.checkpoints.empty()) check_directory_option(a.checkpoints, "--checkpoints");
@@ -84,7 +92,7 @@ int run_sweep_command(const SweepArgs& a) {
     o.perturbation = md_perturbation(a, false, "sweep");
     o.md = md_options(p, a);
     parse_energy_grid(a.energies, o.energy_min, o.energy_max, o.count);
-    o.bisection_tolerance = a.bisection;
+    o.bisection_tolerance = bisection;
     o.checkpoint_dir = a.checkpoints.empty() ? a.output + ".points" : a.checkpoints;
     o.resume = a.resume;
     o.stop_after = a.stop_after;
@@ -112,7 +120,7 @@ int run_sweep_command(const SweepArgs& a) {
     progress.done();
     const bool root = world_rank() == 0;
     if (r.complete && root) {
-        write_sweep(a.output, a.file, s, o, r);
+        write_sweep(a.output, a.file, s, o, r, accuracy);
         if (!a.keep_points) std::filesystem::remove_all(o.checkpoint_dir);
     }
     if (!root) return 0;
@@ -173,8 +181,15 @@ Registrar reg(
                "compute at most K new points per rank, then stop (staged runs; finish with --resume); 0: no limit")
             ->check(count_in(0, 1'000'000'000));
         app.add_option("--bisection-tolerance", a->bisection,
-                       "relative bracket width for E_c (0 = grid only; else >= 2.2e-13)")
-            ->check(nonnegative_number());
+                       "relative bracket width for E_c (0 = grid only; else >= 2.2e-13; default from --accuracy: fast "
+                           + format_number(accuracy_settings(Accuracy::fast).bisection_tolerance) + ", default "
+                           + format_number(accuracy_settings(Accuracy::standard).bisection_tolerance) + ", paper "
+                           + format_number(accuracy_settings(Accuracy::paper).bisection_tolerance) + ")")
+            ->check(nonnegative_number())
+            ->default_str("")
+            ->each([a](const std::string&) { a->bisection_given = true; });
+        add_accuracy_option(app, a->accuracy, "--dt-fraction, --periods, --segment-periods and --bisection-tolerance",
+                            sweep_outputs);
         return [a] { return run_sweep_command(*a); };
     });
 

@@ -24,7 +24,7 @@ struct VibrateArgs : MdArgs {
 
 // The run's results, into the open output file (which may already hold the trajectory).
 void write_vibration(h5::File& f, const std::string& source, const Spectrum& s, const MdResult& r,
-                     std::size_t trajectory_every) {
+                     std::size_t trajectory_every, const AccuracySettings& accuracy) {
     {
         const auto vec = [](const std::vector<double>& v) { return std::vector<hsize_t>{hsize_t(v.size())}; };
         f.make_group("/modes");
@@ -78,6 +78,7 @@ void write_vibration(h5::File& f, const std::string& source, const Spectrum& s, 
         f.write_attribute("/", "spectrum_modes", std::int64_t(r.spectrum_modes));
         f.write_attribute("/", "spectrum_solver", s.solver);
         f.write_attribute("/", "trajectory_every", std::int64_t(trajectory_every));
+        write_accuracy_attributes(f, accuracy, md_accuracy_outputs());
     }
 }
 
@@ -113,7 +114,7 @@ int run_vibrate(const VibrateArgs& a) {
     }
     const MdResult r = run_vibration(p, s, pert, o);
     progress.done();
-    write_vibration(f, a.file, s, r, a.trajectory);
+    write_vibration(f, a.file, s, r, a.trajectory, md_accuracy(a));
     const std::size_t frames = trajectory ? trajectory->frames() : 0;
     trajectory.reset();  // its datasets are closed before the file
     f.close();
@@ -195,6 +196,8 @@ Registrar reg("vibrate",
                       ->required()
                       ->check(positive_number());
                   add_run_options(app, *a);
+                  add_accuracy_option(app, a->accuracy, "--dt-fraction, --periods and --segment-periods",
+                                      md_accuracy_outputs());
                   app.add_option("--observe", a->observe, "vacf,covariance,contacts (any subset) or none");
 
                   app.add_option("--output,-o", a->output, "output file (HDF5, layout in data/README.md)");

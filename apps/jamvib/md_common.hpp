@@ -5,6 +5,7 @@
 #include <memory>
 #include <string>
 
+#include "accuracy_cli.hpp"
 #include "checks.hpp"
 #include "jamvib/error.hpp"
 #include "jamvib/md.hpp"
@@ -25,6 +26,9 @@ struct MdArgs {
     double segment_periods = MdOptions{}.segment_periods;
     double skin = 0;
     bool json = false;
+    /// --accuracy, and which of the settings it fills were given explicitly (those win).
+    std::string accuracy = "default";
+    bool dt_given = false, periods_given = false, segment_given = false;
     std::size_t dense_rows = VibrationSpectrumRequest{}.dense_rows, lowest = 0;
 };
 
@@ -72,22 +76,51 @@ inline void add_run_options(CLI::App& app, MdArgs& a) {
     app.add_option("--sides", a.sides,
                    "single (purely repulsive) or double (reference network springs); default: the packing's");
     app.add_option("--alpha", a.alpha, "law exponent > 0 (default: the packing's)")->check(positive_number());
-    auto* p = app.add_option("--periods", a.periods, "observation window after t1, in units of t1 = 2 pi/omega_1")
-                  ->check(positive_number());
+    auto* p =
+        app.add_option("--periods", a.periods,
+                       "observation window after t1, in units of t1 = 2 pi/omega_1 (default from --accuracy: fast "
+                           + format_number(accuracy_settings(Accuracy::fast).periods) + ", default "
+                           + format_number(accuracy_settings(Accuracy::standard).periods) + ", paper "
+                           + format_number(accuracy_settings(Accuracy::paper).periods) + ")")
+            ->check(positive_number())
+            ->default_str("")
+            ->each([&a](const std::string&) { a.periods_given = true; });
     auto* s = app.add_option("--steps", a.steps, "total steps (instead of --periods)")
                   ->check(count_in(1, 1'000'000'000'000ULL))
                   ->default_str("");
     p->excludes(s);
     app.add_option("--dt-fraction", a.dt_fraction,
-                   "timestep as a fraction of the shortest harmonic period 2 pi/omega_max")
-        ->check(positive_number());
+                   "timestep as a fraction of the shortest harmonic period 2 pi/omega_max (default from --accuracy: "
+                   "fast 1/"
+                       + format_number(1 / accuracy_settings(Accuracy::fast).dt_fraction) + ", default 1/"
+                       + format_number(1 / accuracy_settings(Accuracy::standard).dt_fraction) + ", paper 1/"
+                       + format_number(1 / accuracy_settings(Accuracy::paper).dt_fraction) + ")")
+        ->check(positive_number())
+        ->default_str("")
+        ->each([&a](const std::string&) { a.dt_given = true; });
     app.add_option("--segment-periods", a.segment_periods,
-                   "VACF segment length in units of t1 (frequency resolution omega_1/value)")
-        ->check(positive_number());
+                   "VACF segment length in units of t1 (frequency resolution omega_1/value; default from --accuracy: "
+                   "fast "
+                       + format_number(accuracy_settings(Accuracy::fast).segment_periods) + ", default "
+                       + format_number(accuracy_settings(Accuracy::standard).segment_periods) + ", paper "
+                       + format_number(accuracy_settings(Accuracy::paper).segment_periods) + ")")
+        ->check(positive_number())
+        ->default_str("")
+        ->each([&a](const std::string&) { a.segment_given = true; });
     app.add_option("--skin", a.skin, "Verlet skin for single-sided runs (0 = 0.1 sigma_min)")
         ->check(nonnegative_number());
     app.add_flag("--json", a.json, "print a one-line JSON summary on stdout");
 }
+
+/// The outputs of an MD run whose expected errors --accuracy states.
+inline const std::vector<AccuracyOutput>& md_accuracy_outputs() {
+    static const std::vector<AccuracyOutput> outputs{AccuracyOutput::energy, AccuracyOutput::vacf_dos,
+                                                     AccuracyOutput::covariance};
+    return outputs;
+}
+
+/// The settings of --accuracy (validated by the option's check).
+inline const AccuracySettings& md_accuracy(const MdArgs& a) { return accuracy_settings(parse_accuracy(a.accuracy)); }
 
 inline PairLaw md_law(const Packing& p, const MdArgs& a) {
     PairLaw law{a.alpha > 0 ? a.alpha : p.parameters.alpha, a.sides.empty() ? p.parameters.sides : parse_sides(a.sides),
@@ -111,10 +144,12 @@ inline Perturbation md_perturbation(const MdArgs& a, bool allow_random, const st
 inline MdOptions md_options(const Packing& p, const MdArgs& a) {
     MdOptions o;
     o.law = md_law(p, a);
-    o.dt_fraction = a.dt_fraction;
-    o.periods = a.periods;
+    // Explicit flags win over the preset.
+    const AccuracySettings& acc = md_accuracy(a);
+    o.dt_fraction = a.dt_given ? a.dt_fraction : acc.dt_fraction;
+    o.periods = a.periods_given ? a.periods : acc.periods;
     o.steps = a.steps;
-    o.segment_periods = a.segment_periods;
+    o.segment_periods = a.segment_given ? a.segment_periods : acc.segment_periods;
     o.skin = a.skin;
     return o;
 }

@@ -5,9 +5,27 @@
 #include <string>
 
 #include "cli_config.hpp"
+#include "jamvib/accuracy.hpp"
 #include "jamvib/scene.hpp"
 
 namespace jamvib::cli {
+
+/// --accuracy LEVEL of `run` and `plan`: replaces the scene's [accuracy] table (the command
+/// line wins over the file); empty keeps the scene's.
+inline void apply_accuracy_flag(Scene& scene, const std::string& level) {
+    if (level.empty()) return;
+    SceneAccuracy a;
+    a.preset = parse_accuracy(level);
+    a.source = "--accuracy";
+    scene.accuracy = a;
+}
+
+/// The scene outputs whose expected errors the --accuracy help of `run` and `plan` lists.
+inline const std::vector<AccuracyOutput>& scene_accuracy_outputs() {
+    static const std::vector<AccuracyOutput> outputs{AccuracyOutput::pressure, AccuracyOutput::frequencies,
+                                                     AccuracyOutput::vacf_dos, AccuracyOutput::critical_energy};
+    return outputs;
+}
 
 /// --output-dir, or jamvib-out/<scene name>[-full] in the working directory.
 inline std::string scene_output_dir(const Scene& scene, const std::string& given) {

@@ -2,6 +2,7 @@
 /// \file jamvib.hpp
 /// Umbrella header: every public header of the library (tests/consumer checks that none is
 /// left out).
+#include "jamvib/accuracy.hpp"
 #include "jamvib/analysis.hpp"
 #include "jamvib/error.hpp"
 #include "jamvib/export.hpp"

@@ -11,10 +11,12 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "jamvib/accuracy.hpp"
 #include "jamvib/law.hpp"
 
 namespace jamvib {
@@ -74,6 +76,8 @@ struct SceneMd {
     std::vector<std::string> observe{"vacf", "contacts"};
     double periods = 64;  ///< observation window in t₁ = 2π/ω₁
     double segment_periods = 16;
+    /// periods / segment_periods were written in the scene (they then win over [accuracy]).
+    bool periods_given = false, segment_given = false;
     std::uint64_t seed = 1;
 };
 
@@ -106,6 +110,15 @@ struct SceneOutput {
     std::vector<std::string> formats{"png", "pdf"};
 };
 
+/// [accuracy]: a preset, or a target from which the planner picks the cheapest preset.
+struct SceneAccuracy {
+    std::optional<Accuracy> preset;  ///< preset = "fast" | "default" | "paper"
+    /// target: relative error of the scene's headline quantity (scene_headline); NaN: none.
+    double target = std::numeric_limits<double>::quiet_NaN();
+    /// Where it came from, for messages: "[accuracy]" or a command-line flag.
+    std::string source = "[accuracy]";
+};
+
 /// A validated scene.
 struct Scene {
     std::string path;       ///< the file it was read from
@@ -123,6 +136,7 @@ struct Scene {
     std::optional<SceneForceMap> force_map;
     std::optional<ScenePeaks> peaks;
     SceneOutput output;
+    std::optional<SceneAccuracy> accuracy;
 
     /// All (alpha, sides) pairs, alpha-major.
     [[nodiscard]] std::vector<PairLaw> law_list() const;
@@ -156,6 +170,7 @@ struct Stage {
     std::string cache_path;           ///< where its result lives
     std::vector<std::size_t> inputs;  ///< indices of the stages it reads
     bool cached = false;              ///< its result already exists with this key
+    double predicted_seconds = 0;     ///< the cost model's wall time of this stage
     // what the stage does (fields used by its kind)
     std::size_t packing_index = 0;  ///< index into the packing list of the plan
     PairLaw law;
@@ -171,10 +186,28 @@ struct Stage {
 };
 std::string to_string(Stage::Kind kind);
 
+/// The quantity a scene's figure is about, whose relative error [accuracy] target bounds:
+/// E_c for a sweep, D(ω^v) for vibrate, the frequencies for dos / modes / gamma, force
+/// balance for force distributions and maps (three-disk model), else the pressure.
+AccuracyOutput scene_headline(const Scene& scene);
+
+/// The accuracy a plan runs at and why.
+struct PlanAccuracy {
+    Accuracy level = Accuracy::standard;
+    std::string reason;  ///< "[accuracy] target = 0.001 on critical_energy", "library defaults", ...
+    AccuracyOutput headline = AccuracyOutput::pressure;
+    double expected_error = 0;  ///< of the headline at this level
+    double target = std::numeric_limits<double>::quiet_NaN();
+};
+
 /// The stages of a scene, in an order that runs every input before its users.
 struct Plan {
     std::vector<Stage> stages;
     std::string output_dir, cache_dir, result_path;
+    PlanAccuracy accuracy;
+    /// Predicted wall seconds of the stages still to run (a cost model of each stage kind at
+    /// the plan's settings, calibrated on the quick scenes; CPU seconds of one idle core).
+    double predicted_seconds = 0;
     [[nodiscard]] std::size_t count(Stage::Kind kind) const;
     [[nodiscard]] std::size_t cached_count() const;
 };

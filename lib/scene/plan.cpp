@@ -169,11 +169,111 @@ void check_plan_size(const Scene& scene) {
                     + short_num(kMaxStages) + "; reduce [system] count or delta_phi, [law], or the energies");
 }
 
+PlanAccuracy choose_accuracy(const Scene& scene) {
+    PlanAccuracy a;
+    a.headline = scene_headline(scene);
+    if (!scene.accuracy) {
+        a.reason = "no [accuracy] table: the library defaults";
+    } else if (scene.accuracy->preset) {
+        a.level = *scene.accuracy->preset;
+        a.reason = scene.accuracy->source == "[accuracy]" ? "[accuracy] preset = \"" + to_string(a.level) + "\""
+                                                          : scene.accuracy->source + " " + to_string(a.level);
+    } else {
+        a.target = scene.accuracy->target;
+        a.level = accuracy_for_target(a.target, {a.headline}, scene.path + ": [accuracy] target");
+        a.reason = "[accuracy] target = " + short_num(a.target) + " on " + to_string(a.headline)
+                   + ": the cheapest preset whose expected error is within it";
+    }
+    a.expected_error = accuracy_settings(a.level).expected_error(a.headline);
+    return a;
+}
+
+// The cost model of one stage (wall seconds on one core), from the stage kind, N and the
+// plan's settings. Calibrated on the quick scenes and the pack / md benchmarks
+// (docs/benchmarks.md): a jamming protocol ~5e-5 N^1.5 s, a dense spectrum ~5e-10 (2N)^3 s,
+// MD ~(1e-8 + 2.5e-7/N) s per particle-step, steps = (1 + periods) (omega_max/omega_1) /
+// dt_fraction with omega_max/omega_1 ~ 6.5 sqrt(N) for these packings (37 for the N = 32
+// packing of data/packings, 17 ns per particle-step there). CPU seconds of one idle core: a
+// loaded machine's wall time is longer.
+struct CostModel {
+    const Scene& scene;
+    const AccuracySettings& acc;
+    std::vector<std::size_t> n_of_entry;  ///< disks of each system entry
+
+    [[nodiscard]] double md_run(std::size_t n, const SceneMd& req) const {
+        const double periods = req.periods_given ? req.periods : acc.periods;
+        const double steps = (1 + periods) * 6.5 * std::sqrt(double(n)) / acc.dt_fraction;
+        return 5e-3 + steps * double(n) * (1e-8 + 2.5e-7 / double(n));
+    }
+    [[nodiscard]] static double bisection_runs(double ratio, double tol) {
+        return std::ceil(std::log2(std::max(2.0, std::log(ratio) / std::log1p(tol))));
+    }
+    [[nodiscard]] double seconds(const Stage& s) const {
+        const double n = double(n_of_entry.empty() ? 3 : n_of_entry[std::min(s.packing_index, n_of_entry.size() - 1)]);
+        switch (s.kind) {
+            case Stage::Kind::packing:
+                return (s.source_file.empty() ? 5e-5 * std::pow(n, 1.5) : 1e-5 * std::pow(n, 1.5))
+                       * (acc.extended_precision ? 1.15 : 1.0);
+            case Stage::Kind::reminimize:
+                return 1e-5 * std::pow(n, 1.5) * (acc.extended_precision ? 1.15 : 1.0);
+            case Stage::Kind::three_disk:
+                return 0.01;
+            case Stage::Kind::modes:
+                if (scene.dos && scene.dos->method == "kpm")
+                    return 2e-8 * double(scene.dos->moments) * double(scene.dos->probes) * n * 6;
+                return 1e-3 + 5e-10 * std::pow(2 * n, 3);
+            case Stage::Kind::md:
+                return md_run(std::size_t(n), s.is_sweep ? *scene.sweep : *scene.vibrate);
+            case Stage::Kind::energy_search: {
+                const SceneMd& req = s.is_sweep ? *scene.sweep : *scene.vibrate;
+                double runs = 0;
+                if (s.is_sweep) {
+                    const auto& e = req.energies;
+                    const double ratio = e.size() > 1 ? e[1] / e[0] : 10.0;
+                    runs = 2 * bisection_runs(ratio, acc.bisection_tolerance);  // E_c and E_1
+                } else {
+                    runs = bisection_runs(1e12, acc.bisection_tolerance)
+                           + double(req.missing_contacts.size()) * bisection_runs(100, acc.bisection_tolerance);
+                }
+                return runs * md_run(std::size_t(n), req);
+            }
+            case Stage::Kind::force_map:
+                return 1e-6 * std::pow(double(scene.force_map->grid), 2);
+            case Stage::Kind::assemble:
+                return 0.05;
+            case Stage::Kind::figures:
+                return 3.0;
+        }
+        return 0;
+    }
+};
+
 }  // namespace
+
+AccuracyOutput scene_headline(const Scene& scene) {
+    if (scene.sweep) return AccuracyOutput::critical_energy;
+    if (scene.vibrate) return AccuracyOutput::vacf_dos;
+    if (scene.dos || scene.modes_requested || scene.gamma) return AccuracyOutput::frequencies;
+    if (scene.force_distribution || scene.force_map) return AccuracyOutput::force_balance;
+    return AccuracyOutput::pressure;
+}
 
 Plan make_plan(const Scene& scene, const std::string& output_dir) {
     check_plan_size(scene);
     Plan plan;
+    plan.accuracy = choose_accuracy(scene);
+    const AccuracySettings& acc = accuracy_settings(plan.accuracy.level);
+    // What the settings change enters the keys of the stages they change (packings: the
+    // minimizer and Δφ tolerance; MD and searches: timestep, window, bisection). The library
+    // defaults add nothing, so caches from before [accuracy] stay valid.
+    const bool non_default = plan.accuracy.level != Accuracy::standard;
+    const std::string pack_key = non_default
+                                     ? "|acc:" + num(acc.delta_phi_tolerance) + "," + num(acc.relative_force_tolerance)
+                                           + "," + (acc.extended_precision ? "x" : "d")
+                                     : std::string();
+    const std::string md_key = non_default ? "|acc:" + num(acc.dt_fraction) + "," + num(acc.periods) + ","
+                                                 + num(acc.segment_periods) + "," + num(acc.bisection_tolerance)
+                                           : std::string();
     plan.output_dir = output_dir;
     plan.cache_dir = (std::filesystem::path(output_dir) / "cache").string();
     plan.result_path = (std::filesystem::path(output_dir) / (scene.name + ".h5")).string();
@@ -240,7 +340,7 @@ Plan make_plan(const Scene& scene, const std::string& output_dir) {
                     s.law = PairLaw{alphas[0], Sides::single, 1.0};
                     s.key = content_hash(salt + "generate|" + std::to_string(scene.system.n) + "|" + num(dphi) + "|"
                                          + std::to_string(s.seed) + "|" + num(scene.system.diameter_ratio) + "|"
-                                         + num(alphas[0]));
+                                         + num(alphas[0]) + pack_key);
                     s.label = "packing N=" + std::to_string(scene.system.n) + " dphi=" + short_num(dphi)
                               + " seed=" + std::to_string(s.seed) + " alpha=" + short_num(alphas[0]);
                     s.cache_path = cache_file("packings", s.key);
@@ -252,7 +352,7 @@ Plan make_plan(const Scene& scene, const std::string& output_dir) {
                 s.kind = Stage::Kind::packing;
                 s.source_file = f;
                 s.law = PairLaw{alphas[0], Sides::single, 1.0};
-                s.key = content_hash(salt + "file|" + packing_hash(f) + "|" + num(alphas[0]));
+                s.key = content_hash(salt + "file|" + packing_hash(f) + "|" + num(alphas[0]) + pack_key);
                 s.label =
                     "packing " + std::filesystem::path(f).filename().string() + " at alpha=" + short_num(alphas[0]);
                 s.cache_path = cache_file("packings", s.key);
@@ -275,7 +375,7 @@ Plan make_plan(const Scene& scene, const std::string& output_dir) {
                 r.delta_phi = base.delta_phi;
                 r.seed = base.seed;
                 r.packing_index = e;
-                r.key = content_hash(salt + "reminimize|" + base.key + "|" + num(alphas[a]));
+                r.key = content_hash(salt + "reminimize|" + base.key + "|" + num(alphas[a]) + pack_key);
                 r.label = base.label + " -> re-minimized at alpha=" + short_num(alphas[a]);
                 r.reason = "alpha=" + short_num(alphas[a]) + " minimized from alpha=" + short_num(alphas[0]) +
                            "'s positions at the same phi; a pair whose contact network changes is left out of the "
@@ -345,7 +445,7 @@ Plan make_plan(const Scene& scene, const std::string& output_dir) {
         std::size_t li = 0;
         const std::string md_params = req->perturbation + "|" + std::to_string(req->mode) + "|"
                                       + std::to_string(req->seed) + "|" + num(req->periods) + "|"
-                                      + num(req->segment_periods);
+                                      + num(req->segment_periods) + md_key;
         for (const PairLaw& law : laws) {
             for (std::size_t e = 0; e < entries; ++e) {
                 const std::size_t mi = mode_stages[li * entries + e];
@@ -398,11 +498,11 @@ Plan make_plan(const Scene& scene, const std::string& output_dir) {
                     const std::string energy_key =
                         from_search ? "search:" + plan.stages[search].key + ":" + std::to_string(target) : num(energy);
                     if (from_search) s.inputs.push_back(search);
-                    s.key =
-                        content_hash(salt + "md|" + plan.stages[mi].key + "|" + req->perturbation + "|"
-                                     + std::to_string(req->mode) + "|" + energy_key + "|" + std::to_string(req->seed)
-                                     + "|" + num(req->periods) + "|" + num(req->segment_periods) + "|"
-                                     + (s.vacf ? "v" : "") + (s.covariance ? "c" : "") + (s.contacts ? "n" : ""));
+                    s.key = content_hash(salt + "md|" + plan.stages[mi].key + "|" + req->perturbation + "|"
+                                         + std::to_string(req->mode) + "|" + energy_key + "|"
+                                         + std::to_string(req->seed) + "|" + num(req->periods) + "|"
+                                         + num(req->segment_periods) + "|" + (s.vacf ? "v" : "")
+                                         + (s.covariance ? "c" : "") + (s.contacts ? "n" : "") + md_key);
                     const std::string energy_text =
                         from_search ? short_num(100 * req->missing_contacts[target]) + "% missing, E/N="
                                           + (std::isnan(energy) ? std::string("(after the search)") : short_num(energy))
@@ -498,7 +598,8 @@ Plan make_plan(const Scene& scene, const std::string& output_dir) {
         Stage s;
         s.kind = Stage::Kind::assemble;
         s.inputs = finals;
-        std::string k = salt + "assemble|" + scene.name + "|" + (scene.full ? "full" : "quick") + "|";
+        std::string k = salt + "assemble|" + scene.name + "|" + (scene.full ? "full" : "quick") + "|"
+                        + (non_default ? "accuracy " + to_string(plan.accuracy.level) + "|" : "");
         for (std::size_t i : finals) k += plan.stages[i].key + ",";
         if (scene.dos) k += "dos" + std::to_string(scene.dos->bins) + (scene.dos->scaled ? "s" : "") + "|";
         if (scene.force_distribution)
@@ -541,6 +642,14 @@ Plan make_plan(const Scene& scene, const std::string& output_dir) {
         if (s.kind != Stage::Kind::assemble && s.kind != Stage::Kind::figures) {
             s.cached = std::filesystem::exists(s.cache_path);
         }
+    CostModel cost{scene, acc, {}};
+    if (scene.system.kind == SystemKind::generate) cost.n_of_entry.assign(entries, scene.system.n);
+    else if (scene.system.kind == SystemKind::files)
+        for (const std::string& f : scene.system.files) cost.n_of_entry.push_back(read_packing(f).size());
+    for (auto& s : plan.stages) {
+        s.predicted_seconds = cost.seconds(s);
+        if (!s.cached) plan.predicted_seconds += s.predicted_seconds;
+    }
     return plan;
 }
 

@@ -14,6 +14,7 @@
 #include "core/process.hpp"
 #include "io/h5file.hpp"
 #include "io/h5md.hpp"
+#include "jamvib/accuracy.hpp"
 #include "jamvib/analysis.hpp"
 #include "jamvib/error.hpp"
 #include "jamvib/io.hpp"
@@ -24,6 +25,7 @@
 #include "jamvib/models.hpp"
 #include "jamvib/parallel.hpp"
 #include "jamvib/peaks.hpp"
+#include "jamvib/precision.hpp"
 #include "jamvib/scene.hpp"
 #include "jamvib/spectral_analysis.hpp"
 #include "jamvib/spectrum.hpp"
@@ -106,6 +108,16 @@ MdRecord read_md(const std::string& path) {
     return r;
 }
 
+// The MD settings of a scene's run: the plan's accuracy, where the scene does not set them.
+MdOptions md_options(const PairLaw& law, const SceneMd& req, const AccuracySettings& acc) {
+    MdOptions mo;
+    mo.law = law;
+    mo.dt_fraction = acc.dt_fraction;
+    mo.periods = req.periods_given ? req.periods : acc.periods;
+    mo.segment_periods = req.segment_given ? req.segment_periods : acc.segment_periods;
+    return mo;
+}
+
 // What an energy_search stage found (per mobile disk). Sweep: E_c and E_1 bisected between
 // the grid points around them. Vibrate: E_c bisected from a wide bracket, then one energy
 // per target fraction of missing contacts.
@@ -115,8 +127,8 @@ struct SearchResult {
     std::int64_t runs = 0;
 };
 
-// Relative width of every bisection bracket (the CLI's sweep uses the same 1 %).
-constexpr double search_tolerance = 0.01;
+// The relative width of every bisection bracket is the plan's AccuracySettings::bisection_tolerance
+// (1 % by default, as the CLI's sweep).
 // A target fraction f > 0 is met when a run's fraction lies within this of f: half the
 // ±5 % band the figures ask for, so the energy is well inside it.
 constexpr double fraction_tolerance = 0.025;
@@ -126,15 +138,13 @@ constexpr double fraction_tolerance = 0.025;
 constexpr double below_breaking = 0.1;
 
 SearchResult energy_search(const Packing& p, const Spectrum& sp, const PairLaw& law, const SceneMd& req,
-                           const std::vector<MdRecord>& grid) {
+                           const std::vector<MdRecord>& grid, const AccuracySettings& acc) {
+    const double search_tolerance = acc.bisection_tolerance;
     Perturbation pert;
     pert.kind = perturbation_kind(req.perturbation);
     pert.mode = req.mode;
     pert.seed = req.seed;
-    MdOptions mo;
-    mo.law = law;
-    mo.periods = req.periods;
-    mo.segment_periods = req.segment_periods;
+    MdOptions mo = md_options(law, req, acc);
     mo.observe.contacts = true;
     auto broken = [](const MdResult& r) { return r.contact_broken ? 1.0 : 0.0; };
     SearchResult out;
@@ -275,7 +285,7 @@ void write_md_group(h5::File& f, const std::string& g, const std::vector<MdRecor
     f.write_attribute(g, "omega_driven", driven);
     f.write_attribute(g, "omega_1", modes.frequencies.empty() ? nan : modes.frequencies[0]);
     f.write_attribute(g, "contacts_initial", runs.empty() ? std::int64_t(0) : runs[0].contacts_initial);
-    // E_c and E_1 come from the group's energy search (bisection to 1 %); NaN where the
+    // E_c and E_1 come from the group's energy search (bisection to the plan's tolerance); NaN where the
     // group has none or the range holds no crossing.
     f.write_attribute(g, "E_c", search ? search->ec : nan);
     f.write_attribute(g, "E_1", search ? search->e1 : nan);
@@ -401,6 +411,22 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
                                   : scene.system.kind == SystemKind::files  ? "files"
                                                                             : "three-disk"));
     if (scene.system.kind == SystemKind::generate) f.write_attribute("/", "n", std::int64_t(scene.system.n));
+    // The accuracy the stages ran at and the expected errors of what the scene reports.
+    {
+        const AccuracySettings& acc = accuracy_settings(plan.accuracy.level);
+        f.write_attribute("/", "accuracy", to_string(plan.accuracy.level));
+        f.write_attribute("/", "accuracy_reason", plan.accuracy.reason);
+        f.write_attribute("/", "headline", to_string(plan.accuracy.headline));
+        if (std::isfinite(plan.accuracy.target)) f.write_attribute("/", "accuracy_target", plan.accuracy.target);
+        std::vector<AccuracyOutput> outputs{AccuracyOutput::pressure, AccuracyOutput::force_balance};
+        if (scene.dos || scene.modes_requested || scene.gamma) outputs.push_back(AccuracyOutput::frequencies);
+        if (scene.vibrate || scene.sweep) {
+            outputs.push_back(AccuracyOutput::energy);
+            outputs.push_back(AccuracyOutput::vacf_dos);
+        }
+        if (scene.sweep) outputs.push_back(AccuracyOutput::critical_energy);
+        for (const auto& [name, value] : expected_error_attributes(acc, outputs)) f.write_attribute("/", name, value);
+    }
     // Gather modes and packings per law, grouped by Δφ (in the order of first appearance).
     std::vector<double> dphis;
     std::map<std::string, std::map<std::size_t, std::vector<std::vector<double>>>> freq,
@@ -793,6 +819,9 @@ RunReport run_stages(const Scene& scene, Plan& plan, const RunOptions& opt) {
             in >> key >> script;
             s.cached = script == script_stamp;
         }
+    const AccuracySettings& acc = accuracy_settings(plan.accuracy.level);
+    MinimizeOptions minimize_options;
+    minimize_options.relative_force_tolerance = acc.relative_force_tolerance;
     std::vector<int> owner(total, 0);
     {
         std::vector<std::size_t> dealt(levels, 0);
@@ -845,7 +874,7 @@ RunReport run_stages(const Scene& scene, Plan& plan, const RunOptions& opt) {
                         p = read_packing(s.source_file);
                         if (p.parameters.alpha != s.law.alpha) {
                             bool same = false;
-                            p = reminimize_with_law(p, s.law, &same);
+                            p = reminimize_with_law(p, s.law, &same, minimize_options);
                         }
                     } else {
                         JammingOptions o;
@@ -854,8 +883,11 @@ RunReport run_stages(const Scene& scene, Plan& plan, const RunOptions& opt) {
                         o.alpha = s.law.alpha;
                         o.seed = s.seed;
                         o.diameter_ratio = scene.system.diameter_ratio;
+                        o.delta_phi_tolerance = acc.delta_phi_tolerance;
+                        o.minimize = minimize_options;
                         try {
                             p = make_jammed_packing(o);
+                            if (acc.extended_precision) refine_extended(p, PairLaw{s.law.alpha, Sides::single, 1.0});
                         } catch (const Error& e) {
                             // Ensembles replace the seed by a spare one (see write_failure).
                             const bool ensemble = scene.dos || scene.force_distribution || scene.gamma;
@@ -870,7 +902,8 @@ RunReport run_stages(const Scene& scene, Plan& plan, const RunOptions& opt) {
                 }
                 case Stage::Kind::reminimize: {
                     bool same = false;
-                    const Packing p = reminimize_with_law(read_packing(input_path(0)), s.law, &same);
+                    Packing p = reminimize_with_law(read_packing(input_path(0)), s.law, &same, minimize_options);
+                    if (acc.extended_precision) refine_extended(p, PairLaw{s.law.alpha, Sides::single, 1.0});
                     write_packing(s.cache_path, p);
                     break;
                 }
@@ -927,10 +960,7 @@ RunReport run_stages(const Scene& scene, Plan& plan, const RunOptions& opt) {
                         JAMVIB_VERIFY(req.mode <= sp.size(), scene.path + ": mode " + std::to_string(req.mode)
                                                                  + " does not exist (the packing has "
                                                                  + std::to_string(sp.size()) + " non-trivial modes)");
-                    MdOptions mo;
-                    mo.law = s.law;
-                    mo.periods = req.periods;
-                    mo.segment_periods = req.segment_periods;
+                    MdOptions mo = md_options(s.law, req, acc);
                     mo.observe.vacf = s.vacf;
                     mo.observe.covariance = s.covariance;
                     mo.observe.contacts = s.contacts;
@@ -943,7 +973,7 @@ RunReport run_stages(const Scene& scene, Plan& plan, const RunOptions& opt) {
                     const SceneMd& req = s.is_sweep ? *scene.sweep : *scene.vibrate;
                     std::vector<MdRecord> grid;
                     for (std::size_t k = 2; k < s.inputs.size(); ++k) grid.push_back(read_md(input_path(k)));
-                    write_search(s.cache_path, s.key, energy_search(p, sp, s.law, req, grid));
+                    write_search(s.cache_path, s.key, energy_search(p, sp, s.law, req, grid, acc));
                     break;
                 }
                 case Stage::Kind::force_map: {

@@ -168,6 +168,8 @@ SceneMd read_md(TableReader& r) {
     m.perturbation = r.string("perturbation", m.perturbation, {"mode", "all", "random"});
     m.mode = std::size_t(r.integer("mode", std::int64_t(m.mode), 1, 1'000'000));
     m.observe = r.strings("observe", m.observe, observers, 1, 3);
+    m.periods_given = r.has("periods");
+    m.segment_given = r.has("segment_periods");
     m.periods = r.number("periods", m.periods, 1.0, 1e6);
     m.segment_periods = r.number("segment_periods", m.segment_periods, 1.0, 1e6);
     m.seed = std::uint64_t(r.integer("seed", 1, 0, INT64_MAX));
@@ -379,6 +381,28 @@ Scene build(const toml::table& root, const toml::table* full, const std::string&
         s.output.formats = r.strings("formats", s.output.formats, {"png", "pdf", "svg"}, 1, 3);
         r.finish();
     }
+    if (const toml::table* t = table("accuracy")) {
+        TableReader r(*t, source, "accuracy", over(t));
+        SceneAccuracy acc;
+        if (r.has("preset")) acc.preset = parse_accuracy(r.string("preset", "default", {"fast", "default", "paper"}));
+        if (r.has("target")) {
+            const toml::node* n = r.node("target");
+            double v = 0;
+            if (auto i = n->as_integer()) v = double(i->get());
+            else if (auto f = n->as_floating_point()) v = f->get();
+            else r.fail(*n, "target", std::string("expected a number, got ") + TableReader::type_name(*n));
+            // TOML writes nan and inf; a relative error must be finite and > 0.
+            if (!std::isfinite(v) || v <= 0)
+                r.fail(*n, "target", "expected a relative error > 0, got " + format_number(v));
+            if (v >= 1) r.fail(*n, "target", "a relative error of " + format_number(v) + " (>= 1) asks for nothing");
+            acc.target = v;
+        }
+        r.finish();  // an unknown key first: it may be a misspelt preset or target
+        if (acc.preset && std::isfinite(acc.target))
+            r.fail_table("give preset or target, not both (a target picks the preset)");
+        if (!acc.preset && !std::isfinite(acc.target)) r.fail_table("expected preset = \"...\" or target = NUMBER");
+        s.accuracy = acc;
+    }
     table("full");  // validated by the caller
     top.finish();
     // KPM computes no eigenpairs: nothing else in the scene may need them.
@@ -429,8 +453,8 @@ Scene parse_scene(const std::string& text, const std::string& source, const std:
     const toml::table* f = root["full"].as_table();
     if (f) {
         static const std::set<std::string> tables{
-            "scene", "system",   "law",       "modes", "dos",   "force_distribution", "gamma", "vibrate",
-            "sweep", "validate", "force_map", "peaks", "output"};
+            "scene",    "system",    "law",   "modes",  "dos",     "force_distribution", "gamma", "vibrate", "sweep",
+            "validate", "force_map", "peaks", "output", "accuracy"};
         for (const auto& [k, v] : *f) {
             const std::string key(k.str());
             if (!tables.count(key)) {

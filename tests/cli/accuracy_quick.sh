@@ -25,7 +25,8 @@ assert all(v == 1 for v in c.values()) and len(c) == len({r["knob"] for r in row
 # The requirement: every default sits on the measured Pareto front (the timings
 # that decide it are best-of-2..4 where runs are short, and for the sub-ms minimizer runs
 # the best of 5 round-robin blocks of >= 20 ms; see mark_pareto for the margins).
-off = [(r["knob"], r["setting"]) for r in rows if r["default"] and not r["pareto"]]
+# The hard cases measure what the hard regime costs at the defaults, not where they sit.
+off = [(r["knob"], r["setting"]) for r in rows if r["default"] and not r["pareto"] and not r["knob"].startswith("hard_")]
 assert not off, ("defaults off the front", off)
 # Minimizer: the omega_1 floor is the max over 48 Newton-at-the-floor draws; the maxima of
 # its two halves of 24 agreed within 1.6x in every run measured (and 8 disjoint sets of 48
@@ -40,6 +41,17 @@ for a in ["minimizer_alpha1", "minimizer_alpha1.5"]:
 # record_length measures resolution and noise; both must be there and finite.
 rl = [r for r in rows if r["knob"] == "record_length"]
 assert rl and all(r["error"] > 0 and r["error2"] is not None and r["error2"] > 0 for r in rl), rl
+# Every row says its N, and rows timed over repeats their spread.
+assert all(r["n"] > 0 and r["seconds_spread"] >= 0 and r["repeats"] >= 1 for r in rows), rows
+# Hard cases: extended precision balances forces near onset where double stalls, and the
+# degenerate crystal's lowest 40 come out complete against dense LAPACK.
+hd = {r["setting"]: r for r in rows if r["knob"] == "hard_delta_phi1e-08"}
+assert hd["protocol + extended precision"]["error"] < 1e-14 < hd["protocol, Newton tol 1e-13 (default)"]["error"], hd
+assert all(r["error2"] == 0 for r in rows if r["knob"] == "hard_degenerate_crystal"), "crystal: missed eigenvalues"
+# E_c: the bisection bounds the error by half its tolerance (rows of the critical_energy knob).
+for r in rows:
+    if r["knob"] == "critical_energy":
+        assert r["error"] <= r["value"] / 2 + 1e-5, r
 # Extended precision reaches the 1e-12 target where double stalls (minimizer rows).
 ext = [r for r in rows if r["knob"].startswith("minimizer") and "extended" in r["setting"]]
 assert ext and all(r["extra"]["force_residual_dd"] <= 1e-12 for r in ext), ext

@@ -18,7 +18,8 @@ int main() {
     // All non-trivial modes (the reduced rows less the deflated translations), none negative.
     const bool spectrum_ok = modes.complete() && modes.n_negative == 0;
     const void* declarations[] = {
-        reinterpret_cast<const void*>(&jamvib::format_number),  // error.hpp
+        reinterpret_cast<const void*>(&jamvib::accuracy_settings),  // accuracy.hpp
+        reinterpret_cast<const void*>(&jamvib::format_number),      // error.hpp
         reinterpret_cast<const void*>(
             static_cast<jamvib::Packing (*)(const std::string&)>(&jamvib::read_packing)),  // io.hpp
         reinterpret_cast<const void*>(&jamvib::hessian_pair_blocks),                       // hessian.hpp

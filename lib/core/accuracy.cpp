@@ -1,0 +1,123 @@
+// The accuracy presets: one table of settings and expected errors.
+#include "jamvib/accuracy.hpp"
+
+#include <array>
+#include <cmath>
+
+#include "jamvib/error.hpp"
+
+namespace jamvib {
+namespace {
+
+struct Level {
+    AccuracySettings settings;
+    /// Expected errors, indexed by AccuracyOutput.
+    std::array<double, 7> expected;
+};
+
+// The table. Every value is a point on a front of jamvib-bench-accuracy (docs/benchmarks.md,
+// "accuracy" reports), named by knob and row:
+//  - delta_phi_tolerance: jamming_tolerance_N1e4 rows 1e-2 / 1e-3 / 1e-4; P ∝ Δφ^α, so the
+//    pressure error is at most α (≤ 1.5) times the Δφ tolerance.
+//  - relative_force_tolerance, extended_precision: minimizer_alpha1/1.5 and minimizer_N1e4
+//    ("Newton, tol 1e-10", "Newton, tol 1e-13 (default)", "Newton + extended precision");
+//    the force balance a double minimum reaches near onset is the hard_delta_phi rows'
+//    (1e-8 at Δφ = 1e-6, 2e-6 at 1e-8), which only extended precision brings below 1e-14.
+//  - eigensolver_tolerance: eigensolver_tolerance (N = 128) and eigensolver_tolerance_N1e5
+//    rows 1e-8 / 1e-12; the eigenvalues converge past the tolerance (error ~ tolerance²
+//    relative to the gap), which the frequency errors below state as measured bounds.
+//  - dt_fraction: md_timestep rows 1/30, 1/60, 1/120 (energy fluctuation ∝ dt²).
+//  - periods, segment_periods: record_length rows (32, 8), (64, 16), (256, 64) and
+//    covariance_length rows 32 / 64 / 256.
+//  - bisection_tolerance: E_c is the geometric midpoint of a bracket of relative width
+//    tol, so |E_c/E_c,converged − 1| ≤ tol/2 while the timestep's effect on E_c is far
+//    below it (at N = 32, mode 12: dt 1/30 and 1/60 gave the same bracket; data/packings
+//    n32 sweep rows of docs/design.md "Accuracy presets").
+// Expected errors are bounds from those rows (the largest measured value, rounded up to the
+// next 1, 2 or 5): pressure, force balance, frequencies, energy, D(ω^v), ω^c, E_c.
+const std::array<Level, 3> kLevels = {{
+    {{Accuracy::fast, 1e-2, 1e-10, false, 1e-8, 1.0 / 30.0, 32, 8, 0.03},
+     {1.5e-2, 1e-10, 1e-9, 2e-3, 0.5, 0.1, 1.5e-2}},
+    {{Accuracy::standard, 1e-3, 1e-13, false, 1e-12, 1.0 / 60.0, 64, 16, 0.01},
+     {1.5e-3, 1e-8, 1e-12, 5e-4, 0.2, 5e-2, 5e-3}},
+    {{Accuracy::paper, 1e-4, 1e-13, true, 1e-14, 1.0 / 120.0, 256, 64, 0.001},
+     {1.5e-4, 1e-14, 1e-13, 1.5e-4, 5e-2, 2e-2, 5e-4}},
+}};
+
+const Level& level_of(Accuracy a) { return kLevels[std::size_t(a)]; }
+
+}  // namespace
+
+Accuracy parse_accuracy(const std::string& text, const std::string& what) {
+    if (text == "fast") return Accuracy::fast;
+    if (text == "default") return Accuracy::standard;
+    if (text == "paper") return Accuracy::paper;
+    input_error(what + ": unknown accuracy '" + text + "' (expected fast, default or paper)");
+}
+
+std::string to_string(Accuracy level) {
+    switch (level) {
+        case Accuracy::fast:
+            return "fast";
+        case Accuracy::standard:
+            return "default";
+        case Accuracy::paper:
+            return "paper";
+    }
+    return "?";
+}
+
+std::string to_string(AccuracyOutput output) {
+    switch (output) {
+        case AccuracyOutput::pressure:
+            return "pressure";
+        case AccuracyOutput::force_balance:
+            return "force_balance";
+        case AccuracyOutput::frequencies:
+            return "frequencies";
+        case AccuracyOutput::energy:
+            return "energy";
+        case AccuracyOutput::vacf_dos:
+            return "vacf_dos";
+        case AccuracyOutput::covariance:
+            return "covariance";
+        case AccuracyOutput::critical_energy:
+            return "critical_energy";
+    }
+    return "?";
+}
+
+const AccuracySettings& accuracy_settings(Accuracy level) { return level_of(level).settings; }
+
+double AccuracySettings::md_cost_factor() const {
+    const AccuracySettings& d = accuracy_settings(Accuracy::standard);
+    return ((1 + periods) / dt_fraction) / ((1 + d.periods) / d.dt_fraction);
+}
+
+double AccuracySettings::expected_error(AccuracyOutput output) const {
+    return level_of(level).expected[std::size_t(output)];
+}
+
+Accuracy accuracy_for_target(double target, const std::vector<AccuracyOutput>& outputs, const std::string& what) {
+    JAMVIB_VERIFY(std::isfinite(target) && target > 0,
+                  what + ": expected a relative error > 0, got " + format_number(target));
+    for (const Level& l : kLevels) {
+        bool ok = true;
+        for (AccuracyOutput o : outputs) ok = ok && l.settings.expected_error(o) <= target;
+        if (ok) return l.settings.level;
+    }
+    std::string best;
+    for (AccuracyOutput o : outputs)
+        best +=
+            (best.empty() ? "" : ", ") + to_string(o) + " " + format_number(kLevels.back().settings.expected_error(o));
+    input_error(what + ": " + format_number(target) + " is below what the paper accuracy reaches (" + best + ")");
+}
+
+std::vector<std::pair<std::string, double>> expected_error_attributes(const AccuracySettings& settings,
+                                                                      const std::vector<AccuracyOutput>& outputs) {
+    std::vector<std::pair<std::string, double>> out;
+    for (AccuracyOutput o : outputs) out.emplace_back("expected_error_" + to_string(o), settings.expected_error(o));
+    return out;
+}
+
+}  // namespace jamvib
