@@ -60,9 +60,18 @@ int main(int argc, char** argv) {
         ->check(CLI::Range(std::size_t(1000), std::size_t(10'000'000)))
         ->capture_default_str();
     std::vector<std::string> knobs;
-    const std::vector<std::string> all_knobs = {
-        "md_timestep", "record_length",     "covariance_length", "eigensolver_tolerance", "solver_method",  "minimizer",
-        "kpm",         "jamming_tolerance", "hard_delta_phi",    "hard_energy",           "hard_degenerate"};
+    const std::vector<std::string> all_knobs = {"md_timestep",
+                                                "record_length",
+                                                "covariance_length",
+                                                "eigensolver_tolerance",
+                                                "solver_method",
+                                                "minimizer",
+                                                "kpm",
+                                                "jamming_tolerance",
+                                                "hard_delta_phi",
+                                                "hard_energy",
+                                                "hard_degenerate",
+                                                "critical_energy"};
     app.add_option("--knob", knobs, "measure only these knobs (repeatable; default all)")
         ->check(CLI::IsMember(all_knobs));
     if (const auto status = jamvib::bench::parse_command_line(app, argc, argv)) return *status;

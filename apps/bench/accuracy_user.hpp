@@ -144,8 +144,8 @@ inline void eigensolver_user(std::vector<Row>& rows, std::size_t n, std::size_t 
 }
 
 /// Dense against shift-invert (lowest 20) and slicing (a band of about 200 modes) at the
-/// sizes of the crossover. Dense is skipped above \p dense_max_n (its N³ cost: ~30 s at
-/// N = 2000 on this kind of machine would be an hour at N = 2e4); the row says so.
+/// sizes of the crossover. Dense is skipped above \p dense_max_n: its cost grows as N³, so the
+/// size where it is still affordable bounds the crossover rows (the report has no dense row there).
 inline void crossover_user(std::vector<Row>& rows, const std::vector<std::size_t>& sizes, std::size_t dense_max_n,
                            int repeats) {
     const PairLaw linear{1.0, Sides::single};

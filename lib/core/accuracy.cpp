@@ -29,10 +29,9 @@ struct Level {
 //  - dt_fraction: md_timestep rows 1/30, 1/60, 1/120 (energy fluctuation ∝ dt²).
 //  - periods, segment_periods: record_length rows (32, 8), (64, 16), (256, 64) and
 //    covariance_length rows 32 / 64 / 256.
-//  - bisection_tolerance: E_c is the geometric midpoint of a bracket of relative width
-//    tol, so |E_c/E_c,converged − 1| ≤ tol/2 while the timestep's effect on E_c is far
-//    below it (at N = 32, mode 12: dt 1/30 and 1/60 gave the same bracket; data/packings
-//    n32 sweep rows of docs/design.md "Accuracy presets").
+//  - bisection_tolerance: critical_energy rows (bisection 0.03 / 0.01 / 0.001): E_c is the
+//    geometric midpoint of a bracket of relative width tol, so |E_c/E_c,converged − 1| ≤ tol/2,
+//    the timestep's effect on E_c being far below it (the rows at dt 1/30 and 1/60).
 // Expected errors are bounds from those rows (the largest measured value, rounded up to the
 // next 1, 2 or 5): pressure, force balance, frequencies, energy, D(ω^v), ω^c, E_c.
 const std::array<Level, 3> kLevels = {{

@@ -192,9 +192,8 @@ PlanAccuracy choose_accuracy(const Scene& scene) {
 // plan's settings. Calibrated on the quick scenes and the pack / md benchmarks
 // (docs/benchmarks.md): a jamming protocol ~5e-5 N^1.5 s, a dense spectrum ~5e-10 (2N)^3 s,
 // MD ~(1e-8 + 2.5e-7/N) s per particle-step, steps = (1 + periods) (omega_max/omega_1) /
-// dt_fraction with omega_max/omega_1 ~ 6.5 sqrt(N) for these packings (37 for the N = 32
-// packing of data/packings, 17 ns per particle-step there). CPU seconds of one idle core: a
-// loaded machine's wall time is longer.
+// dt_fraction with omega_max/omega_1 ~ 6.5 sqrt(N) for these packings. CPU seconds of one
+// idle core: a loaded machine's wall time is longer.
 struct CostModel {
     const Scene& scene;
     const AccuracySettings& acc;
