@@ -13,18 +13,19 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
+import matplotlib.ticker
 
 
-def main():
-    if len(sys.argv) != 3:
-        sys.exit("usage: accuracy_plot.py accuracy.json output.png")
-    with open(sys.argv[1]) as f:
-        rows = json.load(f)["rows"]
+def plot(rows, output):
+    """Writes the Pareto panels of \p rows (the report's "rows") to the PNG \p output."""
     panels = []  # (knob, error field, error name field)
     for r in rows:
         if (r["knob"], "error", "error_name") not in panels:
             panels.append((r["knob"], "error", "error_name"))
-        if r.get("error2") is not None and (r["knob"], "error2", "error2_name") not in panels:
+        # A second objective that is zero in every row (e.g. no eigenvalue missed) has nothing
+        # to draw on a log axis; the table in docs/benchmarks.md lists it.
+        nonzero = any((q.get("error2") or 0) > 0 for q in rows if q["knob"] == r["knob"])
+        if nonzero and r.get("error2") is not None and (r["knob"], "error2", "error2_name") not in panels:
             panels.append((r["knob"], "error2", "error2_name"))
     knobs = panels
     cols = 3
@@ -42,13 +43,30 @@ def main():
         if not multi:
             front = sorted((r for r in pts if r["pareto"]), key=lambda r: r["seconds"])
             ax.loglog([r["seconds"] for r in front], [max(r[field], 1e-17) for r in front], "-", color="C0", lw=0.8)
-        ax.set_title(knob + (" (second objective)" if field == "error2" else ""), fontsize=9)
-        ax.set_xlabel("wall time [s]")
+        n = pts[0].get("n")
+        ax.set_title(knob + (f" (N = {n})" if n else "") + (" (second objective)" if field == "error2" else ""),
+                     fontsize=9)
+        # Within less than a decade of wall time, log axes label their minor ticks until they
+        # overlap: widen to one decade around the points and label the major ticks only.
+        times = [r["seconds"] for r in pts if r["seconds"] > 0]
+        if times and max(times) / min(times) < 10:
+            mid = (max(times) * min(times)) ** 0.5
+            ax.set_xlim(mid / 10**0.5, mid * 10**0.5)
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        ax.set_xlabel("wall time [s] (best of repeats)")
         ax.set_ylabel(pts[0][name], fontsize=7)
     for ax in list(axes.flat)[len(knobs):]:
         ax.axis("off")
     fig.tight_layout()
-    fig.savefig(sys.argv[2], dpi=110)
+    fig.savefig(output, dpi=110)
+    plt.close(fig)
+
+
+def main():
+    if len(sys.argv) != 3:
+        sys.exit("usage: accuracy_plot.py accuracy.json output.png")
+    with open(sys.argv[1]) as f:
+        plot(json.load(f)["rows"], sys.argv[2])
 
 
 if __name__ == "__main__":

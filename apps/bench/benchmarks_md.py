@@ -3,6 +3,9 @@
 
 usage: benchmarks_md.py [--check]
 
+Accuracy reports (docs/benchmarks/accuracy*.json) also get one paragraph per knob, generated
+from their rows, and their Pareto figure docs/figures/NAME.png (apps/bench/accuracy_plot.py).
+
 Each report (written by record.py) carries its command, date, commit and machine; this
 script only formats them, so the page cannot disagree with the measurements. --check
 exits 1 if docs/benchmarks.md differs from what the reports give (a stale page).
@@ -83,11 +86,91 @@ def render_spectrum(res):
     return out
 
 
-def render_accuracy(res):
+# Why each knob's default sits where it does: prose only, every number comes from the rows.
+KNOB_NOTES = {
+    "md_timestep": "Velocity Verlet's energy error falls as dt squared while the cost grows as 1/dt; the default "
+                   "is the largest step whose energy fluctuation stays far below what D(omega^v) resolves.",
+    "record_length": "The segment length sets the resolution and the number of segments the noise; the default "
+                     "resolves the paper's lines at the lowest cost that also averages over time origins.",
+    "covariance_length": "omega^c converges with the sampled window; the default window is the vibrate default, so "
+                         "a run that observes both pays once.",
+    "eigensolver_tolerance": "The tolerance bounds the residuals and the eigenvalues converge past it, so tighter "
+                             "tolerances cost a few iterations and buy accuracy only down to rounding.",
+    "eigensolver_block": "Blocks turn the Krylov basis work into BLAS-3; the automatic block is the default.",
+    "slice_size": "Slices trade factorizations (one per slice) against basis size; every size must find the same "
+                  "modes, which the second error checks.",
+    "solver_method": "The automatic choice is dense while every mode is cheap and shift-invert beyond; slicing is "
+                     "for a band of modes.",
+    "minimizer": "Newton to the rounding floor is the default: omega_1 and force balance both depend on it, and "
+                 "extended precision is the only way below the floor.",
+    "jamming_tolerance": "The pressure scales as delta_phi^alpha, so the delta_phi tolerance sets the pressure's "
+                         "error directly.",
+    "critical_energy": "E_c is the midpoint of a bracket, so its error is at most half the bisection tolerance; the "
+                       "timestep moves it far less.",
+    "kpm_dos": "W1 is limited by the probes from a few hundred moments on, while the low-frequency count needs the "
+               "resolution of the moments.",
+    "hard": "The hard regime: what keeping the result accurate costs, at the defaults and with extended precision or "
+            "tighter settings (the defaults are not chosen here).",
+}
+
+
+def knob_family(knob):
+    for k in sorted(KNOB_NOTES, key=len, reverse=True):
+        if knob.startswith(k):
+            return k
+    return None
+
+
+def knob_paragraph(knob, rows):
+    """One paragraph per knob, generated from its rows: the front, what a second buys, the default."""
+    first = rows[0]
+    sizes = sorted({r.get("n") for r in rows if r.get("n")})
+    head = f"**{knob}** (N = {', '.join(g(n) for n in sizes) or '?'}; error: {first.get('error_name')}"
+    head += f"; second error: {first.get('error2_name')})." if first.get("error2_name") else ")."
+    front = sorted((r for r in rows if r.get("pareto")), key=lambda r: r["seconds"])
+    out = [head]
+    if front:
+        out.append("On the measured front: " + "; ".join(
+            f"{r['setting']}: {g(r['error'])} in {g(r['seconds'])} s" for r in front) + ".")
+    if len(front) >= 2:
+        cheap = front[0]
+        best = min(front, key=lambda r: (max(r["error"], r.get("error_floor") or 0), r["seconds"]))
+        extra = best["seconds"] - cheap["seconds"]
+        if best is not cheap and extra > 0 and best["error"] > 0 and cheap["error"] > best["error"]:
+            import math
+            decades = math.log10(cheap["error"] / best["error"])
+            out.append(f"From the cheapest front point to the most accurate, {g(extra)} s more buys a factor "
+                       f"{g(cheap['error'] / best['error'])} in error ({g(decades / extra)} decades per second).")
+    default = next((r for r in rows if r.get("default")), None)
+    if default:
+        where = "on the front" if default.get("pareto") else "off the front"
+        spread = (f", spread {g(default.get('seconds_spread'))} s over {default.get('repeats')} runs"
+                  if (default.get("repeats") or 1) > 1 else "")
+        out.append(f"The default ({default['setting']}: {g(default['error'])} in {g(default['seconds'])} s{spread}) "
+                   f"is {where}.")
+    family = knob_family(knob)
+    if family:
+        out.append(KNOB_NOTES[family])
+    return " ".join(out)
+
+
+def render_accuracy(res, name=None):
     rows = res.get("rows", [])
-    return table(["knob", "setting", "error measure", "error", "seconds", "default", "on the front"],
-                 [[r.get("knob"), r.get("setting"), r.get("error_name"), r.get("error"), r.get("seconds"),
-                   r.get("default"), r.get("pareto")] for r in rows])
+    out = [f"Size selection `{res.get('size', 'small')}`{' (quick)' if res.get('quick') else ''}; every row's "
+           "error is against a converged reference computed in the same run, its time the best of its repeats.", ""]
+    if name:
+        out += [f"![Pareto fronts of {name}](figures/{name}.png)", ""]
+    knobs = []
+    for r in rows:
+        if r["knob"] not in knobs:
+            knobs.append(r["knob"])
+    for k in knobs:
+        out += [knob_paragraph(k, [r for r in rows if r["knob"] == k]), ""]
+    out += table(["knob", "setting", "N", "error measure", "error", "seconds", "spread s", "repeats", "default",
+                  "on the front"],
+                 [[r.get("knob"), r.get("setting"), r.get("n"), r.get("error_name"), r.get("error"), r.get("seconds"),
+                   r.get("seconds_spread"), r.get("repeats"), r.get("default"), r.get("pareto")] for r in rows])
+    return out
 
 
 RENDER = {"pack": render_pack, "md": render_md, "spectrum": render_spectrum, "accuracy": render_accuracy}
@@ -110,7 +193,10 @@ def render():
                   f"{m.get('os', '?')}, {m.get('compiler', '?')}",
                   f"- load average before / after: {rec.get('load_average_before')} / {rec.get('load_average_after')}",
                   ""]
-        lines += RENDER.get(kind, lambda r: ["```", json.dumps(r, indent=1)[:4000], "```"])(rec["result"])
+        if kind == "accuracy":
+            lines += render_accuracy(rec["result"], rec["name"])
+        else:
+            lines += RENDER.get(kind, lambda r: ["```", json.dumps(r, indent=1)[:4000], "```"])(rec["result"])
         lines.append("")
     return "\n".join(lines).rstrip() + "\n"
 
@@ -125,6 +211,16 @@ def main():
     with open(tmp, "w") as f:
         f.write(text)
     os.replace(tmp, target)
+    # The accuracy reports' Pareto figures, from the same JSON (apps/bench/accuracy_plot.py).
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    import accuracy_plot
+    for path in sorted(glob.glob(os.path.join(DOCS, "benchmarks", "accuracy*.json"))):
+        with open(path) as f:
+            rec = json.load(f)
+        figure = os.path.join(DOCS, "figures", rec["name"] + ".png")
+        os.makedirs(os.path.dirname(figure), exist_ok=True)
+        accuracy_plot.plot(rec["result"]["rows"], figure + ".tmp.png")
+        os.replace(figure + ".tmp.png", figure)
 
 
 if __name__ == "__main__":

@@ -16,31 +16,38 @@ struct Level {
 };
 
 // The table. Every value is a point on a front of jamvib-bench-accuracy (docs/benchmarks.md,
-// "accuracy" reports), named by knob and row:
+// the accuracy-* reports), named by knob and row:
 //  - delta_phi_tolerance: jamming_tolerance_N1e4 rows 1e-2 / 1e-3 / 1e-4; P ∝ Δφ^α, so the
 //    pressure error is at most α (≤ 1.5) times the Δφ tolerance.
-//  - relative_force_tolerance, extended_precision: minimizer_alpha1/1.5 and minimizer_N1e4
-//    ("Newton, tol 1e-10", "Newton, tol 1e-13 (default)", "Newton + extended precision");
-//    the force balance a double minimum reaches near onset is the hard_delta_phi rows'
-//    (1e-8 at Δφ = 1e-6, 2e-6 at 1e-8), which only extended precision brings below 1e-14.
-//  - eigensolver_tolerance: eigensolver_tolerance (N = 128) and eigensolver_tolerance_N1e5
-//    rows 1e-8 / 1e-12; the eigenvalues converge past the tolerance (error ~ tolerance²
-//    relative to the gap), which the frequency errors below state as measured bounds.
+//  - relative_force_tolerance, extended_precision: minimizer_alpha1 / _alpha1.5 and
+//    minimizer_N1e4, rows "Newton, tol 1e-10", "Newton, tol 1e-13 (default)", "Newton +
+//    extended precision". Near onset a double minimum stops at the rounding floor whatever
+//    the tolerance (the force_residual_dd of those rows at Δφ = 1e-7, and hard_delta_phi1e-06:
+//    both Newton rows alike), so fast and default promise the same force balance and only
+//    extended precision reaches refine_extended's 1e-14. Down to Δφ = 1e-7; hard_delta_phi1e-08
+//    shows the floor rising as 1/Δφ below.
+//  - eigensolver_tolerance: eigensolver_tolerance (N = 128) and eigensolver_tolerance_N1e5,
+//    rows 1e-8 / 1e-12. The eigenvalues converge past the tolerance; what limits ω₁ is the
+//    packing's own rounding floor (minimizer_alpha1.5: every double row, extended included,
+//    within ~1e-9 of the extended minimum's ω₁), so the frequencies' bound is that floor for
+//    every level.
 //  - dt_fraction: md_timestep rows 1/30, 1/60, 1/120 (energy fluctuation ∝ dt²).
-//  - periods, segment_periods: record_length rows (32, 8), (64, 16), (256, 64) and
-//    covariance_length rows 32 / 64 / 256.
+//  - periods, segment_periods: record_length rows (32, 8), (64, 16), (256, 64) for D(ω^v);
+//    covariance_length rows 16 (bounding fast's 32), 64 and 256 for ω^c.
 //  - bisection_tolerance: critical_energy rows (bisection 0.03 / 0.01 / 0.001): E_c is the
 //    geometric midpoint of a bracket of relative width tol, so |E_c/E_c,converged − 1| ≤ tol/2,
 //    the timestep's effect on E_c being far below it (the rows at dt 1/30 and 1/60).
-// Expected errors are bounds from those rows (the largest measured value, rounded up to the
-// next 1, 2 or 5): pressure, force balance, frequencies, energy, D(ω^v), ω^c, E_c.
+// Expected errors are bounds: the largest value measured in those rows rounded up to the next
+// 1, 2 or 5, or the bound the setting guarantees by construction where that is larger
+// (pressure, force balance with extended precision, E_c). In the order of AccuracyOutput:
+// pressure, force balance, frequencies, energy, D(ω^v), ω^c, E_c.
 const std::array<Level, 3> kLevels = {{
     {{Accuracy::fast, 1e-2, 1e-10, false, 1e-8, 1.0 / 30.0, 32, 8, 0.03},
-     {1.5e-2, 1e-10, 1e-9, 2e-3, 0.5, 0.1, 1.5e-2}},
+     {1.5e-2, 5e-8, 2e-9, 5e-3, 0.1, 5e-3, 1.5e-2}},
     {{Accuracy::standard, 1e-3, 1e-13, false, 1e-12, 1.0 / 60.0, 64, 16, 0.01},
-     {1.5e-3, 1e-8, 1e-12, 5e-4, 0.2, 5e-2, 5e-3}},
+     {1.5e-3, 5e-8, 2e-9, 1e-3, 5e-2, 5e-4, 5e-3}},
     {{Accuracy::paper, 1e-4, 1e-13, true, 1e-14, 1.0 / 120.0, 256, 64, 0.001},
-     {1.5e-4, 1e-14, 1e-13, 1.5e-4, 5e-2, 2e-2, 5e-4}},
+     {1.5e-4, 1e-14, 2e-9, 5e-4, 1e-2, 5e-4, 5e-4}},
 }};
 
 const Level& level_of(Accuracy a) { return kLevels[std::size_t(a)]; }

@@ -6,6 +6,9 @@
 #include <filesystem>
 #include <fstream>
 
+#include <limits>
+
+#include "jamvib/accuracy.hpp"
 #include "jamvib/error.hpp"
 #include "jamvib/io.hpp"
 #include "jamvib/models.hpp"
@@ -184,6 +187,59 @@ TEST(Planner, RerunIsFullyCachedAndExtensionRedoesOnlyNewWork) {
     EXPECT_EQ(to_run, 3u);
     EXPECT_EQ(run_plan(t, ext, {}).stages_run, 3u);
     std::filesystem::remove_all(dir);
+}
+
+// [accuracy]: the default level leaves every key as without the table (old caches stay
+// valid); another level changes the packing and MD keys, and a target picks the cheapest
+// level whose expected error of the headline is within it.
+TEST(Planner, AccuracyLevelsKeyTheStagesTheyChange) {
+    const std::string base =
+        "[system]\nkind = \"generate\"\nn = 16\ndelta_phi = [1e-3]\n[sweep]\npoints = 4\nperiods = 8\n";
+    const Plan plain = make_plan(scene_of(base), tmpdir("acc1"));
+    const Plan standard = make_plan(scene_of(base + "[accuracy]\npreset = \"default\"\n"), tmpdir("acc2"));
+    const Plan paper = make_plan(scene_of(base + "[accuracy]\npreset = \"paper\"\n"), tmpdir("acc3"));
+    ASSERT_EQ(plain.stages.size(), standard.stages.size());
+    ASSERT_EQ(plain.stages.size(), paper.stages.size());
+    for (std::size_t i = 0; i + 2 < plain.stages.size(); ++i) {  // all but assemble and figures
+        EXPECT_EQ(plain.stages[i].key, standard.stages[i].key) << plain.stages[i].label;
+        EXPECT_NE(plain.stages[i].key, paper.stages[i].key) << plain.stages[i].label;
+    }
+    EXPECT_EQ(paper.accuracy.level, Accuracy::paper);
+    EXPECT_EQ(paper.accuracy.headline, AccuracyOutput::critical_energy);
+    // A finer level costs more: the cost model sees the shorter timestep and the bisection.
+    EXPECT_GT(paper.predicted_seconds, plain.predicted_seconds);
+    for (const auto& [target, level] :
+         {std::pair{1e-3, Accuracy::paper}, std::pair{1e-2, Accuracy::standard}, std::pair{2e-2, Accuracy::fast}}) {
+        const Plan p =
+            make_plan(scene_of(base + "[accuracy]\ntarget = " + format_number(target) + "\n"), tmpdir("acc4"));
+        EXPECT_EQ(p.accuracy.level, level) << target;
+        EXPECT_LE(p.accuracy.expected_error, target);
+    }
+}
+
+// The table: each level is at least as accurate as the one before it in every output (a
+// finer level that promised a larger error would make targets pick it wrongly), and the
+// parser accepts exactly the three names.
+TEST(Accuracy, LevelsAreOrderedAndNamed) {
+    const std::vector<AccuracyOutput> outputs{
+        AccuracyOutput::pressure, AccuracyOutput::force_balance, AccuracyOutput::frequencies,    AccuracyOutput::energy,
+        AccuracyOutput::vacf_dos, AccuracyOutput::covariance,    AccuracyOutput::critical_energy};
+    for (AccuracyOutput o : outputs) {
+        const double fast = accuracy_settings(Accuracy::fast).expected_error(o);
+        const double standard = accuracy_settings(Accuracy::standard).expected_error(o);
+        const double paper = accuracy_settings(Accuracy::paper).expected_error(o);
+        EXPECT_GT(paper, 0) << to_string(o);
+        EXPECT_LE(paper, standard) << to_string(o);
+        EXPECT_LE(standard, fast) << to_string(o);
+    }
+    EXPECT_LT(accuracy_settings(Accuracy::fast).md_cost_factor(), 1.0);
+    EXPECT_DOUBLE_EQ(accuracy_settings(Accuracy::standard).md_cost_factor(), 1.0);
+    for (Accuracy a : {Accuracy::fast, Accuracy::standard, Accuracy::paper}) EXPECT_EQ(parse_accuracy(to_string(a)), a);
+    for (const char* bad : {"", "Fast", "standard", "turbo", "paper "})
+        EXPECT_THROW((void)parse_accuracy(bad), Error) << bad;
+    for (double bad : {0.0, -1e-3, std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity()})
+        EXPECT_THROW((void)accuracy_for_target(bad, outputs), Error) << bad;
+    EXPECT_THROW((void)accuracy_for_target(1e-30, {AccuracyOutput::critical_energy}), Error);
 }
 
 }  // namespace
