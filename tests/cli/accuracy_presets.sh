@@ -58,6 +58,19 @@ expect_status 0 "$jamvib" sweep "$packing" --mode 12 --energies 1e-12:1e-10:3 --
 [ "$(attr "$dir/s.h5" bisection_tolerance)" = 0.05 ] || fail "sweep: explicit --bisection-tolerance must win"
 attr "$dir/s.h5" expected_error_critical_energy >/dev/null || fail "sweep: expected E_c error attribute"
 
+# Under mpirun the distributed solvers and the sweep's ranks write one file, with its attributes.
+mpirun -n 2 --oversubscribe "$jamvib" modes "$packing" --lowest 4 --solver slepc --accuracy paper \
+  --output "$dir/m2.h5" --json > "$dir/m2.json" 2> "$dir/m2.err" || fail "mpirun modes --accuracy: $(cat "$dir/m2.err")"
+grep -q '"tolerance":1e-14' "$dir/m2.json" || fail "mpirun modes --accuracy paper: tolerance"
+[ "$(attr "$dir/m2.h5" accuracy)" = paper ] || fail "mpirun modes: accuracy attribute"
+mpirun -n 2 --oversubscribe "$jamvib" sweep "$packing" --mode 12 --energies 1e-12:1e-10:3 --periods 4 --accuracy paper \
+  -o "$dir/s2.h5" > /dev/null 2> "$dir/s2.err" || fail "mpirun sweep --accuracy: $(cat "$dir/s2.err")"
+[ "$(attr "$dir/s2.h5" bisection_tolerance)" = 0.001 ] || fail "mpirun sweep --accuracy paper: bisection tolerance"
+# A preset changes nothing about which files may be written: the input is never the output.
+cp "$dir/paper.h5" "$dir/in.h5"
+expect_status 2 "$jamvib" pack --from "$dir/in.h5" --accuracy paper --output "$dir/in.h5"
+cmp -s "$dir/paper.h5" "$dir/in.h5" || fail "pack --from X --output X --accuracy paper changed its input"
+
 # --help states the expected errors of each level.
 for sub in pack modes vibrate sweep run plan; do
   expect_status 0 "$jamvib" $sub --help
