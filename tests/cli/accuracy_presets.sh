@@ -129,6 +129,12 @@ expect_status 0 "$jamvib" plan "$dir/t.toml" --output-dir "$dir" --accuracy pape
 grep -q "accuracy paper (--accuracy paper)" "$dir/out" || fail "plan --accuracy: $(cat "$dir/out")"
 grep -q "expected relative error of critical_energy: 0.0005" "$dir/out" || fail "plan: expected error line"
 grep -q "predicted time" "$dir/out" || fail "plan: predicted time"
+# run --accuracy replaces the scene's table too, and the result file says which level ran.
+mkdir -p "$dir/run"
+expect_status 0 "$jamvib" run "$dir/t.toml" --output-dir "$dir/run" --accuracy fast --json
+grep -q '"accuracy":"fast"' "$dir/out" || fail "run --accuracy fast: $(cat "$dir/out")"
+[ "$(attr "$dir/run/acc.h5" accuracy)" = fast ] || fail "run --accuracy fast: result attribute"
+[ "$(attr "$dir/run/acc.h5" expected_error_critical_energy)" = 0.015 ] || fail "run: expected E_c error attribute"
 # plan answers in well under a second of CPU (wall time on a loaded machine is not its own).
 cpu=$( { /usr/bin/time -f "%U %S" "$jamvib" plan "$dir/t.toml" --output-dir "$dir" >/dev/null; } 2>&1 | tail -1)
 /usr/bin/python3 -c "import sys; u, s = map(float, sys.argv[1:]); sys.exit(0 if u + s < 1 else 1)" $cpu ||
