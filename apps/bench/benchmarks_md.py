@@ -33,7 +33,7 @@ def g(x, digits=3):
 
 def table(header, rows):
     out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    out += ["| " + " | ".join(g(c) for c in r) + " |" for r in rows]
+    out += ["| " + " | ".join(g(c).replace("|", "\\|") for c in r) + " |" for r in rows]  # a | splits a cell
     return out
 
 
