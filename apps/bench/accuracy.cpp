@@ -42,7 +42,9 @@ using namespace jamvib;
 using namespace jamvib::bench::accuracy;
 using bench::quenched;  // solver timings where Δφ does not matter
 
-int main(int argc, char** argv) {
+namespace {
+
+int run_report(int argc, char** argv) {
     CLI::App app{"jamvib-bench-accuracy: error against a converged reference and wall time for each accuracy knob"};
     bool quick = false;
     std::string out_dir = ".";
@@ -58,6 +60,10 @@ int main(int argc, char** argv) {
     std::size_t large_n = 100000;
     app.add_option("--large-n", large_n, "user sizes: N of the eigensolver tolerance, block and slice rows")
         ->check(CLI::Range(std::size_t(1000), std::size_t(10'000'000)))
+        ->capture_default_str();
+    std::vector<std::size_t> md_sizes = {1000, 10000};
+    app.add_option("--md-n", md_sizes, "user sizes: N of the MD knobs (repeatable)")
+        ->check(CLI::Range(std::size_t(100), std::size_t(10'000'000)))
         ->capture_default_str();
     std::vector<std::string> knobs;
     const std::vector<std::string> all_knobs = {"md_timestep",
@@ -612,7 +618,7 @@ int main(int argc, char** argv) {
             stage("solver crossover");
             crossover_user(rows, {1000, 2000, 5000, 10000, 20000}, 2000, kRepeats);
         }
-        for (std::size_t n : {std::size_t(1000), std::size_t(10000)}) {
+        for (std::size_t n : md_sizes) {
             stage("MD knobs at N = " + std::to_string(n));
             md_user(rows, n, want, kRepeats);
         }
@@ -710,4 +716,17 @@ int main(int argc, char** argv) {
                             .dump()
                             .c_str());
     return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    // A knob that cannot run at a size (a buffer limit, a protocol that does not converge)
+    // ends the report with one message and a status, never an abort.
+    try {
+        return run_report(argc, argv);
+    } catch (const Error& e) {
+        std::fprintf(stderr, "jamvib-bench-accuracy: error: %s\n", e.what());
+        return e.kind() == ErrorKind::input ? 2 : 1;
+    }
 }

@@ -232,8 +232,10 @@ inline void md_user(std::vector<Row>& rows, std::size_t n, const std::function<b
         struct Setting {
             double periods, segment;
         };
-        std::vector<Setting> settings = {{16, 4}, {16, 16}, {64, 16}};
-        if (n <= 2000) settings.push_back({64, 64});
+        // The VACF buffer holds 2N components × the samples of one segment (1.2 GB at most):
+        // above a few thousand disks only short segments fit.
+        std::vector<Setting> settings = {{16, 4}, {16, 16}, {64, 16}, {64, 64}};
+        if (n > 2000) settings = {{8, 2}, {16, 4}, {64, 4}};
         for (const Setting& st : settings) {
             MdOptions o;
             o.law = linear;

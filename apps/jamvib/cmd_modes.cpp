@@ -24,7 +24,7 @@ struct ModesArgs {
     double alpha = 0;
     bool alpha_given = false;
     std::string accuracy = "default";
-    double tolerance = 0;
+    double tolerance = SpectrumRequest{}.tolerance;  // the default level's
     bool tolerance_given = false;
 };
 
@@ -255,13 +255,12 @@ Registrar reg("modes", "Eigenmodes of a packing's dynamical matrix (dense LAPACK
                                "skip the inertia count (one indefinite factorization) that checks a --lowest K "
                                "solve for missed modes (default: certify)");
                   app.add_option("--tolerance", a->tolerance,
-                                 "relative tolerance of the iterative solvers (default from --accuracy: "
+                                 "relative tolerance of the iterative solvers; --accuracy sets it: "
                                      + per_level([](const AccuracySettings& x) {
                                            return format_number(x.eigensolver_tolerance);
-                                       })
-                                     + ")")
-                      ->check(CLI::Range(1e-15, 0.1))
-                      ->default_str("")
+                                       }))
+                      ->check(positive_number())  // the range and NaN: run_modes
+                      ->capture_default_str()
                       ->each([a](const std::string&) { a->tolerance_given = true; });
                   add_accuracy_option(app, a->accuracy, "--tolerance", modes_outputs);
                   app.add_option("--output,-o", a->output, "output mode file (HDF5)");

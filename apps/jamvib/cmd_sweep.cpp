@@ -181,12 +181,11 @@ Registrar reg(
                "compute at most K new points per rank, then stop (staged runs; finish with --resume); 0: no limit")
             ->check(count_in(0, 1'000'000'000));
         app.add_option("--bisection-tolerance", a->bisection,
-                       "relative bracket width for E_c (0 = grid only; else >= 2.2e-13; default from --accuracy: fast "
-                           + format_number(accuracy_settings(Accuracy::fast).bisection_tolerance) + ", default "
-                           + format_number(accuracy_settings(Accuracy::standard).bisection_tolerance) + ", paper "
-                           + format_number(accuracy_settings(Accuracy::paper).bisection_tolerance) + ")")
+                       "relative bracket width for E_c, 0 = grid only, else >= 2.2e-13; --accuracy fast sets "
+                           + format_number(accuracy_settings(Accuracy::fast).bisection_tolerance) + ", paper "
+                           + format_number(accuracy_settings(Accuracy::paper).bisection_tolerance))
             ->check(nonnegative_number())
-            ->default_str("")
+            ->capture_default_str()
             ->each([a](const std::string&) { a->bisection_given = true; });
         add_accuracy_option(app, a->accuracy, "--dt-fraction, --periods, --segment-periods and --bisection-tolerance",
                             sweep_outputs);

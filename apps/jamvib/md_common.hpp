@@ -76,36 +76,32 @@ inline void add_run_options(CLI::App& app, MdArgs& a) {
     app.add_option("--sides", a.sides,
                    "single (purely repulsive) or double (reference network springs); default: the packing's");
     app.add_option("--alpha", a.alpha, "law exponent > 0 (default: the packing's)")->check(positive_number());
-    auto* p =
-        app.add_option("--periods", a.periods,
-                       "observation window after t1, in units of t1 = 2 pi/omega_1 (default from --accuracy: fast "
-                           + format_number(accuracy_settings(Accuracy::fast).periods) + ", default "
-                           + format_number(accuracy_settings(Accuracy::standard).periods) + ", paper "
-                           + format_number(accuracy_settings(Accuracy::paper).periods) + ")")
-            ->check(positive_number())
-            ->default_str("")
-            ->each([&a](const std::string&) { a.periods_given = true; });
+    auto* p = app.add_option("--periods", a.periods,
+                             "observation window after t1, in units of t1 = 2 pi/omega_1; --accuracy fast sets "
+                                 + format_number(accuracy_settings(Accuracy::fast).periods) + ", paper "
+                                 + format_number(accuracy_settings(Accuracy::paper).periods))
+                  ->check(positive_number())
+                  ->capture_default_str()
+                  ->each([&a](const std::string&) { a.periods_given = true; });
     auto* s = app.add_option("--steps", a.steps, "total steps (instead of --periods)")
                   ->check(count_in(1, 1'000'000'000'000ULL))
                   ->default_str("");
     p->excludes(s);
     app.add_option("--dt-fraction", a.dt_fraction,
-                   "timestep as a fraction of the shortest harmonic period 2 pi/omega_max (default from --accuracy: "
+                   "timestep as a fraction of the shortest harmonic period 2 pi/omega_max; --accuracy sets it: "
                    "fast 1/"
-                       + format_number(1 / accuracy_settings(Accuracy::fast).dt_fraction) + ", default 1/"
-                       + format_number(1 / accuracy_settings(Accuracy::standard).dt_fraction) + ", paper 1/"
-                       + format_number(1 / accuracy_settings(Accuracy::paper).dt_fraction) + ")")
+                       + format_number(1 / accuracy_settings(Accuracy::fast).dt_fraction) + ", paper 1/"
+                       + format_number(1 / accuracy_settings(Accuracy::paper).dt_fraction))
         ->check(positive_number())
-        ->default_str("")
+        ->capture_default_str()
         ->each([&a](const std::string&) { a.dt_given = true; });
     app.add_option("--segment-periods", a.segment_periods,
-                   "VACF segment length in units of t1 (frequency resolution omega_1/value; default from --accuracy: "
+                   "VACF segment length in units of t1, frequency resolution omega_1/value; --accuracy sets it: "
                    "fast "
-                       + format_number(accuracy_settings(Accuracy::fast).segment_periods) + ", default "
-                       + format_number(accuracy_settings(Accuracy::standard).segment_periods) + ", paper "
-                       + format_number(accuracy_settings(Accuracy::paper).segment_periods) + ")")
+                       + format_number(accuracy_settings(Accuracy::fast).segment_periods) + ", paper "
+                       + format_number(accuracy_settings(Accuracy::paper).segment_periods))
         ->check(positive_number())
-        ->default_str("")
+        ->capture_default_str()
         ->each([&a](const std::string&) { a.segment_given = true; });
     app.add_option("--skin", a.skin, "Verlet skin for single-sided runs (0 = 0.1 sigma_min)")
         ->check(nonnegative_number());

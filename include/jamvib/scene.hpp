@@ -196,7 +196,9 @@ struct PlanAccuracy {
     Accuracy level = Accuracy::standard;
     std::string reason;  ///< "[accuracy] target = 0.001 on critical_energy", "library defaults", ...
     AccuracyOutput headline = AccuracyOutput::pressure;
-    double expected_error = 0;  ///< of the headline at this level
+    /// Of the headline at this level; with generated packings at least twice the level's Δφ
+    /// tolerance (every headline scales with Δφ at most as Δφ²).
+    double expected_error = 0;
     double target = std::numeric_limits<double>::quiet_NaN();
 };
 

@@ -17,8 +17,10 @@ struct Level {
 
 // The table. Every value is a point on a front of jamvib-bench-accuracy (docs/benchmarks.md,
 // the accuracy-* reports), named by knob and row:
-//  - delta_phi_tolerance: jamming_tolerance_N1e4 rows 1e-2 / 1e-3 / 1e-4; P ∝ Δφ^α, so the
-//    pressure error is at most α (≤ 1.5) times the Δφ tolerance.
+//  - delta_phi_tolerance: by construction (the protocol stops within it, JammingOptions);
+//    P ∝ Δφ^α, so the pressure error is at most α (≤ 1.5) times the Δφ tolerance. The
+//    jamming_tolerance_N1e4 rows measure its cost (there the three tolerances gave the same
+//    packing).
 //  - relative_force_tolerance, extended_precision: minimizer_alpha1 / _alpha1.5 and
 //    minimizer_N1e4, rows "Newton, tol 1e-10", "Newton, tol 1e-13 (default)", "Newton +
 //    extended precision". Near onset a double minimum stops at the rounding floor whatever

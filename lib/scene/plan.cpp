@@ -1,4 +1,5 @@
 // The planner: which stages a scene needs, why, and which are cached.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -169,6 +170,15 @@ void check_plan_size(const Scene& scene) {
                     + short_num(kMaxStages) + "; reduce [system] count or delta_phi, [law], or the energies");
 }
 
+// The expected error of the scene's headline at \p level. Generated packings add the Δφ
+// tolerance's share: every headline scales with Δφ at most as Δφ² (E_c/N ∝ Δφ², P ∝ Δφ^α with
+// α ≤ 1.5, ω* ∝ Δφ^½), so a relative Δφ error tol moves it by at most 2·tol.
+double scene_expected_error(const Scene& scene, AccuracyOutput headline, Accuracy level) {
+    const AccuracySettings& acc = accuracy_settings(level);
+    const double own = acc.expected_error(headline);
+    return scene.system.kind == SystemKind::generate ? std::max(own, 2 * acc.delta_phi_tolerance) : own;
+}
+
 PlanAccuracy choose_accuracy(const Scene& scene) {
     PlanAccuracy a;
     a.headline = scene_headline(scene);
@@ -180,11 +190,22 @@ PlanAccuracy choose_accuracy(const Scene& scene) {
                                                           : scene.accuracy->source + " " + to_string(a.level);
     } else {
         a.target = scene.accuracy->target;
-        a.level = accuracy_for_target(a.target, {a.headline}, scene.path + ": [accuracy] target");
+        const std::string where = scene.path + ": [accuracy] target";
+        JAMVIB_VERIFY(std::isfinite(a.target) && a.target > 0,
+                      where + ": expected a relative error > 0, got " + format_number(a.target));
+        bool found = false;
+        for (Accuracy level : {Accuracy::fast, Accuracy::standard, Accuracy::paper})
+            if (!found && scene_expected_error(scene, a.headline, level) <= a.target) a.level = level, found = true;
+        if (!found)
+            input_error(where + ": " + format_number(a.target) + " is below what the paper accuracy reaches ("
+                        + to_string(a.headline) + " "
+                        + format_number(scene_expected_error(scene, a.headline, Accuracy::paper)) + ")");
         a.reason = "[accuracy] target = " + short_num(a.target) + " on " + to_string(a.headline)
                    + ": the cheapest preset whose expected error is within it";
     }
-    a.expected_error = accuracy_settings(a.level).expected_error(a.headline);
+    a.expected_error = scene_expected_error(scene, a.headline, a.level);
+    if (scene.system.kind == SystemKind::generate)
+        a.reason += " (generated packings: at least twice the delta_phi tolerance)";
     return a;
 }
 
