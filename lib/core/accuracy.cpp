@@ -34,8 +34,10 @@ struct Level {
 //    within ~1e-9 of the extended minimum's ω₁), so the frequencies' bound is that floor for
 //    every level.
 //  - dt_fraction: md_timestep rows 1/30, 1/60, 1/120 (energy fluctuation ∝ dt²).
-//  - periods, segment_periods: record_length rows (32, 8), (64, 16), (256, 64) for D(ω^v);
-//    covariance_length rows 16 (bounding fast's 32), 64 and 256 for ω^c.
+//  - periods, segment_periods: record_length and record_length_N1e3 rows (32, 8), (64, 16),
+//    (256, 64) and (64, 64) for D(ω^v); covariance_length and covariance_length_N1e3 rows 16
+//    (bounding fast's 32), 64 and 256 for ω^c (the error grows with N at a fixed window: the
+//    N = 1e3 rows set the bounds).
 //  - bisection_tolerance: critical_energy rows (bisection 0.03 / 0.01 / 0.001): E_c is the
 //    geometric midpoint of a bracket of relative width tol, so |E_c/E_c,converged − 1| ≤ tol/2,
 //    the timestep's effect on E_c being far below it (the rows at dt 1/30 and 1/60).
@@ -45,11 +47,11 @@ struct Level {
 // pressure, force balance, frequencies, energy, D(ω^v), ω^c, E_c.
 const std::array<Level, 3> kLevels = {{
     {{Accuracy::fast, 1e-2, 1e-10, false, 1e-8, 1.0 / 30.0, 32, 8, 0.03},
-     {1.5e-2, 5e-8, 2e-9, 5e-3, 0.1, 5e-3, 1.5e-2}},
+     {1.5e-2, 5e-8, 2e-9, 5e-3, 0.1, 5e-2, 1.5e-2}},
     {{Accuracy::standard, 1e-3, 1e-13, false, 1e-12, 1.0 / 60.0, 64, 16, 0.01},
-     {1.5e-3, 5e-8, 2e-9, 1e-3, 5e-2, 5e-4, 5e-3}},
+     {1.5e-3, 5e-8, 2e-9, 1e-3, 5e-2, 1e-2, 5e-3}},
     {{Accuracy::paper, 1e-4, 1e-13, true, 1e-14, 1.0 / 120.0, 256, 64, 0.001},
-     {1.5e-4, 1e-14, 2e-9, 5e-4, 1e-2, 5e-4, 5e-4}},
+     {1.5e-4, 1e-14, 2e-9, 5e-4, 2e-2, 5e-4, 5e-4}},
 }};
 
 const Level& level_of(Accuracy a) { return kLevels[std::size_t(a)]; }
