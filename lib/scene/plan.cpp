@@ -239,7 +239,7 @@ struct CostModel {
             case Stage::Kind::three_disk:
                 return 0.01;
             case Stage::Kind::modes:
-                if (scene.dos && scene.dos->method == "kpm")
+                if (scene.dos && scene.dos->method != "exact")
                     return 2e-8 * double(scene.dos->moments) * double(scene.dos->probes) * n * 6;
                 return 1e-3 + 5e-10 * std::pow(2 * n, 3);
             case Stage::Kind::md:
@@ -263,6 +263,15 @@ struct CostModel {
                 return 0.05;
             case Stage::Kind::figures:
                 return 3.0;
+            case Stage::Kind::dos_validation: {
+                // The stochastic DOS (moments/2 products per probe) and, per energy, one kick run
+                // of at most 2 × 9π/Δω (a segment resolving a quarter bin, and its lead-in):
+                // 9 bins / dt_fraction steps.
+                const SceneValidate& v = *scene.validate;
+                const double dos = 2e-8 * double(v.moments) * double(v.probes) * n * 6;
+                const double steps = 9.0 * double(v.bins) / acc.dt_fraction;
+                return dos + double(v.energies.size()) * (5e-3 + steps * n * (1e-8 + 2.5e-7 / n));
+            }
         }
         return 0;
     }

@@ -415,6 +415,10 @@ Scene build(const toml::table& root, const toml::table* full, const std::string&
             || s.force_distribution))
         input_error(source + ":1:1: [validate] is a scene of its own: it cannot be combined with [vibrate], [sweep], "
                              "[dos], [modes], [gamma], [force_distribution], [force_map] or [peaks]");
+    // Its MD length and D(omega) estimate follow bins, moments and probes, which no preset sets.
+    if (s.validate && s.accuracy)
+        input_error(source + ":1:1: [accuracy] does not apply to [validate]: its accuracy is set by [validate] "
+                             "bins, moments and probes");
     if (s.validate && s.system.kind == SystemKind::three_disk)
         input_error(source + ":1:1: [validate] needs a packing (system kind \"generate\" or \"files\"), not the "
                              "three-disk model");

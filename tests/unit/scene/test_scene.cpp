@@ -44,6 +44,7 @@ TEST(SceneValidation, BrokenCorpusGivesFileLineAndKey) {
         {"bad_sides.toml", "[law] sides: 'both' is not one of 'single', 'double'", 6},
         {"syntax.toml", "TOML syntax error", 3},
         {"missing_file.toml", "[system] files: packing file", 5},
+        {"validate_accuracy.toml", "[accuracy] does not apply to [validate]", 1},
     };
     for (const Broken& c : cases) {
         const std::string path = corpus + c.file;
