@@ -26,7 +26,8 @@
 /// branch (a full minimization where that fails), and the tangent taken again,
 /// until the tangent's φ − φ_J is Δφ within delta_phi_tolerance (at most 12 moves, or until
 /// the moves alternate between two networks on either side of the target; the best state
-/// is kept, and delta_phi records what it has). φ_J is then that of the final branch extrapolated over Δφ, not the end
+/// is kept if within delta_phi_acceptance of the target, and delta_phi records what it has;
+/// further off, the protocol fails). φ_J is then that of the final branch extrapolated over Δφ, not the end
 /// of a branch followed to zero pressure.
 /// From N = aimed_start_n (5e4) on, for Δφ of at least a quarter of the quench's distance
 /// from onset, the route starts aimed instead of from a quench to the floor: a pilot
@@ -62,8 +63,14 @@ struct JammingOptions {
     std::uint64_t seed = 1;
     /// Packing fraction of the random initial state (compressed by 0.01 until jammed).
     double initial_phi = 0.86;
-    /// Relative tolerance on Δφ: the final |Δφ_measured/Δφ − 1| is below this.
+    /// Relative tolerance on Δφ: the final |Δφ_measured/Δφ − 1| is below this (below large_n;
+    /// from large_n on, the aim of the tangent moves, with delta_phi_acceptance the bound).
     double delta_phi_tolerance = 1e-3;
+    /// From large_n on, where the tangent moves stop short of delta_phi_tolerance (they alternate
+    /// between two networks on either side of the target, or 12 moves), the best state is kept
+    /// only if |Δφ_measured/Δφ − 1| ≤ this; otherwise the protocol fails (a numerical error that
+    /// names the Δφ reached) rather than return a packing at another Δφ.
+    double delta_phi_acceptance = 0.5;
     /// From this N on, φ_J is extrapolated from the branch's tangent at the target (above).
     std::size_t large_n = 5000;
     /// From this N on (and N ≥ large_n), the route starts aimed (above): a pilot packing of

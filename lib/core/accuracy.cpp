@@ -19,8 +19,7 @@ struct Level {
 // the accuracy-* reports), named by knob and row:
 //  - delta_phi_tolerance: by construction (the protocol stops within it, JammingOptions);
 //    P ∝ Δφ^α, so the pressure error is at most α (≤ 1.5) times the Δφ tolerance. The
-//    jamming_tolerance_N1e4 rows measure its cost (there the three tolerances gave the same
-//    packing).
+//    report's jamming_tolerance rows measure its cost.
 //  - relative_force_tolerance, extended_precision: minimizer_alpha1 / _alpha1.5 and
 //    minimizer_N1e4, rows "Newton, tol 1e-10", "Newton, tol 1e-13 (default)", "Newton +
 //    extended precision". Near onset a double minimum stops at the rounding floor whatever

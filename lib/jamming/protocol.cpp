@@ -59,6 +59,12 @@ PairLaw validated_law(const JammingOptions& o) {
     JAMVIB_VERIFY(o.polydispersity >= 0.0 && o.polydispersity <= 1.0, "pack: polydispersity must be in [0, 1]");
     JAMVIB_VERIFY(std::isfinite(o.initial_phi) && o.initial_phi >= 0.1 && o.initial_phi < 0.99,
                   "pack: initial phi must be in [0.1, 0.99), got " + format_number(o.initial_phi));
+    JAMVIB_VERIFY(
+        std::isfinite(o.delta_phi_tolerance) && o.delta_phi_tolerance > 0.0,
+        "pack: the delta_phi tolerance must be a positive number, got " + format_number(o.delta_phi_tolerance));
+    JAMVIB_VERIFY(
+        std::isfinite(o.delta_phi_acceptance) && o.delta_phi_acceptance > 0.0,
+        "pack: the delta_phi acceptance must be a positive number, got " + format_number(o.delta_phi_acceptance));
     const PairLaw law{o.alpha, Sides::single, 1.0};
     law.validate();
     return law;

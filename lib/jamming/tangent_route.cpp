@@ -55,6 +55,12 @@ void Protocol::tangent_route(Packing& a, double& phi_j_out, double& measured_out
         if (!(distance > 0.0)) break;
         if (!tangent_move(a, phi_a - distance + o.delta_phi, distance)) break;  // keep the best state so far
     }
+    // A state at another Δφ is not what was asked for, however well balanced.
+    if (!(best_error <= o.delta_phi_acceptance))
+        numerical_error("pack: the large-N route reached delta_phi = " + format_number(best_distance)
+                        + ", not delta_phi = " + format_number(o.delta_phi) + " within "
+                        + format_number(o.delta_phi_acceptance) + " (relative; seed " + std::to_string(o.seed)
+                        + "): the contact network rearranges on this scale; try another seed or a larger delta_phi");
     a = std::move(best);
     phi_j_out = best_phi_j;
     measured_out = best_distance;

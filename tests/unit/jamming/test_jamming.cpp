@@ -173,6 +173,11 @@ TEST(Jamming, RejectsBadOptions) {
     o.delta_phi = 1e-3;
     o.diameter_ratio = 0.5;
     EXPECT_THROW(make_jammed_packing(o), Error);
+    o.diameter_ratio = 1.4;
+    for (double bad : {0.0, -1.0, std::nan("")}) {
+        o.delta_phi_acceptance = bad;
+        EXPECT_THROW(make_jammed_packing(o), Error) << bad;
+    }
 }
 
 TEST(Jamming, QuenchGivesABalancedPackingAtTheRequestedPhi) {
@@ -222,6 +227,27 @@ TEST(Jamming, TangentRouteRecordsTheTangentOnsetOfItsPacking) {
         // tangent between two networks on either side of the target, at the better of them;
         // at N = 256 one contact moves φ_J by ~1/N of the distance, so 2 % bounds it.
         EXPECT_NEAR(p.parameters.delta_phi / o.delta_phi, 1.0, 2e-2) << "alpha " << alpha;
+    }
+}
+
+// Where the large-N route's tangent moves stop short of the tolerance, a state whose Δφ is
+// off the target by more than delta_phi_acceptance is a failure, not a packing at another Δφ:
+// with a tolerance and an acceptance of 1e-15 (no move lands within rounding of the target)
+// the run of the test above must end in a numerical error naming the Δφ it reached.
+TEST(Jamming, TangentRouteRefusesAStateAtAnotherDeltaPhi) {
+    JammingOptions o;
+    o.n = 256;
+    o.delta_phi = 1e-2;
+    o.seed = 2;
+    o.large_n = 100;
+    o.delta_phi_tolerance = 1e-15;
+    o.delta_phi_acceptance = 1e-15;
+    try {
+        (void)make_jammed_packing(o);
+        ADD_FAILURE() << "a state off the target by more than the acceptance was returned";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.kind(), ErrorKind::numerical) << e.what();
+        EXPECT_NE(std::string(e.what()).find("large-N route reached delta_phi"), std::string::npos) << e.what();
     }
 }
 
