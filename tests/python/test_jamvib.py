@@ -387,13 +387,14 @@ class Vibrate(unittest.TestCase):
         self.assertTrue(v.holds[0], v.failures[0])
 
     def test_the_gil_is_released_during_a_run(self):
-        # While another thread is inside vibrate, this thread keeps running Python code.
+        # While another thread is inside vibrate, this thread keeps running Python code. The run
+        # must clearly outlast the 0.1 s margins on a fast idle machine too.
         p = PACKING
         times = {}
 
         def run():
             times["start"] = time.perf_counter()
-            jamvib.vibrate(p, mode=1, energy=1e-14, steps=300000, observe="none")
+            jamvib.vibrate(p, mode=1, energy=1e-14, steps=2000000, observe="none")
             times["end"] = time.perf_counter()
 
         t = threading.Thread(target=run)
