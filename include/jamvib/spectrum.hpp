@@ -190,10 +190,10 @@ double node_memory_per_rank();
 
 /// Computes the spectrum of the packing's dynamical matrix under \p law.
 ///
-/// `automatic` picks: dense when the reduced matrix has at most 2000 rows, or when all modes
-/// are asked for (up to 40000 rows), or when the lowest K with K ≥ rows/4; SLEPc
-/// shift-and-invert for the lowest K otherwise; SLEPc slicing for a frequency range above
-/// 4000 rows. `shift_invert` with a range or all modes runs slicing (the only SLEPc route
+/// `automatic` picks: dense when all modes are asked for (up to 40000 rows), for the lowest K
+/// when the reduced matrix has at most 400 rows, K ≥ rows/4 or no Session is active, and for a
+/// frequency range up to 4000 rows; SLEPc shift-and-invert for the lowest K otherwise; SLEPc
+/// slicing for a range above 4000 rows. `shift_invert` with a range or all modes runs slicing (the only SLEPc route
 /// for an interval). SLEPc calls are collective over MPI_COMM_WORLD unless
 /// request.distributed is false. Zero modes beyond the deflated translations are counted in
 /// n_zero_unexpected, never silently dropped.

@@ -85,12 +85,14 @@ SolverKind resolve_solver(const SpectrumRequest& request, std::size_t rows) {
     using Which = SpectrumRequest::Which;
     SolverKind kind = request.solver;
     if (kind == SolverKind::automatic) {
-        // Dense (all modes at once) against shift-invert (tens of modes) crosses over near
-        // 2000 rows (jamvib-bench-spectrum --dense-n).
-        if (rows <= 2000) kind = SolverKind::dense;
-        else if (request.which == Which::all) kind = SolverKind::dense;
+        // Every mode is a dense solve. The lowest K of a few hundred rows on: shift-invert, unless K
+        // is a quarter of the modes or no Session runs PETSc (the dense route needs none); the
+        // crossover is near 400 rows (accuracy-user-solvers in docs/benchmarks.md and
+        // docs/design.md, "Dense or shift-invert"). A range crosses over near 4000 rows.
+        if (request.which == Which::all) kind = SolverKind::dense;
         else if (request.which == Which::lowest)
-            kind = request.count * 4 >= rows ? SolverKind::dense : SolverKind::shift_invert;
+            kind = rows <= 400 || request.count * 4 >= rows || !Session::active() ? SolverKind::dense
+                                                                                  : SolverKind::shift_invert;
         else kind = rows <= 4000 ? SolverKind::dense : SolverKind::slicing;
     }
     if (kind == SolverKind::dense) return kind;
