@@ -11,6 +11,7 @@
 #include "jamvib/io.hpp"
 #include "jamvib/linear_response.hpp"
 #include "jamvib/parallel.hpp"
+#include "md/energy_grid.hpp"
 
 namespace jamvib {
 
@@ -133,19 +134,12 @@ DosValidationResult validate_dos(const Packing& packing, const Spectrum& spectru
     Perturbation pert = options.perturbation;
     const std::size_t count = options.energies.size(), nb = h.density.size();
     const std::size_t fields = scalar_fields + 2 * nb;
-    const int rank = options.distribute ? world_rank() : 0;
-    const int size = options.distribute ? world_size() : 1;
-    std::vector<double> table(count * fields, 0.0);
-    double seconds = 0, ns = 0, timestep = 0, resolution = 0;
-    std::size_t steps = 0;
-    std::exception_ptr failure;
-    for (std::size_t m = 0; m < count && !failure; ++m) {
-        if (int(m % std::size_t(size)) != rank) continue;
-        try {
+    detail::EnergyGridFigures figures;
+    const std::vector<double> table = detail::run_energy_grid(
+        count, fields, options.distribute, options.progress, figures, [&](std::size_t m, double* row) {
             pert.energy_per_particle = options.energies[m];
-            const MdResult r = run_vibration(packing, spectrum, pert, md);
+            MdResult r = run_vibration(packing, spectrum, pert, md);
             const DosComparison c = compare_with_dos(r, h, options.tolerances);
-            double* row = table.data() + m * fields;
             row[0] = c.energy_per_particle;
             row[1] = c.kinetic_temperature;
             row[2] = c.energy_drift;
@@ -153,28 +147,8 @@ DosValidationResult validate_dos(const Packing& packing, const Spectrum& spectru
             row[4] = c.contact_broken ? 1.0 : 0.0;
             std::copy(c.density.begin(), c.density.end(), row + scalar_fields);
             std::copy(c.error.begin(), c.error.end(), row + scalar_fields + nb);
-            seconds += r.seconds;
-            ns = r.ns_per_particle_step;
-            steps = r.steps;
-            timestep = r.timestep;
-            resolution = r.vacf_resolution;
-        } catch (...) {
-            failure = std::current_exception();
-        }
-        if (options.progress) options.progress(m + 1, count);
-    }
-    if (options.distribute) {
-        throw_if_any_rank_failed(failure);
-        allreduce_sum(table);
-        seconds = allreduce_sum(seconds);
-        if (rank != 0) steps = 0, timestep = 0, ns = 0, resolution = 0;  // rank 0's figures stand for all
-        steps = std::size_t(allreduce_sum(double(steps)));
-        timestep = allreduce_sum(timestep);
-        ns = allreduce_sum(ns);
-        resolution = allreduce_sum(resolution);
-    } else if (failure) {
-        std::rethrow_exception(failure);
-    }
+            return r;
+        });
     DosValidationResult out;
     for (std::size_t m = 0; m < count; ++m) {
         const double* row = table.data() + m * fields;
@@ -196,11 +170,11 @@ DosValidationResult validate_dos(const Packing& packing, const Spectrum& spectru
             break;
         }
     out.holds_at_lowest_energy = count > 0 && out.rows[0].holds(options.tolerances);
-    out.steps = steps;
-    out.timestep = timestep;
-    out.vacf_resolution = resolution;
-    out.seconds = seconds;
-    out.ns_per_particle_step = ns;
+    out.steps = figures.steps;
+    out.timestep = figures.timestep;
+    out.vacf_resolution = figures.vacf_resolution;
+    out.seconds = figures.seconds;
+    out.ns_per_particle_step = figures.ns_per_particle_step;
     return out;
 }
 

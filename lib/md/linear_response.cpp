@@ -10,6 +10,7 @@
 
 #include "jamvib/error.hpp"
 #include "jamvib/parallel.hpp"
+#include "md/energy_grid.hpp"
 
 namespace jamvib {
 
@@ -183,39 +184,14 @@ LinearResponseResult validate_linear_response(const Packing& packing, const Spec
     md.observe = ObserverSelection{true, true, true};
     Perturbation pert = options.perturbation;
     const std::size_t count = options.energies.size();
-    const int rank = options.distribute ? world_rank() : 0;
-    const int size = options.distribute ? world_size() : 1;
-    std::vector<double> table(count * row_fields, 0.0);
-    double seconds = 0, ns = 0, timestep = 0;
-    std::size_t steps = 0;
-    std::exception_ptr failure;
-    for (std::size_t m = 0; m < count && !failure; ++m) {
-        if (int(m % std::size_t(size)) != rank) continue;
-        try {
+    detail::EnergyGridFigures figures;
+    const std::vector<double> table = detail::run_energy_grid(
+        count, row_fields, options.distribute, options.progress, figures, [&](std::size_t m, double* row) {
             pert.energy_per_particle = options.energies[m];
-            const MdResult r = run_vibration(packing, spectrum, pert, md);
-            pack_row(compare_with_harmonic(r, predicted, options.tolerances), table.data() + m * row_fields);
-            seconds += r.seconds;
-            ns = r.ns_per_particle_step;
-            steps = r.steps;
-            timestep = r.timestep;
-        } catch (...) {
-            failure = std::current_exception();
-        }
-        if (options.progress) options.progress(m + 1, count);
-    }
-    if (options.distribute) {
-        throw_if_any_rank_failed(failure);
-        allreduce_sum(table);
-        seconds = allreduce_sum(seconds);
-        // Every energy runs the same step count; rank 0's figures stand for all.
-        if (rank != 0) steps = 0, timestep = 0, ns = 0;
-        steps = std::size_t(allreduce_sum(double(steps)));
-        timestep = allreduce_sum(timestep);
-        ns = allreduce_sum(ns);
-    } else if (failure) {
-        std::rethrow_exception(failure);
-    }
+            MdResult r = run_vibration(packing, spectrum, pert, md);
+            pack_row(compare_with_harmonic(r, predicted, options.tolerances), row);
+            return r;
+        });
     LinearResponseResult out;
     for (std::size_t m = 0; m < count; ++m) out.rows.push_back(unpack_row(table.data() + m * row_fields));
     out.breakdown = count;
@@ -225,11 +201,11 @@ LinearResponseResult validate_linear_response(const Packing& packing, const Spec
             break;
         }
     out.holds_at_lowest_energy = count > 0 && out.rows[0].holds(options.tolerances);
-    out.steps = steps;
-    out.timestep = timestep;
+    out.steps = figures.steps;
+    out.timestep = figures.timestep;
     out.periods = md.periods;
-    out.seconds = seconds;
-    out.ns_per_particle_step = ns;
+    out.seconds = figures.seconds;
+    out.ns_per_particle_step = figures.ns_per_particle_step;
     return out;
 }
 
