@@ -11,6 +11,7 @@
 
 #include "hard_common.hpp"
 #include "jamvib/kpm.hpp"
+#include "support/dos_distance.hpp"
 
 namespace {
 
@@ -31,25 +32,17 @@ TEST_P(KpmNearOnset, FiniteNormalizedAndCloseToTheDenseSpectrum) {
     EXPECT_EQ(k.dimension, dense.frequencies.size() + dense.n_zero_unexpected) << "alpha " << alpha;
     for (double mu : k.moments) ASSERT_TRUE(std::isfinite(mu)) << "alpha " << alpha;
     const double hi = jamvib::kpm_omega_limit({&k});
-    std::vector<double> edges(401);
-    for (std::size_t b = 0; b < edges.size(); ++b) edges[b] = hi * double(b) / 400.0;
-    const jamvib::KpmDensity d = jamvib::kpm_density({&k}, edges);
+    const jamvib::KpmDensity d = jamvib::kpm_density({&k}, jamvib_test::edges_to(hi, 400));
     // ∫ D dω over the expansion's range is μ_0 = 1: the bins are integrated exactly, so only
     // rounding of the 512-term sums remains (1e-12).
-    double integral = 0, c = 0, w1 = 0;
-    std::vector<double> w = dense.frequencies;
-    std::sort(w.begin(), w.end());
-    std::size_t below = 0;
-    for (std::size_t b = 0; b + 1 < edges.size(); ++b) {
-        const double width = edges[b + 1] - edges[b];
+    double integral = 0;
+    for (std::size_t b = 0; b + 1 < d.edges.size(); ++b) {
         ASSERT_TRUE(std::isfinite(d.density[b])) << "bin " << b;
-        integral += d.density[b] * width;
-        c += d.density[b] * width;
-        while (below < w.size() && w[below] <= edges[b + 1]) ++below;
-        w1 += std::abs(c - double(below) / double(w.size())) * width;
+        integral += d.density[b] * (d.edges[b + 1] - d.edges[b]);
     }
+    const double w1 = jamvib_test::wasserstein_relative(d, dense.frequencies);
     EXPECT_NEAR(integral, 1.0, 1e-12) << "alpha " << alpha;
-    EXPECT_LT(w1 / hi, 0.01) << "alpha " << alpha;
+    EXPECT_LT(w1, 0.01) << "alpha " << alpha;
     EXPECT_TRUE(std::isfinite(d.zero_weight) && d.zero_weight >= 0 && d.zero_weight < 1) << d.zero_weight;
 }
 

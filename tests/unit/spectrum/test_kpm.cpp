@@ -11,33 +11,14 @@
 #include "jamvib/error.hpp"
 #include "jamvib/kpm.hpp"
 #include "spectrum_fixtures.hpp"
+#include "support/dos_distance.hpp"
 
 namespace {
 
 using jamvib::KpmMoments;
 using jamvib::KpmOptions;
-
-// W1 between the KPM density and the exact frequencies on the same fine edges, divided by the
-// top edge: Σ_b |C_kpm(e_b) − C_exact(e_b)| Δ / e_B.
-double wasserstein_relative(const jamvib::KpmDensity& d, const std::vector<double>& exact) {
-    std::vector<double> w(exact);
-    std::sort(w.begin(), w.end());
-    double c_kpm = 0, w1 = 0;
-    std::size_t below = 0;
-    for (std::size_t b = 0; b + 1 < d.edges.size(); ++b) {
-        const double width = d.edges[b + 1] - d.edges[b];
-        c_kpm += d.density[b] * width;
-        while (below < w.size() && w[below] <= d.edges[b + 1]) ++below;
-        w1 += std::abs(c_kpm - double(below) / double(w.size())) * width;
-    }
-    return w1 / d.edges.back();
-}
-
-std::vector<double> edges_to(double hi, std::size_t bins) {
-    std::vector<double> e(bins + 1);
-    for (std::size_t b = 0; b <= bins; ++b) e[b] = hi * double(b) / double(bins);
-    return e;
-}
+using jamvib_test::edges_to;
+using jamvib_test::wasserstein_relative;
 
 std::vector<double> frequencies_of(const std::vector<double>& eigenvalues) {
     std::vector<double> w;

@@ -13,33 +13,15 @@
 #include "jamvib/error.hpp"
 #include "jamvib/kpm.hpp"
 #include "spectrum_fixtures.hpp"
+#include "support/dos_distance.hpp"
 
 namespace {
 
 using jamvib::KpmMoments;
 using jamvib::KpmOptions;
 using jamvib::StochasticDosMethod;
-
-// W1 between a density on edges and the exact frequencies, divided by the top edge.
-double wasserstein_relative(const jamvib::KpmDensity& d, const std::vector<double>& exact) {
-    std::vector<double> w(exact);
-    std::sort(w.begin(), w.end());
-    double c = 0, w1 = 0;
-    std::size_t below = 0;
-    for (std::size_t b = 0; b + 1 < d.edges.size(); ++b) {
-        const double width = d.edges[b + 1] - d.edges[b];
-        c += d.density[b] * width;
-        while (below < w.size() && w[below] <= d.edges[b + 1]) ++below;
-        w1 += std::abs(c - double(below) / double(w.size())) * width;
-    }
-    return w1 / d.edges.back();
-}
-
-std::vector<double> edges_to(double hi, std::size_t bins) {
-    std::vector<double> e(bins + 1);
-    for (std::size_t b = 0; b <= bins; ++b) e[b] = hi * double(b) / double(bins);
-    return e;
-}
+using jamvib_test::edges_to;
+using jamvib_test::wasserstein_relative;
 
 KpmOptions slq_options(std::size_t moments, std::size_t probes) {
     KpmOptions o;
