@@ -163,13 +163,8 @@ DosValidationResult validate_dos(const Packing& packing, const Spectrum& spectru
         finish(c, h, options.tolerances);
         out.rows.push_back(std::move(c));
     }
-    out.breakdown = count;
-    for (std::size_t m = 0; m < count; ++m)
-        if (!out.rows[m].holds(options.tolerances)) {
-            out.breakdown = m;
-            break;
-        }
-    out.holds_at_lowest_energy = count > 0 && out.rows[0].holds(options.tolerances);
+    out.breakdown = detail::first_failing_row(out.rows, options.tolerances);
+    out.holds_at_lowest_energy = count > 0 && out.breakdown > 0;
     out.steps = figures.steps;
     out.timestep = figures.timestep;
     out.vacf_resolution = figures.vacf_resolution;

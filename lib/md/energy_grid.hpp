@@ -62,4 +62,13 @@ std::vector<double> run_energy_grid(std::size_t count, std::size_t fields, bool 
     return table;
 }
 
+/// The index of the first row (in grid order) that does not hold under \p tolerances, or the
+/// row count if every one holds (a result's `breakdown`).
+template <typename Rows, typename Tolerances>
+std::size_t first_failing_row(const Rows& rows, const Tolerances& tolerances) {
+    for (std::size_t m = 0; m < rows.size(); ++m)
+        if (!rows[m].holds(tolerances)) return m;
+    return rows.size();
+}
+
 }  // namespace jamvib::detail

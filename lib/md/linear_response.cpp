@@ -194,13 +194,8 @@ LinearResponseResult validate_linear_response(const Packing& packing, const Spec
         });
     LinearResponseResult out;
     for (std::size_t m = 0; m < count; ++m) out.rows.push_back(unpack_row(table.data() + m * row_fields));
-    out.breakdown = count;
-    for (std::size_t m = 0; m < count; ++m)
-        if (!out.rows[m].holds(options.tolerances)) {
-            out.breakdown = m;
-            break;
-        }
-    out.holds_at_lowest_energy = count > 0 && out.rows[0].holds(options.tolerances);
+    out.breakdown = detail::first_failing_row(out.rows, options.tolerances);
+    out.holds_at_lowest_energy = count > 0 && out.breakdown > 0;
     out.steps = figures.steps;
     out.timestep = figures.timestep;
     out.periods = md.periods;
