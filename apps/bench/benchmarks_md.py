@@ -86,6 +86,27 @@ def render_spectrum(res):
     return out
 
 
+def render_cli(res):
+    """A jamvib subcommand's own --json summary: its scalar facts, nested ones flattened by '.'."""
+    rows = []
+
+    def walk(prefix, x):
+        if isinstance(x, dict):
+            for k in sorted(x):
+                walk(prefix + "." + k if prefix else k, x[k])
+        elif isinstance(x, list) and x and all(isinstance(v, dict) for v in x):
+            for i, v in enumerate(x):
+                walk(f"{prefix}[{i}]", v)
+        elif isinstance(x, list):
+            if x and len(x) <= 8 and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in x):
+                rows.append([prefix, ", ".join(g(v) for v in x)])
+        elif x is not None and not (isinstance(x, str) and (x.startswith("/") or len(x) > 60)):
+            rows.append([prefix, x])
+
+    walk("", res)
+    return ["The command's `--json` summary (paths left out):", ""] + table(["field", "value"], rows)
+
+
 # Why each knob's default sits where it does: prose only, every number comes from the rows.
 KNOB_NOTES = {
     "md_timestep": "Velocity Verlet's energy error falls as dt squared while the cost grows as 1/dt; the default "
@@ -173,7 +194,8 @@ def render_accuracy(res, name=None):
     return out
 
 
-RENDER = {"pack": render_pack, "md": render_md, "spectrum": render_spectrum, "accuracy": render_accuracy}
+RENDER = {"pack": render_pack, "md": render_md, "spectrum": render_spectrum, "accuracy": render_accuracy,
+          "cli": render_cli}
 
 
 def render():
@@ -191,8 +213,11 @@ def render():
                   f"- date: {rec.get('date', '?')}, commit {rec.get('commit', '?')}",
                   f"- machine: {m.get('cpu', '?')}, {m.get('cores', '?')} cores, {m.get('memory_gib', '?')} GiB, "
                   f"{m.get('os', '?')}, {m.get('compiler', '?')}",
-                  f"- load average before / after: {rec.get('load_average_before')} / {rec.get('load_average_after')}",
-                  ""]
+                  f"- load average before / after: {rec.get('load_average_before')} / {rec.get('load_average_after')}"]
+        if "wall_seconds" in rec:
+            lines.append(f"- wall time {g(rec['wall_seconds'])} s; peak resident set {g(rec['peak_rss_gb'])} GB "
+                         "(the largest process: one rank under mpirun)")
+        lines.append("")
         if kind == "accuracy":
             lines += render_accuracy(rec["result"], rec["name"])
         else:

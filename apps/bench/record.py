@@ -6,8 +6,10 @@ usage: record.py NAME [--result-file FILE] -- COMMAND [ARGS...]
 The report is COMMAND's JSON: the file FILE if given (for benchmarks that write one),
 else the last line of its stdout that parses as JSON. It is stored in
 docs/benchmarks/NAME.json with the command, the UTC date, the git commit, the machine
-(CPU model, cores, memory, OS, compiler) and the load average before and after the run;
-docs/benchmarks.md is rendered from these files by benchmarks_md.py.
+(CPU model, cores, memory, OS, compiler), the load average before and after the run, the
+command's wall time and the peak resident set size of its largest process (under mpirun:
+of the largest rank, as the kernel reports it to the waiting parent); docs/benchmarks.md is
+rendered from these files by benchmarks_md.py.
 """
 import datetime
 import json
@@ -16,6 +18,7 @@ import platform
 import subprocess
 import sys
 import tempfile
+import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -73,16 +76,23 @@ def main(argv):
         sys.exit("record.py: NAME must be letters, digits, '-' or '_', and a command must follow '--'")
     load_before = os.getloadavg()
     started = datetime.datetime.now(datetime.timezone.utc)
-    run = subprocess.run(command, stdout=subprocess.PIPE, text=True)
+    clock = time.monotonic()
+    # wait4 reports the child's resources including its waited-for descendants: for mpirun the
+    # maximum resident set is the largest rank's.
+    child = subprocess.Popen(command, stdout=subprocess.PIPE, text=True)
+    stdout = child.stdout.read()
+    _, status, usage = os.wait4(child.pid, 0)
+    child.returncode = os.waitstatus_to_exitcode(status)
+    wall_seconds = time.monotonic() - clock
     load_after = os.getloadavg()
-    if run.returncode != 0:
-        sys.exit(f"record.py: {' '.join(command)} exited {run.returncode}")
+    if child.returncode != 0:
+        sys.exit(f"record.py: {' '.join(command)} exited {child.returncode}")
     if result_file:
         with open(result_file) as f:
             result = json.load(f)
     else:
         result = None
-        for line in reversed(run.stdout.splitlines()):
+        for line in reversed(stdout.splitlines()):
             try:
                 result = json.loads(line)
                 break
@@ -99,6 +109,8 @@ def main(argv):
                     "compiler": output_of(["c++", "--version"]).splitlines()[0] if output_of(["c++", "--version"]) else ""},
         "load_average_before": [round(x, 2) for x in load_before],
         "load_average_after": [round(x, 2) for x in load_after],
+        "wall_seconds": round(wall_seconds, 3),
+        "peak_rss_gb": round(usage.ru_maxrss / 2**20, 4),  # ru_maxrss is in KiB on Linux
         "result": result,
     }
     out_dir = os.path.join(ROOT, "docs", "benchmarks")

@@ -70,14 +70,20 @@ int run_dos(const DosArgs& a) {
                               {"zero_weight", g.zero_weight},
                               {"resolution", g.resolution},
                               {"n_negative", g.n_negative}});
-        print_json({{"output", a.output},
-                    {"packings", r.packings},
-                    {"bins", a.bins},
-                    {"method", a.method},
-                    {"reference_group", r.reference},
-                    {"groups", groups},
-                    {"ranks", world_size()},
-                    {"seconds", r.seconds}});
+        nlohmann::json summary{{"output", a.output},
+                               {"packings", r.packings},
+                               {"bins", a.bins},
+                               {"method", a.method},
+                               {"reference_group", r.reference},
+                               {"groups", groups},
+                               {"ranks", world_size()},
+                               {"seconds", r.seconds}};
+        if (o.method != DosMethod::exact) {
+            summary["moments"] = a.kpm.moments;
+            summary["probes"] = a.kpm.probes;
+            summary["seed"] = a.kpm.seed;
+        }
+        print_json(summary);
         return 0;
     }
     std::printf("wrote %s: %zu packings, %zu group(s) of (law, N, delta_phi), %.3f s on %d rank(s)\n", a.output.c_str(),
