@@ -179,15 +179,26 @@ def fig1(f):
                      fontsize=7, loc="lower right")
         ax[2].set_xlabel(r"$\Delta\phi$")
         ax[2].set_ylabel(r"$\gamma_\omega,\ \gamma_F$")
-    # The paper compares the laws on identical contact networks: say where none survived.
+    # The paper compares the laws on identical contact networks: say where none survived, or,
+    # for a scene with networks = "all", how much of the network re-minimization changed.
     if "packings_identical_network" in f and "packings_rejected_network" in f:
         kept, lost = f["packings_identical_network"][:], f["packings_rejected_network"][:]
-        empty = [f"$\\Delta\\phi$ = {dphis[d]:.0e} (0 of {int(kept[d] + lost[d])} pairs)"
-                 for d in range(min(len(dphis), len(kept))) if kept[d] == 0]
-        notes = ["Packings per law (identical-network pairs): " +
-                 ", ".join(f"{used[d]} at $\\Delta\\phi$ = {dphis[d]:.0e}" for d in range(len(dphis)))]
-        if empty:
-            notes.append("Not shown, no linear/Hertz pair kept its contact network: " + ", ".join(empty))
+        identical_only = int(f.attrs.get("ensemble_uses_identical_networks_only", 1)) == 1
+        per_dphi = ", ".join(f"{used[d]} at $\\Delta\\phi$ = {dphis[d]:.0e}" for d in range(len(dphis)))
+        if identical_only:
+            empty = [f"$\\Delta\\phi$ = {dphis[d]:.0e} (0 of {int(kept[d] + lost[d])} pairs)"
+                     for d in range(min(len(dphis), len(kept))) if kept[d] == 0]
+            notes = ["Packings per law (identical-network pairs): " + per_dphi]
+            if empty:
+                notes.append("Not shown, no linear/Hertz pair kept its contact network: " + ", ".join(empty))
+        else:
+            notes = ["Packings per law (every pair, networks not required identical): " + per_dphi]
+            if "network_changed_fraction" in f and "network_used" in f:
+                frac = f["network_changed_fraction"][:][f["network_used"][:] == 1]
+                frac = frac[np.isfinite(frac)]
+                if frac.size:
+                    notes.append(f"Contacts changed by re-minimization: at most {100 * frac.max():.2g} % "
+                                 f"(mean {100 * frac.mean():.2g} %)")
         if "packings_failed_jamming" in f:
             unjammed = f["packings_failed_jamming"][:]
             if unjammed.sum() > 0:

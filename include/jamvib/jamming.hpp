@@ -129,4 +129,10 @@ Packing reminimize_with_law(const Packing& packing, const PairLaw& law, bool* ne
 /// True if \p a and \p b have the same contacts between non-rattlers and the same rattlers.
 bool same_network(const Packing& a, const Packing& b);
 
+/// The fraction of contacts between non-rattlers (each packing's own rattlers) present in
+/// exactly one of \p a and \p b: |A △ B| / |A ∪ B|, 0 for identical contact sets, 1 for
+/// disjoint ones (0 if both have none). Rattler changes enter only through the contacts they
+/// add or remove. Requires packings of the same size.
+double network_difference(const Packing& a, const Packing& b);
+
 }  // namespace jamvib

@@ -44,10 +44,15 @@ struct SceneSystem {
 
 /// The pair laws: every (alpha, sides) combination is one law. Packings are made for
 /// alpha[0] and re-minimized from its positions for the others at the same φ; ensemble
-/// statistics use only the pairs whose contact networks stayed identical.
+/// statistics use only the pairs whose contact networks stayed identical, unless
+/// identical_networks is false.
 struct SceneLaws {
     std::vector<double> alpha{1.0};
     std::vector<Sides> sides{Sides::single};
+    /// `networks = "identical"` (the paper's rule, true) or `"all"` (false): every converged
+    /// pair enters the statistics, and the result file records the fraction of contacts
+    /// re-minimization changed. Large packings almost never keep every contact.
+    bool identical_networks = true;
 };
 
 struct SceneDos {

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <iterator>
 #include <limits>
 
 #include "jamming/protocol.hpp"
@@ -40,16 +41,31 @@ Packing quenched_packing(const JammingOptions& o, double phi, const MinimizeOpti
     return p;
 }
 
+namespace {
+// The contacts between non-rattlers, each as (low, high), sorted.
+std::vector<Contact> core_contacts(const Packing& p) {
+    std::vector<Contact> c;
+    for (const Contact& k : p.contacts)
+        if (!p.rattler[k[0]] && !p.rattler[k[1]]) c.push_back({std::min(k[0], k[1]), std::max(k[0], k[1])});
+    std::sort(c.begin(), c.end());
+    c.erase(std::unique(c.begin(), c.end()), c.end());
+    return c;
+}
+}  // namespace
+
 bool same_network(const Packing& a, const Packing& b) {
     if (a.size() != b.size() || a.rattler != b.rattler) return false;
-    auto core = [](const Packing& p) {
-        std::vector<Contact> c;
-        for (const Contact& k : p.contacts)
-            if (!p.rattler[k[0]] && !p.rattler[k[1]]) c.push_back({std::min(k[0], k[1]), std::max(k[0], k[1])});
-        std::sort(c.begin(), c.end());
-        return c;
-    };
-    return core(a) == core(b);
+    return core_contacts(a) == core_contacts(b);
+}
+
+double network_difference(const Packing& a, const Packing& b) {
+    JAMVIB_VERIFY(a.size() == b.size(), "network_difference: the packings have " + std::to_string(a.size()) + " and "
+                                            + std::to_string(b.size()) + " disks");
+    const std::vector<Contact> ca = core_contacts(a), cb = core_contacts(b);
+    std::vector<Contact> both;
+    std::set_intersection(ca.begin(), ca.end(), cb.begin(), cb.end(), std::back_inserter(both));
+    const std::size_t union_size = ca.size() + cb.size() - both.size();
+    return union_size == 0 ? 0.0 : double(union_size - both.size()) / double(union_size);
 }
 
 Packing reminimize_with_law(const Packing& packing, const PairLaw& law, bool* network_identical,

@@ -406,9 +406,13 @@ Plan make_plan(const Scene& scene, const std::string& output_dir) {
                 r.packing_index = e;
                 r.key = content_hash(salt + "reminimize|" + base.key + "|" + num(alphas[a]) + pack_key);
                 r.label = base.label + " -> re-minimized at alpha=" + short_num(alphas[a]);
-                r.reason = "alpha=" + short_num(alphas[a]) + " minimized from alpha=" + short_num(alphas[0]) +
-                           "'s positions at the same phi; a pair whose contact network changes is left out of the "
-                           "ensemble statistics (dos, force_distribution, gamma) and counted in the result file";
+                r.reason = "alpha=" + short_num(alphas[a]) + " minimized from alpha=" + short_num(alphas[0])
+                           + "'s positions at the same phi; "
+                           + (scene.laws.identical_networks
+                                  ? "a pair whose contact network changes is left out of the ensemble statistics "
+                                    "(dos, force_distribution, gamma) and counted in the result file"
+                                  : "every pair enters the ensemble statistics (networks = \"all\"), the fraction "
+                                    "of contacts that changed recorded in the result file");
                 r.cache_path = cache_file("packings", r.key);
                 r.inputs = {bi};
                 packings.push_back({add(r), alphas[a], Sides::single, e});
@@ -634,6 +638,7 @@ Plan make_plan(const Scene& scene, const std::string& output_dir) {
         if (scene.force_distribution)
             k += "pf" + std::to_string(scene.force_distribution->bins) + "," + num(scene.force_distribution->max) + "|";
         if (scene.gamma) k += "gamma|";
+        if (!scene.laws.identical_networks) k += "networks all|";  // the default keeps earlier keys
         if (scene.peaks)  // "peaks2": result files that also hold each label's integers
             k += "peaks2," + num(scene.peaks->tolerance) + "," + std::to_string(scene.peaks->max_harmonic) + ","
                  + std::to_string(scene.peaks->max_beat_order) + "," + num(scene.peaks->min_prominence) + "|";

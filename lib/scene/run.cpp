@@ -445,6 +445,7 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
     // re-minimized partner's network differs (contacts or rattlers) is left out of every
     // law's ensemble statistics, so that the laws are compared on the same networks.
     std::map<std::size_t, bool> identical;  // packing index -> every law's network is the first law's
+    std::map<std::size_t, double> changed;  // packing index -> largest network_difference over its laws
     std::map<std::size_t, bool> failed;     // packing index -> its jamming protocol did not converge
     std::map<std::size_t, double> entry_dphi;
     for (std::size_t i : st.inputs) {
@@ -459,18 +460,24 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
             failed[s.packing_index] = true;
             continue;
         }
-        const bool same = same_network(read_packing(plan.stages[s.inputs[0]].cache_path), read_packing(s.cache_path));
+        const Packing first = read_packing(plan.stages[s.inputs[0]].cache_path), other = read_packing(s.cache_path);
+        const bool same = same_network(first, other);
         identical[s.packing_index] = identical.count(s.packing_index) ? identical[s.packing_index] && same : same;
+        changed[s.packing_index] = std::max(changed[s.packing_index], network_difference(first, other));
     }
     for (const auto& [e, no] : failed)
         if (no) identical[e] = false;
     const bool ensemble = scene.dos || scene.force_distribution || scene.gamma;
     // Generated systems: the first `count` identical pairs of each Δφ in seed order (the
-    // spare seeds replace rejected pairs); other systems: every identical pair.
+    // spare seeds replace rejected pairs); other systems: every identical pair. With
+    // networks = "all" every pair whose jamming converged counts as accepted.
+    const bool identical_only = scene.laws.identical_networks;
     std::map<std::size_t, bool> selected;
     std::map<double, std::size_t> taken;
-    for (const auto& [e, ok] : identical)
+    for (const auto& [e, same] : identical) {
+        const bool ok = identical_only ? same : !failed[e];
         selected[e] = ok && (scene.system.kind != SystemKind::generate || taken[entry_dphi[e]]++ < scene.system.count);
+    }
     auto kept = [&](const Stage& s) {
         return !ensemble || scene.system.kind == SystemKind::three_disk || selected[s.packing_index];
     };
@@ -522,24 +529,29 @@ void assemble(const Scene& scene, const Plan& plan, const Stage& st) {
         std::vector<double> of_dphi;
         std::vector<std::int8_t> used;
         std::vector<std::int8_t> unjammed;
+        std::vector<double> fraction_changed;
         std::vector<std::int64_t> accepted(dphis.size(), 0), rejected(dphis.size(), 0);
-        for (const auto& [e, ok] : identical) {
-            same.push_back(ok ? 1 : 0);
+        for (const auto& [e, same_net] : identical) {
+            same.push_back(same_net ? 1 : 0);
+            fraction_changed.push_back(failed[e] ? nan : changed[e]);
             used.push_back(selected[e] && ensemble ? 1 : 0);
             unjammed.push_back(failed[e] ? 1 : 0);
             const std::size_t d = dphi_index(entry_dphi[e]);
             of_dphi.push_back(entry_dphi[e]);
-            if (!failed[e]) (ok ? accepted : rejected)[d] += 1;
+            if (!failed[e]) (same_net ? accepted : rejected)[d] += 1;
         }
         // Seeds whose jamming protocol did not converge: counted apart from the rejected
         // networks, and (network_identical = 0) never used.
         f.write("/network_failed_jamming", unjammed, {hsize_t(unjammed.size())});
         f.write("/network_used", used, {hsize_t(used.size())});
         f.write("/network_identical", same, {hsize_t(same.size())});
+        f.write("/network_changed_fraction", fraction_changed, {hsize_t(fraction_changed.size())},
+                h5md::unit::dimensionless);
         f.write("/network_delta_phi", of_dphi, {hsize_t(of_dphi.size())}, h5md::unit::dimensionless);
         f.write("/packings_identical_network", accepted, {hsize_t(accepted.size())});
         f.write("/packings_rejected_network", rejected, {hsize_t(rejected.size())});
-        f.write_attribute("/", "ensemble_uses_identical_networks_only", std::int64_t(ensemble ? 1 : 0));
+        f.write_attribute("/", "ensemble_uses_identical_networks_only",
+                          std::int64_t(ensemble && identical_only ? 1 : 0));
     }
     if (scene.system.kind == SystemKind::generate) {
         std::vector<std::int64_t> not_jammed(dphis.size(), 0);

@@ -273,6 +273,7 @@ Scene build(const toml::table& root, const toml::table* full, const std::string&
                 if (known == parsed) r.fail(*r.node("sides"), "sides", "'" + side + "' is listed twice");
             s.laws.sides.push_back(parsed);
         }
+        s.laws.identical_networks = r.string("networks", "identical", {"identical", "all"}) == "identical";
         r.finish();
     }
     if (s.system.kind == SystemKind::three_disk && !root.get("law") && !(full && full->get("law")))

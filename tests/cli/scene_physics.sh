@@ -151,6 +151,28 @@ for law in ("alpha1_single", "alpha1.5_single"):
         assert used == min(3, acc[d]), (law, d, used, acc[d])   # only identical pairs enter the ensemble
 print("fig1 networks ok:", same)
 PY
+# [law] networks = "all": every converged pair enters (the first three seeds of each
+# delta_phi, whatever their networks), and the changed fraction is 0 wherever the networks
+# are identical. A value other than
+# "identical" or "all" is refused (exit 2).
+sed 's/^alpha = \[1.0, 1.5\]/alpha = [1.0, 1.5]\nnetworks = "all"/' "$dir/fig1.toml" > "$dir/fig1-all.toml"
+grep -q '^networks = "all"' "$dir/fig1-all.toml" || fail "fig1 networks=all variant not made"
+expect_status 0 "$jamvib" run "$dir/fig1-all.toml" --output-dir "$dir/fig1all" --no-figures
+/usr/bin/python3 - "$dir/fig1all/fig1-dos-forces-gamma.h5" <<'PY' || fail "[law] networks = all"
+import sys, h5py, numpy as np
+f = h5py.File(sys.argv[1], "r")
+assert f.attrs["ensemble_uses_identical_networks_only"] == 0
+same, frac = f["network_identical"][()], f["network_changed_fraction"][()]
+assert list(f["network_used"][()]) == [1, 1, 1, 0, 0] * 2, list(f["network_used"][()])
+assert np.all(frac[same == 1] == 0) and np.all(same[frac > 0] == 0) and np.all((frac >= 0) & (frac <= 1)), (same, frac)
+for law in ("alpha1_single", "alpha1.5_single"):
+    for d in range(2):
+        assert f[f"laws/{law}/dphi{d}"].attrs["packings"] == 3, (law, d)
+print("networks = all ok:", list(frac))
+PY
+sed 's/^networks = "all"/networks = "some"/' "$dir/fig1-all.toml" > "$dir/fig1-bad.toml"
+expect_status 2 "$jamvib" plan "$dir/fig1-bad.toml"
+grep -q 'networks' "$dir/err" || fail "bad [law] networks not named: $(cat "$dir/err")"
 # A seed whose jamming protocol does not converge (seed 147 of N = 128 at 1e-4: checked
 # here with `pack` itself, exit 1) is a rejected seed: the scene completes, counts it in
 # /packings_failed_jamming, and a spare seed takes its place in the ensemble.

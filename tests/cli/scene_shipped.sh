@@ -124,6 +124,23 @@ sed -e 's/^n = 64/n = 16/; s/^count = 4/count = 1/; s/^delta_phi = \[1e-5, 1e-4,
 grep -q '^n = 16' "$out/fig1-ci.toml"
 "$jamvib" run "$out/fig1-ci.toml" --output-dir "$out/fig1" --json > /dev/null
 test -s "$out/fig1/fig1-dos-forces-gamma.png"
+# Fig. 1 at large N, CI variant: N = 200 (quick is N = 1000), KPM, every pair.
+sed -e 's/^n = 1000$/n = 200/' "$root/data/scenes/fig1-large-n.toml" > "$out/fig1-large-n-ci.toml"
+grep -q '^n = 200$' "$out/fig1-large-n-ci.toml"
+"$jamvib" run "$out/fig1-large-n-ci.toml" --output-dir "$out/fig1ln" --json > /dev/null
+test -s "$out/fig1ln/fig1-large-n.png"
+/usr/bin/python3 - "$out/fig1ln/fig1-large-n.h5" <<'PY'
+import sys, h5py, numpy as np
+f = h5py.File(sys.argv[1], "r")
+assert f.attrs["ensemble_uses_identical_networks_only"] == 0
+for law in ("alpha1_single", "alpha1.5_single"):
+    for d in range(2):
+        g = f[f"laws/{law}/dphi{d}"]
+        assert g.attrs["method"] in (b"kpm", "kpm") and g.attrs["packings"] == 1, (law, d)
+        w, D = g["dos_omega"][()], g["dos_density"][()]
+        assert abs(np.sum(D) * (w[1] - w[0]) - 1) < 1e-9, (law, d)  # integral of D is 1
+print("fig1-large-n ok")
+PY
 # Every HDF5 file the scenes wrote (results, cached stages) is H5MD 1.1 (data/README.md).
 find "$out" -name '*.h5' -print0 | xargs -0 /usr/bin/python3 "$root/tests/cli/h5md_check.py"
 # A broken scene exits with status 2 and names file, line and key.

@@ -381,3 +381,50 @@ TEST(Jamming, ReproducibleForAThreadCount) {
         EXPECT_LT(err, 1e-11) << "T " << t;
     }
 }
+
+// network_difference counts |A △ B| / |A ∪ B| over contacts between non-rattlers: checked
+// on edits whose answer is known by counting, and against same_network on re-minimized
+// pairs (0 exactly when the contact sets agree).
+TEST(Jamming, NetworkDifferenceCountsChangedContacts) {
+    const Packing a = make(64, 1e-3, 3);
+    EXPECT_EQ(network_difference(a, a), 0.0);
+    std::size_t core = 0, first_core = a.contacts.size();
+    for (std::size_t k = 0; k < a.contacts.size(); ++k)
+        if (!a.rattler[a.contacts[k][0]] && !a.rattler[a.contacts[k][1]]) {
+            if (first_core == a.contacts.size()) first_core = k;
+            ++core;
+        }
+    ASSERT_GT(core, 10u);
+    Packing b = a;  // one contact removed: 1 of |A ∪ B| = core
+    b.contacts.erase(b.contacts.begin() + std::ptrdiff_t(first_core));
+    EXPECT_DOUBLE_EQ(network_difference(a, b), 1.0 / double(core));
+    EXPECT_DOUBLE_EQ(network_difference(b, a), 1.0 / double(core));
+    // ... and one new contact between non-rattlers that were not in contact: 2 of core + 1
+    std::uint32_t i = 0, j = 1;
+    auto touching = [&](std::uint32_t x, std::uint32_t y) {
+        for (const Contact& c : a.contacts)
+            if ((c[0] == x && c[1] == y) || (c[0] == y && c[1] == x)) return true;
+        return false;
+    };
+    for (bool found = false; !found; ++j) {
+        if (j == a.size()) j = ++i + 1;
+        found = !a.rattler[i] && !a.rattler[j] && !touching(i, j);
+        if (found) b.contacts.push_back({j, i});  // the order of a pair does not matter
+    }
+    EXPECT_DOUBLE_EQ(network_difference(a, b), 2.0 / double(core + 1));
+    // Hertz re-minimization at the same phi: a difference of 0 is exactly an unchanged
+    // contact set (same_network also needs the same rattlers).
+    for (std::uint64_t seed : {1, 2, 3, 4}) {
+        const Packing lin = make(64, 1e-2, seed);
+        bool identical = false;
+        const Packing hz = reminimize_with_law(lin, PairLaw{1.5}, &identical);
+        const double d = network_difference(lin, hz);
+        EXPECT_GE(d, 0.0);
+        EXPECT_LE(d, 1.0);
+        if (identical) EXPECT_EQ(d, 0.0) << seed;
+        if (d > 0) EXPECT_FALSE(identical) << seed;
+    }
+    Packing small = a;
+    small.diameter.pop_back();
+    EXPECT_THROW(network_difference(a, small), Error);
+}
