@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <iostream>
 #include <optional>
 
@@ -93,6 +94,31 @@ bool known_petsc_prefix(const std::string& option) {
     for (const char* p : prefixes)
         if (word == p) return true;
     return false;
+}
+
+// Whether the word after PETSc option \p option is its value. PETSc cannot say which options
+// take one, so: a viewer option (-eps_view, -log_view, -ksp_monitor, ...) takes only a viewer
+// (a word with ':' or a viewer type), and no option but -options_file and *_filename takes an
+// existing file, which is a command's own positional (jamvib modes -eps_view p.h5).
+bool takes_value(const std::string& option, const std::string& next) {
+    if (next.empty() || (next[0] == '-' && std::isalpha(static_cast<unsigned char>(next[1])))) return false;
+    auto ends_with = [&](const char* tail) {
+        const std::string t = tail;
+        return option.size() >= t.size() && option.compare(option.size() - t.size(), t.size(), t) == 0;
+    };
+    const bool viewer = ends_with("_view") || ends_with("_monitor") || ends_with("_monitor_all")
+                        || ends_with("_converged_reason") || ends_with("_view_values") || ends_with("_view_vectors")
+                        || ends_with("_view_mat") || ends_with("_view_pre");
+    if (viewer) {
+        static const char* const types[] = {"ascii", "draw", "binary", "hdf5", "socket", "stdout", "stderr", "vtk"};
+        if (next.find(':') != std::string::npos) return true;
+        for (const char* t : types)
+            if (next == t) return true;
+        return false;
+    }
+    if (option == "-options_file" || ends_with("_filename")) return true;
+    std::error_code ec;
+    return !std::filesystem::is_regular_file(next, ec);
 }
 
 // Options PETSc reads at its own finalization or in its logging: not "unused" when a
@@ -210,8 +236,7 @@ int main(int argc, char** argv) {
         const std::string a = argv[k];
         if (is_petsc_option(a)) {
             petsc_options.push_back(a);
-            if (k + 1 < argc && !(argv[k + 1][0] == '-' && std::isalpha(static_cast<unsigned char>(argv[k + 1][1]))))
-                petsc_options.push_back(argv[++k]);
+            if (k + 1 < argc && takes_value(a, argv[k + 1])) petsc_options.push_back(argv[++k]);
         } else {
             cli_args.push_back(a);
         }

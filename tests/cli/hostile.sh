@@ -171,6 +171,10 @@ row absurd-grid      2 "--grid"      "absent:$out/m.h5" "$jamvib" model three-di
 row scene-is-dir     2 "is a directory" "-" "$jamvib" plan "$in/scene-dir.toml"
 row petsc-unknown    2 "-foo_bar"    "absent:$out/m.h5" "$jamvib" modes "$P" -foo_bar 3 --output "$out/m.h5"
 row petsc-unused     2 "-eps_nevv"   "-"  "$jamvib" modes "$P" -eps_nevv 3 --output "$out/m.h5"
+# A PETSc flag before the positional file does not swallow it: a viewer option takes only a
+# viewer, and no option but -options_file takes an existing file.
+row petsc-before-file 0 ""           "kept:$out/pv.h5" "$jamvib" modes -log_view "$P" --lowest 2 --output "$out/pv.h5"
+row petsc-viewer-file 0 ""           "kept:$out/pw.h5,kept:$out/log view.txt" "$jamvib" modes -log_view "ascii:$out/log view.txt" "$P" --lowest 2 --solver slepc --output "$out/pw.h5"
 row unknown-command  2 "unknown command 'packk'" "once:unknown command" "$jamvib" packk -n 32 --output "$out/x.h5"
 row bad-python     2 "JAMVIB_PYTHON" "absent:$out/bp" env "JAMVIB_PYTHON=/nonexistent/py'thon" "$jamvib" run "$in/tiny.toml" --output-dir "$out/bp"
 row threads-zero     2 "--threads"   "absent:$out/t0.h5" "$jamvib" pack -n 32 --delta-phi 1e-3 --threads 0 --output "$out/t0.h5"
