@@ -168,7 +168,7 @@ void SparseCholesky::analyze(const Matrix& lower, const std::vector<std::int64_t
         if (!ok && c.common.status == CHOLMOD_TOO_LARGE)
             detail::check_cholmod_index_range(std::max(c.common.lnz, 2147483648.0), "the CHOLMOD factor");
         if (!ok)
-            numerical_error("Newton: CHOLMOD could not analyze the core Hessian (status "
+            numerical_error("sparse Cholesky: CHOLMOD could not analyze the matrix's pattern (status "
                             + std::to_string(c.common.status) + ")");
         c.fresh_lnz = c.common.lnz;
     }

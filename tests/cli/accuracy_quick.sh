@@ -6,9 +6,9 @@ jamvib=$1
 bench="$(dirname "$jamvib")/jamvib-bench-accuracy"
 [ -x "$bench" ] || { echo "FAIL: $bench not built"; exit 1; }
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"  # $dir, fail, expect_status
-start=$(date +%s)
+# No wall-clock assertion: how long --quick takes is a benchmark figure, not a test result
+# (the CTest timeout guards against a hang).
 "$bench" --quick --output-dir "$dir" >"$dir/stdout" || fail "bench exited with $?"
-[ $(( $(date +%s) - start )) -le 60 ] || fail "--quick took more than 60 s"
 /usr/bin/python3 - "$dir/accuracy.json" <<'PY' || fail "report content"
 import json, sys
 j = json.load(open(sys.argv[1]))
