@@ -5,6 +5,7 @@
 #include <numbers>
 #include <optional>
 
+#include "core/random_stream.hpp"
 #include "jamvib/error.hpp"
 #include "jamvib/md.hpp"
 
@@ -23,18 +24,6 @@ std::string to_string(PerturbationKind kind) {
 }
 
 namespace {
-
-/// splitmix64: a counter-based stream, so particle i's numbers depend only on (seed, i).
-struct SplitMix {
-    std::uint64_t state;
-    std::uint64_t next() noexcept {
-        std::uint64_t z = (state += 0x9E3779B97F4A7C15ull);
-        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-        z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-        return z ^ (z >> 31);
-    }
-    double uniform() noexcept { return (double(next() >> 11) + 0.5) * 0x1.0p-53; }  // (0, 1)
-};
 
 bool is_flag(const std::vector<std::int8_t>& a, std::size_t i, std::size_t n) { return a.size() == n && a[i]; }
 
@@ -70,7 +59,7 @@ std::vector<double> perturbation_velocities(const Packing& packing, const Spectr
     } else {
         for (std::size_t i = 0; i < n; ++i) {
             if (is_flag(packing.fixed, i, n) || is_flag(packing.rattler, i, n)) continue;
-            SplitMix g{pert.seed * 0xD1B54A32D192ED03ull ^ (std::uint64_t(i) + 1) * 0x8CB92BA72F3D8DD7ull};
+            detail::SplitMix64 g{pert.seed * 0xD1B54A32D192ED03ull ^ (std::uint64_t(i) + 1) * 0x8CB92BA72F3D8DD7ull};
             const double r = std::sqrt(-2.0 * std::log(g.uniform())), a = 2.0 * std::numbers::pi * g.uniform();
             const double sm = std::sqrt(packing.mass.size() == n ? packing.mass[i] : 1.0);
             e[2 * i] = r * std::cos(a) * sm;  // mass-weighted component √m v

@@ -10,6 +10,7 @@
 #include <limits>
 #include <numbers>
 
+#include "core/random_stream.hpp"
 #include "hessian/hessian_petsc.hpp"
 #include "io/h5file.hpp"
 #include "io/h5md.hpp"
@@ -22,12 +23,7 @@ namespace jamvib {
 
 namespace {
 
-std::uint64_t splitmix64(std::uint64_t x) {
-    x += 0x9e3779b97f4a7c15ULL;
-    x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
-    x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
-    return x ^ (x >> 31);
-}
+using detail::splitmix64;
 
 // ±1 for (seed, probe, disk, component): the probe depends on the disk, not on the rank
 // that owns its row or on the spatial renumbering of the rows.
