@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cctype>
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -14,6 +15,7 @@
 #include "checks.hpp"
 #include "command.hpp"
 #include "help_format.hpp"
+#include "io/temporaries.hpp"
 #include "jamvib/error.hpp"
 #include "jamvib/io.hpp"
 #include "jamvib/log.hpp"
@@ -163,6 +165,19 @@ unsigned resolve_threads(unsigned flag, std::string& error) {
     return unsigned(value);
 }
 
+// SIGINT, SIGTERM, SIGHUP (Ctrl-C, kill, mpirun passing either on): the pending output
+// temporaries are removed, then the signal ends the process as it would have. Installed after
+// PETSc's initialization, whose own handler for these would abort without removing them.
+extern "C" void end_on_signal(int signal_number) {
+    jamvib::detail::remove_pending_temporaries();
+    std::signal(signal_number, SIG_DFL);
+    std::raise(signal_number);
+}
+
+void remove_temporaries_on_signals() {
+    for (int s : {SIGINT, SIGTERM, SIGHUP}) std::signal(s, end_on_signal);
+}
+
 // How long a rank that failed waits for the others to reach the end of the command before
 // it ends them all (they may be blocked in a collective that waits for the failed rank).
 constexpr double failure_agreement_seconds = 10.0;
@@ -185,6 +200,7 @@ int run_command(const std::string& name, const std::function<int()>& run,
     std::string message;
     try {
         session.emplace(petsc_options);
+        remove_temporaries_on_signals();
         status = run();
         std::string unused;
         for (const std::string& o : unused_petsc_options())

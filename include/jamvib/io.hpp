@@ -34,8 +34,10 @@ bool is_hdf5_file(const std::string& path);
 /// Writes through a temporary file and renames on commit(); the temporary is removed
 /// if the object dies without commit (e.g. on an exception). The constructor checks that
 /// the path names a file in an existing, writable directory (input error otherwise) and
-/// creates the temporary `.NAME.tmp.HOST.PID.RANDOM` beside it. Temporaries of NAME left by
-/// a killed process (same host, PID no longer running) are removed by the next writer of NAME.
+/// creates the temporary `.NAME.tmp.HOST.PID.RANDOM` beside it. The jamvib CLI removes pending
+/// temporaries when SIGINT, SIGTERM or SIGHUP ends it; temporaries of NAME left by a process
+/// killed otherwise (kill -9; same host, PID no longer running) are removed by the next writer
+/// of NAME.
 class AtomicOutput {
 public:
     explicit AtomicOutput(std::string path);

@@ -18,6 +18,7 @@
 #include "jamvib/analysis.hpp"
 #include "jamvib/io.hpp"
 #include "jamvib/neighbors.hpp"
+#include "temporaries.hpp"
 
 namespace jamvib {
 
@@ -80,12 +81,14 @@ AtomicOutput::AtomicOutput(std::string path) : path_(std::move(path)) {
         input_error("--output: cannot write " + path_ + " (directory " + dir.string() + "): " + std::strerror(err));
     }
     ::close(fd);
+    detail::register_temporary(temporary_);
 }
 
 AtomicOutput::~AtomicOutput() {
     if (!committed_) {
         std::error_code ec;
         std::filesystem::remove(temporary_, ec);
+        detail::unregister_temporary(temporary_);
     }
 }
 
@@ -94,6 +97,7 @@ void AtomicOutput::commit() {
     std::filesystem::rename(temporary_, path_, ec);
     if (ec) throw Error(ErrorKind::external, "cannot rename " + temporary_ + " to " + path_ + ": " + ec.message());
     committed_ = true;
+    detail::unregister_temporary(temporary_);
 }
 
 bool is_hdf5_file(const std::string& path) {

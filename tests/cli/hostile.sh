@@ -221,5 +221,26 @@ cmp -s "$in/cache-p.h5" "$in/p.h5" && fail "[cache] the rewritten packing is byt
 row cache-again      0 ""            "-" "$jamvib" plan "$in/files.toml" --output-dir "$out/files" --json
 grep -q '"to_run":0' "$dir/out.txt" || fail "[cache] identical packing data not recognized: $(cat "$dir/out.txt")"
 
+# --- 10. a run ended by a signal leaves no temporary (kill -9 cannot be caught: the next
+# writer of the name removes that one, row leftover-* above) ---
+for sig in INT TERM HUP; do
+  cases=$((cases + 1))
+  mkdir -p "$out/sig $sig"
+  "$jamvib" vibrate "$P" --mode 1 --energy 1e-12 --steps 1000000000 --observe none \
+    --output "$out/sig $sig/v.h5" >/dev/null 2>&1 &
+  pid=$!
+  for _ in $(seq 100); do
+    [[ -n $(find "$out/sig $sig" -name '*.tmp.*') ]] && break
+    sleep 0.1
+  done
+  [[ -n $(find "$out/sig $sig" -name '*.tmp.*') ]] || fail "[signal-$sig] no temporary appeared"
+  kill -"$sig" "$pid"
+  wait "$pid"
+  got=$?
+  want=$((128 + $(kill -l "$sig")))
+  [[ $got == "$want" ]] || fail "[signal-$sig] exited $got, expected $want (ended by the signal)"
+  [[ -z $(ls -A "$out/sig $sig") ]] || fail "[signal-$sig] left: $(ls -A "$out/sig $sig")"
+done
+
 for f in "$in"/p.h5 "$in"/q.h5; do [[ $(sum_of "$f") == "${before[$f]}" ]] || fail "$f was changed"; done
 echo "hostile: $cases cases passed"
