@@ -291,6 +291,42 @@ inline double pair_potential_change(double delta0, double change, Sides sides, d
 
 }  // namespace
 
+/// The fused kick and drift of one step over the disks [b, e): v += kick·F/m, u += dt·v,
+/// F zeroed for the next force pass. Single-sided runs also return the largest squared
+/// displacement |u − u_build|² since the last list build (a max reduction, vectorized by
+/// `omp simd`; NaN displacements are ignored, as a comparison with the skin would ignore them).
+template <Sides S, bool Weighted>
+inline double kick_drift_disks(double* __restrict u, double* __restrict v, double* __restrict f,
+                               const double* __restrict inv_mass, const double* __restrict u_build, double kick,
+                               double dt, std::size_t b, std::size_t e) noexcept {
+    double moved2 = 0.0;
+#pragma omp simd reduction(max : moved2)
+    for (std::size_t i = b; i < e; ++i) {
+        const std::size_t k = 2 * i;
+        double vx = v[k], vy = v[k + 1];
+        if constexpr (Weighted) {
+            vx += kick * f[k] * inv_mass[k];
+            vy += kick * f[k + 1] * inv_mass[k + 1];
+        } else {
+            vx += kick * f[k];
+            vy += kick * f[k + 1];
+        }
+        const double x = u[k] + dt * vx, y = u[k + 1] + dt * vy;
+        v[k] = vx;
+        v[k + 1] = vy;
+        u[k] = x;
+        u[k + 1] = y;
+        f[k] = 0.0;
+        f[k + 1] = 0.0;
+        if constexpr (S == Sides::single) {
+            const double ax = x - u_build[k], ay = y - u_build[k + 1];
+            const double d2 = ax * ax + ay * ay;
+            moved2 = d2 > moved2 ? d2 : moved2;
+        }
+    }
+    return moved2;
+}
+
 struct NveIntegrator::Impl {
     const Packing* packing;
     PairLaw law;
@@ -470,39 +506,13 @@ struct NveIntegrator::Impl {
     }
 
     // The pass over the disks [b, e) of one step: the kick (the partial forces of the other
-    // parts summed into f first), the drift, f zeroed; returns whether a disk moved beyond
-    // half the skin since the last build (single-sided).
+    // parts summed into f first), the drift, f zeroed; returns the largest squared
+    // displacement of a disk since the last list build (single-sided; 0 double-sided).
     template <Sides S, bool Weighted>
-    static int kick_drift(Impl& s, double kick, std::size_t b, std::size_t e) noexcept {
+    static double kick_drift(Impl& s, double kick, std::size_t b, std::size_t e) noexcept {
         s.gather_forces(b, e);
-        const double dt = s.dt;
-        double* u = s.u.data();
-        double* v = s.v.data();
-        double* f = s.f.data();
-        const double* im = s.inv_mass.data();
-        const double half_skin2 = 0.25 * s.skin * s.skin;
-        const double* ub = s.u_build.data();
-        // Any disk beyond half the skin since the last build: an OR reduction, which
-        // vectorizes (a max reduction of doubles does not without -ffast-math).
-        int moved = 0;
-        for (std::size_t k = 2 * b; k < 2 * e; k += 2) {
-            if constexpr (Weighted) {
-                v[k] += kick * f[k] * im[k];
-                v[k + 1] += kick * f[k + 1] * im[k + 1];
-            } else {
-                v[k] += kick * f[k];
-                v[k + 1] += kick * f[k + 1];
-            }
-            u[k] += dt * v[k];
-            u[k + 1] += dt * v[k + 1];
-            f[k] = 0.0;
-            f[k + 1] = 0.0;
-            if constexpr (S == Sides::single) {
-                const double ax = u[k] - ub[k], ay = u[k + 1] - ub[k + 1];
-                moved |= int(ax * ax + ay * ay > half_skin2);
-            }
-        }
-        return moved;
+        return kick_drift_disks<S, Weighted>(s.u.data(), s.v.data(), s.f.data(), s.inv_mass.data(), s.u_build.data(),
+                                             kick, s.dt, b, e);
     }
 
     // The closing half kick over the disks [b, e), the partial forces summed into f first.
@@ -527,7 +537,8 @@ struct NveIntegrator::Impl {
     static void advance_impl(Impl& s, std::size_t steps) {
         const double dt = s.dt, h = 0.5 * dt;
         const unsigned parts = s.team->size();
-        std::vector<int> moved_part(parts, 0);
+        const double half_skin2 = 0.25 * s.skin * s.skin;
+        std::vector<double> moved_part(parts, 0.0);
         double kick = h;
         auto disk_pass = [&](unsigned t) {
             const auto [b, e] = s.team->range(s.n, t);
@@ -535,15 +546,15 @@ struct NveIntegrator::Impl {
         };
         for (std::size_t step = 0; step < steps; ++step) {
             kick = step == 0 ? h : dt;
-            int moved = 0;
+            double moved2 = 0.0;  // the largest squared displacement since the last build
             if (parts == 1) {
-                moved = kick_drift<S, Weighted>(s, kick, 0, s.n);
+                moved2 = kick_drift<S, Weighted>(s, kick, 0, s.n);
             } else {
                 s.team->run(disk_pass);
-                for (const int m : moved_part) moved |= m;
+                for (const double m : moved_part) moved2 = std::max(moved2, m);
             }
             if constexpr (S == Sides::single) {
-                if (moved) s.build_list();
+                if (moved2 > half_skin2) s.build_list();
             }
             forces<E, S>(s);
         }
