@@ -343,9 +343,11 @@ struct NveIntegrator::Impl {
     std::vector<PairReference> pair_ref;
     PairArrays network;  // MS contacts between non-rattlers
     std::vector<PairReference> network_ref;
-    std::vector<double> u_build;  // u at the last list build
-    double v0_total = 0;          // Σ V(δ0) over all pairs overlapping at u = 0
-    double v0_in_list = 0;        // the part of v0_total carried by the current list
+    std::vector<double> u_build;   // u at the last list build
+    std::vector<double> list_gap;  // [pairs] single-sided: the order key of build_list (ascending)
+    std::size_t active = 0;        // the force pass evaluates the pairs [0, active)
+    double v0_total = 0;           // Σ V(δ0) over all pairs overlapping at u = 0
+    double v0_in_list = 0;         // the part of v0_total carried by the current list
     std::size_t rebuilds = 0;
     std::size_t steps = 0;
     bool synchronous = true;
@@ -417,24 +419,62 @@ struct NveIntegrator::Impl {
                 ref.delta0};
     }
 
+    // The list of pairs within σ + skin at x0 + u, ordered for the skip of Impl::set_active:
+    // the pairs overlapping at the build first (interleaved), then the others by their gap
+    // r − σ at the build, ascending, with list_gap holding each pair's key (0 for the first).
     void build_list() {
         std::vector<double> pos(2 * n);
         for (std::size_t k = 0; k < 2 * n; ++k) pos[k] = x0[k] + u[k];
         const std::vector<Pair> found = detail::find_pairs(*packing, pos.data(), skin, *team);
-        pairs.clear();
-        pair_ref.clear();
-        pair_ref.reserve(found.size());
+        PairArrays near, far;
+        std::vector<PairReference> near_ref, far_ref;
+        std::vector<double> far_gap;
         v0_in_list = 0;
         for (const Pair& q : found) {
             if (packing->is_fixed(q.i) && packing->is_fixed(q.j)) continue;
             PairReference ref{};
-            pairs.push_back(make_pair(q.i, q.j, q.sx, q.sy, ref));
-            pair_ref.push_back(ref);
+            const MdPair mp = make_pair(q.i, q.j, q.sx, q.sy, ref);
             v0_in_list += pair_potential(ref.delta0, law.sides, law.alpha, law.epsilon);
+            const double dx = mp.dx0 + (u[2 * mp.i] - u[2 * mp.j]), dy = mp.dy0 + (u[2 * mp.i + 1] - u[2 * mp.j + 1]);
+            const double gap = std::sqrt(dx * dx + dy * dy) - packing->sigma(mp.i, mp.j);
+            if (gap > 0.0) {
+                far.push_back(mp);
+                far_ref.push_back(ref);
+                far_gap.push_back(gap);
+            } else {
+                near.push_back(mp);
+                near_ref.push_back(ref);
+            }
         }
-        interleave_pairs(pairs, pair_ref);
+        interleave_pairs(near, near_ref);
+        std::vector<std::size_t> order(far.size());
+        std::iota(order.begin(), order.end(), std::size_t(0));
+        std::stable_sort(order.begin(), order.end(),
+                         [&far_gap](std::size_t a, std::size_t b) { return far_gap[a] < far_gap[b]; });
+        pairs = std::move(near);
+        pair_ref = std::move(near_ref);
+        list_gap.assign(pairs.size(), 0.0);
+        for (std::size_t k : order) {
+            pairs.push_back(far[k]);
+            pair_ref.push_back(far_ref[k]);
+            list_gap.push_back(far_gap[k]);
+        }
         u_build = u;
+        set_active(0.0);
         ++rebuilds;
+    }
+
+    // The pairs the force pass evaluates, from the largest squared displacement \p moved2 of a
+    // disk since the last build (single-sided). A pair whose gap at the build exceeds twice
+    // that displacement is still apart, so its force is exactly 0 and it is skipped; the
+    // margin (1e-9 σ_s, far above the ~1e-16 rounding of r and of the overlap) keeps every
+    // pair whose computed overlap could be positive. The list is ordered by that gap, so the
+    // evaluated pairs are a prefix: at the small amplitudes of linear response it holds the
+    // pairs in contact and few others.
+    void set_active(double moved2) noexcept {
+        constexpr double margin = 1e-9;
+        const double reach = 2.0 * std::sqrt(moved2) + margin;
+        active = std::size_t(std::upper_bound(list_gap.begin(), list_gap.end(), reach) - list_gap.begin());
     }
 
     void build_network() {
@@ -493,7 +533,7 @@ struct NveIntegrator::Impl {
     // entry); f holds the total only after gather_forces().
     template <Exponent E, Sides S>
     static void forces(Impl& s) noexcept {
-        const std::size_t np = s.pairs.size();
+        const std::size_t np = s.active;
         if (s.team->size() == 1) {
             pair_range_forces<E, S>(s, 0, np, s.f.data());
             return;
@@ -555,6 +595,7 @@ struct NveIntegrator::Impl {
             }
             if constexpr (S == Sides::single) {
                 if (moved2 > half_skin2) s.build_list();
+                else s.set_active(moved2);
             }
             forces<E, S>(s);
         }
@@ -622,6 +663,7 @@ NveIntegrator::NveIntegrator(const Packing& packing, const PairLaw& law, double 
     } else {
         s.pairs = s.network;
         s.pair_ref = s.network_ref;
+        s.active = s.pairs.size();
     }
     s.rebuilds = 0;
 #if JAMVIB_MD_AVX512
@@ -649,6 +691,7 @@ void NveIntegrator::reset(const std::vector<double>& velocity) {
         s.build_list();
         s.rebuilds = 0;
     }
+    if (s.law.sides == Sides::single) s.set_active(0.0);  // (u = u_build = 0)
     for (std::size_t i = 0; i < s.n; ++i)
         for (int c = 0; c < 2; ++c) s.v[2 * i + c] = s.mobile[i] ? v[2 * i + c] : 0.0;
     std::fill(s.f.begin(), s.f.end(), 0.0);
