@@ -85,18 +85,23 @@ struct PairArrays {
     }
 };
 
-/// Reorders pairs round-robin over their first disk (every disk's first pair, then every
-/// disk's second, ...), so consecutive pairs rarely share a disk and the force scatter's
-/// read-modify-writes do not wait on each other through store forwarding.
+/// Reorders pairs round-robin over their first disk in ascending disk order (every disk's
+/// first pair, then every disk's second, ...), so consecutive pairs rarely share a disk and
+/// the force scatter's read-modify-writes do not wait on each other through store
+/// forwarding, while the first disks of a vector of pairs are neighbours in memory (the
+/// Verlet list comes in cell order, which scatters them).
 void interleave_pairs(PairArrays& pairs, std::vector<PairReference>& refs) {
     const std::size_t np = pairs.size();
     if (np < 2) return;
     std::uint32_t max_i = 0;
     for (std::uint32_t i : pairs.i) max_i = std::max(max_i, i);
-    std::vector<std::uint32_t> seen(std::size_t(max_i) + 1, 0), rank(np);
-    for (std::size_t k = 0; k < np; ++k) rank[k] = seen[pairs.i[k]]++;
     std::vector<std::size_t> order(np);
     std::iota(order.begin(), order.end(), std::size_t(0));
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+        return pairs.i[a] != pairs.i[b] ? pairs.i[a] < pairs.i[b] : pairs.j[a] < pairs.j[b];
+    });
+    std::vector<std::uint32_t> seen(std::size_t(max_i) + 1, 0), rank(np);
+    for (std::size_t k : order) rank[k] = seen[pairs.i[k]]++;
     std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return rank[a] < rank[b]; });
     PairArrays sorted;
     std::vector<PairReference> sorted_refs;
