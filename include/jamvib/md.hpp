@@ -55,8 +55,8 @@ std::vector<double> perturbation_velocities(const Packing& packing, const Spectr
 class NveIntegrator {
 public:
     /// \p timestep > 0; \p skin ≥ 0 is the Verlet skin (single-sided only; 0 picks 0.1 σ_min).
-    /// For α = 1 and α = 3/2 on a CPU with AVX-512 the pair loop is one hand-vectorized
-    /// pass (1/√ and 1/x from the hardware estimates refined by Newton steps to ~1 ulp);
+    /// For α = 1 and α = 3/2 on a CPU with AVX-512 the pair loop is hand-vectorized (pairs
+    /// grouped by an owner disk, correctly rounded square roots and divisions);
     /// \p portable_kernel forces the compiler-vectorized kernel everywhere (the tests
     /// compare the two). \p threads: the thread count of the steps and of the observers below
     /// (0 = the library-wide thread_count(), jamvib/threads.hpp); one thread below 1e4

@@ -114,6 +114,75 @@ void interleave_pairs(PairArrays& pairs, std::vector<PairReference>& refs) {
     refs = std::move(sorted_refs);
 }
 
+/// The pairs of the AVX-512 force pass grouped by an owner disk: group g has 8 lanes, lane
+/// q owning disk owner[8g + q], and slots first[g] .. first[g + 1]; entry 8·slot + q is the
+/// slot's pair of that owner, seen from it (d⁰ from the other disk to the owner). Lanes
+/// with fewer pairs than the group's slots are padded with pairs of zero force (other = owner,
+/// coef 0, d⁰ = (1, 0), δ0 = −1).
+struct PairGroups {
+    std::vector<std::uint32_t> owner;  // [8 G]
+    std::vector<std::size_t> first;    // [G + 1]
+    std::vector<std::uint32_t> other;  // [8 slots], and the pairs' constants:
+    std::vector<double> dx0, dy0, inv_sigma, coef, r0, delta0;
+    [[nodiscard]] std::size_t groups() const noexcept { return first.empty() ? 0 : first.size() - 1; }
+};
+
+/// Groups the pairs [0, count) of \p pairs. Each pair goes to the disk of the two that owns
+/// fewer pairs so far (so the owners' loads are even), the owners sorted by their number of
+/// pairs, most first, so that the lanes of a group have nearly the same number of slots.
+PairGroups make_groups(const PairArrays& pairs, std::size_t count, std::size_t n) {
+    PairGroups g;
+    std::vector<std::uint32_t> owned(n, 0);
+    std::vector<std::int8_t> owned_by_first(count);
+    for (std::size_t k = 0; k < count; ++k) {
+        const std::uint32_t i = pairs.i[k], j = pairs.j[k];
+        const bool by_i = owned[i] <= owned[j];
+        owned_by_first[k] = by_i ? 1 : 0;
+        ++owned[by_i ? i : j];
+    }
+    std::vector<std::size_t> start(n + 1, 0);
+    for (std::size_t i = 0; i < n; ++i) start[i + 1] = start[i] + owned[i];
+    std::vector<std::size_t> of_owner(count), fill(start.begin(), start.end() - 1);
+    for (std::size_t k = 0; k < count; ++k) of_owner[fill[owned_by_first[k] ? pairs.i[k] : pairs.j[k]]++] = k;
+    std::vector<std::uint32_t> owners;
+    for (std::size_t i = 0; i < n; ++i)
+        if (owned[i] > 0) owners.push_back(std::uint32_t(i));
+    std::stable_sort(owners.begin(), owners.end(),
+                     [&owned](std::uint32_t a, std::uint32_t b) { return owned[a] > owned[b]; });
+    g.first.push_back(0);
+    for (std::size_t o = 0; o < owners.size(); o += 8) {
+        const std::size_t lanes = std::min<std::size_t>(8, owners.size() - o);
+        const std::size_t slots = owned[owners[o]];
+        for (std::size_t q = 0; q < 8; ++q) g.owner.push_back(owners[o + (q < lanes ? q : 0)]);
+        for (std::size_t slot = 0; slot < slots; ++slot) {
+            for (std::size_t q = 0; q < 8; ++q) {
+                const std::uint32_t i = owners[o + (q < lanes ? q : 0)];
+                if (q < lanes && slot < owned[i]) {
+                    const std::size_t k = of_owner[start[i] + slot];
+                    const double sign = owned_by_first[k] ? 1.0 : -1.0;
+                    g.other.push_back(owned_by_first[k] ? pairs.j[k] : pairs.i[k]);
+                    g.dx0.push_back(sign * pairs.dx0[k]);
+                    g.dy0.push_back(sign * pairs.dy0[k]);
+                    g.inv_sigma.push_back(pairs.inv_sigma[k]);
+                    g.coef.push_back(pairs.coef[k]);
+                    g.r0.push_back(pairs.r0[k]);
+                    g.delta0.push_back(pairs.delta0[k]);
+                } else {
+                    g.other.push_back(i);
+                    g.dx0.push_back(1.0);
+                    g.dy0.push_back(0.0);
+                    g.inv_sigma.push_back(1.0);
+                    g.coef.push_back(0.0);
+                    g.r0.push_back(1.0);
+                    g.delta0.push_back(-1.0);
+                }
+            }
+        }
+        g.first.push_back(g.first.back() + slots);
+    }
+    return g;
+}
+
 constexpr std::size_t block_pairs = 256;
 
 /// Disks from which the integrator runs on more than one thread (and from which each further
@@ -177,89 +246,113 @@ inline void block_forces(const std::uint32_t* pi, const std::uint32_t* pj, const
 // -Wmaybe-uninitialized reports at every inlined use; the values are never read.
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-/// 1/√x to ~1 ulp: the 14-bit hardware estimate refined by two Newton steps
-/// (2⁻¹⁴ → 2⁻²⁸ → rounding), ~8 cheap µops instead of a 16-cycle vsqrtpd plus vdivpd.
-__attribute__((target("avx512f"))) inline __m512d rsqrt_refined(__m512d x) noexcept {
-    const __m512d three_halves = _mm512_set1_pd(1.5);
-    const __m512d hx = _mm512_mul_pd(_mm512_set1_pd(0.5), x);
-    __m512d y = _mm512_rsqrt14_pd(x);
-    y = _mm512_mul_pd(y, _mm512_fnmadd_pd(_mm512_mul_pd(hx, y), y, three_halves));
-    y = _mm512_mul_pd(y, _mm512_fnmadd_pd(_mm512_mul_pd(hx, y), y, three_halves));
-    return y;
-}
-/// 1/x to ~1 ulp: 14-bit estimate and two Newton steps.
-__attribute__((target("avx512f"))) inline __m512d rcp_refined(__m512d x) noexcept {
-    const __m512d one = _mm512_set1_pd(1.0);
-    __m512d y = _mm512_rcp14_pd(x);
-    y = _mm512_fmadd_pd(y, _mm512_fnmadd_pd(x, y, one), y);
-    y = _mm512_fmadd_pd(y, _mm512_fnmadd_pd(x, y, one), y);
-    return y;
+#pragma GCC diagnostic ignored "-Wuninitialized"
+/// (x, y) of the 8 disks \p idx[0..count) of the interleaved array \p a as x and y lanes:
+/// one 128-bit load per disk instead of two 8-lane gathers, then one transpose (6 inserts,
+/// 2 permutes). Lanes from \p count on are 0.
+__attribute__((target("avx512f"))) inline void load_xy8(const double* a, const std::uint32_t* idx, std::size_t count,
+                                                        __m512d& x, __m512d& y) noexcept {
+    __m128d d[8];
+    for (std::size_t q = 0; q < 8; ++q) d[q] = q < count ? _mm_loadu_pd(a + 2 * std::size_t(idx[q])) : _mm_setzero_pd();
+    const __m512d lo =
+        _mm512_insertf64x4(_mm512_castpd256_pd512(_mm256_insertf128_pd(_mm256_castpd128_pd256(d[0]), d[1], 1)),
+                           _mm256_insertf128_pd(_mm256_castpd128_pd256(d[2]), d[3], 1), 1);
+    const __m512d hi =
+        _mm512_insertf64x4(_mm512_castpd256_pd512(_mm256_insertf128_pd(_mm256_castpd128_pd256(d[4]), d[5], 1)),
+                           _mm256_insertf128_pd(_mm256_castpd128_pd256(d[6]), d[7], 1), 1);
+    x = _mm512_permutex2var_pd(lo, _mm512_set_epi64(14, 12, 10, 8, 6, 4, 2, 0), hi);
+    y = _mm512_permutex2var_pd(lo, _mm512_set_epi64(15, 13, 11, 9, 7, 5, 3, 1), hi);
 }
 
-/// The whole pair loop, 8 pairs per iteration: Δu of each pair from two 128-bit loads,
-/// the same overlap formula as force_over_r (δ = δ0 − (2 d⁰·Δu + |Δu|²)/((r + r0) σ)),
-/// then a scatter of (F_x, F_y) as 128-bit read-modify-writes into the interleaved force
-/// array. The tail uses masked loads and Δu = 0; its lanes are computed but never scattered.
+/// a[2 idx[q] .. +1] += sign · (x_q, y_q) for the lanes q < count, one after another (two
+/// lanes may name the same disk).
+template <bool Subtract>
+__attribute__((target("avx512f"))) inline void scatter_xy8(double* a, const std::uint32_t* idx, std::size_t count,
+                                                           __m512d x, __m512d y) noexcept {
+    alignas(64) double out[16];
+    // out[0..7] = (x, y) of lanes 0,2,4,6; out[8..15] of lanes 1,3,5,7.
+    _mm512_store_pd(out, _mm512_unpacklo_pd(x, y));
+    _mm512_store_pd(out + 8, _mm512_unpackhi_pd(x, y));
+    for (std::size_t q = 0; q < count; ++q) {
+        const __m128d g = _mm_load_pd(out + (q & 1) * 8 + (q >> 1) * 2);
+        double* t = a + 2 * std::size_t(idx[q]);
+        _mm_storeu_pd(t, Subtract ? _mm_sub_pd(_mm_loadu_pd(t), g) : _mm_add_pd(_mm_loadu_pd(t), g));
+    }
+}
+
+/// The force F = (F/r)·d on the first disk of 8 pairs from Δu = u_first − u_second and the
+/// pairs' constants: the overlap formula of force_over_r, δ = δ0 − (2 d⁰·Δu + |Δu|²)/((r + r0) σ),
+/// with correctly rounded square root and divisions (the divider runs beside the FMA pipes,
+/// so they cost less than Newton-refined estimates: jamvib-bench-md).
+template <Exponent E, Sides S>
+__attribute__((target("avx512f"))) inline void pair_force8(__m512d ux, __m512d uy, __m512d ax, __m512d ay, __m512d r0,
+                                                           __m512d inv_sigma, __m512d delta0, __m512d coef, __m512d& fx,
+                                                           __m512d& fy) noexcept {
+    static_assert(E == Exponent::linear || E == Exponent::hertz);
+    const __m512d dx = _mm512_add_pd(ax, ux), dy = _mm512_add_pd(ay, uy);
+    const __m512d r2 = _mm512_fmadd_pd(dx, dx, _mm512_mul_pd(dy, dy));
+    // r² − r0² = 2 d⁰·Δu + |Δu|² = Δu·(d + d⁰), formed without cancellation.
+    const __m512d w = _mm512_fmadd_pd(ux, _mm512_add_pd(dx, ax), _mm512_mul_pd(uy, _mm512_add_pd(dy, ay)));
+    const __m512d r = _mm512_sqrt_pd(r2);
+    const __m512d inv_r = _mm512_div_pd(_mm512_set1_pd(1.0), r);
+    const __m512d dr = _mm512_div_pd(w, _mm512_add_pd(r, r0));
+    __m512d delta = _mm512_fnmadd_pd(dr, inv_sigma, delta0);
+    if constexpr (S == Sides::single) delta = _mm512_max_pd(delta, _mm512_setzero_pd());
+    __m512d mag = delta;
+    if constexpr (E == Exponent::hertz) mag = _mm512_mul_pd(delta, _mm512_sqrt_pd(_mm512_abs_pd(delta)));
+    const __m512d fr = _mm512_mul_pd(_mm512_mul_pd(coef, mag), inv_r);
+    fx = _mm512_mul_pd(fr, dx);
+    fy = _mm512_mul_pd(fr, dy);
+}
+
+/// The flat pair loop, 8 pairs per iteration (the single-sided list's pairs beyond the
+/// groups): Δu gathered per pair, (F_x, F_y) scattered into both disks. The tail uses masked
+/// loads and Δu = 0; its lanes are computed but never scattered.
 template <Exponent E, Sides S>
 __attribute__((target("avx512f"))) void pair_forces_avx512(const std::uint32_t* pi, const std::uint32_t* pj,
                                                            const double* dx0, const double* dy0,
                                                            const double* inv_sigma, const double* coef,
                                                            const double* r0, const double* delta0, std::size_t np,
                                                            const double* u, double* f) noexcept {
-    static_assert(E == Exponent::linear || E == Exponent::hertz);
-    alignas(64) double out[16];
-    const __m512d tiny = _mm512_set1_pd(1e-200);  // far from the subnormals (0.5·tiny stays normal)
     for (std::size_t k = 0; k < np; k += 8) {
         const std::size_t count = std::min<std::size_t>(8, np - k);
         const __mmask8 m = __mmask8((1u << count) - 1u);
-        // Δu = u_i − u_j of the 8 pairs: one 128-bit (x, y) load per disk instead of four
-        // 8-lane gathers, then one transpose into x and y lanes (6 inserts, 2 permutes).
-        __m128d d[8];
-        for (std::size_t q = 0; q < 8; ++q) {
-            d[q] = q < count ? _mm_sub_pd(_mm_loadu_pd(u + 2 * std::size_t(pi[k + q])),
-                                          _mm_loadu_pd(u + 2 * std::size_t(pj[k + q])))
-                             : _mm_setzero_pd();
+        __m512d uix, uiy, ujx, ujy, fx, fy;
+        load_xy8(u, pi + k, count, uix, uiy);
+        load_xy8(u, pj + k, count, ujx, ujy);
+        pair_force8<E, S>(_mm512_sub_pd(uix, ujx), _mm512_sub_pd(uiy, ujy), _mm512_maskz_loadu_pd(m, dx0 + k),
+                          _mm512_maskz_loadu_pd(m, dy0 + k), _mm512_maskz_loadu_pd(m, r0 + k),
+                          _mm512_maskz_loadu_pd(m, inv_sigma + k), _mm512_maskz_loadu_pd(m, delta0 + k),
+                          _mm512_maskz_loadu_pd(m, coef + k), fx, fy);
+        scatter_xy8<false>(f, pi + k, count, fx, fy);
+        scatter_xy8<true>(f, pj + k, count, fx, fy);
+    }
+}
+
+/// The grouped pair loop over the groups [g0, g1): lane q of a group takes the pairs of its
+/// owner disk one slot after another, so the owner's u is loaded and its force written once
+/// per group, and only the other disks' forces are scattered per pair.
+template <Exponent E, Sides S>
+__attribute__((target("avx512f"))) void group_forces_avx512(const PairGroups& g, std::size_t g0, std::size_t g1,
+                                                            const double* u, double* f) noexcept {
+    for (std::size_t grp = g0; grp < g1; ++grp) {
+        const std::uint32_t* own = g.owner.data() + 8 * grp;
+        __m512d uix, uiy;
+        load_xy8(u, own, 8, uix, uiy);
+        __m512d accx = _mm512_setzero_pd(), accy = _mm512_setzero_pd();
+        for (std::size_t slot = g.first[grp]; slot < g.first[grp + 1]; ++slot) {
+            const std::size_t e = 8 * slot;
+            __m512d ujx, ujy, fx, fy;
+            load_xy8(u, g.other.data() + e, 8, ujx, ujy);
+            pair_force8<E, S>(_mm512_sub_pd(uix, ujx), _mm512_sub_pd(uiy, ujy), _mm512_loadu_pd(g.dx0.data() + e),
+                              _mm512_loadu_pd(g.dy0.data() + e), _mm512_loadu_pd(g.r0.data() + e),
+                              _mm512_loadu_pd(g.inv_sigma.data() + e), _mm512_loadu_pd(g.delta0.data() + e),
+                              _mm512_loadu_pd(g.coef.data() + e), fx, fy);
+            accx = _mm512_add_pd(accx, fx);
+            accy = _mm512_add_pd(accy, fy);
+            scatter_xy8<true>(f, g.other.data() + e, 8, fx, fy);
         }
-        const __m512d lo =
-            _mm512_insertf64x4(_mm512_castpd256_pd512(_mm256_insertf128_pd(_mm256_castpd128_pd256(d[0]), d[1], 1)),
-                               _mm256_insertf128_pd(_mm256_castpd128_pd256(d[2]), d[3], 1), 1);
-        const __m512d hi =
-            _mm512_insertf64x4(_mm512_castpd256_pd512(_mm256_insertf128_pd(_mm256_castpd128_pd256(d[4]), d[5], 1)),
-                               _mm256_insertf128_pd(_mm256_castpd128_pd256(d[6]), d[7], 1), 1);
-        const __m512i even = _mm512_set_epi64(14, 12, 10, 8, 6, 4, 2, 0);
-        const __m512i odd = _mm512_set_epi64(15, 13, 11, 9, 7, 5, 3, 1);
-        const __m512d ux = _mm512_permutex2var_pd(lo, even, hi);
-        const __m512d uy = _mm512_permutex2var_pd(lo, odd, hi);
-        const __m512d ax = _mm512_maskz_loadu_pd(m, dx0 + k), ay = _mm512_maskz_loadu_pd(m, dy0 + k);
-        const __m512d dx = _mm512_add_pd(ax, ux), dy = _mm512_add_pd(ay, uy);
-        const __m512d r2 = _mm512_fmadd_pd(dx, dx, _mm512_mul_pd(dy, dy));
-        // r² − r0² = 2 d⁰·Δu + |Δu|² = Δu·(d + d⁰), formed without cancellation.
-        const __m512d w = _mm512_fmadd_pd(ux, _mm512_add_pd(dx, ax), _mm512_mul_pd(uy, _mm512_add_pd(dy, ay)));
-        const __m512d inv_r = rsqrt_refined(r2);
-        const __m512d r = _mm512_mul_pd(r2, inv_r);
-        const __m512d dr = _mm512_mul_pd(w, rcp_refined(_mm512_add_pd(r, _mm512_maskz_loadu_pd(m, r0 + k))));
-        __m512d delta =
-            _mm512_fnmadd_pd(dr, _mm512_maskz_loadu_pd(m, inv_sigma + k), _mm512_maskz_loadu_pd(m, delta0 + k));
-        if constexpr (S == Sides::single) delta = _mm512_max_pd(delta, _mm512_setzero_pd());
-        __m512d mag = delta;
-        if constexpr (E == Exponent::hertz) {
-            // δ|δ|^½ = δ · |δ| · |δ|^(−½); |δ| clamped to 1e-200 so δ = 0 gives 0, not 0·∞
-            // (and the Newton steps stay clear of slow subnormal arithmetic).
-            const __m512d a = _mm512_abs_pd(delta);
-            mag = _mm512_mul_pd(delta, _mm512_mul_pd(a, rsqrt_refined(_mm512_max_pd(a, tiny))));
-        }
-        const __m512d fr = _mm512_mul_pd(_mm512_mul_pd(_mm512_maskz_loadu_pd(m, coef + k), mag), inv_r);
-        const __m512d fx = _mm512_mul_pd(fr, dx), fy = _mm512_mul_pd(fr, dy);
-        // out[0..7] = (fx, fy) of pairs 0,2,4,6; out[8..15] of pairs 1,3,5,7.
-        _mm512_store_pd(out, _mm512_unpacklo_pd(fx, fy));
-        _mm512_store_pd(out + 8, _mm512_unpackhi_pd(fx, fy));
-        for (std::size_t q = 0; q < count; ++q) {
-            const __m128d g = _mm_load_pd(out + (q & 1) * 8 + (q >> 1) * 2);
-            double* fi = f + 2 * std::size_t(pi[k + q]);
-            double* fj = f + 2 * std::size_t(pj[k + q]);
-            _mm_storeu_pd(fi, _mm_add_pd(_mm_loadu_pd(fi), g));
-            _mm_storeu_pd(fj, _mm_sub_pd(_mm_loadu_pd(fj), g));
-        }
+        scatter_xy8<false>(f, own, 8, accx, accy);
     }
 }
 
@@ -351,8 +444,10 @@ struct NveIntegrator::Impl {
     std::vector<double> u_build;   // u at the last list build
     std::vector<double> list_gap;  // [pairs] single-sided: the order key of build_list (ascending)
     std::size_t active = 0;        // the force pass evaluates the pairs [0, active)
-    double v0_total = 0;           // Σ V(δ0) over all pairs overlapping at u = 0
-    double v0_in_list = 0;         // the part of v0_total carried by the current list
+    std::size_t grouped = 0;       // AVX-512: the pairs [0, grouped) are evaluated as `groups`
+    PairGroups groups;
+    double v0_total = 0;    // Σ V(δ0) over all pairs overlapping at u = 0
+    double v0_in_list = 0;  // the part of v0_total carried by the current list
     std::size_t rebuilds = 0;
     std::size_t steps = 0;
     bool synchronous = true;
@@ -459,6 +554,10 @@ struct NveIntegrator::Impl {
         pairs = std::move(near);
         pair_ref = std::move(near_ref);
         list_gap.assign(pairs.size(), 0.0);
+        if (vector_kernel) {
+            groups = make_groups(pairs, pairs.size(), n);
+            grouped = pairs.size();
+        }
         for (std::size_t k : order) {
             pairs.push_back(far[k]);
             pair_ref.push_back(far_ref[k]);
@@ -507,16 +606,6 @@ struct NveIntegrator::Impl {
     static void pair_range_forces(const Impl& s, std::size_t p0, std::size_t p1, double* f) noexcept {
         const PairArrays& pr = s.pairs;
         const double* u = s.u.data();
-#if JAMVIB_MD_AVX512
-        if constexpr (E != Exponent::general) {
-            if (s.vector_kernel) {
-                pair_forces_avx512<E, S>(pr.i.data() + p0, pr.j.data() + p0, pr.dx0.data() + p0, pr.dy0.data() + p0,
-                                         pr.inv_sigma.data() + p0, pr.coef.data() + p0, pr.r0.data() + p0,
-                                         pr.delta0.data() + p0, p1 - p0, u, f);
-                return;
-            }
-        }
-#endif
         alignas(64) double fx[block_pairs], fy[block_pairs];
         for (std::size_t b = p0; b < p1; b += block_pairs) {
             const std::size_t count = std::min(block_pairs, p1 - b);
@@ -538,6 +627,30 @@ struct NveIntegrator::Impl {
     // entry); f holds the total only after gather_forces().
     template <Exponent E, Sides S>
     static void forces(Impl& s) noexcept {
+#if JAMVIB_MD_AVX512
+        if constexpr (E != Exponent::general) {
+            if (s.vector_kernel) {
+                // Part t: its range of the groups, then its range of the evaluated pairs beyond them.
+                auto part = [&s](unsigned t, double* f) {
+                    const double* u = s.u.data();
+                    const auto [g0, g1] = s.team->range(s.groups.groups(), t);
+                    group_forces_avx512<E, S>(s.groups, g0, g1, u, f);
+                    const auto [q0, q1] = s.team->range(s.active - s.grouped, t);
+                    const std::size_t p0 = s.grouped + q0;
+                    const PairArrays& pr = s.pairs;
+                    pair_forces_avx512<E, S>(pr.i.data() + p0, pr.j.data() + p0, pr.dx0.data() + p0, pr.dy0.data() + p0,
+                                             pr.inv_sigma.data() + p0, pr.coef.data() + p0, pr.r0.data() + p0,
+                                             pr.delta0.data() + p0, q1 - q0, u, f);
+                };
+                if (s.team->size() == 1) part(0, s.f.data());
+                else {
+                    auto run_part = [&s, &part](unsigned t) { part(t, s.force_buffer(t)); };
+                    s.team->run(run_part);
+                }
+                return;
+            }
+        }
+#endif
         const std::size_t np = s.active;
         if (s.team->size() == 1) {
             pair_range_forces<E, S>(s, 0, np, s.f.data());
@@ -661,6 +774,11 @@ NveIntegrator::NveIntegrator(const Packing& packing, const PairLaw& law, double 
         s.inv_mass[2 * i] = s.inv_mass[2 * i + 1] = fixed ? 0.0 : 1.0 / m;
         if (fixed || m != 1.0) s.weighted = true;
     }
+#if JAMVIB_MD_AVX512
+    s.vector_kernel = !portable_kernel && (law.alpha == 1.0 || law.alpha == 1.5) && cpu_has_avx512();
+#else
+    (void)portable_kernel;
+#endif
     s.build_network();
     if (law.sides == Sides::single) {
         s.build_list();
@@ -669,13 +787,12 @@ NveIntegrator::NveIntegrator(const Packing& packing, const PairLaw& law, double 
         s.pairs = s.network;
         s.pair_ref = s.network_ref;
         s.active = s.pairs.size();
+        if (s.vector_kernel) {
+            s.groups = make_groups(s.pairs, s.pairs.size(), s.n);
+            s.grouped = s.pairs.size();
+        }
     }
     s.rebuilds = 0;
-#if JAMVIB_MD_AVX512
-    s.vector_kernel = !portable_kernel && (law.alpha == 1.0 || law.alpha == 1.5) && cpu_has_avx512();
-#else
-    (void)portable_kernel;
-#endif
     if (law.alpha == 1.0) s.choose_sides<Exponent::linear>(s.weighted);
     else if (law.alpha == 1.5) s.choose_sides<Exponent::hertz>(s.weighted);
     else s.choose_sides<Exponent::general>(s.weighted);
