@@ -250,8 +250,9 @@ inline void block_forces(const std::uint32_t* pi, const std::uint32_t* pj, const
 /// (x, y) of the 8 disks \p idx[0..count) of the interleaved array \p a as x and y lanes:
 /// one 128-bit load per disk instead of two 8-lane gathers, then one transpose (6 inserts,
 /// 2 permutes). Lanes from \p count on are 0.
-__attribute__((target("avx512f"))) inline void load_xy8(const double* a, const std::uint32_t* idx, std::size_t count,
-                                                        __m512d& x, __m512d& y) noexcept {
+__attribute__((target("avx512f"), always_inline)) inline void load_xy8(const double* a, const std::uint32_t* idx,
+                                                                       std::size_t count, __m512d& x,
+                                                                       __m512d& y) noexcept {
     __m128d d[8];
     for (std::size_t q = 0; q < 8; ++q) d[q] = q < count ? _mm_loadu_pd(a + 2 * std::size_t(idx[q])) : _mm_setzero_pd();
     const __m512d lo =
@@ -267,8 +268,9 @@ __attribute__((target("avx512f"))) inline void load_xy8(const double* a, const s
 /// a[2 idx[q] .. +1] += sign · (x_q, y_q) for the lanes q < count, one after another (two
 /// lanes may name the same disk).
 template <bool Subtract>
-__attribute__((target("avx512f"))) inline void scatter_xy8(double* a, const std::uint32_t* idx, std::size_t count,
-                                                           __m512d x, __m512d y) noexcept {
+__attribute__((target("avx512f"), always_inline)) inline void scatter_xy8(double* a, const std::uint32_t* idx,
+                                                                          std::size_t count, __m512d x,
+                                                                          __m512d y) noexcept {
     alignas(64) double out[16];
     // out[0..7] = (x, y) of lanes 0,2,4,6; out[8..15] of lanes 1,3,5,7.
     _mm512_store_pd(out, _mm512_unpacklo_pd(x, y));
@@ -285,9 +287,10 @@ __attribute__((target("avx512f"))) inline void scatter_xy8(double* a, const std:
 /// with correctly rounded square root and divisions (the divider runs beside the FMA pipes,
 /// so they cost less than Newton-refined estimates: jamvib-bench-md).
 template <Exponent E, Sides S>
-__attribute__((target("avx512f"))) inline void pair_force8(__m512d ux, __m512d uy, __m512d ax, __m512d ay, __m512d r0,
-                                                           __m512d inv_sigma, __m512d delta0, __m512d coef, __m512d& fx,
-                                                           __m512d& fy) noexcept {
+__attribute__((target("avx512f"), always_inline)) inline void pair_force8(__m512d ux, __m512d uy, __m512d ax,
+                                                                          __m512d ay, __m512d r0, __m512d inv_sigma,
+                                                                          __m512d delta0, __m512d coef, __m512d& fx,
+                                                                          __m512d& fy) noexcept {
     static_assert(E == Exponent::linear || E == Exponent::hertz);
     const __m512d dx = _mm512_add_pd(ax, ux), dy = _mm512_add_pd(ay, uy);
     const __m512d r2 = _mm512_fmadd_pd(dx, dx, _mm512_mul_pd(dy, dy));
@@ -424,6 +427,20 @@ inline double kick_drift_disks(double* __restrict u, double* __restrict v, doubl
     }
     return moved2;
 }
+
+// The disk pass in one clone per instruction set, AVX-512 chosen by feature (an arch= clone
+// is chosen by CPU model only).
+#define JAMVIB_MD_DISKS(NAME, S, W)                                                                             \
+    __attribute__((target_clones("avx512f", "avx2", "default"), optimize("fp-contract=off"))) double NAME(      \
+        double* u, double* v, double* f, const double* inv_mass, const double* u_build, double kick, double dt, \
+        std::size_t b, std::size_t e) {                                                                         \
+        return kick_drift_disks<S, W>(u, v, f, inv_mass, u_build, kick, dt, b, e);                              \
+    }
+JAMVIB_MD_DISKS(disks_single, Sides::single, false)
+JAMVIB_MD_DISKS(disks_single_weighted, Sides::single, true)
+JAMVIB_MD_DISKS(disks_double, Sides::double_sided, false)
+JAMVIB_MD_DISKS(disks_double_weighted, Sides::double_sided, true)
+#undef JAMVIB_MD_DISKS
 
 struct NveIntegrator::Impl {
     const Packing* packing;
@@ -669,8 +686,9 @@ struct NveIntegrator::Impl {
     template <Sides S, bool Weighted>
     static double kick_drift(Impl& s, double kick, std::size_t b, std::size_t e) noexcept {
         s.gather_forces(b, e);
-        return kick_drift_disks<S, Weighted>(s.u.data(), s.v.data(), s.f.data(), s.inv_mass.data(), s.u_build.data(),
-                                             kick, s.dt, b, e);
+        constexpr auto pass = S == Sides::single ? (Weighted ? &disks_single_weighted : &disks_single)
+                                                 : (Weighted ? &disks_double_weighted : &disks_double);
+        return pass(s.u.data(), s.v.data(), s.f.data(), s.inv_mass.data(), s.u_build.data(), kick, s.dt, b, e);
     }
 
     // The closing half kick over the disks [b, e), the partial forces summed into f first.
