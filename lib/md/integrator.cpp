@@ -76,6 +76,10 @@ struct PairArrays {
     void clear() {
         i.clear(), j.clear(), dx0.clear(), dy0.clear(), inv_sigma.clear(), coef.clear(), r0.clear(), delta0.clear();
     }
+    void reserve(std::size_t m) {
+        i.reserve(m), j.reserve(m), dx0.reserve(m), dy0.reserve(m), inv_sigma.reserve(m), coef.reserve(m),
+            r0.reserve(m), delta0.reserve(m);
+    }
     void push_back(const MdPair& p) {
         i.push_back(p.i), j.push_back(p.j), dx0.push_back(p.dx0), dy0.push_back(p.dy0);
         inv_sigma.push_back(p.inv_sigma), coef.push_back(p.coef), r0.push_back(p.r0), delta0.push_back(p.delta0);
@@ -84,6 +88,21 @@ struct PairArrays {
         return {i[k], j[k], dx0[k], dy0[k], inv_sigma[k], coef[k], r0[k], delta0[k]};
     }
 };
+
+/// The pairs \p order[0..) of \p pairs, in that order.
+PairArrays gather_pairs(const PairArrays& pairs, const std::vector<std::size_t>& order) {
+    PairArrays out;
+    const std::size_t m = order.size();
+    out.i.resize(m), out.j.resize(m), out.dx0.resize(m), out.dy0.resize(m);
+    out.inv_sigma.resize(m), out.coef.resize(m), out.r0.resize(m), out.delta0.resize(m);
+    for (std::size_t a = 0; a < m; ++a) {
+        const std::size_t k = order[a];
+        out.i[a] = pairs.i[k], out.j[a] = pairs.j[k], out.dx0[a] = pairs.dx0[k], out.dy0[a] = pairs.dy0[k];
+        out.inv_sigma[a] = pairs.inv_sigma[k], out.coef[a] = pairs.coef[k], out.r0[a] = pairs.r0[k];
+        out.delta0[a] = pairs.delta0[k];
+    }
+    return out;
+}
 
 /// Reorders pairs round-robin over their first disk in ascending disk order (every disk's
 /// first pair, then every disk's second, ...), so consecutive pairs rarely share a disk and
@@ -95,22 +114,41 @@ void interleave_pairs(PairArrays& pairs, std::vector<PairReference>& refs) {
     if (np < 2) return;
     std::uint32_t max_i = 0;
     for (std::uint32_t i : pairs.i) max_i = std::max(max_i, i);
-    std::vector<std::size_t> order(np);
-    std::iota(order.begin(), order.end(), std::size_t(0));
-    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-        return pairs.i[a] != pairs.i[b] ? pairs.i[a] < pairs.i[b] : pairs.j[a] < pairs.j[b];
-    });
-    std::vector<std::uint32_t> seen(std::size_t(max_i) + 1, 0), rank(np);
-    for (std::size_t k : order) rank[k] = seen[pairs.i[k]]++;
-    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return rank[a] < rank[b]; });
-    PairArrays sorted;
-    std::vector<PairReference> sorted_refs;
-    sorted_refs.reserve(np);
-    for (std::size_t k : order) {
-        sorted.push_back(pairs[k]);
-        sorted_refs.push_back(refs[k]);
+    // Counting sorts (a rebuild of the Verlet list runs this): by first disk, by second
+    // within a first disk (insertion sort: a disk has few pairs), then by the rank of a pair
+    // among its first disk's; all stable, so pairs of one (i, j) keep their order.
+    const std::size_t n = std::size_t(max_i) + 1;
+    std::vector<std::size_t> start(n + 1, 0);
+    for (std::uint32_t i : pairs.i) ++start[std::size_t(i) + 1];
+    for (std::size_t i = 0; i < n; ++i) start[i + 1] += start[i];
+    std::vector<std::size_t> by_first(np);
+    {
+        std::vector<std::size_t> fill(start.begin(), start.end() - 1);
+        for (std::size_t k = 0; k < np; ++k) by_first[fill[pairs.i[k]]++] = k;
     }
-    pairs = std::move(sorted);
+    std::size_t most = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+        const std::size_t b = start[i], e = start[i + 1];
+        most = std::max(most, e - b);
+        for (std::size_t a = b + 1; a < e; ++a) {
+            const std::size_t k = by_first[a];
+            std::size_t c = a;
+            for (; c > b && pairs.j[by_first[c - 1]] > pairs.j[k]; --c) by_first[c] = by_first[c - 1];
+            by_first[c] = k;
+        }
+    }
+    std::vector<std::size_t> rank_start(most + 1, 0);
+    for (std::size_t i = 0; i < n; ++i)
+        for (std::size_t r = 0; r < start[i + 1] - start[i]; ++r) ++rank_start[r + 1];
+    for (std::size_t r = 0; r < most; ++r) rank_start[r + 1] += rank_start[r];
+    std::vector<std::size_t> order(np);
+    for (std::size_t a = 0; a < np; ++a) {
+        const std::size_t k = by_first[a];
+        order[rank_start[a - start[pairs.i[k]]]++] = k;
+    }
+    pairs = gather_pairs(pairs, order);
+    std::vector<PairReference> sorted_refs(np);
+    for (std::size_t a = 0; a < np; ++a) sorted_refs[a] = refs[order[a]];
     refs = std::move(sorted_refs);
 }
 
@@ -144,11 +182,17 @@ PairGroups make_groups(const PairArrays& pairs, std::size_t count, std::size_t n
     for (std::size_t i = 0; i < n; ++i) start[i + 1] = start[i] + owned[i];
     std::vector<std::size_t> of_owner(count), fill(start.begin(), start.end() - 1);
     for (std::size_t k = 0; k < count; ++k) of_owner[fill[owned_by_first[k] ? pairs.i[k] : pairs.j[k]]++] = k;
-    std::vector<std::uint32_t> owners;
+    // The owners by their number of pairs, most first, in disk order within a number (a
+    // counting sort).
+    std::uint32_t most = 0;
+    for (std::uint32_t c : owned) most = std::max(most, c);
+    std::vector<std::size_t> slot_start(std::size_t(most) + 2, 0);
+    for (std::uint32_t c : owned)
+        if (c > 0) ++slot_start[std::size_t(most - c) + 1];
+    for (std::size_t c = 0; c + 1 < slot_start.size(); ++c) slot_start[c + 1] += slot_start[c];
+    std::vector<std::uint32_t> owners(slot_start.back());
     for (std::size_t i = 0; i < n; ++i)
-        if (owned[i] > 0) owners.push_back(std::uint32_t(i));
-    std::stable_sort(owners.begin(), owners.end(),
-                     [&owned](std::uint32_t a, std::uint32_t b) { return owned[a] > owned[b]; });
+        if (owned[i] > 0) owners[slot_start[most - owned[i]]++] = std::uint32_t(i);
     g.first.push_back(0);
     for (std::size_t o = 0; o < owners.size(); o += 8) {
         const std::size_t lanes = std::min<std::size_t>(8, owners.size() - o);
@@ -546,6 +590,8 @@ struct NveIntegrator::Impl {
         PairArrays near, far;
         std::vector<PairReference> near_ref, far_ref;
         std::vector<double> far_gap;
+        near.reserve(found.size());
+        near_ref.reserve(found.size());
         v0_in_list = 0;
         for (const Pair& q : found) {
             if (packing->is_fixed(q.i) && packing->is_fixed(q.j)) continue;
@@ -564,10 +610,9 @@ struct NveIntegrator::Impl {
             }
         }
         interleave_pairs(near, near_ref);
-        std::vector<std::size_t> order(far.size());
-        std::iota(order.begin(), order.end(), std::size_t(0));
-        std::stable_sort(order.begin(), order.end(),
-                         [&far_gap](std::size_t a, std::size_t b) { return far_gap[a] < far_gap[b]; });
+        std::vector<std::pair<double, std::size_t>> by_gap(far.size());
+        for (std::size_t k = 0; k < far.size(); ++k) by_gap[k] = {far_gap[k], k};
+        std::sort(by_gap.begin(), by_gap.end());  // (ties by index: the order is deterministic)
         pairs = std::move(near);
         pair_ref = std::move(near_ref);
         list_gap.assign(pairs.size(), 0.0);
@@ -575,7 +620,10 @@ struct NveIntegrator::Impl {
             groups = make_groups(pairs, pairs.size(), n);
             grouped = pairs.size();
         }
-        for (std::size_t k : order) {
+        pairs.reserve(pairs.size() + far.size());
+        pair_ref.reserve(pairs.size() + far.size());
+        list_gap.reserve(pairs.size() + far.size());
+        for (const auto& [gap, k] : by_gap) {
             pairs.push_back(far[k]);
             pair_ref.push_back(far_ref[k]);
             list_gap.push_back(far_gap[k]);
