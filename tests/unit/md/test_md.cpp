@@ -209,10 +209,9 @@ TEST(Vibrate, TrajectoryMatchesIndependentVerlet) {
     }
 }
 
-// The AVX-512 pair kernel (hardware 1/√ and 1/x estimates refined by Newton steps) against
-// the portable kernel (correctly rounded sqrt and division): every pair force agrees to a
-// few ulp, so 2000 steps later (E/N = 1e-12, harmonic regime, no chaos to amplify
-// last-bit differences) the displacements agree to 1e-9 of the amplitude and the energies
+// The AVX-512 pair kernel (pairs grouped by an owner disk, fused multiply-adds) against the
+// portable kernel (flat pairs): every pair force agrees to a few ulp, so 2000 steps later (E/N = 1e-12, harmonic
+// regime, no chaos to amplify last-bit differences) the displacements agree to 1e-9 of the amplitude and the energies
 // to 1e-9 of E; a wrong lane, mask or scatter would be off by O(1).
 TEST(Vibrate, VectorKernelMatchesPortableKernel) {
     for (double alpha : {1.0, 1.5}) {
@@ -237,6 +236,43 @@ TEST(Vibrate, VectorKernelMatchesPortableKernel) {
             EXPECT_NEAR(fast.excess_potential_energy() + fast.kinetic_energy(),
                         portable.excess_potential_energy() + portable.kinetic_energy(), 1e-9 * 32 * 1e-12);
         }
+    }
+}
+
+// Where contacts open and close (E/N = 1e-9, as in the Verlet-list test below) the AVX-512
+// kernel also evaluates the single-sided list's pairs beyond its groups, and both kernels skip
+// the pairs that cannot touch yet (a prefix of the gap-sorted list that grows with the largest
+// displacement since the build). Skipped pairs have exactly zero force, so the kernels differ
+// by summation order only: 5e-12 of the amplitude in the Verlet-list test, bounded here by the
+// same 1e-8 (a pair skipped while touching gives a force error of O(1) at once). Hertz at
+// 1e-10: at 1e-9 its motion amplifies rounding past that bound (the kernels before the
+// grouping differed by 80 times the amplitude there), while at 1e-10 contacts still open.
+TEST(Vibrate, VectorKernelMatchesPortableKernelWhileContactsOpen) {
+    for (double alpha : {1.0, 1.5}) {
+        const Packing& pk = packing(alpha);
+        const PairLaw law{alpha, Sides::single, 1.0};
+        const std::vector<double> v0 =
+            perturbation_velocities(pk, spectrum(alpha), mode(3, alpha == 1.0 ? 1e-9 : 1e-10));
+        const double dt = 0.02 * 2 * std::numbers::pi / spectrum(alpha).frequencies.back();
+        NveIntegrator fast(pk, law, dt, 1e-3), portable(pk, law, dt, 1e-3, true);
+        fast.reset(v0);
+        portable.reset(v0);
+        const std::size_t contacts0 = fast.count_contacts().total;
+        bool opened = false;  // a contact opened or closed at one of the samples
+        for (int chunk = 0; chunk < 30; ++chunk) {
+            fast.advance(100);
+            portable.advance(100);
+            opened = opened || fast.count_contacts().total != contacts0;
+        }
+        EXPECT_TRUE(opened) << "alpha " << alpha;
+        EXPECT_GT(fast.rebuild_count(), 0u) << "alpha " << alpha;
+        double err = 0, umax = 0;
+        for (std::size_t k = 0; k < 2 * pk.size(); ++k) {
+            err = std::max(err, std::abs(fast.displacement()[k] - portable.displacement()[k]));
+            umax = std::max(umax, std::abs(portable.displacement()[k]));
+        }
+        EXPECT_GT(umax, 0.0);
+        EXPECT_LT(err, 1e-8 * umax) << "alpha " << alpha;
     }
 }
 
