@@ -65,6 +65,17 @@ int run_report(int argc, char** argv) {
     app.add_option("--md-n", md_sizes, "user sizes: N of the MD knobs (repeatable)")
         ->check(CLI::Range(std::size_t(100), std::size_t(10'000'000)))
         ->capture_default_str();
+    std::vector<std::size_t> kpm_sizes = {10000};
+    app.add_option("--kpm-n", kpm_sizes, "user sizes: N of the KPM/SLQ rows (repeatable)")
+        ->check(CLI::Range(std::size_t(1000), std::size_t(10'000'000)))
+        ->capture_default_str();
+    double jamming_delta_phi = 1e-6;
+    app.add_option("--jamming-delta-phi", jamming_delta_phi, "user sizes: delta_phi of the jamming tolerance rows")
+        ->check(CLI::Range(1e-9, 0.1))
+        ->capture_default_str();
+    std::uint64_t jamming_seed = 1;
+    app.add_option("--jamming-seed", jamming_seed, "user sizes: seed of the jamming tolerance rows")
+        ->capture_default_str();
     std::vector<std::string> knobs;
     const std::vector<std::string> all_knobs = {"md_timestep",
                                                 "record_length",
@@ -626,9 +637,14 @@ int run_report(int argc, char** argv) {
             stage("minimizer at N = 1e4");
             minimizer_user(rows, 10000, kRepeats);
         }
+        if (want("kpm"))
+            for (std::size_t n : kpm_sizes) {
+                stage("KPM and SLQ at N = " + std::to_string(n));
+                dos_matvec_user(rows, n, 100, 400, kRepeats);
+            }
         if (want("jamming_tolerance")) {
-            stage("jamming protocol tolerance at N = 1e4, delta_phi = 1e-6");
-            jamming_user(rows, 10000, 1e-6);
+            stage("jamming protocol tolerance at N = 1e4, delta_phi = " + format_number(jamming_delta_phi));
+            jamming_user(rows, 10000, jamming_delta_phi, jamming_seed);
         }
     }
     mark_pareto(rows);

@@ -15,6 +15,7 @@
 #include "bench_common.hpp"
 #include "jamvib/analysis.hpp"
 #include "jamvib/jamming.hpp"
+#include "jamvib/kpm.hpp"
 #include "jamvib/md.hpp"
 #include "jamvib/minimize.hpp"
 #include "jamvib/peaks.hpp"
@@ -203,12 +204,15 @@ inline void md_user(std::vector<Row>& rows, std::size_t n, const std::function<b
         const Spectrum s = md_spectrum(p, linear, PerturbationKind::mode, false, 1);
         // The error is what the timestep costs in energy: the bounded oscillation of K + V
         // relative to the kick (exact reference: E is conserved), and the drift.
+        // No observer: the energy is sampled by every run, and a VACF buffer (2N components x
+        // the window's samples) would be work and memory the knob does not measure. Above
+        // 2000 disks one t1 holds ~3e4 steps of dt/60, so the run is 2 periods long.
+        const double periods = n > 2000 ? 2 : 4;
         for (double f : {1.0 / 15, 1.0 / 30, 1.0 / 60, 1.0 / 120}) {
             MdOptions o;
             o.law = linear;
             o.dt_fraction = f;
-            o.periods = 4;
-            o.observe.vacf = true;
+            o.periods = periods;
             Timing t;
             const MdResult r = timed(repeats, t, [&] { return vibrate(p, s, PerturbationKind::mode, 1, 1e-16, o); });
             Row row{"md_timestep_" + tag, "dt = 2pi/omega_max / " + std::to_string(int(std::lround(1 / f))),
@@ -230,30 +234,38 @@ inline void md_user(std::vector<Row>& rows, std::size_t n, const std::function<b
         // of the kicked modes (every mode below 6000 rows, else the lowest 128).
         const Spectrum s = md_spectrum(p, linear, PerturbationKind::all_modes, false, 128);
         struct Setting {
-            double periods, segment;
+            double periods, segment, nyquist;
         };
-        // The VACF buffer holds 2N components × the samples of one segment (1.2 GB at most):
-        // above a few thousand disks only short segments fit.
-        std::vector<Setting> settings = {{16, 4}, {16, 16}, {64, 16}, {64, 64}};
-        if (n > 2000) settings = {{8, 2}, {16, 4}, {64, 4}};
+        // The VACF buffer holds 2N′ components x the samples of one segment and is refused
+        // above 1.2 GB: at the default Nyquist (4 omega_max) one t1 is ~4600 samples at
+        // N = 1e4, so only segments up to ~1.6 t1 fit. A harmonic run has no content above
+        // omega_max, and Nyquist = omega_max (nyquist_factor 1) is alias-free there and holds
+        // segments 4x as long in the same memory.
+        std::vector<Setting> settings = {{16, 4, 4}, {16, 16, 4}, {64, 16, 4}, {64, 64, 4}};
+        if (n > 2000) settings = {{4, 1, 4}, {8, 1, 4}, {8, 4, 1}, {16, 4, 1}};
         for (const Setting& st : settings) {
             MdOptions o;
             o.law = linear;
             o.periods = st.periods;
             o.segment_periods = st.segment;
+            o.nyquist_factor = st.nyquist;
             o.observe.vacf = true;
             Timing t;
             const MdResult r =
                 timed(repeats, t, [&] { return vibrate(p, s, PerturbationKind::all_modes, 0, 1e-16, o); });
-            Row row{"record_length_" + tag,
-                    "periods " + std::to_string(int(st.periods)) + ", segment " + std::to_string(int(st.segment)),
-                    "W1(D_v, D_d) / omega_1"};
+            std::string name = "periods " + std::to_string(int(st.periods)) + ", segment " + format_number(st.segment);
+            if (st.nyquist != MdOptions{}.nyquist_factor)
+                name += ", Nyquist " + format_number(st.nyquist) + " omega_max";
+            Row row{"record_length_" + tag, name, "W1(D_v, D_d) / omega_1"};
             row.n = n;
             row.value = st.periods;
             set_timing(row, t);
             row.error = wasserstein_to_lines(r.vacf_omega, r.vacf_density, s.frequencies) / s.frequencies.front();
-            row.is_default = st.periods == MdOptions{}.periods && st.segment == MdOptions{}.segment_periods;
-            row.extra = {{"segments", r.vacf_segments}, {"modes_kicked", s.size()}};
+            row.is_default = st.periods == MdOptions{}.periods && st.segment == MdOptions{}.segment_periods
+                             && st.nyquist == MdOptions{}.nyquist_factor;
+            row.extra = {{"segments", r.vacf_segments},
+                         {"modes_kicked", s.size()},
+                         {"resolution_over_omega_1", r.vacf_resolution / s.frequencies.front()}};
             rows.push_back(row);
         }
     }
@@ -261,8 +273,10 @@ inline void md_user(std::vector<Row>& rows, std::size_t n, const std::function<b
         // The covariance projected on the lowest 64 modes (what runs above 6000 rows); at
         // N = 1e3 every mode is dense, and the error is taken over the same lowest 64.
         const Spectrum s = md_spectrum(p, linear, PerturbationKind::all_modes, true, 64);
-        std::vector<double> lengths = {16, 64};
-        if (n <= 2000) lengths.push_back(256);
+        // Above 2000 disks a t1 costs ~3e4 steps of 2N: windows of 4-16 t1 keep the group
+        // within a quarter hour on two cores.
+        std::vector<double> lengths = {16, 64, 256};
+        if (n > 2000) lengths = {4, 8, 16};
         for (double periods : lengths) {
             MdOptions o;
             o.law = linear;
@@ -287,6 +301,66 @@ inline void md_user(std::vector<Row>& rows, std::size_t n, const std::function<b
             rows.push_back(row);
         }
     }
+}
+
+/// KPM and SLQ (moments, probes) at N = \p n, where no dense spectrum is affordable: the error
+/// is that of the low-frequency count a user reads off D(ω), the weight below ω_cut, against
+/// the exact count there. ω_cut lies halfway between modes K and K + 1 of a lowest-(K + 1)
+/// shift-invert solve (inertia-certified), so exactly K non-trivial modes lie below it; the
+/// first error takes K = \p count_high, the second K = \p count_low.
+inline void dos_matvec_user(std::vector<Row>& rows, std::size_t n, std::size_t count_low, std::size_t count_high,
+                            int repeats) {
+    const PairLaw linear{1.0, Sides::single};
+    const Packing p = quenched(n, 1, 0.86);
+    const Spectrum ref = lowest_modes(p, linear, count_high + 1, 1e-10);
+    JAMVIB_VERIFY(ref.size() == count_high + 1 && count_low >= 1 && count_low < count_high,
+                  "accuracy: dos_matvec reference has " + std::to_string(ref.size()) + " modes");
+    auto cut = [&](std::size_t k) { return 0.5 * (ref.frequencies[k - 1] + ref.frequencies[k]); };
+    const double cut_high = cut(count_high), cut_low = cut(count_low);
+    struct Setting {
+        std::size_t moments, probes;
+    };
+    const std::vector<Setting> settings = {{256, 16}, {1024, 16}, {4096, 16}, {256, 64}, {1024, 64}};
+    for (const Setting& st : settings)
+        for (const StochasticDosMethod method : {StochasticDosMethod::kpm, StochasticDosMethod::slq}) {
+            // SLQ's quadrature diagonalizes a tridiagonal of moments/2 per probe, (moments/2)³
+            // work that dominates its matrix-vector products beyond ~1000 moments.
+            if (method == StochasticDosMethod::slq && st.moments > 1024) continue;
+            KpmOptions o;
+            o.method = method;
+            o.moments = st.moments;
+            o.probes = st.probes;
+            Timing t;
+            const KpmMoments k = timed(repeats, t, [&] { return stochastic_dos(p, linear, o); });
+            // The count below a cut: D'·∫₀^cut D dω (kpm_density integrates each bin exactly).
+            const KpmDensity d = kpm_density({&k}, {0.0, cut_low, cut_high});
+            const double dim = double(k.dimension);
+            const double below_low = d.density[0] * cut_low * dim;
+            const double below_high = below_low + d.density[1] * (cut_high - cut_low) * dim;
+            char name[64];
+            std::snprintf(name, sizeof name, "%zu moments, %zu probes", st.moments, st.probes);
+            Row row{"dos_matvec_" + size_tag(n), to_string(method) + ", " + name,
+                    "|N(omega < omega_cut) / " + std::to_string(count_high) + " - 1|"};
+            row.n = n;
+            row.value = double(st.moments);
+            set_timing(row, t);
+            row.error = std::abs(below_high / double(count_high) - 1.0);
+            row.error2_name = "|N(omega < omega_cut) / " + std::to_string(count_low) + " - 1|";
+            row.error2 = std::abs(below_low / double(count_low) - 1.0);
+            // A count is resolved to a fraction of one mode at best.
+            row.error_floor = 0.5 / double(count_high);
+            row.error2_floor = 0.5 / double(count_low);
+            row.is_default =
+                method == KpmOptions{}.method && st.moments == KpmOptions{}.moments && st.probes == KpmOptions{}.probes;
+            row.extra = {{"omega_cut", cut_high},
+                         {"omega_cut_low", cut_low},
+                         {"resolution_over_omega_cut", d.resolution / cut_high},
+                         {"count", below_high},
+                         {"count_low", below_low},
+                         {"matvecs", k.matvecs},
+                         {"reference_seconds", ref.seconds}};
+            rows.push_back(row);
+        }
 }
 
 /// Minimizer tolerance, Newton polish and extended precision at N = \p n, from the same
@@ -344,13 +418,13 @@ inline void minimizer_user(std::vector<Row>& rows, std::size_t n, int repeats) {
 
 /// The jamming protocol's Δφ tolerance at N = \p n, Δφ = \p delta_phi: the error of the
 /// pressure and ω₁ against the protocol at a tolerance 10× tighter than the tightest row.
-inline void jamming_user(std::vector<Row>& rows, std::size_t n, double delta_phi) {
+inline void jamming_user(std::vector<Row>& rows, std::size_t n, double delta_phi, std::uint64_t seed) {
     const PairLaw linear{1.0, Sides::single};
     auto pack = [&](double tol) {
         JammingOptions o;
         o.n = n;
         o.delta_phi = delta_phi;
-        o.seed = 1;
+        o.seed = seed;
         o.delta_phi_tolerance = tol;
         return make_jammed_packing(o);
     };
