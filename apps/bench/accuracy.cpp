@@ -75,6 +75,7 @@ int run_report(int argc, char** argv) {
         ->capture_default_str();
     std::uint64_t jamming_seed = 1;
     app.add_option("--jamming-seed", jamming_seed, "user sizes: seed of the jamming tolerance rows")
+        ->check(CLI::NonNegativeNumber)
         ->capture_default_str();
     std::vector<std::string> knobs;
     const std::vector<std::string> all_knobs = {"md_timestep",
@@ -92,6 +93,9 @@ int run_report(int argc, char** argv) {
     app.add_option("--knob", knobs, "measure only these knobs (repeatable; default all)")
         ->check(CLI::IsMember(all_knobs));
     if (const auto status = jamvib::bench::parse_command_line(app, argc, argv)) return *status;
+    // CLI::Range lets NaN through (every comparison with it is false).
+    JAMVIB_VERIFY(std::isfinite(jamming_delta_phi),
+                  "--jamming-delta-phi must be a number in [1e-9, 0.1], got " + format_number(jamming_delta_phi));
     // Before any measurement: a missing output folder would otherwise be found an hour later.
     if (!std::filesystem::is_directory(out_dir)) {
         std::fprintf(stderr, "jamvib-bench-accuracy: error: --output-dir %s is not a directory\n", out_dir.c_str());

@@ -122,7 +122,7 @@ inline void eigensolver_user(std::vector<Row>& rows, std::size_t n, std::size_t 
         r.omega_max = hi;
         r.tuning.slice_block = block;
         Timing t;
-        const Spectrum s = timed(1, t, [&] { return compute_spectrum(p, linear, r); });
+        const Spectrum s = timed(repeats, t, [&] { return compute_spectrum(p, linear, r); });
         Row row{"slice_size_" + tag, "range to omega " + format_number(hi) + ", slices of " + std::to_string(block),
                 "max |k/k_ref - 1| (lowest " + std::to_string(lowest) + ")"};
         row.n = n;

@@ -23,4 +23,9 @@ expect_status 2 "$bin/jamvib-bench-pack" --case 16:x:1:1
 # A missing output folder is refused before any measurement (not found an hour later).
 expect_status 2 "$bin/jamvib-bench-accuracy" --quick --knob kpm --output-dir "$dir/no such folder"
 grep -q "no such folder" "$dir/err" || fail "accuracy: the message does not name the folder: $(cat "$dir/err")"
+# The user-size flags: NaN, a negative seed and a size below the range are refused by name.
+for bad in "--jamming-delta-phi nan" "--jamming-seed -3" "--kpm-n 5" "--jamming-delta-phi -1"; do
+  expect_status 2 "$bin/jamvib-bench-accuracy" --size user --knob kpm $bad --output-dir "$dir"
+  grep -q -- "${bad%% *}" "$dir/err" || fail "accuracy $bad: the message does not name the flag: $(cat "$dir/err")"
+done
 echo PASS
