@@ -416,8 +416,8 @@ inline void minimizer_user(std::vector<Row>& rows, std::size_t n, int repeats) {
     }
 }
 
-/// The jamming protocol's Δφ tolerance at N = \p n, Δφ = \p delta_phi: the error of the
-/// pressure and ω₁ against the protocol at a tolerance 10× tighter than the tightest row.
+/// The jamming protocol's Δφ tolerance at N = \p n, Δφ = \p delta_phi, seed \p seed: the error
+/// of the pressure and ω₁ against the protocol at a tolerance 10× tighter than the tightest row.
 inline void jamming_user(std::vector<Row>& rows, std::size_t n, double delta_phi, std::uint64_t seed) {
     const PairLaw linear{1.0, Sides::single};
     auto pack = [&](double tol) {
@@ -428,10 +428,15 @@ inline void jamming_user(std::vector<Row>& rows, std::size_t n, double delta_phi
         o.delta_phi_tolerance = tol;
         return make_jammed_packing(o);
     };
-    const Packing ref = pack(1e-5);
-    const double p_ref = summarize(ref, linear).pressure;
+    // From JammingOptions::large_n on a pack costs minutes on two cores: two rows there.
+    const std::vector<double> tolerances =
+        n >= JammingOptions{}.large_n ? std::vector<double>{1e-2, 1e-3} : std::vector<double>{1e-2, 1e-3, 1e-4};
+    const double ref_tolerance = tolerances.back() / 10;
+    const Packing ref = pack(ref_tolerance);
+    const PackingSummary ref_summary = summarize(ref, linear);
+    const double p_ref = ref_summary.pressure;
     const double w1_ref = lowest_modes(ref, linear, 1, 1e-14).frequencies.front();
-    for (double tol : {1e-2, 1e-3, 1e-4}) {
+    for (double tol : tolerances) {
         Timing t;
         const Packing q = timed(1, t, [&] { return pack(tol); });
         const PackingSummary s = summarize(q, linear);
@@ -445,7 +450,11 @@ inline void jamming_user(std::vector<Row>& rows, std::size_t n, double delta_phi
         row.error2_name = "|omega_1/omega_1_ref - 1|";
         row.error2 = std::abs(lowest_modes(q, linear, 1, 1e-14).frequencies.front() / w1_ref - 1.0);
         row.is_default = tol == JammingOptions{}.delta_phi_tolerance;
-        row.extra = {{"delta_phi", s.delta_phi}, {"delta_phi_error_relative", std::abs(s.delta_phi / delta_phi - 1.0)}};
+        row.extra = {{"delta_phi", s.delta_phi},
+                     {"delta_phi_error_relative", std::abs(s.delta_phi / delta_phi - 1.0)},
+                     {"reference_tolerance", ref_tolerance},
+                     {"reference_delta_phi_error_relative", std::abs(ref_summary.delta_phi / delta_phi - 1.0)},
+                     {"seed", seed}};
         rows.push_back(row);
     }
 }

@@ -111,8 +111,10 @@ def render_cli(res):
 KNOB_NOTES = {
     "md_timestep": "Velocity Verlet's energy error falls as dt squared while the cost grows as 1/dt; the default "
                    "is the largest step whose energy fluctuation stays far below what D(omega^v) resolves.",
-    "record_length": "The segment length sets the resolution and the number of segments the noise; the default "
-                     "resolves the paper's lines at the lowest cost that also averages over time origins.",
+    "record_length": "The segment length sets the resolution (omega_1 / segment) and the number of segments the "
+                     "noise. The VACF buffer holds 2N' components x one segment's samples and is refused above "
+                     "1.2 GB, so from N = 1e4 on only short segments fit at the default Nyquist (4 omega_max); "
+                     "Nyquist = omega_max, alias-free for a harmonic run, holds segments four times as long.",
     "covariance_length": "omega^c converges with the sampled window; the default window is the vibrate default, so "
                          "a run that observes both pays once.",
     "eigensolver_tolerance": "The tolerance bounds the residuals and the eigenvalues converge past it, so tighter "
@@ -169,6 +171,8 @@ def knob_paragraph(knob, rows):
                   if (default.get("repeats") or 1) > 1 else "")
         out.append(f"The default ({default['setting']}: {g(default['error'])} in {g(default['seconds'])} s{spread}) "
                    f"is {where}.")
+    else:
+        out.append("No row runs the library default.")
     family = knob_family(knob)
     if family:
         out.append(KNOB_NOTES[family])
