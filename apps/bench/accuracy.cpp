@@ -61,6 +61,13 @@ int run_report(int argc, char** argv) {
     app.add_option("--large-n", large_n, "user sizes: N of the eigensolver tolerance, block and slice rows")
         ->check(CLI::Range(std::size_t(1000), std::size_t(10'000'000)))
         ->capture_default_str();
+    std::string large_packing;
+    app.add_option("--large-packing", large_packing,
+                   "user sizes: an HDF5 packing for the eigensolver rows instead of a quench of --large-n disks");
+    std::size_t slice_modes = 1000;
+    app.add_option("--slice-modes", slice_modes, "user sizes: modes in the slice-size rows' range (0: no slice rows)")
+        ->check(CLI::Range(std::size_t(0), std::size_t(100000)))
+        ->capture_default_str();
     std::vector<std::size_t> md_sizes = {1000, 10000};
     app.add_option("--md-n", md_sizes, "user sizes: N of the MD knobs (repeatable)")
         ->check(CLI::Range(std::size_t(100), std::size_t(10'000'000)))
@@ -97,6 +104,8 @@ int run_report(int argc, char** argv) {
     // CLI::Range lets NaN through (every comparison with it is false).
     JAMVIB_VERIFY(std::isfinite(jamming_delta_phi),
                   "--jamming-delta-phi must be a number in [1e-9, 0.1], got " + format_number(jamming_delta_phi));
+    JAMVIB_VERIFY(large_packing.empty() || std::filesystem::is_regular_file(large_packing),
+                  "--large-packing " + large_packing + " is not a file");
     // Before any measurement: a missing output folder would otherwise be found an hour later.
     if (!std::filesystem::is_directory(out_dir)) {
         std::fprintf(stderr, "jamvib-bench-accuracy: error: --output-dir %s is not a directory\n", out_dir.c_str());
@@ -627,8 +636,9 @@ int run_report(int argc, char** argv) {
     if (user) {
         constexpr int kRepeats = 2;
         if (want("eigensolver_tolerance")) {
-            stage("eigensolver tolerance, block and slice size at N = " + std::to_string(large_n));
-            eigensolver_user(rows, large_n, 100, 1000, kRepeats);
+            const Packing p = large_packing.empty() ? quenched(large_n, 11, 0.86) : read_packing(large_packing);
+            stage("eigensolver tolerance, block and slice size at N = " + std::to_string(p.size()));
+            eigensolver_user(rows, p, 100, slice_modes, kRepeats);
         }
         if (want("solver_method")) {
             stage("solver crossover");

@@ -63,13 +63,13 @@ inline double rounding_floor(const Spectrum& ref) {
     return ref.size() ? 10 * std::numeric_limits<double>::epsilon() * ref.k_max / ref.eigenvalues.front() : 1e-13;
 }
 
-/// Eigensolver tolerance, block size and slice size at N = \p n: the lowest \p lowest modes
-/// (tolerance, block) and the range holding about \p slice_modes modes (slice size), against
-/// a reference solved at tolerance 1e-14 in the same run.
-inline void eigensolver_user(std::vector<Row>& rows, std::size_t n, std::size_t lowest, std::size_t slice_modes,
+/// Eigensolver tolerance, block size and slice size on \p p: the lowest \p lowest modes
+/// (tolerance, block) and the range holding about \p slice_modes modes (slice size; 0: no
+/// slice rows), against a reference solved at tolerance 1e-14 in the same run.
+inline void eigensolver_user(std::vector<Row>& rows, const Packing& p, std::size_t lowest, std::size_t slice_modes,
                              int repeats) {
     const PairLaw linear{1.0, Sides::single};
-    const Packing p = quenched(n, 11, 0.86);
+    const std::size_t n = p.size();
     const Spectrum ref = lowest_modes(p, linear, lowest, 1e-14);
     const double floor = rounding_floor(ref);
     const std::string tag = size_tag(n);

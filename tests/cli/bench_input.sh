@@ -28,4 +28,11 @@ for bad in "--jamming-delta-phi nan" "--jamming-seed -3" "--kpm-n 5" "--jamming-
   expect_status 2 "$bin/jamvib-bench-accuracy" --size user --knob kpm $bad --output-dir "$dir"
   grep -q -- "${bad%% *}" "$dir/err" || fail "accuracy $bad: the message does not name the flag: $(cat "$dir/err")"
 done
+# A packing that is not there (a path with a space and a quote), or not a packing: named, status 2.
+expect_status 2 "$bin/jamvib-bench-accuracy" --size user --knob eigensolver_tolerance --large-packing "$dir/no such 'file'.h5" --output-dir "$dir"
+grep -q "no such 'file'.h5" "$dir/err" || fail "accuracy: the message does not name the packing: $(cat "$dir/err")"
+echo "not hdf5" >"$dir/bad.h5"
+expect_status 2 "$bin/jamvib-bench-accuracy" --size user --knob eigensolver_tolerance --large-packing "$dir/bad.h5" --output-dir "$dir"
+grep -q "bad.h5" "$dir/err" || fail "accuracy: the message does not name the packing: $(cat "$dir/err")"
+[ ! -e "$dir/accuracy.json" ] || fail "accuracy: a failed run left a report behind"
 echo PASS
