@@ -127,7 +127,9 @@ KNOB_NOTES = {
     "minimizer": "Newton to the rounding floor is the default: omega_1 and force balance both depend on it, and "
                  "extended precision is the only way below the floor.",
     "jamming_tolerance": "The pressure scales as delta_phi^alpha, so the delta_phi tolerance sets the pressure's "
-                         "error directly.",
+                         "error directly. From N = 5000 on the tangent moves can land well inside the tolerance; an "
+                         "error of 0 means the row stopped at the reference's own state (its distance from the "
+                         "target delta_phi is in the record's extra).",
     "critical_energy": "E_c is the midpoint of a bracket, so its error is at most half the bisection tolerance; the "
                        "timestep moves it far less.",
     "kpm_dos": "W1 is limited by the probes from a few hundred moments on, while the low-frequency count needs the "
