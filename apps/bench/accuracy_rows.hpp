@@ -56,10 +56,11 @@ inline Packing jammed(std::size_t n, double delta_phi, double alpha, std::uint64
 }
 
 /// Marks rows of each knob that no other row of that knob dominates beyond measurement
-/// noise. b dominates a if b is no worse in any objective (wall time ≤ 1.2×, every error
-/// ≤ 1.1×) and clearly better in one: > 20% (and > time_resolution, 2 ms unless the rows
-/// were timed in blocks of repeats; never less than either row's measured spread between
-/// its fastest and slowest repeat) faster, or an error > 2× smaller.
+/// noise. b dominates a if b is no worse in any objective (wall time ≤ 1.2× or within
+/// time_resolution, every error ≤ 1.1×) and clearly better in one: > 20% and more than
+/// time_resolution faster, or an error > 2× smaller. time_resolution is 2 ms unless the rows
+/// were timed in blocks of repeats, and never less than either row's measured spread between
+/// its fastest and slowest repeat, so no timing difference below the spread decides a point.
 /// The objectives are the wall time, the error and, where a knob measures a second one
 /// (record_length: resolution and noise of D(ω^v)), error2. (Repeated runs on the shared
 /// 2-core machine vary by ~10–20% in time; errors below 1e-13 are rounding.)
@@ -77,10 +78,13 @@ inline void mark_pareto(std::vector<Row>& rows) {
             auto err = [floor](double e) { return std::max(e, floor); };
             auto err2 = [floor2](double e) { return std::max(e, floor2); };
             const bool two = std::isfinite(a.error2) && std::isfinite(b.error2);
-            const bool no_worse = b.seconds <= 1.2 * a.seconds && err(b.error) <= 1.1 * err(a.error)
+            // Times closer than the resolution (at least either row's measured spread) are
+            // equal in both directions: neither faster nor slower decides a point.
+            const bool time_tie = std::abs(a.seconds - b.seconds) <= resolution;
+            const bool no_worse = (time_tie || b.seconds <= 1.2 * a.seconds) && err(b.error) <= 1.1 * err(a.error)
                                   && (!two || err2(b.error2) <= 1.1 * err2(a.error2));
-            const bool clearly = (b.seconds < 0.8 * a.seconds && a.seconds - b.seconds > resolution)
-                                 || err(b.error) < 0.5 * err(a.error) || (two && err2(b.error2) < 0.5 * err2(a.error2));
+            const bool clearly = (!time_tie && b.seconds < 0.8 * a.seconds) || err(b.error) < 0.5 * err(a.error)
+                                 || (two && err2(b.error2) < 0.5 * err2(a.error2));
             if (no_worse && clearly) a.pareto = false;
         }
     }

@@ -132,8 +132,11 @@ KNOB_NOTES = {
                          "target delta_phi is in the record's extra).",
     "critical_energy": "E_c is the midpoint of a bracket, so its error is at most half the bisection tolerance; the "
                        "timestep moves it far less.",
-    "kpm_dos": "W1 is limited by the probes from a few hundred moments on, while the low-frequency count needs the "
-               "resolution of the moments.",
+    "dos_matvec": "Small sizes read W1 of the whole D(omega) against the dense spectrum, the sizes users run the "
+                  "count of modes below omega_cut against the exact count. The count needs more moments while the "
+                  "kernel's resolution (pi sqrt(a/2) / moments; resolution_over_omega_cut in the record) is a "
+                  "sizeable part of omega_cut, and more probes beyond (the stochastic error falls as 1/sqrt(probes "
+                  "2N)). KPM and SLQ at one setting spend the same matrix-vector products.",
     "hard": "The hard regime: what keeping the result accurate costs, at the defaults and with extended precision or "
             "tighter settings (the defaults are not chosen here).",
 }
