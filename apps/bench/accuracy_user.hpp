@@ -242,7 +242,7 @@ inline void md_user(std::vector<Row>& rows, std::size_t n, const std::function<b
         // omega_max, and Nyquist = omega_max (nyquist_factor 1) is alias-free there and holds
         // segments 4x as long in the same memory.
         std::vector<Setting> settings = {{16, 4, 4}, {16, 16, 4}, {64, 16, 4}, {64, 64, 4}};
-        if (n > 2000) settings = {{4, 1, 4}, {8, 1, 4}, {8, 4, 1}, {16, 4, 1}};
+        if (n > 2000) settings = {{4, 1, 4}, {4, 4, 1}, {8, 4, 1}};
         for (const Setting& st : settings) {
             MdOptions o;
             o.law = linear;
