@@ -193,13 +193,17 @@ std::int64_t MumpsShiftedFactor::negative_count() const {
 }
 
 void MumpsShiftedFactor::solve(const double* x, double* y, std::size_t cols) const {
-    // MUMPS solves all columns in one call (its own blocking of the right-hand sides).
-    PetscInt rows = 0, unused = 0;
+    // MUMPS solves all columns in one call (its own blocking of the right-hand sides); on
+    // several ranks the right-hand sides and solutions stay distributed by A's rows.
+    PetscInt rows = 0, local = 0, unused = 0;
     JAMVIB_PETSC(MatGetSize(A_, &rows, &unused));
+    JAMVIB_PETSC(MatGetLocalSize(A_, &local, &unused));
+    MPI_Comm comm = MPI_COMM_NULL;
+    JAMVIB_PETSC(PetscObjectGetComm(reinterpret_cast<PetscObject>(A_), &comm));
     petsc::MatHandle b, out;
     const auto c = PetscInt(cols);
-    JAMVIB_PETSC(MatCreateSeqDense(PETSC_COMM_SELF, rows, c, const_cast<double*>(x), b.out()));
-    JAMVIB_PETSC(MatCreateSeqDense(PETSC_COMM_SELF, rows, c, y, out.out()));
+    JAMVIB_PETSC(MatCreateDense(comm, local, PETSC_DECIDE, rows, c, const_cast<double*>(x), b.out()));
+    JAMVIB_PETSC(MatCreateDense(comm, local, PETSC_DECIDE, rows, c, y, out.out()));
     JAMVIB_PETSC(MatMatSolve(factor_.get(), b.get(), out.get()));
 }
 

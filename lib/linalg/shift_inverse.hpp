@@ -25,10 +25,14 @@ public:
     [[nodiscard]] MatFactorError error() const;
     /// Eigenvalues of A below the last σ (the negative pivots of its LDLᵀ).
     [[nodiscard]] std::int64_t negative_count() const;
-    /// y = (A − σI)⁻¹ x for \p cols columns (one rank; column-major, leading dimension the rows).
+    /// y = (A − σI)⁻¹ x for \p cols columns of this rank's rows of A (column-major, leading
+    /// dimension the local rows); collective over A's communicator.
     void solve(const double* x, double* y, std::size_t cols) const;
     /// Frees the factor and the shifted copy.
     void release();
+    /// Frees the shifted copy of A only (MUMPS holds its own copy of the entries): for a factor
+    /// that is solved with but not refactored; a later factor() makes the copy again.
+    void release_shifted_copy() { shifted_.reset(); }
 
 private:
     Mat A_;

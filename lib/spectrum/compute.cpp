@@ -78,7 +78,8 @@ std::vector<petsc::OptionPair> distributed_mumps_defaults(const SpectrumRequest&
 /// The lowest \p want modes: the block route where it serves them (up to a slice's worth on
 /// one shift, the basis split by rows over the team; more by slices, each with a basis of
 /// twice its own modes rather than one basis of twice all of them, which is faster for the
-/// lowest ~1000: docs/design.md); else one slice per team rank, or one factor.
+/// lowest ~1000: docs/design.md); else one slice per team rank; where K is distributed, the
+/// block route on its one MUMPS factor; else SLEPc's Krylov–Schur on one factor.
 /// Routes bounded by inertia counts (slices) return true; the others are certified by one
 /// count afterwards (route::certify_lowest).
 void solve_lowest(route::Problem& p, std::size_t want) {
@@ -91,6 +92,12 @@ void solve_lowest(route::Problem& p, std::size_t want) {
         if (p.team.size > 1) {
             route::lowest_by_rank_slices(p, w);
             return true;
+        }
+        int k_ranks = 1;  // ranks over which K is distributed
+        MPI_Comm_size(p.comm, &k_ranks);
+        if (k_ranks > 1 && route::block_basis_fits(p.request, p.s.n_dof, p.deflation.size(), w)) {
+            route::lowest_by_distributed_block(p, w);
+            return false;
         }
         route::lowest_on_one_factor(p, w);
         return false;

@@ -76,7 +76,7 @@ double largest_eigenvalue(Mat A, MPI_Comm comm) {
 
 MatrixOperator::MatrixOperator(Mat A) : A_(A) {
     PetscInt rows = 0, cols = 0;
-    JAMVIB_PETSC(MatGetSize(A, &rows, &cols));
+    JAMVIB_PETSC(MatGetLocalSize(A, &rows, &cols));
     rows_ = std::size_t(rows);
     JAMVIB_PETSC(MatCreateVecs(A, x_.out(), y_.out()));
 }
@@ -274,12 +274,16 @@ bool block_route(const SpectrumRequest& request, MPI_Comm comm, std::size_t rows
                  std::size_t want) {
     int ranks = 1;
     MPI_Comm_size(comm, &ranks);
-    if (request.tuning.block == 0 || ranks != 1 || want == 0) return false;
+    return ranks == 1 && block_basis_fits(request, rows, deflated, want);
+}
+
+bool block_basis_fits(const SpectrumRequest& request, std::size_t rows, std::size_t deflated, std::size_t want) {
+    if (request.tuning.block == 0 || want == 0) return false;
     const auto o = block_options(request, want, 1e-12);
     return 2 * (detail::block_krylov_schur_basis(o) + o.block + deflated) <= rows;
 }
 
-/// The deflation vectors (one rank: every entry local) as the columns of a matrix.
+/// This rank's \p rows entries of the deflation vectors as the columns of a matrix.
 Eigen::MatrixXd deflation_matrix(const std::vector<Vec>& deflation, std::size_t rows) {
     Eigen::MatrixXd d(Eigen::Index(rows), Eigen::Index(deflation.size()));
     for (std::size_t c = 0; c < deflation.size(); ++c) {

@@ -1,13 +1,16 @@
-// The lowest K by jamvib's block Krylov–Schur on a team of P ≥ 1 ranks that each hold K (on
-// one rank the split is the whole and every exchange a copy): each rank factors K − σI at σ
-// just below 0 (CHOLMOD), the basis is split by rows over the team and each block's solves by
-// columns (detail::RowSplitOperator). The Krylov process is the one-rank one (the same
-// applications, the same eigenpairs to rounding), its Gram–Schmidt and solves shared; no
-// inertia counts and no indefinite factorization are needed, which makes it faster than rank
-// slices whose interior slice needs an LDLᵀ (docs/design.md, "The row-split basis",
-// jamvib-bench-spectrum). Residuals and participation are summed from each rank's rows, so no
-// vector is gathered unless the vectors are wanted.
+// The lowest K by jamvib's block Krylov–Schur with the basis split by rows over the ranks.
+// On a team of P ≥ 1 ranks that each hold K (on one rank the split is the whole and every
+// exchange a copy): each rank factors K − σI at σ just below 0 (CHOLMOD) and each block's
+// solves are split by columns (detail::RowSplitOperator). The Krylov process is the one-rank
+// one (the same applications, the same eigenpairs to rounding), its Gram–Schmidt and solves
+// shared; no inertia counts and no indefinite factorization are needed, which makes it faster
+// than rank slices whose interior slice needs an LDLᵀ (docs/design.md, "The row-split basis",
+// jamvib-bench-spectrum). Where K is distributed (Layout::distributed), one MUMPS factor over
+// the ranks solves each block in one call, the basis by K's own rows. Residuals and
+// participation are summed from each rank's rows, so no vector is gathered unless the vectors
+// are wanted.
 #include <cmath>
+#include <memory>
 #include <optional>
 
 #include "jamvib/error.hpp"
@@ -30,20 +33,17 @@ void factor_on_team(Mat A, double sigma, const Team& team, std::optional<detail:
     release_free_heap();
 }
 
-/// Records the pairs from each rank's rows of \p V: residuals ‖Kv − kv‖ and participation
-/// (K applied through the same split as the solve, whose disks are never cut: granule 2),
-/// summed over the team; a vector is gathered only when the vectors are wanted.
-void record_row_split_pairs(Problem& p, const BlockPairs& pairs, const detail::RowSplitOperator& op,
-                            std::size_t block_size) {
-    Mat A = p.A();
+/// Records the pairs from each rank's rows of \p V (rows [first_row, first_row +
+/// product.rows()) of K, in rank order over \p comm): residuals ‖Kv − kv‖ and participation
+/// (K applied by \p product, whose rows never cut a disk), summed over \p comm; a vector is
+/// gathered only when the vectors are wanted.
+void record_split_pairs(Problem& p, const BlockPairs& pairs, detail::BlockOperator& product, std::size_t first_row,
+                        MPI_Comm comm, std::size_t block_size) {
     const DistributedHessian& H = p.H;
     const SpectrumRequest& request = p.request;
-    const Team& team = p.team;
     Spectrum& s = p.s;
-    MatrixOperator K(A);
-    detail::RowSplitOperator product(K, team.comm, 2);
     const Eigen::MatrixXd& V = pairs.result.vectors;
-    const auto local = Eigen::Index(op.rows()), count = Eigen::Index(pairs.k.size());
+    const auto local = Eigen::Index(product.rows()), count = Eigen::Index(pairs.k.size());
     const auto block = Eigen::Index(std::max<std::size_t>(block_size, 1));
     std::vector<double> sums(4 * std::size_t(count), 0.0);  // ‖v‖², ‖Kv − kv‖², Σ e², Σ e⁴
     for (Eigen::Index c0 = 0; c0 < count; c0 += block) {
@@ -58,12 +58,14 @@ void record_row_split_pairs(Problem& p, const BlockPairs& pairs, const detail::R
             add_block_sums(X.col(j).data(), local / 2, out + 2);
         }
     }
-    MPI_Allreduce(MPI_IN_PLACE, sums.data(), int(sums.size()), MPI_DOUBLE, MPI_SUM, team.comm);
-    const auto P = std::size_t(team.size);
-    std::vector<int> counts(P), displs(P);  // the split's rows per rank, for gathering vectors
-    const int mine = int(local), first = int(op.first_row());
-    MPI_Allgather(&mine, 1, MPI_INT, counts.data(), 1, MPI_INT, team.comm);
-    MPI_Allgather(&first, 1, MPI_INT, displs.data(), 1, MPI_INT, team.comm);
+    MPI_Allreduce(MPI_IN_PLACE, sums.data(), int(sums.size()), MPI_DOUBLE, MPI_SUM, comm);
+    int ranks = 1;
+    MPI_Comm_size(comm, &ranks);
+    const auto P = std::size_t(ranks);
+    std::vector<int> counts(P), displs(P);  // rows per rank, for gathering vectors
+    const int mine = int(local), first = int(first_row);
+    MPI_Allgather(&mine, 1, MPI_INT, counts.data(), 1, MPI_INT, comm);
+    MPI_Allgather(&first, 1, MPI_INT, displs.data(), 1, MPI_INT, comm);
     const detail::DofLayout& L = H.layout;
     std::vector<double> rows(request.vectors ? s.n_dof : 0);
     for (Eigen::Index i = 0; i < count; ++i) {
@@ -75,12 +77,31 @@ void record_row_split_pairs(Problem& p, const BlockPairs& pairs, const detail::R
         s.participation.push_back(participation_ratio(v[2], v[3], L.n));
         if (!request.vectors) continue;
         MPI_Allgatherv(V.col(pairs.column[std::size_t(i)]).data(), int(local), MPI_DOUBLE, rows.data(), counts.data(),
-                       displs.data(), MPI_DOUBLE, team.comm);
+                       displs.data(), MPI_DOUBLE, comm);
         std::vector<double> full(2 * L.n, 0.0);
-        scatter_to_disks(L, rows.data(), 1.0 / std::sqrt(norm2), full);  // (every block is on this rank)
+        const double scale = 1.0 / std::sqrt(norm2);
+        for (std::int64_t b = 0; b < L.n_blocks; ++b) {  // every block's rows are in `rows` now
+            const std::uint32_t disk = L.disk_of_block[std::size_t(b)];
+            full[2 * disk] = scale * rows[std::size_t(2 * b)];
+            full[2 * disk + 1] = scale * rows[std::size_t(2 * b + 1)];
+        }
         s.eigenvectors.insert(s.eigenvectors.end(), full.begin(), full.end());
     }
 }
+
+/// (K − σI)⁻¹ on this rank's rows of a K distributed over the ranks: one MUMPS factor, each
+/// block of columns solved in one call (collective).
+class DistributedInverse final : public detail::BlockOperator {
+public:
+    DistributedInverse(const detail::MumpsShiftedFactor& factor, std::size_t local_rows)
+        : factor_(factor), rows_(local_rows) {}
+    [[nodiscard]] std::size_t rows() const override { return rows_; }
+    void apply(const double* x, double* y, std::size_t cols) override { factor_.solve(x, y, cols); }
+
+private:
+    const detail::MumpsShiftedFactor& factor_;
+    std::size_t rows_;
+};
 
 }  // namespace
 
@@ -103,8 +124,38 @@ void lowest_by_row_split(Problem& p, std::size_t want) {
     whole.reset();
     release_free_heap();
     clock.mark("solve");
-    record_row_split_pairs(p, pairs, op, options.block);
+    MatrixOperator K(p.A());
+    detail::RowSplitOperator product(K, team.comm, 2);
+    record_split_pairs(p, pairs, product, op.first_row(), team.comm, options.block);
     clock.mark("residuals");
+}
+
+void lowest_by_distributed_block(Problem& p, std::size_t want) {
+    Mat A = p.A();
+    PetscInt first = 0, end = 0;
+    JAMVIB_PETSC(MatGetOwnershipRange(A, &first, &end));
+    const auto local = std::size_t(end - first);
+    // What the assembly and k_max freed goes back to the system before the factor is the
+    // largest allocation of the solve, and the shifted copy of K once MUMPS has its own.
+    release_free_heap();
+    auto factor = std::make_unique<detail::MumpsShiftedFactor>(A);
+    factor->factor(p.shift);
+    if (const MatFactorError error = factor->error(); error != MAT_FACTOR_NOERROR)
+        numerical_error("modes: MUMPS could not factor K - sigma I at sigma = " + format_number(p.shift)
+                        + " (PETSc MatFactorError " + std::to_string(int(error)) + ")");
+    factor->release_shifted_copy();
+    release_free_heap();
+    p.clock.mark("factor");
+    DistributedInverse op(*factor, local);
+    auto options = block_options(p.request, want, p.tol);
+    options.comm = p.comm;
+    const BlockPairs pairs = block_pairs(op, deflation_matrix(p.deflation, local), p.shift, options);
+    factor.reset();  // before the residual products, as in lowest_by_row_split
+    release_free_heap();
+    p.clock.mark("solve");
+    MatrixOperator K(A);
+    record_split_pairs(p, pairs, K, std::size_t(first), p.comm, options.block);
+    p.clock.mark("residuals");
 }
 
 }  // namespace jamvib::route

@@ -107,7 +107,7 @@ void run_shift_invert(petsc::EpsHandle& eps, Mat A, MPI_Comm comm, const char* p
 /// Largest eigenvalue of K (Lanczos on one rank; block Lanczos split over a team).
 double team_largest_eigenvalue(Mat A, MPI_Comm comm, const Team& team);
 
-/// K (sequential, every row on this rank) applied to blocks of vectors, for the row-split routes.
+/// K applied to blocks of this rank's rows (every row where K is sequential), for the block routes.
 class MatrixOperator final : public detail::BlockOperator {
 public:
     explicit MatrixOperator(Mat A);
@@ -228,7 +228,11 @@ detail::BlockKrylovSchurOptions block_options(const SpectrumRequest& request, st
 bool block_route(const SpectrumRequest& request, MPI_Comm comm, std::size_t rows, std::size_t deflated,
                  std::size_t want);
 
-/// The deflation vectors (one rank: every entry local) as the columns of a matrix.
+/// Whether a block basis for \p want pairs fits \p rows (global) rows with \p deflated
+/// vectors deflated, at most half the space, and the block size is not 0 (SLEPc's route asked).
+bool block_basis_fits(const SpectrumRequest& request, std::size_t rows, std::size_t deflated, std::size_t want);
+
+/// This rank's \p rows entries of the deflation vectors as the columns of a matrix.
 Eigen::MatrixXd deflation_matrix(const std::vector<Vec>& deflation, std::size_t rows);
 
 /// The \p want eigenpairs of K nearest σ by block Krylov–Schur on \p op = (K − σI)⁻¹.
@@ -276,6 +280,10 @@ void lowest_on_one_factor(Problem& p, std::size_t want);
 /// route_row_split.cpp: the lowest \p want modes by block Krylov–Schur on the team, each rank
 /// holding K and its CHOLMOD factor, the basis split by rows.
 void lowest_by_row_split(Problem& p, std::size_t want);
+
+/// route_row_split.cpp: the lowest \p want modes by block Krylov–Schur on one MUMPS factor of
+/// K − σI distributed over p.comm, the basis by K's own rows (Layout::distributed).
+void lowest_by_distributed_block(Problem& p, std::size_t want);
 
 /// route_rank_slices.cpp: the lowest \p want modes as one inertia-bounded slice per team rank.
 void lowest_by_rank_slices(Problem& p, std::size_t want);

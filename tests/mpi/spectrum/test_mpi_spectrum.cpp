@@ -135,6 +135,32 @@ TEST(MpiSpectrum, LowestByRowSplitBasisMatchesDense) {
     EXPECT_EQ(sliced.eigenvectors.size(), 40 * 2 * sliced.n);
 }
 
+// The lowest K where K is distributed over the ranks (Layout::distributed): the block route
+// on one MUMPS factor shared by the ranks, the basis by K's rows (lowest_by_distributed_block:
+// a "factor" stage; on 1 rank the layout is replicated and the row-split route runs), against
+// dense with vectors, and against SLEPc's Krylov–Schur on the same distributed factor (block
+// 0, no "factor" stage). Tolerances as above.
+TEST(MpiSpectrum, DistributedBlockRouteMatchesDense) {
+    const Packing& p = spectrum_test::quenched(256, 5);
+    const PairLaw law{1.0, Sides::single, 1.0};
+    const Spectrum d = dense_spectrum(p, law, {});
+    SpectrumRequest r;
+    r.which = SpectrumRequest::Which::lowest;
+    r.count = 40;
+    r.vectors = true;
+    r.tuning.layout = Layout::distributed;
+    const Spectrum s = slepc_spectrum(p, law, r, SolverKind::shift_invert);
+    expect_lowest_40(s, d);
+    EXPECT_TRUE(s.certified);
+    EXPECT_TRUE(has_stage(s, "factor"));
+    EXPECT_EQ(s.layout, world_size() > 1 ? Layout::distributed : Layout::replicated);
+    r.tuning.block = 0;
+    const Spectrum slepc = slepc_spectrum(p, law, r, SolverKind::shift_invert);
+    expect_lowest_40(slepc, d);
+    EXPECT_FALSE(has_stage(slepc, "factor"));
+    for (std::size_t k = 0; k < 40; ++k) EXPECT_NEAR(s.eigenvalues[k], slepc.eigenvalues[k], 1e-9 * d.k_max);
+}
+
 // A range from ω = 0 on both layouts. Each rank with its own copy of K (Layout::replicated): up to a slice's worth
 // (slice_block 50 here), the lowest ν(k_hi) − ν(0) modes from the one positive-definite shift, the basis split by rows,
 // no slice; with slice_block 20, slices spread over the ranks (interior ones on the supernodal LDLᵀ). One factorization
