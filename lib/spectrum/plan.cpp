@@ -54,11 +54,20 @@ constexpr double per_matrix_entry = 12.5;  ///< AIJ value and column index, with
 /// MUMPS's LDLᵀ with its workspace at ICNTL(14) = 100, summed over the ranks.
 constexpr double cholmod_per_row_log = 15;
 constexpr double mumps_per_row_log = 125;
+/// The distributed block route's MUMPS factor as VmHWM sees it, per rows·log₂(rows) summed
+/// over the ranks: what MUMPS writes (INFOG(22): entries, integers and stack, not the untouched
+/// part of the ICNTL(14) relaxation), PETSc's copy of K's entries for MUMPS, and the solves'
+/// buffers; the shifted copy of K is dropped after the factorization.
+constexpr double mumps_block_per_row_log = 90;
 /// MUMPS's estimated factor entries (INFOG(20)) per rows·log₂(rows).
 constexpr double mumps_fill = 3.1;
 
 /// SLEPc's default basis size for nev wanted pairs (EPSSetDimensions with PETSC_DEFAULT).
 double slepc_basis(double nev) { return nev < 500 ? std::max(2 * nev, nev + 15) : nev + std::min(nev, 500.0); }
+
+/// Columns of the block Krylov–Schur basis for \p wanted pairs at block \p b (without the
+/// block in flight; detail::block_krylov_schur_basis).
+double block_basis(double wanted, double b) { return std::max(2 * wanted, wanted + 6 * b); }
 
 /// rows · log₂(rows), the growth of a nested-dissection factor of a 2D contact network.
 double row_log(double rows) { return rows > 1 ? rows * std::log2(rows) : rows; }
@@ -110,6 +119,11 @@ void verify_memory_per_rank(double bytes) {
 
 double factor_entries(double rows) { return mumps_fill * row_log(rows); }
 
+bool distributed_block_route(const ProblemSize& z, SolverKind kind) {
+    if (kind != SolverKind::shift_invert || z.block <= 0 || z.modes <= 0) return false;
+    return 2 * (block_basis(z.modes, z.block) + z.block + 2) <= z.rows;  // route::block_basis_fits
+}
+
 double predicted_peak(const ProblemSize& z, SolverKind kind, Layout layout) {
     const double P = std::max(1, z.ranks);
     double base = process_base + per_disk * z.disks + per_pair_list * z.pairs;
@@ -117,8 +131,15 @@ double predicted_peak(const ProblemSize& z, SolverKind kind, Layout layout) {
     if (kind == SolverKind::dense) return base + 3 * 8.0 * z.rows * z.rows;  // K, vectors, workspace
     const double wanted = kind == SolverKind::slicing ? std::min(z.modes, z.slice_block) : z.modes;
     if (layout == Layout::distributed && P > 1) {
-        // Every large object by rows: K, the factor and SLEPc's basis of max(2K, K + 15)
-        // columns with the eigenvectors it returns.
+        if (distributed_block_route(z, kind)) {
+            // Every large object by rows: K, the factor, the block basis with the block in
+            // flight and its image (the eigenvectors are the basis's first columns).
+            const double b = z.block;
+            const double basis = 8.0 * z.rows / P * (block_basis(z.modes, b) + 2 * b);
+            return base + matrix_bytes(z, 1 / P) + mumps_block_per_row_log * row_log(z.rows) / P + basis;
+        }
+        // SLEPc's Krylov–Schur (block 0) or slicing: K, the factor and SLEPc's basis of
+        // max(2K, K + 15) columns with the eigenvectors it returns.
         const double basis = 8.0 * z.rows / P * (slepc_basis(wanted) + wanted);
         return base + matrix_bytes(z, 1 / P) + mumps_per_row_log * row_log(z.rows) / P + basis;
     }
@@ -150,7 +171,8 @@ SpectrumPlan make_plan(const ProblemSize& z, SolverKind kind, Layout requested, 
         if (kind == SolverKind::slicing)
             return layout == Layout::distributed && several ? "slicing on one distributed factor"
                                                             : "slicing on each rank's factor";
-        if (layout == Layout::distributed && several) return "one-factor";
+        if (layout == Layout::distributed && several)
+            return distributed_block_route(z, kind) ? "distributed-block" : "one-factor";
         if (z.block == 0) return several ? "rank-slices" : "one-factor";
         return "row-split";
     };

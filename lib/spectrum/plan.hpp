@@ -33,6 +33,10 @@ void verify_memory_per_rank(double bytes);
 /// Entries of one sparse Cholesky factor of a K with \p rows rows (the fill law).
 double factor_entries(double rows);
 
+/// Whether the distributed layout runs the block route on its one MUMPS factor for \p kind
+/// (the lowest K with a block size and a basis of at most half the rows), not SLEPc's.
+bool distributed_block_route(const ProblemSize& size, SolverKind kind);
+
 /// Predicted peak bytes per rank of \p layout's route for \p kind.
 double predicted_peak(const ProblemSize& size, SolverKind kind, Layout layout);
 

@@ -70,7 +70,11 @@ TEST(SpectrumPlan, ChoosesTheFastestLayoutThatFits) {
     EXPECT_NE(none.reason.find("no layout fits"), std::string::npos) << none.reason;
     const SpectrumPlan forced = detail::make_plan(z, SolverKind::shift_invert, Layout::distributed, big);
     EXPECT_EQ(forced.chosen.layout, Layout::distributed);
-    EXPECT_EQ(forced.chosen.route, "one-factor");
+    EXPECT_EQ(forced.chosen.route, "distributed-block");
+    // Block 0 asks for SLEPc's Krylov–Schur on the one factor: its own line of the model.
+    detail::ProblemSize slepc = z;
+    slepc.block = 0;
+    EXPECT_EQ(detail::make_plan(slepc, SolverKind::shift_invert, Layout::distributed, big).chosen.route, "one-factor");
     // At 64 ranks the distributed share is far below the replicated copy: a budget between.
     const detail::ProblemSize wide = jammed_size(1e6, 100, 64);
     const double wide_rep = detail::predicted_peak(wide, SolverKind::shift_invert, Layout::replicated);
