@@ -224,7 +224,7 @@ def render():
                   f"{m.get('os', '?')}, {m.get('compiler', '?')}",
                   f"- load average before / after: {rec.get('load_average_before')} / {rec.get('load_average_after')}"]
         if "wall_seconds" in rec:
-            lines.append(f"- wall time {g(rec['wall_seconds'])} s; peak resident set {g(rec['peak_rss_gb'])} GB "
+            lines.append(f"- wall time {g(rec['wall_seconds'])} s; peak resident set {g(rec['peak_rss_gb'])} GiB "
                          "(the largest process: one rank under mpirun)")
         lines.append("")
         if kind == "accuracy":

@@ -3,7 +3,8 @@
 //
 // Packings: make_jammed_packing (Δφ = 1e-4) for N ≤ 128; for larger N, random positions at
 // φ = 0.86 quenched with jamvib::minimize (FIRE only, relative force residual 1e-8): an
-// over-compressed MS-like state with the same contact density, enough for timing.
+// over-compressed MS-like state with the same contact density, enough for timing. The Hertz
+// rows run on the Hertz re-minimization of the same packing (N = 32: its own jammed packing).
 // Every timing uses random velocities (zero momentum) of E/N = 1e-12 and the timestep
 // dt = (1/60)·2π/ω_max of the N = 32 packing (the stiffness scale ε/σ² is the same for all N),
 // and is the best of five repeats (the 2-core machine is shared).
@@ -268,9 +269,14 @@ int main(int argc, char** argv) {
         nlohmann::json timings = nlohmann::json::array();
         for (std::size_t n : sizes) {
             const double t0 = now();
-            const Packing p = n == 32 ? p32 : make_packing(n);
+            const Packing p_linear = n == 32 ? p32 : make_packing(n);
+            // Each law on its own mechanically stable state: the linear packing re-minimized
+            // with Hertz at the same phi (otherwise the Hertz run starts off balance, drifts
+            // and rebuilds its list, which no user's run does).
+            const Packing p_hertz = n == 32 ? p32h : reminimize_with_law(p_linear, PairLaw{1.5}, nullptr);
             const double prep = now() - t0;
             for (double alpha : {1.0, 1.5}) {
+                const Packing& p = alpha == 1.0 ? p_linear : p_hertz;
                 for (Sides sides : {Sides::single, Sides::double_sided}) {
                     for (std::size_t ti = 0; ti < thread_counts.size(); ++ti) {
                         const Timing tm =

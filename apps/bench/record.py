@@ -110,7 +110,7 @@ def main(argv):
         "load_average_before": [round(x, 2) for x in load_before],
         "load_average_after": [round(x, 2) for x in load_after],
         "wall_seconds": round(wall_seconds, 3),
-        "peak_rss_gb": round(usage.ru_maxrss / 2**20, 4),  # ru_maxrss is in KiB on Linux
+        "peak_rss_gb": round(usage.ru_maxrss / 2**20, 4),  # GiB: ru_maxrss is in KiB on Linux
         "result": result,
     }
     out_dir = os.path.join(ROOT, "docs", "benchmarks")
