@@ -14,6 +14,13 @@ find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
 add_library(jamvib_cholmod INTERFACE)
 target_include_directories(jamvib_cholmod INTERFACE ${CHOLMOD_INCLUDE_DIR})
 target_link_libraries(jamvib_cholmod INTERFACE ${CHOLMOD_LIBRARY})
+# MUMPS (the one PETSc uses): called directly where the distributed layout needs an
+# elimination order of its own (lib/linalg/mumps_cholesky.cpp).
+find_path(MUMPS_INCLUDE_DIR dmumps_c.h REQUIRED)
+find_library(DMUMPS_LIBRARY dmumps REQUIRED)
+add_library(jamvib_mumps INTERFACE)
+target_include_directories(jamvib_mumps INTERFACE ${MUMPS_INCLUDE_DIR})
+target_link_libraries(jamvib_mumps INTERFACE ${DMUMPS_LIBRARY})
 find_package(nlohmann_json REQUIRED CONFIG)
 find_package(tomlplusplus REQUIRED CONFIG)
 find_package(CLI11 REQUIRED CONFIG)

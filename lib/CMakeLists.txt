@@ -27,7 +27,7 @@ target_compile_options(jamvib PRIVATE -Wall -Wextra -Wno-unused-parameter
 # PETSc/SLEPc/HDF5/FFTW/LAPACK stay private: the public headers use only the standard library.
 target_link_libraries(jamvib PRIVATE
   PkgConfig::SLEPC PkgConfig::PETSC PkgConfig::HDF5 PkgConfig::FFTW
-  Eigen3::Eigen $<BUILD_INTERFACE:jamvib_cholmod> LAPACK::LAPACK MPI::MPI_CXX MPI::MPI_C Threads::Threads tomlplusplus::tomlplusplus ${CMAKE_DL_LIBS})
+  Eigen3::Eigen $<BUILD_INTERFACE:jamvib_cholmod> $<BUILD_INTERFACE:jamvib_mumps> LAPACK::LAPACK MPI::MPI_CXX MPI::MPI_C Threads::Threads tomlplusplus::tomlplusplus ${CMAKE_DL_LIBS})
 set_target_properties(jamvib PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
 # GCC 12 on Debian tunes gathers off (the Gather Data Sampling mitigation); FIRE's pair block
 # is faster with them on (docs/design.md, "FIRE").

@@ -41,6 +41,10 @@ foreach(dir ${JAMVIB_MPI_DIRS})
       add_executable(test_mpi_${module} ${srcs})
       target_include_directories(test_mpi_${module} PRIVATE ${PROJECT_SOURCE_DIR}/lib ${CMAKE_CURRENT_SOURCE_DIR})
       target_link_libraries(test_mpi_${module} PRIVATE jamvib GTest::gtest PkgConfig::HDF5 MPI::MPI_CXX Eigen3::Eigen)
+      # The linalg tests build PETSc matrices by hand for the internal factorizations.
+      if(module STREQUAL "linalg")
+        target_link_libraries(test_mpi_${module} PRIVATE PkgConfig::SLEPC PkgConfig::PETSC)
+      endif()
       foreach(np 1 2)
         add_test(NAME mpi_${module}_np${np}
                  COMMAND ${MPIEXEC_PROGRAM} -n ${np} --oversubscribe $<TARGET_FILE:test_mpi_${module}>)

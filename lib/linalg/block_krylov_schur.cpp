@@ -401,6 +401,10 @@ std::size_t block_krylov_schur_basis(const BlockKrylovSchurOptions& options) {
     return options.basis ? options.basis : std::max(2 * options.want, options.want + 6 * options.block);
 }
 
+std::size_t lean_block_krylov_schur_basis(std::size_t want, std::size_t block) {
+    return std::max(want + 4 * block, (3 * want + 1) / 2);
+}
+
 BlockKrylovSchurResult block_krylov_schur(BlockOperator& op, const Eigen::MatrixXd& deflation,
                                           const BlockKrylovSchurOptions& options) {
     Solver solver(op, deflation, options);

@@ -77,6 +77,11 @@ private:
 /// block, so callers with smaller problems use another solver.
 [[nodiscard]] std::size_t block_krylov_schur_basis(const BlockKrylovSchurOptions& options);
 
+/// A smaller basis, max(want + 4 block, ⌈1.5 want⌉), for a caller that runs where memory is
+/// short (the distributed layout): more restarts for about a fifth fewer columns at the wanted
+/// counts users ask for (docs/design.md, "Memory per rank and the layout").
+[[nodiscard]] std::size_t lean_block_krylov_schur_basis(std::size_t want, std::size_t block);
+
 /// The options.want eigenpairs of \p op of largest |θ|, with the orthonormal columns of
 /// \p deflation (rows × d, may be empty) kept out of the basis. Thick-restart block Lanczos
 /// with full reorthogonalization (a local and a full classical Gram–Schmidt pass on blocks, Householder

@@ -8,6 +8,7 @@
 #include <numeric>
 
 #include "jamvib/error.hpp"
+#include "linalg/block_ordering.hpp"
 #include "linalg/index_range.hpp"
 #include "linalg/signed_supernodal.hpp"
 #include "linalg/supernodal_solve.hpp"
@@ -93,7 +94,7 @@ struct SparseCholesky::Cholmod {
 
     // METIS nested dissection of the disk graph (block b = unknowns 2b, 2b + 1), expanded
     // to the unknowns; empty if METIS fails.
-    std::vector<int> block_ordering(const SparseCholesky::Matrix& lower) {
+    static std::vector<int> block_ordering(const SparseCholesky::Matrix& lower) {
         const int blocks = int(lower.rows() / 2);
         std::vector<int> start(std::size_t(blocks) + 1, 0), rows;
         rows.reserve(std::size_t(lower.nonZeros() / 3));
@@ -102,22 +103,15 @@ struct SparseCholesky::Cholmod {
             for (int column = 2 * b; column < 2 * b + 2; ++column)
                 for (int k = lower.outerIndexPtr()[column]; k < lower.outerIndexPtr()[column + 1]; ++k) {
                     const int row_block = lower.innerIndexPtr()[k] / 2;
-                    if (seen[std::size_t(row_block)] == b) continue;
+                    if (row_block == b || seen[std::size_t(row_block)] == b) continue;
                     seen[std::size_t(row_block)] = b;
                     rows.push_back(row_block);
                 }
             std::sort(rows.begin() + start[std::size_t(b)], rows.end());
             start[std::size_t(b) + 1] = int(rows.size());
         }
-        cholmod_sparse g = lower_triangle(std::size_t(blocks), rows.size(), start.data(), rows.data(), nullptr);
-        std::vector<int> block_order(static_cast<std::size_t>(blocks));
-        if (!cholmod_metis(&g, nullptr, 0, 1, block_order.data(), &common)) return {};
-        std::vector<int> order(2 * std::size_t(blocks));
-        for (std::size_t k = 0; k < block_order.size(); ++k) {
-            order[2 * k] = 2 * block_order[k];
-            order[2 * k + 1] = 2 * block_order[k] + 1;
-        }
-        return order;
+        const std::vector<int> block_order = nested_dissection_order(blocks, start, rows);
+        return block_order.empty() ? std::vector<int>{} : unknowns_of_blocks(block_order);
     }
 };
 

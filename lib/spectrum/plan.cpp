@@ -55,10 +55,10 @@ constexpr double per_matrix_entry = 12.5;  ///< AIJ value and column index, with
 constexpr double cholmod_per_row_log = 15;
 constexpr double mumps_per_row_log = 125;
 /// The distributed block route's MUMPS factor as VmHWM sees it, per rows·log₂(rows) summed
-/// over the ranks: what MUMPS writes (INFOG(22): entries, integers and stack, not the untouched
-/// part of the ICNTL(14) relaxation), PETSc's copy of K's entries for MUMPS, and the solves'
-/// buffers; the shifted copy of K is dropped after the factorization.
-constexpr double mumps_block_per_row_log = 90;
+/// over the ranks: MUMPS's SPD LDLᵀ on METIS's order of the disk graph with what its
+/// factorization touched (entries, integers, stack), the triples it was given (freed after the
+/// factorization) and the solves' exchange buffers (detail::MumpsCholesky).
+constexpr double mumps_block_per_row_log = 80;
 /// MUMPS's estimated factor entries (INFOG(20)) per rows·log₂(rows).
 constexpr double mumps_fill = 3.1;
 
@@ -68,6 +68,8 @@ double slepc_basis(double nev) { return nev < 500 ? std::max(2 * nev, nev + 15) 
 /// Columns of the block Krylov–Schur basis for \p wanted pairs at block \p b (without the
 /// block in flight; detail::block_krylov_schur_basis).
 double block_basis(double wanted, double b) { return std::max(2 * wanted, wanted + 6 * b); }
+/// The distributed block route's smaller basis (detail::lean_block_krylov_schur_basis).
+double lean_block_basis(double wanted, double b) { return std::max(wanted + 4 * b, std::ceil(1.5 * wanted)); }
 
 /// rows · log₂(rows), the growth of a nested-dissection factor of a 2D contact network.
 double row_log(double rows) { return rows > 1 ? rows * std::log2(rows) : rows; }
@@ -135,7 +137,7 @@ double predicted_peak(const ProblemSize& z, SolverKind kind, Layout layout) {
             // Every large object by rows: K, the factor, the block basis with the block in
             // flight and its image (the eigenvectors are the basis's first columns).
             const double b = z.block;
-            const double basis = 8.0 * z.rows / P * (block_basis(z.modes, b) + 2 * b);
+            const double basis = 8.0 * z.rows / P * (lean_block_basis(z.modes, b) + 2 * b);
             return base + matrix_bytes(z, 1 / P) + mumps_block_per_row_log * row_log(z.rows) / P + basis;
         }
         // SLEPc's Krylov–Schur (block 0) or slicing: K, the factor and SLEPc's basis of

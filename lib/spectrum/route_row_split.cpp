@@ -14,6 +14,7 @@
 #include <optional>
 
 #include "jamvib/error.hpp"
+#include "linalg/mumps_cholesky.hpp"
 #include "spectrum/routes.hpp"
 
 namespace jamvib::route {
@@ -93,13 +94,13 @@ void record_split_pairs(Problem& p, const BlockPairs& pairs, detail::BlockOperat
 /// block of columns solved in one call (collective).
 class DistributedInverse final : public detail::BlockOperator {
 public:
-    DistributedInverse(const detail::MumpsShiftedFactor& factor, std::size_t local_rows)
+    DistributedInverse(const detail::MumpsCholesky& factor, std::size_t local_rows)
         : factor_(factor), rows_(local_rows) {}
     [[nodiscard]] std::size_t rows() const override { return rows_; }
     void apply(const double* x, double* y, std::size_t cols) override { factor_.solve(x, y, cols); }
 
 private:
-    const detail::MumpsShiftedFactor& factor_;
+    const detail::MumpsCholesky& factor_;
     std::size_t rows_;
 };
 
@@ -136,19 +137,16 @@ void lowest_by_distributed_block(Problem& p, std::size_t want) {
     JAMVIB_PETSC(MatGetOwnershipRange(A, &first, &end));
     const auto local = std::size_t(end - first);
     // What the assembly and k_max freed goes back to the system before the factor is the
-    // largest allocation of the solve, and the shifted copy of K once MUMPS has its own.
+    // largest allocation of the solve. σ < 0 lies below a stable packing's spectrum, so the
+    // unpivoted factorization is asked for (MumpsCholesky pivots where that is not so).
     release_free_heap();
-    auto factor = std::make_unique<detail::MumpsShiftedFactor>(A);
-    factor->factor(p.shift);
-    if (const MatFactorError error = factor->error(); error != MAT_FACTOR_NOERROR)
-        numerical_error("modes: MUMPS could not factor K - sigma I at sigma = " + format_number(p.shift)
-                        + " (PETSc MatFactorError " + std::to_string(int(error)) + ")");
-    factor->release_shifted_copy();
+    auto factor = std::make_unique<detail::MumpsCholesky>(A, p.shift, true);
     release_free_heap();
     p.clock.mark("factor");
     DistributedInverse op(*factor, local);
     auto options = block_options(p.request, want, p.tol);
     options.comm = p.comm;
+    options.basis = detail::lean_block_krylov_schur_basis(want, options.block);
     const BlockPairs pairs = block_pairs(op, deflation_matrix(p.deflation, local), p.shift, options);
     factor.reset();  // before the residual products, as in lowest_by_row_split
     release_free_heap();
