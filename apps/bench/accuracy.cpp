@@ -76,6 +76,10 @@ int run_report(int argc, char** argv) {
     app.add_option("--kpm-n", kpm_sizes, "user sizes: N of the KPM/SLQ rows (repeatable)")
         ->check(CLI::Range(std::size_t(1000), std::size_t(10'000'000)))
         ->capture_default_str();
+    std::vector<std::string> kpm_packings;
+    app.add_option(
+        "--kpm-packing", kpm_packings,
+        "user sizes: HDF5 packings for the KPM/SLQ rows (repeatable; instead of --kpm-n unless both are given)");
     double jamming_delta_phi = 1e-6;
     app.add_option("--jamming-delta-phi", jamming_delta_phi, "user sizes: delta_phi of the jamming tolerance rows")
         ->check(CLI::Range(1e-9, 0.1))
@@ -106,6 +110,12 @@ int run_report(int argc, char** argv) {
                   "--jamming-delta-phi must be a number in [1e-9, 0.1], got " + format_number(jamming_delta_phi));
     JAMVIB_VERIFY(large_packing.empty() || std::filesystem::is_regular_file(large_packing),
                   "--large-packing " + large_packing + " is not a file");
+    // Read once here, so that a bad file is refused before the other rows are measured.
+    for (const std::string& file : kpm_packings) {
+        JAMVIB_VERIFY(std::filesystem::is_regular_file(file), "--kpm-packing " + file + " is not a file");
+        (void)read_packing(file);
+    }
+    if (!kpm_packings.empty() && app.count("--kpm-n") == 0) kpm_sizes.clear();
     // Before any measurement: a missing output folder would otherwise be found an hour later.
     if (!std::filesystem::is_directory(out_dir)) {
         std::fprintf(stderr, "jamvib-bench-accuracy: error: --output-dir %s is not a directory\n", out_dir.c_str());
@@ -652,11 +662,17 @@ int run_report(int argc, char** argv) {
             stage("minimizer at N = 1e4");
             minimizer_user(rows, 10000, kRepeats);
         }
-        if (want("kpm"))
+        if (want("kpm")) {
             for (std::size_t n : kpm_sizes) {
                 stage("KPM and SLQ at N = " + std::to_string(n));
-                dos_matvec_user(rows, n, 100, 400, kRepeats);
+                dos_matvec_user(rows, quenched(n, 1, 0.86), kRepeats);
             }
+            for (const std::string& file : kpm_packings) {
+                const Packing p = read_packing(file);
+                stage("KPM and SLQ on " + file + " (N = " + std::to_string(p.size()) + ")");
+                dos_matvec_user(rows, p, kRepeats);
+            }
+        }
         if (want("jamming_tolerance")) {
             stage("jamming protocol tolerance at N = 1e4, delta_phi = " + format_number(jamming_delta_phi));
             jamming_user(rows, 10000, jamming_delta_phi, jamming_seed);

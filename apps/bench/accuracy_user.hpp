@@ -303,24 +303,30 @@ inline void md_user(std::vector<Row>& rows, std::size_t n, const std::function<b
     }
 }
 
-/// KPM and SLQ (moments, probes) at N = \p n, where no dense spectrum is affordable: the error
-/// is that of the low-frequency count a user reads off D(ω), the weight below ω_cut, against
-/// the exact count there. ω_cut lies halfway between modes K and K + 1 of a lowest-(K + 1)
+/// KPM and SLQ (moments, probes) on \p p, where no dense spectrum is affordable: the error is
+/// that of the low-frequency count a user reads off D(ω), the weight below ω_cut, against the
+/// exact count there. ω_cut lies halfway between modes K and K + 1 of a lowest-(K + 1)
 /// shift-invert solve (inertia-certified), so exactly K non-trivial modes lie below it; the
-/// first error takes K = \p count_high, the second K = \p count_low.
-inline void dos_matvec_user(std::vector<Row>& rows, std::size_t n, std::size_t count_low, std::size_t count_high,
-                            int repeats) {
+/// first error takes K = 400, the second K = 100. From 5e5 disks the reference is the lowest
+/// 101 (K = 100 and 20: the lowest 401 of 1e6 disks need ~10 GB) and the settings stop at 1024
+/// moments × 16 probes or 256 × 64, one run each, so that the group stays within a quarter
+/// hour on two cores.
+inline void dos_matvec_user(std::vector<Row>& rows, const Packing& p, int repeats) {
     const PairLaw linear{1.0, Sides::single};
-    const Packing p = quenched(n, 1, 0.86);
+    const std::size_t n = p.size();
+    const bool huge = n >= 500000;
+    const std::size_t count_high = huge ? 100 : 400, count_low = huge ? 20 : 100;
+    if (huge) repeats = 1;
     const Spectrum ref = lowest_modes(p, linear, count_high + 1, 1e-10);
-    JAMVIB_VERIFY(ref.size() == count_high + 1 && count_low >= 1 && count_low < count_high,
+    JAMVIB_VERIFY(ref.size() == count_high + 1,
                   "accuracy: dos_matvec reference has " + std::to_string(ref.size()) + " modes");
     auto cut = [&](std::size_t k) { return 0.5 * (ref.frequencies[k - 1] + ref.frequencies[k]); };
     const double cut_high = cut(count_high), cut_low = cut(count_low);
     struct Setting {
         std::size_t moments, probes;
     };
-    const std::vector<Setting> settings = {{256, 16}, {1024, 16}, {4096, 16}, {256, 64}, {1024, 64}};
+    std::vector<Setting> settings = {{256, 16}, {1024, 16}, {4096, 16}, {256, 64}, {1024, 64}};
+    if (huge) settings = {{256, 16}, {1024, 16}, {256, 64}};
     for (const Setting& st : settings)
         for (const StochasticDosMethod method : {StochasticDosMethod::kpm, StochasticDosMethod::slq}) {
             // SLQ's quadrature diagonalizes a tridiagonal of moments/2 per probe, (moments/2)³

@@ -34,5 +34,10 @@ grep -q "no such 'file'.h5" "$dir/err" || fail "accuracy: the message does not n
 echo "not hdf5" >"$dir/bad.h5"
 expect_status 2 "$bin/jamvib-bench-accuracy" --size user --knob eigensolver_tolerance --large-packing "$dir/bad.h5" --output-dir "$dir"
 grep -q "bad.h5" "$dir/err" || fail "accuracy: the message does not name the packing: $(cat "$dir/err")"
+# The same for the KPM rows' packings, refused before any row is measured (--kpm-n 1000 runs first otherwise).
+expect_status 2 "$bin/jamvib-bench-accuracy" --size user --knob kpm --kpm-packing "$dir/no such 'file'.h5" --output-dir "$dir"
+grep -q -- "--kpm-packing .*no such 'file'.h5" "$dir/err" || fail "accuracy: the message does not name --kpm-packing: $(cat "$dir/err")"
+expect_status 2 "$bin/jamvib-bench-accuracy" --size user --knob kpm --kpm-n 1000 --kpm-packing "$dir/bad.h5" --output-dir "$dir"
+grep -q "bad.h5" "$dir/err" || fail "accuracy: the message does not name the KPM packing: $(cat "$dir/err")"
 [ ! -e "$dir/accuracy.json" ] || fail "accuracy: a failed run left a report behind"
 echo PASS
