@@ -309,14 +309,12 @@ inline void md_user(std::vector<Row>& rows, std::size_t n, const std::function<b
 /// shift-invert solve (inertia-certified), so exactly K non-trivial modes lie below it; the
 /// first error takes K = 400, the second K = 100. From 5e5 disks the reference is the lowest
 /// 101 (K = 100 and 20: the lowest 401 of 1e6 disks need ~10 GB) and the settings stop at 1024
-/// moments × 16 probes or 256 × 64, one run each, so that the group stays within a quarter
-/// hour on two cores.
+/// moments × 16 probes or 256 × 64, so that the group stays within half an hour on two cores.
 inline void dos_matvec_user(std::vector<Row>& rows, const Packing& p, int repeats) {
     const PairLaw linear{1.0, Sides::single};
     const std::size_t n = p.size();
     const bool huge = n >= 500000;
     const std::size_t count_high = huge ? 100 : 400, count_low = huge ? 20 : 100;
-    if (huge) repeats = 1;
     const Spectrum ref = lowest_modes(p, linear, count_high + 1, 1e-10);
     JAMVIB_VERIFY(ref.size() == count_high + 1,
                   "accuracy: dos_matvec reference has " + std::to_string(ref.size()) + " modes");
