@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <exception>
 #include <fstream>
 #include <limits>
 #include <sstream>
@@ -138,6 +139,9 @@ int run_modes(const ModesArgs& a, CLI::App& app) {
     SpectrumRequest request;
     request.solver = parse_solver(a.solver, "--solver");
     request.vectors = a.vectors;
+    // Under mpirun each rank keeps its own disks' entries where the route allows it, and the
+    // ranks write the file together (write_modes_collective): no rank holds K × 2N.
+    if (world_size() > 1) request.vectors_layout = VectorsLayout::distributed;
     request.hessian.stressed = !a.unstressed;
     request.certify = !a.no_certify;
     const AccuracySettings& accuracy = accuracy_settings(parse_accuracy(a.accuracy));
@@ -163,10 +167,23 @@ int run_modes(const ModesArgs& a, CLI::App& app) {
     progress.update("solving (" + a.solver + ")", 0.1);
     const Spectrum s = compute_spectrum(packing, law, request);
     progress.done();
-    if (world_rank() == 0) {
+    const ModeFileMetadata meta{a.file, law.alpha, law.sides, request.hessian.stressed, request.hessian.mass_weighted};
+    if (world_size() > 1) {
+        CollectiveOutput out(a.output);
+        write_modes_collective(out.temporary_path(), s, meta);
+        std::exception_ptr failure;  // rank 0's, on every rank: none waits in commit() for it
+        if (world_rank() == 0) {
+            try {
+                write_accuracy_attributes(out.temporary_path(), accuracy, modes_outputs);
+            } catch (...) {
+                failure = std::current_exception();
+            }
+        }
+        throw_if_any_rank_failed(failure);
+        out.commit();
+    } else {
         AtomicOutput out(a.output);
-        write_modes(out.temporary_path(), s,
-                    {a.file, law.alpha, law.sides, request.hessian.stressed, request.hessian.mass_weighted});
+        write_modes(out.temporary_path(), s, meta);
         write_accuracy_attributes(out.temporary_path(), accuracy, modes_outputs);
         out.commit();
     }

@@ -55,6 +55,32 @@ private:
     bool committed_ = false;
 };
 
+/// AtomicOutput for a file that every rank of MPI_COMM_WORLD writes together (parallel HDF5).
+/// Collective: every rank constructs it with the same \p path; rank 0 checks the path and
+/// creates the one temporary (AtomicOutput), and every rank gets its name (an error on rank 0
+/// is thrown on every rank). Every rank registers the temporary for the CLI's signal clean-up.
+/// commit() is collective: rank 0 renames once every rank has called it (so has closed the
+/// file). Destroyed without commit, the temporary is removed (by rank 0). On one rank (or
+/// without MPI) it is an AtomicOutput.
+class CollectiveOutput {
+public:
+    explicit CollectiveOutput(const std::string& path);
+    ~CollectiveOutput();
+    CollectiveOutput(const CollectiveOutput&) = delete;
+    CollectiveOutput& operator=(const CollectiveOutput&) = delete;
+    /// The temporary path every rank writes to (the same on every rank).
+    [[nodiscard]] const std::string& temporary_path() const noexcept { return temporary_; }
+    [[nodiscard]] const std::string& path() const noexcept { return path_; }
+    /// Collective: renames the temporary onto the final path (on rank 0, after every rank got
+    /// here); a failure of the rename is thrown on every rank.
+    void commit();
+
+private:
+    std::string path_, temporary_;
+    std::unique_ptr<AtomicOutput> owner_;  ///< rank 0's (creates, removes, renames)
+    bool committed_ = false;
+};
+
 struct TrajectoryFrame;
 
 /// An H5MD 1.1 trajectory file (data/README.md, "Trajectories") for MdOptions::trajectory:

@@ -52,6 +52,19 @@ enum class Layout {
 Layout parse_layout(const std::string& text, const std::string& what = "--layout");
 std::string to_string(Layout layout);
 
+/// How the ranks of a solve on several ranks hold the eigenvectors (SpectrumRequest::vectors).
+enum class VectorsLayout {
+    gathered,  ///< every rank holds every vector whole: Spectrum::eigenvectors is [K][2N]
+    /// Each rank holds the entries of one interval of disks, [Spectrum::vectors_first_disk,
+    /// Spectrum::vectors_end_disk): Spectrum::eigenvectors is [K][2 (end − first)], 1/P of the
+    /// gathered size. The intervals of the ranks tile [0, N) in rank order of the solve's
+    /// communicator (MPI_COMM_WORLD), so a rank's slice of the [K][2N] mode file is one column
+    /// range. Each interval holds as many mobile disks as its rank has blocks of rows of K, the
+    /// first starts at disk 0 and each further one at its first mobile disk (a rattler between
+    /// two ranks' mobile disks belongs to the earlier rank).
+    distributed,
+};
+
 /// How the SLEPc routes cut and block their work. Tuning only: the modes returned are the
 /// same to the solver tolerance whatever these are; the defaults are the fastest measured by
 /// jamvib-bench-spectrum (docs/design.md, "Block Krylov–Schur", "Spectrum slicing driver").
@@ -83,6 +96,12 @@ struct SpectrumRequest {
     std::size_t count = 0;                ///< for `lowest`: how many non-trivial modes
     double omega_min = 0, omega_max = 0;  ///< for `range`: frequency interval
     bool vectors = false;                 ///< also return eigenvectors
+    /// With vectors on several ranks: gathered on every rank (the default), or distributed by
+    /// disk intervals where the route computes them by rows (jamvib's block Krylov–Schur:
+    /// the row-split and distributed-block routes). The other routes (SLEPc's Krylov–Schur,
+    /// slices, dense) gather them, and Spectrum::vectors_layout says which was done. On one
+    /// rank, or a request that is not distributed, they are gathered.
+    VectorsLayout vectors_layout = VectorsLayout::gathered;
     SolverKind solver = SolverKind::automatic;
     HessianOptions hessian;    ///< stressed/unstressed, mass weighting
     double tolerance = 1e-12;  ///< relative tolerance for iterative solvers
@@ -146,14 +165,27 @@ struct Spectrum {
     std::vector<double> frequencies;    ///< [K] ω = √k (negative k gives −√|k|)
     std::vector<double> residuals;      ///< [K] ‖K v − k v‖₂ for unit v
     std::vector<double> participation;  ///< [K] (Σ_i |e_i|²)² / (N Σ_i |e_i|⁴)
-    std::vector<double> eigenvectors;   ///< [K × 2N] row-major if requested; rattler entries 0
+    /// [K × vector_length()] row-major if requested, unit vectors over all 2N entries; disk d's
+    /// (x, y) at 2 (d − first disk); rattler entries 0.
+    std::vector<double> eigenvectors;
+    /// How this rank holds eigenvectors: gathered ([K][2N] on every rank) or distributed (this
+    /// rank's disks [vectors_first_disk, vectors_end_disk) only; VectorsLayout).
+    VectorsLayout vectors_layout = VectorsLayout::gathered;
+    /// VectorsLayout::distributed: this rank's disks, first and one past the last (unused when
+    /// gathered, where every vector spans [0, n)).
+    std::size_t vectors_first_disk = 0, vectors_end_disk = 0;
 
     [[nodiscard]] std::size_t size() const noexcept { return eigenvalues.size(); }
+    /// Entries of one vector on this rank: 2N gathered, 2 (end − first) distributed.
+    [[nodiscard]] std::size_t vector_length() const noexcept {
+        return vectors_layout == VectorsLayout::distributed ? 2 * (vectors_end_disk - vectors_first_disk) : 2 * n;
+    }
     /// True if the arrays hold every non-trivial mode (all rows of the reduced K but the
     /// deflated translations).
     [[nodiscard]] bool complete() const noexcept { return size() + n_zero_removed == n_dof; }
-    /// Eigenvector of mode index k (0-based into the arrays), 2N entries.
-    [[nodiscard]] const double* vector(std::size_t k) const { return eigenvectors.data() + k * 2 * n; }
+    /// Eigenvector of mode index k (0-based into the arrays): vector_length() entries (2N
+    /// gathered; this rank's disks distributed).
+    [[nodiscard]] const double* vector(std::size_t k) const { return eigenvectors.data() + k * vector_length(); }
 };
 
 /// One way to run a request: a layout and route with its predicted peak memory per rank.
@@ -223,6 +255,17 @@ struct ModeFileMetadata {
 /// Writes /modes/{eigenvalues, frequencies, residuals, participation[, eigenvectors]} with
 /// attributes (layout in data/README.md, "Mode files") atomically through AtomicOutput.
 void write_modes(const std::string& path, const Spectrum& spectrum, const ModeFileMetadata& metadata);
+
+/// The same file as write_modes, written by every rank of MPI_COMM_WORLD together (collective:
+/// every rank calls it with its Spectrum of the same solve). Rank 0 writes the metadata and the
+/// 1-D arrays; every rank writes its own column range of /modes/eigenvectors by parallel HDF5
+/// (MPI-IO, one collective write): a distributed Spectrum its disk interval, a gathered one an
+/// equal share of the disks from its whole copy. Nothing is gathered. Atomic as write_modes
+/// (one temporary named by rank 0, renamed once every rank has closed it); a failure on any
+/// rank is thrown on every rank and leaves no file. Input error (on every rank) for a
+/// distributed Spectrum whose intervals do not tile [0, n) in rank order or whose arrays do not
+/// match them.
+void write_modes_collective(const std::string& path, const Spectrum& spectrum, const ModeFileMetadata& metadata);
 
 /// Reads a mode file written by write_modes (or any file with that layout); every array is
 /// checked (shapes, finiteness, ascending eigenvalues); errors are input errors naming

@@ -122,6 +122,21 @@ File File::open_write(const std::string& path) {
     return f;
 }
 
+File File::open_write_parallel(const std::string& path, MPI_Comm comm) {
+    quiet();
+    File f;
+    f.path_ = path;
+    f.for_read_ = false;
+    f.comm_ = comm;
+    Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
+    if (H5Pset_fapl_mpio(fapl.get(), comm, MPI_INFO_NULL) < 0)
+        throw Error(ErrorKind::external, path + ": cannot set up MPI-IO access");
+    hid_t id = H5Fopen(path.c_str(), H5F_ACC_RDWR, fapl.get());
+    if (id < 0) throw Error(ErrorKind::external, path + ": cannot open HDF5 file for parallel writing");
+    f.file_ = Handle(id, H5Fclose);
+    return f;
+}
+
 void File::close() {
     if (!file_.valid()) return;
     if (H5Fflush(file_.get(), H5F_SCOPE_GLOBAL) < 0) fail("flush failed");
@@ -322,6 +337,71 @@ void write_impl(File& f, hid_t file, const std::string& dataset, const std::vect
         throw Error(ErrorKind::external, path + ": cannot write dataset " + dataset);
 }
 }  // namespace
+
+void File::create_matrix(const std::string& dataset, hsize_t rows, hsize_t columns, const std::string& unit) {
+    make_group(parent_of(dataset));
+    const hsize_t dims[2] = {rows, columns};
+    Handle space(H5Screate_simple(2, dims, nullptr), H5Sclose);
+    Handle dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
+    H5Pset_obj_track_times(dcpl.get(), false);  // byte-identical files for identical data
+    // Allocated at creation (as parallel HDF5 requires) and not filled: a fill would write the
+    // whole dataset once more before the data.
+    if (H5Pset_layout(dcpl.get(), H5D_CONTIGUOUS) < 0 || H5Pset_alloc_time(dcpl.get(), H5D_ALLOC_TIME_EARLY) < 0
+        || H5Pset_fill_time(dcpl.get(), H5D_FILL_TIME_NEVER) < 0)
+        throw Error(ErrorKind::external, path_ + ": cannot set up dataset " + dataset);
+    Handle d(
+        H5Dcreate2(file_.get(), dataset.c_str(), H5T_NATIVE_DOUBLE, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
+        H5Dclose);
+    if (!d.valid()) throw Error(ErrorKind::external, path_ + ": cannot create dataset " + dataset);
+    d.reset();
+    if (!unit.empty()) write_attribute(dataset, "unit", unit);
+}
+
+void File::write_columns(const std::string& dataset, const double* data, hsize_t stride, hsize_t first_column,
+                         hsize_t columns) {
+    Handle d(H5Dopen2(file_.get(), dataset.c_str(), H5P_DEFAULT), H5Dclose);
+    if (!d.valid()) fail("cannot open dataset " + dataset);
+    Handle file_space(H5Dget_space(d.get()), H5Sclose);
+    hsize_t dims[2] = {0, 0};
+    if (H5Sget_simple_extent_ndims(file_space.get()) != 2
+        || H5Sget_simple_extent_dims(file_space.get(), dims, nullptr) < 0)
+        fail(dataset + " is not a 2-D dataset");
+    if (first_column + columns > dims[1] || (columns > 0 && stride < columns))
+        throw Error(ErrorKind::internal, path_ + ": columns [" + std::to_string(first_column) + ", "
+                                             + std::to_string(first_column + columns) + ") of " + dataset + " with "
+                                             + std::to_string(dims[1]) + " columns (row stride "
+                                             + std::to_string(stride) + ")");
+    // Rows a call: at most 2^27 values (1 GiB) from any rank, below MPI-IO's 2^31-byte counts;
+    // every rank of a parallel file makes the same number of calls.
+    hsize_t widest = columns;
+    Handle dxpl(H5Pcreate(H5P_DATASET_XFER), H5Pclose);
+    if (comm_ != MPI_COMM_NULL) {
+        unsigned long long mine = columns, all = 0;
+        MPI_Allreduce(&mine, &all, 1, MPI_UNSIGNED_LONG_LONG, MPI_MAX, comm_);
+        widest = hsize_t(all);
+        if (H5Pset_dxpl_mpio(dxpl.get(), H5FD_MPIO_COLLECTIVE) < 0)
+            throw Error(ErrorKind::external, path_ + ": cannot set up a collective write of " + dataset);
+    }
+    const hsize_t per_call = std::max<hsize_t>(1, (hsize_t(1) << 27) / std::max<hsize_t>(widest, 1));
+    for (hsize_t row = 0; row < dims[0]; row += per_call) {
+        const hsize_t rows = std::min(per_call, dims[0] - row);
+        const hsize_t mem_dims[2] = {rows, std::max<hsize_t>(stride, 1)};
+        Handle mem(H5Screate_simple(2, mem_dims, nullptr), H5Sclose);
+        const hsize_t file_start[2] = {row, first_column}, mem_start[2] = {0, 0}, count[2] = {rows, columns};
+        herr_t ok = 0;
+        if (columns == 0) {
+            ok = std::min(H5Sselect_none(file_space.get()), H5Sselect_none(mem.get()));
+        } else {
+            ok = std::min(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, file_start, nullptr, count, nullptr),
+                          H5Sselect_hyperslab(mem.get(), H5S_SELECT_SET, mem_start, nullptr, count, nullptr));
+        }
+        if (ok < 0) throw Error(ErrorKind::external, path_ + ": cannot select columns of " + dataset);
+        static const double nothing = 0;  // a rank with no columns still joins the collective write
+        const double* at = columns ? data + row * stride : &nothing;
+        if (H5Dwrite(d.get(), H5T_NATIVE_DOUBLE, mem.get(), file_space.get(), dxpl.get(), at) < 0)
+            throw Error(ErrorKind::external, path_ + ": cannot write dataset " + dataset);
+    }
+}
 
 void File::write(const std::string& ds, const std::vector<double>& v, const std::vector<hsize_t>& d) {
     write_impl(*this, file_.get(), ds, v, d, path_);

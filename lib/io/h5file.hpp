@@ -3,6 +3,7 @@
 // format. Every failing call throws jamvib::Error naming the file and object (STYLE rule 2);
 // HDF5's own error stack printing is switched off.
 #include <hdf5.h>
+#include <mpi.h>
 
 #include <cstdint>
 #include <limits>
@@ -55,6 +56,10 @@ public:
     static File create(const std::string& path);
     /// Opens an existing file read-write.
     static File open_write(const std::string& path);
+    /// Opens an existing file read-write on every rank of \p comm through MPI-IO (parallel
+    /// HDF5). Collective, as are every later call on the file and close(): the ranks make the
+    /// same calls in the same order (write_columns with each rank's own columns).
+    static File open_write_parallel(const std::string& path, MPI_Comm comm);
 
     [[nodiscard]] const std::string& path() const noexcept { return path_; }
     [[nodiscard]] bool exists(const std::string& object) const;
@@ -89,6 +94,16 @@ public:
     void write(const std::string& dataset, const std::vector<std::int64_t>& data, const std::vector<hsize_t>& dims);
     void write(const std::string& dataset, const std::vector<std::int32_t>& data, const std::vector<hsize_t>& dims);
     void write(const std::string& dataset, const std::vector<std::int8_t>& data, const std::vector<hsize_t>& dims);
+
+    /// Creates a 2-D double dataset [rows][columns] (contiguous, its storage allocated now and
+    /// never filled: every entry is to be written, by write_columns) with its H5MD unit.
+    void create_matrix(const std::string& dataset, hsize_t rows, hsize_t columns, const std::string& unit);
+    /// Writes columns [first_column, first_column + columns) of every row of the 2-D double
+    /// dataset \p dataset: row r's values at data[r · stride], …, data[r · stride + columns − 1].
+    /// In a parallel file collective (one MPI-IO collective write a call, split in calls of at
+    /// most 1 GiB a rank), each rank with its own range, possibly empty.
+    void write_columns(const std::string& dataset, const double* data, hsize_t stride, hsize_t first_column,
+                       hsize_t columns);
 
     [[nodiscard]] bool has_attribute(const std::string& object, const std::string& name) const;
     /// Whether the attribute is stored with an integer type.
@@ -127,6 +142,7 @@ private:
     std::string path_;
     Handle file_;
     bool for_read_ = true;
+    MPI_Comm comm_ = MPI_COMM_NULL;  ///< the ranks of a parallel file (open_write_parallel)
     /// Bytes of the file on disk when opened for reading (no bound for files being written).
     hsize_t file_size_ = std::numeric_limits<hsize_t>::max();
     [[noreturn]] void fail(const std::string& what) const;

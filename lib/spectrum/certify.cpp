@@ -33,6 +33,7 @@ void clear_pairs(Spectrum& s) {
     s.residuals.clear();
     s.participation.clear();
     s.eigenvectors.clear();
+    s.vectors_layout = VectorsLayout::gathered;  // the next solve's route says how it holds them
 }
 
 std::size_t pairs_below(const Spectrum& s, double sigma) {

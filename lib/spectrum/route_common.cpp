@@ -125,7 +125,7 @@ void keep_lowest(Spectrum& s, std::size_t want, bool vectors) {
     s.frequencies.resize(want);
     s.residuals.resize(want);
     s.participation.resize(want);
-    if (vectors) s.eigenvectors.resize(want * 2 * s.n);
+    if (vectors) s.eigenvectors.resize(want * s.vector_length());
 }
 
 /// A Krylov–Schur shift-and-invert EPS on \p A for the \p want eigenvalues nearest \p target,

@@ -8,10 +8,15 @@
 // jamvib-bench-spectrum). Where K is distributed (Layout::distributed), one MUMPS factor over
 // the ranks solves each block in one call, the basis by K's own rows. Residuals and
 // participation are summed from each rank's rows, so no vector is gathered unless the vectors
-// are wanted.
+// are wanted, and then not with VectorsLayout::distributed: each rank keeps one interval of
+// disks (DiskIntervalExchange).
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <memory>
+#include <numeric>
 #include <optional>
+#include <vector>
 
 #include "jamvib/error.hpp"
 #include "linalg/mumps_cholesky.hpp"
@@ -34,10 +39,105 @@ void factor_on_team(Mat A, double sigma, const Team& team, std::optional<detail:
     release_free_heap();
 }
 
+/// The move of eigenvector entries from K's rows to disk intervals (VectorsLayout::distributed):
+/// a rank's rows are its blocks in K's spatial order (detail::DofLayout), scattered over the
+/// disk order, and go to the ranks whose intervals hold their disks, one all-to-all a vector.
+/// The intervals: rank q holds as many mobile disks, in disk order, as it has blocks; the first
+/// interval starts at disk 0, each further one at its first mobile disk (a rattler between two
+/// ranks' mobile disks goes to the earlier rank), the last ends at N.
+class DiskIntervalExchange {
+public:
+    /// This rank's rows are blocks [first_block, first_block + blocks) of \p L (collective).
+    DiskIntervalExchange(const detail::DofLayout& L, std::int64_t first_block, std::int64_t blocks, MPI_Comm comm)
+        : comm_(comm) {
+        int rank = 0, ranks = 1;
+        MPI_Comm_rank(comm, &rank);
+        MPI_Comm_size(comm, &ranks);
+        const auto P = std::size_t(ranks);
+        std::vector<std::int64_t> per_rank(P);
+        MPI_Allgather(&blocks, 1, MPI_INT64_T, per_rank.data(), 1, MPI_INT64_T, comm);
+        // starts[q]: the first disk of rank q's interval; starts[P] = N.
+        std::vector<std::size_t> starts(P + 1, L.n);
+        starts[0] = 0;
+        std::int64_t mobile = 0, before = per_rank[0];  // mobile disks passed; blocks before rank q
+        std::size_t q = 1;
+        for (std::size_t d = 0; d < L.n && q < P; ++d) {
+            if (L.block_of_disk[d] < 0) continue;
+            while (q < P && mobile == before) {  // rank q starts at this mobile disk (empty ranks too)
+                starts[q] = d;
+                before += per_rank[q++];
+            }
+            ++mobile;
+        }
+        first_disk_ = starts[std::size_t(rank)];
+        end_disk_ = starts[std::size_t(rank) + 1];
+        // Counting sort of this rank's blocks by the rank that holds their disk.
+        std::vector<int> owner(static_cast<std::size_t>(blocks));
+        send_counts_.assign(P, 0);
+        for (std::int64_t j = 0; j < blocks; ++j) {
+            const std::size_t disk = L.disk_of_block[std::size_t(first_block + j)];
+            const auto to = std::upper_bound(starts.begin(), starts.end() - 1, disk) - starts.begin() - 1;
+            owner[std::size_t(j)] = int(to);
+            ++send_counts_[std::size_t(to)];
+        }
+        send_displs_.assign(P, 0);
+        std::partial_sum(send_counts_.begin(), send_counts_.end() - 1, send_displs_.begin() + 1);
+        send_order_.resize(std::size_t(blocks));
+        std::vector<int> fill = send_displs_;
+        std::vector<std::uint32_t> send_disk(static_cast<std::size_t>(blocks));
+        for (std::int64_t j = 0; j < blocks; ++j) {
+            const int at = fill[std::size_t(owner[std::size_t(j)])]++;
+            send_order_[std::size_t(at)] = j;
+            send_disk[std::size_t(at)] = L.disk_of_block[std::size_t(first_block + j)];
+        }
+        recv_counts_.assign(P, 0);
+        MPI_Alltoall(send_counts_.data(), 1, MPI_INT, recv_counts_.data(), 1, MPI_INT, comm);
+        recv_displs_.assign(P, 0);
+        std::partial_sum(recv_counts_.begin(), recv_counts_.end() - 1, recv_displs_.begin() + 1);
+        recv_disk_.resize(std::size_t(recv_displs_.back() + recv_counts_.back()));
+        MPI_Alltoallv(send_disk.data(), send_counts_.data(), send_displs_.data(), MPI_UINT32_T, recv_disk_.data(),
+                      recv_counts_.data(), recv_displs_.data(), MPI_UINT32_T, comm);
+        // From here on the counts are of doubles: two a block.
+        for (auto* v : {&send_counts_, &send_displs_, &recv_counts_, &recv_displs_})
+            for (int& c : *v) c *= 2;
+        send_.resize(2 * send_order_.size());
+        recv_.resize(2 * recv_disk_.size());
+    }
+    [[nodiscard]] std::size_t first_disk() const noexcept { return first_disk_; }
+    [[nodiscard]] std::size_t end_disk() const noexcept { return end_disk_; }
+
+    /// This rank's rows \p rows of one vector, times \p scale, into \p out: this rank's
+    /// interval ([2 (end − first)], disk d at 2 (d − first); rattler entries untouched).
+    /// Collective.
+    void move(const double* rows, double scale, double* out) {
+        for (std::size_t i = 0; i < send_order_.size(); ++i) {
+            const std::size_t j = std::size_t(send_order_[i]);
+            send_[2 * i] = scale * rows[2 * j];
+            send_[2 * i + 1] = scale * rows[2 * j + 1];
+        }
+        MPI_Alltoallv(send_.data(), send_counts_.data(), send_displs_.data(), MPI_DOUBLE, recv_.data(),
+                      recv_counts_.data(), recv_displs_.data(), MPI_DOUBLE, comm_);
+        for (std::size_t i = 0; i < recv_disk_.size(); ++i) {
+            const std::size_t at = 2 * (recv_disk_[i] - first_disk_);
+            out[at] = recv_[2 * i];
+            out[at + 1] = recv_[2 * i + 1];
+        }
+    }
+
+private:
+    MPI_Comm comm_;
+    std::size_t first_disk_ = 0, end_disk_ = 0;
+    std::vector<int> send_counts_, send_displs_, recv_counts_, recv_displs_;
+    std::vector<std::int64_t> send_order_;  ///< this rank's blocks (local index) in send order
+    std::vector<std::uint32_t> recv_disk_;  ///< the disk of each block received, in receive order
+    std::vector<double> send_, recv_;
+};
+
 /// Records the pairs from each rank's rows of \p V (rows [first_row, first_row +
 /// product.rows()) of K, in rank order over \p comm): residuals ‖Kv − kv‖ and participation
-/// (K applied by \p product, whose rows never cut a disk), summed over \p comm; a vector is
-/// gathered only when the vectors are wanted.
+/// (K applied by \p product, whose rows never cut a disk), summed over \p comm; the vectors,
+/// when wanted, gathered on every rank or (VectorsLayout::distributed on several ranks) moved
+/// to the ranks' disk intervals (DiskIntervalExchange).
 void record_split_pairs(Problem& p, const BlockPairs& pairs, detail::BlockOperator& product, std::size_t first_row,
                         MPI_Comm comm, std::size_t block_size) {
     const DistributedHessian& H = p.H;
@@ -63,12 +163,25 @@ void record_split_pairs(Problem& p, const BlockPairs& pairs, detail::BlockOperat
     int ranks = 1;
     MPI_Comm_size(comm, &ranks);
     const auto P = std::size_t(ranks);
-    std::vector<int> counts(P), displs(P);  // rows per rank, for gathering vectors
-    const int mine = int(local), first = int(first_row);
-    MPI_Allgather(&mine, 1, MPI_INT, counts.data(), 1, MPI_INT, comm);
-    MPI_Allgather(&first, 1, MPI_INT, displs.data(), 1, MPI_INT, comm);
     const detail::DofLayout& L = H.layout;
-    std::vector<double> rows(request.vectors ? s.n_dof : 0);
+    const bool distribute = request.vectors && request.vectors_layout == VectorsLayout::distributed && P > 1;
+    std::optional<DiskIntervalExchange> exchange;
+    std::vector<int> counts, displs;  // rows per rank, for gathering vectors
+    std::vector<double> rows;
+    if (distribute) {
+        exchange.emplace(L, std::int64_t(first_row / 2), std::int64_t(local / 2), comm);
+        s.vectors_layout = VectorsLayout::distributed;
+        s.vectors_first_disk = exchange->first_disk();
+        s.vectors_end_disk = exchange->end_disk();
+        s.eigenvectors.reserve(s.eigenvectors.size() + std::size_t(count) * s.vector_length());
+    } else if (request.vectors) {
+        counts.resize(P);
+        displs.resize(P);
+        const int mine = int(local), first = int(first_row);
+        MPI_Allgather(&mine, 1, MPI_INT, counts.data(), 1, MPI_INT, comm);
+        MPI_Allgather(&first, 1, MPI_INT, displs.data(), 1, MPI_INT, comm);
+        rows.resize(s.n_dof);
+    }
     for (Eigen::Index i = 0; i < count; ++i) {
         const double* v = sums.data() + 4 * i;
         const double k = pairs.k[std::size_t(i)], norm2 = v[0];
@@ -77,10 +190,16 @@ void record_split_pairs(Problem& p, const BlockPairs& pairs, detail::BlockOperat
         s.residuals.push_back(std::sqrt(v[1] / norm2));
         s.participation.push_back(participation_ratio(v[2], v[3], L.n));
         if (!request.vectors) continue;
-        MPI_Allgatherv(V.col(pairs.column[std::size_t(i)]).data(), int(local), MPI_DOUBLE, rows.data(), counts.data(),
-                       displs.data(), MPI_DOUBLE, comm);
-        std::vector<double> full(2 * L.n, 0.0);
         const double scale = 1.0 / std::sqrt(norm2);
+        const double* mine = V.col(pairs.column[std::size_t(i)]).data();
+        if (distribute) {
+            const std::size_t at = s.eigenvectors.size();
+            s.eigenvectors.resize(at + s.vector_length(), 0.0);
+            exchange->move(mine, scale, s.eigenvectors.data() + at);
+            continue;
+        }
+        MPI_Allgatherv(mine, int(local), MPI_DOUBLE, rows.data(), counts.data(), displs.data(), MPI_DOUBLE, comm);
+        std::vector<double> full(2 * L.n, 0.0);
         for (std::int64_t b = 0; b < L.n_blocks; ++b) {  // every block's rows are in `rows` now
             const std::uint32_t disk = L.disk_of_block[std::size_t(b)];
             full[2 * disk] = scale * rows[std::size_t(2 * b)];
