@@ -71,6 +71,15 @@ double block_basis(double wanted, double b) { return std::max(2 * wanted, wanted
 /// The distributed block route's smaller basis (detail::lean_block_krylov_schur_basis).
 double lean_block_basis(double wanted, double b) { return std::max(wanted + 4 * b, std::ceil(1.5 * wanted)); }
 
+/// Bytes of the eigenvectors on one rank: gathered, the result and its gathering copy (K × 2N
+/// each); kept by disk intervals (\p by_intervals), the rank's 1/P of the result (the exchange
+/// moves one vector at a time).
+double vector_bytes(const ProblemSize& z, bool by_intervals) {
+    if (!z.vectors) return 0;
+    const double result = 8.0 * z.modes * 2 * z.disks;
+    return by_intervals ? result / std::max(1, z.ranks) : 2 * result;
+}
+
 /// rows · log₂(rows), the growth of a nested-dissection factor of a 2D contact network.
 double row_log(double rows) { return rows > 1 ? rows * std::log2(rows) : rows; }
 
@@ -128,9 +137,12 @@ bool distributed_block_route(const ProblemSize& z, SolverKind kind) {
 
 double predicted_peak(const ProblemSize& z, SolverKind kind, Layout layout) {
     const double P = std::max(1, z.ranks);
-    double base = process_base + per_disk * z.disks + per_pair_list * z.pairs;
-    if (z.vectors) base += 2 * 8.0 * z.modes * 2 * z.disks;                  // the result and its gathering copy
-    if (kind == SolverKind::dense) return base + 3 * 8.0 * z.rows * z.rows;  // K, vectors, workspace
+    const double base = process_base + per_disk * z.disks + per_pair_list * z.pairs;
+    // The block routes on several ranks keep eigenvectors by disk intervals where asked
+    // (record_split_pairs); the others gather them.
+    const bool intervals = z.vectors_distributed && P > 1;
+    if (kind == SolverKind::dense)
+        return base + vector_bytes(z, false) + 3 * 8.0 * z.rows * z.rows;  // K, vectors, workspace
     const double wanted = kind == SolverKind::slicing ? std::min(z.modes, z.slice_block) : z.modes;
     if (layout == Layout::distributed && P > 1) {
         if (distributed_block_route(z, kind)) {
@@ -138,12 +150,13 @@ double predicted_peak(const ProblemSize& z, SolverKind kind, Layout layout) {
             // flight and its image (the eigenvectors are the basis's first columns).
             const double b = z.block;
             const double basis = 8.0 * z.rows / P * (lean_block_basis(z.modes, b) + 2 * b);
-            return base + matrix_bytes(z, 1 / P) + mumps_block_per_row_log * row_log(z.rows) / P + basis;
+            return base + vector_bytes(z, intervals) + matrix_bytes(z, 1 / P)
+                   + mumps_block_per_row_log * row_log(z.rows) / P + basis;
         }
         // SLEPc's Krylov–Schur (block 0) or slicing: K, the factor and SLEPc's basis of
         // max(2K, K + 15) columns with the eigenvectors it returns.
         const double basis = 8.0 * z.rows / P * (slepc_basis(wanted) + wanted);
-        return base + matrix_bytes(z, 1 / P) + mumps_per_row_log * row_log(z.rows) / P + basis;
+        return base + vector_bytes(z, false) + matrix_bytes(z, 1 / P) + mumps_per_row_log * row_log(z.rows) / P + basis;
     }
     // Replicated: K and one factor whole on every rank; the lowest K's block basis split by
     // rows over the ranks (basis, the block in flight, the result's vectors) with the block's
@@ -155,7 +168,10 @@ double predicted_peak(const ProblemSize& z, SolverKind kind, Layout layout) {
     const double buffers =
         P > 1 ? 4 * 8.0 * z.rows * std::ceil(b / P) + 2 * 8.0 * z.rows / P * b : 2 * 8.0 * z.rows * b;
     const double basis = 8.0 * z.rows / split * columns + buffers;
-    return base + matrix_bytes(z, 1.0) + cholmod_per_row_log * row_log(z.rows) + basis;
+    // The row-split route (block > 0, at most a slice's worth: solve_lowest) keeps intervals.
+    const bool row_split = kind == SolverKind::shift_invert && z.block > 0 && z.modes <= z.slice_block;
+    return base + vector_bytes(z, intervals && row_split) + matrix_bytes(z, 1.0) + cholmod_per_row_log * row_log(z.rows)
+           + basis;
 }
 
 SpectrumPlan make_plan(const ProblemSize& z, SolverKind kind, Layout requested, double budget) {
@@ -308,6 +324,7 @@ SpectrumPlan plan_spectrum(const Packing& packing, const PairLaw& law, const Spe
                                                                     : double(request.tuning.block);
     z.slice_block = double(std::max<std::size_t>(10, request.tuning.slice_block));
     z.vectors = request.vectors;
+    z.vectors_distributed = request.vectors_layout == VectorsLayout::distributed;
     z.ranks = request.distributed && kind != SolverKind::dense ? world_size() : 1;
     // A rank that solves alone (request.distributed false) cannot ask the others: the whole
     // node's memory is its budget.

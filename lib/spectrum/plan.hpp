@@ -23,7 +23,10 @@ struct ProblemSize {
     double modes = 0;     ///< wanted modes: the lowest K, or a slice's worth for a range
     double block = 8;     ///< block Krylov–Schur block size (0: SLEPc's route)
     double slice_block = 100;
-    bool vectors = false;  ///< eigenvectors kept (K × 2N on every rank)
+    bool vectors = false;  ///< eigenvectors kept
+    /// With vectors: kept by disk intervals (VectorsLayout::distributed, K × 2N/P a rank) where
+    /// the route allows it (the block routes on several ranks); else K × 2N on every rank.
+    bool vectors_distributed = false;
     int ranks = 1;
 };
 

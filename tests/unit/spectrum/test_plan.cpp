@@ -102,6 +102,43 @@ TEST(SpectrumPlan, ClusterCaseTakesTheDistributedLayout) {
     RecordProperty("distributed_bytes_per_rank", std::to_string(plan.candidates[1].peak_bytes_per_rank));
 }
 
+// The same cluster case with the lowest 100 eigenvectors: gathered, K × 2N doubles are 16 GB
+// a rank (32 GB with the model's gathering copy) and nothing fits; kept by disk intervals
+// (VectorsLayout::distributed) the block route adds 1/64 of one copy, 0.25 GB, and fits again.
+// On the replicated layout the row-split route keeps intervals too, but its whole factor still
+// does not fit; on one rank intervals change nothing.
+TEST(SpectrumPlan, EigenvectorsByDiskIntervalsFitTheClusterCase) {
+    detail::ProblemSize z = jammed_size(1e7, 100, 64);
+    z.vectors = true;
+    const double budget = 8.0 * 1024 * 1024 * 1024, result = 8.0 * 100 * 2e7;
+    const double plain =
+        detail::predicted_peak(jammed_size(1e7, 100, 64), SolverKind::shift_invert, Layout::distributed);
+    const SpectrumPlan gathered = detail::make_plan(z, SolverKind::shift_invert, Layout::automatic, budget);
+    EXPECT_FALSE(gathered.chosen.fits) << gathered.chosen.peak_bytes_per_rank;
+    EXPECT_DOUBLE_EQ(gathered.candidates[1].peak_bytes_per_rank, plain + 2 * result);
+    z.vectors_distributed = true;
+    const SpectrumPlan kept = detail::make_plan(z, SolverKind::shift_invert, Layout::automatic, budget);
+    EXPECT_EQ(kept.chosen.layout, Layout::distributed);
+    EXPECT_TRUE(kept.chosen.fits) << kept.chosen.peak_bytes_per_rank;
+    EXPECT_DOUBLE_EQ(kept.chosen.peak_bytes_per_rank, plain + result / 64);
+    EXPECT_FALSE(kept.candidates[0].fits);
+    // SLEPc's route (block 0) gathers whatever is asked.
+    z.block = 0;
+    EXPECT_DOUBLE_EQ(detail::predicted_peak(z, SolverKind::shift_invert, Layout::distributed),
+                     detail::predicted_peak(
+                         [&] {
+                             detail::ProblemSize g = z;
+                             g.vectors_distributed = false;
+                             return g;
+                         }(),
+                         SolverKind::shift_invert, Layout::distributed));
+    detail::ProblemSize one = jammed_size(1e5, 50, 1);
+    one.vectors = true;
+    const double one_gathered = detail::predicted_peak(one, SolverKind::shift_invert, Layout::replicated);
+    one.vectors_distributed = true;
+    EXPECT_DOUBLE_EQ(detail::predicted_peak(one, SolverKind::shift_invert, Layout::replicated), one_gathered);
+}
+
 // Bad library input: a budget that is not a finite number of bytes >= 0 names the option.
 TEST(SpectrumPlan, RefusesABadBudget) {
     const Packing& p = spectrum_test::quenched(64, 1);
