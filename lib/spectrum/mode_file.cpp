@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdint>
 #include <exception>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -180,16 +181,22 @@ void write_modes_collective(const std::string& path, const Spectrum& s, const Mo
     // 2. Every rank writes its columns in one collective write. The file is closed (collective)
     //    only after every rank's write has been agreed on, so that no rank closes alone.
     if (vectors) {
-        h5::File f = h5::File::open_write_parallel(out.temporary_path(), MPI_COMM_WORLD);
+        std::optional<h5::File> f;
         try {
-            f.write_columns("/modes/eigenvectors", columns.data, columns.stride, columns.first,
-                            columns.end - columns.first);
+            f.emplace(h5::File::open_write_parallel(out.temporary_path(), MPI_COMM_WORLD));
         } catch (...) {
             failure = std::current_exception();
         }
         throw_if_any_rank_failed(failure);
         try {
-            f.close();
+            f->write_columns("/modes/eigenvectors", columns.data, columns.stride, columns.first,
+                             columns.end - columns.first);
+        } catch (...) {
+            failure = std::current_exception();
+        }
+        throw_if_any_rank_failed(failure);
+        try {
+            f->close();
         } catch (...) {
             failure = std::current_exception();
         }
