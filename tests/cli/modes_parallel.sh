@@ -2,8 +2,8 @@
 # jamvib modes --vectors under mpirun: each rank keeps its own disks' entries and the ranks
 # write the mode file together (write_modes_collective, parallel HDF5). The 2-rank files of
 # both layouts against the 1-rank file; hostile cases: an output path with spaces and quotes,
-# the output naming the input packing (refused, the input intact), SIGTERM to mpirun midway
-# (no temporary left, no output).
+# the output naming the input packing (refused, the input intact), a missing directory or a
+# directory as the output, SIGTERM to mpirun midway (no temporary left, no output).
 set -u
 jamvib=$1
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"  # $dir, fail, expect_status
@@ -57,11 +57,18 @@ PY
 
 # The output naming the input (also by another spelling of its path): refused before the
 # solve, exit 2 naming the file, the input unchanged.
-for same in "$P" "$dir/./p.h5"; do
+ln -s "$P" "$dir/link.h5" || fail "ln"
+for same in "$P" "$dir/./p.h5" "$dir/link.h5"; do
   expect_status 2 $mpi "$jamvib" modes "$P" --lowest 20 --vectors --solver slepc --layout distributed --output "$same"
   grep -q "input file" "$dir/err" || fail "output = input ($same): $(cat "$dir/err")"
 done
 [[ $(md5sum <"$P") == "$before" ]] || fail "the input packing was changed"
+# An output in a missing directory, or naming a directory: exit 2 on 2 ranks, named once.
+expect_status 2 $mpi "$jamvib" modes "$P" --lowest 5 --vectors --layout distributed --output "$dir/missing/m.h5"
+grep -q "directory $dir/missing does not exist" "$dir/err" || fail "missing directory: $(cat "$dir/err")"
+[[ $(grep -c "jamvib modes: error" "$dir/err") == 1 ]] || fail "the error is not printed once: $(cat "$dir/err")"
+expect_status 2 $mpi "$jamvib" modes "$P" --lowest 5 --vectors --layout distributed --output "$dir/out dir"
+grep -q "is a directory" "$dir/err" || fail "output is a directory: $(cat "$dir/err")"
 
 # SIGTERM to mpirun midway (it passes the signal on to the ranks): each rank removes the
 # temporaries it registered, nothing is left under the output's name.
