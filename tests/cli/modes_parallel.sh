@@ -73,7 +73,9 @@ grep -q "is a directory" "$dir/err" || fail "output is a directory: $(cat "$dir/
 # SIGTERM to mpirun midway (it passes the signal on to the ranks): each rank removes the
 # temporaries it registered, nothing is left under the output's name.
 mkdir "$dir/killed" || fail "mkdir"
-$mpi "$jamvib" modes "$P" --lowest 300 --vectors --solver slepc --layout distributed \
+# Every mode by slices: the longest solve of this packing (about 1.5 s after the temporary
+# appears), so that the signal lands before the commit.
+$mpi "$jamvib" modes "$P" --range 0:1e9 --vectors --solver slepc --layout distributed \
   --output "$dir/killed/k.h5" >/dev/null 2>&1 &
 pid=$!
 for _ in $(seq 500); do
@@ -81,7 +83,7 @@ for _ in $(seq 500); do
   sleep 0.01
 done
 compgen -G "$dir/killed/.k.h5.tmp.*" >/dev/null || fail "no temporary appeared"
-sleep 0.3
+sleep 0.1
 kill -TERM "$pid"
 wait "$pid"
 status=$?
