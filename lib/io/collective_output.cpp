@@ -27,7 +27,7 @@ CollectiveOutput::CollectiveOutput(const std::string& path) : path_(path) {
     temporary_.resize(std::size_t(length));
     MPI_Bcast(temporary_.data(), int(length), MPI_CHAR, 0, MPI_COMM_WORLD);
     // Any rank a signal reaches removes it (rank 0's AtomicOutput registered it there).
-    if (world_rank() != 0) detail::register_temporary(temporary_);
+    if (world_rank() != 0) detail::register_temporary(temporary_, path_);
 }
 
 CollectiveOutput::~CollectiveOutput() {

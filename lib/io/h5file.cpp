@@ -11,6 +11,8 @@
 #include <limits>
 #include <sstream>
 
+#include "io/temporaries.hpp"
+
 namespace jamvib::h5 {
 
 namespace {
@@ -57,7 +59,7 @@ hid_t native_type<std::int8_t>() {
 
 void File::fail(const std::string& what) const {
     if (for_read_) input_error(path_ + ": " + what);
-    throw Error(ErrorKind::external, path_ + ": " + what);
+    throw Error(ErrorKind::external, detail::output_named_by(path_) + ": " + what);
 }
 
 File File::open_read(const std::string& path) {
@@ -106,7 +108,7 @@ File File::create(const std::string& path) {
     Handle fcpl(H5Pcreate(H5P_FILE_CREATE), H5Pclose);
     H5Pset_obj_track_times(fcpl.get(), false);
     hid_t id = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, fcpl.get(), H5P_DEFAULT);
-    if (id < 0) throw Error(ErrorKind::external, path + ": cannot create HDF5 file");
+    if (id < 0) throw Error(ErrorKind::external, detail::output_named_by(path) + ": cannot create HDF5 file");
     f.file_ = Handle(id, H5Fclose);
     return f;
 }
@@ -117,7 +119,7 @@ File File::open_write(const std::string& path) {
     f.path_ = path;
     f.for_read_ = false;
     hid_t id = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
-    if (id < 0) throw Error(ErrorKind::external, path + ": cannot open HDF5 file for writing");
+    if (id < 0) throw Error(ErrorKind::external, detail::output_named_by(path) + ": cannot open HDF5 file for writing");
     f.file_ = Handle(id, H5Fclose);
     return f;
 }
@@ -130,9 +132,11 @@ File File::open_write_parallel(const std::string& path, MPI_Comm comm) {
     f.comm_ = comm;
     Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
     if (H5Pset_fapl_mpio(fapl.get(), comm, MPI_INFO_NULL) < 0)
-        throw Error(ErrorKind::external, path + ": cannot set up MPI-IO access");
+        throw Error(ErrorKind::external, detail::output_named_by(path) + ": cannot set up MPI-IO access");
     hid_t id = H5Fopen(path.c_str(), H5F_ACC_RDWR, fapl.get());
-    if (id < 0) throw Error(ErrorKind::external, path + ": cannot open HDF5 file for parallel writing");
+    if (id < 0)
+        throw Error(ErrorKind::external,
+                    detail::output_named_by(path) + ": cannot open HDF5 file for parallel writing");
     f.file_ = Handle(id, H5Fclose);
     return f;
 }
@@ -332,9 +336,10 @@ void write_impl(File& f, hid_t file, const std::string& dataset, const std::vect
     H5Pset_obj_track_times(dcpl.get(), false);  // byte-identical files for identical data
     Handle d(H5Dcreate2(file, dataset.c_str(), native_type<T>(), space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
              H5Dclose);
-    if (!d.valid()) throw Error(ErrorKind::external, path + ": cannot create dataset " + dataset);
+    if (!d.valid())
+        throw Error(ErrorKind::external, detail::output_named_by(path) + ": cannot create dataset " + dataset);
     if (count && H5Dwrite(d.get(), native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data()) < 0)
-        throw Error(ErrorKind::external, path + ": cannot write dataset " + dataset);
+        throw Error(ErrorKind::external, detail::output_named_by(path) + ": cannot write dataset " + dataset);
 }
 }  // namespace
 
@@ -348,11 +353,12 @@ void File::create_matrix(const std::string& dataset, hsize_t rows, hsize_t colum
     // whole dataset once more before the data.
     if (H5Pset_layout(dcpl.get(), H5D_CONTIGUOUS) < 0 || H5Pset_alloc_time(dcpl.get(), H5D_ALLOC_TIME_EARLY) < 0
         || H5Pset_fill_time(dcpl.get(), H5D_FILL_TIME_NEVER) < 0)
-        throw Error(ErrorKind::external, path_ + ": cannot set up dataset " + dataset);
+        throw Error(ErrorKind::external, detail::output_named_by(path_) + ": cannot set up dataset " + dataset);
     Handle d(
         H5Dcreate2(file_.get(), dataset.c_str(), H5T_NATIVE_DOUBLE, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
         H5Dclose);
-    if (!d.valid()) throw Error(ErrorKind::external, path_ + ": cannot create dataset " + dataset);
+    if (!d.valid())
+        throw Error(ErrorKind::external, detail::output_named_by(path_) + ": cannot create dataset " + dataset);
     d.reset();
     if (!unit.empty()) write_attribute(dataset, "unit", unit);
 }
@@ -380,7 +386,8 @@ void File::write_columns(const std::string& dataset, const double* data, hsize_t
         MPI_Allreduce(&mine, &all, 1, MPI_UNSIGNED_LONG_LONG, MPI_MAX, comm_);
         widest = hsize_t(all);
         if (H5Pset_dxpl_mpio(dxpl.get(), H5FD_MPIO_COLLECTIVE) < 0)
-            throw Error(ErrorKind::external, path_ + ": cannot set up a collective write of " + dataset);
+            throw Error(ErrorKind::external,
+                        detail::output_named_by(path_) + ": cannot set up a collective write of " + dataset);
     }
     const hsize_t per_call = std::max<hsize_t>(1, (hsize_t(1) << 27) / std::max<hsize_t>(widest, 1));
     for (hsize_t row = 0; row < dims[0]; row += per_call) {
@@ -395,11 +402,12 @@ void File::write_columns(const std::string& dataset, const double* data, hsize_t
             ok = std::min(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, file_start, nullptr, count, nullptr),
                           H5Sselect_hyperslab(mem.get(), H5S_SELECT_SET, mem_start, nullptr, count, nullptr));
         }
-        if (ok < 0) throw Error(ErrorKind::external, path_ + ": cannot select columns of " + dataset);
+        if (ok < 0)
+            throw Error(ErrorKind::external, detail::output_named_by(path_) + ": cannot select columns of " + dataset);
         static const double nothing = 0;  // a rank with no columns still joins the collective write
         const double* at = columns ? data + row * stride : &nothing;
         if (H5Dwrite(d.get(), H5T_NATIVE_DOUBLE, mem.get(), file_space.get(), dxpl.get(), at) < 0)
-            throw Error(ErrorKind::external, path_ + ": cannot write dataset " + dataset);
+            throw Error(ErrorKind::external, detail::output_named_by(path_) + ": cannot write dataset " + dataset);
     }
 }
 
@@ -514,7 +522,8 @@ void put_attribute(File& f, hid_t file, const std::string& object, const std::st
     Handle a(H5Acreate_by_name(file, object.c_str(), name.c_str(), type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
              H5Aclose);
     if (!a.valid() || H5Awrite(a.get(), type, data) < 0)
-        throw Error(ErrorKind::external, path + ": cannot write attribute " + object + "@" + name);
+        throw Error(ErrorKind::external,
+                    detail::output_named_by(path) + ": cannot write attribute " + object + "@" + name);
 }
 }  // namespace
 
@@ -557,7 +566,7 @@ void File::write_attribute(const std::string& object, const std::string& name,
 void File::write_reference_attribute(const std::string& object, const std::string& name, const std::string& target) {
     hobj_ref_t ref{};
     if (H5Rcreate(&ref, file_.get(), target.c_str(), H5R_OBJECT, -1) < 0)
-        throw Error(ErrorKind::external, path_ + ": cannot make a reference to " + target);
+        throw Error(ErrorKind::external, detail::output_named_by(path_) + ": cannot make a reference to " + target);
     Handle s(H5Screate(H5S_SCALAR), H5Sclose);
     put_attribute(*this, file_.get(), object, name, H5T_STD_REF_OBJ, s.get(), &ref, path_);
 }
@@ -618,20 +627,21 @@ Series File::create_series(const std::string& dataset, const std::vector<hsize_t
     Handle dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
     H5Pset_obj_track_times(dcpl.get(), false);  // byte-identical files for identical data
     if (H5Pset_chunk(dcpl.get(), int(chunk.size()), chunk.data()) < 0)
-        throw Error(ErrorKind::external, path_ + ": cannot chunk " + dataset);
+        throw Error(ErrorKind::external, detail::output_named_by(path_) + ": cannot chunk " + dataset);
     if (H5Zfilter_avail(H5Z_FILTER_SHUFFLE) > 0) H5Pset_shuffle(dcpl.get());
     if (H5Zfilter_avail(H5Z_FILTER_DEFLATE) > 0) H5Pset_deflate(dcpl.get(), 4);
     const hid_t type = integer ? H5T_NATIVE_INT64 : H5T_NATIVE_DOUBLE;
     Handle d(H5Dcreate2(file_.get(), dataset.c_str(), type, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
              H5Dclose);
-    if (!d.valid()) throw Error(ErrorKind::external, path_ + ": cannot create dataset " + dataset);
+    if (!d.valid())
+        throw Error(ErrorKind::external, detail::output_named_by(path_) + ": cannot create dataset " + dataset);
     if (!unit.empty()) write_attribute(dataset, "unit", unit);
     return Series(std::move(d), dataset, path_, frame, integer);
 }
 
 void Series::append_raw(const void* data, std::size_t values, hid_t type) {
     auto failed = [&](const std::string& what) {
-        throw Error(ErrorKind::external, path_ + ": cannot append to " + name_ + ": " + what);
+        throw Error(ErrorKind::external, detail::output_named_by(path_) + ": cannot append to " + name_ + ": " + what);
     };
     hsize_t expected = 1;
     for (hsize_t v : frame_) expected *= v;

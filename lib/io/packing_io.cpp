@@ -81,7 +81,7 @@ AtomicOutput::AtomicOutput(std::string path) : path_(std::move(path)) {
         input_error("--output: cannot write " + path_ + " (directory " + dir.string() + "): " + std::strerror(err));
     }
     ::close(fd);
-    detail::register_temporary(temporary_);
+    detail::register_temporary(temporary_, path_);
 }
 
 AtomicOutput::~AtomicOutput() {

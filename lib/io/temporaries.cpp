@@ -5,6 +5,8 @@
 #include <array>
 #include <atomic>
 #include <cstring>
+#include <map>
+#include <mutex>
 
 namespace jamvib::detail {
 
@@ -20,9 +22,18 @@ struct Slot {
 std::array<Slot, kSlots> slots;
 static_assert(std::atomic<int>::is_always_lock_free, "the signal handler reads the slots' state");
 
+// Temporary -> output, for messages only (the handler never reads it).
+std::mutex targets_mutex;
+std::map<std::string, std::string> targets;
+
 }  // namespace
 
-void register_temporary(const std::string& path) noexcept {
+void register_temporary(const std::string& path, const std::string& target) noexcept {
+    try {
+        const std::lock_guard<std::mutex> lock(targets_mutex);
+        targets[path] = target;
+    } catch (...) {  // only a message loses the output's name
+    }
     if (path.empty() || path.size() >= kPathBytes) return;
     for (Slot& s : slots) {
         int expected = 0;
@@ -34,6 +45,10 @@ void register_temporary(const std::string& path) noexcept {
 }
 
 void unregister_temporary(const std::string& path) noexcept {
+    try {
+        const std::lock_guard<std::mutex> lock(targets_mutex);
+        targets.erase(path);
+    } catch (...) {}
     for (Slot& s : slots) {
         int expected = 2;
         if (s.state.load(std::memory_order_acquire) != 2 || path != s.path) continue;
@@ -41,6 +56,17 @@ void unregister_temporary(const std::string& path) noexcept {
             s.state.store(0, std::memory_order_release);
         return;
     }
+}
+
+std::string output_named_by(const std::string& path) {
+    const std::lock_guard<std::mutex> lock(targets_mutex);
+    std::string name = path;
+    for (std::size_t hops = 0; hops < targets.size(); ++hops) {
+        const auto it = targets.find(name);
+        if (it == targets.end() || it->second.empty()) break;
+        name = it->second;
+    }
+    return name;
 }
 
 void remove_pending_temporaries() noexcept {

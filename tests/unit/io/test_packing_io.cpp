@@ -173,6 +173,27 @@ TEST(PackingIO, FailedWriteLeavesNothingAndKeepsTheOldFile) {
     EXPECT_EQ(read_packing(path).position, p.position);
 }
 
+// A write that fails inside a temporary names the output the user asked for, through a
+// temporary of a temporary too (the CLI writes a file's extra attributes before one commit),
+// never the hidden temporary's name.
+TEST(PackingIO, FailedWriteInATemporaryNamesTheOutput) {
+    const std::string path = scratch("named out.h5");
+    AtomicOutput outer(path);
+    AtomicOutput inner(outer.temporary_path());
+    for (const std::string& temporary : {outer.temporary_path(), inner.temporary_path()}) {
+        h5::File f = h5::File::create(temporary);
+        f.write("/x", std::vector<double>{1.0}, {1});
+        try {
+            f.make_group("/x/y");  // a group below a dataset: HDF5 refuses it
+            ADD_FAILURE() << "no error";
+        } catch (const Error& e) {
+            const std::string message = e.what();
+            EXPECT_EQ(message.rfind(path + ": cannot create group /x/y", 0), 0u) << message;
+            EXPECT_EQ(message.find(".tmp."), std::string::npos) << message;
+        }
+    }
+}
+
 namespace {
 // Replaces (or creates) one dataset of an existing file, as an editing tool would.
 template <class T>
