@@ -78,7 +78,7 @@ mkdir "$dir/killed" || fail "mkdir"
 $mpi "$jamvib" modes "$P" --range 0:1e9 --vectors --solver slepc --layout distributed \
   --output "$dir/killed/k.h5" >/dev/null 2>&1 &
 pid=$!
-for _ in $(seq 500); do
+for _ in $(seq 3000); do  # up to 30 s: mpirun starts slowly on a loaded machine
   compgen -G "$dir/killed/.k.h5.tmp.*" >/dev/null && break
   sleep 0.01
 done
