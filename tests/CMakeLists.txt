@@ -38,7 +38,7 @@ foreach(dir ${JAMVIB_MPI_DIRS})
     get_filename_component(module ${dir} NAME)
     file(GLOB srcs CONFIGURE_DEPENDS ${dir}/*.cpp)
     if(srcs)
-      add_executable(test_mpi_${module} ${srcs})
+      add_executable(test_mpi_${module} ${srcs} ${CMAKE_CURRENT_SOURCE_DIR}/support/mpi_gtest_main.cpp)
       target_include_directories(test_mpi_${module} PRIVATE ${PROJECT_SOURCE_DIR}/lib ${CMAKE_CURRENT_SOURCE_DIR})
       target_link_libraries(test_mpi_${module} PRIVATE jamvib GTest::gtest PkgConfig::HDF5 MPI::MPI_CXX Eigen3::Eigen)
       # The linalg tests build PETSc matrices by hand for the internal factorizations.

@@ -38,10 +38,3 @@ TEST(SweepMpi, DistributedEqualsSerial) {
     EXPECT_EQ(dist.E_c, serial.E_c);
     EXPECT_EQ(dist.computed, serial.computed);
 }
-
-int main(int argc, char** argv) {
-    Session session;
-    ::testing::InitGoogleTest(&argc, argv);
-    if (world_rank() != 0) ::testing::GTEST_FLAG(output) = "";
-    return RUN_ALL_TESTS();
-}

@@ -186,15 +186,3 @@ TEST(MpiSpectrum, RangeFromZeroMatchesDenseOnBothLayouts) {
         }
     }
 }
-
-int main(int argc, char** argv) {
-    ::testing::InitGoogleTest(&argc, argv);
-    const Session session;
-    if (world_rank() != 0)
-        delete ::testing::UnitTest::GetInstance()->listeners().Release(
-            ::testing::UnitTest::GetInstance()->listeners().default_result_printer());
-    const int result = RUN_ALL_TESTS();
-    int worst = result;
-    MPI_Allreduce(&result, &worst, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
-    return worst;
-}
