@@ -207,11 +207,10 @@ void add_block_sums(const double* a, std::int64_t blocks, double sums[2]) {
     }
 }
 
-/// Writes this rank's blocks at \p a (its local_blocks() of the layout), times \p scale,
-/// into the full-layout vector \p full ([2N], disk-indexed; rattlers untouched).
-void scatter_to_disks(const detail::DofLayout& L, const double* a, double scale, std::vector<double>& full) {
-    for (std::int64_t b = 0; b < L.local_blocks(); ++b) {
-        const std::uint32_t disk = L.disk_of_block[std::size_t(L.first_block + b)];
+void scatter_to_disks(const detail::DofLayout& L, std::int64_t first_block, std::int64_t blocks, const double* a,
+                      double scale, std::vector<double>& full) {
+    for (std::int64_t b = 0; b < blocks; ++b) {
+        const std::uint32_t disk = L.disk_of_block[std::size_t(first_block + b)];
         full[2 * disk] = scale * a[2 * b];
         full[2 * disk + 1] = scale * a[2 * b + 1];
     }
@@ -236,7 +235,7 @@ void record_pair(const DistributedHessian& H, const SpectrumRequest& request, MP
     std::vector<double> full;
     if (request.vectors) {
         full.assign(2 * n, 0.0);
-        scatter_to_disks(L, a, 1.0, full);
+        scatter_to_disks(L, L.first_block, L.local_blocks(), a, 1.0, full);
     }
     JAMVIB_PETSC(VecRestoreArrayRead(v, &a));
     MPI_Allreduce(MPI_IN_PLACE, sums, 2, MPI_DOUBLE, MPI_SUM, comm);

@@ -200,11 +200,7 @@ void record_split_pairs(Problem& p, const BlockPairs& pairs, detail::BlockOperat
         }
         MPI_Allgatherv(mine, int(local), MPI_DOUBLE, rows.data(), counts.data(), displs.data(), MPI_DOUBLE, comm);
         std::vector<double> full(2 * L.n, 0.0);
-        for (std::int64_t b = 0; b < L.n_blocks; ++b) {  // every block's rows are in `rows` now
-            const std::uint32_t disk = L.disk_of_block[std::size_t(b)];
-            full[2 * disk] = scale * rows[std::size_t(2 * b)];
-            full[2 * disk + 1] = scale * rows[std::size_t(2 * b + 1)];
-        }
+        scatter_to_disks(L, 0, L.n_blocks, rows.data(), scale, full);  // every block's rows are in `rows` now
         s.eigenvectors.insert(s.eigenvectors.end(), full.begin(), full.end());
     }
 }

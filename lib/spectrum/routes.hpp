@@ -167,9 +167,10 @@ double participation_ratio(double sum_e2, double sum_e4, std::size_t n);
 /// (x, y interleaved) to sums[0] and sums[1].
 void add_block_sums(const double* a, std::int64_t blocks, double sums[2]);
 
-/// Writes this rank's blocks at \p a (its local_blocks() of the layout), times \p scale,
-/// into the full-layout vector \p full ([2N], disk-indexed; rattlers untouched).
-void scatter_to_disks(const detail::DofLayout& L, const double* a, double scale, std::vector<double>& full);
+/// Writes blocks [first_block, first_block + blocks) of the layout, held at \p a, times
+/// \p scale, into the full-layout vector \p full ([2N], disk-indexed; rattlers untouched).
+void scatter_to_disks(const detail::DofLayout& L, std::int64_t first_block, std::int64_t blocks, const double* a,
+                      double scale, std::vector<double>& full);
 
 /// Appends one eigenpair to \p s: \p v (normalized here) with eigenvalue \p k, its residual
 /// ‖Kv − kv‖ (r is workspace), participation and (optionally) the full-layout vector.
