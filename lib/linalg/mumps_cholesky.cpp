@@ -34,8 +34,9 @@ struct MumpsCholesky::Mumps {
     MPI_Comm comm = MPI_COMM_NULL;
     int rank = 0, size = 1;
     PetscInt first = 0, local = 0, n = 0;
-    std::vector<PetscInt> ranges;  ///< the ranks' first rows, and n
-    std::vector<MUMPS_INT> irn, jcn, perm, irhs;
+    std::vector<PetscInt> ranges;                 ///< the ranks' first rows, and n
+    std::vector<MUMPS_INT> irn, jcn, perm, irhs;  ///< perm: the host's order (PERM_IN), empty elsewhere
+    bool ordered = false;                         ///< the host has an order (the same on every rank)
     std::vector<double> values;
     bool user_order = false;  ///< the caller chose ICNTL(7)
     // The solution comes back in MUMPS's distribution (ISOL_loc); `isol_planned` is the one
@@ -94,7 +95,7 @@ struct MumpsCholesky::Mumps {
             JAMVIB_PETSC(PetscOptionsGetReal(nullptr, nullptr, name.c_str(), &v, &set));
             if (set) id.cntl[i - 1] = v;
         }
-        if (!user_order && !perm.empty()) id.icntl[6] = 1;
+        if (!user_order && ordered) id.icntl[6] = 1;
         id.n = MUMPS_INT(n);
         id.nnz_loc = MUMPS_INT8(values.size());
         id.irn_loc = irn.data();
@@ -241,7 +242,7 @@ MumpsCholesky::MumpsCholesky(Mat A, double sigma, bool positive_definite) : m_(s
         // Every rank learns whether the host has an order (ICNTL(7) must agree).
         int have = m.perm.empty() ? 0 : 1;
         MPI_Bcast(&have, 1, MPI_INT, 0, m.comm);
-        if (have && m.rank != 0) m.perm.assign(1, 0);  // a placeholder: only the host's is read
+        m.ordered = have != 0;
     }
 
     m.init(positive_definite ? 1 : 2);
