@@ -20,6 +20,24 @@ const Packing& packing() {
     static const Packing p = spectrum_test::quenched(128, 11);
     return p;
 }
+// The block routes' tests: an N = 256 packing, whose 494 rows hold a basis of 88 columns (and
+// a block) twice over, its dense spectrum (made once for both), and the lowest 40 with vectors.
+const Packing& block_route_packing() {
+    static const Packing p = spectrum_test::quenched(256, 5);
+    return p;
+}
+PairLaw linear_law() { return PairLaw{1.0, Sides::single, 1.0}; }
+const Spectrum& block_route_dense() {
+    static const Spectrum d = dense_spectrum(block_route_packing(), linear_law(), {});
+    return d;
+}
+SpectrumRequest lowest_40_with_vectors() {
+    SpectrumRequest r;
+    r.which = SpectrumRequest::Which::lowest;
+    r.count = 40;
+    r.vectors = true;
+    return r;
+}
 }  // namespace
 
 // Tolerance 1e-9·k_max: Krylov–Schur at tolerance 1e-12 on the inverted operator; the dense
@@ -110,13 +128,10 @@ TEST(MpiSpectrum, LowestInRankSlicesMatchesDense) {
 // against dense, on an N = 256 packing whose 494 rows hold the basis of 88 columns (and a
 // block) twice over.
 TEST(MpiSpectrum, LowestByRowSplitBasisMatchesDense) {
-    const Packing& p = spectrum_test::quenched(256, 5);
-    const PairLaw law{1.0, Sides::single, 1.0};
-    const Spectrum d = dense_spectrum(p, law, {});
-    SpectrumRequest r;
-    r.which = SpectrumRequest::Which::lowest;
-    r.count = 40;
-    r.vectors = true;
+    const Packing& p = block_route_packing();
+    const PairLaw law = linear_law();
+    const Spectrum& d = block_route_dense();
+    SpectrumRequest r = lowest_40_with_vectors();
     const Spectrum s = slepc_spectrum(p, law, r, SolverKind::shift_invert);
     expect_lowest_40(s, d);
     EXPECT_TRUE(has_stage(s, "factor"));
@@ -141,13 +156,10 @@ TEST(MpiSpectrum, LowestByRowSplitBasisMatchesDense) {
 // dense with vectors, and against SLEPc's Krylov–Schur on the same distributed factor (block
 // 0, no "factor" stage). Tolerances as above.
 TEST(MpiSpectrum, DistributedBlockRouteMatchesDense) {
-    const Packing& p = spectrum_test::quenched(256, 5);
-    const PairLaw law{1.0, Sides::single, 1.0};
-    const Spectrum d = dense_spectrum(p, law, {});
-    SpectrumRequest r;
-    r.which = SpectrumRequest::Which::lowest;
-    r.count = 40;
-    r.vectors = true;
+    const Packing& p = block_route_packing();
+    const PairLaw law = linear_law();
+    const Spectrum& d = block_route_dense();
+    SpectrumRequest r = lowest_40_with_vectors();
     r.tuning.layout = Layout::distributed;
     const Spectrum s = slepc_spectrum(p, law, r, SolverKind::shift_invert);
     expect_lowest_40(s, d);
