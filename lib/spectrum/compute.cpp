@@ -1,8 +1,11 @@
 // The one registration point of the spectrum solvers: which solver serves a request (dense
 // or a SLEPc method), and inside the SLEPc methods which route (route_*.cpp, declared in
 // routes.hpp) runs on which ranks.
+#include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
+#include <string>
 
 #include "core/logging.hpp"
 #include "jamvib/error.hpp"
@@ -56,6 +59,36 @@ route::Team choose_team(const SpectrumRequest& request, Layout layout) {
         MPI_Comm_size(team.comm, &team.size);
     }
     return team;
+}
+
+/// Refuses MUMPS controls that are not numbers, and the order and workspace controls outside
+/// MUMPS's domain (ICNTL(7) in 0..7, ICNTL(14) >= 0), for both PETSc's factors (no prefix,
+/// st_) and MumpsCholesky, before any factor reads them: PETSc would stop with an error of its
+/// own, and a negative relaxation gave wrong inertia counts rather than an error.
+void verify_mumps_options() {
+    for (const char* prefix : {"", "st_"})
+        for (const char* kind : {"icntl", "cntl"})
+            for (int i = 1; i <= (kind[0] == 'i' ? 60 : 15); ++i) {
+                // The layout's own controls are read by nobody, so that they are reported unused.
+                if (kind[0] == 'i' && (i == 5 || i == 18 || i == 20 || i == 21 || i == 28)) continue;
+                const std::string name = std::string("-") + prefix + "mat_mumps_" + kind + "_" + std::to_string(i);
+                char value[256] = {0};
+                PetscBool set = PETSC_FALSE;
+                JAMVIB_PETSC(PetscOptionsGetString(nullptr, nullptr, name.c_str(), value, sizeof value, &set));
+                if (!set) continue;
+                const std::string text = value;
+                char* end = nullptr;
+                errno = 0;
+                const bool integer = kind[0] == 'i';
+                const long n = integer ? std::strtol(value, &end, 10) : 0;
+                const double x = integer ? 0.0 : std::strtod(value, &end);
+                const bool number = !text.empty() && end && *end == '\0' && errno == 0 && (integer || std::isfinite(x));
+                JAMVIB_VERIFY(number,
+                              name + ": expected " + (integer ? "an integer" : "a number") + ", got '" + text + "'");
+                if (!integer) continue;
+                JAMVIB_VERIFY(i != 7 || (n >= 0 && n <= 7), name + ": MUMPS orderings are 0..7, got " + text);
+                JAMVIB_VERIFY(i != 14 || n >= 0, name + ": a workspace relaxation in percent (>= 0), got " + text);
+            }
 }
 
 /// PETSc options this solve sets where neither the caller nor the Session did: a MUMPS
@@ -158,6 +191,7 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
     const petsc::ScopedOptions options(petsc::parse_options(user_request.solver_options, "modes: solver_options"),
                                        "modes: solver_options");
     const SpectrumRequest request = with_option_defaults(user_request);
+    verify_mumps_options();
     JAMVIB_VERIFY(kind == SolverKind::shift_invert || kind == SolverKind::slicing,
                   "modes: slepc_spectrum runs shift-invert or slicing, not " + to_string(kind));
     const auto t0 = std::chrono::steady_clock::now();

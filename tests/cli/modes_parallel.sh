@@ -90,4 +90,13 @@ status=$?
 [[ $status != 0 ]] || fail "the run ended before the signal (status 0): the test is void"
 sleep 0.5  # ranks may still be exiting after mpirun
 [[ -z $(ls -A "$dir/killed") ]] || fail "SIGTERM left: $(ls -A "$dir/killed")"
+
+# MUMPS controls that are no number, or outside MUMPS's domain for the order and the
+# workspace: exit 2 naming the option, before any factor (a negative relaxation once gave
+# wrong inertia counts), and no output.
+for bad in "-mat_mumps_icntl_7 99" "-mat_mumps_icntl_14 -5" "-mat_mumps_icntl_14 abc" "-st_mat_mumps_cntl_1 nan"; do
+  expect_status 2 $mpi "$jamvib" modes "$P" --lowest 20 --layout distributed --output "$dir/bad opt.h5" $bad
+  grep -q -- "${bad%% *}" "$dir/err" || fail "$bad: the message does not name the option: $(cat "$dir/err")"
+  [[ ! -e "$dir/bad opt.h5" ]] || fail "$bad: an output was written"
+done
 echo OK
