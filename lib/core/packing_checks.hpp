@@ -1,0 +1,21 @@
+#pragma once
+// Internal: the per-disk part of Packing::validate, for parts of a packing (slabs) whose
+// disk 0 is disk `first` of the whole.
+#include <cstddef>
+#include <string>
+
+#include "jamvib/packing.hpp"
+
+namespace jamvib::detail {
+
+/// Diameters and masses positive and finite, positions finite (Packing::validate's checks of
+/// each disk, after its sizes); messages name disk first + i and \p source.
+void check_disk_values(const Packing& p, const std::string& source, std::size_t first);
+
+/// The first of the items of rank \p rank when \p n items are split evenly over \p ranks
+/// ranks in order (the first n mod ranks ranks take one more).
+constexpr std::size_t even_split_first(std::size_t n, std::size_t rank, std::size_t ranks) noexcept {
+    return rank * (n / ranks) + (rank < n % ranks ? rank : n % ranks);
+}
+
+}  // namespace jamvib::detail

@@ -1,0 +1,140 @@
+// read_packing_slab: a packing file read in parts, one even range of particles and of the
+// contact network a rank (HDF5 hyperslabs, each rank reading its own rows of the file).
+#include "jamvib/packing_slab.hpp"
+
+#include <mpi.h>
+
+#include <algorithm>
+#include <cmath>
+#include <exception>
+#include <limits>
+#include <numbers>
+#include <optional>
+
+#include "core/packing_checks.hpp"
+#include "import.hpp"
+#include "jamvib/error.hpp"
+#include "jamvib/parallel.hpp"
+#include "packing_file.hpp"
+
+namespace jamvib {
+
+namespace {
+
+/// Runs \p step on every rank; a failure on any rank is thrown on all (the lowest failing
+/// rank's), so that no rank goes on to the next collective alone.
+template <typename Step>
+void on_every_rank(Step step) {
+    std::exception_ptr failure;
+    try {
+        step();
+    } catch (...) {
+        failure = std::current_exception();
+    }
+    throw_if_any_rank_failed(failure);
+}
+
+}  // namespace
+
+bool packing_file_splits(const std::string& path) {
+    return detail::sniff_packing_format(path) == detail::ForeignFormat::none;
+}
+
+PackingSlab read_packing_slab(const std::string& path) {
+    const std::size_t rank = std::size_t(world_rank()), ranks = std::size_t(world_size());
+    const bool mpi = ranks > 1;
+    PackingSlab slab;
+    Packing part;  // this rank's rows, as a Packing for the per-disk checks
+    std::size_t first = 0;
+    std::optional<h5::File> file;
+    detail::PackingFile h;
+    on_every_rank([&] {
+        JAMVIB_VERIFY(packing_file_splits(path),
+                      path + ": another tool's format (extended XYZ, LAMMPS data) is read whole, not in parts");
+        file.emplace(h5::File::open_read(path));
+        h = detail::read_packing_header(*file, path);
+        first = detail::even_split_first(h.n, rank, ranks);
+        const std::size_t count = detail::even_split_first(h.n, rank + 1, ranks) - first;
+        part = detail::read_packing_rows(*file, h, path, first, count);
+        if (h.has_contacts) {
+            const std::size_t c0 = detail::even_split_first(h.n_contacts, rank, ranks);
+            part.contacts =
+                detail::read_contact_rows(*file, c0, detail::even_split_first(h.n_contacts, rank + 1, ranks) - c0);
+        }
+    });
+    // The open box's extent and the diameters' range are the whole packing's.
+    double extent[2] = {1.0, 1.0}, range[2] = {0.0, 0.0};  // range: −min, max
+    on_every_rank([&] {
+        if (!h.has_edges) {
+            const auto e = detail::open_box_extent(part);
+            extent[0] = e[0];
+            extent[1] = e[1];
+        }
+        range[0] = -std::numeric_limits<double>::infinity();
+        range[1] = -std::numeric_limits<double>::infinity();
+        for (double d : part.diameter) {
+            range[0] = std::max(range[0], -d);
+            range[1] = std::max(range[1], d);
+        }
+    });
+    if (mpi) {
+        MPI_Allreduce(MPI_IN_PLACE, extent, 2, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
+        MPI_Allreduce(MPI_IN_PLACE, range, 2, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
+    }
+    if (!h.has_edges) part.box.edges = {extent[0], extent[1]};
+    detail::GeometrySummary g;
+    g.min_diameter = -range[0];
+    g.max_diameter = range[1];
+    double sums[2] = {0.0, 0.0};  // Σ πσ²/4, disks off the two diameters
+    on_every_rank([&] {
+        // Packing::validate's checks, each disk named by its index in the file.
+        const std::size_t n = part.size();
+        for (int d = 0; d < 2; ++d)
+            JAMVIB_VERIFY(std::isfinite(part.box.edges[d]) && part.box.edges[d] > 0.0,
+                          path + ": /particles/all/box/edges: box edge " + std::to_string(d)
+                              + " must be positive and finite, got " + format_number(part.box.edges[d]));
+        if (part.mass.empty()) part.mass.assign(n, 1.0);
+        if (part.fixed.empty()) part.fixed.assign(n, 0);
+        if (part.rattler.empty()) part.rattler.assign(n, 0);
+        detail::check_disk_values(part, path, first);
+        for (const Contact& c : part.contacts)
+            JAMVIB_VERIFY(
+                c[0] >= 0 && c[1] >= 0 && c[0] < std::int64_t(h.n) && c[1] < std::int64_t(h.n) && c[0] != c[1],
+                path + ": /connectivity/contacts has an invalid pair (" + std::to_string(c[0]) + ", "
+                    + std::to_string(c[1]) + ") for " + std::to_string(h.n) + " particles");
+        const double alpha = part.parameters.alpha;
+        JAMVIB_VERIFY(std::isfinite(alpha) && alpha > 0.0,
+                      path + ": /parameters alpha must be positive and finite, got " + format_number(alpha));
+        detail::check_flag_values(path, part, first);
+        detail::check_disk_diameters(path, part, first);
+        for (double d : part.diameter) {
+            sums[0] += std::numbers::pi * d * d / 4.0;
+            sums[1] += d == g.min_diameter || d == g.max_diameter ? 0.0 : 1.0;
+        }
+    });
+    if (mpi) MPI_Allreduce(MPI_IN_PLACE, sums, 2, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
+    g.phi = sums[0] / part.box.area();
+    g.two_values = sums[1] == 0.0;
+    on_every_rank([&] { detail::check_box_geometry(path, part.box, g); });
+    on_every_rank([&] {
+        detail::check_disk_positions(path, part, first);
+        detail::check_parameters(path, part.parameters, g, *file);
+        file->close();
+    });
+    slab.box = part.box;
+    slab.parameters = part.parameters;
+    slab.total = h.n;
+    slab.index.resize(part.size());
+    for (std::size_t i = 0; i < part.size(); ++i) slab.index[i] = std::uint32_t(first + i);
+    slab.position = std::move(part.position);
+    slab.diameter = std::move(part.diameter);
+    slab.mass = std::move(part.mass);
+    slab.fixed = std::move(part.fixed);
+    slab.rattler = std::move(part.rattler);
+    slab.rattlers_given = h.has_rattler;
+    slab.contacts = std::move(part.contacts);
+    slab.contacts_given = h.has_contacts;
+    return slab;
+}
+
+}  // namespace jamvib
