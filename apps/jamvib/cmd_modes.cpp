@@ -5,6 +5,7 @@
 #include <exception>
 #include <fstream>
 #include <limits>
+#include <optional>
 #include <sstream>
 
 #include "accuracy_cli.hpp"
@@ -131,9 +132,15 @@ int run_modes(const ModesArgs& a, CLI::App& app) {
     const Layout layout = parse_layout(a.layout, "--layout");
     const double memory = app.count("--memory-per-rank") ? parse_memory(a.memory) : 0.0;
     const auto check = a.plan ? nullptr : check_output(a.output, {a.file});  // before the solve
-    const Packing packing = read_packing(a.file);
-    PairLaw law{a.alpha_given ? a.alpha : packing.parameters.alpha,
-                a.sides.empty() ? packing.parameters.sides : parse_sides(a.sides, "--sides"), 1.0};
+    // The distributed layout under mpirun reads the file in parts: no rank holds the packing.
+    const bool in_parts = !a.plan && world_size() > 1 && layout == Layout::distributed && packing_file_splits(a.file);
+    std::optional<Packing> whole;
+    std::optional<PackingSlab> slab;
+    if (in_parts) slab.emplace(read_packing_slab(a.file));
+    else whole.emplace(read_packing(a.file));
+    const PackingParameters& parameters = in_parts ? slab->parameters : whole->parameters;
+    PairLaw law{a.alpha_given ? a.alpha : parameters.alpha,
+                a.sides.empty() ? parameters.sides : parse_sides(a.sides, "--sides"), 1.0};
     JAMVIB_VERIFY(std::isfinite(law.alpha) && law.alpha > 0,
                   "--alpha: expected a positive exponent, got " + format_number(law.alpha));
     SpectrumRequest request;
@@ -162,10 +169,13 @@ int run_modes(const ModesArgs& a, CLI::App& app) {
     }
     request.tuning.layout = layout;
     request.tuning.memory_per_rank = memory;
-    if (a.plan) return print_plan(a, plan_spectrum(packing, law, request));
+    if (a.plan) return print_plan(a, plan_spectrum(*whole, law, request));
     Progress progress("modes");
     progress.update("solving (" + a.solver + ")", 0.1);
-    const Spectrum s = compute_spectrum(packing, law, request);
+    const Spectrum s =
+        in_parts ? compute_spectrum(*slab, law, request, a.file) : compute_spectrum(*whole, law, request);
+    slab.reset();
+    whole.reset();
     progress.done();
     const ModeFileMetadata meta{a.file, law.alpha, law.sides, request.hessian.stressed, request.hessian.mass_weighted};
     if (world_size() > 1) {

@@ -20,6 +20,7 @@
 #include "jamvib/neighbors.hpp"
 #include "jamvib/observers.hpp"
 #include "jamvib/packing.hpp"
+#include "jamvib/packing_slab.hpp"
 #include "jamvib/parallel.hpp"
 #include "jamvib/peaks.hpp"
 #include "jamvib/precision.hpp"

@@ -18,6 +18,7 @@
 #include "jamvib/hessian.hpp"
 #include "jamvib/law.hpp"
 #include "jamvib/packing.hpp"
+#include "jamvib/packing_slab.hpp"
 
 namespace jamvib {
 
@@ -230,6 +231,17 @@ double node_memory_per_rank();
 /// request.distributed is false. Zero modes beyond the deflated translations are counted in
 /// n_zero_unexpected, never silently dropped.
 Spectrum compute_spectrum(const Packing& packing, const PairLaw& law, const SpectrumRequest& request = {});
+
+/// compute_spectrum of a packing held in parts over the ranks (PackingSlab), collective over
+/// MPI_COMM_WORLD: the disks are placed in space first (each rank receives the strips its rows
+/// of K lie in, with a halo), the file's claims about neighbours are checked there (\p source
+/// names it in messages: coincident disks, the network against the geometry, the rattler
+/// flags), and K is assembled by rows with nothing of size N on any rank. Runs the SLEPc
+/// routes in the distributed layout (on one rank: the one-rank routes): the lowest K by
+/// shift-and-invert, a range or all modes by slicing. Refuses Layout::replicated on several
+/// ranks and the dense solver, which need the whole packing.
+Spectrum compute_spectrum(const PackingSlab& slab, const PairLaw& law, const SpectrumRequest& request,
+                          const std::string& source = "packing");
 
 /// Dense route (LAPACK through OpenBLAS: dsytrd, dstedc and a blocked back-transform): all
 /// non-trivial modes, filtered by the request (lowest K or frequency range). Runs on the calling rank only.

@@ -4,14 +4,16 @@
 #include <numbers>
 #include <sstream>
 
+#include "core/packing_checks.hpp"
 #include "jamvib/error.hpp"
 
 namespace jamvib {
 
 double Packing::packing_fraction() const noexcept {
-    double covered = 0.0;
-    for (double d : diameter) covered += d * d;
-    return covered * std::numbers::pi / 4.0 / box.area();
+    // Compensated: a sum over parts of the packing (read_packing_slab) gives the same φ.
+    detail::CompensatedSum covered;
+    for (double d : diameter) covered.add(d * d);
+    return covered.value() * std::numbers::pi / 4.0 / box.area();
 }
 
 std::size_t Packing::mobile_nonrattler_count() const noexcept {
@@ -56,6 +58,22 @@ void check_size(const std::vector<T>& v, std::size_t expected, const std::string
 }
 }  // namespace
 
+void detail::check_disk_values(const Packing& p, const std::string& source, std::size_t first) {
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        JAMVIB_VERIFY(std::isfinite(p.diameter[i]) && p.diameter[i] > 0.0,
+                      source + ": /particles/all/diameter of particle " + std::to_string(first + i)
+                          + " must be positive and finite, got " + format_number(p.diameter[i]));
+        JAMVIB_VERIFY(std::isfinite(p.mass[i]) && p.mass[i] > 0.0,
+                      source + ": /particles/all/mass of particle " + std::to_string(first + i)
+                          + " must be positive and finite, got " + format_number(p.mass[i]));
+        JAMVIB_VERIFY(
+            std::isfinite(p.position[2 * i]) && std::isfinite(p.position[2 * i + 1]),
+            source + ": /particles/all/position of particle " + std::to_string(first + i) + " is NaN or infinite");
+    }
+    for (double v : p.position_low)
+        JAMVIB_VERIFY(std::isfinite(v), source + ": /particles/all/position_low has NaN or infinite entries");
+}
+
 void Packing::validate(const std::string& source) {
     const std::size_t n = diameter.size();
     JAMVIB_VERIFY(n >= 1, source + ": the packing has no particles");
@@ -76,18 +94,7 @@ void Packing::validate(const std::string& source) {
     check_size(species, n, source, "/particles/all/species");
     check_size(fixed, n, source, "/particles/all/fixed");
     check_size(rattler, n, source, "/particles/all/rattler");
-    for (std::size_t i = 0; i < n; ++i) {
-        JAMVIB_VERIFY(std::isfinite(diameter[i]) && diameter[i] > 0.0,
-                      source + ": /particles/all/diameter of particle " + std::to_string(i)
-                          + " must be positive and finite, got " + format_number(diameter[i]));
-        JAMVIB_VERIFY(std::isfinite(mass[i]) && mass[i] > 0.0,
-                      source + ": /particles/all/mass of particle " + std::to_string(i)
-                          + " must be positive and finite, got " + format_number(mass[i]));
-        JAMVIB_VERIFY(std::isfinite(position[2 * i]) && std::isfinite(position[2 * i + 1]),
-                      source + ": /particles/all/position of particle " + std::to_string(i) + " is NaN or infinite");
-    }
-    for (double v : position_low)
-        JAMVIB_VERIFY(std::isfinite(v), source + ": /particles/all/position_low has NaN or infinite entries");
+    detail::check_disk_values(*this, source, 0);
     for (const Contact& c : contacts) {
         JAMVIB_VERIFY(c[0] >= 0 && c[1] >= 0 && c[0] < std::int64_t(n) && c[1] < std::int64_t(n) && c[0] != c[1],
                       source + ": /connectivity/contacts has an invalid pair (" + std::to_string(c[0]) + ", "

@@ -1,6 +1,7 @@
 #pragma once
 // Internal: the per-disk part of Packing::validate, for parts of a packing (slabs) whose
 // disk 0 is disk `first` of the whole.
+#include <cmath>
 #include <cstddef>
 #include <string>
 
@@ -11,6 +12,18 @@ namespace jamvib::detail {
 /// Diameters and masses positive and finite, positions finite (Packing::validate's checks of
 /// each disk, after its sizes); messages name disk first + i and \p source.
 void check_disk_values(const Packing& p, const std::string& source, std::size_t first);
+
+/// A compensated (Neumaier) sum: error O(ε) whatever the number of terms, so that a sum over
+/// the ranks' parts (added part by part) agrees with one over the whole to a few ulp.
+struct CompensatedSum {
+    double sum = 0, compensation = 0;
+    void add(double x) noexcept {
+        const double t = sum + x;
+        compensation += std::abs(sum) >= std::abs(x) ? (sum - t) + x : (x - t) + sum;
+        sum = t;
+    }
+    [[nodiscard]] double value() const noexcept { return sum + compensation; }
+};
 
 /// The first of the items of rank \p rank when \p n items are split evenly over \p ranks
 /// ranks in order (the first n mod ranks ranks take one more).

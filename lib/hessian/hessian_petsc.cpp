@@ -5,6 +5,7 @@
 #include <cmath>
 #include <numeric>
 
+#include "core/packing_checks.hpp"
 #include "linalg/index_range.hpp"
 
 namespace jamvib::detail {
@@ -24,11 +25,39 @@ int comm_size(MPI_Comm comm) {
 
 }  // namespace
 
-DofLayout make_dof_layout(const Packing& packing, MPI_Comm comm) {
+Strips make_strips(const Box& box, double max_diameter) {
+    Strips s;
+    s.edge = box.edges[1];
+    s.periodic = box.periodic;
+    const double want = max_diameter > 0 ? 2.0 * max_diameter : 1.0;
+    s.count = std::max<std::int64_t>(1, std::int64_t(std::floor(s.edge / want)));
+    s.height = s.edge / double(s.count);
+    return s;
+}
+
+double wrapped(double x, double edge, bool periodic) noexcept { return periodic ? x - edge * std::floor(x / edge) : x; }
+
+std::int64_t Strips::of(double y) const noexcept {
+    const double u = std::floor(wrapped(y, edge, periodic) / height);
+    // Clamped in floating point: an open box's outer strips take what lies beyond them, and
+    // a wrapped y that rounds up to L belongs to the last strip.
+    return std::int64_t(std::clamp(u, 0.0, double(count - 1)));
+}
+
+bool Strips::adjacent(std::int64_t a, std::int64_t b) const noexcept {
+    const std::int64_t d = std::abs(a - b);
+    return d <= 1 || (periodic && d == count - 1);
+}
+
+std::int64_t first_block_of_rank(std::int64_t n_blocks, std::int64_t rank, std::int64_t ranks) noexcept {
+    return std::int64_t(even_split_first(std::size_t(n_blocks), std::size_t(rank), std::size_t(ranks)));
+}
+
+DofLayout make_dof_layout(const Packing& packing, MPI_Comm comm, std::vector<std::int64_t>& block_of_disk) {
     DofLayout L;
     const std::size_t n = packing.size();
     L.n = n;
-    L.block_of_disk.assign(n, -1);
+    block_of_disk.assign(n, -1);
     const bool has_fixed = packing.fixed.size() == n;
     const bool has_rattler = packing.rattler.size() == n;
     double dmax = 0.0;
@@ -42,39 +71,63 @@ DofLayout make_dof_layout(const Packing& packing, MPI_Comm comm) {
         L.n_rattlers += rattler ? 1 : 0;
         if (!fixed && !rattler) kept.push_back(std::uint32_t(i));
     }
-    // Strips two diameters high, ordered by x inside a strip: contiguous row ranges are
-    // compact slabs, so few rows couple to another rank. Ties keep the disk order, so the
-    // layout is the same on every rank.
-    const double h = dmax > 0 ? 2.0 * dmax : 1.0;
-    auto strip = [&](std::uint32_t i) { return std::floor(packing.position[2 * i + 1] / h); };
-    std::stable_sort(kept.begin(), kept.end(), [&](std::uint32_t a, std::uint32_t b) {
-        const double sa = strip(a), sb = strip(b);
-        if (sa != sb) return sa < sb;
-        return packing.position[2 * a] < packing.position[2 * b];
-    });
-    L.disk_of_block = kept;
+    // Contiguous row ranges are compact slabs, so few rows couple to another rank. Ties keep
+    // the disk order, so the layout is the same on every rank.
+    const Strips strips = make_strips(packing.box, dmax);
+    const double lx = packing.box.edges[0];
+    const bool periodic = packing.box.periodic;
+    std::vector<std::pair<std::int64_t, double>> key(n);
+    for (std::uint32_t i : kept)
+        key[i] = {strips.of(packing.position[2 * i + 1]), wrapped(packing.position[2 * i], lx, periodic)};
+    std::stable_sort(kept.begin(), kept.end(), [&](std::uint32_t a, std::uint32_t b) { return key[a] < key[b]; });
     L.n_blocks = std::int64_t(kept.size());
-    for (std::int64_t b = 0; b < L.n_blocks; ++b) L.block_of_disk[kept[std::size_t(b)]] = b;
+    for (std::int64_t b = 0; b < L.n_blocks; ++b) block_of_disk[kept[std::size_t(b)]] = b;
     const std::int64_t size = comm_size(comm), rank = comm_rank(comm);
-    const std::int64_t base = L.n_blocks / size, extra = L.n_blocks % size;
-    L.first_block = rank * base + std::min(rank, extra);
-    L.end_block = L.first_block + base + (rank < extra ? 1 : 0);
+    L.first_block = first_block_of_rank(L.n_blocks, rank, size);
+    L.end_block = first_block_of_rank(L.n_blocks, rank + 1, size);
+    L.owned_disks.assign(kept.begin() + L.first_block, kept.begin() + L.end_block);
+    L.disk_of_block = std::move(kept);
     L.translations = packing.box.periodic && L.n_fixed == 0;
     return L;
 }
 
+std::vector<std::uint32_t> gathered_disks_of_blocks(const DofLayout& L, MPI_Comm comm) {
+    if (!L.disk_of_block.empty() || L.n_blocks == 0) return L.disk_of_block;
+    const int ranks = comm_size(comm);
+    std::vector<int> counts(static_cast<std::size_t>(ranks)), displs(static_cast<std::size_t>(ranks));
+    for (int q = 0; q < ranks; ++q) {
+        displs[std::size_t(q)] = int(first_block_of_rank(L.n_blocks, q, ranks));
+        counts[std::size_t(q)] = int(first_block_of_rank(L.n_blocks, q + 1, ranks)) - displs[std::size_t(q)];
+    }
+    std::vector<std::uint32_t> all(std::size_t(L.n_blocks));
+    MPI_Allgatherv(L.owned_disks.data(), int(L.owned_disks.size()), MPI_UINT32_T, all.data(), counts.data(),
+                   displs.data(), MPI_UINT32_T, comm);
+    return all;
+}
+
 DistributedHessian assemble_hessian(const Packing& packing, const PairLaw& law, const HessianOptions& options,
                                     MPI_Comm comm) {
+    std::vector<std::int64_t> block_of_disk;
+    DofLayout layout = make_dof_layout(packing, comm, block_of_disk);
+    const std::vector<std::uint32_t> owned = layout.owned_disks;
+    return assemble_hessian(packing, block_of_disk, owned, std::move(layout), law, options, comm);
+}
+
+DistributedHessian assemble_hessian(const Packing& packing, const std::vector<std::int64_t>& block_of_disk,
+                                    const std::vector<std::uint32_t>& owned_local, DofLayout layout, const PairLaw& law,
+                                    const HessianOptions& options, MPI_Comm comm) {
     DistributedHessian H;
-    H.layout = make_dof_layout(packing, comm);
+    H.layout = std::move(layout);
     const DofLayout& L = H.layout;
     // Only the pairs that touch this rank's rows: a pair between two other ranks' disks
     // would be evaluated and stored here only to be skipped.
     std::vector<char> touches(packing.size(), 0);
-    for (std::int64_t b = L.first_block; b < L.end_block; ++b) touches[L.disk_of_block[std::size_t(b)]] = 1;
+    for (std::uint32_t d : owned_local) touches[d] = 1;
     const std::vector<PairBlock> blocks = pair_blocks_touching(packing, law, options, touches);
     touches = {};
     const bool weighted = options.mass_weighted && packing.mass.size() == packing.size();
+    if (weighted)
+        for (std::uint32_t d : owned_local) H.owned_sqrt_mass.push_back(std::sqrt(packing.mass[d]));
     const std::int64_t lo = L.first_block, hi = L.end_block, nloc = hi - lo;
     auto owned = [&](std::int64_t b) { return b >= lo && b < hi; };
 
@@ -83,7 +136,7 @@ DistributedHessian assemble_hessian(const Packing& packing, const PairLaw& law, 
     std::vector<std::int64_t> start(std::size_t(nloc) + 1, 0);
     for (std::int64_t r = 0; r < nloc; ++r) start[std::size_t(r) + 1] = 1;
     for (const PairBlock& b : blocks) {
-        const std::int64_t I = L.block_of_disk[b.i], J = L.block_of_disk[b.j];
+        const std::int64_t I = block_of_disk[b.i], J = block_of_disk[b.j];
         if (I >= 0 && J >= 0) {
             if (owned(I)) ++start[std::size_t(I - lo) + 1];
             if (owned(J)) ++start[std::size_t(J - lo) + 1];
@@ -94,7 +147,7 @@ DistributedHessian assemble_hessian(const Packing& packing, const PairLaw& law, 
     std::vector<std::int64_t> fill(start.begin(), start.end() - 1);
     for (std::int64_t r = 0; r < nloc; ++r) cols[std::size_t(fill[std::size_t(r)]++)] = lo + r;
     for (const PairBlock& b : blocks) {
-        const std::int64_t I = L.block_of_disk[b.i], J = L.block_of_disk[b.j];
+        const std::int64_t I = block_of_disk[b.i], J = block_of_disk[b.j];
         if (I < 0 || J < 0) continue;
         if (owned(I)) cols[std::size_t(fill[std::size_t(I - lo)]++)] = J;
         if (owned(J)) cols[std::size_t(fill[std::size_t(J - lo)]++)] = I;
@@ -131,7 +184,7 @@ DistributedHessian assemble_hessian(const Packing& packing, const PairLaw& law, 
     const PetscScalar zero[4] = {0, 0, 0, 0};
     for (std::int64_t r = lo; r < hi; ++r) add(r, r, zero);
     for (const PairBlock& b : blocks) {
-        const std::int64_t I = L.block_of_disk[b.i], J = L.block_of_disk[b.j];
+        const std::int64_t I = block_of_disk[b.i], J = block_of_disk[b.j];
         const bool oi = I >= 0 && owned(I), oj = J >= 0 && owned(J);
         if (!oi && !oj) continue;
         const double mi = weighted ? packing.mass[b.i] : 1.0, mj = weighted ? packing.mass[b.j] : 1.0;
@@ -174,20 +227,18 @@ DistributedHessian assemble_hessian(const Packing& packing, const PairLaw& law, 
     return H;
 }
 
-std::vector<petsc::VecHandle> translation_vectors(const Packing& packing, const DistributedHessian& hessian,
-                                                  bool mass_weighted) {
+std::vector<petsc::VecHandle> translation_vectors(const DistributedHessian& hessian) {
     std::vector<petsc::VecHandle> out;
     const DofLayout& L = hessian.layout;
     if (!L.translations || L.n_blocks == 0) return out;
-    const bool weighted = mass_weighted && packing.mass.size() == packing.size();
+    const bool weighted = !hessian.owned_sqrt_mass.empty();
     for (int d = 0; d < 2; ++d) {
         petsc::VecHandle v;
         JAMVIB_PETSC(MatCreateVecs(hessian.matrix.get(), v.out(), nullptr));
         PetscScalar* a = nullptr;
         JAMVIB_PETSC(VecGetArray(v.get(), &a));
         for (std::int64_t b = 0; b < L.local_blocks(); ++b) {
-            const std::uint32_t disk = L.disk_of_block[std::size_t(L.first_block + b)];
-            a[2 * b + d] = weighted ? std::sqrt(packing.mass[disk]) : 1.0;
+            a[2 * b + d] = weighted ? hessian.owned_sqrt_mass[std::size_t(b)] : 1.0;
             a[2 * b + 1 - d] = 0.0;
         }
         JAMVIB_PETSC(VecRestoreArray(v.get(), &a));

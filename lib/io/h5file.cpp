@@ -256,21 +256,33 @@ std::vector<hsize_t> File::shape(const std::string& dataset) const {
 namespace {
 // Reads a numeric dataset opened by File::open_numeric; with \p last_frame only the last
 // index of its first dimension (an H5MD time-dependent element), so memory scales with one
-// frame. Returns false if HDF5 fails.
+// frame; of that (frame) shape only rows [first_row, first_row + rows) of its first
+// dimension where \p rows is not `all_rows`. \p dims: the dataset's shape on entry, the
+// frame's on return (the whole frame's, not the rows'). Returns false if HDF5 fails.
+constexpr hsize_t all_rows = std::numeric_limits<hsize_t>::max();
 template <class T>
-bool read_values(hid_t d, std::vector<hsize_t>& dims, bool last_frame, std::vector<T>& out) {
-    if (!last_frame) {
+bool read_values(hid_t d, std::vector<hsize_t>& dims, bool last_frame, std::vector<T>& out, hsize_t first_row = 0,
+                 hsize_t rows = all_rows) {
+    if (!last_frame && rows == all_rows) {
         hsize_t count = 1;
         for (hsize_t v : dims) count *= v;
         out.assign(std::size_t(count), T{});
         return count == 0 || H5Dread(d, native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) >= 0;
     }
     std::vector<hsize_t> start(dims.size(), 0), frame = dims;
-    start[0] = dims[0] - 1;
-    frame[0] = 1;
+    if (last_frame) {
+        start[0] = dims[0] - 1;
+        frame[0] = 1;
+        dims.erase(dims.begin());
+    }
+    if (rows != all_rows) {
+        const std::size_t axis = last_frame ? 1 : 0;
+        if (frame.size() <= axis) return false;
+        start[axis] = first_row;
+        frame[axis] = rows;
+    }
     hsize_t count = 1;
     for (hsize_t v : frame) count *= v;
-    dims.erase(dims.begin());
     out.assign(std::size_t(count), T{});
     if (count == 0) return true;
     Handle file_space(H5Dget_space(d), H5Sclose);
@@ -281,28 +293,37 @@ bool read_values(hid_t d, std::vector<hsize_t>& dims, bool last_frame, std::vect
 }
 }  // namespace
 
-#define JAMVIB_H5_READ(T, NAME, ELEMENT)                                                                           \
-    std::vector<T> File::NAME(const std::string& dataset, std::vector<hsize_t>* dims) const {                      \
-        std::vector<hsize_t> sh;                                                                                   \
-        Handle d = open_numeric(dataset, sh);                                                                      \
-        std::vector<T> out;                                                                                        \
-        if (!read_values(d.get(), sh, false, out)) fail("cannot read " + dataset + " (truncated file?)");          \
-        if (dims) *dims = sh;                                                                                      \
-        return out;                                                                                                \
-    }                                                                                                              \
-    std::vector<T> File::ELEMENT(const std::string& element, std::vector<hsize_t>* dims) const {                   \
-        const bool time_dependent = is_group(element);                                                             \
-        const std::string dataset = time_dependent ? element + "/value" : element;                                 \
-        std::vector<hsize_t> sh;                                                                                   \
-        Handle d = open_numeric(dataset, sh);                                                                      \
-        if (time_dependent && (sh.empty() || sh[0] == 0)) fail(dataset + " has no frames");                        \
-        std::vector<T> out;                                                                                        \
-        if (!read_values(d.get(), sh, time_dependent, out)) fail("cannot read " + dataset + " (truncated file?)"); \
-        if (dims) *dims = sh;                                                                                      \
-        return out;                                                                                                \
+#define JAMVIB_H5_READ(T, NAME, ELEMENT, ROWS)                                                                         \
+    std::vector<T> File::NAME(const std::string& dataset, std::vector<hsize_t>* dims) const {                          \
+        std::vector<hsize_t> sh;                                                                                       \
+        Handle d = open_numeric(dataset, sh);                                                                          \
+        std::vector<T> out;                                                                                            \
+        if (!read_values(d.get(), sh, false, out)) fail("cannot read " + dataset + " (truncated file?)");              \
+        if (dims) *dims = sh;                                                                                          \
+        return out;                                                                                                    \
+    }                                                                                                                  \
+    std::vector<T> File::ELEMENT(const std::string& element, std::vector<hsize_t>* dims) const {                       \
+        return ROWS(element, 0, all_rows, dims);                                                                       \
+    }                                                                                                                  \
+    std::vector<T> File::ROWS(const std::string& element, hsize_t first_row, hsize_t rows, std::vector<hsize_t>* dims) \
+        const {                                                                                                        \
+        const bool time_dependent = is_group(element);                                                                 \
+        const std::string dataset = time_dependent ? element + "/value" : element;                                     \
+        std::vector<hsize_t> sh;                                                                                       \
+        Handle d = open_numeric(dataset, sh);                                                                          \
+        if (time_dependent && (sh.empty() || sh[0] == 0)) fail(dataset + " has no frames");                            \
+        const std::size_t axis = time_dependent ? 1 : 0;                                                               \
+        if (rows != all_rows && (sh.size() <= axis || first_row > sh[axis] || rows > sh[axis] - first_row))            \
+            fail("cannot read rows " + std::to_string(first_row) + " + " + std::to_string(rows) + " of " + dataset     \
+                 + " of shape " + dims_text(sh));                                                                      \
+        std::vector<T> out;                                                                                            \
+        if (!read_values(d.get(), sh, time_dependent, out, first_row, rows))                                           \
+            fail("cannot read " + dataset + " (truncated file?)");                                                     \
+        if (dims) *dims = sh;                                                                                          \
+        return out;                                                                                                    \
     }
-JAMVIB_H5_READ(double, read_double, read_element_double)
-JAMVIB_H5_READ(std::int64_t, read_int64, read_element_int64)
+JAMVIB_H5_READ(double, read_double, read_element_double, read_element_rows_double)
+JAMVIB_H5_READ(std::int64_t, read_int64, read_element_int64, read_element_rows_int64)
 #undef JAMVIB_H5_READ
 
 std::vector<hsize_t> File::element_shape(const std::string& element) const {

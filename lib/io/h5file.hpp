@@ -85,6 +85,12 @@ public:
     [[nodiscard]] std::vector<double> read_element_double(const std::string& element, std::vector<hsize_t>* dims) const;
     [[nodiscard]] std::vector<std::int64_t> read_element_int64(const std::string& element,
                                                                std::vector<hsize_t>* dims) const;
+    /// Rows [first_row, first_row + rows) of the first dimension of an element's (last) frame;
+    /// \p dims receives the whole frame's shape. Input error if the rows are not all there.
+    [[nodiscard]] std::vector<double> read_element_rows_double(const std::string& element, hsize_t first_row,
+                                                               hsize_t rows, std::vector<hsize_t>* dims) const;
+    [[nodiscard]] std::vector<std::int64_t> read_element_rows_int64(const std::string& element, hsize_t first_row,
+                                                                    hsize_t rows, std::vector<hsize_t>* dims) const;
     [[nodiscard]] bool element_exists(const std::string& element) const;
 
     void write(const std::string& dataset, const std::vector<double>& data, const std::vector<hsize_t>& dims);

@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <limits>
 #include <random>
 #include <type_traits>
@@ -18,6 +19,7 @@
 #include "jamvib/analysis.hpp"
 #include "jamvib/io.hpp"
 #include "jamvib/neighbors.hpp"
+#include "packing_file.hpp"
 #include "temporaries.hpp"
 
 namespace jamvib {
@@ -140,53 +142,91 @@ void expect_shape(const std::string& file, const std::string& what, const std::v
 
 std::string pair_text(std::size_t i, std::size_t j) { return "(" + std::to_string(i) + ", " + std::to_string(j) + ")"; }
 
-// Box, diameters and positions within the ranges above (after Packing::validate has checked
-// sizes and finiteness), before any pair search.
-void check_geometry(const std::string& path, const Packing& p) {
-    const std::string dia = std::string(kAll) + "/diameter", pos = std::string(kAll) + "/position";
+}  // namespace
+
+namespace detail {
+
+GeometrySummary summarize_geometry(const Packing& p) {
+    GeometrySummary g;
     const auto [lo, hi] = std::minmax_element(p.diameter.begin(), p.diameter.end());
+    g.min_diameter = *lo;
+    g.max_diameter = *hi;
+    g.phi = p.packing_fraction();
+    for (double d : p.diameter) g.two_values = g.two_values && (d == *lo || d == *hi);
+    return g;
+}
+
+void check_disk_diameters(const std::string& path, const Packing& p, std::size_t first) {
+    const std::string dia = std::string(kAll) + "/diameter";
     for (std::size_t i = 0; i < p.size(); ++i)
         if (!(p.diameter[i] >= kMinDiameter && p.diameter[i] <= kMaxDiameter))
-            input_error(path + ": " + dia + " of particle " + std::to_string(i) + " is " + format_number(p.diameter[i])
-                        + ", outside [" + format_number(kMinDiameter) + ", " + format_number(kMaxDiameter)
-                        + "] (lengths are in units of the small-disk diameter)");
-    if (*hi > kMaxDiameterRatio * *lo)
-        input_error(path + ": " + dia + " ranges from " + format_number(*lo) + " to " + format_number(*hi)
-                    + ", a ratio above " + format_number(kMaxDiameterRatio));
-    for (int d = 0; d < 2; ++d)
-        if (p.box.edges[std::size_t(d)] > kMaxBoxEdge)
-            input_error(path + ": " + kAll + "/box/edges[" + std::to_string(d) + "] is "
-                        + format_number(p.box.edges[std::size_t(d)]) + ", above " + format_number(kMaxBoxEdge));
-    const double phi = p.packing_fraction();
-    if (!(phi <= kMaxPackingFraction))
-        input_error(path + ": the disks cover phi = " + format_number(phi) + " of the box (" + dia + " and " + kAll
-                    + "/box/edges), above " + format_number(kMaxPackingFraction));
+            input_error(path + ": " + dia + " of particle " + std::to_string(first + i) + " is "
+                        + format_number(p.diameter[i]) + ", outside [" + format_number(kMinDiameter) + ", "
+                        + format_number(kMaxDiameter) + "] (lengths are in units of the small-disk diameter)");
+}
+
+void check_disk_positions(const std::string& path, const Packing& p, std::size_t first) {
+    const std::string pos = std::string(kAll) + "/position";
     for (int d = 0; d < 2; ++d) {
         const double edge = p.box.edges[std::size_t(d)];
-        // A periodic edge below σ_max/2 puts a disk in contact with more than two of its own
-        // images per axis: no packing, and an unbounded image search.
-        if (p.box.periodic && edge < 0.5 * *hi)
-            input_error(path + ": " + kAll + "/box/edges[" + std::to_string(d) + "] is " + format_number(edge)
-                        + ", below half the largest diameter " + format_number(*hi));
         for (std::size_t i = 0; i < p.size(); ++i) {
             const double x = p.position[2 * i + std::size_t(d)];
             if (!(x >= -edge && x <= 2.0 * edge))
-                input_error(path + ": " + pos + " of particle " + std::to_string(i) + " has coordinate "
+                input_error(path + ": " + pos + " of particle " + std::to_string(first + i) + " has coordinate "
                             + std::to_string(d) + " = " + format_number(x) + ", outside the box [0, "
                             + format_number(edge) + "] by more than one box length");
         }
     }
+}
+
+void check_box_geometry(const std::string& path, const Box& box, const GeometrySummary& g) {
+    const std::string dia = std::string(kAll) + "/diameter";
+    if (g.max_diameter > kMaxDiameterRatio * g.min_diameter)
+        input_error(path + ": " + dia + " ranges from " + format_number(g.min_diameter) + " to "
+                    + format_number(g.max_diameter) + ", a ratio above " + format_number(kMaxDiameterRatio));
+    for (int d = 0; d < 2; ++d)
+        if (box.edges[std::size_t(d)] > kMaxBoxEdge)
+            input_error(path + ": " + kAll + "/box/edges[" + std::to_string(d) + "] is "
+                        + format_number(box.edges[std::size_t(d)]) + ", above " + format_number(kMaxBoxEdge));
+    if (!(g.phi <= kMaxPackingFraction))
+        input_error(path + ": the disks cover phi = " + format_number(g.phi) + " of the box (" + dia + " and " + kAll
+                    + "/box/edges), above " + format_number(kMaxPackingFraction));
+    for (int d = 0; d < 2; ++d) {
+        const double edge = box.edges[std::size_t(d)];
+        // A periodic edge below σ_max/2 puts a disk in contact with more than two of its own
+        // images per axis: no packing, and an unbounded image search.
+        if (box.periodic && edge < 0.5 * g.max_diameter)
+            input_error(path + ": " + kAll + "/box/edges[" + std::to_string(d) + "] is " + format_number(edge)
+                        + ", below half the largest diameter " + format_number(g.max_diameter));
+    }
+}
+
+void check_pile_up(const std::string& path, const Packing& p, std::size_t judged) {
+    const std::string pos = std::string(kAll) + "/position";
     const double candidates = pair_candidates(p, p.position.data(), 0.0);
     if (candidates > kCandidatesPerDisk * double(p.size()) + 65536.0)
         input_error(path + ": " + pos + " piles disks on top of each other: the pair search would examine "
-                    + format_number(candidates) + " candidate pairs for " + std::to_string(p.size())
-                    + " disks (at most " + format_number(kCandidatesPerDisk) + " per disk)");
+                    + format_number(candidates) + " candidate pairs for " + std::to_string(judged) + " disks (at most "
+                    + format_number(kCandidatesPerDisk) + " per disk)");
 }
 
-// The contact network against the geometry: a single-sided packing lists exactly the
-// pairs (with periodic images) at r < σ_ij, up to a rounding band; a double-sided one may
-// hold stretched bonds, but each listed image must exist and be near.
-void check_contacts(const std::string& path, const Packing& p) {
+}  // namespace detail
+
+namespace {
+
+// Box, diameters and positions within the ranges above (after Packing::validate has checked
+// sizes and finiteness), before any pair search.
+void check_geometry(const std::string& path, const Packing& p) {
+    detail::check_disk_diameters(path, p, 0);
+    detail::check_box_geometry(path, p.box, detail::summarize_geometry(p));
+    detail::check_disk_positions(path, p, 0);
+    detail::check_pile_up(path, p, p.size());
+}
+
+}  // namespace
+
+void detail::check_contacts(const std::string& path, const Packing& p, const std::vector<std::uint32_t>* global,
+                            const std::function<bool(std::uint32_t, std::uint32_t)>& judged) {
     const std::string con = "/connectivity/contacts";
     const double lx = p.box.edges[0], ly = p.box.edges[1];
     auto distance = [&](const Pair& q) {
@@ -194,27 +234,39 @@ void check_contacts(const std::string& path, const Packing& p) {
         const double dy = p.position[2 * q.i + 1] - p.position[2 * q.j + 1] + q.sy * ly;
         return std::sqrt(dx * dx + dy * dy);
     };
-    std::vector<Contact> listed = p.contacts;
+    auto name = [&](std::size_t i) { return global ? std::size_t((*global)[i]) : i; };
+    auto judge = [&](std::size_t i, std::size_t j) { return !judged || judged(std::uint32_t(i), std::uint32_t(j)); };
+    // A pair by its disks' names (whole-packing indices) for the order, and by p's indices.
+    struct Named {
+        std::size_t a, b, i, j;  // a < b: names; i, j: p's indices
+        bool operator<(const Named& o) const { return a != o.a ? a < o.a : b < o.b; }
+        bool operator==(const Named& o) const { return a == o.a && b == o.b; }
+    };
+    auto named = [&](std::size_t i, std::size_t j) {
+        return name(i) < name(j) ? Named{name(i), name(j), i, j} : Named{name(j), name(i), j, i};
+    };
+    std::vector<Named> listed;
+    for (const Contact& c : p.contacts)
+        if (judge(std::size_t(c[0]), std::size_t(c[1]))) listed.push_back(named(std::size_t(c[0]), std::size_t(c[1])));
     std::sort(listed.begin(), listed.end());
     if (p.parameters.sides == Sides::double_sided) {
         for (const Pair& q : network_pairs(p, p.position.data())) {
+            if (!judge(q.i, q.j)) continue;
             const double r = distance(q), sigma = p.sigma(q.i, q.j);
             if (!(r < (1.0 + kMaxBondStretch) * sigma))
-                input_error(path + ": " + con + " lists " + pair_text(q.i, q.j) + " at r = " + format_number(r)
-                            + ", more than " + format_number(kMaxBondStretch) + " sigma_ij = " + format_number(sigma)
-                            + " beyond touching");
+                input_error(path + ": " + con + " lists " + pair_text(name(q.i), name(q.j))
+                            + " at r = " + format_number(r) + ", more than " + format_number(kMaxBondStretch)
+                            + " sigma_ij = " + format_number(sigma) + " beyond touching");
         }
         // More listings of a pair than it has images within reach.
         for (std::size_t a = 0; a < listed.size();) {
             std::size_t b = a;
             while (b < listed.size() && listed[b] == listed[a]) ++b;
-            const double reach =
-                (1.0 + kMaxBondStretch) * p.sigma(std::size_t(listed[a][0]), std::size_t(listed[a][1]));
+            const double reach = (1.0 + kMaxBondStretch) * p.sigma(listed[a].i, listed[a].j);
             const double images =
                 p.box.periodic ? (std::floor(2.0 * reach / lx) + 1.0) * (std::floor(2.0 * reach / ly) + 1.0) : 1.0;
             if (double(b - a) > images)
-                input_error(path + ": " + con + " lists "
-                            + pair_text(std::size_t(listed[a][0]), std::size_t(listed[a][1])) + " "
+                input_error(path + ": " + con + " lists " + pair_text(listed[a].a, listed[a].b) + " "
                             + std::to_string(b - a) + " times");
             a = b;
         }
@@ -225,19 +277,20 @@ void check_contacts(const std::string& path, const Packing& p) {
     const double coordinate_band = kTouchingUlps * eps * std::max(lx, ly);
     auto band = [&](double sigma) { return kTouchingUlps * eps * sigma + coordinate_band; };
     const double sigma_max = *std::max_element(p.diameter.begin(), p.diameter.end());
-    std::vector<Contact> sure, maybe;
+    std::vector<Named> sure, maybe;
     for (const Pair& q : find_pairs(p, p.position.data(), 2.0 * band(sigma_max))) {
+        if (!judge(q.i, q.j)) continue;
         const double r = distance(q), sigma = p.sigma(q.i, q.j);
-        if (r < sigma - band(sigma)) sure.push_back({std::int64_t(q.i), std::int64_t(q.j)});
-        else if (r < sigma + band(sigma)) maybe.push_back({std::int64_t(q.i), std::int64_t(q.j)});
+        if (r < sigma - band(sigma)) sure.push_back(named(q.i, q.j));
+        else if (r < sigma + band(sigma)) maybe.push_back(named(q.i, q.j));
     }
     std::sort(sure.begin(), sure.end());
     std::sort(maybe.begin(), maybe.end());
-    auto describe = [&](const Contact& c) {
+    auto describe = [&](const Named& c) {
         double dx, dy;
-        p.separation(std::size_t(c[0]), std::size_t(c[1]), dx, dy);
-        return pair_text(std::size_t(c[0]), std::size_t(c[1])) + " (r = " + format_number(std::hypot(dx, dy))
-               + ", sigma_ij = " + format_number(p.sigma(std::size_t(c[0]), std::size_t(c[1]))) + ")";
+        p.separation(c.i, c.j, dx, dy);
+        return pair_text(c.a, c.b) + " (r = " + format_number(std::hypot(dx, dy))
+               + ", sigma_ij = " + format_number(p.sigma(c.i, c.j)) + ")";
     };
     // Walk the sorted lists: each sure contact is listed once per image in contact, and each
     // further listing is a pair (image) within the band.
@@ -264,18 +317,22 @@ void check_contacts(const std::string& path, const Packing& p) {
                     + " (every pair with r < sigma_ij is listed in a single-sided packing)");
 }
 
+namespace {}  // namespace
+
 // Rattler and fixed flags are 0 or 1.
-void check_flag_values(const std::string& path, const Packing& p) {
+void detail::check_flag_values(const std::string& path, const Packing& p, std::size_t first) {
     const std::string fix = std::string(kAll) + "/fixed", rat = std::string(kAll) + "/rattler";
     for (std::size_t i = 0; i < p.size(); ++i) {
         if (p.fixed[i] != 0 && p.fixed[i] != 1)
-            input_error(path + ": " + fix + " of particle " + std::to_string(i) + " is " + std::to_string(p.fixed[i])
-                        + ", not 0 or 1");
+            input_error(path + ": " + fix + " of particle " + std::to_string(first + i) + " is "
+                        + std::to_string(p.fixed[i]) + ", not 0 or 1");
         if (p.rattler[i] != 0 && p.rattler[i] != 1)
-            input_error(path + ": " + rat + " of particle " + std::to_string(i) + " is " + std::to_string(p.rattler[i])
-                        + ", not 0 or 1");
+            input_error(path + ": " + rat + " of particle " + std::to_string(first + i) + " is "
+                        + std::to_string(p.rattler[i]) + ", not 0 or 1");
     }
 }
+
+namespace {
 
 // The rattlers a file flags are those of its contact network.
 void check_rattlers(const std::string& path, const Packing& p) {
@@ -288,10 +345,13 @@ void check_rattlers(const std::string& path, const Packing& p) {
                         + " (fewer than 3 contacts to non-rattlers, iteratively; fixed disks never)");
 }
 
+}  // namespace
+
 // The /parameters attributes that describe the geometry agree with it.
-void check_parameters(const std::string& path, const Packing& p, const h5::File& f) {
+void detail::check_parameters(const std::string& path, const PackingParameters& parameters, const GeometrySummary& g,
+                              const h5::File& f) {
     const std::string par = "/parameters";
-    const double phi = p.packing_fraction();
+    const double phi = g.phi;
     const double tol = kParameterTolerance * std::max(1.0, phi);
     if (f.has_attribute(par, "phi")) {
         const double claimed = f.read_attribute_double(par, "phi");
@@ -299,7 +359,7 @@ void check_parameters(const std::string& path, const Packing& p, const h5::File&
             input_error(path + ": " + par + "@phi is " + format_number(claimed)
                         + " but the disks cover phi = " + format_number(phi) + " of the box");
     }
-    const double phi_j = p.parameters.phi_j, delta_phi = p.parameters.delta_phi;
+    const double phi_j = parameters.phi_j, delta_phi = parameters.delta_phi;
     if (f.has_attribute(par, "phi_j") && !std::isnan(phi_j) && !(phi_j > 0.0 && phi_j <= kMaxPackingFraction))
         input_error(path + ": " + par + "@phi_j is " + format_number(phi_j) + ", outside (0, "
                     + format_number(kMaxPackingFraction) + "]");
@@ -309,27 +369,26 @@ void check_parameters(const std::string& path, const Packing& p, const h5::File&
         input_error(path + ": " + par + "@delta_phi is " + format_number(delta_phi) + " but phi - phi_j = "
                     + format_number(phi) + " - " + format_number(phi_j) + " = " + format_number(phi - phi_j));
     if (f.has_attribute(par, "diameter_ratio")) {
-        const double ratio = p.parameters.diameter_ratio;
-        const auto [lo, hi] = std::minmax_element(p.diameter.begin(), p.diameter.end());
+        const double ratio = parameters.diameter_ratio;
+        const double lo = g.min_diameter, hi = g.max_diameter;
         // Only a bidisperse or monodisperse packing has one ratio (polydisperse ones keep the default).
-        bool two_values = true;
-        for (double d : p.diameter) two_values = two_values && (d == *lo || d == *hi);
-        if (two_values && *hi > *lo && !(std::abs(ratio - *hi / *lo) <= kParameterTolerance * ratio))
+        if (g.two_values && hi > lo && !(std::abs(ratio - hi / lo) <= kParameterTolerance * ratio))
             input_error(path + ": " + par + "@diameter_ratio is " + format_number(ratio) + " but the diameters are "
-                        + format_number(*lo) + " and " + format_number(*hi) + " (ratio " + format_number(*hi / *lo)
-                        + ")");
+                        + format_number(lo) + " and " + format_number(hi) + " (ratio " + format_number(hi / lo) + ")");
     }
 }
 
-}  // namespace
+namespace detail {
 
-Packing read_packing(const std::string& path) {
-    // Other tools' files (extended XYZ, LAMMPS data) by their first lines; everything else,
-    // HDF5 or not, takes the HDF5 route and its checks.
-    if (const auto format = detail::sniff_packing_format(path); format != detail::ForeignFormat::none)
-        return detail::read_foreign_packing(path, format);
-    h5::File f = h5::File::open_read(path);
-    Packing p;
+std::array<double, 2> open_box_extent(const Packing& p) {
+    std::array<double, 2> hi{1.0, 1.0};
+    for (std::size_t i = 0; i < p.size(); ++i)
+        for (std::size_t k = 0; k < 2; ++k) hi[k] = std::max(hi[k], std::abs(p.position[2 * i + k]) + p.diameter[i]);
+    return hi;
+}
+
+PackingFile read_packing_header(const h5::File& f, const std::string& path) {
+    PackingFile h;
     const std::string all = kAll;
     const std::string pos = all + "/position", dia = all + "/diameter", low = all + "/position_low";
     const std::string box = all + "/box", con = "/connectivity/contacts", par = "/parameters";
@@ -344,22 +403,28 @@ Packing read_packing(const std::string& path) {
     // Pair indices are 32-bit.
     if (n > std::numeric_limits<std::uint32_t>::max() / 2)
         input_error(path + ": " + pos + " holds " + std::to_string(n) + " particles, more than supported");
+    h.n = std::size_t(n);
     if (!f.element_exists(dia)) input_error(path + ": missing dataset " + dia);
     expect_shape(path, dia, f.element_shape(dia), {n});
     const char* per_particle[] = {"mass", "species", "fixed", "rattler"};
     for (const char* name : per_particle)
         if (f.element_exists(all + "/" + name))
             expect_shape(path, all + "/" + name, f.element_shape(all + "/" + name), {n});
-    if (f.element_exists(low)) expect_shape(path, low, f.element_shape(low), {n, 2});
+    h.has_mass = f.element_exists(all + "/mass");
+    h.has_species = f.element_exists(all + "/species");
+    h.has_fixed = f.element_exists(all + "/fixed");
+    h.has_rattler = f.element_exists(all + "/rattler");
+    h.has_position_low = f.element_exists(low);
+    if (h.has_position_low) expect_shape(path, low, f.element_shape(low), {n, 2});
     if (!f.is_group(box)) input_error(path + ": missing group " + box);
-    const bool have_edges = f.element_exists(box + "/edges");
-    if (have_edges) {
+    h.has_edges = f.element_exists(box + "/edges");
+    if (h.has_edges) {
         d = f.element_shape(box + "/edges");
         if (d != std::vector<hsize_t>{2} && d != std::vector<hsize_t>{2, 2})
             input_error(path + ": " + box + "/edges must have shape [2] or [2, 2], got " + dims_text(d));
     }
-    const bool have_contacts = f.element_exists(con);
-    if (have_contacts && f.has_attribute(con, "particles_group")) {
+    h.has_contacts = f.element_exists(con);
+    if (h.has_contacts && f.has_attribute(con, "particles_group")) {
         // H5MD 1.1 stores an object reference; files of H5MD 1.0 writers (and older jamvib
         // files) a path string. Either must name the particles the pairs index.
         const std::string group = f.attribute_is_reference(con, "particles_group")
@@ -368,32 +433,12 @@ Packing read_packing(const std::string& path) {
         if (group != all && group != "all")
             input_error(path + ": " + con + "@particles_group names " + group + ", not " + all);
     }
-    if (have_contacts) {
+    if (h.has_contacts) {
         d = f.element_shape(con);
         if (!(d.size() == 2 && d[1] == 2) && d != std::vector<hsize_t>{0})
             input_error(path + ": " + con + " must have shape [Nc, 2], got " + dims_text(d));
+        h.n_contacts = d.size() == 2 ? std::size_t(d[0]) : 0;
     }
-
-    p.position = f.read_element_double(pos, &d);
-    p.diameter = f.read_element_double(dia, &d);
-    if (f.element_exists(all + "/mass")) p.mass = f.read_element_double(all + "/mass", &d);
-    auto read_int = [&](const std::string& name, auto& out) {
-        const std::string e = all + "/" + name;
-        if (!f.element_exists(e)) return;
-        const auto v = f.read_element_int64(e, &d);
-        using T = typename std::decay_t<decltype(out)>::value_type;
-        out.resize(v.size());
-        for (std::size_t i = 0; i < v.size(); ++i) {
-            // Out-of-range values must not wrap into valid-looking flags (256 → 0).
-            if (v[i] < std::numeric_limits<T>::min() || v[i] > std::numeric_limits<T>::max())
-                input_error(path + ": " + e + " of particle " + std::to_string(i) + " is " + std::to_string(v[i]));
-            out[i] = T(v[i]);
-        }
-    };
-    read_int("species", p.species);
-    read_int("fixed", p.fixed);
-    read_int("rattler", p.rattler);
-    if (f.element_exists(low)) p.position_low = f.read_element_double(low, &d);
 
     if (f.has_attribute(box, "dimension")) {
         const auto dim = f.read_attribute_int64(box, "dimension");
@@ -404,61 +449,106 @@ Packing read_packing(const std::string& path) {
     if (boundary.size() == 1) boundary.push_back(boundary[0]);
     if (boundary.size() != 2 || boundary[0] != boundary[1] || (boundary[0] != "periodic" && boundary[0] != "none"))
         input_error(path + ": " + box + "@boundary must be two equal entries, 'periodic' or 'none'");
-    p.box.periodic = boundary[0] == "periodic";
-    if (have_edges) {
+    h.box.periodic = boundary[0] == "periodic";
+    if (h.has_edges) {
         const auto e = f.read_element_double(box + "/edges", &d);
         if (d.size() == 1) {
-            p.box.edges = {e[0], e[1]};
+            h.box.edges = {e[0], e[1]};
         } else {  // H5MD edge vectors, one per row: only a rectangular box is supported
             if (e[1] != 0.0 || e[2] != 0.0)
                 input_error(path + ": " + box + "/edges has off-diagonal entries " + format_number(e[1]) + ", "
                             + format_number(e[2]) + ": a sheared box is not supported");
-            p.box.edges = {e[0], e[3]};
+            h.box.edges = {e[0], e[3]};
         }
-    } else if (p.box.periodic) {
+    } else if (h.box.periodic) {
         input_error(path + ": missing dataset " + box + "/edges (required for periodic boxes)");
-    } else {
-        double hi[2] = {1.0, 1.0};
-        for (hsize_t i = 0; i < n; ++i)
-            for (int k = 0; k < 2; ++k) hi[k] = std::max(hi[k], std::abs(p.position[2 * i + k]) + p.diameter[i]);
-        p.box.edges = {hi[0], hi[1]};
     }
 
-    if (have_contacts) {
-        const auto c = f.read_element_int64(con, &d);
-        p.contacts.resize(c.size() / 2);
-        for (std::size_t k = 0; k < p.contacts.size(); ++k)
-            p.contacts[k] = {std::min(c[2 * k], c[2 * k + 1]), std::max(c[2 * k], c[2 * k + 1])};
-    }
     if (f.exists(par)) {
         auto num = [&](const char* name, double& out) {
             if (f.has_attribute(par, name)) out = f.read_attribute_double(par, name);
         };
-        num("alpha", p.parameters.alpha);
-        num("phi_j", p.parameters.phi_j);
-        num("delta_phi", p.parameters.delta_phi);
-        num("diameter_ratio", p.parameters.diameter_ratio);
+        num("alpha", h.parameters.alpha);
+        num("phi_j", h.parameters.phi_j);
+        num("delta_phi", h.parameters.delta_phi);
+        num("diameter_ratio", h.parameters.diameter_ratio);
         if (f.has_attribute(par, "seed")) {
             if (f.attribute_is_integer(par, "seed")) {
                 // Seeds above 2^63 are stored as negative int64 (the writer's two's complement).
-                p.parameters.seed = std::uint64_t(f.read_attribute_int64(par, "seed"));
+                h.parameters.seed = std::uint64_t(f.read_attribute_int64(par, "seed"));
             } else {
                 const double seed = f.read_attribute_double(par, "seed");
                 if (!(seed >= 0.0 && seed < 18446744073709551616.0 && seed == std::floor(seed)))
                     input_error(path + ": " + par + "@seed is " + format_number(seed) + ", not a non-negative integer");
-                p.parameters.seed = std::uint64_t(seed);
+                h.parameters.seed = std::uint64_t(seed);
             }
         }
         if (f.has_attribute(par, "imported_from"))
-            p.parameters.imported_from = f.read_attribute_string(par, "imported_from");
+            h.parameters.imported_from = f.read_attribute_string(par, "imported_from");
         if (f.has_attribute(par, "sides"))
-            p.parameters.sides = parse_sides(f.read_attribute_string(par, "sides"), path + ": /parameters@sides");
+            h.parameters.sides = parse_sides(f.read_attribute_string(par, "sides"), path + ": /parameters@sides");
     }
+    return h;
+}
+
+Packing read_packing_rows(const h5::File& f, const PackingFile& h, const std::string& path, std::size_t first,
+                          std::size_t count) {
+    Packing p;
+    p.box = h.box;
+    p.parameters = h.parameters;
+    const std::string all = kAll;
+    std::vector<hsize_t> d;
+    auto rows_double = [&](const std::string& e) { return f.read_element_rows_double(e, first, count, &d); };
+    p.position = rows_double(all + "/position");
+    p.diameter = rows_double(all + "/diameter");
+    if (h.has_mass) p.mass = rows_double(all + "/mass");
+    auto read_int = [&](const std::string& name, bool present, auto& out) {
+        const std::string e = all + "/" + name;
+        if (!present) return;
+        const auto v = f.read_element_rows_int64(e, first, count, &d);
+        using T = typename std::decay_t<decltype(out)>::value_type;
+        out.resize(v.size());
+        for (std::size_t i = 0; i < v.size(); ++i) {
+            // Out-of-range values must not wrap into valid-looking flags (256 → 0).
+            if (v[i] < std::numeric_limits<T>::min() || v[i] > std::numeric_limits<T>::max())
+                input_error(path + ": " + e + " of particle " + std::to_string(first + i) + " is "
+                            + std::to_string(v[i]));
+            out[i] = T(v[i]);
+        }
+    };
+    read_int("species", h.has_species, p.species);
+    read_int("fixed", h.has_fixed, p.fixed);
+    read_int("rattler", h.has_rattler, p.rattler);
+    if (h.has_position_low) p.position_low = rows_double(all + "/position_low");
+    return p;
+}
+
+std::vector<Contact> read_contact_rows(const h5::File& f, std::size_t first, std::size_t count) {
+    std::vector<hsize_t> d;
+    const auto c = f.read_element_rows_int64("/connectivity/contacts", first, count, &d);
+    std::vector<Contact> out(c.size() / 2);
+    for (std::size_t k = 0; k < out.size(); ++k)
+        out[k] = {std::min(c[2 * k], c[2 * k + 1]), std::max(c[2 * k], c[2 * k + 1])};
+    return out;
+}
+
+}  // namespace detail
+
+Packing read_packing(const std::string& path) {
+    // Other tools' files (extended XYZ, LAMMPS data) by their first lines; everything else,
+    // HDF5 or not, takes the HDF5 route and its checks.
+    if (const auto format = detail::sniff_packing_format(path); format != detail::ForeignFormat::none)
+        return detail::read_foreign_packing(path, format);
+    h5::File f = h5::File::open_read(path);
+    const detail::PackingFile h = detail::read_packing_header(f, path);
+    Packing p = detail::read_packing_rows(f, h, path, 0, h.n);
+    if (!h.has_edges) p.box.edges = detail::open_box_extent(p);
+    if (h.has_contacts) p.contacts = detail::read_contact_rows(f, 0, h.n_contacts);
     const bool rattler_given = !p.rattler.empty();
     p.validate(path);
-    check_flag_values(path, p);
+    detail::check_flag_values(path, p, 0);
     check_geometry(path, p);
-    check_parameters(path, p, f);
+    detail::check_parameters(path, p.parameters, detail::summarize_geometry(p), f);
     f.close();
 
     // Coincident disks make every pair law singular (no direction): reject them.
@@ -468,7 +558,7 @@ Packing read_packing(const std::string& path) {
         if (dx * dx + dy * dy <= 1e-24 * p.sigma(q.i, q.j) * p.sigma(q.i, q.j))
             input_error(path + ": particles " + std::to_string(q.i) + " and " + std::to_string(q.j) + " coincide");
     }
-    if (have_contacts) check_contacts(path, p);
+    if (h.has_contacts) detail::check_contacts(path, p, nullptr, {});
     else p.contacts = find_contacts(p);
     if (rattler_given) check_rattlers(path, p);
     else p.rattler = find_rattlers(p, p.contacts);

@@ -85,7 +85,8 @@ PackingSlab read_packing_slab(const std::string& path) {
     detail::GeometrySummary g;
     g.min_diameter = -range[0];
     g.max_diameter = range[1];
-    double sums[2] = {0.0, 0.0};  // Σ πσ²/4, disks off the two diameters
+    detail::CompensatedSum covered;  // Σ σ², as Packing::packing_fraction
+    double off_two = 0.0;            // disks off the two diameters
     on_every_rank([&] {
         // Packing::validate's checks, each disk named by its index in the file.
         const std::size_t n = part.size();
@@ -108,13 +109,20 @@ PackingSlab read_packing_slab(const std::string& path) {
         detail::check_flag_values(path, part, first);
         detail::check_disk_diameters(path, part, first);
         for (double d : part.diameter) {
-            sums[0] += std::numbers::pi * d * d / 4.0;
-            sums[1] += d == g.min_diameter || d == g.max_diameter ? 0.0 : 1.0;
+            covered.add(d * d);
+            off_two += d == g.min_diameter || d == g.max_diameter ? 0.0 : 1.0;
         }
     });
-    if (mpi) MPI_Allreduce(MPI_IN_PLACE, sums, 2, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
-    g.phi = sums[0] / part.box.area();
-    g.two_values = sums[1] == 0.0;
+    // Each rank's compensated part, added in rank order on every rank: φ to a few ulp.
+    std::vector<double> parts(2 * ranks);
+    const double mine[2] = {covered.sum, covered.compensation};
+    if (mpi) MPI_Allgather(mine, 2, MPI_DOUBLE, parts.data(), 2, MPI_DOUBLE, MPI_COMM_WORLD);
+    else std::copy(mine, mine + 2, parts.begin());
+    detail::CompensatedSum whole;
+    for (double x : parts) whole.add(x);
+    if (mpi) MPI_Allreduce(MPI_IN_PLACE, &off_two, 1, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
+    g.phi = whole.value() * std::numbers::pi / 4.0 / part.box.area();
+    g.two_values = off_two == 0.0;
     on_every_rank([&] { detail::check_box_geometry(path, part.box, g); });
     on_every_rank([&] {
         detail::check_disk_positions(path, part, first);

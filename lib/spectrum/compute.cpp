@@ -5,9 +5,12 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <numeric>
+#include <optional>
 #include <string>
 
 #include "core/logging.hpp"
+#include "hessian/slab_placement.hpp"
 #include "jamvib/error.hpp"
 #include "jamvib/parallel.hpp"
 #include "jamvib/spectrum.hpp"
@@ -161,9 +164,8 @@ void solve_range(route::Problem& p) {
     p.s.certified = true;  // every part matched an inertia count
 }
 
-}  // namespace
-
-Spectrum compute_spectrum(const Packing& packing, const PairLaw& law, const SpectrumRequest& request) {
+/// The checks of a request that every route shares (compute_spectrum).
+void verify_request(const PairLaw& law, const SpectrumRequest& request) {
     law.validate();
     using Which = SpectrumRequest::Which;
     if (request.which == Which::lowest) JAMVIB_VERIFY(request.count > 0, "modes: --lowest K needs K >= 1");
@@ -171,6 +173,12 @@ Spectrum compute_spectrum(const Packing& packing, const PairLaw& law, const Spec
         JAMVIB_VERIFY(request.omega_max > request.omega_min && request.omega_min >= 0,
                       "modes: --range W1:W2 needs 0 <= W1 < W2, got " + format_number(request.omega_min) + ":"
                           + format_number(request.omega_max));
+}
+
+}  // namespace
+
+Spectrum compute_spectrum(const Packing& packing, const PairLaw& law, const SpectrumRequest& request) {
+    verify_request(law, request);
     const SolverKind kind = detail::resolve_solver(request, detail::reduced_rows(packing));
     if (kind == SolverKind::dense) {
         // Checked here, before the solve: the dense solver reads no PETSc option.
@@ -184,8 +192,13 @@ Spectrum compute_spectrum(const Packing& packing, const PairLaw& law, const Spec
     return slepc_spectrum(packing, law, request, kind);
 }
 
-Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const SpectrumRequest& user_request,
-                        SolverKind kind) {
+namespace {
+
+/// A SLEPc solve of \p kind in \p layout (Layout::automatic resolved by \p choose from the
+/// request with its option defaults), K assembled by \p assemble on the communicator it is
+/// given: the body every SLEPc entry shares.
+template <typename Choose, typename Assemble>
+Spectrum run_slepc(const SpectrumRequest& user_request, SolverKind kind, Choose choose, Assemble assemble) {
     JAMVIB_VERIFY(Session::active(), "modes: the SLEPc solvers need a jamvib::Session (PETSc is not initialized)");
     detail::verify_memory_per_rank(user_request.tuning.memory_per_rank);
     const petsc::ScopedOptions options(petsc::parse_options(user_request.solver_options, "modes: solver_options"),
@@ -195,7 +208,7 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
     JAMVIB_VERIFY(kind == SolverKind::shift_invert || kind == SolverKind::slicing,
                   "modes: slepc_spectrum runs shift-invert or slicing, not " + to_string(kind));
     const auto t0 = std::chrono::steady_clock::now();
-    const Layout layout = choose_layout(packing, law, request, kind);
+    const Layout layout = choose(request);
     const route::Team team = choose_team(request, layout);
     const petsc::ScopedOptions mumps_defaults(distributed_mumps_defaults(request, team), "modes: MUMPS defaults");
     // K is distributed over the ranks only where no team holds it whole on each rank.
@@ -203,7 +216,7 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
     route::Problem p(request, team, comm);
     p.s.solver = to_string(kind);
     p.s.layout = layout;
-    if (!route::prepare(p, packing, law)) return std::move(p.s);
+    if (!assemble(p)) return std::move(p.s);
     if (kind == SolverKind::shift_invert) {
         JAMVIB_VERIFY(request.which == SpectrumRequest::Which::lowest || request.which == SpectrumRequest::Which::all,
                       "modes: shift-invert computes the lowest K modes; use slicing for --range");
@@ -219,6 +232,46 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
     options.verify_used(request.distributed ? PETSC_COMM_WORLD : PETSC_COMM_SELF);  // collective as the solve
     p.s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return std::move(p.s);
+}
+
+}  // namespace
+
+Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const SpectrumRequest& user_request,
+                        SolverKind kind) {
+    return run_slepc(
+        user_request, kind, [&](const SpectrumRequest& r) { return choose_layout(packing, law, r, kind); },
+        [&](route::Problem& p) { return route::prepare(p, packing, law); });
+}
+
+Spectrum compute_spectrum(const PackingSlab& slab, const PairLaw& law, const SpectrumRequest& request,
+                          const std::string& source) {
+    verify_request(law, request);
+    JAMVIB_VERIFY(Session::active(),
+                  "modes: a packing held in parts needs a jamvib::Session (PETSc is not initialized)");
+    JAMVIB_VERIFY(request.distributed, "modes: a packing held in parts is solved over the ranks (request.distributed)");
+    JAMVIB_VERIFY(world_size() == 1 || request.tuning.layout != Layout::replicated,
+                  "modes: a packing held in parts runs the distributed layout; the replicated layout needs the "
+                  "whole packing on every rank (read_packing)");
+    JAMVIB_VERIFY(request.solver != SolverKind::dense,
+                  "modes: the dense solver needs the whole packing on one rank; a packing held in parts runs the "
+                  "SLEPc solvers");
+    using Which = SpectrumRequest::Which;
+    const SolverKind kind = request.which == Which::lowest && request.solver != SolverKind::slicing
+                                ? SolverKind::shift_invert
+                                : SolverKind::slicing;
+    return run_slepc(
+        request, kind,
+        [](const SpectrumRequest&) { return world_size() > 1 ? Layout::distributed : Layout::replicated; },
+        [&](route::Problem& p) {
+            std::optional<detail::PlacedDisks> placed;
+            placed.emplace(detail::place_slab(slab, source, p.comm));
+            std::vector<std::uint32_t> owned(std::size_t(placed->layout.local_blocks()));
+            std::iota(owned.begin(), owned.end(), 0u);
+            auto H = detail::assemble_hessian(placed->packing, placed->block, owned, std::move(placed->layout), law,
+                                              p.request.hessian, p.comm);
+            placed.reset();  // the halo and the pairs are done with before the solve
+            return route::prepare(p, std::move(H));
+        });
 }
 
 }  // namespace jamvib

@@ -162,7 +162,7 @@ StochasticOperator stochastic_operator(const Packing& packing, const PairLaw& la
     JAMVIB_VERIFY(Session::active(), w + ": the density of states from matrix-vector products needs a jamvib::Session");
     StochasticOperator op;
     op.hessian = assemble_hessian(packing, law, o.hessian, o.distributed ? PETSC_COMM_WORLD : PETSC_COMM_SELF);
-    op.translations = translation_vectors(packing, op.hessian, o.hessian.mass_weighted);
+    op.translations = translation_vectors(op.hessian);
     const std::int64_t dofs = 2 * op.hessian.layout.n_blocks - std::int64_t(op.translations.size());
     JAMVIB_VERIFY(dofs > 0, w + ": the packing has no non-trivial degrees of freedom (every disk a rattler or fixed)");
     op.dimension = std::size_t(dofs);
@@ -186,7 +186,7 @@ void fill_probe(Vec v, const StochasticOperator& op, std::uint64_t seed, std::si
     PetscScalar* a = nullptr;
     JAMVIB_PETSC(VecGetArray(v, &a));
     for (std::int64_t b = 0; b < L.local_blocks(); ++b) {
-        const std::uint32_t disk = L.disk_of_block[std::size_t(L.first_block + b)];
+        const std::uint32_t disk = L.owned_disks[std::size_t(b)];
         for (int c = 0; c < 2; ++c) a[2 * b + c] = rademacher(seed, probe, disk, c);
     }
     JAMVIB_PETSC(VecRestoreArray(v, &a));

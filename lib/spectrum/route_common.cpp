@@ -95,15 +95,19 @@ Problem::Problem(const SpectrumRequest& request, const Team& team, MPI_Comm comm
     : request(request), team(team), comm(comm), clock(s.stage_seconds) {}
 
 bool prepare(Problem& p, const Packing& packing, const PairLaw& law) {
+    return prepare(p, detail::assemble_hessian(packing, law, p.request.hessian, p.comm));
+}
+
+bool prepare(Problem& p, detail::DistributedHessian assembled) {
     Spectrum& s = p.s;
-    p.H = detail::assemble_hessian(packing, law, p.request.hessian, p.comm);
+    p.H = std::move(assembled);
     const detail::DofLayout& L = p.H.layout;
     p.clock.mark("assembly");
     s.n = L.n;
     s.n_rattlers = L.n_rattlers;
     s.n_dof = std::size_t(2 * L.n_blocks);
     if (L.n_blocks == 0) return false;
-    p.translations = detail::translation_vectors(packing, p.H, p.request.hessian.mass_weighted);
+    p.translations = detail::translation_vectors(p.H);
     for (const auto& t : p.translations) p.deflation.push_back(t.get());
     s.n_zero_removed = p.translations.size();
     p.nontrivial = s.n_dof - s.n_zero_removed;
@@ -207,10 +211,10 @@ void add_block_sums(const double* a, std::int64_t blocks, double sums[2]) {
     }
 }
 
-void scatter_to_disks(const detail::DofLayout& L, std::int64_t first_block, std::int64_t blocks, const double* a,
-                      double scale, std::vector<double>& full) {
+void scatter_to_disks(const std::uint32_t* disks, std::int64_t blocks, const double* a, double scale,
+                      std::vector<double>& full) {
     for (std::int64_t b = 0; b < blocks; ++b) {
-        const std::uint32_t disk = L.disk_of_block[std::size_t(first_block + b)];
+        const std::uint32_t disk = disks[b];
         full[2 * disk] = scale * a[2 * b];
         full[2 * disk + 1] = scale * a[2 * b + 1];
     }
@@ -235,7 +239,7 @@ void record_pair(const DistributedHessian& H, const SpectrumRequest& request, MP
     std::vector<double> full;
     if (request.vectors) {
         full.assign(2 * n, 0.0);
-        scatter_to_disks(L, L.first_block, L.local_blocks(), a, 1.0, full);
+        scatter_to_disks(L.owned_disks.data(), L.local_blocks(), a, 1.0, full);
     }
     JAMVIB_PETSC(VecRestoreArrayRead(v, &a));
     MPI_Allreduce(MPI_IN_PLACE, sums, 2, MPI_DOUBLE, MPI_SUM, comm);

@@ -40,45 +40,33 @@ void factor_on_team(Mat A, double sigma, const Team& team, std::optional<detail:
 }
 
 /// The move of eigenvector entries from K's rows to disk intervals (VectorsLayout::distributed):
-/// a rank's rows are its blocks in K's spatial order (detail::DofLayout), scattered over the
-/// disk order, and go to the ranks whose intervals hold their disks, one all-to-all a vector.
-/// The intervals: rank q holds as many mobile disks, in disk order, as it has blocks; the first
-/// interval starts at disk 0, each further one at its first mobile disk (a rattler between two
-/// ranks' mobile disks goes to the earlier rank), the last ends at N.
+/// a rank's rows are blocks in K's spatial order (detail::DofLayout), scattered over the disk
+/// order, and go to the ranks whose intervals hold their disks, one all-to-all a vector. The
+/// intervals split [0, N) evenly in disk order (rattlers included: each holds two entries a
+/// disk), as a slab read splits the packing file (read_packing_slab).
 class DiskIntervalExchange {
 public:
-    /// This rank's rows are blocks [first_block, first_block + blocks) of \p L (collective).
-    DiskIntervalExchange(const detail::DofLayout& L, std::int64_t first_block, std::int64_t blocks, MPI_Comm comm)
-        : comm_(comm) {
+    /// This rank's rows are \p blocks blocks, of the disks \p disks, of a packing of \p n
+    /// disks (collective).
+    DiskIntervalExchange(std::size_t n, const std::uint32_t* disks, std::int64_t blocks, MPI_Comm comm) : comm_(comm) {
         int rank = 0, ranks = 1;
         MPI_Comm_rank(comm, &rank);
         MPI_Comm_size(comm, &ranks);
         const auto P = std::size_t(ranks);
-        std::vector<std::int64_t> per_rank(P);
-        MPI_Allgather(&blocks, 1, MPI_INT64_T, per_rank.data(), 1, MPI_INT64_T, comm);
-        // starts[q]: the first disk of rank q's interval; starts[P] = N.
-        std::vector<std::size_t> starts(P + 1, L.n);
-        starts[0] = 0;
-        std::int64_t mobile = 0, before = per_rank[0];  // mobile disks passed; blocks before rank q
-        std::size_t q = 1;
-        for (std::size_t d = 0; d < L.n && q < P; ++d) {
-            if (L.block_of_disk[d] < 0) continue;
-            while (q < P && mobile == before) {  // rank q starts at this mobile disk (empty ranks too)
-                starts[q] = d;
-                before += per_rank[q++];
-            }
-            ++mobile;
-        }
-        first_disk_ = starts[std::size_t(rank)];
-        end_disk_ = starts[std::size_t(rank) + 1];
+        auto start = [&](std::size_t q) {
+            return std::size_t(detail::first_block_of_rank(std::int64_t(n), std::int64_t(q), std::int64_t(P)));
+        };
+        first_disk_ = start(std::size_t(rank));
+        end_disk_ = start(std::size_t(rank) + 1);
         // Counting sort of this rank's blocks by the rank that holds their disk.
         std::vector<int> owner(static_cast<std::size_t>(blocks));
         send_counts_.assign(P, 0);
         for (std::int64_t j = 0; j < blocks; ++j) {
-            const std::size_t disk = L.disk_of_block[std::size_t(first_block + j)];
-            const auto to = std::upper_bound(starts.begin(), starts.end() - 1, disk) - starts.begin() - 1;
+            std::size_t to = std::min(P - 1, std::size_t(disks[j]) * P / std::max<std::size_t>(n, 1));
+            while (to > 0 && disks[j] < start(to)) --to;  // the estimate is at most one off
+            while (to + 1 < P && disks[j] >= start(to + 1)) ++to;
             owner[std::size_t(j)] = int(to);
-            ++send_counts_[std::size_t(to)];
+            ++send_counts_[to];
         }
         send_displs_.assign(P, 0);
         std::partial_sum(send_counts_.begin(), send_counts_.end() - 1, send_displs_.begin() + 1);
@@ -88,7 +76,7 @@ public:
         for (std::int64_t j = 0; j < blocks; ++j) {
             const int at = fill[std::size_t(owner[std::size_t(j)])]++;
             send_order_[std::size_t(at)] = j;
-            send_disk[std::size_t(at)] = L.disk_of_block[std::size_t(first_block + j)];
+            send_disk[std::size_t(at)] = disks[j];
         }
         recv_counts_.assign(P, 0);
         MPI_Alltoall(send_counts_.data(), 1, MPI_INT, recv_counts_.data(), 1, MPI_INT, comm);
@@ -165,11 +153,17 @@ void record_split_pairs(Problem& p, const BlockPairs& pairs, detail::BlockOperat
     const auto P = std::size_t(ranks);
     const detail::DofLayout& L = H.layout;
     const bool distribute = request.vectors && request.vectors_layout == VectorsLayout::distributed && P > 1;
+    // The disks of this rank's rows: every block's disk is known where the whole packing is;
+    // from slabs only this rank's own, which are then its rows.
+    const auto first_block = std::int64_t(first_row / 2);
+    const std::uint32_t* disks = L.disk_of_block.empty() ? L.owned_disks.data() + (first_block - L.first_block)
+                                                         : L.disk_of_block.data() + first_block;
     std::optional<DiskIntervalExchange> exchange;
     std::vector<int> counts, displs;  // rows per rank, for gathering vectors
     std::vector<double> rows;
+    std::vector<std::uint32_t> all_disks;  // every block's disk, for gathered vectors
     if (distribute) {
-        exchange.emplace(L, std::int64_t(first_row / 2), std::int64_t(local / 2), comm);
+        exchange.emplace(L.n, disks, std::int64_t(local / 2), comm);
         s.vectors_layout = VectorsLayout::distributed;
         s.vectors_first_disk = exchange->first_disk();
         s.vectors_end_disk = exchange->end_disk();
@@ -181,6 +175,7 @@ void record_split_pairs(Problem& p, const BlockPairs& pairs, detail::BlockOperat
         MPI_Allgather(&mine, 1, MPI_INT, counts.data(), 1, MPI_INT, comm);
         MPI_Allgather(&first, 1, MPI_INT, displs.data(), 1, MPI_INT, comm);
         rows.resize(s.n_dof);
+        all_disks = detail::gathered_disks_of_blocks(L, comm);
     }
     for (Eigen::Index i = 0; i < count; ++i) {
         const double* v = sums.data() + 4 * i;
@@ -200,7 +195,8 @@ void record_split_pairs(Problem& p, const BlockPairs& pairs, detail::BlockOperat
         }
         MPI_Allgatherv(mine, int(local), MPI_DOUBLE, rows.data(), counts.data(), displs.data(), MPI_DOUBLE, comm);
         std::vector<double> full(2 * L.n, 0.0);
-        scatter_to_disks(L, 0, L.n_blocks, rows.data(), scale, full);  // every block's rows are in `rows` now
+        scatter_to_disks(all_disks.data(), L.n_blocks, rows.data(), scale,
+                         full);  // every block's rows are in `rows` now
         s.eigenvectors.insert(s.eigenvectors.end(), full.begin(), full.end());
     }
 }

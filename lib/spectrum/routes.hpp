@@ -91,6 +91,8 @@ struct Problem {
 /// Assembles K on p.comm, the translations, k_max and the zero threshold into \p p (stages
 /// "assembly", "k_max"); false (nothing solved) when no disk is mobile.
 bool prepare(Problem& p, const Packing& packing, const PairLaw& law);
+/// As prepare(p, packing, law) with K already assembled on p.comm (from slabs: place_slab).
+bool prepare(Problem& p, detail::DistributedHessian assembled);
 
 // --- shared steps (route_common.cpp) -------------------------------------------------------
 
@@ -167,10 +169,10 @@ double participation_ratio(double sum_e2, double sum_e4, std::size_t n);
 /// (x, y interleaved) to sums[0] and sums[1].
 void add_block_sums(const double* a, std::int64_t blocks, double sums[2]);
 
-/// Writes blocks [first_block, first_block + blocks) of the layout, held at \p a, times
-/// \p scale, into the full-layout vector \p full ([2N], disk-indexed; rattlers untouched).
-void scatter_to_disks(const detail::DofLayout& L, std::int64_t first_block, std::int64_t blocks, const double* a,
-                      double scale, std::vector<double>& full);
+/// Writes \p blocks blocks held at \p a, of the disks \p disks, times \p scale, into the
+/// full-layout vector \p full ([2N], disk-indexed; rattlers untouched).
+void scatter_to_disks(const std::uint32_t* disks, std::int64_t blocks, const double* a, double scale,
+                      std::vector<double>& full);
 
 /// Appends one eigenpair to \p s: \p v (normalized here) with eigenvalue \p k, its residual
 /// ‖Kv − kv‖ (r is workspace), participation and (optionally) the full-layout vector.

@@ -125,17 +125,16 @@ std::vector<double> gather_intervals(const Spectrum& s) {
 }  // namespace
 
 // The intervals: on 2 ranks each rank keeps one contiguous interval of disks, the intervals
-// tile [0, N) in rank order, each holds as many mobile disks as its rank's rows of K have
-// blocks (together all M), and a rattler lies between the two ranks' runs (the case the rule
-// settles). On 1 rank the vectors stay gathered. Both layouts: row-split (replicated) and the
-// distributed block route.
+// tile [0, N) in rank order and split it evenly (rattlers included, as read_packing_slab
+// splits the file), whatever the rows of K each rank holds. On 1 rank the vectors stay
+// gathered. Both layouts: row-split (replicated) and the distributed block route.
 TEST(MpiModeFile, VectorsByDiskIntervalsTileThePacking) {
     const Packing& p = packing();
     const PairLaw law{1.0, Sides::single, 1.0};
     const std::size_t n = p.size();
     std::size_t rattlers = 0;
     for (auto f : p.rattler) rattlers += f ? 1 : 0;
-    ASSERT_GE(rattlers, 4u) << "the packing needs rattlers at the cut";
+    ASSERT_GE(rattlers, 4u) << "the packing needs rattlers (whose entries are 0)";
     for (Layout layout : {Layout::replicated, Layout::distributed}) {
         const Spectrum s =
             slepc_spectrum(p, law, lowest(20, layout, VectorsLayout::distributed), SolverKind::shift_invert);
@@ -152,20 +151,12 @@ TEST(MpiModeFile, VectorsByDiskIntervalsTileThePacking) {
         MPI_Allgather(mine, 2, MPI_UINT64_T, all.data(), 2, MPI_UINT64_T, MPI_COMM_WORLD);
         EXPECT_EQ(all.front(), 0u);
         EXPECT_EQ(all.back(), n);
-        std::size_t mobile_total = 0;
-        for (int q = 0; q < world_size(); ++q) {
-            const std::size_t first = all[2 * std::size_t(q)], end = all[2 * std::size_t(q) + 1];
-            if (q > 0) EXPECT_EQ(first, all[2 * std::size_t(q) - 1]);
-            std::size_t mobile = 0;
-            for (std::size_t d = first; d < end; ++d) mobile += p.rattler[d] ? 0 : 1;
-            mobile_total += mobile;
-            if (q > 0 && first < n) EXPECT_FALSE(p.rattler[first]) << "rank " << q << " starts at a rattler";
+        const auto P = std::size_t(world_size());
+        for (std::size_t q = 0; q < P; ++q) {
+            if (q > 0) EXPECT_EQ(all[2 * q], all[2 * q - 1]);
+            const std::size_t size = all[2 * q + 1] - all[2 * q];
+            EXPECT_TRUE(size == n / P || size == n / P + 1) << "rank " << q << " holds " << size << " of " << n;
         }
-        EXPECT_EQ(mobile_total, n - rattlers);
-        // A rattler between rank 0's last mobile disk and rank 1's first: in rank 0's interval.
-        const std::size_t cut = all[2];
-        ASSERT_GT(cut, 0u);
-        EXPECT_TRUE(p.rattler[cut - 1]) << "no rattler at the cut (disk " << cut << "), layout " << to_string(layout);
         // This rank's rattler entries are 0.
         for (std::size_t k = 0; k < s.size(); ++k)
             for (std::size_t d = s.vectors_first_disk; d < s.vectors_end_disk; ++d)

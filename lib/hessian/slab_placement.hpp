@@ -1,0 +1,38 @@
+#pragma once
+// Internal: a packing held in slabs (PackingSlab: any split of its disks over the ranks)
+// placed in space for the distributed layout. Each rank receives the strips (Strips) its rows
+// of K lie in, and the strips beside them as a halo, so that it finds its pairs, checks its
+// part of the file's claims and assembles its rows with nothing of size N on any rank.
+#include <mpi.h>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "hessian/hessian_petsc.hpp"
+#include "jamvib/packing_slab.hpp"
+
+namespace jamvib::detail {
+
+/// One rank's disks after placement.
+struct PlacedDisks {
+    /// This rank's disks and their halo, in the whole packing's box: disks
+    /// [0, layout.local_blocks()) are this rank's blocks in block order; contacts are the
+    /// network's pairs (each image once) with at least one disk this rank owns, in this
+    /// packing's indices, and rattler flags are the network's.
+    Packing packing;
+    std::vector<std::uint32_t> global;  ///< [packing.size()] index in the whole packing
+    std::vector<std::int64_t> block;    ///< [packing.size()] block (−1: fixed or rattler)
+    std::vector<char> owned;            ///< [packing.size()] owned by this rank (each disk on one rank)
+    /// The layout: n_blocks, this rank's block range, owned_disks by whole-packing index;
+    /// disk_of_block stays empty.
+    DofLayout layout;
+};
+
+/// Places \p slab on \p comm (collective) and checks what the file behind it claims about
+/// neighbours, as read_packing does (\p source names it in messages): no pile of disks, no two
+/// coincident, the network against the geometry (if given) and the rattler flags against the
+/// network (if given; found from it otherwise). A failure on any rank is thrown on all.
+PlacedDisks place_slab(const PackingSlab& slab, const std::string& source, MPI_Comm comm);
+
+}  // namespace jamvib::detail
