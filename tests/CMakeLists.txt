@@ -41,8 +41,9 @@ foreach(dir ${JAMVIB_MPI_DIRS})
       add_executable(test_mpi_${module} ${srcs} ${CMAKE_CURRENT_SOURCE_DIR}/support/mpi_gtest_main.cpp)
       target_include_directories(test_mpi_${module} PRIVATE ${PROJECT_SOURCE_DIR}/lib ${CMAKE_CURRENT_SOURCE_DIR})
       target_link_libraries(test_mpi_${module} PRIVATE jamvib GTest::gtest PkgConfig::HDF5 MPI::MPI_CXX Eigen3::Eigen)
-      # The linalg tests build PETSc matrices by hand for the internal factorizations.
-      if(module STREQUAL "linalg")
+      # The linalg tests build PETSc matrices by hand for the internal factorizations; the
+      # hessian tests compare assembled ones.
+      if(module STREQUAL "linalg" OR module STREQUAL "hessian")
         target_link_libraries(test_mpi_${module} PRIVATE PkgConfig::SLEPC PkgConfig::PETSC)
       endif()
       foreach(np 1 2)
