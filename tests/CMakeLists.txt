@@ -41,12 +41,18 @@ foreach(dir ${JAMVIB_MPI_DIRS})
       add_executable(test_mpi_${module} ${srcs} ${CMAKE_CURRENT_SOURCE_DIR}/support/mpi_gtest_main.cpp)
       target_include_directories(test_mpi_${module} PRIVATE ${PROJECT_SOURCE_DIR}/lib ${CMAKE_CURRENT_SOURCE_DIR})
       target_link_libraries(test_mpi_${module} PRIVATE jamvib GTest::gtest PkgConfig::HDF5 MPI::MPI_CXX Eigen3::Eigen)
+      target_compile_definitions(test_mpi_${module} PRIVATE JAMVIB_FUZZ_CORPUS="${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus")
       # The linalg tests build PETSc matrices by hand for the internal factorizations; the
       # hessian tests compare assembled ones.
       if(module STREQUAL "linalg" OR module STREQUAL "hessian")
         target_link_libraries(test_mpi_${module} PRIVATE PkgConfig::SLEPC PkgConfig::PETSC)
       endif()
-      foreach(np 1 2)
+      # The placement of slabs also on 3 ranks: strips shared by more than two ranks.
+      set(rank_counts 1 2)
+      if(module STREQUAL "hessian")
+        list(APPEND rank_counts 3)
+      endif()
+      foreach(np ${rank_counts})
         add_test(NAME mpi_${module}_np${np}
                  COMMAND ${MPIEXEC_PROGRAM} -n ${np} --oversubscribe $<TARGET_FILE:test_mpi_${module}>)
         set_tests_properties(mpi_${module}_np${np} PROPERTIES LABELS "mpi;${module}" PROCESSORS ${np} TIMEOUT 300

@@ -398,17 +398,20 @@ PlacedDisks place_slab(const PackingSlab& slab, const std::string& source, MPI_C
         return out.owned[out.global[i] < out.global[j] ? i : j] != 0;
     };
     auto touches_owned = [&](std::uint32_t i, std::uint32_t j) { return out.owned[i] || out.owned[j]; };
-    agreed(c, [&] { check_pile_up(source, local, local.size()); });
+    agreed(c, [&] {
+        if (local.size() > 0) check_pile_up(source, local, local.size());
+    });
     agreed(c, [&] {
         // Coincident disks make every pair law singular (no direction).
-        for (const Pair& q : find_pairs(local, local.position.data(), 0.0)) {
-            if (!judged(q.i, q.j)) continue;
-            const double dx = local.position[2 * q.i] - local.position[2 * q.j] + q.sx * local.box.edges[0];
-            const double dy = local.position[2 * q.i + 1] - local.position[2 * q.j + 1] + q.sy * local.box.edges[1];
-            if (dx * dx + dy * dy <= 1e-24 * local.sigma(q.i, q.j) * local.sigma(q.i, q.j))
-                input_error(source + ": particles " + std::to_string(std::min(out.global[q.i], out.global[q.j]))
-                            + " and " + std::to_string(std::max(out.global[q.i], out.global[q.j])) + " coincide");
-        }
+        if (local.size() > 0)
+            for (const Pair& q : find_pairs(local, local.position.data(), 0.0)) {
+                if (!judged(q.i, q.j)) continue;
+                const double dx = local.position[2 * q.i] - local.position[2 * q.j] + q.sx * local.box.edges[0];
+                const double dy = local.position[2 * q.i + 1] - local.position[2 * q.j + 1] + q.sy * local.box.edges[1];
+                if (dx * dx + dy * dy <= 1e-24 * local.sigma(q.i, q.j) * local.sigma(q.i, q.j))
+                    input_error(source + ": particles " + std::to_string(std::min(out.global[q.i], out.global[q.j]))
+                                + " and " + std::to_string(std::max(out.global[q.i], out.global[q.j])) + " coincide");
+            }
     });
     std::vector<Contact> routed;
     if (slab.contacts_given) {
@@ -424,19 +427,28 @@ PlacedDisks place_slab(const PackingSlab& slab, const std::string& source, MPI_C
             }
             check_contacts(source, local, &out.global, judged);
         });
-    } else {
+    } else if (local.size() > 0) {
         for (const Pair& q : find_pairs(local, local.position.data(), 0.0))
             if (touches_owned(q.i, q.j)) local.contacts.push_back({std::int64_t(q.i), std::int64_t(q.j)});
     }
     const std::vector<std::int8_t> found = peel_rattlers(local, out.owned, p.strip, *map, out.global, index, c);
     if (slab.rattlers_given) {
+        // The lowest disk whose flag the network contradicts, as the whole reader names it.
+        std::uint64_t wrong = std::numeric_limits<std::uint64_t>::max();
+        std::size_t at = 0;
+        for (std::size_t i = 0; i < local.size(); ++i)
+            if (out.owned[i] && local.rattler[i] != found[i] && out.global[i] < wrong) {
+                wrong = out.global[i];
+                at = i;
+            }
+        std::uint64_t lowest = wrong;
+        MPI_Allreduce(MPI_IN_PLACE, &lowest, 1, MPI_UINT64_T, MPI_MIN, comm);
         agreed(c, [&] {
-            for (std::size_t i = 0; i < local.size(); ++i)
-                if (out.owned[i] && local.rattler[i] != found[i])
-                    input_error(source + ": /particles/all/rattler of particle " + std::to_string(out.global[i])
-                                + " is " + std::to_string(local.rattler[i]) + " but the contact network makes it "
-                                + (found[i] ? "a rattler" : "no rattler")
-                                + " (fewer than 3 contacts to non-rattlers, iteratively; fixed disks never)");
+            if (lowest == wrong && wrong != std::numeric_limits<std::uint64_t>::max())
+                input_error(source + ": /particles/all/rattler of particle " + std::to_string(wrong) + " is "
+                            + std::to_string(local.rattler[at]) + " but the contact network makes it "
+                            + (found[at] ? "a rattler" : "no rattler")
+                            + " (fewer than 3 contacts to non-rattlers, iteratively; fixed disks never)");
         });
     } else {
         long any = 0;

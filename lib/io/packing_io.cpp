@@ -227,6 +227,7 @@ void check_geometry(const std::string& path, const Packing& p) {
 
 void detail::check_contacts(const std::string& path, const Packing& p, const std::vector<std::uint32_t>* global,
                             const std::function<bool(std::uint32_t, std::uint32_t)>& judged) {
+    if (p.size() == 0) return;  // a rank that holds no disk of a packing in parts
     const std::string con = "/connectivity/contacts";
     const double lx = p.box.edges[0], ly = p.box.edges[1];
     auto distance = [&](const Pair& q) {

@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <filesystem>
 #include <numeric>
@@ -247,4 +248,50 @@ TEST(SlabPlacement, ReadsAFileInEvenParts) {
     expect_same_matrix(s, whole, PairLaw{1.0, Sides::single, 1.0});
     MPI_Barrier(MPI_COMM_WORLD);
     if (world_rank() == 0) std::filesystem::remove(path);
+}
+
+// The reader's hostile corpus (tests/fuzz/corpus) read in parts and placed: what read_packing
+// refuses is refused on every rank with its message up to which instance it names (the parts
+// judge their pairs side by side; the lowest failing rank reports), and what it accepts is
+// accepted.
+TEST(SlabPlacement, RefusesTheHostileCorpusAsTheWholeReader) {
+    auto shape = [](std::string m) {  // digits and number runs collapsed to #
+        std::string out;
+        for (std::size_t k = 0; k < m.size();) {
+            if (std::isdigit(static_cast<unsigned char>(m[k]))) {
+                while (k < m.size()
+                       && (std::isdigit(static_cast<unsigned char>(m[k])) || m[k] == '.' || m[k] == 'e' || m[k] == '+'
+                           || m[k] == '-'))
+                    ++k;
+                out += '#';
+            } else {
+                out += m[k++];
+            }
+        }
+        return out;
+    };
+    std::size_t files = 0, refused = 0;
+    for (const auto& entry : std::filesystem::directory_iterator(JAMVIB_FUZZ_CORPUS)) {
+        const std::string path = entry.path().string();
+        if (entry.path().extension() != ".h5" || !packing_file_splits(path)) continue;
+        SCOPED_TRACE(path);
+        ++files;
+        std::string whole, parts;
+        try {
+            (void)read_packing(path);
+        } catch (const Error& e) {
+            ASSERT_EQ(e.kind(), ErrorKind::input) << e.what();
+            whole = e.what();
+        }
+        try {
+            (void)detail::place_slab(read_packing_slab(path), path, PETSC_COMM_WORLD);
+        } catch (const Error& e) {
+            EXPECT_EQ(e.kind(), ErrorKind::input) << e.what();
+            parts = e.what();
+        }
+        EXPECT_EQ(shape(parts), shape(whole));
+        refused += whole.empty() ? 0 : 1;
+    }
+    EXPECT_GE(files, 25u);
+    EXPECT_GE(refused, 20u);
 }
