@@ -132,8 +132,11 @@ int run_modes(const ModesArgs& a, CLI::App& app) {
     const Layout layout = parse_layout(a.layout, "--layout");
     const double memory = app.count("--memory-per-rank") ? parse_memory(a.memory) : 0.0;
     const auto check = a.plan ? nullptr : check_output(a.output, {a.file});  // before the solve
-    // The distributed layout under mpirun reads the file in parts: no rank holds the packing.
-    const bool in_parts = !a.plan && world_size() > 1 && layout == Layout::distributed && packing_file_splits(a.file);
+    // Under mpirun the file is read in parts unless the replicated layout is asked for: the
+    // distributed layout then holds no packing whole on any rank (compute_spectrum gathers it
+    // where its plan picks the replicated layout). The dense solver needs it whole.
+    const bool in_parts =
+        world_size() > 1 && layout != Layout::replicated && a.solver != "dense" && packing_file_splits(a.file);
     std::optional<Packing> whole;
     std::optional<PackingSlab> slab;
     if (in_parts) slab.emplace(read_packing_slab(a.file));
@@ -169,7 +172,9 @@ int run_modes(const ModesArgs& a, CLI::App& app) {
     }
     request.tuning.layout = layout;
     request.tuning.memory_per_rank = memory;
-    if (a.plan) return print_plan(a, plan_spectrum(*whole, law, request));
+    if (a.plan)
+        return print_plan(a,
+                          in_parts ? plan_spectrum(*slab, law, request, a.file) : plan_spectrum(*whole, law, request));
     Progress progress("modes");
     progress.update("solving (" + a.solver + ")", 0.1);
     const Spectrum s =

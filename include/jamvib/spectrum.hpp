@@ -236,12 +236,17 @@ Spectrum compute_spectrum(const Packing& packing, const PairLaw& law, const Spec
 /// MPI_COMM_WORLD: the disks are placed in space first (each rank receives the strips its rows
 /// of K lie in, with a halo), the file's claims about neighbours are checked there (\p source
 /// names it in messages: coincident disks, the network against the geometry, the rattler
-/// flags), and K is assembled by rows with nothing of size N on any rank. Runs the SLEPc
-/// routes in the distributed layout (on one rank: the one-rank routes): the lowest K by
-/// shift-and-invert, a range or all modes by slicing. Refuses Layout::replicated on several
-/// ranks and the dense solver, which need the whole packing.
+/// flags), and K is assembled by rows with nothing of size N on any rank. The solver as for a
+/// whole packing; Layout::automatic plans as plan_spectrum does. Where the dense solver or
+/// the replicated layout runs, the whole packing is gathered on every rank, as they hold it
+/// anyway.
 Spectrum compute_spectrum(const PackingSlab& slab, const PairLaw& law, const SpectrumRequest& request,
                           const std::string& source = "packing");
+
+/// plan_spectrum for a packing held in parts (collective: the disks are placed and their
+/// pairs counted, as compute_spectrum would).
+SpectrumPlan plan_spectrum(const PackingSlab& slab, const PairLaw& law, const SpectrumRequest& request,
+                           const std::string& source = "packing");
 
 /// Dense route (LAPACK through OpenBLAS: dsytrd, dstedc and a blocked back-transform): all
 /// non-trivial modes, filtered by the request (lowest K or frequency range). Runs on the calling rank only.

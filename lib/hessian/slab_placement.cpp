@@ -495,7 +495,72 @@ PlacedDisks place_slab(const PackingSlab& slab, const std::string& source, MPI_C
     L.n_fixed = std::size_t(counts[0]);
     L.n_rattlers = std::size_t(counts[1]);
     L.translations = slab.box.periodic && L.n_fixed == 0;
+    out.strips = strips.count;
     return out;
+}
+
+namespace {
+/// A pair is judged by the owner of its disk with the lower index: once over the ranks.
+bool judged_here(const PlacedDisks& placed, std::uint32_t i, std::uint32_t j) {
+    return placed.owned[placed.global[i] < placed.global[j] ? i : j] != 0;
+}
+}  // namespace
+
+std::array<double, 2> count_pairs(const PlacedDisks& placed, const PairLaw& law, bool skip_rattlers, MPI_Comm comm) {
+    const Packing& p = placed.packing;
+    std::array<double, 2> counts{0.0, 0.0};
+    if (p.size() > 0)
+        for (const Pair& q : law_pairs(p, law.sides)) {
+            if (!judged_here(placed, q.i, q.j)) continue;
+            if (skip_rattlers && (p.rattler[q.i] || p.rattler[q.j])) continue;
+            counts[0] += 1;
+            counts[1] += placed.block[q.i] >= 0 && placed.block[q.j] >= 0 ? 1 : 0;
+        }
+    MPI_Allreduce(MPI_IN_PLACE, counts.data(), 2, MPI_DOUBLE, MPI_SUM, comm);
+    return counts;
+}
+
+Packing gather_placed(const PlacedDisks& placed, MPI_Comm comm) {
+    const Comm c(comm);
+    const Packing& p = placed.packing;
+    std::vector<DiskRecord> mine;
+    std::vector<Contact> pairs;
+    for (std::size_t k = 0; k < p.size(); ++k)
+        if (placed.owned[k])
+            mine.push_back({p.position[2 * k], p.position[2 * k + 1], p.diameter[k], p.mass[k], placed.global[k],
+                            p.fixed[k], p.rattler[k]});
+    for (const Contact& q : p.contacts) {
+        const auto i = std::uint32_t(q[0]), j = std::uint32_t(q[1]);
+        if (judged_here(placed, i, j))
+            pairs.push_back({std::min<std::int64_t>(placed.global[i], placed.global[j]),
+                             std::max<std::int64_t>(placed.global[i], placed.global[j])});
+    }
+    // Everything to every rank: out[q] is the same for every q.
+    const std::vector<std::vector<DiskRecord>> disks_out(std::size_t(c.size), mine);
+    const std::vector<DiskRecord> all = all_to_all(disks_out, c);
+    const std::vector<std::vector<Contact>> pairs_out(std::size_t(c.size), pairs);
+    std::vector<Contact> network = all_to_all(pairs_out, c);
+    Packing whole;
+    whole.box = p.box;
+    whole.parameters = p.parameters;
+    const std::size_t n = placed.layout.n;
+    whole.position.resize(2 * n);
+    whole.diameter.resize(n);
+    whole.mass.resize(n);
+    whole.fixed.resize(n);
+    whole.rattler.resize(n);
+    for (const DiskRecord& d : all) {
+        whole.position[2 * d.index] = d.x;
+        whole.position[2 * d.index + 1] = d.y;
+        whole.diameter[d.index] = d.diameter;
+        whole.mass[d.index] = d.mass;
+        whole.fixed[d.index] = d.fixed;
+        whole.rattler[d.index] = d.rattler;
+    }
+    std::sort(network.begin(), network.end());
+    whole.contacts = std::move(network);
+    whole.validate("gathered packing");
+    return whole;
 }
 
 }  // namespace jamvib::detail

@@ -5,6 +5,7 @@
 // part of the file's claims and assembles its rows with nothing of size N on any rank.
 #include <mpi.h>
 
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -27,6 +28,7 @@ struct PlacedDisks {
     /// The layout: n_blocks, this rank's block range, owned_disks by whole-packing index;
     /// disk_of_block stays empty.
     DofLayout layout;
+    std::int64_t strips = 1;  ///< Strips of the placement
 };
 
 /// Places \p slab on \p comm (collective) and checks what the file behind it claims about
@@ -34,5 +36,15 @@ struct PlacedDisks {
 /// coincident, the network against the geometry (if given) and the rattler flags against the
 /// network (if given; found from it otherwise). A failure on any rank is thrown on all.
 PlacedDisks place_slab(const PackingSlab& slab, const std::string& source, MPI_Comm comm);
+
+/// The interacting pairs of the placed disks under \p law (law_pairs; those with a rattler
+/// left out where \p skip_rattlers), each counted once over \p comm, and of those the pairs
+/// of two disks with rows (collective): what plan_spectrum counts of a whole packing.
+std::array<double, 2> count_pairs(const PlacedDisks& placed, const PairLaw& law, bool skip_rattlers, MPI_Comm comm);
+
+/// The whole packing on every rank of \p comm from the placed disks (collective), with the
+/// network and rattler flags the placement checked or found: for the replicated layout, which
+/// holds it whole anyway.
+Packing gather_placed(const PlacedDisks& placed, MPI_Comm comm);
 
 }  // namespace jamvib::detail

@@ -243,28 +243,63 @@ Spectrum slepc_spectrum(const Packing& packing, const PairLaw& law, const Spectr
         [&](route::Problem& p) { return route::prepare(p, packing, law); });
 }
 
-Spectrum compute_spectrum(const PackingSlab& slab, const PairLaw& law, const SpectrumRequest& request,
-                          const std::string& source) {
+namespace {
+
+/// The counts of plan_spectrum from placed disks (collective).
+detail::PairCounts placed_counts(const detail::PlacedDisks& placed, const PairLaw& law,
+                                 const SpectrumRequest& request) {
+    detail::PairCounts counts;
+    const auto pairs = detail::count_pairs(placed, law, request.hessian.skip_rattlers, PETSC_COMM_WORLD);
+    counts.disks = double(placed.layout.n);
+    counts.rows = 2.0 * double(placed.layout.n_blocks);
+    counts.pairs = pairs[0];
+    counts.both_mobile = pairs[1];
+    counts.strips = double(placed.strips);
+    return counts;
+}
+
+/// Checks of a request for a packing held in parts, before anything is read of it.
+void verify_slab_request(const PairLaw& law, const SpectrumRequest& request) {
     verify_request(law, request);
     JAMVIB_VERIFY(Session::active(),
                   "modes: a packing held in parts needs a jamvib::Session (PETSc is not initialized)");
     JAMVIB_VERIFY(request.distributed, "modes: a packing held in parts is solved over the ranks (request.distributed)");
-    JAMVIB_VERIFY(world_size() == 1 || request.tuning.layout != Layout::replicated,
-                  "modes: a packing held in parts runs the distributed layout; the replicated layout needs the "
-                  "whole packing on every rank (read_packing)");
-    JAMVIB_VERIFY(request.solver != SolverKind::dense,
-                  "modes: the dense solver needs the whole packing on one rank; a packing held in parts runs the "
-                  "SLEPc solvers");
-    using Which = SpectrumRequest::Which;
-    const SolverKind kind = request.which == Which::lowest && request.solver != SolverKind::slicing
-                                ? SolverKind::shift_invert
-                                : SolverKind::slicing;
+}
+
+}  // namespace
+
+SpectrumPlan plan_spectrum(const PackingSlab& slab, const PairLaw& law, const SpectrumRequest& request,
+                           const std::string& source) {
+    verify_slab_request(law, request);
+    const detail::PlacedDisks placed = detail::place_slab(slab, source, PETSC_COMM_WORLD);
+    return detail::plan_from_counts(placed_counts(placed, law, request), law, request, true);
+}
+
+Spectrum compute_spectrum(const PackingSlab& slab, const PairLaw& law, const SpectrumRequest& request,
+                          const std::string& source) {
+    verify_slab_request(law, request);
+    std::optional<detail::PlacedDisks> placed;
+    placed.emplace(detail::place_slab(slab, source, PETSC_COMM_WORLD));
+    const SolverKind kind = detail::resolve_solver(request, std::size_t(2 * placed->layout.n_blocks));
+    Layout layout = world_size() > 1 ? request.tuning.layout : Layout::replicated;
+    if (kind == SolverKind::dense) layout = Layout::replicated;  // small: the dense solver on every rank
+    if (layout == Layout::automatic) {
+        const SpectrumPlan plan = detail::plan_from_counts(placed_counts(*placed, law, request), law, request, true);
+        JAMVIB_LOG_DEBUG("spectrum", "layout %s (%s): %s", to_string(plan.chosen.layout).c_str(),
+                         plan.chosen.route.c_str(), plan.reason.c_str());
+        layout = plan.chosen.layout;
+    }
+    if (layout == Layout::replicated && (world_size() > 1 || kind == SolverKind::dense)) {
+        // The replicated layout (and the dense solver) hold the packing whole on every rank anyway.
+        Packing whole = detail::gather_placed(*placed, PETSC_COMM_WORLD);
+        placed.reset();
+        SpectrumRequest replicated = request;
+        replicated.tuning.layout = Layout::replicated;
+        return compute_spectrum(whole, law, replicated);
+    }
     return run_slepc(
-        request, kind,
-        [](const SpectrumRequest&) { return world_size() > 1 ? Layout::distributed : Layout::replicated; },
+        request, kind, [layout](const SpectrumRequest&) { return layout; },
         [&](route::Problem& p) {
-            std::optional<detail::PlacedDisks> placed;
-            placed.emplace(detail::place_slab(slab, source, p.comm));
             std::vector<std::uint32_t> owned(std::size_t(placed->layout.local_blocks()));
             std::iota(owned.begin(), owned.end(), 0u);
             auto H = detail::assemble_hessian(placed->packing, placed->block, owned, std::move(placed->layout), law,

@@ -46,7 +46,7 @@ namespace {
 // N = 1e4 and 1e5 on 1 and 2 ranks and MUMPS's own estimates (docs/design.md, "Memory per
 // rank and the layout").
 constexpr double process_base = 52e6;      ///< MPI, PETSc, SLEPc, HDF5 and their libraries
-constexpr double per_disk = 100;           ///< packing, layout, neighbour cells (replicated)
+constexpr double per_disk = 100;           ///< packing, layout, neighbour cells (of the disks a rank holds)
 constexpr double per_pair_list = 12;       ///< a Pair of the pair list (transient)
 constexpr double per_pair_block = 32;      ///< a PairBlock
 constexpr double per_matrix_entry = 12.5;  ///< AIJ value and column index, with row pointers
@@ -135,9 +135,16 @@ bool distributed_block_route(const ProblemSize& z, SolverKind kind) {
     return 2 * (block_basis(z.modes, z.block) + z.block + 2) <= z.rows;  // route::block_basis_fits
 }
 
+double disk_share(const ProblemSize& z, Layout layout) {
+    const double P = std::max(1, z.ranks);
+    if (!(z.in_parts && layout == Layout::distributed && P > 1)) return 1.0;
+    // Read in parts and placed (place_slab): a rank's own strips and the two beside them.
+    return std::min(1.0, 1.0 / P + 2.0 / std::max(1.0, z.strips));
+}
+
 double predicted_peak(const ProblemSize& z, SolverKind kind, Layout layout) {
     const double P = std::max(1, z.ranks);
-    const double base = process_base + per_disk * z.disks + per_pair_list * z.pairs;
+    const double base = process_base + disk_share(z, layout) * (per_disk * z.disks + per_pair_list * z.pairs);
     // The block routes on several ranks keep eigenvectors by disk intervals where asked
     // (record_split_pairs); the others gather them.
     const bool intervals = z.vectors_distributed && P > 1;
@@ -294,27 +301,20 @@ double node_memory_per_rank() {
     return bytes / on_node;
 }
 
-SpectrumPlan plan_spectrum(const Packing& packing, const PairLaw& law, const SpectrumRequest& request) {
+namespace detail {
+
+SpectrumPlan plan_from_counts(const PairCounts& counts, const PairLaw& law, const SpectrumRequest& request,
+                              bool in_parts) {
     law.validate();
     const double given = request.tuning.memory_per_rank;
-    detail::verify_memory_per_rank(given);
-    detail::ProblemSize z;
-    z.disks = double(packing.size());
-    z.rows = double(detail::reduced_rows(packing));
-    const std::size_t n = packing.size();
-    const bool has_rattlers = packing.rattler.size() == n, has_fixed = packing.fixed.size() == n;
-    auto mobile = [&](std::uint32_t i) {
-        return !(has_rattlers && packing.rattler[i]) && !(has_fixed && packing.fixed[i]);
-    };
-    double both_mobile = 0;
-    for (const Pair& p : law_pairs(packing, law.sides)) {
-        if (request.hessian.skip_rattlers && has_rattlers && (packing.rattler[p.i] || packing.rattler[p.j])) continue;
-        z.pairs += 1;
-        both_mobile += mobile(p.i) && mobile(p.j) ? 1 : 0;
-    }
+    verify_memory_per_rank(given);
+    ProblemSize z;
+    z.disks = counts.disks;
+    z.rows = counts.rows;
+    z.pairs = counts.pairs;
     // Diagonal 2×2 blocks of the mobile disks and two off-diagonal blocks per mobile pair.
-    z.nonzeros = 2 * z.rows + 8 * both_mobile;
-    const SolverKind kind = detail::resolve_solver(request, std::size_t(z.rows));
+    z.nonzeros = 2 * z.rows + 8 * counts.both_mobile;
+    const SolverKind kind = resolve_solver(request, std::size_t(z.rows));
     using Which = SpectrumRequest::Which;
     const double nontrivial = std::max(0.0, z.rows - 2);
     z.modes = request.which == Which::lowest
@@ -326,10 +326,32 @@ SpectrumPlan plan_spectrum(const Packing& packing, const PairLaw& law, const Spe
     z.vectors = request.vectors;
     z.vectors_distributed = request.vectors_layout == VectorsLayout::distributed;
     z.ranks = request.distributed && kind != SolverKind::dense ? world_size() : 1;
+    z.in_parts = in_parts;
+    z.strips = counts.strips;
     // A rank that solves alone (request.distributed false) cannot ask the others: the whole
     // node's memory is its budget.
     const double budget = given > 0 ? given : request.distributed ? node_memory_per_rank() : node_memory();
-    return detail::make_plan(z, kind, request.tuning.layout, budget);
+    return make_plan(z, kind, request.tuning.layout, budget);
+}
+
+}  // namespace detail
+
+SpectrumPlan plan_spectrum(const Packing& packing, const PairLaw& law, const SpectrumRequest& request) {
+    law.validate();
+    detail::PairCounts counts;
+    counts.disks = double(packing.size());
+    counts.rows = double(detail::reduced_rows(packing));
+    const std::size_t n = packing.size();
+    const bool has_rattlers = packing.rattler.size() == n, has_fixed = packing.fixed.size() == n;
+    auto mobile = [&](std::uint32_t i) {
+        return !(has_rattlers && packing.rattler[i]) && !(has_fixed && packing.fixed[i]);
+    };
+    for (const Pair& p : law_pairs(packing, law.sides)) {
+        if (request.hessian.skip_rattlers && has_rattlers && (packing.rattler[p.i] || packing.rattler[p.j])) continue;
+        counts.pairs += 1;
+        counts.both_mobile += mobile(p.i) && mobile(p.j) ? 1 : 0;
+    }
+    return detail::plan_from_counts(counts, law, request, false);
 }
 
 }  // namespace jamvib

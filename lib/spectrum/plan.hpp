@@ -16,7 +16,7 @@ SolverKind resolve_solver(const SpectrumRequest& request, std::size_t rows);
 
 /// What the memory model needs of a problem.
 struct ProblemSize {
-    double disks = 0;     ///< N, every disk of the packing (replicated on every rank)
+    double disks = 0;     ///< N, every disk of the packing
     double rows = 0;      ///< rows of the reduced K
     double pairs = 0;     ///< interacting pairs (pair list and blocks)
     double nonzeros = 0;  ///< scalar entries of K
@@ -28,7 +28,27 @@ struct ProblemSize {
     /// the route allows it (the block routes on several ranks); else K × 2N on every rank.
     bool vectors_distributed = false;
     int ranks = 1;
+    /// The packing read in parts (PackingSlab): in the distributed layout each rank holds
+    /// its own strips and a halo of two (disk_share); else every disk on every rank.
+    bool in_parts = false;
+    double strips = 1;  ///< Strips of the packing (in_parts)
 };
+
+/// The share of the packing's disks (and pair list) a rank holds in \p layout.
+double disk_share(const ProblemSize& size, Layout layout);
+
+/// What plan_spectrum counts of a packing, whole or in parts (summed over the ranks).
+struct PairCounts {
+    double disks = 0, rows = 0;
+    double pairs = 0;        ///< interacting pairs (law_pairs, rattlers' skipped where asked)
+    double both_mobile = 0;  ///< of those, pairs of two disks with rows
+    double strips = 1;       ///< Strips of the placement (in parts)
+};
+
+/// The plan from \p counts: plan_spectrum's body for a packing held whole or (\p in_parts)
+/// placed from slabs.
+SpectrumPlan plan_from_counts(const PairCounts& counts, const PairLaw& law, const SpectrumRequest& request,
+                              bool in_parts);
 
 /// Input error unless \p bytes (SolverTuning::memory_per_rank) is finite and >= 0.
 void verify_memory_per_rank(double bytes);
