@@ -8,6 +8,7 @@
 #include <filesystem>
 
 #include "jamvib/error.hpp"
+#include "jamvib/parallel.hpp"
 
 namespace jamvib::cli {
 
@@ -73,6 +74,29 @@ std::unique_ptr<AtomicOutput> check_output(const std::string& output, const std:
                                            const std::string& flag) {
     refuse_overwriting_inputs(output, inputs, flag);
     return std::make_unique<AtomicOutput>(output);
+}
+
+namespace {
+// Options PETSc reads at its own finalization or in its logging: not "unused" when a
+// command finishes.
+bool read_after_the_run(const std::string& option) {
+    return option.rfind("-log_", 0) == 0 || option.rfind("-options_", 0) == 0 || option.rfind("-malloc_", 0) == 0
+           || option.rfind("-memory_", 0) == 0 || option.rfind("-objects_", 0) == 0 || option.rfind("-history", 0) == 0
+           || option == "-no_signal_handler";
+}
+}  // namespace
+
+void refuse_unused_petsc_options(OptionRanks ranks) {
+    const std::vector<std::string> options =
+        ranks == OptionRanks::every_rank ? petsc_options_unused_on_every_rank() : unused_petsc_options();
+    std::string unused;
+    std::size_t count = 0;
+    for (const std::string& o : options)
+        if (!read_after_the_run(o)) unused += (count++ == 0 ? "" : ", ") + o;
+    if (count > 0)
+        input_error((count == 1 ? "option " + unused + " was" : "options " + unused + " were")
+                    + " given but not used by this command (misspelled, or it does not apply to the solver route "
+                      "taken)");
 }
 
 void check_directory_option(const std::string& path, const std::string& flag) {

@@ -32,6 +32,20 @@ void refuse_overwriting_inputs(const std::string& output, const std::vector<std:
 std::unique_ptr<AtomicOutput> check_output(const std::string& output, const std::vector<std::string>& inputs,
                                            const std::string& flag = "--output");
 
+/// Which ranks refuse_unused_petsc_options() asks.
+enum class OptionRanks {
+    every_rank,  ///< collective: every rank calls it at the same point and takes the same decision
+    this_rank,   ///< this rank's own reads: for work rank 0 does alone while the others wait
+};
+
+/// Input error naming every PETSc/SLEPc option given that no solver has read (misspelled, or
+/// it does not apply to the route taken), leaving out those PETSc reads only at its
+/// finalization (-log_*, -options_*, -malloc_*, ...). A command that writes outputs calls it
+/// after its last solver and before it writes or commits any output (streamed ones and
+/// checkpoints included), so that such a run exits 2 and leaves nothing behind; main runs it
+/// once more, on every rank, after each command (for the commands that write nothing).
+void refuse_unused_petsc_options(OptionRanks ranks);
+
 /// Input error unless \p path is a directory or does not exist yet (for --checkpoints,
 /// --output-dir).
 void check_directory_option(const std::string& path, const std::string& flag);

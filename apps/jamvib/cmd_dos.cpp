@@ -49,6 +49,7 @@ int run_dos(const DosArgs& a) {
         input_error("dos: the packings of alpha = " + format_number(g.alpha) + " (" + to_string(g.sides) + ") have no "
                     "non-trivial modes (all disks rattlers or fixed, or N <= 3): " + names);
     }
+    refuse_unused_petsc_options(OptionRanks::every_rank);  // before the output: a refused run leaves none
     if (world_rank() != 0) return 0;
     write_ensemble(a.output, r);
     if (a.json) {

@@ -28,6 +28,7 @@ int run_export(const ExportArgs& a) {
     std::vector<std::string> outputs{a.output};
     if (format == ExportFormat::lammps_data) outputs = {a.output, a.output + ".table", a.output + ".in"};
     for (const std::string& o : outputs) (void)check_output(o, {a.file});  // before any file is written
+    refuse_unused_petsc_options(OptionRanks::this_rank);  // the other ranks wait: rank 0's reads are all
     const ExportResult r = export_packing(p, a.output, format, law);
     const double energy = summarize(p, law).energy;
     if (a.json) {

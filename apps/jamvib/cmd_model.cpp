@@ -65,6 +65,7 @@ int run_three_disk(const ModelArgs& a) {
     const Spectrum s = dense_spectrum(p, law);
     const double half_width = a.half_width > 0 ? a.half_width : 3.0 * o.compression * o.diameter;
     const ForceMap map = a.force_map.empty() ? ForceMap{} : three_disk_force_map(p, law, a.grid, a.grid, half_width);
+    refuse_unused_petsc_options(OptionRanks::every_rank);  // before the outputs: a refused run leaves none
     write_packing(a.output, p);
     if (!a.force_map.empty()) write_force_map(a.force_map, map);
     if (a.json) {

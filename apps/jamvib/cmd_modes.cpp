@@ -182,6 +182,7 @@ int run_modes(const ModesArgs& a, CLI::App& app) {
     slab.reset();
     whole.reset();
     progress.done();
+    refuse_unused_petsc_options(OptionRanks::every_rank);  // before the output: a refused run leaves none
     const ModeFileMetadata meta{a.file, law.alpha, law.sides, request.hessian.stressed, request.hessian.mass_weighted};
     if (world_size() > 1) {
         CollectiveOutput out(a.output);

@@ -86,6 +86,7 @@ int run_pack(const PackArgs& a, CLI::App& app) {
         extended = refine_extended(p, PairLaw{p.parameters.alpha, Sides::single, 1.0});
     }
     progress.done();
+    refuse_unused_petsc_options(OptionRanks::this_rank);  // the other ranks wait: rank 0's reads are all
     {
         // The packing and its accuracy attributes land together: both in the temporary, renamed.
         AtomicOutput out(a.output);

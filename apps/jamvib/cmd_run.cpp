@@ -119,6 +119,7 @@ int run_scene_command(const RunArgs& a) {
         progress.update("[" + std::to_string(i + 1) + "/" + std::to_string(n) + "] " + label, double(i) / double(n));
     };
     if (world_rank() != 0) o.progress = nullptr;
+    o.before_results = [] { refuse_unused_petsc_options(OptionRanks::every_rank); };
     RunReport r = run_plan(scene, plan, o);
     progress.done();
     // Stages ran on several ranks: count them all; only rank 0 reports.

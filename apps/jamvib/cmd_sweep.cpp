@@ -106,6 +106,8 @@ int run_sweep_command(const SweepArgs& a) {
     JAMVIB_VERIFY(o.perturbation.kind != PerturbationKind::mode || o.perturbation.mode <= s.size(),
                   "--mode " + std::to_string(o.perturbation.mode) + " is outside 1.." + std::to_string(s.size())
                       + " (the non-trivial modes of " + a.file + ")");
+    // The spectrum was the last PETSc work; the checkpoints below are outputs too.
+    refuse_unused_petsc_options(OptionRanks::every_rank);
     // A failed sweep leaves no empty points folder behind (one it created itself).
     std::error_code ec;
     const bool folder_existed = std::filesystem::exists(o.checkpoint_dir, ec);

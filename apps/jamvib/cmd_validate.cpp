@@ -89,6 +89,8 @@ int run_validate_dos(const ValidateArgs& a, const Packing& p) {
     v.progress = [&](std::size_t done, std::size_t total) {
         progress.update("energies", double(done) / double(total));
     };
+    // The spectra were the last PETSc work: refused before the MD, so before the output.
+    refuse_unused_petsc_options(OptionRanks::every_rank);
     const DosValidationResult r = validate_dos(p, s, h, v);
     progress.done();
     if (world_rank() != 0) return 0;

@@ -102,6 +102,8 @@ int run_vibrate(const VibrateArgs& a) {
     JAMVIB_VERIFY(pert.kind != PerturbationKind::mode || pert.mode <= s.size(),
                   "--mode " + std::to_string(pert.mode) + " is outside 1.." + std::to_string(s.size())
                       + " (the non-trivial modes of " + a.file + ")");
+    // The spectrum was the last PETSc work, and the output below is streamed from the start.
+    refuse_unused_petsc_options(OptionRanks::this_rank);  // the other ranks wait: rank 0's reads are all
     // The output is written from the start when it streams the trajectory, always under a
     // temporary name (AtomicOutput): a run that fails or is killed leaves nothing at a.output.
     AtomicOutput out(a.output);

@@ -123,14 +123,6 @@ bool takes_value(const std::string& option, const std::string& next) {
     return !std::filesystem::is_regular_file(next, ec);
 }
 
-// Options PETSc reads at its own finalization or in its logging: not "unused" when a
-// command finishes.
-bool read_after_the_run(const std::string& option) {
-    return option.rfind("-log_", 0) == 0 || option.rfind("-options_", 0) == 0 || option.rfind("-malloc_", 0) == 0
-           || option.rfind("-memory_", 0) == 0 || option.rfind("-objects_", 0) == 0 || option.rfind("-history", 0) == 0
-           || option == "-no_signal_handler";
-}
-
 // Errors found before MPI is initialized (flags, unknown options) are printed by the
 // launcher's rank 0 only: every rank finds the same error.
 bool first_launched_rank() {
@@ -196,31 +188,30 @@ int run_command(const std::string& name, const std::function<int()>& run,
             return 2;
         }
     std::optional<Session> session;
-    int status = 0, failure = 0;
+    int status = 0;
     std::string message;
-    try {
+    // The exit status of \p step (0, or 2 for bad input and 1 otherwise, with its message).
+    auto attempt = [&](const std::function<void()>& step) {
+        try {
+            step();
+            return 0;
+        } catch (const Error& e) {
+            message = prefix + e.what();
+            return e.kind() == ErrorKind::input ? 2 : 1;
+        } catch (const std::bad_alloc&) {
+            message = prefix + "out of memory";
+        } catch (const std::exception& e) {
+            message = prefix + e.what();
+        } catch (...) {
+            message = prefix + "unknown failure";
+        }
+        return 1;
+    };
+    int failure = attempt([&] {
         session.emplace(petsc_options);
         remove_temporaries_on_signals();
         status = run();
-        std::string unused;
-        for (const std::string& o : unused_petsc_options())
-            if (!read_after_the_run(o)) unused += (unused.empty() ? "" : ", ") + o;
-        if (!unused.empty())
-            input_error("option " + unused + " was given but not used by this command (misspelled, or it does not "
-                        "apply to the solver route taken)");
-    } catch (const Error& e) {
-        failure = e.kind() == ErrorKind::input ? 2 : 1;
-        message = prefix + e.what();
-    } catch (const std::bad_alloc&) {
-        failure = 1;
-        message = prefix + "out of memory";
-    } catch (const std::exception& e) {
-        failure = 1;
-        message = prefix + e.what();
-    } catch (...) {
-        failure = 1;
-        message = prefix + "unknown failure";
-    }
+    });
     if (world_size() > 1) {
         const Outcome outcome = agree_on_outcome(failure, message, failure_agreement_seconds);
         if (!outcome.agreed) {
@@ -235,10 +226,15 @@ int run_command(const std::string& name, const std::function<int()>& run,
                           << "\n";
             return outcome.status;
         }
-        return status;
-    }
-    if (failure) {
+    } else if (failure) {
         std::cerr << message << "\n";
+        return failure;
+    }
+    // Every rank finished the command: an option that no rank read is refused (commands that
+    // write outputs have refused it before writing them). Collective, so every rank decides alike.
+    failure = attempt([] { cli::refuse_unused_petsc_options(cli::OptionRanks::every_rank); });
+    if (failure) {
+        if (world_rank() == 0) std::cerr << message << "\n";
         return failure;
     }
     return status;

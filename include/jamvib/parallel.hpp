@@ -68,4 +68,11 @@ Outcome agree_on_outcome(int status, const std::string& message, double timeout_
 /// its leading '-'. Empty without a Session.
 std::vector<std::string> unused_petsc_options();
 
+/// Collective over MPI_COMM_WORLD (every rank calls it at the same point): the options of
+/// unused_petsc_options() that no rank has read, the same list on every rank, so that every
+/// rank takes the same decision on them (a solver may read an option on some ranks only).
+/// Rank 0's database names the candidates (every rank was given the same options). On one
+/// rank (or without MPI) it is unused_petsc_options().
+std::vector<std::string> petsc_options_unused_on_every_rank();
+
 }  // namespace jamvib

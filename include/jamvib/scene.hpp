@@ -230,6 +230,11 @@ struct RunOptions {
     std::string python = "python3";
     /// Called with (stage index, stage count, label) before each stage that runs.
     std::function<void(std::size_t, std::size_t, const std::string&)> progress;
+    /// Called once on every rank together, after the stages that compute and before the
+    /// first stage that writes the result file or the figures (not at all when both are
+    /// cached). What it throws ends the run before either is written (the cache files of
+    /// the stages that ran stay: they are valid for a rerun).
+    std::function<void()> before_results;
 };
 
 struct RunReport {

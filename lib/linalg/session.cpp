@@ -1,6 +1,7 @@
 #include <mpi.h>
 #include <slepcsys.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <thread>
@@ -194,6 +195,35 @@ std::vector<std::string> unused_petsc_options() {
     if (PetscOptionsLeftGet(nullptr, &n, &names, &values) != 0) return out;
     for (PetscInt k = 0; k < n; ++k) out.push_back(std::string("-") + names[k]);
     PetscOptionsLeftRestore(nullptr, &n, &names, &values);
+    return out;
+}
+
+std::vector<std::string> petsc_options_unused_on_every_rank() {
+    std::vector<std::string> mine = unused_petsc_options();
+    if (world_size() <= 1 || !Session::active()) return mine;
+    // Rank 0's unused options, as NUL-separated names, to every rank.
+    std::string names;
+    if (world_rank() == 0)
+        for (const std::string& o : mine) names += o + '\0';
+    long long length = static_cast<long long>(names.size());
+    MPI_Bcast(&length, 1, MPI_LONG_LONG, 0, MPI_COMM_WORLD);
+    names.resize(std::size_t(length));
+    if (length > 0) MPI_Bcast(names.data(), int(length), MPI_CHAR, 0, MPI_COMM_WORLD);
+    std::vector<std::string> candidates;
+    for (std::size_t start = 0; start < names.size();) {
+        const std::size_t end = names.find('\0', start);
+        candidates.push_back(names.substr(start, end - start));
+        start = end + 1;
+    }
+    if (candidates.empty()) return {};
+    // An option is used if any rank read it (not in that rank's own unused list).
+    std::vector<int> used(candidates.size(), 0);
+    for (std::size_t k = 0; k < candidates.size(); ++k)
+        used[k] = std::find(mine.begin(), mine.end(), candidates[k]) == mine.end() ? 1 : 0;
+    MPI_Allreduce(MPI_IN_PLACE, used.data(), int(used.size()), MPI_INT, MPI_MAX, MPI_COMM_WORLD);
+    std::vector<std::string> out;
+    for (std::size_t k = 0; k < candidates.size(); ++k)
+        if (!used[k]) out.push_back(candidates[k]);
     return out;
 }
 

@@ -853,11 +853,22 @@ RunReport run_stages(const Scene& scene, Plan& plan, const RunOptions& opt) {
         }
         throw_if_any_rank_failed(failure);  // every rank reports the stage's own message
     };
+    // The first level that writes the result file or the figures (levels: none).
+    std::size_t result_level = levels;
+    for (std::size_t i = 0; i < total; ++i) {
+        const Stage::Kind kind = plan.stages[i].kind;
+        if (!plan.stages[i].cached && (kind == Stage::Kind::assemble || kind == Stage::Kind::figures))
+            result_level = std::min(result_level, level[i]);
+    }
     for (std::size_t pos = 0; pos < total; ++pos) {
         const std::size_t i = order[pos];
         if (ranks > 1 && pos > 0 && level[i] != level[order[pos - 1]]) {
             synchronize();
             for (std::size_t k = 0; k < pos; ++k) plan.stages[order[k]].cached = true;  // done on some rank
+        }
+        if (level[i] == result_level && opt.before_results && (pos == 0 || level[order[pos - 1]] != result_level)) {
+            synchronize();  // no stage failed on any rank: every rank calls it together
+            opt.before_results();
         }
         Stage& s = plan.stages[i];
         if (s.cached) {

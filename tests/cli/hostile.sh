@@ -170,7 +170,7 @@ row absurd-energies  2 "--energies"  "absent:$out/s.h5" "$jamvib" sweep "$P" --m
 row absurd-grid      2 "--grid"      "absent:$out/m.h5" "$jamvib" model three-disk --grid 100000 --force-map "$out/f.h5" --output "$out/m.h5"
 row scene-is-dir     2 "is a directory" "-" "$jamvib" plan "$in/scene-dir.toml"
 row petsc-unknown    2 "-foo_bar"    "absent:$out/m.h5" "$jamvib" modes "$P" -foo_bar 3 --output "$out/m.h5"
-row petsc-unused     2 "-eps_nevv"   "-"  "$jamvib" modes "$P" -eps_nevv 3 --output "$out/m.h5"
+row petsc-unused     2 "-eps_nevv"   "absent:$out/m.h5"  "$jamvib" modes "$P" -eps_nevv 3 --output "$out/m.h5"
 # A PETSc flag before the positional file does not swallow it: a viewer option takes only a
 # viewer, and no option but -options_file takes an existing file.
 row petsc-before-file 0 ""           "kept:$out/pv.h5" "$jamvib" modes -log_view "$P" --lowest 2 --output "$out/pv.h5"
