@@ -168,6 +168,9 @@ extern "C" void end_on_signal(int signal_number) {
 
 void remove_temporaries_on_signals() {
     for (int s : {SIGINT, SIGTERM, SIGHUP}) std::signal(s, end_on_signal);
+    // A file-size limit (ulimit -f) then fails the write (EFBIG), which is reported with the
+    // output's name and status 1, instead of killing the process with the temporary left.
+    std::signal(SIGXFSZ, SIG_IGN);
 }
 
 // How long a rank that failed waits for the others to reach the end of the command before

@@ -11,6 +11,7 @@
 #include <limits>
 #include <sstream>
 
+#include "io/h5_driver.hpp"
 #include "io/temporaries.hpp"
 
 namespace jamvib::h5 {
@@ -59,7 +60,11 @@ hid_t native_type<std::int8_t>() {
 
 void File::fail(const std::string& what) const {
     if (for_read_) input_error(path_ + ": " + what);
-    throw Error(ErrorKind::external, detail::output_named_by(path_) + ": " + what);
+    // The reason of a failed write, as " (write: No space left on device)".
+    std::string reason;
+    if (status_ && status_->error != 0)
+        reason = " (" + std::string(status_->operation) + ": " + std::strerror(status_->error) + ")";
+    throw Error(ErrorKind::external, detail::output_named_by(path_) + ": " + what + reason);
 }
 
 File File::open_read(const std::string& path) {
@@ -107,7 +112,9 @@ File File::create(const std::string& path) {
     // identical data gives byte-identical files.
     Handle fcpl(H5Pcreate(H5P_FILE_CREATE), H5Pclose);
     H5Pset_obj_track_times(fcpl.get(), false);
-    hid_t id = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, fcpl.get(), H5P_DEFAULT);
+    f.status_ = std::make_shared<posix::WriteStatus>();
+    const Handle fapl = posix::writing_access(f.status_);
+    hid_t id = fapl.valid() ? H5Fcreate(path.c_str(), H5F_ACC_TRUNC, fcpl.get(), fapl.get()) : H5I_INVALID_HID;
     if (id < 0) throw Error(ErrorKind::external, detail::output_named_by(path) + ": cannot create HDF5 file");
     f.file_ = Handle(id, H5Fclose);
     return f;
@@ -118,7 +125,9 @@ File File::open_write(const std::string& path) {
     File f;
     f.path_ = path;
     f.for_read_ = false;
-    hid_t id = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    f.status_ = std::make_shared<posix::WriteStatus>();
+    const Handle fapl = posix::writing_access(f.status_);
+    hid_t id = fapl.valid() ? H5Fopen(path.c_str(), H5F_ACC_RDWR, fapl.get()) : H5I_INVALID_HID;
     if (id < 0) throw Error(ErrorKind::external, detail::output_named_by(path) + ": cannot open HDF5 file for writing");
     f.file_ = Handle(id, H5Fclose);
     return f;
@@ -146,6 +155,11 @@ void File::close() {
     if (H5Fflush(file_.get(), H5F_SCOPE_GLOBAL) < 0) fail("flush failed");
     const hid_t id = file_.release();  // closed below with a checked call
     if (H5Fclose(id) < 0) fail("close failed");
+    check_written("cannot write");  // the I/O failures of the flush and close (h5_driver.hpp)
+}
+
+void File::check_written(const std::string& what) const {
+    if (status_ && status_->error != 0) fail(what);
 }
 
 bool File::exists(const std::string& object) const {
@@ -180,6 +194,7 @@ void File::copy_from(const File& source, const std::string& object, const std::s
     make_group(parent_of(destination));
     if (H5Ocopy(source.file_.get(), object.c_str(), file_.get(), destination.c_str(), H5P_DEFAULT, H5P_DEFAULT) < 0)
         fail("cannot copy " + object + " of " + source.path() + " to " + destination);
+    check_written("cannot copy " + object + " of " + source.path() + " to " + destination);
 }
 
 void File::make_group(const std::string& group) {
@@ -190,6 +205,7 @@ void File::make_group(const std::string& group) {
     hid_t g = H5Gcreate2(file_.get(), group.c_str(), H5P_DEFAULT, gcpl.get(), H5P_DEFAULT);
     if (g < 0) fail("cannot create group " + group);
     H5Gclose(g);
+    check_written("cannot create group " + group);
 }
 
 namespace {
@@ -361,6 +377,7 @@ void write_impl(File& f, hid_t file, const std::string& dataset, const std::vect
         throw Error(ErrorKind::external, detail::output_named_by(path) + ": cannot create dataset " + dataset);
     if (count && H5Dwrite(d.get(), native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data()) < 0)
         throw Error(ErrorKind::external, detail::output_named_by(path) + ": cannot write dataset " + dataset);
+    f.check_written("cannot write dataset " + dataset);
 }
 }  // namespace
 
@@ -381,6 +398,7 @@ void File::create_matrix(const std::string& dataset, hsize_t rows, hsize_t colum
     if (!d.valid())
         throw Error(ErrorKind::external, detail::output_named_by(path_) + ": cannot create dataset " + dataset);
     d.reset();
+    check_written("cannot create dataset " + dataset);
     if (!unit.empty()) write_attribute(dataset, "unit", unit);
 }
 
@@ -428,7 +446,8 @@ void File::write_columns(const std::string& dataset, const double* data, hsize_t
         static const double nothing = 0;  // a rank with no columns still joins the collective write
         const double* at = columns ? data + row * stride : &nothing;
         if (H5Dwrite(d.get(), H5T_NATIVE_DOUBLE, mem.get(), file_space.get(), dxpl.get(), at) < 0)
-            throw Error(ErrorKind::external, detail::output_named_by(path_) + ": cannot write dataset " + dataset);
+            fail("cannot write dataset " + dataset);
+        check_written("cannot write dataset " + dataset);
     }
 }
 
@@ -545,6 +564,7 @@ void put_attribute(File& f, hid_t file, const std::string& object, const std::st
     if (!a.valid() || H5Awrite(a.get(), type, data) < 0)
         throw Error(ErrorKind::external,
                     detail::output_named_by(path) + ": cannot write attribute " + object + "@" + name);
+    f.check_written("cannot write attribute " + object + "@" + name);
 }
 }  // namespace
 
@@ -656,8 +676,9 @@ Series File::create_series(const std::string& dataset, const std::vector<hsize_t
              H5Dclose);
     if (!d.valid())
         throw Error(ErrorKind::external, detail::output_named_by(path_) + ": cannot create dataset " + dataset);
+    check_written("cannot create dataset " + dataset);
     if (!unit.empty()) write_attribute(dataset, "unit", unit);
-    return Series(std::move(d), dataset, path_, frame, integer);
+    return Series(std::move(d), dataset, path_, frame, integer, status_);
 }
 
 void Series::append_raw(const void* data, std::size_t values, hid_t type) {
@@ -682,6 +703,8 @@ void Series::append_raw(const void* data, std::size_t values, hid_t type) {
     Handle memory(H5Screate_simple(int(count.size()), count.data(), nullptr), H5Sclose);
     if (H5Dwrite(dataset_.get(), type, memory.get(), file_space.get(), H5P_DEFAULT, data) < 0)
         failed("write failed (disk full?)");
+    if (status_ && status_->error != 0)
+        failed(std::string(status_->operation) + " failed: " + std::strerror(status_->error));
     ++frames_;
 }
 

@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
@@ -14,6 +15,10 @@
 #include "jamvib/error.hpp"
 
 namespace jamvib::h5 {
+
+namespace posix {
+struct WriteStatus;
+}
 
 /// Move-only owner of an hid_t with the matching close function.
 class Handle {
@@ -143,11 +148,16 @@ public:
 
     /// Flushes and closes; errors are reported (the destructor closes silently).
     void close();
+    /// Throws "PATH: \p what (write: REASON)" if a write to this file has failed (h5_driver.hpp:
+    /// HDF5 itself is not told). Every call of File that writes checks it.
+    void check_written(const std::string& what) const;
 
 private:
     std::string path_;
     Handle file_;
     bool for_read_ = true;
+    /// The first I/O error of a file opened for writing (h5_driver.hpp), named by fail().
+    std::shared_ptr<posix::WriteStatus> status_;
     MPI_Comm comm_ = MPI_COMM_NULL;  ///< the ranks of a parallel file (open_write_parallel)
     /// Bytes of the file on disk when opened for reading (no bound for files being written).
     hsize_t file_size_ = std::numeric_limits<hsize_t>::max();
@@ -162,12 +172,14 @@ private:
 /// An open growing dataset of File::create_series; must not outlive its File.
 class Series {
 public:
-    Series(Handle dataset, std::string name, std::string path, std::vector<hsize_t> frame, bool integer)
+    Series(Handle dataset, std::string name, std::string path, std::vector<hsize_t> frame, bool integer,
+           std::shared_ptr<posix::WriteStatus> status = nullptr)
         : dataset_(std::move(dataset)),
           name_(std::move(name)),
           path_(std::move(path)),
           frame_(std::move(frame)),
-          integer_(integer) {}
+          integer_(integer),
+          status_(std::move(status)) {}
     /// Appends one frame (its values in row-major order).
     void append(const std::vector<double>& frame);
     void append(const std::vector<std::int64_t>& frame);
@@ -178,6 +190,7 @@ private:
     std::string name_, path_;
     std::vector<hsize_t> frame_;
     bool integer_ = false;
+    std::shared_ptr<posix::WriteStatus> status_;  ///< its File's (h5_driver.hpp)
     hsize_t frames_ = 0;
     void append_raw(const void* data, std::size_t values, hid_t type);
 };
