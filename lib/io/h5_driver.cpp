@@ -176,8 +176,8 @@ herr_t truncate_file(H5FD_t* file, hid_t, hbool_t) {
     return 0;
 }
 
-// No lock callbacks (sec2 takes flock): the outputs are temporaries (AtomicOutput) no other program
-// opens before it is renamed, and flock fails on some network file systems.
+// No lock callbacks (sec2 takes flock): the outputs are temporaries (AtomicOutput) that no
+// other program opens before they are renamed, and flock fails on some network file systems.
 H5FD_class_t make_class() {
     H5FD_class_t c{};
     c.name = "jamvib_posix";
