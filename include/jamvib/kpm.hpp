@@ -26,6 +26,7 @@
 
 #include "jamvib/law.hpp"
 #include "jamvib/packing.hpp"
+#include "jamvib/packing_slab.hpp"
 #include "jamvib/spectrum.hpp"
 
 namespace jamvib {
@@ -88,6 +89,13 @@ KpmMoments slq_quadrature(const Packing& packing, const PairLaw& law, const KpmO
 
 /// kpm_moments or slq_quadrature, as options.method says.
 KpmMoments stochastic_dos(const Packing& packing, const PairLaw& law, const KpmOptions& options = {});
+
+/// stochastic_dos of a packing held in parts over the ranks (PackingSlab; options.distributed),
+/// collective over MPI_COMM_WORLD: placed and checked as compute_spectrum(PackingSlab, …) does
+/// (\p source names it in messages), K by rows with nothing of size N on any rank. The probes
+/// are keyed by disk, so the moments equal those of the whole packing to rounding.
+KpmMoments stochastic_dos(const PackingSlab& slab, const PairLaw& law, const KpmOptions& options,
+                          const std::string& source = "packing");
 
 /// The Jackson-damped KPM density of ω = √λ, integrated exactly over each bin [e_b, e_{b+1}]
 /// of \p omega_edges (ascending, ≥ 0) and divided by its width, so that Σ_b D_b Δ_b is the

@@ -9,9 +9,11 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <numeric>
 
 #include "core/random_stream.hpp"
 #include "hessian/hessian_petsc.hpp"
+#include "hessian/slab_placement.hpp"
 #include "io/h5file.hpp"
 #include "io/h5md.hpp"
 #include "jamvib/error.hpp"
@@ -150,9 +152,10 @@ double node_average(const KpmMoments& k, F f) {
 
 namespace detail {
 
-StochasticOperator stochastic_operator(const Packing& packing, const PairLaw& law, const KpmOptions& o,
-                                       const char* who) {
-    const std::string w = who;
+namespace {
+
+/// The options' checks (input errors naming \p who and the value).
+void verify_options(const KpmOptions& o, const std::string& w) {
     JAMVIB_VERIFY(o.moments >= 2 && o.moments % 2 == 0 && o.moments <= 1'000'000,
                   w + ": moments must be even, 2 .. 1e6, got " + std::to_string(o.moments));
     JAMVIB_VERIFY(o.probes >= 1 && o.probes <= 100'000,
@@ -160,8 +163,12 @@ StochasticOperator stochastic_operator(const Packing& packing, const PairLaw& la
     JAMVIB_VERIFY(std::isfinite(o.margin) && o.margin > 0 && o.margin <= 1,
                   w + ": margin must be in (0, 1], got " + format_number(o.margin));
     JAMVIB_VERIFY(Session::active(), w + ": the density of states from matrix-vector products needs a jamvib::Session");
+}
+
+/// The operator of an assembled K: its translations and dimension, checked.
+StochasticOperator complete(DistributedHessian hessian, const std::string& w) {
     StochasticOperator op;
-    op.hessian = assemble_hessian(packing, law, o.hessian, o.distributed ? PETSC_COMM_WORLD : PETSC_COMM_SELF);
+    op.hessian = std::move(hessian);
     op.translations = translation_vectors(op.hessian);
     const std::int64_t dofs = 2 * op.hessian.layout.n_blocks - std::int64_t(op.translations.size());
     JAMVIB_VERIFY(dofs > 0, w + ": the packing has no non-trivial degrees of freedom (every disk a rattler or fixed)");
@@ -169,6 +176,26 @@ StochasticOperator stochastic_operator(const Packing& packing, const PairLaw& la
     JAMVIB_VERIFY(std::isfinite(op.hessian.gershgorin_bound) && op.hessian.gershgorin_bound > 0,
                   w + ": the dynamical matrix has no positive bound on its spectrum (no contacts?)");
     return op;
+}
+
+}  // namespace
+
+StochasticOperator stochastic_operator(const Packing& packing, const PairLaw& law, const KpmOptions& o,
+                                       const char* who) {
+    verify_options(o, who);
+    return complete(assemble_hessian(packing, law, o.hessian, o.distributed ? PETSC_COMM_WORLD : PETSC_COMM_SELF), who);
+}
+
+StochasticOperator stochastic_operator(const PackingSlab& slab, const PairLaw& law, const KpmOptions& o,
+                                       const char* who, const std::string& source) {
+    verify_options(o, who);
+    JAMVIB_VERIFY(o.distributed, std::string(who) + ": a packing held in parts is solved over the ranks (distributed)");
+    PlacedDisks placed = place_slab(slab, source, PETSC_COMM_WORLD);
+    std::vector<std::uint32_t> owned(std::size_t(placed.layout.local_blocks()));
+    std::iota(owned.begin(), owned.end(), 0u);
+    return complete(assemble_hessian(placed.packing, placed.block, owned, std::move(placed.layout), law, o.hessian,
+                                     PETSC_COMM_WORLD),
+                    who);
 }
 
 double dot(Vec x, Vec y) {
@@ -202,9 +229,24 @@ KpmMoments stochastic_dos(const Packing& packing, const PairLaw& law, const KpmO
                                                       : kpm_moments(packing, law, options);
 }
 
+KpmMoments stochastic_dos(const PackingSlab& slab, const PairLaw& law, const KpmOptions& options,
+                          const std::string& source) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const bool slq = options.method == StochasticDosMethod::slq;
+    const detail::StochasticOperator op = detail::stochastic_operator(slab, law, options, slq ? "slq" : "kpm", source);
+    KpmMoments out = slq ? detail::slq_quadrature(op, options) : detail::kpm_moments(op, options);
+    out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return out;
+}
+
 KpmMoments kpm_moments(const Packing& packing, const PairLaw& law, const KpmOptions& o) {
     const auto t0 = std::chrono::steady_clock::now();
-    const detail::StochasticOperator op = detail::stochastic_operator(packing, law, o, "kpm");
+    KpmMoments out = detail::kpm_moments(detail::stochastic_operator(packing, law, o, "kpm"), o);
+    out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return out;
+}
+
+KpmMoments detail::kpm_moments(const StochasticOperator& op, const KpmOptions& o) {
     const detail::DistributedHessian& H = op.hessian;
     KpmMoments out;
     out.dimension = op.dimension;
@@ -257,7 +299,6 @@ KpmMoments kpm_moments(const Packing& packing, const PairLaw& law, const KpmOpti
         }
     }
     for (double& x : out.moments) x /= weight_sum;
-    out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return out;
 }
 

@@ -41,7 +41,12 @@ Quadrature gauss_quadrature(std::vector<double> alpha, std::vector<double> beta,
 
 KpmMoments slq_quadrature(const Packing& packing, const PairLaw& law, const KpmOptions& o) {
     const auto t0 = std::chrono::steady_clock::now();
-    const detail::StochasticOperator op = detail::stochastic_operator(packing, law, o, "slq");
+    KpmMoments out = detail::slq_quadrature(detail::stochastic_operator(packing, law, o, "slq"), o);
+    out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return out;
+}
+
+KpmMoments detail::slq_quadrature(const StochasticOperator& op, const KpmOptions& o) {
     using detail::dot;
     KpmMoments out;
     out.method = StochasticDosMethod::slq;
@@ -109,7 +114,6 @@ KpmMoments slq_quadrature(const Packing& packing, const PairLaw& law, const KpmO
         for (std::size_t n = 0; n < m; ++n) out.moments[n] += r2 * mu[n];
     }
     for (double& x : out.moments) x /= weight_sum;
-    out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return out;
 }
 

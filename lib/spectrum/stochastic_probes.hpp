@@ -3,6 +3,7 @@
 // options, the distributed K with its translations, and the Rademacher probes keyed by
 // (seed, probe, disk, component), so that both see the same probes on any number of ranks.
 #include <cstddef>
+#include <string>
 #include <vector>
 
 #include "hessian/hessian_petsc.hpp"
@@ -21,6 +22,15 @@ struct StochasticOperator {
 /// the options ask for. Collective when options.distributed.
 StochasticOperator stochastic_operator(const Packing& packing, const PairLaw& law, const KpmOptions& options,
                                        const char* who);
+
+/// The same from a packing held in parts (place_slab; \p source names it in messages), K on
+/// every rank of the Session (collective).
+StochasticOperator stochastic_operator(const PackingSlab& slab, const PairLaw& law, const KpmOptions& options,
+                                       const char* who, const std::string& source);
+
+/// kpm_moments and slq_quadrature on an operator already made (seconds left 0).
+KpmMoments kpm_moments(const StochasticOperator& op, const KpmOptions& options);
+KpmMoments slq_quadrature(const StochasticOperator& op, const KpmOptions& options);
 
 /// Fills \p v with probe \p probe (±1 per row) and projects the translations out.
 void fill_probe(Vec v, const StochasticOperator& op, std::uint64_t seed, std::size_t probe);

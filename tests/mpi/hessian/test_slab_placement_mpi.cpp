@@ -24,35 +24,12 @@
 #include "jamvib/packing_slab.hpp"
 #include "jamvib/parallel.hpp"
 #include "jamvib/spectrum.hpp"
+#include "support/packing_slabs.hpp"
 #include "unit/spectrum/spectrum_fixtures.hpp"
 
 using namespace jamvib;
 
 namespace {
-
-/// Rank r's part of \p p when every rank takes the disks i with i mod P = r and the network
-/// pairs k with k mod P = r + 1 mod P: a split unlike the spatial one, so that nearly every
-/// disk and pair moves.
-PackingSlab scrambled_slab(const Packing& p, bool contacts, bool rattlers) {
-    const auto P = std::size_t(world_size()), r = std::size_t(world_rank());
-    PackingSlab s;
-    s.box = p.box;
-    s.parameters = p.parameters;
-    s.total = p.size();
-    for (std::size_t i = r; i < p.size(); i += P) {
-        s.index.push_back(std::uint32_t(i));
-        s.position.insert(s.position.end(), {p.position[2 * i], p.position[2 * i + 1]});
-        s.diameter.push_back(p.diameter[i]);
-        s.mass.push_back(p.mass[i]);
-        s.fixed.push_back(p.fixed[i]);
-        s.rattler.push_back(rattlers ? p.rattler[i] : 0);
-    }
-    if (contacts)
-        for (std::size_t k = (r + 1) % P; k < p.contacts.size(); k += P) s.contacts.push_back(p.contacts[k]);
-    s.contacts_given = contacts;
-    s.rattlers_given = rattlers;
-    return s;
-}
 
 /// max |A − B| / max |B| over the entries (collective).
 double relative_difference(Mat a, Mat b) {
@@ -119,10 +96,10 @@ TEST(SlabPlacement, AssemblesTheMatrixOfTheWholePacking) {
     for (Sides sides : {Sides::single, Sides::double_sided}) {
         SCOPED_TRACE(to_string(sides));
         const PairLaw law{1.0, sides, 1.0};
-        expect_same_matrix(scrambled_slab(p, true, true), p, law);
+        expect_same_matrix(testing_slabs::scrambled_slab(p, true, true), p, law);
     }
     // Hertz: the same positions, another law (its stiffness differs per pair).
-    expect_same_matrix(scrambled_slab(p, true, true), p, PairLaw{1.5, Sides::single, 1.0});
+    expect_same_matrix(testing_slabs::scrambled_slab(p, true, true), p, PairLaw{1.5, Sides::single, 1.0});
 }
 
 // Without flags or network in the slab: the network is the pairs at r < σ_ij and the rattlers
@@ -130,8 +107,8 @@ TEST(SlabPlacement, AssemblesTheMatrixOfTheWholePacking) {
 TEST(SlabPlacement, FindsTheRattlersOfTheWholePacking) {
     const Packing& p = jammed_packing();
     ASSERT_EQ(find_rattlers(p, find_contacts(p)), p.rattler);
-    expect_same_matrix(scrambled_slab(p, false, false), p, PairLaw{1.0, Sides::single, 1.0});
-    expect_same_matrix(scrambled_slab(p, true, false), p, PairLaw{1.0, Sides::double_sided, 1.0});
+    expect_same_matrix(testing_slabs::scrambled_slab(p, false, false), p, PairLaw{1.0, Sides::single, 1.0});
+    expect_same_matrix(testing_slabs::scrambled_slab(p, true, false), p, PairLaw{1.0, Sides::double_sided, 1.0});
 }
 
 // Fixed disks (no rows, no translations): a fixed partner still stiffens its neighbours.
@@ -139,13 +116,13 @@ TEST(SlabPlacement, FixedDisksStiffenTheirNeighbours) {
     Packing p = jammed_packing();
     for (std::size_t i = 0; i < p.size(); i += 7) p.fixed[i] = 1;
     p.rattler = find_rattlers(p, p.contacts);
-    expect_same_matrix(scrambled_slab(p, true, true), p, PairLaw{1.0, Sides::single, 1.0});
+    expect_same_matrix(testing_slabs::scrambled_slab(p, true, true), p, PairLaw{1.0, Sides::single, 1.0});
 }
 
 // A box too small for three strips: every rank holds every disk as its halo.
 TEST(SlabPlacement, ASmallBoxIsOneStrip) {
     const Packing& p = spectrum_test::quenched(24, 3);
-    expect_same_matrix(scrambled_slab(p, true, true), p, PairLaw{1.0, Sides::single, 1.0});
+    expect_same_matrix(testing_slabs::scrambled_slab(p, true, true), p, PairLaw{1.0, Sides::single, 1.0});
 }
 
 // The lowest modes from the slab against those from the whole packing, both by the SLEPc
@@ -158,7 +135,7 @@ TEST(SlabPlacement, SpectrumOfTheWholePacking) {
     r.count = 12;
     r.solver = SolverKind::shift_invert;
     r.tuning.layout = world_size() > 1 ? Layout::distributed : Layout::replicated;
-    const Spectrum a = compute_spectrum(scrambled_slab(p, true, true), law, r, "slab");
+    const Spectrum a = compute_spectrum(testing_slabs::scrambled_slab(p, true, true), law, r, "slab");
     const Spectrum b = compute_spectrum(p, law, r);
     ASSERT_EQ(a.size(), 12u);
     ASSERT_EQ(b.size(), 12u);
@@ -176,14 +153,14 @@ TEST(SlabPlacement, RefusesWhatTheGeometryContradicts) {
     {  // a mobile disk flagged rattler
         Packing q = p;
         q.rattler[mobile] = 1;
-        const std::string m = input_error_of(scrambled_slab(q, true, true));
+        const std::string m = input_error_of(testing_slabs::scrambled_slab(q, true, true));
         EXPECT_NE(m.find("rattler of particle " + std::to_string(mobile) + " is 1"), std::string::npos) << m;
     }
     {  // a contact left out of a single-sided network
         Packing q = p;
         const Contact gone = q.contacts[q.contacts.size() / 2];
         q.contacts.erase(q.contacts.begin() + std::ptrdiff_t(q.contacts.size() / 2));
-        const std::string m = input_error_of(scrambled_slab(q, true, true));
+        const std::string m = input_error_of(testing_slabs::scrambled_slab(q, true, true));
         EXPECT_NE(m.find("misses the contact (" + std::to_string(gone[0]) + ", " + std::to_string(gone[1]) + ")"),
                   std::string::npos)
             << m;
@@ -197,7 +174,7 @@ TEST(SlabPlacement, RefusesWhatTheGeometryContradicts) {
             if (std::hypot(dx, dy) > 5.0) break;
         }
         q.contacts.push_back({0, std::int64_t(far)});
-        const std::string m = input_error_of(scrambled_slab(q, true, true));
+        const std::string m = input_error_of(testing_slabs::scrambled_slab(q, true, true));
         EXPECT_NE(m.find("(0, " + std::to_string(far) + ")"), std::string::npos) << m;
         EXPECT_NE(m.find("do not touch"), std::string::npos) << m;
     }
@@ -205,11 +182,11 @@ TEST(SlabPlacement, RefusesWhatTheGeometryContradicts) {
         Packing q = p;
         q.position[2] = q.position[0];
         q.position[3] = q.position[1];
-        const std::string m = input_error_of(scrambled_slab(q, false, false));
+        const std::string m = input_error_of(testing_slabs::scrambled_slab(q, false, false));
         EXPECT_NE(m.find("particles 0 and 1 coincide"), std::string::npos) << m;
     }
     {  // a slab split that holds a disk twice, or none
-        PackingSlab s = scrambled_slab(p, true, true);
+        PackingSlab s = testing_slabs::scrambled_slab(p, true, true);
         if (world_rank() == 0) s.index[1] = s.index[0];
         const std::string m = input_error_of(s);
         EXPECT_NE(m.find("disk 0 is in two ranks' parts"), std::string::npos) << m;

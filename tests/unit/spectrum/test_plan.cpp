@@ -102,6 +102,32 @@ TEST(SpectrumPlan, ClusterCaseTakesTheDistributedLayout) {
     RecordProperty("distributed_bytes_per_rank", std::to_string(plan.candidates[1].peak_bytes_per_rank));
 }
 
+// The cluster case read in parts (PackingSlab: `jamvib modes` under mpirun): a rank holds its
+// own strips and the two beside them, not the whole packing and pair list, in the distributed
+// layout only. ⌊L / 2σ_max⌋ strips: L = √(1.38 N) for a bidisperse packing near φ = 0.84
+// (370.98 at the N = 1e5 packing, 132 strips). The share is 1/64 + 2/1326 of the 100 B a disk
+// and 12 B a pair, 1.2 GB less a rank, and the replicated layout is unchanged.
+TEST(SpectrumPlan, ThePackingInPartsIsARanksShare) {
+    detail::ProblemSize z = jammed_size(1e7, 100, 64);
+    const double whole = detail::predicted_peak(z, SolverKind::shift_invert, Layout::distributed);
+    const double replicated = detail::predicted_peak(z, SolverKind::shift_invert, Layout::replicated);
+    z.in_parts = true;
+    z.strips = std::floor(std::sqrt(1.38e7) / 2.8);
+    EXPECT_EQ(z.strips, 1326.0);
+    const double share = 1.0 / 64 + 2.0 / 1326;
+    EXPECT_DOUBLE_EQ(detail::disk_share(z, Layout::distributed), share);
+    EXPECT_DOUBLE_EQ(detail::disk_share(z, Layout::replicated), 1.0);
+    const double parts = detail::predicted_peak(z, SolverKind::shift_invert, Layout::distributed);
+    EXPECT_NEAR(whole - parts, (1 - share) * (100 * 1e7 + 12 * 2.15e7), 1.0);
+    EXPECT_DOUBLE_EQ(detail::predicted_peak(z, SolverKind::shift_invert, Layout::replicated), replicated);
+    RecordProperty("distributed_in_parts_bytes_per_rank", std::to_string(parts));
+    // A tiny packing on many ranks: every rank holds it all, never more.
+    z = jammed_size(1e3, 10, 64);
+    z.in_parts = true;
+    z.strips = 2;
+    EXPECT_DOUBLE_EQ(detail::disk_share(z, Layout::distributed), 1.0);
+}
+
 // The same cluster case with the lowest 100 eigenvectors: gathered, K × 2N doubles are 16 GB
 // a rank (32 GB with the model's gathering copy) and nothing fits; kept by disk intervals
 // (VectorsLayout::distributed) the block route adds 1/64 of one copy, 0.25 GB, and fits again.
