@@ -40,6 +40,7 @@ std::array<double, 2> open_box_extent(const Packing& p);
 /// checks need of the whole packing (a reduction over slabs).
 struct GeometrySummary {
     double min_diameter = 0, max_diameter = 0, phi = 0;
+    double disks = 0;  ///< N
     bool two_values = true;
 };
 GeometrySummary summarize_geometry(const Packing& p);

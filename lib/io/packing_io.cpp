@@ -152,6 +152,7 @@ GeometrySummary summarize_geometry(const Packing& p) {
     g.min_diameter = *lo;
     g.max_diameter = *hi;
     g.phi = p.packing_fraction();
+    g.disks = double(p.size());
     for (double d : p.diameter) g.two_values = g.two_values && (d == *lo || d == *hi);
     return g;
 }
@@ -353,7 +354,9 @@ void detail::check_parameters(const std::string& path, const PackingParameters& 
                               const h5::File& f) {
     const std::string par = "/parameters";
     const double phi = g.phi;
-    const double tol = kParameterTolerance * std::max(1.0, phi);
+    // A writer's plain sum of N terms is off by up to ~N ε (1.2e-11 at N = 1e6); φ here is
+    // compensated (Packing::packing_fraction), so that much is the writer's, not a lie.
+    const double tol = std::max(1.0, phi) * (kParameterTolerance + g.disks * std::numeric_limits<double>::epsilon());
     if (f.has_attribute(par, "phi")) {
         const double claimed = f.read_attribute_double(par, "phi");
         if (!(std::abs(claimed - phi) <= tol))

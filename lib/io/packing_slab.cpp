@@ -122,6 +122,7 @@ PackingSlab read_packing_slab(const std::string& path) {
     for (double x : parts) whole.add(x);
     if (mpi) MPI_Allreduce(MPI_IN_PLACE, &off_two, 1, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
     g.phi = whole.value() * std::numbers::pi / 4.0 / part.box.area();
+    g.disks = double(h.n);
     g.two_values = off_two == 0.0;
     on_every_rank([&] { detail::check_box_geometry(path, part.box, g); });
     on_every_rank([&] {

@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "io/h5file.hpp"
+#include "io/packing_file.hpp"
 #include "jamvib/analysis.hpp"
 #include "jamvib/error.hpp"
 #include "jamvib/io.hpp"
@@ -445,4 +446,37 @@ TEST(PackingIO, NonRegularAndUnreadableFilesAreNamedForWhatTheyAre) {
     }
     if (root) ASSERT_EQ(::seteuid(0), 0);
     EXPECT_NE(message.find(locked + ": cannot open: Permission denied"), std::string::npos) << message;
+}
+
+// /parameters@phi against the geometry: the reader's φ is a compensated sum, a writer's is
+// typically a plain one, off by up to ~N ε (1.2e-11 relative for the N = 1e6 quench of the
+// benchmarks). That much passes; a claim 1e-9 off at N = 1e6 (or 1e-11 at N = 1e3) is refused.
+TEST(PackingIO, PhiClaimsAllowAWritersPlainSum) {
+    const std::string path = scratch("phi-claim.h5");
+    auto claims = [&](double phi, double n, double claimed) {
+        {
+            h5::File f = h5::File::create(path);
+            f.make_group("/parameters");
+            f.write_attribute("/parameters", "phi", claimed);
+            f.close();
+        }
+        const h5::File f = h5::File::open_read(path);
+        detail::GeometrySummary g;
+        g.min_diameter = 1.0;
+        g.max_diameter = 1.4;
+        g.phi = phi;
+        g.disks = n;
+        try {
+            detail::check_parameters(path, PackingParameters{}, g, f);
+            return true;
+        } catch (const Error& e) {
+            EXPECT_NE(std::string(e.what()).find("@phi is"), std::string::npos) << e.what();
+            return false;
+        }
+    };
+    const double phi = 0.8600000000117763;              // the N = 1e6 quench: compensated φ
+    EXPECT_TRUE(claims(phi, 1e6, 0.8600000000013722));  // its file's plain sum
+    EXPECT_FALSE(claims(phi, 1e6, phi * (1 - 1e-9)));
+    EXPECT_TRUE(claims(phi, 1e3, phi * (1 + 5e-13)));
+    EXPECT_FALSE(claims(phi, 1e3, phi * (1 + 1e-11)));
 }
