@@ -32,7 +32,7 @@ struct DiskRecord {
 
 /// A network pair on the move, with the owner of its first disk once the directory knows it.
 struct PairRecord {
-    std::int64_t i, j;
+    std::uint32_t i, j;  // disk indices fit 32 bits (read_packing_header)
     std::int32_t owner_i;
 };
 
@@ -54,8 +54,9 @@ int rank_of(std::size_t b, std::size_t n, std::size_t ranks) {
 }
 
 /// Sends out[q] to rank q and returns what every rank sent here, in rank order (collective).
+/// \p out is emptied as it is packed, so that it and the send buffer are not held twice.
 template <typename T>
-std::vector<T> all_to_all(const std::vector<std::vector<T>>& out, const Comm& c) {
+std::vector<T> all_to_all(std::vector<std::vector<T>>& out, const Comm& c) {
     const auto P = std::size_t(c.size);
     std::vector<int> send_counts(P), send_displs(P, 0), recv_counts(P), recv_displs(P, 0);
     std::size_t total = 0;
@@ -69,6 +70,7 @@ std::vector<T> all_to_all(const std::vector<std::vector<T>>& out, const Comm& c)
         send_displs[q] = int(at);
         if (!out[q].empty()) std::memcpy(send.data() + at, out[q].data(), out[q].size() * sizeof(T));
         at += out[q].size() * sizeof(T);
+        std::vector<T>().swap(out[q]);
     }
     MPI_Alltoall(send_counts.data(), 1, MPI_INT, recv_counts.data(), 1, MPI_INT, c.comm);
     std::size_t received = 0;
@@ -151,7 +153,7 @@ struct Placement {
     std::int64_t n_blocks = 0, first_block = 0, end_block = 0;
 };
 
-Placement place(const std::vector<DiskRecord>& mine, const Box& box, const Comm& c, Strips& strips_out,
+Placement place(std::vector<DiskRecord>&& mine, const Box& box, const Comm& c, Strips& strips_out,
                 std::optional<StripMap>& map_out) {
     double dmax = 0;
     for (const DiskRecord& d : mine) dmax = std::max(dmax, d.diameter);
@@ -168,8 +170,8 @@ Placement place(const std::vector<DiskRecord>& mine, const Box& box, const Comm&
     std::vector<std::vector<DiskRecord>> out(std::size_t(c.size));
     for (const DiskRecord& d : mine)
         for (int q : map.receivers(strips.of(d.y))) out[std::size_t(q)].push_back(d);
+    std::vector<DiskRecord>().swap(mine);
     std::vector<DiskRecord> in = all_to_all(out, c);
-    out = {};
     // Every disk of a strip this rank holds has arrived: order each strip by x, then index,
     // and number its kept disks from the blocks before it.
     const double lx = box.edges[0];
@@ -268,7 +270,8 @@ std::vector<Contact> route_contacts(const std::vector<Contact>& contacts, const 
     const auto P = std::size_t(c.size);
     const std::size_t dir_first = even_split_first(n, std::size_t(c.rank), P);
     std::vector<std::vector<PairRecord>> out(P);
-    for (const Contact& q : contacts) out[std::size_t(rank_of(std::size_t(q[0]), n, P))].push_back({q[0], q[1], -1});
+    for (const Contact& q : contacts)
+        out[std::size_t(rank_of(std::size_t(q[0]), n, P))].push_back({std::uint32_t(q[0]), std::uint32_t(q[1]), -1});
     std::vector<PairRecord> at_i = all_to_all(out, c);
     for (auto& v : out) v.clear();
     for (PairRecord& q : at_i) {
@@ -285,7 +288,7 @@ std::vector<Contact> route_contacts(const std::vector<Contact>& contacts, const 
     }
     at_j = {};
     std::vector<Contact> mine;
-    for (const PairRecord& q : all_to_all(out, c)) mine.push_back({q.i, q.j});
+    for (const PairRecord& q : all_to_all(out, c)) mine.push_back({std::int64_t(q.i), std::int64_t(q.j)});
     return mine;
 }
 
@@ -358,8 +361,7 @@ PlacedDisks place_slab(const PackingSlab& slab, const std::string& source, MPI_C
                           source + ": /connectivity/contacts has an invalid pair (" + std::to_string(q[0]) + ", "
                               + std::to_string(q[1]) + ") for " + std::to_string(n) + " particles");
     });
-    Placement p = place(mine, slab.box, c, strips, map);
-    mine = {};
+    Placement p = place(std::move(mine), slab.box, c, strips, map);
     std::vector<std::int32_t> owner_of = directory(p, n, source, c);
 
     // The local packing, and the network's pairs of this rank's disks.
@@ -425,6 +427,7 @@ PlacedDisks place_slab(const PackingSlab& slab, const std::string& source, MPI_C
                                 + "diameter apart)");
                 local.contacts.push_back({i, j});
             }
+            std::vector<Contact>().swap(routed);
             check_contacts(source, local, &out.global, judged);
         });
     } else if (local.size() > 0) {
@@ -469,8 +472,7 @@ PlacedDisks place_slab(const PackingSlab& slab, const std::string& source, MPI_C
                     pairs.push_back(
                         {std::min<std::int64_t>(out.global[std::size_t(q[0])], out.global[std::size_t(q[1])]),
                          std::max<std::int64_t>(out.global[std::size_t(q[0])], out.global[std::size_t(q[1])])});
-            p = place(again, slab.box, c, strips, map);
-            again = {};
+            p = place(std::move(again), slab.box, c, strips, map);
             owner_of = directory(p, n, source, c);
             out = PlacedDisks{};
             make_local(p, out);
@@ -536,9 +538,9 @@ Packing gather_placed(const PlacedDisks& placed, MPI_Comm comm) {
                              std::max<std::int64_t>(placed.global[i], placed.global[j])});
     }
     // Everything to every rank: out[q] is the same for every q.
-    const std::vector<std::vector<DiskRecord>> disks_out(std::size_t(c.size), mine);
+    std::vector<std::vector<DiskRecord>> disks_out(std::size_t(c.size), mine);
     const std::vector<DiskRecord> all = all_to_all(disks_out, c);
-    const std::vector<std::vector<Contact>> pairs_out(std::size_t(c.size), pairs);
+    std::vector<std::vector<Contact>> pairs_out(std::size_t(c.size), pairs);
     std::vector<Contact> network = all_to_all(pairs_out, c);
     Packing whole;
     whole.box = p.box;

@@ -240,12 +240,14 @@ void detail::check_contacts(const std::string& path, const Packing& p, const std
     auto judge = [&](std::size_t i, std::size_t j) { return !judged || judged(std::uint32_t(i), std::uint32_t(j)); };
     // A pair by its disks' names (whole-packing indices) for the order, and by p's indices.
     struct Named {
-        std::size_t a, b, i, j;  // a < b: names; i, j: p's indices
+        std::uint32_t a, b, i, j;  // a < b: names; i, j: p's indices (all below 2^32: read_packing_header)
         bool operator<(const Named& o) const { return a != o.a ? a < o.a : b < o.b; }
         bool operator==(const Named& o) const { return a == o.a && b == o.b; }
     };
     auto named = [&](std::size_t i, std::size_t j) {
-        return name(i) < name(j) ? Named{name(i), name(j), i, j} : Named{name(j), name(i), j, i};
+        const auto a = std::uint32_t(name(i)), b = std::uint32_t(name(j));
+        return a < b ? Named{a, b, std::uint32_t(i), std::uint32_t(j)}
+                     : Named{b, a, std::uint32_t(j), std::uint32_t(i)};
     };
     std::vector<Named> listed;
     for (const Contact& c : p.contacts)
