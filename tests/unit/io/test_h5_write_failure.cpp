@@ -16,25 +16,14 @@
 
 #include "io/h5file.hpp"
 #include "jamvib/error.hpp"
+#include "support/scratch_directory.hpp"
 
 using namespace jamvib;
 namespace fs = std::filesystem;
 
 namespace {
 
-struct ScratchDirectory {
-    fs::path path = fs::temp_directory_path() / ("jamvib-h5-failure-test-" + std::to_string(::getpid()));
-    ~ScratchDirectory() {
-        std::error_code ignored;
-        fs::remove_all(path, ignored);
-    }
-};
-
-std::string scratch(const std::string& name) {
-    static const ScratchDirectory dir;
-    fs::create_directories(dir.path);
-    return (dir.path / name).string();
-}
+std::string scratch(const std::string& name) { return testing_scratch::scratch_path(name); }
 
 // A file-size limit of \p bytes for this process while it lives; SIGXFSZ ignored, so that a
 // write beyond it fails (EFBIG) instead of ending the process.

@@ -16,25 +16,14 @@
 #include "jamvib/io.hpp"
 #include "jamvib/jamming.hpp"
 #include "jamvib/version.hpp"
+#include "support/scratch_directory.hpp"
 
 using namespace jamvib;
 namespace fs = std::filesystem;
 
 namespace {
 
-struct ScratchDirectory {
-    fs::path path = fs::temp_directory_path() / ("jamvib-h5md-test-" + std::to_string(::getpid()));
-    ~ScratchDirectory() {
-        std::error_code ignored;
-        fs::remove_all(path, ignored);
-    }
-};
-
-std::string scratch(const std::string& name) {
-    static const ScratchDirectory dir;
-    fs::create_directories(dir.path);
-    return (dir.path / name).string();
-}
+std::string scratch(const std::string& name) { return testing_scratch::scratch_path(name); }
 
 const Packing& packing() {
     static const Packing p = [] {

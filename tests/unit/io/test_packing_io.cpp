@@ -19,6 +19,7 @@
 #include "jamvib/error.hpp"
 #include "jamvib/io.hpp"
 #include "jamvib/jamming.hpp"
+#include "support/scratch_directory.hpp"
 
 using namespace jamvib;
 namespace fs = std::filesystem;
@@ -26,19 +27,7 @@ namespace fs = std::filesystem;
 namespace {
 // This process's scratch directory, removed when the test process exits (ctest runs each
 // test in a process of its own, so each leaves nothing behind in the temp directory).
-struct ScratchDirectory {
-    fs::path path = fs::temp_directory_path() / ("jamvib-io-test-" + std::to_string(::getpid()));
-    ~ScratchDirectory() {
-        std::error_code ignored;
-        fs::remove_all(path, ignored);
-    }
-};
-
-std::string scratch(const std::string& name) {
-    static const ScratchDirectory dir;
-    fs::create_directories(dir.path);
-    return (dir.path / name).string();
-}
+std::string scratch(const std::string& name) { return testing_scratch::scratch_path(name); }
 
 Packing small_packing() {
     JammingOptions o;
