@@ -38,14 +38,14 @@ struct PackingSlab {
     [[nodiscard]] std::size_t size() const noexcept { return index.size(); }
 };
 
-/// Reads a packing file in parts, collective over MPI_COMM_WORLD: rank q of P reads
-/// particles [⌊qN/P⌋-ish, …) (an even split) and an even share of the contact network, so no
-/// rank reads or holds the whole file. Every check of read_packing that one disk or a sum
-/// over disks decides is made here and agreed over the ranks (the first failing rank's message
-/// on every rank); the checks that need neighbours (coincident disks, the network against the
-/// geometry, the rattler flags) are made where the parts are placed in space
-/// (compute_spectrum with a slab). An HDF5 packing file only: other formats are read whole by
-/// read_packing.
+/// Reads a packing file in parts, collective over MPI_COMM_WORLD: of N particles, rank q of P
+/// reads particles [q·⌊N/P⌋ + min(q, N mod P), …) (the first N mod P ranks one more) and the
+/// same split of the contact network, so no rank reads or holds the whole file. Every check of
+/// read_packing that one disk or a sum over disks decides is made here and agreed over the
+/// ranks (the first failing rank's message on every rank); the checks that need neighbours
+/// (pile-ups, coincident disks, the network against the geometry, the rattler flags) are made
+/// where the parts are placed in space (compute_spectrum with a slab). An HDF5 packing file
+/// only: other formats are read whole by read_packing.
 PackingSlab read_packing_slab(const std::string& path);
 
 /// Whether a packing file can be read in parts (an HDF5 packing file; not another tool's format).

@@ -74,6 +74,13 @@ void detail::check_disk_values(const Packing& p, const std::string& source, std:
         JAMVIB_VERIFY(std::isfinite(v), source + ": /particles/all/position_low has NaN or infinite entries");
 }
 
+void detail::check_contact_indices(const std::vector<Contact>& contacts, std::size_t n, const std::string& source) {
+    for (const Contact& c : contacts)
+        JAMVIB_VERIFY(c[0] >= 0 && c[1] >= 0 && c[0] < std::int64_t(n) && c[1] < std::int64_t(n) && c[0] != c[1],
+                      source + ": /connectivity/contacts has an invalid pair (" + std::to_string(c[0]) + ", "
+                          + std::to_string(c[1]) + ") for " + std::to_string(n) + " particles");
+}
+
 void Packing::validate(const std::string& source) {
     const std::size_t n = diameter.size();
     JAMVIB_VERIFY(n >= 1, source + ": the packing has no particles");
@@ -95,11 +102,7 @@ void Packing::validate(const std::string& source) {
     check_size(fixed, n, source, "/particles/all/fixed");
     check_size(rattler, n, source, "/particles/all/rattler");
     detail::check_disk_values(*this, source, 0);
-    for (const Contact& c : contacts) {
-        JAMVIB_VERIFY(c[0] >= 0 && c[1] >= 0 && c[0] < std::int64_t(n) && c[1] < std::int64_t(n) && c[0] != c[1],
-                      source + ": /connectivity/contacts has an invalid pair (" + std::to_string(c[0]) + ", "
-                          + std::to_string(c[1]) + ") for " + std::to_string(n) + " particles");
-    }
+    detail::check_contact_indices(contacts, n, source);
     const double alpha = parameters.alpha;
     JAMVIB_VERIFY(std::isfinite(alpha) && alpha > 0.0,
                   source + ": /parameters alpha must be positive and finite, got " + format_number(alpha));

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstddef>
 #include <string>
+#include <vector>
 
 #include "jamvib/packing.hpp"
 
@@ -12,6 +13,10 @@ namespace jamvib::detail {
 /// Diameters and masses positive and finite, positions finite (Packing::validate's checks of
 /// each disk, after its sizes); messages name disk first + i and \p source.
 void check_disk_values(const Packing& p, const std::string& source, std::size_t first);
+
+/// Each pair's indices in [0, n) and distinct (Packing::validate's check of the network);
+/// messages name \p source.
+void check_contact_indices(const std::vector<Contact>& contacts, std::size_t n, const std::string& source);
 
 /// A compensated (Neumaier) sum: error O(ε) whatever the number of terms, so that a sum over
 /// the ranks' parts (added part by part) agrees with one over the whole to a few ulp.

@@ -25,12 +25,15 @@ int comm_size(MPI_Comm comm) {
 
 }  // namespace
 
-Strips make_strips(const Box& box, double max_diameter) {
+Strips make_strips(const Box& box, double max_diameter, std::size_t disks) {
     Strips s;
     s.edge = box.edges[1];
     s.periodic = box.periodic;
     const double want = max_diameter > 0 ? 2.0 * max_diameter : 1.0;
-    s.count = std::max<std::int64_t>(1, std::int64_t(std::floor(s.edge / want)));
+    // At most 4√N strips (a packing near jamming has ~0.4√N): a sparse box of tiny disks
+    // would otherwise give a strip count, and per-strip counts, without bound.
+    const double cap = std::max(1.0, std::floor(4.0 * std::sqrt(double(disks))));
+    s.count = std::int64_t(std::clamp(std::floor(s.edge / want), 1.0, cap));
     s.height = s.edge / double(s.count);
     return s;
 }
@@ -73,7 +76,7 @@ DofLayout make_dof_layout(const Packing& packing, MPI_Comm comm, std::vector<std
     }
     // Contiguous row ranges are compact slabs, so few rows couple to another rank. Ties keep
     // the disk order, so the layout is the same on every rank.
-    const Strips strips = make_strips(packing.box, dmax);
+    const Strips strips = make_strips(packing.box, dmax, n);
     const double lx = packing.box.edges[0];
     const bool periodic = packing.box.periodic;
     std::vector<std::pair<std::int64_t, double>> key(n);

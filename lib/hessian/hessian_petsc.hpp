@@ -20,17 +20,18 @@ namespace jamvib::detail {
 struct Strips {
     double edge = 1.0;       ///< box height L_y
     double height = 1.0;     ///< L_y / count
-    std::int64_t count = 1;  ///< ⌊L_y / 2σ_max⌋, at least 1
+    std::int64_t count = 1;  ///< ⌊L_y / 2σ_max⌋, at least 1 and at most 4√N
     bool periodic = true;
     /// The strip of a disk at height \p y.
     [[nodiscard]] std::int64_t of(double y) const noexcept;
     /// Whether strips \p a and \p b are the same or next to each other.
     [[nodiscard]] bool adjacent(std::int64_t a, std::int64_t b) const noexcept;
 };
-Strips make_strips(const Box& box, double max_diameter);
+/// The strips of \p box for disks up to \p max_diameter, \p disks of them in the packing.
+Strips make_strips(const Box& box, double max_diameter, std::size_t disks);
 
-/// The coordinate a periodic box wraps into [0, L) (unchanged in an open box): the key of
-/// the order inside a strip.
+/// x wrapped into [0, edge) in a periodic box (unchanged in an open one): the key of the order
+/// inside a strip.
 double wrapped(double x, double edge, bool periodic) noexcept;
 
 /// Which rows of K are kept and where they live. Disks that are rattlers or fixed have no
@@ -44,7 +45,7 @@ struct DofLayout {
     std::int64_t n_blocks = 0;                    ///< kept disks; the matrix is 2·n_blocks square
     std::int64_t first_block = 0, end_block = 0;  ///< this rank's rows: blocks [first, end)
     bool translations = false;                    ///< periodic box without fixed disks: 2 rigid translations
-    /// [local_blocks] the disk (index in the packing) of each of this rank's blocks.
+    /// [local_blocks] the disk of each of this rank's blocks, by its index in the whole packing.
     std::vector<std::uint32_t> owned_disks;
     /// [n_blocks] the disk of every block where the whole packing is known on this rank;
     /// empty where K was assembled from slabs (gathered_disks_of_blocks).
@@ -54,7 +55,7 @@ struct DofLayout {
 };
 
 /// The first block of rank \p rank of \p ranks when \p n_blocks are split evenly (the first
-/// n_blocks mod ranks ranks take one more).
+/// n_blocks mod ranks ranks take one more); rank = ranks gives n_blocks.
 std::int64_t first_block_of_rank(std::int64_t n_blocks, std::int64_t rank, std::int64_t ranks) noexcept;
 
 /// The layout for \p packing on \p comm (every rank holds the whole packing), with the block

@@ -53,6 +53,14 @@ int rank_of(std::size_t b, std::size_t n, std::size_t ranks) {
     return int(extra + (b - extra * (base + 1)) / base);
 }
 
+/// Input error on every rank of \p c unless \p fits holds on every rank (collective): a rank's
+/// part of the packing travels in messages counted in int bytes.
+void verify_on_every_rank(bool fits, const Comm& c) {
+    int all = fits ? 1 : 0;
+    MPI_Allreduce(MPI_IN_PLACE, &all, 1, MPI_INT, MPI_MIN, c.comm);
+    JAMVIB_VERIFY(all == 1, "the distributed layout: a rank's part of the packing exceeds 2 GiB; run on more ranks");
+}
+
 /// Sends out[q] to rank q and returns what every rank sent here, in rank order (collective).
 /// \p out is emptied as it is packed, so that it and the send buffer are not held twice.
 template <typename T>
@@ -61,9 +69,8 @@ std::vector<T> all_to_all(std::vector<std::vector<T>>& out, const Comm& c) {
     std::vector<int> send_counts(P), send_displs(P, 0), recv_counts(P), recv_displs(P, 0);
     std::size_t total = 0;
     for (std::size_t q = 0; q < P; ++q) total += out[q].size() * sizeof(T);
-    // MPI counts are int: a rank's share beyond 2 GiB needs more ranks.
-    JAMVIB_VERIFY(total < std::size_t(std::numeric_limits<int>::max()),
-                  "the distributed layout: a rank's part of the packing exceeds 2 GiB; run on more ranks");
+    // MPI counts are int: agreed before the collective, so that no rank waits in it alone.
+    verify_on_every_rank(total < std::size_t(std::numeric_limits<int>::max()), c);
     std::vector<char> send(total);
     for (std::size_t q = 0, at = 0; q < P; ++q) {
         send_counts[q] = int(out[q].size() * sizeof(T));
@@ -78,12 +85,29 @@ std::vector<T> all_to_all(std::vector<std::vector<T>>& out, const Comm& c) {
         recv_displs[q] = int(received);
         received += std::size_t(recv_counts[q]);
     }
-    JAMVIB_VERIFY(received < std::size_t(std::numeric_limits<int>::max()),
-                  "the distributed layout: a rank's part of the packing exceeds 2 GiB; run on more ranks");
+    verify_on_every_rank(received < std::size_t(std::numeric_limits<int>::max()), c);
     std::vector<T> in(received / sizeof(T));
     MPI_Alltoallv(send.data(), send_counts.data(), send_displs.data(), MPI_BYTE, in.data(), recv_counts.data(),
                   recv_displs.data(), MPI_BYTE, c.comm);
     return in;
+}
+
+/// Every rank's \p mine, in rank order, on every rank (collective).
+template <typename T>
+std::vector<T> all_gather(const std::vector<T>& mine, const Comm& c) {
+    const std::size_t bytes = mine.size() * sizeof(T);
+    std::size_t total = bytes;
+    MPI_Allreduce(MPI_IN_PLACE, &total, 1, MPI_UINT64_T, MPI_SUM, c.comm);
+    JAMVIB_VERIFY(total < std::size_t(std::numeric_limits<int>::max()),
+                  "the replicated layout gathers the packing on every rank: more than 2 GiB of it; use "
+                  "--layout distributed");
+    std::vector<int> counts(static_cast<std::size_t>(c.size)), displs(static_cast<std::size_t>(c.size), 0);
+    const int mine_bytes = int(bytes);
+    MPI_Allgather(&mine_bytes, 1, MPI_INT, counts.data(), 1, MPI_INT, c.comm);
+    for (std::size_t q = 1; q < counts.size(); ++q) displs[q] = displs[q - 1] + counts[q - 1];
+    std::vector<T> all(total / sizeof(T));
+    MPI_Allgatherv(mine.data(), mine_bytes, MPI_BYTE, all.data(), counts.data(), displs.data(), MPI_BYTE, c.comm);
+    return all;
 }
 
 /// Runs \p step; a failure on any rank of \p c is thrown on all.
@@ -153,12 +177,12 @@ struct Placement {
     std::int64_t n_blocks = 0, first_block = 0, end_block = 0;
 };
 
-Placement place(std::vector<DiskRecord>&& mine, const Box& box, const Comm& c, Strips& strips_out,
+Placement place(std::vector<DiskRecord>&& mine, const Box& box, std::size_t n, const Comm& c, Strips& strips_out,
                 std::optional<StripMap>& map_out) {
     double dmax = 0;
     for (const DiskRecord& d : mine) dmax = std::max(dmax, d.diameter);
     MPI_Allreduce(MPI_IN_PLACE, &dmax, 1, MPI_DOUBLE, MPI_MAX, c.comm);
-    const Strips strips = make_strips(box, dmax);
+    const Strips strips = make_strips(box, dmax, n);
     strips_out = strips;
     std::vector<std::int64_t> kept(std::size_t(strips.count) + 1, 0);
     for (const DiskRecord& d : mine)
@@ -302,34 +326,68 @@ std::vector<std::int8_t> peel_rattlers(const Packing& local, const std::vector<c
                                        const std::vector<std::uint32_t>& global, const LocalIndex& index,
                                        const Comm& c) {
     const std::size_t n = local.size();
-    std::vector<std::vector<std::uint32_t>> adjacent(n);
+    // Both directions of every listing (images counted), by disk.
+    std::vector<std::size_t> start(n + 1, 0);
     for (const Contact& q : local.contacts) {
-        adjacent[std::size_t(q[0])].push_back(std::uint32_t(q[1]));
-        adjacent[std::size_t(q[1])].push_back(std::uint32_t(q[0]));
+        ++start[std::size_t(q[0]) + 1];
+        ++start[std::size_t(q[1]) + 1];
     }
+    std::partial_sum(start.begin(), start.end(), start.begin());
+    std::vector<std::uint32_t> adjacent(start.back());
+    std::vector<std::size_t> fill(start.begin(), start.end() - 1);
+    for (const Contact& q : local.contacts) {
+        adjacent[fill[std::size_t(q[0])]++] = std::uint32_t(q[1]);
+        adjacent[fill[std::size_t(q[1])]++] = std::uint32_t(q[0]);
+    }
+    fill = {};
+    // An owned disk's degree: its contacts to disks not flagged (this rank holds all of them).
+    std::vector<std::int64_t> degree(n, 0);
     std::vector<std::int8_t> rattler(n, 0);
+    std::vector<std::uint32_t> stack;
+    for (std::size_t i = 0; i < n; ++i) {
+        degree[i] = std::int64_t(start[i + 1] - start[i]);
+        if (owned[i] && !local.fixed[i] && degree[i] < 3) {
+            rattler[i] = 1;
+            stack.push_back(std::uint32_t(i));
+        }
+    }
     for (;;) {
+        // Peel here first, as find_rattlers does; only what crossed to other ranks' halos
+        // needs a round of messages.
         std::vector<std::uint32_t> flagged;
-        for (std::size_t i = 0; i < n; ++i) {
-            if (!owned[i] || rattler[i] || local.fixed[i]) continue;
-            int degree = 0;
-            for (std::uint32_t j : adjacent[i]) degree += rattler[j] ? 0 : 1;
-            if (degree < 3) flagged.push_back(std::uint32_t(i));
+        while (!stack.empty()) {
+            const std::uint32_t j = stack.back();
+            stack.pop_back();
+            if (owned[j]) flagged.push_back(j);
+            for (std::size_t e = start[j]; e < start[j + 1]; ++e) {
+                const std::uint32_t i = adjacent[e];
+                if (!owned[i] || rattler[i]) continue;
+                if (--degree[i] < 3 && !local.fixed[i]) {
+                    rattler[i] = 1;
+                    stack.push_back(i);
+                }
+            }
         }
         long any = long(flagged.size());
         MPI_Allreduce(MPI_IN_PLACE, &any, 1, MPI_LONG, MPI_SUM, c.comm);
         if (any == 0) return rattler;
         std::vector<std::vector<std::uint32_t>> out(std::size_t(c.size));
-        for (std::uint32_t i : flagged) {
-            rattler[i] = 1;
+        for (std::uint32_t i : flagged)
             for (int q : map.receivers(strip_of[i]))
                 if (q != c.rank) out[std::size_t(q)].push_back(global[i]);
-        }
         for (std::uint32_t g : all_to_all(out, c)) {
             const std::int64_t k = index(g);
-            if (k >= 0) rattler[std::size_t(k)] = 1;
+            if (k >= 0 && !rattler[std::size_t(k)]) {
+                rattler[std::size_t(k)] = 1;
+                stack.push_back(std::uint32_t(k));
+            }
         }
     }
+}
+
+/// A pair is judged by the owner of its disk with the lower index: once over the ranks.
+bool judged_here(const PlacedDisks& placed, std::uint32_t i, std::uint32_t j) {
+    return placed.owned[placed.global[i] < placed.global[j] ? i : j] != 0;
 }
 
 }  // namespace
@@ -337,10 +395,12 @@ std::vector<std::int8_t> peel_rattlers(const Packing& local, const std::vector<c
 PlacedDisks place_slab(const PackingSlab& slab, const std::string& source, MPI_Comm comm) {
     const Comm c(comm);
     const std::size_t n = slab.total;
-    JAMVIB_VERIFY(slab.index.size() == slab.diameter.size() && slab.position.size() == 2 * slab.size()
-                      && slab.mass.size() == slab.size() && slab.fixed.size() == slab.size()
-                      && (slab.rattler.size() == slab.size() || !slab.rattlers_given),
-                  source + ": a packing slab's arrays differ in length");
+    agreed(c, [&] {
+        JAMVIB_VERIFY(slab.index.size() == slab.diameter.size() && slab.position.size() == 2 * slab.size()
+                          && slab.mass.size() == slab.size() && slab.fixed.size() == slab.size()
+                          && (slab.rattler.size() == slab.size() || !slab.rattlers_given),
+                      source + ": a packing slab's arrays differ in length");
+    });
     std::vector<DiskRecord> mine(slab.size());
     for (std::size_t k = 0; k < slab.size(); ++k)
         mine[k] = {slab.position[2 * k],
@@ -356,12 +416,9 @@ PlacedDisks place_slab(const PackingSlab& slab, const std::string& source, MPI_C
         for (std::uint32_t i : slab.index)
             JAMVIB_VERIFY(i < n, source + ": disk index " + std::to_string(i) + " of a packing of " + std::to_string(n)
                                      + " disks");
-        for (const Contact& q : slab.contacts)
-            JAMVIB_VERIFY(q[0] >= 0 && q[1] >= 0 && q[0] < std::int64_t(n) && q[1] < std::int64_t(n) && q[0] != q[1],
-                          source + ": /connectivity/contacts has an invalid pair (" + std::to_string(q[0]) + ", "
-                              + std::to_string(q[1]) + ") for " + std::to_string(n) + " particles");
+        check_contact_indices(slab.contacts, n, source);
     });
-    Placement p = place(std::move(mine), slab.box, c, strips, map);
+    Placement p = place(std::move(mine), slab.box, n, c, strips, map);
     std::vector<std::int32_t> owner_of = directory(p, n, source, c);
 
     // The local packing, and the network's pairs of this rank's disks.
@@ -395,14 +452,13 @@ PlacedDisks place_slab(const PackingSlab& slab, const std::string& source, MPI_C
     make_local(p, out);
     Packing& local = out.packing;
     const LocalIndex index(p.disks);
-    // A pair is judged by the owner of its disk with the lower index: once over the ranks.
-    auto judged = [&](std::uint32_t i, std::uint32_t j) {
-        return out.owned[out.global[i] < out.global[j] ? i : j] != 0;
-    };
+    auto judged = [&](std::uint32_t i, std::uint32_t j) { return judged_here(out, i, j); };
     auto touches_owned = [&](std::uint32_t i, std::uint32_t j) { return out.owned[i] || out.owned[j]; };
-    agreed(c, [&] {
-        if (local.size() > 0) check_pile_up(source, local, local.size());
-    });
+    // The pair search's candidates summed over the ranks (halos counted twice) against N, as
+    // read_packing judges the whole.
+    double candidates = local.size() > 1 ? pair_candidates(local, local.position.data(), 0.0) : 0.0;
+    MPI_Allreduce(MPI_IN_PLACE, &candidates, 1, MPI_DOUBLE, MPI_SUM, comm);
+    check_pile_up(source, candidates, n);
     agreed(c, [&] {
         // Coincident disks make every pair law singular (no direction).
         if (local.size() > 0)
@@ -472,7 +528,7 @@ PlacedDisks place_slab(const PackingSlab& slab, const std::string& source, MPI_C
                     pairs.push_back(
                         {std::min<std::int64_t>(out.global[std::size_t(q[0])], out.global[std::size_t(q[1])]),
                          std::max<std::int64_t>(out.global[std::size_t(q[0])], out.global[std::size_t(q[1])])});
-            p = place(std::move(again), slab.box, c, strips, map);
+            p = place(std::move(again), slab.box, n, c, strips, map);
             owner_of = directory(p, n, source, c);
             out = PlacedDisks{};
             make_local(p, out);
@@ -500,13 +556,6 @@ PlacedDisks place_slab(const PackingSlab& slab, const std::string& source, MPI_C
     out.strips = strips.count;
     return out;
 }
-
-namespace {
-/// A pair is judged by the owner of its disk with the lower index: once over the ranks.
-bool judged_here(const PlacedDisks& placed, std::uint32_t i, std::uint32_t j) {
-    return placed.owned[placed.global[i] < placed.global[j] ? i : j] != 0;
-}
-}  // namespace
 
 std::array<double, 2> count_pairs(const PlacedDisks& placed, const PairLaw& law, bool skip_rattlers, MPI_Comm comm) {
     const Packing& p = placed.packing;
@@ -537,11 +586,8 @@ Packing gather_placed(const PlacedDisks& placed, MPI_Comm comm) {
             pairs.push_back({std::min<std::int64_t>(placed.global[i], placed.global[j]),
                              std::max<std::int64_t>(placed.global[i], placed.global[j])});
     }
-    // Everything to every rank: out[q] is the same for every q.
-    std::vector<std::vector<DiskRecord>> disks_out(std::size_t(c.size), mine);
-    const std::vector<DiskRecord> all = all_to_all(disks_out, c);
-    std::vector<std::vector<Contact>> pairs_out(std::size_t(c.size), pairs);
-    std::vector<Contact> network = all_to_all(pairs_out, c);
+    const std::vector<DiskRecord> all = all_gather(mine, c);
+    std::vector<Contact> network = all_gather(pairs, c);
     Packing whole;
     whole.box = p.box;
     whole.parameters = p.parameters;

@@ -28,7 +28,7 @@ struct PlacedDisks {
     /// The layout: n_blocks, this rank's block range, owned_disks by whole-packing index;
     /// disk_of_block stays empty.
     DofLayout layout;
-    std::int64_t strips = 1;  ///< Strips of the placement
+    std::int64_t strips = 1;  ///< number of strips (Strips::count) of the placement
 };
 
 /// Places \p slab on \p comm (collective) and checks what the file behind it claims about

@@ -64,8 +64,8 @@ void check_parameters(const std::string& path, const PackingParameters& paramete
 /// indices where null), which also orders the pairs.
 void check_contacts(const std::string& path, const Packing& p, const std::vector<std::uint32_t>* global,
                     const std::function<bool(std::uint32_t, std::uint32_t)>& judged);
-/// No pile of disks that would make the pair search of \p p quadratic (\p judged: the disks
-/// named in the message).
-void check_pile_up(const std::string& path, const Packing& p, std::size_t judged);
+/// No pile of disks that would make the pair search quadratic: at most 1024 \p candidates
+/// (pair_candidates) a disk of the \p disks, plus a constant for tiny packings.
+void check_pile_up(const std::string& path, double candidates, std::size_t disks);
 
 }  // namespace jamvib::detail

@@ -202,12 +202,11 @@ void check_box_geometry(const std::string& path, const Box& box, const GeometryS
     }
 }
 
-void check_pile_up(const std::string& path, const Packing& p, std::size_t judged) {
+void check_pile_up(const std::string& path, double candidates, std::size_t disks) {
     const std::string pos = std::string(kAll) + "/position";
-    const double candidates = pair_candidates(p, p.position.data(), 0.0);
-    if (candidates > kCandidatesPerDisk * double(p.size()) + 65536.0)
+    if (candidates > kCandidatesPerDisk * double(disks) + 65536.0)
         input_error(path + ": " + pos + " piles disks on top of each other: the pair search would examine "
-                    + format_number(candidates) + " candidate pairs for " + std::to_string(judged) + " disks (at most "
+                    + format_number(candidates) + " candidate pairs for " + std::to_string(disks) + " disks (at most "
                     + format_number(kCandidatesPerDisk) + " per disk)");
 }
 
@@ -221,7 +220,7 @@ void check_geometry(const std::string& path, const Packing& p) {
     detail::check_disk_diameters(path, p, 0);
     detail::check_box_geometry(path, p.box, detail::summarize_geometry(p));
     detail::check_disk_positions(path, p, 0);
-    detail::check_pile_up(path, p, p.size());
+    detail::check_pile_up(path, pair_candidates(p, p.position.data(), 0.0), p.size());
 }
 
 }  // namespace
@@ -320,8 +319,6 @@ void detail::check_contacts(const std::string& path, const Packing& p, const std
         input_error(path + ": " + con + " misses the contact " + describe(sure[s])
                     + " (every pair with r < sigma_ij is listed in a single-sided packing)");
 }
-
-namespace {}  // namespace
 
 // Rattler and fixed flags are 0 or 1.
 void detail::check_flag_values(const std::string& path, const Packing& p, std::size_t first) {

@@ -98,11 +98,7 @@ PackingSlab read_packing_slab(const std::string& path) {
         if (part.fixed.empty()) part.fixed.assign(n, 0);
         if (part.rattler.empty()) part.rattler.assign(n, 0);
         detail::check_disk_values(part, path, first);
-        for (const Contact& c : part.contacts)
-            JAMVIB_VERIFY(
-                c[0] >= 0 && c[1] >= 0 && c[0] < std::int64_t(h.n) && c[1] < std::int64_t(h.n) && c[0] != c[1],
-                path + ": /connectivity/contacts has an invalid pair (" + std::to_string(c[0]) + ", "
-                    + std::to_string(c[1]) + ") for " + std::to_string(h.n) + " particles");
+        detail::check_contact_indices(part.contacts, h.n, path);
         const double alpha = part.parameters.alpha;
         JAMVIB_VERIFY(std::isfinite(alpha) && alpha > 0.0,
                       path + ": /parameters alpha must be positive and finite, got " + format_number(alpha));

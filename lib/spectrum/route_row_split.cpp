@@ -195,8 +195,8 @@ void record_split_pairs(Problem& p, const BlockPairs& pairs, detail::BlockOperat
         }
         MPI_Allgatherv(mine, int(local), MPI_DOUBLE, rows.data(), counts.data(), displs.data(), MPI_DOUBLE, comm);
         std::vector<double> full(2 * L.n, 0.0);
-        scatter_to_disks(all_disks.data(), L.n_blocks, rows.data(), scale,
-                         full);  // every block's rows are in `rows` now
+        // Every block's rows are in `rows` now.
+        scatter_to_disks(all_disks.data(), L.n_blocks, rows.data(), scale, full);
         s.eigenvectors.insert(s.eigenvectors.end(), full.begin(), full.end());
     }
 }

@@ -43,7 +43,7 @@ for f in p bare; do
   mpirun -n 2 --oversubscribe "$jamvib" modes "$dir/$f.h5" --lowest 20 --solver slepc --layout distributed \
     --output "$dir/out dir/it's \"$f\".h5" --json >"$dir/$f.json" || fail "$f on 2 ranks"
 done
-# Eigenvalues to 1e-9 relative (Krylov–Schur at tolerance 1e-12 on both routes).
+# Eigenvalues to 1e-9 of the largest of them (Krylov–Schur at tolerance 1e-12 on both routes).
 /usr/bin/python3 - "$dir" <<'PY' || fail "in parts against one rank"
 import json, sys, h5py, numpy as np
 d = sys.argv[1]

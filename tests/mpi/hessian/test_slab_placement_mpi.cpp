@@ -272,3 +272,22 @@ TEST(SlabPlacement, RefusesTheHostileCorpusAsTheWholeReader) {
     EXPECT_GE(files, 25u);
     EXPECT_GE(refused, 20u);
 }
+
+// A sparse box of tiny disks: ⌊L / 2σ_max⌋ would be 5e8 strips, each with a count on every
+// rank; the strips are capped at 4√N, and the matrix is still the whole packing's.
+TEST(SlabPlacement, ASparseBoxHasFewStrips) {
+    Packing p;
+    p.box.edges = {1e6, 1e6};
+    for (int i = 0; i < 4; ++i) {
+        p.position.insert(p.position.end(), {1e5 * (i + 1), 2e5 * (i + 1)});
+        p.diameter.push_back(1e-3);
+    }
+    p.validate("sparse");
+    p.contacts = find_contacts(p);
+    p.rattler = find_rattlers(p, p.contacts);
+    const detail::PlacedDisks placed =
+        detail::place_slab(testing_slabs::scrambled_slab(p, true, true), "sparse", PETSC_COMM_WORLD);
+    EXPECT_LE(placed.strips, 8);
+    EXPECT_EQ(detail::make_strips(p.box, 1e-3, 4).count, placed.strips);
+    EXPECT_EQ(placed.layout.n_rattlers, 4u);  // no contacts: every disk a rattler
+}
