@@ -13,6 +13,7 @@
 #include <optional>
 #include <unordered_map>
 
+#include "core/agreed.hpp"
 #include "core/packing_checks.hpp"
 #include "io/packing_file.hpp"
 #include "jamvib/error.hpp"
@@ -108,22 +109,6 @@ std::vector<T> all_gather(const std::vector<T>& mine, const Comm& c) {
     std::vector<T> all(total / sizeof(T));
     MPI_Allgatherv(mine.data(), mine_bytes, MPI_BYTE, all.data(), counts.data(), displs.data(), MPI_BYTE, c.comm);
     return all;
-}
-
-/// Runs \p step; a failure on any rank of \p c is thrown on all.
-template <typename Step>
-void agreed(const Comm& c, Step step) {
-    std::exception_ptr failure;
-    try {
-        step();
-    } catch (...) {
-        failure = std::current_exception();
-    }
-    if (c.size == 1) {
-        if (failure) std::rethrow_exception(failure);
-        return;
-    }
-    throw_if_any_rank_failed(failure);
 }
 
 /// Where the strips go: rank q owns blocks [first(q), first(q + 1)); a strip's disks are
@@ -274,7 +259,7 @@ std::vector<std::int32_t> directory(const Placement& p, std::size_t n, const std
             to_dir[std::size_t(rank_of(p.disks[k].index, n, P))].emplace_back(p.disks[k].index, c.rank);
     std::vector<std::int32_t> owner_of(dir_end - dir_first, -1);
     const auto entries = all_to_all(to_dir, c);
-    agreed(c, [&] {
+    agreed_over_ranks([&] {
         for (const auto& [index, owner] : entries) {
             JAMVIB_VERIFY(owner_of[index - dir_first] < 0,
                           source + ": disk " + std::to_string(index) + " is in two ranks' parts of the packing");
@@ -395,7 +380,7 @@ bool judged_here(const PlacedDisks& placed, std::uint32_t i, std::uint32_t j) {
 PlacedDisks place_slab(const PackingSlab& slab, const std::string& source, MPI_Comm comm) {
     const Comm c(comm);
     const std::size_t n = slab.total;
-    agreed(c, [&] {
+    agreed_over_ranks([&] {
         JAMVIB_VERIFY(slab.index.size() == slab.diameter.size() && slab.position.size() == 2 * slab.size()
                           && slab.mass.size() == slab.size() && slab.fixed.size() == slab.size()
                           && (slab.rattler.size() == slab.size() || !slab.rattlers_given),
@@ -412,7 +397,7 @@ PlacedDisks place_slab(const PackingSlab& slab, const std::string& source, MPI_C
                    std::int8_t(slab.rattlers_given ? slab.rattler[k] : 0)};
     Strips strips;
     std::optional<StripMap> map;
-    agreed(c, [&] {
+    agreed_over_ranks([&] {
         for (std::uint32_t i : slab.index)
             JAMVIB_VERIFY(i < n, source + ": disk index " + std::to_string(i) + " of a packing of " + std::to_string(n)
                                      + " disks");
@@ -459,7 +444,7 @@ PlacedDisks place_slab(const PackingSlab& slab, const std::string& source, MPI_C
     double candidates = local.size() > 1 ? pair_candidates(local, local.position.data(), 0.0) : 0.0;
     MPI_Allreduce(MPI_IN_PLACE, &candidates, 1, MPI_DOUBLE, MPI_SUM, comm);
     check_pile_up(source, candidates, n);
-    agreed(c, [&] {
+    agreed_over_ranks([&] {
         // Coincident disks make every pair law singular (no direction).
         if (local.size() > 0)
             for (const Pair& q : find_pairs(local, local.position.data(), 0.0)) {
@@ -474,7 +459,7 @@ PlacedDisks place_slab(const PackingSlab& slab, const std::string& source, MPI_C
     std::vector<Contact> routed;
     if (slab.contacts_given) {
         routed = route_contacts(slab.contacts, owner_of, n, c);
-        agreed(c, [&] {
+        agreed_over_ranks([&] {
             for (const Contact& q : routed) {
                 const std::int64_t i = index(q[0]), j = index(q[1]);
                 if (i < 0 || j < 0)  // the halo holds every disk within 2 σ_max
@@ -502,7 +487,7 @@ PlacedDisks place_slab(const PackingSlab& slab, const std::string& source, MPI_C
             }
         std::uint64_t lowest = wrong;
         MPI_Allreduce(MPI_IN_PLACE, &lowest, 1, MPI_UINT64_T, MPI_MIN, comm);
-        agreed(c, [&] {
+        agreed_over_ranks([&] {
             if (lowest == wrong && wrong != std::numeric_limits<std::uint64_t>::max())
                 input_error(source + ": /particles/all/rattler of particle " + std::to_string(wrong) + " is "
                             + std::to_string(local.rattler[at]) + " but the contact network makes it "

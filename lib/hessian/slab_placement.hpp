@@ -35,6 +35,7 @@ struct PlacedDisks {
 /// neighbours, as read_packing does (\p source names it in messages): no pile of disks, no two
 /// coincident, the network against the geometry (if given) and the rattler flags against the
 /// network (if given; found from it otherwise). A failure on any rank is thrown on all.
+/// \p comm spans MPI_COMM_WORLD's ranks (PETSC_COMM_WORLD): failures are agreed over those.
 PlacedDisks place_slab(const PackingSlab& slab, const std::string& source, MPI_Comm comm);
 
 /// The interacting pairs of the placed disks under \p law (law_pairs; those with a rattler

@@ -11,6 +11,7 @@
 #include <numbers>
 #include <optional>
 
+#include "core/agreed.hpp"
 #include "core/packing_checks.hpp"
 #include "import.hpp"
 #include "jamvib/error.hpp"
@@ -19,22 +20,7 @@
 
 namespace jamvib {
 
-namespace {
-
-/// Runs \p step on every rank; a failure on any rank is thrown on all (the lowest failing
-/// rank's), so that no rank goes on to the next collective alone.
-template <typename Step>
-void on_every_rank(Step step) {
-    std::exception_ptr failure;
-    try {
-        step();
-    } catch (...) {
-        failure = std::current_exception();
-    }
-    throw_if_any_rank_failed(failure);
-}
-
-}  // namespace
+using detail::agreed_over_ranks;
 
 bool packing_file_splits(const std::string& path) {
     return detail::sniff_packing_format(path) == detail::ForeignFormat::none;
@@ -48,7 +34,7 @@ PackingSlab read_packing_slab(const std::string& path) {
     std::size_t first = 0;
     std::optional<h5::File> file;
     detail::PackingFile h;
-    on_every_rank([&] {
+    agreed_over_ranks([&] {
         JAMVIB_VERIFY(packing_file_splits(path),
                       path + ": another tool's format (extended XYZ, LAMMPS data) is read whole, not in parts");
         file.emplace(h5::File::open_read(path));
@@ -64,7 +50,7 @@ PackingSlab read_packing_slab(const std::string& path) {
     });
     // The open box's extent and the diameters' range are the whole packing's.
     double extent[2] = {1.0, 1.0}, range[2] = {0.0, 0.0};  // range: −min, max
-    on_every_rank([&] {
+    agreed_over_ranks([&] {
         if (!h.has_edges) {
             const auto e = detail::open_box_extent(part);
             extent[0] = e[0];
@@ -87,7 +73,7 @@ PackingSlab read_packing_slab(const std::string& path) {
     g.max_diameter = range[1];
     detail::CompensatedSum covered;  // Σ σ², as Packing::packing_fraction
     double off_two = 0.0;            // disks off the two diameters
-    on_every_rank([&] {
+    agreed_over_ranks([&] {
         // Packing::validate's checks, each disk named by its index in the file.
         const std::size_t n = part.size();
         for (int d = 0; d < 2; ++d)
@@ -120,8 +106,8 @@ PackingSlab read_packing_slab(const std::string& path) {
     g.phi = whole.value() * std::numbers::pi / 4.0 / part.box.area();
     g.disks = double(h.n);
     g.two_values = off_two == 0.0;
-    on_every_rank([&] { detail::check_box_geometry(path, part.box, g); });
-    on_every_rank([&] {
+    agreed_over_ranks([&] { detail::check_box_geometry(path, part.box, g); });
+    agreed_over_ranks([&] {
         detail::check_disk_positions(path, part, first);
         detail::check_parameters(path, part.parameters, g, *file);
         file->close();
