@@ -459,15 +459,31 @@ PlacedDisks place_slab(const PackingSlab& slab, const std::string& source, MPI_C
     std::vector<Contact> routed;
     if (slab.contacts_given) {
         routed = route_contacts(slab.contacts, owner_of, n, c);
+        // A listed pair whose partner is not here lies beyond the halo (2 σ_max): refused as
+        // the whole reader refuses it, with its distance from the two owners' positions.
+        const std::uint64_t none = std::numeric_limits<std::uint64_t>::max();
+        std::uint64_t far = none;
+        for (const Contact& q : routed)
+            if (index(q[0]) < 0 || index(q[1]) < 0) far = std::min(far, std::uint64_t(q[0]) * n + std::uint64_t(q[1]));
+        MPI_Allreduce(MPI_IN_PLACE, &far, 1, MPI_UINT64_T, MPI_MIN, comm);
+        if (far != none) {
+            const std::uint64_t ends[2] = {far / n, far % n};
+            double at[6];  // x, y, σ of each end, from its owner
+            std::fill(at, at + 6, -std::numeric_limits<double>::infinity());
+            for (std::size_t k = 0; k < local.size(); ++k)
+                for (int e = 0; e < 2; ++e)
+                    if (out.owned[k] && out.global[k] == ends[e]) {
+                        at[3 * e] = local.position[2 * k];
+                        at[3 * e + 1] = local.position[2 * k + 1];
+                        at[3 * e + 2] = local.diameter[k];
+                    }
+            MPI_Allreduce(MPI_IN_PLACE, at, 6, MPI_DOUBLE, MPI_MAX, comm);
+            double dx = at[0] - at[3], dy = at[1] - at[4];
+            slab.box.minimum_image(dx, dy);
+            refuse_far_pair(source, slab.parameters.sides, ends[0], ends[1], std::hypot(dx, dy), 0.5 * (at[2] + at[5]));
+        }
         agreed_over_ranks([&] {
-            for (const Contact& q : routed) {
-                const std::int64_t i = index(q[0]), j = index(q[1]);
-                if (i < 0 || j < 0)  // the halo holds every disk within 2 σ_max
-                    input_error(source + ": /connectivity/contacts lists (" + std::to_string(q[0]) + ", "
-                                + std::to_string(q[1]) + "), which do not touch (more than twice the largest "
-                                + "diameter apart)");
-                local.contacts.push_back({i, j});
-            }
+            for (const Contact& q : routed) local.contacts.push_back({index(q[0]), index(q[1])});
             std::vector<Contact>().swap(routed);
             check_contacts(source, local, &out.global, judged);
         });

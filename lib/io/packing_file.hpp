@@ -64,6 +64,12 @@ void check_parameters(const std::string& path, const PackingParameters& paramete
 /// indices where null), which also orders the pairs.
 void check_contacts(const std::string& path, const Packing& p, const std::vector<std::uint32_t>* global,
                     const std::function<bool(std::uint32_t, std::uint32_t)>& judged);
+/// Throws the input error of check_contacts for a listed pair (i, j) (names in the whole
+/// packing) at distance \p r that no image brings within reach: a double-sided bond more
+/// than 0.5 σ_ij beyond touching, or a single-sided contact that does not touch.
+[[noreturn]] void refuse_far_pair(const std::string& path, Sides sides, std::size_t i, std::size_t j, double r,
+                                  double sigma);
+
 /// No pile of disks that would make the pair search quadratic: at most 1024 \p candidates
 /// (pair_candidates) a disk of the \p disks, plus a constant for tiny packings.
 void check_pile_up(const std::string& path, double candidates, std::size_t disks);

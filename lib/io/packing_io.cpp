@@ -225,6 +225,17 @@ void check_geometry(const std::string& path, const Packing& p) {
 
 }  // namespace
 
+void detail::refuse_far_pair(const std::string& path, Sides sides, std::size_t i, std::size_t j, double r,
+                             double sigma) {
+    const std::string con = "/connectivity/contacts";
+    const std::size_t a = std::min(i, j), b = std::max(i, j);
+    if (sides == Sides::double_sided)
+        input_error(path + ": " + con + " lists " + pair_text(a, b) + " at r = " + format_number(r) + ", more than "
+                    + format_number(kMaxBondStretch) + " sigma_ij = " + format_number(sigma) + " beyond touching");
+    input_error(path + ": " + con + " lists " + pair_text(a, b) + " (r = " + format_number(r)
+                + ", sigma_ij = " + format_number(sigma) + "), which do not touch");
+}
+
 void detail::check_contacts(const std::string& path, const Packing& p, const std::vector<std::uint32_t>* global,
                             const std::function<bool(std::uint32_t, std::uint32_t)>& judged) {
     if (p.size() == 0) return;  // a rank that holds no disk of a packing in parts
@@ -257,9 +268,7 @@ void detail::check_contacts(const std::string& path, const Packing& p, const std
             if (!judge(q.i, q.j)) continue;
             const double r = distance(q), sigma = p.sigma(q.i, q.j);
             if (!(r < (1.0 + kMaxBondStretch) * sigma))
-                input_error(path + ": " + con + " lists " + pair_text(name(q.i), name(q.j))
-                            + " at r = " + format_number(r) + ", more than " + format_number(kMaxBondStretch)
-                            + " sigma_ij = " + format_number(sigma) + " beyond touching");
+                refuse_far_pair(path, Sides::double_sided, name(q.i), name(q.j), r, sigma);
         }
         // More listings of a pair than it has images within reach.
         for (std::size_t a = 0; a < listed.size();) {

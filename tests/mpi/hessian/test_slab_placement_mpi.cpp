@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "hessian/slab_placement.hpp"
+#include "io/packing_file.hpp"
 #include "jamvib/analysis.hpp"
 #include "jamvib/error.hpp"
 #include "jamvib/io.hpp"
@@ -176,7 +177,14 @@ TEST(SlabPlacement, RefusesWhatTheGeometryContradicts) {
         q.contacts.push_back({0, std::int64_t(far)});
         const std::string m = input_error_of(testing_slabs::scrambled_slab(q, true, true));
         EXPECT_NE(m.find("(0, " + std::to_string(far) + ")"), std::string::npos) << m;
-        EXPECT_NE(m.find("do not touch"), std::string::npos) << m;
+        // The whole reader's message, distance included, whether or not a halo holds both.
+        std::string whole;
+        try {
+            detail::check_contacts("slab", q, nullptr, {});
+        } catch (const Error& e) {
+            whole = e.what();
+        }
+        EXPECT_EQ(m, whole);
     }
     {  // two disks on top of each other
         Packing q = p;
