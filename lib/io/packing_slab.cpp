@@ -88,7 +88,11 @@ PackingSlab read_packing_slab(const std::string& path) {
         const double alpha = part.parameters.alpha;
         JAMVIB_VERIFY(std::isfinite(alpha) && alpha > 0.0,
                       path + ": /parameters alpha must be positive and finite, got " + format_number(alpha));
-        detail::check_flag_values(path, part, first);
+    });
+    // Each kind of check agreed before the next, in read_packing's order, so that a file with
+    // two faults is refused for the same one as when read whole.
+    agreed_over_ranks([&] { detail::check_flag_values(path, part, first); });
+    agreed_over_ranks([&] {
         detail::check_disk_diameters(path, part, first);
         for (double d : part.diameter) {
             covered.add(d * d);
