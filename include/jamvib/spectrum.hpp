@@ -60,9 +60,8 @@ enum class VectorsLayout {
     /// Spectrum::vectors_end_disk): Spectrum::eigenvectors is [K][2 (end − first)], 1/P of the
     /// gathered size. The intervals of the ranks tile [0, N) in rank order of the solve's
     /// communicator (MPI_COMM_WORLD), so a rank's slice of the [K][2N] mode file is one column
-    /// range. Each interval holds as many mobile disks as its rank has blocks of rows of K, the
-    /// first starts at disk 0 and each further one at its first mobile disk (a rattler between
-    /// two ranks' mobile disks belongs to the earlier rank).
+    /// range. The intervals split [0, N) evenly (rank q of P from q·⌊N/P⌋ + min(q, N mod P)),
+    /// rattlers included, as read_packing_slab splits the packing.
     distributed,
 };
 

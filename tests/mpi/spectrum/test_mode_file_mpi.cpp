@@ -1,7 +1,7 @@
 // Eigenvectors kept by disk intervals (VectorsLayout::distributed) and the collective mode-file
 // writer (write_modes_collective) on 1 and 2 ranks, against the gathered route's vectors
-// written by the serial writer, on a jammed packing whose rattlers sit where the ranks'
-// intervals meet.
+// written by the serial writer, on a jammed packing with rattlers where the ranks' intervals
+// meet.
 #include <gtest/gtest.h>
 #include <mpi.h>
 #include <stdlib.h>
@@ -24,11 +24,11 @@ using namespace jamvib;
 
 namespace {
 
-/// \p p with its disks reordered so that rattlers lie where the ranks' runs of mobile disks
-/// meet on 2 ranks, whichever rank takes the odd disk (the row-split route gives it to rank 1,
-/// PETSc's row ownership to rank 0): one rattler first, the others in two groups after
-/// ⌊M/2⌋ and ⌈M/2⌉ of the M mobile disks, one last. The geometry is unchanged, so the
-/// network (and the set of rattlers) is the same up to the renumbering.
+/// \p p with its disks reordered so that rattlers lie at both ends of the disk order and in the
+/// middle, where the two ranks' intervals meet: one rattler first, the others in two groups
+/// after ⌊M/2⌋ and ⌈M/2⌉ of the M mobile disks, one last (their entries must stay 0 on
+/// either side of the cut). The geometry is unchanged, so the network (and the set of
+/// rattlers) is the same up to the renumbering.
 Packing rattlers_at_the_cut(const Packing& p) {
     const std::size_t n = p.size();
     std::vector<std::size_t> mobile, rattlers;
