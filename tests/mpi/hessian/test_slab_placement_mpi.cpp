@@ -5,6 +5,7 @@
 // against the whole packing's, and files that lie about their neighbours refused on every
 // rank with the whole reader's diagnosis.
 #include <gtest/gtest.h>
+#include <hdf5.h>
 #include <mpi.h>
 #include <petscmat.h>
 #include <unistd.h>
@@ -13,6 +14,7 @@
 #include <cctype>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <numeric>
 #include <string>
 #include <vector>
@@ -298,4 +300,52 @@ TEST(SlabPlacement, ASparseBoxHasFewStrips) {
     EXPECT_LE(placed.strips, 8);
     EXPECT_EQ(detail::make_strips(p.box, 1e-3, 4).count, placed.strips);
     EXPECT_EQ(placed.layout.n_rattlers, 4u);  // no contacts: every disk a rattler
+}
+
+namespace {
+/// Overwrites the whole of dataset \p name of \p path with \p values (native type \p type).
+void overwrite(const std::string& path, const char* name, hid_t type, const void* values) {
+    const hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    const hid_t d = H5Dopen2(f, name, H5P_DEFAULT);
+    ASSERT_GE(H5Dwrite(d, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, values), 0);
+    H5Dclose(d);
+    H5Fclose(f);
+}
+}  // namespace
+
+// A file with two faults, a flag on the first rank's part and a NaN on the last rank's: the
+// parts refuse it for the fault the whole reader names first (values before flags).
+TEST(SlabPlacement, TwoFaultsAreRefusedInTheWholeReadersOrder) {
+    Packing p = jammed_packing();
+    std::string path;
+    if (world_rank() == 0) {
+        path =
+            (std::filesystem::temp_directory_path() / ("jamvib-faults-" + std::to_string(::getpid()) + ".h5")).string();
+        write_packing(path, p);
+        std::vector<std::int8_t> rattler(p.rattler.begin(), p.rattler.end());
+        rattler[0] = 7;
+        overwrite(path, "/particles/all/rattler", H5T_NATIVE_INT8, rattler.data());
+        p.position[2 * (p.size() - 1)] = std::numeric_limits<double>::quiet_NaN();
+        overwrite(path, "/particles/all/position", H5T_NATIVE_DOUBLE, p.position.data());
+    }
+    int length = int(path.size());
+    MPI_Bcast(&length, 1, MPI_INT, 0, MPI_COMM_WORLD);
+    path.resize(std::size_t(length));
+    MPI_Bcast(path.data(), length, MPI_CHAR, 0, MPI_COMM_WORLD);
+    std::string whole, parts;
+    try {
+        (void)read_packing(path);
+    } catch (const Error& e) {
+        whole = e.what();
+    }
+    try {
+        (void)read_packing_slab(path);
+    } catch (const Error& e) {
+        parts = e.what();
+    }
+    EXPECT_NE(whole.find("position of particle " + std::to_string(p.size() - 1) + " is NaN"), std::string::npos)
+        << whole;
+    EXPECT_EQ(parts, whole);
+    MPI_Barrier(MPI_COMM_WORLD);
+    if (world_rank() == 0) std::filesystem::remove(path);
 }
