@@ -36,4 +36,10 @@ constexpr std::size_t even_split_first(std::size_t n, std::size_t rank, std::siz
     return rank * (n / ranks) + (rank < n % ranks ? rank : n % ranks);
 }
 
+/// The rank whose items hold item \p item (< n) of that split: even_split_first's inverse.
+constexpr std::size_t even_split_rank(std::size_t item, std::size_t n, std::size_t ranks) noexcept {
+    const std::size_t base = n / ranks, extra = n % ranks;
+    return item < extra * (base + 1) ? item / (base + 1) : extra + (item - extra * (base + 1)) / base;
+}
+
 }  // namespace jamvib::detail

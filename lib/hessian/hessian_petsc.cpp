@@ -47,11 +47,6 @@ std::int64_t Strips::of(double y) const noexcept {
     return std::int64_t(std::clamp(u, 0.0, double(count - 1)));
 }
 
-bool Strips::adjacent(std::int64_t a, std::int64_t b) const noexcept {
-    const std::int64_t d = std::abs(a - b);
-    return d <= 1 || (periodic && d == count - 1);
-}
-
 std::int64_t first_block_of_rank(std::int64_t n_blocks, std::int64_t rank, std::int64_t ranks) noexcept {
     return std::int64_t(even_split_first(std::size_t(n_blocks), std::size_t(rank), std::size_t(ranks)));
 }

@@ -24,8 +24,6 @@ struct Strips {
     bool periodic = true;
     /// The strip of a disk at height \p y.
     [[nodiscard]] std::int64_t of(double y) const noexcept;
-    /// Whether strips \p a and \p b are the same or next to each other.
-    [[nodiscard]] bool adjacent(std::int64_t a, std::int64_t b) const noexcept;
 };
 /// The strips of \p box for disks up to \p max_diameter, \p disks of them in the packing.
 Strips make_strips(const Box& box, double max_diameter, std::size_t disks);

@@ -46,13 +46,8 @@ struct Comm {
     }
 };
 
-/// The rank of item \p b of \p n split evenly over \p ranks (even_split_first's inverse).
-int rank_of(std::size_t b, std::size_t n, std::size_t ranks) {
-    if (n == 0) return 0;
-    const std::size_t base = n / ranks, extra = n % ranks;
-    if (b < extra * (base + 1)) return int(b / (base + 1));
-    return int(extra + (b - extra * (base + 1)) / base);
-}
+/// The rank of item \p b of \p n split evenly over \p ranks.
+int rank_of(std::size_t b, std::size_t n, std::size_t ranks) { return int(even_split_rank(b, n, ranks)); }
 
 /// Input error on every rank of \p c unless \p fits holds on every rank (collective): a rank's
 /// part of the packing travels in messages counted in int bytes.
@@ -118,6 +113,7 @@ public:
     StripMap(const Strips& strips, std::vector<std::int64_t> kept_before, int ranks)
         : strips_(strips), kept_before_(std::move(kept_before)), ranks_(ranks) {}
     [[nodiscard]] std::int64_t n_blocks() const { return kept_before_.back(); }
+    [[nodiscard]] std::int64_t strip_count() const { return strips_.count; }
     [[nodiscard]] std::int64_t kept_before(std::int64_t s) const { return kept_before_[std::size_t(s)]; }
     [[nodiscard]] int rank_of_block(std::int64_t b) const {
         const std::int64_t nb = n_blocks();
@@ -162,13 +158,12 @@ struct Placement {
     std::int64_t n_blocks = 0, first_block = 0, end_block = 0;
 };
 
-Placement place(std::vector<DiskRecord>&& mine, const Box& box, std::size_t n, const Comm& c, Strips& strips_out,
+Placement place(std::vector<DiskRecord>&& mine, const Box& box, std::size_t n, const Comm& c,
                 std::optional<StripMap>& map_out) {
     double dmax = 0;
     for (const DiskRecord& d : mine) dmax = std::max(dmax, d.diameter);
     MPI_Allreduce(MPI_IN_PLACE, &dmax, 1, MPI_DOUBLE, MPI_MAX, c.comm);
     const Strips strips = make_strips(box, dmax, n);
-    strips_out = strips;
     std::vector<std::int64_t> kept(std::size_t(strips.count) + 1, 0);
     for (const DiskRecord& d : mine)
         if (!d.fixed && !d.rattler) ++kept[std::size_t(strips.of(d.y)) + 1];
@@ -395,7 +390,6 @@ PlacedDisks place_slab(const PackingSlab& slab, const std::string& source, MPI_C
                    slab.index[k],
                    slab.fixed[k],
                    std::int8_t(slab.rattlers_given ? slab.rattler[k] : 0)};
-    Strips strips;
     std::optional<StripMap> map;
     agreed_over_ranks([&] {
         for (std::uint32_t i : slab.index)
@@ -403,7 +397,7 @@ PlacedDisks place_slab(const PackingSlab& slab, const std::string& source, MPI_C
                                      + " disks");
         check_contact_indices(slab.contacts, n, source);
     });
-    Placement p = place(std::move(mine), slab.box, n, c, strips, map);
+    Placement p = place(std::move(mine), slab.box, n, c, map);
     std::vector<std::int32_t> owner_of = directory(p, n, source, c);
 
     // The local packing, and the network's pairs of this rank's disks.
@@ -529,7 +523,7 @@ PlacedDisks place_slab(const PackingSlab& slab, const std::string& source, MPI_C
                     pairs.push_back(
                         {std::min<std::int64_t>(out.global[std::size_t(q[0])], out.global[std::size_t(q[1])]),
                          std::max<std::int64_t>(out.global[std::size_t(q[0])], out.global[std::size_t(q[1])])});
-            p = place(std::move(again), slab.box, n, c, strips, map);
+            p = place(std::move(again), slab.box, n, c, map);
             owner_of = directory(p, n, source, c);
             out = PlacedDisks{};
             make_local(p, out);
@@ -554,8 +548,18 @@ PlacedDisks place_slab(const PackingSlab& slab, const std::string& source, MPI_C
     L.n_fixed = std::size_t(counts[0]);
     L.n_rattlers = std::size_t(counts[1]);
     L.translations = slab.box.periodic && L.n_fixed == 0;
-    out.strips = strips.count;
+    out.strips = map->strip_count();
     return out;
+}
+
+DistributedHessian assemble_placed(PlacedDisks&& placed, const PairLaw& law, const HessianOptions& options,
+                                   MPI_Comm comm) {
+    std::vector<std::uint32_t> owned(std::size_t(placed.layout.local_blocks()));
+    std::iota(owned.begin(), owned.end(), 0u);  // a rank's blocks are its first disks
+    DistributedHessian H =
+        assemble_hessian(placed.packing, placed.block, owned, std::move(placed.layout), law, options, comm);
+    placed = PlacedDisks{};  // the halo and its pairs are done with
+    return H;
 }
 
 std::array<double, 2> count_pairs(const PlacedDisks& placed, const PairLaw& law, bool skip_rattlers, MPI_Comm comm) {

@@ -38,6 +38,10 @@ struct PlacedDisks {
 /// \p comm spans MPI_COMM_WORLD's ranks (PETSC_COMM_WORLD): failures are agreed over those.
 PlacedDisks place_slab(const PackingSlab& slab, const std::string& source, MPI_Comm comm);
 
+/// K assembled on \p comm from the placed disks (this rank's rows), which are then released.
+DistributedHessian assemble_placed(PlacedDisks&& placed, const PairLaw& law, const HessianOptions& options,
+                                   MPI_Comm comm);
+
 /// The interacting pairs of the placed disks under \p law (law_pairs; those with a rattler
 /// left out where \p skip_rattlers), each counted once over \p comm, and of those the pairs
 /// of two disks with rows (collective): what plan_spectrum counts of a whole packing.

@@ -5,7 +5,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
-#include <numeric>
 #include <optional>
 #include <string>
 
@@ -300,11 +299,8 @@ Spectrum compute_spectrum(const PackingSlab& slab, const PairLaw& law, const Spe
     return run_slepc(
         request, kind, [layout](const SpectrumRequest&) { return layout; },
         [&](route::Problem& p) {
-            std::vector<std::uint32_t> owned(std::size_t(placed->layout.local_blocks()));
-            std::iota(owned.begin(), owned.end(), 0u);
-            auto H = detail::assemble_hessian(placed->packing, placed->block, owned, std::move(placed->layout), law,
-                                              p.request.hessian, p.comm);
-            placed.reset();  // the halo and the pairs are done with before the solve
+            auto H = detail::assemble_placed(std::move(*placed), law, p.request.hessian, p.comm);
+            placed.reset();
             return route::prepare(p, std::move(H));
         });
 }

@@ -9,7 +9,6 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
-#include <numeric>
 
 #include "core/random_stream.hpp"
 #include "hessian/hessian_petsc.hpp"
@@ -190,12 +189,7 @@ StochasticOperator stochastic_operator(const PackingSlab& slab, const PairLaw& l
                                        const char* who, const std::string& source) {
     verify_options(o, who);
     JAMVIB_VERIFY(o.distributed, std::string(who) + ": a packing held in parts is solved over the ranks (distributed)");
-    PlacedDisks placed = place_slab(slab, source, PETSC_COMM_WORLD);
-    std::vector<std::uint32_t> owned(std::size_t(placed.layout.local_blocks()));
-    std::iota(owned.begin(), owned.end(), 0u);
-    return complete(assemble_hessian(placed.packing, placed.block, owned, std::move(placed.layout), law, o.hessian,
-                                     PETSC_COMM_WORLD),
-                    who);
+    return complete(assemble_placed(place_slab(slab, source, PETSC_COMM_WORLD), law, o.hessian, PETSC_COMM_WORLD), who);
 }
 
 double dot(Vec x, Vec y) {

@@ -18,6 +18,7 @@
 #include <optional>
 #include <vector>
 
+#include "core/packing_checks.hpp"
 #include "jamvib/error.hpp"
 #include "linalg/mumps_cholesky.hpp"
 #include "spectrum/routes.hpp"
@@ -53,18 +54,14 @@ public:
         MPI_Comm_rank(comm, &rank);
         MPI_Comm_size(comm, &ranks);
         const auto P = std::size_t(ranks);
-        auto start = [&](std::size_t q) {
-            return std::size_t(detail::first_block_of_rank(std::int64_t(n), std::int64_t(q), std::int64_t(P)));
-        };
+        auto start = [&](std::size_t q) { return detail::even_split_first(n, q, P); };
         first_disk_ = start(std::size_t(rank));
         end_disk_ = start(std::size_t(rank) + 1);
         // Counting sort of this rank's blocks by the rank that holds their disk.
         std::vector<int> owner(static_cast<std::size_t>(blocks));
         send_counts_.assign(P, 0);
         for (std::int64_t j = 0; j < blocks; ++j) {
-            std::size_t to = std::min(P - 1, std::size_t(disks[j]) * P / std::max<std::size_t>(n, 1));
-            while (to > 0 && disks[j] < start(to)) --to;  // the estimate is at most one off
-            while (to + 1 < P && disks[j] >= start(to + 1)) ++to;
+            const std::size_t to = detail::even_split_rank(disks[j], n, P);
             owner[std::size_t(j)] = int(to);
             ++send_counts_[to];
         }

@@ -15,7 +15,6 @@
 #include <cmath>
 #include <filesystem>
 #include <limits>
-#include <numeric>
 #include <string>
 #include <vector>
 
@@ -47,11 +46,7 @@ double relative_difference(Mat a, Mat b) {
 }
 
 detail::DistributedHessian from_slab(const PackingSlab& slab, const PairLaw& law) {
-    detail::PlacedDisks placed = detail::place_slab(slab, "slab", PETSC_COMM_WORLD);
-    std::vector<std::uint32_t> owned(std::size_t(placed.layout.local_blocks()));
-    std::iota(owned.begin(), owned.end(), 0u);
-    return detail::assemble_hessian(placed.packing, placed.block, owned, std::move(placed.layout), law, {},
-                                    PETSC_COMM_WORLD);
+    return detail::assemble_placed(detail::place_slab(slab, "slab", PETSC_COMM_WORLD), law, {}, PETSC_COMM_WORLD);
 }
 
 /// Expects the same layout and (to rounding) the same K from \p slab as from \p whole. The
