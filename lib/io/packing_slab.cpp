@@ -49,20 +49,18 @@ PackingSlab read_packing_slab(const std::string& path) {
         }
     });
     // The open box's extent and the diameters' range are the whole packing's.
-    double extent[2] = {1.0, 1.0}, range[2] = {0.0, 0.0};  // range: −min, max
-    agreed_over_ranks([&] {
-        if (!h.has_edges) {
-            const auto e = detail::open_box_extent(part);
-            extent[0] = e[0];
-            extent[1] = e[1];
-        }
-        range[0] = -std::numeric_limits<double>::infinity();
-        range[1] = -std::numeric_limits<double>::infinity();
-        for (double d : part.diameter) {
-            range[0] = std::max(range[0], -d);
-            range[1] = std::max(range[1], d);
-        }
-    });
+    double extent[2] = {1.0, 1.0};  // nothing here can fail: no agreement needed
+    double range[2] = {-std::numeric_limits<double>::infinity(),
+                       -std::numeric_limits<double>::infinity()};  // −min, max
+    if (!h.has_edges) {
+        const auto e = detail::open_box_extent(part);
+        extent[0] = e[0];
+        extent[1] = e[1];
+    }
+    for (double d : part.diameter) {
+        range[0] = std::max(range[0], -d);
+        range[1] = std::max(range[1], d);
+    }
     if (mpi) {
         MPI_Allreduce(MPI_IN_PLACE, extent, 2, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
         MPI_Allreduce(MPI_IN_PLACE, range, 2, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
